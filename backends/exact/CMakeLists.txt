@@ -1,0 +1,1 @@
+capwatch_add_backend(exact EXPORT SOURCES src/exact.cpp)

@@ -1,0 +1,1 @@
+capwatch_add_backend(paper EXPORT SOURCES src/paper.cpp)

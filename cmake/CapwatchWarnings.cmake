@@ -1,0 +1,17 @@
+# Sanitizers and coverage apply to a whole build folder: a sanitized library linked into an
+# unsanitized test would hide reports, so the flags are global to the build, not per target.
+if(CAPWATCH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(CAPWATCH_COVERAGE)
+  add_compile_options(--coverage -O0)
+  add_link_options(--coverage)
+endif()
+
+# capwatch_target_defaults(<target>): warnings for capwatch's own code only; third-party headers come
+# in as SYSTEM includes and stay quiet.
+function(capwatch_target_defaults target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+    -Wno-sign-conversion -Wnon-virtual-dtor -Woverloaded-virtual)
+endfunction()

@@ -1,0 +1,35 @@
+#pragma once
+// Strict number parsing for every text format capwatch reads. Each call names where the text came
+// from, so that a failure becomes one InputError line with the file, the line and the field.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace capwatch {
+
+/// Where a value came from, for error messages.
+struct SourceRef {
+  std::string source;  ///< file name or "--flag"
+  long line = 0;       ///< 1-based; 0 when it does not apply
+  std::string field;   ///< column or key name
+};
+
+/// Parses the whole of `text` (surrounding blanks allowed) as a double. "nan", "inf" and anything
+/// with trailing characters are rejected unless allow_non_finite is set.
+double parse_double(std::string_view text, const SourceRef& where, bool allow_non_finite = false);
+
+/// Parses a non-negative integer that fits in long.
+long parse_long(std::string_view text, const SourceRef& where);
+
+/// Splits on `sep` without dropping empty fields ("1,,2" gives three fields).
+std::vector<std::string_view> split(std::string_view text, char sep);
+
+/// Parses a comma-separated list of doubles; `expected` > 0 demands that many values. Field names in
+/// errors are "<where.field>[i]".
+std::vector<double> parse_double_list(std::string_view text, const SourceRef& where,
+                                      std::size_t expected = 0);
+
+std::string_view trim(std::string_view text);
+
+}  // namespace capwatch

@@ -1,0 +1,43 @@
+#include "capwatch/core/distance_result.hpp"
+
+#include <array>
+#include <utility>
+
+namespace capwatch {
+namespace {
+constexpr std::array<std::pair<Status, std::string_view>, 6> kNames{{
+    {Status::ok, "ok"},
+    {Status::ill_conditioned, "ill_conditioned"},
+    {Status::parallel, "parallel"},
+    {Status::degenerate, "degenerate"},
+    {Status::unsupported, "unsupported"},
+    {Status::failed, "failed"},
+}};
+}  // namespace
+
+std::string_view to_string(Status s) {
+  for (const auto& [status, name] : kNames) {
+    if (status == s) return name;
+  }
+  return "failed";
+}
+
+std::optional<Status> status_from_string(std::string_view s) {
+  for (const auto& [status, name] : kNames) {
+    if (name == s) return status;
+  }
+  return std::nullopt;
+}
+
+DistanceResult make_result(const Eigen::Vector3d& point_a_W, const Eigen::Vector3d& point_b_W,
+                           double radius_a_m, double radius_b_m) {
+  DistanceResult r;
+  r.point_a_W = point_a_W;
+  r.point_b_W = point_b_W;
+  r.axis_distance_m = (point_a_W - point_b_W).norm();
+  r.distance_m = r.axis_distance_m - radius_a_m - radius_b_m;
+  r.status = Status::ok;
+  return r;
+}
+
+}  // namespace capwatch

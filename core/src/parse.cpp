@@ -1,0 +1,84 @@
+#include "capwatch/core/parse.hpp"
+
+#include "capwatch/core/error.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <string>
+
+namespace capwatch {
+
+std::string_view trim(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  const auto last = text.find_last_not_of(" \t\r\n");
+  return text.substr(first, last - first + 1);
+}
+
+double parse_double(std::string_view text, const SourceRef& where, bool allow_non_finite) {
+  const std::string_view t = trim(text);
+  if (t.empty()) throw InputError(where.source, where.line, where.field, "empty value");
+  double value = 0.0;
+  const char* begin = t.data();
+  const char* end = t.data() + t.size();
+  if (*begin == '+') ++begin;  // from_chars rejects a leading '+', people write it
+  const auto [ptr, ec] = std::from_chars(begin, end, value);
+  if (ec == std::errc::result_out_of_range) {
+    throw InputError(where.source, where.line, where.field,
+                     "'" + std::string(t) + "' is out of the range of a double");
+  }
+  if (ec != std::errc{} || ptr != end) {
+    throw InputError(where.source, where.line, where.field,
+                     "'" + std::string(t) + "' is not a number");
+  }
+  if (!allow_non_finite && !std::isfinite(value)) {
+    throw InputError(where.source, where.line, where.field,
+                     "'" + std::string(t) + "' is not finite");
+  }
+  return value;
+}
+
+long parse_long(std::string_view text, const SourceRef& where) {
+  const std::string_view t = trim(text);
+  long value = 0;
+  const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
+  if (t.empty() || ec != std::errc{} || ptr != t.data() + t.size() || value < 0) {
+    throw InputError(where.source, where.line, where.field,
+                     "'" + std::string(t) + "' is not a non-negative integer");
+  }
+  return value;
+}
+
+std::vector<std::string_view> split(std::string_view text, char sep) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const auto pos = text.find(sep, start);
+    if (pos == std::string_view::npos) {
+      out.push_back(text.substr(start));
+      return out;
+    }
+    out.push_back(text.substr(start, pos - start));
+    start = pos + 1;
+  }
+}
+
+std::vector<double> parse_double_list(std::string_view text, const SourceRef& where,
+                                      std::size_t expected) {
+  const auto fields = split(text, ',');
+  if (expected > 0 && fields.size() != expected) {
+    throw InputError(where.source, where.line, where.field,
+                     "expected " + std::to_string(expected) + " comma-separated values, got " +
+                         std::to_string(fields.size()));
+  }
+  std::vector<double> out;
+  out.reserve(fields.size());
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    SourceRef w = where;
+    w.field += "[" + std::to_string(i) + "]";
+    out.push_back(parse_double(fields[i], w));
+  }
+  return out;
+}
+
+}  // namespace capwatch

@@ -1,0 +1,4 @@
+find_package(benchmark REQUIRED)
+add_executable(capwatch_bench_distance bench_distance.cpp)
+target_link_libraries(capwatch_bench_distance PRIVATE capwatch::experiments benchmark::benchmark)
+capwatch_target_defaults(capwatch_bench_distance)

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs the Debian packages capwatch needs that are missing on this machine (apt-get only).
+set -euo pipefail
+packages=(
+  cmake ninja-build g++ pkg-config git
+  libeigen3-dev libboost-program-options-dev libboost-system-dev libboost-dev
+  libfcl-dev libccd-dev libbullet-dev
+  liburdfdom-dev libassimp-dev nlohmann-json3-dev
+  libgtest-dev libbenchmark-dev gcovr
+  python3 python3-matplotlib python3-numpy
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "capwatch: installing ${missing[*]}" >&2
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends \
+    "${missing[@]}" >/dev/null
+fi

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The README's first command: install what is missing, build (Release), run the main job.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/deps.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build --parallel
+echo "== capwatch backends"
+./build/experiments/capwatch backends
+echo "== capwatch pairs --backend paper --input data/pairs/demo.csv"
+./build/experiments/capwatch pairs --backend paper --input data/pairs/demo.csv
+echo "== capwatch pairs --backend exact --input data/pairs/demo.csv"
+./build/experiments/capwatch pairs --backend exact --input data/pairs/demo.csv

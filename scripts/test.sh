@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The README's second command: the whole test suite.
+#  1. Release build, every CTest test;
+#  2. AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan/), every test again; any report
+#     fails the run (-fno-sanitize-recover, halt_on_error);
+#  3. gcov build of the paper backend's tests (build-cov/): line and branch coverage of
+#     backends/paper must be complete.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/deps.sh
+jobs=$(nproc)
+
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build --parallel "$jobs"
+ctest --test-dir build --output-on-failure -j "$jobs"
+
+export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAPWATCH_SANITIZE=ON \
+  -DCAPWATCH_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build-asan --parallel "$jobs"
+ctest --test-dir build-asan --output-on-failure -j "$jobs"
+
+cmake -S . -B build-cov -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCAPWATCH_COVERAGE=ON \
+  -DCAPWATCH_BUILD_BENCHMARKS=OFF -DCAPWATCH_WITH_FCL=OFF -DCAPWATCH_WITH_BULLET=OFF \
+  -DCAPWATCH_WITH_LIBCCD=OFF >/dev/null
+cmake --build build-cov --parallel "$jobs" --target test_paper
+find build-cov -name '*.gcda' -delete
+./build-cov/tests/test_paper >/dev/null
+gcovr --root . --object-directory build-cov --filter 'backends/paper/' \
+  --exclude-throw-branches --exclude-unreachable-branches \
+  --fail-under-line 100 --fail-under-branch 100 --txt -
+echo "capwatch: all test stages passed"

@@ -1,0 +1,23 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# capwatch_add_test(<name> <sources...>): one GoogleTest binary, its tests registered with CTest.
+function(capwatch_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE capwatch::experiments GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    CAPWATCH_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  capwatch_target_defaults(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+capwatch_add_test(test_core core/test_core.cpp)
+capwatch_add_test(test_paper backends/paper/test_paper.cpp)
+capwatch_add_test(test_exact backends/exact/test_exact.cpp)
+capwatch_add_test(test_reference backends/test_reference.cpp)
+capwatch_add_test(test_invariants backends/test_invariants.cpp)
+capwatch_add_test(test_cli experiments/test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
+add_dependencies(test_cli capwatch)
+

@@ -1,0 +1,148 @@
+// core: value types, status names, the registry and strict parsing.
+#include "capwatch/core/backend.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
+#include "capwatch/core/registry.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace capwatch {
+namespace {
+
+Capsule make(double x0, double y0, double z0, double x1, double y1, double z1, double r) {
+  Capsule c;
+  c.p0_W = {x0, y0, z0};
+  c.p1_W = {x1, y1, z1};
+  c.radius_m = r;
+  return c;
+}
+
+// A backend with a fixed answer, to test the interface's default methods.
+class FixedBackend final : public DistanceBackend {
+ public:
+  explicit FixedBackend(DistanceResult r) : r_(r) {}
+  std::string_view name() const override { return "fixed"; }
+  BackendCapabilities capabilities() const override { return {}; }
+  DistanceResult distance(const Capsule&, const Capsule&) override {
+    ++calls;
+    return r_;
+  }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<FixedBackend>(r_);
+  }
+  int calls = 0;
+
+ private:
+  DistanceResult r_;
+};
+
+TEST(DistanceResult, DefaultIsFailedAndNaN) {
+  // A default result must never look like an answer.
+  const DistanceResult r;
+  EXPECT_EQ(r.status, Status::failed);
+  EXPECT_TRUE(std::isnan(r.distance_m));
+  EXPECT_TRUE(std::isnan(r.axis_distance_m));
+  EXPECT_TRUE(r.point_a_W.array().isNaN().all());
+  EXPECT_EQ(r.case_id, 0);
+}
+
+TEST(DistanceResult, MakeResultKeepsTheSignConvention) {
+  // distance == axis_distance - ra - rb, negative on overlap.
+  const DistanceResult r = make_result({0, 0, 0}, {0, 0, 1}, 0.3, 0.9);
+  EXPECT_EQ(r.status, Status::ok);
+  EXPECT_DOUBLE_EQ(r.axis_distance_m, 1.0);
+  EXPECT_DOUBLE_EQ(r.distance_m, 1.0 - 0.3 - 0.9);
+}
+
+TEST(Status, NamesRoundTrip) {
+  for (Status s : {Status::ok, Status::ill_conditioned, Status::parallel, Status::degenerate,
+                   Status::unsupported, Status::failed}) {
+    const auto back = status_from_string(to_string(s));
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(*back, s);
+  }
+  EXPECT_FALSE(status_from_string("fine").has_value());
+}
+
+TEST(Capsule, ValidityRejectsNonFiniteAndNegativeRadius) {
+  EXPECT_TRUE(is_valid(make(0, 0, 0, 0, 0, 0, 0)));  // a zero-radius point is valid
+  EXPECT_FALSE(is_valid(make(0, 0, 0, 1, 0, 0, -1e-9)));
+  EXPECT_FALSE(is_valid(make(std::nan(""), 0, 0, 1, 0, 0, 0.1)));
+  EXPECT_FALSE(is_valid(make(0, 0, 0, 1, std::numeric_limits<double>::infinity(), 0, 0.1)));
+  EXPECT_FALSE(is_valid(make(0, 0, 0, 1, 0, 0, std::numeric_limits<double>::infinity())));
+}
+
+TEST(Backend, DefaultIntersectsTreatsUnknownAsContact) {
+  DistanceResult clear = make_result({0, 0, 0}, {0, 0, 1}, 0.1, 0.1);  // 0.8 m apart
+  FixedBackend ok(clear);
+  const Capsule c = make(0, 0, 0, 1, 0, 0, 0.1);
+  EXPECT_FALSE(ok.intersects(c, c, 0.5));
+  EXPECT_TRUE(ok.intersects(c, c, 0.8));  // touching counts as contact
+  DistanceResult unknown;
+  unknown.status = Status::ill_conditioned;
+  FixedBackend bad(unknown);
+  EXPECT_TRUE(bad.intersects(c, c, 0.0));
+}
+
+TEST(Backend, DefaultBatchLoopsAndChecksSizes) {
+  FixedBackend b(make_result({0, 0, 0}, {1, 0, 0}, 0, 0));
+  const std::vector<Capsule> caps(3, make(0, 0, 0, 1, 0, 0, 0));
+  const std::vector<PairIndex> pairs{{0, 1}, {1, 2}};
+  std::vector<DistanceResult> out(2);
+  b.distance_batch(caps, pairs, out);
+  EXPECT_EQ(b.calls, 2);
+  EXPECT_DOUBLE_EQ(out[1].axis_distance_m, 1.0);
+  std::vector<DistanceResult> wrong(1);
+  EXPECT_THROW(b.distance_batch(caps, pairs, wrong), std::invalid_argument);
+}
+
+TEST(Registry, UnknownNameListsTheKnownOnes) {
+  Registry r;
+  r.add({"fixed", "test", "1", "fixed answer"},
+        [](const BackendOptions&) { return std::make_unique<FixedBackend>(DistanceResult{}); });
+  EXPECT_TRUE(r.contains("fixed"));
+  EXPECT_EQ(r.create("fixed")->name(), "fixed");
+  try {
+    r.create("nope");
+    FAIL() << "expected UnknownBackend";
+  } catch (const UnknownBackend& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown backend 'nope'"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("known: fixed"), std::string::npos);
+  }
+  EXPECT_THROW(r.add({"fixed", "", "", ""}, nullptr), std::logic_error);
+}
+
+TEST(Parse, DoubleIsStrict) {
+  const SourceRef w{"f.csv", 3, "ax0"};
+  EXPECT_DOUBLE_EQ(parse_double(" 1.5 ", w), 1.5);
+  EXPECT_DOUBLE_EQ(parse_double("+2e-3", w), 2e-3);
+  EXPECT_THROW(parse_double("1.5x", w), InputError);
+  EXPECT_THROW(parse_double("", w), InputError);
+  EXPECT_THROW(parse_double("nan", w), InputError);
+  EXPECT_THROW(parse_double("inf", w), InputError);
+  EXPECT_THROW(parse_double("1e999", w), InputError);
+  try {
+    parse_double("abc", w);
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "f.csv:3: ax0: 'abc' is not a number");
+  }
+}
+
+TEST(Parse, ListCountsAndNamesTheField) {
+  EXPECT_EQ(parse_double_list("1,2,3", {"", 0, "--q"}, 3).size(), 3u);
+  try {
+    parse_double_list("1,,3", {"", 0, "--q"}, 3);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "--q[1]: empty value");
+  }
+  EXPECT_THROW(parse_double_list("1,2", {"", 0, "--q"}, 3), InputError);
+  EXPECT_EQ(parse_long("42", {"", 0, "n"}), 42);
+  EXPECT_THROW(parse_long("-1", {"", 0, "n"}), InputError);
+}
+
+}  // namespace
+}  // namespace capwatch
