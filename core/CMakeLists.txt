@@ -5,6 +5,7 @@ add_library(capwatch_core
   src/error.cpp
   src/parse.cpp
   src/registry.cpp
+  src/watchdog.cpp
 )
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)

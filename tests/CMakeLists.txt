@@ -13,6 +13,7 @@ function(capwatch_add_test name)
 endfunction()
 
 capwatch_add_test(test_core core/test_core.cpp)
+capwatch_add_test(test_watchdog core/test_watchdog.cpp)
 capwatch_add_test(test_paper backends/paper/test_paper.cpp)
 capwatch_add_test(test_exact backends/exact/test_exact.cpp)
 capwatch_add_test(test_reference backends/test_reference.cpp)

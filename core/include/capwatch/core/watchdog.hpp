@@ -1,0 +1,138 @@
+#pragma once
+// The watchdog cycle of the paper, eq. (3)-(5), on capsules and candidate pairs (it knows no robot).
+
+#include "capwatch/core/backend.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace capwatch {
+
+/// Which velocity term eq. (3) uses.
+enum class Criterion {
+  /// The paper: 2 t_r * |v_n - v_m| with v from the critical points of eq. (5) over one period.
+  paper,
+  /// A bound on the relative speed of any two points of the two capsules over the horizon
+  /// t_r + dT, from per-capsule speed bounds (see chain_speed_bounds); sound where the paper's
+  /// term is not.
+  bound,
+};
+
+/// What to do with a pair whose solver reports ill_conditioned, parallel or degenerate.
+enum class SkipPolicy {
+  previous,  ///< the paper: reuse the pair's last valid distance (one cycle at most, see below)
+  fallback,  ///< recompute the pair with the fallback backend (exact)
+  stop,      ///< stop
+};
+
+std::string_view to_string(Criterion c);
+std::string_view to_string(SkipPolicy p);
+std::optional<Criterion> criterion_from_string(std::string_view s);
+std::optional<SkipPolicy> skip_policy_from_string(std::string_view s);
+
+struct WatchdogConfig {
+  double response_time_s = 0.5;  ///< t_r of eq. (3); the paper measured 0.5 s
+  double safety_m = 0.0;         ///< S of eq. (3), the safety reserve
+  Criterion criterion = Criterion::paper;
+  SkipPolicy skip_policy = SkipPolicy::previous;
+};
+
+/// Why a cycle ended in stop (or `none` for go).
+enum class StopReason {
+  none,               ///< go
+  predicted_contact,  ///< eq. (3) fired for the deciding pair
+  skipped_pair,       ///< skip policy `stop`, or a skipped pair with no way to get a distance
+  invalid_input,      ///< a non-finite capsule, a negative radius or a bad period
+  no_history,         ///< the paper criterion needs the previous cycle and there is none
+  backend_failure,    ///< the backend (and fallback) returned failed/unsupported
+};
+std::string_view to_string(StopReason r);
+
+/// The outcome of one cycle. Default-constructed it says stop: nothing is "go" by omission.
+struct WatchdogVerdict {
+  static constexpr double kNaN = DistanceResult::kNaN;
+  bool stop = true;
+  StopReason reason = StopReason::invalid_input;
+  /// Index into the candidate pairs of the pair that decided (the smallest margin, or the pair that
+  /// forced the stop); -1 when none did.
+  int deciding_pair = -1;
+  double distance_m = kNaN;  ///< signed surface distance of the deciding pair (as used)
+  double margin_m = kNaN;    ///< left side minus right side of eq. (3); < 0 means stop
+  /// Eq. (4) velocities at the eq. (5) critical points of the deciding pair's capsules (m/s).
+  Eigen::Vector3d velocity_a_mps = Eigen::Vector3d::Constant(kNaN);
+  Eigen::Vector3d velocity_b_mps = Eigen::Vector3d::Constant(kNaN);
+  std::uint32_t skipped = 0;     ///< pairs whose solver declined this cycle
+  std::uint32_t escalated = 0;   ///< of those, pairs skipped for more than one consecutive cycle
+  std::uint32_t longest_streak = 0;  ///< longest current skip streak among the pairs (cycles)
+  double condition_max = kNaN;   ///< largest kappa_inf over the pairs (paper backend), else NaN
+};
+
+/// Eq. (5): P_crit = P_{n+1} + r_n (P_{n+1} - P_n) / |P_{n+1} - P_n|. A link whose length is below
+/// the rounding noise of its coordinates (a sphere) has no direction: its critical point is its
+/// centre P_{n+1} (eq. 5 would divide by zero).
+Eigen::Vector3d critical_point(const Capsule& c);
+
+/// Speed bounds for the capsules of one serial chain of revolute joints in which capsule k spans
+/// joint origin k to joint origin k+1 and joint j sits at origin j (the convention of capwatch's
+/// capsule chains). For any point p of capsule k, |v(p)| <= sum_{j<=k} |qdot_j| |p - o_j| and
+/// |p - o_j| <= sum_{i=j..k} length_i + radius_k by the triangle inequality along the chain, whatever
+/// the configuration. With joint velocity limits as qdot this bounds every future speed.
+/// lengths_m, radii_m and out_mps have one entry per capsule; qdot_max_radps one per joint.
+void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
+                        std::span<const double> qdot_max_radps, std::span<double> out_mps);
+
+/// One watchdog: the candidate pairs, the backend, the settings and the per-pair skip state.
+/// step() allocates nothing: every buffer is sized at construction.
+class Watchdog {
+ public:
+  /// num_capsules: size of the capsule arrays passed to step(); pairs index into them.
+  /// fallback: the backend for SkipPolicy::fallback and for escalations under `previous`
+  /// (may be null: a skipped pair that needs it then stops).
+  /// speed_bounds_mps: one per capsule, required for Criterion::bound.
+  Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backend,
+           std::unique_ptr<DistanceBackend> fallback, std::vector<PairIndex> pairs,
+           std::size_t num_capsules, std::vector<double> speed_bounds_mps = {});
+
+  /// Forgets the previous cycle and every skip streak.
+  void reset();
+
+  /// Records capsules as the previous cycle without a verdict (the first sample of a recording).
+  /// Non-finite input leaves the watchdog without history.
+  void prime(std::span<const Capsule> capsules);
+
+  /// One cycle: capsules at tau (world frame), dt_s since the previous cycle.
+  WatchdogVerdict step(std::span<const Capsule> capsules, double dt_s);
+
+  /// Per-pair results of the last step (after the skip policy), for diagnostics and experiments.
+  std::span<const DistanceResult> last_results() const { return results_; }
+  std::span<const PairIndex> pairs() const { return pairs_; }
+  const WatchdogConfig& config() const { return config_; }
+
+ private:
+  struct PairState {
+    double last_distance_m = DistanceResult::kNaN;  // last valid signed distance
+    double age_s = 0.0;                              // time since it was valid
+    std::uint32_t streak = 0;                        // consecutive skipped cycles
+  };
+
+  bool valid_input(std::span<const Capsule> capsules) const;
+
+  WatchdogConfig config_;
+  std::unique_ptr<DistanceBackend> backend_;
+  std::unique_ptr<DistanceBackend> fallback_;
+  std::vector<PairIndex> pairs_;
+  std::size_t num_capsules_;
+  std::vector<double> speed_bounds_mps_;
+  std::vector<DistanceResult> results_;
+  std::vector<PairState> state_;
+  std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
+  bool have_history_ = false;
+};
+
+}  // namespace capwatch

@@ -1,0 +1,266 @@
+#include "capwatch/core/watchdog.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+namespace capwatch {
+namespace {
+
+constexpr std::array<std::pair<Criterion, std::string_view>, 2> kCriteria{
+    {{Criterion::paper, "paper"}, {Criterion::bound, "bound"}}};
+constexpr std::array<std::pair<SkipPolicy, std::string_view>, 3> kPolicies{
+    {{SkipPolicy::previous, "previous"}, {SkipPolicy::fallback, "fallback"}, {SkipPolicy::stop, "stop"}}};
+constexpr std::array<std::pair<StopReason, std::string_view>, 6> kReasons{{
+    {StopReason::none, "none"},
+    {StopReason::predicted_contact, "predicted_contact"},
+    {StopReason::skipped_pair, "skipped_pair"},
+    {StopReason::invalid_input, "invalid_input"},
+    {StopReason::no_history, "no_history"},
+    {StopReason::backend_failure, "backend_failure"},
+}};
+
+template <typename Table, typename E>
+std::string_view name_of(const Table& table, E value) {
+  for (const auto& [v, n] : table) {
+    if (v == value) return n;
+  }
+  return "?";
+}
+
+template <typename E, typename Table>
+std::optional<E> value_of(const Table& table, std::string_view name) {
+  for (const auto& [v, n] : table) {
+    if (n == name) return v;
+  }
+  return std::nullopt;
+}
+
+bool is_skip(Status s) {
+  return s == Status::ill_conditioned || s == Status::parallel || s == Status::degenerate;
+}
+
+}  // namespace
+
+std::string_view to_string(Criterion c) { return name_of(kCriteria, c); }
+std::string_view to_string(SkipPolicy p) { return name_of(kPolicies, p); }
+std::string_view to_string(StopReason r) { return name_of(kReasons, r); }
+std::optional<Criterion> criterion_from_string(std::string_view s) {
+  return value_of<Criterion>(kCriteria, s);
+}
+std::optional<SkipPolicy> skip_policy_from_string(std::string_view s) {
+  return value_of<SkipPolicy>(kPolicies, s);
+}
+
+Eigen::Vector3d critical_point(const Capsule& c) {
+  const Eigen::Vector3d d = c.p1_W - c.p0_W;
+  const double length = d.norm();
+  const double noise = 64.0 * std::numeric_limits<double>::epsilon() *
+                       std::max(c.p0_W.cwiseAbs().maxCoeff(), c.p1_W.cwiseAbs().maxCoeff());
+  if (!(length > noise)) return c.p1_W;
+  return c.p1_W + (c.radius_m / length) * d;
+}
+
+void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
+                        std::span<const double> qdot_max_radps, std::span<double> out_mps) {
+  const std::size_t n = lengths_m.size();
+  if (radii_m.size() != n || out_mps.size() != n || qdot_max_radps.size() < n) {
+    throw std::invalid_argument("chain_speed_bounds: mismatched sizes");
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    double bound = 0.0;
+    double lever_m = radii_m[k];  // sum_{i=j..k} length_i + radius_k, grown as j walks down
+    for (std::size_t j = k + 1; j-- > 0;) {
+      lever_m += lengths_m[j];
+      bound += std::abs(qdot_max_radps[j]) * lever_m;
+    }
+    out_mps[k] = bound;
+  }
+}
+
+Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backend,
+                   std::unique_ptr<DistanceBackend> fallback, std::vector<PairIndex> pairs,
+                   std::size_t num_capsules, std::vector<double> speed_bounds_mps)
+    : config_(config),
+      backend_(std::move(backend)),
+      fallback_(std::move(fallback)),
+      pairs_(std::move(pairs)),
+      num_capsules_(num_capsules),
+      speed_bounds_mps_(std::move(speed_bounds_mps)),
+      results_(pairs_.size()),
+      state_(pairs_.size()),
+      crit_prev_W_(num_capsules),
+      crit_now_W_(num_capsules) {
+  if (!backend_) throw std::invalid_argument("Watchdog: no backend");
+  for (const PairIndex& p : pairs_) {
+    if (p.a >= num_capsules_ || p.b >= num_capsules_) {
+      throw std::invalid_argument("Watchdog: pair index out of range");
+    }
+  }
+  if (config_.criterion == Criterion::bound && speed_bounds_mps_.size() != num_capsules_) {
+    throw std::invalid_argument("Watchdog: the bound criterion needs one speed bound per capsule");
+  }
+  if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0)) {
+    throw std::invalid_argument("Watchdog: response time and safety reserve must be >= 0");
+  }
+}
+
+void Watchdog::reset() {
+  have_history_ = false;
+  for (PairState& s : state_) s = PairState{};
+}
+
+bool Watchdog::valid_input(std::span<const Capsule> capsules) const {
+  if (capsules.size() != num_capsules_) return false;
+  return std::all_of(capsules.begin(), capsules.end(), [](const Capsule& c) { return is_valid(c); });
+}
+
+void Watchdog::prime(std::span<const Capsule> capsules) {
+  have_history_ = valid_input(capsules);
+  if (!have_history_) return;
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point(capsules[i]);
+}
+
+WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s) {
+  WatchdogVerdict v;  // stop, invalid_input
+  if (!valid_input(capsules) || !(dt_s > 0.0) || !std::isfinite(dt_s)) {
+    have_history_ = false;  // the next cycle must not difference against a bad sample
+    return v;
+  }
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point(capsules[i]);
+  const bool paper = config_.criterion == Criterion::paper;
+  if (paper && !have_history_) {
+    std::swap(crit_prev_W_, crit_now_W_);
+    have_history_ = true;
+    v.reason = StopReason::no_history;
+    return v;
+  }
+
+  const bool by_distance = backend_->capabilities().separation_distance;
+  if (by_distance) backend_->distance_batch(capsules, pairs_, results_);
+
+  StopReason forced = StopReason::none;  // a stop that is not eq. (3)'s
+  int forced_pair = -1;
+  auto force = [&](StopReason r, std::size_t i) {
+    if (forced == StopReason::none) {
+      forced = r;
+      forced_pair = static_cast<int>(i);
+    }
+  };
+  double best_margin = std::numeric_limits<double>::infinity();
+  int best_pair = -1;
+  double best_distance = WatchdogVerdict::kNaN;
+  double condition_max = WatchdogVerdict::kNaN;
+  std::uint32_t skipped = 0, escalated = 0, longest = 0;
+  int first_boolean_hit = -1;
+
+  for (std::size_t i = 0; i < pairs_.size(); ++i) {
+    const Capsule& a = capsules[pairs_[i].a];
+    const Capsule& b = capsules[pairs_[i].b];
+    // The distance the verdict must keep clear of contact, from eq. (3).
+    double required_m = config_.safety_m;
+    if (paper) {
+      const Eigen::Vector3d dv = (crit_now_W_[pairs_[i].a] - crit_prev_W_[pairs_[i].a]) -
+                                 (crit_now_W_[pairs_[i].b] - crit_prev_W_[pairs_[i].b]);
+      required_m += 2.0 * config_.response_time_s * dv.norm() / dt_s;
+    } else {
+      required_m += (speed_bounds_mps_[pairs_[i].a] + speed_bounds_mps_[pairs_[i].b]) *
+                    (config_.response_time_s + dt_s);
+    }
+
+    if (!by_distance) {
+      // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.
+      if (backend_->intersects(a, b, required_m) && first_boolean_hit < 0) {
+        first_boolean_hit = static_cast<int>(i);
+      }
+      continue;
+    }
+
+    DistanceResult& r = results_[i];
+    if (!std::isnan(r.condition)) condition_max = std::fmax(condition_max, r.condition);
+    PairState& s = state_[i];
+    double used_m = WatchdogVerdict::kNaN;
+    if (r.ok()) {
+      s = {r.distance_m, 0.0, 0};
+      used_m = r.distance_m;
+    } else if (is_skip(r.status)) {
+      ++skipped;
+      ++s.streak;
+      s.age_s += dt_s;
+      if (s.streak > 1) ++escalated;
+      const bool reuse = config_.skip_policy == SkipPolicy::previous && s.streak == 1 &&
+                         !std::isnan(s.last_distance_m);
+      if (config_.skip_policy == SkipPolicy::stop) {
+        force(StopReason::skipped_pair, i);
+      } else if (reuse) {
+        // The paper: approximate by the previous timestamp. Under the bound criterion the reused
+        // distance is first lowered by what the pair can have closed since it was valid.
+        used_m = s.last_distance_m;
+        if (!paper) {
+          used_m -= (speed_bounds_mps_[pairs_[i].a] + speed_bounds_mps_[pairs_[i].b]) * s.age_s;
+        }
+      } else if (fallback_) {
+        r = fallback_->distance(a, b);
+        if (r.ok()) {
+          used_m = r.distance_m;
+          s.last_distance_m = r.distance_m;  // a valid distance, but the streak stays counted
+          s.age_s = 0.0;
+        } else {
+          force(StopReason::backend_failure, i);
+        }
+      } else {
+        force(StopReason::skipped_pair, i);
+      }
+    } else {
+      force(StopReason::backend_failure, i);
+    }
+    longest = std::max(longest, s.streak);
+    if (!std::isnan(used_m)) {
+      const double margin = used_m - required_m;
+      if (margin < best_margin) {
+        best_margin = margin;
+        best_pair = static_cast<int>(i);
+        best_distance = used_m;
+      }
+    }
+  }
+
+  v.skipped = skipped;
+  v.escalated = escalated;
+  v.longest_streak = longest;
+  v.condition_max = condition_max;
+  if (!by_distance) {
+    best_pair = first_boolean_hit;
+    if (first_boolean_hit >= 0) best_margin = -std::numeric_limits<double>::infinity();
+  }
+  if (best_margin < 0.0) {
+    v.reason = StopReason::predicted_contact;
+    v.deciding_pair = best_pair;
+  } else if (forced != StopReason::none) {
+    v.reason = forced;
+    v.deciding_pair = forced_pair;
+  } else {
+    v.stop = false;
+    v.reason = StopReason::none;
+    v.deciding_pair = best_pair;
+  }
+  if (v.deciding_pair >= 0) {
+    const PairIndex& p = pairs_[static_cast<std::size_t>(v.deciding_pair)];
+    if (v.deciding_pair == best_pair && by_distance) {
+      v.distance_m = best_distance;
+      v.margin_m = best_margin;
+    }
+    if (have_history_) {
+      v.velocity_a_mps = (crit_now_W_[p.a] - crit_prev_W_[p.a]) / dt_s;
+      v.velocity_b_mps = (crit_now_W_[p.b] - crit_prev_W_[p.b]) / dt_s;
+    }
+  }
+  std::swap(crit_prev_W_, crit_now_W_);
+  have_history_ = true;
+  return v;
+}
+
+}  // namespace capwatch

@@ -1,0 +1,294 @@
+// The watchdog cycle: eq. (3)-(5) on hand-built two-capsule scenarios (approaching, receding,
+// parallel motion, one still), each skip policy, invalid input, the bound criterion, and no heap
+// allocation per cycle.
+#include "capwatch/backends/exact.hpp"
+#include "capwatch/backends/paper.hpp"
+#include "capwatch/core/watchdog.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+// Counts every global allocation in this test binary, to prove that step() makes none. The
+// replacement pairs malloc with free, which GCC cannot see through and warns about.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace capwatch {
+namespace {
+
+constexpr double kDt = 0.004;
+
+Capsule seg(Eigen::Vector3d p0, Eigen::Vector3d p1, double r) {
+  Capsule c;
+  c.p0_W = p0;
+  c.p1_W = p1;
+  c.radius_m = r;
+  return c;
+}
+
+// a: along x through the origin; b: along z at y = y_b. Axis distance y_b, radii 0.05 each.
+std::vector<Capsule> scene(double y_b, double y_a = 0.0) {
+  return {seg({-0.5, y_a, 0}, {0.5, y_a, 0}, 0.05), seg({0, y_b, -0.5}, {0, y_b, 0.5}, 0.05)};
+}
+
+Watchdog make(Criterion c = Criterion::paper, SkipPolicy p = SkipPolicy::previous,
+              std::unique_ptr<DistanceBackend> backend = std::make_unique<ExactBackend>(),
+              bool with_fallback = true, std::vector<double> bounds = {}) {
+  WatchdogConfig cfg;
+  cfg.response_time_s = 0.5;
+  cfg.safety_m = 0.0;
+  cfg.criterion = c;
+  cfg.skip_policy = p;
+  return Watchdog(cfg, std::move(backend),
+                  with_fallback ? std::make_unique<ExactBackend>() : nullptr, {{0, 1}}, 2,
+                  std::move(bounds));
+}
+
+// b approaches at 0.5 m/s: eq. (3) requires 2 * 0.5 s * 0.5 m/s = 0.5 m of clearance.
+TEST(Watchdog, ApproachingFiresOnlyInsideTheRequiredClearance) {
+  Watchdog w = make();
+  w.prime(scene(1.0 + 0.002));
+  WatchdogVerdict v = w.step(scene(1.0), kDt);
+  EXPECT_FALSE(v.stop);
+  EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+  EXPECT_NEAR(v.margin_m, 0.9 - 0.5, 1e-9);
+
+  w.prime(scene(0.5 + 0.002));
+  v = w.step(scene(0.5), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::predicted_contact);
+  EXPECT_EQ(v.deciding_pair, 0);
+  EXPECT_NEAR(v.margin_m, 0.4 - 0.5, 1e-9);
+  EXPECT_NEAR(v.velocity_b_mps.y(), -0.5, 1e-9);  // eq. (4) at the critical point of b
+  EXPECT_NEAR(v.velocity_a_mps.norm(), 0.0, 1e-12);
+}
+
+// Eq. (3) uses |v_n - v_m| only: a receding pair needs the same clearance as an approaching one
+// (the paper's criterion is direction-blind, which errs on the false-stop side).
+TEST(Watchdog, RecedingNeedsTheSameClearanceAsApproaching) {
+  Watchdog w = make();
+  w.prime(scene(0.5 - 0.002));
+  EXPECT_TRUE(w.step(scene(0.5), kDt).stop);
+  w.prime(scene(1.0 - 0.002));
+  EXPECT_FALSE(w.step(scene(1.0), kDt).stop);
+}
+
+TEST(Watchdog, ParallelMotionDoesNotFireEvenWhenClose) {
+  // Both capsules translate together: v_n - v_m = 0, the margin is the distance itself.
+  Watchdog w = make();
+  w.prime(scene(0.2 + 0.01, 0.01));
+  const WatchdogVerdict v = w.step(scene(0.2, 0.0), kDt);
+  EXPECT_FALSE(v.stop);
+  EXPECT_NEAR(v.margin_m, 0.1, 1e-9);
+}
+
+TEST(Watchdog, OneStillRobotAndContact) {
+  Watchdog w = make();
+  w.prime(scene(0.3));
+  EXPECT_FALSE(w.step(scene(0.3), kDt).stop);  // nothing moves, 0.2 m apart
+  w.prime(scene(0.05));
+  const WatchdogVerdict v = w.step(scene(0.05), kDt);  // still but overlapping by 0.05
+  EXPECT_TRUE(v.stop);
+  EXPECT_NEAR(v.distance_m, -0.05, 1e-12);
+}
+
+TEST(Watchdog, SafetyReserveIsSubtracted) {
+  WatchdogConfig cfg;
+  cfg.safety_m = 0.25;
+  Watchdog w(cfg, std::make_unique<ExactBackend>(), nullptr, {{0, 1}}, 2);
+  w.prime(scene(0.3));
+  const WatchdogVerdict v = w.step(scene(0.3), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_NEAR(v.margin_m, 0.2 - 0.25, 1e-12);
+}
+
+// Paper backend on a pair that turns exactly parallel (b along x, above a): status parallel. The
+// skew scene is 1e-3 rad from it (kappa ~1e3, solved), so going from one to the other is a small
+// motion (the critical point of b moves 0.5 mm).
+std::vector<Capsule> skew_scene() {
+  return {seg({-0.5, 0, 0}, {0.5, 0, 0}, 0.05), seg({-0.5, 1.0, -0.0005}, {0.5, 1.0, 0.0005}, 0.05)};
+}
+std::vector<Capsule> parallel_scene() {
+  return {seg({-0.5, 0, 0}, {0.5, 0, 0}, 0.05), seg({-0.5, 1.0, 0}, {0.5, 1.0, 0}, 0.05)};
+}
+
+TEST(Watchdog, PreviousPolicyReusesOneCycleThenFallsBack) {
+  Watchdog w = make(Criterion::paper, SkipPolicy::previous, std::make_unique<PaperBackend>());
+  w.prime(skew_scene());
+  WatchdogVerdict v = w.step(skew_scene(), kDt);
+  ASSERT_FALSE(v.stop);
+  v = w.step(parallel_scene(), kDt);  // first skip: the paper reuses the last distance
+  EXPECT_FALSE(v.stop);
+  EXPECT_EQ(v.skipped, 1u);
+  EXPECT_EQ(v.escalated, 0u);
+  EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+  v = w.step(parallel_scene(), kDt);  // second consecutive skip: escalated, recomputed with exact
+  EXPECT_EQ(v.skipped, 1u);
+  EXPECT_EQ(v.escalated, 1u);
+  EXPECT_EQ(v.longest_streak, 2u);
+  EXPECT_EQ(w.last_results()[0].status, Status::ok);
+  EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+  EXPECT_FALSE(v.stop);
+}
+
+TEST(Watchdog, PreviousPolicyWithoutFallbackStopsOnTheSecondSkip) {
+  Watchdog w = make(Criterion::paper, SkipPolicy::previous, std::make_unique<PaperBackend>(), false);
+  w.prime(skew_scene());
+  ASSERT_FALSE(w.step(skew_scene(), kDt).stop);
+  ASSERT_FALSE(w.step(parallel_scene(), kDt).stop);
+  const WatchdogVerdict v = w.step(parallel_scene(), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::skipped_pair);
+}
+
+TEST(Watchdog, PreviousPolicyWithNothingToReuseFallsBackAtOnce) {
+  Watchdog w = make(Criterion::paper, SkipPolicy::previous, std::make_unique<PaperBackend>());
+  w.prime(parallel_scene());
+  const WatchdogVerdict v = w.step(parallel_scene(), kDt);
+  EXPECT_FALSE(v.stop);
+  EXPECT_EQ(v.skipped, 1u);
+  EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+}
+
+TEST(Watchdog, FallbackAndStopPolicies) {
+  Watchdog f = make(Criterion::paper, SkipPolicy::fallback, std::make_unique<PaperBackend>());
+  f.prime(parallel_scene());
+  WatchdogVerdict v = f.step(parallel_scene(), kDt);
+  EXPECT_FALSE(v.stop);
+  EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+  v = f.step(parallel_scene(), kDt);
+  EXPECT_EQ(v.escalated, 1u) << "a pair skipped twice in a row is counted, never silent";
+
+  Watchdog s = make(Criterion::paper, SkipPolicy::stop, std::make_unique<PaperBackend>());
+  s.prime(parallel_scene());
+  v = s.step(parallel_scene(), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::skipped_pair);
+  EXPECT_EQ(v.deciding_pair, 0);
+}
+
+TEST(Watchdog, InvalidInputStopsAndBreaksTheHistory) {
+  Watchdog w = make();
+  w.prime(scene(1.0));
+  auto bad = scene(1.0);
+  bad[1].p0_W.x() = std::nan("");
+  WatchdogVerdict v = w.step(bad, kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::invalid_input);
+  // The next valid sample cannot be differenced against the bad one.
+  v = w.step(scene(1.0), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::no_history);
+  EXPECT_FALSE(w.step(scene(1.0), kDt).stop);
+  // A wrong count, a negative radius and a bad period are invalid too.
+  EXPECT_EQ(w.step(std::vector<Capsule>(1), kDt).reason, StopReason::invalid_input);
+  auto neg = scene(1.0);
+  neg[0].radius_m = -0.1;
+  EXPECT_EQ(w.step(neg, kDt).reason, StopReason::invalid_input);
+  EXPECT_EQ(w.step(scene(1.0), 0.0).reason, StopReason::invalid_input);
+  EXPECT_EQ(w.step(scene(1.0), std::nan("")).reason, StopReason::invalid_input);
+}
+
+TEST(Watchdog, FirstCycleWithoutHistoryStopsUnderThePaperCriterion) {
+  Watchdog w = make();
+  const WatchdogVerdict v = w.step(scene(1.0), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::no_history);
+}
+
+TEST(ChainSpeedBounds, KnownAnswer) {
+  // k = 0: 1 rad/s * (0.29 + 0.1); k = 1: 2 * (0.27 + 0.1) + 1 * (0.29 + 0.27 + 0.1).
+  const std::vector<double> len{0.29, 0.27}, rad{0.1, 0.1}, qd{1.0, 2.0};
+  std::vector<double> out(2);
+  chain_speed_bounds(len, rad, qd, out);
+  EXPECT_NEAR(out[0], 0.39, 1e-15);
+  EXPECT_NEAR(out[1], 1.40, 1e-15);
+}
+
+TEST(Watchdog, BoundCriterionFiresWhereThePaperSeesNoMotion) {
+  // Both robots still: the paper's velocity term is 0, but a robot that may move at 1 m/s can close
+  // 2 * 1 m/s * (0.5 + 0.004) s = 1.008 m before it has stopped.
+  Watchdog bound = make(Criterion::bound, SkipPolicy::previous, std::make_unique<ExactBackend>(),
+                        true, {1.0, 1.0});
+  const WatchdogVerdict v = bound.step(scene(1.0), kDt);  // no history needed
+  EXPECT_TRUE(v.stop);
+  EXPECT_NEAR(v.margin_m, 0.9 - 1.008, 1e-12);
+  Watchdog paper = make();
+  paper.prime(scene(1.0));
+  EXPECT_FALSE(paper.step(scene(1.0), kDt).stop);
+}
+
+TEST(Watchdog, ZeroLengthLinkHasItsCentreAsCriticalPoint) {
+  const Capsule sphere = seg({1, 2, 3}, {1, 2, 3}, 0.2);
+  EXPECT_EQ(critical_point(sphere), Eigen::Vector3d(1, 2, 3));
+  const Capsule rod = seg({0, 0, 0}, {2, 0, 0}, 0.5);
+  EXPECT_EQ(critical_point(rod), Eigen::Vector3d(2.5, 0, 0));  // eq. (5)
+}
+
+// A backend without separation distance (libccd's kind): eq. (3) as an inflated intersection.
+class BooleanBackend final : public DistanceBackend {
+ public:
+  std::string_view name() const override { return "boolean"; }
+  BackendCapabilities capabilities() const override {
+    BackendCapabilities c;
+    c.separation_distance = false;
+    return c;
+  }
+  DistanceResult distance(const Capsule&, const Capsule&) override {
+    DistanceResult r;
+    r.status = Status::unsupported;
+    return r;
+  }
+  bool intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
+    return exact_.distance(a, b).distance_m <= inflate_m;
+  }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<BooleanBackend>();
+  }
+
+ private:
+  ExactBackend exact_;
+};
+
+TEST(Watchdog, BooleanBackendDecidesThroughIntersects) {
+  Watchdog w = make(Criterion::paper, SkipPolicy::previous, std::make_unique<BooleanBackend>());
+  w.prime(scene(0.502));
+  WatchdogVerdict v = w.step(scene(0.5), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.reason, StopReason::predicted_contact);
+  w.prime(scene(1.002));
+  v = w.step(scene(1.0), kDt);
+  EXPECT_FALSE(v.stop);
+}
+
+TEST(Watchdog, StepAllocatesNothing) {
+  Watchdog w = make(Criterion::paper, SkipPolicy::previous, std::make_unique<PaperBackend>());
+  const auto a = skew_scene();
+  const auto b = parallel_scene();
+  w.prime(a);
+  const long before = g_allocations.load();
+  for (int i = 0; i < 100; ++i) w.step(i % 3 ? a : b, kDt);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(Watchdog, PolicyAndCriterionNamesRoundTrip) {
+  for (auto c : {Criterion::paper, Criterion::bound}) EXPECT_EQ(criterion_from_string(to_string(c)), c);
+  for (auto p : {SkipPolicy::previous, SkipPolicy::fallback, SkipPolicy::stop}) {
+    EXPECT_EQ(skip_policy_from_string(to_string(p)), p);
+  }
+  EXPECT_FALSE(criterion_from_string("fast").has_value());
+}
+
+}  // namespace
+}  // namespace capwatch
