@@ -5,6 +5,7 @@ add_library(capwatch_experiments
   src/format.cpp
   src/pairs_io.cpp
   src/pair_sets.cpp
+  src/trajectory.cpp
   src/cli/cli.cpp
   src/cli/cli_support.cpp
   src/cli/commands.cpp

@@ -19,6 +19,7 @@ capwatch_add_test(test_exact backends/exact/test_exact.cpp)
 capwatch_add_test(test_reference backends/test_reference.cpp)
 capwatch_add_test(test_invariants backends/test_invariants.cpp)
 capwatch_add_test(test_cli experiments/test_cli.cpp)
+capwatch_add_test(test_trajectory experiments/test_trajectory.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)
 

@@ -1,0 +1,122 @@
+// Trajectory generator and CSV: limits respected (position, velocity, acceleration by finite
+// differences), determinism, exact round trip, and bad files rejected with file, line and column.
+#include "capwatch/core/error.hpp"
+#include "capwatch/experiments/trajectory.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+RobotMotionLimits robot(const std::string& name) {
+  RobotMotionLimits r;
+  r.name = name;
+  r.lower_rad = {-2.87979, -1.91986, -1.91986, -2.79253, -2.094395, -6.98132};
+  r.upper_rad = {2.87979, 1.91986, 1.22173, 2.79253, 2.094395, 6.98132};
+  r.velocity_radps = {4.36332, 4.36332, 4.36332, 5.58505, 5.58505, 7.33038};
+  for (double v : r.velocity_radps) r.acceleration_radps2.push_back(4.0 * v);
+  return r;
+}
+
+const std::vector<RobotMotionLimits> kRobots{robot("r1"), robot("r2")};
+
+TEST(Trajectory, RespectsPositionVelocityAndAccelerationLimits) {
+  TrajectoryOptions o;
+  o.duration_s = 20.0;
+  o.seed = 3;
+  const Trajectory t = generate_trajectory(kRobots, o);
+  ASSERT_EQ(t.t_s.size(), 5001u);
+  EXPECT_DOUBLE_EQ(t.t_s.back(), 20.0);
+  double worst_v = 0.0, worst_a = 0.0;  // as fractions of the limit
+  for (std::size_t i = 0; i < t.t_s.size(); ++i) {
+    for (std::size_t r = 0; r < 2; ++r) {
+      for (std::size_t j = 0; j < 6; ++j) {
+        const std::size_t c = t.offset(r) + j;
+        EXPECT_GE(t.q_rad[i][c], kRobots[r].lower_rad[j]);
+        EXPECT_LE(t.q_rad[i][c], kRobots[r].upper_rad[j]);
+        if (i >= 1) {
+          const double v = (t.q_rad[i][c] - t.q_rad[i - 1][c]) / o.period_s;
+          worst_v = std::max(worst_v, std::abs(v) / kRobots[r].velocity_radps[j]);
+        }
+        if (i >= 2) {
+          const double a = (t.q_rad[i][c] - 2 * t.q_rad[i - 1][c] + t.q_rad[i - 2][c]) /
+                           (o.period_s * o.period_s);
+          worst_a = std::max(worst_a, std::abs(a) / kRobots[r].acceleration_radps2[j]);
+        }
+      }
+    }
+  }
+  // Finite differences of the cosine profile never exceed its analytic peaks.
+  EXPECT_LE(worst_v, 1.0 + 1e-9);
+  EXPECT_LE(worst_a, 1.0 + 1e-6);
+  EXPECT_GT(worst_v, 0.2) << "the motions should be fast, not crawling";
+}
+
+TEST(Trajectory, SameSeedSameTrajectoryOtherSeedOther) {
+  TrajectoryOptions o;
+  o.duration_s = 2.0;
+  o.seed = 9;
+  const Trajectory a = generate_trajectory(kRobots, o), b = generate_trajectory(kRobots, o);
+  EXPECT_EQ(a.q_rad, b.q_rad);
+  o.seed = 10;
+  EXPECT_NE(generate_trajectory(kRobots, o).q_rad, a.q_rad);
+}
+
+TEST(Trajectory, CsvRoundTripIsExact) {
+  TrajectoryOptions o;
+  o.duration_s = 0.5;
+  const Trajectory a = generate_trajectory(kRobots, o);
+  std::stringstream s;
+  write_trajectory_csv(a, s);
+  EXPECT_EQ(s.str().substr(0, s.str().find('\n')),
+            "t,r1.q1,r1.q2,r1.q3,r1.q4,r1.q5,r1.q6,r2.q1,r2.q2,r2.q3,r2.q4,r2.q5,r2.q6");
+  const Trajectory b = read_trajectory_csv(s, "mem.csv", {"r1", "r2"}, {6, 6});
+  EXPECT_EQ(a.t_s, b.t_s);
+  EXPECT_EQ(a.q_rad, b.q_rad);
+}
+
+TEST(Trajectory, InterpolationIsLinearAndClamped) {
+  Trajectory t;
+  t.robot_names = {"r"};
+  t.joints_per_robot = {1};
+  t.t_s = {0.0, 1.0};
+  t.q_rad = {{0.0}, {2.0}};
+  std::vector<double> q;
+  interpolate(t, 0.25, q);
+  EXPECT_DOUBLE_EQ(q[0], 0.5);
+  interpolate(t, -1.0, q);
+  EXPECT_DOUBLE_EQ(q[0], 0.0);
+  interpolate(t, 5.0, q);
+  EXPECT_DOUBLE_EQ(q[0], 2.0);
+}
+
+std::string error_of(const std::string& text) {
+  std::istringstream in(text);
+  try {
+    read_trajectory_csv(in, "traj.csv", {"r1"}, {2});
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Trajectory, BadFilesNameFileLineAndColumn) {
+  EXPECT_EQ(error_of("t,r1.q1,r9.q2\n"),
+            "traj.csv:1: header column 3: expected 'r1.q2', got 'r9.q2'");
+  EXPECT_EQ(error_of("t,r1.q1\n"), "traj.csv:1: header column 3: expected 'r1.q2', got '<missing>'");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1\n"), "traj.csv:2: row 0: expected 3 columns, got 2");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,x\n"),
+            "traj.csv:2: row 0, column r1.q2: 'x' is not a number");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,2\n0,1,2\n"),
+            "traj.csv:3: row 1, column t: time 0 does not increase");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\nnan,1,2\n"), "traj.csv:2: row 0, column t: 'nan' is not finite");
+  EXPECT_EQ(error_of(""), "traj.csv: header: file is empty");
+  // A NaN joint value is data (a sensor fault), not a malformed file.
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,nan,2\n"), "");
+}
+
+}  // namespace
+}  // namespace capwatch
