@@ -24,11 +24,8 @@ void bench_backend(benchmark::State& state, const std::string& backend_name,
     benchmark::DoNotOptimize(backend->distance(p.a, p.b));
     i = (i + 1 == pairs.size()) ? 0 : i + 1;
   }
+  // One iteration is one pair: the reported time per iteration is ns per pair.
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
-  // kIsRate | kInvert of iterations * 1e-9 is seconds per 1e-9 iterations: ns per pair.
-  state.counters["ns_per_pair"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * 1e-9,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 }  // namespace
@@ -38,7 +35,8 @@ int main(int argc, char** argv) {
   for (const std::string& name : registry.names()) {
     for (const std::string set : {"random", "near_parallel", "overlapping"}) {
       benchmark::RegisterBenchmark(("distance/" + name + "/" + set).c_str(), bench_backend, name,
-                                   set);
+                                   set)
+          ->Unit(benchmark::kNanosecond);
     }
   }
   benchmark::Initialize(&argc, argv);

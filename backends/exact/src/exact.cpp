@@ -1,10 +1,12 @@
 // Method. The squared distance |a(s) - b(t)|^2 is convex on the unit square, so its minimum is either
 // an interior stationary point or lies on the square's boundary, where it is one of the four
-// endpoint-to-segment distances. We evaluate the four boundary candidates (point-segment projection
-// is well conditioned) and, when the segments are not numerically parallel, an interior candidate,
-// and keep the smallest. Every candidate is a real pair of points on the two segments, so each is an
-// upper bound on the true distance and an inaccurate interior guess can never make the answer too
-// small; the interior guess is polished by alternating projections, each of which can only lower it.
+// endpoint-to-segment distances (point-segment projection is well conditioned). When the directions
+// are well separated, the line-line parameters decide which of these candidates can hold the
+// minimum (the interior point, or the at most two edges whose bounds the line-line point violates);
+// near parallel, all four edges are evaluated and the interior point is added when it is inside.
+// Every candidate is a real pair of points on the two segments, so each is an upper bound on the true
+// distance and an inaccurate interior guess can never make the answer too small; the interior guess
+// is polished by alternating projections, each of which can only lower it.
 //
 // Tolerances. The only decision with a threshold is "numerically parallel": |da x db| <= eps |da||db|,
 // i.e. sin(angle) below the double epsilon — a dimensionless test. Below it the boundary candidates
@@ -64,30 +66,51 @@ SegmentClosestPoints segment_closest_points(const Vector3d& a0_in, const Vector3
     const double d2 = (at(a0, a1, da, s) - at(b0, b1, db, t)).squaredNorm();
     if (d2 < best.d2) best = {s, t, d2};
   };
+  // The four edges of the parameter square: an endpoint of one segment against the other segment.
+  auto edge_s0 = [&] { consider(0.0, project(a0, b0, db, bb)); };
+  auto edge_s1 = [&] { consider(1.0, project(a1, b0, db, bb)); };
+  auto edge_t0 = [&] { consider(project(b0, a0, da, aa), 0.0); };
+  auto edge_t1 = [&] { consider(project(b1, a0, da, aa), 1.0); };
 
-  consider(0.0, project(a0, b0, db, bb));
-  consider(1.0, project(a1, b0, db, bb));
-  consider(project(b0, a0, da, aa), 0.0);
-  consider(project(b1, a0, da, aa), 1.0);
-
-  if (aa > 0.0 && bb > 0.0) {
-    const Vector3d n = da.cross(db);
-    const double nn = n.squaredNorm();
-    const double eps = std::numeric_limits<double>::epsilon();
-    if (nn > eps * eps * aa * bb) {
-      // Line-line closest parameters from the cross-product form, which loses only eps / sin(angle)
-      // relative accuracy (the normal equations lose eps / sin^2).
-      const Vector3d r = b0 - a0;
-      const double s = r.cross(db).dot(n) / nn;
-      const double t = r.cross(da).dot(n) / nn;
-      if (s >= 0.0 && s <= 1.0 && t >= 0.0 && t <= 1.0) {
-        // Polish: alternating exact one-dimensional minimisations never increase the distance.
-        double ti = project(at(a0, a1, da, s), b0, db, bb);
-        double si = project(at(b0, b1, db, ti), a0, da, aa);
-        ti = project(at(a0, a1, da, si), b0, db, bb);
-        consider(s, t);
-        consider(si, ti);
-      }
+  const Vector3d n = da.cross(db);
+  const double nn = n.squaredNorm();
+  // sin^2(angle) above 1e-6: the line-line parameters below carry a relative error of at most
+  // ~eps / sin(angle) ~ 2e-13, accurate enough to decide which edges can hold the minimum.
+  const bool well_separated_directions = aa > 0.0 && bb > 0.0 && nn > 1e-6 * aa * bb;
+  if (!well_separated_directions) {
+    // Parallel, nearly parallel or degenerate: all four edges. On parallel segments the minimum is
+    // attained on an edge; near parallel, an interior minimum (if any) is polished in below.
+    edge_s0();
+    edge_s1();
+    edge_t0();
+    edge_t1();
+  }
+  const double eps = std::numeric_limits<double>::epsilon();
+  if (aa > 0.0 && bb > 0.0 && nn > eps * eps * aa * bb) {
+    // Line-line closest parameters from the cross-product form, which loses only eps / sin(angle)
+    // relative accuracy (the normal equations lose eps / sin^2).
+    const Vector3d r = b0 - a0;
+    const double s = r.cross(db).dot(n) / nn;
+    const double t = r.cross(da).dot(n) / nn;
+    const bool s_inside = s >= 0.0 && s <= 1.0;
+    const bool t_inside = t >= 0.0 && t <= 1.0;
+    if (s_inside && t_inside) {
+      // Interior stationary point: the global minimum of the convex distance. Polish by alternating
+      // exact one-dimensional minimisations, which never increase the distance and put the pair on
+      // the floor of the distance function's valley.
+      const double ti = project(at(a0, a1, da, s), b0, db, bb);
+      const double si = project(at(b0, b1, db, ti), a0, da, aa);
+      consider(s, t);
+      consider(si, project(at(a0, a1, da, si), b0, db, bb));
+    } else if (well_separated_directions) {
+      // The unconstrained minimum lies outside the square. Along the segment from the constrained
+      // minimum to it the convex distance strictly decreases, so that segment leaves the square
+      // through an edge whose bound the unconstrained minimum violates: only those edges can hold
+      // the constrained minimum (at most two).
+      if (s < 0.0) edge_s0();
+      if (s > 1.0) edge_s1();
+      if (t < 0.0) edge_t0();
+      if (t > 1.0) edge_t1();
     }
   }
 
