@@ -1,0 +1,139 @@
+// Both FCL backends share one class: they differ only in the DistanceRequest. The two collision
+// objects and their Capsuled shapes are created once per instance and updated in place before each
+// query, so a query allocates nothing of ours (FCL's GJK path allocates its own libccd objects).
+#include "capwatch/backends/fcl.hpp"
+
+#include <fcl/config.h>
+#include <fcl/geometry/shape/capsule.h>
+#include <fcl/narrowphase/collision_object.h>
+#include <fcl/narrowphase/distance.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <memory>
+#include <type_traits>
+
+namespace capwatch {
+
+// The conversion hands X_WC to FCL unchanged; this is what makes that valid.
+static_assert(std::is_same_v<fcl::Transform3d, Eigen::Isometry3d>);
+
+FclCapsuleFrame to_fcl_capsule(const Capsule& c) {
+  const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
+  const double length_m = d_W.norm();
+  FclCapsuleFrame f;
+  f.length_m = length_m;
+  f.radius_m = c.radius_m;
+  if (length_m > 0.0) {
+    f.X_WC.linear() =
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d_W).toRotationMatrix();
+  }
+  // The midpoint as p0 + d/2 (not (p0 + p1)/2) keeps the exact endpoints for a zero-length segment.
+  f.X_WC.translation() = c.p0_W + 0.5 * d_W;
+  return f;
+}
+
+namespace {
+
+// FCL reports witness points on the capsule surfaces; our result wants the closest points on the
+// segments. The surface point lies along the segment's outward normal (or in its end cap) from the
+// segment's closest point, so projecting it back onto the segment recovers that point.
+Eigen::Vector3d project_onto_segment(const Eigen::Vector3d& x_W, const Capsule& c) {
+  const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
+  const double dd = d_W.squaredNorm();
+  if (dd == 0.0) return c.p0_W;
+  const double t = std::clamp((x_W - c.p0_W).dot(d_W) / dd, 0.0, 1.0);
+  if (t == 0.0) return c.p0_W;
+  if (t == 1.0) return c.p1_W;
+  return c.p0_W + t * d_W;
+}
+
+class FclBackend final : public DistanceBackend {
+ public:
+  enum class Solver { closed_form, gjk };
+
+  explicit FclBackend(Solver solver)
+      : solver_(solver),
+        shape_a_(std::make_shared<fcl::Capsuled>(0.0, 0.0)),
+        shape_b_(std::make_shared<fcl::Capsuled>(0.0, 0.0)),
+        object_a_(shape_a_),
+        object_b_(shape_b_) {
+    // Witness points are needed for our result; this does not change which solver FCL picks.
+    request_.enable_nearest_points = true;
+    if (solver_ == Solver::gjk) {
+      request_.enable_signed_distance = true;
+      request_.gjk_solver_type = fcl::GST_LIBCCD;
+    }
+  }
+  FclBackend(const FclBackend&) = delete;  // the objects point at this instance's shapes
+  FclBackend& operator=(const FclBackend&) = delete;
+
+  std::string_view name() const override { return solver_ == Solver::gjk ? "fcl-gjk" : "fcl"; }
+  BackendCapabilities capabilities() const override { return {}; }
+
+  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+    place(a, *shape_a_, object_a_);
+    place(b, *shape_b_, object_b_);
+    result_.clear();  // FCL keeps the minimum over calls unless cleared
+    DistanceResult r;
+    double d_m = 0.0;
+    try {
+      d_m = fcl::distance(&object_a_, &object_b_, request_, result_);
+    } catch (const std::exception&) {
+      r.status = Status::failed;  // FCL's GJK path throws FailedAtThisConfiguration
+      return r;
+    }
+    const Eigen::Vector3d pa_W = project_onto_segment(result_.nearest_points[0], a);
+    const Eigen::Vector3d pb_W = project_onto_segment(result_.nearest_points[1], b);
+    if (!std::isfinite(d_m) || !pa_W.allFinite() || !pb_W.allFinite()) {
+      r.status = Status::failed;
+      return r;
+    }
+    r.distance_m = d_m;
+    r.axis_distance_m = d_m + a.radius_m + b.radius_m;
+    r.point_a_W = pa_W;
+    r.point_b_W = pb_W;
+    r.status = Status::ok;
+    return r;
+  }
+
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<FclBackend>(solver_);
+  }
+
+ private:
+  static void place(const Capsule& c, fcl::Capsuled& shape, fcl::CollisionObjectd& object) {
+    const FclCapsuleFrame f = to_fcl_capsule(c);
+    shape.radius = f.radius_m;
+    shape.lz = f.length_m;
+    shape.computeLocalAABB();
+    object.setTransform(f.X_WC);
+    object.computeAABB();
+  }
+
+  Solver solver_;
+  std::shared_ptr<fcl::Capsuled> shape_a_;
+  std::shared_ptr<fcl::Capsuled> shape_b_;
+  fcl::CollisionObjectd object_a_;
+  fcl::CollisionObjectd object_b_;
+  fcl::DistanceRequestd request_;
+  fcl::DistanceResultd result_;
+};
+
+}  // namespace
+
+void register_fcl(Registry& registry) {
+  registry.add({"fcl", "FCL", FCL_VERSION,
+                "fcl::distance, default request: FCL's closed-form capsule-capsule distance"},
+               [](const BackendOptions&) {
+                 return std::make_unique<FclBackend>(FclBackend::Solver::closed_form);
+               });
+  registry.add({"fcl-gjk", "FCL", FCL_VERSION,
+                "fcl::distance with signed distance on and the libccd GJK/EPA solver"},
+               [](const BackendOptions&) {
+                 return std::make_unique<FclBackend>(FclBackend::Solver::gjk);
+               });
+}
+
+}  // namespace capwatch
