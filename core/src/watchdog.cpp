@@ -83,13 +83,12 @@ void chain_speed_bounds(std::span<const double> lengths_m, std::span<const doubl
 
 Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backend,
                    std::unique_ptr<DistanceBackend> fallback, std::vector<PairIndex> pairs,
-                   std::size_t num_capsules, std::vector<double> speed_bounds_mps)
+                   std::size_t num_capsules)
     : config_(config),
       backend_(std::move(backend)),
       fallback_(std::move(fallback)),
       pairs_(std::move(pairs)),
       num_capsules_(num_capsules),
-      speed_bounds_mps_(std::move(speed_bounds_mps)),
       results_(pairs_.size()),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
@@ -99,9 +98,6 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
     if (p.a >= num_capsules_ || p.b >= num_capsules_) {
       throw std::invalid_argument("Watchdog: pair index out of range");
     }
-  }
-  if (config_.criterion == Criterion::bound && speed_bounds_mps_.size() != num_capsules_) {
-    throw std::invalid_argument("Watchdog: the bound criterion needs one speed bound per capsule");
   }
   if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0)) {
     throw std::invalid_argument("Watchdog: response time and safety reserve must be >= 0");
@@ -124,14 +120,19 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point(capsules[i]);
 }
 
-WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s) {
+WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
+                               std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input
-  if (!valid_input(capsules) || !(dt_s > 0.0) || !std::isfinite(dt_s)) {
+  const bool paper = config_.criterion == Criterion::paper;
+  const bool bounds_ok =
+      paper || (speed_bounds_mps.size() == num_capsules_ &&
+                std::all_of(speed_bounds_mps.begin(), speed_bounds_mps.end(),
+                            [](double s) { return s >= 0.0 && std::isfinite(s); }));
+  if (!valid_input(capsules) || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point(capsules[i]);
-  const bool paper = config_.criterion == Criterion::paper;
   if (paper && !have_history_) {
     std::swap(crit_prev_W_, crit_now_W_);
     have_history_ = true;
@@ -167,7 +168,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s) {
                                  (crit_now_W_[pairs_[i].b] - crit_prev_W_[pairs_[i].b]);
       required_m += 2.0 * config_.response_time_s * dv.norm() / dt_s;
     } else {
-      required_m += (speed_bounds_mps_[pairs_[i].a] + speed_bounds_mps_[pairs_[i].b]) *
+      required_m += (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
                     (config_.response_time_s + dt_s);
     }
 
@@ -200,7 +201,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s) {
         // distance is first lowered by what the pair can have closed since it was valid.
         used_m = s.last_distance_m;
         if (!paper) {
-          used_m -= (speed_bounds_mps_[pairs_[i].a] + speed_bounds_mps_[pairs_[i].b]) * s.age_s;
+          used_m -= (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) * s.age_s;
         }
       } else if (fallback_) {
         r = fallback_->distance(a, b);

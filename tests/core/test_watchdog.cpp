@@ -44,15 +44,14 @@ std::vector<Capsule> scene(double y_b, double y_a = 0.0) {
 
 Watchdog make(Criterion c = Criterion::paper, SkipPolicy p = SkipPolicy::previous,
               std::unique_ptr<DistanceBackend> backend = std::make_unique<ExactBackend>(),
-              bool with_fallback = true, std::vector<double> bounds = {}) {
+              bool with_fallback = true) {
   WatchdogConfig cfg;
   cfg.response_time_s = 0.5;
   cfg.safety_m = 0.0;
   cfg.criterion = c;
   cfg.skip_policy = p;
   return Watchdog(cfg, std::move(backend),
-                  with_fallback ? std::make_unique<ExactBackend>() : nullptr, {{0, 1}}, 2,
-                  std::move(bounds));
+                  with_fallback ? std::make_unique<ExactBackend>() : nullptr, {{0, 1}}, 2);
 }
 
 // b approaches at 0.5 m/s: eq. (3) requires 2 * 0.5 s * 0.5 m/s = 0.5 m of clearance.
@@ -219,11 +218,19 @@ TEST(ChainSpeedBounds, KnownAnswer) {
 TEST(Watchdog, BoundCriterionFiresWhereThePaperSeesNoMotion) {
   // Both robots still: the paper's velocity term is 0, but a robot that may move at 1 m/s can close
   // 2 * 1 m/s * (0.5 + 0.004) s = 1.008 m before it has stopped.
-  Watchdog bound = make(Criterion::bound, SkipPolicy::previous, std::make_unique<ExactBackend>(),
-                        true, {1.0, 1.0});
-  const WatchdogVerdict v = bound.step(scene(1.0), kDt);  // no history needed
+  Watchdog bound = make(Criterion::bound);
+  const std::vector<double> bounds{1.0, 1.0};
+  const WatchdogVerdict v = bound.step(scene(1.0), kDt, bounds);  // no history needed
   EXPECT_TRUE(v.stop);
   EXPECT_NEAR(v.margin_m, 0.9 - 1.008, 1e-12);
+  // Slower robots (0.3 m/s each) close 0.3024 m: clear.
+  const std::vector<double> slow{0.3, 0.3};
+  EXPECT_FALSE(bound.step(scene(1.0), kDt, slow).stop);
+  // Missing, negative or NaN bounds are invalid input, never a go.
+  EXPECT_EQ(bound.step(scene(1.0), kDt).reason, StopReason::invalid_input);
+  const std::vector<double> bad{0.3, -1.0}, nan{0.3, std::nan("")};
+  EXPECT_EQ(bound.step(scene(1.0), kDt, bad).reason, StopReason::invalid_input);
+  EXPECT_EQ(bound.step(scene(1.0), kDt, nan).reason, StopReason::invalid_input);
   Watchdog paper = make();
   paper.prime(scene(1.0));
   EXPECT_FALSE(paper.step(scene(1.0), kDt).stop);

@@ -18,9 +18,10 @@ namespace capwatch {
 enum class Criterion {
   /// The paper: 2 t_r * |v_n - v_m| with v from the critical points of eq. (5) over one period.
   paper,
-  /// A bound on the relative speed of any two points of the two capsules over the horizon
-  /// t_r + dT, from per-capsule speed bounds (see chain_speed_bounds); sound where the paper's
-  /// term is not.
+  /// (s_n + s_m) (t_r + dT): a bound on the relative speed of any two points of the two capsules
+  /// (per-capsule speed bounds s, see chain_speed_bounds) over the time until the robots have
+  /// stopped if the next cycle says stop. It covers rotation and every point of both capsules, where
+  /// the paper's term sees only the motion of two critical points.
   bound,
 };
 
@@ -94,10 +95,9 @@ class Watchdog {
   /// num_capsules: size of the capsule arrays passed to step(); pairs index into them.
   /// fallback: the backend for SkipPolicy::fallback and for escalations under `previous`
   /// (may be null: a skipped pair that needs it then stops).
-  /// speed_bounds_mps: one per capsule, required for Criterion::bound.
   Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backend,
            std::unique_ptr<DistanceBackend> fallback, std::vector<PairIndex> pairs,
-           std::size_t num_capsules, std::vector<double> speed_bounds_mps = {});
+           std::size_t num_capsules);
 
   /// Forgets the previous cycle and every skip streak.
   void reset();
@@ -106,8 +106,10 @@ class Watchdog {
   /// Non-finite input leaves the watchdog without history.
   void prime(std::span<const Capsule> capsules);
 
-  /// One cycle: capsules at tau (world frame), dt_s since the previous cycle.
-  WatchdogVerdict step(std::span<const Capsule> capsules, double dt_s);
+  /// One cycle: capsules at tau (world frame), dt_s since the previous cycle. Criterion::bound also
+  /// needs one speed bound per capsule (m/s, >= 0); missing or invalid bounds are invalid input.
+  WatchdogVerdict step(std::span<const Capsule> capsules, double dt_s,
+                       std::span<const double> speed_bounds_mps = {});
 
   /// Per-pair results of the last step (after the skip policy), for diagnostics and experiments.
   std::span<const DistanceResult> last_results() const { return results_; }
@@ -128,7 +130,6 @@ class Watchdog {
   std::unique_ptr<DistanceBackend> fallback_;
   std::vector<PairIndex> pairs_;
   std::size_t num_capsules_;
-  std::vector<double> speed_bounds_mps_;
   std::vector<DistanceResult> results_;
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
