@@ -10,10 +10,12 @@ add_library(capwatch_experiments
   src/cli/cli_support.cpp
   src/cli/commands.cpp
   src/cli/cmd_distance.cpp
+  src/cli/cmd_kinematics.cpp
 )
 add_library(capwatch::experiments ALIAS capwatch_experiments)
 target_include_directories(capwatch_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(capwatch_experiments PUBLIC capwatch::core capwatch::backends
+  capwatch::kinematics
   Boost::program_options)
 capwatch_target_defaults(capwatch_experiments)
 

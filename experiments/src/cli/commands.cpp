@@ -6,12 +6,19 @@ namespace capwatch::cli {
 int cmd_backends(const std::vector<std::string>& args, Io io);
 int cmd_pair(const std::vector<std::string>& args, Io io);
 int cmd_pairs(const std::vector<std::string>& args, Io io);
+int cmd_fk(const std::vector<std::string>& args, Io io);
+int cmd_candidates(const std::vector<std::string>& args, Io io);
+int cmd_fit_radii(const std::vector<std::string>& args, Io io);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table{
       {"backends", "list the compiled distance backends with their library versions", cmd_backends},
       {"pair", "distance between two capsules given on the command line (JSON)", cmd_pair},
       {"pairs", "distances for every row of a pair CSV file (CSV)", cmd_pairs},
+      {"fk", "forward kinematics of a robot model: joint origins, axes, flange, capsules (JSON)",
+       cmd_fk},
+      {"candidates", "candidate pairs of a cell, counted after each pruning stage", cmd_candidates},
+      {"fit-radii", "capsule radii enclosing a URDF's collision meshes (CSV)", cmd_fit_radii},
   };
   return table;
 }

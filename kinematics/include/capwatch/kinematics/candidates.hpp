@@ -1,0 +1,60 @@
+#pragma once
+// Candidate pairs: which component pairs of a cell the watchdog must test. Each stage only removes
+// pairs; the geometric stages are conservative (never remove a pair that can touch), the sampled
+// stage is an estimate (README "Candidate pairs").
+
+#include "capwatch/core/backend.hpp"
+#include "capwatch/kinematics/cell.hpp"
+
+#include <functional>
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace capwatch::kinematics {
+
+/// Every unordered pair (a < b) of n components: n (n - 1) / 2, in lexicographic order.
+std::vector<PairIndex> all_pairs(std::size_t n);
+
+/// Removes the cell's adjacent pairs (Cell::adjacent_pairs).
+std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIndex> pairs);
+
+/// A world-fixed capsule that contains everything one component can sweep, over every joint value
+/// (limits are ignored, which only makes it larger). A component whose endpoints never move is its
+/// own bound; a moving one gets a sphere about the last joint origin of its robot that no joint
+/// moves, with a radius from triangle inequalities along the chain (README "Candidate pairs").
+std::vector<Capsule> reach_bounds(const Cell& cell);
+
+/// Removes pairs whose reach bounds stay more than margin_m apart: they can never come within
+/// margin_m of each other. Pairs within one robot share the sphere centre and are kept.
+std::vector<PairIndex> without_unreachable(const Cell& cell, std::span<const PairIndex> pairs,
+                                           double margin_m);
+
+/// Draws one cell joint vector (num_joints values) into its argument.
+using JointSampler = std::function<void(std::span<double> q)>;
+
+/// The MoveIt-setup-assistant style estimate: evaluates `samples` configurations from sample_q and
+/// removes the pairs whose signed surface distance (backend) stayed above margin_m in all of them.
+/// min_distance_m, when given, receives the smallest distance seen per input pair. A sampling
+/// estimate, not a proof: a pair can be close in a configuration that was not drawn.
+std::vector<PairIndex> without_never_close(Cell& cell, std::span<const PairIndex> pairs,
+                                           DistanceBackend& backend, std::size_t samples,
+                                           double margin_m, const JointSampler& sample_q,
+                                           std::vector<double>* min_distance_m = nullptr);
+
+/// Candidate-pair files: '#' comment lines, the header "a,b", then one pair of component names per
+/// line ("r1.link3,r2.link5"). Written in the given order.
+void write_candidate_pairs(std::ostream& out, const Cell& cell, std::span<const PairIndex> pairs,
+                           const std::vector<std::string>& comment_lines = {});
+
+/// Reads a candidate-pair file against the cell's component names; pairs come back with a < b, in
+/// file order. Throws InputError naming file, line and field (header, a, b) for a missing or wrong
+/// header, a wrong column count, an unknown component, a pair of a component with itself, a
+/// duplicate pair.
+std::vector<PairIndex> read_candidate_pairs(const std::string& path,
+                                            std::span<const std::string> component_names);
+std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string& source,
+                                            std::span<const std::string> component_names);
+
+}  // namespace capwatch::kinematics

@@ -1,0 +1,54 @@
+#pragma once
+// The paper's r_n from real geometry: the smallest capsule radius about a link's segment (joint
+// origin k -> k+1) that encloses the link's collision geometry.
+
+#include "capwatch/kinematics/robot_model.hpp"
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace capwatch::kinematics {
+
+/// The largest distance from the points to the segment p0-p1: the smallest radius of a capsule on
+/// that segment containing them (and their convex hull, since the distance to a segment is convex).
+double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& p0,
+                        const Eigen::Vector3d& p1);
+
+/// Every vertex of every mesh in a file that assimp reads (STL, Collada, ...), in the file's frame:
+/// node transforms and Collada's <unit> are applied, Collada's up_axis is not (URDF meshes are
+/// authored in the link frame). Throws InputError naming the file when assimp cannot read it.
+std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path);
+
+/// The file a URDF mesh filename refers to. "package://PKG/a/b/m.stl" is looked up under mesh_dir
+/// as PKG/a/b/m.stl, then a/b/m.stl, b/m.stl, m.stl (the first that exists), so that both a ROS
+/// package tree and a flat copy of the mesh folder work; "file://" and plain relative names are
+/// relative to the URDF's folder. Throws InputError naming the filename when nothing exists.
+std::string resolve_mesh_path(const std::string& filename, const std::string& urdf_path,
+                              const std::string& mesh_dir);
+
+struct FittedRadius {
+  std::string component;                ///< "base", "link1", ... (capsule file names)
+  std::vector<std::string> urdf_links;  ///< links whose collision geometry was enclosed
+  std::size_t num_points = 0;           ///< vertices (and primitive corners) enclosed
+  /// The segment in the body frame: the base frame for "base", joint k's frame for "link<k>".
+  Eigen::Vector3d p0_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d p1_m = Eigen::Vector3d::Zero();
+  double radius_m = 0.0;  ///< NaN when the body has no collision geometry
+};
+
+/// Fits one radius per body of the URDF chain base_link -> tip_link (see load_urdf_chain): the base
+/// body about base_segment (in the base frame; by default the base origin to joint 1's origin), and
+/// link k about joint origin k -> joint origin k+1 (the last: -> the tip link's origin). A body's
+/// geometry is the <collision> elements of the chain links rigidly attached to it: meshes (with
+/// their scale), boxes (corners), spheres (exact) and cylinders (a circumscribed 256-gon per cap,
+/// which can only overestimate, by at most 0.008 % of the cylinder radius).
+std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::string& mesh_dir,
+                                    const std::string& base_link = {},
+                                    const std::string& tip_link = {},
+                                    const std::optional<BaseCapsule>& base_segment = std::nullopt);
+
+}  // namespace capwatch::kinematics

@@ -1,0 +1,279 @@
+#include "capwatch/kinematics/candidates.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <istream>
+#include <limits>
+#include <ostream>
+
+namespace capwatch::kinematics {
+
+namespace {
+
+// A point within this distance of a joint axis is on it (exact zeros in the shipped models; the
+// slack below covers what this tolerance could hide).
+constexpr double kOnAxis_m = 1e-12;
+// Added to every reach radius and subtracted from every bound distance, so that rounding can only
+// keep a pair, never drop one.
+constexpr double kSlack_m = 1e-9;
+
+/// Distance between segments p0-p1 and q0-q1 (closest points by clamped line parameters, each
+/// re-projected onto the other segment after clamping), robust to zero length.
+double segment_distance(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
+                        const Eigen::Vector3d& q0, const Eigen::Vector3d& q1) {
+  const Eigen::Vector3d d1 = p1 - p0, d2 = q1 - q0, r = p0 - q0;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0.0, t = 0.0;
+  if (a <= 0.0 && e <= 0.0) return r.norm();
+  if (a <= 0.0) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= 0.0) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > 0.0 ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p0 + s * d1) - (q0 + t * d2)).norm();
+}
+
+double line_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& origin,
+                     const Eigen::Vector3d& unit_axis) {
+  const Eigen::Vector3d v = p - origin;
+  return (v - v.dot(unit_axis) * unit_axis).norm();
+}
+
+/// Reach bounds of one robot in its base frame, in capsule order.
+std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
+  const SerialChain& chain = model.chain();
+  const std::size_t n = chain.num_joints();
+  const auto joints = chain.joints();
+  FkResult fk = chain.make_result();
+  const std::vector<double> zeros(n, 0.0);
+  chain.forward(zeros, fk);
+
+  // Points: joint origins 0..n-1, the flange n, the tool tip n+1. Point m moves with joints < min(m, n).
+  std::vector<Eigen::Vector3d> P(fk.p_RJ.begin(), fk.p_RJ.end());
+  P.push_back(fk.X_RF.translation());
+  const ToolSegment tool = model.capsule_spec().tool.value_or(ToolSegment{});
+  P.push_back(fk.X_RF.translation() + tool.length_m * fk.axis_R[n - 1]);
+  const std::size_t num_points = P.size();
+  auto moved_by = [&](std::size_t m) { return std::min(m, n); };
+
+  // Joint j leaves point m in place when it turns about an axis through m.
+  auto leaves_in_place = [&](std::size_t j, std::size_t m) {
+    return joints[j].type != JointType::prismatic && line_distance(P[m], fk.p_RJ[j], fk.axis_R[j]) <= kOnAxis_m;
+  };
+  // Point m is rigidly attached to joint i's moving body as far as joints after i are concerned.
+  auto fixed_after = [&](std::size_t i, std::size_t m) {
+    for (std::size_t j = i + 1; j < moved_by(m); ++j) {
+      if (!leaves_in_place(j, m)) return false;
+    }
+    return true;
+  };
+  auto base_fixed = [&](std::size_t m) {
+    for (std::size_t j = 0; j < moved_by(m); ++j) {
+      if (!leaves_in_place(j, m)) return false;
+    }
+    return true;
+  };
+  // reach[i][m]: an upper bound on |P_m - P_i| over all joint values (i a joint, m > i). Joint i turns
+  // about an axis through P_i and so keeps the distance; a prismatic joint i adds its stroke; joints
+  // after i are bounded through a point P_k fixed to body i by the triangle inequality.
+  std::vector<std::vector<double>> reach(n, std::vector<double>(num_points, 0.0));
+  for (std::size_t i = n; i-- > 0;) {
+    const double stroke = joints[i].type == JointType::prismatic
+                              ? std::max(std::abs(joints[i].lower), std::abs(joints[i].upper))
+                              : 0.0;
+    for (std::size_t m = i + 1; m < num_points; ++m) {
+      if (fixed_after(i, m)) {
+        reach[i][m] = (P[m] - P[i]).norm() + stroke;
+        continue;
+      }
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t k = i + 1; k < moved_by(m); ++k) {
+        if (fixed_after(i, k)) best = std::min(best, (P[k] - P[i]).norm() + stroke + reach[k][m]);
+      }
+      reach[i][m] = best;
+    }
+  }
+  std::size_t centre = 0;
+  for (std::size_t m = 0; m < n; ++m) {
+    if (base_fixed(m)) centre = m;
+  }
+  auto bound = [&](std::size_t m) {
+    if (base_fixed(m)) return (P[m] - P[centre]).norm();
+    if (m > centre) return reach[centre][m];
+    return (P[centre] - P[0]).norm() + reach[0][m];
+  };
+  auto bound_of = [&](std::size_t m0, std::size_t m1, double radius_m) {
+    if (base_fixed(m0) && base_fixed(m1)) return Capsule{P[m0], P[m1], radius_m};
+    const double r = std::max(bound(m0), bound(m1)) + radius_m + kSlack_m;
+    return Capsule{P[centre], P[centre], r};
+  };
+
+  std::vector<Capsule> out;
+  for (std::size_t k = 0; k < n; ++k) {
+    out.push_back(bound_of(k, k + 1, model.capsule_spec().link_radius_m[k]));
+  }
+  if (model.capsule_spec().tool) out.push_back(bound_of(n, n + 1, tool.radius_m));
+  if (const auto& base = model.capsule_spec().base) {
+    out.push_back(Capsule{base->p0_B, base->p1_B, base->radius_m});
+  }
+  return out;
+}
+
+std::string_view field_name(std::size_t column) { return column == 0 ? "a" : "b"; }
+
+}  // namespace
+
+std::vector<PairIndex> all_pairs(std::size_t n) {
+  std::vector<PairIndex> out;
+  out.reserve(n * (n - 1) / 2);
+  for (std::size_t a = 0; a < n; ++a) {
+    for (std::size_t b = a + 1; b < n; ++b) {
+      out.push_back({static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)});
+    }
+  }
+  return out;
+}
+
+std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIndex> pairs) {
+  std::vector<PairIndex> out;
+  for (const PairIndex& p : pairs) {
+    if (!cell.adjacent(p.a, p.b)) out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<Capsule> reach_bounds(const Cell& cell) {
+  std::vector<Capsule> out;
+  for (const CellRobot& robot : cell.robots()) {
+    for (Capsule c : robot_reach_bounds_B(robot.model)) {
+      c.p0_W = robot.X_WB * c.p0_W;
+      c.p1_W = robot.X_WB * c.p1_W;
+      out.push_back(c);
+    }
+  }
+  return out;
+}
+
+std::vector<PairIndex> without_unreachable(const Cell& cell, std::span<const PairIndex> pairs,
+                                           double margin_m) {
+  const std::vector<Capsule> bounds = reach_bounds(cell);
+  std::vector<PairIndex> out;
+  for (const PairIndex& p : pairs) {
+    const Capsule& a = bounds[p.a];
+    const Capsule& b = bounds[p.b];
+    const double gap_m =
+        segment_distance(a.p0_W, a.p1_W, b.p0_W, b.p1_W) - a.radius_m - b.radius_m - kSlack_m;
+    if (cell.robot_of(p.a) == cell.robot_of(p.b) || !(gap_m > margin_m)) out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<PairIndex> without_never_close(Cell& cell, std::span<const PairIndex> pairs,
+                                           DistanceBackend& backend, std::size_t samples,
+                                           double margin_m, const JointSampler& sample_q,
+                                           std::vector<double>* min_distance_m) {
+  std::vector<double> closest(pairs.size(), std::numeric_limits<double>::infinity());
+  std::vector<double> q(cell.num_joints(), 0.0);
+  std::vector<Capsule> capsules = cell.make_capsule_buffer();
+  for (std::size_t s = 0; s < samples; ++s) {
+    sample_q(q);
+    cell.capsules_W(q, capsules);
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      const DistanceResult r = backend.distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+      // A distance the backend could not give keeps the pair: unknown is never "far".
+      const double d = r.ok() && std::isfinite(r.distance_m)
+                           ? r.distance_m
+                           : -std::numeric_limits<double>::infinity();
+      closest[i] = std::min(closest[i], d);
+    }
+  }
+  std::vector<PairIndex> out;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (!(closest[i] > margin_m)) out.push_back(pairs[i]);
+  }
+  if (min_distance_m != nullptr) *min_distance_m = std::move(closest);
+  return out;
+}
+
+void write_candidate_pairs(std::ostream& out, const Cell& cell, std::span<const PairIndex> pairs,
+                           const std::vector<std::string>& comment_lines) {
+  for (const std::string& c : comment_lines) out << "# " << c << '\n';
+  out << "a,b\n";
+  for (const PairIndex& p : pairs) {
+    out << cell.component_names()[p.a] << ',' << cell.component_names()[p.b] << '\n';
+  }
+}
+
+std::vector<PairIndex> read_candidate_pairs(const std::string& path,
+                                            std::span<const std::string> component_names) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "cannot open file");
+  return read_candidate_pairs(in, path, component_names);
+}
+
+std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string& source,
+                                            std::span<const std::string> component_names) {
+  std::vector<PairIndex> out;
+  std::string raw;
+  long line_no = 0;
+  bool have_header = false;
+  while (std::getline(in, raw)) {
+    ++line_no;
+    const std::string_view line = trim(raw);
+    if (line.empty() || line.front() == '#') continue;
+    const auto fields = split(line, ',');
+    if (!have_header) {
+      if (fields.size() != 2 || trim(fields[0]) != "a" || trim(fields[1]) != "b") {
+        throw InputError(source, line_no, "header", "expected 'a,b', got '" + std::string(line) + "'");
+      }
+      have_header = true;
+      continue;
+    }
+    if (fields.size() != 2) {
+      throw InputError(source, line_no, "", "expected 2 columns (a,b), got " +
+                                                std::to_string(fields.size()));
+    }
+    std::uint32_t idx[2] = {0, 0};
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::string_view name = trim(fields[c]);
+      const auto it = std::find(component_names.begin(), component_names.end(), name);
+      if (it == component_names.end()) {
+        std::string names;
+        for (const std::string& n : component_names) names.append(names.empty() ? "" : ", ").append(n);
+        throw InputError(source, line_no, std::string(field_name(c)),
+                         "unknown component '" + std::string(name) + "' (components: " + names + ")");
+      }
+      idx[c] = static_cast<std::uint32_t>(it - component_names.begin());
+    }
+    if (idx[0] == idx[1]) {
+      throw InputError(source, line_no, "b", "a component cannot pair with itself");
+    }
+    const PairIndex p{std::min(idx[0], idx[1]), std::max(idx[0], idx[1])};
+    if (std::find(out.begin(), out.end(), p) != out.end()) {
+      throw InputError(source, line_no, "b", "duplicate pair");
+    }
+    out.push_back(p);
+  }
+  if (!have_header) throw InputError(source, line_no, "header", "missing header 'a,b'");
+  return out;
+}
+
+}  // namespace capwatch::kinematics

@@ -1,0 +1,129 @@
+#include "capwatch/kinematics/cell.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/kinematics/ini.hpp"
+
+#include <algorithm>
+#include <filesystem>
+
+namespace capwatch::kinematics {
+
+namespace {
+
+std::string relative_to(const std::string& file, const std::string& path) {
+  const std::filesystem::path p(path);
+  if (p.is_absolute()) return path;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+}  // namespace
+
+Cell::Cell(std::string source, std::vector<CellRobot> robots)
+    : source_(std::move(source)), robots_(std::move(robots)) {
+  if (robots_.empty()) throw InputError(source_, 0, "[robot]", "the cell has no robot");
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    CellRobot& robot = robots_[r];
+    for (std::size_t o = 0; o < r; ++o) {
+      if (robots_[o].name == robot.name) {
+        throw InputError(source_, 0, "[robot] name", "robot name '" + robot.name + "' given twice");
+      }
+    }
+    robot.first_joint = num_joints_;
+    robot.first_component = names_.size();
+    const SerialChain& chain = robot.model.chain();
+    num_joints_ += chain.num_joints();
+    for (const Joint& j : chain.joints()) {
+      lower_.push_back(j.lower);
+      upper_.push_back(j.upper);
+      velocity_.push_back(j.velocity);
+    }
+    for (const std::string& c : robot.model.capsule_names()) {
+      names_.push_back(robot.name + "." + c);
+      robot_of_.push_back(r);
+    }
+    for (const auto& [a, b] : robot.model.adjacent_capsules()) {
+      adjacent_.push_back({static_cast<std::uint32_t>(robot.first_component + a),
+                           static_cast<std::uint32_t>(robot.first_component + b)});
+    }
+    fk_.push_back(chain.make_result());
+  }
+  std::sort(adjacent_.begin(), adjacent_.end(), [](const PairIndex& x, const PairIndex& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  });
+}
+
+Cell Cell::load(const std::string& path) {
+  const IniFile file = IniFile::read(path);
+  file.require_sections_in({"robot"});
+  std::vector<CellRobot> robots;
+  for (const IniSection& section : file.sections()) {
+    const IniSectionView s(file, section);
+    s.require_keys_in({"name", "model", "capsules", "base_xyz_m", "base_rpy_rad", "base_link",
+                       "tip_link"});
+    const std::string& name = s.text("name");
+    if (name.find_first_of(".,# \t") != std::string::npos) {
+      const SourceRef w = s.where("name");
+      throw InputError(w.source, w.line, w.field,
+                       "'" + name + "' must not contain '.', ',', '#' or blanks (component names "
+                       "are <robot>.<capsule>)");
+    }
+    for (const CellRobot& other : robots) {
+      if (other.name == name) {
+        const SourceRef w = s.where("name");
+        throw InputError(w.source, w.line, w.field, "robot name '" + name + "' given twice");
+      }
+    }
+    const std::string base_link = s.has("base_link") ? s.text("base_link") : std::string{};
+    const std::string tip_link = s.has("tip_link") ? s.text("tip_link") : std::string{};
+    const Eigen::Vector3d xyz = s.has("base_xyz_m") ? s.vec3("base_xyz_m") : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d rpy =
+        s.has("base_rpy_rad") ? s.vec3("base_rpy_rad") : Eigen::Vector3d::Zero();
+    robots.push_back(CellRobot{name,
+                               RobotModel::load(relative_to(path, s.text("model")),
+                                                relative_to(path, s.text("capsules")), base_link,
+                                                tip_link),
+                               pose_from_xyz_rpy(xyz, rpy)});
+  }
+  return Cell(path, std::move(robots));
+}
+
+std::optional<std::uint32_t> Cell::component_index(std::string_view name) const {
+  for (std::size_t i = 0; i < names_.size(); ++i) {
+    if (names_[i] == name) return static_cast<std::uint32_t>(i);
+  }
+  return std::nullopt;
+}
+
+bool Cell::adjacent(std::uint32_t a, std::uint32_t b) const {
+  const PairIndex p{std::min(a, b), std::max(a, b)};
+  return std::find(adjacent_.begin(), adjacent_.end(), p) != adjacent_.end();
+}
+
+void Cell::check_joint_values(std::span<const double> q, bool enforce_limits,
+                              const std::string& source, const std::string& field) const {
+  if (q.size() != num_joints_) {
+    throw InputError(source, 0, field,
+                     "expected " + std::to_string(num_joints_) + " joint values for the cell, got " +
+                         std::to_string(q.size()));
+  }
+  for (const CellRobot& robot : robots_) {
+    const auto joints = robot.model.chain().joints();
+    for (std::size_t i = 0; i < joints.size(); ++i) {
+      const std::size_t cell_index = robot.first_joint + i;
+      check_joint_value(joints[i], q[cell_index], enforce_limits, source,
+                        field + "[" + std::to_string(cell_index) + "] (" + robot.name + "." +
+                            joints[i].name + ")");
+    }
+  }
+}
+
+void Cell::capsules_W(std::span<const double> q, std::span<Capsule> out) {
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    const CellRobot& robot = robots_[r];
+    const std::size_t n = robot.model.chain().num_joints();
+    robot.model.chain().forward(q.subspan(robot.first_joint, n), robot.X_WB, fk_[r]);
+    robot.model.capsules(fk_[r], out.subspan(robot.first_component, robot.model.num_capsules()));
+  }
+}
+
+}  // namespace capwatch::kinematics

@@ -1,0 +1,191 @@
+#include "capwatch/kinematics/radius_fit.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "urdf_chain.hpp"
+
+#include <assimp/Importer.hpp>
+#include <assimp/config.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <numbers>
+
+namespace capwatch::kinematics {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double point_segment_distance(const Eigen::Vector3d& x, const Eigen::Vector3d& p0,
+                              const Eigen::Vector3d& p1) {
+  const Eigen::Vector3d d = p1 - p0;
+  const double len2 = d.squaredNorm();
+  const double t = len2 > 0.0 ? std::clamp((x - p0).dot(d) / len2, 0.0, 1.0) : 0.0;
+  return (x - (p0 + t * d)).norm();
+}
+
+Eigen::Isometry3d to_isometry(const urdf::Pose& p) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z)
+                   .normalized()
+                   .toRotationMatrix();
+  X.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return X;
+}
+
+void collect_node(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
+                  std::vector<Eigen::Vector3d>& out) {
+  const aiMatrix4x4 T = parent * node.mTransformation;
+  for (unsigned m = 0; m < node.mNumMeshes; ++m) {
+    const aiMesh& mesh = *scene.mMeshes[node.mMeshes[m]];
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      const aiVector3D p = T * mesh.mVertices[v];
+      out.emplace_back(p.x, p.y, p.z);
+    }
+  }
+  for (unsigned c = 0; c < node.mNumChildren; ++c) collect_node(scene, *node.mChildren[c], T, out);
+}
+
+/// Points (and a radius to add to their distance) that represent one collision geometry in its own
+/// frame C for the enclosing-radius maximum.
+struct GeometryPoints {
+  std::vector<Eigen::Vector3d> p_C;
+  double inflate_m = 0.0;
+};
+
+GeometryPoints geometry_points(const urdf::Geometry& g, const std::string& urdf_path,
+                               const std::string& mesh_dir, const std::string& link) {
+  GeometryPoints out;
+  switch (g.type) {
+    case urdf::Geometry::MESH: {
+      const auto& mesh = static_cast<const urdf::Mesh&>(g);
+      const Eigen::Vector3d scale(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+      for (const Eigen::Vector3d& v :
+           load_mesh_vertices(resolve_mesh_path(mesh.filename, urdf_path, mesh_dir))) {
+        out.p_C.push_back(v.cwiseProduct(scale));
+      }
+      break;
+    }
+    case urdf::Geometry::BOX: {
+      const auto& box = static_cast<const urdf::Box&>(g);
+      const Eigen::Vector3d h(box.dim.x / 2, box.dim.y / 2, box.dim.z / 2);
+      for (int i = 0; i < 8; ++i) {
+        out.p_C.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
+      }
+      break;
+    }
+    case urdf::Geometry::SPHERE:
+      // max over the ball of the distance to a segment = distance of the centre + the radius
+      out.p_C.emplace_back(0, 0, 0);
+      out.inflate_m = static_cast<const urdf::Sphere&>(g).radius;
+      break;
+    case urdf::Geometry::CYLINDER: {
+      const auto& cyl = static_cast<const urdf::Cylinder&>(g);
+      constexpr int kSides = 256;
+      const double r = cyl.radius / std::cos(std::numbers::pi / kSides);  // polygon contains circle
+      for (int i = 0; i < kSides; ++i) {
+        const double a = 2 * std::numbers::pi * i / kSides;
+        for (double z : {-cyl.length / 2, cyl.length / 2}) {
+          out.p_C.emplace_back(r * std::cos(a), r * std::sin(a), z);
+        }
+      }
+      break;
+    }
+    default:
+      throw InputError(urdf_path, 0, "link '" + link + "' collision", "unknown geometry type");
+  }
+  return out;
+}
+
+}  // namespace
+
+double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& p0,
+                        const Eigen::Vector3d& p1) {
+  double r = 0.0;
+  for (const Eigen::Vector3d& x : points) r = std::max(r, point_segment_distance(x, p0, p1));
+  return r;
+}
+
+std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
+  if (!fs::is_regular_file(path)) throw InputError(path, 0, "mesh", "no such file");
+  Assimp::Importer importer;
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
+  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    throw InputError(path, 0, "mesh", std::string("cannot read: ") + importer.GetErrorString());
+  }
+  std::vector<Eigen::Vector3d> out;
+  collect_node(*scene, *scene->mRootNode, aiMatrix4x4(), out);
+  if (out.empty()) throw InputError(path, 0, "mesh", "the file has no vertices");
+  return out;
+}
+
+std::string resolve_mesh_path(const std::string& filename, const std::string& urdf_path,
+                              const std::string& mesh_dir) {
+  const std::string package = "package://";
+  const std::string file = "file://";
+  if (filename.rfind(package, 0) == 0) {
+    fs::path rest(filename.substr(package.size()));
+    const fs::path root = mesh_dir.empty() ? fs::path(urdf_path).parent_path() : fs::path(mesh_dir);
+    while (!rest.empty()) {
+      if (fs::is_regular_file(root / rest)) return (root / rest).string();
+      const auto first = rest.begin();
+      if (std::next(first) == rest.end()) break;
+      fs::path shorter;
+      for (auto it = std::next(first); it != rest.end(); ++it) shorter /= *it;
+      rest = shorter;
+    }
+    throw InputError(urdf_path, 0, "mesh filename",
+                     "'" + filename + "' not found under '" + root.string() +
+                         "' (give the folder with --mesh-dir)");
+  }
+  fs::path p(filename.rfind(file, 0) == 0 ? filename.substr(file.size()) : filename);
+  if (p.is_relative()) p = fs::path(urdf_path).parent_path() / p;
+  if (!fs::is_regular_file(p)) {
+    throw InputError(urdf_path, 0, "mesh filename", "'" + filename + "' not found");
+  }
+  return p.string();
+}
+
+std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::string& mesh_dir,
+                                    const std::string& base_link, const std::string& tip_link,
+                                    const std::optional<BaseCapsule>& base_segment) {
+  const detail::UrdfChain chain = detail::read_urdf_chain(urdf_path, base_link, tip_link);
+  const std::size_t n = chain.joints.size();
+  std::vector<FittedRadius> out;
+  for (std::size_t body = 0; body <= n; ++body) {
+    FittedRadius fit;
+    if (body == 0) {
+      fit.component = "base";
+      fit.p0_m = base_segment ? base_segment->p0_B : Eigen::Vector3d::Zero();
+      fit.p1_m = base_segment ? base_segment->p1_B : chain.joints[0].X_PJ.translation();
+    } else {
+      fit.component = "link" + std::to_string(body);
+      fit.p1_m = body < n ? chain.joints[body].X_PJ.translation() : chain.X_JF.translation();
+    }
+    double radius = -std::numeric_limits<double>::infinity();
+    for (const detail::AttachedLink& attached : chain.bodies[body]) {
+      const urdf::Link& link = *attached.link;
+      if (link.collision_array.empty()) continue;
+      fit.urdf_links.push_back(link.name);
+      for (const urdf::CollisionSharedPtr& c : link.collision_array) {
+        if (!c || !c->geometry) continue;
+        const GeometryPoints g = geometry_points(*c->geometry, urdf_path, mesh_dir, link.name);
+        const Eigen::Isometry3d X_BodyC = attached.X_BodyL * to_isometry(c->origin);
+        std::vector<Eigen::Vector3d> p_Body;
+        p_Body.reserve(g.p_C.size());
+        for (const Eigen::Vector3d& p : g.p_C) p_Body.push_back(X_BodyC * p);
+        radius = std::max(radius, enclosing_radius(p_Body, fit.p0_m, fit.p1_m) + g.inflate_m);
+        fit.num_points += p_Body.size();
+      }
+    }
+    fit.radius_m = fit.num_points > 0 ? radius : std::numeric_limits<double>::quiet_NaN();
+    out.push_back(std::move(fit));
+  }
+  return out;
+}
+
+}  // namespace capwatch::kinematics

@@ -1,0 +1,36 @@
+#pragma once
+// Private to capwatch::kinematics: the URDF walk shared by the chain loader and the radius fitter,
+// so that urdfdom types stay out of the public headers.
+
+#include "capwatch/kinematics/serial_chain.hpp"
+
+#include <urdf_model/model.h>
+#include <urdf_world/types.h>
+
+#include <string>
+#include <vector>
+
+namespace capwatch::kinematics::detail {
+
+/// A URDF link rigidly attached to one body of the chain, with its frame L in the body frame: the
+/// base frame B for body 0, joint k's frame after its motion for body k+1.
+struct AttachedLink {
+  urdf::LinkConstSharedPtr link;
+  Eigen::Isometry3d X_BodyL = Eigen::Isometry3d::Identity();
+};
+
+struct UrdfChain {
+  urdf::ModelInterfaceSharedPtr model;
+  std::string base_link, tip_link;
+  std::vector<Joint> joints;
+  Eigen::Isometry3d X_JF = Eigen::Isometry3d::Identity();
+  /// bodies[0]: the base and links fixed to it; bodies[k+1]: links moving with joint k. Only links
+  /// on the path from base_link to tip_link are listed.
+  std::vector<std::vector<AttachedLink>> bodies;
+};
+
+/// Parses the file (urdfdom's own messages become the InputError text) and walks the chain.
+UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
+                          const std::string& tip_link);
+
+}  // namespace capwatch::kinematics::detail

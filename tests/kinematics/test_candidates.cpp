@@ -1,0 +1,125 @@
+// Candidate pairs of the default cell: the counts of each stage, the conservativeness of the reach
+// stage (no sampled configuration ever leaves a reach bound), and the pair-file format.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/experiments/rng.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "kinematics_test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+namespace capwatch::kinematics {
+namespace {
+
+using testing::kCell;
+
+double point_segment_distance(const Eigen::Vector3d& x, const Capsule& s) {
+  const Eigen::Vector3d d = s.p1_W - s.p0_W;
+  const double t = d.squaredNorm() > 0 ? std::clamp((x - s.p0_W).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (x - (s.p0_W + t * d)).norm();
+}
+
+JointSampler uniform_sampler(const Cell& cell, Rng& rng) {
+  return [&cell, &rng](std::span<double> q) {
+    for (std::size_t j = 0; j < q.size(); ++j) q[j] = rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]);
+  };
+}
+
+TEST(Candidates, DefaultCellCountsPerStage) {
+  // 12 components: 66 pairs (not the paper's 11! = 39,916,800); 10 adjacent (5 per robot); the
+  // reach stage removes the 11 cross pairs with a link 1 (fixed, 1 m from the other robot's shoulder)
+  // and r1.link2-r2.link2, r1.link2-r2.link3, r1.link3-r2.link2 (reach spheres 0.826 and 0.921 m).
+  Cell cell = Cell::load(kCell);
+  const auto all = all_pairs(cell.num_components());
+  EXPECT_EQ(all.size(), 66u);
+  const auto non_adjacent = without_adjacent(cell, all);
+  EXPECT_EQ(non_adjacent.size(), 56u);
+  const auto reachable = without_unreachable(cell, non_adjacent, 0.0);
+  EXPECT_EQ(reachable.size(), 42u);
+  for (const PairIndex& p : non_adjacent) {
+    const bool kept = std::find(reachable.begin(), reachable.end(), p) != reachable.end();
+    const std::string a = cell.component_names()[p.a], b = cell.component_names()[p.b];
+    if (a == "r1.link1" || b == "r2.link1") {
+      EXPECT_EQ(kept, cell.robot_of(p.a) == cell.robot_of(p.b)) << a << " " << b;
+    }
+  }
+  auto backend = make_registry().create("exact", BackendOptions{});
+  Rng rng(1);
+  std::vector<double> closest;
+  const auto sampled =
+      without_never_close(cell, reachable, *backend, 20000, 0.0, uniform_sampler(cell, rng), &closest);
+  // Removed: r1.link3-r2.link3 and, in each robot, link3-link5 and link3-link6 (link 4 keeps the
+  // wrist 0.30 m from the elbow and joint 5's limits keep link 6 from folding back).
+  EXPECT_EQ(sampled.size(), 37u);
+  ASSERT_EQ(closest.size(), reachable.size());
+  for (std::size_t i = 0; i < reachable.size(); ++i) {
+    const bool kept = std::find(sampled.begin(), sampled.end(), reachable[i]) != sampled.end();
+    EXPECT_EQ(kept, closest[i] <= 0.0);
+  }
+}
+
+TEST(Candidates, ReachBoundsContainEveryConfiguration) {
+  // The reach stage is only sound if each component stays inside its bound whatever the joints do:
+  // checked on 20000 configurations drawn from twice the joint range (limits are not assumed).
+  Cell cell = Cell::load(kCell);
+  const std::vector<Capsule> bounds = reach_bounds(cell);
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  std::vector<double> q(cell.num_joints());
+  Rng rng(11);
+  for (int s = 0; s < 20000; ++s) {
+    for (std::size_t j = 0; j < q.size(); ++j) q[j] = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
+    cell.capsules_W(q, caps);
+    for (std::size_t i = 0; i < caps.size(); ++i) {
+      for (const Eigen::Vector3d& p : {caps[i].p0_W, caps[i].p1_W}) {
+        ASSERT_LE(point_segment_distance(p, bounds[i]) + caps[i].radius_m, bounds[i].radius_m + 1e-12)
+            << cell.component_names()[i];
+      }
+    }
+  }
+}
+
+TEST(Candidates, MarginKeepsMorePairs) {
+  // A larger margin can only keep more pairs: with 0.2 m the reach stage keeps r1.link2-r2.link2.
+  Cell cell = Cell::load(kCell);
+  const auto pairs = without_adjacent(cell, all_pairs(cell.num_components()));
+  EXPECT_GT(without_unreachable(cell, pairs, 0.2).size(), without_unreachable(cell, pairs, 0.0).size());
+}
+
+TEST(CandidatePairs, WriteThenReadRoundTrips) {
+  Cell cell = Cell::load(kCell);
+  const std::vector<PairIndex> pairs{{0, 2}, {3, 9}, {5, 11}};
+  std::stringstream s;
+  write_candidate_pairs(s, cell, pairs, {"made by a test"});
+  EXPECT_EQ(s.str(), "# made by a test\na,b\nr1.link1,r1.link3\nr1.link4,r2.link4\nr1.link6,r2.link6\n");
+  EXPECT_EQ(read_candidate_pairs(s, "mem", cell.component_names()), pairs);
+}
+
+TEST(CandidatePairs, BadFilesNameLineAndField) {
+  Cell cell = Cell::load(kCell);
+  struct Case {
+    std::string text;
+    std::string expected;  // start of what()
+  };
+  const Case cases[] = {
+      {"x,y\n", "f.csv:1: header: expected 'a,b'"},
+      {"", "f.csv:0: header: missing header"},
+      {"# c\na,b\nr1.link1\n", "f.csv:3: expected 2 columns"},
+      {"a,b\nr1.link1,r9.link2\n", "f.csv:2: b: unknown component 'r9.link2'"},
+      {"a,b\nr1.link2,r1.link2\n", "f.csv:2: b: a component cannot pair with itself"},
+      {"a,b\nr1.link2,r1.link4\nr1.link4,r1.link2\n", "f.csv:3: b: duplicate pair"},
+  };
+  for (const Case& c : cases) {
+    std::istringstream in(c.text);
+    try {
+      read_candidate_pairs(in, "f.csv", cell.component_names());
+      ADD_FAILURE() << "no error for: " << c.text;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(c.expected, 0), 0u) << e.what();
+    }
+  }
+}
+
+}  // namespace
+}  // namespace capwatch::kinematics
