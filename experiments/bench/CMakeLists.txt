@@ -2,3 +2,8 @@ find_package(benchmark REQUIRED)
 add_executable(capwatch_bench_distance bench_distance.cpp)
 target_link_libraries(capwatch_bench_distance PRIVATE capwatch::experiments benchmark::benchmark)
 capwatch_target_defaults(capwatch_bench_distance)
+
+add_executable(capwatch_bench_kinematics bench_kinematics.cpp)
+target_link_libraries(capwatch_bench_kinematics PRIVATE capwatch::experiments benchmark::benchmark)
+target_compile_definitions(capwatch_bench_kinematics PRIVATE CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+capwatch_target_defaults(capwatch_bench_kinematics)

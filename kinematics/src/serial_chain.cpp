@@ -37,6 +37,17 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
     if (!(j.velocity > 0.0)) {
       throw InputError(source_, 0, "joint '" + j.name + "' velocity", "must be positive");
     }
+    Step step;
+    step.R_PJ = j.X_PJ.linear();
+    step.p_PJ = j.X_PJ.translation();
+    step.rotates = !step.R_PJ.isIdentity(0.0);
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(j.axis_J[k]) == 1.0) {
+        step.axis_index = k;
+        step.axis_sign = j.axis_J[k];
+      }
+    }
+    steps_.push_back(step);
   }
 }
 
@@ -50,20 +61,34 @@ FkResult SerialChain::make_result() const {
 void SerialChain::forward(std::span<const double> q, const Eigen::Isometry3d& X_RB,
                           FkResult& out) const {
   out.X_RB = X_RB;
-  Eigen::Isometry3d X_RJ = X_RB;  // the running frame: joint i after its motion
-  for (std::size_t i = 0; i < joints_.size(); ++i) {
-    const Joint& j = joints_[i];
-    X_RJ = X_RJ * j.X_PJ;
-    const Eigen::Vector3d axis_R = X_RJ.linear() * j.axis_J;
-    out.p_RJ[i] = X_RJ.translation();
+  // The running frame, joint i after its motion, as rotation R_RJ and origin p_RJ.
+  Eigen::Matrix3d R_RJ = X_RB.linear();
+  Eigen::Vector3d p_RJ = X_RB.translation();
+  for (std::size_t i = 0; i < steps_.size(); ++i) {
+    const Step& s = steps_[i];
+    p_RJ += R_RJ * s.p_PJ;
+    if (s.rotates) R_RJ = R_RJ * s.R_PJ;
+    const Eigen::Vector3d axis_R =
+        s.axis_index >= 0 ? Eigen::Vector3d(s.axis_sign * R_RJ.col(s.axis_index))
+                          : Eigen::Vector3d(R_RJ * joints_[i].axis_J);
+    out.p_RJ[i] = p_RJ;
     out.axis_R[i] = axis_R;
-    if (j.type == JointType::prismatic) {
-      X_RJ.translation() += q[i] * axis_R;
+    if (joints_[i].type == JointType::prismatic) {
+      p_RJ += q[i] * axis_R;
+    } else if (s.axis_index >= 0) {
+      // R Rk(q) for a coordinate axis k only mixes the two other columns.
+      const double angle = s.axis_sign * q[i];
+      const double c = std::cos(angle), sn = std::sin(angle);
+      const int u = (s.axis_index + 1) % 3, v = (s.axis_index + 2) % 3;
+      const Eigen::Vector3d a = R_RJ.col(u), b = R_RJ.col(v);
+      R_RJ.col(u) = c * a + sn * b;
+      R_RJ.col(v) = c * b - sn * a;
     } else {
-      X_RJ.linear() = X_RJ.linear() * Eigen::AngleAxisd(q[i], j.axis_J).toRotationMatrix();
+      R_RJ = R_RJ * Eigen::AngleAxisd(q[i], joints_[i].axis_J).toRotationMatrix();
     }
   }
-  out.X_RF = X_RJ * X_JF_;
+  out.X_RF.linear() = R_RJ * X_JF_.linear();
+  out.X_RF.translation() = p_RJ + R_RJ * X_JF_.translation();
 }
 
 void SerialChain::check_joint_values(std::span<const double> q, bool enforce_limits,

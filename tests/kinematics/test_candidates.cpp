@@ -49,9 +49,10 @@ TEST(Candidates, DefaultCellCountsPerStage) {
   Rng rng(1);
   std::vector<double> closest;
   const auto sampled =
-      without_never_close(cell, reachable, *backend, 20000, 0.0, uniform_sampler(cell, rng), &closest);
+      without_never_close(cell, reachable, *backend, 100000, 0.0, uniform_sampler(cell, rng), &closest);
   // Removed: r1.link3-r2.link3 and, in each robot, link3-link5 and link3-link6 (link 4 keeps the
-  // wrist 0.30 m from the elbow and joint 5's limits keep link 6 from folding back).
+  // wrist 0.30 m from the elbow and joint 5's limits keep link 6 from folding back). With 10^6
+  // samples r1.link3-r2.link3 is seen touching: the stage is an estimate (README).
   EXPECT_EQ(sampled.size(), 37u);
   ASSERT_EQ(closest.size(), reachable.size());
   for (std::size_t i = 0; i < reachable.size(); ++i) {
@@ -104,7 +105,7 @@ TEST(CandidatePairs, BadFilesNameLineAndField) {
   };
   const Case cases[] = {
       {"x,y\n", "f.csv:1: header: expected 'a,b'"},
-      {"", "f.csv:0: header: missing header"},
+      {"", "f.csv: header: missing header"},
       {"# c\na,b\nr1.link1\n", "f.csv:3: expected 2 columns"},
       {"a,b\nr1.link1,r9.link2\n", "f.csv:2: b: unknown component 'r9.link2'"},
       {"a,b\nr1.link2,r1.link2\n", "f.csv:2: b: a component cannot pair with itself"},

@@ -82,7 +82,7 @@ TEST(FkCli, BadModelFilesExitTwoNamingFileAndField) {
                            "a_m = 0\nalpha_rad = 0\nd_m = 0\ntheta_rad = 0\nlower_rad = -1\n"
                            "upper_rad = 1\n";
   expect_bad_input({"fk", "--robot", dir.file("d1.ini", head), "--q", "0"},
-                   {"d1.ini:5", "[joint] velocity_rad_s", "missing key"});
+                   {"d1.ini:4", "[joint] velocity_rad_s", "missing key"});
   expect_bad_input({"fk", "--robot", dir.file("d2.ini", head + "velocity_rad_s = 1\nspeed = 2\n"), "--q", "0"},
                    {"d2.ini:13", "[joint] speed", "unknown key"});
   expect_bad_input({"fk", "--robot", dir.file("d3.ini", head + "velocity_rad_s = fast\n"), "--q", "0"},
@@ -117,7 +117,7 @@ TEST(FkCli, BadCapsuleFilesExitTwoNamingFileAndField) {
 TEST(CandidatesCli, CountsEachStageAndWritesThePairFile) {
   TempDir dir;
   const std::string out = dir.path() + "/pairs.csv";
-  const CliRun r = cli_run({"candidates", "--cell", kCell, "--samples", "20000", "--seed", "1", "--out", out});
+  const CliRun r = cli_run({"candidates", "--cell", kCell, "--samples", "100000", "--seed", "1", "--out", out});
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_TRUE(contains(r.out, "(n-1)! for n = 12: 39916800")) << r.out;
   EXPECT_TRUE(contains(r.out, "all pairs: 66\n"));

@@ -21,6 +21,8 @@ using testing::kUrdf;
 using testing::TempDir;
 
 using Tri = std::array<Eigen::Vector3d, 3>;
+// STL stores single-precision coordinates: 0.07 is off by up to ~4e-9 once read back.
+constexpr double kFloatTol = 1e-8;
 
 std::string ascii_stl(const std::vector<Tri>& tris) {
   std::ostringstream s;
@@ -96,9 +98,9 @@ TEST(FitRadii, BoxAndCylinderMeshesAroundTheirSegment) {
   EXPECT_EQ(fits[0].component, "base");
   EXPECT_TRUE(std::isnan(fits[0].radius_m));  // the base link has no collision geometry
   EXPECT_EQ(fits[1].urdf_links, std::vector<std::string>{"l1"});
-  EXPECT_NEAR(fits[1].radius_m, std::sqrt(0.06 * 0.06 + 0.05 * 0.05 + 0.05 * 0.05), 1e-12);
+  EXPECT_NEAR(fits[1].radius_m, std::sqrt(0.06 * 0.06 + 0.05 * 0.05 + 0.05 * 0.05), kFloatTol);
   EXPECT_LE((fits[2].p1_m - Eigen::Vector3d(0, 0, 0.3)).norm(), 1e-12);
-  EXPECT_NEAR(fits[2].radius_m, 0.07, 1e-12);
+  EXPECT_NEAR(fits[2].radius_m, 0.07, kFloatTol);
 }
 
 TEST(FitRadii, UrdfPrimitivesWithOriginsAndScale) {
@@ -122,7 +124,7 @@ TEST(FitRadii, UrdfPrimitivesWithOriginsAndScale) {
   ASSERT_EQ(fits.size(), 4u);
   EXPECT_NEAR(fits[1].radius_m, std::hypot(0.1, 0.05), 1e-12);
   EXPECT_NEAR(fits[2].radius_m, 0.05 + 0.1, 1e-12);
-  EXPECT_NEAR(fits[3].radius_m, 0.14, 1e-12);
+  EXPECT_NEAR(fits[3].radius_m, 0.14, kFloatTol);
 }
 
 TEST(FitRadii, MissingMeshNamesTheFilename) {

@@ -69,9 +69,20 @@ class SerialChain {
                           const std::string& field) const;
 
  private:
+  // The joints precomputed for forward(): most URDF origins have no rotation and most axes are a
+  // coordinate axis, and skipping the general products for those halves the cost of a call.
+  struct Step {
+    Eigen::Matrix3d R_PJ;
+    Eigen::Vector3d p_PJ;
+    bool rotates = true;  // R_PJ is not the identity
+    int axis_index = -1;  // 0, 1, 2 when axis_J is +-x, +-y, +-z; -1 for a general axis
+    double axis_sign = 1.0;
+  };
+
   std::string source_;
   std::vector<Joint> joints_;
   Eigen::Isometry3d X_JF_;
+  std::vector<Step> steps_;
 };
 
 /// Throws InputError(source, field) when q is not finite or, when enforce_limits, outside j's limits.
