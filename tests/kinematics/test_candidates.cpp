@@ -88,6 +88,16 @@ TEST(Candidates, MarginKeepsMorePairs) {
   EXPECT_GT(without_unreachable(cell, pairs, 0.2).size(), without_unreachable(cell, pairs, 0.0).size());
 }
 
+TEST(CandidatePairs, ShippedFileIsTheConservativeSet) {
+  // data/cells/two_irb120.candidates.csv holds the pairs after the two provable stages (no sampling).
+  Cell cell = Cell::load(kCell);
+  const auto expected =
+      without_unreachable(cell, without_adjacent(cell, all_pairs(cell.num_components())), 0.0);
+  EXPECT_EQ(read_candidate_pairs(testing::data_path("cells/two_irb120.candidates.csv"),
+                                 cell.component_names()),
+            expected);
+}
+
 TEST(CandidatePairs, WriteThenReadRoundTrips) {
   Cell cell = Cell::load(kCell);
   const std::vector<PairIndex> pairs{{0, 2}, {3, 9}, {5, 11}};
