@@ -6,6 +6,10 @@ add_library(capwatch_experiments
   src/pairs_io.cpp
   src/pair_sets.cpp
   src/trajectory.cpp
+  src/stats.cpp
+  src/build_info.cpp
+  src/experiment_config.cpp
+  src/progress.cpp
   src/cli/cli.cpp
   src/cli/cli_support.cpp
   src/cli/commands.cpp
@@ -18,6 +22,19 @@ target_link_libraries(capwatch_experiments PUBLIC capwatch::core capwatch::backe
   capwatch::kinematics
   Boost::program_options)
 capwatch_target_defaults(capwatch_experiments)
+
+# Provenance of every experiment output (build_info.cpp only, so a reconfigure rebuilds one file):
+# the revision at configure time is the fallback when the binary runs outside a checkout.
+execute_process(COMMAND git -C ${PROJECT_SOURCE_DIR} rev-parse HEAD
+  OUTPUT_VARIABLE CAPWATCH_CONFIGURE_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE
+  ERROR_QUIET RESULT_VARIABLE capwatch_git_result)
+if(NOT capwatch_git_result EQUAL 0)
+  set(CAPWATCH_CONFIGURE_GIT_REVISION "")
+endif()
+string(TOUPPER "${CMAKE_BUILD_TYPE}" capwatch_build_type_upper)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${capwatch_build_type_upper}}" capwatch_build_flags)
+set_source_files_properties(src/build_info.cpp PROPERTIES COMPILE_DEFINITIONS
+  "CAPWATCH_BUILD_GIT_REVISION=\"${CAPWATCH_CONFIGURE_GIT_REVISION}\";CAPWATCH_BUILD_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";CAPWATCH_BUILD_COMPILER=\"${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}\";CAPWATCH_BUILD_FLAGS=\"${capwatch_build_flags}\";CAPWATCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
 if(CAPWATCH_BUILD_CLI)
   add_executable(capwatch src/cli/main.cpp)

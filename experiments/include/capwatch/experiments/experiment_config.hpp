@@ -1,0 +1,109 @@
+#pragma once
+// Experiment configs: INI files read with Boost.Program_options, every key also a flag
+// (--section.key) that overrides the file. Every value is checked here, before anything runs, and a
+// bad one is an InputError naming the file, the line and the key (or the flag).
+
+#include "capwatch/core/parse.hpp"
+
+#include <cstdint>
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace capwatch {
+
+/// One config key: section.key, its default (as text) and its help line.
+struct ConfigKey {
+  const char* name;  ///< "section.key"; the flag is "--section.key"
+  const char* default_value;
+  const char* help;
+};
+/// Every key, in the order `capwatch experiment --help`, the README and the recorded config list them.
+const std::vector<ConfigKey>& experiment_config_keys();
+
+struct ExperimentConfig {
+  std::string config_path;  ///< the file given to --config
+  std::string name;
+  std::uint64_t seed = 1;
+  std::vector<std::string> backends;  ///< resolved against the registry ("all" expanded)
+  double kappa_max = 1e6;             ///< SI units, as the paper defines kappa
+
+  std::string cell_file;   ///< resolved path ("" when the config uses no cell)
+  std::string candidates;  ///< all | non_adjacent | reachable | never_close
+  std::string scope;       ///< between_robots | all
+  double reach_margin_m = 0.0;
+  std::size_t never_close_samples = 0;
+  double never_close_margin_m = 0.0;
+
+  std::vector<std::string> pair_sets;
+  std::size_t pairs_per_set = 0;
+
+  std::size_t configurations = 0;
+
+  std::vector<std::string> grid_joints;  ///< "<robot>.q<k>" names
+  std::size_t grid_steps = 0;
+  std::vector<double> grid_base_rad;     ///< empty: mid-range of every joint
+
+  std::size_t trajectories = 0;
+  double duration_s = 0.0;
+  double period_s = 0.0;
+  double slowest_factor = 0.0;
+  double acceleration_per_s = 0.0;  ///< acceleration limit / velocity limit
+  std::size_t figure6_trajectory = 0;
+
+  std::vector<std::string> watchdog_backends;
+  std::vector<std::string> criteria;
+  std::vector<std::string> skip_policies;
+  double response_time_s = 0.0;
+  double safety_m = 0.0;
+  int ground_truth_substeps = 0;
+  double false_stop_window_s = 0.0;  ///< NaN: 2 t_r
+
+  bool metric_accuracy = true, metric_conditioning = true, metric_watchdog = true,
+       metric_latency = true;
+  double tolerance_m = 0.0;
+
+  std::size_t latency_pairs = 0;
+  std::size_t latency_cycles = 0;
+  std::size_t latency_warmup = 0;
+
+  std::string out_dir;
+
+  /// Where each key's value came from (file and line, or the flag), for errors found later, when
+  /// the cell is loaded (an unknown grid joint, a figure6 index past the trajectory count).
+  std::map<std::string, SourceRef> origin;
+  /// Throws InputError at the origin of `key`.
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const;
+
+  /// Every key but output.dir as "section.key = value" lines, resolved (file, then flags): the part
+  /// of the config that determines the results. The output folder is where, not what.
+  std::string resolved_text;
+};
+
+/// Run-time settings that never change a result.
+struct RunSettings {
+  std::size_t threads = 1;
+  std::size_t shard_index = 0;  ///< --shard i/N: this run evaluates the items k with k % N == i
+  std::size_t shard_count = 1;
+};
+
+struct ParsedExperimentArgs {
+  bool help = false;  ///< --help was given; the usage has been written
+  ExperimentConfig config;
+  RunSettings run;
+};
+
+/// Parses `capwatch experiment` arguments: --config FILE (required), the convenience flags
+/// --backend B (experiment.backends = B), --out DIR (output.dir), --threads N, --shard i/N, and
+/// --section.key for every key. `known_backends` are the registry's names, for "all" and for
+/// checking. A relative cell.file from the file is relative to the file's folder; from a flag, to the
+/// working directory. With --help, writes the usage to help_out and returns help = true.
+ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
+                                           const std::vector<std::string>& known_backends,
+                                           std::ostream& help_out);
+
+/// The usage text, with the full key list.
+std::string experiment_usage();
+
+}  // namespace capwatch

@@ -1,0 +1,460 @@
+#include "capwatch/experiments/experiment_config.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/watchdog.hpp"
+#include "capwatch/experiments/pair_sets.hpp"
+
+#include <boost/program_options.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <filesystem>
+#include <fstream>
+#include <ostream>
+#include <set>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+namespace po = boost::program_options;
+
+const std::vector<std::string> kCandidateStages{"all", "non_adjacent", "reachable", "never_close"};
+const std::vector<std::string> kMetrics{"accuracy", "conditioning", "watchdog", "latency"};
+
+// A key as the file gave it: its value and its line.
+struct FileEntry {
+  std::string value;
+  long line = 0;
+};
+
+// Reads the file once to know where every key is: Program_options' config parser reports neither
+// the line of an unknown key nor that of a value that later fails a check. The syntax is the one
+// po::parse_config_file accepts: [section] headers, key = value, '#' comments.
+std::map<std::string, FileEntry> prescan(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "", "cannot open file");
+  std::set<std::string> known;
+  for (const ConfigKey& k : experiment_config_keys()) known.insert(k.name);
+  std::map<std::string, FileEntry> entries;
+  std::string raw, section;
+  long line = 0;
+  while (std::getline(in, raw)) {
+    ++line;
+    const std::size_t hash = raw.find('#');
+    const std::string text(trim(std::string_view(raw).substr(0, hash)));
+    if (text.empty()) continue;
+    if (text.front() == '[') {
+      if (text.back() != ']' || text.size() < 3) {
+        throw InputError(path, line, text, "malformed section header");
+      }
+      section = std::string(trim(std::string_view(text).substr(1, text.size() - 2)));
+      continue;
+    }
+    const std::size_t eq = text.find('=');
+    if (eq == std::string::npos) {
+      throw InputError(path, line, text, "expected 'key = value' or '[section]'");
+    }
+    const std::string key(trim(std::string_view(text).substr(0, eq)));
+    const std::string name = section.empty() ? key : section + "." + key;
+    if (!known.count(name)) {
+      throw InputError(path, line, name,
+                       "unknown key (capwatch experiment --help lists the keys)");
+    }
+    if (entries.count(name)) {
+      throw InputError(path, line, name,
+                       "given twice (first on line " + std::to_string(entries[name].line) + ")");
+    }
+    entries[name] = {std::string(trim(std::string_view(text).substr(eq + 1))), line};
+  }
+  return entries;
+}
+
+// Resolves each key to text (flag, else file, else default) and converts it with errors at the
+// right place.
+class Resolver {
+ public:
+  Resolver(const po::variables_map& cmdline, const po::variables_map& merged, std::string path,
+           std::map<std::string, FileEntry> file)
+      : cmdline_(cmdline), merged_(merged), path_(std::move(path)), file_(std::move(file)) {}
+
+  SourceRef where(const std::string& key) const {
+    if (cmdline_.count(key)) return {"--" + key, 0, ""};
+    const auto it = file_.find(key);
+    if (it != file_.end()) return {path_, it->second.line, key};
+    return {"default", 0, key};
+  }
+  bool from_file(const std::string& key) const { return !cmdline_.count(key) && file_.count(key); }
+
+  std::string text(const std::string& key) const {
+    if (merged_.count(key)) return std::string(trim(merged_[key].as<std::string>()));
+    for (const ConfigKey& k : experiment_config_keys()) {
+      if (key == k.name) return k.default_value;
+    }
+    throw std::logic_error("no such config key " + key);
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const {
+    const SourceRef w = where(key);
+    if (w.line > 0) throw InputError(w.source, w.line, key, message);
+    throw InputError(w.source == "default" ? key : w.source, message);
+  }
+
+  double number(const std::string& key, double lo, double hi, bool allow_nan = false) const {
+    const std::string t = text(key);
+    double v = 0.0;
+    try {
+      v = parse_double(t, where(key), allow_nan);
+    } catch (const InputError&) {
+      fail(key, "'" + t + "' is not a number");
+    }
+    if (allow_nan && std::isnan(v)) return v;
+    if (!(v >= lo && v <= hi)) {
+      char range[64];
+      std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+      fail(key, "'" + t + "' is outside " + range);
+    }
+    return v;
+  }
+  double positive(const std::string& key) const {
+    const double v = number(key, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max());
+    if (!(v > 0.0)) fail(key, "must be positive, got '" + text(key) + "'");
+    return v;
+  }
+  std::size_t count(const std::string& key, std::size_t lo = 0) const {
+    const std::string t = text(key);
+    long v = 0;
+    try {
+      v = parse_long(t, where(key));
+    } catch (const InputError&) {
+      fail(key, "'" + t + "' is not a non-negative integer");
+    }
+    if (static_cast<std::size_t>(v) < lo) fail(key, "must be at least " + std::to_string(lo));
+    return static_cast<std::size_t>(v);
+  }
+  std::vector<std::string> list(const std::string& key,
+                                const std::vector<std::string>* allowed) const {
+    std::vector<std::string> out;
+    const std::string t = text(key);
+    if (t.empty()) return out;
+    for (std::string_view part : split(t, ',')) {
+      const std::string item(trim(part));
+      if (item.empty()) fail(key, "empty name in the list '" + t + "'");
+      if (allowed && std::find(allowed->begin(), allowed->end(), item) == allowed->end()) {
+        std::string known;
+        for (const auto& a : *allowed) known += (known.empty() ? "" : ", ") + a;
+        fail(key, "unknown name '" + item + "' (known: " + known + ")");
+      }
+      if (std::find(out.begin(), out.end(), item) != out.end()) {
+        fail(key, "'" + item + "' is listed twice");
+      }
+      out.push_back(item);
+    }
+    return out;
+  }
+  std::string choice(const std::string& key, const std::vector<std::string>& allowed) const {
+    const auto v = list(key, &allowed);
+    if (v.size() != 1) fail(key, "expected exactly one of the names");
+    return v.front();
+  }
+
+ private:
+  const po::variables_map& cmdline_;
+  const po::variables_map& merged_;
+  std::string path_;
+  std::map<std::string, FileEntry> file_;
+};
+
+}  // namespace
+
+const std::vector<ConfigKey>& experiment_config_keys() {
+  static const std::vector<ConfigKey> keys{
+      {"experiment.name", "experiment", "a label for the run; the default output folder is results/<name>"},
+      {"experiment.seed", "1", "seed of every sweep (pair sets, configurations, grids, trajectories)"},
+      {"experiment.backends", "paper,exact,reference",
+       "backends to evaluate, comma-separated, or 'all' (every compiled one); --backend B picks one"},
+      {"experiment.kappa_max", "1e6",
+       "paper backend and conditioning: kappa_inf(A) above this (SI units) is a skip"},
+      {"cell.file", "", "cell file (relative to this config's folder); needed by the cell sweeps"},
+      {"cell.candidates", "reachable",
+       "pruning stage whose pairs the cell sweeps test: all, non_adjacent, reachable, never_close"},
+      {"cell.scope", "between_robots",
+       "between_robots: only pairs of two different robots (a robot's own capsules may overlap in "
+       "every configuration, e.g. link2-link4 of an IRB 120); all: every pair of the stage"},
+      {"cell.reach_margin_m", "0", "reachable stage: keep pairs whose reach bounds come this close"},
+      {"cell.never_close_samples", "2000",
+       "never_close stage: random configurations drawn (MoveIt-style sampled matrix)"},
+      {"cell.never_close_margin_m", "0.05",
+       "never_close stage: drop pairs never seen closer than this (signed distance, exact backend)"},
+      {"pairs.sets", "random,near_parallel,crossing,touching,zero_length,far,overlapping",
+       "adversarial segment-pair sets (pair_sets.hpp); empty: no pair sweep"},
+      {"pairs.count", "1000", "pairs per set; 0: no pair sweep"},
+      {"configurations.count", "0",
+       "uniform random joint configurations of the cell (within limits), every candidate pair"},
+      {"grid.joints", "", "cell joints spanned by a grid, e.g. r1.q2,r2.q3; empty: no grid sweep"},
+      {"grid.steps", "21", "grid points per grid joint, lower to upper limit inclusive"},
+      {"grid.base", "",
+       "values of all cell joints off the grid (comma-separated, rad); empty: mid-range"},
+      {"trajectories.count", "0", "random trajectories of the cell (trajectory.hpp); 0: none"},
+      {"trajectories.duration_s", "10", "length of each trajectory"},
+      {"trajectories.period_s", "0.004", "sampling period dT (the 4 ms sensor period)"},
+      {"trajectories.slowest_factor", "2",
+       "each motion segment lasts 1..slowest_factor times its shortest feasible duration"},
+      {"trajectories.acceleration_per_s", "4",
+       "joint acceleration limit = this * the joint's velocity limit (the data sheet gives none)"},
+      {"trajectories.figure6", "0", "index of the trajectory whose kappa series is written (Figure 6)"},
+      {"watchdog.backends", "paper,exact", "backends replayed through the watchdog"},
+      {"watchdog.criteria", "paper,bound", "velocity terms of eq. (3): paper, bound"},
+      {"watchdog.skip_policies", "previous", "skip policies: previous, fallback, stop"},
+      {"watchdog.response_time_s", "0.5", "t_r of eq. (3)"},
+      {"watchdog.safety_m", "0", "S of eq. (3)"},
+      {"watchdog.ground_truth_substeps", "8", "ground truth grid: this many steps per period"},
+      {"watchdog.false_stop_window_s", "nan",
+       "a stop with no contact within this time is false; nan: 2 t_r"},
+      {"metrics.names", "accuracy,conditioning,watchdog,latency",
+       "metrics computed: accuracy, conditioning, watchdog, latency"},
+      {"metrics.tolerance_m", "1e-12",
+       "errors within this of reference count as agreement, not as under- or over-estimates"},
+      {"latency.pairs", "2000", "timed distance calls per backend and pair group (warm, one thread)"},
+      {"latency.cycles", "1000", "timed watchdog cycles per backend (FK + candidate pairs + eq. 3)"},
+      {"latency.warmup", "200", "untimed calls before each timed series"},
+      {"output.dir", "", "output folder (--out DIR); empty: results/<experiment.name>"},
+  };
+  return keys;
+}
+
+void ExperimentConfig::fail(const std::string& key, const std::string& message) const {
+  const auto it = origin.find(key);
+  if (it != origin.end() && it->second.line > 0) {
+    throw InputError(it->second.source, it->second.line, key, message);
+  }
+  throw InputError(it != origin.end() && it->second.source != "default" ? it->second.source : key,
+                   message);
+}
+
+std::string experiment_usage() {
+  std::ostringstream os;
+  os << "usage: capwatch experiment --config FILE [--backend B] [--out DIR] [--threads N]\n"
+        "                           [--shard i/N] [--<section>.<key> VALUE ...]\n"
+        "\n"
+        "Runs the sweeps a config names against its backends and writes, into the output folder:\n"
+        "  config.ini      the resolved config (file, then flags), with seed, revision, compiler\n"
+        "  distances.csv   one row per (sweep item, pair): paper case, kappa (SI and mm),\n"
+        "                  reference distance, and per backend its distance, status and verdict\n"
+        "  kappa_trajectory.csv  kappa of every candidate pair along trajectory `figure6`\n"
+        "  streaks.csv     above-limit streaks of every pair along every trajectory (SI and mm)\n"
+        "  watchdog.csv    one row per (trajectory, backend, criterion, skip policy)\n"
+        "  pair_counts.csv candidate pairs after each pruning stage, beside the paper's (n-1)!\n"
+        "  summary.json, tables.md   every metric, computed from the CSV files above\n"
+        "  latency.csv, timing.json, timing.md   timings: they differ between runs and are kept\n"
+        "                  out of the files above, so that shards merge into one run exactly\n"
+        "Config files are INI: [section] headers, key = value, '#' comments. Every key is also a\n"
+        "flag --section.key that overrides the file. Unknown keys and bad values exit 2 naming the\n"
+        "file, the line and the key.\n"
+        "\n"
+        "  --config FILE     the experiment config (required)\n"
+        "  --backend B       evaluate this one backend (sets experiment.backends)\n"
+        "  --out DIR         output folder (sets output.dir)\n"
+        "  --threads N       worker threads (default 1); results do not depend on N, timings are\n"
+        "                    always measured on one thread after the sweeps\n"
+        "  --shard i/N       evaluate only items k with k % N == i; `capwatch merge` combines shards\n"
+        "\n"
+        "keys (section.key = default: meaning):\n";
+  for (const ConfigKey& k : experiment_config_keys()) {
+    os << "  " << k.name << " = " << k.default_value << "\n      " << k.help << "\n";
+  }
+  return os.str();
+}
+
+ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
+                                           const std::vector<std::string>& known_backends,
+                                           std::ostream& help_out) {
+  po::options_description desc("options");
+  desc.add_options()("help,h", "")("config", po::value<std::string>(), "")(
+      "backend", po::value<std::string>(), "")("out", po::value<std::string>(), "")(
+      "threads", po::value<std::string>(), "")("shard", po::value<std::string>(), "");
+  for (const ConfigKey& k : experiment_config_keys()) {
+    desc.add_options()(k.name, po::value<std::string>(), k.help);
+  }
+  po::variables_map cmdline;
+  try {
+    po::store(po::command_line_parser(args).options(desc).run(), cmdline);
+  } catch (const po::error& e) {
+    throw InputError("options", e.what());
+  }
+  ParsedExperimentArgs parsed;
+  if (cmdline.count("help")) {
+    help_out << experiment_usage();
+    parsed.help = true;
+    return parsed;
+  }
+  if (!cmdline.count("config")) throw InputError("--config", "required");
+  const std::string path = cmdline["config"].as<std::string>();
+  std::map<std::string, FileEntry> file = prescan(path);
+
+  po::variables_map merged = cmdline;
+  try {
+    // po::store keeps a value stored first, so the flags stored above win over the file.
+    po::store(po::parse_config_file<char>(path.c_str(), desc, false), merged);
+  } catch (const po::error& e) {
+    throw InputError(path, 0, "", e.what());
+  }
+  if (cmdline.count("out")) {
+    if (cmdline.count("output.dir")) throw InputError("--out", "give --out or --output.dir, not both");
+    cmdline.insert({"output.dir", cmdline["out"]});
+    merged.erase("output.dir");
+    merged.insert({"output.dir", cmdline["out"]});
+  }
+  if (cmdline.count("backend")) {
+    if (cmdline.count("experiment.backends")) {
+      throw InputError("--backend", "give --backend or --experiment.backends, not both");
+    }
+    cmdline.insert({"experiment.backends", cmdline["backend"]});
+    merged.erase("experiment.backends");
+    merged.insert({"experiment.backends", cmdline["backend"]});
+  }
+  const Resolver r(cmdline, merged, path, file);
+
+  ExperimentConfig& c = parsed.config;
+  c.config_path = path;
+  for (const ConfigKey& k : experiment_config_keys()) c.origin[k.name] = r.where(k.name);
+
+  c.name = r.text("experiment.name");
+  if (c.name.empty()) r.fail("experiment.name", "must not be empty");
+  c.seed = r.count("experiment.seed");
+  std::vector<std::string> backends = {"all"};
+  if (r.text("experiment.backends") != "all") {
+    backends = r.list("experiment.backends", &known_backends);
+  }
+  c.backends = backends == std::vector<std::string>{"all"} ? known_backends : backends;
+  if (c.backends.empty()) r.fail("experiment.backends", "names no backend");
+  c.kappa_max = r.positive("experiment.kappa_max");
+
+  c.cell_file = r.text("cell.file");
+  if (!c.cell_file.empty() && r.from_file("cell.file") &&
+      std::filesystem::path(c.cell_file).is_relative()) {
+    c.cell_file = (std::filesystem::path(path).parent_path() / c.cell_file).lexically_normal().string();
+  }
+  c.candidates = r.choice("cell.candidates", kCandidateStages);
+  c.scope = r.choice("cell.scope", {"between_robots", "all"});
+  c.reach_margin_m = r.number("cell.reach_margin_m", 0.0, 1e3);
+  c.never_close_samples = r.count("cell.never_close_samples");
+  c.never_close_margin_m = r.number("cell.never_close_margin_m", 0.0, 1e3);
+  if (c.candidates == "never_close" && c.never_close_samples == 0) {
+    r.fail("cell.never_close_samples", "must be at least 1 when cell.candidates = never_close");
+  }
+
+  c.pair_sets = r.list("pairs.sets", &pair_set_names());
+  c.pairs_per_set = r.count("pairs.count");
+  c.configurations = r.count("configurations.count");
+  c.grid_joints = r.list("grid.joints", nullptr);
+  c.grid_steps = r.count("grid.steps", 2);
+  const std::string base = r.text("grid.base");
+  if (!base.empty()) {
+    try {
+      c.grid_base_rad = parse_double_list(base, r.where("grid.base"));
+    } catch (const InputError&) {
+      r.fail("grid.base", "'" + base + "' is not a comma-separated list of numbers");
+    }
+  }
+
+  c.trajectories = r.count("trajectories.count");
+  c.duration_s = r.positive("trajectories.duration_s");
+  c.period_s = r.positive("trajectories.period_s");
+  c.slowest_factor = r.number("trajectories.slowest_factor", 1.0, 1e3);
+  c.acceleration_per_s = r.positive("trajectories.acceleration_per_s");
+  c.figure6_trajectory = r.count("trajectories.figure6");
+  if (c.trajectories > 0 && c.figure6_trajectory >= c.trajectories) {
+    r.fail("trajectories.figure6", "must be below trajectories.count = " +
+                                       std::to_string(c.trajectories));
+  }
+  if (c.duration_s / c.period_s > 1e7) {
+    r.fail("trajectories.period_s", "more than 1e7 samples per trajectory");
+  }
+
+  c.watchdog_backends = r.list("watchdog.backends", &known_backends);
+  c.criteria = r.list("watchdog.criteria", nullptr);
+  for (const auto& s : c.criteria) {
+    if (!criterion_from_string(s)) r.fail("watchdog.criteria", "unknown criterion '" + s + "' (known: paper, bound)");
+  }
+  c.skip_policies = r.list("watchdog.skip_policies", nullptr);
+  for (const auto& s : c.skip_policies) {
+    if (!skip_policy_from_string(s)) {
+      r.fail("watchdog.skip_policies", "unknown policy '" + s + "' (known: previous, fallback, stop)");
+    }
+  }
+  c.response_time_s = r.number("watchdog.response_time_s", 0.0, 1e3);
+  c.safety_m = r.number("watchdog.safety_m", 0.0, 1e3);
+  c.ground_truth_substeps = static_cast<int>(r.count("watchdog.ground_truth_substeps", 1));
+  if (c.ground_truth_substeps > 1000) r.fail("watchdog.ground_truth_substeps", "at most 1000");
+  c.false_stop_window_s = r.number("watchdog.false_stop_window_s", 0.0, 1e6, true);
+
+  const auto metrics = r.list("metrics.names", &kMetrics);
+  auto has = [&](const char* m) { return std::find(metrics.begin(), metrics.end(), m) != metrics.end(); };
+  c.metric_accuracy = has("accuracy");
+  c.metric_conditioning = has("conditioning");
+  c.metric_watchdog = has("watchdog");
+  c.metric_latency = has("latency");
+  c.tolerance_m = r.number("metrics.tolerance_m", 0.0, 1.0);
+  if (c.metric_watchdog && c.trajectories > 0 &&
+      (c.watchdog_backends.empty() || c.criteria.empty() || c.skip_policies.empty())) {
+    r.fail("watchdog.backends", "the watchdog metric needs backends, criteria and skip policies");
+  }
+
+  c.latency_pairs = r.count("latency.pairs");
+  c.latency_cycles = r.count("latency.cycles");
+  c.latency_warmup = r.count("latency.warmup");
+
+  c.out_dir = r.text("output.dir");
+  if (c.out_dir.empty()) c.out_dir = "results/" + c.name;
+
+  const bool cell_sweep = c.configurations > 0 || !c.grid_joints.empty() || c.trajectories > 0;
+  if (cell_sweep && c.cell_file.empty()) {
+    r.fail(c.configurations > 0 ? "configurations.count"
+           : c.trajectories > 0 ? "trajectories.count"
+                                : "grid.joints",
+           "needs cell.file");
+  }
+
+  std::ostringstream text;
+  std::string section;
+  for (const ConfigKey& k : experiment_config_keys()) {
+    const std::string name = k.name;
+    if (name == "output.dir") continue;
+    const std::size_t dot = name.find('.');
+    if (name.substr(0, dot) != section) {
+      section = name.substr(0, dot);
+      text << (text.tellp() > 0 ? "\n" : "") << "[" << section << "]\n";
+    }
+    std::string value = r.text(name);
+    if (name == "experiment.backends") {  // "all" depends on the build: record what it meant
+      value.clear();
+      for (const auto& b : c.backends) value += (value.empty() ? "" : ",") + b;
+    }
+    text << name.substr(dot + 1) << " = " << value << "\n";
+  }
+  c.resolved_text = text.str();
+
+  RunSettings& run = parsed.run;
+  if (cmdline.count("threads")) {
+    const std::string t = cmdline["threads"].as<std::string>();
+    const long n = parse_long(t, {"--threads", 0, ""});
+    if (n < 1 || n > 256) throw InputError("--threads", "must be in 1..256, got '" + t + "'");
+    run.threads = static_cast<std::size_t>(n);
+  }
+  if (cmdline.count("shard")) {
+    const std::string t = cmdline["shard"].as<std::string>();
+    const auto parts = split(t, '/');
+    if (parts.size() != 2) throw InputError("--shard", "expected i/N, got '" + t + "'");
+    run.shard_index = static_cast<std::size_t>(parse_long(parts[0], {"--shard", 0, ""}));
+    run.shard_count = static_cast<std::size_t>(parse_long(parts[1], {"--shard", 0, ""}));
+    if (run.shard_count < 1 || run.shard_index >= run.shard_count) {
+      throw InputError("--shard", "expected 0 <= i < N, got '" + t + "'");
+    }
+  }
+  return parsed;
+}
+
+}  // namespace capwatch
