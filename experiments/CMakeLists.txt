@@ -6,6 +6,7 @@ add_library(capwatch_experiments
   src/pairs_io.cpp
   src/pair_sets.cpp
   src/trajectory.cpp
+  src/replay.cpp
   src/stats.cpp
   src/build_info.cpp
   src/experiment_config.cpp
@@ -14,6 +15,7 @@ add_library(capwatch_experiments
   src/cli/cli_support.cpp
   src/cli/commands.cpp
   src/cli/cmd_distance.cpp
+  src/cli/cmd_replay.cpp
   src/cli/cmd_kinematics.cpp
 )
 add_library(capwatch::experiments ALIAS capwatch_experiments)

@@ -28,13 +28,24 @@ namespace {
 // One robot's stop-and-go motion through random waypoints, sampled at the given times.
 class WaypointMotion {
  public:
-  WaypointMotion(const RobotMotionLimits& limits, const TrajectoryOptions& o, Rng& rng)
-      : limits_(limits), options_(o), rng_(rng) {
-    from_ = draw();
+  WaypointMotion(const RobotMotionLimits& limits, const TrajectoryOptions& o, Rng& rng,
+                 std::size_t robot)
+      : limits_(limits), options_(o), rng_(rng), robot_(robot) {
+    restart();
+  }
+
+  /// A new, valid first waypoint.
+  void restart() {
+    for (int k = 0;; ++k) {
+      if (k == options_.max_draws) fail("a valid start configuration");
+      from_ = draw();
+      if (!options_.robot_valid || options_.robot_valid(robot_, from_)) break;
+    }
     to_ = from_;
     start_s_ = 0.0;
     duration_s_ = 0.0;
   }
+  const std::vector<double>& start() const { return from_; }
 
   void sample(double t_s, double* q_out) {
     while (t_s >= start_s_ + duration_s_) next_segment();
@@ -54,15 +65,43 @@ class WaypointMotion {
     return q;
   }
 
+  [[noreturn]] void fail(const char* what) const {
+    throw std::runtime_error("generate_trajectory: robot " + limits_.name + ": no " + what + " in " +
+                             std::to_string(options_.max_draws) + " draws");
+  }
+
+  // The whole straight joint-space segment from from_ to q satisfies robot_valid.
+  bool segment_valid(const std::vector<double>& q) const {
+    if (!options_.robot_valid) return true;
+    double largest = 0.0;
+    for (std::size_t j = 0; j < q.size(); ++j) largest = std::max(largest, std::abs(q[j] - from_[j]));
+    const int steps = std::max(1, static_cast<int>(std::ceil(largest / 0.01)));
+    std::vector<double> x(q.size());
+    for (int k = 1; k <= steps; ++k) {
+      const double w = static_cast<double>(k) / steps;
+      for (std::size_t j = 0; j < q.size(); ++j) x[j] = from_[j] + w * (q[j] - from_[j]);
+      if (!options_.robot_valid(robot_, x)) return false;
+    }
+    return true;
+  }
+
   void next_segment() {
     start_s_ += duration_s_;
     from_ = to_;
-    to_ = draw();
+    const bool prefer = options_.waypoint_preferred && rng_.uniform() < options_.waypoint_bias;
+    for (int k = 0;; ++k) {
+      if (k == options_.max_draws) fail("valid next waypoint");
+      to_ = draw();
+      if (prefer && !options_.waypoint_preferred(robot_, to_)) continue;
+      if (segment_valid(to_)) break;
+    }
+    const double s = options_.speed_scale;
     double t_min = 0.0;
     for (std::size_t j = 0; j < from_.size(); ++j) {
       const double dq = std::abs(to_[j] - from_[j]);
-      const double by_velocity = M_PI * dq / (2.0 * limits_.velocity_radps[j]);
-      const double by_acceleration = std::sqrt(M_PI * M_PI * dq / (2.0 * limits_.acceleration_radps2[j]));
+      const double by_velocity = M_PI * dq / (2.0 * s * limits_.velocity_radps[j]);
+      const double by_acceleration =
+          std::sqrt(M_PI * M_PI * dq / (2.0 * s * s * limits_.acceleration_radps2[j]));
       t_min = std::max({t_min, by_velocity, by_acceleration});
     }
     duration_s_ = std::max(t_min, options_.period_s) * rng_.uniform(1.0, options_.slowest_factor);
@@ -71,6 +110,7 @@ class WaypointMotion {
   const RobotMotionLimits& limits_;
   const TrajectoryOptions& options_;
   Rng& rng_;
+  std::size_t robot_;
   std::vector<double> from_, to_;
   double start_s_, duration_s_;
 };
@@ -88,7 +128,8 @@ std::vector<std::string> header_columns(const std::vector<std::string>& names,
 
 Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
                                const TrajectoryOptions& o) {
-  if (!(o.period_s > 0.0) || !(o.duration_s >= 0.0) || !(o.slowest_factor >= 1.0)) {
+  if (!(o.period_s > 0.0) || !(o.duration_s >= 0.0) || !(o.slowest_factor >= 1.0) ||
+      !(o.speed_scale > 0.0)) {
     throw std::invalid_argument("generate_trajectory: bad options");
   }
   Trajectory traj;
@@ -102,7 +143,20 @@ Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
   for (std::size_t r = 0; r < robots.size(); ++r) rngs.emplace_back(o.seed * 1000003ULL + r);
   std::vector<WaypointMotion> motions;
   motions.reserve(robots.size());
-  for (std::size_t r = 0; r < robots.size(); ++r) motions.emplace_back(robots[r], o, rngs[r]);
+  for (std::size_t r = 0; r < robots.size(); ++r) motions.emplace_back(robots[r], o, rngs[r], r);
+  if (o.start_valid) {
+    std::vector<double> q0;
+    for (int k = 0;; ++k) {
+      q0.clear();
+      for (const auto& m : motions) q0.insert(q0.end(), m.start().begin(), m.start().end());
+      if (o.start_valid(q0)) break;
+      if (k == o.max_draws) {
+        throw std::runtime_error("generate_trajectory: no valid start of the cell in " +
+                                 std::to_string(o.max_draws) + " draws");
+      }
+      for (auto& m : motions) m.restart();
+    }
+  }
 
   const auto samples = static_cast<std::size_t>(std::floor(o.duration_s / o.period_s + 1e-9)) + 1;
   const std::size_t n = traj.num_joints();

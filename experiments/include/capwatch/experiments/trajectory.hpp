@@ -3,7 +3,9 @@
 // format, and interpolation between samples.
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -39,12 +41,30 @@ struct TrajectoryOptions {
   double slowest_factor = 2.0;
   /// Waypoints are drawn from the limits shrunk by this fraction of the range at each end.
   double limit_margin_fraction = 0.02;
+  /// Time scaling of every motion: velocity limits times this, acceleration limits times its square
+  /// (1 = as fast as the limits allow; ABB's reduced-speed mode is far slower).
+  double speed_scale = 1.0;
+  /// When set, a robot's waypoint is accepted only if robot_valid holds along the whole joint-space
+  /// segment to it (checked every 0.01 rad of the largest joint motion): e.g. no self-contact, which
+  /// a robot's own controller would prevent.
+  std::function<bool(std::size_t robot, std::span<const double> q_robot)> robot_valid;
+  /// When set, the first waypoints of all robots are redrawn until start_valid holds for the whole
+  /// cell joint vector (e.g. the robots do not start in contact).
+  std::function<bool(std::span<const double> q_all)> start_valid;
+  /// With probability waypoint_bias a waypoint must also satisfy waypoint_preferred (e.g. reach into
+  /// the workspace the robots share, so that approaches are frequent). The draw comes from the
+  /// robot's own seeded stream.
+  double waypoint_bias = 0.0;
+  std::function<bool(std::size_t robot, std::span<const double> q_robot)> waypoint_preferred;
+  /// Draws per waypoint before generate_trajectory gives up (std::runtime_error).
+  int max_draws = 10000;
 };
 
 /// Each robot moves independently through random joint-space waypoints; between two waypoints every
-/// joint follows q0 + (q1 - q0)(1 - cos(pi s))/2, s = t/T, which starts and ends at rest, stays between
-/// the waypoints, and peaks at velocity |dq| pi / (2T) and acceleration |dq| pi^2 / (2T^2); T is chosen
-/// so that both peaks are within the limits for every joint.
+/// joint follows q0 + (q1 - q0)(1 - cos(pi s))/2, s = t/T, which starts and ends at rest, stays on the
+/// straight joint-space segment between the waypoints, and peaks at velocity |dq| pi / (2T) and
+/// acceleration |dq| pi^2 / (2T^2); T is chosen so that both peaks are within the (scaled) limits for
+/// every joint.
 Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
                                const TrajectoryOptions& options);
 
