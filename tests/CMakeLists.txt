@@ -24,6 +24,7 @@ capwatch_add_test(test_kinematics_radius_fit kinematics/test_radius_fit.cpp)
 capwatch_add_test(test_kinematics_cli kinematics/test_kinematics_cli.cpp)
 capwatch_add_test(test_cli experiments/test_cli.cpp)
 capwatch_add_test(test_trajectory experiments/test_trajectory.cpp)
+capwatch_add_test(test_replay experiments/test_replay.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)
 
