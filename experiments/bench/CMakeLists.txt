@@ -7,3 +7,8 @@ add_executable(capwatch_bench_kinematics bench_kinematics.cpp)
 target_link_libraries(capwatch_bench_kinematics PRIVATE capwatch::experiments benchmark::benchmark)
 target_compile_definitions(capwatch_bench_kinematics PRIVATE CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 capwatch_target_defaults(capwatch_bench_kinematics)
+
+add_executable(capwatch_bench_cycle bench_cycle.cpp)
+target_link_libraries(capwatch_bench_cycle PRIVATE capwatch::experiments benchmark::benchmark)
+target_compile_definitions(capwatch_bench_cycle PRIVATE CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+capwatch_target_defaults(capwatch_bench_cycle)
