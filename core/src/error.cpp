@@ -1,18 +1,21 @@
 #include "capwatch/core/error.hpp"
 
+#include <sstream>
+
 namespace capwatch {
 namespace {
 std::string compose(const std::string& source, long line, const std::string& field,
                     const std::string& message) {
-  std::string out;
+  // A stream, not string concatenation: GCC 12 reports a false -Wrestrict on the inlined appends.
+  std::ostringstream out;
   if (!source.empty()) {
-    out.append(source);
-    if (line > 0) out.append(":").append(std::to_string(line));
-    out.append(": ");
+    out << source;
+    if (line > 0) out << ':' << line;
+    out << ": ";
   }
-  if (!field.empty()) out.append(field).append(": ");
-  out.append(message);
-  return out;
+  if (!field.empty()) out << field << ": ";
+  out << message;
+  return out.str();
 }
 }  // namespace
 
