@@ -11,12 +11,15 @@ add_library(capwatch_experiments
   src/build_info.cpp
   src/experiment_config.cpp
   src/progress.cpp
+  src/experiment.cpp
+  src/report.cpp
   src/cli/cli.cpp
   src/cli/cli_support.cpp
   src/cli/commands.cpp
   src/cli/cmd_distance.cpp
   src/cli/cmd_replay.cpp
   src/cli/cmd_kinematics.cpp
+  src/cli/cmd_experiment.cpp
 )
 add_library(capwatch::experiments ALIAS capwatch_experiments)
 target_include_directories(capwatch_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

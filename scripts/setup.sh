@@ -11,3 +11,7 @@ echo "== capwatch pairs --backend paper --input data/pairs/demo.csv"
 ./build/experiments/capwatch pairs --backend paper --input data/pairs/demo.csv
 echo "== capwatch pairs --backend exact --input data/pairs/demo.csv"
 ./build/experiments/capwatch pairs --backend exact --input data/pairs/demo.csv
+echo "== capwatch experiment --config data/experiments/quick.ini --threads $(nproc) (the paper's tables, few samples)"
+./build/experiments/capwatch experiment --config data/experiments/quick.ini --threads "$(nproc)" \
+  --out build/results/quick
+cat build/results/quick/tables.md build/results/quick/timing.md

@@ -24,6 +24,15 @@ capwatch_add_test(test_kinematics_radius_fit kinematics/test_radius_fit.cpp)
 capwatch_add_test(test_kinematics_cli kinematics/test_kinematics_cli.cpp)
 capwatch_add_test(test_cli experiments/test_cli.cpp)
 capwatch_add_test(test_trajectory experiments/test_trajectory.cpp)
+capwatch_add_test(test_experiment experiments/test_experiment.cpp)
+# The plot command on a tiny results folder; skipped (exit 77) where matplotlib is not installed.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND AND TARGET capwatch)
+  add_test(NAME Plots.MakeFiguresWritesNonEmptyPngs
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_make_figures.py
+      $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
 capwatch_add_test(test_replay experiments/test_replay.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)

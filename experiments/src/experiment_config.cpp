@@ -191,6 +191,9 @@ const std::vector<ConfigKey>& experiment_config_keys() {
       {"pairs.sets", "random,near_parallel,crossing,touching,zero_length,far,overlapping",
        "adversarial segment-pair sets (pair_sets.hpp); empty: no pair sweep"},
       {"pairs.count", "1000", "pairs per set; 0: no pair sweep"},
+      {"pairs.exclude_backends", "",
+       "backends not run on the pair sets (their rows say not_run), e.g. fcl-gjk: FCL's libccd "
+       "GJK/EPA aborts on an internal assertion for some of them"},
       {"configurations.count", "0",
        "uniform random joint configurations of the cell (within limits), every candidate pair"},
       {"grid.joints", "", "cell joints spanned by a grid, e.g. r1.q2,r2.q3; empty: no grid sweep"},
@@ -204,6 +207,13 @@ const std::vector<ConfigKey>& experiment_config_keys() {
        "each motion segment lasts 1..slowest_factor times its shortest feasible duration"},
       {"trajectories.acceleration_per_s", "4",
        "joint acceleration limit = this * the joint's velocity limit (the data sheet gives none)"},
+      {"trajectories.speed_scale", "1", "velocity limits x this, acceleration limits x its square"},
+      {"trajectories.shared_bias", "0.5",
+       "probability that a waypoint puts the flange within shared_reach_m of the other robot's base"},
+      {"trajectories.shared_reach_m", "0.58", "the IRB 120 reaches 0.58 m"},
+      {"trajectories.checked", "1",
+       "1: no self-contact along a robot's motion and no contact at the start (as `capwatch "
+       "evaluate`); 0: unchecked waypoints"},
       {"trajectories.figure6", "0", "index of the trajectory whose kappa series is written (Figure 6)"},
       {"watchdog.backends", "paper,exact", "backends replayed through the watchdog"},
       {"watchdog.criteria", "paper,bound", "velocity terms of eq. (3): paper, bound"},
@@ -348,6 +358,7 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
 
   c.pair_sets = r.list("pairs.sets", &pair_set_names());
   c.pairs_per_set = r.count("pairs.count");
+  c.pairs_exclude = r.list("pairs.exclude_backends", &known_backends);
   c.configurations = r.count("configurations.count");
   c.grid_joints = r.list("grid.joints", nullptr);
   c.grid_steps = r.count("grid.steps", 2);
@@ -365,6 +376,10 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   c.period_s = r.positive("trajectories.period_s");
   c.slowest_factor = r.number("trajectories.slowest_factor", 1.0, 1e3);
   c.acceleration_per_s = r.positive("trajectories.acceleration_per_s");
+  c.speed_scale = r.positive("trajectories.speed_scale");
+  c.shared_bias = r.number("trajectories.shared_bias", 0.0, 1.0);
+  c.shared_reach_m = r.positive("trajectories.shared_reach_m");
+  c.checked_trajectories = r.choice("trajectories.checked", {"0", "1"}) == "1";
   c.figure6_trajectory = r.count("trajectories.figure6");
   if (c.trajectories > 0 && c.figure6_trajectory >= c.trajectories) {
     r.fail("trajectories.figure6", "must be below trajectories.count = " +

@@ -12,6 +12,8 @@ int cmd_fit_radii(const std::vector<std::string>& args, Io io);
 int cmd_trajectory(const std::vector<std::string>& args, Io io);
 int cmd_replay(const std::vector<std::string>& args, Io io);
 int cmd_evaluate(const std::vector<std::string>& args, Io io);
+int cmd_experiment(const std::vector<std::string>& args, Io io);
+int cmd_merge(const std::vector<std::string>& args, Io io);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table{
@@ -28,6 +30,10 @@ const std::vector<Command>& commands() {
        cmd_replay},
       {"evaluate", "many trajectories x backends x criteria x skip policies: does it stop in time?",
        cmd_evaluate},
+      {"experiment", "run an experiment config: sweeps, metrics, tables (capwatch experiment --help)",
+       cmd_experiment},
+      {"merge", "combine the shard folders of one experiment into the result of a single run",
+       cmd_merge},
   };
   return table;
 }

@@ -38,6 +38,7 @@ struct ExperimentConfig {
 
   std::vector<std::string> pair_sets;
   std::size_t pairs_per_set = 0;
+  std::vector<std::string> pairs_exclude;  ///< backends not run on the pair sets
 
   std::size_t configurations = 0;
 
@@ -50,6 +51,10 @@ struct ExperimentConfig {
   double period_s = 0.0;
   double slowest_factor = 0.0;
   double acceleration_per_s = 0.0;  ///< acceleration limit / velocity limit
+  double speed_scale = 1.0;
+  double shared_bias = 0.0;
+  double shared_reach_m = 0.0;
+  bool checked_trajectories = true;
   std::size_t figure6_trajectory = 0;
 
   std::vector<std::string> watchdog_backends;

@@ -1,0 +1,45 @@
+#pragma once
+// The experiment runner behind `capwatch experiment` and `capwatch merge`: sweeps -> raw CSV files,
+// then every metric computed from those files (so a merged set of shards and a single run go through
+// the same code from the same bytes).
+
+#include "capwatch/core/registry.hpp"
+#include "capwatch/experiments/experiment_config.hpp"
+
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace capwatch {
+
+/// Where the runner reports progress.
+struct ExperimentIo {
+  std::ostream& err;
+  bool err_is_terminal = false;
+};
+
+/// Runs every sweep of `config` (the items of this shard, on run.threads threads), writes the raw
+/// CSV files, config.ini and run.txt into config.out_dir, then the reports (write_reports) and,
+/// when latency is measured, the timings (write_timing). Throws InputError for a bad cell, grid
+/// joint or unwritable folder.
+void run_experiment(const ExperimentConfig& config, const RunSettings& run,
+                    const Registry& registry, ExperimentIo io);
+
+/// Reads the raw CSV files and config.ini of a results folder and writes summary.json and tables.md.
+void write_reports(const std::string& dir, const Registry& registry);
+
+/// Reads latency.csv and run.txt of a results folder and writes timing.json and timing.md.
+void write_timing(const std::string& dir);
+
+/// Combines the folders of the shards 0/N .. N-1/N of one experiment into out_dir: the raw rows are
+/// merged by row id, then the reports are recomputed. Throws InputError when the folders do not hold
+/// the same config and build, a shard is missing or given twice, or a row appears twice.
+void merge_results(const std::vector<std::string>& dirs, const std::string& out_dir,
+                   const Registry& registry);
+
+/// Seed of sub-stream `index` of sweep `stream`: a SplitMix64 mix, so that item k of a sweep draws
+/// the same numbers whichever shard or thread evaluates it.
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index);
+
+}  // namespace capwatch

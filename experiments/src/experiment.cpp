@@ -1,0 +1,634 @@
+// The sweeps of `capwatch experiment`. Every item (a pair of a set, a configuration, a grid point, a
+// trajectory) draws its numbers from its own seed (derive_seed) and writes rows with a global row id,
+// so that the output does not depend on the thread count and shards merge by row id.
+#include "capwatch/experiments/experiment.hpp"
+
+#include "capwatch/backends/exact.hpp"
+#include "capwatch/backends/paper.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/experiments/build_info.hpp"
+#include "capwatch/experiments/format.hpp"
+#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/experiments/progress.hpp"
+#include "capwatch/experiments/replay.hpp"
+#include "capwatch/experiments/rng.hpp"
+#include "capwatch/experiments/stats.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/kinematics/cell.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+namespace capwatch {
+
+namespace kin = kinematics;
+namespace fs = std::filesystem;
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream * 0x100000001B3ULL + index + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+namespace {
+
+// Sub-streams of derive_seed, one per sweep.
+enum Stream : std::uint64_t {
+  kConfigurations = 1,
+  kTrajectories = 3,
+  kNeverClose = 4,
+  kLatencyConfigurations = 5
+};
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// kappa is reported in metres (the paper's SI units) and, to show that it is not unit-free, in mm.
+constexpr double kMillimetresPerMetre = 1000.0;
+
+void write_file(const fs::path& path, const std::string& body) {
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw InputError(path.string(), 0, "output.dir", "cannot open for writing");
+  f << body;
+  if (!f.flush()) throw InputError(path.string(), 0, "output.dir", "write failed");
+}
+
+// The paper's diagnostics of one pair, whatever the backends: its case and its kappa in two units.
+struct PaperView {
+  int case_id = 0;  // 0: a singular system (parallel or zero length), kappa = inf
+  double kappa_si = kInf;
+  double kappa_mm = kInf;
+};
+
+PaperView paper_view(const Capsule& a, const Capsule& b) {
+  const PaperSolve si = paper_solve(a.p0_W, a.p1_W, b.p0_W, b.p1_W);
+  PaperView v;
+  if (si.singular) return v;
+  v.case_id = paper_case_id(si.mu_n, si.mu_m);
+  v.kappa_si = std::fmax(si.kappa_n, si.kappa_m);
+  const PaperSolve mm = paper_solve(a.p0_W, a.p1_W, b.p0_W, b.p1_W, kMillimetresPerMetre);
+  v.kappa_mm = mm.singular ? kInf : std::fmax(mm.kappa_n, mm.kappa_m);
+  return v;
+}
+
+// The per-thread state: one instance of every backend (DistanceBackend is not thread safe), one cell.
+struct Worker {
+  std::vector<std::unique_ptr<DistanceBackend>> backends;
+  std::vector<bool> skip_on_pairs;  // pairs.exclude_backends, per backend
+  std::unique_ptr<DistanceBackend> reference;
+  std::optional<kin::Cell> cell;
+  std::vector<Capsule> capsules;
+};
+
+struct CellSetup {
+  std::optional<kin::Cell> cell;
+  std::vector<PairIndex> pairs;  // tested by the sweeps
+  std::vector<std::string> pair_names;
+  std::vector<std::size_t> grid_joints;  // cell joint indices
+  std::vector<double> grid_base;
+  std::size_t grid_points = 0;
+  std::string pair_counts_csv;
+};
+
+// One joint value in [lo, hi]; a continuous joint (infinite limits) covers one turn.
+double limit_lo(double lo) { return std::isfinite(lo) ? lo : -std::numbers::pi; }
+double limit_hi(double hi) { return std::isfinite(hi) ? hi : std::numbers::pi; }
+
+void random_configuration(const kin::Cell& cell, Rng& rng, std::span<double> q) {
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    q[j] = rng.uniform(limit_lo(cell.lower_limits()[j]), limit_hi(cell.upper_limits()[j]));
+  }
+}
+
+CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
+  CellSetup s;
+  if (c.cell_file.empty()) return s;
+  s.cell.emplace(kin::Cell::load(c.cell_file));
+  kin::Cell& cell = *s.cell;
+  const std::size_t n = cell.num_components();
+  std::ostringstream counts;
+  counts << "stage,pairs,note\n";
+  double factorial = 1.0;
+  for (std::size_t i = 2; i + 1 <= n; ++i) factorial *= static_cast<double>(i);
+  counts << "paper_claim," << format_double(factorial) << ",(n-1)! for n = " << n
+         << " components\n";
+  std::vector<PairIndex> pairs = kin::all_pairs(n);
+  counts << "all," << pairs.size() << ",n(n-1)/2\n";
+  std::vector<PairIndex> chosen = pairs;
+  pairs = kin::without_adjacent(cell, pairs);
+  counts << "non_adjacent," << pairs.size() << ",pairs that share a joint removed\n";
+  if (c.candidates == "non_adjacent") chosen = pairs;
+  pairs = kin::without_unreachable(cell, pairs, c.reach_margin_m);
+  counts << "reachable," << pairs.size() << ",reach bounds within " << c.reach_margin_m
+         << " m (conservative)\n";
+  if (c.candidates == "reachable") chosen = pairs;
+  if (c.never_close_samples > 0) {
+    auto exact = registry.create("exact");
+    Rng rng(derive_seed(c.seed, kNeverClose, 0));
+    const kin::JointSampler sampler = [&](std::span<double> q) { random_configuration(cell, rng, q); };
+    pairs = kin::without_never_close(cell, pairs, *exact, c.never_close_samples,
+                                     c.never_close_margin_m, sampler);
+    counts << "never_close," << pairs.size() << ",never within " << c.never_close_margin_m
+           << " m in " << c.never_close_samples << " sampled configurations (an estimate)\n";
+    if (c.candidates == "never_close") chosen = pairs;
+  }
+  if (c.scope == "between_robots") {
+    chosen = inter_robot_pairs(cell, chosen);
+    counts << "between_robots," << chosen.size() << ",pairs of the " << c.candidates
+           << " stage whose components belong to two different robots\n";
+  }
+  s.pairs = chosen;
+  s.pair_counts_csv = counts.str();
+  for (const PairIndex& p : s.pairs) {
+    s.pair_names.push_back(cell.component_names()[p.a] + "-" + cell.component_names()[p.b]);
+  }
+
+  // Grid joints are "<robot>.q<k>", k from 1 in chain order.
+  for (const std::string& name : c.grid_joints) {
+    const std::size_t dot = name.rfind(".q");
+    std::optional<std::size_t> index;
+    if (dot != std::string::npos) {
+      const std::string robot = name.substr(0, dot);
+      char* end = nullptr;
+      const long k = std::strtol(name.c_str() + dot + 2, &end, 10);
+      for (const auto& r : cell.robots()) {
+        if (r.name == robot && *end == '\0' && k >= 1 &&
+            static_cast<std::size_t>(k) <= r.model.chain().num_joints()) {
+          index = r.first_joint + static_cast<std::size_t>(k) - 1;
+        }
+      }
+    }
+    if (!index) c.fail("grid.joints", "'" + name + "' is not a joint of the cell (<robot>.q<k>)");
+    s.grid_joints.push_back(*index);
+  }
+  if (!s.grid_joints.empty()) {
+    if (!c.grid_base_rad.empty() && c.grid_base_rad.size() != cell.num_joints()) {
+      c.fail("grid.base", "expected " + std::to_string(cell.num_joints()) + " values, got " +
+                              std::to_string(c.grid_base_rad.size()));
+    }
+    s.grid_base = c.grid_base_rad;
+    if (s.grid_base.empty()) {
+      for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+        s.grid_base.push_back(0.5 * (limit_lo(cell.lower_limits()[j]) + limit_hi(cell.upper_limits()[j])));
+      }
+    }
+    cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
+    double points = 1.0;
+    for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
+    if (points > 1e7) c.fail("grid.steps", "more than 1e7 grid points");
+    s.grid_points = static_cast<std::size_t>(points);
+  }
+  return s;
+}
+
+// The columns every distance row has, then three per backend.
+std::string distances_header(const std::vector<std::string>& backends) {
+  std::string h = "row,sweep,group,item,pair,case,kappa_si,kappa_mm,reference_m";
+  for (const auto& b : backends) h += "," + b + ":distance_m," + b + ":status," + b + ":clear";
+  return h + "\n";
+}
+
+// One distances.csv row. clear: the backend says the capsules do not touch. For a backend with a
+// separation distance that is status ok and distance > 0; for a boolean backend (libccd) it is
+// !intersects(a, b, 0). Anything unanswered is not clear (DistanceBackend::intersects).
+void distance_row(std::string& out, std::uint64_t row, const char* sweep, const std::string& group,
+                  std::size_t item, std::size_t pair, const Capsule& a, const Capsule& b,
+                  Worker& w) {
+  const PaperView pv = paper_view(a, b);
+  const double ref = w.reference ? w.reference->distance(a, b).distance_m : DistanceResult::kNaN;
+  out += std::to_string(row) + "," + sweep + "," + group + "," + std::to_string(item) + "," +
+         std::to_string(pair) + "," + std::to_string(pv.case_id) + "," + format_double(pv.kappa_si) +
+         "," + format_double(pv.kappa_mm) + "," + format_double(ref);
+  for (std::size_t i = 0; i < w.backends.size(); ++i) {
+    if (std::string_view(sweep) == "pairs" && w.skip_on_pairs[i]) {
+      out += ",nan,not_run,0";
+      continue;
+    }
+    auto& backend = w.backends[i];
+    const DistanceResult r = backend->distance(a, b);
+    const bool clear = backend->capabilities().separation_distance ? r.ok() && r.distance_m > 0.0
+                                                                   : !backend->intersects(a, b, 0.0);
+    out += "," + format_double(r.distance_m) + "," + std::string(to_string(r.status)) + "," +
+           (clear ? "1" : "0");
+  }
+  out += "\n";
+}
+
+enum class Sweep { pairs, configurations, grid, trajectory };
+struct Task {
+  Sweep sweep;
+  std::size_t index;  // global item index within the sweep
+};
+
+struct TrajectoryOutput {
+  std::string kappa_rows, streak_rows, watchdog_rows;
+};
+
+// The trajectory generator of `capwatch evaluate` (replay.hpp): shared-workspace waypoints and, when
+// checked, no contact of the tested pairs at the start and none of a robot's own tested pairs along
+// its motions. The tested pairs, not the whole stage: under scope between_robots the stage holds
+// pairs of one robot's capsules that overlap in almost every configuration (link2-link4), and no
+// start would pass.
+Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
+                           const std::vector<PairIndex>& tested, std::size_t index) {
+  TrajectoryOptions o;
+  o.duration_s = c.duration_s;
+  o.period_s = c.period_s;
+  o.seed = derive_seed(c.seed, kTrajectories, index);
+  o.slowest_factor = c.slowest_factor;
+  o.speed_scale = c.speed_scale;
+  if (c.shared_bias > 0.0) add_shared_workspace_bias(cell, c.shared_bias, c.shared_reach_m, o);
+  if (c.checked_trajectories) add_cell_validity(cell, tested, o);
+  return generate_trajectory(motion_limits(cell, c.acceleration_per_s), o);
+}
+
+// Row ids of the trajectory files leave room for every cycle of the longest trajectory.
+std::uint64_t cycle_stride(const ExperimentConfig& c) {
+  return static_cast<std::uint64_t>(std::ceil(c.duration_s / c.period_s)) + 2;
+}
+
+void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
+                    Worker& w, std::size_t index, TrajectoryOutput& out) {
+  kin::Cell& cell = *w.cell;
+  const Trajectory traj = make_trajectory(c, cell, setup.pairs, index);
+  const std::size_t np = setup.pairs.size();
+  const std::size_t cycles = traj.t_s.size();
+  const std::uint64_t stride = cycle_stride(c);
+  // above[(p * 2 + unit) * cycles + i]: pair p over the limit at cycle i, unit 0 = SI, 1 = mm.
+  std::unique_ptr<bool[]> above(new bool[np * 2 * cycles]);
+  const bool figure6 = index == c.figure6_trajectory;
+  for (std::size_t i = 0; i < cycles; ++i) {
+    cell.capsules_W(traj.q_rad[i], w.capsules);
+    for (std::size_t p = 0; p < np; ++p) {
+      const PaperView pv = paper_view(w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b]);
+      // A singular system (kappa = inf) is above every limit: the paper skips it too.
+      above[(p * 2 + 0) * cycles + i] = !(pv.kappa_si <= c.kappa_max);
+      above[(p * 2 + 1) * cycles + i] = !(pv.kappa_mm <= c.kappa_max);
+      if (figure6) {
+        out.kappa_rows += std::to_string(i * np + p) + "," + std::to_string(index) + "," +
+                          std::to_string(i) + "," + format_double(traj.t_s[i]) + "," +
+                          setup.pair_names[p] + "," + std::to_string(pv.case_id) + "," +
+                          format_double(pv.kappa_si) + "," + format_double(pv.kappa_mm) + "\n";
+      }
+    }
+  }
+  for (std::size_t p = 0; p < np; ++p) {
+    for (std::size_t unit = 0; unit < 2; ++unit) {
+      const std::span<const bool> flags(above.get() + (p * 2 + unit) * cycles, cycles);
+      for (const stats::Run& run : stats::runs(flags)) {
+        const std::uint64_t row = ((index * np + p) * 2 + unit) * stride + run.start;
+        out.streak_rows += std::to_string(row) + "," + std::to_string(index) + "," +
+                           setup.pair_names[p] + "," + (unit == 0 ? "si" : "mm") + "," +
+                           std::to_string(run.start) + "," + std::to_string(run.length) + "," +
+                           std::to_string(cycles) + "\n";
+      }
+    }
+  }
+  if (!c.metric_watchdog) return;
+  const std::optional<double> contact =
+      first_contact_time(cell, setup.pairs, traj, c.ground_truth_substeps);
+  std::uint64_t row = index * c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
+  for (const std::string& backend : c.watchdog_backends) {
+    for (const std::string& criterion : c.criteria) {
+      for (const std::string& policy : c.skip_policies) {
+        ReplayOptions o;
+        o.backend = backend;
+        o.backend_options.kappa_max = c.kappa_max;
+        o.watchdog.response_time_s = c.response_time_s;
+        o.watchdog.safety_m = c.safety_m;
+        o.watchdog.criterion = *criterion_from_string(criterion);
+        o.watchdog.skip_policy = *skip_policy_from_string(policy);
+        o.false_stop_window_s = c.false_stop_window_s;
+        o.ground_truth_substeps = c.ground_truth_substeps;
+        const ReplaySummary s =
+            replay(cell, setup.pairs, traj, o, registry, std::optional<std::optional<double>>(contact)).summary;
+        auto opt = [](const std::optional<double>& v) {
+          return v ? format_double(*v) : std::string("nan");
+        };
+        out.watchdog_rows += std::to_string(row++) + "," + std::to_string(index) + "," + backend +
+                             "," + criterion + "," + policy + "," + std::to_string(s.cycles) + "," +
+                             opt(s.first_contact_t_s) + "," + opt(s.first_stop_t_s) + "," +
+                             format_double(s.lead_time_s) + "," + (s.stopped_in_time ? "1" : "0") +
+                             "," + (s.false_stop ? "1" : "0") + "," +
+                             (s.first_stop_reason.empty() ? "-" : s.first_stop_reason) + "," +
+                             (s.first_stop_pair.empty() ? "-" : s.first_stop_pair) + "," +
+                             std::to_string(s.stop_cycles) + "," +
+                             std::to_string(s.skipped_pair_cycles) + "," +
+                             std::to_string(s.escalated_pair_cycles) + "," +
+                             std::to_string(s.longest_skip_streak) + "\n";
+      }
+    }
+  }
+}
+
+// Runs fn(worker, task) for every task on `threads` threads, each with its own Worker.
+template <class MakeWorker, class Fn>
+void parallel_tasks(const std::vector<Task>& tasks, std::size_t threads, MakeWorker make_worker,
+                    Fn fn, Progress& progress) {
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto body = [&] {
+    Worker w = make_worker();
+    for (;;) {
+      const std::size_t i = next.fetch_add(1);
+      if (i >= tasks.size()) return;
+      try {
+        fn(w, tasks[i]);
+      } catch (...) {
+        std::lock_guard lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        next = tasks.size();
+        return;
+      }
+      progress.add();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(body);
+  body();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+// Latency, on the calling thread after the sweeps (nothing else of ours competes for the core).
+// Each call is timed on its own with steady_clock; the clock's own cost is measured the same way
+// (the "timer" rows) so that a reader can subtract it.
+std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, const CellSetup& setup,
+                            const Registry& registry, ExperimentIo io) {
+  using clock = std::chrono::steady_clock;
+  std::ostringstream rows;
+  rows << "row,kind,backend,group,sample,ns\n";
+  // Row ids are global (group, backend, sample) so that the shards' rows merge by id.
+  const std::uint64_t per_series = std::max(c.latency_pairs, c.latency_cycles);
+  const std::uint64_t series_per_group = c.backends.size() + 1;
+  volatile double sink = 0.0;
+  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
+
+  std::vector<std::pair<std::string, std::vector<CapsulePair>>> groups;
+  for (const auto& set : c.pair_sets) groups.emplace_back(set, pair_set(set, c.latency_pairs, c.seed));
+  if (setup.cell && !setup.pairs.empty()) {
+    kin::Cell cell = *setup.cell;
+    std::vector<Capsule> caps = cell.make_capsule_buffer();
+    std::vector<double> q(cell.num_joints());
+    std::vector<CapsulePair> pairs;
+    for (std::size_t k = 0; pairs.size() < c.latency_pairs; ++k) {
+      Rng rng(derive_seed(c.seed, kLatencyConfigurations, k));
+      random_configuration(cell, rng, q);
+      cell.capsules_W(q, caps);
+      for (const PairIndex& p : setup.pairs) {
+        if (pairs.size() < c.latency_pairs) pairs.push_back({caps[p.a], caps[p.b]});
+      }
+    }
+    groups.emplace_back("cell", std::move(pairs));
+  }
+  std::size_t total = 0;
+  for (const auto& g : groups) total += g.second.size() * (c.backends.size() + 1);
+  Progress progress(io.err, io.err_is_terminal, "latency", total);
+
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const auto& [group, pairs] = groups[g];
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      if (!in_shard(k)) continue;
+      const auto t0 = clock::now();
+      const auto t1 = clock::now();
+      rows << (g * series_per_group) * per_series + k << ",timer,-," << group << "," << k << ","
+           << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() << "\n";
+    }
+    progress.add(pairs.size());
+    for (std::size_t b = 0; b < c.backends.size(); ++b) {
+      const std::string& name = c.backends[b];
+      const bool excluded = std::find(c.pairs_exclude.begin(), c.pairs_exclude.end(), name) !=
+                            c.pairs_exclude.end();
+      if (excluded && group != "cell") continue;
+      BackendOptions options;
+      options.kappa_max = c.kappa_max;
+      auto backend = registry.create(name, options);
+      // A boolean backend is timed on the query it answers.
+      const bool boolean = !backend->capabilities().separation_distance;
+      auto call = [&](const CapsulePair& p) {
+        sink = boolean ? static_cast<double>(backend->intersects(p.a, p.b, 0.0))
+                       : backend->distance(p.a, p.b).distance_m;
+      };
+      for (std::size_t k = 0; k < std::min(c.latency_warmup, pairs.size()); ++k) call(pairs[k]);
+      for (std::size_t k = 0; k < pairs.size(); ++k) {
+        if (!in_shard(k)) continue;
+        const auto t0 = clock::now();
+        call(pairs[k]);
+        const auto t1 = clock::now();
+        rows << (g * series_per_group + b + 1) * per_series + k << ","
+             << (boolean ? "intersects" : "distance") << "," << name << "," << group
+             << "," << k << "," << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()
+             << "\n";
+      }
+      progress.add(pairs.size());
+    }
+  }
+
+  // Watchdog cycles: FK of every joint + every candidate pair + eq. (3), the paper's criterion and
+  // skip policy, along trajectory 0. Cycles run in order on every shard (the watchdog keeps
+  // history); a shard times its own cycles only.
+  if (setup.cell && c.latency_cycles > 0 && !setup.pairs.empty()) {
+    kin::Cell cell = *setup.cell;
+    const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0);
+    std::vector<Capsule> caps = cell.make_capsule_buffer();
+    for (std::size_t b = 0; b < c.backends.size(); ++b) {
+      const std::string& name = c.backends[b];
+      BackendOptions options;
+      options.kappa_max = c.kappa_max;
+      WatchdogConfig wc;
+      wc.response_time_s = c.response_time_s;
+      wc.safety_m = c.safety_m;
+      Watchdog watchdog(wc, registry.create(name, options), std::make_unique<ExactBackend>(),
+                        setup.pairs, cell.num_components());
+      const std::size_t total_cycles = c.latency_warmup + c.latency_cycles;
+      std::size_t i = 0;
+      for (std::size_t k = 0; k < total_cycles; ++k) {
+        if (i == 0) {
+          cell.capsules_W(traj.q_rad[0], caps);
+          watchdog.reset();
+          watchdog.prime(caps);
+          i = 1;
+        }
+        const double dt = traj.t_s[i] - traj.t_s[i - 1];
+        const auto t0 = clock::now();
+        cell.capsules_W(traj.q_rad[i], caps);
+        const WatchdogVerdict v = watchdog.step(caps, dt);
+        const auto t1 = clock::now();
+        sink = v.margin_m;
+        i = i + 1 == traj.t_s.size() ? 0 : i + 1;
+        if (k < c.latency_warmup || !in_shard(k - c.latency_warmup)) continue;
+        rows << (groups.size() * series_per_group + b) * per_series + (k - c.latency_warmup)
+             << ",cycle," << name << ",cell," << k - c.latency_warmup << ","
+             << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() << "\n";
+      }
+    }
+  }
+  progress.finish();
+  (void)sink;
+  return rows.str();
+}
+
+std::string hostname() {
+  char buf[256] = {};
+  return gethostname(buf, sizeof buf - 1) == 0 ? buf : "unknown";
+}
+
+}  // namespace
+
+void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Registry& registry,
+                    ExperimentIo io) {
+  const auto start = std::chrono::steady_clock::now();
+  const CellSetup setup = setup_cell(c, registry);
+  const fs::path dir(c.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(c.out_dir, 0, "output.dir", "cannot create folder: " + ec.message());
+
+  const std::size_t np = setup.pairs.size();
+  const std::size_t pair_items = c.pair_sets.size() * c.pairs_per_set;
+  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
+  std::vector<Task> tasks;
+  // Trajectories first: they are the longest items, and a pool balances best when they start early.
+  for (std::size_t k = 0; k < c.trajectories; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::trajectory, k});
+  }
+  for (std::size_t k = 0; k < pair_items; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::pairs, k});
+  }
+  for (std::size_t k = 0; k < c.configurations; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::configurations, k});
+  }
+  for (std::size_t k = 0; k < setup.grid_points; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::grid, k});
+  }
+
+  std::vector<std::vector<CapsulePair>> sets;
+  for (const auto& name : c.pair_sets) sets.push_back(pair_set(name, c.pairs_per_set, c.seed));
+  std::vector<std::string> pair_rows(pair_items), config_rows(c.configurations),
+      grid_rows(setup.grid_points);
+  std::vector<TrajectoryOutput> traj_out(c.trajectories);
+
+  auto make_worker = [&] {
+    Worker w;
+    BackendOptions options;
+    options.kappa_max = c.kappa_max;
+    for (const auto& name : c.backends) {
+      w.backends.push_back(registry.create(name, options));
+      w.skip_on_pairs.push_back(std::find(c.pairs_exclude.begin(), c.pairs_exclude.end(), name) !=
+                                c.pairs_exclude.end());
+    }
+    if (c.metric_accuracy) w.reference = registry.create("reference");
+    if (setup.cell) {
+      w.cell.emplace(*setup.cell);
+      w.capsules = w.cell->make_capsule_buffer();
+    }
+    return w;
+  };
+  const std::uint64_t config_offset = pair_items;
+  const std::uint64_t grid_offset = config_offset + c.configurations * np;
+  auto cell_rows = [&](Worker& w, const char* sweep, std::uint64_t offset, std::size_t item,
+                       std::span<const double> qv, std::string& out) {
+    w.cell->capsules_W(qv, w.capsules);
+    for (std::size_t p = 0; p < np; ++p) {
+      distance_row(out, offset + item * np + p, sweep, setup.pair_names[p], item, p,
+                   w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b], w);
+    }
+  };
+  auto fn = [&](Worker& w, const Task& t) {
+    switch (t.sweep) {
+      case Sweep::pairs: {
+        const std::size_t set = t.index / c.pairs_per_set, i = t.index % c.pairs_per_set;
+        const CapsulePair& p = sets[set][i];
+        distance_row(pair_rows[t.index], t.index, "pairs", c.pair_sets[set], i, 0, p.a, p.b, w);
+        break;
+      }
+      case Sweep::configurations: {
+        std::vector<double> qc(w.cell->num_joints());
+        Rng rng(derive_seed(c.seed, kConfigurations, t.index));
+        random_configuration(*w.cell, rng, qc);
+        cell_rows(w, "configurations", config_offset, t.index, qc, config_rows[t.index]);
+        break;
+      }
+      case Sweep::grid: {
+        std::vector<double> qg = setup.grid_base;
+        std::size_t rest = t.index;
+        for (std::size_t d = setup.grid_joints.size(); d-- > 0;) {
+          const std::size_t j = setup.grid_joints[d], step = rest % c.grid_steps;
+          rest /= c.grid_steps;
+          const double lo = limit_lo(w.cell->lower_limits()[j]), hi = limit_hi(w.cell->upper_limits()[j]);
+          qg[j] = lo + (hi - lo) * static_cast<double>(step) / static_cast<double>(c.grid_steps - 1);
+        }
+        cell_rows(w, "grid", grid_offset, t.index, qg, grid_rows[t.index]);
+        break;
+      }
+      case Sweep::trajectory:
+        run_trajectory(c, setup, registry, w, t.index, traj_out[t.index]);
+        break;
+    }
+  };
+  {
+    Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
+    parallel_tasks(tasks, run.threads, make_worker, fn, progress);
+  }
+  const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  const BuildInfo& build = build_info();
+  std::string header = "# capwatch experiment: resolved config (file, then flags)\n";
+  header += "# git revision: " + build.git_revision + "\n";
+  header += "# compiler: " + build.compiler + "; flags: " + build.compiler_flags + " (" + build.build_type + ")\n";
+  header += "# backends:";
+  for (const BackendInfo& info : registry.list()) {
+    if (std::find(c.backends.begin(), c.backends.end(), info.name) != c.backends.end()) {
+      header += " " + info.name + " (" + info.library + " " + info.version + ");";
+    }
+  }
+  write_file(dir / "config.ini", header + "\n" + c.resolved_text);
+
+  std::string distances = distances_header(c.backends);
+  for (const auto* rows : {&pair_rows, &config_rows, &grid_rows}) {
+    for (const auto& r : *rows) distances += r;
+  }
+  write_file(dir / "distances.csv", distances);
+  std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm\n";
+  std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
+  std::string watchdog =
+      "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
+      "lead_time_s,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
+      "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak\n";
+  for (const auto& t : traj_out) {
+    kappa += t.kappa_rows;
+    streaks += t.streak_rows;
+    watchdog += t.watchdog_rows;
+  }
+  write_file(dir / "kappa_trajectory.csv", kappa);
+  write_file(dir / "streaks.csv", streaks);
+  write_file(dir / "watchdog.csv", watchdog);
+  write_file(dir / "pair_counts.csv", setup.pair_counts_csv.empty() ? "stage,pairs,note\n"
+                                                                    : setup.pair_counts_csv);
+
+  const std::string latency = c.metric_latency ? measure_latency(c, run, setup, registry, io)
+                                               : std::string("row,kind,backend,group,sample,ns\n");
+  write_file(dir / "latency.csv", latency);
+  const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ostringstream run_txt;
+  run_txt << "shard = " << run.shard_index << "/" << run.shard_count << "\nthreads = " << run.threads
+          << "\nhost = " << hostname() << "\nsweep_s = " << format_double(sweep_s)
+          << "\ntotal_s = " << format_double(total_s) << "\ngit_revision = " << build.git_revision
+          << "\n";
+  write_file(dir / "run.txt", run_txt.str());
+
+  write_reports(c.out_dir, registry);
+  write_timing(c.out_dir);
+}
+
+}  // namespace capwatch

@@ -1,0 +1,612 @@
+// Every metric of an experiment, computed from the raw CSV files of a results folder: a single run
+// and a merge of shards read the same bytes through this one code path, so their reports are equal.
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
+#include "capwatch/experiments/build_info.hpp"
+#include "capwatch/experiments/experiment.hpp"
+#include "capwatch/experiments/format.hpp"
+#include "capwatch/experiments/stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kNaN = DistanceResult::kNaN;
+// The paper's timing budget and sensor period, beside which the cycle times are shown.
+constexpr double kPaperResponseTimeS = 0.5;
+constexpr double kSensorPeriodS = 0.004;
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string(), 0, "", "cannot open file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void write_text(const fs::path& path, const std::string& body) {
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw InputError(path.string(), 0, "", "cannot open for writing");
+  f << body;
+  if (!f.flush()) throw InputError(path.string(), 0, "", "write failed");
+}
+
+// A CSV file of ours: a header line and rows of plain fields (no quoting: no field has a comma).
+struct Csv {
+  std::string source;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+
+  std::size_t column(const std::string& name) const {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw InputError(source, 1, name, "column missing");
+    return static_cast<std::size_t>(it - header.begin());
+  }
+  double number(std::size_t row, std::size_t col) const {
+    return parse_double(rows[row][col], {source, static_cast<long>(row) + 2, header[col]}, true);
+  }
+};
+
+Csv read_csv(const fs::path& path) {
+  Csv csv;
+  csv.source = path.string();
+  std::istringstream in(read_text(path));
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(csv.source, 1, "header", "empty file");
+  for (auto f : split(line, ',')) csv.header.emplace_back(f);
+  long n = 1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::vector<std::string> row;
+    for (auto f : split(line, ',')) row.emplace_back(f);
+    if (row.size() != csv.header.size()) {
+      throw InputError(csv.source, n, "", "expected " + std::to_string(csv.header.size()) +
+                                               " columns, got " + std::to_string(row.size()));
+    }
+    csv.rows.push_back(std::move(row));
+  }
+  return csv;
+}
+
+// A table cell: text for Markdown, and the exact number (or a string) for summary.json.
+struct Cell {
+  std::string text;
+  double value = kNaN;
+  bool numeric = false;
+};
+Cell txt(std::string s) { return {std::move(s), kNaN, false}; }
+Cell num(double v, const char* fmt = "%.3g") {
+  if (std::isnan(v)) return {"-", v, true};
+  char buf[48];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return {buf, v, true};
+}
+Cell count(std::size_t n) { return {std::to_string(n), static_cast<double>(n), true}; }
+Cell fraction(std::size_t part, std::size_t whole) {
+  if (whole == 0) return {"-", kNaN, true};
+  const double f = static_cast<double>(part) / static_cast<double>(whole);
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.3g%%", 100.0 * f);
+  return {buf, f, true};
+}
+
+struct Table {
+  std::string name;   // JSON key
+  std::string title;  // Markdown heading
+  std::string note;   // how to read it
+  std::vector<std::string> columns;
+  std::vector<std::vector<Cell>> rows;
+};
+
+std::string markdown(const Table& t) {
+  std::string md = "### " + t.title + "\n\n";
+  if (!t.note.empty()) md += t.note + "\n\n";
+  if (t.rows.empty()) return md + "(no rows: the config has no such sweep)\n\n";
+  md += "|";
+  for (const auto& c : t.columns) md += " " + c + " |";
+  md += "\n|";
+  for (std::size_t i = 0; i < t.columns.size(); ++i) md += i == 0 ? "---|" : "---:|";
+  md += "\n";
+  for (const auto& row : t.rows) {
+    md += "|";
+    for (const auto& c : row) md += " " + c.text + " |";
+    md += "\n";
+  }
+  return md + "\n";
+}
+
+std::string json(const Table& t) {
+  std::string j = json_string(t.name);
+  j += ":{\"title\":";
+  j += json_string(t.title);
+  j += ",\"columns\":[";
+  for (std::size_t i = 0; i < t.columns.size(); ++i) j += (i ? "," : "") + json_string(t.columns[i]);
+  j += "],\"rows\":[";
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    j += r ? ",[" : "[";
+    for (std::size_t i = 0; i < t.rows[r].size(); ++i) {
+      const Cell& c = t.rows[r][i];
+      j += (i ? "," : "") + (c.numeric ? json_number(c.value) : json_string(c.text));
+    }
+    j += "]";
+  }
+  return j + "]}";
+}
+
+ExperimentConfig read_config(const fs::path& dir, const Registry& registry) {
+  std::ostringstream ignored;
+  return parse_experiment_args({"--config", (dir / "config.ini").string()}, registry.names(), ignored)
+      .config;
+}
+
+// Paper case groups: A is exact, B can only under-estimate, C can only over-estimate (README).
+std::string case_label(int id) {
+  if (id == 0) return "0 (singular)";
+  if (id == 1) return "1 (A)";
+  if (id == 5 || id == 6 || id == 8 || id == 9) return std::to_string(id) + " (C)";
+  return std::to_string(id) + " (B)";
+}
+
+// The numbers of one backend on one group of distance rows.
+struct Sample {
+  std::vector<double> distance_m, reference_m;
+  std::size_t missed = 0;       // reference < -tolerance, backend says clear
+  std::size_t false_alarm = 0;  // reference > tolerance, backend says not clear
+};
+
+struct Conditioning {
+  std::vector<double> kappa_si, kappa_mm;  // finite values
+  std::size_t evaluations = 0, singular = 0, above_si = 0, above_mm = 0;
+  std::size_t paper_skips = 0, skips_overlapping = 0;
+};
+
+// Rows for a backend that did not run on a group (pairs.exclude_backends) are left out.
+bool ran(const Sample& s) { return !s.distance_m.empty(); }
+
+std::vector<Cell> accuracy_cells(Sample& s, double tol) {
+  const stats::ErrorSplit e = stats::split_errors(s.distance_m, s.reference_m, tol);
+  return {count(e.pairs),      count(e.compared),       num(e.abs_max_m),
+          num(e.abs_p99_m),    num(e.abs_median_m),     count(e.under),
+          num(e.under_max_m),  count(e.over),           num(e.over_max_m),
+          count(e.overlap_called_clear), count(s.missed), count(s.false_alarm)};
+}
+const std::vector<std::string> kAccuracyColumns{
+    "pairs", "answered", "max \\|err\\| (m)", "p99 \\|err\\| (m)", "median \\|err\\| (m)",
+    "under", "max under (m)", "over", "max over (m)", "overlap → clear", "missed verdicts",
+    "false alarms"};
+constexpr const char* kAccuracyNote =
+    "err = backend signed distance − reference (quad precision); |err| ≤ metrics.tolerance_m counts "
+    "as agreement. *under* (err < 0) is the false-alarm side, *over* (err > 0) the unsafe side; "
+    "*overlap → clear* counts over-estimates that turn a real overlap (reference ≤ 0) into a positive "
+    "distance. *missed verdicts* / *false alarms* compare the backend's yes/no (status ok and "
+    "distance > 0, or !intersects for boolean backends; an unanswered pair is a contact) with the "
+    "reference beyond the tolerance. Unanswered pairs (paper skips, libccd) have no error.";
+
+}  // namespace
+
+void write_reports(const std::string& dir_text, const Registry& registry) {
+  const fs::path dir(dir_text);
+  const ExperimentConfig c = read_config(dir, registry);
+  const double tol = c.tolerance_m;
+  std::vector<Table> tables;
+
+  // (a) pair counts.
+  {
+    const Csv pc = read_csv(dir / "pair_counts.csv");
+    Table t{"pair_counts", "Candidate pairs after each pruning stage",
+            "The paper counts (n−1)! combinations; the pairs of n components are n(n−1)/2, and "
+            "pruning removes more. The sweeps test the stage `cell.candidates = " + c.candidates +
+                "` with `cell.scope = " + c.scope + "`.",
+            {"stage", "pairs", "how"}, {}};
+    for (std::size_t r = 0; r < pc.rows.size(); ++r) {
+      t.rows.push_back({txt(pc.rows[r][0]), num(pc.number(r, 1), "%.10g"), txt(pc.rows[r][2])});
+    }
+    tables.push_back(std::move(t));
+  }
+
+  // (c) accuracy and conditioning, from distances.csv.
+  const Csv d = read_csv(dir / "distances.csv");
+  const std::size_t c_sweep = d.column("sweep"), c_group = d.column("group"), c_case = d.column("case"),
+                    c_ksi = d.column("kappa_si"), c_kmm = d.column("kappa_mm"),
+                    c_ref = d.column("reference_m");
+  std::vector<std::size_t> c_dist, c_status, c_clear;
+  for (const auto& b : c.backends) {
+    c_dist.push_back(d.column(b + ":distance_m"));
+    c_status.push_back(d.column(b + ":status"));
+    c_clear.push_back(d.column(b + ":clear"));
+  }
+  const auto paper_it = std::find(c.backends.begin(), c.backends.end(), "paper");
+  const std::size_t nb = c.backends.size();
+  std::vector<std::string> sweep_order, set_order = c.pair_sets;
+  std::map<std::pair<std::string, std::string>, std::vector<Sample>> by_set;  // pairs sweep
+  std::map<std::pair<std::string, int>, std::vector<Sample>> by_case;         // every sweep
+  std::map<std::string, Conditioning> cond;  // "pairs:<set>", "configurations", "grid"
+  std::vector<std::string> cond_order;
+  for (std::size_t r = 0; r < d.rows.size(); ++r) {
+    const auto& row = d.rows[r];
+    const std::string& sweep = row[c_sweep];
+    if (std::find(sweep_order.begin(), sweep_order.end(), sweep) == sweep_order.end()) {
+      sweep_order.push_back(sweep);
+    }
+    const int case_id = static_cast<int>(d.number(r, c_case));
+    const double ref = d.number(r, c_ref);
+    const std::string cond_key = sweep == "pairs" ? "pairs: " + row[c_group] : sweep;
+    if (!cond.count(cond_key)) cond_order.push_back(cond_key);
+    Conditioning& k = cond[cond_key];
+    ++k.evaluations;
+    const double ksi = d.number(r, c_ksi), kmm = d.number(r, c_kmm);
+    if (std::isinf(ksi)) ++k.singular; else k.kappa_si.push_back(ksi);
+    if (!std::isinf(kmm)) k.kappa_mm.push_back(kmm);
+    if (!(ksi <= c.kappa_max)) ++k.above_si;
+    if (!(kmm <= c.kappa_max)) ++k.above_mm;
+    if (paper_it != c.backends.end()) {
+      const std::size_t pb = static_cast<std::size_t>(paper_it - c.backends.begin());
+      if (row[c_status[pb]] != "ok") {
+        ++k.paper_skips;
+        if (ref <= 0.0) ++k.skips_overlapping;
+      }
+    }
+    if (!c.metric_accuracy) continue;
+    auto& set_samples = by_set[{sweep, row[c_group]}];
+    auto& case_samples = by_case[{sweep, case_id}];
+    set_samples.resize(nb);
+    case_samples.resize(nb);
+    for (std::size_t b = 0; b < nb; ++b) {
+      if (row[c_status[b]] == "not_run") continue;
+      const double dist = d.number(r, c_dist[b]);
+      const bool clear = row[c_clear[b]] == "1";
+      for (std::vector<Sample>* group : {&case_samples, sweep == "pairs" ? &set_samples : nullptr}) {
+        if (!group) continue;
+        Sample& s = (*group)[b];
+        s.distance_m.push_back(dist);
+        s.reference_m.push_back(ref);
+        if (ref < -tol && clear) ++s.missed;
+        if (ref > tol && !clear) ++s.false_alarm;
+      }
+    }
+  }
+
+  if (c.metric_accuracy) {
+    Table t{"accuracy_by_set", "Accuracy against reference, by adversarial pair set", kAccuracyNote,
+            {"set", "backend"}, {}};
+    t.columns.insert(t.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
+    for (const auto& set : set_order) {
+      auto it = by_set.find({"pairs", set});
+      if (it == by_set.end()) continue;
+      for (std::size_t b = 0; b < nb; ++b) {
+        // The oracle against itself says nothing.
+        if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
+        std::vector<Cell> row{txt(set), txt(c.backends[b])};
+        for (Cell& cell : accuracy_cells(it->second[b], tol)) row.push_back(std::move(cell));
+        t.rows.push_back(std::move(row));
+      }
+    }
+    tables.push_back(std::move(t));
+    for (const auto& sweep : sweep_order) {
+      Table tc{"accuracy_by_case_" + sweep, "Accuracy against reference by paper case id — " + sweep,
+               "Case id as the paper's decision tree assigns it to the pair (whatever the backend): "
+               "A = 1 (line–line), B = 2, 3, 4, 7 (endpoint to infinite line), C = 5, 6, 8, 9 "
+               "(endpoint to endpoint), 0 = singular system (parallel or zero length). " +
+                   std::string(kAccuracyNote),
+               {"case", "backend"}, {}};
+      tc.columns.insert(tc.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
+      for (int id = 0; id <= 9; ++id) {
+        auto it = by_case.find({sweep, id});
+        if (it == by_case.end()) continue;
+        for (std::size_t b = 0; b < nb; ++b) {
+          if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
+          std::vector<Cell> row{txt(case_label(id)), txt(c.backends[b])};
+          for (Cell& cell : accuracy_cells(it->second[b], tol)) row.push_back(std::move(cell));
+          tc.rows.push_back(std::move(row));
+        }
+      }
+      tables.push_back(std::move(tc));
+    }
+  }
+
+  if (c.metric_conditioning) {
+    Table t{"conditioning", "Numerical condition κ∞(A) of eq. (10)",
+            "κ of a pair is the larger of its two systems (eq. 9), computed in metres (the paper's SI "
+            "units) and, for the same geometry, in millimetres; the limit is experiment.kappa_max = " +
+                format_double(c.kappa_max) +
+                " in both. Singular: A exactly singular (κ = ∞: parallel or zero length). Paper "
+                "skips: pairs the paper backend did not answer; *overlapping* of those had reference "
+                "distance ≤ 0 (a decision lost to the skip).",
+            {"sweep", "evaluations", "κ p50 (m)", "κ p99 (m)", "κ max finite (m)", "singular",
+             "> limit (m)", "κ p50 (mm)", "κ p99 (mm)", "> limit (mm)", "paper skips",
+             "skips overlapping"},
+            {}};
+    for (const auto& key : cond_order) {
+      Conditioning& k = cond[key];
+      const stats::Distribution si = stats::describe(k.kappa_si), mm = stats::describe(k.kappa_mm);
+      t.rows.push_back({txt(key), count(k.evaluations), num(si.p50), num(si.p99), num(si.max),
+                        fraction(k.singular, k.evaluations), fraction(k.above_si, k.evaluations),
+                        num(mm.p50), num(mm.p99), fraction(k.above_mm, k.evaluations),
+                        paper_it != c.backends.end() ? count(k.paper_skips) : txt("-"),
+                        paper_it != c.backends.end() ? count(k.skips_overlapping) : txt("-")});
+    }
+    tables.push_back(std::move(t));
+
+    // (d) streaks along trajectories.
+    const Csv s = read_csv(dir / "streaks.csv");
+    const std::size_t s_unit = s.column("unit"), s_len = s.column("length"),
+                      s_cycles = s.column("cycles"), s_pair = s.column("pair");
+    Table ts{"streaks", "Above-limit streaks along trajectories (the paper: one timestamp at most)",
+             "A streak is a maximal run of consecutive cycles in which a candidate pair's κ exceeds "
+             "the limit (or is ∞). *whole trajectory*: a pair above the limit in every cycle (a "
+             "zero-length link makes A singular forever). Pair-cycles above: share of all (cycle, "
+             "pair) evaluations of all trajectories.",
+             {"unit", "streaks"}, {}};
+    for (const auto& label : stats::streak_bin_labels()) ts.columns.push_back("len " + label);
+    ts.columns.insert(ts.columns.end(), {"longest (cycles)", "whole trajectory", "pairs involved",
+                                         "pair-cycles above"});
+    const std::size_t total_pair_cycles =
+        c.trajectories * static_cast<std::size_t>(std::llround(c.duration_s / c.period_s) + 1) *
+        [&] {
+          const Csv pc = read_csv(dir / "pair_counts.csv");
+          for (std::size_t r = 0; r < pc.rows.size(); ++r) {
+            if (pc.rows[r][0] == (c.scope == "between_robots" ? "between_robots" : c.candidates)) return static_cast<std::size_t>(pc.number(r, 1));
+          }
+          return std::size_t{0};
+        }();
+    for (const char* unit : {"si", "mm"}) {
+      std::vector<std::size_t> bins(stats::streak_bin_labels().size(), 0);
+      std::size_t n = 0, longest = 0, whole = 0, cycles_above = 0;
+      std::set<std::string> pairs;
+      for (std::size_t r = 0; r < s.rows.size(); ++r) {
+        if (s.rows[r][s_unit] != unit) continue;
+        const auto len = static_cast<std::size_t>(s.number(r, s_len));
+        ++n;
+        ++bins[stats::streak_bin(len)];
+        longest = std::max(longest, len);
+        if (len == static_cast<std::size_t>(s.number(r, s_cycles))) ++whole;
+        cycles_above += len;
+        pairs.insert(s.rows[r][s_pair]);
+      }
+      std::vector<Cell> row{txt(std::string(unit) == "si" ? "m (SI)" : "mm"), count(n)};
+      for (std::size_t b : bins) row.push_back(count(b));
+      row.insert(row.end(), {count(longest), count(whole), count(pairs.size()),
+                             fraction(cycles_above, total_pair_cycles)});
+      ts.rows.push_back(std::move(row));
+    }
+    if (c.trajectories == 0) ts.rows.clear();
+    tables.push_back(std::move(ts));
+  }
+
+  // (e) watchdog outcomes.
+  if (c.metric_watchdog) {
+    const Csv w = read_csv(dir / "watchdog.csv");
+    const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
+                      w_p = w.column("skip_policy"), w_contact = w.column("first_contact_t_s"),
+                      w_stop = w.column("first_stop_t_s"), w_lead = w.column("lead_time_s"),
+                      w_false = w.column("false_stop"), w_cycles = w.column("cycles"),
+                      w_stops = w.column("stop_cycles"), w_streak = w.column("longest_skip_streak");
+    Table t{"watchdog", "Watchdog outcomes against ground truth",
+            "Per trajectory: the first stop against the first contact of the ground truth "
+            "(reference distances on a finer grid). *in time*: stop ≥ t_r = " +
+                format_double(c.response_time_s) +
+                " s before the contact; *late*: before it, by less than t_r; *missed*: no stop before "
+                "the contact. *false stop*: no contact within the false-stop window after the stop. "
+                "Lead time = contact − first stop, over trajectories with a contact and a stop before "
+                "it.",
+            {"backend", "criterion", "skip policy", "trajectories", "with contact", "in time", "late",
+             "missed", "false stops", "lead p10 (s)", "lead p50 (s)", "lead min (s)",
+             "longest skip streak", "stop cycles"},
+            {}};
+    for (const auto& b : c.watchdog_backends) {
+      for (const auto& cr : c.criteria) {
+        for (const auto& p : c.skip_policies) {
+          std::size_t n = 0, contact = 0, in_time = 0, late = 0, missed = 0, false_stops = 0,
+                      cycles = 0, stops = 0, streak = 0;
+          std::vector<double> leads;
+          for (std::size_t r = 0; r < w.rows.size(); ++r) {
+            if (w.rows[r][w_b] != b || w.rows[r][w_c] != cr || w.rows[r][w_p] != p) continue;
+            ++n;
+            cycles += static_cast<std::size_t>(w.number(r, w_cycles));
+            stops += static_cast<std::size_t>(w.number(r, w_stops));
+            streak = std::max(streak, static_cast<std::size_t>(w.number(r, w_streak)));
+            if (w.rows[r][w_false] == "1") ++false_stops;
+            if (std::isnan(w.number(r, w_contact))) continue;
+            ++contact;
+            const double lead = w.number(r, w_lead);
+            if (std::isnan(w.number(r, w_stop)) || !(lead > 0.0)) {
+              ++missed;
+            } else {
+              leads.push_back(lead);
+              if (lead >= c.response_time_s) ++in_time; else ++late;
+            }
+          }
+          std::sort(leads.begin(), leads.end());
+          t.rows.push_back({txt(b), txt(cr), txt(p), count(n), count(contact), count(in_time),
+                            count(late), count(missed), count(false_stops),
+                            num(stats::percentile_sorted(leads, 10)),
+                            num(stats::percentile_sorted(leads, 50)),
+                            num(leads.empty() ? kNaN : leads.front()), count(streak),
+                            fraction(stops, cycles)});
+        }
+      }
+    }
+    if (c.trajectories == 0) t.rows.clear();
+    tables.push_back(std::move(t));
+  }
+
+  const BuildInfo& build = build_info();
+  const std::string config_text = read_text(dir / "config.ini");
+  std::string md = "<!-- capwatch experiment " + c.name + "; seed " + std::to_string(c.seed) +
+                   "; git " + build.git_revision + "; " + build.compiler + " " + build.compiler_flags +
+                   " (" + build.build_type + ") -->\n\n";
+  md += "## Experiment `" + c.name + "` (seed " + std::to_string(c.seed) + ")\n\n";
+  md += "Resolved config, revision, compiler: `config.ini` in this folder; timings: `timing.md`.\n\n";
+  std::string js = "{\"experiment\":" + json_string(c.name) + ",\"seed\":" + std::to_string(c.seed) +
+                   ",\"git_revision\":" + json_string(build.git_revision) +
+                   ",\"compiler\":" + json_string(build.compiler) +
+                   ",\"compiler_flags\":" + json_string(build.compiler_flags) +
+                   ",\"build_type\":" + json_string(build.build_type) +
+                   ",\"config\":" + json_string(config_text) + ",\"tables\":{";
+  for (std::size_t i = 0; i < tables.size(); ++i) {
+    md += markdown(tables[i]);
+    js += (i ? "," : "") + json(tables[i]);
+  }
+  js += "}}\n";
+  write_text(dir / "tables.md", md);
+  write_text(dir / "summary.json", js);
+}
+
+void write_timing(const std::string& dir_text) {
+  const fs::path dir(dir_text);
+  const Csv l = read_csv(dir / "latency.csv");
+  const std::string run = read_text(dir / "run.txt");
+  const std::size_t l_kind = l.column("kind"), l_b = l.column("backend"), l_g = l.column("group"),
+                    l_ns = l.column("ns");
+  std::vector<std::tuple<std::string, std::string, std::string>> order;
+  std::map<std::tuple<std::string, std::string, std::string>, std::vector<double>> series;
+  for (std::size_t r = 0; r < l.rows.size(); ++r) {
+    const auto key = std::make_tuple(l.rows[r][l_kind], l.rows[r][l_b], l.rows[r][l_g]);
+    if (!series.count(key)) order.push_back(key);
+    series[key].push_back(l.number(r, l_ns));
+  }
+  Table per_call{"latency", "Latency per call (ns; one thread, warm)",
+                 "Each call timed on its own with std::chrono::steady_clock after untimed warm-up "
+                 "calls; *timer* rows are two consecutive clock reads, the clock's own cost, "
+                 "included in every other row. Boolean backends (libccd) are timed on intersects().",
+                 {"kind", "backend", "pairs", "calls", "p50", "p99", "p99.9", "max"},
+                 {}};
+  std::map<std::string, stats::Distribution> cell_pair, cycle;
+  std::vector<std::string> backends;
+  for (const auto& key : order) {
+    stats::Distribution dist = stats::describe(series[key]);
+    const auto& [kind, backend, group] = key;
+    if (kind != "cycle") {
+      per_call.rows.push_back({txt(kind), txt(backend), txt(group), count(dist.count), num(dist.p50, "%.0f"),
+                               num(dist.p99, "%.0f"), num(dist.p999, "%.0f"), num(dist.max, "%.0f")});
+    }
+    if (backend == "-") continue;
+    if (std::find(backends.begin(), backends.end(), backend) == backends.end()) backends.push_back(backend);
+    if (kind == "cycle") cycle[backend] = dist;
+    else if (group == "cell") cell_pair[backend] = dist;
+  }
+  Table budget{"timing", "Watchdog cycle time beside the paper's budget",
+               "ns/pair: the cell's candidate pairs in random configurations. µs/cycle: one full "
+               "watchdog cycle of the cell (FK of every joint, every candidate pair, eq. (3) with the "
+               "paper's criterion and skip policy) along a trajectory, each cycle timed on its own. "
+               "Paper: t_r = 0.5 s total response time; sensor period 4 ms.",
+               {"backend", "ns/pair p50", "ns/pair p99.9", "µs/cycle p50", "µs/cycle p99",
+                "µs/cycle p99.9", "µs/cycle max", "share of 4 ms (p99.9)", "share of t_r (p99.9)"},
+               {}};
+  for (const auto& b : backends) {
+    const auto pc = cell_pair.find(b);
+    const auto cy = cycle.find(b);
+    auto ns = [](double v) { return num(v, "%.0f"); };
+    auto us = [](double v) { return num(v / 1e3, "%.3g"); };
+    auto share = [](double ns_value, double budget_s) {
+      return num(ns_value * 1e-9 / budget_s, "%.2e");
+    };
+    budget.rows.push_back(
+        {txt(b), pc != cell_pair.end() ? ns(pc->second.p50) : txt("-"),
+         pc != cell_pair.end() ? ns(pc->second.p999) : txt("-"),
+         cy != cycle.end() ? us(cy->second.p50) : txt("-"), cy != cycle.end() ? us(cy->second.p99) : txt("-"),
+         cy != cycle.end() ? us(cy->second.p999) : txt("-"), cy != cycle.end() ? us(cy->second.max) : txt("-"),
+         cy != cycle.end() ? share(cy->second.p999, kSensorPeriodS) : txt("-"),
+         cy != cycle.end() ? share(cy->second.p999, kPaperResponseTimeS) : txt("-")});
+  }
+  const std::string md = "## Timings (run-specific)\n\n```\n" + run + "```\n\n" + markdown(budget) + markdown(per_call);
+  write_text(dir / "timing.md", md);
+  write_text(dir / "timing.json", "{\"run\":" + json_string(run) + ",\"tables\":{" + json(budget) +
+                                      "," + json(per_call) + "}}\n");
+}
+
+void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
+                   const Registry& registry) {
+  if (dirs.empty()) throw InputError("merge", "no input folders");
+  const fs::path out(out_text);
+  std::string config;
+  std::size_t shard_count = 0;
+  std::set<std::size_t> seen;
+  std::string pair_counts;
+  for (const auto& d : dirs) {
+    const fs::path dir(d);
+    const std::string this_config = read_text(dir / "config.ini");
+    if (config.empty()) config = this_config;
+    if (this_config != config) {
+      throw InputError((dir / "config.ini").string(), 0, "",
+                       "differs from " + dirs.front() + "/config.ini (another config or build)");
+    }
+    const std::string counts = read_text(dir / "pair_counts.csv");
+    if (pair_counts.empty()) pair_counts = counts;
+    if (counts != pair_counts) throw InputError((dir / "pair_counts.csv").string(), 0, "", "differs between shards");
+    std::istringstream run(read_text(dir / "run.txt"));
+    std::string line;
+    std::getline(run, line);
+    std::size_t i = 0, n = 0;
+    if (std::sscanf(line.c_str(), "shard = %zu/%zu", &i, &n) != 2 || n == 0) {
+      throw InputError((dir / "run.txt").string(), 1, "shard", "expected 'shard = i/N'");
+    }
+    if (shard_count == 0) shard_count = n;
+    if (n != shard_count) {
+      throw InputError((dir / "run.txt").string(), 1, "shard",
+                       "shard of " + std::to_string(n) + ", others of " + std::to_string(shard_count));
+    }
+    if (!seen.insert(i).second) {
+      throw InputError((dir / "run.txt").string(), 1, "shard", "shard " + std::to_string(i) + " given twice");
+    }
+  }
+  if (seen.size() != shard_count) {
+    throw InputError("merge", "have " + std::to_string(seen.size()) + " of " +
+                                  std::to_string(shard_count) + " shards");
+  }
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw InputError(out_text, 0, "--out", "cannot create folder: " + ec.message());
+
+  for (const char* name : {"distances.csv", "kappa_trajectory.csv", "streaks.csv", "watchdog.csv",
+                           "latency.csv"}) {
+    std::string header;
+    std::vector<std::pair<unsigned long long, std::string>> rows;
+    for (const auto& d : dirs) {
+      const fs::path path = fs::path(d) / name;
+      std::istringstream in(read_text(path));
+      std::string line;
+      std::getline(in, line);
+      if (header.empty()) header = line;
+      if (line != header) throw InputError(path.string(), 1, "header", "differs between shards");
+      long n = 1;
+      while (std::getline(in, line)) {
+        ++n;
+        if (line.empty()) continue;
+        const std::size_t comma = line.find(',');
+        const long id = parse_long(std::string_view(line).substr(0, comma), {path.string(), n, "row"});
+        rows.emplace_back(static_cast<unsigned long long>(id), std::move(line));
+      }
+    }
+    std::sort(rows.begin(), rows.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::string body = header + "\n";
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      if (i > 0 && rows[i].first == rows[i - 1].first) {
+        throw InputError(name, 0, "row", "row " + std::to_string(rows[i].first) + " appears twice");
+      }
+      body += rows[i].second + "\n";
+    }
+    write_text(out / name, body);
+  }
+  write_text(out / "config.ini", config);
+  write_text(out / "pair_counts.csv", pair_counts);
+  std::string run = "shard = 0/1\nmerged_from =";
+  for (const auto& d : dirs) run += " " + d;
+  write_text(out / "run.txt", run + "\n");
+  write_reports(out_text, registry);
+  write_timing(out_text);
+}
+
+}  // namespace capwatch

@@ -1,0 +1,292 @@
+// capwatch experiment and merge: config parsing (flags over the file, errors with file:line:key),
+// the metrics on hand-worked inputs, determinism, and shards + merge == one run, byte for byte.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/experiments/cli.hpp"
+#include "capwatch/experiments/experiment.hpp"
+#include "capwatch/experiments/experiment_config.hpp"
+#include "capwatch/experiments/progress.hpp"
+#include "capwatch/experiments/stats.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() /
+            (std::string("capwatch_exp_") + info->test_suite_name() + "_" + info->name());
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string file(const std::string& name, const std::string& content) const {
+    const std::string p = (path_ / name).string();
+    std::ofstream(p) << content;
+    return p;
+  }
+  std::string path(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct CliRun {
+  int rc;
+  std::string out, err;
+};
+CliRun cli_run(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const int rc = cli::run(args, {out, err});
+  return {rc, out.str(), err.str()};
+}
+
+ParsedExperimentArgs parse(const std::vector<std::string>& args) {
+  std::ostringstream help;
+  return parse_experiment_args(args, make_registry().names(), help);
+}
+
+std::string error_of(const std::vector<std::string>& args) {
+  try {
+    parse(args);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// A small experiment of every sweep on the repository's two-IRB 120 cell: seconds, also under ASan.
+std::string tiny_config() {
+  return std::string("[experiment]\nname = tiny\nseed = 5\nbackends = paper,exact\n") +
+         "[cell]\nfile = " CAPWATCH_SOURCE_DIR "/data/cells/two_irb120.ini\n"
+         "never_close_samples = 50\n"
+         "[pairs]\nsets = random,near_parallel,zero_length\ncount = 7\n"
+         "[configurations]\ncount = 5\n"
+         "[grid]\njoints = r1.q2\nsteps = 3\n"
+         "[trajectories]\ncount = 3\nduration_s = 0.2\nfigure6 = 1\n"
+         "[watchdog]\nground_truth_substeps = 1\ncriteria = paper\n"
+         "[latency]\npairs = 5\ncycles = 5\nwarmup = 1\n";
+}
+
+// Files whose bytes do not depend on the run (timings and run.txt do).
+const std::vector<std::string> kDeterministicFiles{
+    "config.ini",   "distances.csv", "kappa_trajectory.csv", "streaks.csv",
+    "watchdog.csv", "pair_counts.csv", "summary.json",       "tables.md"};
+
+TEST(ExperimentConfig, FlagsOverrideTheFile) {
+  // Proves that a flag beats the file's value for the same key, and that keys set nowhere keep their
+  // documented defaults.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", "[experiment]\nseed = 4\n[pairs]\ncount = 10\n");
+  const auto p = parse({"--config", cfg, "--pairs.count", "3", "--out", dir.path("o")});
+  EXPECT_EQ(p.config.pairs_per_set, 3u);
+  EXPECT_EQ(p.config.seed, 4u);
+  EXPECT_EQ(p.config.kappa_max, 1e6);
+  EXPECT_EQ(p.config.out_dir, dir.path("o"));
+  EXPECT_NE(p.config.resolved_text.find("count = 3\n"), std::string::npos);
+  const auto b = parse({"--config", cfg, "--backend", "exact"});
+  EXPECT_EQ(b.config.backends, std::vector<std::string>{"exact"});
+  EXPECT_EQ(b.config.out_dir, "results/experiment");
+}
+
+TEST(ExperimentConfig, UnknownKeyNamesFileLineAndKey) {
+  // Proves the pre-scan reports the line of an unknown key, which Program_options alone cannot.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", "# comment\n[pairs]\ncount = 3\nconut = 4\n");
+  EXPECT_EQ(error_of({"--config", cfg}),
+            cfg + ":4: pairs.conut: unknown key (capwatch experiment --help lists the keys)");
+}
+
+TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
+  // Proves a bad value is reported where it came from: the file line, or the flag that overrode it.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", "[experiment]\nkappa_max = -1\n[pairs]\nsets = random,nope\n");
+  EXPECT_EQ(error_of({"--config", cfg, "--pairs.sets", "random"}),
+            cfg + ":2: experiment.kappa_max: must be positive, got '-1'");
+  const std::string err = error_of({"--config", cfg, "--experiment.kappa_max", "2"});
+  EXPECT_EQ(err.rfind(cfg + ":4: pairs.sets: unknown name 'nope'", 0), 0u) << err;
+  EXPECT_EQ(error_of({"--config", cfg, "--experiment.kappa_max", "x"}),
+            "--experiment.kappa_max: 'x' is not a number");
+  EXPECT_EQ(error_of({"--config", cfg, "--experiment.kappa_max", "2", "--pairs.count", "-3",
+                      "--pairs.sets", "random"}),
+            "--pairs.count: '-3' is not a non-negative integer");
+  const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
+  EXPECT_EQ(error_of({"--config", good, "--shard", "2/2"}), "--shard: expected 0 <= i < N, got '2/2'");
+}
+
+TEST(ExperimentConfig, MissingFileAndUnknownFlagExitTwo) {
+  // Proves the CLI turns config errors into exit code 2 with one line on stderr.
+  const CliRun missing = cli_run({"experiment", "--config", "/nonexistent/x.ini"});
+  EXPECT_EQ(missing.rc, 2);
+  EXPECT_EQ(missing.err, "capwatch experiment: /nonexistent/x.ini: cannot open file\n");
+  const CliRun flag = cli_run({"experiment", "--config", "x.ini", "--pairs.nope", "1"});
+  EXPECT_EQ(flag.rc, 2);
+  EXPECT_NE(flag.err.find("pairs.nope"), std::string::npos);
+}
+
+TEST(ExperimentConfig, HelpListsEveryKey) {
+  // Proves the documented key list is complete: every key of the table appears in --help.
+  const CliRun r = cli_run({"experiment", "--help"});
+  ASSERT_EQ(r.rc, 0);
+  for (const ConfigKey& k : experiment_config_keys()) {
+    EXPECT_NE(r.out.find(std::string("  ") + k.name + " = "), std::string::npos) << k.name;
+  }
+}
+
+TEST(Stats, PercentileIsNearestRank) {
+  // Hand-checked: for 1..10, p50 is the 5th value, p90 the 9th, p91 rounds up to the 10th; for
+  // 1..1000, p99.9 is the 999th (the floating-point product must not round it up to 1000).
+  std::vector<double> v{1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+  EXPECT_EQ(stats::percentile_sorted(v, 50), 5);
+  EXPECT_EQ(stats::percentile_sorted(v, 90), 9);
+  EXPECT_EQ(stats::percentile_sorted(v, 91), 10);
+  EXPECT_EQ(stats::percentile_sorted(v, 100), 10);
+  EXPECT_EQ(stats::percentile_sorted(v, 1), 1);
+  std::vector<double> w(1000);
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = static_cast<double>(i + 1);
+  EXPECT_EQ(stats::percentile_sorted(w, 99.9), 999);
+  EXPECT_TRUE(std::isnan(stats::percentile_sorted({}, 50)));
+  const stats::Distribution d = stats::describe(v);
+  EXPECT_EQ(d.count, 10u);
+  EXPECT_EQ(d.max, 10);
+}
+
+TEST(Stats, ErrorSplitSeparatesSidesAndCountsOverlapsCalledClear) {
+  // Hand-worked: errors -0.2 (under), +0.3 from an overlap to clear (over, overlap -> clear),
+  // +1e-13 (within tolerance: agreement), +0.1 on a clear pair (over, not an overlap), NaN
+  // (unanswered).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double> distance{0.3, 0.2, 0.5 + 1e-13, 1.1, nan};
+  const std::vector<double> reference{0.5, -0.1, 0.5, 1.0, 0.0};
+  const stats::ErrorSplit s = stats::split_errors(distance, reference, 1e-12);
+  EXPECT_EQ(s.pairs, 5u);
+  EXPECT_EQ(s.unanswered, 1u);
+  EXPECT_EQ(s.compared, 4u);
+  EXPECT_EQ(s.under, 1u);
+  EXPECT_EQ(s.over, 2u);
+  EXPECT_EQ(s.overlap_called_clear, 1u);
+  EXPECT_NEAR(s.under_max_m, 0.2, 1e-15);
+  EXPECT_NEAR(s.over_max_m, 0.3, 1e-15);
+  EXPECT_NEAR(s.abs_max_m, 0.3, 1e-15);
+  // Sorted |errors|: 1e-13, 0.1, 0.2, 0.3 -> nearest-rank median is the 2nd.
+  EXPECT_NEAR(s.abs_median_m, 0.1, 1e-15);
+}
+
+TEST(Stats, RunsAreMaximalAndBinned) {
+  // Hand-worked flags: runs at 1 (length 2), 4 (length 1), 6 (length 3, to the end).
+  const bool flags[] = {false, true, true, false, true, false, true, true, true};
+  const std::vector<stats::Run> r = stats::runs(flags);
+  ASSERT_EQ(r.size(), 3u);
+  EXPECT_EQ(r[0], (stats::Run{1, 2}));
+  EXPECT_EQ(r[1], (stats::Run{4, 1}));
+  EXPECT_EQ(r[2], (stats::Run{6, 3}));
+  EXPECT_TRUE(stats::runs(std::span<const bool>{}).empty());
+  EXPECT_EQ(stats::streak_bin(1), 0u);
+  EXPECT_EQ(stats::streak_bin(2), 1u);
+  EXPECT_EQ(stats::streak_bin(4), 2u);
+  EXPECT_EQ(stats::streak_bin(5), 3u);
+  EXPECT_EQ(stats::streak_bin(100), 5u);
+  EXPECT_EQ(stats::streak_bin(1000), 6u);
+  EXPECT_THROW(stats::streak_bin(0), std::invalid_argument);
+}
+
+TEST(Progress, LineShowsCountRateAndEta) {
+  // Hand-checked: 25 of 100 in 5 s is 5/s, 75 left -> 15 s.
+  EXPECT_EQ(Progress::line("x", 25, 100, 5.0), "x: 25/100 (25%), 5/s, ETA 0:15");
+}
+
+TEST(Experiment, SameSeedGivesIdenticalFilesWhateverTheThreadCount) {
+  // Proves determinism: two runs with one and with two threads write the same bytes, and another
+  // seed changes the rows (so the comparison could fail).
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("a")}).rc, 0);
+  const CliRun b = cli_run({"experiment", "--config", cfg, "--out", dir.path("b"), "--threads", "2"});
+  ASSERT_EQ(b.rc, 0) << b.err;
+  for (const auto& f : kDeterministicFiles) {
+    EXPECT_EQ(slurp(dir.path("a/" + f)), slurp(dir.path("b/" + f))) << f;
+  }
+  EXPECT_GT(slurp(dir.path("a/distances.csv")).size(), 1000u);
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("c"), "--experiment.seed", "6"}).rc, 0);
+  EXPECT_NE(slurp(dir.path("a/distances.csv")), slurp(dir.path("c/distances.csv")));
+}
+
+TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
+  // Proves the contract of --shard and merge: the merged folder equals one run byte for byte in
+  // every file that does not hold timings; each shard alone holds only part of the rows.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("one")}).rc, 0);
+  for (const char* s : {"0/3", "1/3", "2/3"}) {
+    const std::string out = dir.path(std::string("s") + s[0]);
+    const CliRun r = cli_run({"experiment", "--config", cfg, "--out", out, "--shard", s});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  EXPECT_NE(slurp(dir.path("s0/distances.csv")), slurp(dir.path("one/distances.csv")));
+  const CliRun m = cli_run({"merge", dir.path("s2"), dir.path("s0"), dir.path("s1"), "--out",
+                            dir.path("merged")});
+  ASSERT_EQ(m.rc, 0) << m.err;
+  for (const auto& f : kDeterministicFiles) {
+    EXPECT_EQ(slurp(dir.path("one/" + f)), slurp(dir.path("merged/" + f))) << f;
+  }
+  // The timings merge too: as many latency rows as the single run has.
+  auto lines = [](const std::string& s) { return std::count(s.begin(), s.end(), '\n'); };
+  EXPECT_EQ(lines(slurp(dir.path("one/latency.csv"))), lines(slurp(dir.path("merged/latency.csv"))));
+
+  const CliRun missing = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m2")});
+  EXPECT_EQ(missing.rc, 2);
+  EXPECT_NE(missing.err.find("have 2 of 3 shards"), std::string::npos) << missing.err;
+  const CliRun twice = cli_run({"merge", dir.path("s0"), dir.path("s0"), dir.path("s1"), "--out",
+                                dir.path("m3")});
+  EXPECT_EQ(twice.rc, 2);
+  EXPECT_NE(twice.err.find("given twice"), std::string::npos) << twice.err;
+}
+
+TEST(Experiment, ReportsCarryProvenanceAndThePairCounts) {
+  // Proves every output records the config, seed, revision and compiler, and that the pair-count
+  // table puts the paper's (n-1)! beside the 66 pairs of 12 components.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("o")}).rc, 0);
+  const std::string summary = slurp(dir.path("o/summary.json"));
+  for (const char* key : {"\"seed\":5", "\"git_revision\":", "\"compiler\":", "\"compiler_flags\":",
+                          "\"config\":"}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key;
+  }
+  const std::string tables = slurp(dir.path("o/tables.md"));
+  EXPECT_NE(tables.find("| paper_claim | 39916800 |"), std::string::npos);
+  EXPECT_NE(tables.find("| all | 66 |"), std::string::npos);
+  EXPECT_NE(slurp(dir.path("o/config.ini")).find("# git revision: "), std::string::npos);
+  EXPECT_NE(slurp(dir.path("o/timing.md")).find("| paper |"), std::string::npos);
+}
+
+TEST(Experiment, UnknownGridJointNamesTheConfigLine) {
+  // Proves errors found only once the cell is loaded still point at the config line.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config() + "[output]\ndir = " + dir.path("o") + "\n");
+  const CliRun r = cli_run({"experiment", "--config", cfg, "--grid.joints", "r3.q1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(r.err, "capwatch experiment: --grid.joints: 'r3.q1' is not a joint of the cell "
+                   "(<robot>.q<k>)\n");
+}
+
+}  // namespace
+}  // namespace capwatch
