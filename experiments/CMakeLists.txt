@@ -19,6 +19,7 @@ add_library(capwatch_experiments
   src/cli/cmd_distance.cpp
   src/cli/cmd_replay.cpp
   src/cli/cmd_kinematics.cpp
+  src/cli/cmd_accuracy.cpp
   src/cli/cmd_experiment.cpp
 )
 add_library(capwatch::experiments ALIAS capwatch_experiments)

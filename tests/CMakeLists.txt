@@ -37,3 +37,16 @@ capwatch_add_test(test_replay experiments/test_replay.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)
 
+# The one conformance suite, instantiated on every compiled backend.
+capwatch_add_test(test_conformance backends/test_conformance.cpp)
+# Capsule conversions of the library backends: each test needs only its own backend.
+if(CAPWATCH_WITH_FCL)
+  capwatch_add_test(test_fcl_conversion backends/fcl/test_fcl_conversion.cpp)
+endif()
+if(CAPWATCH_WITH_BULLET)
+  capwatch_add_test(test_bullet_conversion backends/bullet/test_bullet_conversion.cpp)
+  target_link_libraries(test_bullet_conversion PRIVATE capwatch_bullet_float64)
+endif()
+if(CAPWATCH_WITH_LIBCCD)
+  capwatch_add_test(test_libccd_conversion backends/libccd/test_libccd_conversion.cpp)
+endif()

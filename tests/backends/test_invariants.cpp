@@ -20,8 +20,11 @@ namespace {
 
 // Absolute tolerance (m) on a distance for each backend, on pairs within the unit cube.
 double tolerance_for(const std::string& name) {
+  // The GJK-based backends stop at their libraries' termination tolerances (see
+  // test_conformance.cpp's kTolerance, measured with `capwatch accuracy`).
   static const std::map<std::string, double> t{
-      {"paper", 1e-12}, {"exact", 1e-12}, {"reference", 1e-15}};
+      {"paper", 1e-12},   {"exact", 1e-12},      {"reference", 1e-15}, {"fcl", 1e-12},
+      {"bullet", 1e-12},  {"fcl-gjk", 5e-3},     {"bullet-gjk", 1e-6}, {"libccd", 5e-3}};
   const auto it = t.find(name);
   return it == t.end() ? 1e-6 : it->second;
 }
@@ -59,6 +62,7 @@ TEST_P(Invariants, SymmetricInTheTwoCapsules) {
     ASSERT_EQ(ab.status, ba.status);
     if (!ab.ok()) continue;
     EXPECT_NEAR(ab.distance_m, ba.distance_m, tol);
+    if (!backend_->capabilities().witness_points) continue;  // libccd: no points to compare
     EXPECT_LT((ab.point_a_W - ba.point_b_W).norm(), 1e3 * tol + 1e-9);
   }
 }

@@ -13,7 +13,7 @@
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 #include <LinearMath/btScalar.h>
 
-#include <Eigen/Geometry>
+#include <Eigen/Core>
 
 #include <algorithm>
 #include <cmath>
@@ -23,6 +23,25 @@
 
 namespace capwatch {
 
+namespace {
+
+// A rotation whose third column is the unit vector z_W; the other two columns complete a
+// right-handed orthonormal basis (Duff et al., "Building an orthonormal basis, revisited", 2017).
+// Unlike the shortest-arc quaternion from +z, it stays orthonormal to rounding for every z_W,
+// including z_W near -z. Which basis is picked does not matter: a capsule is symmetric about its axis.
+Eigen::Matrix3d rotation_with_z_along(const Eigen::Vector3d& z_W) {
+  const double sign = std::copysign(1.0, z_W.z());
+  const double a = -1.0 / (sign + z_W.z());
+  const double b = z_W.x() * z_W.y() * a;
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d(1.0 + sign * z_W.x() * z_W.x() * a, sign * b, -sign * z_W.x());
+  R.col(1) = Eigen::Vector3d(b, sign + z_W.y() * z_W.y() * a, -z_W.y());
+  R.col(2) = z_W;
+  return R;
+}
+
+}  // namespace
+
 BulletCapsule to_bullet_capsule(const Capsule& c) {
   const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
   const double length_m = d_W.norm();
@@ -30,8 +49,7 @@ BulletCapsule to_bullet_capsule(const Capsule& c) {
   out.height_m = length_m;
   out.radius_m = c.radius_m;
   if (length_m > 0.0) {
-    const Eigen::Matrix3d R_WC =
-        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d_W).toRotationMatrix();
+    const Eigen::Matrix3d R_WC = rotation_with_z_along(d_W / length_m);
     out.X_WC.setBasis(btMatrix3x3(R_WC(0, 0), R_WC(0, 1), R_WC(0, 2), R_WC(1, 0), R_WC(1, 1),
                                   R_WC(1, 2), R_WC(2, 0), R_WC(2, 1), R_WC(2, 2)));
   }
@@ -157,7 +175,7 @@ class BulletWorldBackend final : public DistanceBackend {
 class BulletGjkBackend final : public DistanceBackend {
  public:
   BulletGjkBackend() = default;
-  BulletGjkBackend(const BulletGjkBackend&) = delete;  // the detector points at our members
+  BulletGjkBackend(const BulletGjkBackend&) = delete;  // clone() builds fresh shapes and solvers
   BulletGjkBackend& operator=(const BulletGjkBackend&) = delete;
 
   std::string_view name() const override { return "bullet-gjk"; }
@@ -172,8 +190,10 @@ class BulletGjkBackend final : public DistanceBackend {
     input.m_transformA = ca.X_WC;
     input.m_transformB = cb.X_WC;
     btPointCollector out;
-    simplex_.reset();
-    detector_.getClosestPoints(input, out, nullptr);
+    // The detector copies the shapes' margins (our radii) when it is constructed, so it is built per
+    // query, on the stack: it only stores pointers and numbers.
+    btGjkPairDetector detector(&shape_a_, &shape_b_, &simplex_, &epa_);
+    detector.getClosestPoints(input, out, nullptr);
     if (!out.m_hasResult) return {};  // status failed: GJK and EPA both gave up
     // Bullet: the point is on B, the normal points from B to A, and distance < 0 is penetration.
     const btVector3 on_a_W = out.m_pointInWorld + out.m_normalOnBInWorld * out.m_distance;
@@ -189,7 +209,6 @@ class BulletGjkBackend final : public DistanceBackend {
   btCapsuleShapeZ shape_b_{0.0, 0.0};
   btVoronoiSimplexSolver simplex_;
   btGjkEpaPenetrationDepthSolver epa_;
-  btGjkPairDetector detector_{&shape_a_, &shape_b_, &simplex_, &epa_};
 };
 
 std::string bullet_version() {

@@ -19,16 +19,32 @@ namespace capwatch {
 // The conversion hands X_WC to FCL unchanged; this is what makes that valid.
 static_assert(std::is_same_v<fcl::Transform3d, Eigen::Isometry3d>);
 
+namespace {
+
+// A rotation whose third column is the unit vector z_W; the other two columns complete a
+// right-handed orthonormal basis (Duff et al., "Building an orthonormal basis, revisited", 2017).
+// Unlike the shortest-arc quaternion from +z, it stays orthonormal to rounding for every z_W,
+// including z_W near -z. Which basis is picked does not matter: a capsule is symmetric about its axis.
+Eigen::Matrix3d rotation_with_z_along(const Eigen::Vector3d& z_W) {
+  const double sign = std::copysign(1.0, z_W.z());
+  const double a = -1.0 / (sign + z_W.z());
+  const double b = z_W.x() * z_W.y() * a;
+  Eigen::Matrix3d R;
+  R.col(0) = Eigen::Vector3d(1.0 + sign * z_W.x() * z_W.x() * a, sign * b, -sign * z_W.x());
+  R.col(1) = Eigen::Vector3d(b, sign + z_W.y() * z_W.y() * a, -z_W.y());
+  R.col(2) = z_W;
+  return R;
+}
+
+}  // namespace
+
 FclCapsuleFrame to_fcl_capsule(const Capsule& c) {
   const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
   const double length_m = d_W.norm();
   FclCapsuleFrame f;
   f.length_m = length_m;
   f.radius_m = c.radius_m;
-  if (length_m > 0.0) {
-    f.X_WC.linear() =
-        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), d_W).toRotationMatrix();
-  }
+  if (length_m > 0.0) f.X_WC.linear() = rotation_with_z_along(d_W / length_m);
   // The midpoint as p0 + d/2 (not (p0 + p1)/2) keeps the exact endpoints for a zero-length segment.
   f.X_WC.translation() = c.p0_W + 0.5 * d_W;
   return f;

@@ -9,6 +9,7 @@ int cmd_pairs(const std::vector<std::string>& args, Io io);
 int cmd_fk(const std::vector<std::string>& args, Io io);
 int cmd_candidates(const std::vector<std::string>& args, Io io);
 int cmd_fit_radii(const std::vector<std::string>& args, Io io);
+int cmd_accuracy(const std::vector<std::string>& args, Io io);
 int cmd_trajectory(const std::vector<std::string>& args, Io io);
 int cmd_replay(const std::vector<std::string>& args, Io io);
 int cmd_evaluate(const std::vector<std::string>& args, Io io);
@@ -24,6 +25,7 @@ const std::vector<Command>& commands() {
        cmd_fk},
       {"candidates", "candidate pairs of a cell, counted after each pruning stage", cmd_candidates},
       {"fit-radii", "capsule radii enclosing a URDF's collision meshes (CSV)", cmd_fit_radii},
+      {"accuracy", "every backend against reference on seeded pair sets (Markdown)", cmd_accuracy},
       {"trajectory", "generate a seeded random joint-space trajectory of a cell (CSV)",
        cmd_trajectory},
       {"replay", "run the watchdog on a trajectory and judge it against the ground truth",

@@ -20,7 +20,8 @@ struct BulletCapsule {
 };
 
 /// C's origin at the segment midpoint and C's +z along p0_W -> p1_W, so p1_W = X_WC * (0, 0, +h/2).
-/// A zero-length segment (a sphere) gets the identity rotation: any rotation describes it.
+/// A zero-length segment (a sphere) gets the identity rotation: any rotation describes it; so does
+/// the choice of C's x and y axes, which is any right-handed completion of the z axis.
 BulletCapsule to_bullet_capsule(const Capsule& c);
 
 }  // namespace capwatch

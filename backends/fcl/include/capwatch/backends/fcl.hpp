@@ -19,7 +19,8 @@ struct FclCapsuleFrame {
 };
 
 /// C's origin at the segment midpoint and C's +z along p0_W -> p1_W, so p1_W = X_WC * (0, 0, +lz/2).
-/// A zero-length segment (a sphere) gets the identity rotation: any rotation describes it.
+/// A zero-length segment (a sphere) gets the identity rotation: any rotation describes it; so does
+/// the choice of C's x and y axes, which is any right-handed completion of the z axis.
 FclCapsuleFrame to_fcl_capsule(const Capsule& c);
 
 /// Registers `fcl` and `fcl-gjk`.

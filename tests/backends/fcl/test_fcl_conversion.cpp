@@ -1,0 +1,71 @@
+// FCL capsule conversion: our segment + radius becomes FCL's centred capsule (full length lz along
+// local z) at a pose whose z axis runs from p0 to p1. Known answers, plus the round trip back to the
+// endpoints for random and degenerate segments.
+#include "capwatch/backends/fcl.hpp"
+#include "capwatch/experiments/rng.hpp"
+
+#include <gtest/gtest.h>
+
+namespace capwatch {
+namespace {
+
+Capsule make(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r) {
+  Capsule c;
+  c.p0_W = p0;
+  c.p1_W = p1;
+  c.radius_m = r;
+  return c;
+}
+
+// The endpoints FCL's capsule stands for: X_WC * (0, 0, -+lz/2).
+Eigen::Vector3d end_W(const FclCapsuleFrame& f, double sign) {
+  return f.X_WC * Eigen::Vector3d(0.0, 0.0, sign * 0.5 * f.length_m);
+}
+
+// Proves: centre, full length (not half), radius and the rotation taking local z to +x.
+TEST(FclConversion, CapsuleAlongXAtAnOffset) {
+  const FclCapsuleFrame f = to_fcl_capsule(make({1.0, 2.0, 3.0}, {3.0, 2.0, 3.0}, 0.25));
+  EXPECT_TRUE(f.X_WC.translation().isApprox(Eigen::Vector3d(2.0, 2.0, 3.0), 1e-15));
+  EXPECT_DOUBLE_EQ(f.length_m, 2.0);
+  EXPECT_DOUBLE_EQ(f.radius_m, 0.25);
+  EXPECT_TRUE((f.X_WC.linear() * Eigen::Vector3d::UnitZ()).isApprox(Eigen::Vector3d::UnitX(), 1e-15));
+  EXPECT_NEAR(f.X_WC.linear().determinant(), 1.0, 1e-15);
+  EXPECT_TRUE(end_W(f, -1.0).isApprox(Eigen::Vector3d(1.0, 2.0, 3.0), 1e-15));
+  EXPECT_TRUE(end_W(f, +1.0).isApprox(Eigen::Vector3d(3.0, 2.0, 3.0), 1e-15));
+}
+
+// Proves: a segment along -z (where "rotate z onto d" is a half turn, the degenerate case of the
+// shortest-arc construction, avoided here) still maps p1 to +lz/2.
+TEST(FclConversion, SegmentAlongMinusZ) {
+  const FclCapsuleFrame f = to_fcl_capsule(make({0.0, 0.0, 1.0}, {0.0, 0.0, -1.0}, 0.1));
+  EXPECT_NEAR(f.X_WC.linear().determinant(), 1.0, 1e-15);
+  EXPECT_TRUE(end_W(f, +1.0).isApprox(Eigen::Vector3d(0.0, 0.0, -1.0), 1e-15));
+  EXPECT_TRUE(end_W(f, -1.0).isApprox(Eigen::Vector3d(0.0, 0.0, 1.0), 1e-15));
+}
+
+// Proves: a zero-length segment (a sphere) converts to lz = 0 at the point, with a proper rotation.
+TEST(FclConversion, ZeroLengthIsASphereAtThePoint) {
+  const FclCapsuleFrame f = to_fcl_capsule(make({4.0, -5.0, 6.0}, {4.0, -5.0, 6.0}, 0.3));
+  EXPECT_EQ(f.length_m, 0.0);
+  EXPECT_EQ(f.X_WC.translation(), Eigen::Vector3d(4.0, -5.0, 6.0));
+  EXPECT_TRUE(f.X_WC.linear().isUnitary(1e-15));
+  EXPECT_NEAR(f.X_WC.linear().determinant(), 1.0, 1e-15);
+}
+
+// Proves: for random segments (including ones 1e3 m from the origin) the pose reproduces both
+// endpoints to rounding.
+TEST(FclConversion, RoundTripsRandomSegments) {
+  Rng rng(3);
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d offset = i % 2 ? Eigen::Vector3d(rng.in_cube(1e3)) : Eigen::Vector3d::Zero();
+    const Capsule c = make(offset + rng.in_cube(1.0), offset + rng.in_cube(1.0), 0.1);
+    const FclCapsuleFrame f = to_fcl_capsule(c);
+    const double tol = 1e-14 * (1.0 + offset.norm());
+    EXPECT_LT((end_W(f, -1.0) - c.p0_W).norm(), tol);
+    EXPECT_LT((end_W(f, +1.0) - c.p1_W).norm(), tol);
+    EXPECT_NEAR(f.X_WC.linear().determinant(), 1.0, 1e-14);
+  }
+}
+
+}  // namespace
+}  // namespace capwatch

@@ -1,0 +1,418 @@
+// The conformance suite: every scenario is written once against the DistanceBackend interface and
+// instantiated on every backend of the registry (paper, exact, reference and the library backends).
+//
+//  - Known answers: hand-built pairs whose distance and closest points are known exactly.
+//  - Agreement with `reference` on every seeded pair set, within a tolerance named per backend.
+//  - intersects(a, b, inflate) against `reference` for inflations just above and just below the
+//    true distance (by a margin well above the backend's tolerance).
+//
+// Where a backend cannot meet a scenario, kDeviations says so with the reason, and the test then
+// asserts that the deviation really occurs (so the table cannot go stale). What a backend cannot do
+// by design is read from its capabilities: a backend without separation distance (libccd) must
+// answer separated pairs with Status::unsupported; one without witness points is not asked for them.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/experiments/pair_sets.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <string>
+
+namespace capwatch {
+namespace {
+
+using Eigen::Vector3d;
+
+// Absolute tolerance (m) on distances, for pairs within the unit cube and for pairs 1e3 m from the
+// origin (the `far` set and the far known answers). Measured with `capwatch accuracy`; the GJK
+// tolerances are those of the libraries' own termination criteria, not of the geometry.
+struct Tolerance {
+  double near_m;
+  double far_m;
+};
+const std::map<std::string, Tolerance> kTolerance{
+    {"reference", {1e-15, 1e-12}},  {"exact", {1e-12, 1e-12}},    {"paper", {1e-12, 1e-9}},
+    {"fcl", {1e-12, 1e-9}},         {"bullet", {1e-12, 1e-9}},    {"fcl-gjk", {5e-3, 5e-3}},
+    {"bullet-gjk", {1e-6, 1e-6}},   {"libccd", {5e-3, 5e-3}},
+};
+
+Tolerance tolerance(const std::string& backend) {
+  const auto it = kTolerance.find(backend);
+  if (it == kTolerance.end()) {
+    ADD_FAILURE() << "backend " << backend << " has no tolerance in kTolerance";
+    return {0.0, 0.0};
+  }
+  return it->second;
+}
+
+// How a backend departs from a scenario; the test asserts each listed effect occurs and no other.
+struct Deviation {
+  bool off = false;              ///< some answers are beyond the tolerance (or intersects is wrong)
+  std::vector<Status> statuses;  ///< statuses given instead of a number
+  bool aborts = false;           ///< the library kills the process (checked by a death test)
+  /// For aborts: the pair pair_set(<set>, aborting_set_size, aborting_seed)[aborting_pair] does it.
+  std::size_t aborting_set_size = 0;
+  std::uint64_t aborting_seed = 0;
+  std::size_t aborting_pair = 0;
+  std::string reason;
+};
+
+Deviation off(std::string reason) { return {true, {}, false, 0, 0, 0, std::move(reason)}; }
+Deviation gives(std::vector<Status> statuses, std::string reason, bool also_off = false) {
+  return {also_off, std::move(statuses), false, 0, 0, 0, std::move(reason)};
+}
+Deviation aborts(std::size_t set_size, std::uint64_t seed, std::size_t pair, std::string reason) {
+  return {false, {}, true, set_size, seed, pair, std::move(reason)};
+}
+
+const char* const kParallel = "no branch for parallel segments: A is singular (DESIGN §1)";
+const char* const kZeroLength = "no branch for zero-length segments: A is singular (DESIGN §1)";
+const char* const kCaseBC =
+    "case B measures to the other's infinite line (under-estimates), case C takes the nearer "
+    "endpoints (over-estimates: the unsafe side) (DESIGN §1)";
+const char* const kUnknownIsContact =
+    "pairs it does not answer (ill-conditioned, parallel, degenerate) are reported as contact, so "
+    "intersects is true below the true distance";
+const char* const kNormalEquations =
+    "closed form from the normal equations: the error grows like eps / sin^2(angle) near parallel";
+const char* const kFclEpaAborts =
+    "FCL 0.7's EPA asserts (isOutsidePolytopeFace, upstream issue #322) and aborts the process on "
+    "overlapping pairs whose segments nearly intersect or whose Minkowski difference is nearly "
+    "flat; it also takes ~0.15 s per near-parallel pair";
+
+const char* const kBulletGjkMissed =
+    "for a few overlapping pairs btGjkPairDetector returns a large positive distance (0.2-0.4 m) "
+    "where contactPairTest on the same shapes is right: missed collisions";
+const char* const kLibccdZeroDepth =
+    "ccdGJKPenetration (EPA) returns a depth of ~0 for a few clearly overlapping pairs";
+
+// (backend, scenario) -> the expected deviation. Scenarios are the known-answer names, "set:<name>"
+// for agreement on a pair set and "intersects:<name>" for the intersects check on it.
+const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
+    {{"paper", "parallel_offset"}, gives({Status::parallel}, kParallel)},
+    {{"paper", "collinear_gap"}, gives({Status::parallel}, kParallel)},
+    {{"paper", "collinear_overlapping"}, gives({Status::parallel}, kParallel)},
+    {{"paper", "zero_length_vs_segment"}, gives({Status::degenerate}, kZeroLength)},
+    {{"paper", "zero_length_vs_zero_length"}, gives({Status::degenerate}, kZeroLength)},
+    {{"paper", "endpoint_to_interior_lines_meet_outside"},
+     off("case C takes the two nearer endpoints, but the nearest point of b is interior: "
+         "over-estimate, the unsafe side")},
+    {{"paper", "endpoint_to_endpoint_foot_off_segment"},
+     off("case B measures to the other's infinite line; the foot lies off the segment: "
+         "under-estimate")},
+    {{"paper", "set:random"}, off(kCaseBC)},
+    {{"paper", "set:near_parallel"},
+     gives({Status::ill_conditioned, Status::parallel},
+           std::string("kappa_inf above the limit, or exactly parallel: skipped; and ") + kCaseBC,
+           true)},
+    {{"paper", "set:zero_length"},
+     gives({Status::ill_conditioned, Status::degenerate},
+           "zero-length segments make A singular; near-zero ones ill-conditioned")},
+    {{"paper", "set:far"}, off(kCaseBC)},
+    {{"paper", "intersects:random"}, off(kCaseBC)},
+    {{"paper", "intersects:near_parallel"}, off(kUnknownIsContact)},
+    {{"paper", "intersects:zero_length"}, off(kUnknownIsContact)},
+    {{"paper", "intersects:far"}, off(kCaseBC)},
+    {{"fcl", "set:near_parallel"}, off(kNormalEquations)},
+    {{"bullet", "set:near_parallel"}, off(kNormalEquations)},
+    {{"fcl-gjk", "set:near_parallel"}, aborts(5000, 1, 3844, kFclEpaAborts)},
+    {{"fcl-gjk", "intersects:near_parallel"}, aborts(5000, 1, 3844, kFclEpaAborts)},
+    {{"fcl-gjk", "set:touching"}, aborts(500, 20261214, 125, kFclEpaAborts)},
+    {{"fcl-gjk", "intersects:touching"}, aborts(500, 20261214, 125, kFclEpaAborts)},
+    {{"fcl", "intersects:near_parallel"}, off(kNormalEquations)},
+    {{"bullet", "intersects:near_parallel"}, off(kNormalEquations)},
+    {{"bullet-gjk", "intersects:near_parallel"},
+     off("GJK/EPA on nearly flat Minkowski differences: errors up to ~3e-4 m")},
+    {{"bullet-gjk", "intersects:touching"}, off(kBulletGjkMissed)},
+    {{"bullet-gjk", "intersects:overlapping"}, off(kBulletGjkMissed)},
+    {{"libccd", "set:random"}, off(kLibccdZeroDepth)},
+    {{"libccd", "set:near_parallel"}, off(kLibccdZeroDepth)},
+    {{"libccd", "set:crossing"}, off(kLibccdZeroDepth)},
+    {{"libccd", "set:zero_length"}, off(kLibccdZeroDepth)},
+    {{"libccd", "set:overlapping"}, off(kLibccdZeroDepth)},
+    {{"bullet-gjk", "collinear_overlapping"},
+     off("EPA on the flat Minkowski difference of collinear segments stops short of the depth")},
+    {{"bullet-gjk", "set:near_parallel"},
+     off("GJK/EPA on nearly flat Minkowski differences: errors up to ~3e-4 m")},
+    {{"bullet-gjk", "set:touching"}, off(kBulletGjkMissed)},
+    {{"bullet-gjk", "set:overlapping"}, off(kBulletGjkMissed)},
+};
+
+const Deviation* deviation(const std::string& backend, const std::string& scenario) {
+  const auto it = kDeviations.find({backend, scenario});
+  return it == kDeviations.end() ? nullptr : &it->second;
+}
+
+void report(const std::string& backend, const std::string& scenario, const Deviation& d,
+            const std::string& observed) {
+  std::printf("[deviation] %-10s %-30s %s (observed: %s)\n", backend.c_str(), scenario.c_str(),
+              d.reason.c_str(), observed.c_str());
+}
+
+Capsule make(const Vector3d& p0, const Vector3d& p1, double r) {
+  Capsule c;
+  c.p0_W = p0;
+  c.p1_W = p1;
+  c.radius_m = r;
+  return c;
+}
+
+double distance_to_segment(const Vector3d& x, const Capsule& c) {
+  const Vector3d d = c.p1_W - c.p0_W;
+  const double dd = d.squaredNorm();
+  const double t = dd == 0.0 ? 0.0 : std::clamp((x - c.p0_W).dot(d) / dd, 0.0, 1.0);
+  return (c.p0_W + t * d - x).norm();
+}
+
+struct KnownAnswer {
+  std::string name;
+  Capsule a, b;
+  double distance_m;      ///< signed surface distance
+  bool far;               ///< 1e3 m from the origin: the far tolerance applies
+  std::optional<Vector3d> point_a_W, point_b_W;  ///< when the closest points are unique
+};
+
+const Vector3d kFar_W(1000.0, -1000.0, 1000.0);
+
+std::vector<KnownAnswer> known_answers() {
+  std::vector<KnownAnswer> k;
+  // Perpendicular segments crossing at interior points, 0.5 apart.
+  k.push_back({"crossing", make({-1, 0, 0}, {1, 0, 0}, 0.1), make({0, -1, 0.5}, {0, 1, 0.5}, 0.2),
+               0.2, false, Vector3d(0, 0, 0), Vector3d(0, 0, 0.5)});
+  // Parallel, offset by 1, overlapping along x: every point of the overlap is a closest point.
+  k.push_back({"parallel_offset", make({0, 0, 0}, {2, 0, 0}, 0.1),
+               make({0.5, 1, 0}, {1.5, 1, 0}, 0.1), 0.8, false, std::nullopt, std::nullopt});
+  k.push_back({"collinear_gap", make({0, 0, 0}, {1, 0, 0}, 0.1), make({1.5, 0, 0}, {3, 0, 0}, 0.1),
+               0.3, false, Vector3d(1, 0, 0), Vector3d(1.5, 0, 0)});
+  k.push_back({"collinear_overlapping", make({0, 0, 0}, {2, 0, 0}, 0.1),
+               make({1, 0, 0}, {3, 0, 0}, 0.1), -0.2, false, std::nullopt, std::nullopt});
+  // a's end (1,0,0) and b's start (2,1,0): b runs away from a, a away from b; the lines meet at
+  // (1.5,0,0), beyond both segments (paper case C, where its endpoint rule is right).
+  k.push_back({"endpoint_to_endpoint", make({0, 0, 0}, {1, 0, 0}, 0.2),
+               make({2, 1, 0}, {3, 3, 0}, 0.3), std::sqrt(2.0) - 0.5, false, Vector3d(1, 0, 0),
+               Vector3d(2, 1, 0)});
+  // Coplanar lines that meet beyond both segments (both paper parameters out of range: case C),
+  // yet the point of b nearest to a's end is interior to b.
+  k.push_back({"endpoint_to_interior_lines_meet_outside", make({0, 0, 0}, {1, 0, 0}, 0.0),
+               make({2, 1, 0}, {-2, 3, 0}, 0.0), std::sqrt(1.8), false, Vector3d(1, 0, 0),
+               Vector3d(1.6, 1.2, 0)});
+  k.push_back({"endpoint_to_interior", make({0, 0, 0}, {1, 0, 0}, 0.1),
+               make({1.5, -1, 0.3}, {1.5, 1, 0.3}, 0.1), std::sqrt(0.34) - 0.2, false,
+               Vector3d(1, 0, 0), Vector3d(1.5, 0, 0.3)});
+  // The line-line closest point is interior to a but before the start of b (paper case B), and
+  // the foot of the perpendicular from b's start onto a's line lies beyond a's end: the answer is
+  // endpoint to endpoint, sqrt(0.25 + 1 + 1) = 1.5.
+  k.push_back({"endpoint_to_endpoint_foot_off_segment", make({0, 0, 0}, {1, 0, 0}, 0.0),
+               make({1.5, 1, 1}, {2.5, 2, 1}, 0.0), 1.5, false, Vector3d(1, 0, 0),
+               Vector3d(1.5, 1, 1)});
+  k.push_back({"zero_length_vs_segment", make({0.5, 1, 0}, {0.5, 1, 0}, 0.1),
+               make({0, 0, 0}, {1, 0, 0}, 0.2), 0.7, false, Vector3d(0.5, 1, 0),
+               Vector3d(0.5, 0, 0)});
+  k.push_back({"zero_length_vs_zero_length", make({0, 0, 0}, {0, 0, 0}, 0.1),
+               make({1, 2, 2}, {1, 2, 2}, 0.2), 2.7, false, Vector3d(0, 0, 0), Vector3d(1, 2, 2)});
+  k.push_back({"touching", make({0, 0, 0}, {1, 0, 0}, 0.25), make({0.5, 0.5, -1}, {0.5, 0.5, 1}, 0.25),
+               0.0, false, Vector3d(0.5, 0, 0), Vector3d(0.5, 0.5, 0)});
+  k.push_back({"overlapping_known_depth", make({0, 0, 0}, {1, 0, 0}, 0.3),
+               make({0.5, 0.4, -1}, {0.5, 0.4, 1}, 0.2), -0.1, false, Vector3d(0.5, 0, 0),
+               Vector3d(0.5, 0.4, 0)});
+  k.push_back({"far_crossing", make(kFar_W + Vector3d(-1, 0, 0), kFar_W + Vector3d(1, 0, 0), 0.1),
+               make(kFar_W + Vector3d(0, -1, 0.5), kFar_W + Vector3d(0, 1, 0.5), 0.2), 0.2, true,
+               kFar_W, kFar_W + Vector3d(0, 0, 0.5)});
+  k.push_back({"far_endpoint_to_interior",
+               make(kFar_W, kFar_W + Vector3d(1, 0, 0), 0.1),
+               make(kFar_W + Vector3d(1.5, -1, 0.3), kFar_W + Vector3d(1.5, 1, 0.3), 0.1),
+               std::sqrt(0.34) - 0.2, true, kFar_W + Vector3d(1, 0, 0),
+               kFar_W + Vector3d(1.5, 0, 0.3)});
+  return k;
+}
+
+std::string name_of(const ::testing::TestParamInfo<std::string>& p) {
+  std::string n = p.param;
+  for (char& c : n) {
+    if (c == '-') c = '_';
+  }
+  return n;
+}
+
+class Conformance : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    registry_ = make_registry();
+    backend_ = registry_.create(GetParam());
+    reference_ = registry_.create("reference");
+  }
+  Registry registry_;
+  std::unique_ptr<DistanceBackend> backend_;
+  std::unique_ptr<DistanceBackend> reference_;
+};
+
+// Proves: each known answer (distance, and the closest points where they are unique) is met within
+// the backend's tolerance, or the listed deviation occurs exactly as described.
+TEST_P(Conformance, KnownAnswers) {
+  const std::string& name = GetParam();
+  const BackendCapabilities caps = backend_->capabilities();
+  for (const KnownAnswer& k : known_answers()) {
+    SCOPED_TRACE(k.name);
+    const double tol = k.far ? tolerance(name).far_m : tolerance(name).near_m;
+    const DistanceResult r = backend_->distance(k.a, k.b);
+    const Deviation* dev = deviation(name, k.name);
+    if (dev != nullptr) {
+      if (!dev->statuses.empty()) {
+        EXPECT_EQ(r.status, dev->statuses.front()) << "listed deviation no longer occurs";
+        report(name, k.name, *dev, std::string(to_string(r.status)));
+      } else {
+        ASSERT_TRUE(r.ok()) << to_string(r.status);
+        EXPECT_GT(std::abs(r.distance_m - k.distance_m), tol) << "listed deviation no longer occurs";
+        report(name, k.name, *dev, "distance " + std::to_string(r.distance_m) + " m, true " +
+                                       std::to_string(k.distance_m) + " m");
+      }
+      continue;
+    }
+    if (!caps.separation_distance && k.distance_m > tol) {
+      EXPECT_EQ(r.status, Status::unsupported) << "no separation distance: must say unsupported";
+      EXPECT_TRUE(std::isnan(r.distance_m));
+      continue;
+    }
+    if (!caps.separation_distance && std::abs(k.distance_m) <= tol && !r.ok()) {
+      // An exact touch is a tie for a boolean test: either answer is right.
+      EXPECT_EQ(r.status, Status::unsupported);
+      continue;
+    }
+    ASSERT_TRUE(r.ok()) << to_string(r.status);
+    EXPECT_NEAR(r.distance_m, k.distance_m, tol);
+    EXPECT_NEAR(r.distance_m, r.axis_distance_m - k.a.radius_m - k.b.radius_m, 1e-15 + tol * 1e-3);
+    if (!caps.witness_points) continue;
+    // Points on their segments and axis_distance apart; equal to the unique answer where there is one.
+    EXPECT_LT(distance_to_segment(r.point_a_W, k.a), std::max(tol, 1e-12));
+    EXPECT_LT(distance_to_segment(r.point_b_W, k.b), std::max(tol, 1e-12));
+    EXPECT_NEAR((r.point_a_W - r.point_b_W).norm(), r.axis_distance_m, std::max(tol, 1e-12));
+    if (k.point_a_W) {
+      // A distance error tol moves the minimiser by up to ~sqrt(tol * length) on a flat minimum.
+      const double point_tol = std::max(1e-9, std::sqrt(tol));
+      EXPECT_LT((r.point_a_W - *k.point_a_W).norm(), point_tol);
+      EXPECT_LT((r.point_b_W - *k.point_b_W).norm(), point_tol);
+    }
+  }
+}
+
+constexpr std::uint64_t kSetSeed = 20261214;
+
+std::size_t pairs_in(const std::string& set) { return set == "random" ? 2000 : 500; }
+
+// For a deviation that aborts: proves with a death test that the recorded pair (found by
+// `capwatch accuracy`, which runs backends in child processes and counts such pairs) still aborts,
+// and reports it. The set is not run in this process: any of its pairs might end it.
+void check_aborts(DistanceBackend& backend, const std::string& name, const std::string& set,
+                  const std::string& scenario, const Deviation& dev) {
+  const CapsulePair p =
+      pair_set(set, dev.aborting_set_size, dev.aborting_seed).at(dev.aborting_pair);
+  EXPECT_DEATH(backend.distance(p.a, p.b), "") << "listed abort no longer occurs";
+  report(name, scenario, dev, "pair " + std::to_string(dev.aborting_pair) + " aborts the process");
+}
+
+class ConformanceSets : public Conformance {};
+
+// Proves: on every seeded pair set the backend agrees with `reference` within its tolerance on every
+// pair it answers, and answers every pair its capabilities say it can; or exactly the listed
+// deviation occurs (some answers off, some pairs given the listed statuses, or an abort).
+TEST_P(ConformanceSets, AgreeWithReference) {
+  const std::string& name = GetParam();
+  const BackendCapabilities caps = backend_->capabilities();
+  for (const std::string& set : pair_set_names()) {
+    SCOPED_TRACE(set);
+    const std::string scenario = "set:" + set;
+    const Deviation* dev = deviation(name, scenario);
+    if (dev != nullptr && dev->aborts) {
+      check_aborts(*backend_, name, set, scenario, *dev);
+      continue;
+    }
+    const double tol = set == "far" ? tolerance(name).far_m : tolerance(name).near_m;
+    std::size_t pairs = 0, off_count = 0;
+    double worst_m = 0.0;
+    std::map<Status, std::size_t> statuses;
+    for (const CapsulePair& p : pair_set(set, pairs_in(set), kSetSeed)) {
+      ++pairs;
+      const DistanceResult ref = reference_->distance(p.a, p.b);
+      const DistanceResult r = backend_->distance(p.a, p.b);
+      if (!caps.separation_distance && ref.distance_m > -tol && r.status == Status::unsupported) {
+        continue;  // by capability: separated (or touching within tolerance) pairs are unsupported
+      }
+      if (!r.ok()) {
+        ++statuses[r.status];
+        continue;
+      }
+      const double err = std::abs(r.distance_m - ref.distance_m);
+      worst_m = std::max(worst_m, err);
+      if (err > tol) ++off_count;
+    }
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%zu of %zu beyond %.0e m (worst %.2e m)", off_count, pairs, tol,
+                  worst_m);
+    std::string observed = buf;
+    for (const auto& [st, n] : statuses) {
+      observed += ", " + std::string(to_string(st)) + " " + std::to_string(n);
+    }
+    if (dev == nullptr) {
+      EXPECT_EQ(off_count, 0u) << observed;
+      EXPECT_TRUE(statuses.empty()) << observed;
+      continue;
+    }
+    report(name, scenario, *dev, observed);
+    if (dev->off) {
+      EXPECT_GT(off_count, 0u) << "listed deviation no longer occurs: " << observed;
+    } else {
+      EXPECT_EQ(off_count, 0u) << observed;
+    }
+    for (Status st : dev->statuses) {
+      EXPECT_GT(statuses[st], 0u) << "listed status no longer occurs: " << to_string(st);
+    }
+    for (const auto& [st, n] : statuses) {
+      EXPECT_NE(std::find(dev->statuses.begin(), dev->statuses.end(), st), dev->statuses.end())
+          << "unlisted status " << to_string(st) << " occurs " << n << " times";
+    }
+  }
+}
+
+// Proves: intersects(a, b, inflate) is true for an inflation a margin above the true distance and
+// false a margin below it, on every pair set (margin: ten times the backend's tolerance, at least
+// 1e-9 m); or the listed deviation occurs.
+TEST_P(ConformanceSets, IntersectsAroundTheTrueDistance) {
+  const std::string& name = GetParam();
+  for (const std::string& set : pair_set_names()) {
+    SCOPED_TRACE(set);
+    const std::string scenario = "intersects:" + set;
+    const Deviation* dev = deviation(name, scenario);
+    if (dev != nullptr && dev->aborts) {
+      check_aborts(*backend_, name, set, scenario, *dev);
+      continue;
+    }
+    const double tol = set == "far" ? tolerance(name).far_m : tolerance(name).near_m;
+    const double margin_m = std::max(10.0 * tol, 1e-9);
+    std::size_t wrong = 0, pairs = 0;
+    for (const CapsulePair& p : pair_set(set, pairs_in(set), kSetSeed)) {
+      const double d = reference_->distance(p.a, p.b).distance_m;
+      ++pairs;
+      if (!backend_->intersects(p.a, p.b, d + margin_m)) ++wrong;
+      if (backend_->intersects(p.a, p.b, d - margin_m)) ++wrong;
+    }
+    const std::string observed = std::to_string(wrong) + " wrong of " + std::to_string(2 * pairs);
+    if (dev == nullptr) {
+      EXPECT_EQ(wrong, 0u) << observed;
+      continue;
+    }
+    report(name, scenario, *dev, observed);
+    EXPECT_GT(wrong, 0u) << "listed deviation no longer occurs";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllBackends, Conformance, ::testing::ValuesIn(make_registry().names()),
+                         name_of);
+INSTANTIATE_TEST_SUITE_P(AllBackends, ConformanceSets, ::testing::ValuesIn(make_registry().names()),
+                         name_of);
+
+}  // namespace
+}  // namespace capwatch
