@@ -26,10 +26,15 @@ capwatch_add_test(test_cli experiments/test_cli.cpp)
 capwatch_add_test(test_trajectory experiments/test_trajectory.cpp)
 capwatch_add_test(test_experiment experiments/test_experiment.cpp)
 # The plot command on a tiny results folder; skipped (exit 77) where matplotlib is not installed.
-find_package(Python3 COMPONENTS Interpreter)
-if(Python3_Interpreter_FOUND AND TARGET capwatch)
+# Debian's interpreter first: python3-matplotlib installs for it, and a python3 earlier on PATH
+# (pyenv, a virtualenv) may not see it.
+find_program(CAPWATCH_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT CAPWATCH_PYTHON3)
+  find_program(CAPWATCH_PYTHON3 python3)
+endif()
+if(CAPWATCH_PYTHON3 AND TARGET capwatch)
   add_test(NAME Plots.MakeFiguresWritesNonEmptyPngs
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_make_figures.py
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_make_figures.py
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
