@@ -102,38 +102,10 @@ std::optional<double> first_contact_time(const kinematics::Cell& cell,
   return std::nullopt;
 }
 
-std::vector<PairIndex> without_always_overlapping(const kinematics::Cell& cell_in,
-                                                 std::span<const PairIndex> pairs) {
-  kinematics::Cell cell = cell_in;
-  std::vector<Capsule> caps = cell.make_capsule_buffer();
-  // Link lengths are rigid: any configuration gives them.
-  cell.capsules_W(std::vector<double>(cell.num_joints(), 0.0), caps);
-  std::vector<PairIndex> out;
-  for (const PairIndex& p : pairs) {
-    const std::size_t r = cell.robot_of(p.a);
-    bool always = false;
-    if (r == cell.robot_of(p.b)) {
-      const auto& robot = cell.robots()[r];
-      const std::size_t moving =
-          robot.model.chain().num_joints() + (robot.model.capsule_spec().tool ? 1 : 0);
-      const std::size_t i = p.a - robot.first_component, j = p.b - robot.first_component;
-      if (i < moving && j < moving) {
-        // The end of capsule i and the start of capsule j are joined by the links between them,
-        // so they are never farther apart than the sum of those lengths.
-        double gap_m = 0.0;
-        for (std::size_t k = i + 1; k < j; ++k) gap_m += length_m(caps[robot.first_component + k]);
-        always = gap_m < caps[p.a].radius_m + caps[p.b].radius_m;
-      }
-    }
-    if (!always) out.push_back(p);
-  }
-  return out;
-}
-
 std::vector<PairIndex> load_candidates(const kinematics::Cell& cell, const std::string& path) {
   if (!path.empty()) return kinematics::read_candidate_pairs(path, cell.component_names());
   const auto all = kinematics::all_pairs(cell.num_components());
-  const auto apart = without_always_overlapping(cell, kinematics::without_adjacent(cell, all));
+  const auto apart = kinematics::without_always_overlapping(cell, kinematics::without_adjacent(cell, all));
   return kinematics::without_unreachable(cell, apart, 0.0);
 }
 

@@ -160,6 +160,31 @@ std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIn
   return out;
 }
 
+std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
+                                                 std::span<const PairIndex> pairs) {
+  Cell cell = cell_in;  // capsules_W writes into the cell's buffers
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  cell.capsules_W(std::vector<double>(cell.num_joints(), 0.0), caps);  // lengths are rigid
+  std::vector<PairIndex> out;
+  for (const PairIndex& p : pairs) {
+    const std::size_t r = cell.robot_of(p.a);
+    bool always = false;
+    if (r == cell.robot_of(p.b)) {
+      const CellRobot& robot = cell.robots()[r];
+      const std::size_t moving =
+          robot.model.chain().num_joints() + (robot.model.capsule_spec().tool ? 1 : 0);
+      const std::size_t i = p.a - robot.first_component, j = p.b - robot.first_component;
+      if (i < moving && j < moving) {
+        double gap_m = 0.0;  // the end of capsule i is at most this far from the start of capsule j
+        for (std::size_t k = i + 1; k < j; ++k) gap_m += length_m(caps[robot.first_component + k]);
+        always = gap_m < caps[p.a].radius_m + caps[p.b].radius_m;
+      }
+    }
+    if (!always) out.push_back(p);
+  }
+  return out;
+}
+
 std::vector<Capsule> reach_bounds(const Cell& cell) {
   std::vector<Capsule> out;
   for (const CellRobot& robot : cell.robots()) {

@@ -36,9 +36,11 @@ TEST(Candidates, DefaultCellCountsPerStage) {
   EXPECT_EQ(all.size(), 66u);
   const auto non_adjacent = without_adjacent(cell, all);
   EXPECT_EQ(non_adjacent.size(), 56u);
-  const auto reachable = without_unreachable(cell, non_adjacent, 0.0);
-  EXPECT_EQ(reachable.size(), 42u);
-  for (const PairIndex& p : non_adjacent) {
+  const auto structural = without_always_overlapping(cell, non_adjacent);
+  EXPECT_EQ(structural.size(), 50u);
+  const auto reachable = without_unreachable(cell, structural, 0.0);
+  EXPECT_EQ(reachable.size(), 36u);
+  for (const PairIndex& p : structural) {
     const bool kept = std::find(reachable.begin(), reachable.end(), p) != reachable.end();
     const std::string a = cell.component_names()[p.a], b = cell.component_names()[p.b];
     if (a == "r1.link1" || b == "r2.link1") {
@@ -53,11 +55,42 @@ TEST(Candidates, DefaultCellCountsPerStage) {
   // Removed: r1.link3-r2.link3 and, in each robot, link3-link5 and link3-link6 (link 4 keeps the
   // wrist 0.30 m from the elbow and joint 5's limits keep link 6 from folding back). With 10^6
   // samples r1.link3-r2.link3 is seen touching: the stage is an estimate (README).
-  EXPECT_EQ(sampled.size(), 37u);
+  EXPECT_EQ(sampled.size(), 31u);
   ASSERT_EQ(closest.size(), reachable.size());
   for (std::size_t i = 0; i < reachable.size(); ++i) {
     const bool kept = std::find(sampled.begin(), sampled.end(), reachable[i]) != sampled.end();
     EXPECT_EQ(kept, closest[i] <= 0.0);
+  }
+}
+
+TEST(Candidates, AlwaysOverlappingPairsOverlapInEveryConfiguration) {
+  // The stage removes exactly links k and k+2 around a link shorter than their radii (link1/link3,
+  // link2/link4, link4/link6 of each robot), and it is sound: those pairs overlap in every one of
+  // 20000 configurations drawn from twice the joint range.
+  Cell cell = Cell::load(kCell);
+  const auto pairs = without_adjacent(cell, all_pairs(cell.num_components()));
+  const auto kept = without_always_overlapping(cell, pairs);
+  std::vector<PairIndex> removed;
+  for (const PairIndex& p : pairs) {
+    if (std::find(kept.begin(), kept.end(), p) == kept.end()) removed.push_back(p);
+  }
+  std::vector<std::string> names;
+  for (const PairIndex& p : removed) {
+    names.push_back(cell.component_names()[p.a] + "/" + cell.component_names()[p.b]);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"r1.link1/r1.link3", "r1.link2/r1.link4",
+                                             "r1.link4/r1.link6", "r2.link1/r2.link3",
+                                             "r2.link2/r2.link4", "r2.link4/r2.link6"}));
+  auto exact = make_registry().create("exact", BackendOptions{});
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  std::vector<double> q(cell.num_joints());
+  Rng rng(12);
+  for (int s = 0; s < 20000; ++s) {
+    for (double& v : q) v = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
+    cell.capsules_W(q, caps);
+    for (const PairIndex& p : removed) {
+      ASSERT_LT(exact->distance(caps[p.a], caps[p.b]).distance_m, 0.0);
+    }
   }
 }
 
@@ -89,10 +122,11 @@ TEST(Candidates, MarginKeepsMorePairs) {
 }
 
 TEST(CandidatePairs, ShippedFileIsTheConservativeSet) {
-  // data/cells/two_irb120.candidates.csv holds the pairs after the two provable stages (no sampling).
+  // data/cells/two_irb120.candidates.csv holds the pairs after the provable stages (no sampling).
   Cell cell = Cell::load(kCell);
-  const auto expected =
-      without_unreachable(cell, without_adjacent(cell, all_pairs(cell.num_components())), 0.0);
+  const auto expected = without_unreachable(
+      cell, without_always_overlapping(cell, without_adjacent(cell, all_pairs(cell.num_components()))),
+      0.0);
   EXPECT_EQ(read_candidate_pairs(testing::data_path("cells/two_irb120.candidates.csv"),
                                  cell.component_names()),
             expected);

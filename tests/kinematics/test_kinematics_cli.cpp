@@ -122,9 +122,10 @@ TEST(CandidatesCli, CountsEachStageAndWritesThePairFile) {
   EXPECT_TRUE(contains(r.out, "(n-1)! for n = 12: 39916800")) << r.out;
   EXPECT_TRUE(contains(r.out, "all pairs: 66\n"));
   EXPECT_TRUE(contains(r.out, "without adjacent pairs: 56\n"));
-  EXPECT_TRUE(contains(r.out, "(margin 0 m): 42\n"));
-  EXPECT_TRUE(contains(r.out, "an estimate, not a proof): 37\n"));
-  EXPECT_TRUE(contains(r.out, "wrote 37 pairs"));
+  EXPECT_TRUE(contains(r.out, "overlap in every configuration: 50\n"));
+  EXPECT_TRUE(contains(r.out, "(margin 0 m): 36\n"));
+  EXPECT_TRUE(contains(r.out, "an estimate, not a proof): 31\n"));
+  EXPECT_TRUE(contains(r.out, "wrote 31 pairs"));
   std::ifstream f(out);
   std::string line;
   int data_lines = 0;
@@ -133,7 +134,7 @@ TEST(CandidatesCli, CountsEachStageAndWritesThePairFile) {
     if (line == "a,b") header = true;
     else if (header) ++data_lines;
   }
-  EXPECT_EQ(data_lines, 37);
+  EXPECT_EQ(data_lines, 31);
 }
 
 TEST(CandidatesCli, BadCellFilesExitTwoNamingFileAndField) {

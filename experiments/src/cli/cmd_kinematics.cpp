@@ -137,7 +137,10 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
                        "usage: capwatch candidates --cell FILE [--samples N] [--seed S] "
                        "[--margin M] [--backend B] [--out FILE]\n\nPrints the number of "
                        "component pairs after each stage: all pairs, without adjacent pairs, "
-                       "without pairs that cannot reach each other (conservative), and with "
+                       "without pairs of one robot that overlap in every configuration (links "
+                       "k and k+2 around a\nlink shorter than their radii: structure, not "
+                       "collisions), without pairs that cannot reach\neach other (conservative), "
+                       "and with "
                        "--samples N without pairs never within the margin in N seeded random "
                        "configurations within the joint limits (an estimate, not a proof).",
                        vm, io)) {
@@ -163,6 +166,9 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
     say("all pairs: " + std::to_string(pairs.size()));
     pairs = kin::without_adjacent(cell, pairs);
     say("without adjacent pairs: " + std::to_string(pairs.size()));
+    pairs = kin::without_always_overlapping(cell, pairs);
+    say("without pairs of one robot that overlap in every configuration: " +
+        std::to_string(pairs.size()));
     pairs = kin::without_unreachable(cell, pairs, margin_m);
     say("without pairs out of each other's reach (margin " + format_double(margin_m) +
         " m): " + std::to_string(pairs.size()));

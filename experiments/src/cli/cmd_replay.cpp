@@ -326,8 +326,9 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             "Generates N seeded trajectories, finds each one's first contact with the reference "
             "oracle,\nreplays it with every backend x criterion x skip policy and prints one table "
             "row per combination:\nmissed collisions (a contact without a stop at least t_r "
-            "before it), false stops (a stop with\nno contact within 2 t_r after it), lead time "
-            "percentiles over the trajectories with a contact,\nand the longest skip streak.",
+            "before it; contacts sooner than t_r\nafter the start are unavoidable and counted "
+            "apart), false stops (a stop with no contact within\n2 t_r after it), lead time "
+            "percentiles over the avoidable contacts, and the longest skip streak.",
             vm, io)) {
       return kExitOk;
     }
@@ -420,13 +421,13 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
           << vm["pairs"].as<std::string>() << " candidate pairs, t_r = " << format_double(t_r)
           << " s, S = " << format_double(base.watchdog.safety_m) << " m, bound speeds "
           << (base.bound_from_limits ? "limits" : "measured") << ".\n\n"
-          << "| backend | criterion | skip policy | contacts | missed | of which no stop | "
-             "not warned | false stops | lead p10 (s) | lead p50 (s) | lead min (s) | longest "
-             "skip streak | escalated pair-cycles |\n"
-          << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+          << "| backend | criterion | skip policy | contacts | unavoidable | missed | of which no "
+             "stop | not warned | false stops | lead p10 (s) | lead p50 (s) | lead min (s) | "
+             "longest skip streak | escalated pair-cycles |\n"
+          << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (std::size_t c = 0; c < combos.size(); ++c) {
-      std::size_t contacts = 0, missed = 0, no_stop = 0, false_stops = 0, escalated = 0,
-                  not_warned = 0;
+      std::size_t contacts = 0, unavoidable = 0, missed = 0, no_stop = 0, false_stops = 0,
+                  escalated = 0, not_warned = 0;
       std::uint32_t streak = 0;
       std::vector<double> leads;
       for (std::size_t i = 0; i < n; ++i) {
@@ -439,7 +440,11 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             << ',' << s.warned_in_time << ',' << s.first_stop_reason << ',' << s.first_stop_pair << ','
             << s.skipped_pair_cycles << ',' << s.escalated_pair_cycles << ','
             << s.longest_skip_streak << ',' << format_double(s.condition_max) << '\n';
-        if (s.first_contact_t_s) {
+        if (s.first_contact_t_s && *s.first_contact_t_s < t_r) {
+          // No watchdog can stop a contact that comes sooner than t_r after the start.
+          ++contacts;
+          ++unavoidable;
+        } else if (s.first_contact_t_s) {
           ++contacts;
           if (!s.stopped_in_time) ++missed;
           if (!s.first_stop_t_s || s.lead_time_s <= 0.0) ++no_stop;
@@ -453,7 +458,8 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
       std::sort(leads.begin(), leads.end());
       table << "| " << combos[c].backend << " | " << to_string(combos[c].criterion) << " | "
             << (combos[c].backend == "paper" ? std::string(to_string(combos[c].policy)) : "—")
-            << " | " << contacts << " | " << missed << " | " << no_stop << " | " << not_warned
+            << " | " << contacts << " | " << unavoidable << " | " << missed << " | " << no_stop
+            << " | " << not_warned
             << " | " << false_stops << " | " << short_number(stats::percentile_sorted(leads, 10))
             << " | " << short_number(stats::percentile_sorted(leads, 50)) << " | "
             << (leads.empty() ? "nan" : short_number(leads.front())) << " | " << streak << " | "

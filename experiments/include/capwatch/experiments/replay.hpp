@@ -78,14 +78,6 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
                     const Registry& registry,
                     const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt);
 
-/// Removes pairs of one robot's moving capsules (links, tool) that overlap in every configuration:
-/// the end of the first and the start of the second are joined by the links between them, so when
-/// those lengths sum to less than the two radii the capsules always intersect (for the IRB 120:
-/// link1-link3 across the 0.27 m link 2, link2-link4 across link 3, link4-link6 across link 5).
-/// Such a pair is the robot's own structure, not a collision a capsule model can see.
-std::vector<PairIndex> without_always_overlapping(const kinematics::Cell& cell,
-                                                 std::span<const PairIndex> pairs);
-
 /// The candidate pairs of a file, or when path is empty every pair minus the adjacent ones, minus
 /// those that always overlap, minus those whose reach bounds keep them apart (the conservative
 /// stages of `capwatch candidates`).

@@ -20,6 +20,14 @@ std::vector<PairIndex> all_pairs(std::size_t n);
 /// Removes the cell's adjacent pairs (Cell::adjacent_pairs).
 std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIndex> pairs);
 
+/// Removes pairs of one robot's moving capsules (links, tool) that overlap in every configuration:
+/// the end of the first and the start of the second are joined by the links between them, so when
+/// those rigid lengths sum to less than the two radii the capsules always intersect (the IRB 120:
+/// link1-link3 across the 0.27 m link 2, link2-link4 across link 3, link4-link6 across link 5). Such
+/// a pair is the robot's own structure, not a collision a capsule model can see; a watchdog testing
+/// it would stop in every cycle.
+std::vector<PairIndex> without_always_overlapping(const Cell& cell, std::span<const PairIndex> pairs);
+
 /// A world-fixed capsule that contains everything one component can sweep, over every joint value
 /// (limits are ignored, which only makes it larger). A component whose endpoints never move is its
 /// own bound; a moving one gets a sphere about the last joint origin of its robot that no joint
