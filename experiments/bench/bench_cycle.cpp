@@ -53,7 +53,7 @@ void bench_cycle(benchmark::State& state, const std::string& backend, capwatch::
   auto pct = [&](double p) {
     return cycle_ns.empty() ? 0.0
                             : cycle_ns[std::min(cycle_ns.size() - 1,
-                                                static_cast<std::size_t>(p * cycle_ns.size()))];
+                                                static_cast<std::size_t>(p * static_cast<double>(cycle_ns.size())))];
   };
   state.counters["pairs"] = static_cast<double>(pairs.size());
   state.counters["cycle_p50_ns"] = pct(0.50);
