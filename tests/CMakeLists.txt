@@ -55,3 +55,13 @@ endif()
 if(CAPWATCH_WITH_LIBCCD)
   capwatch_add_test(test_libccd_conversion backends/libccd/test_libccd_conversion.cpp)
 endif()
+
+# find_package(capwatch) from a separate project against an installed copy of this build. Not in
+# sanitized or coverage builds, whose libraries need instrumented consumers.
+if(NOT CAPWATCH_SANITIZE AND NOT CAPWATCH_COVERAGE)
+  add_test(NAME Package.FindPackageAndLinkCore
+    COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package
+            -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/package "-DGENERATOR=${CMAKE_GENERATOR}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.cmake)
+  set_tests_properties(Package.FindPackageAndLinkCore PROPERTIES TIMEOUT 300)
+endif()
