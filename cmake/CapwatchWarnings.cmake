@@ -13,5 +13,8 @@ endif()
 # in as SYSTEM includes and stay quiet.
 function(capwatch_target_defaults target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-    -Wno-sign-conversion -Wnon-virtual-dtor -Woverloaded-virtual)
+    -Wno-sign-conversion -Wnon-virtual-dtor -Woverloaded-virtual
+    # GCC 12 reports a false -Wrestrict inside libstdc++ for `"literal" + std::string` at -O2/-O3
+    # (GCC bug 105329); it says nothing about our code.
+    $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>)
 endfunction()
