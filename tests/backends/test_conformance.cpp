@@ -85,10 +85,13 @@ const char* const kFclEpaAborts =
     "flat; it also takes ~0.15 s per near-parallel pair";
 
 const char* const kBulletGjkMissed =
-    "for a few overlapping pairs btGjkPairDetector returns a large positive distance (0.2-0.4 m) "
-    "where contactPairTest on the same shapes is right: missed collisions";
+    "for some overlapping pairs btGjkPairDetector returns a large positive distance (up to 0.65 m "
+    "in `capwatch accuracy`) where contactPairTest on the same shapes is right: missed collisions";
+const char* const kBulletGjkFlat =
+    "GJK/EPA on nearly flat Minkowski differences: errors up to 5e-4 m";
 const char* const kLibccdZeroDepth =
-    "ccdGJKPenetration (EPA) returns a depth of ~0 for a few clearly overlapping pairs";
+    "ccdGJKPenetration (EPA) returns a depth of ~0 instead of the sum of the radii when the "
+    "segments (nearly) intersect";
 
 // (backend, scenario) -> the expected deviation. Scenarios are the known-answer names, "set:<name>"
 // for agreement on a pair set and "intersects:<name>" for the intersects check on it.
@@ -126,7 +129,7 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"fcl", "intersects:near_parallel"}, off(kNormalEquations)},
     {{"bullet", "intersects:near_parallel"}, off(kNormalEquations)},
     {{"bullet-gjk", "intersects:near_parallel"},
-     off("GJK/EPA on nearly flat Minkowski differences: errors up to ~3e-4 m")},
+     off(kBulletGjkFlat)},
     {{"bullet-gjk", "intersects:touching"}, off(kBulletGjkMissed)},
     {{"bullet-gjk", "intersects:overlapping"}, off(kBulletGjkMissed)},
     {{"libccd", "set:random"}, off(kLibccdZeroDepth)},
@@ -136,8 +139,7 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"libccd", "set:overlapping"}, off(kLibccdZeroDepth)},
     {{"bullet-gjk", "collinear_overlapping"},
      off("EPA on the flat Minkowski difference of collinear segments stops short of the depth")},
-    {{"bullet-gjk", "set:near_parallel"},
-     off("GJK/EPA on nearly flat Minkowski differences: errors up to ~3e-4 m")},
+    {{"bullet-gjk", "set:near_parallel"}, off(kBulletGjkFlat)},
     {{"bullet-gjk", "set:touching"}, off(kBulletGjkMissed)},
     {{"bullet-gjk", "set:overlapping"}, off(kBulletGjkMissed)},
 };
