@@ -127,6 +127,10 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
   pairs = kin::without_adjacent(cell, pairs);
   counts << "non_adjacent," << pairs.size() << ",pairs that share a joint removed\n";
   if (c.candidates == "non_adjacent") chosen = pairs;
+  pairs = kin::without_always_overlapping(cell, pairs);
+  counts << "structural," << pairs.size()
+         << ",pairs of one robot that overlap in every configuration removed\n";
+  if (c.candidates == "structural") chosen = pairs;
   pairs = kin::without_unreachable(cell, pairs, c.reach_margin_m);
   counts << "reachable," << pairs.size() << ",reach bounds within " << c.reach_margin_m
          << " m (conservative)\n";

@@ -21,7 +21,8 @@ namespace {
 
 namespace po = boost::program_options;
 
-const std::vector<std::string> kCandidateStages{"all", "non_adjacent", "reachable", "never_close"};
+const std::vector<std::string> kCandidateStages{"all", "non_adjacent", "structural", "reachable",
+                                                "never_close"};
 const std::vector<std::string> kMetrics{"accuracy", "conditioning", "watchdog", "latency"};
 
 // A key as the file gave it: its value and its line.
@@ -179,7 +180,8 @@ const std::vector<ConfigKey>& experiment_config_keys() {
        "paper backend and conditioning: kappa_inf(A) above this (SI units) is a skip"},
       {"cell.file", "", "cell file (relative to this config's folder); needed by the cell sweeps"},
       {"cell.candidates", "reachable",
-       "pruning stage whose pairs the cell sweeps test: all, non_adjacent, reachable, never_close"},
+       "pruning stage whose pairs the cell sweeps test: all, non_adjacent, structural, reachable, "
+       "never_close"},
       {"cell.scope", "between_robots",
        "between_robots: only pairs of two different robots (a robot's own capsules may overlap in "
        "every configuration, e.g. link2-link4 of an IRB 120); all: every pair of the stage"},
