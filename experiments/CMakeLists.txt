@@ -21,6 +21,11 @@ add_library(capwatch_experiments
   src/cli/cmd_kinematics.cpp
   src/cli/cmd_accuracy.cpp
   src/cli/cmd_experiment.cpp
+  src/service/service.cpp
+  src/service/server.cpp
+  src/service/stream_client.cpp
+  src/service/cell_evaluator.cpp
+  src/cli/cmd_service.cpp
 )
 add_library(capwatch::experiments ALIAS capwatch_experiments)
 target_include_directories(capwatch_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -28,6 +33,9 @@ target_link_libraries(capwatch_experiments PUBLIC capwatch::core capwatch::backe
   capwatch::kinematics
   Boost::program_options)
 capwatch_target_defaults(capwatch_experiments)
+# The watchdog service: Boost.Asio is header-only; its scheduler needs threads.
+find_package(Threads REQUIRED)
+target_link_libraries(capwatch_experiments PUBLIC Boost::headers Threads::Threads)
 
 # Provenance of every experiment output (build_info.cpp only, so a reconfigure rebuilds one file):
 # the revision at configure time is the fallback when the binary runs outside a checkout.

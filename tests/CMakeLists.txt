@@ -41,6 +41,12 @@ endif()
 capwatch_add_test(test_replay experiments/test_replay.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)
+# The watchdog service: the protocol state machine, the server over loopback, the cell end to end.
+capwatch_add_test(test_service_protocol experiments/service/test_service_protocol.cpp)
+capwatch_add_test(test_service_server experiments/service/test_service_server.cpp)
+capwatch_add_test(test_service_cell experiments/service/test_service_cell.cpp)
+target_compile_definitions(test_service_cell PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
+add_dependencies(test_service_cell capwatch)
 
 # The one conformance suite, instantiated on every compiled backend.
 capwatch_add_test(test_conformance backends/test_conformance.cpp)

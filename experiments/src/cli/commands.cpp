@@ -15,6 +15,8 @@ int cmd_replay(const std::vector<std::string>& args, Io io);
 int cmd_evaluate(const std::vector<std::string>& args, Io io);
 int cmd_experiment(const std::vector<std::string>& args, Io io);
 int cmd_merge(const std::vector<std::string>& args, Io io);
+int cmd_watchdog(const std::vector<std::string>& args, Io io);
+int cmd_stream(const std::vector<std::string>& args, Io io);
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table{
@@ -36,6 +38,10 @@ const std::vector<Command>& commands() {
        cmd_experiment},
       {"merge", "combine the shard folders of one experiment into the result of a single run",
        cmd_merge},
+      {"watchdog", "the watchdog as a TCP service: joint states in, GO/STOP out, fail-safe",
+       cmd_watchdog},
+      {"stream", "send one robot's columns of a trajectory to the service in real time",
+       cmd_stream},
   };
   return table;
 }

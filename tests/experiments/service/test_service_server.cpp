@@ -1,0 +1,305 @@
+// The watchdog service over real loopback sockets (an in-process server on an ephemeral port, a
+// scripted evaluator): decisions reach every connection, each fault of the input stream arrives as
+// STOP with its reason, a flood leaves the buffers bounded and the server answering, and latency is
+// recorded per cycle. Every read has a deadline and every loop a count.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <sstream>
+
+#include "capwatch/core/error.hpp"
+#include "service_test_support.hpp"
+
+namespace capwatch::service {
+namespace {
+
+using namespace std::chrono_literals;
+using svctest::FakeEvaluator;
+using svctest::LineClient;
+using svctest::ServerThread;
+using svctest::state_line;
+
+// Staleness is not under test unless a test says so: a loaded machine must not fail it.
+ServerOptions relaxed() {
+  ServerOptions o;
+  o.service.stale_after_s = 5.0;
+  return o;
+}
+
+// r1 and r2 connected, through the startup cycle (no_history) to a GO seen by `watcher`.
+void run_to_go(LineClient& r1, LineClient& r2, LineClient& watcher) {
+  r1.send(state_line("r1", 0));
+  r2.send(state_line("r2", 0));
+  ASSERT_EQ(watcher.read_line(), "STOP 0 no_history");
+  r1.send(state_line("r1", 1));
+  r2.send(state_line("r2", 1));
+  ASSERT_EQ(watcher.read_line(), "GO 0.004");
+}
+
+TEST(ServiceServer, EveryConnectionGetsEveryDecision) {
+  // The robots and a monitor that never sends: the decision goes to all three.
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+  for (LineClient* c : {&r1, &r2}) {
+    EXPECT_EQ(c->read_line(), "STOP 0 no_history");
+    EXPECT_EQ(c->read_line(), "GO 0.004");
+  }
+  r1.send(state_line("r1", 2, 0.7));
+  r2.send(state_line("r2", 2, 0.7));
+  EXPECT_EQ(monitor.read_line(),
+            "STOP 0.008 predicted_contact r1.link1-r2.link1 "
+            "margin=-0.3999999999999999 distance=-0.3999999999999999");
+}
+
+TEST(ServiceServer, StatesSplitAcrossReadsAndSeveralPerReadAreCutIntoLines) {
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  LineClient r1(server.port()), r2(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  const std::string a = state_line("r1", 0) + state_line("r1", 1);
+  r1.send(a.substr(0, 7));
+  std::this_thread::sleep_for(20ms);  // a separate read, most likely; correct either way
+  r1.send(a.substr(7));
+  r2.send(state_line("r2", 0) + state_line("r2", 1));
+  EXPECT_EQ(r2.read_line(), "STOP 0 no_history");
+  EXPECT_EQ(r2.read_line(), "GO 0.004");
+}
+
+// Each fault, sent over the wire to a running server, reaches a monitor as STOP with its reason.
+struct WireFault {
+  const char* name;
+  const char* reason;
+  void (*inject)(LineClient& r1, LineClient& r2, std::uint16_t port);
+};
+
+const WireFault kWireFaults[] = {
+    {"malformed", "malformed",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send("r1 2 0.008 0 0\n"); }},
+    {"unknown_robot", "unknown_robot",
+     [](LineClient&, LineClient&, std::uint16_t port) {
+       LineClient other(port);
+       other.send(state_line("r7", 2));
+       other.read_line(2s);  // keep the connection until the server has read the line
+     }},
+    {"robot_conflict", "robot_conflict",
+     [](LineClient&, LineClient&, std::uint16_t port) {
+       LineClient other(port);
+       other.send(state_line("r2", 2));
+       other.read_line(2s);
+     }},
+    {"nan_joint", "bad_joint",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send("r1 2 0.008 0 nan 0 0 0 0\n"); }},
+    {"infinite_joint", "bad_joint",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send("r1 2 0.008 0 0 -inf 0 0 0\n"); }},
+    {"out_of_limit_joint", "bad_joint",
+     [](LineClient&, LineClient& r2, std::uint16_t) { r2.send(state_line("r2", 2, 3.0)); }},
+    {"sequence_skips", "sequence",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send(state_line("r1", 4)); }},
+    {"sequence_backwards", "sequence",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send(state_line("r1", 0)); }},
+    {"time_backwards", "time",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send("r1 2 0.001 0 0 0 0 0 0\n"); }},
+    {"oversized", "oversized",
+     [](LineClient& r1, LineClient&, std::uint16_t) { r1.send(std::string(5000, '7') + "\n"); }},
+    {"disconnect", "disconnect", [](LineClient&, LineClient& r2, std::uint16_t) { r2.close(); }},
+};
+
+class ServiceServerFault : public ::testing::TestWithParam<WireFault> {};
+
+TEST_P(ServiceServerFault, StopsWithItsReasonAndKeepsServing) {
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+  GetParam().inject(r1, r2, server.port());
+  const auto line = monitor.read_until_prefix("STOP", 10);
+  ASSERT_TRUE(line.has_value());
+  EXPECT_EQ(line->rfind(std::string("STOP 0.004 ") + GetParam().reason + " ", 0), 0u) << *line;
+  EXPECT_TRUE(server.query([](WatchdogServer& s) { return s.stopped(); }));
+  // Still serving: a new connection is accepted and answered.
+  LineClient late(server.port());
+  late.send("RESET\n");
+  late.send(state_line("r9", 0));
+  EXPECT_TRUE(late.read_until_prefix("STOP", 10).has_value());
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryFault, ServiceServerFault, ::testing::ValuesIn(kWireFaults),
+                         [](const auto& p) { return std::string(p.param.name); });
+
+TEST(ServiceServer, ASilentRobotIsCaughtByTheServerClock) {
+  // No line arrives, so only the server's own timer can notice: within the generous 2 s bound.
+  FakeEvaluator eval;
+  ServerOptions o;
+  o.service.stale_after_s = 0.05;
+  ServerThread server(eval, o);
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto line = monitor.read_until_prefix("STOP", 10, 2s);
+  ASSERT_TRUE(line.has_value());
+  EXPECT_EQ(line->rfind("STOP 0.004 stale r", 0), 0u) << *line;
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 40ms);  // not before the limit (timer slack)
+}
+
+TEST(ServiceServer, AFloodOfOversizedAndGarbageLinesLeavesBuffersBoundedAndTheServerAnswering) {
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  ServerThread server(eval, o);
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+
+  // 4 MiB without a newline, then 20,000 lines of garbage (half printable, half random bytes),
+  // from a client that never reads what the server sends back.
+  LineClient attacker(server.port());
+  const std::string blob(1 << 20, 'x');
+  for (int i = 0; i < 4; ++i) attacker.send(blob);
+  attacker.send("\n");
+  std::mt19937 rng(7);
+  std::string garbage;
+  for (int i = 0; i < 20000; ++i) {
+    if (i % 2 == 0) {
+      garbage += "garbage " + std::to_string(i) + "\n";
+    } else {
+      for (int k = 0; k < 40; ++k) {
+        char c = static_cast<char>(rng() % 256);
+        garbage += c == '\n' ? '?' : c;
+      }
+      garbage += '\n';
+    }
+  }
+  attacker.send(garbage);
+  std::uint64_t sent_bytes = 4 * blob.size() + 1 + garbage.size();
+  for (long seq = 0; seq <= 1; ++seq) {
+    sent_bytes += state_line("r1", seq).size() + state_line("r2", seq).size();  // run_to_go
+  }
+
+  // Wait (bounded) until the server has read it all.
+  bool drained = false;
+  for (int i = 0; i < 500 && !drained; ++i) {
+    drained =
+        server.query([](WatchdogServer& s) { return s.stats().bytes_received; }) >= sent_bytes;
+    if (!drained) std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_TRUE(drained);
+  const auto [counters, stats] =
+      server.query([](WatchdogServer& s) { return std::make_pair(s.counters(), s.stats()); });
+  EXPECT_EQ(counters.fault_count(Fault::oversized), 1u);  // one line, discarded to its newline
+  EXPECT_EQ(counters.fault_count(Fault::unknown_robot), 20000u);
+  EXPECT_EQ(counters.suppressed_faults, 19999u);  // broadcast once per kind and connection
+  EXPECT_LE(stats.input_high_water_bytes, o.max_line_bytes);
+  EXPECT_LE(stats.output_high_water_bytes, o.max_output_bytes);
+
+  // The monitor heard the first of each, and the robots can be reset and get GO again.
+  EXPECT_TRUE(monitor.read_until_prefix("STOP 0.004 oversized", 5).has_value());
+  EXPECT_TRUE(monitor.read_until_prefix("STOP 0.004 unknown_robot", 5).has_value());
+  r1.send("RESET\n");
+  std::this_thread::sleep_for(5ms);
+  for (long seq = 2; seq <= 4; ++seq) {
+    r1.send(state_line("r1", seq));
+    r2.send(state_line("r2", seq));
+  }
+  EXPECT_TRUE(monitor.read_until_prefix("GO ", 10).has_value());
+}
+
+TEST(ServiceServer, ConnectionsBeyondTheLimitAreClosed) {
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  o.max_connections = 2;
+  ServerThread server(eval, o);
+  LineClient a(server.port()), b(server.port()), c(server.port());
+  EXPECT_FALSE(c.read_line(2s).has_value());  // closed by the server (EOF), not a timeout
+  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().refused; }), 1u);
+  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().open_connections; }), 2u);
+}
+
+TEST(ServiceServer, ARobotThatReconnectsResumesAfterReset) {
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  auto r1 = std::make_unique<LineClient>(server.port());
+  LineClient r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(*r1, r2, monitor);
+  r1->close();
+  EXPECT_TRUE(monitor.read_until_prefix("STOP 0.004 disconnect r1 disconnected", 5).has_value());
+  r1 = std::make_unique<LineClient>(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  r1->send("RESET\n");
+  std::this_thread::sleep_for(5ms);      // the states below arrive after the RESET
+  for (long seq = 2; seq <= 3; ++seq) {  // r2's stream goes on; r1's new one starts anywhere
+    r1->send(state_line("r1", seq));
+    r2.send(state_line("r2", seq));
+  }
+  EXPECT_EQ(monitor.read_until_prefix("STOP 0.008", 5), "STOP 0.008 no_history");
+  EXPECT_EQ(monitor.read_line(), "GO 0.012");
+}
+
+TEST(ServiceServer, RecordsTheLatencyOfEveryCycle) {
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  LineClient r1(server.port()), r2(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  constexpr long kCycles = 200;
+  for (long seq = 0; seq < kCycles; ++seq) {
+    r1.send(state_line("r1", seq));
+    r2.send(state_line("r2", seq));
+    ASSERT_TRUE(r2.read_line().has_value());
+  }
+  const LatencySummary s = server.query([](WatchdogServer& w) { return w.latency(); });
+  EXPECT_EQ(s.count, static_cast<std::size_t>(kCycles));
+  EXPECT_GT(s.p50_ns, 0.0);
+  EXPECT_LE(s.p50_ns, s.p99_ns);
+  EXPECT_LE(s.p99_ns, s.max_ns);
+}
+
+TEST(ServiceServer, TheLogHasOneJsonLinePerEvent) {
+  FakeEvaluator eval;
+  std::ostringstream log;
+  ServerOptions o = relaxed();
+  o.log = &log;
+  {
+    ServerThread server(eval, o);
+    LineClient r1(server.port()), r2(server.port());
+    ASSERT_TRUE(server.await_connections(2));
+    run_to_go(r1, r2, r2);
+    r1.send("r1 bad\n");
+    EXPECT_TRUE(r2.read_until_prefix("STOP", 5).has_value());
+  }  // joined: the log is complete
+  std::istringstream in(log.str());
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  // Then the clients' disconnects as they go out of scope, before the server's shutdown.
+  ASSERT_GE(lines.size(), 4u) << log.str();
+  for (std::size_t i = 4; i < lines.size(); ++i) {
+    EXPECT_NE(lines[i].find("\"reason\":\"disconnect\""), std::string::npos) << lines[i];
+  }
+  EXPECT_EQ(lines[0], "{\"event\":\"reset\",\"seq\":0,\"t\":0}");
+  EXPECT_EQ(lines[1].rfind("{\"event\":\"cycle\",\"seq\":0,\"t\":0,\"decision\":\"STOP\","
+                           "\"reason\":\"no_history\"",
+                           0),
+            0u)
+      << lines[1];
+  EXPECT_NE(lines[2].find("\"decision\":\"GO\""), std::string::npos) << lines[2];
+  EXPECT_NE(lines[2].find("\"latency_ns\":"), std::string::npos);
+  EXPECT_EQ(lines[3],
+            "{\"event\":\"fault\",\"t\":0.0040000000000000001,\"reason\":\"malformed\","
+            "\"detail\":\"r1: expected 9 fields, got 2\"}");
+}
+
+TEST(ServiceEndpoint, ParsesHostPortAndDefaultsToLoopback) {
+  EXPECT_EQ(parse_endpoint("7000", "--listen").address().to_string(), "127.0.0.1");
+  EXPECT_EQ(parse_endpoint("7000", "--listen").port(), 7000);
+  EXPECT_EQ(parse_endpoint("localhost:0", "--listen").address().to_string(), "127.0.0.1");
+  EXPECT_EQ(parse_endpoint("::1:81", "--listen").address().to_string(), "::1");
+  for (const char* bad : {"", "host:", "127.0.0.1:70000", "127.0.0.1:x", "example.org:80"}) {
+    EXPECT_THROW(parse_endpoint(bad, "--listen"), InputError) << bad;
+  }
+}
+
+}  // namespace
+}  // namespace capwatch::service
