@@ -180,20 +180,12 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
   }
   const int index = static_cast<int>(it - robots_.begin());
   Robot& r = *it;
-  if (conn.robot < 0) {
-    if (r.connected) {
-      fault(Fault::robot_conflict, &conn,
-            r.limits.name + " already streams on connection " + std::to_string(r.connection), now);
-      return;
-    }
-    conn.robot = index;
-    r.connected = true;
-    r.connection = conn.id;
-    r.have_seq = false;
-    r.have_data = false;
-    r.stale_reported = false;
-    r.size = 0;
-  } else if (conn.robot != index) {
+  if (conn.robot < 0 && r.connected) {
+    fault(Fault::robot_conflict, &conn,
+          r.limits.name + " already streams on connection " + std::to_string(r.connection), now);
+    return;
+  }
+  if (conn.robot >= 0 && conn.robot != index) {
     fault(Fault::robot_conflict, &conn,
           "the connection of " + robot_label(conn) + " sent a state for " + r.limits.name, now);
     return;
@@ -233,6 +225,18 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
             now);
       return;
     }
+  }
+
+  // Bound by its first well-formed state line: a garbage line that happens to start with a robot
+  // name does not claim the robot.
+  if (conn.robot < 0) {
+    conn.robot = index;
+    r.connected = true;
+    r.connection = conn.id;
+    r.have_seq = false;
+    r.have_data = false;
+    r.stale_reported = false;
+    r.size = 0;
   }
 
   // The stream's baseline follows every well-formed line, faulty or not, so that a robot that

@@ -242,6 +242,15 @@ TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {
   EXPECT_EQ(svc.counters().fault_count(Fault::robot_conflict), 2u);
 }
 
+TEST_F(ServiceProtocol, AMalformedLineDoesNotClaimTheRobotItNames) {
+  line(3, "r1 garbage");
+  EXPECT_EQ(last(), "STOP nan malformed r1: expected 9 fields, got 2");
+  now += 4ms;
+  state(kR1, "r1", 0);  // r1's own client is not a conflict
+  state(kR2, "r2", 0);
+  EXPECT_EQ(svc.counters().fault_count(Fault::robot_conflict), 0u);
+}
+
 TEST_F(ServiceProtocol, NanInfiniteAndOutOfLimitJointsStop) {
   const std::vector<std::pair<std::string, std::string>> cases{
       {"nan", "r2.q1=nan"},
