@@ -156,7 +156,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     ioc.run();
 
     const service::ServiceCounters& c = server->counters();
-    const service::LatencySummary latency = server->latency();
+    const stats::Distribution latency = server->latency_ns();
     std::string faults;
     for (std::size_t f = 0; f < service::kFaultCount; ++f) {
       faults += (f == 0 ? "" : ",") +

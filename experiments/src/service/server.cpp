@@ -17,16 +17,6 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
 
-namespace {
-
-double nearest_rank(const std::vector<std::int64_t>& sorted, double p) {
-  const auto n = static_cast<double>(sorted.size());
-  const auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * n));
-  return static_cast<double>(sorted[std::max<std::size_t>(rank, 1) - 1]);
-}
-
-}  // namespace
-
 class WatchdogServer::Impl : public DecisionSink {
  public:
   Impl(asio::io_context& io, const tcp::endpoint& endpoint, CycleEvaluator& evaluator,
@@ -50,20 +40,9 @@ class WatchdogServer::Impl : public DecisionSink {
   const ServerStats& stats() const { return stats_; }
   bool stopped() const { return service_.stopped(); }
 
-  LatencySummary latency() const {
-    LatencySummary s;
-    s.count = latencies_ns_.size();
-    if (s.count == 0) {
-      s.p50_ns = s.p99_ns = s.p999_ns = s.max_ns = std::numeric_limits<double>::quiet_NaN();
-      return s;
-    }
-    std::vector<std::int64_t> sorted = latencies_ns_;
-    std::sort(sorted.begin(), sorted.end());
-    s.p50_ns = nearest_rank(sorted, 50.0);
-    s.p99_ns = nearest_rank(sorted, 99.0);
-    s.p999_ns = nearest_rank(sorted, 99.9);
-    s.max_ns = static_cast<double>(sorted.back());
-    return s;
+  stats::Distribution latency_ns() const {
+    std::vector<double> ns(latencies_ns_.begin(), latencies_ns_.end());
+    return stats::describe(ns);
   }
 
   void shutdown() {
@@ -321,7 +300,7 @@ std::uint16_t WatchdogServer::port() const { return impl_->port(); }
 void WatchdogServer::shutdown() { impl_->shutdown(); }
 const ServiceCounters& WatchdogServer::counters() const { return impl_->counters(); }
 const ServerStats& WatchdogServer::stats() const { return impl_->stats(); }
-LatencySummary WatchdogServer::latency() const { return impl_->latency(); }
+stats::Distribution WatchdogServer::latency_ns() const { return impl_->latency_ns(); }
 bool WatchdogServer::stopped() const { return impl_->stopped(); }
 
 tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag) {
@@ -341,10 +320,10 @@ tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag) {
   return {address, static_cast<unsigned short>(port)};
 }
 
-std::string latency_json(const LatencySummary& s) {
-  return "{\"count\":" + std::to_string(s.count) + ",\"p50_ns\":" + json_number(s.p50_ns) +
-         ",\"p99_ns\":" + json_number(s.p99_ns) + ",\"p999_ns\":" + json_number(s.p999_ns) +
-         ",\"max_ns\":" + json_number(s.max_ns) + "}";
+std::string latency_json(const stats::Distribution& ns) {
+  return "{\"count\":" + std::to_string(ns.count) + ",\"p50_ns\":" + json_number(ns.p50) +
+         ",\"p99_ns\":" + json_number(ns.p99) + ",\"p999_ns\":" + json_number(ns.p999) +
+         ",\"max_ns\":" + json_number(ns.max) + "}";
 }
 
 }  // namespace capwatch::service

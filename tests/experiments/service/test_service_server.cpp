@@ -250,11 +250,11 @@ TEST(ServiceServer, RecordsTheLatencyOfEveryCycle) {
     r2.send(state_line("r2", seq));
     ASSERT_TRUE(r2.read_line().has_value());
   }
-  const LatencySummary s = server.query([](WatchdogServer& w) { return w.latency(); });
+  const stats::Distribution s = server.query([](WatchdogServer& w) { return w.latency_ns(); });
   EXPECT_EQ(s.count, static_cast<std::size_t>(kCycles));
-  EXPECT_GT(s.p50_ns, 0.0);
-  EXPECT_LE(s.p50_ns, s.p99_ns);
-  EXPECT_LE(s.p99_ns, s.max_ns);
+  EXPECT_GT(s.p50, 0.0);
+  EXPECT_LE(s.p50, s.p99);
+  EXPECT_LE(s.p99, s.max);
 }
 
 TEST(ServiceServer, TheLogHasOneJsonLinePerEvent) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "capwatch/experiments/service.hpp"
+#include "capwatch/experiments/stats.hpp"
 
 namespace capwatch::service {
 
@@ -50,13 +51,6 @@ struct ServerStats {
   std::uint64_t bytes_received = 0;
 };
 
-/// Summary of end-to-end latencies (ns): from the arrival of a cycle's last state (the read that
-/// delivered it) to its decision having been handed to the kernel for every connection.
-struct LatencySummary {
-  std::size_t count = 0;
-  double p50_ns = 0.0, p99_ns = 0.0, p999_ns = 0.0, max_ns = 0.0;  ///< NaN when count == 0
-};
-
 class WatchdogServer {
  public:
   /// Listens on `endpoint` (port 0: an ephemeral port, see port()). The evaluator must outlive the
@@ -75,7 +69,10 @@ class WatchdogServer {
   // Read these from the io thread, or after io.run() has returned.
   const ServiceCounters& counters() const;
   const ServerStats& stats() const;
-  LatencySummary latency() const;
+  /// End-to-end latencies in ns, over the last latency_window cycles: from the arrival of a cycle's
+  /// last state (the read that delivered it) to its decision having been handed to the kernel for
+  /// every connection. Nearest-rank percentiles (stats::describe).
+  stats::Distribution latency_ns() const;
   bool stopped() const;
 
  private:
@@ -86,7 +83,7 @@ class WatchdogServer {
 /// "HOST:PORT" or "PORT" (host 127.0.0.1). Throws InputError naming `flag`.
 boost::asio::ip::tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag);
 
-/// The latency summary as one JSON object.
-std::string latency_json(const LatencySummary& s);
+/// A latency summary (ns) as one JSON object: count, p50_ns, p99_ns, p999_ns, max_ns.
+std::string latency_json(const stats::Distribution& ns);
 
 }  // namespace capwatch::service
