@@ -8,6 +8,7 @@
 #include "capwatch/kinematics/cell.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -122,7 +123,15 @@ void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> ca
     }
     const auto& spec = r.model.capsule_spec();
     const std::size_t moving = n + (spec.tool ? 1 : 0);  // links, then the tool beyond the flange
-    std::vector<double> lengths(moving), radii(moving), qdot(moving, 0.0);
+    // Fixed-size buffers: this runs in every cycle of the bound criterion and must not allocate.
+    constexpr std::size_t kMaxMoving = 32;
+    if (moving > kMaxMoving) {
+      throw InputError(chain.source(), 0, "joints",
+                       "the bound criterion supports chains of at most 31 joints and a tool");
+    }
+    std::array<double, kMaxMoving> lengths_buf{}, radii_buf{}, qdot_buf{};
+    const std::span<double> lengths(lengths_buf.data(), moving), radii(radii_buf.data(), moving),
+        qdot(qdot_buf.data(), moving);
     for (std::size_t k = 0; k < moving; ++k) {
       const Capsule& c = capsules[r.first_component + k];
       lengths[k] = length_m(c);

@@ -9,10 +9,25 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <new>
 #include <sstream>
+
+// Counts global allocations in this binary, to prove that a full cycle of the cell makes none. The
+// replacement pairs malloc with free, which GCC cannot see through and warns about.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace capwatch {
 namespace {
@@ -143,6 +158,28 @@ TEST_F(ReplayTest, SpeedBoundsOfTheCellChain) {
   EXPECT_NEAR(out[0], 2.0 * (0.29 + 0.117), 1e-12);  // sum of lengths from joint 1 + radius
   EXPECT_NEAR(out[6], 0.0, 0.0);                    // r2 does not move
   EXPECT_GT(out[5], out[1]);                         // farther out along the chain, faster
+}
+
+TEST_F(ReplayTest, AFullCycleOfTheCellAllocatesNothing) {
+  // FK of both robots, the bound criterion's speed bounds and the watchdog step, as in replay.
+  const Trajectory t = load("collide_s5.csv");
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    WatchdogConfig config;
+    config.criterion = c;
+    Watchdog w(config, registry.create("paper"), registry.create("exact"), pairs,
+               cell.num_components());
+    std::vector<Capsule> caps = cell.make_capsule_buffer();
+    std::vector<double> bounds(cell.num_components()), qdot(cell.num_joints(), 1.0);
+    cell.capsules_W(t.q_rad[0], caps);
+    w.prime(caps);
+    const long before = g_allocations.load();
+    for (std::size_t i = 1; i < 200; ++i) {
+      cell.capsules_W(t.q_rad[i], caps);
+      cell_speed_bounds(cell, caps, qdot, bounds);
+      w.step(caps, 0.004, bounds);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << to_string(c);
+  }
 }
 
 struct CliRun {
