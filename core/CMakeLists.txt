@@ -3,6 +3,7 @@ add_library(capwatch_core
   src/capsule.cpp
   src/distance_result.cpp
   src/error.cpp
+  src/frames.cpp
   src/parse.cpp
   src/registry.cpp
   src/watchdog.cpp

@@ -1,9 +1,11 @@
 // core: value types, status names, the registry and strict parsing.
 #include "capwatch/core/backend.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/frames.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -113,6 +115,23 @@ TEST(Registry, UnknownNameListsTheKnownOnes) {
     EXPECT_NE(std::string(e.what()).find("known: fixed"), std::string::npos);
   }
   EXPECT_THROW(r.add({"fixed", "", "", ""}, nullptr), std::logic_error);
+}
+
+TEST(Frames, RotationWithZAlongIsOrthonormalForEveryDirection) {
+  // Right-handed, orthonormal to rounding, third column the given axis: checked on the axes, near -z
+  // (where a shortest-arc quaternion from +z degrades) and on a sweep of directions.
+  std::vector<Eigen::Vector3d> dirs{{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {0, 1, 0},
+                                    Eigen::Vector3d(1e-9, -2e-9, -1).normalized()};
+  for (int i = 0; i < 200; ++i) {
+    const double t = 0.1 * i, p = 0.037 * i;
+    dirs.emplace_back(std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t));
+  }
+  for (const Eigen::Vector3d& z : dirs) {
+    const Eigen::Matrix3d R = rotation_with_z_along(z);
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-15);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-15);
+    EXPECT_EQ(R.col(2), z);
+  }
 }
 
 TEST(Parse, DoubleIsStrict) {

@@ -3,6 +3,8 @@
 // query, so a query allocates nothing of ours (FCL's GJK path allocates its own libccd objects).
 #include "capwatch/backends/fcl.hpp"
 
+#include "capwatch/core/frames.hpp"
+
 #include <fcl/config.h>
 #include <fcl/geometry/shape/capsule.h>
 #include <fcl/narrowphase/collision_object.h>
@@ -18,25 +20,6 @@ namespace capwatch {
 
 // The conversion hands X_WC to FCL unchanged; this is what makes that valid.
 static_assert(std::is_same_v<fcl::Transform3d, Eigen::Isometry3d>);
-
-namespace {
-
-// A rotation whose third column is the unit vector z_W; the other two columns complete a
-// right-handed orthonormal basis (Duff et al., "Building an orthonormal basis, revisited", 2017).
-// Unlike the shortest-arc quaternion from +z, it stays orthonormal to rounding for every z_W,
-// including z_W near -z. Which basis is picked does not matter: a capsule is symmetric about its axis.
-Eigen::Matrix3d rotation_with_z_along(const Eigen::Vector3d& z_W) {
-  const double sign = std::copysign(1.0, z_W.z());
-  const double a = -1.0 / (sign + z_W.z());
-  const double b = z_W.x() * z_W.y() * a;
-  Eigen::Matrix3d R;
-  R.col(0) = Eigen::Vector3d(1.0 + sign * z_W.x() * z_W.x() * a, sign * b, -sign * z_W.x());
-  R.col(1) = Eigen::Vector3d(b, sign + z_W.y() * z_W.y() * a, -z_W.y());
-  R.col(2) = z_W;
-  return R;
-}
-
-}  // namespace
 
 FclCapsuleFrame to_fcl_capsule(const Capsule& c) {
   const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
