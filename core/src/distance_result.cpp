@@ -1,6 +1,7 @@
 #include "capwatch/core/distance_result.hpp"
 
 #include <array>
+#include <cmath>
 #include <utility>
 
 namespace capwatch {
@@ -36,6 +37,22 @@ DistanceResult make_result(const Eigen::Vector3d& point_a_W, const Eigen::Vector
   r.point_b_W = point_b_W;
   r.axis_distance_m = (point_a_W - point_b_W).norm();
   r.distance_m = r.axis_distance_m - radius_a_m - radius_b_m;
+  r.status = Status::ok;
+  return r;
+}
+
+DistanceResult make_signed_result(double distance_m, const Eigen::Vector3d& point_a_W,
+                                  const Eigen::Vector3d& point_b_W, double radius_a_m,
+                                  double radius_b_m) {
+  DistanceResult r;
+  if (!std::isfinite(distance_m) || !point_a_W.allFinite() || !point_b_W.allFinite()) {
+    r.status = Status::failed;
+    return r;
+  }
+  r.distance_m = distance_m;
+  r.axis_distance_m = distance_m + radius_a_m + radius_b_m;
+  r.point_a_W = point_a_W;
+  r.point_b_W = point_b_W;
   r.status = Status::ok;
   return r;
 }

@@ -59,6 +59,16 @@ TEST(DistanceResult, MakeResultKeepsTheSignConvention) {
   EXPECT_DOUBLE_EQ(r.distance_m, 1.0 - 0.3 - 0.9);
 }
 
+TEST(DistanceResult, SignedResultKeepsTheConventionAndRejectsNonFinite) {
+  // A library's signed distance (negative on overlap) and witness points; NaN anywhere -> failed.
+  const DistanceResult r = make_signed_result(-0.1, {0, 0, 0}, {0, 0, 0.2}, 0.15, 0.15);
+  EXPECT_EQ(r.status, Status::ok);
+  EXPECT_DOUBLE_EQ(r.axis_distance_m, 0.2);
+  const DistanceResult bad = make_signed_result(0.5, {0, std::nan(""), 0}, {0, 0, 1}, 0.1, 0.1);
+  EXPECT_EQ(bad.status, Status::failed);
+  EXPECT_TRUE(std::isnan(bad.distance_m));
+}
+
 TEST(Status, NamesRoundTrip) {
   for (Status s : {Status::ok, Status::ill_conditioned, Status::parallel, Status::degenerate,
                    Status::unsupported, Status::failed}) {

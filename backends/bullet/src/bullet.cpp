@@ -67,19 +67,8 @@ void set_shape(const BulletCapsule& c, btCapsuleShapeZ& shape) {
 
 DistanceResult make_bullet_result(double distance_m, const btVector3& on_a_W,
                                   const btVector3& on_b_W, const Capsule& a, const Capsule& b) {
-  DistanceResult r;
-  const Eigen::Vector3d pa_W = project_onto_segment(to_eigen(on_a_W), a);
-  const Eigen::Vector3d pb_W = project_onto_segment(to_eigen(on_b_W), b);
-  if (!std::isfinite(distance_m) || !pa_W.allFinite() || !pb_W.allFinite()) {
-    r.status = Status::failed;
-    return r;
-  }
-  r.distance_m = distance_m;
-  r.axis_distance_m = distance_m + a.radius_m + b.radius_m;
-  r.point_a_W = pa_W;
-  r.point_b_W = pb_W;
-  r.status = Status::ok;
-  return r;
+  return make_signed_result(distance_m, project_onto_segment(to_eigen(on_a_W), a),
+                            project_onto_segment(to_eigen(on_b_W), b), a.radius_m, b.radius_m);
 }
 
 // Pairs farther apart than this are not reported by contactPairTest. Large enough for any cell;

@@ -83,18 +83,9 @@ class FclBackend final : public DistanceBackend {
       r.status = Status::failed;  // FCL's GJK path throws FailedAtThisConfiguration
       return r;
     }
-    const Eigen::Vector3d pa_W = project_onto_segment(result_.nearest_points[0], a);
-    const Eigen::Vector3d pb_W = project_onto_segment(result_.nearest_points[1], b);
-    if (!std::isfinite(d_m) || !pa_W.allFinite() || !pb_W.allFinite()) {
-      r.status = Status::failed;
-      return r;
-    }
-    r.distance_m = d_m;
-    r.axis_distance_m = d_m + a.radius_m + b.radius_m;
-    r.point_a_W = pa_W;
-    r.point_b_W = pb_W;
-    r.status = Status::ok;
-    return r;
+    return make_signed_result(d_m, project_onto_segment(result_.nearest_points[0], a),
+                              project_onto_segment(result_.nearest_points[1], b), a.radius_m,
+                              b.radius_m);
   }
 
   std::unique_ptr<DistanceBackend> clone() const override {

@@ -58,4 +58,11 @@ struct DistanceResult {
 DistanceResult make_result(const Eigen::Vector3d& point_a_W, const Eigen::Vector3d& point_b_W,
                            double radius_a_m, double radius_b_m);
 
+/// A result from a signed surface distance and witness points reported by a library (world frame):
+/// axis_distance_m = distance_m + r_a + r_b, status ok; status failed (numbers NaN) when any input is
+/// non-finite.
+DistanceResult make_signed_result(double distance_m, const Eigen::Vector3d& point_a_W,
+                                  const Eigen::Vector3d& point_b_W, double radius_a_m,
+                                  double radius_b_m);
+
 }  // namespace capwatch
