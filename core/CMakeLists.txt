@@ -1,21 +1,49 @@
+# capwatch::core: value types, the backend interface and registry, the eq. (3)-(5) watchdog cycle,
+# the project's one INI reader, CSV reader, atomic file writer and thread pool; Eigen only.
+find_package(Threads REQUIRED)
+
+set(capwatch_revision_cpp ${CMAKE_CURRENT_BINARY_DIR}/build_revision.cpp)
+add_custom_target(capwatch_build_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DOUT=${capwatch_revision_cpp}
+          -P ${PROJECT_SOURCE_DIR}/cmake/write_build_revision.cmake
+  BYPRODUCTS ${capwatch_revision_cpp}
+  COMMENT "capwatch: recording the source revision"
+  VERBATIM)
+
 add_library(capwatch_core
   src/backend.cpp
+  src/build_info.cpp
+  ${capwatch_revision_cpp}
   src/capsule.cpp
   src/distance_result.cpp
   src/error.cpp
+  src/format.cpp
   src/frames.cpp
+  src/io/csv.cpp
+  src/io/files.cpp
+  src/io/ini.cpp
+  src/io/pairs_csv.cpp
+  src/pair_sets.cpp
   src/parse.cpp
   src/registry.cpp
+  src/stats.cpp
   src/watchdog.cpp
 )
+add_dependencies(capwatch_core capwatch_build_revision)
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(capwatch_core PUBLIC Eigen3::Eigen)
+target_link_libraries(capwatch_core PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_features(capwatch_core PUBLIC cxx_std_20)
 capwatch_target_defaults(capwatch_core)
+
+# Provenance of every experiment output: compiler and flags known at configure time.
+string(TOUPPER "${CMAKE_BUILD_TYPE}" capwatch_build_type_upper)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${capwatch_build_type_upper}}" capwatch_build_flags)
+set_source_files_properties(src/build_info.cpp PROPERTIES COMPILE_DEFINITIONS
+  "CAPWATCH_BUILD_COMPILER=\"${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}\";CAPWATCH_BUILD_FLAGS=\"${capwatch_build_flags}\";CAPWATCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 
 install(TARGETS capwatch_core EXPORT capwatchTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

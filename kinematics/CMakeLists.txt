@@ -7,7 +7,6 @@ add_library(capwatch_kinematics
   src/candidates.cpp
   src/cell.cpp
   src/dh.cpp
-  src/ini.cpp
   src/radius_fit.cpp
   src/robot_model.cpp
   src/serial_chain.cpp

@@ -9,7 +9,7 @@
 #   CYCLES=20000 RATE=1000 BACKEND=paper bash scripts/service_latency.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=${CAPWATCH:-build/experiments/capwatch}
+BIN=${CAPWATCH:-build/cli/capwatch}
 CYCLES=${CYCLES:-12000}
 RATE=${RATE:-250}
 BACKEND=${BACKEND:-exact}

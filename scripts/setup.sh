@@ -6,12 +6,12 @@ bash scripts/deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build --parallel
 echo "== capwatch backends"
-./build/experiments/capwatch backends
+./build/cli/capwatch backends
 echo "== capwatch pairs --backend paper --input data/pairs/demo.csv"
-./build/experiments/capwatch pairs --backend paper --input data/pairs/demo.csv
+./build/cli/capwatch pairs --backend paper --input data/pairs/demo.csv
 echo "== capwatch pairs --backend exact --input data/pairs/demo.csv"
-./build/experiments/capwatch pairs --backend exact --input data/pairs/demo.csv
+./build/cli/capwatch pairs --backend exact --input data/pairs/demo.csv
 echo "== capwatch experiment --config data/experiments/quick.ini --threads $(nproc) (the paper's tables, few samples)"
-./build/experiments/capwatch experiment --config data/experiments/quick.ini --threads "$(nproc)" \
+./build/cli/capwatch experiment --config data/experiments/quick.ini --threads "$(nproc)" \
   --out build/results/quick
 cat build/results/quick/tables.md build/results/quick/timing.md

@@ -1,10 +1,26 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# capwatch_add_test(<name> <sources...>): one GoogleTest binary, its tests registered with CTest.
+# Shared scaffolding: scratch folders and data paths; the allocation counter is its own library
+# because it replaces operator new for the whole binary that links it.
+add_library(capwatch_test_support STATIC support/src/temp_dir.cpp)
+target_include_directories(capwatch_test_support PUBLIC support/include)
+target_link_libraries(capwatch_test_support PUBLIC GTest::gtest)
+target_compile_definitions(capwatch_test_support PRIVATE
+  CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CAPWATCH_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+capwatch_target_defaults(capwatch_test_support)
+add_library(capwatch_test_allocation_counter OBJECT support/src/allocation_counter.cpp)
+target_include_directories(capwatch_test_allocation_counter PUBLIC support/include)
+capwatch_target_defaults(capwatch_test_allocation_counter)
+
+# capwatch_add_test(<name> LINK <targets...> SOURCES <sources...>): one GoogleTest binary linking
+# only the modules it tests, its tests registered with CTest.
 function(capwatch_add_test name)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE capwatch::experiments GTest::gtest GTest::gtest_main)
+  cmake_parse_arguments(ARG "" "" "LINK;SOURCES" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LINK} capwatch_test_support GTest::gtest
+    GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     CAPWATCH_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
@@ -12,19 +28,24 @@ function(capwatch_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-capwatch_add_test(test_core core/test_core.cpp)
-capwatch_add_test(test_watchdog core/test_watchdog.cpp)
-capwatch_add_test(test_paper backends/paper/test_paper.cpp)
-capwatch_add_test(test_exact backends/exact/test_exact.cpp)
-capwatch_add_test(test_reference backends/test_reference.cpp)
-capwatch_add_test(test_invariants backends/test_invariants.cpp)
-capwatch_add_test(test_kinematics_fk kinematics/test_fk.cpp)
-capwatch_add_test(test_kinematics_candidates kinematics/test_candidates.cpp)
-capwatch_add_test(test_kinematics_radius_fit kinematics/test_radius_fit.cpp)
-capwatch_add_test(test_kinematics_cli kinematics/test_kinematics_cli.cpp)
-capwatch_add_test(test_cli experiments/test_cli.cpp)
-capwatch_add_test(test_trajectory experiments/test_trajectory.cpp)
-capwatch_add_test(test_experiment experiments/test_experiment.cpp)
+capwatch_add_test(test_core LINK capwatch::core SOURCES core/test_core.cpp)
+capwatch_add_test(test_watchdog LINK capwatch::backends capwatch_test_allocation_counter
+  SOURCES core/test_watchdog.cpp)
+capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exact
+  capwatch::backend_reference SOURCES backends/paper/test_paper.cpp)
+capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
+capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
+capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
+capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)
+capwatch_add_test(test_kinematics_candidates LINK capwatch::kinematics capwatch::backends
+  SOURCES kinematics/test_candidates.cpp)
+capwatch_add_test(test_kinematics_radius_fit LINK capwatch::kinematics
+  SOURCES kinematics/test_radius_fit.cpp)
+capwatch_add_test(test_kinematics_cli LINK capwatch::cli SOURCES kinematics/test_kinematics_cli.cpp)
+capwatch_add_test(test_cli LINK capwatch::cli SOURCES cli/test_cli.cpp)
+capwatch_add_test(test_trajectory LINK capwatch::experiments SOURCES experiments/test_trajectory.cpp)
+capwatch_add_test(test_replay_cli LINK capwatch::cli SOURCES cli/test_replay_cli.cpp)
+capwatch_add_test(test_experiment LINK capwatch::cli SOURCES experiments/test_experiment.cpp)
 # The plot command on a tiny results folder; skipped (exit 77) where matplotlib is not installed.
 # Debian's interpreter first: python3-matplotlib installs for it, and a python3 earlier on PATH
 # (pyenv, a virtualenv) may not see it.
@@ -38,28 +59,35 @@ if(CAPWATCH_PYTHON3 AND TARGET capwatch)
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
-capwatch_add_test(test_replay experiments/test_replay.cpp)
+capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
+  capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)
+capwatch_add_test(test_outcome LINK capwatch::watchdog SOURCES watchdog/test_outcome.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)
 # The watchdog service: the protocol state machine, the server over loopback, the cell end to end.
-capwatch_add_test(test_service_protocol experiments/service/test_service_protocol.cpp)
-capwatch_add_test(test_service_server experiments/service/test_service_server.cpp)
-capwatch_add_test(test_service_cell experiments/service/test_service_cell.cpp)
+capwatch_add_test(test_service_protocol LINK capwatch::service
+  SOURCES watchdog/service/test_service_protocol.cpp)
+capwatch_add_test(test_service_server LINK capwatch::service_server
+  SOURCES watchdog/service/test_service_server.cpp)
+capwatch_add_test(test_service_cell LINK capwatch::cli SOURCES watchdog/service/test_service_cell.cpp)
 target_compile_definitions(test_service_cell PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_service_cell capwatch)
 
 # The one conformance suite, instantiated on every compiled backend.
-capwatch_add_test(test_conformance backends/test_conformance.cpp)
+capwatch_add_test(test_conformance LINK capwatch::backends SOURCES backends/test_conformance.cpp)
 # Capsule conversions of the library backends: each test needs only its own backend.
 if(CAPWATCH_WITH_FCL)
-  capwatch_add_test(test_fcl_conversion backends/fcl/test_fcl_conversion.cpp)
+  capwatch_add_test(test_fcl_conversion LINK capwatch::backend_fcl
+    SOURCES backends/fcl/test_fcl_conversion.cpp)
 endif()
 if(CAPWATCH_WITH_BULLET)
-  capwatch_add_test(test_bullet_conversion backends/bullet/test_bullet_conversion.cpp)
+  capwatch_add_test(test_bullet_conversion LINK capwatch::backend_bullet
+    SOURCES backends/bullet/test_bullet_conversion.cpp)
   target_link_libraries(test_bullet_conversion PRIVATE capwatch_bullet_float64)
 endif()
 if(CAPWATCH_WITH_LIBCCD)
-  capwatch_add_test(test_libccd_conversion backends/libccd/test_libccd_conversion.cpp)
+  capwatch_add_test(test_libccd_conversion LINK capwatch::backend_libccd
+    SOURCES backends/libccd/test_libccd_conversion.cpp)
 endif()
 
 # find_package(capwatch) from a separate project against an installed copy of this build. Not in

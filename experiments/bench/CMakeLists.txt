@@ -1,14 +1,14 @@
 find_package(benchmark REQUIRED)
 add_executable(capwatch_bench_distance bench_distance.cpp)
-target_link_libraries(capwatch_bench_distance PRIVATE capwatch::experiments benchmark::benchmark)
+target_link_libraries(capwatch_bench_distance PRIVATE capwatch::backends benchmark::benchmark)
 capwatch_target_defaults(capwatch_bench_distance)
 
 add_executable(capwatch_bench_kinematics bench_kinematics.cpp)
-target_link_libraries(capwatch_bench_kinematics PRIVATE capwatch::experiments benchmark::benchmark)
+target_link_libraries(capwatch_bench_kinematics PRIVATE capwatch::kinematics benchmark::benchmark)
 target_compile_definitions(capwatch_bench_kinematics PRIVATE CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 capwatch_target_defaults(capwatch_bench_kinematics)
 
 add_executable(capwatch_bench_cycle bench_cycle.cpp)
-target_link_libraries(capwatch_bench_cycle PRIVATE capwatch::experiments benchmark::benchmark)
+target_link_libraries(capwatch_bench_cycle PRIVATE capwatch::watchdog capwatch::backends benchmark::benchmark)
 target_compile_definitions(capwatch_bench_cycle PRIVATE CAPWATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 capwatch_target_defaults(capwatch_bench_cycle)

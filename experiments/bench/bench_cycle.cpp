@@ -3,9 +3,9 @@
 // shipped trajectory, single thread, warm. Besides Google Benchmark's mean, each cycle is timed on
 // its own so that p50 / p99 / max are reported (counters cycle_p50_ns, cycle_p99_ns, cycle_max_ns).
 #include "capwatch/backends/all.hpp"
-#include "capwatch/core/watchdog.hpp"
-#include "capwatch/experiments/replay.hpp"
-#include "capwatch/kinematics/cell.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/watchdog/cell_watchdog.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -21,33 +21,36 @@ const std::string kRoot = CAPWATCH_SOURCE_DIR;
 void bench_cycle(benchmark::State& state, const std::string& backend, capwatch::Criterion criterion,
                  const std::string& scope) {
   using namespace capwatch;
-  kinematics::Cell cell = kinematics::Cell::load(kRoot + "/data/cells/two_irb120.ini");
-  auto pairs = load_candidates(cell, "");
-  if (scope == "inter") pairs = inter_robot_pairs(cell, pairs);
+  const kinematics::Cell cell = kinematics::Cell::load(kRoot + "/data/cells/two_irb120.ini");
+  auto pairs = kinematics::load_candidates(cell, "");
+  if (scope == "inter") pairs = kinematics::inter_robot_pairs(cell, pairs);
   const Trajectory traj = read_trajectory_csv(kRoot + "/data/trajectories/collide_s5.csv",
-                                              robot_names(cell), joints_per_robot(cell));
+                                              cell.robot_names(), cell.joints_per_robot());
   const Registry registry = make_registry();
-  WatchdogConfig config;
-  config.criterion = criterion;
-  Watchdog watchdog(config, registry.create(backend), registry.create("exact"), pairs,
-                    cell.num_components());
-  std::vector<Capsule> caps = cell.make_capsule_buffer();
-  std::vector<double> bounds(cell.num_components(), 0.0), qdot(cell.num_joints(), 1.0);
-  cell.capsules_W(traj.q_rad[0], caps);
-  watchdog.prime(caps);
+  CellWatchdogOptions options;
+  options.backend = backend;
+  options.watchdog.criterion = criterion;
+  // The production cycle: joint checks, FK, speed bounds, eq. (3). Along the trajectory and round
+  // again (a restart primes untimed).
+  CellWatchdog watchdog(cell, pairs, options, registry);
+  watchdog.step(traj.t_s[0], traj.q_rad[0]);
   std::vector<double> cycle_ns;
   cycle_ns.reserve(1 << 20);
   std::size_t i = 1;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    cell.capsules_W(traj.q_rad[i], caps);
-    if (criterion == Criterion::bound) cell_speed_bounds(cell, caps, qdot, bounds);
-    benchmark::DoNotOptimize(watchdog.step(caps, 0.004, bounds));
+    benchmark::DoNotOptimize(watchdog.step(traj.t_s[i], traj.q_rad[i]).verdict.margin_m);
     const auto t1 = std::chrono::steady_clock::now();
     if (cycle_ns.size() < cycle_ns.capacity()) {
       cycle_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
     }
-    i = i + 1 == traj.t_s.size() ? 1 : i + 1;
+    if (++i == traj.t_s.size()) {
+      state.PauseTiming();
+      watchdog.reset();
+      watchdog.step(traj.t_s[0], traj.q_rad[0]);
+      i = 1;
+      state.ResumeTiming();
+    }
   }
   std::sort(cycle_ns.begin(), cycle_ns.end());
   auto pct = [&](double p) {

@@ -1,7 +1,7 @@
 // ns per pair for every registered backend on seeded pair sets. Benchmarks are generated from the
 // registry, so a new backend is measured without touching this file.
 #include "capwatch/backends/all.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <benchmark/benchmark.h>
 

@@ -1,7 +1,7 @@
 // ns per forward-kinematics call: one IRB 120 chain (6 joints -> origins, axes, flange) and the
 // default two-robot cell (12 joints -> 12 world-frame capsules), over seeded configurations within
 // the joint limits so that sin/cos see realistic arguments.
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/cell.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 
@@ -45,12 +45,14 @@ void bench_chain_fk(benchmark::State& state, const std::string& model) {
 }
 
 void bench_cell_capsules(benchmark::State& state) {
-  capwatch::kinematics::Cell cell = capwatch::kinematics::Cell::load(kData + "cells/two_irb120.ini");
+  const capwatch::kinematics::Cell cell =
+      capwatch::kinematics::Cell::load(kData + "cells/two_irb120.ini");
+  capwatch::kinematics::CellState fk_state = cell.make_state();
   const auto qs = configurations(cell.lower_limits(), cell.upper_limits());
   std::vector<capwatch::Capsule> capsules = cell.make_capsule_buffer();
   std::size_t i = 0;
   for (auto _ : state) {
-    cell.capsules_W(qs[i], capsules);
+    cell.capsules_W(qs[i], fk_state, capsules);
     benchmark::DoNotOptimize(capsules.data());
     benchmark::ClobberMemory();
     i = (i + 1 == qs.size()) ? 0 : i + 1;

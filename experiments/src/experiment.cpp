@@ -6,13 +6,17 @@
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/build_info.hpp"
-#include "capwatch/experiments/format.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/build_info.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
+#include "capwatch/core/thread_pool.hpp"
+#include "capwatch/core/pair_sets.hpp"
 #include "capwatch/experiments/progress.hpp"
-#include "capwatch/experiments/replay.hpp"
-#include "capwatch/experiments/rng.hpp"
-#include "capwatch/experiments/stats.hpp"
+#include "capwatch/experiments/trajectory_generator.hpp"
+#include "capwatch/watchdog/ground_truth.hpp"
+#include "capwatch/watchdog/replay.hpp"
+#include "capwatch/core/rng.hpp"
+#include "capwatch/core/stats.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/kinematics/cell.hpp"
 
@@ -56,10 +60,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kMillimetresPerMetre = 1000.0;
 
 void write_file(const fs::path& path, const std::string& body) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw InputError(path.string(), 0, "output.dir", "cannot open for writing");
-  f << body;
-  if (!f.flush()) throw InputError(path.string(), 0, "output.dir", "write failed");
+  write_file_atomic(path.string(), body, "output.dir");
 }
 
 // The paper's diagnostics of one pair, whatever the backends: its case and its kappa in two units.
@@ -85,7 +86,8 @@ struct Worker {
   std::vector<std::unique_ptr<DistanceBackend>> backends;
   std::vector<bool> skip_on_pairs;  // pairs.exclude_backends, per backend
   std::unique_ptr<DistanceBackend> reference;
-  std::optional<kin::Cell> cell;
+  const kin::Cell* cell = nullptr;  // the shared, immutable cell of the setup
+  kin::CellState fk_state;
   std::vector<Capsule> capsules;
 };
 
@@ -146,7 +148,7 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
     if (c.candidates == "never_close") chosen = pairs;
   }
   if (c.scope == "between_robots") {
-    chosen = inter_robot_pairs(cell, chosen);
+    chosen = kin::inter_robot_pairs(cell, chosen);
     counts << "between_robots," << chosen.size() << ",pairs of the " << c.candidates
            << " stage whose components belong to two different robots\n";
   }
@@ -262,7 +264,7 @@ std::uint64_t cycle_stride(const ExperimentConfig& c) {
 
 void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
                     Worker& w, std::size_t index, TrajectoryOutput& out) {
-  kin::Cell& cell = *w.cell;
+  const kin::Cell& cell = *w.cell;
   const Trajectory traj = make_trajectory(c, cell, setup.pairs, index);
   const std::size_t np = setup.pairs.size();
   const std::size_t cycles = traj.t_s.size();
@@ -271,7 +273,7 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
   std::unique_ptr<bool[]> above(new bool[np * 2 * cycles]);
   const bool figure6 = index == c.figure6_trajectory;
   for (std::size_t i = 0; i < cycles; ++i) {
-    cell.capsules_W(traj.q_rad[i], w.capsules);
+    cell.capsules_W(traj.q_rad[i], w.fk_state, w.capsules);
     for (std::size_t p = 0; p < np; ++p) {
       const PaperView pv = paper_view(w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b]);
       // A singular system (kappa = inf) is above every limit: the paper skips it too.
@@ -321,7 +323,9 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
         out.watchdog_rows += std::to_string(row++) + "," + std::to_string(index) + "," + backend +
                              "," + criterion + "," + policy + "," + std::to_string(s.cycles) + "," +
                              opt(s.first_contact_t_s) + "," + opt(s.first_stop_t_s) + "," +
-                             format_double(s.lead_time_s) + "," + (s.stopped_in_time ? "1" : "0") +
+                             format_double(s.lead_time_s) + "," +
+                             std::string(to_string(s.outcome)) + "," +
+                             (s.stopped_in_time ? "1" : "0") +
                              "," + (s.false_stop ? "1" : "0") + "," +
                              (s.first_stop_reason.empty() ? "-" : s.first_stop_reason) + "," +
                              (s.first_stop_pair.empty() ? "-" : s.first_stop_pair) + "," +
@@ -332,36 +336,6 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
       }
     }
   }
-}
-
-// Runs fn(worker, task) for every task on `threads` threads, each with its own Worker.
-template <class MakeWorker, class Fn>
-void parallel_tasks(const std::vector<Task>& tasks, std::size_t threads, MakeWorker make_worker,
-                    Fn fn, Progress& progress) {
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  auto body = [&] {
-    Worker w = make_worker();
-    for (;;) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= tasks.size()) return;
-      try {
-        fn(w, tasks[i]);
-      } catch (...) {
-        std::lock_guard lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        next = tasks.size();
-        return;
-      }
-      progress.add();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(body);
-  body();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
 }
 
 // Latency, on the calling thread after the sweeps (nothing else of ours competes for the core).
@@ -381,14 +355,15 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
   std::vector<std::pair<std::string, std::vector<CapsulePair>>> groups;
   for (const auto& set : c.pair_sets) groups.emplace_back(set, pair_set(set, c.latency_pairs, c.seed));
   if (setup.cell && !setup.pairs.empty()) {
-    kin::Cell cell = *setup.cell;
+    const kin::Cell& cell = *setup.cell;
+    kin::CellState fk_state = cell.make_state();
     std::vector<Capsule> caps = cell.make_capsule_buffer();
     std::vector<double> q(cell.num_joints());
     std::vector<CapsulePair> pairs;
     for (std::size_t k = 0; pairs.size() < c.latency_pairs; ++k) {
       Rng rng(derive_seed(c.seed, kLatencyConfigurations, k));
       random_configuration(cell, rng, q);
-      cell.capsules_W(q, caps);
+      cell.capsules_W(q, fk_state, caps);
       for (const PairIndex& p : setup.pairs) {
         if (pairs.size() < c.latency_pairs) pairs.push_back({caps[p.a], caps[p.b]});
       }
@@ -442,33 +417,28 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
   // skip policy, along trajectory 0. Cycles run in order on every shard (the watchdog keeps
   // history); a shard times its own cycles only.
   if (setup.cell && c.latency_cycles > 0 && !setup.pairs.empty()) {
-    kin::Cell cell = *setup.cell;
+    const kin::Cell& cell = *setup.cell;
     const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0);
-    std::vector<Capsule> caps = cell.make_capsule_buffer();
     for (std::size_t b = 0; b < c.backends.size(); ++b) {
       const std::string& name = c.backends[b];
-      BackendOptions options;
-      options.kappa_max = c.kappa_max;
-      WatchdogConfig wc;
-      wc.response_time_s = c.response_time_s;
-      wc.safety_m = c.safety_m;
-      Watchdog watchdog(wc, registry.create(name, options), std::make_unique<ExactBackend>(),
-                        setup.pairs, cell.num_components());
+      CellWatchdogOptions wo;
+      wo.backend = name;
+      wo.backend_options.kappa_max = c.kappa_max;
+      wo.watchdog.response_time_s = c.response_time_s;
+      wo.watchdog.safety_m = c.safety_m;
+      CellWatchdog watchdog(cell, setup.pairs, wo, registry);
       const std::size_t total_cycles = c.latency_warmup + c.latency_cycles;
       std::size_t i = 0;
       for (std::size_t k = 0; k < total_cycles; ++k) {
-        if (i == 0) {
-          cell.capsules_W(traj.q_rad[0], caps);
+        if (i == 0) {  // (re)start the trajectory: the first sample primes, untimed
           watchdog.reset();
-          watchdog.prime(caps);
+          watchdog.step(traj.t_s[0], traj.q_rad[0]);
           i = 1;
         }
-        const double dt = traj.t_s[i] - traj.t_s[i - 1];
         const auto t0 = clock::now();
-        cell.capsules_W(traj.q_rad[i], caps);
-        const WatchdogVerdict v = watchdog.step(caps, dt);
+        const CellVerdict& v = watchdog.step(traj.t_s[i], traj.q_rad[i]);
         const auto t1 = clock::now();
-        sink = v.margin_m;
+        sink = v.verdict.margin_m;
         i = i + 1 == traj.t_s.size() ? 0 : i + 1;
         if (k < c.latency_warmup || !in_shard(k - c.latency_warmup)) continue;
         rows << (groups.size() * series_per_group + b) * per_series + (k - c.latency_warmup)
@@ -533,7 +503,8 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
     }
     if (c.metric_accuracy) w.reference = registry.create("reference");
     if (setup.cell) {
-      w.cell.emplace(*setup.cell);
+      w.cell = &*setup.cell;
+      w.fk_state = w.cell->make_state();
       w.capsules = w.cell->make_capsule_buffer();
     }
     return w;
@@ -542,7 +513,7 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   const std::uint64_t grid_offset = config_offset + c.configurations * np;
   auto cell_rows = [&](Worker& w, const char* sweep, std::uint64_t offset, std::size_t item,
                        std::span<const double> qv, std::string& out) {
-    w.cell->capsules_W(qv, w.capsules);
+    w.cell->capsules_W(qv, w.fk_state, w.capsules);
     for (std::size_t p = 0; p < np; ++p) {
       distance_row(out, offset + item * np + p, sweep, setup.pair_names[p], item, p,
                    w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b], w);
@@ -582,7 +553,9 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   };
   {
     Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
-    parallel_tasks(tasks, run.threads, make_worker, fn, progress);
+    parallel_for(
+        tasks.size(), run.threads, make_worker, [&](Worker& w, std::size_t i) { fn(w, tasks[i]); },
+        [&] { progress.add(); });
   }
   const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -607,7 +580,7 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
   std::string watchdog =
       "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
-      "lead_time_s,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
+      "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
       "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak\n";
   for (const auto& t : traj_out) {
     kappa += t.kappa_rows;

@@ -1,8 +1,9 @@
 #include "capwatch/experiments/experiment_config.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/ini.hpp"
 #include "capwatch/core/watchdog.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <boost/program_options.hpp>
 
@@ -31,44 +32,27 @@ struct FileEntry {
   long line = 0;
 };
 
-// Reads the file once to know where every key is: Program_options' config parser reports neither
-// the line of an unknown key nor that of a value that later fails a check. The syntax is the one
-// po::parse_config_file accepts: [section] headers, key = value, '#' comments.
-std::map<std::string, FileEntry> prescan(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
+// Every key of the file with its value and line, through the one INI reader of the project (the
+// same dialect as the model and cell files). Unknown and repeated keys are errors at their line.
+std::map<std::string, FileEntry> read_config_file(const std::string& path) {
+  const IniFile file = IniFile::read(path);
   std::set<std::string> known;
   for (const ConfigKey& k : experiment_config_keys()) known.insert(k.name);
   std::map<std::string, FileEntry> entries;
-  std::string raw, section;
-  long line = 0;
-  while (std::getline(in, raw)) {
-    ++line;
-    const std::size_t hash = raw.find('#');
-    const std::string text(trim(std::string_view(raw).substr(0, hash)));
-    if (text.empty()) continue;
-    if (text.front() == '[') {
-      if (text.back() != ']' || text.size() < 3) {
-        throw InputError(path, line, text, "malformed section header");
+  for (const IniSection& section : file.sections()) {
+    for (const IniEntry& e : section.entries) {
+      const std::string name = section.name + "." + e.key;
+      if (!known.count(name)) {
+        throw InputError(path, e.line, name,
+                         "unknown key (capwatch experiment --help lists the keys)");
       }
-      section = std::string(trim(std::string_view(text).substr(1, text.size() - 2)));
-      continue;
+      const auto it = entries.find(name);
+      if (it != entries.end()) {
+        throw InputError(path, e.line, name,
+                         "given twice (first on line " + std::to_string(it->second.line) + ")");
+      }
+      entries[name] = {e.value, e.line};
     }
-    const std::size_t eq = text.find('=');
-    if (eq == std::string::npos) {
-      throw InputError(path, line, text, "expected 'key = value' or '[section]'");
-    }
-    const std::string key(trim(std::string_view(text).substr(0, eq)));
-    const std::string name = section.empty() ? key : section + "." + key;
-    if (!known.count(name)) {
-      throw InputError(path, line, name,
-                       "unknown key (capwatch experiment --help lists the keys)");
-    }
-    if (entries.count(name)) {
-      throw InputError(path, line, name,
-                       "given twice (first on line " + std::to_string(entries[name].line) + ")");
-    }
-    entries[name] = {std::string(trim(std::string_view(text).substr(eq + 1))), line};
   }
   return entries;
 }
@@ -77,9 +61,8 @@ std::map<std::string, FileEntry> prescan(const std::string& path) {
 // right place.
 class Resolver {
  public:
-  Resolver(const po::variables_map& cmdline, const po::variables_map& merged, std::string path,
-           std::map<std::string, FileEntry> file)
-      : cmdline_(cmdline), merged_(merged), path_(std::move(path)), file_(std::move(file)) {}
+  Resolver(const po::variables_map& cmdline, std::string path, std::map<std::string, FileEntry> file)
+      : cmdline_(cmdline), path_(std::move(path)), file_(std::move(file)) {}
 
   SourceRef where(const std::string& key) const {
     if (cmdline_.count(key)) return {"--" + key, 0, ""};
@@ -90,7 +73,10 @@ class Resolver {
   bool from_file(const std::string& key) const { return !cmdline_.count(key) && file_.count(key); }
 
   std::string text(const std::string& key) const {
-    if (merged_.count(key)) return std::string(trim(merged_[key].as<std::string>()));
+    // A flag wins over the file, the file over the default.
+    if (cmdline_.count(key)) return std::string(trim(cmdline_[key].as<std::string>()));
+    const auto it = file_.find(key);
+    if (it != file_.end()) return it->second.value;
     for (const ConfigKey& k : experiment_config_keys()) {
       if (key == k.name) return k.default_value;
     }
@@ -163,7 +149,6 @@ class Resolver {
 
  private:
   const po::variables_map& cmdline_;
-  const po::variables_map& merged_;
   std::string path_;
   std::map<std::string, FileEntry> file_;
 };
@@ -304,30 +289,18 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   }
   if (!cmdline.count("config")) throw InputError("--config", "required");
   const std::string path = cmdline["config"].as<std::string>();
-  std::map<std::string, FileEntry> file = prescan(path);
-
-  po::variables_map merged = cmdline;
-  try {
-    // po::store keeps a value stored first, so the flags stored above win over the file.
-    po::store(po::parse_config_file<char>(path.c_str(), desc, false), merged);
-  } catch (const po::error& e) {
-    throw InputError(path, 0, "", e.what());
-  }
+  std::map<std::string, FileEntry> file = read_config_file(path);
   if (cmdline.count("out")) {
     if (cmdline.count("output.dir")) throw InputError("--out", "give --out or --output.dir, not both");
     cmdline.insert({"output.dir", cmdline["out"]});
-    merged.erase("output.dir");
-    merged.insert({"output.dir", cmdline["out"]});
   }
   if (cmdline.count("backend")) {
     if (cmdline.count("experiment.backends")) {
       throw InputError("--backend", "give --backend or --experiment.backends, not both");
     }
     cmdline.insert({"experiment.backends", cmdline["backend"]});
-    merged.erase("experiment.backends");
-    merged.insert({"experiment.backends", cmdline["backend"]});
   }
-  const Resolver r(cmdline, merged, path, file);
+  const Resolver r(cmdline, path, file);
 
   ExperimentConfig& c = parsed.config;
   c.config_path = path;

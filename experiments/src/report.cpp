@@ -1,11 +1,14 @@
 // Every metric of an experiment, computed from the raw CSV files of a results folder: a single run
 // and a merge of shards read the same bytes through this one code path, so their reports are equal.
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/csv.hpp"
+#include "capwatch/core/io/files.hpp"
+#include "capwatch/watchdog/outcome.hpp"
 #include "capwatch/core/parse.hpp"
-#include "capwatch/experiments/build_info.hpp"
+#include "capwatch/core/build_info.hpp"
 #include "capwatch/experiments/experiment.hpp"
-#include "capwatch/experiments/format.hpp"
-#include "capwatch/experiments/stats.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/stats.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -26,58 +29,14 @@ constexpr double kNaN = DistanceResult::kNaN;
 constexpr double kPaperResponseTimeS = 0.5;
 constexpr double kSensorPeriodS = 0.004;
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string(), 0, "", "cannot open file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::string read_text(const fs::path& path) { return read_text_file(path.string()); }
 
 void write_text(const fs::path& path, const std::string& body) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw InputError(path.string(), 0, "", "cannot open for writing");
-  f << body;
-  if (!f.flush()) throw InputError(path.string(), 0, "", "write failed");
+  write_file_atomic(path.string(), body, "output.dir");
 }
 
-// A CSV file of ours: a header line and rows of plain fields (no quoting: no field has a comma).
-struct Csv {
-  std::string source;
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-
-  std::size_t column(const std::string& name) const {
-    const auto it = std::find(header.begin(), header.end(), name);
-    if (it == header.end()) throw InputError(source, 1, name, "column missing");
-    return static_cast<std::size_t>(it - header.begin());
-  }
-  double number(std::size_t row, std::size_t col) const {
-    return parse_double(rows[row][col], {source, static_cast<long>(row) + 2, header[col]}, true);
-  }
-};
-
-Csv read_csv(const fs::path& path) {
-  Csv csv;
-  csv.source = path.string();
-  std::istringstream in(read_text(path));
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(csv.source, 1, "header", "empty file");
-  for (auto f : split(line, ',')) csv.header.emplace_back(f);
-  long n = 1;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    std::vector<std::string> row;
-    for (auto f : split(line, ',')) row.emplace_back(f);
-    if (row.size() != csv.header.size()) {
-      throw InputError(csv.source, n, "", "expected " + std::to_string(csv.header.size()) +
-                                               " columns, got " + std::to_string(row.size()));
-    }
-    csv.rows.push_back(std::move(row));
-  }
-  return csv;
-}
+using Csv = CsvTable;
+Csv read_csv(const fs::path& path) { return read_csv_table(path.string()); }
 
 // A table cell: text for Markdown, and the exact number (or a string) for summary.json.
 struct Cell {
@@ -192,6 +151,59 @@ constexpr const char* kAccuracyNote =
     "distance. *missed verdicts* / *false alarms* compare the backend's yes/no (status ok and "
     "distance > 0, or !intersects for boolean backends; an unanswered pair is a contact) with the "
     "reference beyond the tolerance. Unanswered pairs (paper skips, libccd) have no error.";
+
+// Watchdog outcomes per backend x criterion x skip policy, from the one classification that the
+// runs wrote into watchdog.csv's `outcome` column.
+Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
+  const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
+                    w_p = w.column("skip_policy"), w_outcome = w.column("outcome"),
+                    w_lead = w.column("lead_time_s"), w_false = w.column("false_stop"),
+                    w_cycles = w.column("cycles"), w_stops = w.column("stop_cycles"),
+                    w_streak = w.column("longest_skip_streak");
+  Table t{"watchdog", "Watchdog outcomes against ground truth",
+          "Per trajectory: the first stop against the first contact of the ground truth "
+          "(reference distances on a finer grid). *unavoidable*: contact sooner than t_r = " +
+              format_double(c.response_time_s) +
+              " s after the start; *in time*: stop ≥ t_r before the contact; *late*: before it, "
+              "by less than t_r; *missed*: no stop before the contact. *false stop*: no contact "
+              "within the false-stop window after the stop. Lead time = contact − first stop, over "
+              "the in-time and late trajectories.",
+          {"backend", "criterion", "skip policy", "trajectories", "with contact", "unavoidable",
+           "in time", "late", "missed", "false stops", "lead p10 (s)", "lead p50 (s)",
+           "lead min (s)", "longest skip streak", "stop cycles"},
+          {}};
+  for (const auto& b : c.watchdog_backends) {
+    for (const auto& cr : c.criteria) {
+      for (const auto& p : c.skip_policies) {
+        OutcomeCounts counts;
+        std::size_t cycles = 0, stops = 0, streak = 0;
+        for (std::size_t r = 0; r < w.rows.size(); ++r) {
+          if (w.rows[r][w_b] != b || w.rows[r][w_c] != cr || w.rows[r][w_p] != p) continue;
+          cycles += static_cast<std::size_t>(w.number(r, w_cycles));
+          stops += static_cast<std::size_t>(w.number(r, w_stops));
+          streak = std::max(streak, static_cast<std::size_t>(w.number(r, w_streak)));
+          const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
+          if (!outcome) {
+            throw InputError(w.source, w.lines[r], "outcome",
+                             "unknown outcome '" + w.rows[r][w_outcome] + "'");
+          }
+          counts.add(*outcome, w.rows[r][w_false] == "1", true, w.number(r, w_lead));
+        }
+        counts.finish();
+        const auto& leads = counts.leads_s;
+        t.rows.push_back({txt(b), txt(cr), txt(p), count(counts.runs), count(counts.contacts),
+                          count(counts.unavoidable), count(counts.in_time), count(counts.late),
+                          count(counts.missed), count(counts.false_stops),
+                          num(stats::percentile_sorted(leads, 10)),
+                          num(stats::percentile_sorted(leads, 50)),
+                          num(leads.empty() ? kNaN : leads.front()), count(streak),
+                          fraction(stops, cycles)});
+      }
+    }
+  }
+  if (c.trajectories == 0) t.rows.clear();
+  return t;
+}
 
 }  // namespace
 
@@ -385,61 +397,7 @@ void write_reports(const std::string& dir_text, const Registry& registry) {
   }
 
   // (e) watchdog outcomes.
-  if (c.metric_watchdog) {
-    const Csv w = read_csv(dir / "watchdog.csv");
-    const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
-                      w_p = w.column("skip_policy"), w_contact = w.column("first_contact_t_s"),
-                      w_stop = w.column("first_stop_t_s"), w_lead = w.column("lead_time_s"),
-                      w_false = w.column("false_stop"), w_cycles = w.column("cycles"),
-                      w_stops = w.column("stop_cycles"), w_streak = w.column("longest_skip_streak");
-    Table t{"watchdog", "Watchdog outcomes against ground truth",
-            "Per trajectory: the first stop against the first contact of the ground truth "
-            "(reference distances on a finer grid). *in time*: stop ≥ t_r = " +
-                format_double(c.response_time_s) +
-                " s before the contact; *late*: before it, by less than t_r; *missed*: no stop before "
-                "the contact. *false stop*: no contact within the false-stop window after the stop. "
-                "Lead time = contact − first stop, over trajectories with a contact and a stop before "
-                "it.",
-            {"backend", "criterion", "skip policy", "trajectories", "with contact", "in time", "late",
-             "missed", "false stops", "lead p10 (s)", "lead p50 (s)", "lead min (s)",
-             "longest skip streak", "stop cycles"},
-            {}};
-    for (const auto& b : c.watchdog_backends) {
-      for (const auto& cr : c.criteria) {
-        for (const auto& p : c.skip_policies) {
-          std::size_t n = 0, contact = 0, in_time = 0, late = 0, missed = 0, false_stops = 0,
-                      cycles = 0, stops = 0, streak = 0;
-          std::vector<double> leads;
-          for (std::size_t r = 0; r < w.rows.size(); ++r) {
-            if (w.rows[r][w_b] != b || w.rows[r][w_c] != cr || w.rows[r][w_p] != p) continue;
-            ++n;
-            cycles += static_cast<std::size_t>(w.number(r, w_cycles));
-            stops += static_cast<std::size_t>(w.number(r, w_stops));
-            streak = std::max(streak, static_cast<std::size_t>(w.number(r, w_streak)));
-            if (w.rows[r][w_false] == "1") ++false_stops;
-            if (std::isnan(w.number(r, w_contact))) continue;
-            ++contact;
-            const double lead = w.number(r, w_lead);
-            if (std::isnan(w.number(r, w_stop)) || !(lead > 0.0)) {
-              ++missed;
-            } else {
-              leads.push_back(lead);
-              if (lead >= c.response_time_s) ++in_time; else ++late;
-            }
-          }
-          std::sort(leads.begin(), leads.end());
-          t.rows.push_back({txt(b), txt(cr), txt(p), count(n), count(contact), count(in_time),
-                            count(late), count(missed), count(false_stops),
-                            num(stats::percentile_sorted(leads, 10)),
-                            num(stats::percentile_sorted(leads, 50)),
-                            num(leads.empty() ? kNaN : leads.front()), count(streak),
-                            fraction(stops, cycles)});
-        }
-      }
-    }
-    if (c.trajectories == 0) t.rows.clear();
-    tables.push_back(std::move(t));
-  }
+  if (c.metric_watchdog) tables.push_back(watchdog_table(c, read_csv(dir / "watchdog.csv")));
 
   const BuildInfo& build = build_info();
   const std::string config_text = read_text(dir / "config.ini");

@@ -162,9 +162,10 @@ std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIn
 
 std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
                                                  std::span<const PairIndex> pairs) {
-  Cell cell = cell_in;  // capsules_W writes into the cell's buffers
+  const Cell& cell = cell_in;
   std::vector<Capsule> caps = cell.make_capsule_buffer();
-  cell.capsules_W(std::vector<double>(cell.num_joints(), 0.0), caps);  // lengths are rigid
+  CellState state = cell.make_state();
+  cell.capsules_W(std::vector<double>(cell.num_joints(), 0.0), state, caps);  // lengths are rigid
   std::vector<PairIndex> out;
   for (const PairIndex& p : pairs) {
     const std::size_t r = cell.robot_of(p.a);
@@ -211,16 +212,17 @@ std::vector<PairIndex> without_unreachable(const Cell& cell, std::span<const Pai
   return out;
 }
 
-std::vector<PairIndex> without_never_close(Cell& cell, std::span<const PairIndex> pairs,
+std::vector<PairIndex> without_never_close(const Cell& cell, std::span<const PairIndex> pairs,
                                            DistanceBackend& backend, std::size_t samples,
                                            double margin_m, const JointSampler& sample_q,
                                            std::vector<double>* min_distance_m) {
   std::vector<double> closest(pairs.size(), std::numeric_limits<double>::infinity());
   std::vector<double> q(cell.num_joints(), 0.0);
   std::vector<Capsule> capsules = cell.make_capsule_buffer();
+  CellState state = cell.make_state();
   for (std::size_t s = 0; s < samples; ++s) {
     sample_q(q);
-    cell.capsules_W(q, capsules);
+    cell.capsules_W(q, state, capsules);
     for (std::size_t i = 0; i < pairs.size(); ++i) {
       const DistanceResult r = backend.distance(capsules[pairs[i].a], capsules[pairs[i].b]);
       // A distance the backend could not give keeps the pair: unknown is never "far".
@@ -298,6 +300,25 @@ std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string&
     out.push_back(p);
   }
   if (!have_header) throw InputError(source, line_no, "header", "missing header 'a,b'");
+  return out;
+}
+
+std::vector<PairIndex> conservative_candidates(const Cell& cell) {
+  const auto all = all_pairs(cell.num_components());
+  const auto apart = without_always_overlapping(cell, without_adjacent(cell, all));
+  return without_unreachable(cell, apart, 0.0);
+}
+
+std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path) {
+  if (!path.empty()) return read_candidate_pairs(path, cell.component_names());
+  return conservative_candidates(cell);
+}
+
+std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {
+  std::vector<PairIndex> out;
+  for (const PairIndex& p : pairs) {
+    if (cell.robot_of(p.a) != cell.robot_of(p.b)) out.push_back(p);
+  }
   return out;
 }
 

@@ -1,7 +1,7 @@
 #include "capwatch/kinematics/cell.hpp"
 
 #include "capwatch/core/error.hpp"
-#include "capwatch/kinematics/ini.hpp"
+#include "capwatch/core/io/ini.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -45,7 +45,6 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
       adjacent_.push_back({static_cast<std::uint32_t>(robot.first_component + a),
                            static_cast<std::uint32_t>(robot.first_component + b)});
     }
-    fk_.push_back(chain.make_result());
   }
   std::sort(adjacent_.begin(), adjacent_.end(), [](const PairIndex& x, const PairIndex& y) {
     return x.a != y.a ? x.a < y.a : x.b < y.b;
@@ -117,12 +116,31 @@ void Cell::check_joint_values(std::span<const double> q, bool enforce_limits,
   }
 }
 
-void Cell::capsules_W(std::span<const double> q, std::span<Capsule> out) {
+std::vector<std::string> Cell::robot_names() const {
+  std::vector<std::string> out;
+  for (const CellRobot& r : robots_) out.push_back(r.name);
+  return out;
+}
+
+std::vector<std::size_t> Cell::joints_per_robot() const {
+  std::vector<std::size_t> out;
+  for (const CellRobot& r : robots_) out.push_back(r.model.chain().num_joints());
+  return out;
+}
+
+CellState Cell::make_state() const {
+  CellState s;
+  for (const CellRobot& r : robots_) s.fk_.push_back(r.model.chain().make_result());
+  return s;
+}
+
+void Cell::capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const {
   for (std::size_t r = 0; r < robots_.size(); ++r) {
     const CellRobot& robot = robots_[r];
     const std::size_t n = robot.model.chain().num_joints();
-    robot.model.chain().forward(q.subspan(robot.first_joint, n), robot.X_WB, fk_[r]);
-    robot.model.capsules(fk_[r], out.subspan(robot.first_component, robot.model.num_capsules()));
+    robot.model.chain().forward(q.subspan(robot.first_joint, n), robot.X_WB, state.fk_[r]);
+    robot.model.capsules(state.fk_[r],
+                         out.subspan(robot.first_component, robot.model.num_capsules()));
   }
 }
 

@@ -1,6 +1,6 @@
 // DH INI models (README "Robot models").
 #include "capwatch/core/error.hpp"
-#include "capwatch/kinematics/ini.hpp"
+#include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 
 namespace capwatch::kinematics {

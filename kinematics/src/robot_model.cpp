@@ -1,7 +1,7 @@
 #include "capwatch/kinematics/robot_model.hpp"
 
 #include "capwatch/core/error.hpp"
-#include "capwatch/kinematics/ini.hpp"
+#include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 
 #include <cmath>

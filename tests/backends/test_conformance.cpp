@@ -11,7 +11,7 @@
 // by design is read from its capabilities: a backend without separation distance (libccd) must
 // answer separated pairs with Status::unsupported; one without witness points is not asked for them.
 #include "capwatch/backends/all.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <gtest/gtest.h>
 

@@ -5,8 +5,8 @@
 // reason; the test then checks that the deviation really occurs, so the list cannot go stale.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/reference.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/pair_sets.hpp"
+#include "capwatch/core/rng.hpp"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
 // reference backend: the oracle itself against constructed known answers, so that the accuracy
 // figures measured against it rest on something.
 #include "capwatch/backends/reference.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <gtest/gtest.h>
 

@@ -5,6 +5,8 @@
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/core/watchdog.hpp"
 
+#include "capwatch/testing/allocation_counter.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -12,17 +14,6 @@
 #include <cstdlib>
 #include <new>
 
-// Counts every global allocation in this test binary, to prove that step() makes none. The
-// replacement pairs malloc with free, which GCC cannot see through and warns about.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace capwatch {
 namespace {
@@ -284,9 +275,9 @@ TEST(Watchdog, StepAllocatesNothing) {
   const auto a = skew_scene();
   const auto b = parallel_scene();
   w.prime(a);
-  const long before = g_allocations.load();
+  const long before = testing::allocations();
   for (int i = 0; i < 100; ++i) w.step(i % 3 ? a : b, kDt);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(testing::allocations() - before, 0);
 }
 
 TEST(Watchdog, PolicyAndCriterionNamesRoundTrip) {

@@ -2,11 +2,12 @@
 // the metrics on hand-worked inputs, determinism, and shards + merge == one run, byte for byte.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/cli.hpp"
+#include "capwatch/testing/cli_run.hpp"
+#include "capwatch/testing/temp_dir.hpp"
 #include "capwatch/experiments/experiment.hpp"
 #include "capwatch/experiments/experiment_config.hpp"
 #include "capwatch/experiments/progress.hpp"
-#include "capwatch/experiments/stats.hpp"
+#include "capwatch/core/stats.hpp"
 
 #include <gtest/gtest.h>
 
@@ -20,27 +21,10 @@ namespace capwatch {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::CliRun;
+using testing::cli_run;
+using testing::TempDir;
 
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            (std::string("capwatch_exp_") + info->test_suite_name() + "_" + info->name());
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  std::string file(const std::string& name, const std::string& content) const {
-    const std::string p = (path_ / name).string();
-    std::ofstream(p) << content;
-    return p;
-  }
-  std::string path(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -49,15 +33,6 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-struct CliRun {
-  int rc;
-  std::string out, err;
-};
-CliRun cli_run(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int rc = cli::run(args, {out, err});
-  return {rc, out.str(), err.str()};
-}
 
 ParsedExperimentArgs parse(const std::vector<std::string>& args) {
   std::ostringstream help;

@@ -1,7 +1,7 @@
 // Trajectory generator and CSV: limits respected (position, velocity, acceleration by finite
 // differences), determinism, exact round trip, and bad files rejected with file, line and column.
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/trajectory.hpp"
+#include "capwatch/experiments/trajectory_generator.hpp"
 
 #include <gtest/gtest.h>
 

@@ -2,7 +2,7 @@
 // stage (no sampled configuration ever leaves a reach bound), and the pair-file format.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "kinematics_test_support.hpp"
 
@@ -87,7 +87,10 @@ TEST(Candidates, AlwaysOverlappingPairsOverlapInEveryConfiguration) {
   Rng rng(12);
   for (int s = 0; s < 20000; ++s) {
     for (double& v : q) v = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
-    cell.capsules_W(q, caps);
+    {
+      kinematics::CellState fk_state = cell.make_state();
+      cell.capsules_W(q, fk_state, caps);
+    }
     for (const PairIndex& p : removed) {
       ASSERT_LT(exact->distance(caps[p.a], caps[p.b]).distance_m, 0.0);
     }
@@ -104,7 +107,10 @@ TEST(Candidates, ReachBoundsContainEveryConfiguration) {
   Rng rng(11);
   for (int s = 0; s < 20000; ++s) {
     for (std::size_t j = 0; j < q.size(); ++j) q[j] = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
-    cell.capsules_W(q, caps);
+    {
+      kinematics::CellState fk_state = cell.make_state();
+      cell.capsules_W(q, fk_state, caps);
+    }
     for (std::size_t i = 0; i < caps.size(); ++i) {
       for (const Eigen::Vector3d& p : {caps[i].p0_W, caps[i].p1_W}) {
         ASSERT_LE(point_segment_distance(p, bounds[i]) + caps[i].radius_m, bounds[i].radius_m + 1e-12)

@@ -1,7 +1,7 @@
 // Forward kinematics of the shipped IRB 120 models: the data-sheet zero pose, hand-worked poses,
 // agreement of the DH and URDF conventions, capsule chains, cells and generic chain features.
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/cell.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "kinematics_test_support.hpp"
@@ -251,7 +251,8 @@ TEST(Cell, DefaultCellPlacesRobotsFacingEachOther) {
   EXPECT_EQ(cell.component_index("r2.link1"), 6u);
   EXPECT_FALSE(cell.component_index("r3.link1"));
   std::vector<Capsule> c = cell.make_capsule_buffer();
-  cell.capsules_W(std::vector<double>(12, 0.0), c);
+  kinematics::CellState fk_state = cell.make_state();
+  cell.capsules_W(std::vector<double>(12, 0.0), fk_state, c);
   expect_near(c[5].p1_W, {0.374, 0, 0.630}, kTol, "r1 flange");
   expect_near(c[11].p1_W, {0.626, 0, 0.630}, kTol, "r2 flange");
   expect_near(c[6].p0_W, {1, 0, 0}, kTol, "r2 base");
@@ -273,7 +274,10 @@ TEST(Cell, CapsulesMatchEachRobotsOwnFk) {
   for (int s = 0; s < 100; ++s) {
     std::vector<double> q;
     for (std::size_t j = 0; j < 12; ++j) q.push_back(rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
-    cell.capsules_W(q, cell_caps);
+    {
+      kinematics::CellState fk_state = cell.make_state();
+      cell.capsules_W(q, fk_state, cell_caps);
+    }
     for (std::size_t r = 0; r < 2; ++r) {
       model.chain().forward(std::span<const double>(q).subspan(6 * r, 6), cell.robots()[r].X_WB, fk);
       model.capsules(fk, robot_caps);

@@ -1,6 +1,6 @@
 // capwatch fk | candidates | fit-radii in-process: output shape on the shipped models, and exit 2
 // with one line naming the file and the field for every class of bad input.
-#include "capwatch/experiments/cli.hpp"
+#include "capwatch/testing/cli_run.hpp"
 #include "kinematics_test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -15,17 +15,9 @@ using testing::kCell;
 using testing::kDh;
 using testing::kUrdf;
 using testing::TempDir;
+using capwatch::testing::CliRun;
+using capwatch::testing::cli_run;
 
-struct CliRun {
-  int rc;
-  std::string out, err;
-};
-
-CliRun cli_run(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int rc = cli::run(args, {out, err});
-  return {rc, out.str(), err.str()};
-}
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 

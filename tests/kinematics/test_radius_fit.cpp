@@ -1,7 +1,7 @@
 // Radius fitting: synthetic meshes with known answers, URDF primitives, package:// resolution, and
 // the ros-industrial IRB 120 description against the radii in DESIGN and against capwatch's URDF.
 #include "capwatch/core/error.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/radius_fit.hpp"
 #include "kinematics_test_support.hpp"

@@ -2,7 +2,7 @@
 // length along local z, margin = radius) at a pose whose z axis runs from p0 to p1. Checked against
 // Bullet's own shape: its support points in +-z are our endpoints.
 #include "capwatch/backends/bullet_capsule.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 
 #include <gtest/gtest.h>
 

@@ -3,7 +3,7 @@
 // 1e3 m from the origin), plus hand-checked configurations.
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/reference.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <gtest/gtest.h>
 

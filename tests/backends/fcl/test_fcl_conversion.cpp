@@ -2,7 +2,7 @@
 // local z) at a pose whose z axis runs from p0 to p1. Known answers, plus the round trip back to the
 // endpoints for random and degenerate segments.
 #include "capwatch/backends/fcl.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 
 #include <gtest/gtest.h>
 

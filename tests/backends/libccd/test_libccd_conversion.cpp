@@ -2,7 +2,7 @@
 // support points that are the farthest points of the capsule in a direction (checked against the
 // definition by brute force over sampled directions).
 #include "capwatch/backends/libccd.hpp"
-#include "capwatch/experiments/rng.hpp"
+#include "capwatch/core/rng.hpp"
 
 #include <gtest/gtest.h>
 

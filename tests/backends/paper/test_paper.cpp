@@ -2,7 +2,7 @@
 // and the one-sided error of cases B and C against the reference oracle.
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/backends/reference.hpp"
-#include "capwatch/experiments/pair_sets.hpp"
+#include "capwatch/core/pair_sets.hpp"
 
 #include <gtest/gtest.h>
 

@@ -101,6 +101,9 @@ class Watchdog {
 
   /// Forgets the previous cycle and every skip streak.
   void reset();
+  /// Forgets the previous cycle only (a bad sample came between): the paper criterion's next cycle
+  /// has no history; skip streaks go on.
+  void forget_history() { have_history_ = false; }
 
   /// Records capsules as the previous cycle without a verdict (the first sample of a recording).
   /// Non-finite input leaves the watchdog without history.

@@ -46,7 +46,7 @@ using JointSampler = std::function<void(std::span<double> q)>;
 /// removes the pairs whose signed surface distance (backend) stayed above margin_m in all of them.
 /// min_distance_m, when given, receives the smallest distance seen per input pair. A sampling
 /// estimate, not a proof: a pair can be close in a configuration that was not drawn.
-std::vector<PairIndex> without_never_close(Cell& cell, std::span<const PairIndex> pairs,
+std::vector<PairIndex> without_never_close(const Cell& cell, std::span<const PairIndex> pairs,
                                            DistanceBackend& backend, std::size_t samples,
                                            double margin_m, const JointSampler& sample_q,
                                            std::vector<double>* min_distance_m = nullptr);
@@ -64,5 +64,15 @@ std::vector<PairIndex> read_candidate_pairs(const std::string& path,
                                             std::span<const std::string> component_names);
 std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string& source,
                                             std::span<const std::string> component_names);
+
+/// The conservative stages of `capwatch candidates`: every pair minus the adjacent ones, minus
+/// those that always overlap, minus those whose reach bounds keep them apart.
+std::vector<PairIndex> conservative_candidates(const Cell& cell);
+
+/// The candidate pairs of a file, or when path is empty conservative_candidates(cell).
+std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path);
+
+/// Keeps only the pairs whose components belong to different robots.
+std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs);
 
 }  // namespace capwatch::kinematics

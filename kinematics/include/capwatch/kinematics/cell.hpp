@@ -22,12 +22,26 @@ struct CellRobot {
   std::size_t first_component = 0;  ///< index of this robot's first capsule in the cell's array
 };
 
+class Cell;
+
+/// The per-thread scratch of a cell's forward kinematics (one FK result per robot), so that
+/// capsules_W allocates nothing and the cell itself stays immutable and shareable between threads.
+/// Made by Cell::make_state(); only valid for the cell that made it.
+class CellState {
+ public:
+  CellState() = default;
+
+ private:
+  friend class Cell;
+  std::vector<FkResult> fk_;
+};
+
 /// Joint vectors of a cell hold every joint of every robot: robots in file order, joints in chain
 /// order. Components are every robot's capsules in the same order, named "<robot>.<capsule>"
 /// ("r1.link3", "r2.tool").
 ///
-/// Not thread safe: capsules_W() uses buffers owned by the cell so that a cycle allocates nothing.
-/// Copy the cell for each thread.
+/// Immutable after construction and safe to share between threads; the mutable FK buffers of a
+/// cycle live in a CellState, one per thread.
 class Cell {
  public:
   /// Throws InputError for duplicate robot names or an empty cell.
@@ -41,6 +55,8 @@ class Cell {
   std::size_t num_components() const { return names_.size(); }
   const std::vector<std::string>& component_names() const { return names_; }
   std::optional<std::uint32_t> component_index(std::string_view name) const;
+  /// "<component a>-<component b>", e.g. "r1.link3-r2.link4".
+  std::string pair_name(const PairIndex& p) const { return names_[p.a] + "-" + names_[p.b]; }
   /// The robot a component belongs to.
   std::size_t robot_of(std::uint32_t component) const { return robot_of_[component]; }
 
@@ -59,9 +75,15 @@ class Cell {
   void check_joint_values(std::span<const double> q, bool enforce_limits, const std::string& source,
                           const std::string& field) const;
 
+  /// Robot names and joint counts in cell order (the columns of a trajectory file).
+  std::vector<std::string> robot_names() const;
+  std::vector<std::size_t> joints_per_robot() const;
+
+  /// Scratch for capsules_W, one per thread.
+  CellState make_state() const;
   /// Every component in the world frame for the cell joint vector q (num_joints() values), written
-  /// to out (num_components() entries). No checks, no allocation.
-  void capsules_W(std::span<const double> q, std::span<Capsule> out);
+  /// to out (num_components() entries), with state from make_state(). No checks, no allocation.
+  void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
   /// A buffer of num_components() capsules for capsules_W.
   std::vector<Capsule> make_capsule_buffer() const { return std::vector<Capsule>(num_components()); }
 
@@ -73,7 +95,6 @@ class Cell {
   std::vector<std::size_t> robot_of_;
   std::vector<PairIndex> adjacent_;
   std::vector<double> lower_, upper_, velocity_;
-  std::vector<FkResult> fk_;  // one per robot, reused by capsules_W
 };
 
 }  // namespace capwatch::kinematics

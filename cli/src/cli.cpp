@@ -1,0 +1,37 @@
+#include "cli.hpp"
+
+#include <ostream>
+
+namespace capwatch::cli {
+
+int run(const std::vector<std::string>& args, Io io) {
+  auto usage = [&](std::ostream& os) {
+    os << "capwatch — capsule distance backends and the collision watchdog of two robots\n\n"
+          "usage: capwatch <command> [options]   (capwatch <command> --help for its options)\n\n"
+          "commands:\n";
+    for (const Command& c : commands()) {
+      os << "  " << c.name << std::string(14 - std::string(c.name).size(), ' ') << c.summary << "\n";
+    }
+    os << "\nexit codes: 0 success, 1 internal error, 2 bad input (one line on stderr naming the\n"
+          "file, line and field)\n";
+  };
+  if (args.empty()) {
+    usage(io.err);
+    return kExitBadInput;
+  }
+  if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    usage(io.out);
+    return kExitOk;
+  }
+  if (args[0] == "--version") {
+    io.out << "capwatch 0.1.0\n";
+    return kExitOk;
+  }
+  for (const Command& c : commands()) {
+    if (args[0] == c.name) return c.run({args.begin() + 1, args.end()}, io);
+  }
+  io.err << "capwatch: unknown command '" << args[0] << "' (capwatch --help lists the commands)\n";
+  return kExitBadInput;
+}
+
+}  // namespace capwatch::cli

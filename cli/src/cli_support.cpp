@@ -1,0 +1,40 @@
+#include "cli_support.hpp"
+
+#include "capwatch/core/error.hpp"
+
+#include <ostream>
+
+namespace capwatch::cli {
+
+bool parse_options(const std::vector<std::string>& args, po::options_description& desc,
+                   const std::string& usage, po::variables_map& vm, Io io) {
+  desc.add_options()("help,h", "print this help and exit");
+  try {
+    po::store(po::command_line_parser(args).options(desc).run(), vm);
+    if (vm.count("help")) {
+      io.out << usage << "\n\n" << desc << "\n";
+      return false;
+    }
+    po::notify(vm);
+  } catch (const po::error& e) {
+    throw InputError("options", e.what());
+  }
+  return true;
+}
+
+int guarded(const char* command, Io io, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    io.err << "capwatch " << command << ": " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const po::error& e) {
+    io.err << "capwatch " << command << ": options: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    io.err << "capwatch " << command << ": internal error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+}  // namespace capwatch::cli

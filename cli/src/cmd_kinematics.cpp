@@ -1,0 +1,277 @@
+// capwatch fk | candidates | fit-radii: the kinematics side of the CLI (README "Kinematics").
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
+#include "cli_support.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/rng.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/kinematics/model_loading.hpp"
+#include "capwatch/kinematics/radius_fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <ostream>
+#include <sstream>
+
+namespace capwatch::cli {
+
+namespace kin = capwatch::kinematics;
+
+namespace {
+
+std::string optional_text(const po::variables_map& vm, const char* key) {
+  return vm.count(key) ? vm[key].as<std::string>() : std::string{};
+}
+
+void add_link_options(po::options_description& desc) {
+  desc.add_options()("base-link", po::value<std::string>(),
+                     "URDF only: the chain's base link (default: the root link)")(
+      "tip-link", po::value<std::string>(),
+      "URDF only: the chain's tip link, whose frame is the flange (default: the single leaf)");
+}
+
+std::string json_capsule(const std::string& name, const Capsule& c) {
+  return "{\"name\":" + json_string(name) + ",\"p0\":" + json_vec3(c.p0_W) +
+         ",\"p1\":" + json_vec3(c.p1_W) + ",\"radius\":" + json_number(c.radius_m) + "}";
+}
+
+template <class Range, class F>
+std::string json_list(const Range& items, F&& each) {
+  std::string out = "[";
+  bool first = true;
+  for (const auto& item : items) {
+    out.append(first ? "" : ",").append(each(item));
+    first = false;
+  }
+  return out + "]";
+}
+
+std::string factorial_text(std::size_t n) {
+  double f = 1.0;
+  for (std::size_t i = 2; i <= n; ++i) f *= static_cast<double>(i);
+  return format_double(f);
+}
+
+void write_text_file(const std::string& path, const std::string& body, const char* flag) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path, 0, flag, "cannot open for writing");
+  f << body;
+  if (!f.flush()) throw InputError(path, 0, flag, "write failed");
+}
+
+}  // namespace
+
+int cmd_fk(const std::vector<std::string>& args, Io io) {
+  return guarded("fk", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("robot,r", po::value<std::string>()->required(),
+                       "robot model: a URDF (first character '<') or a DH INI file")(
+        "capsules,c", po::value<std::string>(),
+        "capsule file (link radii, tool, base); without it the capsules have radius 0")(
+        "q", po::value<std::string>()->required(),
+        "joint values q1,...,qN (rad; m for prismatic joints), checked against the limits");
+    add_link_options(desc);
+    po::variables_map vm;
+    if (!parse_options(args, desc,
+                       "usage: capwatch fk --robot FILE [--capsules FILE] --q q1,...,qN "
+                       "[--base-link L] [--tip-link L]\n\nPrints one JSON object in the robot's "
+                       "base frame (metres): joints (names), joint_origins, joint_axes (unit), "
+                       "flange (origin), flange_rotation (3x3, rows), capsules (name, p0, p1, "
+                       "radius). A joint value outside its limits, NaN or a wrong count exits 2.",
+                       vm, io)) {
+      return kExitOk;
+    }
+    const std::string robot_path = vm["robot"].as<std::string>();
+    kin::SerialChain chain =
+        kin::load_chain(robot_path, optional_text(vm, "base-link"), optional_text(vm, "tip-link"));
+    kin::CapsuleSpec spec;
+    if (vm.count("capsules")) {
+      spec = kin::load_capsule_spec(vm["capsules"].as<std::string>(), chain.num_joints());
+    } else {
+      spec.source = "(no capsule file)";
+      spec.link_radius_m.assign(chain.num_joints(), 0.0);
+    }
+    const std::vector<double> q = parse_double_list(vm["q"].as<std::string>(),
+                                                    {"--q", 0, "--q"}, chain.num_joints());
+    chain.check_joint_values(q, true, "", "--q");
+    const kin::RobotModel model(std::move(chain), std::move(spec));
+    kin::FkResult fk = model.chain().make_result();
+    model.chain().forward(q, fk);
+    std::vector<Capsule> capsules(model.num_capsules());
+    model.capsules(fk, capsules);
+
+    const Eigen::Matrix3d R = fk.X_RF.linear();
+    std::size_t i = 0;
+    io.out << "{\"robot\":" << json_string(robot_path) << ",\"joints\":"
+           << json_list(model.chain().joints(),
+                        [](const kin::Joint& j) { return json_string(j.name); })
+           << ",\"joint_origins\":" << json_list(fk.p_RJ, json_vec3)
+           << ",\"joint_axes\":" << json_list(fk.axis_R, json_vec3)
+           << ",\"flange\":" << json_vec3(fk.X_RF.translation()) << ",\"flange_rotation\":["
+           << json_vec3(R.row(0).transpose()) << "," << json_vec3(R.row(1).transpose()) << ","
+           << json_vec3(R.row(2).transpose()) << "],\"capsules\":"
+           << json_list(capsules,
+                        [&](const Capsule& c) { return json_capsule(model.capsule_names()[i++], c); })
+           << "}\n";
+    return kExitOk;
+  });
+}
+
+int cmd_candidates(const std::vector<std::string>& args, Io io) {
+  return guarded("candidates", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("cell", po::value<std::string>()->required(), "cell file")(
+        "samples", po::value<std::string>()->default_value("0"),
+        "random configurations for the sampled stage (0: skip it)")(
+        "seed", po::value<std::string>()->default_value("1"), "seed of the sampled stage")(
+        "margin", po::value<std::string>()->default_value("0"),
+        "metres: a pair is kept when it can come (or came, sampled) within this distance")(
+        "backend", po::value<std::string>()->default_value("exact"),
+        "distance backend of the sampled stage")(
+        "out,o", po::value<std::string>(), "write the surviving pairs here (a,b CSV)");
+    po::variables_map vm;
+    if (!parse_options(args, desc,
+                       "usage: capwatch candidates --cell FILE [--samples N] [--seed S] "
+                       "[--margin M] [--backend B] [--out FILE]\n\nPrints the number of "
+                       "component pairs after each stage: all pairs, without adjacent pairs, "
+                       "without pairs of one robot that overlap in every configuration (links "
+                       "k and k+2 around a\nlink shorter than their radii: structure, not "
+                       "collisions), without pairs that cannot reach\neach other (conservative), "
+                       "and with "
+                       "--samples N without pairs never within the margin in N seeded random "
+                       "configurations within the joint limits (an estimate, not a proof).",
+                       vm, io)) {
+      return kExitOk;
+    }
+    const long samples = parse_long(vm["samples"].as<std::string>(), {"--samples", 0, "--samples"});
+    const long seed = parse_long(vm["seed"].as<std::string>(), {"--seed", 0, "--seed"});
+    const double margin_m = parse_double(vm["margin"].as<std::string>(), {"--margin", 0, "--margin"});
+    if (margin_m < 0.0) throw InputError("--margin", "must not be negative");
+    const std::string cell_path = vm["cell"].as<std::string>();
+    kin::Cell cell = kin::Cell::load(cell_path);
+    const std::size_t n = cell.num_components();
+
+    std::vector<std::string> report;
+    auto say = [&](const std::string& line) {
+      io.out << line << '\n';
+      report.push_back(line);
+    };
+    say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
+    say("paper's claim (n-1)! for n = " + std::to_string(n) + ": " + factorial_text(n - 1) +
+        " combinations; the number of pairs is n(n-1)/2");
+    std::vector<PairIndex> pairs = kin::all_pairs(n);
+    say("all pairs: " + std::to_string(pairs.size()));
+    pairs = kin::without_adjacent(cell, pairs);
+    say("without adjacent pairs: " + std::to_string(pairs.size()));
+    pairs = kin::without_always_overlapping(cell, pairs);
+    say("without pairs of one robot that overlap in every configuration: " +
+        std::to_string(pairs.size()));
+    pairs = kin::without_unreachable(cell, pairs, margin_m);
+    say("without pairs out of each other's reach (margin " + format_double(margin_m) +
+        " m): " + std::to_string(pairs.size()));
+    if (samples > 0) {
+      auto backend = make_registry().create(vm["backend"].as<std::string>(), BackendOptions{});
+      Rng rng(static_cast<std::uint64_t>(seed));
+      const std::vector<double>& lo = cell.lower_limits();
+      const std::vector<double>& hi = cell.upper_limits();
+      const kin::JointSampler sampler = [&](std::span<double> q) {
+        for (std::size_t j = 0; j < q.size(); ++j) {
+          // Continuous joints have no limits; one turn covers every pose.
+          q[j] = std::isfinite(lo[j]) ? rng.uniform(lo[j], hi[j])
+                                      : rng.uniform(-std::numbers::pi, std::numbers::pi);
+        }
+      };
+      pairs = kin::without_never_close(cell, pairs, *backend, static_cast<std::size_t>(samples),
+                                       margin_m, sampler);
+      say("without pairs never within the margin in " + std::to_string(samples) +
+          " sampled configurations (seed " + std::to_string(seed) + ", backend " +
+          std::string(backend->name()) + "; an estimate, not a proof): " +
+          std::to_string(pairs.size()));
+    }
+    // Not a pruning stage: pairs already touching at the zero pose (clamped into the limits) would
+    // make a watchdog stop there, which is worth knowing before running one.
+    std::vector<double> home(cell.num_joints(), 0.0);
+    for (std::size_t j = 0; j < home.size(); ++j) {
+      home[j] = std::clamp(0.0, cell.lower_limits()[j], cell.upper_limits()[j]);
+    }
+    std::vector<Capsule> capsules = cell.make_capsule_buffer();
+    {
+      kinematics::CellState fk_state = cell.make_state();
+      cell.capsules_W(home, fk_state, capsules);
+    }
+    auto exact = make_registry().create("exact", BackendOptions{});
+    std::string touching;
+    std::size_t num_touching = 0;
+    for (const PairIndex& p : pairs) {
+      if (exact->distance(capsules[p.a], capsules[p.b]).distance_m <= margin_m) {
+        touching.append(num_touching++ ? " " : "")
+            .append(cell.component_names()[p.a] + "/" + cell.component_names()[p.b]);
+      }
+    }
+    say("of these, within the margin at q = 0: " + std::to_string(num_touching) +
+        (num_touching ? " (" + touching + ")" : ""));
+    if (vm.count("out")) {
+      std::ostringstream body;
+      kin::write_candidate_pairs(body, cell, pairs, report);
+      write_text_file(vm["out"].as<std::string>(), body.str(), "--out");
+      io.out << "wrote " << pairs.size() << " pairs to " << vm["out"].as<std::string>() << '\n';
+    }
+    return kExitOk;
+  });
+}
+
+int cmd_fit_radii(const std::vector<std::string>& args, Io io) {
+  return guarded("fit-radii", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("urdf", po::value<std::string>()->required(), "URDF with collision meshes")(
+        "mesh-dir", po::value<std::string>(),
+        "folder that package:// mesh names are resolved against (default: the URDF's folder)")(
+        "capsules", po::value<std::string>(),
+        "capsule file to compare with (its [base] segment is the one the base is fitted about)");
+    add_link_options(desc);
+    po::variables_map vm;
+    if (!parse_options(args, desc,
+                       "usage: capwatch fit-radii --urdf FILE [--mesh-dir DIR] [--capsules FILE] "
+                       "[--base-link L] [--tip-link L]\n\nFor each body of the chain, the smallest "
+                       "capsule radius about its segment (joint origin k -> k+1, body frame) that "
+                       "encloses its collision geometry. CSV: component,urdf_links,points,p0_x,"
+                       "p0_y,p0_z,p1_x,p1_y,p1_z,radius_m,capsules_radius_m,difference_m "
+                       "(the last two nan without --capsules).",
+                       vm, io)) {
+      return kExitOk;
+    }
+    const std::string urdf = vm["urdf"].as<std::string>();
+    const std::string base_link = optional_text(vm, "base-link");
+    const std::string tip_link = optional_text(vm, "tip-link");
+    std::optional<kin::CapsuleSpec> spec;
+    if (vm.count("capsules")) {
+      const std::size_t n = kin::load_urdf_chain(urdf, base_link, tip_link).num_joints();
+      spec = kin::load_capsule_spec(vm["capsules"].as<std::string>(), n);
+    }
+    const std::vector<kin::FittedRadius> fits = kin::fit_radii(
+        urdf, optional_text(vm, "mesh-dir"), base_link, tip_link,
+        spec ? spec->base : std::nullopt);
+    io.out << "component,urdf_links,points,p0_x,p0_y,p0_z,p1_x,p1_y,p1_z,radius_m,"
+              "capsules_radius_m,difference_m\n";
+    for (std::size_t k = 0; k < fits.size(); ++k) {
+      const kin::FittedRadius& f = fits[k];
+      double given = std::numeric_limits<double>::quiet_NaN();
+      if (spec && k == 0 && spec->base) given = spec->base->radius_m;
+      if (spec && k > 0) given = spec->link_radius_m[k - 1];
+      std::string links;
+      for (const std::string& l : f.urdf_links) links.append(links.empty() ? "" : ";").append(l);
+      io.out << f.component << ',' << links << ',' << f.num_points;
+      for (const Eigen::Vector3d* p : {&f.p0_m, &f.p1_m}) {
+        for (int c = 0; c < 3; ++c) io.out << ',' << format_double((*p)[c]);
+      }
+      io.out << ',' << format_double(f.radius_m) << ',' << format_double(given) << ','
+             << format_double(f.radius_m - given) << '\n';
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace capwatch::cli

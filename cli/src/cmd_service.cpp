@@ -1,0 +1,191 @@
+// capwatch watchdog | stream: the paper's set-up (§4, Figure 2) as a TCP service and its robot
+// client.
+#include <boost/asio/signal_set.hpp>
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <ostream>
+
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/service/cell_evaluator.hpp"
+#include "watchdog_flags.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/service/server.hpp"
+#include "capwatch/service/stream_client.hpp"
+
+namespace capwatch::cli {
+namespace {
+
+double positive(const po::variables_map& vm, const char* flag) {
+  const double v = vm[flag].as<double>();
+  if (!(v > 0.0) || !std::isfinite(v)) {
+    throw InputError(std::string("--") + flag,
+                     "must be a positive number, got " + format_double(v));
+  }
+  return v;
+}
+
+double non_negative(const po::variables_map& vm, const char* flag) {
+  const double v = vm[flag].as<double>();
+  if (!(v >= 0.0) || !std::isfinite(v)) {
+    throw InputError(std::string("--") + flag, "must be >= 0, got " + format_double(v));
+  }
+  return v;
+}
+
+std::ofstream open_output(const std::string& path, const char* flag) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path, 0, flag, "cannot open for writing");
+  return f;
+}
+
+}  // namespace
+
+int cmd_watchdog(const std::vector<std::string>& args, Io io) {
+  return guarded("watchdog", io, [&] {
+    const service::ServiceConfig service_defaults;
+    po::options_description desc("options");
+    add_cell_flags(desc, true);
+    add_watchdog_flags(desc, true, true);
+    desc.add_options()(
+        "listen", po::value<std::string>()->required(),
+        "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
+        "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
+        "a robot silent for longer than this (s, server clock) is a fault")(
+        "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
+        "latency-report", po::value<std::string>(),
+        "write the end-to-end latency summary (JSON) here at exit")(
+        "max-cycles", po::value<std::uint64_t>()->default_value(0),
+        "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+    po::variables_map vm;
+    if (!parse_options(
+            args, desc,
+            "usage: capwatch watchdog [--cell FILE] [--candidates FILE] [--pairs inter|all]\n"
+            "         --backend B [--criterion C] [--skip-policy P] --listen HOST:PORT\n"
+            "         [--stale-after S] [--log FILE] [--response-time T] [--safety S]\n"
+            "         [--latency-report FILE] [--max-cycles N]\n\n"
+            "The central computer of the paper's cell: every robot streams lines\n"
+            "'<robot> <seq> <t> <q1> ... <qN>'; once every robot has sent sequence number k, the\n"
+            "watchdog cycle runs and every connection gets 'GO <t>' or 'STOP <t> <reason>'. Any\n"
+            "fault latches STOP until a 'RESET' line followed by a complete fresh cycle (docs/service.md,\n"
+            "\"Protocol\"). Prints the listening address first, a summary at "
+            "exit.",
+            vm, io)) {
+      return kExitOk;
+    }
+    const CellWatchdogOptions options = watchdog_options(vm);
+    service::ServerOptions server_options;
+    server_options.service.stale_after_s = positive(vm, "stale-after");
+    server_options.max_cycles = vm["max-cycles"].as<std::uint64_t>();
+    const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
+
+    const Registry registry = make_registry();
+    if (!registry.contains(options.backend)) registry.create(options.backend);  // the listing error
+    WatchedCell w = load_watched_cell(vm);
+    const std::size_t num_pairs = w.pairs.size();
+    service::CellEvaluator evaluator(w.cell, std::move(w.pairs), options, registry);
+
+    std::ofstream log_file;
+    if (vm.count("log")) {
+      log_file = open_output(vm["log"].as<std::string>(), "--log");
+      server_options.log = &log_file;
+    }
+    std::ofstream latency_file;
+    if (vm.count("latency-report")) {
+      latency_file = open_output(vm["latency-report"].as<std::string>(), "--latency-report");
+    }
+
+    boost::asio::io_context ioc;
+    boost::asio::signal_set signals(ioc, SIGINT, SIGTERM);
+    server_options.on_shutdown = [&signals] { signals.cancel(); };
+    std::unique_ptr<service::WatchdogServer> server;
+    try {
+      server = std::make_unique<service::WatchdogServer>(ioc, endpoint, evaluator, server_options);
+    } catch (const boost::system::system_error& e) {
+      throw InputError("--listen", "cannot listen on " + vm["listen"].as<std::string>() + ": " +
+                                       e.code().message());
+    }
+    signals.async_wait([&](const boost::system::error_code& ec, int) {
+      if (!ec) server->shutdown();
+    });
+    std::string robots;
+    for (const service::RobotLimits& r : evaluator.robots()) robots += " " + r.name;
+    io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()
+           << " robots" << robots << " pairs " << num_pairs << " backend " << options.backend
+           << std::endl;
+    ioc.run();
+
+    const service::ServiceCounters& c = server->counters();
+    const stats::Distribution latency = server->latency_ns();
+    std::string faults;
+    for (std::size_t f = 0; f < service::kFaultCount; ++f) {
+      faults += (f == 0 ? "" : ",") +
+                json_string(std::string(service::to_string(static_cast<service::Fault>(f)))) + ":" +
+                std::to_string(c.faults[f]);
+    }
+    io.out << "{\"cycles\":" << c.cycles << ",\"go\":" << c.go << ",\"lines\":" << c.lines
+           << ",\"faults\":{" << faults << "},\"latency\":" << service::latency_json(latency)
+           << "}\n";
+    if (latency_file.is_open()) {
+      latency_file << service::latency_json(latency) << "\n";
+      if (!latency_file.flush()) {
+        throw InputError(vm["latency-report"].as<std::string>(), 0, "--latency-report",
+                         "write failed");
+      }
+    }
+    return kExitOk;
+  });
+}
+
+int cmd_stream(const std::vector<std::string>& args, Io io) {
+  return guarded("stream", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("trajectory", po::value<std::string>()->required(),
+                       "trajectory CSV (header t,<robot>.q1,...)")(
+        "connect", po::value<std::string>()->required(), "server HOST:PORT (or PORT: 127.0.0.1)")(
+        "robot", po::value<std::string>()->required(), "the robot whose columns are sent")(
+        "rate", po::value<double>()->default_value(0.0),
+        "rows per second (0: the file's own timestamps)")(
+        "start-at", po::value<double>(),
+        "system-clock time (s since the epoch) of row 0; give every client the same value")(
+        "reset", po::bool_switch(), "send RESET before the first state")(
+        "drain", po::value<double>()->default_value(1.0),
+        "after the last row, wait up to this long (s) for its decision");
+    po::variables_map vm;
+    if (!parse_options(
+            args, desc,
+            "usage: capwatch stream --trajectory FILE --connect HOST:PORT --robot NAME [--rate "
+            "HZ]\n"
+            "         [--start-at UNIX_S] [--reset] [--drain S]\n\n"
+            "Sends the robot's rows as '<robot> <row> <t> <q1> ... <qN>' in real time and prints\n"
+            "every line the server sends, exactly, one per line. Exit 1 if the server closes the\n"
+            "connection first.",
+            vm, io)) {
+      return kExitOk;
+    }
+    service::StreamOptions options;
+    options.server = service::parse_endpoint(vm["connect"].as<std::string>(), "--connect");
+    options.robot = vm["robot"].as<std::string>();
+    options.rate_hz = non_negative(vm, "rate");
+    if (vm.count("start-at")) {
+      const double start_at = vm["start-at"].as<double>();
+      if (!std::isfinite(start_at)) throw InputError("--start-at", "must be finite");
+      options.start_at_unix_s = start_at;
+    }
+    options.send_reset = vm["reset"].as<bool>();
+    options.drain_s = non_negative(vm, "drain");
+    const std::string path = vm["trajectory"].as<std::string>();
+    const Trajectory trajectory = service::read_trajectory_any(path);
+    if (trajectory.t_s.empty()) throw InputError(path, 0, "", "no rows");
+    const service::StreamResult r = service::stream_trajectory(trajectory, options, io.out);
+    if (r.server_closed) {
+      io.err << "capwatch stream: the server closed the connection after " << r.rows_sent
+             << " rows\n";
+      return kExitFailure;
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace capwatch::cli

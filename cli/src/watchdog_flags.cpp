@@ -1,0 +1,129 @@
+#include "watchdog_flags.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace capwatch::cli {
+namespace {
+
+const char* const kDefaultCell = "data/cells/two_irb120.ini";
+
+template <typename E>
+E parse_enum(const std::string& flag, const std::string& text,
+             std::optional<E> (*from)(std::string_view), const char* known) {
+  const auto v = from(text);
+  if (!v) throw InputError(flag, "unknown value '" + text + "' (known: " + known + ")");
+  return *v;
+}
+
+double finite_at_least(const po::variables_map& vm, const char* flag, double lo, bool strict) {
+  const double v = vm[flag].as<double>();
+  const bool ok = std::isfinite(v) && (strict ? v > lo : v >= lo);
+  if (!ok) {
+    throw InputError(std::string("--") + flag, std::string("must be a finite number ") +
+                                                   (strict ? "> " : ">= ") + format_double(lo) +
+                                                   ", got " + format_double(v));
+  }
+  return v;
+}
+
+}  // namespace
+
+void add_cell_flags(po::options_description& d, bool with_scope) {
+  d.add_options()("cell", po::value<std::string>()->default_value(kDefaultCell),
+                  "cell file (robots, models, base poses)")(
+      "candidates", po::value<std::string>()->default_value(""),
+      "candidate-pair file (capwatch candidates --out); default: every pair minus the adjacent "
+      "ones, the always-overlapping ones and those the reach bounds keep apart");
+  if (with_scope) {
+    d.add_options()("pairs", po::value<std::string>()->default_value("inter"),
+                    "'inter': only pairs of different robots are watched and judged (a robot's own "
+                    "controller prevents self-collision); 'all': every candidate pair");
+  }
+}
+
+WatchedCell load_watched_cell(const po::variables_map& vm) {
+  WatchedCell w;
+  w.scope = vm.count("pairs") ? vm["pairs"].as<std::string>() : "all";
+  if (w.scope != "inter" && w.scope != "all") {
+    throw InputError("--pairs", "unknown value '" + w.scope + "' (known: inter, all)");
+  }
+  w.cell = std::make_shared<const kinematics::Cell>(
+      kinematics::Cell::load(vm["cell"].as<std::string>()));
+  w.candidates = kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>());
+  w.pairs = w.scope == "inter" ? kinematics::inter_robot_pairs(*w.cell, w.candidates) : w.candidates;
+  return w;
+}
+
+void add_watchdog_flags(po::options_description& d, bool with_backend, bool with_choices) {
+  const CellWatchdogOptions defaults;
+  if (with_backend) {
+    d.add_options()("backend", po::value<std::string>()->default_value(defaults.backend),
+                    "distance backend (capwatch backends lists them)");
+  }
+  if (with_choices) {
+    d.add_options()("criterion", po::value<std::string>()->default_value("paper"),
+                    "paper | bound")("skip-policy",
+                                     po::value<std::string>()->default_value("previous"),
+                                     "previous | fallback | stop");
+  }
+  d.add_options()("response-time",
+                  po::value<double>()->default_value(defaults.watchdog.response_time_s),
+                  "t_r of eq. (3), s (the paper measured 0.5 s)")(
+      "safety", po::value<double>()->default_value(defaults.watchdog.safety_m),
+      "S of eq. (3), the safety reserve, m")(
+      "kappa-max", po::value<double>()->default_value(defaults.backend_options.kappa_max),
+      "paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned")(
+      "bound-speeds", po::value<std::string>()->default_value("measured"),
+      "bound criterion: joint speeds 'measured' (|dq|/dT of the last period) or 'limits' (joint "
+      "velocity limits)");
+}
+
+CellWatchdogOptions watchdog_options(const po::variables_map& vm) {
+  CellWatchdogOptions o;
+  if (vm.count("backend")) o.backend = vm["backend"].as<std::string>();
+  if (vm.count("criterion")) o.watchdog.criterion = parse_criterion(vm["criterion"].as<std::string>());
+  if (vm.count("skip-policy")) {
+    o.watchdog.skip_policy = parse_policy(vm["skip-policy"].as<std::string>());
+  }
+  o.watchdog.response_time_s = finite_at_least(vm, "response-time", 0.0, false);
+  o.watchdog.safety_m = finite_at_least(vm, "safety", 0.0, false);
+  o.backend_options.kappa_max = vm["kappa-max"].as<double>();
+  if (!(o.backend_options.kappa_max > 0.0)) throw InputError("--kappa-max", "must be > 0");
+  const std::string speeds = vm["bound-speeds"].as<std::string>();
+  if (speeds != "measured" && speeds != "limits") {
+    throw InputError("--bound-speeds", "unknown value '" + speeds + "' (known: measured, limits)");
+  }
+  o.bound_from_limits = speeds == "limits";
+  return o;
+}
+
+Criterion parse_criterion(const std::string& s, const std::string& flag) {
+  return parse_enum<Criterion>(flag, s, criterion_from_string, "paper, bound");
+}
+
+SkipPolicy parse_policy(const std::string& s, const std::string& flag) {
+  return parse_enum<SkipPolicy>(flag, s, skip_policy_from_string, "previous, fallback, stop");
+}
+
+std::vector<std::string> split_list(const std::string& text, const std::string& flag) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) throw InputError(flag, "empty entry in list '" + text + "'");
+    if (std::find(out.begin(), out.end(), item) != out.end()) {
+      throw InputError(flag, "'" + item + "' given twice in '" + text + "'");
+    }
+    out.push_back(item);
+  }
+  if (out.empty() || text.back() == ',') throw InputError(flag, "empty entry in list '" + text + "'");
+  return out;
+}
+
+}  // namespace capwatch::cli

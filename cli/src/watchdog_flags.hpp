@@ -1,0 +1,38 @@
+#pragma once
+// The flags shared by `replay`, `evaluate`, `trajectory` and the `watchdog` service, declared once:
+// the cell and the pairs it watches, and the settings of the cell watchdog.
+
+#include "capwatch/watchdog/cell_watchdog.hpp"
+#include "cli_support.hpp"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace capwatch::cli {
+
+/// --cell, --candidates; with_scope adds --pairs inter|all.
+void add_cell_flags(po::options_description& d, bool with_scope);
+
+/// A cell, its candidate pairs and the pairs the watchdog watches (the candidates under --pairs).
+struct WatchedCell {
+  std::shared_ptr<const kinematics::Cell> cell;
+  std::vector<PairIndex> candidates;
+  std::vector<PairIndex> pairs;
+  std::string scope;  ///< "inter" or "all"
+};
+WatchedCell load_watched_cell(const po::variables_map& vm);
+
+/// --backend (when with_backend), --criterion, --skip-policy (when with_choices), and always
+/// --response-time, --safety, --kappa-max, --bound-speeds.
+void add_watchdog_flags(po::options_description& d, bool with_backend, bool with_choices);
+/// The options of those flags; throws InputError naming the flag for a bad value.
+CellWatchdogOptions watchdog_options(const po::variables_map& vm);
+
+Criterion parse_criterion(const std::string& s, const std::string& flag = "--criterion");
+SkipPolicy parse_policy(const std::string& s, const std::string& flag = "--skip-policy");
+
+/// Comma-separated list; empty entries, duplicates and an empty list are errors naming the flag.
+std::vector<std::string> split_list(const std::string& text, const std::string& flag);
+
+}  // namespace capwatch::cli

@@ -1,0 +1,132 @@
+#include "capwatch/experiments/evaluate.hpp"
+
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/stats.hpp"
+#include "capwatch/core/thread_pool.hpp"
+#include "capwatch/watchdog/ground_truth.hpp"
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+// Three significant digits for tables; nan stays nan.
+std::string short_number(double v) {
+  if (!std::isfinite(v)) return format_double(v);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+std::vector<EvaluationCombo> combos_of(const EvaluationSettings& s) {
+  std::vector<EvaluationCombo> combos;
+  for (const auto& b : s.backends) {
+    for (Criterion c : s.criteria) {
+      for (SkipPolicy p : s.policies) {
+        if (b != "paper" && p != s.policies.front()) continue;
+        combos.push_back({b, c, p});
+      }
+    }
+  }
+  return combos;
+}
+
+}  // namespace
+
+Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIndex>& candidates,
+                          const std::vector<PairIndex>& pairs, const EvaluationSettings& settings,
+                          const Registry& registry, const std::function<void(std::size_t)>& progress) {
+  Evaluation e;
+  e.combos = combos_of(settings);
+  e.rows.assign(settings.trajectories, std::vector<ReplaySummary>(e.combos.size()));
+  const auto limits = motion_limits(cell, settings.acceleration_per_s);
+  std::atomic<std::size_t> done{0};
+  auto make_state = [] { return 0; };
+  auto one = [&](int&, std::size_t i) {
+    TrajectoryOptions o = settings.motion;
+    o.seed = settings.seed + i;
+    // Fresh validity and bias state per trajectory (the predicates keep FK buffers).
+    if (settings.shared_bias > 0.0) {
+      add_shared_workspace_bias(cell, settings.shared_bias, settings.shared_reach_m, o);
+    }
+    if (settings.checked) add_cell_validity(cell, candidates, o);
+    const Trajectory t = generate_trajectory(limits, o);
+    const auto contact = first_contact_time(cell, pairs, t, settings.replay.ground_truth_substeps);
+    for (std::size_t c = 0; c < e.combos.size(); ++c) {
+      ReplayOptions ro = settings.replay;
+      ro.backend = e.combos[c].backend;
+      ro.watchdog.criterion = e.combos[c].criterion;
+      ro.watchdog.skip_policy = e.combos[c].policy;
+      e.rows[i][c] = replay(cell, pairs, t, ro, registry, contact).summary;
+    }
+  };
+  parallel_for(settings.trajectories, settings.threads, make_state, one,
+               [&] { progress(++done); });
+  return e;
+}
+
+std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settings) {
+  std::ostringstream csv;
+  csv << "trajectory,seed,backend,criterion,skip_policy,first_contact_t,first_stop_t,lead_time,"
+         "outcome,stopped_in_time,false_stop,warned_in_time,first_stop_reason,first_stop_pair,"
+         "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak,condition_max\n";
+  for (std::size_t c = 0; c < e.combos.size(); ++c) {
+    for (std::size_t i = 0; i < e.rows.size(); ++i) {
+      const ReplaySummary& s = e.rows[i][c];
+      csv << i << ',' << settings.seed + i << ',' << e.combos[c].backend << ','
+          << to_string(e.combos[c].criterion) << ',' << to_string(e.combos[c].policy) << ','
+          << (s.first_contact_t_s ? format_double(*s.first_contact_t_s) : "") << ','
+          << (s.first_stop_t_s ? format_double(*s.first_stop_t_s) : "") << ','
+          << format_double(s.lead_time_s) << ',' << to_string(s.outcome) << ','
+          << s.stopped_in_time << ',' << s.false_stop << ',' << s.warned_in_time << ','
+          << s.first_stop_reason << ',' << s.first_stop_pair << ',' << s.skipped_pair_cycles << ','
+          << s.escalated_pair_cycles << ',' << s.longest_skip_streak << ','
+          << format_double(s.condition_max) << '\n';
+    }
+  }
+  return csv.str();
+}
+
+std::string evaluation_table(const Evaluation& e, const EvaluationSettings& settings,
+                             std::size_t num_pairs) {
+  std::ostringstream table;
+  const std::size_t n = settings.trajectories;
+  table << "Evaluation: " << n << " trajectories of " << format_double(settings.motion.duration_s)
+        << " s (seeds " << settings.seed << ".." << settings.seed + n - 1 << ", speed scale "
+        << short_number(settings.motion.speed_scale) << ", shared-workspace bias "
+        << short_number(settings.shared_bias) << "), " << num_pairs << " " << settings.scope
+        << " candidate pairs, t_r = " << format_double(settings.replay.watchdog.response_time_s)
+        << " s, S = " << format_double(settings.replay.watchdog.safety_m) << " m, bound speeds "
+        << (settings.replay.bound_from_limits ? "limits" : "measured") << ".\n\n"
+        << "| backend | criterion | skip policy | contacts | unavoidable | in time | late | missed | "
+           "not warned | false stops | lead p10 (s) | lead p50 (s) | lead min (s) | longest skip "
+           "streak | escalated pair-cycles |\n"
+        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t c = 0; c < e.combos.size(); ++c) {
+    OutcomeCounts counts;
+    std::uint32_t streak = 0;
+    std::size_t escalated = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const ReplaySummary& s = e.rows[i][c];
+      counts.add(s.outcome, s.false_stop, s.warned_in_time, s.lead_time_s);
+      streak = std::max(streak, s.longest_skip_streak);
+      escalated += s.escalated_pair_cycles;
+    }
+    counts.finish();
+    const auto& leads = counts.leads_s;
+    table << "| " << e.combos[c].backend << " | " << to_string(e.combos[c].criterion) << " | "
+          << (e.combos[c].backend == "paper" ? std::string(to_string(e.combos[c].policy)) : "—")
+          << " | " << counts.contacts << " | " << counts.unavoidable << " | " << counts.in_time
+          << " | " << counts.late << " | " << counts.missed << " | " << counts.not_warned << " | "
+          << counts.false_stops << " | " << short_number(stats::percentile_sorted(leads, 10))
+          << " | " << short_number(stats::percentile_sorted(leads, 50)) << " | "
+          << (leads.empty() ? "nan" : short_number(leads.front())) << " | " << streak << " | "
+          << escalated << " |\n";
+  }
+  return table.str();
+}
+
+}  // namespace capwatch

@@ -1,0 +1,218 @@
+// The CLI contract of DESIGN §2 for backends, pair and pairs: output fields and order, full
+// precision, and exit 2 with one line naming file, row and column for every class of bad input.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/parse.hpp"
+#include "capwatch/testing/cli_run.hpp"
+#include "capwatch/testing/temp_dir.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/pair_sets.hpp"
+#include "capwatch/core/io/pairs_csv.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace capwatch {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CliRun;
+using testing::cli_run;
+using testing::TempDir;
+
+
+
+int count_lines(const std::string& s) {
+  return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
+}
+
+TEST(Cli, BackendsListsTheBuiltInOnes) {
+  const CliRun r = cli_run({"backends"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  for (const char* name : {"paper\t", "exact\t", "reference\t"}) {
+    EXPECT_NE(r.out.find(name), std::string::npos) << name;
+  }
+  EXPECT_EQ(count_lines(r.out), static_cast<int>(make_registry().names().size()));
+}
+
+TEST(Cli, PairPrintsTheContractFieldsInOrder) {
+  const CliRun r = cli_run({"pair", "--backend", "paper", "--a", "0,0,0,1,0,0,0.1", "--b",
+                     "0.5,-0.5,1,0.5,0.5,1,0.2"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out,
+            "{\"backend\":\"paper\",\"distance\":0.69999999999999996,\"axis_distance\":1,"
+            "\"status\":\"ok\",\"case\":1,\"condition\":1,\"point_a\":[0.5,0,0],"
+            "\"point_b\":[0.5,0,1]}\n");
+}
+
+TEST(Cli, PairReportsUndefinedAsNull) {
+  const CliRun r = cli_run({"pair", "--backend", "paper", "--a", "0,0,0,1,0,0,0", "--b", "0,1,0,1,1,0,0"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("\"status\":\"parallel\""), std::string::npos);
+  EXPECT_NE(r.out.find("\"distance\":null"), std::string::npos);
+  EXPECT_NE(r.out.find("\"case\":0"), std::string::npos);
+}
+
+TEST(Cli, PairsRoundTripIsBitExact) {
+  // Every output number parses back to exactly what the backend computed (%.17g).
+  TempDir dir;
+  const auto pairs = random_pairs(50, 3);
+  std::ostringstream in;
+  in << kPairsInputHeader << "\n";
+  for (const auto& p : pairs) {
+    std::string row;
+    for (const Capsule* c : {&p.a, &p.b}) {
+      for (int i = 0; i < 3; ++i) row += format_double(c->p0_W[i]) + ",";
+      for (int i = 0; i < 3; ++i) row += format_double(c->p1_W[i]) + ",";
+      row += format_double(c->radius_m) + ",";
+    }
+    row.pop_back();
+    in << row << "\n";
+  }
+  const std::string input = dir.file("in.csv", in.str());
+  const std::string output = dir.path("out.csv");
+  for (const std::string backend : {"paper", "exact"}) {
+    const CliRun r = cli_run({"pairs", "--backend", backend, "--input", input, "--output", output,
+                       "--kappa-max", "1e6"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+    std::ifstream f(output);
+    std::string line;
+    std::getline(f, line);
+    EXPECT_EQ(line, kPairsOutputHeader);
+    auto be = make_registry().create(backend);
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      ASSERT_TRUE(std::getline(f, line));
+      EXPECT_EQ(line, format_pair_row(i, be->distance(pairs[i].a, pairs[i].b)));
+      const auto fields = split(line, ',');
+      ASSERT_EQ(fields.size(), 12u);
+      const DistanceResult direct = be->distance(pairs[i].a, pairs[i].b);
+      if (direct.ok()) {
+        EXPECT_EQ(parse_double(fields[1], {}), direct.distance_m);
+      } else {
+        EXPECT_EQ(fields[1], "nan");
+      }
+    }
+    EXPECT_FALSE(std::getline(f, line));
+  }
+}
+
+TEST(Cli, PairsWritesToStdoutWithoutOutput) {
+  const CliRun r = cli_run({"pairs", "--backend", "exact", "--input",
+                     std::string(CAPWATCH_SOURCE_DIR) + "/data/pairs/demo.csv"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), kPairsOutputHeader);
+  EXPECT_GT(count_lines(r.out), 5);
+}
+
+struct BadInput {
+  const char* what;
+  const char* row;       // the data row appended after the header ("" for none)
+  const char* expect;    // substring the error line must contain
+};
+
+void PrintTo(const BadInput& b, std::ostream* os) { *os << b.what; }
+
+class CliBadInput : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(CliBadInput, ExitsTwoWithOneLineAndWritesNothing) {
+  TempDir dir;
+  const BadInput& b = GetParam();
+  const std::string good = "0,0,0,1,0,0,0.1,0,1,0,1,1,0,0.1";
+  const std::string input =
+      dir.file("in.csv", std::string(kPairsInputHeader) + "\n" + good + "\n" + b.row + "\n");
+  const std::string output = dir.path("out.csv");
+  const CliRun r = cli_run({"pairs", "--backend", "exact", "--input", input, "--output", output});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(input + ":3"), std::string::npos) << r.err;  // file and line
+  EXPECT_NE(r.err.find("row 1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(b.expect), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(output)) << "nothing may be written on error";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Rows, CliBadInput,
+    ::testing::Values(BadInput{"few_columns", "0,0,0,1,0,0,0.1", "expected 14 columns, got 7"},
+                      BadInput{"many_columns", "0,0,0,1,0,0,0.1,0,1,0,1,1,0,0.1,9",
+                               "expected 14 columns, got 15"},
+                      BadInput{"not_a_number", "0,0,0,1,0,zero,0.1,0,1,0,1,1,0,0.1",
+                               "column az1: 'zero' is not a number"},
+                      BadInput{"nan", "0,0,0,1,0,0,0.1,nan,1,0,1,1,0,0.1",
+                               "column bx0: 'nan' is not finite"},
+                      BadInput{"inf", "0,0,0,1,0,0,0.1,0,1,0,1,-inf,0,0.1",
+                               "column by1: '-inf' is not finite"},
+                      BadInput{"negative_radius", "0,0,0,1,0,0,-0.1,0,1,0,1,1,0,0.1",
+                               "column ar: radius -0.10000000000000001 is negative"},
+                      BadInput{"empty_field", "0,0,0,1,0,0,0.1,0,1,0,1,1,,0.1",
+                               "column bz1: empty value"}),
+    [](const auto& p) { return std::string(p.param.what); });
+
+TEST(Cli, BadHeaderUnknownBackendAndMissingFile) {
+  TempDir dir;
+  const std::string output = dir.path("out.csv");
+  const std::string bad_header = dir.file("h.csv", "a,b,c\n");
+  CliRun r = cli_run({"pairs", "--backend", "exact", "--input", bad_header, "--output", output});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find(bad_header + ":1: header"), std::string::npos) << r.err;
+
+  r = cli_run({"pairs", "--backend", "nope", "--input", bad_header, "--output", output});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("unknown backend 'nope' (known: paper, exact, reference"), std::string::npos)
+      << r.err;
+
+  r = cli_run({"pairs", "--backend", "exact", "--input", dir.path("missing.csv"), "--output", output});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("missing.csv: cannot open file"), std::string::npos) << r.err;
+  EXPECT_EQ(count_lines(r.err), 1);
+  EXPECT_FALSE(fs::exists(output));
+}
+
+TEST(Cli, BadFlags) {
+  CliRun r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0", "--b", "0,0,0,1,0,0,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--a: expected 7 comma-separated values, got 6"), std::string::npos) << r.err;
+  r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,-1", "--b", "0,0,0,1,0,0,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--a[6]: radius -1 is negative"), std::string::npos) << r.err;
+  r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,nan,0,1,0,0,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--b[1]: 'nan' is not finite"), std::string::npos) << r.err;
+  r = cli_run({"pair", "--backend", "paper", "--kappa-max", "-3", "--a", "0,0,0,1,0,0,1", "--b",
+           "0,0,0,1,0,0,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--kappa-max"), std::string::npos) << r.err;
+  r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("'--b' is required"), std::string::npos) << r.err;
+  r = cli_run({"pairs", "--bogus"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(count_lines(r.err), 1);
+  r = cli_run({"frobnicate"});
+  EXPECT_EQ(r.rc, 2);
+}
+
+TEST(Cli, HelpExplainsEveryCommand) {
+  CliRun r = cli_run({"--help"});
+  EXPECT_EQ(r.rc, 0);
+  for (const auto& c : cli::commands()) {
+    EXPECT_NE(r.out.find(c.name), std::string::npos);
+    const CliRun h = cli_run({c.name, "--help"});
+    EXPECT_EQ(h.rc, 0) << c.name;
+    EXPECT_NE(h.out.find("usage: capwatch"), std::string::npos) << c.name;
+  }
+}
+
+TEST(Cli, TheInstalledBinaryExitsTwoOnBadInput) {
+  // main() wiring: the real executable, not only the in-process entry point.
+  const std::string cmd = std::string(CAPWATCH_CLI) +
+                          " pair --backend nope --a 0,0,0,1,0,0,0 --b 0,0,0,1,0,0,0 2>/dev/null";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+}
+
+}  // namespace
+}  // namespace capwatch

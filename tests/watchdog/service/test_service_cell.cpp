@@ -1,0 +1,326 @@
+// The paper's set-up end to end on the default cell: a `capwatch watchdog` server and two
+// `capwatch stream` clients (one per robot) over loopback, on the shipped trajectories. A safe
+// motion gives only GO, a colliding one gives STOP at least t_r before the contact (and on the same
+// cycle as `capwatch replay`), a robot that drops out and rejoins with RESET resumes, and the
+// commands reject bad input with exit 2. Streams run at 1000 rows/s (sensor times stay the file's)
+// so that the whole file stays fast; staleness is relaxed because it is not under test here.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "capwatch/backends/all.hpp"
+#include "capwatch/service/cell_evaluator.hpp"
+#include "cli.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/watchdog/ground_truth.hpp"
+#include "capwatch/watchdog/replay.hpp"
+#include "capwatch/service/stream_client.hpp"
+#include "service_test_support.hpp"
+
+namespace capwatch::service {
+namespace {
+
+namespace fs = std::filesystem;
+using svctest::LineClient;
+using svctest::ServerThread;
+
+const std::string kCell = std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/two_irb120.ini";
+std::string trajectory(const std::string& name) {
+  return std::string(CAPWATCH_SOURCE_DIR) + "/data/trajectories/" + name;
+}
+
+struct CliRun {
+  int rc = -1;
+  std::string out, err;
+};
+
+CliRun cli_run(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  CliRun r;
+  r.rc = cli::run(args, {out, err});
+  r.out = out.str();
+  r.err = err.str();
+  return r;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+// A shared start for the clients, a little in the future so that both threads are running.
+std::string start_in(double seconds) {
+  const double now_s =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return format_double(now_s + seconds);
+}
+
+std::vector<std::string> stream_args(std::uint16_t port, const std::string& file,
+                                     const std::string& robot, const std::string& start_at,
+                                     const std::string& rate_hz = "1000") {
+  return {"stream",  "--trajectory", file,     "--connect", std::to_string(port),
+          "--robot", robot,          "--rate", rate_hz,     "--start-at",
+          start_at};
+}
+
+// Both robots' clients on `file`, each in its own thread, from one shared start.
+std::pair<CliRun, CliRun> stream_both(std::uint16_t port, const std::string& file,
+                                      const std::string& rate_hz = "1000") {
+  const std::string start = start_in(0.3);
+  CliRun r1;
+  std::thread t1([&] { r1 = cli_run(stream_args(port, file, "r1", start, rate_hz)); });
+  CliRun r2 = cli_run(stream_args(port, file, "r2", start, rate_hz));
+  t1.join();
+  return {r1, r2};
+}
+
+double time_of(const std::string& decision) {
+  std::istringstream in(decision);
+  std::string word;
+  double t = 0.0;
+  in >> word >> t;
+  return t;
+}
+
+class ServiceCell : public ::testing::Test {
+ protected:
+  ServiceCell()
+      : cell(std::make_shared<const kinematics::Cell>(kinematics::Cell::load(kCell))),
+        pairs(kinematics::inter_robot_pairs(*cell, kinematics::load_candidates(*cell, ""))),
+        registry(make_registry()) {
+    options.backend = "exact";
+    // Neither staleness nor the queue bound is under test: a loaded machine must not trip them.
+    server_options.service.stale_after_s = 5.0;
+    server_options.service.max_pending_states = 1 << 14;
+  }
+  std::shared_ptr<const kinematics::Cell> cell;
+  std::vector<PairIndex> pairs;
+  Registry registry;
+  ReplayOptions options;
+  ServerOptions server_options;
+};
+
+// The one runtime: every shipped trajectory through `replay` and through the service's evaluator
+// (the state machine's view of the cell) gives the same verdict sequence, cycle by cycle, for
+// every criterion, skip policy and the paper solver as well as exact.
+TEST_F(ServiceCell, ReplayAndTheServiceEvaluatorDecideIdenticallyOnEveryShippedTrajectory) {
+  std::size_t compared = 0;
+  for (const char* name : {"collide_s5.csv", "collide_s18.csv", "collide_fast_s5.csv",
+                           "safe_s6.csv", "safe_s14.csv"}) {
+    const Trajectory traj = read_trajectory_any(trajectory(name));
+    for (const char* backend : {"exact", "paper"}) {
+      for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+        for (const SkipPolicy p : {SkipPolicy::previous, SkipPolicy::stop}) {
+          ReplayOptions o = options;
+          o.backend = backend;
+          o.watchdog.criterion = c;
+          o.watchdog.skip_policy = p;
+          // The ground truth is not compared here: given as "no contact" so it is not computed.
+          const ReplayResult r = replay(*cell, pairs, traj, o, registry,
+                                        std::optional<std::optional<double>>(std::nullopt));
+          CellEvaluator eval(cell, pairs, o, registry);
+          const WatchdogVerdict first = eval.evaluate(traj.q_rad[0], traj.t_s[0]);
+          EXPECT_EQ(first.reason, StopReason::no_history);
+          ASSERT_EQ(r.cycles.size(), traj.t_s.size() - 1);
+          for (std::size_t i = 1; i < traj.t_s.size(); ++i) {
+            const WatchdogVerdict v = eval.evaluate(traj.q_rad[i], traj.t_s[i]);
+            const WatchdogVerdict& w = r.cycles[i - 1].verdict;
+            ASSERT_EQ(v.stop, w.stop) << name << " " << backend << " cycle " << i;
+            ASSERT_EQ(v.reason, w.reason) << name << " cycle " << i;
+            ASSERT_EQ(v.deciding_pair, w.deciding_pair) << name << " cycle " << i;
+            ASSERT_TRUE(v.margin_m == w.margin_m || (std::isnan(v.margin_m) && std::isnan(w.margin_m)))
+                << name << " cycle " << i;
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 50000u);
+}
+
+TEST_F(ServiceCell, ASafeTrajectoryGivesOnlyGo) {
+  // After the first cycle, which has no previous one for eq. (4) and answers STOP no_history.
+  CellEvaluator eval(cell, pairs, options, registry);
+  ServerThread server(eval, server_options);
+  const auto [r1, r2] = stream_both(server.port(), trajectory("safe_s6.csv"));
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  EXPECT_EQ(r1.out, r2.out);  // every connection hears every decision
+  const auto lines = lines_of(r2.out);
+  ASSERT_GE(lines.size(), 1000u);  // a client that starts late skips the rows already due
+  EXPECT_EQ(lines[0].rfind("STOP ", 0), 0u);
+  EXPECT_NE(lines[0].find(" no_history"), std::string::npos) << lines[0];
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    ASSERT_EQ(lines[i].rfind("GO ", 0), 0u) << "line " << i << ": " << lines[i];
+  }
+  EXPECT_EQ(time_of(lines.back()), 6.0);  // up to the last row
+}
+
+TEST_F(ServiceCell, ACollidingTrajectoryStopsBeforeContactMinusResponseTime) {
+  const std::string file = trajectory("collide_s5.csv");
+  const Trajectory traj = read_trajectory_any(file);
+  const std::optional<double> contact_t_s = first_contact_time(*cell, pairs, traj, 8);
+  ASSERT_TRUE(contact_t_s.has_value());
+  const ReplayResult replayed = replay(*cell, pairs, traj, options, registry, contact_t_s);
+
+  CellEvaluator eval(cell, pairs, options, registry);
+  ServerThread server(eval, server_options);
+  const auto [r1, r2] = stream_both(server.port(), file);
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  std::optional<std::string> first_stop;
+  for (const std::string& l : lines_of(r1.out)) {
+    if (l.rfind("STOP ", 0) == 0 && l.find(" no_history") == std::string::npos) {
+      first_stop = l;
+      break;
+    }
+  }
+  ASSERT_TRUE(first_stop.has_value()) << r1.out.substr(0, 2000);
+  const double stop_t_s = time_of(*first_stop);
+  EXPECT_LE(stop_t_s, *contact_t_s - options.watchdog.response_time_s) << *first_stop;
+  // The service decides what replay decides on the same cycle: it is the same watchdog.
+  ASSERT_TRUE(replayed.summary.first_stop_t_s.has_value());
+  EXPECT_EQ(stop_t_s, *replayed.summary.first_stop_t_s);
+  EXPECT_NE(first_stop->find(" predicted_contact " + replayed.summary.first_stop_pair + " "),
+            std::string::npos)
+      << *first_stop;
+  // Latched from there on.
+  const auto lines = lines_of(r2.out);
+  EXPECT_EQ(lines.back().rfind("STOP 6 latched predicted_contact", 0), 0u) << lines.back();
+}
+
+TEST_F(ServiceCell, ARobotThatDropsOutAndRejoinsWithResetResumes) {
+  // r2 streams the first 300 rows and leaves (a disconnect: STOP); it comes back with --reset and
+  // the same start, joins at the row then due, and GO resumes for both robots.
+  const std::string file = trajectory("safe_s14.csv");
+  Trajectory head = read_trajectory_any(file);
+  head.t_s.resize(300);
+  head.q_rad.resize(300);
+  const fs::path head_file = fs::temp_directory_path() / "capwatch_service_head_s14.csv";
+  write_trajectory_csv(head, head_file.string());
+
+  CellEvaluator eval(cell, pairs, options, registry);
+  ServerThread server(eval, server_options);
+  const std::string start = start_in(0.3);
+  CliRun r1;
+  std::thread t1([&] { r1 = cli_run(stream_args(server.port(), file, "r1", start)); });
+  const CliRun r2_first = cli_run(stream_args(server.port(), head_file.string(), "r2", start));
+  auto rejoin = stream_args(server.port(), file, "r2", start);
+  rejoin.push_back("--reset");
+  const CliRun r2_again = cli_run(rejoin);
+  t1.join();
+  fs::remove(head_file);
+
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_EQ(r2_first.rc, 0) << r2_first.err;
+  ASSERT_EQ(r2_again.rc, 0) << r2_again.err;
+  const auto l1 = lines_of(r1.out);
+  std::size_t disconnect = l1.size(), resumed = l1.size();
+  for (std::size_t i = 0; i < l1.size(); ++i) {
+    if (disconnect == l1.size() && l1[i].find(" disconnect r2 disconnected") != std::string::npos) {
+      disconnect = i;
+    }
+    if (disconnect < i && resumed == l1.size() && l1[i].find(" no_history") != std::string::npos) {
+      resumed = i;
+    }
+  }
+  ASSERT_LT(disconnect, l1.size()) << r1.out.substr(0, 3000);
+  ASSERT_LT(resumed, l1.size());
+  for (std::size_t i = resumed + 1; i < l1.size(); ++i) {
+    ASSERT_EQ(l1[i].rfind("GO ", 0), 0u) << "line " << i << ": " << l1[i];
+  }
+  EXPECT_GT(l1.size() - resumed, 100u);
+  EXPECT_EQ(time_of(l1.back()), 6.0);
+  EXPECT_EQ(lines_of(r2_again.out).back(), l1.back());
+}
+
+TEST(ServiceCli, WatchdogAndTwoStreamsAsProcessesOverLoopback) {
+  // The installed binary as the server (it exits after --max-cycles), the clients in-process.
+  const fs::path dir = fs::temp_directory_path() / "capwatch_service_cli";
+  fs::create_directories(dir);
+  const std::string log = (dir / "log.jsonl").string(), report = (dir / "latency.json").string();
+  const std::string cmd = "timeout 120 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                          " --backend exact --listen 127.0.0.1:0 --stale-after 5 --max-cycles 751" +
+                          " --log " + log + " --latency-report " + report;
+  FILE* server = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(server, nullptr);
+  char first[256] = {};
+  ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
+  const std::string listening(first);
+  ASSERT_EQ(listening.rfind("listening on 127.0.0.1:", 0), 0u) << listening;
+  const auto port = static_cast<std::uint16_t>(std::stoi(listening.substr(23)));
+
+  // 500 rows/s: the server's default queue (256 states) then absorbs half a second of one
+  // client running late on a loaded machine.
+  const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
+  std::string summary;
+  for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) summary += buf;
+  const int status = ::pclose(server);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  ASSERT_EQ(r1.rc, 0) << r1.err;
+  ASSERT_EQ(r2.rc, 0) << r2.err;
+  EXPECT_EQ(summary.rfind("{\"cycles\":751,", 0), 0u) << summary;
+
+  std::ifstream log_in(log);
+  std::size_t cycles = 0;
+  for (std::string l; std::getline(log_in, l);) {
+    if (l.rfind("{\"event\":\"cycle\"", 0) == 0) ++cycles;
+  }
+  EXPECT_EQ(cycles, 751u);
+  std::ifstream report_in(report);
+  std::string latency;
+  std::getline(report_in, latency);
+  EXPECT_EQ(latency.rfind("{\"count\":751,\"p50_ns\":", 0), 0u) << latency;
+  fs::remove_all(dir);
+}
+
+TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
+  const std::string safe = trajectory("safe_s6.csv");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "127.0.0.1:99999"},
+       "--listen"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--criterion", "fast"},
+       "--criterion"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--stale-after", "0"},
+       "--stale-after"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--pairs", "some"},
+       "--pairs"},
+      {{"watchdog", "--cell", kCell, "--backend", "nope", "--listen", "0"}, "unknown backend"},
+      {{"watchdog", "--cell", "missing.ini", "--backend", "exact", "--listen", "0"}, "missing.ini"},
+      {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r9"}, "--robot"},
+      {{"stream", "--trajectory", safe, "--connect", "nowhere:1", "--robot", "r1"}, "--connect"},
+      {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r1", "--rate", "nan"},
+       "--rate"},
+      {{"stream", "--trajectory", "missing.csv", "--connect", "1", "--robot", "r1"}, "missing.csv"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const CliRun r = cli_run(args);
+    EXPECT_EQ(r.rc, 2) << args[0] << " " << needle << ": " << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+}
+
+TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
+  // A port that was free a moment ago: bound, read back, released.
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::acceptor probe(io, {boost::asio::ip::make_address("127.0.0.1"), 0});
+  const std::uint16_t port = probe.local_endpoint().port();
+  probe.close();
+  const CliRun r = cli_run({"stream", "--trajectory", trajectory("safe_s6.csv"), "--connect",
+                            std::to_string(port), "--robot", "r1"});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("cannot connect to 127.0.0.1:" + std::to_string(port)), std::string::npos)
+      << r.err;
+}
+
+}  // namespace
+}  // namespace capwatch::service

@@ -1,0 +1,433 @@
+// The watchdog service's protocol state machine (no sockets, injected time): what a cycle is, when
+// GO is possible at all, that every fault of the input stream answers STOP with its reason and
+// latches, and that only a RESET followed by a complete fresh cycle releases the latch.
+#include <gtest/gtest.h>
+
+#include <charconv>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "capwatch/service/protocol.hpp"
+#include "service_test_support.hpp"
+
+namespace capwatch::service {
+namespace {
+
+using namespace std::chrono_literals;
+
+using svctest::FakeEvaluator;
+
+class Recorder : public DecisionSink {
+ public:
+  void publish(const Decision& d) override { events.push_back(d); }
+  std::vector<std::string> broadcast() const {
+    std::vector<std::string> out;
+    for (const Decision& d : events) {
+      if (d.broadcast) out.push_back(d.line);
+    }
+    return out;
+  }
+  std::vector<Decision> events;
+};
+
+constexpr WatchdogService::ConnectionId kR1 = 1, kR2 = 2;
+
+class ServiceProtocol : public ::testing::Test {
+ protected:
+  std::string state_line(const std::string& robot, long seq, double t_s, double q1) {
+    std::string s = robot + " " + std::to_string(seq) + " ";
+    append_number(s, t_s);
+    s += " ";
+    append_number(s, q1);
+    s += " 0 0 0 0 0";
+    return s;
+  }
+  void line(WatchdogService::ConnectionId c, const std::string& text) { svc.on_line(c, text, now); }
+  void state(WatchdogService::ConnectionId c, const std::string& robot, long seq, double q1 = 0.0) {
+    line(c, state_line(robot, seq, 0.004 * static_cast<double>(seq), q1));
+  }
+  // One sensor period: both robots send sequence number seq, 4 ms after the previous one.
+  void cycle(long seq, double q1_r1 = 0.0, double q1_r2 = 0.0) {
+    now += 4ms;
+    state(kR1, "r1", seq, q1_r1);
+    state(kR2, "r2", seq, q1_r2);
+  }
+  // Past the startup cycle (no_history) into GO.
+  void run_to_go() {
+    cycle(0);
+    cycle(1);
+    ASSERT_EQ(last(), "GO 0.004");
+    ASSERT_FALSE(svc.stopped());
+    next_seq = 2;
+  }
+  std::string last() const {
+    const auto b = sink.broadcast();
+    return b.empty() ? "" : b.back();
+  }
+  std::size_t sent() const { return sink.broadcast().size(); }
+  // The reason code of the last broadcast STOP line ("STOP <t> <reason> ...").
+  std::string last_reason() const {
+    const std::string l = last();
+    const auto a = l.find(' '), b = l.find(' ', a + 1);
+    if (l.rfind("STOP ", 0) != 0 || b == std::string::npos) return "";
+    const auto c = l.find(' ', b + 1);
+    return l.substr(b + 1, c == std::string::npos ? std::string::npos : c - b - 1);
+  }
+
+  FakeEvaluator eval;
+  Recorder sink;
+  Clock::time_point now = Clock::time_point(1h);
+  WatchdogService svc{eval, ServiceConfig{}, sink, now};
+  long next_seq = 0;
+};
+
+TEST_F(ServiceProtocol, StartsStoppedAndTheFirstCompleteCycleAnswersNoHistory) {
+  // Nothing is GO before every robot has reported; the first cycle releases the startup latch,
+  // and the paper's velocity needs a second cycle.
+  EXPECT_TRUE(svc.stopped());
+  EXPECT_EQ(svc.latched_reason(), "startup");
+  cycle(0);
+  EXPECT_EQ(sink.broadcast(), (std::vector<std::string>{"STOP 0 no_history"}));
+  EXPECT_FALSE(svc.stopped());  // no_history does not latch
+  EXPECT_EQ(eval.resets, 1);
+  cycle(1);
+  EXPECT_EQ(last(), "GO 0.004");
+  EXPECT_EQ(svc.counters().go, 1u);
+}
+
+TEST_F(ServiceProtocol, ACycleIsOneSequenceNumberFromEveryRobot) {
+  // States of a robot that is ahead wait for the others; each cycle pairs equal sequence numbers.
+  run_to_go();
+  now += 4ms;
+  state(kR1, "r1", 2, 0.1);
+  state(kR1, "r1", 3, 0.2);
+  state(kR1, "r1", 4, 0.3);
+  EXPECT_EQ(sent(), 2u);
+  state(kR2, "r2", 2, 0.0);
+  EXPECT_EQ(last(), "GO 0.008");
+  state(kR2, "r2", 3, 0.0);
+  EXPECT_EQ(last(), "GO 0.012");
+  ASSERT_EQ(eval.calls.size(), 4u);
+  EXPECT_EQ(eval.calls[2][0], 0.1);
+  EXPECT_EQ(eval.calls[3][0], 0.2);
+}
+
+TEST_F(ServiceProtocol, TheEvaluatorGetsJointsInCellOrderWhateverTheArrivalOrder) {
+  now += 4ms;
+  line(kR2, "r2 0 0 0.5 0.6 0.7 0.8 0.9 1.0");
+  line(kR1, "r1 0 0 0.1 0.2 0.3 0.4 0.5 0.6");
+  ASSERT_EQ(eval.calls.size(), 1u);
+  EXPECT_EQ(eval.calls[0],
+            (std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0}));
+}
+
+TEST_F(ServiceProtocol, TheCycleTimeIsTheNewestSensorTimeOfItsStates) {
+  now += 4ms;
+  line(kR1, "r1 0 1.25 0 0 0 0 0 0");
+  line(kR2, "r2 0 1.5 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 1.5 no_history");
+  EXPECT_EQ(eval.times.back(), 1.5);
+}
+
+TEST_F(ServiceProtocol, BlanksTabsAndACarriageReturnAreAccepted) {
+  now += 4ms;
+  line(kR1, "  r1\t0  0 0 0 0 0 0 0 \r");
+  line(kR2, "r2 0 0 0 0 0 0 0 0\r");
+  EXPECT_EQ(last(), "STOP 0 no_history");
+  EXPECT_EQ(svc.counters().fault_count(Fault::malformed), 0u);
+}
+
+TEST_F(ServiceProtocol, PredictedContactLatchesUntilResetAndACompleteCycle) {
+  run_to_go();
+  cycle(2, 0.6, 0.6);
+  EXPECT_EQ(last(),
+            "STOP 0.008 predicted_contact r1.link1-r2.link1 margin=-0.19999999999999996 "
+            "distance=-0.19999999999999996");
+  EXPECT_TRUE(svc.stopped());
+  cycle(3);  // safe again, but latched: the robots were told to stop
+  EXPECT_EQ(last(), "STOP 0.012 latched predicted_contact");
+  EXPECT_EQ(eval.calls.size(), 4u);  // still evaluated (and logged) while latched
+  line(kR1, "RESET");
+  EXPECT_TRUE(svc.reset_pending());
+  cycle(4);
+  EXPECT_EQ(last(), "STOP 0.016 no_history");  // released; the watchdog starts afresh
+  EXPECT_EQ(eval.resets, 2);
+  EXPECT_FALSE(svc.stopped());
+  cycle(5);
+  EXPECT_EQ(last(), "GO 0.02");
+}
+
+TEST_F(ServiceProtocol, ResetCountsOnlyStatesThatArriveAfterIt) {
+  run_to_go();
+  cycle(2, 0.9, 0.9);
+  ASSERT_TRUE(svc.stopped());
+  now += 4ms;
+  state(kR1, "r1", 3);
+  line(kR2, "RESET");
+  state(kR2, "r2", 3);  // cycle 3 holds r1's state from before the RESET
+  EXPECT_EQ(last(), "STOP 0.012 latched predicted_contact");
+  cycle(4);
+  EXPECT_EQ(last(), "STOP 0.016 no_history");
+  EXPECT_FALSE(svc.stopped());
+}
+
+TEST_F(ServiceProtocol, AFaultAfterResetCancelsIt) {
+  run_to_go();
+  cycle(2, 0.9, 0.9);
+  line(kR1, "RESET");
+  line(kR1, "r1 garbage");
+  EXPECT_FALSE(svc.reset_pending());
+  cycle(3);
+  EXPECT_EQ(last(), "STOP 0.012 latched malformed");
+}
+
+TEST_F(ServiceProtocol, ResetWhileRunningChangesNothing) {
+  run_to_go();
+  line(kR1, "RESET");
+  EXPECT_FALSE(svc.reset_pending());
+  cycle(2);
+  EXPECT_EQ(last(), "GO 0.008");
+  EXPECT_EQ(eval.resets, 1);
+}
+
+// Each malformed line, on a running service: STOP malformed, then latched.
+TEST_F(ServiceProtocol, EveryKindOfMalformedLineStops) {
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"", "r1: empty line"},
+      {"r1 2 0.008 0 0 0 0 0", "r1: expected 9 fields, got 8"},
+      {"r1 2 0.008 0 0 0 0 0 0 0", "r1: expected 9 fields, got 10"},
+      {"r1 x 0.008 0 0 0 0 0 0", "r1: sequence number 'x' is not a non-negative integer"},
+      {"r1 -2 0.008 0 0 0 0 0 0", "r1: sequence number '-2' is not a non-negative integer"},
+      {"r1 2.5 0.008 0 0 0 0 0 0", "r1: sequence number '2.5' is not a non-negative integer"},
+      {"r1 2 soon 0 0 0 0 0 0", "r1: time 'soon' is not a number"},
+      {"r1 2 0.008 0 0 zero 0 0 0", "r1: q3 'zero' is not a number"},
+      {"r1 2 0.008 0 0 0 0 0 1e999", "r1: q6 '1e999' is not a number"},
+  };
+  for (const auto& [text, detail] : cases) {
+    FakeEvaluator e;
+    Recorder r;
+    WatchdogService s(e, ServiceConfig{}, r, now - 1ms);
+    s.on_line(kR1, "r1 0 0 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 0 0 0 0 0 0 0 0", now);
+    s.on_line(kR1, "r1 1 0.004 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 1 0.004 0 0 0 0 0 0", now);
+    ASSERT_EQ(r.broadcast().back(), "GO 0.004");
+    s.on_line(kR1, text, now);
+    EXPECT_EQ(r.broadcast().back(), "STOP 0.004 malformed " + detail) << text;
+    EXPECT_TRUE(s.stopped()) << text;
+    EXPECT_EQ(s.counters().fault_count(Fault::malformed), 1u) << text;
+  }
+}
+
+TEST_F(ServiceProtocol, AnUnknownRobotStops) {
+  run_to_go();
+  line(3, "r9 2 0.008 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 unknown_robot 'r9' is not a robot of the cell");
+  EXPECT_TRUE(svc.stopped());
+}
+
+TEST_F(ServiceProtocol, EchoedNamesAreShortAndPrintable) {
+  line(3, std::string("r\x01") + std::string(100, 'x') + " 0 0 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP nan unknown_robot 'r?" + std::string(30, 'x') +
+                        "...' is not a robot of the cell");
+}
+
+TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {
+  run_to_go();
+  line(3, "r1 2 0.008 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 robot_conflict r1 already streams on connection 1");
+  line(kR1, "r2 2 0.008 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 robot_conflict the connection of r1 sent a state for r2");
+  EXPECT_EQ(svc.counters().fault_count(Fault::robot_conflict), 2u);
+}
+
+TEST_F(ServiceProtocol, AMalformedLineDoesNotClaimTheRobotItNames) {
+  line(3, "r1 garbage");
+  EXPECT_EQ(last(), "STOP nan malformed r1: expected 9 fields, got 2");
+  now += 4ms;
+  state(kR1, "r1", 0);  // r1's own client is not a conflict
+  state(kR2, "r2", 0);
+  EXPECT_EQ(svc.counters().fault_count(Fault::robot_conflict), 0u);
+}
+
+TEST_F(ServiceProtocol, NanInfiniteAndOutOfLimitJointsStop) {
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"nan", "r2.q1=nan"},
+      {"inf", "r2.q1=inf"},
+      {"-inf", "r2.q1=-inf"},
+      {"2.5", "r2.q1=2.5 outside [-2, 2]"},
+      {"-2.0000001", "r2.q1=-2.0000001 outside [-2, 2]"},
+  };
+  for (const auto& [value, detail] : cases) {
+    FakeEvaluator e;
+    Recorder r;
+    WatchdogService s(e, ServiceConfig{}, r, now - 1ms);
+    s.on_line(kR1, "r1 0 0 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 0 0 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 1 0.004 " + value + " 0 0 0 0 0", now);
+    EXPECT_EQ(r.broadcast().back(), "STOP 0 bad_joint " + detail) << value;
+    EXPECT_TRUE(s.stopped());
+    s.on_line(kR1, "r1 1 0.004 0 0 0 0 0 0", now);
+    EXPECT_EQ(e.calls.size(), 1u) << "a rejected state never reaches the evaluator";
+  }
+}
+
+TEST_F(ServiceProtocol, ALimitValueItselfIsAccepted) {
+  now += 4ms;
+  line(kR1, "r1 0 0 2 -2 0 0 0 0");
+  line(kR2, "r2 0 0 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0 no_history");
+  EXPECT_EQ(svc.counters().fault_count(Fault::bad_joint), 0u);
+}
+
+TEST_F(ServiceProtocol, ASequenceThatSkipsOrGoesBackwardsStops) {
+  run_to_go();
+  now += 4ms;
+  state(kR1, "r1", 3);
+  EXPECT_EQ(last(), "STOP 0.004 sequence r1: seq 3 after 1 skips 1 state(s)");
+  state(kR2, "r2", 1);
+  EXPECT_EQ(last(), "STOP 0.004 sequence r2: seq 1 after 1 goes backwards");
+  state(kR1, "r1", 2);
+  EXPECT_EQ(svc.counters().fault_count(Fault::sequence), 3u);
+  EXPECT_EQ(sent(), 4u);  // r1's second sequence fault is not broadcast again
+}
+
+TEST_F(ServiceProtocol, ATimeThatDoesNotIncreaseOrIsNotFiniteStops) {
+  run_to_go();
+  now += 4ms;
+  line(kR1, "r1 2 0.004 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 time r1: t=0.004 does not increase (previous 0.004)");
+  line(kR2, "r2 2 nan 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 time r2: t=nan is not finite");
+}
+
+TEST_F(ServiceProtocol, ASilentRobotIsCaughtByTheServerClock) {
+  run_to_go();
+  now += 4ms;
+  state(kR1, "r1", 2);
+  now += 19ms;  // r2 last spoke 23 ms ago, r1 19 ms ago
+  svc.on_tick(now);
+  EXPECT_EQ(last(), "STOP 0.008 stale r2: no state for 0.023 s");
+  EXPECT_TRUE(svc.stopped());
+  svc.on_tick(now + 1ms);  // once per silence
+  EXPECT_EQ(svc.counters().fault_count(Fault::stale), 1u);
+}
+
+TEST_F(ServiceProtocol, NoStaleFaultWithinTheLimit) {
+  run_to_go();
+  now += 19ms;
+  svc.on_tick(now);
+  EXPECT_FALSE(svc.stopped());
+  EXPECT_EQ(svc.counters().fault_count(Fault::stale), 0u);
+}
+
+TEST_F(ServiceProtocol, ACycleWhoseStateWaitedTooLongIsStale) {
+  // Both robots keep sending, but r2's sequence numbers lag: the cycle combines a fresh state
+  // with one that is 30 ms old.
+  run_to_go();
+  now += 4ms;
+  state(kR1, "r1", 2);
+  now += 30ms;
+  state(kR2, "r2", 2);
+  const auto b = sink.broadcast();
+  ASSERT_GE(b.size(), 2u);
+  EXPECT_EQ(b[b.size() - 2], "STOP 0.008 stale cycle 2: r1's state waited 0.03 s for the others");
+  EXPECT_EQ(b.back(), "STOP 0.008 latched stale");
+}
+
+TEST_F(ServiceProtocol, ADisconnectStops) {
+  run_to_go();
+  svc.on_close(kR2, "", now);
+  EXPECT_EQ(last(), "STOP 0.004 disconnect r2 disconnected");
+  svc.on_close(7, "", now);  // a connection that never sent a state: nothing to report
+  EXPECT_EQ(svc.counters().fault_count(Fault::disconnect), 1u);
+}
+
+TEST_F(ServiceProtocol, AMonitorConnectionMayComeAndGo) {
+  run_to_go();
+  svc.on_close(9, "", now);
+  cycle(2);
+  EXPECT_EQ(last(), "GO 0.008");
+}
+
+TEST_F(ServiceProtocol, AnOversizedLineStops) {
+  run_to_go();
+  svc.on_oversized(kR1, 4096, now);
+  EXPECT_EQ(last(), "STOP 0.004 oversized r1: line longer than 4096 bytes, discarded");
+  EXPECT_TRUE(svc.stopped());
+}
+
+TEST_F(ServiceProtocol, ARobotTooFarAheadStopsAndItsQueueStaysBounded) {
+  run_to_go();
+  for (long seq = 2; seq < 2 + 256 + 8; ++seq) state(kR1, "r1", seq);
+  std::string t;
+  append_number(t, 0.004 * (2 + 256));  // the first state beyond the queue
+  EXPECT_EQ(last(), "STOP " + t + " sequence r1 is 256 states ahead of r2");
+  EXPECT_EQ(svc.counters().dropped_states, 8u);
+}
+
+TEST_F(ServiceProtocol, ARobotStreamingAloneWhileStoppedUsesBoundedMemory) {
+  for (long seq = 0; seq < 1000; ++seq) state(kR1, "r1", seq);
+  EXPECT_EQ(sent(), 0u);
+  EXPECT_EQ(svc.counters().dropped_states, 1000u - 256u);
+  EXPECT_EQ(svc.counters().fault_count(Fault::sequence), 0u);
+}
+
+TEST_F(ServiceProtocol, RobotsThatJoinAtDifferentSequenceNumbersAreAligned) {
+  // r1 has been streaming for a while when r2 joins at 12: r1's states 10 and 11 can never be
+  // matched, and cycle 12 is the first.
+  now += 4ms;
+  for (long seq = 10; seq <= 14; ++seq) state(kR1, "r1", seq);
+  state(kR2, "r2", 12);
+  EXPECT_EQ(last(), "STOP 0.048 no_history");
+  EXPECT_EQ(svc.counters().dropped_states, 2u);
+  state(kR2, "r2", 13);
+  EXPECT_EQ(last(), "GO 0.052000000000000005");  // 13 * 0.004, to the last bit
+}
+
+TEST_F(ServiceProtocol, ARobotThatReconnectsResumesAfterReset) {
+  run_to_go();
+  svc.on_close(kR2, "", now);
+  ASSERT_TRUE(svc.stopped());
+  cycle(2);  // r2's state goes to a new connection (2 was closed): it binds afresh
+  EXPECT_EQ(last(), "STOP 0.008 latched disconnect");
+  line(kR2, "RESET");
+  cycle(3);
+  EXPECT_EQ(last(), "STOP 0.012 no_history");
+  cycle(4);
+  EXPECT_EQ(last(), "GO 0.016");
+}
+
+TEST_F(ServiceProtocol, AFloodOfOneFaultIsCountedButBroadcastOnce) {
+  run_to_go();
+  for (int i = 0; i < 1000; ++i) line(kR1, "r1 garbage");
+  EXPECT_EQ(sent(), 3u);  // no_history, GO, one STOP malformed
+  EXPECT_EQ(svc.counters().fault_count(Fault::malformed), 1000u);
+  EXPECT_EQ(svc.counters().suppressed_faults, 999u);
+  EXPECT_EQ(svc.counters().lines, 1004u);
+}
+
+TEST_F(ServiceProtocol, TheTickPeriodIsAQuarterOfStaleAfter) {
+  EXPECT_EQ(svc.tick_period(), std::chrono::duration_cast<Clock::duration>(5ms));
+}
+
+TEST(ServiceNumbers, AppendNumberIsShortestRoundTrip) {
+  // A decision's time is the sensor's time to the last bit, in as few characters as possible.
+  for (const double v : {0.0, 0.004, 1.0 / 3.0, 1e-300, 123456.789, -2.5}) {
+    std::string s;
+    append_number(s, v);
+    double back = 0.0;
+    std::from_chars(s.data(), s.data() + s.size(), back);
+    EXPECT_EQ(back, v) << s;
+  }
+  std::string s;
+  append_number(s, 0.004);
+  EXPECT_EQ(s, "0.004");
+  s.clear();
+  append_number(s, std::nan(""));
+  EXPECT_EQ(s, "nan");
+}
+
+}  // namespace
+}  // namespace capwatch::service

@@ -1,0 +1,66 @@
+// The one outcome classification: each class at its boundaries (t_r = 0.5 s, start at 0), false
+// stops and the counts the tables print.
+#include "capwatch/watchdog/outcome.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace capwatch {
+namespace {
+
+constexpr double kTr = 0.5;
+
+Outcome of(std::optional<double> stop, std::optional<double> contact, double start = 0.0) {
+  return classify(RunTimes{start, stop, contact}, kTr);
+}
+
+TEST(Outcome, EachClassAtItsBoundaries) {
+  EXPECT_EQ(of(std::nullopt, std::nullopt), Outcome::no_contact);
+  EXPECT_EQ(of(1.0, std::nullopt), Outcome::no_contact);
+  // Contact sooner than t_r after the start: unavoidable, whatever the watchdog did.
+  EXPECT_EQ(of(0.004, 0.49), Outcome::unavoidable);
+  EXPECT_EQ(of(std::nullopt, 1.49, 1.0), Outcome::unavoidable);
+  EXPECT_EQ(of(std::nullopt, 0.5), Outcome::missed);  // exactly t_r after the start is avoidable
+  EXPECT_EQ(of(1.0, 1.5), Outcome::in_time);          // exactly t_r of lead is in time
+  EXPECT_EQ(of(1.0, 1.4999), Outcome::late);
+  EXPECT_EQ(of(1.5, 1.5), Outcome::missed);  // a stop at the contact is no stop before it
+  EXPECT_EQ(of(2.0, 1.5), Outcome::missed);
+  EXPECT_EQ(of(std::nullopt, 3.0), Outcome::missed);
+}
+
+TEST(Outcome, FalseStopsUseTheWindowOrTwiceTheResponseTime) {
+  EXPECT_FALSE(is_false_stop({0.0, std::nullopt, std::nullopt}, kTr, NAN));
+  EXPECT_TRUE(is_false_stop({0.0, 1.0, std::nullopt}, kTr, NAN));
+  EXPECT_FALSE(is_false_stop({0.0, 1.0, 2.0}, kTr, NAN));  // contact within 2 t_r
+  EXPECT_TRUE(is_false_stop({0.0, 1.0, 2.001}, kTr, NAN));
+  EXPECT_FALSE(is_false_stop({0.0, 1.0, 2.5}, kTr, 1.5));
+}
+
+TEST(Outcome, NamesRoundTrip) {
+  for (Outcome o : {Outcome::no_contact, Outcome::unavoidable, Outcome::in_time, Outcome::late,
+                    Outcome::missed}) {
+    EXPECT_EQ(outcome_from_string(to_string(o)), o);
+  }
+  EXPECT_FALSE(outcome_from_string("stopped").has_value());
+}
+
+TEST(Outcome, CountsSplitContactsAndKeepLeadsOfStoppedAvoidableRuns) {
+  OutcomeCounts c;
+  c.add(Outcome::no_contact, true, true, NAN);
+  c.add(Outcome::unavoidable, false, false, 0.1);
+  c.add(Outcome::in_time, false, true, 2.0);
+  c.add(Outcome::late, false, false, 0.3);
+  c.add(Outcome::missed, false, false, NAN);
+  c.finish();
+  EXPECT_EQ(c.runs, 5u);
+  EXPECT_EQ(c.contacts, 4u);
+  EXPECT_EQ(c.unavoidable + c.in_time + c.late + c.missed, c.contacts);
+  EXPECT_EQ(c.false_stops, 1u);
+  EXPECT_EQ(c.not_warned, 2u);  // the unavoidable one is not counted
+  ASSERT_EQ(c.leads_s.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.leads_s.front(), 0.3);
+}
+
+}  // namespace
+}  // namespace capwatch

@@ -1,0 +1,203 @@
+// Replay and ground truth on the default cell: shipped colliding trajectories stop in time with
+// exact and the bound criterion, safe ones never stop, first_contact_time brackets the contact,
+// NaN and out-of-limit joints stop with the reason, and the replay CLI rejects malformed files.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/backends/reference.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/watchdog/ground_truth.hpp"
+#include "capwatch/watchdog/replay.hpp"
+#include "capwatch/kinematics/cell.hpp"
+
+#include "capwatch/testing/allocation_counter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <new>
+#include <sstream>
+
+
+namespace capwatch {
+namespace {
+
+const std::string kRoot = CAPWATCH_SOURCE_DIR;
+
+class ReplayTest : public ::testing::Test {
+ protected:
+  const kinematics::Cell cell = kinematics::Cell::load(kRoot + "/data/cells/two_irb120.ini");
+  std::vector<PairIndex> pairs =
+      kinematics::inter_robot_pairs(cell, kinematics::load_candidates(cell, ""));
+  Registry registry = make_registry();
+
+  Trajectory load(const std::string& name) {
+    return read_trajectory_csv(kRoot + "/data/trajectories/" + name, cell.robot_names(),
+                               cell.joints_per_robot());
+  }
+  // Smallest reference surface distance over the pairs at time t.
+  double min_distance(const Trajectory& t, double time) {
+    std::vector<double> q;
+    interpolate(t, time, q);
+    std::vector<Capsule> caps = cell.make_capsule_buffer();
+    kinematics::CellState state = cell.make_state();
+    cell.capsules_W(q, state, caps);
+    ReferenceBackend ref;
+    double d = INFINITY;
+    for (const auto& p : pairs) d = std::min(d, ref.distance(caps[p.a], caps[p.b]).distance_m);
+    return d;
+  }
+};
+
+TEST_F(ReplayTest, FirstContactTimeBracketsTheContact) {
+  // The reported time is in contact and 1e-6 s earlier is not (bisection to 1e-9 s).
+  const Trajectory t = load("collide_s5.csv");
+  const auto tc = first_contact_time(cell, pairs, t, 8);
+  ASSERT_TRUE(tc.has_value());
+  EXPECT_LT(min_distance(t, *tc), 0.0);
+  EXPECT_GT(min_distance(t, *tc - 1e-6), 0.0);
+  // A coarser grid finds the same first contact (the approach is not a sub-millisecond graze).
+  const auto coarse = first_contact_time(cell, pairs, t, 1);
+  ASSERT_TRUE(coarse.has_value());
+  EXPECT_NEAR(*coarse, *tc, 1e-8);
+}
+
+TEST_F(ReplayTest, SafeTrajectoriesHaveNoContactAndNeverStop) {
+  for (const char* name : {"safe_s6.csv", "safe_s14.csv"}) {
+    const Trajectory t = load(name);
+    ReplayOptions o;
+    const ReplayResult r = replay(cell, pairs, t, o, registry);
+    EXPECT_FALSE(r.summary.first_contact_t_s.has_value()) << name;
+    EXPECT_EQ(r.summary.stop_cycles, 0u) << name;
+    EXPECT_TRUE(r.summary.stopped_in_time);
+    EXPECT_FALSE(r.summary.false_stop);
+    EXPECT_EQ(r.cycles.size(), t.t_s.size() - 1);  // the first sample primes the watchdog
+  }
+}
+
+TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion) {
+  for (const char* name : {"collide_s5.csv", "collide_s18.csv", "collide_fast_s5.csv"}) {
+    const Trajectory t = load(name);
+    for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+      ReplayOptions o;
+      o.backend = "exact";
+      o.watchdog.criterion = c;
+      const ReplayResult r = replay(cell, pairs, t, o, registry);
+      SCOPED_TRACE(std::string(name) + " " + std::string(to_string(c)));
+      ASSERT_TRUE(r.summary.first_contact_t_s.has_value());
+      ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
+      EXPECT_TRUE(r.summary.stopped_in_time);
+      EXPECT_GE(r.summary.lead_time_s, o.watchdog.response_time_s);
+      EXPECT_TRUE(r.summary.warned_in_time);
+      EXPECT_EQ(r.summary.first_stop_reason, "predicted_contact");
+    }
+  }
+}
+
+TEST_F(ReplayTest, BoundCriterionStopsNoLaterThanItNeeds) {
+  // The bound covers every point of both capsules; with the speeds measured it cannot be less
+  // conservative than the critical-point term on these approaches.
+  const Trajectory t = load("collide_s18.csv");
+  ReplayOptions paper, bound;
+  bound.watchdog.criterion = Criterion::bound;
+  const auto rp = replay(cell, pairs, t, paper, registry);
+  const auto rb = replay(cell, pairs, t, bound, registry);
+  EXPECT_LE(*rb.summary.first_stop_t_s, *rp.summary.first_stop_t_s);
+}
+
+TEST_F(ReplayTest, NaNAndOutOfLimitJointsStopWithTheReason) {
+  Trajectory t = load("safe_s6.csv");
+  t.q_rad[100][2] = std::nan("");                        // r1.q3
+  t.q_rad[200][6] = cell.upper_limits()[6] + 0.1;        // r2.q1 beyond its limit
+  const ReplayResult r = replay(cell, pairs, t, ReplayOptions{}, registry);
+  const CycleRecord& a = r.cycles[99];  // cycle i is sample i + 1
+  EXPECT_TRUE(a.verdict.stop);
+  EXPECT_EQ(a.verdict.reason, StopReason::invalid_input);
+  EXPECT_EQ(a.detail, "r1.q3=nan");
+  const CycleRecord& b = r.cycles[199];
+  EXPECT_TRUE(b.verdict.stop);
+  EXPECT_NE(b.detail.find("r2.q1="), std::string::npos);
+  EXPECT_NE(b.detail.find("outside"), std::string::npos);
+  // The cycle after a bad sample has no valid history for the paper criterion: still stop.
+  EXPECT_TRUE(r.cycles[100].verdict.stop);
+  EXPECT_EQ(r.cycles[100].verdict.reason, StopReason::no_history);
+  EXPECT_FALSE(r.cycles[101].verdict.stop);
+}
+
+TEST_F(ReplayTest, PaperBackendSkipsTheZeroLengthWristForeverAndFallsBack) {
+  // The URDF puts joint 6 at the flange: link 6 has zero length and the paper solver reports every
+  // pair with it degenerate. Under `previous` the second skip in a row escalates to exact.
+  const Trajectory t = load("collide_s5.csv");
+  ReplayOptions o;
+  o.backend = "paper";
+  const ReplayResult r = replay(cell, pairs, t, o, registry);
+  EXPECT_EQ(r.summary.longest_skip_streak, r.summary.cycles);
+  EXPECT_GT(r.summary.escalated_pair_cycles, 0u);
+  EXPECT_TRUE(r.summary.stopped_in_time);
+  o.watchdog.skip_policy = SkipPolicy::stop;
+  const ReplayResult s = replay(cell, pairs, t, o, registry);
+  EXPECT_EQ(s.summary.first_stop_reason, "skipped_pair");
+  EXPECT_DOUBLE_EQ(*s.summary.first_stop_t_s, t.t_s[1]);
+}
+
+TEST_F(ReplayTest, SpeedBoundsOfTheCellChain) {
+  // Link 1 of r1 turns about its own axis only: bound = qdot1 * (0 lever along the segment + r).
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  kinematics::CellState state = cell.make_state();
+  cell.capsules_W(std::vector<double>(12, 0.0), state, caps);
+  std::vector<double> qdot(12, 0.0), out(cell.num_components());
+  qdot[0] = 2.0;
+  cell_speed_bounds(cell, caps, qdot, out);
+  EXPECT_NEAR(out[0], 2.0 * (0.29 + 0.117), 1e-12);  // sum of lengths from joint 1 + radius
+  EXPECT_NEAR(out[6], 0.0, 0.0);                    // r2 does not move
+  EXPECT_GT(out[5], out[1]);                         // farther out along the chain, faster
+}
+
+TEST_F(ReplayTest, AFullCycleOfTheCellAllocatesNothing) {
+  // The production cycle itself (CellWatchdog::step: joint checks, FK of both robots, the bound
+  // criterion's speed bounds, the eq. (3) step with the paper solver and its exact fallback) makes
+  // no allocation once constructed.
+  const Trajectory t = load("collide_s5.csv");
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    CellWatchdogOptions o;
+    o.backend = "paper";
+    o.watchdog.criterion = c;
+    CellWatchdog w(cell, pairs, o, registry);
+    w.step(t.t_s[0], t.q_rad[0]);
+    std::size_t stops = 0;
+    const long before = testing::allocations();
+    for (std::size_t i = 1; i < 200; ++i) stops += w.step(t.t_s[i], t.q_rad[i]).verdict.stop;
+    EXPECT_EQ(testing::allocations() - before, 0) << to_string(c);
+    EXPECT_LT(stops, 199u) << "the cycles ran the criterion, not only the invalid-input path";
+  }
+}
+
+TEST_F(ReplayTest, ABadSampleStopsAndTheNextGoodOneHasNoMeasuredSpeed) {
+  // The one bad-sample rule: NaN -> STOP invalid_input naming the joint; the paper criterion then
+  // has no history (STOP no_history); the bound criterion falls back to the velocity limits, which
+  // at t_r = 0.5 s stop this cell whatever the distance.
+  const Trajectory t = load("safe_s6.csv");
+  std::vector<double> bad = t.q_rad[2];
+  bad[3] = std::nan("");
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    CellWatchdogOptions o;
+    o.watchdog.criterion = c;
+    CellWatchdog w(cell, pairs, o, registry);
+    EXPECT_TRUE(w.step(t.t_s[0], t.q_rad[0]).primed);
+    EXPECT_FALSE(w.step(t.t_s[1], t.q_rad[1]).verdict.stop) << to_string(c);
+    const CellVerdict& v = w.step(t.t_s[2], bad);
+    EXPECT_EQ(v.verdict.reason, StopReason::invalid_input);
+    EXPECT_EQ(v.detail, "r1.q4=nan");
+    const CellVerdict& next = w.step(t.t_s[3], t.q_rad[3]);
+    EXPECT_TRUE(next.verdict.stop);
+    EXPECT_EQ(next.verdict.reason, c == Criterion::paper ? StopReason::no_history
+                                                         : StopReason::predicted_contact);
+    // A time that does not increase is a bad sample too.
+    EXPECT_EQ(w.step(t.t_s[3], t.q_rad[3]).verdict.reason, StopReason::invalid_input);
+  }
+}
+
+}  // namespace
+}  // namespace capwatch

@@ -1,0 +1,99 @@
+#pragma once
+// The one watchdog runtime of a cell: a sample of every robot's joints at a sensor time in, a verdict
+// out. This class is the only place where capwatch decides the cell cycle (joints -> FK -> capsules
+// -> speed bounds -> eq. (3)), how joint speeds are measured and what a bad sample does. `replay`,
+// `evaluate`, the experiment sweeps, the online service, the cycle benchmark and the allocation test
+// all run it.
+
+#include "capwatch/core/registry.hpp"
+#include "capwatch/core/watchdog.hpp"
+#include "capwatch/kinematics/cell.hpp"
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace capwatch {
+
+/// Everything that describes one watchdog of a cell.
+struct CellWatchdogOptions {
+  std::string backend = "exact";
+  BackendOptions backend_options;
+  WatchdogConfig watchdog;  ///< t_r, S, criterion, skip policy
+  /// Criterion::bound: per-joint speeds from the joint velocity limits instead of the measured
+  /// |q(tau) - q(tau-1)| / dT (docs/watchdog.md, "The bound criterion").
+  bool bound_from_limits = false;
+};
+
+/// The outcome of one sample.
+struct CellVerdict {
+  WatchdogVerdict verdict;
+  /// The sample was the first one (after construction, reset() or a gap): it primed the watchdog and
+  /// the verdict is STOP no_history (or invalid_input for a bad first sample).
+  bool primed = false;
+  /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]").
+  std::string detail;
+};
+
+/// Per-capsule speed bounds (m/s) for the bound criterion: for each robot, chain_speed_bounds over
+/// its link capsules (and tool) with per-joint speeds |qdot_radps| (cell joint order); static base
+/// capsules get 0. Throws InputError for a prismatic joint (the lever-arm bound is for revolute
+/// joints). Allocates nothing.
+void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> capsules,
+                       std::span<const double> qdot_radps, std::span<double> out_mps);
+
+/// The first joint value that is non-finite or outside its limits, as "r1.q3=nan"; empty when every
+/// value is valid. Allocates only when it finds one.
+std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q_rad);
+
+/// One watchdog on a cell. The rules, decided here once:
+/// - A sample is bad when any joint is non-finite or outside its limits (or the count is wrong):
+///   the verdict is STOP invalid_input with the offending joint in `detail`, and the sample is not
+///   differenced against: the next good sample has no measured speed.
+/// - Joint speeds (bound criterion): |q(tau) - q(tau-1)| / (t(tau) - t(tau-1)) when the previous
+///   sample was good, else (and with bound_from_limits) the joint velocity limits.
+/// - Sensor times must increase; a non-increasing time is invalid input.
+/// - The first sample primes eq. (4)'s history and answers STOP no_history.
+/// Not thread safe; one per thread. step() allocates nothing for a good sample.
+class CellWatchdog {
+ public:
+  /// Throws InputError for an unknown backend, a pair index outside the cell, or the bound criterion
+  /// on a cell with prismatic joints. The fallback backend (skip policies) is `exact`. The cell must
+  /// outlive the watchdog (it is immutable and may be shared by the watchdogs of many threads).
+  CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> pairs,
+               const CellWatchdogOptions& options, const Registry& registry);
+
+  /// Forgets every previous sample and skip streak: the next sample primes.
+  void reset();
+  /// The next good sample must not difference against the last one (a fault between them: a
+  /// dropped line, a stale robot); the same as receiving a bad sample, without a verdict.
+  void invalidate();
+  /// One sample of the cell joint vector q_rad (every robot's joints, cell order) at sensor time t_s.
+  const CellVerdict& step(double t_s, std::span<const double> q_rad);
+
+  const kinematics::Cell& cell() const { return *cell_; }
+  const std::vector<PairIndex>& pairs() const { return pairs_; }
+  const CellWatchdogOptions& options() const { return options_; }
+  /// The capsules of the last good sample (world frame).
+  std::span<const Capsule> capsules_W() const { return capsules_; }
+  /// Per-pair distances of the last step (after the skip policy).
+  std::span<const DistanceResult> last_results() const { return watchdog_.last_results(); }
+  /// "r1.link3-r2.link4" for an index into pairs().
+  std::string pair_name(int pair) const;
+
+ private:
+  const kinematics::Cell* cell_;
+  std::vector<PairIndex> pairs_;
+  CellWatchdogOptions options_;
+  Watchdog watchdog_;
+  kinematics::CellState fk_state_;
+  std::vector<Capsule> capsules_, invalid_;
+  std::vector<double> q_prev_rad_, qdot_radps_, speed_bounds_mps_;
+  double t_prev_s_ = 0.0;
+  bool have_sample_ = false;    // a previous sample (good or bad) gives dT
+  bool previous_good_ = false;  // ... and it can be differenced against
+  CellVerdict out_;
+};
+
+}  // namespace capwatch

@@ -1,0 +1,53 @@
+#pragma once
+// The one classification of a watchdog run against its ground truth, used by `replay`, `evaluate`,
+// the experiment report and the service log alike (docs/watchdog.md, "Outcomes").
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+namespace capwatch {
+
+/// What happened to the first contact of a run. The robots keep moving for the response time t_r
+/// after a stop, so a stop protects only when it comes at least t_r before the contact.
+enum class Outcome : std::uint8_t {
+  no_contact,   ///< the ground truth has no contact
+  unavoidable,  ///< the contact comes sooner than t_r after the start: no watchdog can stop it
+  in_time,      ///< the first stop came at least t_r before the contact
+  late,         ///< the first stop came before the contact, by less than t_r
+  missed,       ///< no stop before the contact at all
+};
+std::string_view to_string(Outcome o);
+std::optional<Outcome> outcome_from_string(std::string_view s);
+
+/// The times a classification needs (seconds, sensor clock).
+struct RunTimes {
+  double start_t_s = 0.0;                ///< the first sample of the run
+  std::optional<double> first_stop_t_s;  ///< the first cycle that said STOP
+  std::optional<double> first_contact_t_s;
+};
+
+Outcome classify(const RunTimes& run, double response_time_s);
+
+/// A first stop is false when no contact follows within the window after it (NaN window = 2 t_r,
+/// the look-ahead the paper's doubled response time implies).
+bool is_false_stop(const RunTimes& run, double response_time_s, double window_s);
+
+/// Counts over many runs of one watchdog, for the tables of `evaluate` and the experiment report.
+struct OutcomeCounts {
+  std::size_t runs = 0;
+  std::size_t contacts = 0;  ///< every class but no_contact
+  std::size_t unavoidable = 0, in_time = 0, late = 0, missed = 0;
+  std::size_t false_stops = 0;
+  std::size_t not_warned = 0;  ///< avoidable contacts without a stop in [contact - 2 t_r, contact - t_r]
+  /// Lead times (contact - first stop) of the avoidable contacts with a stop before them, sorted
+  /// by finish().
+  std::vector<double> leads_s;
+
+  void add(Outcome o, bool false_stop, bool warned_in_time, double lead_time_s);
+  void finish();
+};
+
+}  // namespace capwatch

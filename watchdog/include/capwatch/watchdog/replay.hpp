@@ -1,0 +1,65 @@
+#pragma once
+// Replaying a trajectory of a cell through the cell watchdog, judged against the ground truth.
+
+#include "capwatch/core/registry.hpp"
+#include "capwatch/watchdog/cell_watchdog.hpp"
+#include "capwatch/watchdog/outcome.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace capwatch {
+
+/// The watchdog (backend, t_r, S, criterion, skip policy, bound speeds) and how it is judged.
+struct ReplayOptions : CellWatchdogOptions {
+  /// A stop is false when no contact follows within this window after it; NaN means 2 t_r.
+  double false_stop_window_s = DistanceResult::kNaN;
+  /// Ground truth is evaluated on a grid this many times finer than the trajectory's samples.
+  int ground_truth_substeps = 8;
+};
+
+/// One cycle of a replay (the first sample primes the watchdog and has no record).
+struct CycleRecord {
+  double t_s = 0.0;
+  WatchdogVerdict verdict;
+  std::string detail;  ///< for invalid input: the first offending joint ("r1.q3=nan")
+};
+
+struct ReplaySummary {
+  std::optional<double> first_stop_t_s;
+  std::optional<double> first_contact_t_s;
+  double lead_time_s = DistanceResult::kNaN;  ///< contact - first stop (NaN without both)
+  Outcome outcome = Outcome::no_contact;      ///< the one classification (outcome.hpp)
+  bool stopped_in_time = true;  ///< no contact, or outcome in_time
+  bool false_stop = false;      ///< a stop with no contact within the false-stop window after it
+  /// Independent of earlier, unrelated stops: some cycle in [contact - 2 t_r, contact - t_r] said
+  /// stop (true when there is no contact). The first stop ends a real run, but a stop long before
+  /// the contact may have been for another near miss; this asks whether this approach was seen.
+  bool warned_in_time = true;
+  std::string first_stop_reason;
+  std::string first_stop_pair;          ///< component names "r1.link3-r2.link4"
+  std::size_t cycles = 0;
+  std::size_t stop_cycles = 0;
+  std::size_t skipped_pair_cycles = 0;  ///< sum over cycles of pairs skipped
+  std::size_t escalated_pair_cycles = 0;
+  std::uint32_t longest_skip_streak = 0;
+  double condition_max = DistanceResult::kNaN;
+};
+
+struct ReplayResult {
+  std::vector<CycleRecord> cycles;
+  ReplaySummary summary;
+};
+
+/// Replays `trajectory` through a CellWatchdog on `pairs` of `cell`: every sample is one step(), so
+/// joint values outside the limits or non-finite stop with reason invalid_input.
+/// first_contact_t_s: the ground truth when already known (evaluate computes it once per
+/// trajectory); when not given it is computed here.
+ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
+                    const Trajectory& trajectory, const ReplayOptions& options,
+                    const Registry& registry,
+                    const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt);
+
+}  // namespace capwatch

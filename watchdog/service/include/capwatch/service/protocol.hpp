@@ -1,0 +1,214 @@
+#pragma once
+// The online watchdog service of the paper's §4 (Figure 2): each robot streams its joint states
+// over TCP to a central computer, which runs the watchdog cycle and answers GO or STOP. This header
+// is the protocol and its state machine, free of sockets and of the clock (time comes in as an
+// argument), so that every rule is tested with an injected time; service_server.hpp puts it on
+// Boost.Asio. README "The online watchdog service" is the protocol's reference.
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "capwatch/core/watchdog.hpp"
+
+namespace capwatch::service {
+
+using Clock = std::chrono::steady_clock;
+
+/// One robot as the service sees it: the name its client sends and its joint position limits
+/// (rad or m, one entry per joint; the joint count is lower_rad.size()).
+struct RobotLimits {
+  std::string name;
+  std::vector<double> lower_rad, upper_rad;
+};
+
+/// What the service runs once every robot has a state for a cycle. The service checks the line
+/// syntax, the sequence, the freshness and the joint limits before calling evaluate(), so an
+/// evaluator sees only finite, in-limit joint values.
+class CycleEvaluator {
+ public:
+  virtual ~CycleEvaluator() = default;
+  /// The robots in cell order; evaluate() gets their joints concatenated in this order.
+  virtual const std::vector<RobotLimits>& robots() const = 0;
+  /// Forgets the previous cycle (after a RESET): the next evaluate() has no history.
+  virtual void reset() = 0;
+  /// A fault came between the last cycle and the next: the next cycle must not measure speeds
+  /// across it (CellWatchdog::invalidate).
+  virtual void invalidate() = 0;
+  /// One watchdog cycle at sensor time t_s (strictly increasing between calls).
+  virtual WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) = 0;
+  /// A name for WatchdogVerdict::deciding_pair ("r1.link3-r2.link4").
+  virtual std::string pair_name(int pair) const = 0;
+};
+
+/// Faults of the input stream. Each one answers STOP and latches the service (see WatchdogService).
+enum class Fault : std::uint8_t {
+  malformed,       ///< wrong field count, a field that is not a number, a bad sequence number
+  unknown_robot,   ///< a robot name the cell does not have
+  robot_conflict,  ///< a robot on two connections, or two robots on one connection
+  bad_joint,       ///< a NaN, an infinite or an out-of-limit joint value
+  sequence,        ///< a sequence number that skips or goes backwards; a robot too far ahead
+  time,            ///< a sensor time that is not finite or does not increase
+  stale,           ///< no state from a robot for longer than stale_after_s, or a cycle that waited
+  disconnect,      ///< a robot's connection closed
+  oversized,       ///< a line longer than the connection's buffer (discarded up to its newline)
+};
+constexpr std::size_t kFaultCount = 9;
+std::string_view to_string(Fault f);
+
+struct ServiceConfig {
+  /// A robot whose last state arrived longer ago than this (server clock) is stale; so is a cycle
+  /// whose oldest state waited longer than this for the others. 5 periods at 250 Hz.
+  double stale_after_s = 0.02;
+  /// States a robot may be ahead of the others (per robot): 1 s at 250 Hz, far beyond stale_after,
+  /// so a robot that is really behind is caught as stale first; the bound is for memory. A robot
+  /// further ahead is a fault while running; while stopped its oldest states are dropped, so that a
+  /// robot that streams alone (the others not yet connected) uses bounded memory.
+  std::size_t max_pending_states = 256;
+};
+
+/// Everything the service reports. The transport sends `line` (with '\n') to every connection when
+/// `broadcast`, and logs every event.
+struct Decision {
+  enum class Kind : std::uint8_t {
+    cycle,            ///< a completed cycle: GO or STOP
+    fault,            ///< a fault was detected
+    reset_requested,  ///< a RESET line arrived while stopped
+    reset,            ///< the latch was released (the cycle that follows is evaluated afresh)
+  };
+  Kind kind = Kind::cycle;
+  bool broadcast = false;
+  std::string line;  ///< "GO <t>" or "STOP <t> <reason> [<detail>]", no newline; empty if none
+  double t_s = 0.0;  ///< cycle: its sensor time; otherwise the newest sensor time seen (or NaN)
+  bool stop = true;
+  bool latched =
+      false;           ///< cycle: the service was stopped, so the watchdog's verdict was overridden
+  std::string reason;  ///< a WatchdogVerdict reason ("predicted_contact"), a fault name, "latched"
+  std::string detail;  ///< the deciding pair and margin, or what was wrong
+  std::int64_t seq = -1;    ///< cycle: its sequence number
+  WatchdogVerdict verdict;  ///< cycle: the watchdog's own verdict (also while latched)
+  /// cycle: when the last state of the cycle arrived (the start of the end-to-end latency);
+  /// otherwise when the event was detected.
+  Clock::time_point arrival{};
+};
+
+class DecisionSink {
+ public:
+  virtual ~DecisionSink() = default;
+  virtual void publish(const Decision& d) = 0;
+};
+
+struct ServiceCounters {
+  std::uint64_t lines = 0;              ///< lines received, including bad ones
+  std::uint64_t states = 0;             ///< states accepted into a robot's queue
+  std::uint64_t cycles = 0;             ///< cycles evaluated
+  std::uint64_t go = 0;                 ///< cycles answered GO
+  std::uint64_t dropped_states = 0;     ///< states that could never complete a cycle
+  std::uint64_t suppressed_faults = 0;  ///< repeated faults not broadcast again (still counted)
+  std::array<std::uint64_t, kFaultCount> faults{};
+  std::uint64_t fault_count(Fault f) const { return faults[static_cast<std::size_t>(f)]; }
+};
+
+/// The protocol state machine (README "The online watchdog service"):
+///
+/// - A line is `<robot> <seq> <t> <q1> ... <qN>` (N = that robot's joint count, fields separated by
+///   blanks), or `RESET`. A connection is bound to the robot of its first state line.
+/// - Cycle k is the set of states with sequence number k, one per robot: the sequence number is the
+///   index of the common sensor clock, so every state of a cycle was sampled at the same instant
+///   and eq. (4)'s velocities difference two instants one period apart for every robot. The cycle's
+///   time is the largest t among its states. A cycle is evaluated as soon as its last state
+///   arrives; states of a robot that is ahead wait in a bounded queue.
+/// - Starts stopped, with a reset pending. Any fault, and any watchdog STOP other than no_history,
+///   latches STOP; while latched every cycle is still evaluated (and logged) but answered
+///   `STOP <t> latched <reason>`. A RESET line (from any connection) arms a reset; the latch is
+///   released at the first cycle whose states all arrived after the RESET, fresh. A fault before
+///   then cancels the reset.
+///
+/// Not thread safe; the transport calls it from one thread.
+class WatchdogService {
+ public:
+  using ConnectionId = std::uint64_t;
+
+  WatchdogService(CycleEvaluator& evaluator, ServiceConfig config, DecisionSink& sink,
+                  Clock::time_point now);
+
+  /// One line without its newline (a trailing '\r' is ignored). A connection is known from its
+  /// first event on.
+  void on_line(ConnectionId c, std::string_view line, Clock::time_point now);
+  /// A line longer than the transport's buffer; its bytes up to the next newline are discarded.
+  void on_oversized(ConnectionId c, std::size_t limit_bytes, Clock::time_point now);
+  /// why: appended to the detail of a robot's disconnect fault ("" for a plain close).
+  void on_close(ConnectionId c, std::string_view why, Clock::time_point now);
+  /// Staleness check; the transport calls it every tick_period().
+  void on_tick(Clock::time_point now);
+
+  /// A quarter of stale_after (at least 1 ms): a silent robot is caught within 1.25 stale_after.
+  Clock::duration tick_period() const;
+
+  bool stopped() const { return stopped_; }
+  bool reset_pending() const { return reset_armed_; }
+  const std::string& latched_reason() const { return latched_reason_; }
+  const ServiceCounters& counters() const { return counters_; }
+  const ServiceConfig& config() const { return config_; }
+
+ private:
+  struct Robot {
+    RobotLimits limits;
+    std::size_t joints = 0;
+    bool connected = false;
+    ConnectionId connection = 0;
+    bool have_seq = false;  // a state line has set the stream's baseline
+    std::int64_t last_seq = 0;
+    double last_t_s = 0.0;
+    bool have_data = false;  // a state was accepted on the current connection
+    Clock::time_point last_arrival{};
+    bool stale_reported = false;
+    // Queue of accepted states not yet in a cycle: a ring of max_pending_states slots.
+    std::vector<std::int64_t> q_seq;
+    std::vector<double> q_t_s;
+    std::vector<Clock::time_point> q_arrival;
+    std::vector<double> q_rad;  // slot-major, `joints` values per slot
+    std::size_t head = 0, size = 0;
+    std::vector<double> scratch_rad;  // the line being parsed
+  };
+  struct Connection {
+    ConnectionId id = 0;
+    int robot = -1;                   // bound robot index, -1 while unbound
+    std::uint32_t reported_mask = 0;  // faults already broadcast for it since the latch engaged
+  };
+
+  Connection* connection(ConnectionId c);
+  void handle_state(Connection& conn, std::string_view line, Clock::time_point now);
+  void handle_reset(Clock::time_point now);
+  void fault(Fault f, Connection* source, std::string detail, Clock::time_point now);
+  void latch(std::string reason);
+  void push_state(Robot& r, std::int64_t seq, double t_s, Clock::time_point now);
+  void drop_front(Robot& r);
+  void try_cycles(Clock::time_point now);
+  void run_cycle(std::int64_t seq, Clock::time_point now);
+  std::string robot_label(const Connection& conn) const;
+
+  CycleEvaluator& evaluator_;
+  ServiceConfig config_;
+  DecisionSink& sink_;
+  std::vector<Robot> robots_;
+  std::vector<Connection> connections_;
+  std::vector<double> cycle_q_rad_;
+
+  bool stopped_ = true;
+  std::string latched_reason_ = "startup";
+  bool reset_armed_ = true;
+  Clock::time_point reset_armed_at_{};
+  double newest_t_s_;
+  ServiceCounters counters_;
+  Decision decision_;  // reused so that a cycle's strings keep their capacity
+};
+
+/// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.
+void append_number(std::string& out, double v);
+
+}  // namespace capwatch::service

@@ -1,0 +1,542 @@
+#include "capwatch/service/protocol.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace capwatch::service {
+namespace {
+
+constexpr std::array<std::string_view, kFaultCount> kFaultNames{
+    "malformed", "unknown_robot", "robot_conflict", "bad_joint", "sequence",
+    "time",      "stale",         "disconnect",     "oversized"};
+
+// Robot names and other echoed text stay short and printable: a STOP line is one line.
+constexpr std::size_t kMaxEchoedChars = 32;
+
+std::string echo(std::string_view text) {
+  std::string out;
+  for (const char c : text.substr(0, kMaxEchoedChars)) {
+    out += (c > ' ' && c < 0x7f) ? c : '?';
+  }
+  if (text.size() > kMaxEchoedChars) out += "...";
+  return out;
+}
+
+bool is_blank(char c) { return c == ' ' || c == '\t'; }
+
+// Fields of a line separated by runs of blanks, without allocation.
+class Fields {
+ public:
+  explicit Fields(std::string_view line) : rest_(line) {}
+  std::string_view next() {
+    std::size_t i = 0;
+    while (i < rest_.size() && is_blank(rest_[i])) ++i;
+    std::size_t j = i;
+    while (j < rest_.size() && !is_blank(rest_[j])) ++j;
+    const std::string_view field = rest_.substr(i, j - i);
+    rest_.remove_prefix(j);
+    return field;
+  }
+
+ private:
+  std::string_view rest_;
+};
+
+std::size_t count_fields(std::string_view line) {
+  std::size_t n = 0;
+  bool in_field = false;
+  for (const char c : line) {
+    if (is_blank(c)) {
+      in_field = false;
+    } else if (!in_field) {
+      in_field = true;
+      ++n;
+    }
+  }
+  return n;
+}
+
+// The whole field as a double; nan and inf parse (they are data that must stop, not syntax errors).
+bool parse_number(std::string_view field, double& out) {
+  const char* begin = field.data();
+  const char* end = begin + field.size();
+  if (begin != end && *begin == '+') ++begin;
+  const auto [ptr, ec] = std::from_chars(begin, end, out);
+  return begin != end && ec == std::errc{} && ptr == end;
+}
+
+bool parse_sequence(std::string_view field, std::int64_t& out) {
+  const char* end = field.data() + field.size();
+  const auto [ptr, ec] = std::from_chars(field.data(), end, out);
+  return !field.empty() && ec == std::errc{} && ptr == end && out >= 0;
+}
+
+std::string seconds(Clock::duration d) {
+  std::string s;
+  append_number(s, std::round(std::chrono::duration<double>(d).count() * 1e6) / 1e6);
+  return s + " s";
+}
+
+}  // namespace
+
+std::string_view to_string(Fault f) { return kFaultNames[static_cast<std::size_t>(f)]; }
+
+void append_number(std::string& out, double v) {
+  if (std::isnan(v)) {
+    out += "nan";
+    return;
+  }
+  if (std::isinf(v)) {
+    out += v > 0 ? "inf" : "-inf";
+    return;
+  }
+  char buf[32];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, ptr);
+}
+
+WatchdogService::WatchdogService(CycleEvaluator& evaluator, ServiceConfig config,
+                                 DecisionSink& sink, Clock::time_point now)
+    : evaluator_(evaluator),
+      config_(config),
+      sink_(sink),
+      reset_armed_at_(now),
+      newest_t_s_(std::numeric_limits<double>::quiet_NaN()) {
+  if (!(config_.stale_after_s > 0.0) || !std::isfinite(config_.stale_after_s)) {
+    throw std::invalid_argument("WatchdogService: stale_after_s must be positive");
+  }
+  if (config_.max_pending_states < 1) {
+    throw std::invalid_argument("WatchdogService: max_pending_states must be at least 1");
+  }
+  std::size_t total_joints = 0;
+  for (const RobotLimits& limits : evaluator_.robots()) {
+    if (limits.lower_rad.size() != limits.upper_rad.size() || limits.lower_rad.empty()) {
+      throw std::invalid_argument("WatchdogService: robot " + limits.name +
+                                  " needs one lower and one upper limit per joint");
+    }
+    Robot r;
+    r.limits = limits;
+    r.joints = limits.lower_rad.size();
+    r.q_seq.resize(config_.max_pending_states);
+    r.q_t_s.resize(config_.max_pending_states);
+    r.q_arrival.resize(config_.max_pending_states);
+    r.q_rad.resize(config_.max_pending_states * r.joints);
+    r.scratch_rad.resize(r.joints);
+    total_joints += r.joints;
+    robots_.push_back(std::move(r));
+  }
+  if (robots_.empty()) throw std::invalid_argument("WatchdogService: no robots");
+  cycle_q_rad_.resize(total_joints);
+}
+
+Clock::duration WatchdogService::tick_period() const {
+  const auto quarter = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.stale_after_s / 4.0));
+  return std::max<Clock::duration>(quarter, std::chrono::milliseconds(1));
+}
+
+WatchdogService::Connection* WatchdogService::connection(ConnectionId c) {
+  for (Connection& conn : connections_) {
+    if (conn.id == c) return &conn;
+  }
+  connections_.push_back(Connection{c, -1, 0});
+  return &connections_.back();
+}
+
+std::string WatchdogService::robot_label(const Connection& conn) const {
+  if (conn.robot >= 0) return robots_[static_cast<std::size_t>(conn.robot)].limits.name;
+  return "connection " + std::to_string(conn.id);
+}
+
+void WatchdogService::on_line(ConnectionId c, std::string_view line, Clock::time_point now) {
+  ++counters_.lines;
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  Connection& conn = *connection(c);
+  Fields probe(line);
+  const std::string_view first = probe.next();
+  if (first == "RESET" && probe.next().empty()) {
+    handle_reset(now);
+    return;
+  }
+  handle_state(conn, line, now);
+}
+
+void WatchdogService::handle_state(Connection& conn, std::string_view line, Clock::time_point now) {
+  Fields fields(line);
+  const std::string_view name = fields.next();
+  if (name.empty()) {
+    fault(Fault::malformed, &conn, robot_label(conn) + ": empty line", now);
+    return;
+  }
+  const auto it = std::find_if(robots_.begin(), robots_.end(),
+                               [&](const Robot& r) { return r.limits.name == name; });
+  if (it == robots_.end()) {
+    fault(Fault::unknown_robot, &conn, "'" + echo(name) + "' is not a robot of the cell", now);
+    return;
+  }
+  const int index = static_cast<int>(it - robots_.begin());
+  Robot& r = *it;
+  if (conn.robot < 0 && r.connected) {
+    fault(Fault::robot_conflict, &conn,
+          r.limits.name + " already streams on connection " + std::to_string(r.connection), now);
+    return;
+  }
+  if (conn.robot >= 0 && conn.robot != index) {
+    fault(Fault::robot_conflict, &conn,
+          "the connection of " + robot_label(conn) + " sent a state for " + r.limits.name, now);
+    return;
+  }
+
+  const std::size_t expected = 3 + r.joints;
+  const std::size_t got = count_fields(line);
+  if (got != expected) {
+    fault(Fault::malformed, &conn,
+          r.limits.name + ": expected " + std::to_string(expected) + " fields, got " +
+              std::to_string(got),
+          now);
+    return;
+  }
+  std::int64_t seq = 0;
+  const std::string_view seq_field = fields.next();
+  if (!parse_sequence(seq_field, seq)) {
+    fault(
+        Fault::malformed, &conn,
+        r.limits.name + ": sequence number '" + echo(seq_field) + "' is not a non-negative integer",
+        now);
+    return;
+  }
+  double t_s = 0.0;
+  const std::string_view t_field = fields.next();
+  if (!parse_number(t_field, t_s)) {
+    fault(Fault::malformed, &conn, r.limits.name + ": time '" + echo(t_field) + "' is not a number",
+          now);
+    return;
+  }
+  for (std::size_t j = 0; j < r.joints; ++j) {
+    const std::string_view q_field = fields.next();
+    if (!parse_number(q_field, r.scratch_rad[j])) {
+      fault(Fault::malformed, &conn,
+            r.limits.name + ": q" + std::to_string(j + 1) + " '" + echo(q_field) +
+                "' is not a number",
+            now);
+      return;
+    }
+  }
+
+  // Bound by its first well-formed state line: a garbage line that happens to start with a robot
+  // name does not claim the robot.
+  if (conn.robot < 0) {
+    conn.robot = index;
+    r.connected = true;
+    r.connection = conn.id;
+    r.have_seq = false;
+    r.have_data = false;
+    r.stale_reported = false;
+    r.size = 0;
+  }
+
+  // The stream's baseline follows every well-formed line, faulty or not, so that a robot that
+  // resumes a consistent stream after a fault can be reset without reconnecting.
+  const bool had_seq = r.have_seq;
+  const std::int64_t last_seq = r.last_seq;
+  const double last_t_s = r.last_t_s;
+  r.have_seq = true;
+  r.last_seq = seq;
+  if (std::isfinite(t_s)) r.last_t_s = t_s;
+  if (had_seq && seq != last_seq + 1) {
+    counters_.dropped_states += r.size;
+    r.size = 0;  // the queued states precede a gap: no cycle can use them with the new ones
+    const std::string what = seq <= last_seq
+                                 ? "goes backwards"
+                                 : "skips " + std::to_string(seq - last_seq - 1) + " state(s)";
+    fault(Fault::sequence, &conn,
+          r.limits.name + ": seq " + std::to_string(seq) + " after " + std::to_string(last_seq) +
+              " " + what,
+          now);
+    return;
+  }
+  if (!std::isfinite(t_s) || (had_seq && !(t_s > last_t_s))) {
+    std::string detail = r.limits.name + ": t=";
+    append_number(detail, t_s);
+    if (std::isfinite(t_s)) {
+      detail += " does not increase (previous ";
+      append_number(detail, last_t_s);
+      detail += ")";
+    } else {
+      detail += " is not finite";
+    }
+    fault(Fault::time, &conn, detail, now);
+    return;
+  }
+  for (std::size_t j = 0; j < r.joints; ++j) {
+    const double q = r.scratch_rad[j];
+    const double lo = r.limits.lower_rad[j], hi = r.limits.upper_rad[j];
+    if (std::isfinite(q) && q >= lo && q <= hi) continue;
+    std::string detail = r.limits.name + ".q" + std::to_string(j + 1) + "=";
+    append_number(detail, q);
+    if (std::isfinite(q)) {
+      detail += " outside [";
+      append_number(detail, lo);
+      detail += ", ";
+      append_number(detail, hi);
+      detail += "]";
+    }
+    fault(Fault::bad_joint, &conn, detail, now);
+    return;
+  }
+
+  r.have_data = true;
+  r.last_arrival = now;
+  r.stale_reported = false;
+  if (!(newest_t_s_ >= t_s)) newest_t_s_ = t_s;
+  ++counters_.states;
+  if (r.size == config_.max_pending_states) {
+    if (!stopped_) {
+      std::string behind;
+      for (const Robot& other : robots_) {
+        if (other.size == 0) behind = other.limits.name;
+      }
+      fault(Fault::sequence, &conn,
+            r.limits.name + " is " + std::to_string(r.size) + " states ahead of " + behind, now);
+    }
+    drop_front(r);
+  }
+  push_state(r, seq, t_s, now);
+  try_cycles(now);
+}
+
+void WatchdogService::push_state(Robot& r, std::int64_t seq, double t_s, Clock::time_point now) {
+  const std::size_t slot = (r.head + r.size) % config_.max_pending_states;
+  r.q_seq[slot] = seq;
+  r.q_t_s[slot] = t_s;
+  r.q_arrival[slot] = now;
+  std::copy(r.scratch_rad.begin(), r.scratch_rad.end(), r.q_rad.begin() + slot * r.joints);
+  ++r.size;
+}
+
+void WatchdogService::drop_front(Robot& r) {
+  r.head = (r.head + 1) % config_.max_pending_states;
+  --r.size;
+  ++counters_.dropped_states;
+}
+
+void WatchdogService::try_cycles(Clock::time_point now) {
+  while (true) {
+    std::int64_t newest_front = -1;
+    for (const Robot& r : robots_) {
+      if (r.size == 0) return;
+      newest_front = std::max(newest_front, r.q_seq[r.head]);
+    }
+    // Each robot's queue holds consecutive sequence numbers, so a state older than another robot's
+    // oldest can never be matched. This happens only while stopped: after a cycle every queue
+    // resumes at the next number, and anything that breaks that (a gap, a reconnect) is a fault.
+    bool aligned = true;
+    for (Robot& r : robots_) {
+      while (r.size > 0 && r.q_seq[r.head] < newest_front) drop_front(r);
+      aligned = aligned && r.size > 0;
+    }
+    if (!aligned) return;
+    run_cycle(newest_front, now);
+  }
+}
+
+void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
+  double t_s = -std::numeric_limits<double>::infinity();
+  Clock::time_point oldest = now;
+  const Robot* waited = nullptr;
+  std::size_t offset = 0;
+  for (Robot& r : robots_) {
+    const std::size_t slot = r.head;
+    t_s = std::max(t_s, r.q_t_s[slot]);
+    if (r.q_arrival[slot] <= oldest) {
+      oldest = r.q_arrival[slot];
+      waited = &r;
+    }
+    std::copy_n(r.q_rad.begin() + slot * r.joints, r.joints, cycle_q_rad_.begin() + offset);
+    offset += r.joints;
+    r.head = (r.head + 1) % config_.max_pending_states;
+    --r.size;
+  }
+  ++counters_.cycles;
+
+  const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
+  const bool fresh = now - oldest <= stale_after;
+  if (!fresh) {
+    Connection* source = connection(waited->connection);
+    fault(Fault::stale, source,
+          "cycle " + std::to_string(seq) + ": " + waited->limits.name + "'s state waited " +
+              seconds(now - oldest) + " for the others",
+          now);
+  }
+  if (stopped_ && reset_armed_ && fresh && oldest > reset_armed_at_) {
+    stopped_ = false;
+    reset_armed_ = false;
+    latched_reason_.clear();
+    for (Connection& c : connections_) c.reported_mask = 0;
+    evaluator_.reset();
+    Decision& d = decision_;
+    d.kind = Decision::Kind::reset;
+    d.broadcast = false;
+    d.line.clear();
+    d.t_s = t_s;
+    d.stop = true;
+    d.latched = false;
+    d.reason = "reset";
+    d.detail.clear();
+    d.seq = seq;
+    d.verdict = WatchdogVerdict{};
+    d.arrival = now;
+    sink_.publish(d);
+  }
+
+  const WatchdogVerdict verdict = evaluator_.evaluate(cycle_q_rad_, t_s);
+  Decision& d = decision_;
+  d.kind = Decision::Kind::cycle;
+  d.broadcast = true;
+  d.t_s = t_s;
+  d.seq = seq;
+  d.verdict = verdict;
+  d.arrival = now;
+  d.detail.clear();
+  d.latched = stopped_;
+  if (stopped_) {
+    d.stop = true;
+    d.reason = "latched";
+    d.detail = latched_reason_;
+  } else if (!verdict.stop) {
+    d.stop = false;
+    d.reason.clear();
+    ++counters_.go;
+  } else {
+    d.stop = true;
+    d.reason = to_string(verdict.reason);
+    if (verdict.deciding_pair >= 0) {
+      d.detail = evaluator_.pair_name(verdict.deciding_pair);
+      if (std::isfinite(verdict.margin_m)) {
+        d.detail += " margin=";
+        append_number(d.detail, verdict.margin_m);
+        d.detail += " distance=";
+        append_number(d.detail, verdict.distance_m);
+      }
+    }
+    // no_history is the one STOP that does not latch: eq. (4) needs a previous cycle, which the
+    // next cycle has.
+    if (verdict.reason != StopReason::no_history) latch(d.reason);
+  }
+  d.line = d.stop ? "STOP " : "GO ";
+  append_number(d.line, t_s);
+  if (d.stop) {
+    d.line += ' ';
+    d.line += d.reason;
+    if (!d.detail.empty()) {
+      d.line += ' ';
+      d.line += d.detail;
+    }
+  }
+  sink_.publish(d);
+}
+
+void WatchdogService::latch(std::string reason) {
+  stopped_ = true;
+  reset_armed_ = false;
+  latched_reason_ = std::move(reason);
+}
+
+void WatchdogService::handle_reset(Clock::time_point now) {
+  if (!stopped_) return;  // nothing to release
+  reset_armed_ = true;
+  reset_armed_at_ = now;
+  Decision& d = decision_;
+  d.kind = Decision::Kind::reset_requested;
+  d.broadcast = false;
+  d.line.clear();
+  d.t_s = newest_t_s_;
+  d.stop = true;
+  d.latched = true;
+  d.reason = "reset_requested";
+  d.detail = latched_reason_;
+  d.seq = -1;
+  d.verdict = WatchdogVerdict{};
+  d.arrival = now;
+  sink_.publish(d);
+}
+
+void WatchdogService::fault(Fault f, Connection* source, std::string detail,
+                            Clock::time_point now) {
+  ++counters_.faults[static_cast<std::size_t>(f)];
+  latch(std::string(to_string(f)));
+  // Whatever the fault, the samples around it are not one period apart: the watchdog's rule for a
+  // bad sample applies (no speed is measured across it).
+  evaluator_.invalidate();
+  // A flood of one kind of bad line from one connection is one report: the latch holds anyway, and
+  // answering every line would turn the flood around onto every client.
+  const std::uint32_t bit = 1u << static_cast<unsigned>(f);
+  if (source != nullptr) {
+    if (source->reported_mask & bit) {
+      ++counters_.suppressed_faults;
+      return;
+    }
+    source->reported_mask |= bit;
+  }
+  Decision& d = decision_;
+  d.kind = Decision::Kind::fault;
+  d.broadcast = true;
+  d.t_s = newest_t_s_;
+  d.stop = true;
+  d.latched = false;
+  d.reason = to_string(f);
+  d.detail = std::move(detail);
+  d.seq = -1;
+  d.verdict = WatchdogVerdict{};
+  d.arrival = now;
+  d.line = "STOP ";
+  append_number(d.line, d.t_s);
+  d.line += ' ';
+  d.line += d.reason;
+  d.line += ' ';
+  d.line += d.detail;
+  sink_.publish(d);
+}
+
+void WatchdogService::on_oversized(ConnectionId c, std::size_t limit_bytes, Clock::time_point now) {
+  ++counters_.lines;
+  Connection& conn = *connection(c);
+  fault(
+      Fault::oversized, &conn,
+      robot_label(conn) + ": line longer than " + std::to_string(limit_bytes) + " bytes, discarded",
+      now);
+}
+
+void WatchdogService::on_close(ConnectionId c, std::string_view why, Clock::time_point now) {
+  const auto it = std::find_if(connections_.begin(), connections_.end(),
+                               [&](const Connection& conn) { return conn.id == c; });
+  if (it == connections_.end()) return;
+  const int robot = it->robot;
+  connections_.erase(it);
+  if (robot < 0) return;  // a monitor or a connection that never sent a state
+  Robot& r = robots_[static_cast<std::size_t>(robot)];
+  r.connected = false;
+  r.have_seq = false;
+  r.have_data = false;
+  r.size = 0;
+  std::string detail = r.limits.name + " disconnected";
+  if (!why.empty()) detail += " (" + std::string(why) + ")";
+  fault(Fault::disconnect, nullptr, std::move(detail), now);
+}
+
+void WatchdogService::on_tick(Clock::time_point now) {
+  const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
+  for (Robot& r : robots_) {
+    if (!r.connected || !r.have_data || r.stale_reported) continue;
+    if (now - r.last_arrival <= stale_after) continue;
+    r.stale_reported = true;  // once per silence: it clears with the robot's next state
+    fault(Fault::stale, connection(r.connection),
+          r.limits.name + ": no state for " + seconds(now - r.last_arrival), now);
+  }
+}
+
+}  // namespace capwatch::service

@@ -1,0 +1,329 @@
+#include <algorithm>
+#include <boost/asio/post.hpp>
+#include <boost/asio/write.hpp>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <ostream>
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/service/server.hpp"
+
+namespace capwatch::service {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using boost::system::error_code;
+
+class WatchdogServer::Impl : public DecisionSink {
+ public:
+  Impl(asio::io_context& io, const tcp::endpoint& endpoint, CycleEvaluator& evaluator,
+       ServerOptions options)
+      : io_(io),
+        acceptor_(io, endpoint),
+        timer_(io),
+        options_(options),
+        service_(evaluator, options.service, *this, Clock::now()),
+        port_(acceptor_.local_endpoint().port()) {
+    if (options_.max_line_bytes < 2 || options_.max_connections < 1) {
+      throw std::invalid_argument("WatchdogServer: max_line_bytes >= 2 and max_connections >= 1");
+    }
+    latencies_ns_.reserve(std::min<std::size_t>(options_.latency_window, 1 << 16));
+    accept();
+    tick();
+  }
+
+  std::uint16_t port() const { return port_; }
+  const ServiceCounters& counters() const { return service_.counters(); }
+  const ServerStats& stats() const { return stats_; }
+  bool stopped() const { return service_.stopped(); }
+
+  stats::Distribution latency_ns() const {
+    std::vector<double> ns(latencies_ns_.begin(), latencies_ns_.end());
+    return stats::describe(ns);
+  }
+
+  void shutdown() {
+    if (shutting_down_) return;
+    shutting_down_ = true;
+    error_code ignored;
+    acceptor_.close(ignored);
+    timer_.cancel();
+    for (const auto& conn : connections_) {
+      conn->closed = true;
+      conn->socket.close(ignored);
+    }
+    connections_.clear();
+    stats_.open_connections = 0;
+    if (options_.on_shutdown) options_.on_shutdown();
+  }
+
+  void publish(const Decision& d) override {
+    if (d.broadcast && !d.line.empty()) {
+      out_line_.assign(d.line).push_back('\n');
+      for (const auto& conn : connections_) send(conn, out_line_);
+    }
+    std::int64_t latency_ns = -1;
+    if (d.kind == Decision::Kind::cycle) {
+      latency_ns =
+          std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - d.arrival).count();
+      record_latency(latency_ns);
+    }
+    if (options_.log != nullptr) log(d, latency_ns);
+    if (d.kind == Decision::Kind::cycle && options_.max_cycles > 0 &&
+        service_.counters().cycles >= options_.max_cycles) {
+      // Posted: this runs inside the read handler of the connection that completed the cycle.
+      asio::post(io_, [this] { shutdown(); });
+    }
+  }
+
+ private:
+  struct Connection {
+    Connection(std::uint64_t id_in, tcp::socket s, std::size_t buffer_bytes)
+        : id(id_in), socket(std::move(s)), in(buffer_bytes) {}
+    std::uint64_t id;
+    tcp::socket socket;
+    std::vector<char> in;  // fixed size: the line buffer never grows
+    std::size_t used = 0;
+    bool discarding = false;  // inside an oversized line, until its newline
+    std::string queued;       // decisions not yet handed to a write
+    std::string writing;      // the bytes of the write in flight
+    bool write_active = false;
+    bool closed = false;
+  };
+  using ConnectionPtr = std::shared_ptr<Connection>;
+
+  void accept() {
+    acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) {
+      if (shutting_down_) return;
+      if (!ec) admit(std::move(socket));
+      accept();
+    });
+  }
+
+  void admit(tcp::socket socket) {
+    error_code ignored;
+    if (connections_.size() >= options_.max_connections) {
+      ++stats_.refused;
+      socket.close(ignored);
+      return;
+    }
+    // Decisions are small and latency-bound: no Nagle delay. Non-blocking so that send() can hand
+    // a decision to the kernel at once and fall back to an asynchronous write only when it is full.
+    socket.set_option(tcp::no_delay(true), ignored);
+    socket.non_blocking(true, ignored);
+    auto conn =
+        std::make_shared<Connection>(next_id_++, std::move(socket), options_.max_line_bytes);
+    connections_.push_back(conn);
+    ++stats_.accepted;
+    stats_.open_connections = connections_.size();
+    stats_.max_open_connections = std::max(stats_.max_open_connections, connections_.size());
+    read(conn);
+  }
+
+  void read(const ConnectionPtr& conn) {
+    conn->socket.async_read_some(
+        asio::buffer(conn->in.data() + conn->used, conn->in.size() - conn->used),
+        [this, conn](const error_code& ec, std::size_t n) { on_read(conn, ec, n); });
+  }
+
+  void on_read(const ConnectionPtr& conn, const error_code& ec, std::size_t n) {
+    if (conn->closed) return;
+    if (ec) {
+      close(conn, ec == asio::error::eof ? "" : ec.message());
+      return;
+    }
+    const Clock::time_point now = Clock::now();
+    stats_.bytes_received += n;
+    const std::size_t scanned = conn->used;
+    conn->used += n;
+    stats_.input_high_water_bytes = std::max(stats_.input_high_water_bytes, conn->used);
+    std::size_t line_start = 0;
+    for (std::size_t i = scanned; i < conn->used; ++i) {
+      if (conn->in[i] != '\n') continue;
+      if (conn->discarding) {
+        conn->discarding = false;  // the tail of an oversized line
+      } else {
+        service_.on_line(conn->id, std::string_view(conn->in.data() + line_start, i - line_start),
+                         now);
+        if (conn->closed) return;
+      }
+      line_start = i + 1;
+    }
+    const std::size_t rest = conn->used - line_start;
+    if (line_start > 0 && rest > 0)
+      std::memmove(conn->in.data(), conn->in.data() + line_start, rest);
+    conn->used = rest;
+    if (conn->used == conn->in.size() && !conn->discarding) {
+      service_.on_oversized(conn->id, conn->in.size(), now);
+      if (conn->closed) return;
+      conn->discarding = true;
+    }
+    if (conn->discarding) conn->used = 0;
+    read(conn);
+  }
+
+  void send(const ConnectionPtr& conn, const std::string& data) {
+    if (conn->closed) return;
+    if (!conn->write_active && conn->queued.empty()) {
+      error_code ec;
+      std::size_t written = conn->socket.write_some(asio::buffer(data), ec);
+      if (ec == asio::error::would_block || ec == asio::error::try_again) {
+        ec = {};
+        written = 0;
+      }
+      if (ec) {
+        close_later(conn, "write: " + ec.message());
+        return;
+      }
+      if (written == data.size()) return;
+      conn->queued.append(data, written, std::string::npos);
+    } else {
+      if (conn->queued.size() + conn->writing.size() + data.size() > options_.max_output_bytes) {
+        ++stats_.slow_readers_dropped;
+        close_later(conn, "not reading its decisions");
+        return;
+      }
+      conn->queued.append(data);
+    }
+    stats_.output_high_water_bytes =
+        std::max(stats_.output_high_water_bytes, conn->queued.size() + conn->writing.size());
+    start_write(conn);
+  }
+
+  void start_write(const ConnectionPtr& conn) {
+    if (conn->write_active || conn->queued.empty() || conn->closed) return;
+    conn->writing.swap(conn->queued);
+    conn->queued.clear();
+    conn->write_active = true;
+    asio::async_write(conn->socket, asio::buffer(conn->writing),
+                      [this, conn](const error_code& ec, std::size_t) {
+                        conn->write_active = false;
+                        conn->writing.clear();
+                        if (conn->closed) return;
+                        if (ec) {
+                          close(conn, "write: " + ec.message());
+                          return;
+                        }
+                        start_write(conn);
+                      });
+  }
+
+  // From inside publish(): closing there would report a disconnect while the service is busy.
+  void close_later(const ConnectionPtr& conn, std::string why) {
+    asio::post(io_, [this, conn, why = std::move(why)] { close(conn, why); });
+  }
+
+  void close(const ConnectionPtr& conn, const std::string& why) {
+    if (conn->closed) return;
+    conn->closed = true;
+    error_code ignored;
+    conn->socket.close(ignored);
+    connections_.erase(std::remove(connections_.begin(), connections_.end(), conn),
+                       connections_.end());
+    stats_.open_connections = connections_.size();
+    if (!shutting_down_) service_.on_close(conn->id, why, Clock::now());
+  }
+
+  void tick() {
+    timer_.expires_after(service_.tick_period());
+    timer_.async_wait([this](const error_code& ec) {
+      if (ec || shutting_down_) return;
+      service_.on_tick(Clock::now());
+      tick();
+    });
+  }
+
+  void record_latency(std::int64_t ns) {
+    if (latencies_ns_.size() < options_.latency_window) {
+      latencies_ns_.push_back(ns);
+    } else {
+      latencies_ns_[latency_next_] = ns;
+      latency_next_ = (latency_next_ + 1) % options_.latency_window;
+    }
+  }
+
+  void log(const Decision& d, std::int64_t latency_ns) {
+    std::ostream& out = *options_.log;
+    switch (d.kind) {
+      case Decision::Kind::cycle: {
+        const WatchdogVerdict& v = d.verdict;
+        out << "{\"event\":\"cycle\",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s)
+            << ",\"decision\":\"" << (d.stop ? "STOP" : "GO")
+            << "\",\"reason\":" << json_string(d.reason) << ",\"detail\":" << json_string(d.detail)
+            << ",\"latched\":" << (d.latched ? "true" : "false")
+            << ",\"verdict\":" << json_string(std::string(v.stop ? to_string(v.reason) : "go"))
+            << ",\"deciding_pair\":" << v.deciding_pair
+            << ",\"distance\":" << json_number(v.distance_m)
+            << ",\"margin\":" << json_number(v.margin_m) << ",\"skipped\":" << v.skipped
+            << ",\"latency_ns\":" << latency_ns << "}\n";
+        break;
+      }
+      case Decision::Kind::fault:
+        out << "{\"event\":\"fault\",\"t\":" << json_number(d.t_s)
+            << ",\"reason\":" << json_string(d.reason) << ",\"detail\":" << json_string(d.detail)
+            << "}\n";
+        break;
+      case Decision::Kind::reset_requested:
+        out << "{\"event\":\"reset_requested\",\"t\":" << json_number(d.t_s)
+            << ",\"latched\":" << json_string(d.detail) << "}\n";
+        break;
+      case Decision::Kind::reset:
+        out << "{\"event\":\"reset\",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s) << "}\n";
+        break;
+    }
+    out.flush();
+  }
+
+  asio::io_context& io_;
+  tcp::acceptor acceptor_;
+  asio::steady_timer timer_;
+  ServerOptions options_;
+  WatchdogService service_;
+  std::uint16_t port_;
+  std::vector<ConnectionPtr> connections_;
+  std::uint64_t next_id_ = 1;
+  bool shutting_down_ = false;
+  ServerStats stats_;
+  std::string out_line_;
+  std::vector<std::int64_t> latencies_ns_;
+  std::size_t latency_next_ = 0;
+};
+
+WatchdogServer::WatchdogServer(asio::io_context& io, const tcp::endpoint& endpoint,
+                               CycleEvaluator& evaluator, ServerOptions options)
+    : impl_(std::make_unique<Impl>(io, endpoint, evaluator, options)) {}
+WatchdogServer::~WatchdogServer() = default;
+std::uint16_t WatchdogServer::port() const { return impl_->port(); }
+void WatchdogServer::shutdown() { impl_->shutdown(); }
+const ServiceCounters& WatchdogServer::counters() const { return impl_->counters(); }
+const ServerStats& WatchdogServer::stats() const { return impl_->stats(); }
+stats::Distribution WatchdogServer::latency_ns() const { return impl_->latency_ns(); }
+bool WatchdogServer::stopped() const { return impl_->stopped(); }
+
+tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag) {
+  const auto colon = text.rfind(':');
+  const std::string host = colon == std::string::npos ? "" : text.substr(0, colon);
+  const std::string port_text = colon == std::string::npos ? text : text.substr(colon + 1);
+  unsigned port = 0;
+  const char* end = port_text.data() + port_text.size();
+  const auto [ptr, ec] = std::from_chars(port_text.data(), end, port);
+  if (port_text.empty() || ec != std::errc{} || ptr != end || port > 65535) {
+    throw InputError(flag, "'" + text + "': port must be an integer 0..65535 (HOST:PORT or PORT)");
+  }
+  error_code bad;
+  const auto address =
+      asio::ip::make_address(host.empty() || host == "localhost" ? "127.0.0.1" : host, bad);
+  if (bad) throw InputError(flag, "'" + text + "': host must be a numeric IP address or localhost");
+  return {address, static_cast<unsigned short>(port)};
+}
+
+std::string latency_json(const stats::Distribution& ns) {
+  return "{\"count\":" + std::to_string(ns.count) + ",\"p50_ns\":" + json_number(ns.p50) +
+         ",\"p99_ns\":" + json_number(ns.p99) + ",\"p999_ns\":" + json_number(ns.p999) +
+         ",\"max_ns\":" + json_number(ns.max) + "}";
+}
+
+}  // namespace capwatch::service

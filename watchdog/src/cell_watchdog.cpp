@@ -1,0 +1,147 @@
+#include "capwatch/watchdog/cell_watchdog.hpp"
+
+#include "capwatch/backends/exact.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace capwatch {
+
+void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> capsules,
+                       std::span<const double> qdot_radps, std::span<double> out_mps) {
+  for (const auto& r : cell.robots()) {
+    const auto& chain = r.model.chain();
+    const std::size_t n = chain.num_joints();
+    for (const auto& j : chain.joints()) {
+      if (j.type == kinematics::JointType::prismatic) {
+        throw InputError(chain.source(), 0, "joint " + j.name,
+                         "the bound criterion's lever-arm bound supports revolute joints only");
+      }
+    }
+    const auto& spec = r.model.capsule_spec();
+    const std::size_t moving = n + (spec.tool ? 1 : 0);  // links, then the tool beyond the flange
+    // Fixed-size buffers: this runs in every cycle of the bound criterion and must not allocate.
+    constexpr std::size_t kMaxMoving = 32;
+    if (moving > kMaxMoving) {
+      throw InputError(chain.source(), 0, "joints",
+                       "the bound criterion supports chains of at most 31 joints and a tool");
+    }
+    std::array<double, kMaxMoving> lengths_buf{}, radii_buf{}, qdot_buf{};
+    const std::span<double> lengths(lengths_buf.data(), moving), radii(radii_buf.data(), moving),
+        qdot(qdot_buf.data(), moving);
+    for (std::size_t k = 0; k < moving; ++k) {
+      const Capsule& c = capsules[r.first_component + k];
+      lengths[k] = length_m(c);
+      radii[k] = c.radius_m;
+      if (k < n) qdot[k] = std::abs(qdot_radps[r.first_joint + k]);
+    }
+    chain_speed_bounds(lengths, radii, qdot, out_mps.subspan(r.first_component, moving));
+    if (spec.base) out_mps[r.first_component + moving] = 0.0;  // fixed to the base
+  }
+}
+
+std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q) {
+  if (q.size() != cell.num_joints()) {
+    return "expected " + std::to_string(cell.num_joints()) + " joint values, got " +
+           std::to_string(q.size());
+  }
+  const auto& lo = cell.lower_limits();
+  const auto& hi = cell.upper_limits();
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    if (std::isfinite(q[j]) && q[j] >= lo[j] && q[j] <= hi[j]) continue;
+    for (const auto& r : cell.robots()) {
+      if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
+        const std::string joint = r.name + ".q" + std::to_string(j - r.first_joint + 1);
+        return joint + "=" + format_double(q[j]) +
+               (std::isfinite(q[j]) ? " outside [" + format_double(lo[j]) + ", " +
+                                          format_double(hi[j]) + "]"
+                                    : "");
+      }
+    }
+  }
+  return {};
+}
+
+CellWatchdog::CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> pairs,
+                           const CellWatchdogOptions& options, const Registry& registry)
+    : cell_(&cell),
+      pairs_(std::move(pairs)),
+      options_(options),
+      watchdog_(options.watchdog, registry.create(options.backend, options.backend_options),
+                std::make_unique<ExactBackend>(), pairs_, cell.num_components()),
+      fk_state_(cell.make_state()),
+      capsules_(cell.make_capsule_buffer()),
+      invalid_(cell.num_components()),
+      q_prev_rad_(cell.num_joints(), 0.0),
+      qdot_radps_(cell.num_joints(), 0.0),
+      speed_bounds_mps_(cell.num_components(), 0.0) {
+  // A NaN radius fails is_valid: bad samples reach the core watchdog as its own invalid input.
+  for (Capsule& c : invalid_) c.radius_m = std::numeric_limits<double>::quiet_NaN();
+  // cell_speed_bounds rejects what the bound criterion cannot cover: find out now, not mid-stream.
+  if (options_.watchdog.criterion == Criterion::bound) {
+    cell_speed_bounds(cell, capsules_, qdot_radps_, speed_bounds_mps_);
+  }
+}
+
+void CellWatchdog::reset() {
+  watchdog_.reset();
+  have_sample_ = false;
+  previous_good_ = false;
+}
+
+void CellWatchdog::invalidate() {
+  watchdog_.forget_history();
+  previous_good_ = false;
+}
+
+std::string CellWatchdog::pair_name(int pair) const {
+  return cell_->pair_name(pairs_.at(static_cast<std::size_t>(pair)));
+}
+
+const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad) {
+  out_.primed = false;
+  out_.detail = first_invalid_joint(*cell_, q_rad);
+  if (out_.detail.empty() && !std::isfinite(t_s)) out_.detail = "t=" + format_double(t_s);
+  if (out_.detail.empty() && have_sample_ && !(t_s > t_prev_s_)) {
+    out_.detail = "t=" + format_double(t_s) + " not after the previous sample's " +
+                  format_double(t_prev_s_);
+  }
+  const bool good = out_.detail.empty();
+  if (good) cell_->capsules_W(q_rad, fk_state_, capsules_);
+
+  if (!have_sample_) {
+    out_.primed = true;
+    out_.verdict = WatchdogVerdict{};  // stop
+    if (good) {
+      watchdog_.prime(capsules_);
+      out_.verdict.reason = StopReason::no_history;
+    }
+  } else if (!good) {
+    out_.verdict = watchdog_.step(invalid_, t_s - t_prev_s_);  // stop, invalid_input
+  } else {
+    const double dt_s = t_s - t_prev_s_;
+    if (options_.watchdog.criterion == Criterion::bound) {
+      const std::vector<double>& limits = cell_->velocity_limits();
+      for (std::size_t j = 0; j < qdot_radps_.size(); ++j) {
+        // Without a good previous sample the measured speed is unknown: use the limit.
+        qdot_radps_[j] = options_.bound_from_limits || !previous_good_
+                             ? limits[j]
+                             : (q_rad[j] - q_prev_rad_[j]) / dt_s;
+      }
+      cell_speed_bounds(*cell_, capsules_, qdot_radps_, speed_bounds_mps_);
+    }
+    out_.verdict = watchdog_.step(capsules_, dt_s, speed_bounds_mps_);
+  }
+  if (good) std::copy(q_rad.begin(), q_rad.end(), q_prev_rad_.begin());
+  // A bad time is not a time base for the next sample; a bad joint at a good time is.
+  if (std::isfinite(t_s) && (!have_sample_ || t_s > t_prev_s_)) t_prev_s_ = t_s;
+  have_sample_ = true;
+  previous_good_ = good;
+  return out_;
+}
+
+}  // namespace capwatch

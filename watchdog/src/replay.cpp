@@ -1,0 +1,64 @@
+#include "capwatch/watchdog/replay.hpp"
+
+#include "capwatch/watchdog/ground_truth.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace capwatch {
+namespace {
+
+void count_cycle(const CycleRecord& rec, const CellWatchdog& watchdog, ReplaySummary& s) {
+  const WatchdogVerdict& v = rec.verdict;
+  ++s.cycles;
+  s.skipped_pair_cycles += v.skipped;
+  s.escalated_pair_cycles += v.escalated;
+  s.longest_skip_streak = std::max(s.longest_skip_streak, v.longest_streak);
+  if (!std::isnan(v.condition_max)) s.condition_max = std::fmax(s.condition_max, v.condition_max);
+  if (!v.stop) return;
+  ++s.stop_cycles;
+  if (s.first_stop_t_s) return;
+  s.first_stop_t_s = rec.t_s;
+  s.first_stop_reason = std::string(to_string(v.reason));
+  s.first_stop_pair = v.deciding_pair >= 0 ? watchdog.pair_name(v.deciding_pair) : rec.detail;
+}
+
+void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const ReplayOptions& options,
+           ReplaySummary& s) {
+  const double t_r = options.watchdog.response_time_s;
+  const RunTimes run{start_t_s, s.first_stop_t_s, s.first_contact_t_s};
+  s.outcome = classify(run, t_r);
+  if (s.first_contact_t_s && s.first_stop_t_s) s.lead_time_s = *s.first_contact_t_s - *s.first_stop_t_s;
+  s.stopped_in_time = s.outcome == Outcome::no_contact || s.outcome == Outcome::in_time;
+  s.false_stop = is_false_stop(run, t_r, options.false_stop_window_s);
+  if (s.first_contact_t_s) {
+    const double tc = *s.first_contact_t_s;
+    s.warned_in_time = std::any_of(cycles.begin(), cycles.end(), [&](const CycleRecord& c) {
+      return c.verdict.stop && c.t_s >= tc - 2.0 * t_r && c.t_s <= tc - t_r;
+    });
+  }
+}
+
+}  // namespace
+
+ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
+                    const Trajectory& trajectory, const ReplayOptions& options,
+                    const Registry& registry,
+                    const std::optional<std::optional<double>>& first_contact_t_s) {
+  CellWatchdog watchdog(cell, pairs, options, registry);
+  ReplayResult result;
+  const auto& ts = trajectory.t_s;
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    const CellVerdict& v = watchdog.step(ts[i], trajectory.q_rad[i]);
+    if (v.primed) continue;
+    result.cycles.push_back(CycleRecord{ts[i], v.verdict, v.detail});
+    count_cycle(result.cycles.back(), watchdog, result.summary);
+  }
+  result.summary.first_contact_t_s =
+      first_contact_t_s ? *first_contact_t_s
+                        : first_contact_time(cell, pairs, trajectory, options.ground_truth_substeps);
+  judge(result.cycles, ts.empty() ? 0.0 : ts.front(), options, result.summary);
+  return result;
+}
+
+}  // namespace capwatch

@@ -1,0 +1,133 @@
+#include "capwatch/watchdog/trajectory.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/rng.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <ostream>
+#include <stdexcept>
+
+namespace capwatch {
+
+std::size_t Trajectory::num_joints() const {
+  return std::accumulate(joints_per_robot.begin(), joints_per_robot.end(), std::size_t{0});
+}
+
+std::size_t Trajectory::offset(std::size_t robot) const {
+  return std::accumulate(joints_per_robot.begin(), joints_per_robot.begin() + robot,
+                         std::size_t{0});
+}
+
+namespace {
+
+std::vector<std::string> header_columns(const std::vector<std::string>& names,
+                                        const std::vector<std::size_t>& joints) {
+  std::vector<std::string> cols{"t"};
+  for (std::size_t r = 0; r < names.size(); ++r) {
+    for (std::size_t j = 0; j < joints[r]; ++j) cols.push_back(names[r] + ".q" + std::to_string(j + 1));
+  }
+  return cols;
+}
+
+}  // namespace
+
+void write_trajectory_csv(const Trajectory& traj, std::ostream& out) {
+  const auto cols = header_columns(traj.robot_names, traj.joints_per_robot);
+  for (std::size_t c = 0; c < cols.size(); ++c) out << (c ? "," : "") << cols[c];
+  out << '\n';
+  for (std::size_t i = 0; i < traj.t_s.size(); ++i) {
+    out << format_double(traj.t_s[i]);
+    for (const double q : traj.q_rad[i]) out << ',' << format_double(q);
+    out << '\n';
+  }
+}
+
+void write_trajectory_csv(const Trajectory& traj, const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw InputError(path, 0, "--out", "cannot open for writing");
+  write_trajectory_csv(traj, f);
+  if (!f.flush()) throw InputError(path, 0, "--out", "write failed");
+}
+
+Trajectory read_trajectory_csv(std::istream& in, const std::string& source,
+                               const std::vector<std::string>& robot_names,
+                               const std::vector<std::size_t>& joints_per_robot) {
+  Trajectory traj;
+  traj.robot_names = robot_names;
+  traj.joints_per_robot = joints_per_robot;
+  const auto cols = header_columns(robot_names, joints_per_robot);
+  std::string line;
+  long line_no = 0;
+  bool have_header = false;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string_view t = trim(line);
+    if (t.empty()) continue;
+    const auto fields = split(t, ',');
+    if (!have_header) {
+      for (std::size_t c = 0; c < std::max(fields.size(), cols.size()); ++c) {
+        const std::string got = c < fields.size() ? std::string(trim(fields[c])) : "<missing>";
+        const std::string want = c < cols.size() ? cols[c] : "<none>";
+        if (got != want) {
+          throw InputError(source, line_no, "header column " + std::to_string(c + 1),
+                           "expected '" + want + "', got '" + got + "'");
+        }
+      }
+      have_header = true;
+      continue;
+    }
+    const std::string row = "row " + std::to_string(traj.t_s.size());
+    if (fields.size() != cols.size()) {
+      throw InputError(source, line_no, row,
+                       "expected " + std::to_string(cols.size()) + " columns, got " +
+                           std::to_string(fields.size()));
+    }
+    const double time = parse_double(fields[0], {source, line_no, row + ", column t"});
+    if (!traj.t_s.empty() && !(time > traj.t_s.back())) {
+      throw InputError(source, line_no, row + ", column t",
+                       "time " + format_double(time) + " does not increase");
+    }
+    std::vector<double> q(cols.size() - 1);
+    for (std::size_t c = 1; c < cols.size(); ++c) {
+      q[c - 1] = parse_double(fields[c], {source, line_no, row + ", column " + cols[c]}, true);
+    }
+    traj.t_s.push_back(time);
+    traj.q_rad.push_back(std::move(q));
+  }
+  if (!have_header) throw InputError(source, line_no, "header", "file is empty");
+  return traj;
+}
+
+Trajectory read_trajectory_csv(const std::string& path, const std::vector<std::string>& robot_names,
+                               const std::vector<std::size_t>& joints_per_robot) {
+  std::ifstream f(path);
+  if (!f) throw InputError(path, 0, "", "cannot open file");
+  return read_trajectory_csv(f, path, robot_names, joints_per_robot);
+}
+
+void interpolate(const Trajectory& traj, double t_s, std::vector<double>& q_out) {
+  const auto& ts = traj.t_s;
+  q_out.resize(traj.num_joints());
+  if (ts.empty()) throw std::invalid_argument("interpolate: empty trajectory");
+  if (t_s <= ts.front()) {
+    q_out = traj.q_rad.front();
+    return;
+  }
+  if (t_s >= ts.back()) {
+    q_out = traj.q_rad.back();
+    return;
+  }
+  const auto hi = static_cast<std::size_t>(std::upper_bound(ts.begin(), ts.end(), t_s) - ts.begin());
+  const std::size_t lo = hi - 1;
+  const double w = (t_s - ts[lo]) / (ts[hi] - ts[lo]);
+  for (std::size_t j = 0; j < q_out.size(); ++j) {
+    q_out[j] = traj.q_rad[lo][j] + w * (traj.q_rad[hi][j] - traj.q_rad[lo][j]);
+  }
+}
+
+}  // namespace capwatch
