@@ -27,14 +27,6 @@ double point_segment_distance(const Eigen::Vector3d& x, const Eigen::Vector3d& p
   return (x - (p0 + t * d)).norm();
 }
 
-Eigen::Isometry3d to_isometry(const urdf::Pose& p) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z)
-                   .normalized()
-                   .toRotationMatrix();
-  X.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
-  return X;
-}
 
 void collect_node(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
                   std::vector<Eigen::Vector3d>& out) {
@@ -174,7 +166,7 @@ std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::str
       for (const urdf::CollisionSharedPtr& c : link.collision_array) {
         if (!c || !c->geometry) continue;
         const GeometryPoints g = geometry_points(*c->geometry, urdf_path, mesh_dir, link.name);
-        const Eigen::Isometry3d X_BodyC = attached.X_BodyL * to_isometry(c->origin);
+        const Eigen::Isometry3d X_BodyC = attached.X_BodyL * detail::to_isometry(c->origin);
         std::vector<Eigen::Vector3d> p_Body;
         p_Body.reserve(g.p_C.size());
         for (const Eigen::Vector3d& p : g.p_C) p_Body.push_back(X_BodyC * p);

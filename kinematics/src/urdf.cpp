@@ -3,6 +3,8 @@
 #include "capwatch/kinematics/model_loading.hpp"
 #include "urdf_chain.hpp"
 
+#include "capwatch/core/io/files.hpp"
+
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
@@ -36,22 +38,7 @@ class CollectScope {
   CollectScope& operator=(const CollectScope&) = delete;
 };
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
-Eigen::Isometry3d to_isometry(const urdf::Pose& p) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z)
-                   .normalized()
-                   .toRotationMatrix();
-  X.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
-  return X;
-}
 
 urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std::string& path,
                                    const std::string& name, const char* field) {
@@ -86,7 +73,7 @@ urdf::LinkConstSharedPtr single_leaf(const urdf::LinkConstSharedPtr& base, const
 
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link) {
-  const std::string xml = read_text(path);
+  const std::string xml = read_text_file(path);
   UrdfChain out;
   {
     CollectErrors errors;
@@ -191,5 +178,18 @@ SerialChain load_chain(const std::string& path, const std::string& base_link,
   }
   return load_dh_chain(path);
 }
+
+namespace detail {
+
+Eigen::Isometry3d to_isometry(const urdf::Pose& p) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z)
+                   .normalized()
+                   .toRotationMatrix();
+  X.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return X;
+}
+
+}  // namespace detail
 
 }  // namespace capwatch::kinematics

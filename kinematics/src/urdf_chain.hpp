@@ -29,6 +29,9 @@ struct UrdfChain {
   std::vector<std::vector<AttachedLink>> bodies;
 };
 
+/// A URDF pose (xyz, quaternion) as an isometry; the quaternion is normalised.
+Eigen::Isometry3d to_isometry(const urdf::Pose& p);
+
 /// Parses the file (urdfdom's own messages become the InputError text) and walks the chain.
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link);

@@ -45,18 +45,6 @@ namespace {
 
 Eigen::Vector3d to_eigen(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
 
-// Bullet reports witness points on the capsule surfaces; our result wants the closest points on the
-// segments. A surface witness lies along the outward normal (or in the end cap) from the segment's
-// closest point, so projecting it back onto the segment recovers that point.
-Eigen::Vector3d project_onto_segment(const Eigen::Vector3d& x_W, const Capsule& c) {
-  const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
-  const double dd = d_W.squaredNorm();
-  if (dd == 0.0) return c.p0_W;
-  const double t = std::clamp((x_W - c.p0_W).dot(d_W) / dd, 0.0, 1.0);
-  if (t == 0.0) return c.p0_W;
-  if (t == 1.0) return c.p1_W;
-  return c.p0_W + t * d_W;
-}
 
 // Rebuilds the shape at the same address (the collision object and the GJK detector keep pointers
 // to it). btCapsuleShape has no radius or height setter and ignores setMargin (its margin is its
@@ -67,8 +55,8 @@ void set_shape(const BulletCapsule& c, btCapsuleShapeZ& shape) {
 
 DistanceResult make_bullet_result(double distance_m, const btVector3& on_a_W,
                                   const btVector3& on_b_W, const Capsule& a, const Capsule& b) {
-  return make_signed_result(distance_m, project_onto_segment(to_eigen(on_a_W), a),
-                            project_onto_segment(to_eigen(on_b_W), b), a.radius_m, b.radius_m);
+  return make_signed_result(distance_m, closest_point_on_segment(to_eigen(on_a_W), a),
+                            closest_point_on_segment(to_eigen(on_b_W), b), a.radius_m, b.radius_m);
 }
 
 // Pairs farther apart than this are not reported by contactPairTest. Large enough for any cell;

@@ -35,18 +35,6 @@ FclCapsuleFrame to_fcl_capsule(const Capsule& c) {
 
 namespace {
 
-// FCL reports witness points on the capsule surfaces; our result wants the closest points on the
-// segments. The surface point lies along the segment's outward normal (or in its end cap) from the
-// segment's closest point, so projecting it back onto the segment recovers that point.
-Eigen::Vector3d project_onto_segment(const Eigen::Vector3d& x_W, const Capsule& c) {
-  const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
-  const double dd = d_W.squaredNorm();
-  if (dd == 0.0) return c.p0_W;
-  const double t = std::clamp((x_W - c.p0_W).dot(d_W) / dd, 0.0, 1.0);
-  if (t == 0.0) return c.p0_W;
-  if (t == 1.0) return c.p1_W;
-  return c.p0_W + t * d_W;
-}
 
 class FclBackend final : public DistanceBackend {
  public:
@@ -83,8 +71,8 @@ class FclBackend final : public DistanceBackend {
       r.status = Status::failed;  // FCL's GJK path throws FailedAtThisConfiguration
       return r;
     }
-    return make_signed_result(d_m, project_onto_segment(result_.nearest_points[0], a),
-                              project_onto_segment(result_.nearest_points[1], b), a.radius_m,
+    return make_signed_result(d_m, closest_point_on_segment(result_.nearest_points[0], a),
+                              closest_point_on_segment(result_.nearest_points[1], b), a.radius_m,
                               b.radius_m);
   }
 

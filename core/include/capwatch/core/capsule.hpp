@@ -22,6 +22,11 @@ bool is_valid(const Capsule& c);
 /// Segment length in metres.
 inline double length_m(const Capsule& c) { return (c.p1_W - c.p0_W).norm(); }
 
+/// The point of c's segment nearest to x_W, with the endpoints returned bit-exactly. The library
+/// backends report witness points on the capsule surfaces; a surface witness lies along the outward
+/// normal (or in the end cap) from the segment's closest point, so this recovers that point.
+Eigen::Vector3d closest_point_on_segment(const Eigen::Vector3d& x_W, const Capsule& c);
+
 /// Indices of two capsules in one array of capsules (a batch query, a watchdog cycle).
 struct PairIndex {
   std::uint32_t a = 0;
