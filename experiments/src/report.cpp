@@ -205,30 +205,30 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
   return t;
 }
 
-}  // namespace
-
-void write_reports(const std::string& dir_text, const Registry& registry) {
-  const fs::path dir(dir_text);
-  const ExperimentConfig c = read_config(dir, registry);
-  const double tol = c.tolerance_m;
-  std::vector<Table> tables;
-
-  // (a) pair counts.
-  {
-    const Csv pc = read_csv(dir / "pair_counts.csv");
-    Table t{"pair_counts", "Candidate pairs after each pruning stage",
-            "The paper counts (n−1)! combinations; the pairs of n components are n(n−1)/2, and "
-            "pruning removes more. The sweeps test the stage `cell.candidates = " + c.candidates +
-                "` with `cell.scope = " + c.scope + "`.",
-            {"stage", "pairs", "how"}, {}};
-    for (std::size_t r = 0; r < pc.rows.size(); ++r) {
-      t.rows.push_back({txt(pc.rows[r][0]), num(pc.number(r, 1), "%.10g"), txt(pc.rows[r][2])});
-    }
-    tables.push_back(std::move(t));
+Table pair_counts_table(const ExperimentConfig& c, const Csv& pc) {
+  Table t{"pair_counts", "Candidate pairs after each pruning stage",
+          "The paper counts (n−1)! combinations; the pairs of n components are n(n−1)/2, and "
+          "pruning removes more. The sweeps test the stage `cell.candidates = " + c.candidates +
+              "` with `cell.scope = " + c.scope + "`.",
+          {"stage", "pairs", "how"}, {}};
+  for (std::size_t r = 0; r < pc.rows.size(); ++r) {
+    t.rows.push_back({txt(pc.rows[r][0]), num(pc.number(r, 1), "%.10g"), txt(pc.rows[r][2])});
   }
+  return t;
+}
 
-  // (c) accuracy and conditioning, from distances.csv.
-  const Csv d = read_csv(dir / "distances.csv");
+// distances.csv read once into every grouping the accuracy and conditioning tables need.
+struct DistanceGroups {
+  std::vector<std::string> sweep_order;
+  std::map<std::pair<std::string, std::string>, std::vector<Sample>> by_set;  // pairs sweep
+  std::map<std::pair<std::string, int>, std::vector<Sample>> by_case;         // every sweep
+  std::map<std::string, Conditioning> cond;  // "pairs:<set>", "configurations", "grid"
+  std::vector<std::string> cond_order;
+  bool has_paper = false;
+};
+
+DistanceGroups group_distances(const ExperimentConfig& c, const Csv& d) {
+  const double tol = c.tolerance_m;
   const std::size_t c_sweep = d.column("sweep"), c_group = d.column("group"), c_case = d.column("case"),
                     c_ksi = d.column("kappa_si"), c_kmm = d.column("kappa_mm"),
                     c_ref = d.column("reference_m");
@@ -240,29 +240,26 @@ void write_reports(const std::string& dir_text, const Registry& registry) {
   }
   const auto paper_it = std::find(c.backends.begin(), c.backends.end(), "paper");
   const std::size_t nb = c.backends.size();
-  std::vector<std::string> sweep_order, set_order = c.pair_sets;
-  std::map<std::pair<std::string, std::string>, std::vector<Sample>> by_set;  // pairs sweep
-  std::map<std::pair<std::string, int>, std::vector<Sample>> by_case;         // every sweep
-  std::map<std::string, Conditioning> cond;  // "pairs:<set>", "configurations", "grid"
-  std::vector<std::string> cond_order;
+  DistanceGroups g;
+  g.has_paper = paper_it != c.backends.end();
   for (std::size_t r = 0; r < d.rows.size(); ++r) {
     const auto& row = d.rows[r];
     const std::string& sweep = row[c_sweep];
-    if (std::find(sweep_order.begin(), sweep_order.end(), sweep) == sweep_order.end()) {
-      sweep_order.push_back(sweep);
+    if (std::find(g.sweep_order.begin(), g.sweep_order.end(), sweep) == g.sweep_order.end()) {
+      g.sweep_order.push_back(sweep);
     }
     const int case_id = static_cast<int>(d.number(r, c_case));
     const double ref = d.number(r, c_ref);
     const std::string cond_key = sweep == "pairs" ? "pairs: " + row[c_group] : sweep;
-    if (!cond.count(cond_key)) cond_order.push_back(cond_key);
-    Conditioning& k = cond[cond_key];
+    if (!g.cond.count(cond_key)) g.cond_order.push_back(cond_key);
+    Conditioning& k = g.cond[cond_key];
     ++k.evaluations;
     const double ksi = d.number(r, c_ksi), kmm = d.number(r, c_kmm);
     if (std::isinf(ksi)) ++k.singular; else k.kappa_si.push_back(ksi);
     if (!std::isinf(kmm)) k.kappa_mm.push_back(kmm);
     if (!(ksi <= c.kappa_max)) ++k.above_si;
     if (!(kmm <= c.kappa_max)) ++k.above_mm;
-    if (paper_it != c.backends.end()) {
+    if (g.has_paper) {
       const std::size_t pb = static_cast<std::size_t>(paper_it - c.backends.begin());
       if (row[c_status[pb]] != "ok") {
         ++k.paper_skips;
@@ -270,8 +267,8 @@ void write_reports(const std::string& dir_text, const Registry& registry) {
       }
     }
     if (!c.metric_accuracy) continue;
-    auto& set_samples = by_set[{sweep, row[c_group]}];
-    auto& case_samples = by_case[{sweep, case_id}];
+    auto& set_samples = g.by_set[{sweep, row[c_group]}];
+    auto& case_samples = g.by_case[{sweep, case_id}];
     set_samples.resize(nb);
     case_samples.resize(nb);
     for (std::size_t b = 0; b < nb; ++b) {
@@ -288,117 +285,126 @@ void write_reports(const std::string& dir_text, const Registry& registry) {
       }
     }
   }
+  return g;
+}
 
-  if (c.metric_accuracy) {
-    Table t{"accuracy_by_set", "Accuracy against reference, by adversarial pair set", kAccuracyNote,
-            {"set", "backend"}, {}};
-    t.columns.insert(t.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
-    for (const auto& set : set_order) {
-      auto it = by_set.find({"pairs", set});
-      if (it == by_set.end()) continue;
-      for (std::size_t b = 0; b < nb; ++b) {
-        // The oracle against itself says nothing.
-        if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
-        std::vector<Cell> row{txt(set), txt(c.backends[b])};
-        for (Cell& cell : accuracy_cells(it->second[b], tol)) row.push_back(std::move(cell));
-        t.rows.push_back(std::move(row));
-      }
-    }
-    tables.push_back(std::move(t));
-    for (const auto& sweep : sweep_order) {
-      Table tc{"accuracy_by_case_" + sweep, "Accuracy against reference by paper case id — " + sweep,
-               "Case id as the paper's decision tree assigns it to the pair (whatever the backend): "
-               "A = 1 (line–line), B = 2, 3, 4, 7 (endpoint to infinite line), C = 5, 6, 8, 9 "
-               "(endpoint to endpoint), 0 = singular system (parallel or zero length). " +
-                   std::string(kAccuracyNote),
-               {"case", "backend"}, {}};
-      tc.columns.insert(tc.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
-      for (int id = 0; id <= 9; ++id) {
-        auto it = by_case.find({sweep, id});
-        if (it == by_case.end()) continue;
-        for (std::size_t b = 0; b < nb; ++b) {
-          if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
-          std::vector<Cell> row{txt(case_label(id)), txt(c.backends[b])};
-          for (Cell& cell : accuracy_cells(it->second[b], tol)) row.push_back(std::move(cell));
-          tc.rows.push_back(std::move(row));
-        }
-      }
-      tables.push_back(std::move(tc));
+Table accuracy_by_set_table(const ExperimentConfig& c, DistanceGroups& g) {
+  Table t{"accuracy_by_set", "Accuracy against reference, by adversarial pair set", kAccuracyNote,
+          {"set", "backend"}, {}};
+  t.columns.insert(t.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
+  for (const auto& set : c.pair_sets) {
+    auto it = g.by_set.find({"pairs", set});
+    if (it == g.by_set.end()) continue;
+    for (std::size_t b = 0; b < c.backends.size(); ++b) {
+      // The oracle against itself says nothing.
+      if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
+      std::vector<Cell> row{txt(set), txt(c.backends[b])};
+      for (Cell& cell : accuracy_cells(it->second[b], c.tolerance_m)) row.push_back(std::move(cell));
+      t.rows.push_back(std::move(row));
     }
   }
+  return t;
+}
 
-  if (c.metric_conditioning) {
-    Table t{"conditioning", "Numerical condition κ∞(A) of eq. (10)",
-            "κ of a pair is the larger of its two systems (eq. 9), computed in metres (the paper's SI "
-            "units) and, for the same geometry, in millimetres; the limit is experiment.kappa_max = " +
-                format_double(c.kappa_max) +
-                " in both. Singular: A exactly singular (κ = ∞: parallel or zero length). Paper "
-                "skips: pairs the paper backend did not answer; *overlapping* of those had reference "
-                "distance ≤ 0 (a decision lost to the skip).",
-            {"sweep", "evaluations", "κ p50 (m)", "κ p99 (m)", "κ max finite (m)", "singular",
-             "> limit (m)", "κ p50 (mm)", "κ p99 (mm)", "> limit (mm)", "paper skips",
-             "skips overlapping"},
-            {}};
-    for (const auto& key : cond_order) {
-      Conditioning& k = cond[key];
-      const stats::Distribution si = stats::describe(k.kappa_si), mm = stats::describe(k.kappa_mm);
-      t.rows.push_back({txt(key), count(k.evaluations), num(si.p50), num(si.p99), num(si.max),
-                        fraction(k.singular, k.evaluations), fraction(k.above_si, k.evaluations),
-                        num(mm.p50), num(mm.p99), fraction(k.above_mm, k.evaluations),
-                        paper_it != c.backends.end() ? count(k.paper_skips) : txt("-"),
-                        paper_it != c.backends.end() ? count(k.skips_overlapping) : txt("-")});
+Table accuracy_by_case_table(const ExperimentConfig& c, const std::string& sweep,
+                             DistanceGroups& g) {
+  Table t{"accuracy_by_case_" + sweep, "Accuracy against reference by paper case id — " + sweep,
+          "Case id as the paper's decision tree assigns it to the pair (whatever the backend): "
+          "A = 1 (line–line), B = 2, 3, 4, 7 (endpoint to infinite line), C = 5, 6, 8, 9 "
+          "(endpoint to endpoint), 0 = singular system (parallel or zero length). " +
+              std::string(kAccuracyNote),
+          {"case", "backend"}, {}};
+  t.columns.insert(t.columns.end(), kAccuracyColumns.begin(), kAccuracyColumns.end());
+  for (int id = 0; id <= 9; ++id) {
+    auto it = g.by_case.find({sweep, id});
+    if (it == g.by_case.end()) continue;
+    for (std::size_t b = 0; b < c.backends.size(); ++b) {
+      if (c.backends[b] == "reference" || !ran(it->second[b])) continue;
+      std::vector<Cell> row{txt(case_label(id)), txt(c.backends[b])};
+      for (Cell& cell : accuracy_cells(it->second[b], c.tolerance_m)) row.push_back(std::move(cell));
+      t.rows.push_back(std::move(row));
     }
-    tables.push_back(std::move(t));
-
-    // (d) streaks along trajectories.
-    const Csv s = read_csv(dir / "streaks.csv");
-    const std::size_t s_unit = s.column("unit"), s_len = s.column("length"),
-                      s_cycles = s.column("cycles"), s_pair = s.column("pair");
-    Table ts{"streaks", "Above-limit streaks along trajectories (the paper: one timestamp at most)",
-             "A streak is a maximal run of consecutive cycles in which a candidate pair's κ exceeds "
-             "the limit (or is ∞). *whole trajectory*: a pair above the limit in every cycle (a "
-             "zero-length link makes A singular forever). Pair-cycles above: share of all (cycle, "
-             "pair) evaluations of all trajectories.",
-             {"unit", "streaks"}, {}};
-    for (const auto& label : stats::streak_bin_labels()) ts.columns.push_back("len " + label);
-    ts.columns.insert(ts.columns.end(), {"longest (cycles)", "whole trajectory", "pairs involved",
-                                         "pair-cycles above"});
-    const std::size_t total_pair_cycles =
-        c.trajectories * static_cast<std::size_t>(std::llround(c.duration_s / c.period_s) + 1) *
-        [&] {
-          const Csv pc = read_csv(dir / "pair_counts.csv");
-          for (std::size_t r = 0; r < pc.rows.size(); ++r) {
-            if (pc.rows[r][0] == (c.scope == "between_robots" ? "between_robots" : c.candidates)) return static_cast<std::size_t>(pc.number(r, 1));
-          }
-          return std::size_t{0};
-        }();
-    for (const char* unit : {"si", "mm"}) {
-      std::vector<std::size_t> bins(stats::streak_bin_labels().size(), 0);
-      std::size_t n = 0, longest = 0, whole = 0, cycles_above = 0;
-      std::set<std::string> pairs;
-      for (std::size_t r = 0; r < s.rows.size(); ++r) {
-        if (s.rows[r][s_unit] != unit) continue;
-        const auto len = static_cast<std::size_t>(s.number(r, s_len));
-        ++n;
-        ++bins[stats::streak_bin(len)];
-        longest = std::max(longest, len);
-        if (len == static_cast<std::size_t>(s.number(r, s_cycles))) ++whole;
-        cycles_above += len;
-        pairs.insert(s.rows[r][s_pair]);
-      }
-      std::vector<Cell> row{txt(std::string(unit) == "si" ? "m (SI)" : "mm"), count(n)};
-      for (std::size_t b : bins) row.push_back(count(b));
-      row.insert(row.end(), {count(longest), count(whole), count(pairs.size()),
-                             fraction(cycles_above, total_pair_cycles)});
-      ts.rows.push_back(std::move(row));
-    }
-    if (c.trajectories == 0) ts.rows.clear();
-    tables.push_back(std::move(ts));
   }
+  return t;
+}
 
-  // (e) watchdog outcomes.
-  if (c.metric_watchdog) tables.push_back(watchdog_table(c, read_csv(dir / "watchdog.csv")));
+Table conditioning_table(const ExperimentConfig& c, DistanceGroups& g) {
+  Table t{"conditioning", "Numerical condition κ∞(A) of eq. (10)",
+          "κ of a pair is the larger of its two systems (eq. 9), computed in metres (the paper's SI "
+          "units) and, for the same geometry, in millimetres; the limit is experiment.kappa_max = " +
+              format_double(c.kappa_max) +
+              " in both. Singular: A exactly singular (κ = ∞: parallel or zero length). Paper "
+              "skips: pairs the paper backend did not answer; *overlapping* of those had reference "
+              "distance ≤ 0 (a decision lost to the skip).",
+          {"sweep", "evaluations", "κ p50 (m)", "κ p99 (m)", "κ max finite (m)", "singular",
+           "> limit (m)", "κ p50 (mm)", "κ p99 (mm)", "> limit (mm)", "paper skips",
+           "skips overlapping"},
+          {}};
+  for (const auto& key : g.cond_order) {
+    Conditioning& k = g.cond[key];
+    const stats::Distribution si = stats::describe(k.kappa_si), mm = stats::describe(k.kappa_mm);
+    t.rows.push_back({txt(key), count(k.evaluations), num(si.p50), num(si.p99), num(si.max),
+                      fraction(k.singular, k.evaluations), fraction(k.above_si, k.evaluations),
+                      num(mm.p50), num(mm.p99), fraction(k.above_mm, k.evaluations),
+                      g.has_paper ? count(k.paper_skips) : txt("-"),
+                      g.has_paper ? count(k.skips_overlapping) : txt("-")});
+  }
+  return t;
+}
 
+// The pairs the sweeps tested, as pair_counts.csv counts them: the share of pair-cycles above the
+// limit is taken of these.
+std::size_t tested_pair_count(const ExperimentConfig& c, const Csv& pc) {
+  const std::string stage = c.scope == "between_robots" ? "between_robots" : c.candidates;
+  for (std::size_t r = 0; r < pc.rows.size(); ++r) {
+    if (pc.rows[r][0] == stage) return static_cast<std::size_t>(pc.number(r, 1));
+  }
+  return 0;
+}
+
+// Streaks along trajectories.
+Table streaks_table(const ExperimentConfig& c, const fs::path& dir) {
+  const Csv s = read_csv(dir / "streaks.csv");
+  const std::size_t s_unit = s.column("unit"), s_len = s.column("length"),
+                    s_cycles = s.column("cycles"), s_pair = s.column("pair");
+  Table t{"streaks", "Above-limit streaks along trajectories (the paper: one timestamp at most)",
+          "A streak is a maximal run of consecutive cycles in which a candidate pair's κ exceeds "
+          "the limit (or is ∞). *whole trajectory*: a pair above the limit in every cycle (a "
+          "zero-length link makes A singular forever). Pair-cycles above: share of all (cycle, "
+          "pair) evaluations of all trajectories.",
+          {"unit", "streaks"}, {}};
+  for (const auto& label : stats::streak_bin_labels()) t.columns.push_back("len " + label);
+  t.columns.insert(t.columns.end(), {"longest (cycles)", "whole trajectory", "pairs involved",
+                                     "pair-cycles above"});
+  const std::size_t total_pair_cycles =
+      c.trajectories * static_cast<std::size_t>(std::llround(c.duration_s / c.period_s) + 1) *
+      tested_pair_count(c, read_csv(dir / "pair_counts.csv"));
+  for (const char* unit : {"si", "mm"}) {
+    std::vector<std::size_t> bins(stats::streak_bin_labels().size(), 0);
+    std::size_t n = 0, longest = 0, whole = 0, cycles_above = 0;
+    std::set<std::string> pairs;
+    for (std::size_t r = 0; r < s.rows.size(); ++r) {
+      if (s.rows[r][s_unit] != unit) continue;
+      const auto len = static_cast<std::size_t>(s.number(r, s_len));
+      ++n;
+      ++bins[stats::streak_bin(len)];
+      longest = std::max(longest, len);
+      if (len == static_cast<std::size_t>(s.number(r, s_cycles))) ++whole;
+      cycles_above += len;
+      pairs.insert(s.rows[r][s_pair]);
+    }
+    std::vector<Cell> row{txt(std::string(unit) == "si" ? "m (SI)" : "mm"), count(n)};
+    for (std::size_t b : bins) row.push_back(count(b));
+    row.insert(row.end(), {count(longest), count(whole), count(pairs.size()),
+                           fraction(cycles_above, total_pair_cycles)});
+    t.rows.push_back(std::move(row));
+  }
+  if (c.trajectories == 0) t.rows.clear();
+  return t;
+}
+
+// tables.md and summary.json hold the same tables; the header names the build that made them.
+void write_tables(const fs::path& dir, const ExperimentConfig& c, const std::vector<Table>& tables) {
   const BuildInfo& build = build_info();
   const std::string config_text = read_text(dir / "config.ini");
   std::string md = "<!-- capwatch experiment " + c.name + "; seed " + std::to_string(c.seed) +
@@ -419,6 +425,26 @@ void write_reports(const std::string& dir_text, const Registry& registry) {
   js += "}}\n";
   write_text(dir / "tables.md", md);
   write_text(dir / "summary.json", js);
+}
+
+}  // namespace
+
+void write_reports(const std::string& dir_text, const Registry& registry) {
+  const fs::path dir(dir_text);
+  const ExperimentConfig c = read_config(dir, registry);
+  std::vector<Table> tables;
+  tables.push_back(pair_counts_table(c, read_csv(dir / "pair_counts.csv")));
+  DistanceGroups g = group_distances(c, read_csv(dir / "distances.csv"));
+  if (c.metric_accuracy) {
+    tables.push_back(accuracy_by_set_table(c, g));
+    for (const auto& sweep : g.sweep_order) tables.push_back(accuracy_by_case_table(c, sweep, g));
+  }
+  if (c.metric_conditioning) {
+    tables.push_back(conditioning_table(c, g));
+    tables.push_back(streaks_table(c, dir));
+  }
+  if (c.metric_watchdog) tables.push_back(watchdog_table(c, read_csv(dir / "watchdog.csv")));
+  write_tables(dir, c, tables);
 }
 
 void write_timing(const std::string& dir_text) {
@@ -484,25 +510,29 @@ void write_timing(const std::string& dir_text) {
                                       "," + json(per_call) + "}}\n");
 }
 
-void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
-                   const Registry& registry) {
-  if (dirs.empty()) throw InputError("merge", "no input folders");
-  const fs::path out(out_text);
-  std::string config;
+namespace {
+
+// What every shard must share, checked while reading them.
+struct ShardSet {
+  std::string config, pair_counts;
+};
+
+// Every shard must come from the same config and build, and the shards i/N must be complete.
+ShardSet check_shards(const std::vector<std::string>& dirs) {
+  ShardSet set;
   std::size_t shard_count = 0;
   std::set<std::size_t> seen;
-  std::string pair_counts;
   for (const auto& d : dirs) {
     const fs::path dir(d);
     const std::string this_config = read_text(dir / "config.ini");
-    if (config.empty()) config = this_config;
-    if (this_config != config) {
+    if (set.config.empty()) set.config = this_config;
+    if (this_config != set.config) {
       throw InputError((dir / "config.ini").string(), 0, "",
                        "differs from " + dirs.front() + "/config.ini (another config or build)");
     }
     const std::string counts = read_text(dir / "pair_counts.csv");
-    if (pair_counts.empty()) pair_counts = counts;
-    if (counts != pair_counts) throw InputError((dir / "pair_counts.csv").string(), 0, "", "differs between shards");
+    if (set.pair_counts.empty()) set.pair_counts = counts;
+    if (counts != set.pair_counts) throw InputError((dir / "pair_counts.csv").string(), 0, "", "differs between shards");
     std::istringstream run(read_text(dir / "run.txt"));
     std::string line;
     std::getline(run, line);
@@ -523,43 +553,58 @@ void merge_results(const std::vector<std::string>& dirs, const std::string& out_
     throw InputError("merge", "have " + std::to_string(seen.size()) + " of " +
                                   std::to_string(shard_count) + " shards");
   }
+  return set;
+}
+
+// Rows are ordered by their leading id, so the merge of shards equals the single run.
+void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs::path& out) {
+  std::string header;
+  std::vector<std::pair<unsigned long long, std::string>> rows;
+  for (const auto& d : dirs) {
+    const fs::path path = fs::path(d) / name;
+    std::istringstream in(read_text(path));
+    std::string line;
+    std::getline(in, line);
+    if (header.empty()) header = line;
+    if (line != header) throw InputError(path.string(), 1, "header", "differs between shards");
+    long n = 1;
+    while (std::getline(in, line)) {
+      ++n;
+      if (line.empty()) continue;
+      const std::size_t comma = line.find(',');
+      const long id = parse_long(std::string_view(line).substr(0, comma), {path.string(), n, "row"});
+      rows.emplace_back(static_cast<unsigned long long>(id), std::move(line));
+    }
+  }
+  std::sort(rows.begin(), rows.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::string body = header + "\n";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (i > 0 && rows[i].first == rows[i - 1].first) {
+      throw InputError(name, 0, "row", "row " + std::to_string(rows[i].first) + " appears twice");
+    }
+    body += rows[i].second + "\n";
+  }
+  write_text(out / name, body);
+}
+
+}  // namespace
+
+void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
+                   const Registry& registry) {
+  if (dirs.empty()) throw InputError("merge", "no input folders");
+  const fs::path out(out_text);
+  const ShardSet shards = check_shards(dirs);
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) throw InputError(out_text, 0, "--out", "cannot create folder: " + ec.message());
 
   for (const char* name : {"distances.csv", "kappa_trajectory.csv", "streaks.csv", "watchdog.csv",
                            "latency.csv"}) {
-    std::string header;
-    std::vector<std::pair<unsigned long long, std::string>> rows;
-    for (const auto& d : dirs) {
-      const fs::path path = fs::path(d) / name;
-      std::istringstream in(read_text(path));
-      std::string line;
-      std::getline(in, line);
-      if (header.empty()) header = line;
-      if (line != header) throw InputError(path.string(), 1, "header", "differs between shards");
-      long n = 1;
-      while (std::getline(in, line)) {
-        ++n;
-        if (line.empty()) continue;
-        const std::size_t comma = line.find(',');
-        const long id = parse_long(std::string_view(line).substr(0, comma), {path.string(), n, "row"});
-        rows.emplace_back(static_cast<unsigned long long>(id), std::move(line));
-      }
-    }
-    std::sort(rows.begin(), rows.end(),
-              [](const auto& a, const auto& b) { return a.first < b.first; });
-    std::string body = header + "\n";
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      if (i > 0 && rows[i].first == rows[i - 1].first) {
-        throw InputError(name, 0, "row", "row " + std::to_string(rows[i].first) + " appears twice");
-      }
-      body += rows[i].second + "\n";
-    }
-    write_text(out / name, body);
+    merge_csv(name, dirs, out);
   }
-  write_text(out / "config.ini", config);
-  write_text(out / "pair_counts.csv", pair_counts);
+  write_text(out / "config.ini", shards.config);
+  write_text(out / "pair_counts.csv", shards.pair_counts);
   std::string run = "shard = 0/1\nmerged_from =";
   for (const auto& d : dirs) run += " " + d;
   write_text(out / "run.txt", run + "\n");
