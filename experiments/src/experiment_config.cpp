@@ -265,9 +265,10 @@ std::string experiment_usage() {
   return os.str();
 }
 
-ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
-                                           const std::vector<std::string>& known_backends,
-                                           std::ostream& help_out) {
+namespace {
+
+// The command line holds the general flags and every config key as --section.key.
+po::variables_map parse_command_line(const std::vector<std::string>& args) {
   po::options_description desc("options");
   desc.add_options()("help,h", "")("config", po::value<std::string>(), "")(
       "backend", po::value<std::string>(), "")("out", po::value<std::string>(), "")(
@@ -281,15 +282,11 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   } catch (const po::error& e) {
     throw InputError("options", e.what());
   }
-  ParsedExperimentArgs parsed;
-  if (cmdline.count("help")) {
-    help_out << experiment_usage();
-    parsed.help = true;
-    return parsed;
-  }
-  if (!cmdline.count("config")) throw InputError("--config", "required");
-  const std::string path = cmdline["config"].as<std::string>();
-  std::map<std::string, FileEntry> file = read_config_file(path);
+  return cmdline;
+}
+
+// --out and --backend are short names of two keys; each conflicts with its long form.
+void apply_short_flags(po::variables_map& cmdline) {
   if (cmdline.count("out")) {
     if (cmdline.count("output.dir")) throw InputError("--out", "give --out or --output.dir, not both");
     cmdline.insert({"output.dir", cmdline["out"]});
@@ -300,12 +297,10 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
     }
     cmdline.insert({"experiment.backends", cmdline["backend"]});
   }
-  const Resolver r(cmdline, path, file);
+}
 
-  ExperimentConfig& c = parsed.config;
-  c.config_path = path;
-  for (const ConfigKey& k : experiment_config_keys()) c.origin[k.name] = r.where(k.name);
-
+void resolve_experiment(const Resolver& r, const std::vector<std::string>& known_backends,
+                        ExperimentConfig& c) {
   c.name = r.text("experiment.name");
   if (c.name.empty()) r.fail("experiment.name", "must not be empty");
   c.seed = r.count("experiment.seed");
@@ -316,7 +311,9 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   c.backends = backends == std::vector<std::string>{"all"} ? known_backends : backends;
   if (c.backends.empty()) r.fail("experiment.backends", "names no backend");
   c.kappa_max = r.positive("experiment.kappa_max");
+}
 
+void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& c) {
   c.cell_file = r.text("cell.file");
   if (!c.cell_file.empty() && r.from_file("cell.file") &&
       std::filesystem::path(c.cell_file).is_relative()) {
@@ -330,7 +327,11 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   if (c.candidates == "never_close" && c.never_close_samples == 0) {
     r.fail("cell.never_close_samples", "must be at least 1 when cell.candidates = never_close");
   }
+}
 
+// The pair sets, the random configurations and the grid.
+void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_backends,
+                    ExperimentConfig& c) {
   c.pair_sets = r.list("pairs.sets", &pair_set_names());
   c.pairs_per_set = r.count("pairs.count");
   c.pairs_exclude = r.list("pairs.exclude_backends", &known_backends);
@@ -345,7 +346,9 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
       r.fail("grid.base", "'" + base + "' is not a comma-separated list of numbers");
     }
   }
+}
 
+void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
   c.trajectories = r.count("trajectories.count");
   c.duration_s = r.positive("trajectories.duration_s");
   c.period_s = r.positive("trajectories.period_s");
@@ -363,7 +366,10 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   if (c.duration_s / c.period_s > 1e7) {
     r.fail("trajectories.period_s", "more than 1e7 samples per trajectory");
   }
+}
 
+void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_backends,
+                      ExperimentConfig& c) {
   c.watchdog_backends = r.list("watchdog.backends", &known_backends);
   c.criteria = r.list("watchdog.criteria", nullptr);
   for (const auto& s : c.criteria) {
@@ -380,7 +386,10 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   c.ground_truth_substeps = static_cast<int>(r.count("watchdog.ground_truth_substeps", 1));
   if (c.ground_truth_substeps > 1000) r.fail("watchdog.ground_truth_substeps", "at most 1000");
   c.false_stop_window_s = r.number("watchdog.false_stop_window_s", 0.0, 1e6, true);
+}
 
+// The metrics and the latency series; the watchdog metric needs the watchdog section resolved.
+void resolve_metrics(const Resolver& r, ExperimentConfig& c) {
   const auto metrics = r.list("metrics.names", &kMetrics);
   auto has = [&](const char* m) { return std::find(metrics.begin(), metrics.end(), m) != metrics.end(); };
   c.metric_accuracy = has("accuracy");
@@ -396,18 +405,11 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   c.latency_pairs = r.count("latency.pairs");
   c.latency_cycles = r.count("latency.cycles");
   c.latency_warmup = r.count("latency.warmup");
+}
 
-  c.out_dir = r.text("output.dir");
-  if (c.out_dir.empty()) c.out_dir = "results/" + c.name;
-
-  const bool cell_sweep = c.configurations > 0 || !c.grid_joints.empty() || c.trajectories > 0;
-  if (cell_sweep && c.cell_file.empty()) {
-    r.fail(c.configurations > 0 ? "configurations.count"
-           : c.trajectories > 0 ? "trajectories.count"
-                                : "grid.joints",
-           "needs cell.file");
-  }
-
+// The config as it was resolved, in the INI dialect it was read in, so that a run can be repeated
+// from its output folder.
+std::string resolved_config_text(const Resolver& r, const ExperimentConfig& c) {
   std::ostringstream text;
   std::string section;
   for (const ConfigKey& k : experiment_config_keys()) {
@@ -425,9 +427,12 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
     }
     text << name.substr(dot + 1) << " = " << value << "\n";
   }
-  c.resolved_text = text.str();
+  return text.str();
+}
 
-  RunSettings& run = parsed.run;
+// --threads and --shard are not config keys: results do not depend on them.
+RunSettings parse_run_settings(const po::variables_map& cmdline) {
+  RunSettings run;
   if (cmdline.count("threads")) {
     const std::string t = cmdline["threads"].as<std::string>();
     const long n = parse_long(t, {"--threads", 0, ""});
@@ -444,6 +449,49 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
       throw InputError("--shard", "expected 0 <= i < N, got '" + t + "'");
     }
   }
+  return run;
+}
+
+}  // namespace
+
+ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
+                                           const std::vector<std::string>& known_backends,
+                                           std::ostream& help_out) {
+  po::variables_map cmdline = parse_command_line(args);
+  ParsedExperimentArgs parsed;
+  if (cmdline.count("help")) {
+    help_out << experiment_usage();
+    parsed.help = true;
+    return parsed;
+  }
+  if (!cmdline.count("config")) throw InputError("--config", "required");
+  const std::string path = cmdline["config"].as<std::string>();
+  std::map<std::string, FileEntry> file = read_config_file(path);
+  apply_short_flags(cmdline);
+  const Resolver r(cmdline, path, file);
+
+  ExperimentConfig& c = parsed.config;
+  c.config_path = path;
+  for (const ConfigKey& k : experiment_config_keys()) c.origin[k.name] = r.where(k.name);
+  resolve_experiment(r, known_backends, c);
+  resolve_cell(r, path, c);
+  resolve_sweeps(r, known_backends, c);
+  resolve_trajectories(r, c);
+  resolve_watchdog(r, known_backends, c);
+  resolve_metrics(r, c);
+
+  c.out_dir = r.text("output.dir");
+  if (c.out_dir.empty()) c.out_dir = "results/" + c.name;
+
+  const bool cell_sweep = c.configurations > 0 || !c.grid_joints.empty() || c.trajectories > 0;
+  if (cell_sweep && c.cell_file.empty()) {
+    r.fail(c.configurations > 0 ? "configurations.count"
+           : c.trajectories > 0 ? "trajectories.count"
+                                : "grid.joints",
+           "needs cell.file");
+  }
+  c.resolved_text = resolved_config_text(r, c);
+  parsed.run = parse_run_settings(cmdline);
   return parsed;
 }
 
