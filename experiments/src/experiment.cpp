@@ -111,11 +111,9 @@ void random_configuration(const kin::Cell& cell, Rng& rng, std::span<double> q) 
   }
 }
 
-CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
-  CellSetup s;
-  if (c.cell_file.empty()) return s;
-  s.cell.emplace(kin::Cell::load(c.cell_file));
-  kin::Cell& cell = *s.cell;
+// The tested pairs and pair_counts.csv: each pruning stage in turn, beside the paper's count.
+void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin::Cell& cell,
+                  CellSetup& s) {
   const std::size_t n = cell.num_components();
   std::ostringstream counts;
   counts << "stage,pairs,note\n";
@@ -157,42 +155,56 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
   for (const PairIndex& p : s.pairs) {
     s.pair_names.push_back(cell.component_names()[p.a] + "-" + cell.component_names()[p.b]);
   }
+}
 
-  // Grid joints are "<robot>.q<k>", k from 1 in chain order.
+// Grid joints are "<robot>.q<k>", k from 1 in chain order.
+std::size_t grid_joint_index(const ExperimentConfig& c, const kin::Cell& cell,
+                             const std::string& name) {
+  const std::size_t dot = name.rfind(".q");
+  std::optional<std::size_t> index;
+  if (dot != std::string::npos) {
+    const std::string robot = name.substr(0, dot);
+    char* end = nullptr;
+    const long k = std::strtol(name.c_str() + dot + 2, &end, 10);
+    for (const auto& r : cell.robots()) {
+      if (r.name == robot && *end == '\0' && k >= 1 &&
+          static_cast<std::size_t>(k) <= r.model.chain().num_joints()) {
+        index = r.first_joint + static_cast<std::size_t>(k) - 1;
+      }
+    }
+  }
+  if (!index) c.fail("grid.joints", "'" + name + "' is not a joint of the cell (<robot>.q<k>)");
+  return *index;
+}
+
+void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) {
   for (const std::string& name : c.grid_joints) {
-    const std::size_t dot = name.rfind(".q");
-    std::optional<std::size_t> index;
-    if (dot != std::string::npos) {
-      const std::string robot = name.substr(0, dot);
-      char* end = nullptr;
-      const long k = std::strtol(name.c_str() + dot + 2, &end, 10);
-      for (const auto& r : cell.robots()) {
-        if (r.name == robot && *end == '\0' && k >= 1 &&
-            static_cast<std::size_t>(k) <= r.model.chain().num_joints()) {
-          index = r.first_joint + static_cast<std::size_t>(k) - 1;
-        }
-      }
-    }
-    if (!index) c.fail("grid.joints", "'" + name + "' is not a joint of the cell (<robot>.q<k>)");
-    s.grid_joints.push_back(*index);
+    s.grid_joints.push_back(grid_joint_index(c, cell, name));
   }
-  if (!s.grid_joints.empty()) {
-    if (!c.grid_base_rad.empty() && c.grid_base_rad.size() != cell.num_joints()) {
-      c.fail("grid.base", "expected " + std::to_string(cell.num_joints()) + " values, got " +
-                              std::to_string(c.grid_base_rad.size()));
-    }
-    s.grid_base = c.grid_base_rad;
-    if (s.grid_base.empty()) {
-      for (std::size_t j = 0; j < cell.num_joints(); ++j) {
-        s.grid_base.push_back(0.5 * (limit_lo(cell.lower_limits()[j]) + limit_hi(cell.upper_limits()[j])));
-      }
-    }
-    cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
-    double points = 1.0;
-    for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
-    if (points > 1e7) c.fail("grid.steps", "more than 1e7 grid points");
-    s.grid_points = static_cast<std::size_t>(points);
+  if (s.grid_joints.empty()) return;
+  if (!c.grid_base_rad.empty() && c.grid_base_rad.size() != cell.num_joints()) {
+    c.fail("grid.base", "expected " + std::to_string(cell.num_joints()) + " values, got " +
+                            std::to_string(c.grid_base_rad.size()));
   }
+  s.grid_base = c.grid_base_rad;
+  if (s.grid_base.empty()) {
+    for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+      s.grid_base.push_back(0.5 * (limit_lo(cell.lower_limits()[j]) + limit_hi(cell.upper_limits()[j])));
+    }
+  }
+  cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
+  double points = 1.0;
+  for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
+  if (points > 1e7) c.fail("grid.steps", "more than 1e7 grid points");
+  s.grid_points = static_cast<std::size_t>(points);
+}
+
+CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
+  CellSetup s;
+  if (c.cell_file.empty()) return s;
+  s.cell.emplace(kin::Cell::load(c.cell_file));
+  choose_pairs(c, registry, *s.cell, s);
+  setup_grid(c, *s.cell, s);
   return s;
 }
 
@@ -338,21 +350,19 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
   }
 }
 
-// Latency, on the calling thread after the sweeps (nothing else of ours competes for the core).
-// Each call is timed on its own with steady_clock; the clock's own cost is measured the same way
-// (the "timer" rows) so that a reader can subtract it.
-std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, const CellSetup& setup,
-                            const Registry& registry, ExperimentIo io) {
-  using clock = std::chrono::steady_clock;
-  std::ostringstream rows;
-  rows << "row,kind,backend,group,sample,ns\n";
-  // Row ids are global (group, backend, sample) so that the shards' rows merge by id.
-  const std::uint64_t per_series = std::max(c.latency_pairs, c.latency_cycles);
-  const std::uint64_t series_per_group = c.backends.size() + 1;
-  volatile double sink = 0.0;
-  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
+// Row ids of latency.csv are global (group, backend, sample) so that the shards' rows merge by id.
+struct LatencyLayout {
+  std::uint64_t per_series = 0;
+  std::uint64_t series_per_group = 0;
+  const RunSettings& run;
+  bool in_shard(std::size_t k) const { return k % run.shard_count == run.shard_index; }
+};
 
-  std::vector<std::pair<std::string, std::vector<CapsulePair>>> groups;
+using PairGroup = std::pair<std::string, std::vector<CapsulePair>>;
+
+// The pair sets, then the cell's candidate pairs in random configurations.
+std::vector<PairGroup> latency_pair_groups(const ExperimentConfig& c, const CellSetup& setup) {
+  std::vector<PairGroup> groups;
   for (const auto& set : c.pair_sets) groups.emplace_back(set, pair_set(set, c.latency_pairs, c.seed));
   if (setup.cell && !setup.pairs.empty()) {
     const kin::Cell& cell = *setup.cell;
@@ -370,18 +380,23 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
     }
     groups.emplace_back("cell", std::move(pairs));
   }
-  std::size_t total = 0;
-  for (const auto& g : groups) total += g.second.size() * (c.backends.size() + 1);
-  Progress progress(io.err, io.err_is_terminal, "latency", total);
+  return groups;
+}
 
+// One call per pair of every group: first the clock alone, then every backend.
+void time_pair_groups(const ExperimentConfig& c, const Registry& registry,
+                      const std::vector<PairGroup>& groups, const LatencyLayout& layout,
+                      std::ostringstream& rows, Progress& progress, volatile double& sink) {
+  using clock = std::chrono::steady_clock;
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& [group, pairs] = groups[g];
     for (std::size_t k = 0; k < pairs.size(); ++k) {
-      if (!in_shard(k)) continue;
+      if (!layout.in_shard(k)) continue;
       const auto t0 = clock::now();
       const auto t1 = clock::now();
-      rows << (g * series_per_group) * per_series + k << ",timer,-," << group << "," << k << ","
-           << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() << "\n";
+      rows << (g * layout.series_per_group) * layout.per_series + k << ",timer,-," << group << ","
+           << k << "," << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()
+           << "\n";
     }
     progress.add(pairs.size());
     for (std::size_t b = 0; b < c.backends.size(); ++b) {
@@ -400,11 +415,11 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
       };
       for (std::size_t k = 0; k < std::min(c.latency_warmup, pairs.size()); ++k) call(pairs[k]);
       for (std::size_t k = 0; k < pairs.size(); ++k) {
-        if (!in_shard(k)) continue;
+        if (!layout.in_shard(k)) continue;
         const auto t0 = clock::now();
         call(pairs[k]);
         const auto t1 = clock::now();
-        rows << (g * series_per_group + b + 1) * per_series + k << ","
+        rows << (g * layout.series_per_group + b + 1) * layout.per_series + k << ","
              << (boolean ? "intersects" : "distance") << "," << name << "," << group
              << "," << k << "," << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count()
              << "\n";
@@ -412,40 +427,63 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
       progress.add(pairs.size());
     }
   }
+}
 
-  // Watchdog cycles: FK of every joint + every candidate pair + eq. (3), the paper's criterion and
-  // skip policy, along trajectory 0. Cycles run in order on every shard (the watchdog keeps
-  // history); a shard times its own cycles only.
-  if (setup.cell && c.latency_cycles > 0 && !setup.pairs.empty()) {
-    const kin::Cell& cell = *setup.cell;
-    const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0);
-    for (std::size_t b = 0; b < c.backends.size(); ++b) {
-      const std::string& name = c.backends[b];
-      CellWatchdogOptions wo;
-      wo.backend = name;
-      wo.backend_options.kappa_max = c.kappa_max;
-      wo.watchdog.response_time_s = c.response_time_s;
-      wo.watchdog.safety_m = c.safety_m;
-      CellWatchdog watchdog(cell, setup.pairs, wo, registry);
-      const std::size_t total_cycles = c.latency_warmup + c.latency_cycles;
-      std::size_t i = 0;
-      for (std::size_t k = 0; k < total_cycles; ++k) {
-        if (i == 0) {  // (re)start the trajectory: the first sample primes, untimed
-          watchdog.reset();
-          watchdog.step(traj.t_s[0], traj.q_rad[0]);
-          i = 1;
-        }
-        const auto t0 = clock::now();
-        const CellVerdict& v = watchdog.step(traj.t_s[i], traj.q_rad[i]);
-        const auto t1 = clock::now();
-        sink = v.verdict.margin_m;
-        i = i + 1 == traj.t_s.size() ? 0 : i + 1;
-        if (k < c.latency_warmup || !in_shard(k - c.latency_warmup)) continue;
-        rows << (groups.size() * series_per_group + b) * per_series + (k - c.latency_warmup)
-             << ",cycle," << name << ",cell," << k - c.latency_warmup << ","
-             << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() << "\n";
+// Watchdog cycles: FK of every joint + every candidate pair + eq. (3), the paper's criterion and
+// skip policy, along trajectory 0. Cycles run in order on every shard (the watchdog keeps
+// history); a shard times its own cycles only. first_series: the series after the pair groups'.
+void time_cycles(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
+                 std::uint64_t first_series, const LatencyLayout& layout, std::ostringstream& rows,
+                 volatile double& sink) {
+  using clock = std::chrono::steady_clock;
+  const kin::Cell& cell = *setup.cell;
+  const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0);
+  for (std::size_t b = 0; b < c.backends.size(); ++b) {
+    const std::string& name = c.backends[b];
+    CellWatchdogOptions wo;
+    wo.backend = name;
+    wo.backend_options.kappa_max = c.kappa_max;
+    wo.watchdog.response_time_s = c.response_time_s;
+    wo.watchdog.safety_m = c.safety_m;
+    CellWatchdog watchdog(cell, setup.pairs, wo, registry);
+    const std::size_t total_cycles = c.latency_warmup + c.latency_cycles;
+    std::size_t i = 0;
+    for (std::size_t k = 0; k < total_cycles; ++k) {
+      if (i == 0) {  // (re)start the trajectory: the first sample primes, untimed
+        watchdog.reset();
+        watchdog.step(traj.t_s[0], traj.q_rad[0]);
+        i = 1;
       }
+      const auto t0 = clock::now();
+      const CellVerdict& v = watchdog.step(traj.t_s[i], traj.q_rad[i]);
+      const auto t1 = clock::now();
+      sink = v.verdict.margin_m;
+      i = i + 1 == traj.t_s.size() ? 0 : i + 1;
+      if (k < c.latency_warmup || !layout.in_shard(k - c.latency_warmup)) continue;
+      rows << (first_series + b) * layout.per_series + (k - c.latency_warmup) << ",cycle," << name
+           << ",cell," << k - c.latency_warmup << ","
+           << std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count() << "\n";
     }
+  }
+}
+
+// Latency, on the calling thread after the sweeps (nothing else of ours competes for the core).
+// Each call is timed on its own with steady_clock; the clock's own cost is measured the same way
+// (the "timer" rows) so that a reader can subtract it.
+std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, const CellSetup& setup,
+                            const Registry& registry, ExperimentIo io) {
+  std::ostringstream rows;
+  rows << "row,kind,backend,group,sample,ns\n";
+  const LatencyLayout layout{std::max(c.latency_pairs, c.latency_cycles), c.backends.size() + 1,
+                             run};
+  volatile double sink = 0.0;
+  const std::vector<PairGroup> groups = latency_pair_groups(c, setup);
+  std::size_t total = 0;
+  for (const auto& g : groups) total += g.second.size() * (c.backends.size() + 1);
+  Progress progress(io.err, io.err_is_terminal, "latency", total);
+  time_pair_groups(c, registry, groups, layout, rows, progress, sink);
+  if (setup.cell && c.latency_cycles > 0 && !setup.pairs.empty()) {
+    time_cycles(c, setup, registry, groups.size() * layout.series_per_group, layout, rows, sink);
   }
   progress.finish();
   (void)sink;
@@ -455,6 +493,155 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
 std::string hostname() {
   char buf[256] = {};
   return gethostname(buf, sizeof buf - 1) == 0 ? buf : "unknown";
+}
+
+std::vector<Task> shard_tasks(const ExperimentConfig& c, const RunSettings& run,
+                              const CellSetup& setup) {
+  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
+  std::vector<Task> tasks;
+  // Trajectories first: they are the longest items, and a pool balances best when they start early.
+  for (std::size_t k = 0; k < c.trajectories; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::trajectory, k});
+  }
+  for (std::size_t k = 0; k < c.pair_sets.size() * c.pairs_per_set; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::pairs, k});
+  }
+  for (std::size_t k = 0; k < c.configurations; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::configurations, k});
+  }
+  for (std::size_t k = 0; k < setup.grid_points; ++k) {
+    if (in_shard(k)) tasks.push_back({Sweep::grid, k});
+  }
+  return tasks;
+}
+
+Worker make_worker(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry) {
+  Worker w;
+  BackendOptions options;
+  options.kappa_max = c.kappa_max;
+  for (const auto& name : c.backends) {
+    w.backends.push_back(registry.create(name, options));
+    w.skip_on_pairs.push_back(std::find(c.pairs_exclude.begin(), c.pairs_exclude.end(), name) !=
+                              c.pairs_exclude.end());
+  }
+  if (c.metric_accuracy) w.reference = registry.create("reference");
+  if (setup.cell) {
+    w.cell = &*setup.cell;
+    w.fk_state = w.cell->make_state();
+    w.capsules = w.cell->make_capsule_buffer();
+  }
+  return w;
+}
+
+// The rows of every item, in item order; each task writes only its own slot.
+struct SweepRows {
+  std::vector<std::vector<CapsulePair>> sets;  // the pair sets, drawn once
+  std::vector<std::string> pair_rows, config_rows, grid_rows;
+  std::vector<TrajectoryOutput> traj_out;
+};
+
+// Every candidate pair of the cell in configuration qv.
+void cell_rows(const CellSetup& setup, Worker& w, const char* sweep, std::uint64_t offset,
+               std::size_t item, std::span<const double> qv, std::string& out) {
+  const std::size_t np = setup.pairs.size();
+  w.cell->capsules_W(qv, w.fk_state, w.capsules);
+  for (std::size_t p = 0; p < np; ++p) {
+    distance_row(out, offset + item * np + p, sweep, setup.pair_names[p], item, p,
+                 w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b], w);
+  }
+}
+
+void run_task(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
+              Worker& w, const Task& t, SweepRows& out) {
+  const std::uint64_t config_offset = c.pair_sets.size() * c.pairs_per_set;
+  const std::uint64_t grid_offset = config_offset + c.configurations * setup.pairs.size();
+  switch (t.sweep) {
+    case Sweep::pairs: {
+      const std::size_t set = t.index / c.pairs_per_set, i = t.index % c.pairs_per_set;
+      const CapsulePair& p = out.sets[set][i];
+      distance_row(out.pair_rows[t.index], t.index, "pairs", c.pair_sets[set], i, 0, p.a, p.b, w);
+      break;
+    }
+    case Sweep::configurations: {
+      std::vector<double> qc(w.cell->num_joints());
+      Rng rng(derive_seed(c.seed, kConfigurations, t.index));
+      random_configuration(*w.cell, rng, qc);
+      cell_rows(setup, w, "configurations", config_offset, t.index, qc, out.config_rows[t.index]);
+      break;
+    }
+    case Sweep::grid: {
+      std::vector<double> qg = setup.grid_base;
+      std::size_t rest = t.index;
+      for (std::size_t d = setup.grid_joints.size(); d-- > 0;) {
+        const std::size_t j = setup.grid_joints[d], step = rest % c.grid_steps;
+        rest /= c.grid_steps;
+        const double lo = limit_lo(w.cell->lower_limits()[j]), hi = limit_hi(w.cell->upper_limits()[j]);
+        qg[j] = lo + (hi - lo) * static_cast<double>(step) / static_cast<double>(c.grid_steps - 1);
+      }
+      cell_rows(setup, w, "grid", grid_offset, t.index, qg, out.grid_rows[t.index]);
+      break;
+    }
+    case Sweep::trajectory:
+      run_trajectory(c, setup, registry, w, t.index, out.traj_out[t.index]);
+      break;
+  }
+}
+
+SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run, const CellSetup& setup,
+                     const Registry& registry, ExperimentIo io) {
+  const std::vector<Task> tasks = shard_tasks(c, run, setup);
+  SweepRows out;
+  for (const auto& name : c.pair_sets) out.sets.push_back(pair_set(name, c.pairs_per_set, c.seed));
+  out.pair_rows.resize(c.pair_sets.size() * c.pairs_per_set);
+  out.config_rows.resize(c.configurations);
+  out.grid_rows.resize(setup.grid_points);
+  out.traj_out.resize(c.trajectories);
+  Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
+  parallel_for(
+      tasks.size(), run.threads, [&] { return make_worker(c, setup, registry); },
+      [&](Worker& w, std::size_t i) { run_task(c, setup, registry, w, tasks[i], out); },
+      [&] { progress.add(); });
+  return out;
+}
+
+// config.ini: the resolved config under a header naming the build and the backends' libraries.
+void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry& registry) {
+  const BuildInfo& build = build_info();
+  std::string header = "# capwatch experiment: resolved config (file, then flags)\n";
+  header += "# git revision: " + build.git_revision + "\n";
+  header += "# compiler: " + build.compiler + "; flags: " + build.compiler_flags + " (" + build.build_type + ")\n";
+  header += "# backends:";
+  for (const BackendInfo& info : registry.list()) {
+    if (std::find(c.backends.begin(), c.backends.end(), info.name) != c.backends.end()) {
+      header += " " + info.name + " (" + info.library + " " + info.version + ");";
+    }
+  }
+  write_file(dir / "config.ini", header + "\n" + c.resolved_text);
+}
+
+void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const CellSetup& setup,
+                       const SweepRows& out) {
+  std::string distances = distances_header(c.backends);
+  for (const auto* rows : {&out.pair_rows, &out.config_rows, &out.grid_rows}) {
+    for (const auto& r : *rows) distances += r;
+  }
+  write_file(dir / "distances.csv", distances);
+  std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm\n";
+  std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
+  std::string watchdog =
+      "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
+      "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
+      "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak\n";
+  for (const auto& t : out.traj_out) {
+    kappa += t.kappa_rows;
+    streaks += t.streak_rows;
+    watchdog += t.watchdog_rows;
+  }
+  write_file(dir / "kappa_trajectory.csv", kappa);
+  write_file(dir / "streaks.csv", streaks);
+  write_file(dir / "watchdog.csv", watchdog);
+  write_file(dir / "pair_counts.csv", setup.pair_counts_csv.empty() ? "stage,pairs,note\n"
+                                                                    : setup.pair_counts_csv);
 }
 
 }  // namespace
@@ -468,130 +655,10 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   fs::create_directories(dir, ec);
   if (ec) throw InputError(c.out_dir, 0, "output.dir", "cannot create folder: " + ec.message());
 
-  const std::size_t np = setup.pairs.size();
-  const std::size_t pair_items = c.pair_sets.size() * c.pairs_per_set;
-  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
-  std::vector<Task> tasks;
-  // Trajectories first: they are the longest items, and a pool balances best when they start early.
-  for (std::size_t k = 0; k < c.trajectories; ++k) {
-    if (in_shard(k)) tasks.push_back({Sweep::trajectory, k});
-  }
-  for (std::size_t k = 0; k < pair_items; ++k) {
-    if (in_shard(k)) tasks.push_back({Sweep::pairs, k});
-  }
-  for (std::size_t k = 0; k < c.configurations; ++k) {
-    if (in_shard(k)) tasks.push_back({Sweep::configurations, k});
-  }
-  for (std::size_t k = 0; k < setup.grid_points; ++k) {
-    if (in_shard(k)) tasks.push_back({Sweep::grid, k});
-  }
-
-  std::vector<std::vector<CapsulePair>> sets;
-  for (const auto& name : c.pair_sets) sets.push_back(pair_set(name, c.pairs_per_set, c.seed));
-  std::vector<std::string> pair_rows(pair_items), config_rows(c.configurations),
-      grid_rows(setup.grid_points);
-  std::vector<TrajectoryOutput> traj_out(c.trajectories);
-
-  auto make_worker = [&] {
-    Worker w;
-    BackendOptions options;
-    options.kappa_max = c.kappa_max;
-    for (const auto& name : c.backends) {
-      w.backends.push_back(registry.create(name, options));
-      w.skip_on_pairs.push_back(std::find(c.pairs_exclude.begin(), c.pairs_exclude.end(), name) !=
-                                c.pairs_exclude.end());
-    }
-    if (c.metric_accuracy) w.reference = registry.create("reference");
-    if (setup.cell) {
-      w.cell = &*setup.cell;
-      w.fk_state = w.cell->make_state();
-      w.capsules = w.cell->make_capsule_buffer();
-    }
-    return w;
-  };
-  const std::uint64_t config_offset = pair_items;
-  const std::uint64_t grid_offset = config_offset + c.configurations * np;
-  auto cell_rows = [&](Worker& w, const char* sweep, std::uint64_t offset, std::size_t item,
-                       std::span<const double> qv, std::string& out) {
-    w.cell->capsules_W(qv, w.fk_state, w.capsules);
-    for (std::size_t p = 0; p < np; ++p) {
-      distance_row(out, offset + item * np + p, sweep, setup.pair_names[p], item, p,
-                   w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b], w);
-    }
-  };
-  auto fn = [&](Worker& w, const Task& t) {
-    switch (t.sweep) {
-      case Sweep::pairs: {
-        const std::size_t set = t.index / c.pairs_per_set, i = t.index % c.pairs_per_set;
-        const CapsulePair& p = sets[set][i];
-        distance_row(pair_rows[t.index], t.index, "pairs", c.pair_sets[set], i, 0, p.a, p.b, w);
-        break;
-      }
-      case Sweep::configurations: {
-        std::vector<double> qc(w.cell->num_joints());
-        Rng rng(derive_seed(c.seed, kConfigurations, t.index));
-        random_configuration(*w.cell, rng, qc);
-        cell_rows(w, "configurations", config_offset, t.index, qc, config_rows[t.index]);
-        break;
-      }
-      case Sweep::grid: {
-        std::vector<double> qg = setup.grid_base;
-        std::size_t rest = t.index;
-        for (std::size_t d = setup.grid_joints.size(); d-- > 0;) {
-          const std::size_t j = setup.grid_joints[d], step = rest % c.grid_steps;
-          rest /= c.grid_steps;
-          const double lo = limit_lo(w.cell->lower_limits()[j]), hi = limit_hi(w.cell->upper_limits()[j]);
-          qg[j] = lo + (hi - lo) * static_cast<double>(step) / static_cast<double>(c.grid_steps - 1);
-        }
-        cell_rows(w, "grid", grid_offset, t.index, qg, grid_rows[t.index]);
-        break;
-      }
-      case Sweep::trajectory:
-        run_trajectory(c, setup, registry, w, t.index, traj_out[t.index]);
-        break;
-    }
-  };
-  {
-    Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
-    parallel_for(
-        tasks.size(), run.threads, make_worker, [&](Worker& w, std::size_t i) { fn(w, tasks[i]); },
-        [&] { progress.add(); });
-  }
+  const SweepRows rows = run_sweeps(c, run, setup, registry, io);
   const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-
-  const BuildInfo& build = build_info();
-  std::string header = "# capwatch experiment: resolved config (file, then flags)\n";
-  header += "# git revision: " + build.git_revision + "\n";
-  header += "# compiler: " + build.compiler + "; flags: " + build.compiler_flags + " (" + build.build_type + ")\n";
-  header += "# backends:";
-  for (const BackendInfo& info : registry.list()) {
-    if (std::find(c.backends.begin(), c.backends.end(), info.name) != c.backends.end()) {
-      header += " " + info.name + " (" + info.library + " " + info.version + ");";
-    }
-  }
-  write_file(dir / "config.ini", header + "\n" + c.resolved_text);
-
-  std::string distances = distances_header(c.backends);
-  for (const auto* rows : {&pair_rows, &config_rows, &grid_rows}) {
-    for (const auto& r : *rows) distances += r;
-  }
-  write_file(dir / "distances.csv", distances);
-  std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm\n";
-  std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
-  std::string watchdog =
-      "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
-      "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
-      "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak\n";
-  for (const auto& t : traj_out) {
-    kappa += t.kappa_rows;
-    streaks += t.streak_rows;
-    watchdog += t.watchdog_rows;
-  }
-  write_file(dir / "kappa_trajectory.csv", kappa);
-  write_file(dir / "streaks.csv", streaks);
-  write_file(dir / "watchdog.csv", watchdog);
-  write_file(dir / "pair_counts.csv", setup.pair_counts_csv.empty() ? "stage,pairs,note\n"
-                                                                    : setup.pair_counts_csv);
+  write_config(dir, c, registry);
+  write_sweep_files(dir, c, setup, rows);
 
   const std::string latency = c.metric_latency ? measure_latency(c, run, setup, registry, io)
                                                : std::string("row,kind,backend,group,sample,ns\n");
@@ -600,8 +667,8 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   std::ostringstream run_txt;
   run_txt << "shard = " << run.shard_index << "/" << run.shard_count << "\nthreads = " << run.threads
           << "\nhost = " << hostname() << "\nsweep_s = " << format_double(sweep_s)
-          << "\ntotal_s = " << format_double(total_s) << "\ngit_revision = " << build.git_revision
-          << "\n";
+          << "\ntotal_s = " << format_double(total_s)
+          << "\ngit_revision = " << build_info().git_revision << "\n";
   write_file(dir / "run.txt", run_txt.str());
 
   write_reports(c.out_dir, registry);
