@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
+#include <variant>
 
 namespace capwatch::service {
 namespace {
@@ -166,79 +168,82 @@ void WatchdogService::on_line(ConnectionId c, std::string_view line, Clock::time
 }
 
 void WatchdogService::handle_state(Connection& conn, std::string_view line, Clock::time_point now) {
-  Fields fields(line);
-  const std::string_view name = fields.next();
-  if (name.empty()) {
-    fault(Fault::malformed, &conn, robot_label(conn) + ": empty line", now);
+  auto parsed = parse_state(conn, line);
+  if (auto* bad = std::get_if<LineFault>(&parsed)) {
+    fault(bad->fault, &conn, std::move(bad->detail), now);
     return;
   }
+  const ParsedState& state = std::get<ParsedState>(parsed);
+  Robot& r = robots_[static_cast<std::size_t>(state.robot)];
+  // Bound by its first well-formed state line: a garbage line that happens to start with a robot
+  // name does not claim the robot.
+  if (conn.robot < 0) bind(conn, state.robot);
+  if (!accept_sequence_and_time(conn, r, state.seq, state.t_s, now)) return;
+  if (!accept_joints(conn, r, now)) return;
+  enqueue(conn, r, state.seq, state.t_s, now);
+}
+
+std::variant<WatchdogService::ParsedState, WatchdogService::LineFault>
+WatchdogService::parse_state(const Connection& conn, std::string_view line) {
+  Fields fields(line);
+  const std::string_view name = fields.next();
+  if (name.empty()) return LineFault{Fault::malformed, robot_label(conn) + ": empty line"};
   const auto it = std::find_if(robots_.begin(), robots_.end(),
                                [&](const Robot& r) { return r.limits.name == name; });
   if (it == robots_.end()) {
-    fault(Fault::unknown_robot, &conn, "'" + echo(name) + "' is not a robot of the cell", now);
-    return;
+    return LineFault{Fault::unknown_robot, "'" + echo(name) + "' is not a robot of the cell"};
   }
-  const int index = static_cast<int>(it - robots_.begin());
+  ParsedState state;
+  state.robot = static_cast<int>(it - robots_.begin());
   Robot& r = *it;
   if (conn.robot < 0 && r.connected) {
-    fault(Fault::robot_conflict, &conn,
-          r.limits.name + " already streams on connection " + std::to_string(r.connection), now);
-    return;
+    return LineFault{Fault::robot_conflict, r.limits.name + " already streams on connection " +
+                                                std::to_string(r.connection)};
   }
-  if (conn.robot >= 0 && conn.robot != index) {
-    fault(Fault::robot_conflict, &conn,
-          "the connection of " + robot_label(conn) + " sent a state for " + r.limits.name, now);
-    return;
+  if (conn.robot >= 0 && conn.robot != state.robot) {
+    return LineFault{Fault::robot_conflict, "the connection of " + robot_label(conn) +
+                                                " sent a state for " + r.limits.name};
   }
 
   const std::size_t expected = 3 + r.joints;
   const std::size_t got = count_fields(line);
   if (got != expected) {
-    fault(Fault::malformed, &conn,
-          r.limits.name + ": expected " + std::to_string(expected) + " fields, got " +
-              std::to_string(got),
-          now);
-    return;
+    return LineFault{Fault::malformed, r.limits.name + ": expected " + std::to_string(expected) +
+                                           " fields, got " + std::to_string(got)};
   }
-  std::int64_t seq = 0;
   const std::string_view seq_field = fields.next();
-  if (!parse_sequence(seq_field, seq)) {
-    fault(
-        Fault::malformed, &conn,
-        r.limits.name + ": sequence number '" + echo(seq_field) + "' is not a non-negative integer",
-        now);
-    return;
+  if (!parse_sequence(seq_field, state.seq)) {
+    return LineFault{Fault::malformed, r.limits.name + ": sequence number '" + echo(seq_field) +
+                                           "' is not a non-negative integer"};
   }
-  double t_s = 0.0;
   const std::string_view t_field = fields.next();
-  if (!parse_number(t_field, t_s)) {
-    fault(Fault::malformed, &conn, r.limits.name + ": time '" + echo(t_field) + "' is not a number",
-          now);
-    return;
+  if (!parse_number(t_field, state.t_s)) {
+    return LineFault{Fault::malformed,
+                     r.limits.name + ": time '" + echo(t_field) + "' is not a number"};
   }
   for (std::size_t j = 0; j < r.joints; ++j) {
     const std::string_view q_field = fields.next();
     if (!parse_number(q_field, r.scratch_rad[j])) {
-      fault(Fault::malformed, &conn,
-            r.limits.name + ": q" + std::to_string(j + 1) + " '" + echo(q_field) +
-                "' is not a number",
-            now);
-      return;
+      return LineFault{Fault::malformed, r.limits.name + ": q" + std::to_string(j + 1) + " '" +
+                                             echo(q_field) + "' is not a number"};
     }
   }
+  return state;
+}
 
-  // Bound by its first well-formed state line: a garbage line that happens to start with a robot
-  // name does not claim the robot.
-  if (conn.robot < 0) {
-    conn.robot = index;
-    r.connected = true;
-    r.connection = conn.id;
-    r.have_seq = false;
-    r.have_data = false;
-    r.stale_reported = false;
-    r.size = 0;
-  }
+void WatchdogService::bind(Connection& conn, int robot) {
+  Robot& r = robots_[static_cast<std::size_t>(robot)];
+  conn.robot = robot;
+  r.connected = true;
+  r.connection = conn.id;
+  r.have_seq = false;
+  r.have_data = false;
+  r.stale_reported = false;
+  r.size = 0;
+}
 
+bool WatchdogService::accept_sequence_and_time(Connection& conn, Robot& r, std::int64_t seq,
+                                               double t_s, Clock::time_point now) {
   // The stream's baseline follows every well-formed line, faulty or not, so that a robot that
   // resumes a consistent stream after a fault can be reset without reconnecting.
   const bool had_seq = r.have_seq;
@@ -257,7 +262,7 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
           r.limits.name + ": seq " + std::to_string(seq) + " after " + std::to_string(last_seq) +
               " " + what,
           now);
-    return;
+    return false;
   }
   if (!std::isfinite(t_s) || (had_seq && !(t_s > last_t_s))) {
     std::string detail = r.limits.name + ": t=";
@@ -270,8 +275,12 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
       detail += " is not finite";
     }
     fault(Fault::time, &conn, detail, now);
-    return;
+    return false;
   }
+  return true;
+}
+
+bool WatchdogService::accept_joints(Connection& conn, const Robot& r, Clock::time_point now) {
   for (std::size_t j = 0; j < r.joints; ++j) {
     const double q = r.scratch_rad[j];
     const double lo = r.limits.lower_rad[j], hi = r.limits.upper_rad[j];
@@ -286,9 +295,13 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
       detail += "]";
     }
     fault(Fault::bad_joint, &conn, detail, now);
-    return;
+    return false;
   }
+  return true;
+}
 
+void WatchdogService::enqueue(Connection& conn, Robot& r, std::int64_t seq, double t_s,
+                              Clock::time_point now) {
   r.have_data = true;
   r.last_arrival = now;
   r.stale_reported = false;
@@ -345,54 +358,65 @@ void WatchdogService::try_cycles(Clock::time_point now) {
 }
 
 void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
-  double t_s = -std::numeric_limits<double>::infinity();
-  Clock::time_point oldest = now;
-  const Robot* waited = nullptr;
+  const CycleStates states = pop_cycle_states(now);
+  ++counters_.cycles;
+
+  const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
+  const bool fresh = now - states.oldest <= stale_after;
+  if (!fresh) {
+    Connection* source = connection(states.waited->connection);
+    fault(Fault::stale, source,
+          "cycle " + std::to_string(seq) + ": " + states.waited->limits.name + "'s state waited " +
+              seconds(now - states.oldest) + " for the others",
+          now);
+  }
+  if (stopped_ && reset_armed_ && fresh && states.oldest > reset_armed_at_) {
+    publish_reset(seq, states.t_s, now);
+  }
+  publish_cycle(seq, states.t_s, now);
+}
+
+WatchdogService::CycleStates WatchdogService::pop_cycle_states(Clock::time_point now) {
+  CycleStates states{-std::numeric_limits<double>::infinity(), now, nullptr};
   std::size_t offset = 0;
   for (Robot& r : robots_) {
     const std::size_t slot = r.head;
-    t_s = std::max(t_s, r.q_t_s[slot]);
-    if (r.q_arrival[slot] <= oldest) {
-      oldest = r.q_arrival[slot];
-      waited = &r;
+    states.t_s = std::max(states.t_s, r.q_t_s[slot]);
+    if (r.q_arrival[slot] <= states.oldest) {
+      states.oldest = r.q_arrival[slot];
+      states.waited = &r;
     }
     std::copy_n(r.q_rad.begin() + slot * r.joints, r.joints, cycle_q_rad_.begin() + offset);
     offset += r.joints;
     r.head = (r.head + 1) % config_.max_pending_states;
     --r.size;
   }
-  ++counters_.cycles;
+  return states;
+}
 
-  const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
-  const bool fresh = now - oldest <= stale_after;
-  if (!fresh) {
-    Connection* source = connection(waited->connection);
-    fault(Fault::stale, source,
-          "cycle " + std::to_string(seq) + ": " + waited->limits.name + "'s state waited " +
-              seconds(now - oldest) + " for the others",
-          now);
-  }
-  if (stopped_ && reset_armed_ && fresh && oldest > reset_armed_at_) {
-    stopped_ = false;
-    reset_armed_ = false;
-    latched_reason_.clear();
-    for (Connection& c : connections_) c.reported_mask = 0;
-    evaluator_.reset();
-    Decision& d = decision_;
-    d.kind = Decision::Kind::reset;
-    d.broadcast = false;
-    d.line.clear();
-    d.t_s = t_s;
-    d.stop = true;
-    d.latched = false;
-    d.reason = "reset";
-    d.detail.clear();
-    d.seq = seq;
-    d.verdict = WatchdogVerdict{};
-    d.arrival = now;
-    sink_.publish(d);
-  }
+// An armed RESET releases the latch with the first fresh cycle whose states all came after it.
+void WatchdogService::publish_reset(std::int64_t seq, double t_s, Clock::time_point now) {
+  stopped_ = false;
+  reset_armed_ = false;
+  latched_reason_.clear();
+  for (Connection& c : connections_) c.reported_mask = 0;
+  evaluator_.reset();
+  Decision& d = decision_;
+  d.kind = Decision::Kind::reset;
+  d.broadcast = false;
+  d.line.clear();
+  d.t_s = t_s;
+  d.stop = true;
+  d.latched = false;
+  d.reason = "reset";
+  d.detail.clear();
+  d.seq = seq;
+  d.verdict = WatchdogVerdict{};
+  d.arrival = now;
+  sink_.publish(d);
+}
 
+void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_point now) {
   const WatchdogVerdict verdict = evaluator_.evaluate(cycle_q_rad_, t_s);
   Decision& d = decision_;
   d.kind = Decision::Kind::cycle;

@@ -11,6 +11,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <variant>
 #include <vector>
 
 #include "capwatch/core/watchdog.hpp"
@@ -181,8 +182,31 @@ class WatchdogService {
     std::uint32_t reported_mask = 0;  // faults already broadcast for it since the latch engaged
   };
 
+  // A well-formed state line; its joint values are in the robot's scratch_rad.
+  struct ParsedState {
+    int robot = -1;
+    std::int64_t seq = 0;
+    double t_s = 0.0;
+  };
+  struct LineFault {
+    Fault fault;
+    std::string detail;
+  };
+  // The states at the heads of the queues, taken for one cycle.
+  struct CycleStates {
+    double t_s;
+    Clock::time_point oldest;  // arrival of the state that waited longest
+    const Robot* waited;       // its robot
+  };
+
   Connection* connection(ConnectionId c);
   void handle_state(Connection& conn, std::string_view line, Clock::time_point now);
+  std::variant<ParsedState, LineFault> parse_state(const Connection& conn, std::string_view line);
+  void bind(Connection& conn, int robot);
+  bool accept_sequence_and_time(Connection& conn, Robot& r, std::int64_t seq, double t_s,
+                                Clock::time_point now);
+  bool accept_joints(Connection& conn, const Robot& r, Clock::time_point now);
+  void enqueue(Connection& conn, Robot& r, std::int64_t seq, double t_s, Clock::time_point now);
   void handle_reset(Clock::time_point now);
   void fault(Fault f, Connection* source, std::string detail, Clock::time_point now);
   void latch(std::string reason);
@@ -190,6 +214,9 @@ class WatchdogService {
   void drop_front(Robot& r);
   void try_cycles(Clock::time_point now);
   void run_cycle(std::int64_t seq, Clock::time_point now);
+  CycleStates pop_cycle_states(Clock::time_point now);
+  void publish_reset(std::int64_t seq, double t_s, Clock::time_point now);
+  void publish_cycle(std::int64_t seq, double t_s, Clock::time_point now);
   std::string robot_label(const Connection& conn) const;
 
   CycleEvaluator& evaluator_;
