@@ -120,18 +120,87 @@ int cmd_fk(const std::vector<std::string>& args, Io io) {
   });
 }
 
+namespace {
+
+po::options_description candidates_options() {
+  po::options_description desc("options");
+  desc.add_options()("cell", po::value<std::string>()->required(), "cell file")(
+      "samples", po::value<std::string>()->default_value("0"),
+      "random configurations for the sampled stage (0: skip it)")(
+      "seed", po::value<std::string>()->default_value("1"), "seed of the sampled stage")(
+      "margin", po::value<std::string>()->default_value("0"),
+      "metres: a pair is kept when it can come (or came, sampled) within this distance")(
+      "backend", po::value<std::string>()->default_value("exact"),
+      "distance backend of the sampled stage")(
+      "out,o", po::value<std::string>(), "write the surviving pairs here (a,b CSV)");
+  return desc;
+}
+
+// Every line is printed and also kept for the header of the --out file.
+struct CandidateReport {
+  std::ostream& out;
+  std::vector<std::string> lines;
+  void say(const std::string& line) {
+    out << line << '\n';
+    lines.push_back(line);
+  }
+};
+
+std::vector<PairIndex> prune_never_close(const kin::Cell& cell,
+                                         const std::vector<PairIndex>& pairs,
+                                         const std::string& backend_name, long samples, long seed,
+                                         double margin_m, CandidateReport& report) {
+  auto backend = make_registry().create(backend_name, BackendOptions{});
+  Rng rng(static_cast<std::uint64_t>(seed));
+  const std::vector<double>& lo = cell.lower_limits();
+  const std::vector<double>& hi = cell.upper_limits();
+  const kin::JointSampler sampler = [&](std::span<double> q) {
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      // Continuous joints have no limits; one turn covers every pose.
+      q[j] = std::isfinite(lo[j]) ? rng.uniform(lo[j], hi[j])
+                                  : rng.uniform(-std::numbers::pi, std::numbers::pi);
+    }
+  };
+  std::vector<PairIndex> kept = kin::without_never_close(
+      cell, pairs, *backend, static_cast<std::size_t>(samples), margin_m, sampler);
+  report.say("without pairs never within the margin in " + std::to_string(samples) +
+             " sampled configurations (seed " + std::to_string(seed) + ", backend " +
+             std::string(backend->name()) + "; an estimate, not a proof): " +
+             std::to_string(kept.size()));
+  return kept;
+}
+
+// Not a pruning stage: pairs already touching at the zero pose (clamped into the limits) would
+// make a watchdog stop there, which is worth knowing before running one.
+std::string touching_at_zero(const kin::Cell& cell, const std::vector<PairIndex>& pairs,
+                             double margin_m) {
+  std::vector<double> home(cell.num_joints(), 0.0);
+  for (std::size_t j = 0; j < home.size(); ++j) {
+    home[j] = std::clamp(0.0, cell.lower_limits()[j], cell.upper_limits()[j]);
+  }
+  std::vector<Capsule> capsules = cell.make_capsule_buffer();
+  {
+    kinematics::CellState fk_state = cell.make_state();
+    cell.capsules_W(home, fk_state, capsules);
+  }
+  auto exact = make_registry().create("exact", BackendOptions{});
+  std::string touching;
+  std::size_t num_touching = 0;
+  for (const PairIndex& p : pairs) {
+    if (exact->distance(capsules[p.a], capsules[p.b]).distance_m <= margin_m) {
+      touching.append(num_touching++ ? " " : "")
+          .append(cell.component_names()[p.a] + "/" + cell.component_names()[p.b]);
+    }
+  }
+  return "of these, within the margin at q = 0: " + std::to_string(num_touching) +
+         (num_touching ? " (" + touching + ")" : "");
+}
+
+}  // namespace
+
 int cmd_candidates(const std::vector<std::string>& args, Io io) {
   return guarded("candidates", io, [&] {
-    po::options_description desc("options");
-    desc.add_options()("cell", po::value<std::string>()->required(), "cell file")(
-        "samples", po::value<std::string>()->default_value("0"),
-        "random configurations for the sampled stage (0: skip it)")(
-        "seed", po::value<std::string>()->default_value("1"), "seed of the sampled stage")(
-        "margin", po::value<std::string>()->default_value("0"),
-        "metres: a pair is kept when it can come (or came, sampled) within this distance")(
-        "backend", po::value<std::string>()->default_value("exact"),
-        "distance backend of the sampled stage")(
-        "out,o", po::value<std::string>(), "write the surviving pairs here (a,b CSV)");
+    po::options_description desc = candidates_options();
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch candidates --cell FILE [--samples N] [--seed S] "
@@ -154,68 +223,28 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
     kin::Cell cell = kin::Cell::load(cell_path);
     const std::size_t n = cell.num_components();
 
-    std::vector<std::string> report;
-    auto say = [&](const std::string& line) {
-      io.out << line << '\n';
-      report.push_back(line);
-    };
-    say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
-    say("paper's claim (n-1)! for n = " + std::to_string(n) + ": " + factorial_text(n - 1) +
-        " combinations; the number of pairs is n(n-1)/2");
+    CandidateReport report{io.out, {}};
+    report.say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
+    report.say("paper's claim (n-1)! for n = " + std::to_string(n) + ": " + factorial_text(n - 1) +
+               " combinations; the number of pairs is n(n-1)/2");
     std::vector<PairIndex> pairs = kin::all_pairs(n);
-    say("all pairs: " + std::to_string(pairs.size()));
+    report.say("all pairs: " + std::to_string(pairs.size()));
     pairs = kin::without_adjacent(cell, pairs);
-    say("without adjacent pairs: " + std::to_string(pairs.size()));
+    report.say("without adjacent pairs: " + std::to_string(pairs.size()));
     pairs = kin::without_always_overlapping(cell, pairs);
-    say("without pairs of one robot that overlap in every configuration: " +
-        std::to_string(pairs.size()));
+    report.say("without pairs of one robot that overlap in every configuration: " +
+               std::to_string(pairs.size()));
     pairs = kin::without_unreachable(cell, pairs, margin_m);
-    say("without pairs out of each other's reach (margin " + format_double(margin_m) +
-        " m): " + std::to_string(pairs.size()));
+    report.say("without pairs out of each other's reach (margin " + format_double(margin_m) +
+               " m): " + std::to_string(pairs.size()));
     if (samples > 0) {
-      auto backend = make_registry().create(vm["backend"].as<std::string>(), BackendOptions{});
-      Rng rng(static_cast<std::uint64_t>(seed));
-      const std::vector<double>& lo = cell.lower_limits();
-      const std::vector<double>& hi = cell.upper_limits();
-      const kin::JointSampler sampler = [&](std::span<double> q) {
-        for (std::size_t j = 0; j < q.size(); ++j) {
-          // Continuous joints have no limits; one turn covers every pose.
-          q[j] = std::isfinite(lo[j]) ? rng.uniform(lo[j], hi[j])
-                                      : rng.uniform(-std::numbers::pi, std::numbers::pi);
-        }
-      };
-      pairs = kin::without_never_close(cell, pairs, *backend, static_cast<std::size_t>(samples),
-                                       margin_m, sampler);
-      say("without pairs never within the margin in " + std::to_string(samples) +
-          " sampled configurations (seed " + std::to_string(seed) + ", backend " +
-          std::string(backend->name()) + "; an estimate, not a proof): " +
-          std::to_string(pairs.size()));
+      pairs = prune_never_close(cell, pairs, vm["backend"].as<std::string>(), samples, seed,
+                                margin_m, report);
     }
-    // Not a pruning stage: pairs already touching at the zero pose (clamped into the limits) would
-    // make a watchdog stop there, which is worth knowing before running one.
-    std::vector<double> home(cell.num_joints(), 0.0);
-    for (std::size_t j = 0; j < home.size(); ++j) {
-      home[j] = std::clamp(0.0, cell.lower_limits()[j], cell.upper_limits()[j]);
-    }
-    std::vector<Capsule> capsules = cell.make_capsule_buffer();
-    {
-      kinematics::CellState fk_state = cell.make_state();
-      cell.capsules_W(home, fk_state, capsules);
-    }
-    auto exact = make_registry().create("exact", BackendOptions{});
-    std::string touching;
-    std::size_t num_touching = 0;
-    for (const PairIndex& p : pairs) {
-      if (exact->distance(capsules[p.a], capsules[p.b]).distance_m <= margin_m) {
-        touching.append(num_touching++ ? " " : "")
-            .append(cell.component_names()[p.a] + "/" + cell.component_names()[p.b]);
-      }
-    }
-    say("of these, within the margin at q = 0: " + std::to_string(num_touching) +
-        (num_touching ? " (" + touching + ")" : ""));
+    report.say(touching_at_zero(cell, pairs, margin_m));
     if (vm.count("out")) {
       std::ostringstream body;
-      kin::write_candidate_pairs(body, cell, pairs, report);
+      kin::write_candidate_pairs(body, cell, pairs, report.lines);
       write_text_file(vm["out"].as<std::string>(), body.str(), "--out");
       io.out << "wrote " << pairs.size() << " pairs to " << vm["out"].as<std::string>() << '\n';
     }
