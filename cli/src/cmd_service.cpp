@@ -40,24 +40,52 @@ std::ofstream open_output(const std::string& path, const char* flag) {
   return f;
 }
 
+po::options_description watchdog_command_options() {
+  const service::ServiceConfig service_defaults;
+  po::options_description desc("options");
+  add_cell_flags(desc, true);
+  add_watchdog_flags(desc, true, true);
+  desc.add_options()(
+      "listen", po::value<std::string>()->required(),
+      "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
+      "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
+      "a robot silent for longer than this (s, server clock) is a fault")(
+      "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
+      "latency-report", po::value<std::string>(),
+      "write the end-to-end latency summary (JSON) here at exit")(
+      "max-cycles", po::value<std::uint64_t>()->default_value(0),
+      "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+  return desc;
+}
+
+// The counters on stdout and, with --latency-report, the latency summary in its file.
+void write_watchdog_summary(const service::WatchdogServer& server, const po::variables_map& vm,
+                            std::ofstream& latency_file, Io io) {
+  const service::ServiceCounters& c = server.counters();
+  const stats::Distribution latency = server.latency_ns();
+  std::string faults;
+  for (std::size_t f = 0; f < service::kFaultCount; ++f) {
+    faults += (f == 0 ? "" : ",") +
+              json_string(std::string(service::to_string(static_cast<service::Fault>(f)))) + ":" +
+              std::to_string(c.faults[f]);
+  }
+  io.out << "{\"cycles\":" << c.cycles << ",\"go\":" << c.go << ",\"lines\":" << c.lines
+         << ",\"faults\":{" << faults << "},\"latency\":" << service::latency_json(latency)
+         << "}\n";
+  if (latency_file.is_open()) {
+    latency_file << service::latency_json(latency) << "\n";
+    if (!latency_file.flush()) {
+      throw InputError(vm["latency-report"].as<std::string>(), 0, "--latency-report",
+                       "write failed");
+    }
+  }
+}
+
 }  // namespace
 
 int cmd_watchdog(const std::vector<std::string>& args, Io io) {
   return guarded("watchdog", io, [&] {
-    const service::ServiceConfig service_defaults;
-    po::options_description desc("options");
-    add_cell_flags(desc, true);
-    add_watchdog_flags(desc, true, true);
-    desc.add_options()(
-        "listen", po::value<std::string>()->required(),
-        "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
-        "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
-        "a robot silent for longer than this (s, server clock) is a fault")(
-        "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
-        "latency-report", po::value<std::string>(),
-        "write the end-to-end latency summary (JSON) here at exit")(
-        "max-cycles", po::value<std::uint64_t>()->default_value(0),
-        "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+    po::options_description desc = watchdog_command_options();
     po::variables_map vm;
     if (!parse_options(
             args, desc,
@@ -116,24 +144,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
            << std::endl;
     ioc.run();
 
-    const service::ServiceCounters& c = server->counters();
-    const stats::Distribution latency = server->latency_ns();
-    std::string faults;
-    for (std::size_t f = 0; f < service::kFaultCount; ++f) {
-      faults += (f == 0 ? "" : ",") +
-                json_string(std::string(service::to_string(static_cast<service::Fault>(f)))) + ":" +
-                std::to_string(c.faults[f]);
-    }
-    io.out << "{\"cycles\":" << c.cycles << ",\"go\":" << c.go << ",\"lines\":" << c.lines
-           << ",\"faults\":{" << faults << "},\"latency\":" << service::latency_json(latency)
-           << "}\n";
-    if (latency_file.is_open()) {
-      latency_file << service::latency_json(latency) << "\n";
-      if (!latency_file.flush()) {
-        throw InputError(vm["latency-report"].as<std::string>(), 0, "--latency-report",
-                         "write failed");
-      }
-    }
+    write_watchdog_summary(*server, vm, latency_file, io);
     return kExitOk;
   });
 }
