@@ -221,21 +221,89 @@ constexpr const char* kUsage =
     "A header records the settings, the revision, the compiler and its flags, and the backend\n"
     "versions.";
 
+po::options_description accuracy_options() {
+  po::options_description desc("options");
+  desc.add_options()("pairs,n", po::value<std::string>()->default_value("100000"),
+                     "N: pairs in the random set")(
+      "adversarial-pairs,m", po::value<std::string>()->default_value("10000"),
+      "M: pairs in each adversarial set")(
+      "seed,s", po::value<std::string>()->default_value("1"), "seed of every pair set")(
+      "backends,b", po::value<std::string>(),
+      "comma-separated backend names (default: every compiled backend)")(
+      "sets", po::value<std::string>(),
+      "comma-separated pair sets (default: random and every adversarial set)")(
+      "output,o", po::value<std::string>(), "write the tables to FILE (default: standard output)");
+  return desc;
+}
+
+// The header names the run and the build, so that a table can be traced back to both.
+void write_accuracy_header(std::ostream& os, std::size_t n_random, std::size_t n_adversarial,
+                           std::uint64_t seed, const Registry& registry,
+                           const std::vector<std::string>& backend_names) {
+  const BuildInfo& build = build_info();
+  os << "<!-- capwatch accuracy --pairs " << n_random << " --adversarial-pairs " << n_adversarial
+     << " --seed " << seed << "; revision " << build.git_revision << "; " << build.compiler
+     << " " << build.build_type << " " << build.compiler_flags << " -->\n\n";
+  os << "Backends:";
+  for (const BackendInfo& info : registry.list()) {
+    if (std::find(backend_names.begin(), backend_names.end(), info.name) != backend_names.end()) {
+      os << " " << info.name << " (" << info.library << " " << info.version << ");";
+    }
+  }
+  os << "\n";
+}
+
+Tally tally_backend(DistanceBackend& backend, const std::vector<CapsulePair>& pairs,
+                    const std::vector<double>& ref_m) {
+  Tally t;
+  t.pairs = pairs.size();
+  t.abs_error_m.reserve(pairs.size());
+  auto take = [&](const Outcome& o) {
+    const std::size_t i = static_cast<std::size_t>(o.index);
+    const auto status = static_cast<Status>(o.status);
+    if (status == Status::ok) {
+      ++t.answered;
+      t.abs_error_m.push_back(std::abs(o.distance_m - ref_m[i]));
+      t.max_over_m = std::max(t.max_over_m, o.distance_m - ref_m[i]);
+    } else {
+      ++t.non_ok[status];
+    }
+    const bool truth = ref_m[i] <= 0.0;
+    if ((o.intersects != 0) != truth) {
+      ++t.wrong_intersects;
+      if (truth) ++t.missed_collisions;
+    }
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  t.aborted = run_isolated(backend, pairs, take);
+  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return t;
+}
+
+// One table: every backend on one pair set, against the reference.
+void write_set_table(std::ostream& os, const std::string& set, std::size_t n, std::uint64_t seed,
+                     DistanceBackend& reference,
+                     std::vector<std::unique_ptr<DistanceBackend>>& backends) {
+  const std::vector<CapsulePair> pairs = pair_set(set, n, seed);
+  std::vector<double> ref_m(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    ref_m[i] = reference.distance(pairs[i].a, pairs[i].b).distance_m;
+  }
+  os << "\n### " << set << " (" << n << " pairs, seed " << seed << ")\n\n"
+     << "| backend | pairs | ok | non-ok | aborted | max \\|err\\| (m) | p99 \\|err\\| (m) "
+        "| max over (m) | wrong isect | missed | s |\n"
+     << "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (auto& backend : backends) {
+    Tally t = tally_backend(*backend, pairs, ref_m);
+    write_row(os, std::string(backend->name()), t);
+  }
+}
+
 }  // namespace
 
 int cmd_accuracy(const std::vector<std::string>& args, Io io) {
   return guarded("accuracy", io, [&] {
-    po::options_description desc("options");
-    desc.add_options()("pairs,n", po::value<std::string>()->default_value("100000"),
-                       "N: pairs in the random set")(
-        "adversarial-pairs,m", po::value<std::string>()->default_value("10000"),
-        "M: pairs in each adversarial set")(
-        "seed,s", po::value<std::string>()->default_value("1"), "seed of every pair set")(
-        "backends,b", po::value<std::string>(),
-        "comma-separated backend names (default: every compiled backend)")(
-        "sets", po::value<std::string>(),
-        "comma-separated pair sets (default: random and every adversarial set)")(
-        "output,o", po::value<std::string>(), "write the tables to FILE (default: standard output)");
+    po::options_description desc = accuracy_options();
     po::variables_map vm;
     if (!parse_options(args, desc, kUsage, vm, io)) return kExitOk;
 
@@ -262,56 +330,12 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
       if (!file) throw InputError(path, 0, "--output", "cannot open for writing");
     }
     std::ostream& os = vm.count("output") ? static_cast<std::ostream&>(file) : io.out;
-
-    const BuildInfo& build = build_info();
-    os << "<!-- capwatch accuracy --pairs " << n_random << " --adversarial-pairs " << n_adversarial
-       << " --seed " << seed << "; revision " << build.git_revision << "; " << build.compiler
-       << " " << build.build_type << " " << build.compiler_flags << " -->\n\n";
-    os << "Backends:";
-    for (const BackendInfo& info : registry.list()) {
-      if (std::find(backend_names.begin(), backend_names.end(), info.name) != backend_names.end()) {
-        os << " " << info.name << " (" << info.library << " " << info.version << ");";
-      }
-    }
-    os << "\n";
+    write_accuracy_header(os, n_random, n_adversarial, seed, registry, backend_names);
 
     auto reference = registry.create("reference");
     for (const std::string& set : set_names) {
-      const std::size_t n = set == "random" ? n_random : n_adversarial;
-      const std::vector<CapsulePair> pairs = pair_set(set, n, seed);
-      std::vector<double> ref_m(pairs.size());
-      for (std::size_t i = 0; i < pairs.size(); ++i) {
-        ref_m[i] = reference->distance(pairs[i].a, pairs[i].b).distance_m;
-      }
-      os << "\n### " << set << " (" << n << " pairs, seed " << seed << ")\n\n"
-         << "| backend | pairs | ok | non-ok | aborted | max \\|err\\| (m) | p99 \\|err\\| (m) "
-            "| max over (m) | wrong isect | missed | s |\n"
-         << "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";
-      for (auto& backend : backends) {
-        Tally t;
-        t.pairs = pairs.size();
-        t.abs_error_m.reserve(pairs.size());
-        auto take = [&](const Outcome& o) {
-          const std::size_t i = static_cast<std::size_t>(o.index);
-          const auto status = static_cast<Status>(o.status);
-          if (status == Status::ok) {
-            ++t.answered;
-            t.abs_error_m.push_back(std::abs(o.distance_m - ref_m[i]));
-            t.max_over_m = std::max(t.max_over_m, o.distance_m - ref_m[i]);
-          } else {
-            ++t.non_ok[status];
-          }
-          const bool truth = ref_m[i] <= 0.0;
-          if ((o.intersects != 0) != truth) {
-            ++t.wrong_intersects;
-            if (truth) ++t.missed_collisions;
-          }
-        };
-        const auto t0 = std::chrono::steady_clock::now();
-        t.aborted = run_isolated(*backend, pairs, take);
-        t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        write_row(os, std::string(backend->name()), t);
-      }
+      write_set_table(os, set, set == "random" ? n_random : n_adversarial, seed, *reference,
+                      backends);
       os.flush();
       io.err << "accuracy: " << set << " done\n";
     }
