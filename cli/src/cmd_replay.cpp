@@ -221,23 +221,66 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
   });
 }
 
+namespace {
+
+po::options_description evaluate_options() {
+  po::options_description desc("options");
+  add_cell_flags(desc, true);
+  desc.add_options()("trajectories", po::value<std::size_t>()->default_value(20),
+                     "number of seeded trajectories")(
+      "seed", po::value<std::uint64_t>()->default_value(1), "trajectory i uses seed + i")(
+      "duration", po::value<double>()->default_value(10.0), "seconds per trajectory")(
+      "backends", po::value<std::string>()->default_value("paper,exact"), "comma-separated")(
+      "criteria", po::value<std::string>()->default_value("paper,bound"), "comma-separated")(
+      "skip-policies", po::value<std::string>()->default_value("previous,fallback,stop"),
+      "comma-separated")("threads", po::value<unsigned>()->default_value(1),
+                         "worker threads (one trajectory at a time each)")(
+      "out", po::value<std::string>(), "folder for evaluation.csv and table.md");
+  add_motion_options(desc);
+  add_watchdog_flags(desc, false, false);
+  add_substeps_flag(desc);
+  return desc;
+}
+
+// Every flag but the cell's, checked before the long run starts.
+EvaluationSettings evaluation_settings(const po::variables_map& vm, const Registry& registry) {
+  EvaluationSettings es;
+  es.replay = replay_options(vm);
+  es.backends = split_list(vm["backends"].as<std::string>(), "--backends");
+  es.criteria.clear();
+  for (const auto& c : split_list(vm["criteria"].as<std::string>(), "--criteria")) {
+    es.criteria.push_back(parse_criterion(c, "--criteria"));
+  }
+  es.policies.clear();
+  for (const auto& p : split_list(vm["skip-policies"].as<std::string>(), "--skip-policies")) {
+    es.policies.push_back(parse_policy(p, "--skip-policies"));
+  }
+  for (const auto& b : es.backends) {
+    if (!registry.contains(b)) {
+      try {
+        registry.create(b);
+      } catch (const std::exception& e) {
+        throw InputError("--backends", e.what());
+      }
+    }
+  }
+  es.trajectories = vm["trajectories"].as<std::size_t>();
+  es.seed = vm["seed"].as<std::uint64_t>();
+  es.threads = std::max(1u, vm["threads"].as<unsigned>());
+  const MotionFlags m = motion_flags(vm);
+  es.motion = m.options;
+  es.acceleration_per_s = m.acceleration_per_s;
+  es.shared_bias = m.shared_bias;
+  es.shared_reach_m = m.shared_reach_m;
+  es.checked = m.checked;
+  return es;
+}
+
+}  // namespace
+
 int cmd_evaluate(const std::vector<std::string>& args, Io io) {
   return guarded("evaluate", io, [&] {
-    po::options_description desc("options");
-    add_cell_flags(desc, true);
-    desc.add_options()("trajectories", po::value<std::size_t>()->default_value(20),
-                       "number of seeded trajectories")(
-        "seed", po::value<std::uint64_t>()->default_value(1), "trajectory i uses seed + i")(
-        "duration", po::value<double>()->default_value(10.0), "seconds per trajectory")(
-        "backends", po::value<std::string>()->default_value("paper,exact"), "comma-separated")(
-        "criteria", po::value<std::string>()->default_value("paper,bound"), "comma-separated")(
-        "skip-policies", po::value<std::string>()->default_value("previous,fallback,stop"),
-        "comma-separated")("threads", po::value<unsigned>()->default_value(1),
-                           "worker threads (one trajectory at a time each)")(
-        "out", po::value<std::string>(), "folder for evaluation.csv and table.md");
-    add_motion_options(desc);
-    add_watchdog_flags(desc, false, false);
-    add_substeps_flag(desc);
+    po::options_description desc = evaluate_options();
     po::variables_map vm;
     if (!parse_options(
             args, desc,
@@ -254,36 +297,8 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             vm, io)) {
       return kExitOk;
     }
-    EvaluationSettings es;
-    es.replay = replay_options(vm);
-    es.backends = split_list(vm["backends"].as<std::string>(), "--backends");
-    es.criteria.clear();
-    for (const auto& c : split_list(vm["criteria"].as<std::string>(), "--criteria")) {
-      es.criteria.push_back(parse_criterion(c, "--criteria"));
-    }
-    es.policies.clear();
-    for (const auto& p : split_list(vm["skip-policies"].as<std::string>(), "--skip-policies")) {
-      es.policies.push_back(parse_policy(p, "--skip-policies"));
-    }
     const Registry registry = make_registry();
-    for (const auto& b : es.backends) {
-      if (!registry.contains(b)) {
-        try {
-          registry.create(b);
-        } catch (const std::exception& e) {
-          throw InputError("--backends", e.what());
-        }
-      }
-    }
-    es.trajectories = vm["trajectories"].as<std::size_t>();
-    es.seed = vm["seed"].as<std::uint64_t>();
-    es.threads = std::max(1u, vm["threads"].as<unsigned>());
-    const MotionFlags m = motion_flags(vm);
-    es.motion = m.options;
-    es.acceleration_per_s = m.acceleration_per_s;
-    es.shared_bias = m.shared_bias;
-    es.shared_reach_m = m.shared_reach_m;
-    es.checked = m.checked;
+    EvaluationSettings es = evaluation_settings(vm, registry);
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
     std::mutex err_mutex;
