@@ -120,6 +120,8 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point(capsules[i]);
 }
 
+// Kept whole: one allocation-free pass over the pairs keeps every per-pair decision of the hot
+// path visible in one place.
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input
