@@ -2,6 +2,7 @@
 // The reference answer of each pair is computed once and shared by all backends.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/build_info.hpp"
 #include "cli_support.hpp"
@@ -11,6 +12,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <sstream>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -323,12 +325,8 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
         pair_set(set, 0, seed);  // throws the InputError that lists the known sets
       }
     }
-    std::ofstream file;
-    if (vm.count("output")) {
-      const std::string path = vm["output"].as<std::string>();
-      file.open(path);
-      if (!file) throw InputError(path, 0, "--output", "cannot open for writing");
-    }
+    // With --output the tables are collected and written at the end, atomically.
+    std::ostringstream file;
     std::ostream& os = vm.count("output") ? static_cast<std::ostream&>(file) : io.out;
     write_accuracy_header(os, n_random, n_adversarial, seed, registry, backend_names);
 
@@ -339,9 +337,7 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
       os.flush();
       io.err << "accuracy: " << set << " done\n";
     }
-    if (file.is_open() && !file.flush()) {
-      throw InputError(vm["output"].as<std::string>(), 0, "--output", "write failed");
-    }
+    if (vm.count("output")) write_file_atomic(vm["output"].as<std::string>(), file.str(), "--output");
     return kExitOk;
   });
 }

@@ -1,6 +1,7 @@
 // capwatch backends | pair | pairs: the distance queries of the CLI contract (DESIGN §2).
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "cli_support.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/pairs_csv.hpp"
@@ -107,11 +108,7 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
       body << format_pair_row(i, backend->distance(pairs[i].a, pairs[i].b)) << '\n';
     }
     if (vm.count("output")) {
-      const std::string path = vm["output"].as<std::string>();
-      std::ofstream f(path);
-      if (!f) throw InputError(path, 0, "--output", "cannot open for writing");
-      f << body.str();
-      if (!f.flush()) throw InputError(path, 0, "--output", "write failed");
+      write_file_atomic(vm["output"].as<std::string>(), body.str(), "--output");
     } else {
       io.out << body.str();
     }

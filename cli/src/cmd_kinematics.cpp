@@ -1,6 +1,7 @@
 // capwatch fk | candidates | fit-radii: the kinematics side of the CLI (README "Kinematics").
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
 #include "capwatch/core/format.hpp"
@@ -53,13 +54,6 @@ std::string factorial_text(std::size_t n) {
   double f = 1.0;
   for (std::size_t i = 2; i <= n; ++i) f *= static_cast<double>(i);
   return format_double(f);
-}
-
-void write_text_file(const std::string& path, const std::string& body, const char* flag) {
-  std::ofstream f(path);
-  if (!f) throw InputError(path, 0, flag, "cannot open for writing");
-  f << body;
-  if (!f.flush()) throw InputError(path, 0, flag, "write failed");
 }
 
 }  // namespace
@@ -245,7 +239,7 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
     if (vm.count("out")) {
       std::ostringstream body;
       kin::write_candidate_pairs(body, cell, pairs, report.lines);
-      write_text_file(vm["out"].as<std::string>(), body.str(), "--out");
+      write_file_atomic(vm["out"].as<std::string>(), body.str(), "--out");
       io.out << "wrote " << pairs.size() << " pairs to " << vm["out"].as<std::string>() << '\n';
     }
     return kExitOk;

@@ -1,11 +1,12 @@
 #include "capwatch/kinematics/candidates.hpp"
 
+#include "capwatch/core/io/csv.hpp"
+
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/parse.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <istream>
 #include <limits>
 #include <ostream>
@@ -249,26 +250,19 @@ void write_candidate_pairs(std::ostream& out, const Cell& cell, std::span<const 
   }
 }
 
-std::vector<PairIndex> read_candidate_pairs(const std::string& path,
-                                            std::span<const std::string> component_names) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
-  return read_candidate_pairs(in, path, component_names);
-}
+namespace {
 
-std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string& source,
-                                            std::span<const std::string> component_names) {
+std::vector<PairIndex> read_candidates(CsvReader& reader,
+                                       std::span<const std::string> component_names) {
+  const std::string& source = reader.source();
   std::vector<PairIndex> out;
-  std::string raw;
-  long line_no = 0;
   bool have_header = false;
-  while (std::getline(in, raw)) {
-    ++line_no;
-    const std::string_view line = trim(raw);
-    if (line.empty() || line.front() == '#') continue;
-    const auto fields = split(line, ',');
+  while (reader.next()) {
+    const long line_no = reader.line();
+    const std::string_view line = reader.text();
+    const auto& fields = reader.fields();
     if (!have_header) {
-      if (fields.size() != 2 || trim(fields[0]) != "a" || trim(fields[1]) != "b") {
+      if (fields.size() != 2 || fields[0] != "a" || fields[1] != "b") {
         throw InputError(source, line_no, "header", "expected 'a,b', got '" + std::string(line) + "'");
       }
       have_header = true;
@@ -280,7 +274,7 @@ std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string&
     }
     std::uint32_t idx[2] = {0, 0};
     for (std::size_t c = 0; c < 2; ++c) {
-      const std::string_view name = trim(fields[c]);
+      const std::string_view name = fields[c];
       const auto it = std::find(component_names.begin(), component_names.end(), name);
       if (it == component_names.end()) {
         std::string names;
@@ -299,8 +293,22 @@ std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string&
     }
     out.push_back(p);
   }
-  if (!have_header) throw InputError(source, line_no, "header", "missing header 'a,b'");
+  if (!have_header) throw InputError(source, reader.line(), "header", "missing header 'a,b'");
   return out;
+}
+
+}  // namespace
+
+std::vector<PairIndex> read_candidate_pairs(const std::string& path,
+                                            std::span<const std::string> component_names) {
+  CsvReader reader(path, true);
+  return read_candidates(reader, component_names);
+}
+
+std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string& source,
+                                            std::span<const std::string> component_names) {
+  CsvReader reader(in, source, true);
+  return read_candidates(reader, component_names);
 }
 
 std::vector<PairIndex> conservative_candidates(const Cell& cell) {

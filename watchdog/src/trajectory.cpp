@@ -3,13 +3,14 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/format.hpp"
-#include "capwatch/core/rng.hpp"
+#include "capwatch/core/io/csv.hpp"
+#include "capwatch/core/io/files.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numeric>
 #include <ostream>
+#include <sstream>
 #include <stdexcept>
 
 namespace capwatch {
@@ -48,30 +49,27 @@ void write_trajectory_csv(const Trajectory& traj, std::ostream& out) {
 }
 
 void write_trajectory_csv(const Trajectory& traj, const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw InputError(path, 0, "--out", "cannot open for writing");
-  write_trajectory_csv(traj, f);
-  if (!f.flush()) throw InputError(path, 0, "--out", "write failed");
+  std::ostringstream csv;
+  write_trajectory_csv(traj, csv);
+  write_file_atomic(path, csv.str(), "--out");
 }
 
-Trajectory read_trajectory_csv(std::istream& in, const std::string& source,
-                               const std::vector<std::string>& robot_names,
-                               const std::vector<std::size_t>& joints_per_robot) {
+namespace {
+
+Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& robot_names,
+                           const std::vector<std::size_t>& joints_per_robot) {
+  const std::string& source = reader.source();
   Trajectory traj;
   traj.robot_names = robot_names;
   traj.joints_per_robot = joints_per_robot;
   const auto cols = header_columns(robot_names, joints_per_robot);
-  std::string line;
-  long line_no = 0;
   bool have_header = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string_view t = trim(line);
-    if (t.empty()) continue;
-    const auto fields = split(t, ',');
+  while (reader.next()) {
+    const long line_no = reader.line();
+    const auto& fields = reader.fields();
     if (!have_header) {
       for (std::size_t c = 0; c < std::max(fields.size(), cols.size()); ++c) {
-        const std::string got = c < fields.size() ? std::string(trim(fields[c])) : "<missing>";
+        const std::string got = c < fields.size() ? std::string(fields[c]) : "<missing>";
         const std::string want = c < cols.size() ? cols[c] : "<none>";
         if (got != want) {
           throw InputError(source, line_no, "header column " + std::to_string(c + 1),
@@ -99,15 +97,23 @@ Trajectory read_trajectory_csv(std::istream& in, const std::string& source,
     traj.t_s.push_back(time);
     traj.q_rad.push_back(std::move(q));
   }
-  if (!have_header) throw InputError(source, line_no, "header", "file is empty");
+  if (!have_header) throw InputError(source, reader.line(), "header", "file is empty");
   return traj;
+}
+
+}  // namespace
+
+Trajectory read_trajectory_csv(std::istream& in, const std::string& source,
+                               const std::vector<std::string>& robot_names,
+                               const std::vector<std::size_t>& joints_per_robot) {
+  CsvReader reader(in, source);
+  return read_trajectory(reader, robot_names, joints_per_robot);
 }
 
 Trajectory read_trajectory_csv(const std::string& path, const std::vector<std::string>& robot_names,
                                const std::vector<std::size_t>& joints_per_robot) {
-  std::ifstream f(path);
-  if (!f) throw InputError(path, 0, "", "cannot open file");
-  return read_trajectory_csv(f, path, robot_names, joints_per_robot);
+  CsvReader reader(path);
+  return read_trajectory(reader, robot_names, joints_per_robot);
 }
 
 void interpolate(const Trajectory& traj, double t_s, std::vector<double>& q_out) {

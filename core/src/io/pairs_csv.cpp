@@ -1,11 +1,12 @@
 #include "capwatch/core/io/pairs_csv.hpp"
 
+#include "capwatch/core/io/csv.hpp"
+
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/format.hpp"
 
 #include <array>
-#include <fstream>
 #include <istream>
 
 namespace capwatch {
@@ -27,17 +28,13 @@ Capsule capsule_from(const double* v) {
   return c;
 }
 
-}  // namespace
-
-std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& source) {
-  std::string line;
-  long line_no = 0;
+std::vector<CapsulePair> read_pairs(CsvReader& reader) {
+  const std::string& source = reader.source();
   bool have_header = false;
   std::vector<CapsulePair> out;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string_view t = trim(line);
-    if (t.empty()) continue;
+  while (reader.next()) {
+    const long line_no = reader.line();
+    const std::string_view t = reader.text();
     if (!have_header) {
       if (t != kPairsInputHeader) {
         throw InputError(source, line_no, "header",
@@ -48,7 +45,7 @@ std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& sou
       continue;
     }
     const std::string row = "row " + std::to_string(out.size());
-    const auto fields = split(t, ',');
+    const auto& fields = reader.fields();
     if (fields.size() != kColumns.size()) {
       throw InputError(source, line_no, row,
                        "expected " + std::to_string(kColumns.size()) + " columns, got " +
@@ -66,14 +63,20 @@ std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& sou
     }
     out.push_back({capsule_from(v.data()), capsule_from(v.data() + 7)});
   }
-  if (!have_header) throw InputError(source, line_no, "header", "file is empty");
+  if (!have_header) throw InputError(source, reader.line(), "header", "file is empty");
   return out;
 }
 
+}  // namespace
+
 std::vector<CapsulePair> read_pairs_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
-  return read_pairs_csv(in, path);
+  CsvReader reader(path);
+  return read_pairs(reader);
+}
+
+std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& source) {
+  CsvReader reader(in, source);
+  return read_pairs(reader);
 }
 
 Capsule parse_capsule_flag(const std::string& text, const std::string& flag) {

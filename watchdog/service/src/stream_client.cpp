@@ -1,5 +1,8 @@
 #include "capwatch/service/stream_client.hpp"
 
+#include "capwatch/core/io/csv.hpp"
+#include "capwatch/core/io/files.hpp"
+
 #include <algorithm>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/read_until.hpp>
@@ -9,9 +12,9 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <istream>
 #include <ostream>
+#include <sstream>
 #include <stdexcept>
 
 #include "capwatch/core/error.hpp"
@@ -211,19 +214,19 @@ StreamResult stream_trajectory(const Trajectory& trajectory, const StreamOptions
 }
 
 Trajectory read_trajectory_any(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw InputError(path, 0, "", "cannot open file");
-  std::string header;
-  if (!std::getline(f, header)) throw InputError(path, 1, "header", "file is empty");
-  const std::vector<std::string_view> cols = split(trim(header), ',');
+  const std::string text = read_text_file(path);
+  std::istringstream in(text);
+  CsvReader header(in, path);
+  if (!header.next()) throw InputError(path, 1, "header", "file is empty");
   std::vector<std::string> robots;
   std::vector<std::size_t> joints;
+  const auto& cols = header.fields();
   for (std::size_t c = 1; c < cols.size(); ++c) {
-    const std::string_view col = trim(cols[c]);
+    const std::string_view col = cols[c];
     const auto dot = col.rfind(".q");
     const std::string_view robot = dot == std::string_view::npos ? "" : col.substr(0, dot);
     if (robot.empty()) {
-      throw InputError(path, 1, "header column " + std::to_string(c + 1),
+      throw InputError(path, header.line(), "header column " + std::to_string(c + 1),
                        "'" + std::string(col) + "' is not <robot>.q<k>");
     }
     if (robots.empty() || robots.back() != robot) {
@@ -233,8 +236,8 @@ Trajectory read_trajectory_any(const std::string& path) {
     ++joints.back();
   }
   // The reader checks the header against the layout found here: names, order and q1..qN numbering.
-  f.seekg(0);
-  return read_trajectory_csv(f, path, robots, joints);
+  std::istringstream again(text);
+  return read_trajectory_csv(again, path, robots, joints);
 }
 
 }  // namespace capwatch::service
