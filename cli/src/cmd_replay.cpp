@@ -35,18 +35,9 @@ void add_motion_options(po::options_description& d) {
       "m; the IRB 120 reaches 0.58 m");
 }
 
-// The generator settings of the motion flags (validated); the cell-specific predicates are added
-// by the caller (one set per thread).
-struct MotionFlags {
-  TrajectoryOptions options;
-  double acceleration_per_s = 4.0;
-  double shared_bias = 0.5;
-  double shared_reach_m = 0.58;
-  bool checked = true;
-};
-
-MotionFlags motion_flags(const po::variables_map& vm) {
-  MotionFlags m;
+// The generator settings of the motion flags, validated.
+CellMotionSettings motion_flags(const po::variables_map& vm) {
+  CellMotionSettings m;
   TrajectoryOptions& o = m.options;
   o.duration_s = vm["duration"].as<double>();
   o.slowest_factor = vm["slowest-factor"].as<double>();
@@ -136,19 +127,18 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
-    const MotionFlags m = motion_flags(vm);
+    CellMotionSettings m = motion_flags(vm);
     const WatchedCell w = load_watched_cell(vm);
-    TrajectoryOptions o = m.options;
-    if (m.shared_bias > 0.0) add_shared_workspace_bias(*w.cell, m.shared_bias, m.shared_reach_m, o);
-    if (m.checked) add_cell_validity(*w.cell, w.candidates, o);
-    o.seed = vm["seed"].as<std::uint64_t>();
-    o.period_s = vm["period"].as<double>();
-    if (!(o.period_s > 0.0) || !std::isfinite(o.period_s)) throw InputError("--period", "must be > 0");
-    const Trajectory t = generate_trajectory(motion_limits(*w.cell, m.acceleration_per_s), o);
+    m.options.period_s = vm["period"].as<double>();
+    if (!(m.options.period_s > 0.0) || !std::isfinite(m.options.period_s)) {
+      throw InputError("--period", "must be > 0");
+    }
+    const Trajectory t =
+        generate_cell_trajectory(*w.cell, w.candidates, m, vm["seed"].as<std::uint64_t>());
     std::ostringstream csv;
     write_trajectory_csv(t, csv);
     write_file_atomic(vm["out"].as<std::string>(), csv.str(), "--out");
-    io.out << "wrote " << t.t_s.size() << " samples (" << format_double(o.duration_s) << " s) to "
+    io.out << "wrote " << t.t_s.size() << " samples (" << format_double(m.options.duration_s) << " s) to "
            << vm["out"].as<std::string>() << "\n";
     return kExitOk;
   });
@@ -267,12 +257,7 @@ EvaluationSettings evaluation_settings(const po::variables_map& vm, const Regist
   es.trajectories = vm["trajectories"].as<std::size_t>();
   es.seed = vm["seed"].as<std::uint64_t>();
   es.threads = std::max(1u, vm["threads"].as<unsigned>());
-  const MotionFlags m = motion_flags(vm);
-  es.motion = m.options;
-  es.acceleration_per_s = m.acceleration_per_s;
-  es.shared_bias = m.shared_bias;
-  es.shared_reach_m = m.shared_reach_m;
-  es.checked = m.checked;
+  es.motion = motion_flags(vm);
   return es;
 }
 

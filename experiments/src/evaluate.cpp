@@ -42,18 +42,10 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
   Evaluation e;
   e.combos = combos_of(settings);
   e.rows.assign(settings.trajectories, std::vector<ReplaySummary>(e.combos.size()));
-  const auto limits = motion_limits(cell, settings.acceleration_per_s);
   std::atomic<std::size_t> done{0};
   auto make_state = [] { return 0; };
   auto one = [&](int&, std::size_t i) {
-    TrajectoryOptions o = settings.motion;
-    o.seed = settings.seed + i;
-    // Fresh validity and bias state per trajectory (the predicates keep FK buffers).
-    if (settings.shared_bias > 0.0) {
-      add_shared_workspace_bias(cell, settings.shared_bias, settings.shared_reach_m, o);
-    }
-    if (settings.checked) add_cell_validity(cell, candidates, o);
-    const Trajectory t = generate_trajectory(limits, o);
+    const Trajectory t = generate_cell_trajectory(cell, candidates, settings.motion, settings.seed + i);
     const auto contact = first_contact_time(cell, pairs, t, settings.replay.ground_truth_substeps);
     for (std::size_t c = 0; c < e.combos.size(); ++c) {
       ReplayOptions ro = settings.replay;
@@ -94,10 +86,10 @@ std::string evaluation_table(const Evaluation& e, const EvaluationSettings& sett
                              std::size_t num_pairs) {
   std::ostringstream table;
   const std::size_t n = settings.trajectories;
-  table << "Evaluation: " << n << " trajectories of " << format_double(settings.motion.duration_s)
+  table << "Evaluation: " << n << " trajectories of " << format_double(settings.motion.options.duration_s)
         << " s (seeds " << settings.seed << ".." << settings.seed + n - 1 << ", speed scale "
-        << short_number(settings.motion.speed_scale) << ", shared-workspace bias "
-        << short_number(settings.shared_bias) << "), " << num_pairs << " " << settings.scope
+        << short_number(settings.motion.options.speed_scale) << ", shared-workspace bias "
+        << short_number(settings.motion.shared_bias) << "), " << num_pairs << " " << settings.scope
         << " candidate pairs, t_r = " << format_double(settings.replay.watchdog.response_time_s)
         << " s, S = " << format_double(settings.replay.watchdog.safety_m) << " m, bound speeds "
         << (settings.replay.bound_from_limits ? "limits" : "measured") << ".\n\n"

@@ -153,7 +153,7 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
   s.pairs = chosen;
   s.pair_counts_csv = counts.str();
   for (const PairIndex& p : s.pairs) {
-    s.pair_names.push_back(cell.component_names()[p.a] + "-" + cell.component_names()[p.b]);
+    s.pair_names.push_back(cell.pair_name(p));
   }
 }
 
@@ -258,15 +258,16 @@ struct TrajectoryOutput {
 // start would pass.
 Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
                            const std::vector<PairIndex>& tested, std::size_t index) {
-  TrajectoryOptions o;
-  o.duration_s = c.duration_s;
-  o.period_s = c.period_s;
-  o.seed = derive_seed(c.seed, kTrajectories, index);
-  o.slowest_factor = c.slowest_factor;
-  o.speed_scale = c.speed_scale;
-  if (c.shared_bias > 0.0) add_shared_workspace_bias(cell, c.shared_bias, c.shared_reach_m, o);
-  if (c.checked_trajectories) add_cell_validity(cell, tested, o);
-  return generate_trajectory(motion_limits(cell, c.acceleration_per_s), o);
+  CellMotionSettings m;
+  m.options.duration_s = c.duration_s;
+  m.options.period_s = c.period_s;
+  m.options.slowest_factor = c.slowest_factor;
+  m.options.speed_scale = c.speed_scale;
+  m.acceleration_per_s = c.acceleration_per_s;
+  m.shared_bias = c.shared_bias;
+  m.shared_reach_m = c.shared_reach_m;
+  m.checked = c.checked_trajectories;
+  return generate_cell_trajectory(cell, tested, m, derive_seed(c.seed, kTrajectories, index));
 }
 
 // Row ids of the trajectory files leave room for every cycle of the longest trajectory.

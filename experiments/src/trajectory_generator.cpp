@@ -240,4 +240,16 @@ void add_shared_workspace_bias(const kinematics::Cell& cell, double bias, double
   };
 }
 
+Trajectory generate_cell_trajectory(const kinematics::Cell& cell,
+                                    const std::vector<PairIndex>& candidates,
+                                    const CellMotionSettings& settings, std::uint64_t seed) {
+  TrajectoryOptions o = settings.options;
+  o.seed = seed;
+  if (settings.shared_bias > 0.0) {
+    add_shared_workspace_bias(cell, settings.shared_bias, settings.shared_reach_m, o);
+  }
+  if (settings.checked) add_cell_validity(cell, candidates, o);
+  return generate_trajectory(motion_limits(cell, settings.acceleration_per_s), o);
+}
+
 }  // namespace capwatch

@@ -21,12 +21,7 @@ struct EvaluationSettings {
   std::vector<SkipPolicy> policies{SkipPolicy::previous, SkipPolicy::fallback, SkipPolicy::stop};
   std::size_t threads = 1;
   ReplayOptions replay;  ///< everything but backend, criterion and skip policy
-  /// Generator settings; the per-thread predicates are added from the two fields below.
-  TrajectoryOptions motion;
-  double acceleration_per_s = 4.0;
-  double shared_bias = 0.5;
-  double shared_reach_m = 0.58;
-  bool checked = true;  ///< no self-contact along the motions, no contact at the start
+  CellMotionSettings motion;  ///< trajectory i: generate_cell_trajectory with seed + i
   std::string scope = "inter";  ///< for the table's caption
 };
 

@@ -81,4 +81,21 @@ void add_shared_workspace_bias(const kinematics::Cell& cell, double bias, double
 void add_cell_validity(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                        TrajectoryOptions& options);
 
+/// How trajectories of a cell are generated: the generator's options (the seed is given per
+/// trajectory) and the cell-specific rules above.
+struct CellMotionSettings {
+  TrajectoryOptions options;
+  double acceleration_per_s = 4.0;  ///< acceleration limit = this * velocity limit
+  double shared_bias = 0.0;         ///< add_shared_workspace_bias when > 0
+  double shared_reach_m = 0.58;
+  bool checked = true;  ///< add_cell_validity on `candidates`
+};
+
+/// One trajectory of `cell` with `seed`: the one place where the bias, the validity rules and the
+/// motion limits are put together for `capwatch trajectory`, `evaluate` and the experiment sweeps.
+/// Each call makes fresh predicate state, so calls from several threads are independent.
+Trajectory generate_cell_trajectory(const kinematics::Cell& cell,
+                                    const std::vector<PairIndex>& candidates,
+                                    const CellMotionSettings& settings, std::uint64_t seed);
+
 }  // namespace capwatch
