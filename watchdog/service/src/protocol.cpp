@@ -401,18 +401,8 @@ void WatchdogService::publish_reset(std::int64_t seq, double t_s, Clock::time_po
   latched_reason_.clear();
   for (Connection& c : connections_) c.reported_mask = 0;
   evaluator_.reset();
-  Decision& d = decision_;
-  d.kind = Decision::Kind::reset;
-  d.broadcast = false;
-  d.line.clear();
-  d.t_s = t_s;
-  d.stop = true;
-  d.latched = false;
+  Decision& d = begin_event(Decision::Kind::reset, t_s, false, seq, now);
   d.reason = "reset";
-  d.detail.clear();
-  d.seq = seq;
-  d.verdict = WatchdogVerdict{};
-  d.arrival = now;
   sink_.publish(d);
 }
 
@@ -470,22 +460,30 @@ void WatchdogService::latch(std::string reason) {
   latched_reason_ = std::move(reason);
 }
 
+Decision& WatchdogService::begin_event(Decision::Kind kind, double t_s, bool latched,
+                                      std::int64_t seq, Clock::time_point now) {
+  Decision& d = decision_;
+  d.kind = kind;
+  d.broadcast = false;
+  d.line.clear();
+  d.t_s = t_s;
+  d.stop = true;
+  d.latched = latched;
+  d.reason.clear();
+  d.detail.clear();
+  d.seq = seq;
+  d.verdict = WatchdogVerdict{};
+  d.arrival = now;
+  return d;
+}
+
 void WatchdogService::handle_reset(Clock::time_point now) {
   if (!stopped_) return;  // nothing to release
   reset_armed_ = true;
   reset_armed_at_ = now;
-  Decision& d = decision_;
-  d.kind = Decision::Kind::reset_requested;
-  d.broadcast = false;
-  d.line.clear();
-  d.t_s = newest_t_s_;
-  d.stop = true;
-  d.latched = true;
+  Decision& d = begin_event(Decision::Kind::reset_requested, newest_t_s_, true, -1, now);
   d.reason = "reset_requested";
   d.detail = latched_reason_;
-  d.seq = -1;
-  d.verdict = WatchdogVerdict{};
-  d.arrival = now;
   sink_.publish(d);
 }
 
@@ -506,17 +504,10 @@ void WatchdogService::fault(Fault f, Connection* source, std::string detail,
     }
     source->reported_mask |= bit;
   }
-  Decision& d = decision_;
-  d.kind = Decision::Kind::fault;
+  Decision& d = begin_event(Decision::Kind::fault, newest_t_s_, false, -1, now);
   d.broadcast = true;
-  d.t_s = newest_t_s_;
-  d.stop = true;
-  d.latched = false;
   d.reason = to_string(f);
   d.detail = std::move(detail);
-  d.seq = -1;
-  d.verdict = WatchdogVerdict{};
-  d.arrival = now;
   d.line = "STOP ";
   append_number(d.line, d.t_s);
   d.line += ' ';

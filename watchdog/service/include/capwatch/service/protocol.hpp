@@ -208,6 +208,9 @@ class WatchdogService {
   bool accept_joints(Connection& conn, const Robot& r, Clock::time_point now);
   void enqueue(Connection& conn, Robot& r, std::int64_t seq, double t_s, Clock::time_point now);
   void handle_reset(Clock::time_point now);
+  // The reused decision_, reset for an event that is not a cycle: STOP, no line, no verdict.
+  Decision& begin_event(Decision::Kind kind, double t_s, bool latched, std::int64_t seq,
+                        Clock::time_point now);
   void fault(Fault f, Connection* source, std::string detail, Clock::time_point now);
   void latch(std::string reason);
   void push_state(Robot& r, std::int64_t seq, double t_s, Clock::time_point now);
