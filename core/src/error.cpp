@@ -1,5 +1,7 @@
 #include "capwatch/core/error.hpp"
 
+#include "capwatch/core/format.hpp"
+
 #include <sstream>
 
 namespace capwatch {
@@ -15,7 +17,8 @@ std::string compose(const std::string& source, long line, const std::string& fie
   }
   if (!field.empty()) out << field << ": ";
   out << message;
-  return out.str();
+  // One line whatever the parts hold: a file name or a message with a control byte is escaped.
+  return escape_nonprintable(out.str());
 }
 }  // namespace
 

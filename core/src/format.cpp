@@ -40,4 +40,32 @@ std::string json_string(const std::string& s) {
   return out + "\"";
 }
 
+namespace {
+void append_escaped(std::string& out, unsigned char c) {
+  if (c >= 0x20 && c <= 0x7e) {
+    out += static_cast<char>(c);
+    return;
+  }
+  char buf[8];
+  std::snprintf(buf, sizeof buf, "\\x%02x", static_cast<unsigned>(c));
+  out += buf;
+}
+}  // namespace
+
+std::string escape_nonprintable(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) append_escaped(out, static_cast<unsigned char>(c));
+  return out;
+}
+
+std::string quoted_excerpt(std::string_view text, std::size_t max_chars) {
+  std::string out = "'";
+  const std::size_t shown = text.size() > max_chars ? max_chars : text.size();
+  for (std::size_t i = 0; i < shown; ++i) append_escaped(out, static_cast<unsigned char>(text[i]));
+  out += '\'';
+  if (shown < text.size()) out += "... (" + std::to_string(text.size()) + " bytes)";
+  return out;
+}
+
 }  // namespace capwatch

@@ -1,6 +1,7 @@
 // core: value types, status names, the registry and strict parsing.
 #include "capwatch/core/backend.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/frames.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
@@ -175,3 +176,24 @@ TEST(Parse, ListCountsAndNamesTheField) {
 
 }  // namespace
 }  // namespace capwatch
+
+// Proves that quoted input cannot break the one-line error contract: control bytes, NUL and
+// non-ASCII are escaped, and long input is cut with its size said.
+TEST(Format, QuotedExcerptEscapesAndCuts) {
+  using namespace std::string_literals;
+  EXPECT_EQ(capwatch::quoted_excerpt("abc"), "'abc'");
+  EXPECT_EQ(capwatch::quoted_excerpt("a\nb\0c"s), "'a\\x0ab\\x00c'");
+  EXPECT_EQ(capwatch::quoted_excerpt("\xef\xbb\xbft"), "'\\xef\\xbb\\xbft'");
+  const std::string long_text(1000, 'x');
+  const std::string cut = capwatch::quoted_excerpt(long_text, 80);
+  EXPECT_EQ(cut, "'" + std::string(80, 'x') + "'... (1000 bytes)");
+}
+
+// Proves that InputError's what() is one line even when a file name or message holds a newline.
+TEST(Format, InputErrorIsOneLine) {
+  const capwatch::InputError e("bad\nfile.csv", 3, "x", "value 'a\rb'");
+  const std::string what = e.what();
+  EXPECT_EQ(what.find('\n'), std::string::npos);
+  EXPECT_EQ(what.find('\r'), std::string::npos);
+  EXPECT_EQ(what, "bad\\x0afile.csv:3: x: value 'a\\x0db'");
+}

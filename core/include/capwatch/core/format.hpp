@@ -3,7 +3,9 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace capwatch {
 
@@ -15,5 +17,15 @@ std::string json_number(double v);
 std::string json_vec3(const Eigen::Vector3d& v);
 /// A JSON string literal with the characters JSON requires escaped.
 std::string json_string(const std::string& s);
+
+/// Input text as an error message may quote it: one line of printable ASCII. Bytes outside 0x20..0x7e
+/// are written as \xHH (so a NUL, a newline or binary garbage cannot cut or split the message), and
+/// text longer than max_chars is cut there with "..." and the total length appended.
+/// Every error that echoes input goes through this.
+std::string quoted_excerpt(std::string_view text, std::size_t max_chars = 80);
+
+/// The same escaping without the cut, for messages composed of several parts: the one-line
+/// guarantee of InputError.
+std::string escape_nonprintable(std::string_view text);
 
 }  // namespace capwatch
