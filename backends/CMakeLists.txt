@@ -22,9 +22,10 @@ endfunction()
 add_subdirectory(paper)
 add_subdirectory(exact)
 add_subdirectory(reference)
+add_subdirectory(guarded)
 
 set(CAPWATCH_BACKEND_TARGETS capwatch::backend_paper capwatch::backend_exact
-  capwatch::backend_reference)
+  capwatch::backend_reference capwatch::backend_guarded)
 set(CAPWATCH_BACKEND_DEFINES "")
 if(CAPWATCH_WITH_FCL)
   add_subdirectory(fcl)

@@ -73,6 +73,9 @@ capwatch_add_test(test_service_cell LINK capwatch::cli SOURCES watchdog/service/
 target_compile_definitions(test_service_cell PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_service_cell capwatch)
 
+# The guarded mode on a fake misbehaving backend, the library backends and the CLI.
+capwatch_add_test(test_guarded LINK capwatch::cli SOURCES backends/guarded/test_guarded.cpp)
+
 # The one conformance suite, instantiated on every compiled backend.
 capwatch_add_test(test_conformance LINK capwatch::backends SOURCES backends/test_conformance.cpp)
 # Capsule conversions of the library backends: each test needs only its own backend.

@@ -1,6 +1,7 @@
 #include "cli_support.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <ostream>
 
@@ -34,6 +35,26 @@ int guarded(const char* command, Io io, const std::function<int()>& body) {
   } catch (const std::exception& e) {
     io.err << "capwatch " << command << ": internal error: " << e.what() << "\n";
     return kExitFailure;
+  }
+}
+
+void add_guard_flags(po::options_description& desc, const std::string& timeout_help) {
+  desc.add_options()(
+      "guard", po::value<std::string>()->default_value("auto"),
+      "auto|on|off: run the backend in a worker process with a time box, so that a library "
+      "crash, abort or spin fails the query instead of the process (auto: the backends that are "
+      "not crash-safe, capwatch backends lists which)")(
+      "guard-timeout", po::value<double>(), timeout_help.c_str());
+}
+
+void read_guard_flags(const po::variables_map& vm, BackendOptions& options) {
+  const std::string mode = vm["guard"].as<std::string>();
+  const std::optional<GuardMode> m = guard_mode_from_string(mode);
+  if (!m) throw InputError("--guard", "must be auto, on or off, got " + quoted_excerpt(mode));
+  options.guard = *m;
+  if (vm.count("guard-timeout")) {
+    options.guard_timeout_s = vm["guard-timeout"].as<double>();
+    check_guard_timeout(options.guard_timeout_s);
   }
 }
 

@@ -1,11 +1,13 @@
 // capwatch backends | pair | pairs: the distance queries of the CLI contract (DESIGN §2).
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/guarded.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "cli_support.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/pairs_csv.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <ostream>
@@ -19,7 +21,16 @@ void add_backend_options(po::options_description& desc) {
                      "distance backend (capwatch backends lists them)")(
       "kappa-max", po::value<double>()->default_value(BackendOptions{}.kappa_max),
       "paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned");
+  add_guard_flags(desc, "time box of one guarded query in seconds (default " +
+                            format_double(kDefaultGuardTimeout_s) + ")");
 }
+
+// The exit-code policy of pair and pairs when the guard failed a query (the worker crashed, was
+// killed or exceeded the time box): every result is still written, stderr names the query.
+const char* const kGuardExitHelp =
+    "\nExit 0 when every query ran; exit 1 when the guard failed a query (the library crashed,\n"
+    "aborted or spun past --guard-timeout): its status is failed, the rest is answered, and\n"
+    "stderr says which query failed and why; exit 2 for bad input.";
 
 std::unique_ptr<DistanceBackend> make_backend(const po::variables_map& vm) {
   BackendOptions options;
@@ -28,7 +39,42 @@ std::unique_ptr<DistanceBackend> make_backend(const po::variables_map& vm) {
     throw InputError("--kappa-max", "must be a positive number, got " +
                                         format_double(options.kappa_max));
   }
+  read_guard_flags(vm, options);
   return make_registry().create(vm["backend"].as<std::string>(), options);
+}
+
+// Rows per batch of `pairs`: one round trip each when guarded.
+constexpr std::size_t kPairsRowsPerBatch = 256;
+
+// Every row's result, in batches; a batch the guard failed is redone row by row so that the row
+// that crashed or spun fails alone. Each row the guard failed is named on io.err and counted.
+std::vector<DistanceResult> distance_rows(DistanceBackend& backend,
+                                          const std::vector<CapsulePair>& pairs,
+                                          std::size_t& failed_rows, Io io) {
+  std::vector<DistanceResult> out(pairs.size());
+  std::vector<Capsule> capsules;
+  std::vector<PairIndex> index;
+  for (std::size_t first = 0; first < pairs.size(); first += kPairsRowsPerBatch) {
+    const std::size_t n = std::min(kPairsRowsPerBatch, pairs.size() - first);
+    capsules.clear();
+    index.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      capsules.push_back(pairs[first + i].a);
+      capsules.push_back(pairs[first + i].b);
+      index.push_back({static_cast<std::uint32_t>(2 * i), static_cast<std::uint32_t>(2 * i + 1)});
+    }
+    const std::span<DistanceResult> batch(out.data() + first, n);
+    backend.distance_batch(capsules, index, batch);
+    if (guard_failure(backend).empty()) continue;
+    for (std::size_t i = 0; i < n; ++i) {
+      batch[i] = backend.distance(pairs[first + i].a, pairs[first + i].b);
+      const std::string failure = guard_failure(backend);
+      if (failure.empty()) continue;
+      ++failed_rows;
+      io.err << "capwatch pairs: row " << first + i << ": failed: " << failure << "\n";
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -39,12 +85,15 @@ int cmd_backends(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch backends\n\nOne line per compiled backend: name, library, "
-                       "version, description (tab-separated).",
+                       "version, description, crash-safe (tab-separated). crash-safe is no for a "
+                       "library\nthat can abort, fault or spin on some inputs: --guard auto runs it "
+                       "in a worker\nprocess, and the watchdog service refuses it unguarded.",
                        vm, io)) {
       return kExitOk;
     }
     for (const BackendInfo& b : make_registry().list()) {
-      io.out << b.name << '\t' << b.library << '\t' << b.version << '\t' << b.description << '\n';
+      io.out << b.name << '\t' << b.library << '\t' << b.version << '\t' << b.description << '\t'
+              << (b.crash_safe ? "yes" : "no") << '\n';
     }
     return kExitOk;
   });
@@ -60,10 +109,11 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch pair --backend B --a x0,y0,z0,x1,y1,z1,r --b ... "
-                       "[--kappa-max K]\n\nPrints one JSON object: backend, distance (signed "
-                       "surface distance), axis_distance (segment distance), status, case (paper "
-                       "case id 1..9, 0 where it does not apply), condition (kappa_inf), point_a, "
-                       "point_b. Undefined numbers are null.",
+                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\nPrints one "
+                       "JSON object: backend, distance (signed surface distance), axis_distance "
+                       "(segment distance), status, case (paper case id 1..9, 0 where it does not "
+                       "apply), condition (kappa_inf), point_a, point_b. Undefined numbers are "
+                       "null.\n" + std::string(kGuardExitHelp),
                        vm, io)) {
       return kExitOk;
     }
@@ -71,6 +121,7 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
     const Capsule b = parse_capsule_flag(vm["b"].as<std::string>(), "--b");
     auto backend = make_backend(vm);
     const DistanceResult r = backend->distance(a, b);
+    const std::string failure = guard_failure(*backend);
     io.out << "{\"backend\":" << json_string(std::string(backend->name()))
            << ",\"distance\":" << json_number(r.distance_m)
            << ",\"axis_distance\":" << json_number(r.axis_distance_m)
@@ -78,6 +129,10 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
            << ",\"case\":" << r.case_id << ",\"condition\":" << json_number(r.condition)
            << ",\"point_a\":" << json_vec3(r.point_a_W) << ",\"point_b\":" << json_vec3(r.point_b_W)
            << "}\n";
+    if (!failure.empty()) {
+      io.err << "capwatch pair: failed: " << failure << "\n";
+      return kExitFailure;
+    }
     return kExitOk;
   });
 }
@@ -92,27 +147,32 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch pairs --backend B --input pairs.csv [--output out.csv] "
-                       "[--kappa-max K]\n\nOutput header: " +
+                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\nOutput "
+                       "header: " +
                            std::string(kPairsOutputHeader) +
                            "\nid = input data row from 0; undefined values are nan; case is 0 where "
                            "it does not apply; numbers in full precision (%.17g).\nThe whole input "
-                           "is checked before anything is written.",
+                           "is checked before anything is written. Guarded, the rows go to the worker in\n"
+                           "batches; a batch that fails is redone row by row, so that a row that\n"
+                           "crashes or spins fails alone.\n" + kGuardExitHelp,
                        vm, io)) {
       return kExitOk;
     }
     auto backend = make_backend(vm);
     const std::vector<CapsulePair> pairs = read_pairs_csv(vm["input"].as<std::string>());
+    std::size_t failed_rows = 0;
+    const std::vector<DistanceResult> results = distance_rows(*backend, pairs, failed_rows, io);
     std::ostringstream body;
     body << kPairsOutputHeader << '\n';
     for (std::size_t i = 0; i < pairs.size(); ++i) {
-      body << format_pair_row(i, backend->distance(pairs[i].a, pairs[i].b)) << '\n';
+      body << format_pair_row(i, results[i]) << '\n';
     }
     if (vm.count("output")) {
       write_file_atomic(vm["output"].as<std::string>(), body.str(), "--output");
     } else {
       io.out << body.str();
     }
-    return kExitOk;
+    return failed_rows == 0 ? kExitOk : kExitFailure;
   });
 }
 

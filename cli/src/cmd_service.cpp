@@ -1,6 +1,7 @@
 // capwatch watchdog | stream: the paper's set-up (§4, Figure 2) as a TCP service and its robot
 // client.
 #include <boost/asio/signal_set.hpp>
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <fstream>
@@ -55,6 +56,8 @@ po::options_description watchdog_command_options() {
       "write the end-to-end latency summary (JSON) here at exit")(
       "max-cycles", po::value<std::uint64_t>()->default_value(0),
       "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+  add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default: "
+                        "--stale-after, so a failing worker is a STOP within the stale deadline)");
   return desc;
 }
 
@@ -81,6 +84,20 @@ void write_watchdog_summary(const service::WatchdogServer& server, const po::var
   }
 }
 
+// The service runs no backend that can take it down: a backend that is not crash-safe must run
+// guarded. Throws the listing error for an unknown backend.
+void refuse_unguarded(const Registry& registry, const CellWatchdogOptions& options,
+                      const po::variables_map& vm) {
+  const BackendInfo& info = registry.info(options.backend);
+  if (info.crash_safe || runs_guarded(info, options.backend_options.guard)) return;
+  throw InputError("--backend",
+                   "backend " + quoted_excerpt(info.name) + " is not crash-safe (" + info.library +
+                       " can abort, fault or spin on some inputs, which would take the service "
+                       "down) and --guard " + vm["guard"].as<std::string>() +
+                       " runs it unguarded: use --guard auto or --guard on, or a crash-safe "
+                       "backend (capwatch backends, last column)");
+}
+
 }  // namespace
 
 int cmd_watchdog(const std::vector<std::string>& args, Io io) {
@@ -92,24 +109,33 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
             "usage: capwatch watchdog [--cell FILE] [--candidates FILE] [--pairs inter|all]\n"
             "         --backend B [--criterion C] [--skip-policy P] --listen HOST:PORT\n"
             "         [--stale-after S] [--log FILE] [--response-time T] [--safety S]\n"
-            "         [--latency-report FILE] [--max-cycles N]\n\n"
+            "         [--latency-report FILE] [--max-cycles N] [--guard auto|on|off]\n"
+            "         [--guard-timeout S]\n\n"
             "The central computer of the paper's cell: every robot streams lines\n"
             "'<robot> <seq> <t> <q1> ... <qN>'; once every robot has sent sequence number k, the\n"
             "watchdog cycle runs and every connection gets 'GO <t>' or 'STOP <t> <reason>'. Any\n"
             "fault latches STOP until a 'RESET' line followed by a complete fresh cycle (docs/service.md,\n"
             "\"Protocol\"). Prints the listening address first, a summary at "
-            "exit.",
+            "exit.\n\n"
+            "A backend that is not crash-safe (capwatch backends, last column) runs guarded: in a\n"
+            "worker process, one round trip per cycle, within --guard-timeout; a worker that\n"
+            "crashes or spins makes that cycle STOP backend_failure and a fresh worker takes the\n"
+            "next. --guard off with such a backend is refused (exit 2): a library abort would take\n"
+            "the service down and leave the robots without an answer.",
             vm, io)) {
       return kExitOk;
     }
-    const CellWatchdogOptions options = watchdog_options(vm);
+    CellWatchdogOptions options = watchdog_options(vm);
     service::ServerOptions server_options;
     server_options.service.stale_after_s = positive(vm, "stale-after");
+    options.backend_options.guard_timeout_s =
+        std::max(server_options.service.stale_after_s, kMinGuardTimeout_s);
+    read_guard_flags(vm, options.backend_options);  // --guard-timeout, if given, wins
     server_options.max_cycles = vm["max-cycles"].as<std::uint64_t>();
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
 
     const Registry registry = make_registry();
-    if (!registry.contains(options.backend)) registry.create(options.backend);  // the listing error
+    refuse_unguarded(registry, options, vm);
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
     service::CellEvaluator evaluator(w.cell, std::move(w.pairs), options, registry);

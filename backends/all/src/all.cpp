@@ -1,6 +1,7 @@
 #include "capwatch/backends/all.hpp"
 
 #include "capwatch/backends/exact.hpp"
+#include "capwatch/backends/guarded.hpp"
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/backends/reference.hpp"
 #ifdef CAPWATCH_HAS_FCL
@@ -28,6 +29,7 @@ void register_compiled_backends(Registry& registry) {
 #ifdef CAPWATCH_HAS_LIBCCD
   register_libccd(registry);
 #endif
+  register_guard(registry);  // GuardMode: the worker process for the backends that are not crash-safe
 }
 
 Registry make_registry() {

@@ -182,10 +182,12 @@ std::string bullet_version() {
 
 void register_bullet(Registry& registry) {
   registry.add({"bullet", "Bullet", bullet_version(),
-                "btCollisionWorld::contactPairTest: Bullet's closed-form capsule-capsule case"},
+                "btCollisionWorld::contactPairTest: Bullet's closed-form capsule-capsule case",
+                /*crash_safe=*/true},
                [](const BackendOptions&) { return std::make_unique<BulletWorldBackend>(); });
   registry.add({"bullet-gjk", "Bullet", bullet_version(),
-                "btGjkPairDetector + btVoronoiSimplexSolver + btGjkEpaPenetrationDepthSolver"},
+                "btGjkPairDetector + btVoronoiSimplexSolver + btGjkEpaPenetrationDepthSolver",
+                /*crash_safe=*/false},
                [](const BackendOptions&) { return std::make_unique<BulletGjkBackend>(); });
 }
 

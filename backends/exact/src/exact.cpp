@@ -144,7 +144,8 @@ std::unique_ptr<DistanceBackend> ExactBackend::clone() const {
 
 void register_exact(Registry& registry) {
   registry.add({"exact", "capwatch", "0.1.0",
-                "robust segment closest points in double (boundary candidates + polished interior)"},
+                "robust segment closest points in double (boundary candidates + polished interior)",
+                /*crash_safe=*/true},
                [](const BackendOptions&) { return std::make_unique<ExactBackend>(); });
 }
 

@@ -103,12 +103,14 @@ class FclBackend final : public DistanceBackend {
 
 void register_fcl(Registry& registry) {
   registry.add({"fcl", "FCL", FCL_VERSION,
-                "fcl::distance, default request: FCL's closed-form capsule-capsule distance"},
+                "fcl::distance, default request: FCL's closed-form capsule-capsule distance",
+                /*crash_safe=*/true},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::closed_form);
                });
   registry.add({"fcl-gjk", "FCL", FCL_VERSION,
-                "fcl::distance with signed distance on and the libccd GJK/EPA solver"},
+                "fcl::distance with signed distance on and the libccd GJK/EPA solver",
+                /*crash_safe=*/false},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::gjk);
                });

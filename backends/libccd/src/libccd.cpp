@@ -124,7 +124,8 @@ void register_libccd(Registry& registry) {
   // ccd/compiler.h, ccd/quat.h, ccd/ccd_export.h); its config.h only says it is the double build.
   registry.add({"libccd", "libccd", "2.1 (Debian package; no version macro in headers), double",
                 "ccdGJKIntersect for intersects(); ccdGJKPenetration (GJK+EPA) depth for overlaps; "
-                "no separation distance"},
+                "no separation distance",
+                /*crash_safe=*/false},
                [](const BackendOptions&) { return std::make_unique<LibccdBackend>(); });
 }
 

@@ -1,0 +1,1 @@
+capwatch_add_backend(guarded EXPORT SOURCES src/guarded.cpp)
