@@ -85,9 +85,9 @@ int cmd_backends(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch backends\n\nOne line per compiled backend: name, library, "
-                       "version, description, crash-safe (tab-separated). crash-safe is no for a "
-                       "library\nthat can abort, fault or spin on some inputs: --guard auto runs it "
-                       "in a worker\nprocess, and the watchdog service refuses it unguarded.",
+                       "version, description, crash-safe\n(tab-separated). crash-safe is no for a "
+                       "library that can abort, fault or spin on some\ninputs: --guard auto runs "
+                       "it in a worker process, and the watchdog service refuses it\nunguarded.",
                        vm, io)) {
       return kExitOk;
     }
@@ -109,11 +109,12 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch pair --backend B --a x0,y0,z0,x1,y1,z1,r --b ... "
-                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\nPrints one "
-                       "JSON object: backend, distance (signed surface distance), axis_distance "
-                       "(segment distance), status, case (paper case id 1..9, 0 where it does not "
-                       "apply), condition (kappa_inf), point_a, point_b. Undefined numbers are "
-                       "null.\n" + std::string(kGuardExitHelp),
+                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\n"
+                       "Prints one JSON object: backend, distance (signed surface distance), "
+                       "axis_distance (segment distance), status, case (paper case id 1..9, 0 "
+                       "where it does not apply), condition (kappa_inf), point_a, point_b. "
+                       "Undefined numbers are null.\n" +
+                           std::string(kGuardExitHelp),
                        vm, io)) {
       return kExitOk;
     }
@@ -147,13 +148,14 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch pairs --backend B --input pairs.csv [--output out.csv] "
-                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\nOutput "
-                       "header: " +
+                       "[--kappa-max K]\n         [--guard auto|on|off] [--guard-timeout S]\n\n"
+                       "Output header: " +
                            std::string(kPairsOutputHeader) +
                            "\nid = input data row from 0; undefined values are nan; case is 0 where "
                            "it does not apply; numbers in full precision (%.17g).\nThe whole input "
-                           "is checked before anything is written. Guarded, the rows go to the worker in\n"
-                           "batches; a batch that fails is redone row by row, so that a row that\n"
+                           "is checked before anything is written.\nGuarded, the rows go to the "
+                           "worker in batches of " + std::to_string(kPairsRowsPerBatch) +
+                           "; a batch that fails is redone row by row,\nso that a row that "
                            "crashes or spins fails alone.\n" + kGuardExitHelp,
                        vm, io)) {
       return kExitOk;

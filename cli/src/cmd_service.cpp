@@ -120,8 +120,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
             "A backend that is not crash-safe (capwatch backends, last column) runs guarded: in a\n"
             "worker process, one round trip per cycle, within --guard-timeout; a worker that\n"
             "crashes or spins makes that cycle STOP backend_failure and a fresh worker takes the\n"
-            "next. --guard off with such a backend is refused (exit 2): a library abort would take\n"
-            "the service down and leave the robots without an answer.",
+            "next. --guard off with such a backend is refused (exit 2): a library abort would\n"
+            "take the service down and leave the robots without an answer.",
             vm, io)) {
       return kExitOk;
     }

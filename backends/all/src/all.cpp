@@ -29,7 +29,7 @@ void register_compiled_backends(Registry& registry) {
 #ifdef CAPWATCH_HAS_LIBCCD
   register_libccd(registry);
 #endif
-  register_guard(registry);  // GuardMode: the worker process for the backends that are not crash-safe
+  register_guard(registry);  // GuardMode: a worker process for the backends not crash-safe
 }
 
 Registry make_registry() {

@@ -1,6 +1,6 @@
 #pragma once
-// Registers every backend this build compiled, in a fixed order (the order `capwatch backends` prints),
-// and the guard (backends/guarded) that BackendOptions::guard selects.
+// Registers every backend this build compiled, in a fixed order (the order `capwatch backends`
+// prints), and the guard (backends/guarded) that BackendOptions::guard selects.
 
 #include "capwatch/core/registry.hpp"
 
