@@ -49,7 +49,10 @@ po::options_description watchdog_command_options() {
       "listen", po::value<std::string>()->required(),
       "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
       "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
-      "a robot silent for longer than this (s, server clock) is a fault")(
+      "a robot silent for longer than this (s, server clock) is a fault; so is an evaluation "
+      "that gives no verdict within it")(
+      "identify-within", po::value<double>()->default_value(service::kIdentifyWithinS),
+      "close a connection that sends neither a state line nor MONITOR within this (s)")(
       "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(
@@ -91,20 +94,22 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
             args, desc,
             "usage: capwatch watchdog [--cell FILE] [--candidates FILE] [--pairs inter|all]\n"
             "         --backend B [--criterion C] [--skip-policy P] --listen HOST:PORT\n"
-            "         [--stale-after S] [--log FILE] [--response-time T] [--safety S]\n"
-            "         [--latency-report FILE] [--max-cycles N]\n\n"
+            "         [--stale-after S] [--identify-within S] [--log FILE] [--response-time T]\n"
+            "         [--safety S] [--latency-report FILE] [--max-cycles N]\n\n"
             "The central computer of the paper's cell: every robot streams lines\n"
             "'<robot> <seq> <t> <q1> ... <qN>'; once every robot has sent sequence number k, the\n"
             "watchdog cycle runs and every connection gets 'GO <t>' or 'STOP <t> <reason>'. Any\n"
             "fault latches STOP until a 'RESET' line followed by a complete fresh cycle (docs/service.md,\n"
-            "\"Protocol\"). Prints the listening address first, a summary at "
-            "exit.",
+            "\"Protocol\"). A listener that is no robot sends 'MONITOR'; a connection that\n"
+            "identifies neither way within --identify-within is closed with a 'CLOSE' line.\n"
+            "Prints the listening address first, a summary at exit.",
             vm, io)) {
       return kExitOk;
     }
     const CellWatchdogOptions options = watchdog_options(vm);
     service::ServerOptions server_options;
     server_options.service.stale_after_s = positive(vm, "stale-after");
+    server_options.identify_within_s = positive(vm, "identify-within");
     server_options.max_cycles = vm["max-cycles"].as<std::uint64_t>();
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
 
@@ -112,7 +117,10 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     if (!registry.contains(options.backend)) registry.create(options.backend);  // the listing error
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
-    service::CellEvaluator evaluator(w.cell, std::move(w.pairs), options, registry);
+    // The evaluation runs on a worker thread of its own: a backend call that never returns cannot
+    // silence the server's staleness timer.
+    const std::shared_ptr<service::CycleEvaluator> evaluator =
+        service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry);
 
     std::ofstream log_file;
     if (vm.count("log")) {
@@ -129,7 +137,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     server_options.on_shutdown = [&signals] { signals.cancel(); };
     std::unique_ptr<service::WatchdogServer> server;
     try {
-      server = std::make_unique<service::WatchdogServer>(ioc, endpoint, evaluator, server_options);
+      server = std::make_unique<service::WatchdogServer>(ioc, endpoint, *evaluator, server_options);
     } catch (const boost::system::system_error& e) {
       throw InputError("--listen", "cannot listen on " + vm["listen"].as<std::string>() + ": " +
                                        e.code().message());
@@ -138,7 +146,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
       if (!ec) server->shutdown();
     });
     std::string robots;
-    for (const service::RobotLimits& r : evaluator.robots()) robots += " " + r.name;
+    for (const service::RobotLimits& r : evaluator->robots()) robots += " " + r.name;
     io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()
            << " robots" << robots << " pairs " << num_pairs << " backend " << options.backend
            << std::endl;

@@ -71,7 +71,10 @@ class ServerThread {
   ServerThread(CycleEvaluator& evaluator, ServerOptions options)
       : server_(io_, {boost::asio::ip::make_address("127.0.0.1"), 0}, evaluator, options),
         thread_([this] { io_.run(); }) {}
-  ~ServerThread() {
+  ~ServerThread() { stop(); }
+  /// Shuts the server down and joins its thread (io.run() has returned); idempotent.
+  void stop() {
+    if (!thread_.joinable()) return;
     boost::asio::post(io_, [this] { server_.shutdown(); });
     thread_.join();
   }
@@ -135,6 +138,21 @@ class LineClient {
       io_.run();  // the cancelled read's handler
     }
     return line;
+  }
+  /// Reads lines until one contains `text`, giving up after max_lines lines or the timeout.
+  std::optional<std::string> read_until_containing(
+      const std::string& text, int max_lines = 100,
+      std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (int i = 0; i < max_lines; ++i) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return std::nullopt;
+      auto line = read_line(left);
+      if (!line) return std::nullopt;
+      if (line->find(text) != std::string::npos) return line;
+    }
+    return std::nullopt;
   }
   /// Reads lines until one starts with `prefix`, giving up after max_lines lines or the timeout.
   std::optional<std::string> read_until_prefix(

@@ -10,9 +10,12 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/exact.hpp"
 #include "capwatch/service/cell_evaluator.hpp"
 #include "cli.hpp"
 #include "capwatch/core/format.hpp"
@@ -240,6 +243,89 @@ TEST_F(ServiceCell, ARobotThatDropsOutAndRejoinsWithResetResumes) {
   EXPECT_GT(l1.size() - resumed, 100u);
   EXPECT_EQ(time_of(l1.back()), 6.0);
   EXPECT_EQ(lines_of(r2_again.out).back(), l1.back());
+}
+
+// A backend whose calls block while its gate is closed: a library call that never returns.
+struct Gate {
+  std::mutex m;
+  std::condition_variable cv;
+  bool open = false;
+  int blocked_calls = 0;
+  void release() {
+    {
+      std::lock_guard lock(m);
+      open = true;
+    }
+    cv.notify_all();
+  }
+};
+
+class BlockingBackend : public DistanceBackend {
+ public:
+  BlockingBackend(std::unique_ptr<DistanceBackend> inner, std::shared_ptr<Gate> gate)
+      : inner_(std::move(inner)), gate_(std::move(gate)) {}
+  std::string_view name() const override { return "blocking"; }
+  BackendCapabilities capabilities() const override { return inner_->capabilities(); }
+  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+    std::unique_lock lock(gate_->m);
+    if (!gate_->open) ++gate_->blocked_calls;
+    gate_->cv.wait(lock, [&] { return gate_->open; });
+    lock.unlock();
+    return inner_->distance(a, b);
+  }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<BlockingBackend>(inner_->clone(), gate_);
+  }
+
+ private:
+  std::unique_ptr<DistanceBackend> inner_;
+  std::shared_ptr<Gate> gate_;
+};
+
+TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServerShutsDown) {
+  // The served evaluator (make_service_evaluator, as `capwatch watchdog` builds it) on a backend
+  // whose calls block until released: the robots still hear STOP stale within the deadline, the
+  // staleness timer still runs, later cycles are answered at once, and the server shuts down
+  // while the call is still blocked. The reads' 5 s limits are hang guards, not speed checks.
+  auto gate = std::make_shared<Gate>();
+  Registry blocking;
+  register_exact(blocking);  // the fallback
+  blocking.add({"blocking", "test", "0", "exact behind a gate"}, [gate](const BackendOptions& o) {
+    return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
+  });
+  ReplayOptions o = options;
+  o.backend = "blocking";
+  const std::shared_ptr<CycleEvaluator> eval = make_service_evaluator(cell, pairs, o, blocking);
+  ServerOptions so = server_options;
+  so.service.stale_after_s = 0.05;
+  so.identify_within_s = 600.0;
+  auto server = std::make_unique<ServerThread>(*eval, so);
+  LineClient r1(server->port()), r2(server->port());
+  ASSERT_TRUE(server->await_connections(2));
+  for (long seq = 0; seq < 2; ++seq) {
+    r1.send(svctest::state_line("r1", seq));
+    r2.send(svctest::state_line("r2", seq));
+  }
+  const auto stale = r1.read_until_containing(" stale cycle ", 10);
+  ASSERT_TRUE(stale.has_value());
+  EXPECT_NE(stale->find(": no verdict within 0.05 s (the evaluation is still running)"),
+            std::string::npos)
+      << *stale;
+  EXPECT_EQ(r1.read_line()->rfind("STOP ", 0), 0u);  // that cycle: STOP latched stale
+  {
+    std::lock_guard lock(gate->m);
+    EXPECT_GE(gate->blocked_calls, 1);  // the call really is stuck
+  }
+  // The next cycle is answered while the call still hangs.
+  r1.send(svctest::state_line("r1", 2));
+  r2.send(svctest::state_line("r2", 2));
+  EXPECT_EQ(r1.read_until_prefix("STOP 0.008 ", 10), "STOP 0.008 latched stale");
+  // Then silence from both robots: the server's own timer still catches it.
+  const auto silent = r2.read_until_containing(": no state for ", 10);
+  ASSERT_TRUE(silent.has_value());
+  EXPECT_NE(silent->find(" stale r"), std::string::npos) << *silent;
+  server->stop();  // returns although the backend call is still blocked
+  gate->release();
 }
 
 TEST(ServiceCli, WatchdogAndTwoStreamsAsProcessesOverLoopback) {

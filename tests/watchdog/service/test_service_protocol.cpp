@@ -228,9 +228,76 @@ TEST_F(ServiceProtocol, AnUnknownRobotStops) {
 }
 
 TEST_F(ServiceProtocol, EchoedNamesAreShortAndPrintable) {
+  // quoted_excerpt's form: non-printable bytes as \xHH, cut at 80 characters with the length.
   line(3, std::string("r\x01") + std::string(100, 'x') + " 0 0 0 0 0 0 0 0");
-  EXPECT_EQ(last(), "STOP nan unknown_robot 'r?" + std::string(30, 'x') +
-                        "...' is not a robot of the cell");
+  EXPECT_EQ(last(), "STOP nan unknown_robot 'r\\x01" + std::string(78, 'x') +
+                        "'... (102 bytes) is not a robot of the cell");
+}
+
+TEST_F(ServiceProtocol, AConnectionIsPendingUntilItSendsAStateOrMonitor) {
+  // The roles the server's slot rules read: a state line binds a robot, MONITOR makes a monitor,
+  // garbage and RESET leave a connection pending.
+  line(3, "garbage");
+  line(3, "RESET");
+  EXPECT_EQ(svc.role(3), ConnectionRole::pending);
+  EXPECT_EQ(svc.role(99), ConnectionRole::pending);  // never seen
+  line(4, "MONITOR");
+  EXPECT_EQ(svc.role(4), ConnectionRole::monitor);
+  EXPECT_EQ(svc.robots_absent(), 2u);
+  EXPECT_EQ(svc.absent_robot_names(), "r1 r2");
+  state(kR2, "r2", 0);
+  EXPECT_EQ(svc.role(kR2), ConnectionRole::robot);
+  EXPECT_EQ(svc.absent_robot_names(), "r1");
+  svc.on_close(kR2, "", now);
+  EXPECT_EQ(svc.robots_absent(), 2u);
+}
+
+// The fake, but with evaluations that give no verdict in time while `overdue` is set.
+class OverdueEvaluator : public FakeEvaluator {
+ public:
+  std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
+                                                 Clock::duration limit) override {
+    limits.push_back(limit);
+    if (overdue) return std::nullopt;
+    return evaluate(q_rad, t_s);
+  }
+  bool overdue = false;
+  std::vector<Clock::duration> limits;
+};
+
+TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches) {
+  // The evaluation gets stale_after; no verdict in it is one broadcast `stale` fault, and every
+  // cycle until a verdict comes is answered `latched stale` (never GO), then RESET resumes.
+  OverdueEvaluator eval;
+  Recorder sink;
+  Clock::time_point now = Clock::time_point(1h);
+  WatchdogService svc{eval, ServiceConfig{}, sink, now};
+  const auto cycle = [&](long seq) {
+    now += 4ms;
+    for (const char* r : {"r1", "r2"}) {
+      std::string s = std::string(r) + " " + std::to_string(seq) + " ";
+      append_number(s, 0.004 * static_cast<double>(seq));
+      svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
+    }
+  };
+  cycle(0);
+  cycle(1);
+  ASSERT_EQ(sink.broadcast().back(), "GO 0.004");
+  eval.overdue = true;
+  cycle(2);
+  cycle(3);
+  const auto b = sink.broadcast();
+  ASSERT_EQ(b.size(), 5u);
+  EXPECT_EQ(b[2], "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the evaluation is still running)");
+  EXPECT_EQ(b[3], "STOP 0.008 latched stale");
+  EXPECT_EQ(b[4], "STOP 0.012 latched stale");
+  EXPECT_EQ(svc.counters().fault_count(Fault::stale), 1u);
+  EXPECT_EQ(eval.limits.back(), std::chrono::duration_cast<Clock::duration>(20ms));
+  eval.overdue = false;
+  svc.on_line(kR1, "RESET", now);
+  cycle(4);
+  cycle(5);
+  EXPECT_EQ(sink.broadcast().back(), "GO 0.02");
 }
 
 TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {

@@ -4,6 +4,7 @@
 // recorded per cycle. Every read has a deadline and every loop a count.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <sstream>
 
@@ -20,9 +21,11 @@ using svctest::ServerThread;
 using svctest::state_line;
 
 // Staleness is not under test unless a test says so: a loaded machine must not fail it.
+// Nor is the identification deadline: the tests' monitors listen without saying MONITOR.
 ServerOptions relaxed() {
   ServerOptions o;
   o.service.stale_after_s = 5.0;
+  o.identify_within_s = 600.0;
   return o;
 }
 
@@ -133,7 +136,7 @@ INSTANTIATE_TEST_SUITE_P(EveryFault, ServiceServerFault, ::testing::ValuesIn(kWi
 TEST(ServiceServer, ASilentRobotIsCaughtByTheServerClock) {
   // No line arrives, so only the server's own timer can notice: within the generous 2 s bound.
   FakeEvaluator eval;
-  ServerOptions o;
+  ServerOptions o = relaxed();
   o.service.stale_after_s = 0.05;
   ServerThread server(eval, o);
   LineClient r1(server.port()), r2(server.port()), monitor(server.port());
@@ -207,15 +210,114 @@ TEST(ServiceServer, AFloodOfOversizedAndGarbageLinesLeavesBuffersBoundedAndTheSe
   EXPECT_TRUE(monitor.read_until_prefix("GO ", 10).has_value());
 }
 
-TEST(ServiceServer, ConnectionsBeyondTheLimitAreClosed) {
+// True when the server has closed the connection: the read ends (EOF) before its deadline.
+bool closed_by_server(LineClient& c) { return !c.read_line(5s).has_value(); }
+
+TEST(ServiceServer, AConnectionThatDoesNotIdentifyIsClosedWithOneLineSayingWhy) {
+  // An idle connection is closed after identify_within with one CLOSE line; a robot (a state line)
+  // and a monitor (MONITOR) that connected at the same time stay.
   FakeEvaluator eval;
   ServerOptions o = relaxed();
-  o.max_connections = 2;
+  o.service.stale_after_s = 0.2;  // the timer that checks the deadline ticks every 50 ms
+  o.identify_within_s = 0.1;
   ServerThread server(eval, o);
-  LineClient a(server.port()), b(server.port()), c(server.port());
-  EXPECT_FALSE(c.read_line(2s).has_value());  // closed by the server (EOF), not a timeout
-  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().refused; }), 1u);
-  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().open_connections; }), 2u);
+  LineClient idle(server.port()), robot(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  robot.send(state_line("r1", 0));
+  monitor.send("MONITOR\n");
+  EXPECT_EQ(idle.read_line(), "CLOSE unidentified no state line or MONITOR within 0.1 s");
+  EXPECT_TRUE(closed_by_server(idle));
+  const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
+  EXPECT_EQ(stats.unidentified, 1u);
+  EXPECT_EQ(stats.open_connections, 2u);
+}
+
+TEST(ServiceServer, AnAbsentRobotGetsAPlaceWhenIdleConnectionsFillTheServer) {
+  // Four slots: r2 streams, three idle connections fill the rest. r1 returns: the oldest idle one
+  // gives way with a CLOSE evicted line, and r1's states make cycles with r2's.
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  o.max_connections = 4;
+  ServerThread server(eval, o);
+  LineClient r2(server.port());
+  ASSERT_TRUE(server.await_connections(1));
+  r2.send(state_line("r2", 0));
+  LineClient idle1(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  LineClient idle2(server.port()), idle3(server.port());
+  ASSERT_TRUE(server.await_connections(4));
+  LineClient r1(server.port());
+  EXPECT_EQ(idle1.read_line(),
+            "CLOSE evicted the server is full and this connection has not identified; the slot "
+            "is kept for r1");
+  EXPECT_TRUE(closed_by_server(idle1));
+  r1.send(state_line("r1", 0));
+  EXPECT_EQ(r1.read_line(), "STOP 0 no_history");
+  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().evicted; }), 1u);
+}
+
+TEST(ServiceServer, WhenEveryConnectionHasIdentifiedANewOneIsRefusedWithOneLine) {
+  // Three slots and two robots: one monitor fits, a second MONITOR is beyond the monitors' share
+  // (the other slots are the robots'), and with both robots and the monitor in, a new connection
+  // has nobody to take the place of and is refused.
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  o.max_connections = 3;
+  ServerThread server(eval, o);
+  LineClient m1(server.port()), m2(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  m1.send("MONITOR\n");
+  m2.send("MONITOR\n");
+  EXPECT_EQ(m2.read_line(), "CLOSE full 1 monitors at most, the other slots are kept for the robots");
+  EXPECT_TRUE(closed_by_server(m2));
+  LineClient r1(server.port()), r2(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  r1.send(state_line("r1", 0));
+  r2.send(state_line("r2", 0));
+  EXPECT_EQ(m1.read_line(), "STOP 0 no_history");  // both robots are bound
+  LineClient late(server.port());
+  EXPECT_EQ(late.read_line(), "CLOSE full 3 connections open, every one identified");
+  EXPECT_TRUE(closed_by_server(late));
+  const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
+  EXPECT_EQ(stats.refused, 1u);
+  EXPECT_EQ(stats.monitors_refused, 1u);
+  EXPECT_EQ(stats.open_connections, 3u);
+}
+
+TEST(ServiceServer, ATenMegabyteLineAndABinaryLineEachGiveOneShortPrintableLine) {
+  // The line limit holds for any length, and echoed input is quoted_excerpt's: one short line of
+  // printable ASCII whatever bytes came in.
+  FakeEvaluator eval;
+  ServerThread server(eval, relaxed());
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+  const auto printable_and_short = [](const std::string& line) {
+    return line.size() < 400 && std::all_of(line.begin(), line.end(), [](char c) {
+             return c >= 0x20 && c < 0x7f;
+           });
+  };
+  {
+    LineClient big(server.port());
+    big.send(std::string(10 << 20, 'x') + "\n");
+    const auto line = monitor.read_line();
+    ASSERT_TRUE(line.has_value());
+    EXPECT_EQ(line->rfind("STOP 0.004 oversized connection ", 0), 0u) << *line;
+    EXPECT_NE(line->find(": line longer than 4096 bytes, discarded"), std::string::npos) << *line;
+    EXPECT_TRUE(printable_and_short(*line)) << *line;
+  }
+  LineClient binary(server.port());
+  std::string garbage;
+  std::mt19937 rng(3);
+  for (int k = 0; k < 3000; ++k) {
+    const char c = static_cast<char>(rng() % 256);
+    garbage += (c == '\n' || c == ' ' || c == '\t' || c == '\r') ? '\x01' : c;
+  }
+  binary.send(garbage + "\n");
+  const auto line = monitor.read_until_prefix("STOP 0.004 unknown_robot", 5);
+  ASSERT_TRUE(line.has_value());
+  EXPECT_TRUE(printable_and_short(*line)) << *line;
+  EXPECT_NE(line->find("... (3000 bytes) is not a robot of the cell"), std::string::npos) << *line;
 }
 
 TEST(ServiceServer, ARobotThatReconnectsResumesAfterReset) {

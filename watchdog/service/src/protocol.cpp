@@ -9,24 +9,14 @@
 #include <utility>
 #include <variant>
 
+#include "capwatch/core/format.hpp"
+
 namespace capwatch::service {
 namespace {
 
 constexpr std::array<std::string_view, kFaultCount> kFaultNames{
     "malformed", "unknown_robot", "robot_conflict", "bad_joint", "sequence",
     "time",      "stale",         "disconnect",     "oversized"};
-
-// Robot names and other echoed text stay short and printable: a STOP line is one line.
-constexpr std::size_t kMaxEchoedChars = 32;
-
-std::string echo(std::string_view text) {
-  std::string out;
-  for (const char c : text.substr(0, kMaxEchoedChars)) {
-    out += (c > ' ' && c < 0x7f) ? c : '?';
-  }
-  if (text.size() > kMaxEchoedChars) out += "...";
-  return out;
-}
 
 bool is_blank(char c) { return c == ' ' || c == '\t'; }
 
@@ -145,7 +135,7 @@ WatchdogService::Connection* WatchdogService::connection(ConnectionId c) {
   for (Connection& conn : connections_) {
     if (conn.id == c) return &conn;
   }
-  connections_.push_back(Connection{c, -1, 0});
+  connections_.push_back(Connection{c, -1, false, 0});
   return &connections_.back();
 }
 
@@ -164,6 +154,10 @@ void WatchdogService::on_line(ConnectionId c, std::string_view line, Clock::time
     handle_reset(now);
     return;
   }
+  if (first == "MONITOR" && probe.next().empty() && conn.robot < 0) {
+    conn.monitor = true;
+    return;
+  }
   handle_state(conn, line, now);
 }
 
@@ -178,6 +172,7 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
   // Bound by its first well-formed state line: a garbage line that happens to start with a robot
   // name does not claim the robot.
   if (conn.robot < 0) bind(conn, state.robot);
+  conn.monitor = false;
   if (!accept_sequence_and_time(conn, r, state.seq, state.t_s, now)) return;
   if (!accept_joints(conn, r, now)) return;
   enqueue(conn, r, state.seq, state.t_s, now);
@@ -191,7 +186,7 @@ WatchdogService::parse_state(const Connection& conn, std::string_view line) {
   const auto it = std::find_if(robots_.begin(), robots_.end(),
                                [&](const Robot& r) { return r.limits.name == name; });
   if (it == robots_.end()) {
-    return LineFault{Fault::unknown_robot, "'" + echo(name) + "' is not a robot of the cell"};
+    return LineFault{Fault::unknown_robot, quoted_excerpt(name) + " is not a robot of the cell"};
   }
   ParsedState state;
   state.robot = static_cast<int>(it - robots_.begin());
@@ -213,19 +208,20 @@ WatchdogService::parse_state(const Connection& conn, std::string_view line) {
   }
   const std::string_view seq_field = fields.next();
   if (!parse_sequence(seq_field, state.seq)) {
-    return LineFault{Fault::malformed, r.limits.name + ": sequence number '" + echo(seq_field) +
-                                           "' is not a non-negative integer"};
+    return LineFault{Fault::malformed, r.limits.name + ": sequence number " +
+                                           quoted_excerpt(seq_field) +
+                                           " is not a non-negative integer"};
   }
   const std::string_view t_field = fields.next();
   if (!parse_number(t_field, state.t_s)) {
     return LineFault{Fault::malformed,
-                     r.limits.name + ": time '" + echo(t_field) + "' is not a number"};
+                     r.limits.name + ": time " + quoted_excerpt(t_field) + " is not a number"};
   }
   for (std::size_t j = 0; j < r.joints; ++j) {
     const std::string_view q_field = fields.next();
     if (!parse_number(q_field, r.scratch_rad[j])) {
-      return LineFault{Fault::malformed, r.limits.name + ": q" + std::to_string(j + 1) + " '" +
-                                             echo(q_field) + "' is not a number"};
+      return LineFault{Fault::malformed, r.limits.name + ": q" + std::to_string(j + 1) + " " +
+                                             quoted_excerpt(q_field) + " is not a number"};
     }
   }
   return state;
@@ -407,7 +403,24 @@ void WatchdogService::publish_reset(std::int64_t seq, double t_s, Clock::time_po
 }
 
 void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_point now) {
-  const WatchdogVerdict verdict = evaluator_.evaluate(cycle_q_rad_, t_s);
+  // The evaluation gets stale_after: a verdict later than that is stale like a late state, so a
+  // backend call that never returns answers STOP within the deadline instead of silence.
+  const auto limit = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.stale_after_s));
+  const std::optional<WatchdogVerdict> evaluated =
+      evaluator_.evaluate_within(cycle_q_rad_, t_s, limit);
+  if (!evaluated && !evaluation_overdue_) {
+    // Once per overrun: while the evaluation hangs every cycle answers `latched stale` at once.
+    evaluation_overdue_ = true;
+    fault(Fault::stale, nullptr,
+          "cycle " + std::to_string(seq) + ": no verdict within " + seconds(limit) +
+              " (the evaluation is still running)",
+          now);
+  } else if (evaluated) {
+    evaluation_overdue_ = false;
+  }
+  if (!evaluated) latch(std::string(to_string(Fault::stale)));
+  const WatchdogVerdict verdict = evaluated ? *evaluated : WatchdogVerdict{};
   Decision& d = decision_;
   d.kind = Decision::Kind::cycle;
   d.broadcast = true;
@@ -541,6 +554,28 @@ void WatchdogService::on_close(ConnectionId c, std::string_view why, Clock::time
   std::string detail = r.limits.name + " disconnected";
   if (!why.empty()) detail += " (" + std::string(why) + ")";
   fault(Fault::disconnect, nullptr, std::move(detail), now);
+}
+
+ConnectionRole WatchdogService::role(ConnectionId c) const {
+  for (const Connection& conn : connections_) {
+    if (conn.id != c) continue;
+    if (conn.robot >= 0) return ConnectionRole::robot;
+    return conn.monitor ? ConnectionRole::monitor : ConnectionRole::pending;
+  }
+  return ConnectionRole::pending;
+}
+
+std::size_t WatchdogService::robots_absent() const {
+  return static_cast<std::size_t>(
+      std::count_if(robots_.begin(), robots_.end(), [](const Robot& r) { return !r.connected; }));
+}
+
+std::string WatchdogService::absent_robot_names() const {
+  std::string names;
+  for (const Robot& r : robots_) {
+    if (!r.connected) names += (names.empty() ? "" : " ") + r.limits.name;
+  }
+  return names;
 }
 
 void WatchdogService::on_tick(Clock::time_point now) {

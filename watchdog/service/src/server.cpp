@@ -27,9 +27,13 @@ class WatchdogServer::Impl : public DecisionSink {
         options_(options),
         service_(evaluator, options.service, *this, Clock::now()),
         port_(acceptor_.local_endpoint().port()) {
-    if (options_.max_line_bytes < 2 || options_.max_connections < 1) {
-      throw std::invalid_argument("WatchdogServer: max_line_bytes >= 2 and max_connections >= 1");
+    if (options_.max_line_bytes < 2 || options_.max_connections < 1 ||
+        !(options_.identify_within_s > 0.0) || !std::isfinite(options_.identify_within_s)) {
+      throw std::invalid_argument(
+          "WatchdogServer: max_line_bytes >= 2, max_connections >= 1, identify_within_s > 0");
     }
+    identify_within_ = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(options_.identify_within_s));
     latencies_ns_.reserve(std::min<std::size_t>(options_.latency_window, 1 << 16));
     accept();
     tick();
@@ -81,8 +85,8 @@ class WatchdogServer::Impl : public DecisionSink {
 
  private:
   struct Connection {
-    Connection(std::uint64_t id_in, tcp::socket s, std::size_t buffer_bytes)
-        : id(id_in), socket(std::move(s)), in(buffer_bytes) {}
+    Connection(std::uint64_t id_in, tcp::socket s, std::size_t buffer_bytes, Clock::time_point at)
+        : id(id_in), socket(std::move(s)), in(buffer_bytes), accepted_at(at) {}
     std::uint64_t id;
     tcp::socket socket;
     std::vector<char> in;  // fixed size: the line buffer never grows
@@ -92,6 +96,7 @@ class WatchdogServer::Impl : public DecisionSink {
     std::string writing;      // the bytes of the write in flight
     bool write_active = false;
     bool closed = false;
+    Clock::time_point accepted_at;
   };
   using ConnectionPtr = std::shared_ptr<Connection>;
 
@@ -105,22 +110,90 @@ class WatchdogServer::Impl : public DecisionSink {
 
   void admit(tcp::socket socket) {
     error_code ignored;
+    const Clock::time_point now = Clock::now();
     if (connections_.size() >= options_.max_connections) {
-      ++stats_.refused;
-      socket.close(ignored);
-      return;
+      // Full. While a robot is absent, a slot is its: the connection that has had the longest to
+      // identify gives way (the newcomer may be the robot). Otherwise every slot is a robot or a
+      // monitor within its share, and the newcomer is refused.
+      const ConnectionPtr oldest = oldest_pending();
+      if (oldest == nullptr || service_.robots_absent() == 0) {
+        ++stats_.refused;
+        farewell(socket, "CLOSE full " + std::to_string(connections_.size()) +
+                             " connections open, every one identified\n");
+        return;
+      }
+      ++stats_.evicted;
+      say_and_close(oldest, "CLOSE evicted the server is full and this connection has not "
+                            "identified; the slot is kept for " + service_.absent_robot_names() + "\n");
     }
     // Decisions are small and latency-bound: no Nagle delay. Non-blocking so that send() can hand
     // a decision to the kernel at once and fall back to an asynchronous write only when it is full.
     socket.set_option(tcp::no_delay(true), ignored);
     socket.non_blocking(true, ignored);
     auto conn =
-        std::make_shared<Connection>(next_id_++, std::move(socket), options_.max_line_bytes);
+        std::make_shared<Connection>(next_id_++, std::move(socket), options_.max_line_bytes, now);
     connections_.push_back(conn);
     ++stats_.accepted;
     stats_.open_connections = connections_.size();
     stats_.max_open_connections = std::max(stats_.max_open_connections, connections_.size());
     read(conn);
+  }
+
+  ConnectionPtr oldest_pending() const {
+    ConnectionPtr oldest;
+    for (const auto& conn : connections_) {
+      if (service_.role(conn->id) != ConnectionRole::pending) continue;
+      if (oldest == nullptr || conn->accepted_at < oldest->accepted_at) oldest = conn;
+    }
+    return oldest;
+  }
+
+  // Monitors beyond their share (max_connections - robots) are closed: the rest is the robots'.
+  void check_monitor_share(const ConnectionPtr& conn) {
+    if (service_.role(conn->id) != ConnectionRole::monitor) return;
+    const std::size_t robots = service_.robot_count();
+    const std::size_t share =
+        options_.max_connections > robots ? options_.max_connections - robots : 0;
+    std::size_t monitors = 0;
+    for (const auto& c : connections_) {
+      monitors += service_.role(c->id) == ConnectionRole::monitor ? 1 : 0;
+    }
+    if (monitors <= share) return;
+    ++stats_.monitors_refused;
+    say_and_close(conn, "CLOSE full " + std::to_string(share) +
+                            " monitors at most, the other slots are kept for the robots\n");
+  }
+
+  // One line, then close: no handler is left, the service hears a close (a fault only if the
+  // connection was a robot's).
+  void say_and_close(const ConnectionPtr& conn, const std::string& line) {
+    if (conn->closed) return;
+    if (!conn->write_active && conn->queued.empty()) {
+      error_code ignored;
+      conn->socket.write_some(asio::buffer(line), ignored);
+    }
+    close(conn, line.substr(0, line.size() - 1));
+  }
+
+  // The line to a socket that was never admitted, then close. The input the client already sent is
+  // read first (bounded): closing with unread input would reset the connection and could discard
+  // the line before the client reads it.
+  static void farewell(tcp::socket& socket, const std::string& line) {
+    error_code ec;
+    socket.non_blocking(true, ec);
+    socket.write_some(asio::buffer(line), ec);
+    drain_and_close(socket);
+  }
+
+  static void drain_and_close(tcp::socket& socket) {
+    error_code ec;
+    char sink[4096];
+    for (int i = 0; i < 16; ++i) {
+      socket.read_some(asio::buffer(sink), ec);
+      if (ec) break;
+    }
+    socket.shutdown(tcp::socket::shutdown_send, ec);
+    socket.close(ec);
   }
 
   void read(const ConnectionPtr& conn) {
@@ -148,6 +221,8 @@ class WatchdogServer::Impl : public DecisionSink {
       } else {
         service_.on_line(conn->id, std::string_view(conn->in.data() + line_start, i - line_start),
                          now);
+        if (conn->closed) return;
+        check_monitor_share(conn);
         if (conn->closed) return;
       }
       line_start = i + 1;
@@ -219,8 +294,7 @@ class WatchdogServer::Impl : public DecisionSink {
   void close(const ConnectionPtr& conn, const std::string& why) {
     if (conn->closed) return;
     conn->closed = true;
-    error_code ignored;
-    conn->socket.close(ignored);
+    drain_and_close(conn->socket);
     connections_.erase(std::remove(connections_.begin(), connections_.end(), conn),
                        connections_.end());
     stats_.open_connections = connections_.size();
@@ -231,9 +305,28 @@ class WatchdogServer::Impl : public DecisionSink {
     timer_.expires_after(service_.tick_period());
     timer_.async_wait([this](const error_code& ec) {
       if (ec || shutting_down_) return;
-      service_.on_tick(Clock::now());
+      const Clock::time_point now = Clock::now();
+      service_.on_tick(now);
+      close_unidentified(now);
       tick();
     });
+  }
+
+  void close_unidentified(Clock::time_point now) {
+    std::vector<ConnectionPtr> late;
+    for (const auto& conn : connections_) {
+      if (now - conn->accepted_at > identify_within_ &&
+          service_.role(conn->id) == ConnectionRole::pending) {
+        late.push_back(conn);
+      }
+    }
+    std::string seconds;
+    append_number(seconds, options_.identify_within_s);
+    for (const auto& conn : late) {
+      ++stats_.unidentified;
+      say_and_close(conn, "CLOSE unidentified no state line or MONITOR within " + seconds +
+                              " s\n");
+    }
   }
 
   void record_latency(std::int64_t ns) {
@@ -284,6 +377,7 @@ class WatchdogServer::Impl : public DecisionSink {
   WatchdogService service_;
   std::uint16_t port_;
   std::vector<ConnectionPtr> connections_;
+  Clock::duration identify_within_{};
   std::uint64_t next_id_ = 1;
   bool shutting_down_ = false;
   ServerStats stats_;

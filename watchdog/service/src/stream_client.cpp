@@ -16,6 +16,7 @@
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/parse.hpp"
@@ -31,6 +32,9 @@ namespace {
 
 // Decision lines are short; a longer one is not from a capwatch server.
 constexpr std::size_t kMaxDecisionBytes = 4096;
+
+// How long before its first row a client connects.
+constexpr std::chrono::milliseconds kConnectAhead{100};
 
 // The time field of "GO <t>" / "STOP <t> ...", NaN when absent.
 double decision_time(std::string_view line) {
@@ -57,15 +61,6 @@ class Streamer {
         joints_(traj.joints_per_robot[robot]) {}
 
   StreamResult run() {
-    error_code ec;
-    socket_.connect(options_.server, ec);
-    if (ec) {
-      throw std::runtime_error("cannot connect to " + options_.server.address().to_string() + ":" +
-                               std::to_string(options_.server.port()) + ": " + ec.message());
-    }
-    socket_.set_option(tcp::no_delay(true), ec);
-    if (options_.send_reset && !send("RESET\n")) return result_;
-
     // Row 0 is due at start_; from a shared start_at, rows already due are skipped so that a late
     // client joins the others at the same sequence number.
     const auto steady_now = std::chrono::steady_clock::now();
@@ -78,6 +73,17 @@ class Streamer {
           std::chrono::duration<double>(*options_.start_at_unix_s - system_now_s));
       while (next_ < traj_.t_s.size() && due(next_) < steady_now) ++next_;
     }
+    // Connect shortly before the first row is due: the server closes a connection that does not
+    // identify (send a state) within its --identify-within.
+    if (next_ < traj_.t_s.size()) std::this_thread::sleep_until(due(next_) - kConnectAhead);
+    error_code ec;
+    socket_.connect(options_.server, ec);
+    if (ec) {
+      throw std::runtime_error("cannot connect to " + options_.server.address().to_string() + ":" +
+                               std::to_string(options_.server.port()) + ": " + ec.message());
+    }
+    socket_.set_option(tcp::no_delay(true), ec);
+    if (options_.send_reset && !send("RESET\n")) return result_;
     read();
     if (next_ < traj_.t_s.size()) {
       schedule();

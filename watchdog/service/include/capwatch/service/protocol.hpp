@@ -8,6 +8,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -42,6 +43,14 @@ class CycleEvaluator {
   virtual void invalidate() = 0;
   /// One watchdog cycle at sensor time t_s (strictly increasing between calls).
   virtual WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) = 0;
+  /// evaluate() with a time limit, which the service calls: nullopt when no verdict came within
+  /// `limit` (the evaluation may still be running elsewhere, see WorkerEvaluator, and a call while
+  /// it does answers nullopt at once). The default runs evaluate() to the end, however long.
+  virtual std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
+                                                         Clock::duration limit) {
+    (void)limit;
+    return evaluate(q_rad, t_s);
+  }
   /// A name for WatchdogVerdict::deciding_pair ("r1.link3-r2.link4").
   virtual std::string pair_name(int pair) const = 0;
 };
@@ -54,7 +63,8 @@ enum class Fault : std::uint8_t {
   bad_joint,       ///< a NaN, an infinite or an out-of-limit joint value
   sequence,        ///< a sequence number that skips or goes backwards; a robot too far ahead
   time,            ///< a sensor time that is not finite or does not increase
-  stale,           ///< no state from a robot for longer than stale_after_s, or a cycle that waited
+  stale,           ///< no state from a robot for longer than stale_after_s, a cycle that waited,
+                   ///< or an evaluation that did not finish within stale_after_s
   disconnect,      ///< a robot's connection closed
   oversized,       ///< a line longer than the connection's buffer (discarded up to its newline)
 };
@@ -71,6 +81,11 @@ struct ServiceConfig {
   /// robot that streams alone (the others not yet connected) uses bounded memory.
   std::size_t max_pending_states = 256;
 };
+
+/// What a connection has said it is: nothing yet (pending), a robot (its first well-formed state
+/// line binds it), or a monitor (a `MONITOR` line: it only listens). The server closes connections
+/// that stay pending too long and keeps a slot free for every robot that is not connected.
+enum class ConnectionRole : std::uint8_t { pending, robot, monitor };
 
 /// Everything the service reports. The transport sends `line` (with '\n') to every connection when
 /// `broadcast`, and logs every event.
@@ -117,7 +132,8 @@ struct ServiceCounters {
 /// The protocol state machine (README "The online watchdog service"):
 ///
 /// - A line is `<robot> <seq> <t> <q1> ... <qN>` (N = that robot's joint count, fields separated by
-///   blanks), or `RESET`. A connection is bound to the robot of its first state line.
+///   blanks), `RESET`, or `MONITOR`. A connection is bound to the robot of its first state line;
+///   one that sends MONITOR first is a monitor (it receives every decision and sends nothing else).
 /// - Cycle k is the set of states with sequence number k, one per robot: the sequence number is the
 ///   index of the common sensor clock, so every state of a cycle was sampled at the same instant
 ///   and eq. (4)'s velocities difference two instants one period apart for every robot. The cycle's
@@ -146,6 +162,14 @@ class WatchdogService {
   void on_close(ConnectionId c, std::string_view why, Clock::time_point now);
   /// Staleness check; the transport calls it every tick_period().
   void on_tick(Clock::time_point now);
+
+  /// What connection c has identified as (pending for a connection the service has not seen).
+  ConnectionRole role(ConnectionId c) const;
+  /// Robots of the cell not bound to a connection.
+  std::size_t robots_absent() const;
+  /// Their names, blank-separated.
+  std::string absent_robot_names() const;
+  std::size_t robot_count() const { return robots_.size(); }
 
   /// A quarter of stale_after (at least 1 ms): a silent robot is caught within 1.25 stale_after.
   Clock::duration tick_period() const;
@@ -179,6 +203,7 @@ class WatchdogService {
   struct Connection {
     ConnectionId id = 0;
     int robot = -1;                   // bound robot index, -1 while unbound
+    bool monitor = false;             // sent MONITOR (and no state)
     std::uint32_t reported_mask = 0;  // faults already broadcast for it since the latch engaged
   };
 
@@ -236,6 +261,7 @@ class WatchdogService {
   double newest_t_s_;
   ServiceCounters counters_;
   Decision decision_;  // reused so that a cycle's strings keep their capacity
+  bool evaluation_overdue_ = false;  // the last evaluation gave no verdict within stale_after
 };
 
 /// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.

@@ -18,15 +18,26 @@
 
 namespace capwatch::service {
 
+/// The longest line the server reads, newline included. A longer line is an `oversized` fault and
+/// its bytes are discarded up to the next newline, so a flood costs no memory.
+inline constexpr std::size_t kMaxLineBytes = 4096;
+/// How long a new connection may take to identify: as a robot (its first well-formed state line)
+/// or as a monitor (a `MONITOR` line). Longer, it is closed with a `CLOSE unidentified` line.
+inline constexpr double kIdentifyWithinS = 5.0;
+
 struct ServerOptions {
   ServiceConfig service;
-  /// Per-connection input buffer: a longer line is an `oversized` fault and is discarded up to its
-  /// newline, so a flood costs no memory.
-  std::size_t max_line_bytes = 4096;
+  /// Per-connection input buffer (kMaxLineBytes).
+  std::size_t max_line_bytes = kMaxLineBytes;
+  /// Seconds a connection may stay unidentified (kIdentifyWithinS); checked on the service's timer.
+  double identify_within_s = kIdentifyWithinS;
   /// Decisions waiting to be written to one connection. A client that does not read is dropped
   /// (a robot that cannot hear STOP must not keep the others at GO; its disconnect is a fault).
   std::size_t max_output_bytes = 64 * 1024;
-  /// Connections beyond this are closed on accept.
+  /// Open connections at most. One of them is kept for every robot that is not connected: monitors
+  /// may hold at most max_connections - robots, and when the server is full while a robot is
+  /// absent a new connection takes the place of the oldest unidentified one (`CLOSE evicted`).
+  /// Only when every open connection has identified is a new one refused (`CLOSE full`).
   std::size_t max_connections = 16;
   /// JSON lines, one per decision, fault and reset (nullptr: no log). Flushed after each line.
   std::ostream* log = nullptr;
@@ -42,7 +53,10 @@ struct ServerOptions {
 /// Transport figures, for the bounded-memory guarantees and the latency report.
 struct ServerStats {
   std::uint64_t accepted = 0;
-  std::uint64_t refused = 0;  ///< over max_connections
+  std::uint64_t refused = 0;       ///< over max_connections with none to evict
+  std::uint64_t evicted = 0;       ///< unidentified, closed to make room for a new connection
+  std::uint64_t unidentified = 0;  ///< closed after identify_within_s without identifying
+  std::uint64_t monitors_refused = 0;  ///< MONITOR beyond max_connections - robots
   std::uint64_t slow_readers_dropped = 0;
   std::size_t open_connections = 0;
   std::size_t max_open_connections = 0;
