@@ -300,6 +300,9 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   so.service.stale_after_s = 0.05;
   so.identify_within_s = 600.0;
   auto server = std::make_unique<ServerThread>(*eval, so);
+  // On a failed assertion the gate opens before the server is joined: a failure, not a hang.
+  const std::unique_ptr<Gate, void (*)(Gate*)> release_on_exit(gate.get(),
+                                                               [](Gate* g) { g->release(); });
   LineClient r1(server->port()), r2(server->port());
   ASSERT_TRUE(server->await_connections(2));
   for (long seq = 0; seq < 2; ++seq) {
