@@ -113,7 +113,7 @@ def main():
     rng = random.Random(1)
     robots = {"r1": Conn(sel, a.port, "r1"), "r2": Conn(sel, a.port, "r2")}
     others = []  # idle and garbage connections
-    sent = {"r1": {}, "r2": {}}  # seq -> send time of a valid state (the connection that carries it)
+    sent = {"r1": {}, "r2": {}}  # seq -> send time of each valid state
     answered = {}  # seq -> decision count (cycle lines heard by r2)
     rtt_s = []
     decisions = {}  # "GO" or "STOP <reason>" of cycle lines
@@ -194,8 +194,8 @@ def main():
                     robots["r1"].send(b"r1 garbage line\n")
                 elif kind == "binary_garbage":
                     g = Conn(sel, a.port, "garbage")
-                    g.send(bytes(rng.choice([b for b in range(256) if b != 10]) for _ in range(2000))
-                           + b"\n")
+                    noise = [b for b in range(256) if b != 10]
+                    g.send(bytes(rng.choice(noise) for _ in range(2000)) + b"\n")
                     others.append(g)
                 elif kind == "nan":
                     nan_pending = True

@@ -288,7 +288,8 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   cycle(3);
   const auto b = sink.broadcast();
   ASSERT_EQ(b.size(), 5u);
-  EXPECT_EQ(b[2], "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the evaluation is still running)");
+  EXPECT_EQ(b[2],
+            "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the evaluation is still running)");
   EXPECT_EQ(b[3], "STOP 0.008 latched stale");
   EXPECT_EQ(b[4], "STOP 0.012 latched stale");
   EXPECT_EQ(svc.counters().fault_count(Fault::stale), 1u);

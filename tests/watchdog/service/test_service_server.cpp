@@ -210,22 +210,36 @@ TEST(ServiceServer, AFloodOfOversizedAndGarbageLinesLeavesBuffersBoundedAndTheSe
   EXPECT_TRUE(monitor.read_until_prefix("GO ", 10).has_value());
 }
 
+// Waits (up to 5 s) until the server has read n bytes: a line is handled in the read that
+// delivers it, so the lines in those bytes have been handled.
+bool await_bytes(ServerThread& server, std::uint64_t n) {
+  for (int i = 0; i < 500; ++i) {
+    if (server.query([](WatchdogServer& s) { return s.stats().bytes_received; }) >= n) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
 // True when the server has closed the connection: the read ends (EOF) before its deadline.
 bool closed_by_server(LineClient& c) { return !c.read_line(5s).has_value(); }
 
 TEST(ServiceServer, AConnectionThatDoesNotIdentifyIsClosedWithOneLineSayingWhy) {
   // An idle connection is closed after identify_within with one CLOSE line; a robot (a state line)
-  // and a monitor (MONITOR) that connected at the same time stay.
+  // and a monitor (MONITOR) that identified stay.
   FakeEvaluator eval;
   ServerOptions o = relaxed();
   o.service.stale_after_s = 0.2;  // the timer that checks the deadline ticks every 50 ms
-  o.identify_within_s = 0.1;
+  o.identify_within_s = 0.3;
   ServerThread server(eval, o);
-  LineClient idle(server.port()), robot(server.port()), monitor(server.port());
-  ASSERT_TRUE(server.await_connections(3));
+  LineClient robot(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(2));
   robot.send(state_line("r1", 0));
   monitor.send("MONITOR\n");
-  EXPECT_EQ(idle.read_line(), "CLOSE unidentified no state line or MONITOR within 0.1 s");
+  ASSERT_TRUE(await_bytes(server, state_line("r1", 0).size() + 8));
+  LineClient idle(server.port());
+  // (r1 goes stale meanwhile: that STOP reaches every connection, the idle one too)
+  EXPECT_EQ(idle.read_until_prefix("CLOSE ", 10),
+            "CLOSE unidentified no state line or MONITOR within 0.3 s");
   EXPECT_TRUE(closed_by_server(idle));
   const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
   EXPECT_EQ(stats.unidentified, 1u);
@@ -242,6 +256,7 @@ TEST(ServiceServer, AnAbsentRobotGetsAPlaceWhenIdleConnectionsFillTheServer) {
   LineClient r2(server.port());
   ASSERT_TRUE(server.await_connections(1));
   r2.send(state_line("r2", 0));
+  ASSERT_TRUE(await_bytes(server, state_line("r2", 0).size()));  // r2 is bound
   LineClient idle1(server.port());
   ASSERT_TRUE(server.await_connections(2));
   LineClient idle2(server.port()), idle3(server.port());
@@ -256,10 +271,10 @@ TEST(ServiceServer, AnAbsentRobotGetsAPlaceWhenIdleConnectionsFillTheServer) {
   EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().evicted; }), 1u);
 }
 
-TEST(ServiceServer, WhenEveryConnectionHasIdentifiedANewOneIsRefusedWithOneLine) {
+TEST(ServiceServer, WhenTheServerIsFullAndEveryRobotConnectedANewOneIsRefusedWithOneLine) {
   // Three slots and two robots: one monitor fits, a second MONITOR is beyond the monitors' share
   // (the other slots are the robots'), and with both robots and the monitor in, a new connection
-  // has nobody to take the place of and is refused.
+  // has no absent robot to stand for and is refused.
   FakeEvaluator eval;
   ServerOptions o = relaxed();
   o.max_connections = 3;
@@ -267,8 +282,10 @@ TEST(ServiceServer, WhenEveryConnectionHasIdentifiedANewOneIsRefusedWithOneLine)
   LineClient m1(server.port()), m2(server.port());
   ASSERT_TRUE(server.await_connections(2));
   m1.send("MONITOR\n");
+  ASSERT_TRUE(await_bytes(server, 8));  // m1 is a monitor before m2 says it
   m2.send("MONITOR\n");
-  EXPECT_EQ(m2.read_line(), "CLOSE full 1 monitors at most, the other slots are kept for the robots");
+  EXPECT_EQ(m2.read_line(),
+            "CLOSE full 1 monitors at most, the other slots are kept for the robots");
   EXPECT_TRUE(closed_by_server(m2));
   LineClient r1(server.port()), r2(server.port());
   ASSERT_TRUE(server.await_connections(3));
@@ -276,7 +293,7 @@ TEST(ServiceServer, WhenEveryConnectionHasIdentifiedANewOneIsRefusedWithOneLine)
   r2.send(state_line("r2", 0));
   EXPECT_EQ(m1.read_line(), "STOP 0 no_history");  // both robots are bound
   LineClient late(server.port());
-  EXPECT_EQ(late.read_line(), "CLOSE full 3 connections open, every one identified");
+  EXPECT_EQ(late.read_line(), "CLOSE full 3 connections open and every robot is connected");
   EXPECT_TRUE(closed_by_server(late));
   const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
   EXPECT_EQ(stats.refused, 1u);

@@ -113,18 +113,19 @@ class WatchdogServer::Impl : public DecisionSink {
     const Clock::time_point now = Clock::now();
     if (connections_.size() >= options_.max_connections) {
       // Full. While a robot is absent, a slot is its: the connection that has had the longest to
-      // identify gives way (the newcomer may be the robot). Otherwise every slot is a robot or a
-      // monitor within its share, and the newcomer is refused.
+      // identify gives way (the newcomer may be the robot; monitors hold at most their share, so
+      // an unidentified one exists). With every robot connected the newcomer is refused.
       const ConnectionPtr oldest = oldest_pending();
       if (oldest == nullptr || service_.robots_absent() == 0) {
         ++stats_.refused;
         farewell(socket, "CLOSE full " + std::to_string(connections_.size()) +
-                             " connections open, every one identified\n");
+                             " connections open and every robot is connected\n");
         return;
       }
       ++stats_.evicted;
       say_and_close(oldest, "CLOSE evicted the server is full and this connection has not "
-                            "identified; the slot is kept for " + service_.absent_robot_names() + "\n");
+                            "identified; the slot is kept for " +
+                                service_.absent_robot_names() + "\n");
     }
     // Decisions are small and latency-bound: no Nagle delay. Non-blocking so that send() can hand
     // a decision to the kernel at once and fall back to an asynchronous write only when it is full.
