@@ -5,7 +5,7 @@ Plays two robots (r1, r2) of the shipped two-robot cell at RATE Hz for DURATION 
 server on 127.0.0.1:PORT and injects a fault every FAULT_EVERY seconds, in turn: a malformed line,
 a NaN joint, a binary garbage line on a connection of its own, a stall of r1 longer than the stale
 deadline, a flood of idle connections holding every slot, and a disconnect/reconnect of r1 (while
-the idle connections still hold the slots). After each fault r2 sends RESET, so that the robots go
+the idle connections still hold the slots, and with another flood while r1 is away). After each fault r2 sends RESET, so that the robots go
 back to GO. It checks that every cycle both robots sent a valid state for is answered by exactly
 one decision, samples the server's RSS and open file descriptors, and writes a JSON summary.
 
@@ -143,6 +143,13 @@ def main():
         t = seq * period
         return [q + 0.05 * math.sin(2 * math.pi * 0.2 * t + j) for j, q in enumerate(base[robot])]
 
+    def idle_flood():
+        for _ in range(a.idle_connections):
+            try:
+                others.append(Conn(sel, a.port, "idle"))
+            except OSError:
+                pass
+
     def state(robot, seq, q):
         return (f"{robot} {seq} {seq * period!r} " + " ".join(repr(v) for v in q) + "\n").encode()
 
@@ -202,11 +209,7 @@ def main():
                 elif kind == "stall":
                     stalled_until = now + 3 * a.stale_after
                 elif kind == "idle_flood":
-                    for _ in range(a.idle_connections):
-                        try:
-                            others.append(Conn(sel, a.port, "idle"))
-                        except OSError:
-                            pass
+                    idle_flood()
                 elif kind == "disconnect":
                     r1_down_since = now
                 if kind != "disconnect":
@@ -220,6 +223,11 @@ def main():
                     if r1_last_seq in answered or now - r1_down_since > 1.0:
                         robots["r1"].close()
                         r1_down_since = now
+                        # While r1 is away, idle connections fill every slot: the ones beyond
+                        # evict the oldest idle ones, and so does r1 when it returns.
+                        injected["idle_flood_while_r1_away"] = (
+                            injected.get("idle_flood_while_r1_away", 0) + 1)
+                        idle_flood()
                 elif now - r1_down_since > 0.2:
                     robots["r1"] = Conn(sel, a.port, "r1")
                     reconnects += 1
