@@ -329,6 +329,9 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   EXPECT_NE(silent->find(" stale r"), std::string::npos) << *silent;
   server->stop();  // returns although the backend call is still blocked
   gate->release();
+  // Released, the worker finishes the old call and serves again (and is idle, so it is joined).
+  const WatchdogVerdict after = eval->evaluate(std::vector<double>(12, 0.0), 1.0);
+  EXPECT_TRUE(after.stop);  // the first verdict after the gap has no history
 }
 
 TEST(ServiceCli, WatchdogAndTwoStreamsAsProcessesOverLoopback) {
