@@ -50,9 +50,9 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
     throw InputError(w.source, w.line, w.field,
                      "'" + type + "' is not one of revolute, continuous, prismatic");
   }
-  if (j.type != JointType::continuous && !(j.lower <= j.upper)) {
+  if (j.type != JointType::continuous && !(j.lower < j.upper)) {
     const SourceRef w = s.where(j.type == JointType::prismatic ? "upper_m" : "upper_rad");
-    throw InputError(w.source, w.line, w.field, "upper limit is below the lower limit");
+    throw InputError(w.source, w.line, w.field, "upper limit must be above the lower limit");
   }
   if (!(j.velocity > 0.0)) {
     const SourceRef w = s.where(j.type == JointType::prismatic ? "velocity_m_s" : "velocity_rad_s");

@@ -1,11 +1,27 @@
 #include "capwatch/kinematics/serial_chain.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <cmath>
 #include <sstream>
 
 namespace capwatch::kinematics {
+
+namespace {
+
+/// A pose between consecutive joints must be finite and its offset at most kMaxJointOffset_m.
+void check_offset(const std::string& source, const std::string& field, const Eigen::Isometry3d& X) {
+  if (!X.matrix().allFinite()) throw InputError(source, 0, field, "pose is not finite");
+  const double offset_m = X.translation().norm();
+  if (!(offset_m <= kMaxJointOffset_m)) {
+    throw InputError(source, 0, field,
+                     "offset of " + format_double(offset_m) + " m (at most " +
+                         format_double(kMaxJointOffset_m) + " m between joints)");
+  }
+}
+
+}  // namespace
 
 const char* to_string(JointType t) {
   switch (t) {
@@ -20,6 +36,7 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
                          const Eigen::Isometry3d& X_JF)
     : source_(std::move(source)), joints_(std::move(joints)), X_JF_(X_JF) {
   if (joints_.empty()) throw InputError(source_, 0, "joints", "the chain has no movable joint");
+  check_offset(source_, "flange", X_JF_);
   for (Joint& j : joints_) {
     const double n = j.axis_J.norm();
     if (!(n > 0.0) || !j.axis_J.allFinite()) {
@@ -29,11 +46,12 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
     if (j.type == JointType::continuous) {
       j.lower = -std::numeric_limits<double>::infinity();
       j.upper = std::numeric_limits<double>::infinity();
-    } else if (!(j.lower <= j.upper) || !std::isfinite(j.lower) || !std::isfinite(j.upper)) {
+    } else if (!(j.lower < j.upper) || !std::isfinite(j.lower) || !std::isfinite(j.upper)) {
       throw InputError(source_, 0, "joint '" + j.name + "' limits",
-                       "need finite lower <= upper for a " + std::string(to_string(j.type)) +
+                       "need finite lower < upper for a " + std::string(to_string(j.type)) +
                            " joint");
     }
+    check_offset(source_, "joint '" + j.name + "' origin", j.X_PJ);
     if (!(j.velocity > 0.0)) {
       throw InputError(source_, 0, "joint '" + j.name + "' velocity", "must be positive");
     }

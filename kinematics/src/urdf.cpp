@@ -3,19 +3,30 @@
 #include "capwatch/kinematics/model_loading.hpp"
 #include "urdf_chain.hpp"
 
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
 
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 
 namespace capwatch::kinematics {
 
 namespace detail {
 namespace {
+
+/// Error messages list at most this many link or joint names.
+constexpr std::size_t kMaxNamesInMessage = 8;
+/// A URDF axis whose length is further than this from 1 is refused rather than normalised: the
+/// format requires a unit vector, and a wrong one usually means a typo.
+constexpr double kAxisUnitTolerance = 1e-6;
 
 /// Collects urdfdom's error messages while it parses, so that they reach the user in the one
 /// InputError line instead of a separate console print. Installed only for the parse call.
@@ -38,30 +49,203 @@ class CollectScope {
   CollectScope& operator=(const CollectScope&) = delete;
 };
 
-
+/// Up to kMaxNamesInMessage names, quoted, then ", ..." when there are more.
+std::string names_of(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t k = 0; k < names.size() && k < kMaxNamesInMessage; ++k) {
+    out.append(out.empty() ? "" : ", ").append("" + quoted_excerpt(names[k]) + "");
+  }
+  if (names.size() > kMaxNamesInMessage) out.append(", ...");
+  return out;
+}
 
 urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std::string& path,
                                    const std::string& name, const char* field) {
   urdf::LinkConstSharedPtr link = model.getLink(name);
   if (!link) {
-    std::vector<urdf::LinkSharedPtr> links;
-    model.getLinks(links);
-    std::string names;
-    for (const auto& l : links) names.append(names.empty() ? "" : ", ").append(l->name);
-    throw InputError(path, 0, field, "no link named '" + name + "' (links: " + names + ")");
+    std::vector<std::string> names;
+    for (const auto& [n, l] : model.links_) names.push_back(n);
+    throw InputError(path, 0, field,
+                     "no link named " + quoted_excerpt(name) + " (links: " + names_of(names) + ")");
   }
   return link;
 }
 
+/// The markup scanner behind check_xml_bounds: counts start tags, their attributes and the open
+/// element depth in one pass, skipping comments, CDATA, processing instructions and declarations.
+/// It does not validate; whatever it cannot make sense of is left to the XML parser to report.
+class XmlBoundsScanner {
+ public:
+  XmlBoundsScanner(std::string_view xml, const std::string& path) : xml_(xml), path_(path) {}
+
+  void run() {
+    while (i_ < xml_.size()) {
+      const std::size_t lt = xml_.find('<', i_);
+      if (lt == std::string_view::npos) return;
+      skip_to(lt);
+      const std::string_view rest = xml_.substr(i_);
+      if (rest.starts_with("<!--")) {
+        if (!skip_past("-->")) return;
+      } else if (rest.starts_with("<![CDATA[")) {
+        if (!skip_past("]]>")) return;
+      } else if (rest.starts_with("<?")) {
+        if (!skip_past("?>")) return;
+      } else if (rest.starts_with("<!")) {
+        if (!skip_past(">")) return;
+      } else if (rest.starts_with("</")) {
+        if (depth_ > 0) --depth_;
+        if (!skip_past(">")) return;
+      } else if (!start_tag()) {
+        return;
+      }
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& message) const {
+    throw InputError(path_, line_, "urdf", message);
+  }
+  /// Moves to position `to`, counting the line breaks passed.
+  void skip_to(std::size_t to) {
+    line_ += std::count(xml_.begin() + static_cast<std::ptrdiff_t>(i_),
+                        xml_.begin() + static_cast<std::ptrdiff_t>(to), '\n');
+    i_ = to;
+  }
+  bool skip_past(std::string_view end) {
+    const std::size_t at = xml_.find(end, i_ + 1);
+    if (at == std::string_view::npos) return false;
+    skip_to(at + end.size());
+    return true;
+  }
+  /// One start tag from its '<': counts it, its attributes ('=' outside quotes) and, unless it
+  /// closes itself, one more level of depth.
+  bool start_tag() {
+    if (++elements_ > kMaxXmlElements) {
+      fail("more than " + std::to_string(kMaxXmlElements) + " elements");
+    }
+    std::size_t attributes = 0;
+    char quote = 0;
+    for (std::size_t j = i_ + 1; j < xml_.size(); ++j) {
+      const char c = xml_[j];
+      if (quote != 0) {
+        if (c == quote) quote = 0;
+      } else if (c == '"' || c == '\'') {
+        quote = c;
+      } else if (c == '=') {
+        if (++attributes > kMaxXmlAttributes) {
+          fail("an element with more than " + std::to_string(kMaxXmlAttributes) + " attributes");
+        }
+      } else if (c == '>') {
+        const bool closes_itself = xml_[j - 1] == '/';
+        skip_to(j + 1);
+        if (!closes_itself && ++depth_ > kMaxXmlDepth) {
+          fail("elements nested deeper than " + std::to_string(kMaxXmlDepth) + " levels");
+        }
+        return true;
+      }
+    }
+    return false;
+  }
+
+  std::string_view xml_;
+  const std::string& path_;
+  std::size_t i_ = 0;
+  long line_ = 1;
+  std::size_t depth_ = 0;
+  std::size_t elements_ = 0;
+};
+
+/// The joint graph is a tree: every joint joins two different existing links, no link has two
+/// parent joints, there is one root and every link is reached from it (no loop). urdfdom checks
+/// only part of this, and its tree walks do not terminate on a loop.
+void check_joint_graph(const urdf::ModelInterface& model, const std::string& path) {
+  if (model.links_.size() > kMaxUrdfLinks || model.joints_.size() > kMaxUrdfLinks) {
+    throw InputError(path, 0, "urdf",
+                     std::to_string(model.links_.size()) + " links and " +
+                         std::to_string(model.joints_.size()) + " joints (at most " +
+                         std::to_string(kMaxUrdfLinks) + " each)");
+  }
+  std::map<std::string, const urdf::Joint*> parent_joint;  // child link -> its joint
+  std::map<std::string, std::vector<const urdf::Joint*>> child_joints;  // parent link -> joints
+  for (const auto& [name, joint] : model.joints_) {
+    const std::string field = "joint " + quoted_excerpt(name) + "";
+    for (const std::string* link : {&joint->parent_link_name, &joint->child_link_name}) {
+      if (model.links_.count(*link) == 0) {
+        throw InputError(path, 0, field + (link == &joint->parent_link_name ? " parent" : " child"),
+                         "no link named " + quoted_excerpt(*link) + "");
+      }
+    }
+    if (joint->parent_link_name == joint->child_link_name) {
+      throw InputError(path, 0, field, "parent and child are the same link " +
+                                           quoted_excerpt(joint->child_link_name));
+    }
+    const auto [it, inserted] = parent_joint.emplace(joint->child_link_name, joint.get());
+    if (!inserted) {
+      throw InputError(path, 0, "link " + quoted_excerpt(joint->child_link_name) + "",
+                       "is the child of two joints, " + names_of({it->second->name, name}) +
+                           " (a URDF is a tree: one parent joint per link)");
+    }
+    child_joints[joint->parent_link_name].push_back(joint.get());
+  }
+  std::vector<std::string> roots;
+  for (const auto& [name, link] : model.links_) {
+    if (parent_joint.count(name) == 0) roots.push_back(name);
+  }
+  if (roots.size() > 1) {
+    throw InputError(path, 0, "urdf",
+                     "more than one root link (links without a parent joint: " + names_of(roots) +
+                         ")");
+  }
+  // Every link has at most one parent, so the links the root does not reach hang below a loop.
+  std::set<std::string> reached;
+  if (!roots.empty()) {
+    std::vector<std::string> todo{roots.front()};
+    reached.insert(roots.front());
+    while (!todo.empty()) {
+      const std::string link = std::move(todo.back());
+      todo.pop_back();
+      const auto c = child_joints.find(link);
+      if (c == child_joints.end()) continue;
+      for (const urdf::Joint* j : c->second) {
+        if (reached.insert(j->child_link_name).second) todo.push_back(j->child_link_name);
+      }
+    }
+  }
+  if (reached.size() == model.links_.size()) return;
+  std::string on_loop;
+  for (const auto& [name, link] : model.links_) {
+    if (reached.count(name) == 0) {
+      on_loop = name;
+      break;
+    }
+  }
+  // Going up links.size() parents from an unreached link certainly ends on the loop.
+  for (std::size_t k = 0; k < model.links_.size(); ++k) {
+    on_loop = parent_joint.at(on_loop)->parent_link_name;
+  }
+  std::vector<std::string> joints;
+  std::string link = on_loop;
+  do {
+    const urdf::Joint* j = parent_joint.at(link);
+    joints.push_back(j->name);
+    link = j->parent_link_name;
+  } while (link != on_loop);
+  throw InputError(path, 0, "link " + quoted_excerpt(on_loop) + "",
+                   "the joints " + names_of(joints) +
+                       " form a loop through it (a URDF is a tree; capwatch takes serial chains)");
+}
+
 /// The single leaf below `base`, or an InputError naming the first link where the tree branches.
+/// The tree is checked (check_joint_graph), so the walk ends within links.size() steps.
 urdf::LinkConstSharedPtr single_leaf(const urdf::LinkConstSharedPtr& base, const std::string& path) {
   urdf::LinkConstSharedPtr link = base;
   while (!link->child_links.empty()) {
     if (link->child_links.size() > 1) {
-      std::string names;
-      for (const auto& c : link->child_links) names.append(names.empty() ? "" : ", ").append(c->name);
+      std::vector<std::string> names;
+      for (const auto& c : link->child_links) names.push_back(c->name);
       throw InputError(path, 0, "tip link",
-                       "the tree branches at link '" + link->name + "' (children: " + names +
+                       "the tree branches at link " + quoted_excerpt(link->name) +
+                           " (children: " + names_of(names) +
                            "): name the tip link of the serial chain");
     }
     link = link->child_links.front();
@@ -69,22 +253,47 @@ urdf::LinkConstSharedPtr single_leaf(const urdf::LinkConstSharedPtr& base, const
   return link;
 }
 
+/// The URDF text, refused before reading when the file is larger than kMaxUrdfBytes.
+std::string read_urdf_text(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxUrdfBytes) {
+    throw InputError(path, 0, "urdf",
+                     "file of " + std::to_string(size) + " bytes (at most " +
+                         std::to_string(kMaxUrdfBytes) + ")");
+  }
+  std::string xml = read_text_file(path);
+  if (xml.size() > kMaxUrdfBytes) {
+    throw InputError(path, 0, "urdf", "more than " + std::to_string(kMaxUrdfBytes) + " bytes");
+  }
+  return xml;
+}
+
+void check_finite_pose(const Eigen::Isometry3d& X, const std::string& path,
+                       const std::string& field) {
+  if (!X.matrix().allFinite()) throw InputError(path, 0, field, "not finite");
+}
+
 }  // namespace
 
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link) {
-  const std::string xml = read_text_file(path);
+  const std::string xml = read_urdf_text(path);
+  XmlBoundsScanner(xml, path).run();
   UrdfChain out;
   {
     CollectErrors errors;
     const CollectScope scope(errors);
     out.model = urdf::parseURDF(xml);
-    if (!out.model) {
+    // urdfdom reports some errors (a malformed <collision>, say) and goes on without the element:
+    // any error it reports refuses the file.
+    if (!out.model || !errors.messages.empty()) {
       throw InputError(path, 0, "urdf",
                        errors.messages.empty() ? "not a valid URDF" : errors.messages);
     }
   }
   const urdf::ModelInterface& model = *out.model;
+  check_joint_graph(model, path);
   const urdf::LinkConstSharedPtr base =
       base_link.empty() ? model.getRoot() : find_link(model, path, base_link, "base link");
   const urdf::LinkConstSharedPtr tip =
@@ -92,12 +301,14 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   out.base_link = base->name;
   out.tip_link = tip->name;
 
-  // Walk up from the tip; the tree guarantees one path, which must pass through the base.
+  // Walk up from the tip; the tree (check_joint_graph) has one path, which must pass through the
+  // base, and ends at the root within links.size() steps.
   std::vector<urdf::JointConstSharedPtr> path_joints;
   for (urdf::LinkConstSharedPtr l = tip; l != base; l = l->getParent()) {
     if (!l->parent_joint) {
       throw InputError(path, 0, "tip link",
-                       "link '" + tip->name + "' is not below base link '" + base->name + "'");
+                       "link " + quoted_excerpt(tip->name) + " is not below base link " +
+                           quoted_excerpt(base->name));
     }
     path_joints.push_back(l->parent_joint);
   }
@@ -106,8 +317,9 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   out.bodies.push_back({{base, Eigen::Isometry3d::Identity()}});
   Eigen::Isometry3d X_PL = Eigen::Isometry3d::Identity();  // current link in the current body frame
   for (const urdf::JointConstSharedPtr& uj : path_joints) {
-    const std::string field = "joint '" + uj->name + "'";
+    const std::string field = "joint " + quoted_excerpt(uj->name) + "";
     const Eigen::Isometry3d X_PJ = X_PL * to_isometry(uj->parent_to_joint_origin_transform);
+    check_finite_pose(X_PJ, path, field + " origin");
     const urdf::LinkConstSharedPtr child = model.getLink(uj->child_link_name);
     if (uj->type == urdf::Joint::FIXED) {
       X_PL = X_PJ;
@@ -127,17 +339,31 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                          "unsupported joint type (a serial chain takes revolute, continuous, "
                          "prismatic and fixed joints)");
     }
+    const double axis_norm = j.axis_J.norm();
+    if (!(std::abs(axis_norm - 1.0) <= kAxisUnitTolerance)) {
+      throw InputError(path, 0, field + " axis",
+                       "(" + format_double(j.axis_J.x()) + " " + format_double(j.axis_J.y()) + " " +
+                           format_double(j.axis_J.z()) + ") is not a unit vector");
+    }
     if (uj->limits) {
       j.lower = uj->limits->lower;
       j.upper = uj->limits->upper;
+      const double velocity = uj->limits->velocity;
+      if (!(velocity >= 0.0) || !std::isfinite(velocity)) {
+        throw InputError(path, 0, field + " limit velocity",
+                         format_double(velocity) + " is not a positive finite velocity");
+      }
       // urdfdom stores 0 for a missing velocity attribute; 0 would freeze the joint, so it means
       // "no velocity limit in the model".
-      if (uj->limits->velocity > 0.0) j.velocity = uj->limits->velocity;
+      if (velocity > 0.0) j.velocity = velocity;
     } else if (j.type != JointType::continuous) {
       throw InputError(path, 0, field + " limit", "a revolute or prismatic joint needs <limit>");
     }
-    if (j.type != JointType::continuous && !(j.lower <= j.upper)) {
-      throw InputError(path, 0, field + " limit", "upper limit is below the lower limit");
+    if (j.type != JointType::continuous && !(j.lower < j.upper)) {
+      throw InputError(path, 0, field + " limit",
+                       "lower " + format_double(j.lower) + " is not below upper " +
+                           format_double(j.upper) +
+                           " (lower and upper default to 0 when the attributes are missing)");
     }
     out.joints.push_back(std::move(j));
     out.bodies.push_back({{child, Eigen::Isometry3d::Identity()}});
@@ -160,8 +386,15 @@ SerialChain load_urdf_chain(const std::string& path, const std::string& base_lin
 }
 
 bool is_urdf_file(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open file");
+  // A UTF-8 byte order mark is skipped, as an XML parser does.
+  char bom[3] = {};
+  in.read(bom, 3);
+  if (!(in.gcount() == 3 && bom[0] == '\xEF' && bom[1] == '\xBB' && bom[2] == '\xBF')) {
+    in.clear();
+    in.seekg(0);
+  }
   char ch = 0;
   while (in.get(ch)) {
     if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') return ch == '<';

@@ -12,6 +12,11 @@
 
 namespace capwatch::kinematics {
 
+/// The longest offset between consecutive joint origins (or the last joint and the flange) a model
+/// may have: far beyond any robot link, and a guard against a unit error or an absurd number that
+/// would make every distance meaningless.
+inline constexpr double kMaxJointOffset_m = 1000.0;
+
 enum class JointType {
   revolute,    ///< rotation about the axis, position limits enforced
   continuous,  ///< rotation about the axis, no position limits
@@ -46,7 +51,8 @@ struct FkResult {
 class SerialChain {
  public:
   /// source: the model file, for error messages. X_JF: the flange in the last joint's frame after
-  /// its motion. Throws InputError for an empty chain, a zero axis or inverted limits.
+  /// its motion. Throws InputError for an empty chain, a zero axis, limits without lower < upper, a
+  /// non-finite pose or an offset beyond kMaxJointOffset_m.
   SerialChain(std::string source, std::vector<Joint> joints, const Eigen::Isometry3d& X_JF);
 
   const std::string& source() const { return source_; }
