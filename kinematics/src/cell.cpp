@@ -1,6 +1,7 @@
 #include "capwatch/kinematics/cell.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
 
 #include <algorithm>
@@ -16,6 +17,21 @@ std::string relative_to(const std::string& file, const std::string& path) {
   return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
 }
 
+/// The file `key` names, relative to the cell file; a missing one is an error at the cell's line.
+std::string named_file(const IniSectionView& s, const std::string& cell_path,
+                       const std::string& key) {
+  const std::string& text = s.text(key);
+  const std::string path = relative_to(cell_path, text);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    const SourceRef w = s.where(key);
+    throw InputError(w.source, w.line, w.field,
+                     "no such file " + quoted_excerpt(text) + " (looked for " +
+                         escape_nonprintable(path) + ")");
+  }
+  return path;
+}
+
 }  // namespace
 
 Cell::Cell(std::string source, std::vector<CellRobot> robots)
@@ -25,7 +41,8 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     CellRobot& robot = robots_[r];
     for (std::size_t o = 0; o < r; ++o) {
       if (robots_[o].name == robot.name) {
-        throw InputError(source_, 0, "[robot] name", "robot name '" + robot.name + "' given twice");
+        throw InputError(source_, 0, "[robot] name",
+                         "robot name " + quoted_excerpt(robot.name) + " given twice");
       }
     }
     robot.first_joint = num_joints_;
@@ -63,13 +80,15 @@ Cell Cell::load(const std::string& path) {
     if (name.find_first_of(".,# \t") != std::string::npos) {
       const SourceRef w = s.where("name");
       throw InputError(w.source, w.line, w.field,
-                       "'" + name + "' must not contain '.', ',', '#' or blanks (component names "
-                       "are <robot>.<capsule>)");
+                       quoted_excerpt(name) +
+                           " must not contain '.', ',', '#' or blanks (component names are "
+                           "<robot>.<capsule>)");
     }
     for (const CellRobot& other : robots) {
       if (other.name == name) {
         const SourceRef w = s.where("name");
-        throw InputError(w.source, w.line, w.field, "robot name '" + name + "' given twice");
+        throw InputError(w.source, w.line, w.field,
+                         "robot name " + quoted_excerpt(name) + " given twice");
       }
     }
     const std::string base_link = s.has("base_link") ? s.text("base_link") : std::string{};
@@ -77,10 +96,10 @@ Cell Cell::load(const std::string& path) {
     const Eigen::Vector3d xyz = s.has("base_xyz_m") ? s.vec3("base_xyz_m") : Eigen::Vector3d::Zero();
     const Eigen::Vector3d rpy =
         s.has("base_rpy_rad") ? s.vec3("base_rpy_rad") : Eigen::Vector3d::Zero();
+    const std::string model_path = named_file(s, path, "model");
+    const std::string capsules_path = named_file(s, path, "capsules");
     robots.push_back(CellRobot{name,
-                               RobotModel::load(relative_to(path, s.text("model")),
-                                                relative_to(path, s.text("capsules")), base_link,
-                                                tip_link),
+                               RobotModel::load(model_path, capsules_path, base_link, tip_link),
                                pose_from_xyz_rpy(xyz, rpy)});
   }
   return Cell(path, std::move(robots));
