@@ -1,6 +1,7 @@
 #include "capwatch/kinematics/radius_fit.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "urdf_chain.hpp"
 
 #include <assimp/Importer.hpp>
@@ -28,17 +29,50 @@ double point_segment_distance(const Eigen::Vector3d& x, const Eigen::Vector3d& p
 }
 
 
-void collect_node(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
-                  std::vector<Eigen::Vector3d>& out) {
-  const aiMatrix4x4 T = parent * node.mTransformation;
-  for (unsigned m = 0; m < node.mNumMeshes; ++m) {
-    const aiMesh& mesh = *scene.mMeshes[node.mMeshes[m]];
-    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
-      const aiVector3D p = T * mesh.mVertices[v];
-      out.emplace_back(p.x, p.y, p.z);
+/// Every vertex of the scene in the file's frame: the node tree walked without recursion (a
+/// hostile file nests nodes arbitrarily deep), at most kMaxMeshNodes nodes and kMaxMeshVertices
+/// vertices, each finite.
+std::vector<Eigen::Vector3d> scene_vertices(const aiScene& scene, const std::string& path) {
+  std::vector<Eigen::Vector3d> out;
+  std::vector<std::pair<const aiNode*, aiMatrix4x4>> todo{{scene.mRootNode, aiMatrix4x4()}};
+  std::size_t nodes = 0;
+  while (!todo.empty()) {
+    const auto [node, parent] = todo.back();
+    todo.pop_back();
+    if (++nodes > kMaxMeshNodes) {
+      throw InputError(path, 0, "mesh", "more than " + std::to_string(kMaxMeshNodes) + " nodes");
     }
+    const aiMatrix4x4 T = parent * node->mTransformation;
+    for (unsigned m = 0; m < node->mNumMeshes; ++m) {
+      if (node->mMeshes[m] >= scene.mNumMeshes) {
+        throw InputError(path, 0, "mesh", "a node refers to a mesh the file does not have");
+      }
+      const aiMesh& mesh = *scene.mMeshes[node->mMeshes[m]];
+      if (mesh.mNumVertices > kMaxMeshVertices - out.size()) {
+        throw InputError(path, 0, "mesh",
+                         "more than " + std::to_string(kMaxMeshVertices) + " vertices");
+      }
+      for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+        const aiVector3D p = T * mesh.mVertices[v];
+        const Eigen::Vector3d p_d(p.x, p.y, p.z);
+        if (!p_d.allFinite()) {
+          throw InputError(path, 0, "mesh vertex " + std::to_string(out.size()),
+                           "not finite (in the file or after its node transforms)");
+        }
+        out.push_back(p_d);
+      }
+    }
+    for (unsigned c = 0; c < node->mNumChildren; ++c) todo.emplace_back(node->mChildren[c], T);
   }
-  for (unsigned c = 0; c < node.mNumChildren; ++c) collect_node(scene, *node.mChildren[c], T, out);
+  return out;
+}
+
+/// A size of a URDF primitive: finite and not negative.
+double geometry_size(double v, const std::string& urdf_path, const std::string& field) {
+  if (!(v >= 0.0) || !std::isfinite(v)) {
+    throw InputError(urdf_path, 0, field, format_double(v) + " is not a finite size >= 0");
+  }
+  return v;
 }
 
 /// Points (and a radius to add to their distance) that represent one collision geometry in its own
@@ -48,13 +82,18 @@ struct GeometryPoints {
   double inflate_m = 0.0;
 };
 
+/// element: "link 'NAME' collision K", for the error messages.
 GeometryPoints geometry_points(const urdf::Geometry& g, const std::string& urdf_path,
-                               const std::string& mesh_dir, const std::string& link) {
+                               const std::string& mesh_dir, const std::string& element) {
   GeometryPoints out;
   switch (g.type) {
     case urdf::Geometry::MESH: {
       const auto& mesh = static_cast<const urdf::Mesh&>(g);
       const Eigen::Vector3d scale(mesh.scale.x, mesh.scale.y, mesh.scale.z);
+      if (!scale.allFinite() || scale.x() == 0.0 || scale.y() == 0.0 || scale.z() == 0.0) {
+        throw InputError(urdf_path, 0, element + " mesh scale",
+                         "must be finite and non-zero in every axis");
+      }
       for (const Eigen::Vector3d& v :
            load_mesh_vertices(resolve_mesh_path(mesh.filename, urdf_path, mesh_dir))) {
         out.p_C.push_back(v.cwiseProduct(scale));
@@ -63,7 +102,10 @@ GeometryPoints geometry_points(const urdf::Geometry& g, const std::string& urdf_
     }
     case urdf::Geometry::BOX: {
       const auto& box = static_cast<const urdf::Box&>(g);
-      const Eigen::Vector3d h(box.dim.x / 2, box.dim.y / 2, box.dim.z / 2);
+      const std::string field = element + " box size";
+      const Eigen::Vector3d h(geometry_size(box.dim.x, urdf_path, field) / 2,
+                              geometry_size(box.dim.y, urdf_path, field) / 2,
+                              geometry_size(box.dim.z, urdf_path, field) / 2);
       for (int i = 0; i < 8; ++i) {
         out.p_C.emplace_back(i & 1 ? h.x() : -h.x(), i & 2 ? h.y() : -h.y(), i & 4 ? h.z() : -h.z());
       }
@@ -72,22 +114,25 @@ GeometryPoints geometry_points(const urdf::Geometry& g, const std::string& urdf_
     case urdf::Geometry::SPHERE:
       // max over the ball of the distance to a segment = distance of the centre + the radius
       out.p_C.emplace_back(0, 0, 0);
-      out.inflate_m = static_cast<const urdf::Sphere&>(g).radius;
+      out.inflate_m = geometry_size(static_cast<const urdf::Sphere&>(g).radius, urdf_path,
+                                    element + " sphere radius");
       break;
     case urdf::Geometry::CYLINDER: {
       const auto& cyl = static_cast<const urdf::Cylinder&>(g);
       constexpr int kSides = 256;
-      const double r = cyl.radius / std::cos(std::numbers::pi / kSides);  // polygon contains circle
+      const double radius = geometry_size(cyl.radius, urdf_path, element + " cylinder radius");
+      const double length = geometry_size(cyl.length, urdf_path, element + " cylinder length");
+      const double r = radius / std::cos(std::numbers::pi / kSides);  // polygon contains circle
       for (int i = 0; i < kSides; ++i) {
         const double a = 2 * std::numbers::pi * i / kSides;
-        for (double z : {-cyl.length / 2, cyl.length / 2}) {
+        for (double z : {-length / 2, length / 2}) {
           out.p_C.emplace_back(r * std::cos(a), r * std::sin(a), z);
         }
       }
       break;
     }
     default:
-      throw InputError(urdf_path, 0, "link '" + link + "' collision", "unknown geometry type");
+      throw InputError(urdf_path, 0, element, "unknown geometry type");
   }
   return out;
 }
@@ -103,14 +148,21 @@ double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Ve
 
 std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
   if (!fs::is_regular_file(path)) throw InputError(path, 0, "mesh", "no such file");
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec || size > kMaxMeshBytes) {
+    throw InputError(path, 0, "mesh",
+                     ec ? "cannot read the file size: " + ec.message()
+                        : "file of " + std::to_string(size) + " bytes (at most " +
+                              std::to_string(kMaxMeshBytes) + ")");
+  }
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);
   if (scene == nullptr || scene->mRootNode == nullptr) {
     throw InputError(path, 0, "mesh", std::string("cannot read: ") + importer.GetErrorString());
   }
-  std::vector<Eigen::Vector3d> out;
-  collect_node(*scene, *scene->mRootNode, aiMatrix4x4(), out);
+  const std::vector<Eigen::Vector3d> out = scene_vertices(*scene, path);
   if (out.empty()) throw InputError(path, 0, "mesh", "the file has no vertices");
   return out;
 }
@@ -148,6 +200,7 @@ std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::str
   const detail::UrdfChain chain = detail::read_urdf_chain(urdf_path, base_link, tip_link);
   const std::size_t n = chain.joints.size();
   std::vector<FittedRadius> out;
+  bool any_geometry = false;
   for (std::size_t body = 0; body <= n; ++body) {
     FittedRadius fit;
     if (body == 0) {
@@ -163,10 +216,16 @@ std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::str
       const urdf::Link& link = *attached.link;
       if (link.collision_array.empty()) continue;
       fit.urdf_links.push_back(link.name);
-      for (const urdf::CollisionSharedPtr& c : link.collision_array) {
-        if (!c || !c->geometry) continue;
-        const GeometryPoints g = geometry_points(*c->geometry, urdf_path, mesh_dir, link.name);
+      for (std::size_t k = 0; k < link.collision_array.size(); ++k) {
+        const urdf::CollisionSharedPtr& c = link.collision_array[k];
+        const std::string element =
+            "link " + quoted_excerpt(link.name) + " collision " + std::to_string(k + 1);
+        if (!c || !c->geometry) throw InputError(urdf_path, 0, element, "no geometry");
+        const GeometryPoints g = geometry_points(*c->geometry, urdf_path, mesh_dir, element);
         const Eigen::Isometry3d X_BodyC = attached.X_BodyL * detail::to_isometry(c->origin);
+        if (!X_BodyC.matrix().allFinite()) {
+          throw InputError(urdf_path, 0, element + " origin", "not finite");
+        }
         std::vector<Eigen::Vector3d> p_Body;
         p_Body.reserve(g.p_C.size());
         for (const Eigen::Vector3d& p : g.p_C) p_Body.push_back(X_BodyC * p);
@@ -175,7 +234,13 @@ std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::str
       }
     }
     fit.radius_m = fit.num_points > 0 ? radius : std::numeric_limits<double>::quiet_NaN();
+    any_geometry = any_geometry || fit.num_points > 0;
     out.push_back(std::move(fit));
+  }
+  if (!any_geometry) {
+    throw InputError(urdf_path, 0, "collision",
+                     "no link of the chain " + quoted_excerpt(chain.base_link) + " -> " +
+                         quoted_excerpt(chain.tip_link) + " has collision geometry");
   }
   return out;
 }

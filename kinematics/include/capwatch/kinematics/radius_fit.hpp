@@ -13,6 +13,12 @@
 
 namespace capwatch::kinematics {
 
+/// Bounds on a mesh file, so that a hostile one is refused with a message: its size (checked
+/// before assimp reads it), the nodes of its scene and the vertices of all its meshes.
+inline constexpr std::size_t kMaxMeshBytes = 256u << 20;
+inline constexpr std::size_t kMaxMeshNodes = 100'000;
+inline constexpr std::size_t kMaxMeshVertices = 10'000'000;
+
 /// The largest distance from the points to the segment p0-p1: the smallest radius of a capsule on
 /// that segment containing them (and their convex hull, since the distance to a segment is convex).
 double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& p0,
@@ -20,7 +26,8 @@ double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Ve
 
 /// Every vertex of every mesh in a file that assimp reads (STL, Collada, ...), in the file's frame:
 /// node transforms and Collada's <unit> are applied, Collada's up_axis is not (URDF meshes are
-/// authored in the link frame). Throws InputError naming the file when assimp cannot read it.
+/// authored in the link frame). Throws InputError naming the file when assimp cannot read it, when
+/// a vertex is not finite, or when the file exceeds one of the bounds above.
 std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path);
 
 /// The file a URDF mesh filename refers to. "package://PKG/a/b/m.stl" is looked up under mesh_dir
@@ -45,7 +52,9 @@ struct FittedRadius {
 /// link k about joint origin k -> joint origin k+1 (the last: -> the tip link's origin). A body's
 /// geometry is the <collision> elements of the chain links rigidly attached to it: meshes (with
 /// their scale), boxes (corners), spheres (exact) and cylinders (a circumscribed 256-gon per cap,
-/// which can only overestimate, by at most 0.008 % of the cylinder radius).
+/// which can only overestimate, by at most 0.008 % of the cylinder radius). A body without
+/// collision geometry gets a NaN radius; a chain without any, a negative or non-finite size, a zero
+/// or non-finite mesh scale, or a non-finite collision origin is an InputError naming the element.
 std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::string& mesh_dir,
                                     const std::string& base_link = {},
                                     const std::string& tip_link = {},
