@@ -42,6 +42,8 @@ capwatch_add_test(test_kinematics_candidates LINK capwatch::kinematics capwatch:
 capwatch_add_test(test_kinematics_radius_fit LINK capwatch::kinematics
   SOURCES kinematics/test_radius_fit.cpp)
 capwatch_add_test(test_kinematics_cli LINK capwatch::cli SOURCES kinematics/test_kinematics_cli.cpp)
+capwatch_add_test(test_kinematics_hostile LINK capwatch::cli
+  SOURCES kinematics/test_hostile_models.cpp)
 capwatch_add_test(test_cli LINK capwatch::cli SOURCES cli/test_cli.cpp)
 capwatch_add_test(test_trajectory LINK capwatch::experiments SOURCES experiments/test_trajectory.cpp)
 capwatch_add_test(test_replay_cli LINK capwatch::cli SOURCES cli/test_replay_cli.cpp)

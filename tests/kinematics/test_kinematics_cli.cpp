@@ -141,7 +141,7 @@ TEST(CandidatesCli, BadCellFilesExitTwoNamingFileAndField) {
   expect_bad_input({"candidates", "--cell", dir.file("c4.ini", "[robots]\n")}, {"c4.ini:1", "[robots]"});
   expect_bad_input({"candidates", "--cell", dir.file("c5.ini", "[robot]\nname = r.1\n")}, {"c5.ini:2", "[robot] name"});
   expect_bad_input({"candidates", "--cell", dir.file("c6.ini", "[robot]\nname = r1\nmodel = nope.urdf\ncapsules = x\n")},
-                   {"nope.urdf", "cannot open"});
+                   {"c6.ini:3", "[robot] model", "nope.urdf", "no such file"});
   expect_bad_input({"candidates", "--cell", kCell, "--margin", "-1"}, {"--margin"});
   expect_bad_input({"candidates", "--cell", kCell, "--samples", "many"}, {"--samples"});
 }

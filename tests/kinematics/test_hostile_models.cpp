@@ -1,0 +1,359 @@
+// Hostile robot models, cells and meshes through the real commands: each is refused with exit 2 and
+// one line naming the file and the element or field, after bounded work (loops in the joint graph,
+// deep nesting and huge counts used to hang, overflow the stack or exhaust the memory).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/kinematics/cell.hpp"
+#include "capwatch/kinematics/model_loading.hpp"
+#include "capwatch/kinematics/radius_fit.hpp"
+#include "capwatch/testing/cli_run.hpp"
+#include "kinematics_test_support.hpp"
+
+namespace capwatch::kinematics {
+namespace {
+
+using capwatch::testing::cli_run;
+using capwatch::testing::CliRun;
+using testing::kCapsules;
+using testing::kThirdParty;
+using testing::kUrdf;
+using testing::TempDir;
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+/// Exit 2, one stderr line, containing every part.
+void expect_bad_input(const std::vector<std::string>& args, const std::vector<std::string>& parts) {
+  const CliRun r = cli_run(args);
+  EXPECT_EQ(r.rc, cli::kExitBadInput) << r.out << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  for (const std::string& p : parts) {
+    EXPECT_TRUE(contains(r.err, p)) << "missing '" << p << "' in: " << r.err;
+  }
+}
+
+std::string joint(
+    const std::string& name, const std::string& parent, const std::string& child,
+    const std::string& extra = "<axis xyz=\"0 0 1\"/>",
+    const std::string& limit = "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"0\"/>") {
+  return "<joint name=\"" + name + "\" type=\"revolute\"><parent link=\"" + parent +
+         "\"/><child link=\"" + child + "\"/>" + extra + limit + "</joint>\n";
+}
+
+std::string links(std::initializer_list<const char*> names) {
+  std::string out;
+  for (const char* n : names) out += std::string("<link name=\"") + n + "\"/>\n";
+  return out;
+}
+
+std::string robot(const std::string& body) { return "<robot name=\"x\">\n" + body + "</robot>\n"; }
+
+/// A two-joint chain a -> b -> c whose second joint gets `extra` and `limit`.
+std::string chain_with(
+    const std::string& extra,
+    const std::string& limit = "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"0\"/>") {
+  return robot(links({"a", "b", "c"}) + joint("j1", "a", "b") +
+               joint("j2", "b", "c", extra, limit));
+}
+
+/// A cell of one robot with this model and the shipped capsules.
+std::string cell_for(const TempDir& dir, const std::string& name, const std::string& model) {
+  return dir.file(name,
+                  "[robot]\nname = r1\nmodel = " + model + "\ncapsules = " + kCapsules + "\n");
+}
+
+TEST(HostileUrdf, LoopsInTheJointGraphAreRefusedByEveryCommand) {
+  // Link b is the child of j1 and of j3 (a -> b -> c -> b); and a detached loop d -> e -> d next to
+  // a valid root. Both used to make the leaf search or the parent walk run forever.
+  TempDir dir;
+  const std::string two_parents =
+      dir.file("loop.urdf", robot(links({"a", "b", "c"}) + joint("j1", "a", "b") +
+                                  joint("j2", "b", "c") + joint("j3", "c", "b")));
+  const std::string detached =
+      dir.file("detached.urdf", robot(links({"a", "b", "d", "e"}) + joint("j1", "a", "b") +
+                                      joint("j4", "d", "e") + joint("j5", "e", "d")));
+  for (const std::string& tip : {std::string(), std::string("c")}) {
+    std::vector<std::string> args{"fk", "--robot", two_parents, "--q", "0,0"};
+    if (!tip.empty()) args.insert(args.end(), {"--tip-link", tip});
+    expect_bad_input(args, {two_parents, "link 'b'", "child of two joints", "'j1'", "'j3'"});
+  }
+  expect_bad_input({"fk", "--robot", detached, "--q", "0"},
+                   {detached, "form a loop", "'j4'", "'j5'"});
+  expect_bad_input({"fk", "--robot", detached, "--tip-link", "e", "--q", "0"},
+                   {detached, "form a loop"});
+  expect_bad_input({"fit-radii", "--urdf", two_parents, "--tip-link", "c"},
+                   {two_parents, "child of two joints"});
+  expect_bad_input({"candidates", "--cell", cell_for(dir, "cell.ini", "loop.urdf")},
+                   {two_parents, "child of two joints"});
+  expect_bad_input({"trajectory", "--cell", cell_for(dir, "cell2.ini", "detached.urdf"), "--out",
+                    dir.path("t.csv")},
+                   {detached, "form a loop"});
+  const std::string self = dir.file(
+      "self.urdf", robot(links({"a", "b"}) + joint("j1", "a", "b") + joint("j2", "b", "b")));
+  expect_bad_input({"fk", "--robot", self, "--q", "0"}, {self, "joint 'j2'", "same link"});
+}
+
+TEST(HostileUrdf, DeepNestingIsRefusedBeforeTheXmlParser) {
+  // 50,000 nested elements (350 KB) used to overflow the stack inside the XML parser. The scan
+  // refuses it at the line of the element past kMaxXmlDepth; kMaxXmlDepth levels still parse.
+  TempDir dir;
+  auto nested = [](std::size_t depth) {
+    std::string s = "<robot name=\"x\"><link name=\"a\"/>\n";
+    for (std::size_t k = 1; k < depth; ++k) s += "<x>";
+    for (std::size_t k = 1; k < depth; ++k) s += "</x>";
+    return s + "</robot>\n";
+  };
+  const std::string deep = dir.file("deep.urdf", nested(50'000));
+  expect_bad_input({"fk", "--robot", deep, "--q", "0"},
+                   {deep + ":2", "nested deeper than " + std::to_string(kMaxXmlDepth)});
+  // At the limit the scan passes and urdfdom reports the real problem (no joint).
+  const std::string ok_depth = dir.file("limit.urdf", nested(kMaxXmlDepth));
+  const CliRun r = cli_run({"fk", "--robot", ok_depth, "--q", "0"});
+  EXPECT_EQ(r.rc, cli::kExitBadInput);
+  EXPECT_FALSE(contains(r.err, "nested deeper")) << r.err;
+  EXPECT_TRUE(contains(r.err, "no movable joint")) << r.err;
+  // Nesting hidden in comments and CDATA does not count; quoted '>' does not end a tag.
+  const std::string commented = dir.file(
+      "comment.urdf",
+      "<?xml version=\"1.0\"?>\n<!-- " + std::string(5000, '<') + " -->\n" +
+          robot("<link name=\"a\" note=\"x > y\"/>\n" + links({"b"}) + joint("j1", "a", "b")));
+  EXPECT_EQ(cli_run({"fk", "--robot", commented, "--q", "0"}).rc, 0);
+}
+
+TEST(HostileUrdf, CountsAndSizesAreBounded) {
+  // Too many elements, too many attributes on one element, too many links, and a file larger than
+  // kMaxUrdfBytes (a sparse file: refused from its size, before it is read).
+  TempDir dir;
+  std::string many = "<robot name=\"x\">";
+  for (std::size_t k = 0; k <= kMaxXmlElements; ++k) many += "<e/>";
+  const std::string elements = dir.file("elements.urdf", many + "</robot>");
+  expect_bad_input({"fk", "--robot", elements, "--q", "0"},
+                   {elements, "more than " + std::to_string(kMaxXmlElements) + " elements"});
+  std::string attrs = "<robot name=\"x\"><link name=\"a\"";
+  for (std::size_t k = 0; k <= kMaxXmlAttributes; ++k) attrs += " a" + std::to_string(k) + "=\"1\"";
+  const std::string attributes = dir.file("attributes.urdf", attrs + "/></robot>");
+  expect_bad_input({"fk", "--robot", attributes, "--q", "0"},
+                   {attributes, std::to_string(kMaxXmlAttributes) + " attributes"});
+  std::string body = links({"l0"});
+  for (std::size_t k = 1; k <= kMaxUrdfLinks; ++k) {
+    body += "<link name=\"l" + std::to_string(k) + "\"/>";
+    body += joint("j" + std::to_string(k), "l" + std::to_string(k - 1), "l" + std::to_string(k));
+  }
+  const std::string huge_chain = dir.file("links.urdf", robot(body));
+  expect_bad_input({"fk", "--robot", huge_chain, "--q", "0"},
+                   {huge_chain, "at most " + std::to_string(kMaxUrdfLinks)});
+  const std::string big = dir.file("big.urdf", "<robot name=\"x\">");
+  std::filesystem::resize_file(big, kMaxUrdfBytes + 1);
+  expect_bad_input({"fk", "--robot", big, "--q", "0"},
+                   {big, "at most " + std::to_string(kMaxUrdfBytes)});
+}
+
+TEST(HostileUrdf, ByteOrderMarkAndLeadingBlanksStillMeanUrdf) {
+  // A UTF-8 BOM before the XML used to send the file to the DH reader; with it (and blank lines)
+  // the URDF gives exactly the output of the shipped file.
+  TempDir dir;
+  std::ifstream in(kUrdf);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string bom = dir.file("bom.urdf", "\xEF\xBB\xBF" + text.str());
+  const std::string blank = dir.file("blank.urdf", "\n \t\r\n" + text.str());
+  EXPECT_TRUE(is_urdf_file(bom));
+  EXPECT_TRUE(is_urdf_file(blank));
+  // The output after the "robot" path.
+  auto fk_of = [](const std::string& robot_file) {
+    const CliRun r = cli_run({"fk", "--robot", robot_file, "--q", "0.1,0.2,0.3,0.4,0.5,0.6"});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    const std::size_t at = r.out.find("\"joints\"");
+    return at == std::string::npos ? std::string() : r.out.substr(at);
+  };
+  const std::string ref = fk_of(kUrdf);
+  ASSERT_FALSE(ref.empty());
+  EXPECT_EQ(fk_of(bom), ref);
+  EXPECT_EQ(fk_of(blank), ref);
+  // A BOM before an INI file still means DH.
+  EXPECT_FALSE(is_urdf_file(dir.file("bom.ini", "\xEF\xBB\xBF[robot]\n")));
+}
+
+TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
+  // Each hostile joint: limits inverted, equal (missing lower/upper default to 0), negative
+  // velocity, a zero, non-unit or non-finite axis, an origin beyond kMaxJointOffset_m, NaN text
+  // (urdfdom's message), duplicate link and joint names, a joint to a missing link.
+  TempDir dir;
+  struct Case {
+    std::string name, urdf;
+    std::vector<std::string> parts;
+  };
+  const std::string lim = "<limit lower=\"1\" upper=\"-1\" velocity=\"1\" effort=\"0\"/>";
+  const std::vector<Case> cases{
+      {"inverted",
+       chain_with("<axis xyz=\"0 0 1\"/>", lim),
+       {"joint 'j2' limit", "not below upper"}},
+      {"equal",
+       chain_with("<axis xyz=\"0 0 1\"/>", "<limit velocity=\"1\" effort=\"0\"/>"),
+       {"joint 'j2' limit", "default to 0"}},
+      {"velocity",
+       chain_with("<axis xyz=\"0 0 1\"/>",
+                  "<limit lower=\"-1\" upper=\"1\" velocity=\"-2\" effort=\"0\"/>"),
+       {"joint 'j2' limit velocity", "-2"}},
+      {"zero_axis", chain_with("<axis xyz=\"0 0 0\"/>"), {"joint 'j2' axis", "not a unit vector"}},
+      {"long_axis", chain_with("<axis xyz=\"0 0 2\"/>"), {"joint 'j2' axis", "(0 0 2)"}},
+      {"inf_axis", chain_with("<axis xyz=\"0 0 1e999\"/>"), {"urdf", "j2"}},
+      {"nan_origin", chain_with("<origin xyz=\"nan 0 0\"/><axis xyz=\"0 0 1\"/>"), {"urdf", "j2"}},
+      {"far_origin",
+       chain_with("<origin xyz=\"1e300 0 0\"/><axis xyz=\"0 0 1\"/>"),
+       {"joint 'j2' origin", "at most 1000 m"}},
+      {"dup_link",
+       robot(links({"a", "b", "b"}) + joint("j1", "a", "b")),
+       {"urdf", "'b' is not unique"}},
+      {"dup_joint",
+       robot(links({"a", "b", "c"}) + joint("j1", "a", "b") + joint("j1", "b", "c")),
+       {"urdf", "'j1' is not unique"}},
+      {"missing_link", robot(links({"a", "b"}) + joint("j1", "a", "zz")), {"urdf", "zz"}},
+      {"two_roots", robot(links({"a", "b", "c"}) + joint("j1", "a", "b")), {"urdf", "root"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string path = dir.file(c.name + ".urdf", c.urdf);
+    std::vector<std::string> parts = c.parts;
+    parts.push_back(path);
+    expect_bad_input({"fk", "--robot", path, "--q", "0,0"}, parts);
+  }
+}
+
+TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
+  // A DH row with NaN, an infinite offset, equal limits, and a flange beyond kMaxJointOffset_m.
+  TempDir dir;
+  const std::string head =
+      "[robot]\nname = x\nconvention = standard\n[joint]\ntype = revolute\n"
+      "alpha_rad = 0\nd_m = 0\ntheta_rad = 0\nvelocity_rad_s = 1\n";
+  expect_bad_input(
+      {"fk", "--robot", dir.file("nan.ini", head + "a_m = nan\nlower_rad = -1\nupper_rad = 1\n"),
+       "--q", "0"},
+      {"nan.ini:10", "[joint] a_m"});
+  expect_bad_input(
+      {"fk", "--robot", dir.file("inf.ini", head + "a_m = inf\nlower_rad = -1\nupper_rad = 1\n"),
+       "--q", "0"},
+      {"inf.ini:10", "[joint] a_m"});
+  expect_bad_input(
+      {"fk", "--robot", dir.file("eq.ini", head + "a_m = 0\nlower_rad = 1\nupper_rad = 1\n"), "--q",
+       "0"},
+      {"eq.ini:12", "[joint] upper_rad", "above the lower limit"});
+  expect_bad_input(
+      {"fk", "--robot", dir.file("far.ini", head + "a_m = 1e300\nlower_rad = -1\nupper_rad = 1\n"),
+       "--q", "0"},
+      {"far.ini", "flange", "at most 1000 m"});
+}
+
+TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
+  // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
+  // duplicate robot names and a model with a loop are refused.
+  TempDir dir;
+  const std::string c1 =
+      dir.file("c1.ini", "[robot]\nname = r1\nmodel = nope.urdf\ncapsules = " + kCapsules + "\n");
+  expect_bad_input({"candidates", "--cell", c1}, {"c1.ini:3", "[robot] model", "nope.urdf"});
+  const std::string c2 =
+      dir.file("c2.ini", "[robot]\nname = r1\nmodel = " + kUrdf + "\n\ncapsules = none.ini\n");
+  expect_bad_input({"candidates", "--cell", c2}, {"c2.ini:5", "[robot] capsules", "none.ini"});
+  const std::string robot_text =
+      "[robot]\nname = r1\nmodel = " + kUrdf + "\ncapsules = " + kCapsules + "\n";
+  expect_bad_input(
+      {"candidates", "--cell", dir.file("c3.ini", robot_text + "base_xyz_m = 0, nan, 0\n")},
+      {"c3.ini:5", "[robot] base_xyz_m"});
+  expect_bad_input(
+      {"candidates", "--cell", dir.file("c4.ini", robot_text + "base_rpy_rad = 0, 0, inf\n")},
+      {"c4.ini:5", "[robot] base_rpy_rad"});
+  expect_bad_input({"candidates", "--cell", dir.file("c5.ini", robot_text + robot_text)},
+                   {"c5.ini:6", "[robot] name", "given twice"});
+}
+
+/// A binary STL: 80-byte header, the facet count, then 50 bytes per facet.
+std::string binary_stl(std::uint32_t declared, const std::vector<std::array<float, 9>>& facets) {
+  std::string s(80, ' ');
+  s.append(reinterpret_cast<const char*>(&declared), 4);
+  for (const auto& f : facets) {
+    const float normal[3] = {0, 0, 1};
+    s.append(reinterpret_cast<const char*>(normal), 12);
+    s.append(reinterpret_cast<const char*>(f.data()), 36);
+    s.append(2, '\0');
+  }
+  return s;
+}
+
+std::string one_link(const std::string& collision) {
+  return robot("<link name=\"base\"/><link name=\"a\"><collision>" + collision +
+               "</collision></link>\n" + joint("ja", "base", "a"));
+}
+
+TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
+  // A NaN vertex, a binary STL declaring four billion facets in 134 bytes, negative and NaN box
+  // sizes, a negative cylinder, a zero mesh scale, and a chain without any collision geometry.
+  TempDir dir;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const std::string nan_stl = dir.file("nan.stl", binary_stl(1, {{0, 0, 0, 1, 0, 0, 0, nan, 0}}));
+  const std::string absurd_stl =
+      dir.file("absurd.stl", binary_stl(4'000'000'000u, {{0, 0, 0, 1, 0, 0, 0, 1, 0}}));
+  const std::string ok_stl = dir.file("ok.stl", binary_stl(1, {{0, 0, 0, 0.1f, 0, 0, 0, 0.1f, 0}}));
+  struct Case {
+    std::string name, collision;
+    std::vector<std::string> parts;
+  };
+  const std::vector<Case> cases{
+      {"nan_vertex",
+       "<geometry><mesh filename=\"nan.stl\"/></geometry>",
+       {nan_stl, "mesh vertex 2", "not finite"}},
+      {"absurd_count",
+       "<geometry><mesh filename=\"absurd.stl\"/></geometry>",
+       {absurd_stl, "mesh"}},
+      {"negative_box",
+       "<geometry><box size=\"0.1 -0.2 0.1\"/></geometry>",
+       {"link 'a' collision 1 box size", "-0.2"}},
+      {"nan_box", "<geometry><box size=\"0.1 nan 0.1\"/></geometry>", {"urdf", "nan"}},
+      {"negative_cylinder",
+       "<geometry><cylinder radius=\"-0.1\" length=\"0.2\"/></geometry>",
+       {"link 'a' collision 1 cylinder radius"}},
+      {"negative_sphere",
+       "<geometry><sphere radius=\"-0.1\"/></geometry>",
+       {"link 'a' collision 1 sphere radius"}},
+      {"zero_scale",
+       "<geometry><mesh filename=\"ok.stl\" scale=\"1 0 1\"/></geometry>",
+       {"link 'a' collision 1 mesh scale"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string urdf = dir.file(c.name + ".urdf", one_link(c.collision));
+    expect_bad_input({"fit-radii", "--urdf", urdf}, c.parts);
+  }
+  const std::string none = dir.file("none.urdf", robot(links({"a", "b"}) + joint("j", "a", "b")));
+  expect_bad_input({"fit-radii", "--urdf", none}, {none, "collision", "no link of the chain"});
+  // The good mesh in the same form fits: the test files are what the refusals are about.
+  const std::string good =
+      dir.file("good.urdf", one_link("<geometry><mesh filename=\"ok.stl\"/></geometry>"));
+  const CliRun r = cli_run({"fit-radii", "--urdf", good});
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
+TEST(HostileFitRadii, ThirdPartyDescriptionStillFits) {
+  // The bounds leave the ros-industrial IRB 120 description (URDF and STL meshes) untouched.
+  if (!std::filesystem::exists(kThirdParty + "/irb120_3_58.urdf"))
+    GTEST_SKIP() << "no " << kThirdParty;
+  const auto fits = fit_radii(kThirdParty + "/irb120_3_58.urdf", kThirdParty, "base_link", "tool0");
+  ASSERT_EQ(fits.size(), 7u);
+  for (const FittedRadius& f : fits) {
+    EXPECT_GT(f.num_points, 0u) << f.component;
+    EXPECT_TRUE(std::isfinite(f.radius_m)) << f.component;
+  }
+}
+
+}  // namespace
+}  // namespace capwatch::kinematics
