@@ -2,6 +2,7 @@
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "urdf_chain.hpp"
 
 #include <assimp/Importer.hpp>
@@ -155,6 +156,16 @@ std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
                      ec ? "cannot read the file size: " + ec.message()
                         : "file of " + std::to_string(size) + " bytes (at most " +
                               std::to_string(kMaxMeshBytes) + ")");
+  }
+  // assimp's XML readers (Collada, ...) recurse once per nesting level, and the content of an
+  // archive cannot be scanned: both are checked or refused before assimp sees the file.
+  const std::string bytes = read_text_file(path, "mesh");
+  if (bytes.starts_with("PK\x03\x04")) {
+    throw InputError(path, 0, "mesh", "a compressed archive (.zae, .3mf): give the unpacked mesh");
+  }
+  const std::size_t first = detail::first_content(bytes);
+  if (first != std::string::npos && bytes[first] == '<') {
+    detail::check_xml_bounds(bytes, path, "mesh");
   }
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);

@@ -49,34 +49,13 @@ class CollectScope {
   CollectScope& operator=(const CollectScope&) = delete;
 };
 
-/// Up to kMaxNamesInMessage names, quoted, then ", ..." when there are more.
-std::string names_of(const std::vector<std::string>& names) {
-  std::string out;
-  for (std::size_t k = 0; k < names.size() && k < kMaxNamesInMessage; ++k) {
-    out.append(out.empty() ? "" : ", ").append("" + quoted_excerpt(names[k]) + "");
-  }
-  if (names.size() > kMaxNamesInMessage) out.append(", ...");
-  return out;
-}
-
-urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std::string& path,
-                                   const std::string& name, const char* field) {
-  urdf::LinkConstSharedPtr link = model.getLink(name);
-  if (!link) {
-    std::vector<std::string> names;
-    for (const auto& [n, l] : model.links_) names.push_back(n);
-    throw InputError(path, 0, field,
-                     "no link named " + quoted_excerpt(name) + " (links: " + names_of(names) + ")");
-  }
-  return link;
-}
-
 /// The markup scanner behind check_xml_bounds: counts start tags, their attributes and the open
 /// element depth in one pass, skipping comments, CDATA, processing instructions and declarations.
 /// It does not validate; whatever it cannot make sense of is left to the XML parser to report.
 class XmlBoundsScanner {
  public:
-  XmlBoundsScanner(std::string_view xml, const std::string& path) : xml_(xml), path_(path) {}
+  XmlBoundsScanner(std::string_view xml, const std::string& path, const std::string& field)
+      : xml_(xml), path_(path), field_(field) {}
 
   void run() {
     while (i_ < xml_.size()) {
@@ -103,7 +82,7 @@ class XmlBoundsScanner {
 
  private:
   [[noreturn]] void fail(const std::string& message) const {
-    throw InputError(path_, line_, "urdf", message);
+    throw InputError(path_, line_, field_, message);
   }
   /// Moves to position `to`, counting the line breaks passed.
   void skip_to(std::size_t to) {
@@ -149,11 +128,34 @@ class XmlBoundsScanner {
 
   std::string_view xml_;
   const std::string& path_;
+  const std::string& field_;
   std::size_t i_ = 0;
   long line_ = 1;
   std::size_t depth_ = 0;
   std::size_t elements_ = 0;
 };
+
+/// Up to kMaxNamesInMessage names, quoted, then ", ..." when there are more.
+std::string names_of(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t k = 0; k < names.size() && k < kMaxNamesInMessage; ++k) {
+    out.append(out.empty() ? "" : ", ").append("" + quoted_excerpt(names[k]) + "");
+  }
+  if (names.size() > kMaxNamesInMessage) out.append(", ...");
+  return out;
+}
+
+urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std::string& path,
+                                   const std::string& name, const char* field) {
+  urdf::LinkConstSharedPtr link = model.getLink(name);
+  if (!link) {
+    std::vector<std::string> names;
+    for (const auto& [n, l] : model.links_) names.push_back(n);
+    throw InputError(path, 0, field,
+                     "no link named " + quoted_excerpt(name) + " (links: " + names_of(names) + ")");
+  }
+  return link;
+}
 
 /// The joint graph is a tree: every joint joins two different existing links, no link has two
 /// parent joints, there is one root and every link is reached from it (no loop). urdfdom checks
@@ -276,10 +278,19 @@ void check_finite_pose(const Eigen::Isometry3d& X, const std::string& path,
 
 }  // namespace
 
+std::size_t first_content(std::string_view text) {
+  const std::string_view bom = "\xEF\xBB\xBF";
+  return text.find_first_not_of(" \t\r\n", text.starts_with(bom) ? bom.size() : 0);
+}
+
+void check_xml_bounds(std::string_view xml, const std::string& path, const std::string& field) {
+  XmlBoundsScanner(xml, path, field).run();
+}
+
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link) {
   const std::string xml = read_urdf_text(path);
-  XmlBoundsScanner(xml, path).run();
+  check_xml_bounds(xml, path, "urdf");
   UrdfChain out;
   {
     CollectErrors errors;
@@ -388,16 +399,12 @@ SerialChain load_urdf_chain(const std::string& path, const std::string& base_lin
 bool is_urdf_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open file");
-  // A UTF-8 byte order mark is skipped, as an XML parser does.
-  char bom[3] = {};
-  in.read(bom, 3);
-  if (!(in.gcount() == 3 && bom[0] == '\xEF' && bom[1] == '\xBB' && bom[2] == '\xBF')) {
-    in.clear();
-    in.seekg(0);
-  }
-  char ch = 0;
-  while (in.get(ch)) {
-    if (ch != ' ' && ch != '\t' && ch != '\r' && ch != '\n') return ch == '<';
+  std::string head;
+  char buffer[4096];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    head.append(buffer, static_cast<std::size_t>(in.gcount()));
+    const std::size_t at = detail::first_content(head);
+    if (at != std::string::npos) return head[at] == '<';
   }
   return false;
 }

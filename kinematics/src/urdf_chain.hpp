@@ -8,6 +8,7 @@
 #include <urdf_world/types.h>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace capwatch::kinematics::detail {
@@ -28,6 +29,15 @@ struct UrdfChain {
   /// on the path from base_link to tip_link are listed.
   std::vector<std::vector<AttachedLink>> bodies;
 };
+
+/// Where the content of a text starts: after an optional UTF-8 byte order mark and blanks (spaces,
+/// tabs, line breaks); npos when there is none. A text whose content starts with '<' is XML.
+std::size_t first_content(std::string_view text);
+
+/// Refuses XML text (a URDF, a Collada mesh) nested deeper than kMaxXmlDepth or with more than
+/// kMaxXmlElements elements or kMaxXmlAttributes attributes on one element, naming path, the line
+/// and field; one pass, no recursion. Anything else is left to the XML parser to report.
+void check_xml_bounds(std::string_view xml, const std::string& path, const std::string& field);
 
 /// A URDF pose (xyz, quaternion) as an isometry; the quaternion is normalised.
 Eigen::Isometry3d to_isometry(const urdf::Pose& p);

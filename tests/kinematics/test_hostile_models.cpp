@@ -296,14 +296,23 @@ std::string one_link(const std::string& collision) {
 }
 
 TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
-  // A NaN vertex, a binary STL declaring four billion facets in 134 bytes, negative and NaN box
-  // sizes, a negative cylinder, a zero mesh scale, and a chain without any collision geometry.
+  // A NaN vertex, a binary STL declaring four billion facets in 134 bytes, a Collada file with
+  // 100,000 nested nodes (assimp's reader overflowed the stack on it), a zip archive, negative and
+  // NaN box sizes, a negative cylinder, a zero mesh scale, and a chain without collision geometry.
   TempDir dir;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const std::string nan_stl = dir.file("nan.stl", binary_stl(1, {{0, 0, 0, 1, 0, 0, 0, nan, 0}}));
   const std::string absurd_stl =
       dir.file("absurd.stl", binary_stl(4'000'000'000u, {{0, 0, 0, 1, 0, 0, 0, 1, 0}}));
   const std::string ok_stl = dir.file("ok.stl", binary_stl(1, {{0, 0, 0, 0.1f, 0, 0, 0, 0.1f, 0}}));
+  std::string collada =
+      "<?xml version=\"1.0\"?>\n<COLLADA version=\"1.4.1\"><library_visual_scenes>"
+      "<visual_scene id=\"s\">";
+  for (int k = 0; k < 100'000; ++k) collada += "<node>";
+  for (int k = 0; k < 100'000; ++k) collada += "</node>";
+  const std::string deep_dae = dir.file(
+      "deep.dae", collada + "</visual_scene></library_visual_scenes></COLLADA>\n");
+  const std::string zae = dir.file("a.zae", std::string("PK\x03\x04", 4) + std::string(100, '\0'));
   struct Case {
     std::string name, collision;
     std::vector<std::string> parts;
@@ -315,6 +324,10 @@ TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
       {"absurd_count",
        "<geometry><mesh filename=\"absurd.stl\"/></geometry>",
        {absurd_stl, "mesh"}},
+      {"deep_collada",
+       "<geometry><mesh filename=\"deep.dae\"/></geometry>",
+       {deep_dae + ":2", "mesh", "nested deeper than " + std::to_string(kMaxXmlDepth)}},
+      {"archive", "<geometry><mesh filename=\"a.zae\"/></geometry>", {zae, "compressed archive"}},
       {"negative_box",
        "<geometry><box size=\"0.1 -0.2 0.1\"/></geometry>",
        {"link 'a' collision 1 box size", "-0.2"}},

@@ -2,6 +2,7 @@
 // The paper's r_n from real geometry: the smallest capsule radius about a link's segment (joint
 // origin k -> k+1) that encloses the link's collision geometry.
 
+#include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/robot_model.hpp"
 
 #include <Eigen/Core>
@@ -14,8 +15,9 @@
 namespace capwatch::kinematics {
 
 /// Bounds on a mesh file, so that a hostile one is refused with a message: its size (checked
-/// before assimp reads it), the nodes of its scene and the vertices of all its meshes.
-inline constexpr std::size_t kMaxMeshBytes = 256u << 20;
+/// before assimp reads it), the nodes of its scene and the vertices of all its meshes. An XML mesh
+/// (Collada) must also keep the XML bounds of model_loading.hpp (kMaxXmlDepth, ...).
+inline constexpr std::size_t kMaxMeshBytes = 64u << 20;
 inline constexpr std::size_t kMaxMeshNodes = 100'000;
 inline constexpr std::size_t kMaxMeshVertices = 10'000'000;
 
@@ -27,7 +29,8 @@ double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Ve
 /// Every vertex of every mesh in a file that assimp reads (STL, Collada, ...), in the file's frame:
 /// node transforms and Collada's <unit> are applied, Collada's up_axis is not (URDF meshes are
 /// authored in the link frame). Throws InputError naming the file when assimp cannot read it, when
-/// a vertex is not finite, or when the file exceeds one of the bounds above.
+/// a vertex is not finite, when the file exceeds one of the bounds above, or when it is a compressed
+/// archive (.zae, .3mf), whose content cannot be checked before assimp reads it.
 std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path);
 
 /// The file a URDF mesh filename refers to. "package://PKG/a/b/m.stl" is looked up under mesh_dir
