@@ -37,6 +37,11 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
 Cell::Cell(std::string source, std::vector<CellRobot> robots)
     : source_(std::move(source)), robots_(std::move(robots)) {
   if (robots_.empty()) throw InputError(source_, 0, "[robot]", "the cell has no robot");
+  if (robots_.size() > kMaxCellRobots) {
+    throw InputError(source_, 0, "[robot]",
+                     std::to_string(robots_.size()) + " robots (at most " +
+                         std::to_string(kMaxCellRobots) + ")");
+  }
   for (std::size_t r = 0; r < robots_.size(); ++r) {
     CellRobot& robot = robots_[r];
     for (std::size_t o = 0; o < r; ++o) {
@@ -73,6 +78,10 @@ Cell Cell::load(const std::string& path) {
   file.require_sections_in({"robot"});
   std::vector<CellRobot> robots;
   for (const IniSection& section : file.sections()) {
+    if (robots.size() == kMaxCellRobots) {
+      throw InputError(path, section.line, "[robot]",
+                       "more than " + std::to_string(kMaxCellRobots) + " robots");
+    }
     const IniSectionView s(file, section);
     s.require_keys_in({"name", "model", "capsules", "base_xyz_m", "base_rpy_rad", "base_link",
                        "tip_link"});

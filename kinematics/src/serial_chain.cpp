@@ -36,6 +36,11 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
                          const Eigen::Isometry3d& X_JF)
     : source_(std::move(source)), joints_(std::move(joints)), X_JF_(X_JF) {
   if (joints_.empty()) throw InputError(source_, 0, "joints", "the chain has no movable joint");
+  if (joints_.size() > kMaxChainJoints) {
+    throw InputError(source_, 0, "joints",
+                     std::to_string(joints_.size()) + " movable joints (at most " +
+                         std::to_string(kMaxChainJoints) + ")");
+  }
   check_offset(source_, "flange", X_JF_);
   for (Joint& j : joints_) {
     const double n = j.axis_J.norm();

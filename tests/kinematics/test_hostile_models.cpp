@@ -132,7 +132,8 @@ TEST(HostileUrdf, DeepNestingIsRefusedBeforeTheXmlParser) {
 }
 
 TEST(HostileUrdf, CountsAndSizesAreBounded) {
-  // Too many elements, too many attributes on one element, too many links, and a file larger than
+  // Too many elements, too many attributes on one element, too many links, a chain of more than
+  // kMaxChainJoints joints, a cell of more than kMaxCellRobots robots, and a file larger than
   // kMaxUrdfBytes (a sparse file: refused from its size, before it is read).
   TempDir dir;
   std::string many = "<robot name=\"x\">";
@@ -153,6 +154,22 @@ TEST(HostileUrdf, CountsAndSizesAreBounded) {
   const std::string huge_chain = dir.file("links.urdf", robot(body));
   expect_bad_input({"fk", "--robot", huge_chain, "--q", "0"},
                    {huge_chain, "at most " + std::to_string(kMaxUrdfLinks)});
+  std::string long_chain = links({"l0"});
+  for (std::size_t k = 1; k <= kMaxChainJoints + 1; ++k) {
+    long_chain += "<link name=\"l" + std::to_string(k) + "\"/>";
+    long_chain += joint("j" + std::to_string(k), "l" + std::to_string(k - 1), "l" + std::to_string(k));
+  }
+  const std::string joints = dir.file("joints.urdf", robot(long_chain));
+  expect_bad_input({"fk", "--robot", joints, "--q", "0"},
+                   {joints, "joints", "at most " + std::to_string(kMaxChainJoints)});
+  std::string cell;
+  for (std::size_t k = 0; k <= kMaxCellRobots; ++k) {
+    cell += "[robot]\nname = r" + std::to_string(k) + "\nmodel = " + kUrdf + "\ncapsules = " +
+            kCapsules + "\n";
+  }
+  expect_bad_input({"candidates", "--cell", dir.file("robots.ini", cell)},
+                   {"robots.ini:" + std::to_string(4 * kMaxCellRobots + 1), "[robot]",
+                    "more than " + std::to_string(kMaxCellRobots) + " robots"});
   const std::string big = dir.file("big.urdf", "<robot name=\"x\">");
   std::filesystem::resize_file(big, kMaxUrdfBytes + 1);
   expect_bad_input({"fk", "--robot", big, "--q", "0"},

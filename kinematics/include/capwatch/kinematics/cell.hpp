@@ -14,6 +14,9 @@
 
 namespace capwatch::kinematics {
 
+/// The most robots a cell may have, a bound (with kMaxChainJoints) on its components and pairs.
+inline constexpr std::size_t kMaxCellRobots = 32;
+
 struct CellRobot {
   std::string name;
   RobotModel model;
@@ -44,7 +47,7 @@ class CellState {
 /// cycle live in a CellState, one per thread.
 class Cell {
  public:
-  /// Throws InputError for duplicate robot names or an empty cell.
+  /// Throws InputError for duplicate robot names, an empty cell or more than kMaxCellRobots.
   Cell(std::string source, std::vector<CellRobot> robots);
   /// Reads a cell file (README "Cell files"); model and capsule paths are relative to it.
   static Cell load(const std::string& path);

@@ -16,6 +16,9 @@ namespace capwatch::kinematics {
 /// may have: far beyond any robot link, and a guard against a unit error or an absurd number that
 /// would make every distance meaningless.
 inline constexpr double kMaxJointOffset_m = 1000.0;
+/// The most movable joints a chain may have: far beyond any manipulator, and a bound on the
+/// components (and pairs) a cell built from it has.
+inline constexpr std::size_t kMaxChainJoints = 64;
 
 enum class JointType {
   revolute,    ///< rotation about the axis, position limits enforced
@@ -51,7 +54,7 @@ struct FkResult {
 class SerialChain {
  public:
   /// source: the model file, for error messages. X_JF: the flange in the last joint's frame after
-  /// its motion. Throws InputError for an empty chain, a zero axis, limits without lower < upper, a
+  /// its motion. Throws InputError for an empty chain, more than kMaxChainJoints joints, a zero axis, limits without lower < upper, a
   /// non-finite pose or an offset beyond kMaxJointOffset_m.
   SerialChain(std::string source, std::vector<Joint> joints, const Eigen::Isometry3d& X_JF);
 
