@@ -139,7 +139,7 @@ class XmlBoundsScanner {
 std::string names_of(const std::vector<std::string>& names) {
   std::string out;
   for (std::size_t k = 0; k < names.size() && k < kMaxNamesInMessage; ++k) {
-    out.append(out.empty() ? "" : ", ").append("" + quoted_excerpt(names[k]) + "");
+    out.append(out.empty() ? "" : ", ").append(quoted_excerpt(names[k]));
   }
   if (names.size() > kMaxNamesInMessage) out.append(", ...");
   return out;
@@ -170,11 +170,11 @@ void check_joint_graph(const urdf::ModelInterface& model, const std::string& pat
   std::map<std::string, const urdf::Joint*> parent_joint;  // child link -> its joint
   std::map<std::string, std::vector<const urdf::Joint*>> child_joints;  // parent link -> joints
   for (const auto& [name, joint] : model.joints_) {
-    const std::string field = "joint " + quoted_excerpt(name) + "";
+    const std::string field = "joint " + quoted_excerpt(name);
     for (const std::string* link : {&joint->parent_link_name, &joint->child_link_name}) {
       if (model.links_.count(*link) == 0) {
         throw InputError(path, 0, field + (link == &joint->parent_link_name ? " parent" : " child"),
-                         "no link named " + quoted_excerpt(*link) + "");
+                         "no link named " + quoted_excerpt(*link));
       }
     }
     if (joint->parent_link_name == joint->child_link_name) {
@@ -183,7 +183,7 @@ void check_joint_graph(const urdf::ModelInterface& model, const std::string& pat
     }
     const auto [it, inserted] = parent_joint.emplace(joint->child_link_name, joint.get());
     if (!inserted) {
-      throw InputError(path, 0, "link " + quoted_excerpt(joint->child_link_name) + "",
+      throw InputError(path, 0, "link " + quoted_excerpt(joint->child_link_name),
                        "is the child of two joints, " + names_of({it->second->name, name}) +
                            " (a URDF is a tree: one parent joint per link)");
     }
@@ -232,7 +232,7 @@ void check_joint_graph(const urdf::ModelInterface& model, const std::string& pat
     joints.push_back(j->name);
     link = j->parent_link_name;
   } while (link != on_loop);
-  throw InputError(path, 0, "link " + quoted_excerpt(on_loop) + "",
+  throw InputError(path, 0, "link " + quoted_excerpt(on_loop),
                    "the joints " + names_of(joints) +
                        " form a loop through it (a URDF is a tree; capwatch takes serial chains)");
 }
@@ -328,7 +328,7 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   out.bodies.push_back({{base, Eigen::Isometry3d::Identity()}});
   Eigen::Isometry3d X_PL = Eigen::Isometry3d::Identity();  // current link in the current body frame
   for (const urdf::JointConstSharedPtr& uj : path_joints) {
-    const std::string field = "joint " + quoted_excerpt(uj->name) + "";
+    const std::string field = "joint " + quoted_excerpt(uj->name);
     const Eigen::Isometry3d X_PJ = X_PL * to_isometry(uj->parent_to_joint_origin_transform);
     check_finite_pose(X_PJ, path, field + " origin");
     const urdf::LinkConstSharedPtr child = model.getLink(uj->child_link_name);
