@@ -12,8 +12,9 @@ int run(const std::vector<std::string>& args, Io io) {
     for (const Command& c : commands()) {
       os << "  " << c.name << std::string(14 - std::string(c.name).size(), ' ') << c.summary << "\n";
     }
-    os << "\nexit codes: 0 success, 1 internal error, 2 bad input (one line on stderr naming the\n"
-          "file, line and field)\n";
+    os << "\nexit codes: 0 success; 1 an output could not be written (disk full, closed standard\n"
+          "output) or an internal error; 2 bad input, including a results folder that another\n"
+          "capwatch is writing (one line on stderr naming the file, line and field)\n";
   };
   if (args.empty()) {
     usage(io.err);

@@ -9,7 +9,7 @@ namespace capwatch::cli {
 
 /// Exit codes of every command.
 constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;   ///< an internal error or a failed check
+constexpr int kExitFailure = 1;   ///< an output not written (OutputError), an internal error
 constexpr int kExitBadInput = 2;  ///< bad input: one line on stderr naming file, line and field
 
 struct Io {

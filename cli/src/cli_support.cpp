@@ -1,6 +1,7 @@
 #include "cli_support.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 
 #include <ostream>
 
@@ -24,7 +25,13 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
 
 int guarded(const char* command, Io io, const std::function<int()>& body) {
   try {
-    return body();
+    const int rc = body();
+    // The command's output is part of its result: a full disk or a closed stdout is an error.
+    check_stream(io.out, "standard output");
+    return rc;
+  } catch (const OutputError& e) {
+    io.err << "capwatch " << command << ": " << e.what() << "\n";
+    return kExitFailure;
   } catch (const InputError& e) {
     io.err << "capwatch " << command << ": " << e.what() << "\n";
     return kExitBadInput;

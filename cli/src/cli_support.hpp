@@ -20,7 +20,8 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
                    const std::string& usage, po::variables_map& vm, Io io);
 
 /// Runs `body`, turning InputError (and Boost option errors) into one line on stderr and exit 2,
-/// and any other exception into exit 1.
+/// and an output that could not be written (OutputError: disk full, closed stdout; io.out is
+/// flushed and checked after `body`) or any other exception into one line and exit 1.
 int guarded(const char* command, Io io, const std::function<int()>& body);
 
 }  // namespace capwatch::cli

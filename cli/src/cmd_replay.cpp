@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
@@ -192,6 +193,8 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     const WatchedCell w = load_watched_cell(vm);
     const Trajectory traj = read_trajectory_csv(vm["trajectory"].as<std::string>(),
                                                 w.cell->robot_names(), w.cell->joints_per_robot());
+    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
+    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     const ReplayResult r = replay(*w.cell, w.pairs, traj, o, registry);
     const std::string extra = "\"backend\":" + json_string(o.backend) + ",\"criterion\":" +
                               json_string(std::string(to_string(o.watchdog.criterion))) +
@@ -200,11 +203,10 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
                               ",\"trajectory\":" + json_string(vm["trajectory"].as<std::string>()) +
                               ",\"pairs\":" + std::to_string(w.pairs.size()) + ",";
     const std::string summary = summary_json(r.summary, o, extra);
-    if (vm.count("out")) {
-      const std::string dir = vm["out"].as<std::string>();
-      ensure_directory(dir, "--out");
-      write_file_atomic(dir + "/cycles.csv", cycles_csv(r, *w.cell, w.pairs), "--out");
-      write_file_atomic(dir + "/summary.json", summary + "\n", "--out");
+    if (folder) {
+      write_file_atomic(folder->file("cycles.csv"), cycles_csv(r, *w.cell, w.pairs), "--out");
+      write_file_atomic(folder->file("summary.json"), summary + "\n", "--out");
+      folder->commit();
     }
     io.out << summary << "\n";
     return kExitOk;
@@ -286,6 +288,8 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     EvaluationSettings es = evaluation_settings(vm, registry);
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
+    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
+    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     std::mutex err_mutex;
     const Evaluation e =
         run_evaluation(*w.cell, w.candidates, w.pairs, es, registry, [&](std::size_t done) {
@@ -293,11 +297,10 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
           io.err << "evaluate: " << done << "/" << es.trajectories << " trajectories\n";
         });
     const std::string table = evaluation_table(e, es, w.pairs.size());
-    if (vm.count("out")) {
-      const std::string dir = vm["out"].as<std::string>();
-      ensure_directory(dir, "--out");
-      write_file_atomic(dir + "/evaluation.csv", evaluation_csv(e, es), "--out");
-      write_file_atomic(dir + "/table.md", table, "--out");
+    if (folder) {
+      write_file_atomic(folder->file("evaluation.csv"), evaluation_csv(e, es), "--out");
+      write_file_atomic(folder->file("table.md"), table, "--out");
+      folder->commit();
     }
     io.out << table;
     return kExitOk;

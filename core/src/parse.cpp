@@ -1,6 +1,7 @@
 #include "capwatch/core/parse.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -25,15 +26,15 @@ double parse_double(std::string_view text, const SourceRef& where, bool allow_no
   const auto [ptr, ec] = std::from_chars(begin, end, value);
   if (ec == std::errc::result_out_of_range) {
     throw InputError(where.source, where.line, where.field,
-                     "'" + std::string(t) + "' is out of the range of a double");
+                     quoted_excerpt(t) + " is out of the range of a double");
   }
   if (ec != std::errc{} || ptr != end) {
     throw InputError(where.source, where.line, where.field,
-                     "'" + std::string(t) + "' is not a number");
+                     quoted_excerpt(t) + " is not a number");
   }
   if (!allow_non_finite && !std::isfinite(value)) {
     throw InputError(where.source, where.line, where.field,
-                     "'" + std::string(t) + "' is not finite");
+                     quoted_excerpt(t) + " is not finite");
   }
   return value;
 }
@@ -44,7 +45,7 @@ long parse_long(std::string_view text, const SourceRef& where) {
   const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), value);
   if (t.empty() || ec != std::errc{} || ptr != t.data() + t.size() || value < 0) {
     throw InputError(where.source, where.line, where.field,
-                     "'" + std::string(t) + "' is not a non-negative integer");
+                     quoted_excerpt(t) + " is not a non-negative integer");
   }
   return value;
 }

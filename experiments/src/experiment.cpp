@@ -173,7 +173,9 @@ std::size_t grid_joint_index(const ExperimentConfig& c, const kin::Cell& cell,
       }
     }
   }
-  if (!index) c.fail("grid.joints", "'" + name + "' is not a joint of the cell (<robot>.q<k>)");
+  if (!index) {
+    c.fail("grid.joints", quoted_excerpt(name) + " is not a joint of the cell (<robot>.q<k>)");
+  }
   return *index;
 }
 
@@ -650,11 +652,10 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
 void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Registry& registry,
                     ExperimentIo io) {
   const auto start = std::chrono::steady_clock::now();
+  // The folder first: a second writer of the same folder is refused before any work.
+  OutputFolder folder(c.out_dir, "output.dir");
   const CellSetup setup = setup_cell(c, registry);
-  const fs::path dir(c.out_dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError(c.out_dir, 0, "output.dir", "cannot create folder: " + ec.message());
+  const fs::path dir(folder.path());
 
   const SweepRows rows = run_sweeps(c, run, setup, registry, io);
   const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -672,8 +673,9 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
           << "\ngit_revision = " << build_info().git_revision << "\n";
   write_file(dir / "run.txt", run_txt.str());
 
-  write_reports(c.out_dir, registry);
-  write_timing(c.out_dir);
+  write_reports(folder.path(), registry);
+  write_timing(folder.path());
+  folder.commit();
 }
 
 }  // namespace capwatch

@@ -1,6 +1,7 @@
 #include "capwatch/experiments/experiment_config.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/core/watchdog.hpp"
 #include "capwatch/core/pair_sets.hpp"
@@ -95,19 +96,19 @@ class Resolver {
     try {
       v = parse_double(t, where(key), allow_nan);
     } catch (const InputError&) {
-      fail(key, "'" + t + "' is not a number");
+      fail(key, quoted_excerpt(t) + " is not a number");
     }
     if (allow_nan && std::isnan(v)) return v;
     if (!(v >= lo && v <= hi)) {
       char range[64];
       std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
-      fail(key, "'" + t + "' is outside " + range);
+      fail(key, quoted_excerpt(t) + " is outside " + range);
     }
     return v;
   }
   double positive(const std::string& key) const {
     const double v = number(key, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max());
-    if (!(v > 0.0)) fail(key, "must be positive, got '" + text(key) + "'");
+    if (!(v > 0.0)) fail(key, "must be positive, got " + quoted_excerpt(text(key)));
     return v;
   }
   std::size_t count(const std::string& key, std::size_t lo = 0) const {
@@ -116,7 +117,7 @@ class Resolver {
     try {
       v = parse_long(t, where(key));
     } catch (const InputError&) {
-      fail(key, "'" + t + "' is not a non-negative integer");
+      fail(key, quoted_excerpt(t) + " is not a non-negative integer");
     }
     if (static_cast<std::size_t>(v) < lo) fail(key, "must be at least " + std::to_string(lo));
     return static_cast<std::size_t>(v);
@@ -128,14 +129,14 @@ class Resolver {
     if (t.empty()) return out;
     for (std::string_view part : split(t, ',')) {
       const std::string item(trim(part));
-      if (item.empty()) fail(key, "empty name in the list '" + t + "'");
+      if (item.empty()) fail(key, "empty name in the list " + quoted_excerpt(t));
       if (allowed && std::find(allowed->begin(), allowed->end(), item) == allowed->end()) {
         std::string known;
         for (const auto& a : *allowed) known += (known.empty() ? "" : ", ") + a;
-        fail(key, "unknown name '" + item + "' (known: " + known + ")");
+        fail(key, "unknown name " + quoted_excerpt(item) + " (known: " + known + ")");
       }
       if (std::find(out.begin(), out.end(), item) != out.end()) {
-        fail(key, "'" + item + "' is listed twice");
+        fail(key, quoted_excerpt(item) + " is listed twice");
       }
       out.push_back(item);
     }
@@ -343,7 +344,7 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
     try {
       c.grid_base_rad = parse_double_list(base, r.where("grid.base"));
     } catch (const InputError&) {
-      r.fail("grid.base", "'" + base + "' is not a comma-separated list of numbers");
+      r.fail("grid.base", quoted_excerpt(base) + " is not a comma-separated list of numbers");
     }
   }
 }
@@ -373,12 +374,12 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
   c.watchdog_backends = r.list("watchdog.backends", &known_backends);
   c.criteria = r.list("watchdog.criteria", nullptr);
   for (const auto& s : c.criteria) {
-    if (!criterion_from_string(s)) r.fail("watchdog.criteria", "unknown criterion '" + s + "' (known: paper, bound)");
+    if (!criterion_from_string(s)) r.fail("watchdog.criteria", "unknown criterion " + quoted_excerpt(s) + " (known: paper, bound)");
   }
   c.skip_policies = r.list("watchdog.skip_policies", nullptr);
   for (const auto& s : c.skip_policies) {
     if (!skip_policy_from_string(s)) {
-      r.fail("watchdog.skip_policies", "unknown policy '" + s + "' (known: previous, fallback, stop)");
+      r.fail("watchdog.skip_policies", "unknown policy " + quoted_excerpt(s) + " (known: previous, fallback, stop)");
     }
   }
   c.response_time_s = r.number("watchdog.response_time_s", 0.0, 1e3);
@@ -436,17 +437,17 @@ RunSettings parse_run_settings(const po::variables_map& cmdline) {
   if (cmdline.count("threads")) {
     const std::string t = cmdline["threads"].as<std::string>();
     const long n = parse_long(t, {"--threads", 0, ""});
-    if (n < 1 || n > 256) throw InputError("--threads", "must be in 1..256, got '" + t + "'");
+    if (n < 1 || n > 256) throw InputError("--threads", "must be in 1..256, got " + quoted_excerpt(t));
     run.threads = static_cast<std::size_t>(n);
   }
   if (cmdline.count("shard")) {
     const std::string t = cmdline["shard"].as<std::string>();
     const auto parts = split(t, '/');
-    if (parts.size() != 2) throw InputError("--shard", "expected i/N, got '" + t + "'");
+    if (parts.size() != 2) throw InputError("--shard", "expected i/N, got " + quoted_excerpt(t));
     run.shard_index = static_cast<std::size_t>(parse_long(parts[0], {"--shard", 0, ""}));
     run.shard_count = static_cast<std::size_t>(parse_long(parts[1], {"--shard", 0, ""}));
     if (run.shard_count < 1 || run.shard_index >= run.shard_count) {
-      throw InputError("--shard", "expected 0 <= i < N, got '" + t + "'");
+      throw InputError("--shard", "expected 0 <= i < N, got " + quoted_excerpt(t));
     }
   }
   return run;

@@ -185,7 +185,7 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
           const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
           if (!outcome) {
             throw InputError(w.source, w.lines[r], "outcome",
-                             "unknown outcome '" + w.rows[r][w_outcome] + "'");
+                             "unknown outcome " + quoted_excerpt(w.rows[r][w_outcome]));
           }
           counts.add(*outcome, w.rows[r][w_false] == "1", true, w.number(r, w_lead));
         }
@@ -524,6 +524,10 @@ ShardSet check_shards(const std::vector<std::string>& dirs) {
   std::set<std::size_t> seen;
   for (const auto& d : dirs) {
     const fs::path dir(d);
+    // Every file of the shard as its run wrote it: a deleted row, a truncated or altered file stops
+    // the merge here, before anything is written.
+    verify_manifest(d, {"config.ini", "pair_counts.csv", "run.txt", "distances.csv",
+                        "kappa_trajectory.csv", "streaks.csv", "watchdog.csv", "latency.csv"});
     const std::string this_config = read_text(dir / "config.ini");
     if (set.config.empty()) set.config = this_config;
     if (this_config != set.config) {
@@ -593,11 +597,9 @@ void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs:
 void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
                    const Registry& registry) {
   if (dirs.empty()) throw InputError("merge", "no input folders");
-  const fs::path out(out_text);
   const ShardSet shards = check_shards(dirs);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) throw InputError(out_text, 0, "--out", "cannot create folder: " + ec.message());
+  OutputFolder folder(out_text, "--out");
+  const fs::path out(folder.path());
 
   for (const char* name : {"distances.csv", "kappa_trajectory.csv", "streaks.csv", "watchdog.csv",
                            "latency.csv"}) {
@@ -608,8 +610,9 @@ void merge_results(const std::vector<std::string>& dirs, const std::string& out_
   std::string run = "shard = 0/1\nmerged_from =";
   for (const auto& d : dirs) run += " " + d;
   write_text(out / "run.txt", run + "\n");
-  write_reports(out_text, registry);
-  write_timing(out_text);
+  write_reports(folder.path(), registry);
+  write_timing(folder.path());
+  folder.commit();
 }
 
 }  // namespace capwatch

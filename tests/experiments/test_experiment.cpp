@@ -111,7 +111,8 @@ TEST(ExperimentConfig, MissingFileAndUnknownFlagExitTwo) {
   // Proves the CLI turns config errors into exit code 2 with one line on stderr.
   const CliRun missing = cli_run({"experiment", "--config", "/nonexistent/x.ini"});
   EXPECT_EQ(missing.rc, 2);
-  EXPECT_EQ(missing.err, "capwatch experiment: /nonexistent/x.ini: cannot open file\n");
+  EXPECT_EQ(missing.err,
+            "capwatch experiment: /nonexistent/x.ini: cannot open file: No such file or directory\n");
   const CliRun flag = cli_run({"experiment", "--config", "x.ini", "--pairs.nope", "1"});
   EXPECT_EQ(flag.rc, 2);
   EXPECT_NE(flag.err.find("pairs.nope"), std::string::npos);

@@ -1,6 +1,7 @@
 #include "capwatch/core/io/csv.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/core/parse.hpp"
 
 #include <algorithm>
@@ -9,15 +10,17 @@
 namespace capwatch {
 
 CsvReader::CsvReader(const std::string& path, bool comments)
-    : file_(std::make_unique<std::ifstream>(path, std::ios::binary)),
+    : file_(std::make_unique<std::ifstream>(open_input_file(path))),
       in_(file_.get()),
       source_(path),
       comments_(comments) {
-  if (!*file_) throw InputError(path, 0, "", "cannot open file");
+  skip_utf8_bom(*in_);
 }
 
 CsvReader::CsvReader(std::istream& in, std::string source, bool comments)
-    : in_(&in), source_(std::move(source)), comments_(comments) {}
+    : in_(&in), source_(std::move(source)), comments_(comments) {
+  skip_utf8_bom(*in_);
+}
 
 bool CsvReader::next() {
   while (std::getline(*in_, raw_)) {
@@ -45,7 +48,7 @@ CsvTable read_csv_table(const std::string& path) {
   CsvTable csv;
   csv.source = path;
   CsvReader in(path);
-  if (!in.next()) throw InputError(path, 1, "header", "empty file");
+  if (!in.next()) throw InputError(path, 1, "header", "file is empty");
   for (auto f : in.fields()) csv.header.emplace_back(f);
   while (in.next()) {
     if (in.fields().size() != csv.header.size()) {

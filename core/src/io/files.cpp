@@ -1,57 +1,364 @@
 #include "capwatch/core/io/files.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/io/csv.hpp"
+#include "capwatch/core/parse.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <istream>
+#include <ostream>
 #include <sstream>
 
 namespace capwatch {
 
 namespace fs = std::filesystem;
 
-std::string read_text_file(const std::string& path, const std::string& field) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw InputError(path, 0, field, "is a directory, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, field, "cannot open file");
+namespace {
+
+std::string reason(int err) { return std::strerror(err); }
+
+// The bytes of a file as they are on disk (no BOM handling): what the manifest checksums.
+std::string read_raw(const std::string& path, const std::string& field) {
+  std::ifstream in = open_input_file(path, field);
   std::ostringstream s;
   s << in.rdbuf();
+  if (in.bad()) throw InputError(path, 0, field, "read error");
+  return s.str();
+}
+
+std::uint64_t count_lines(std::string_view bytes) {
+  return static_cast<std::uint64_t>(std::count(bytes.begin(), bytes.end(), '\n'));
+}
+
+std::string hex64(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+// fsync of a folder, so that the renames inside it survive a crash.
+void sync_directory(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw OutputError(dir + ": cannot open folder to sync: " + reason(errno));
+  const bool ok = ::fsync(fd) == 0;
+  const int err = errno;
+  ::close(fd);
+  if (!ok && err != EINVAL) throw OutputError(dir + ": sync failed: " + reason(err));
+}
+
+// The operating system reads a path up to its first NUL: refuse one rather than use a shorter path.
+void check_path(const std::string& path, const std::string& field) {
+  if (path.find('\0') != std::string::npos) {
+    throw InputError(path, 0, field, "the path contains a NUL byte");
+  }
+}
+
+}  // namespace
+
+std::ifstream open_input_file(const std::string& path, const std::string& field) {
+  check_path(path, field);
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(path, 0, field, "is a directory, not a file");
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    const int err = errno;
+    throw InputError(path, 0, field,
+                     "cannot open file" + (err != 0 ? ": " + reason(err) : std::string()));
+  }
+  return in;
+}
+
+void skip_utf8_bom(std::istream& in) {
+  if (in.peek() != 0xEF) return;
+  const auto start = in.tellg();
+  char b[3] = {};
+  in.read(b, 3);
+  if (in.gcount() == 3 && b[1] == '\xBB' && b[2] == '\xBF') return;
+  in.clear();
+  if (start != std::istream::pos_type(-1)) in.seekg(start);
+}
+
+std::string read_text_file(const std::string& path, const std::string& field) {
+  std::ifstream in = open_input_file(path, field);
+  skip_utf8_bom(in);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw InputError(path, 0, field, "read error");
   return s.str();
 }
 
 void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {
+  check_path(path, field);
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {
-    throw InputError(path, 0, field, std::string("cannot open for writing: ") + std::strerror(errno));
+    throw InputError(path, 0, field, "cannot open for writing: " + reason(errno));
   }
   const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
   const int write_errno = errno;
   const bool flushed = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const int flush_errno = errno;
   const bool closed = std::fclose(f) == 0;
   if (!written || !flushed || !closed) {
+    const int err = !written ? write_errno : !flushed ? flush_errno : errno;
     std::remove(tmp.c_str());
-    throw InputError(path, 0, field,
-                     std::string("write failed: ") + std::strerror(written ? errno : write_errno));
+    throw OutputError(path + ": write failed: " + reason(err));
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
     std::remove(tmp.c_str());
-    throw InputError(path, 0, field, "cannot rename into place: " + ec.message());
+    throw OutputError(path + ": cannot rename into place: " + ec.message());
   }
 }
 
 void ensure_directory(const std::string& path, const std::string& field) {
+  check_path(path, field);
   std::error_code ec;
   fs::create_directories(path, ec);
   if (ec) throw InputError(path, 0, field, "cannot create folder: " + ec.message());
+}
+
+void check_stream(std::ostream& out, const std::string& what) {
+  errno = 0;
+  out.flush();
+  if (!out) {
+    const int err = errno;
+    throw OutputError(what + ": write failed" + (err != 0 ? ": " + reason(err) : std::string()));
+  }
+}
+
+std::uint64_t fnv1a64(std::string_view bytes) {
+  std::uint64_t h = 14695981039346656037ULL;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+namespace {
+
+constexpr const char* kManifestHeader = "file,bytes,lines,fnv1a64";
+
+std::uint64_t parse_u64(std::string_view text, int base, const SourceRef& where) {
+  const std::string t(text);
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(t.c_str(), &end, base);
+  if (t.empty() || t.front() == '-' || *end != '\0' || errno == ERANGE) {
+    throw InputError(where.source, where.line, where.field,
+                     quoted_excerpt(t) + " is not a " + (base == 16 ? "hexadecimal " : "") +
+                         "non-negative integer");
+  }
+  return v;
+}
+
+std::vector<ManifestEntry> read_manifest(const std::string& dir) {
+  const std::string path = (fs::path(dir) / kManifestName).string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    throw InputError(path, 0, "",
+                     "missing: not a complete capwatch results folder (an interrupted run, or "
+                     "written before manifests existed)");
+  }
+  CsvReader in(path);
+  if (!in.next() || in.text() != kManifestHeader) {
+    throw InputError(path, 1, "header", "expected '" + std::string(kManifestHeader) + "'");
+  }
+  std::vector<ManifestEntry> entries;
+  while (in.next()) {
+    const auto& f = in.fields();
+    if (f.size() != 4) {
+      throw InputError(path, in.line(), "", "expected 4 columns, got " + std::to_string(f.size()));
+    }
+    ManifestEntry e;
+    e.file = std::string(f[0]);
+    if (e.file.empty() || e.file.find('/') != std::string::npos || e.file == "." ||
+        e.file == "..") {
+      throw InputError(path, in.line(), "file", quoted_excerpt(e.file) + " is not a file name");
+    }
+    e.bytes = parse_u64(f[1], 10, {path, in.line(), "bytes"});
+    e.lines = parse_u64(f[2], 10, {path, in.line(), "lines"});
+    e.fnv1a64 = parse_u64(f[3], 16, {path, in.line(), "fnv1a64"});
+    entries.push_back(std::move(e));
+  }
+  return entries;
+}
+
+}  // namespace
+
+std::vector<ManifestEntry> verify_manifest(const std::string& dir,
+                                           const std::vector<std::string>& required) {
+  const std::vector<ManifestEntry> entries = read_manifest(dir);
+  const std::string manifest = (fs::path(dir) / kManifestName).string();
+  for (const std::string& name : required) {
+    const bool listed = std::any_of(entries.begin(), entries.end(),
+                                    [&](const ManifestEntry& e) { return e.file == name; });
+    if (!listed) throw InputError(manifest, 0, name, "not listed (an incomplete results folder)");
+  }
+  for (const ManifestEntry& e : entries) {
+    const std::string path = (fs::path(dir) / e.file).string();
+    const std::string bytes = read_raw(path, "");
+    const std::uint64_t lines = count_lines(bytes);
+    if (lines != e.lines) {
+      throw InputError(path, 0, "",
+                       "has " + std::to_string(lines) + " lines, " + kManifestName + " says " +
+                           std::to_string(e.lines) + " (rows deleted or added)");
+    }
+    if (bytes.size() != e.bytes) {
+      throw InputError(path, 0, "",
+                       "has " + std::to_string(bytes.size()) + " bytes, " + kManifestName +
+                           " says " + std::to_string(e.bytes) + " (truncated or altered)");
+    }
+    if (fnv1a64(bytes) != e.fnv1a64) {
+      throw InputError(path, 0, "",
+                       std::string("checksum differs from ") + kManifestName + " (altered)");
+    }
+  }
+  return entries;
+}
+
+OutputFolder::OutputFolder(const std::string& out, const std::string& field)
+    : out_(out), field_(field) {
+  if (out.empty()) throw InputError(field, "empty folder name");
+  check_path(out, field);
+  std::error_code ec;
+  fs::path target = fs::absolute(out, ec).lexically_normal();
+  if (ec) throw InputError(out, 0, field, "cannot resolve the folder: " + ec.message());
+  if (!target.has_filename()) target = target.parent_path();
+  const std::string name = target.filename().string();
+  if (name.empty() || name == "." || name == "..") {
+    throw InputError(out, 0, field, "is not a folder name");
+  }
+  target_ = target.string();
+  const std::string parent = target.parent_path().string();
+  ensure_directory(parent, field);
+
+  // The lock: flock on <out>.lock. A lock file removed by its previous holder between our open and
+  // our flock is a different inode than the path names now: then we try again.
+  lock_path_ = target_ + ".lock";
+  for (int attempt = 0; lock_fd_ < 0; ++attempt) {
+    const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw InputError(out, 0, field, "cannot create " + lock_path_ + ": " + reason(errno));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      ::close(fd);
+      if (err == EWOULDBLOCK) {
+        throw InputError(out, 0, field,
+                         "another capwatch is writing this folder (" + lock_path_ +
+                             " is locked); wait for it to finish or choose another folder");
+      }
+      throw InputError(out, 0, field, "cannot lock " + lock_path_ + ": " + reason(err));
+    }
+    struct stat held {}, named {};
+    if (::fstat(fd, &held) == 0 && ::stat(lock_path_.c_str(), &named) == 0 &&
+        held.st_ino == named.st_ino && held.st_dev == named.st_dev) {
+      lock_fd_ = fd;
+    } else {
+      ::close(fd);
+      if (attempt >= 8) {
+        throw InputError(out, 0, field, "another capwatch is writing this folder (" + lock_path_ +
+                                            " keeps changing)");
+      }
+    }
+  }
+
+  try {
+    // Under the lock no other writer is active: leftovers of an interrupted run are stale.
+    const std::string prefix = name + ".tmp-";
+    for (const auto& entry : fs::directory_iterator(parent, ec)) {
+      const std::string n = entry.path().filename().string();
+      if (n.rfind(prefix, 0) == 0) fs::remove_all(entry.path(), ec);
+    }
+    const fs::file_status st = fs::symlink_status(target_, ec);
+    if (fs::exists(st)) {
+      if (!fs::is_directory(st)) {
+        throw InputError(out, 0, field, "exists and is not a folder");
+      }
+      if (!fs::is_empty(target_, ec) && !fs::exists(target / kManifestName, ec)) {
+        throw InputError(out, 0, field,
+                         std::string("exists and is not a capwatch results folder (no ") +
+                             kManifestName + "); remove it or choose another folder");
+      }
+    }
+    tmp_ = target_ + ".tmp-" + std::to_string(::getpid());
+    if (!fs::create_directory(tmp_, ec) || ec) {
+      throw InputError(out, 0, field, "cannot create folder " + tmp_ + ": " + ec.message());
+    }
+  } catch (...) {
+    ::unlink(lock_path_.c_str());
+    ::close(lock_fd_);
+    throw;
+  }
+}
+
+OutputFolder::~OutputFolder() {
+  std::error_code ec;
+  if (!committed_ && !tmp_.empty()) fs::remove_all(tmp_, ec);
+  // Unlinked while still held: a writer that opened the old file sees a changed inode and retries.
+  ::unlink(lock_path_.c_str());
+  ::close(lock_fd_);
+}
+
+void OutputFolder::commit() {
+  if (committed_) return;
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(tmp_, ec)) {
+    if (entry.is_regular_file() && entry.path().filename() != kManifestName) {
+      names.push_back(entry.path().filename().string());
+    }
+  }
+  if (ec) throw OutputError(tmp_ + ": cannot list folder: " + ec.message());
+  std::sort(names.begin(), names.end());
+  std::string manifest = std::string(kManifestHeader) + "\n";
+  for (const std::string& n : names) {
+    const std::string bytes = read_raw(file(n), field_);
+    manifest += n + "," + std::to_string(bytes.size()) + "," + std::to_string(count_lines(bytes)) +
+                "," + hex64(fnv1a64(bytes)) + "\n";
+  }
+  write_file_atomic(file(kManifestName), manifest, field_);
+  sync_directory(tmp_);
+
+  if (fs::exists(fs::symlink_status(target_, ec))) {
+    // Swap the new folder and the old one in one step; the old one then sits at tmp_.
+    if (::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+      const int err = errno;
+      if (err != EINVAL && err != ENOSYS && err != ENOTSUP) {
+        throw OutputError(out_ + ": cannot replace the folder: " + reason(err));
+      }
+      // No exchange on this file system: move the old folder aside, then the new one in.
+      const std::string old = target_ + ".tmp-old-" + std::to_string(::getpid());
+      if (std::rename(target_.c_str(), old.c_str()) != 0) {
+        throw OutputError(out_ + ": cannot move the old folder aside: " + reason(errno));
+      }
+      if (std::rename(tmp_.c_str(), target_.c_str()) != 0) {
+        const int rename_err = errno;
+        std::rename(old.c_str(), target_.c_str());
+        throw OutputError(out_ + ": cannot rename into place: " + reason(rename_err));
+      }
+      fs::remove_all(old, ec);
+    } else {
+      fs::remove_all(tmp_, ec);
+    }
+  } else if (std::rename(tmp_.c_str(), target_.c_str()) != 0) {
+    throw OutputError(out_ + ": cannot rename into place: " + reason(errno));
+  }
+  committed_ = true;
+  sync_directory(fs::path(target_).parent_path().string());
 }
 
 }  // namespace capwatch

@@ -1,7 +1,10 @@
 #include "capwatch/core/io/ini.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <istream>
 
@@ -19,21 +22,30 @@ std::string_view strip_comment(std::string_view line) {
   return line;
 }
 
+// A section or key name as a message names it: as written when it is short and printable, else
+// quoted_excerpt (a field name echoes input too).
+std::string name_excerpt(std::string_view name) {
+  const bool plain = name.size() <= 80 && std::all_of(name.begin(), name.end(), [](char c) {
+                       return c >= 0x20 && c <= 0x7e;
+                     });
+  return plain ? std::string(name) : quoted_excerpt(name);
+}
+
 std::string field_name(const IniSection& s, std::string_view key) {
-  return "[" + s.name + "] " + std::string(key);
+  return "[" + name_excerpt(s.name) + "] " + name_excerpt(key);
 }
 
 }  // namespace
 
 IniFile IniFile::read(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
+  std::ifstream in = open_input_file(path);
   return parse(in, path);
 }
 
 IniFile IniFile::parse(std::istream& in, const std::string& source) {
   IniFile file;
   file.source_ = source;
+  skip_utf8_bom(in);
   std::string raw;
   long line_no = 0;
   while (std::getline(in, raw)) {
@@ -42,20 +54,20 @@ IniFile IniFile::parse(std::istream& in, const std::string& source) {
     if (line.empty()) continue;
     if (line.front() == '[') {
       if (line.back() != ']' || line.size() < 3) {
-        throw InputError(source, line_no, "", "malformed section header '" + std::string(line) + "'");
+        throw InputError(source, line_no, "", "malformed section header " + quoted_excerpt(line));
       }
       file.sections_.push_back({std::string(trim(line.substr(1, line.size() - 2))), line_no, {}});
       continue;
     }
     const auto eq = line.find('=');
     if (eq == std::string_view::npos) {
-      throw InputError(source, line_no, "", "expected 'key = value' or '[section]', got '" +
-                                                std::string(line) + "'");
+      throw InputError(source, line_no, "",
+                       "expected 'key = value' or '[section]', got " + quoted_excerpt(line));
     }
     const std::string key(trim(line.substr(0, eq)));
     if (key.empty()) throw InputError(source, line_no, "", "missing key before '='");
     if (file.sections_.empty()) {
-      throw InputError(source, line_no, key, "key outside of any [section]");
+      throw InputError(source, line_no, name_excerpt(key), "key outside of any [section]");
     }
     IniSection& section = file.sections_.back();
     for (const IniEntry& e : section.entries) {
@@ -77,7 +89,7 @@ void IniFile::require_sections_in(std::initializer_list<std::string_view> allowe
     if (!ok) {
       std::string names;
       for (std::string_view a : allowed) names.append(names.empty() ? "" : ", ").append(a);
-      throw InputError(source_, s.line, "[" + s.name + "]",
+      throw InputError(source_, s.line, "[" + name_excerpt(s.name) + "]",
                        "unknown section (expected one of: " + names + ")");
     }
   }

@@ -38,8 +38,8 @@ std::vector<CapsulePair> read_pairs(CsvReader& reader) {
     if (!have_header) {
       if (t != kPairsInputHeader) {
         throw InputError(source, line_no, "header",
-                         "expected '" + std::string(kPairsInputHeader) + "', got '" +
-                             std::string(t) + "'");
+                         "expected '" + std::string(kPairsInputHeader) + "', got " +
+                             quoted_excerpt(t));
       }
       have_header = true;
       continue;

@@ -1,22 +1,109 @@
 #pragma once
-// The one way capwatch reads and writes whole files. Writes are atomic: the text goes to a temporary
-// file next to the target, is flushed and closed, and only then renamed over it, so a reader (or a
-// crash) never sees half a file. Every failure throws InputError naming the path and the field (the
-// flag or config key that chose the path).
+// The one way capwatch reads and writes whole files and results folders.
+//
+// Files: writes are atomic: the text goes to a temporary file next to the target, is flushed, synced
+// and closed, and only then renamed over it, so a reader (or a crash) never sees half a file.
+// Folders (OutputFolder): every file of a results folder is written into a temporary sibling folder,
+// which is renamed into place only when all of it is written, under a lock that refuses a second
+// writer. Every failure to read or to choose an output throws InputError naming the path and the
+// field (the flag or config key that chose the path); a failure to write what was chosen (disk
+// full, a closed stream) throws OutputError.
 
+#include <cstdint>
+#include <fstream>
+#include <iosfwd>
+#include <stdexcept>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace capwatch {
 
-/// The whole file; throws InputError(path, field, "cannot open file") or "is a directory".
+/// An output that could not be written: the disk is full, a stream is closed, a rename failed. The
+/// CLI prints what() and exits 1. (A bad choice of output, e.g. a missing parent folder, is an
+/// InputError: exit 2.)
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Opens a file for reading. Throws InputError(path, field, ...) naming the reason: "is a directory,
+/// not a file", or "cannot open file: <strerror>" (missing, unreadable).
+std::ifstream open_input_file(const std::string& path, const std::string& field = "");
+
+/// Skips a UTF-8 byte order mark at the current position of `in` (the start of a text file). Every
+/// text reader (read_text_file, CsvReader, IniFile) calls this, so a file saved with a BOM reads as
+/// the same file without it.
+void skip_utf8_bom(std::istream& in);
+
+/// The whole file without a leading UTF-8 BOM; throws as open_input_file, or on a read error.
 std::string read_text_file(const std::string& path, const std::string& field = "");
 
-/// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError on any
-/// failure: the folder is missing, the disk is full, the rename fails.
+/// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError when the
+/// file cannot be created (the folder is missing, no permission) and OutputError when it cannot be
+/// written (disk full) or renamed into place.
 void write_file_atomic(const std::string& path, const std::string& text,
                        const std::string& field = "");
 
 /// Creates a folder and its parents; throws InputError naming `field` when it cannot.
 void ensure_directory(const std::string& path, const std::string& field = "");
+
+/// Flushes `out` and throws OutputError("<what>: write failed") when the stream is in a failed
+/// state (e.g. standard output is /dev/full or closed).
+void check_stream(std::ostream& out, const std::string& what);
+
+/// 64-bit FNV-1a of `bytes`: the checksum of manifest.csv.
+std::uint64_t fnv1a64(std::string_view bytes);
+
+/// One line of a results folder's manifest.csv.
+struct ManifestEntry {
+  std::string file;     ///< name inside the folder
+  std::uint64_t bytes = 0;
+  std::uint64_t lines = 0;  ///< newline characters: a CSV file's rows plus its header line
+  std::uint64_t fnv1a64 = 0;
+};
+
+/// The name of the manifest every OutputFolder writes last.
+inline constexpr const char* kManifestName = "manifest.csv";
+
+/// Reads `dir`/manifest.csv and checks every file it lists (size, line count, checksum) and that
+/// every name of `required` is listed. Throws InputError naming the file and what differs (a row
+/// deleted or added, a truncated or altered file), or that the manifest is missing.
+std::vector<ManifestEntry> verify_manifest(const std::string& dir,
+                                           const std::vector<std::string>& required = {});
+
+/// A results folder written all at once. The constructor takes the lock `<out>.lock` (flock; a
+/// second writer of the same folder gets InputError, exit 2) and creates the empty temporary
+/// sibling `<out>.tmp-<pid>`, where the caller writes every file (path()). commit() writes
+/// manifest.csv (every regular file: size, lines, FNV-1a), syncs, and renames the temporary folder
+/// into place, replacing an existing results folder atomically (RENAME_EXCHANGE where the file
+/// system supports it). Without commit() — an error, an exception — the destructor removes the
+/// temporary folder and `<out>` stays as it was. An existing `<out>` is replaced only when it is
+/// empty or holds a manifest.csv (an earlier results folder); any other folder or file is refused
+/// (InputError), so a mistyped --out never deletes unrelated files.
+class OutputFolder {
+ public:
+  OutputFolder(const std::string& out, const std::string& field);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  /// The temporary folder to write into.
+  const std::string& path() const { return tmp_; }
+  /// path() + "/" + name.
+  std::string file(const std::string& name) const { return tmp_ + "/" + name; }
+  /// Writes the manifest and renames the folder into place; throws OutputError on failure (the
+  /// temporary folder is then removed, `<out>` is unchanged).
+  void commit();
+
+ private:
+  std::string out_;    // as the user wrote it, for messages
+  std::string field_;
+  std::string target_; // normalized absolute path of <out>
+  std::string tmp_;
+  std::string lock_path_;
+  int lock_fd_ = -1;
+  bool committed_ = false;
+};
 
 }  // namespace capwatch
