@@ -29,6 +29,7 @@ function(capwatch_add_test name)
 endfunction()
 
 capwatch_add_test(test_core LINK capwatch::core SOURCES core/test_core.cpp)
+capwatch_add_test(test_io LINK capwatch::core SOURCES core/test_io.cpp)
 capwatch_add_test(test_watchdog LINK capwatch::backends capwatch_test_allocation_counter
   SOURCES core/test_watchdog.cpp)
 capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exact
