@@ -214,5 +214,45 @@ TEST(Cli, TheInstalledBinaryExitsTwoOnBadInput) {
   EXPECT_EQ(WEXITSTATUS(status), 2);
 }
 
+TEST(Cli, AFullOrClosedStandardOutputExitsOneWithOneMessage) {
+  // Proves write errors are not swallowed: the real executable writing to /dev/full (disk full) or
+  // to a closed stdout exits 1 with one line naming standard output, for a command that prints
+  // (backends, pairs) and for the top-level --help.
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  TempDir dir;
+  const std::string input = dir.file(
+      "in.csv", std::string(kPairsInputHeader) + "\n0,0,0,1,0,0,0.1,0,1,0,1,1,0,0.1\n");
+  const std::string err = dir.path("err.txt");
+  for (const std::string& args :
+       {std::string(" backends >/dev/full"), " pairs --backend exact --input " + input + " >/dev/full",
+        std::string(" --help >/dev/full"), std::string(" backends >&-")}) {
+    const std::string cmd = std::string(CAPWATCH_CLI) + args + " 2>" + err;
+    const int status = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(status)) << args;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << args;
+    std::ifstream in(err);
+    std::stringstream text;
+    text << in.rdbuf();
+    EXPECT_EQ(count_lines(text.str()), 1) << args << ": " << text.str();
+    EXPECT_NE(text.str().find("standard output: write failed"), std::string::npos)
+        << args << ": " << text.str();
+  }
+}
+
+TEST(Cli, PairsReadsAFileWithAByteOrderMark) {
+  // Proves a pair CSV saved with a UTF-8 BOM reads like the same file without it (the header used
+  // to fail as "expected 'ax0,...', got 'ax0,...'" with the BOM invisible in the message).
+  TempDir dir;
+  const std::string body = std::string(kPairsInputHeader) + "\n0,0,0,1,0,0,0.1,0,1,0,1,1,0,0.1\n";
+  const CliRun plain = cli_run({"pairs", "--backend", "exact", "--input", dir.file("a.csv", body)});
+  const CliRun bom =
+      cli_run({"pairs", "--backend", "exact", "--input", dir.file("b.csv", "\xef\xbb\xbf" + body)});
+  ASSERT_EQ(bom.rc, 0) << bom.err;
+  EXPECT_EQ(bom.out, plain.out);
+  const CliRun folder = cli_run({"pairs", "--backend", "exact", "--input", dir.path()});
+  EXPECT_EQ(folder.rc, 2);
+  EXPECT_NE(folder.err.find("is a directory, not a file"), std::string::npos) << folder.err;
+}
+
 }  // namespace
 }  // namespace capwatch

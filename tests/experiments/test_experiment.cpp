@@ -2,6 +2,7 @@
 // the metrics on hand-worked inputs, determinism, and shards + merge == one run, byte for byte.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/testing/cli_run.hpp"
 #include "capwatch/testing/temp_dir.hpp"
 #include "capwatch/experiments/experiment.hpp"
@@ -15,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 
 namespace capwatch {
@@ -234,6 +236,106 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
                                 dir.path("m3")});
   EXPECT_EQ(twice.rc, 2);
   EXPECT_NE(twice.err.find("given twice"), std::string::npos) << twice.err;
+}
+
+// Every file of a results folder, name -> bytes: to prove a failed command left it untouched.
+std::map<std::string, std::string> snapshot(const std::string& dir) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) files[e.path().filename().string()] = slurp(e.path());
+  return files;
+}
+
+// Entries of `parent` other than `keep`: temporary folders or lock files left behind.
+std::vector<std::string> leftovers(const std::string& parent, const std::string& stem) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(parent)) {
+    const std::string n = e.path().filename().string();
+    if (n != stem && n.rfind(stem, 0) == 0) out.push_back(n);
+  }
+  return out;
+}
+
+TEST(Experiment, ASecondWriterOfOneOutIsRefusedAndTheFirstStaysIntact) {
+  // Proves two experiments into one --out cannot interleave: while a writer holds the folder (the
+  // lock of an OutputFolder, as a running experiment holds it), experiment and merge into it exit 2
+  // with one line, and the first run's folder is left byte for byte, its manifest intact.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string out = dir.path("o");
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", out}).rc, 0);
+  const auto before = snapshot(out);
+  ASSERT_TRUE(before.count("manifest.csv"));
+  {
+    OutputFolder running(out, "--out");
+    const CliRun second = cli_run({"experiment", "--config", cfg, "--out", out,
+                                   "--experiment.seed", "9"});
+    EXPECT_EQ(second.rc, 2);
+    EXPECT_EQ(std::count(second.err.begin(), second.err.end(), '\n'), 1) << second.err;
+    EXPECT_NE(second.err.find("another capwatch is writing this folder"), std::string::npos)
+        << second.err;
+    const CliRun merge = cli_run({"merge", out, "--out", out});
+    EXPECT_EQ(merge.rc, 2) << merge.err;
+  }
+  EXPECT_EQ(snapshot(out), before);
+  verify_manifest(out);
+  EXPECT_TRUE(leftovers(dir.path(), "o").empty());
+  // And once free, a second run replaces the folder as a whole.
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", out, "--experiment.seed", "9"}).rc, 0);
+  EXPECT_NE(slurp(out + "/distances.csv"), before.at("distances.csv"));
+}
+
+TEST(Experiment, OutIntoAFolderOfOtherFilesIsRefused) {
+  // Proves a results folder replaces only an earlier results folder: a folder of other files is
+  // refused with exit 2 and keeps its files.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string mine = dir.file("mine/notes.txt", "keep\n");
+  const CliRun r = cli_run({"experiment", "--config", cfg, "--out", dir.path("mine")});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("is not a capwatch results folder"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(mine), "keep\n");
+}
+
+TEST(Experiment, MergeOfADamagedShardFailsAndLeavesTheOutputUntouched) {
+  // Proves merge checks every shard against its manifest: a deleted row, a truncated file and an
+  // altered byte (same size and rows, another checksum) each exit 2 naming the file, and the
+  // existing merged folder stays byte for byte, with no temporary folder left.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  for (const char* s : {"0/2", "1/2"}) {
+    const CliRun r = cli_run({"experiment", "--config", cfg, "--out",
+                              dir.path(std::string("s") + s[0]), "--shard", s});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  const std::string merged = dir.path("m");
+  ASSERT_EQ(cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", merged}).rc, 0);
+  const auto before = snapshot(merged);
+  const std::string distances = slurp(dir.path("s1/distances.csv"));
+  const std::size_t second_row = distances.find('\n', distances.find('\n') + 1) + 1;
+  const std::size_t third_row = distances.find('\n', second_row) + 1;
+  std::string altered = distances;
+  altered[second_row] = altered[second_row] == '9' ? '8' : '9';  // the row id of one row
+  struct Damage {
+    const char* what;
+    std::string file, content, expect;
+  };
+  const std::vector<Damage> damages{
+      {"deleted row", "distances.csv", distances.substr(0, second_row) + distances.substr(third_row),
+       "(rows deleted or added)"},
+      {"truncated", "watchdog.csv", slurp(dir.path("s1/watchdog.csv")).substr(0, 40),
+       "manifest.csv says"},
+      {"bad checksum", "distances.csv", altered, "checksum differs from manifest.csv"}};
+  for (const Damage& d : damages) {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    std::ofstream(dir.path("bad/" + d.file), std::ios::binary | std::ios::trunc) << d.content;
+    const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", merged});
+    EXPECT_EQ(r.rc, 2) << d.what;
+    EXPECT_NE(r.err.find("bad/" + d.file), std::string::npos) << d.what << ": " << r.err;
+    EXPECT_NE(r.err.find(d.expect), std::string::npos) << d.what << ": " << r.err;
+    EXPECT_EQ(snapshot(merged), before) << d.what;
+    EXPECT_TRUE(leftovers(dir.path(), "m").empty()) << d.what;
+  }
 }
 
 TEST(Experiment, ReportsCarryProvenanceAndThePairCounts) {
