@@ -6,8 +6,15 @@
 
 namespace capwatch {
 namespace {
-std::string compose(const std::string& source, long line, const std::string& field,
+// A file name or field of absurd length (a 100 KB --config argument) is input too: cut it.
+constexpr std::size_t kLongestName = 200;
+std::string name_part(const std::string& name) {
+  return name.size() > kLongestName ? quoted_excerpt(name) : name;
+}
+
+std::string compose(const std::string& source_text, long line, const std::string& field_text,
                     const std::string& message) {
+  const std::string source = name_part(source_text), field = name_part(field_text);
   // A stream, not string concatenation: GCC 12 reports a false -Wrestrict on the inlined appends.
   std::ostringstream out;
   if (!source.empty()) {

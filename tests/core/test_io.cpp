@@ -213,5 +213,14 @@ TEST(Readers, AHugeOrBinaryFieldIsCutAndEscapedInTheMessage) {
   EXPECT_LT(e.size(), 400u) << e.substr(0, 400);
 }
 
+TEST(Readers, AHugePathIsCutInTheMessage) {
+  // Proves a file name is echoed like any other input: a 100 KB path (a hostile --config) gives a
+  // bounded message that still says why the file could not be read.
+  const std::string e = error_of([] { read_text_file(std::string(100000, 'p')); });
+  EXPECT_LT(e.size(), 400u) << e.substr(0, 400);
+  EXPECT_NE(e.find("... (100000 bytes): cannot open file: File name too long"), std::string::npos)
+      << e.substr(0, 400);
+}
+
 }  // namespace
 }  // namespace capwatch
