@@ -8,6 +8,7 @@
 
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/service/cell_evaluator.hpp"
 #include "watchdog_flags.hpp"
 #include "capwatch/core/format.hpp"
@@ -74,10 +75,7 @@ void write_watchdog_summary(const service::WatchdogServer& server, const po::var
          << "}\n";
   if (latency_file.is_open()) {
     latency_file << service::latency_json(latency) << "\n";
-    if (!latency_file.flush()) {
-      throw InputError(vm["latency-report"].as<std::string>(), 0, "--latency-report",
-                       "write failed");
-    }
+    check_stream(latency_file, vm["latency-report"].as<std::string>() + " (--latency-report)");
   }
 }
 
@@ -145,6 +143,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     ioc.run();
 
     write_watchdog_summary(*server, vm, latency_file, io);
+    if (log_file.is_open()) check_stream(log_file, vm["log"].as<std::string>() + " (--log)");
     return kExitOk;
   });
 }
