@@ -34,11 +34,12 @@ int cmd_merge(const std::vector<std::string>& args, Io io) {
         "Combines the results folders of the shards 0/N .. N-1/N of one `capwatch experiment` run\n"
         "into one folder: raw rows are merged by row id, then tables.md, summary.json and the\n"
         "timings are recomputed. The result equals a single run byte for byte, except the\n"
-        "run-specific files (latency.csv, timing.*, run.txt). Every shard is first checked against\n"
-        "its manifest.csv (bytes, lines and FNV-1a checksum of each file). Exits 2 when a shard is\n"
-        "damaged (a row deleted, a file truncated or altered, no manifest), the folders hold\n"
-        "different configs or builds, a shard is missing or repeated, a row appears twice, or\n"
-        "another capwatch is writing --out; the output is then left untouched (docs/experiments.md).";
+        "run-specific files (latency.csv, timing.*, run.txt). Every shard is first checked\n"
+        "against its manifest.csv (bytes, lines and FNV-1a checksum of each file). Exits 2 when a\n"
+        "shard is damaged (a row deleted, a file truncated or altered, no manifest), the folders\n"
+        "hold different configs or builds, a shard is missing or repeated, a row appears twice,\n"
+        "or another capwatch is writing --out; the output is then left untouched\n"
+        "(docs/experiments.md).";
     desc.add_options()("help,h", "print this help and exit");
     po::positional_options_description positional;
     positional.add("dirs", -1);

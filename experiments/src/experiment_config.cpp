@@ -249,9 +249,10 @@ std::string experiment_usage() {
         "  latency.csv, timing.json, timing.md   timings: they differ between runs and are kept\n"
         "                  out of the files above, so that shards merge into one run exactly\n"
         "  manifest.csv    bytes, lines and FNV-1a checksum of every file (checked by merge)\n"
-        "The folder is written as <out>.tmp-<pid> and renamed into place when complete, under the\n"
-        "lock <out>.lock: a second writer exits 2, an error leaves <out> as it was, and only an\n"
-        "empty folder or an earlier results folder is replaced. A write error (disk full) exits 1.\n"
+        "The folder is written as <out>.tmp-<pid> and renamed into place when complete, under\n"
+        "the lock <out>.lock: a second writer exits 2, an error leaves <out> as it was, and only\n"
+        "an empty folder or an earlier results folder is replaced. A write error (disk full)\n"
+        "exits 1.\n"
         "Config files are INI: [section] headers, key = value, '#' comments. Every key is also a\n"
         "flag --section.key that overrides the file. Unknown keys and bad values exit 2 naming the\n"
         "file, the line and the key.\n"
@@ -378,12 +379,16 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
   c.watchdog_backends = r.list("watchdog.backends", &known_backends);
   c.criteria = r.list("watchdog.criteria", nullptr);
   for (const auto& s : c.criteria) {
-    if (!criterion_from_string(s)) r.fail("watchdog.criteria", "unknown criterion " + quoted_excerpt(s) + " (known: paper, bound)");
+    if (!criterion_from_string(s)) {
+      r.fail("watchdog.criteria",
+             "unknown criterion " + quoted_excerpt(s) + " (known: paper, bound)");
+    }
   }
   c.skip_policies = r.list("watchdog.skip_policies", nullptr);
   for (const auto& s : c.skip_policies) {
     if (!skip_policy_from_string(s)) {
-      r.fail("watchdog.skip_policies", "unknown policy " + quoted_excerpt(s) + " (known: previous, fallback, stop)");
+      r.fail("watchdog.skip_policies",
+             "unknown policy " + quoted_excerpt(s) + " (known: previous, fallback, stop)");
     }
   }
   c.response_time_s = r.number("watchdog.response_time_s", 0.0, 1e3);
@@ -441,7 +446,9 @@ RunSettings parse_run_settings(const po::variables_map& cmdline) {
   if (cmdline.count("threads")) {
     const std::string t = cmdline["threads"].as<std::string>();
     const long n = parse_long(t, {"--threads", 0, ""});
-    if (n < 1 || n > 256) throw InputError("--threads", "must be in 1..256, got " + quoted_excerpt(t));
+    if (n < 1 || n > 256) {
+      throw InputError("--threads", "must be in 1..256, got " + quoted_excerpt(t));
+    }
     run.threads = static_cast<std::size_t>(n);
   }
   if (cmdline.count("shard")) {

@@ -224,7 +224,8 @@ TEST(Cli, AFullOrClosedStandardOutputExitsOneWithOneMessage) {
       "in.csv", std::string(kPairsInputHeader) + "\n0,0,0,1,0,0,0.1,0,1,0,1,1,0,0.1\n");
   const std::string err = dir.path("err.txt");
   for (const std::string& args :
-       {std::string(" backends >/dev/full"), " pairs --backend exact --input " + input + " >/dev/full",
+       {std::string(" backends >/dev/full"),
+        " pairs --backend exact --input " + input + " >/dev/full",
         std::string(" --help >/dev/full"), std::string(" backends >&-")}) {
     const std::string cmd = std::string(CAPWATCH_CLI) + args + " 2>" + err;
     const int status = std::system(cmd.c_str());

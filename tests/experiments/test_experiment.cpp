@@ -113,8 +113,8 @@ TEST(ExperimentConfig, MissingFileAndUnknownFlagExitTwo) {
   // Proves the CLI turns config errors into exit code 2 with one line on stderr.
   const CliRun missing = cli_run({"experiment", "--config", "/nonexistent/x.ini"});
   EXPECT_EQ(missing.rc, 2);
-  EXPECT_EQ(missing.err,
-            "capwatch experiment: /nonexistent/x.ini: cannot open file: No such file or directory\n");
+  EXPECT_EQ(missing.err, "capwatch experiment: /nonexistent/x.ini: cannot open file: No such file "
+                         "or directory\n");
   const CliRun flag = cli_run({"experiment", "--config", "x.ini", "--pairs.nope", "1"});
   EXPECT_EQ(flag.rc, 2);
   EXPECT_NE(flag.err.find("pairs.nope"), std::string::npos);
@@ -241,7 +241,9 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
 // Every file of a results folder, name -> bytes: to prove a failed command left it untouched.
 std::map<std::string, std::string> snapshot(const std::string& dir) {
   std::map<std::string, std::string> files;
-  for (const auto& e : fs::directory_iterator(dir)) files[e.path().filename().string()] = slurp(e.path());
+  for (const auto& e : fs::directory_iterator(dir)) {
+    files[e.path().filename().string()] = slurp(e.path());
+  }
   return files;
 }
 
@@ -320,8 +322,8 @@ TEST(Experiment, MergeOfADamagedShardFailsAndLeavesTheOutputUntouched) {
     std::string file, content, expect;
   };
   const std::vector<Damage> damages{
-      {"deleted row", "distances.csv", distances.substr(0, second_row) + distances.substr(third_row),
-       "(rows deleted or added)"},
+      {"deleted row", "distances.csv",
+       distances.substr(0, second_row) + distances.substr(third_row), "(rows deleted or added)"},
       {"truncated", "watchdog.csv", slurp(dir.path("s1/watchdog.csv")).substr(0, 40),
        "manifest.csv says"},
       {"bad checksum", "distances.csv", altered, "checksum differs from manifest.csv"}};

@@ -252,7 +252,9 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
   lock_path_ = target_ + ".lock";
   for (int attempt = 0; lock_fd_ < 0; ++attempt) {
     const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) throw InputError(out, 0, field, "cannot create " + lock_path_ + ": " + reason(errno));
+    if (fd < 0) {
+      throw InputError(out, 0, field, "cannot create " + lock_path_ + ": " + reason(errno));
+    }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       const int err = errno;
       ::close(fd);

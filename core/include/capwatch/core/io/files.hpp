@@ -1,11 +1,11 @@
 #pragma once
 // The one way capwatch reads and writes whole files and results folders.
 //
-// Files: writes are atomic: the text goes to a temporary file next to the target, is flushed, synced
-// and closed, and only then renamed over it, so a reader (or a crash) never sees half a file.
-// Folders (OutputFolder): every file of a results folder is written into a temporary sibling folder,
-// which is renamed into place only when all of it is written, under a lock that refuses a second
-// writer. Every failure to read or to choose an output throws InputError naming the path and the
+// Files: writes are atomic: the text goes to a temporary file next to the target, is flushed,
+// synced and closed, and only then renamed over it, so a reader (or a crash) never sees half a file.
+// Folders (OutputFolder): every file of a results folder is written into a temporary sibling
+// folder, which is renamed into place only when all of it is written, under a lock that refuses a
+// second writer. Every failure to read or to choose an output throws InputError naming the path and the
 // field (the flag or config key that chose the path); a failure to write what was chosen (disk
 // full, a closed stream) throws OutputError.
 
@@ -27,8 +27,8 @@ class OutputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Opens a file for reading. Throws InputError(path, field, ...) naming the reason: "is a directory,
-/// not a file", or "cannot open file: <strerror>" (missing, unreadable).
+/// Opens a file for reading. Throws InputError(path, field, ...) naming the reason: "is a
+/// directory, not a file", or "cannot open file: <strerror>" (missing, unreadable).
 std::ifstream open_input_file(const std::string& path, const std::string& field = "");
 
 /// Skips a UTF-8 byte order mark at the current position of `in` (the start of a text file). Every
