@@ -119,12 +119,28 @@ TEST(Files, ASecondWriterIsRefusedWhileTheFirstHoldsTheFolder) {
 }
 
 TEST(Files, OutputFolderRefusesAFolderThatIsNotAResultsFolder) {
-  // Proves a mistyped --out (a folder of other files, or a file) is refused and left untouched.
+  // Proves a mistyped --out (a folder of other files or of subfolders, or a file) is refused and
+  // left untouched, while a results folder from before manifests (the same file names) is replaced.
   TempDir dir;
   const std::string mine = dir.file("docs/notes.txt", "keep\n");
-  std::string e = error_of([&] { OutputFolder f(dir.path("docs"), "--out"); });
+  std::string e = error_of([&] {
+    OutputFolder f(dir.path("docs"), "--out");
+    write_file_atomic(f.file("table.md"), "new\n");
+    f.commit();
+  });
   EXPECT_NE(e.find("is not a capwatch results folder"), std::string::npos) << e;
+  EXPECT_NE(e.find("'notes.txt'"), std::string::npos) << e;
   EXPECT_EQ(read_text_file(mine), "keep\n");
+  dir.file("tree/sub/x.txt", "keep\n");
+  e = error_of([&] { OutputFolder f(dir.path("tree"), "--out"); });
+  EXPECT_NE(e.find("holds 'sub'"), std::string::npos) << e;
+  const std::string old = dir.file("old/table.md", "old\n");
+  {
+    OutputFolder f(dir.path("old"), "--out");
+    write_file_atomic(f.file("table.md"), "new\n");
+    f.commit();
+  }
+  EXPECT_EQ(read_text_file(old), "new\n");
   e = error_of([&] { OutputFolder f(mine, "--out"); });
   EXPECT_NE(e.find("exists and is not a folder"), std::string::npos) << e;
   e = error_of([&] { OutputFolder f(dir.path("a") + std::string("\0b", 2), "--out"); });

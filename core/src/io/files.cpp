@@ -290,10 +290,11 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
       if (!fs::is_directory(st)) {
         throw InputError(out, 0, field, "exists and is not a folder");
       }
-      if (!fs::is_empty(target_, ec) && !fs::exists(target / kManifestName, ec)) {
-        throw InputError(out, 0, field,
-                         std::string("exists and is not a capwatch results folder (no ") +
-                             kManifestName + "); remove it or choose another folder");
+      // Without a manifest, only files (no subfolders) may be there; commit() checks their names.
+      if (!fs::exists(target / kManifestName, ec)) {
+        for (const auto& entry : fs::directory_iterator(target_, ec)) {
+          if (!entry.is_regular_file()) refuse_foreign(entry.path().filename().string());
+        }
       }
     }
     tmp_ = target_ + ".tmp-" + std::to_string(::getpid());
@@ -305,6 +306,13 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
     ::close(lock_fd_);
     throw;
   }
+}
+
+void OutputFolder::refuse_foreign(const std::string& entry) const {
+  throw InputError(out_, 0, field_,
+                   std::string("exists and is not a capwatch results folder (no ") + kManifestName +
+                       ", and it holds " + quoted_excerpt(entry) +
+                       ", which this command does not write); remove it or choose another folder");
 }
 
 OutputFolder::~OutputFolder() {
@@ -336,6 +344,16 @@ void OutputFolder::commit() {
   sync_directory(tmp_);
 
   if (fs::exists(fs::symlink_status(target_, ec))) {
+    // A folder without a manifest (written before manifests existed) is replaced only when it
+    // holds nothing but files of the names written now: an earlier run of the same command.
+    if (!fs::exists(fs::path(target_) / kManifestName, ec)) {
+      for (const auto& entry : fs::directory_iterator(target_, ec)) {
+        const std::string n = entry.path().filename().string();
+        if (!entry.is_regular_file() || !std::binary_search(names.begin(), names.end(), n)) {
+          refuse_foreign(n);
+        }
+      }
+    }
     // Swap the new folder and the old one in one step; the old one then sits at tmp_.
     if (::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
       const int err = errno;

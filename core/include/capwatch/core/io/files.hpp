@@ -79,8 +79,9 @@ std::vector<ManifestEntry> verify_manifest(const std::string& dir,
 /// into place, replacing an existing results folder atomically (RENAME_EXCHANGE where the file
 /// system supports it). Without commit() — an error, an exception — the destructor removes the
 /// temporary folder and `<out>` stays as it was. An existing `<out>` is replaced only when it is
-/// empty or holds a manifest.csv (an earlier results folder); any other folder or file is refused
-/// (InputError), so a mistyped --out never deletes unrelated files.
+/// empty, holds a manifest.csv (an earlier results folder), or holds only files named as the ones
+/// written now (a results folder from before manifests); any other folder or file is refused
+/// (InputError, at construction or at commit), so a mistyped --out never deletes unrelated files.
 class OutputFolder {
  public:
   OutputFolder(const std::string& out, const std::string& field);
@@ -97,6 +98,8 @@ class OutputFolder {
   void commit();
 
  private:
+  [[noreturn]] void refuse_foreign(const std::string& entry) const;
+
   std::string out_;    // as the user wrote it, for messages
   std::string field_;
   std::string target_; // normalized absolute path of <out>
