@@ -2,6 +2,7 @@
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
 
 #include <ostream>
 
@@ -25,7 +26,13 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
 
 int guarded(const char* command, Io io, const std::function<int()>& body) {
   try {
-    return body();
+    const int rc = body();
+    // The command's output is part of its result: a full disk or a closed stdout is an error.
+    check_stream(io.out, "standard output");
+    return rc;
+  } catch (const OutputError& e) {
+    io.err << "capwatch " << command << ": " << e.what() << "\n";
+    return kExitFailure;
   } catch (const InputError& e) {
     io.err << "capwatch " << command << ": " << e.what() << "\n";
     return kExitBadInput;
