@@ -16,6 +16,9 @@ option(CAPWATCH_BUILD_BENCHMARKS "Build the Google Benchmark suites" ON)
 option(CAPWATCH_BUILD_CLI "Build the capwatch command-line tool" ON)
 option(CAPWATCH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CAPWATCH_COVERAGE "Instrument for gcov line and branch coverage" OFF)
+# libFuzzer harnesses of every parser (tests/fuzz, docs/fuzzing.md): clang only; the whole build is
+# instrumented for coverage, AddressSanitizer and UndefinedBehaviorSanitizer.
+option(CAPWATCH_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
 # One option per optional backend; each folder under backends/ alone links its library.
 option(CAPWATCH_WITH_FCL "Build the fcl and fcl-gjk backends (Debian: libfcl-dev)" ON)
 option(CAPWATCH_WITH_BULLET "Build the bullet and bullet-gjk backends (Debian: libbullet-dev)" ON)
@@ -38,6 +41,9 @@ endif()
 if(CAPWATCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CAPWATCH_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # Package config so that another project can find_package(capwatch) and link capwatch::core.

@@ -4,6 +4,20 @@ if(CAPWATCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The fuzz build: every library gets libFuzzer's coverage counters and both sanitizers; only the
+# harness executables link the fuzzer's main (tests/fuzz/CMakeLists.txt).
+if(CAPWATCH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "CAPWATCH_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
+                        "${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(CAPWATCH_SANITIZE OR CAPWATCH_COVERAGE)
+    message(FATAL_ERROR "CAPWATCH_FUZZ brings its own sanitizers; use a separate build folder")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(CAPWATCH_COVERAGE)
   add_compile_options(--coverage -O0)
   add_link_options(--coverage)
