@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev libboost-program-options-dev libboost-system-dev libboost-dev
   libfcl-dev libccd-dev libbullet-dev
   liburdfdom-dev libassimp-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev gcovr
+  libgtest-dev libbenchmark-dev gcovr clang libfuzzer-14-dev
   python3 python3-matplotlib python3-numpy
 )
 missing=()

@@ -4,7 +4,9 @@
 #  2. AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan/), every test again; any report
 #     fails the run (-fno-sanitize-recover, halt_on_error);
 #  3. gcov build of the paper backend's tests (build-cov/): line and branch coverage of
-#     backends/paper must be complete.
+#     backends/paper must be complete;
+#  4. fuzz smoke (build-fuzz/, clang + libFuzzer + ASan + UBSan): every harness of tests/fuzz for 15 s
+#     over its seed corpus, two at a time; any crash, leak, UBSan report or timeout fails the run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
@@ -30,4 +32,6 @@ find build-cov -name '*.gcda' -delete
 gcovr --root . --object-directory build-cov --filter 'backends/paper/' \
   --exclude-throw-branches --exclude-unreachable-branches \
   --fail-under-line 100 --fail-under-branch 100 --txt -
+
+CAPWATCH_FUZZ_JOBS=2 bash scripts/fuzz.sh 15
 echo "capwatch: all test stages passed"
