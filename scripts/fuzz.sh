@@ -37,12 +37,13 @@ fi
 all=()
 for f in tests/fuzz/fuzz_*.cpp; do
   name=$(basename "$f" .cpp)
+  [ "$name" = fuzz_support ] && continue
   all+=("${name#fuzz_}")
 done
 harnesses=("$@")
 [ ${#harnesses[@]} -eq 0 ] && harnesses=("${all[@]}")
 for h in "${harnesses[@]}"; do
-  if [ ! -f "tests/fuzz/fuzz_$h.cpp" ]; then
+  if [ ! -f "tests/fuzz/fuzz_$h.cpp" ] || [ "$h" = support ]; then
     echo "fuzz.sh: unknown harness '$h' (harnesses: ${all[*]})" >&2
     exit 2
   fi
@@ -64,6 +65,8 @@ mkdir -p "$work/artifacts"
 # build has -fno-sanitize-recover=all.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
+# Known, unfixed leaks in third-party code (tests/fuzz/known/README.md), and only those.
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/fuzz/known/lsan.supp:print_suppressions=0}
 
 run_one() {
   local h=$1 bin="$build/tests/fuzz/fuzz_$1"

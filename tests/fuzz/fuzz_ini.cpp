@@ -28,7 +28,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const IniEntry& e : section.entries) {
       fuzz::check(view.has(e.key), "a parsed key is not found");
       (void)view.where(e.key);
-      (void)view.text(e.key);
+      try {
+        (void)view.text(e.key);
+      } catch (const InputError&) {
+      }
       try {
         fuzz::check(std::isfinite(view.number(e.key)), "number() returned a non-finite value");
       } catch (const InputError&) {

@@ -4,8 +4,9 @@
 //   "+<ms>"       the clock advances by ms milliseconds (at most 1000); every event also adds 1 ms;
 //   "T"           a staleness tick;   "C<c>" connection c closes;   "O<c>" an oversized line on c;
 //   anything else is a line from connection 1.
-// Invariants: the evaluator only ever sees finite, in-limit joints at strictly increasing times (the
-// service's contract with it); GO is only ever a cycle's answer, unlatched, with the watchdog's own
+// Invariants: the evaluator only ever sees finite, in-limit joints, at finite times that increase
+// between two calls with no fault or reset between them (the service's contract with it; after a
+// fault the service re-baselines a robot's stream, and the next time may be earlier); GO is only ever a cycle's answer, unlatched, with the watchdog's own
 // verdict GO, and after it the service is running; every line sent is one line.
 #include "fuzz_support.hpp"
 
@@ -33,12 +34,20 @@ class CheckedEvaluator : public CycleEvaluator {
  public:
   explicit CheckedEvaluator(CellEvaluator& inner) : inner_(inner) {}
   const std::vector<RobotLimits>& robots() const override { return inner_.robots(); }
-  void reset() override { inner_.reset(); }
-  void invalidate() override { inner_.invalidate(); }
+  void reset() override {
+    broken_ = true;
+    inner_.reset();
+  }
+  void invalidate() override {
+    broken_ = true;
+    inner_.invalidate();
+  }
   WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
     fuzz::check(std::isfinite(t_s), "evaluate() got a non-finite time");
-    fuzz::check(!have_t_ || t_s > last_t_s_, "evaluate() got a time that does not increase");
+    fuzz::check(!have_t_ || broken_ || t_s > last_t_s_,
+                "evaluate() got a time that does not increase, with no fault or reset between");
     have_t_ = true;
+    broken_ = false;
     last_t_s_ = t_s;
     std::size_t k = 0;
     for (const RobotLimits& r : robots()) {
@@ -57,6 +66,7 @@ class CheckedEvaluator : public CycleEvaluator {
  private:
   CellEvaluator& inner_;
   bool have_t_ = false;
+  bool broken_ = false;  // reset() or invalidate() since the last evaluate()
   double last_t_s_ = 0.0;
 };
 

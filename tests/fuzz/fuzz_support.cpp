@@ -40,8 +40,9 @@ void remove_scratch() {
 }  // namespace
 
 const std::string& scratch_dir() {
-  static const std::string dir = make_scratch();
-  return dir;
+  // Never destroyed: remove_scratch runs at exit, after the destructors of function statics.
+  static const std::string* const dir = new std::string(make_scratch());
+  return *dir;
 }
 
 std::string write_scratch(const std::string& name, std::string_view bytes) {
