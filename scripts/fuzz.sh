@@ -61,6 +61,9 @@ for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done
 cmake --build "$build" --parallel "$(nproc)" --target "${targets[@]}"
 
 mkdir -p "$work/artifacts"
+# Absolute paths: a harness may change its working directory (fuzz_cli runs in its scratch folder).
+work=$(cd "$work" && pwd)
+corpus=$PWD/tests/fuzz/corpus
 # Leaks fail the run (libFuzzer's -detect_leaks is on by default); UBSan reports abort because the
 # build has -fno-sanitize-recover=all.
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:symbolize=1}
@@ -75,7 +78,7 @@ run_one() {
   set +e
   "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=4096 \
     -print_final_stats=1 -artifact_prefix="$work/artifacts/$h-" \
-    "$work/$h" "tests/fuzz/corpus/$h" >"$work/$h.log" 2>&1
+    "$work/$h" "$corpus/$h" >"$work/$h.log" 2>&1
   echo $? >"$work/$h.rc"
   set -e
 }
@@ -120,7 +123,7 @@ done
 
 if [ "${CAPWATCH_FUZZ_MERGE:-0}" = 1 ]; then
   for h in "${harnesses[@]}"; do
-    "$build/tests/fuzz/fuzz_$h" -merge=1 -max_len=4096 "tests/fuzz/corpus/$h" "$work/$h" \
+    "$build/tests/fuzz/fuzz_$h" -merge=1 -max_len=4096 "$corpus/$h" "$work/$h" \
       >"$work/$h.merge.log" 2>&1
     echo "merged into tests/fuzz/corpus/$h: $(grep -oE 'added [0-9]+ new units' "$work/$h.merge.log" || echo 'see log')"
   done
