@@ -304,7 +304,17 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     }
   }
   const urdf::ModelInterface& model = *out.model;
-  check_joint_graph(model, path);
+  try {
+    check_joint_graph(model, path);
+  } catch (const InputError&) {
+    // urdfdom links a loop's links to each other through owning pointers (child_links), so the
+    // model of a refused file would never be freed: cut those links before it goes.
+    for (const auto& [name, link] : out.model->links_) {
+      link->child_links.clear();
+      link->child_joints.clear();
+    }
+    throw;
+  }
   const urdf::LinkConstSharedPtr base =
       base_link.empty() ? model.getRoot() : find_link(model, path, base_link, "base link");
   const urdf::LinkConstSharedPtr tip =
