@@ -1,11 +1,86 @@
 #include "capwatch/core/backend.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace capwatch {
+namespace {
+
+// The scale of a pair for the check's tolerance: max(1 m, largest |coordinate|, radii).
+double pair_scale_m(const Capsule& a, const Capsule& b) {
+  const double coords = std::max({a.p0_W.lpNorm<Eigen::Infinity>(), a.p1_W.lpNorm<Eigen::Infinity>(),
+                                  b.p0_W.lpNorm<Eigen::Infinity>(), b.p1_W.lpNorm<Eigen::Infinity>()});
+  return std::max({1.0, coords, a.radius_m, b.radius_m});
+}
+
+// The axis distance of two segments is at least that of their bounding spheres (centre at the
+// midpoint, radius half the length) and at most that of any pair of their endpoints.
+double lower_bound_m(const Capsule& a, const Capsule& b) {
+  const double centres = (0.5 * (a.p0_W + a.p1_W) - 0.5 * (b.p0_W + b.p1_W)).norm();
+  return centres - 0.5 * (length_m(a) + length_m(b));
+}
+
+double upper_bound_m(const Capsule& a, const Capsule& b) {
+  const double d2 = std::min({(a.p0_W - b.p0_W).squaredNorm(), (a.p0_W - b.p1_W).squaredNorm(),
+                              (a.p1_W - b.p0_W).squaredNorm(), (a.p1_W - b.p1_W).squaredNorm()});
+  return std::sqrt(d2);
+}
+
+DistanceResult failed_result() { return DistanceResult{}; }  // status failed, numbers NaN
+
+}  // namespace
+
+DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                            DistanceResult r) {
+  constexpr double kNaN = DistanceResult::kNaN;
+  if (!r.ok()) {
+    r.distance_m = kNaN;
+    r.axis_distance_m = kNaN;
+    r.point_a_W.setConstant(kNaN);
+    r.point_b_W.setConstant(kNaN);
+    return r;
+  }
+  const double tol = caps.check_tolerance * pair_scale_m(a, b);
+  const double radii_m = a.radius_m + b.radius_m;
+  // The distance: finite and inside what the domain allows (NaN fails every comparison).
+  if (!(r.distance_m >= -radii_m - tol && r.distance_m <= kMaxAxisDistance_m)) {
+    return failed_result();
+  }
+  const bool have_axis = caps.witness_points || !std::isnan(r.axis_distance_m);
+  if (have_axis) {
+    if (!(r.axis_distance_m >= -tol && r.axis_distance_m <= kMaxAxisDistance_m)) {
+      return failed_result();
+    }
+    if (!(std::abs(r.distance_m - (r.axis_distance_m - radii_m)) <= tol)) return failed_result();
+  }
+  if (caps.witness_points) {
+    if (!r.point_a_W.allFinite() || !r.point_b_W.allFinite()) return failed_result();
+    if (!(std::abs((r.point_a_W - r.point_b_W).norm() - r.axis_distance_m) <= tol)) {
+      return failed_result();
+    }
+  }
+  if (caps.segment_distance) {
+    const double axis_m = r.distance_m + radii_m;
+    if (!(axis_m <= upper_bound_m(a, b) + tol && axis_m >= lower_bound_m(a, b) - tol)) {
+      return failed_result();
+    }
+  }
+  return r;
+}
+
+DistanceResult DistanceBackend::distance(const Capsule& a, const Capsule& b) {
+  if (!is_valid(a) || !is_valid(b)) return failed_result();
+  return check_result(a, b, capabilities(), do_distance(a, b));
+}
 
 bool DistanceBackend::intersects(const Capsule& a, const Capsule& b, double inflate_m) {
-  const DistanceResult r = distance(a, b);
+  if (!is_valid(a) || !is_valid(b) || !std::isfinite(inflate_m)) return true;  // unknown: contact
+  return do_intersects(a, b, inflate_m);
+}
+
+bool DistanceBackend::do_intersects(const Capsule& a, const Capsule& b, double inflate_m) {
+  const DistanceResult r = check_result(a, b, capabilities(), do_distance(a, b));
   if (!r.ok()) return true;  // unknown is treated as contact
   return r.distance_m <= inflate_m;
 }
@@ -16,8 +91,31 @@ void DistanceBackend::distance_batch(std::span<const Capsule> capsules,
   if (out.size() != pairs.size()) {
     throw std::invalid_argument("distance_batch: out.size() != pairs.size()");
   }
+  for (const PairIndex& p : pairs) {
+    if (p.a >= capsules.size() || p.b >= capsules.size()) {
+      throw std::invalid_argument("distance_batch: pair index out of range");
+    }
+  }
+  const bool all_valid =
+      std::all_of(capsules.begin(), capsules.end(), [](const Capsule& c) { return is_valid(c); });
+  if (!all_valid) {  // rare: answer pair by pair, so that no invalid capsule reaches the backend
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+    }
+    return;
+  }
+  do_distance_batch(capsules, pairs, out);
+  const BackendCapabilities caps = capabilities();
   for (std::size_t i = 0; i < pairs.size(); ++i) {
-    out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+    out[i] = check_result(capsules[pairs[i].a], capsules[pairs[i].b], caps, out[i]);
+  }
+}
+
+void DistanceBackend::do_distance_batch(std::span<const Capsule> capsules,
+                                        std::span<const PairIndex> pairs,
+                                        std::span<DistanceResult> out) {
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    out[i] = do_distance(capsules[pairs[i].a], capsules[pairs[i].b]);
   }
 }
 

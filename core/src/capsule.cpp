@@ -1,13 +1,28 @@
 #include "capwatch/core/capsule.hpp"
 
-#include <algorithm>
+#include "capwatch/core/format.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace capwatch {
 
+std::string coordinate_domain_error(double x) {
+  if (coordinate_in_domain(x)) return {};
+  return "coordinate " + format_double(x) + " is outside [" + format_double(-kMaxCoordinate_m) +
+         ", " + format_double(kMaxCoordinate_m) + "] m";
+}
+
+std::string radius_domain_error(double r) {
+  if (radius_in_domain(r)) return {};
+  if (r < 0.0) return "radius " + format_double(r) + " is negative";
+  return "radius " + format_double(r) + " is outside [0, " + format_double(kMaxRadius_m) + "] m";
+}
+
 bool is_valid(const Capsule& c) {
-  return c.p0_W.allFinite() && c.p1_W.allFinite() && std::isfinite(c.radius_m) && c.radius_m >= 0.0;
+  // |x| <= limit is false for NaN, so this one test also rejects every non-finite value.
+  return (c.p0_W.array().abs() <= kMaxCoordinate_m).all() &&
+         (c.p1_W.array().abs() <= kMaxCoordinate_m).all() && radius_in_domain(c.radius_m);
 }
 
 Eigen::Vector3d closest_point_on_segment(const Eigen::Vector3d& x_W, const Capsule& c) {

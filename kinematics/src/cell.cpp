@@ -1,5 +1,6 @@
 #include "capwatch/kinematics/cell.hpp"
 
+#include "capwatch/core/capsule.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/ini.hpp"
 
@@ -75,6 +76,13 @@ Cell Cell::load(const std::string& path) {
     const std::string base_link = s.has("base_link") ? s.text("base_link") : std::string{};
     const std::string tip_link = s.has("tip_link") ? s.text("tip_link") : std::string{};
     const Eigen::Vector3d xyz = s.has("base_xyz_m") ? s.vec3("base_xyz_m") : Eigen::Vector3d::Zero();
+    for (int i = 0; i < 3; ++i) {  // a base outside the capsule domain of core/capsule.hpp
+      const std::string why = coordinate_domain_error(xyz[i]);
+      if (!why.empty()) {
+        const SourceRef w = s.where("base_xyz_m");
+        throw InputError(w.source, w.line, w.field + "[" + std::to_string(i) + "]", why);
+      }
+    }
     const Eigen::Vector3d rpy =
         s.has("base_rpy_rad") ? s.vec3("base_rpy_rad") : Eigen::Vector3d::Zero();
     robots.push_back(CellRobot{name,

@@ -1,5 +1,6 @@
 #include "capwatch/kinematics/robot_model.hpp"
 
+#include "capwatch/core/capsule.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
@@ -15,9 +16,10 @@ constexpr double kZeroLength_m = 1e-12;
 
 double radius_value(const IniSectionView& s, const std::string& key) {
   const double r = s.number(key);
-  if (r < 0.0) {
+  const std::string why = radius_domain_error(r);  // the capsule domain of core/capsule.hpp
+  if (!why.empty()) {
     const SourceRef w = s.where(key);
-    throw InputError(w.source, w.line, w.field, "radius must not be negative");
+    throw InputError(w.source, w.line, w.field, why);
   }
   return r;
 }

@@ -3,6 +3,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/frames.hpp"
+#include "capwatch/core/io/pairs_csv.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
 
@@ -11,6 +12,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 namespace capwatch {
 namespace {
@@ -29,14 +31,16 @@ class FixedBackend final : public DistanceBackend {
   explicit FixedBackend(DistanceResult r) : r_(r) {}
   std::string_view name() const override { return "fixed"; }
   BackendCapabilities capabilities() const override { return {}; }
-  DistanceResult distance(const Capsule&, const Capsule&) override {
-    ++calls;
-    return r_;
-  }
   std::unique_ptr<DistanceBackend> clone() const override {
     return std::make_unique<FixedBackend>(r_);
   }
   int calls = 0;
+
+ protected:
+  DistanceResult do_distance(const Capsule&, const Capsule&) override {
+    ++calls;
+    return r_;
+  }
 
  private:
   DistanceResult r_;
@@ -88,21 +92,217 @@ TEST(Capsule, ValidityRejectsNonFiniteAndNegativeRadius) {
   EXPECT_FALSE(is_valid(make(0, 0, 0, 1, 0, 0, std::numeric_limits<double>::infinity())));
 }
 
+TEST(Capsule, DomainIncludesItsEdgesAndNothingBeyond) {
+  // The domain is closed: +-kMaxCoordinate_m and kMaxRadius_m are valid, the next double is not,
+  // for every one of the seven values of a capsule.
+  const double c = kMaxCoordinate_m;
+  const double above = std::nextafter(c, 2 * c);
+  EXPECT_TRUE(is_valid(make(c, -c, c, -c, c, -c, kMaxRadius_m)));
+  for (int i = 0; i < 6; ++i) {
+    double v[6] = {0, 0, 0, 1, 0, 0};
+    v[i] = (i % 2 == 0) ? above : -above;
+    EXPECT_FALSE(is_valid(make(v[0], v[1], v[2], v[3], v[4], v[5], 0.1))) << "value " << i;
+  }
+  EXPECT_FALSE(is_valid(make(0, 0, 0, 1, 0, 0, std::nextafter(kMaxRadius_m, 2 * kMaxRadius_m))));
+  EXPECT_FALSE(is_valid(make(1e308, 0, 0, -1e308, 0, 0, 0)));
+  EXPECT_TRUE(is_valid(make(1e-300, 0, 0, 4.9e-324, 0, 0, 1e-300)));  // tiny values are inside
+  // The messages name the value and the limit.
+  EXPECT_EQ(coordinate_domain_error(c), "");
+  EXPECT_EQ(coordinate_domain_error(-2e6), "coordinate -2000000 is outside [-1000000, 1000000] m");
+  EXPECT_EQ(radius_domain_error(2e6), "radius 2000000 is outside [0, 1000000] m");
+  EXPECT_EQ(radius_domain_error(-1), "radius -1 is negative");
+  EXPECT_NE(coordinate_domain_error(std::nan("")), "");
+  // No two points of the domain are farther apart than kMaxAxisDistance_m.
+  EXPECT_GE(kMaxAxisDistance_m, 2.0 * std::sqrt(3.0) * kMaxCoordinate_m);
+}
+
+// check_result on a capsule pair with known geometry: two points 1 m apart on the x axis.
+struct CheckCase {
+  Capsule a = make(0, 0, 0, 0, 0, 0, 0.25);
+  Capsule b = make(1, 0, 0, 1, 0, 0, 0.25);
+  BackendCapabilities caps;
+  DistanceResult good = make_result({0, 0, 0}, {1, 0, 0}, 0.25, 0.25);
+  Status check(const DistanceResult& r) const { return check_result(a, b, caps, r).status; }
+};
+
+TEST(CheckResult, KeepsAConsistentAnswer) {
+  // A correct answer passes unchanged.
+  const CheckCase k;
+  const DistanceResult r = check_result(k.a, k.b, k.caps, k.good);
+  EXPECT_EQ(r.status, Status::ok);
+  EXPECT_EQ(r.distance_m, 0.5);
+  EXPECT_EQ(r.point_b_W, Eigen::Vector3d(1, 0, 0));
+}
+
+TEST(CheckResult, FailsNonFiniteOutOfRangeAndInconsistentAnswers) {
+  // Each broken field alone turns ok into failed with every number NaN.
+  const CheckCase k;
+  const double inf = std::numeric_limits<double>::infinity();
+  auto with = [&](auto edit) {
+    DistanceResult r = k.good;
+    edit(r);
+    return r;
+  };
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.distance_m = inf; })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.distance_m = std::nan(""); })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.distance_m = 1.797e308; })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.distance_m = -0.6; })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.axis_distance_m = inf; })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.axis_distance_m = 1.1; })), Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_a_W.x() = std::nan(""); })),
+            Status::failed);
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_b_W.x() = 3.0; })), Status::failed);
+  const DistanceResult failed = check_result(k.a, k.b, k.caps, with([&](DistanceResult& r) {
+    r.distance_m = inf;
+  }));
+  EXPECT_TRUE(std::isnan(failed.distance_m));
+  EXPECT_TRUE(failed.point_a_W.array().isNaN().all());
+}
+
+TEST(CheckResult, FailsAnswersOutsideTheSegmentBounds) {
+  // A segment distance must lie between the bounding-sphere lower bound and the closest endpoint
+  // pair; a consistent answer (points apart by the axis distance) outside them is still failed.
+  CheckCase k;
+  k.a = make(0, 0, 0, 1, 0, 0, 0.25);  // a and b: parallel unit segments 1 m apart
+  k.b = make(0, 1, 0, 1, 1, 0, 0.25);
+  EXPECT_EQ(k.check(make_result({0.5, 0, 0}, {0.5, 1, 0}, 0.25, 0.25)), Status::ok);
+  // Too far: 2 m, above every endpoint pair (a made-up witness pair off the segments).
+  EXPECT_EQ(k.check(make_result({0, -1, 0}, {0, 1, 0}, 0.25, 0.25)), Status::failed);
+  // Too close: the bounding spheres (radius 0.5 each, centres 1 m apart) allow at least 0.
+  k.a = make(0, 0, 0, 0.2, 0, 0, 0.25);
+  k.b = make(0, 1, 0, 0.2, 1, 0, 0.25);
+  EXPECT_EQ(k.check(make_result({0, 0, 0}, {0, 0.5, 0}, 0.25, 0.25)), Status::failed);
+  // The paper solver's answers are not segment distances: only domain and consistency apply.
+  k.caps.segment_distance = false;
+  EXPECT_EQ(k.check(make_result({0, 0, 0}, {0, 0.5, 0}, 0.25, 0.25)), Status::ok);
+}
+
+TEST(CheckResult, BackendWithoutWitnessPointsNeedsNone) {
+  // libccd's kind: a depth only (points NaN) passes; its axis distance must still agree.
+  CheckCase k;
+  k.caps.witness_points = false;
+  k.b = make(0.25, 0, 0, 0.25, 0, 0, 0.25);  // 0.25 m apart: overlap by 0.25 m
+  DistanceResult r;
+  r.status = Status::ok;
+  r.distance_m = -0.25;
+  r.axis_distance_m = 0.25;
+  EXPECT_EQ(k.check(r), Status::ok);
+  r.axis_distance_m = 0.3;
+  EXPECT_EQ(k.check(r), Status::failed);
+}
+
+TEST(CheckResult, NonOkKeepsItsStatusAndDiagnosticsButNoNumbers) {
+  // A skip is not turned into an answer, and a number left in it is cleared.
+  const CheckCase k;
+  DistanceResult r = k.good;
+  r.status = Status::ill_conditioned;
+  r.condition = 1e9;
+  const DistanceResult c = check_result(k.a, k.b, k.caps, r);
+  EXPECT_EQ(c.status, Status::ill_conditioned);
+  EXPECT_EQ(c.condition, 1e9);
+  EXPECT_TRUE(std::isnan(c.distance_m));
+  EXPECT_TRUE(c.point_a_W.array().isNaN().all());
+}
+
+TEST(PairsCsv, DomainEdgesAreReadAndTheNextValueIsRejected) {
+  // A row at the domain's edges parses to exactly those values; one value beyond an edge is an
+  // InputError naming the file, line, row, column and the limit.
+  const std::string header = std::string(kPairsInputHeader) + "\n";
+  std::istringstream edge(header + "1e6,-1e6,1e6,-1e6,1e6,-1e6,1e6,0,0,0,0,0,0,0\n");
+  const std::vector<CapsulePair> pairs = read_pairs_csv(edge, "edge.csv");
+  ASSERT_EQ(pairs.size(), 1u);
+  EXPECT_EQ(pairs[0].a.p0_W.x(), 1e6);
+  EXPECT_EQ(pairs[0].a.radius_m, 1e6);
+  struct Bad {
+    std::string row, expect;
+  };
+  for (const Bad& bad : {
+           Bad{"0,0,0,1,0,0,0.1,0,0,0,1000000.0000000001,0,0,0.1",
+               "bad.csv:2: row 0, column bx1: coordinate 1000000.0000000001 is outside "
+               "[-1000000, 1000000] m"},
+           Bad{"0,0,-1e308,1,0,0,0.1,0,0,0,1,0,0,0.1",
+               "bad.csv:2: row 0, column az0: coordinate -1e+308 is outside"},
+           Bad{"0,0,0,1,0,0,1e7,0,0,0,1,0,0,0.1",
+               "bad.csv:2: row 0, column ar: radius 10000000 is outside [0, 1000000] m"},
+       }) {
+    std::istringstream in(header + bad.row + "\n");
+    try {
+      read_pairs_csv(in, "bad.csv");
+      ADD_FAILURE() << "accepted " << bad.row;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(bad.expect), std::string::npos) << e.what();
+    }
+  }
+  try {
+    parse_capsule_flag("0,0,0,1,2e6,0,0.1", "--b");
+    ADD_FAILURE() << "accepted a flag outside the domain";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--b[4]: coordinate 2000000 is outside"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Backend, InputOutsideTheDomainNeverReachesTheBackend) {
+  // distance(), intersects() and distance_batch() answer failed / contact for an out-of-domain
+  // capsule without calling the backend; the valid pairs of the same batch are still answered.
+  FixedBackend b(make_result({0, 0, 0}, {1, 0, 0}, 0, 0));
+  const Capsule p = make(0, 0, 0, 0, 0, 0, 0);
+  const Capsule q = make(1, 0, 0, 1, 0, 0, 0);
+  const Capsule far = make(2e6, 0, 0, 2e6, 0, 0, 0);
+  EXPECT_EQ(b.distance(p, far).status, Status::failed);
+  EXPECT_EQ(b.distance(make(0, 0, 0, 0, 0, 0, 2e6), q).status, Status::failed);
+  EXPECT_TRUE(b.intersects(p, far, 0.0));
+  EXPECT_TRUE(b.intersects(p, q, std::nan("")));
+  EXPECT_EQ(b.calls, 0);
+  EXPECT_FALSE(b.intersects(p, q, 0.5));  // the same backend answers valid input
+  EXPECT_EQ(b.calls, 1);
+  const std::vector<Capsule> caps{p, q, far};
+  const std::vector<PairIndex> pairs{{0, 1}, {1, 2}};
+  std::vector<DistanceResult> out(2);
+  b.distance_batch(caps, pairs, out);
+  EXPECT_EQ(b.calls, 2);
+  EXPECT_EQ(out[0].status, Status::ok);
+  EXPECT_EQ(out[1].status, Status::failed);
+  const std::vector<PairIndex> bad_index{{0, 3}};
+  std::vector<DistanceResult> one(1);
+  EXPECT_THROW(b.distance_batch(caps, bad_index, one), std::invalid_argument);
+}
+
+TEST(Backend, EveryPathChecksTheAnswer) {
+  // A backend whose answer is out of range (FCL's 1.797e308) reports failed through distance(),
+  // distance_batch() and intersects() alike (the last as contact).
+  DistanceResult huge = make_result({0, 0, 0}, {1, 0, 0}, 0, 0);
+  huge.distance_m = huge.axis_distance_m = 1.797e308;
+  FixedBackend b(huge);
+  const Capsule p = make(0, 0, 0, 0, 0, 0, 0);
+  const Capsule q = make(1, 0, 0, 1, 0, 0, 0);
+  EXPECT_EQ(b.distance(p, q).status, Status::failed);
+  const std::vector<Capsule> caps{p, q};
+  const std::vector<PairIndex> pairs{{0, 1}};
+  std::vector<DistanceResult> out(1);
+  b.distance_batch(caps, pairs, out);
+  EXPECT_EQ(out[0].status, Status::failed);
+  EXPECT_TRUE(b.intersects(p, q, 1e9));
+}
+
 TEST(Backend, DefaultIntersectsTreatsUnknownAsContact) {
   DistanceResult clear = make_result({0, 0, 0}, {0, 0, 1}, 0.1, 0.1);  // 0.8 m apart
   FixedBackend ok(clear);
-  const Capsule c = make(0, 0, 0, 1, 0, 0, 0.1);
-  EXPECT_FALSE(ok.intersects(c, c, 0.5));
-  EXPECT_TRUE(ok.intersects(c, c, 0.8));  // touching counts as contact
+  const Capsule c = make(0, 0, 0, 0, 0, 0, 0.1);
+  const Capsule d = make(0, 0, 1, 0, 0, 1, 0.1);
+  EXPECT_FALSE(ok.intersects(c, d, 0.5));
+  EXPECT_TRUE(ok.intersects(c, d, 0.8));  // touching counts as contact
   DistanceResult unknown;
   unknown.status = Status::ill_conditioned;
   FixedBackend bad(unknown);
-  EXPECT_TRUE(bad.intersects(c, c, 0.0));
+  EXPECT_TRUE(bad.intersects(c, d, 0.0));
 }
 
 TEST(Backend, DefaultBatchLoopsAndChecksSizes) {
   FixedBackend b(make_result({0, 0, 0}, {1, 0, 0}, 0, 0));
-  const std::vector<Capsule> caps(3, make(0, 0, 0, 1, 0, 0, 0));
+  const std::vector<Capsule> caps{make(0, 0, 0, 0, 0, 0, 0), make(1, 0, 0, 1, 0, 0, 0),
+                                  make(0, 0, 0, 0, 0, 0, 0)};
   const std::vector<PairIndex> pairs{{0, 1}, {1, 2}};
   std::vector<DistanceResult> out(2);
   b.distance_batch(caps, pairs, out);

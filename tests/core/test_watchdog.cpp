@@ -243,16 +243,18 @@ class BooleanBackend final : public DistanceBackend {
     c.separation_distance = false;
     return c;
   }
-  DistanceResult distance(const Capsule&, const Capsule&) override {
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<BooleanBackend>();
+  }
+
+ protected:
+  DistanceResult do_distance(const Capsule&, const Capsule&) override {
     DistanceResult r;
     r.status = Status::unsupported;
     return r;
   }
-  bool intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
+  bool do_intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
     return exact_.distance(a, b).distance_m <= inflate_m;
-  }
-  std::unique_ptr<DistanceBackend> clone() const override {
-    return std::make_unique<BooleanBackend>();
   }
 
  private:

@@ -100,7 +100,12 @@ class BulletWorldBackend final : public DistanceBackend {
   std::string_view name() const override { return "bullet"; }
   BackendCapabilities capabilities() const override { return {}; }
 
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<BulletWorldBackend>();
+  }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     place(a, shape_a_, object_a_);
     place(b, shape_b_, object_b_);
     // The objects are never added to the world: contactPairTest only needs its dispatcher.
@@ -108,10 +113,6 @@ class BulletWorldBackend final : public DistanceBackend {
     world_.contactPairTest(&object_a_, &object_b_, contact);
     if (!contact.found) return {};  // status failed: Bullet reported nothing
     return make_bullet_result(contact.distance_m, contact.on_a_W, contact.on_b_W, a, b);
-  }
-
-  std::unique_ptr<DistanceBackend> clone() const override {
-    return std::make_unique<BulletWorldBackend>();
   }
 
  private:
@@ -140,7 +141,12 @@ class BulletGjkBackend final : public DistanceBackend {
   std::string_view name() const override { return "bullet-gjk"; }
   BackendCapabilities capabilities() const override { return {}; }
 
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<BulletGjkBackend>();
+  }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     const BulletCapsule ca = to_bullet_capsule(a);
     const BulletCapsule cb = to_bullet_capsule(b);
     set_shape(ca, shape_a_);
@@ -157,10 +163,6 @@ class BulletGjkBackend final : public DistanceBackend {
     // Bullet: the point is on B, the normal points from B to A, and distance < 0 is penetration.
     const btVector3 on_a_W = out.m_pointInWorld + out.m_normalOnBInWorld * out.m_distance;
     return make_bullet_result(out.m_distance, on_a_W, out.m_pointInWorld, a, b);
-  }
-
-  std::unique_ptr<DistanceBackend> clone() const override {
-    return std::make_unique<BulletGjkBackend>();
   }
 
  private:

@@ -127,7 +127,7 @@ SegmentClosestPoints segment_closest_points(const Vector3d& a0_in, const Vector3
   return out;
 }
 
-DistanceResult ExactBackend::distance(const Capsule& a, const Capsule& b) {
+DistanceResult ExactBackend::do_distance(const Capsule& a, const Capsule& b) {
   const SegmentClosestPoints c = segment_closest_points(a.p0_W, a.p1_W, b.p0_W, b.p1_W);
   DistanceResult r;
   r.point_a_W = c.point_a;

@@ -59,7 +59,12 @@ class FclBackend final : public DistanceBackend {
   std::string_view name() const override { return solver_ == Solver::gjk ? "fcl-gjk" : "fcl"; }
   BackendCapabilities capabilities() const override { return {}; }
 
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<FclBackend>(solver_);
+  }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     place(a, *shape_a_, object_a_);
     place(b, *shape_b_, object_b_);
     result_.clear();  // FCL keeps the minimum over calls unless cleared
@@ -74,10 +79,6 @@ class FclBackend final : public DistanceBackend {
     return make_signed_result(d_m, closest_point_on_segment(result_.nearest_points[0], a),
                               closest_point_on_segment(result_.nearest_points[1], b), a.radius_m,
                               b.radius_m);
-  }
-
-  std::unique_ptr<DistanceBackend> clone() const override {
-    return std::make_unique<FclBackend>(solver_);
   }
 
  private:

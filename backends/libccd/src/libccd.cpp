@@ -73,9 +73,14 @@ class LibccdBackend final : public DistanceBackend {
     return c;
   }
 
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<LibccdBackend>(*this);
+  }
+
+ protected:
   /// Overlapping capsules: ok, distance_m = -depth from GJK+EPA, points NaN (no witness points).
   /// Separated capsules: Status::unsupported with every number NaN.
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     const LibccdCapsule ca = to_libccd_capsule(a, a.radius_m);
     const LibccdCapsule cb = to_libccd_capsule(b, b.radius_m);
     ccd_real_t depth_m = 0.0;
@@ -100,17 +105,13 @@ class LibccdBackend final : public DistanceBackend {
   /// GJK's boolean on the capsules with their radii grown so that their sum grows by inflate_m.
   /// Only the sum of the radii matters (see the top of the file), so when inflate_m is negative the
   /// shrinking is moved between the two radii to keep both non-negative.
-  bool intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
+  bool do_intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
     const double total_m = a.radius_m + b.radius_m + inflate_m;
     if (total_m < 0.0) return false;  // the segment distance can never be negative
     const double ra_m = std::clamp(a.radius_m + 0.5 * inflate_m, 0.0, total_m);
     const LibccdCapsule ca = to_libccd_capsule(a, ra_m);
     const LibccdCapsule cb = to_libccd_capsule(b, total_m - ra_m);
     return ccdGJKIntersect(&ca, &cb, &ccd_) == 1;
-  }
-
-  std::unique_ptr<DistanceBackend> clone() const override {
-    return std::make_unique<LibccdBackend>(*this);
   }
 
  private:

@@ -79,10 +79,11 @@ BackendCapabilities PaperBackend::capabilities() const {
   BackendCapabilities c;
   c.penetration_depth = true;  // distance - ra - rb is signed
   c.paper_diagnostics = true;
+  c.segment_distance = false;  // case B: distance to an infinite line; case C: chosen endpoints
   return c;
 }
 
-DistanceResult PaperBackend::distance(const Capsule& a, const Capsule& b) {
+DistanceResult PaperBackend::do_distance(const Capsule& a, const Capsule& b) {
   const Vector3d& pn = a.p0_W;
   const Vector3d& pn1 = a.p1_W;
   const Vector3d& pm = b.p0_W;

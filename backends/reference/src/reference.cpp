@@ -32,7 +32,7 @@ quad project(const V& x, const V& p0, const V& d, quad dd) {
 
 }  // namespace
 
-DistanceResult ReferenceBackend::distance(const Capsule& a, const Capsule& b) {
+DistanceResult ReferenceBackend::do_distance(const Capsule& a, const Capsule& b) {
   const V a0 = to_quad(a.p0_W), a1 = to_quad(a.p1_W);
   const V b0 = to_quad(b.p0_W), b1 = to_quad(b.p1_W);
   const V da = sub(a1, a0), db = sub(b1, b0);

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <istream>
+#include <span>
 
 namespace capwatch {
 
@@ -19,6 +20,12 @@ namespace {
 
 constexpr std::array<const char*, 14> kColumns{"ax0", "ay0", "az0", "ax1", "ay1", "az1", "ar",
                                                "bx0", "by0", "bz0", "bx1", "by1", "bz1", "br"};
+
+// Why value i of a row (a capsule every 7 values, the radius last) is outside the domain of
+// capsule.hpp; empty when it is inside.
+std::string domain_error(std::span<const double> v, std::size_t i) {
+  return i % 7 == 6 ? radius_domain_error(v[i]) : coordinate_domain_error(v[i]);
+}
 
 Capsule capsule_from(const double* v) {
   Capsule c;
@@ -55,11 +62,9 @@ std::vector<CapsulePair> read_pairs(CsvReader& reader) {
     for (std::size_t i = 0; i < fields.size(); ++i) {
       v[i] = parse_double(fields[i], {source, line_no, row + ", column " + kColumns[i]});
     }
-    for (const std::size_t ri : {std::size_t{6}, std::size_t{13}}) {
-      if (v[ri] < 0.0) {
-        throw InputError(source, line_no, row + ", column " + kColumns[ri],
-                         "radius " + format_double(v[ri]) + " is negative");
-      }
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string why = domain_error(v, i);
+      if (!why.empty()) throw InputError(source, line_no, row + ", column " + kColumns[i], why);
     }
     out.push_back({capsule_from(v.data()), capsule_from(v.data() + 7)});
   }
@@ -81,8 +86,9 @@ std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& sou
 
 Capsule parse_capsule_flag(const std::string& text, const std::string& flag) {
   const std::vector<double> v = parse_double_list(text, {"", 0, flag}, 7);
-  if (v[6] < 0.0) {
-    throw InputError(flag + "[6]", "radius " + format_double(v[6]) + " is negative");
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string why = domain_error(v, i);
+    if (!why.empty()) throw InputError(flag + "[" + std::to_string(i) + "]", why);
   }
   return capsule_from(v.data());
 }

@@ -10,16 +10,44 @@
 
 namespace capwatch {
 
-/// What a backend can do; the conformance suite and the experiments read these flags.
+/// What a backend can do; the conformance suite, the experiments and the result check read these.
 struct BackendCapabilities {
   bool separation_distance = true;  ///< distance() returns a number for separated capsules
   bool penetration_depth = true;    ///< distance() is negative (signed) for overlapping capsules
   bool witness_points = true;       ///< closest points are reported
   bool paper_diagnostics = false;   ///< case_id, condition and mu are filled
   bool exact_arithmetic = false;    ///< extended precision oracle
+  /// The answer is a distance between two points of the segments (or a library's estimate of it),
+  /// so it obeys the bounds of check_result. False for the paper solver, whose case B reports a
+  /// distance to an infinite line and case C a distance between chosen endpoints (its measured
+  /// flaws); its results are checked for domain and consistency only.
+  bool segment_distance = true;
+  /// Largest error of an answer relative to max(1 m, the pair's scale) that the result check
+  /// accepts in its consistency tests (see check_result). A gross-error bound, not the accuracy
+  /// the conformance suite demands.
+  double check_tolerance = 1e-6;
 };
 
+/// The one check of every backend answer, applied by DistanceBackend::distance and
+/// distance_batch (callers cannot bypass it). For a result with status ok it demands:
+///  - a finite distance_m in [-(r_a + r_b), kMaxAxisDistance_m] and, when reported, a finite
+///    axis_distance_m in [0, kMaxAxisDistance_m] with distance_m == axis_distance_m - r_a - r_b;
+///  - with witness points (capabilities().witness_points): finite points that are axis_distance_m
+///    apart;
+///  - for a segment distance (capabilities().segment_distance): the axis distance at most the
+///    smallest of the four endpoint-to-endpoint distances (every pair of points of the segments is an
+///    upper bound) and at least the distance of the segments' bounding spheres (a lower bound).
+/// Each comparison allows tol = check_tolerance * max(1 m, largest |coordinate|, r_a, r_b). A result
+/// that fails becomes status failed with every number NaN. A result with another status keeps its
+/// status and diagnostics, and its distance, axis distance and points are set to NaN.
+DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                            DistanceResult r);
+
 /// One distance backend. Not thread safe: use clone() for one instance per thread. No globals.
+///
+/// The public queries are not virtual: they check the input against the domain (is_valid) and
+/// every answer with check_result, and call the protected do_* functions that a backend
+/// implements. A backend therefore sees only valid capsules and never reports an unchecked number.
 class DistanceBackend {
  public:
   virtual ~DistanceBackend() = default;
@@ -28,21 +56,35 @@ class DistanceBackend {
   virtual std::string_view name() const = 0;
   virtual BackendCapabilities capabilities() const = 0;
 
-  /// Distance between two capsules. The inputs must satisfy is_valid(); a backend does not check.
-  virtual DistanceResult distance(const Capsule& a, const Capsule& b) = 0;
+  /// Distance between two capsules. An input outside the domain (!is_valid) gives status failed
+  /// without calling the backend; an answer that fails check_result gives status failed.
+  DistanceResult distance(const Capsule& a, const Capsule& b);
 
   /// The watchdog's boolean: true when the capsules, each inflated so that the sum of radii grows by
-  /// inflate_m, touch or overlap, i.e. signed distance <= inflate_m. A backend that cannot decide
-  /// (status != ok) answers true: an unknown pair is treated as a contact, never as clear.
-  virtual bool intersects(const Capsule& a, const Capsule& b, double inflate_m);
+  /// inflate_m, touch or overlap, i.e. signed distance <= inflate_m. An input outside the domain, a
+  /// non-finite inflate_m or a pair the backend cannot decide (status != ok) answers true: an unknown
+  /// pair is treated as a contact, never as clear.
+  bool intersects(const Capsule& a, const Capsule& b, double inflate_m);
 
-  /// Batch entry point: out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]).
-  /// out.size() must equal pairs.size(). The default loops; a backend may vectorise.
-  virtual void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
-                              std::span<DistanceResult> out);
+  /// Batch entry point: out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]), with the same
+  /// input and result checks. out.size() must equal pairs.size(), and every index must be below
+  /// capsules.size() (std::invalid_argument otherwise).
+  void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
+                      std::span<DistanceResult> out);
 
   /// A fresh, independent instance with the same settings.
   virtual std::unique_ptr<DistanceBackend> clone() const = 0;
+
+ protected:
+  /// The backend's answer for two valid capsules; checked by distance().
+  virtual DistanceResult do_distance(const Capsule& a, const Capsule& b) = 0;
+  /// The backend's boolean for two valid capsules and a finite inflate_m. The default asks
+  /// do_distance and checks the answer: true unless an ok distance is above inflate_m.
+  virtual bool do_intersects(const Capsule& a, const Capsule& b, double inflate_m);
+  /// The backend's batch for valid capsules and in-range indices; each result is checked by
+  /// distance_batch. The default loops over do_distance; a backend may vectorise.
+  virtual void do_distance_batch(std::span<const Capsule> capsules,
+                                 std::span<const PairIndex> pairs, std::span<DistanceResult> out);
 };
 
 }  // namespace capwatch

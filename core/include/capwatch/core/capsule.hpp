@@ -1,22 +1,52 @@
 #pragma once
-// Capsules and pair indices: the geometry every backend sees.
+// Capsules and pair indices: the geometry every backend sees, and the domain it must lie in.
 
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <string>
 
 namespace capwatch {
 
+/// The valid input domain of every distance query. Every coordinate lies in
+/// [-kMaxCoordinate_m, kMaxCoordinate_m] and every radius in [0, kMaxRadius_m]; a segment's length
+/// is then at most the cube's diagonal, 2·√3·1e6 m. Why 1e6 m: a robot cell spans metres, so six
+/// orders of magnitude of margin cover any workspace or world frame offset, while a double still
+/// resolves 1.2e-10 m at 1e6 m, and every intermediate of the backends stays far from overflow
+/// (the largest, |da × db|² ≤ (2√3·1e6)⁴ ≈ 1.4e26, against 1.8e308) and from the underflow that
+/// squared products of tiny lengths reach only below ~1e-77 m (a tiny segment then acts as a point,
+/// an error below its length). Far outside it the same intermediates overflow (|da × db|² passes
+/// 1.8e308 once lengths pass ~1e77 m) and a backend's answer can be arbitrarily wrong, so the domain
+/// is an input check, not a guideline. Zero and tiny lengths and radii are inside.
+inline constexpr double kMaxCoordinate_m = 1e6;
+inline constexpr double kMaxRadius_m = 1e6;
+/// The largest distance between two points of the domain (2·√3·1e6 = 3.46e6 m), rounded up: no
+/// axis distance and no positive surface distance of a valid pair can exceed it.
+inline constexpr double kMaxAxisDistance_m = 3.5e6;
+
+/// True when x is a coordinate of the domain (finite, |x| <= kMaxCoordinate_m). NaN is outside.
+constexpr bool coordinate_in_domain(double x) {
+  return x >= -kMaxCoordinate_m && x <= kMaxCoordinate_m;
+}
+/// True when r is a radius of the domain (0 <= r <= kMaxRadius_m). NaN is outside.
+constexpr bool radius_in_domain(double r) { return r >= 0.0 && r <= kMaxRadius_m; }
+
+/// Why a value is outside the domain, with the limit, for an InputError message (for example
+/// "coordinate 2000000 is outside [-1000000, 1000000] m"); empty when it is inside.
+std::string coordinate_domain_error(double x);
+std::string radius_domain_error(double r);
+
 /// A capsule: the set of points within radius_m of the segment p0_W -> p1_W.
 /// Both points are in the world frame W, in metres. A zero-length segment (p0_W == p1_W) is a sphere
-/// and is valid. A negative radius or any non-finite coordinate is invalid input (see is_valid).
+/// and is valid. Valid input lies in the domain above (is_valid); every backend query checks it.
 struct Capsule {
   Eigen::Vector3d p0_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d p1_W = Eigen::Vector3d::Zero();
   double radius_m = 0.0;
 };
 
-/// True when every coordinate and the radius are finite and the radius is not negative.
+/// True when every coordinate and the radius lie in the domain (coordinate_in_domain,
+/// radius_in_domain): finite, |coordinate| <= kMaxCoordinate_m, 0 <= radius <= kMaxRadius_m.
 bool is_valid(const Capsule& c);
 
 /// Segment length in metres.

@@ -27,8 +27,10 @@ class ExactBackend final : public DistanceBackend {
  public:
   std::string_view name() const override { return "exact"; }
   BackendCapabilities capabilities() const override { return {}; }
-  DistanceResult distance(const Capsule& a, const Capsule& b) override;
   std::unique_ptr<DistanceBackend> clone() const override;
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override;
 };
 
 void register_exact(Registry& registry);

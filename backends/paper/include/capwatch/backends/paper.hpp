@@ -33,9 +33,11 @@ class PaperBackend final : public DistanceBackend {
   explicit PaperBackend(double kappa_max = BackendOptions{}.kappa_max) : kappa_max_(kappa_max) {}
   std::string_view name() const override { return "paper"; }
   BackendCapabilities capabilities() const override;
-  DistanceResult distance(const Capsule& a, const Capsule& b) override;
   std::unique_ptr<DistanceBackend> clone() const override;
   double kappa_max() const { return kappa_max_; }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override;
 
  private:
   double kappa_max_;

@@ -15,8 +15,10 @@ class ReferenceBackend final : public DistanceBackend {
     c.exact_arithmetic = true;
     return c;
   }
-  DistanceResult distance(const Capsule& a, const Capsule& b) override;
   std::unique_ptr<DistanceBackend> clone() const override;
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override;
 };
 
 void register_reference(Registry& registry);

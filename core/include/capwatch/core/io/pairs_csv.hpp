@@ -21,12 +21,15 @@ extern const char* const kPairsInputHeader;
 extern const char* const kPairsOutputHeader;
 
 /// Reads a whole pair file. Throws InputError naming the file, line, row and column on a wrong
-/// header, a wrong column count, a non-number, a non-finite value or a negative radius. Blank lines
+/// header, a wrong column count, a non-number, a non-finite value, or a value outside the domain of
+/// capsule.hpp (a coordinate beyond ±kMaxCoordinate_m, a radius outside [0, kMaxRadius_m]; the
+/// message names the limit). Blank lines
 /// are ignored; row ids count data rows from 0.
 std::vector<CapsulePair> read_pairs_csv(const std::string& path);
 std::vector<CapsulePair> read_pairs_csv(std::istream& in, const std::string& source_name);
 
-/// Parses "x0,y0,z0,x1,y1,z1,r" (the --a / --b flags).
+/// Parses "x0,y0,z0,x1,y1,z1,r" (the --a / --b flags), with the checks of read_pairs_csv; the field
+/// of an error is "<flag>[i]".
 Capsule parse_capsule_flag(const std::string& text, const std::string& flag);
 
 /// One output row (no newline).
