@@ -56,9 +56,11 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
   }
   if (caps.witness_points) {
     if (!r.point_a_W.allFinite() || !r.point_b_W.allFinite()) return failed_result();
-    if (!(std::abs((r.point_a_W - r.point_b_W).norm() - r.axis_distance_m) <= tol)) {
-      return failed_result();
-    }
+    // Points of the two segments are never closer than the segments: a reported axis distance
+    // above the points' own distance is an over-estimate (the unsafe side). Points farther apart
+    // than the axis distance only make the points inaccurate, which the library backends' projected
+    // surface witnesses are (see docs/backends.md), so that side is not checked.
+    if (!(r.axis_distance_m <= (r.point_a_W - r.point_b_W).norm() + tol)) return failed_result();
   }
   if (caps.segment_distance) {
     const double axis_m = r.distance_m + radii_m;

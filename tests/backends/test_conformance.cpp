@@ -85,10 +85,17 @@ const char* const kFclEpaAborts =
     "flat; it also takes ~0.15 s per near-parallel pair";
 
 const char* const kBulletGjkMissed =
-    "for some overlapping pairs btGjkPairDetector returns a large positive distance (up to 0.65 m "
-    "in `capwatch accuracy`) where contactPairTest on the same shapes is right: missed collisions";
+    "for some overlapping pairs btGjkPairDetector returns a large positive distance where "
+    "contactPairTest on the same shapes is right (missed collisions); its witness points are closer "
+    "than that distance, so check_result turns these answers into failed, which intersects reports "
+    "as contact";
 const char* const kBulletGjkFlat =
-    "GJK/EPA on nearly flat Minkowski differences: errors up to 5e-4 m";
+    "GJK/EPA on nearly flat Minkowski differences over-estimates the distance beyond 1e-6 m; its "
+    "witness points are closer than that distance, so check_result turns these answers into "
+    "failed, which intersects reports as contact";
+const char* const kCheckedOut =
+    "; check_result fails the answers that break its bounds (depth above the sum of the radii, or "
+    "outside the endpoint and bounding-sphere bounds)";
 const char* const kLibccdZeroDepth =
     "ccdGJKPenetration (EPA) returns a depth of ~0 instead of the sum of the radii when the "
     "segments (nearly) intersect";
@@ -128,20 +135,22 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"fcl-gjk", "intersects:touching"}, aborts(500, 20261214, 125, kFclEpaAborts)},
     {{"fcl", "intersects:near_parallel"}, off(kNormalEquations)},
     {{"bullet", "intersects:near_parallel"}, off(kNormalEquations)},
-    {{"bullet-gjk", "intersects:near_parallel"},
-     off(kBulletGjkFlat)},
+    {{"bullet-gjk", "intersects:near_parallel"}, off(kBulletGjkFlat)},
     {{"bullet-gjk", "intersects:touching"}, off(kBulletGjkMissed)},
     {{"bullet-gjk", "intersects:overlapping"}, off(kBulletGjkMissed)},
     {{"libccd", "set:random"}, off(kLibccdZeroDepth)},
-    {{"libccd", "set:near_parallel"}, off(kLibccdZeroDepth)},
+    {{"libccd", "set:near_parallel"},
+     gives({Status::failed}, std::string(kLibccdZeroDepth) + kCheckedOut, true)},
     {{"libccd", "set:crossing"}, off(kLibccdZeroDepth)},
     {{"libccd", "set:zero_length"}, off(kLibccdZeroDepth)},
     {{"libccd", "set:overlapping"}, off(kLibccdZeroDepth)},
     {{"bullet-gjk", "collinear_overlapping"},
-     off("EPA on the flat Minkowski difference of collinear segments stops short of the depth")},
-    {{"bullet-gjk", "set:near_parallel"}, off(kBulletGjkFlat)},
-    {{"bullet-gjk", "set:touching"}, off(kBulletGjkMissed)},
-    {{"bullet-gjk", "set:overlapping"}, off(kBulletGjkMissed)},
+     gives({Status::failed},
+           "EPA on the flat Minkowski difference of collinear segments stops short of the depth; "
+           "its witness points are closer than the distance it reports, so check_result fails it")},
+    {{"bullet-gjk", "set:near_parallel"}, gives({Status::failed}, kBulletGjkFlat)},
+    {{"bullet-gjk", "set:touching"}, gives({Status::failed}, kBulletGjkMissed)},
+    {{"bullet-gjk", "set:overlapping"}, gives({Status::failed}, kBulletGjkMissed)},
 };
 
 const Deviation* deviation(const std::string& backend, const std::string& scenario) {

@@ -57,7 +57,11 @@ class FclBackend final : public DistanceBackend {
   FclBackend& operator=(const FclBackend&) = delete;
 
   std::string_view name() const override { return solver_ == Solver::gjk ? "fcl-gjk" : "fcl"; }
-  BackendCapabilities capabilities() const override { return {}; }
+  BackendCapabilities capabilities() const override {
+    BackendCapabilities c;
+    if (solver_ == Solver::gjk) c.check_tolerance = 5e-3;  // GJK/EPA's own termination tolerance
+    return c;
+  }
 
   std::unique_ptr<DistanceBackend> clone() const override {
     return std::make_unique<FclBackend>(solver_);

@@ -70,6 +70,7 @@ class LibccdBackend final : public DistanceBackend {
     c.separation_distance = false;
     c.penetration_depth = true;
     c.witness_points = false;  // EPA gives a contact position and direction, not segment points
+    c.check_tolerance = 5e-3;  // EPA's own termination tolerance dominates
     return c;
   }
 

@@ -32,8 +32,10 @@ struct BackendCapabilities {
 /// distance_batch (callers cannot bypass it). For a result with status ok it demands:
 ///  - a finite distance_m in [-(r_a + r_b), kMaxAxisDistance_m] and, when reported, a finite
 ///    axis_distance_m in [0, kMaxAxisDistance_m] with distance_m == axis_distance_m - r_a - r_b;
-///  - with witness points (capabilities().witness_points): finite points that are axis_distance_m
-///    apart;
+///  - with witness points (capabilities().witness_points): finite points, at least axis_distance_m
+///    apart (two points of the segments bound the segments' distance from above, so a larger
+///    reported distance is an over-estimate; points farther apart are merely inaccurate witnesses
+///    and are kept);
 ///  - for a segment distance (capabilities().segment_distance): the axis distance at most the
 ///    smallest of the four endpoint-to-endpoint distances (every pair of points of the segments is an
 ///    upper bound) and at least the distance of the segments' bounding spheres (a lower bound).
