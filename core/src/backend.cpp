@@ -7,11 +7,15 @@
 namespace capwatch {
 namespace {
 
-// The scale of a pair for the check's tolerance: max(1 m, largest |coordinate|, radii).
-double pair_scale_m(const Capsule& a, const Capsule& b) {
-  const double coords = std::max({a.p0_W.lpNorm<Eigen::Infinity>(), a.p1_W.lpNorm<Eigen::Infinity>(),
-                                  b.p0_W.lpNorm<Eigen::Infinity>(), b.p1_W.lpNorm<Eigen::Infinity>()});
-  return std::max({1.0, coords, a.radius_m, b.radius_m});
+// The check's tolerance for a pair: check_tolerance relative to the pair's size (the largest side
+// of the endpoints' bounding box, or a radius; at least 1 m), plus 1e-12 of the largest |coordinate|
+// for the rounding of coordinates far from the origin (~4500 ulp).
+double pair_tolerance_m(const Capsule& a, const Capsule& b, double check_tolerance) {
+  const Eigen::Vector3d lo = a.p0_W.cwiseMin(a.p1_W).cwiseMin(b.p0_W).cwiseMin(b.p1_W);
+  const Eigen::Vector3d hi = a.p0_W.cwiseMax(a.p1_W).cwiseMax(b.p0_W).cwiseMax(b.p1_W);
+  const double size = std::max({1.0, (hi - lo).maxCoeff(), a.radius_m, b.radius_m});
+  const double coords = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  return check_tolerance * size + 1e-12 * coords;
 }
 
 // The axis distance of two segments is at least that of their bounding spheres (centre at the
@@ -41,7 +45,7 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
     r.point_b_W.setConstant(kNaN);
     return r;
   }
-  const double tol = caps.check_tolerance * pair_scale_m(a, b);
+  const double tol = pair_tolerance_m(a, b, caps.check_tolerance);
   const double radii_m = a.radius_m + b.radius_m;
   // The distance: finite and inside what the domain allows (NaN fails every comparison).
   if (!(r.distance_m >= -radii_m - tol && r.distance_m <= kMaxAxisDistance_m)) {

@@ -11,6 +11,7 @@
 // by design is read from its capabilities: a backend without separation distance (libccd) must
 // answer separated pairs with Status::unsupported; one without witness points is not asked for them.
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/reference.hpp"
 #include "capwatch/core/pair_sets.hpp"
 
 #include <gtest/gtest.h>
@@ -20,6 +21,7 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 
 namespace capwatch {
@@ -417,6 +419,126 @@ TEST_P(ConformanceSets, IntersectsAroundTheTrueDistance) {
     }
     report(name, scenario, *dev, observed);
     EXPECT_GT(wrong, 0u) << "listed deviation no longer occurs";
+  }
+}
+
+// The classes of a hostile-input probe, each row one pair. In the domain: coordinates at +-1e6 m,
+// tiny (1e-300 m) coordinates and radii, zero-length segments, identical points, concentric spheres,
+// identical and collinear segments touching end to end, parallel overlapping segments, radii 0 and
+// 1e6 m. Outside it: coordinates of 1e308 m and 1e100 m, a radius of 1e7 m, a coordinate of 2e6 m.
+struct ProbeRow {
+  std::string name;
+  Capsule a, b;
+};
+
+Capsule cap(double x0, double y0, double z0, double x1, double y1, double z1, double r) {
+  Capsule c;
+  c.p0_W = {x0, y0, z0};
+  c.p1_W = {x1, y1, z1};
+  c.radius_m = r;
+  return c;
+}
+
+std::vector<ProbeRow> in_domain_probe() {
+  const double m = kMaxCoordinate_m;
+  return {
+      {"cross_at_edge", cap(-m, m, m, m, -m, -m, 0), cap(-m, -m, m, m, m, -m, 0)},
+      {"cross_at_offset", cap(m - 2, m - 1, m - 1, m, m - 1, m - 1, 0.1),
+       cap(m - 1, m - 2, m - 1, m - 1, m, m - 1, 0.1)},
+      {"skew_at_edge", cap(-m, 0, 0, m, 0, 0, 0.5), cap(0, -m, 1, 0, m, 1, 0.5)},
+      {"near_parallel_at_edge", cap(-m, 0, 0, m, 0, 0, 0), cap(-m, 1e-3, 1, m, -1e-3, 1, 0)},
+      {"near_parallel_at_offset", cap(m - 1, m, m, m, m, m, 0),
+       cap(m - 1, m, m - 1, m, m - 1e-9, m - 1, 0)},
+      {"tiny_skew", cap(-1e-150, 0, 0, 1e-150, 0, 0, 0), cap(0, -1e-150, 1e-150, 0, 1e-150, 1e-150, 0)},
+      {"tiny_cross", cap(-1e-300, 0, 0, 1e-300, 0, 0, 0), cap(0, -1e-300, 0, 0, 1e-300, 0, 0)},
+      {"tiny_coordinates_and_radii", cap(1e-300, 0, 0, 2e-300, 0, 0, 1e-300),
+       cap(0, 1e-300, 0, 0, 2e-300, 0, 1e-300)},
+      {"zero_length_vs_segment", cap(0.5, 1, 0, 0.5, 1, 0, 0.2), cap(0, 0, 0, 1, 0, 0, 0.3)},
+      {"identical_points", cap(1, 2, 3, 1, 2, 3, 0), cap(1, 2, 3, 1, 2, 3, 0)},
+      {"identical_points_with_radii", cap(1, 2, 3, 1, 2, 3, 0.5), cap(1, 2, 3, 1, 2, 3, 0.25)},
+      {"concentric_spheres", cap(0, 0, 0, 0, 0, 0, 1), cap(0, 0, 0, 0, 0, 0, 2)},
+      {"concentric_spheres_at_edge", cap(m, m, m, m, m, m, 1), cap(m, m, m, m, m, m, 2)},
+      {"identical_segments", cap(0, 0, 0, 1, 0, 0, 0.1), cap(0, 0, 0, 1, 0, 0, 0.1)},
+      {"identical_segments_reversed", cap(0, 0, 0, 1, 1, 1, 0.1), cap(1, 1, 1, 0, 0, 0, 0.1)},
+      {"collinear_caps_touching", cap(0, 0, 0, 1, 0, 0, 0.5), cap(2, 0, 0, 3, 0, 0, 0.5)},
+      {"collinear_shared_end", cap(0, 0, 0, 1, 0, 0, 0.1), cap(1, 0, 0, 2, 0, 0, 0.1)},
+      {"collinear_shared_end_z", cap(0, 0, 0, 0, 0, 1, 0.1), cap(0, 0, 1, 0, 0, 2, 0.1)},
+      {"parallel_overlapping", cap(0, 0, 0, 2, 0, 0, 0.1), cap(1, 0, 0, 3, 0, 0, 0.1)},
+      {"parallel_overlapping_z", cap(0, 0, 0, 0, 0, 2, 0.1), cap(0, 0, 1, 0, 0, 3, 0.1)},
+      {"parallel_contained", cap(0, 0, 0, 3, 0, 0, 0.1), cap(1, 0, 0, 2, 0, 0, 0.1)},
+      {"parallel_offset", cap(0, 0, 0, 2, 0, 0, 0.1), cap(1, 0.5, 0, 3, 0.5, 0, 0.1)},
+      {"radius_zero_cross", cap(-1, 0, 0, 1, 0, 0, 0), cap(0, -1, 0, 0, 1, 0, 0)},
+      {"radius_zero_skew", cap(-1, 0, 0, 1, 0, 0, 0), cap(0, -1, 1, 0, 1, 1, 0)},
+      {"radius_max_separated", cap(0, 0, -m, 1, 0, -m, m), cap(0, 0, m, 1, 0, m, 0.5 * m)},
+      {"radius_max_overlapping", cap(0, 0, 0, 1, 0, 0, m), cap(0, 0, 1, 1, 0, 1, m)},
+      {"radius_max_vs_tiny", cap(0, 0, -m, 1, 0, -m, m), cap(0, 0, m, 0, 0, m, 1e-9)},
+      {"radius_tiny", cap(0, 0, 0, 1, 0, 0, 1e-300), cap(0, 1, 0, 1, 1, 0, 1e-300)},
+      {"long_segment_vs_point", cap(-m, 0, 0, m, 0, 0, 0), cap(0.3, 1e-6, 0, 0.3, 1e-6, 0, 0)},
+      {"long_parallel_overlapping_at_edge", cap(-m, m, 0, m, m, 0, 1),
+       cap(-m / 2, m, 0, m / 2, m, 0, 1)},
+  };
+}
+
+// Rows on which a library kills or hangs the process when called in-process (found by running
+// `capwatch pair` in a child process per row); they are not fed to it here.
+const std::set<std::pair<std::string, std::string>> kNotInProcess{
+    {"fcl-gjk", "tiny_cross"},                     // aborts (EPA assertion)
+    {"fcl-gjk", "tiny_coordinates_and_radii"},     // aborts
+    {"fcl-gjk", "identical_points"},               // aborts
+    {"fcl-gjk", "identical_points_with_radii"},    // does not return
+    {"fcl-gjk", "concentric_spheres"},             // does not return
+    {"fcl-gjk", "concentric_spheres_at_edge"},     // does not return
+    {"fcl-gjk", "collinear_caps_touching"},        // aborts
+    {"fcl-gjk", "collinear_shared_end"},           // does not return
+    {"fcl-gjk", "collinear_shared_end_z"},         // does not return
+    {"fcl-gjk", "radius_max_overlapping"},         // does not return
+    {"libccd", "concentric_spheres_at_edge"},      // does not return
+};
+
+// A row's size: the largest side of its endpoints' bounding box, or a radius, at least 1 m.
+double probe_scale_m(const Capsule& a, const Capsule& b) {
+  const Vector3d lo = a.p0_W.cwiseMin(a.p1_W).cwiseMin(b.p0_W).cwiseMin(b.p1_W);
+  const Vector3d hi = a.p0_W.cwiseMax(a.p1_W).cwiseMax(b.p0_W).cwiseMax(b.p1_W);
+  return std::max({1.0, (hi - lo).maxCoeff(), a.radius_m, b.radius_m});
+}
+
+// Proves: on every in-domain probe row the backend either agrees with `reference` within its (far)
+// tolerance scaled by the row's size (plus the rounding of 1e6 m coordinates), or does not answer
+// (a non-ok status) -- never a wrong ok.
+TEST_P(Conformance, ExtremeInputsInTheDomainAreRightOrNotAnswered) {
+  const std::string& name = GetParam();
+  ReferenceBackend reference;
+  for (const ProbeRow& row : in_domain_probe()) {
+    SCOPED_TRACE(row.name);
+    ASSERT_TRUE(is_valid(row.a) && is_valid(row.b));
+    if (kNotInProcess.count({name, row.name}) != 0) continue;
+    const DistanceResult r = backend_->distance(row.a, row.b);
+    const DistanceResult ref = reference.distance(row.a, row.b);
+    ASSERT_TRUE(ref.ok());
+    if (!r.ok()) continue;
+    const double tol = tolerance(name).far_m * probe_scale_m(row.a, row.b) + 1e-12 * kMaxCoordinate_m;
+    EXPECT_NEAR(r.distance_m, ref.distance_m, tol) << "a wrong answer reported as ok";
+  }
+}
+
+// Proves: input outside the domain never reaches the backend: distance() is failed with NaN
+// numbers, intersects() is contact, on every backend (libccd once crashed and FCL answered
+// 1.797e308 with ok on such rows).
+TEST_P(Conformance, InputOutsideTheDomainIsFailed) {
+  const std::vector<ProbeRow> rows{
+      {"cross_at_1e308", cap(-1e308, 0, 0, 1e308, 0, 0, 0), cap(0, -1e308, 0, 0, 1e308, 0, 0)},
+      {"cross_at_1e100", cap(-1e100, 0, 0, 1e100, 0, 0, 0), cap(0, -1e100, 0, 0, 1e100, 0, 0)},
+      {"skew_at_1e100", cap(-1e100, 1, 0, 1e100, 2, 0, 0), cap(0, -1e100, 1e99, 3, 1e100, 1e99, 0)},
+      {"radius_1e7", cap(0, 0, 0, 1, 0, 0, 1e7), cap(0, 0, 3e7, 1, 0, 3e7, 1e7)},
+      {"coordinate_2e6", cap(2e6, 0, 0, 2e6, 1, 0, 0.1), cap(0, 0, 0, 1, 0, 0, 0.1)},
+  };
+  for (const ProbeRow& row : rows) {
+    SCOPED_TRACE(row.name);
+    EXPECT_FALSE(is_valid(row.a) && is_valid(row.b));
+    const DistanceResult r = backend_->distance(row.a, row.b);
+    EXPECT_EQ(r.status, Status::failed);
+    EXPECT_TRUE(std::isnan(r.distance_m));
+    EXPECT_TRUE(backend_->intersects(row.a, row.b, 0.0));
   }
 }
 

@@ -151,7 +151,10 @@ TEST(CheckResult, FailsNonFiniteOutOfRangeAndInconsistentAnswers) {
   EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.axis_distance_m = 1.1; })), Status::failed);
   EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_a_W.x() = std::nan(""); })),
             Status::failed);
-  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_b_W.x() = 3.0; })), Status::failed);
+  // Witness points closer than the reported distance: the distance is an over-estimate.
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_b_W.x() = 0.5; })), Status::failed);
+  // Witness points farther apart are only inaccurate witnesses: kept.
+  EXPECT_EQ(k.check(with([&](DistanceResult& r) { r.point_b_W.y() = 0.1; })), Status::ok);
   const DistanceResult failed = check_result(k.a, k.b, k.caps, with([&](DistanceResult& r) {
     r.distance_m = inf;
   }));

@@ -190,6 +190,27 @@ TEST(Watchdog, InvalidInputStopsAndBreaksTheHistory) {
   EXPECT_EQ(w.step(scene(1.0), std::nan("")).reason, StopReason::invalid_input);
 }
 
+TEST(Watchdog, CapsuleOutsideTheDomainStopsNeverGo) {
+  // A capsule beyond the domain (far away, so that it would look clear) or with a radius above
+  // the limit is invalid input under both criteria: STOP invalid_input, never GO.
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    Watchdog w = make(c);
+    const std::vector<double> speeds{0.1, 0.1};
+    w.prime(scene(1.0));
+    EXPECT_FALSE(w.step(scene(1.0), kDt, speeds).stop);
+    auto far = scene(1.0);
+    far[1].p0_W.y() = far[1].p1_W.y() = std::nextafter(kMaxCoordinate_m, 2 * kMaxCoordinate_m);
+    WatchdogVerdict v = w.step(far, kDt, speeds);
+    EXPECT_TRUE(v.stop);
+    EXPECT_EQ(v.reason, StopReason::invalid_input);
+    auto huge = scene(1.0);
+    huge[0].radius_m = 2 * kMaxRadius_m;
+    v = w.step(huge, kDt, speeds);
+    EXPECT_TRUE(v.stop);
+    EXPECT_EQ(v.reason, StopReason::invalid_input);
+  }
+}
+
 TEST(Watchdog, FirstCycleWithoutHistoryStopsUnderThePaperCriterion) {
   Watchdog w = make();
   const WatchdogVerdict v = w.step(scene(1.0), kDt);

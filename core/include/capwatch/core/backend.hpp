@@ -22,9 +22,9 @@ struct BackendCapabilities {
   /// distance to an infinite line and case C a distance between chosen endpoints (its measured
   /// flaws); its results are checked for domain and consistency only.
   bool segment_distance = true;
-  /// Largest error of an answer relative to max(1 m, the pair's scale) that the result check
-  /// accepts in its consistency tests (see check_result). A gross-error bound, not the accuracy
-  /// the conformance suite demands.
+  /// Largest error of an answer relative to the pair's size that the result check accepts in its
+  /// bounds (see check_result): a gross-error bound at the backend's own termination tolerance, not
+  /// the accuracy the conformance suite demands.
   double check_tolerance = 1e-6;
 };
 
@@ -39,7 +39,8 @@ struct BackendCapabilities {
 ///  - for a segment distance (capabilities().segment_distance): the axis distance at most the
 ///    smallest of the four endpoint-to-endpoint distances (every pair of points of the segments is an
 ///    upper bound) and at least the distance of the segments' bounding spheres (a lower bound).
-/// Each comparison allows tol = check_tolerance * max(1 m, largest |coordinate|, r_a, r_b). A result
+/// Each comparison allows tol = check_tolerance * max(1 m, largest side of the four endpoints'
+/// bounding box, r_a, r_b) + 1e-12 * largest |coordinate| (rounding far from the origin). A result
 /// that fails becomes status failed with every number NaN. A result with another status keeps its
 /// status and diagnostics, and its distance, axis distance and points are set to NaN.
 DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,

@@ -49,7 +49,7 @@ enum class StopReason {
   none,               ///< go
   predicted_contact,  ///< eq. (3) fired for the deciding pair
   skipped_pair,       ///< skip policy `stop`, or a skipped pair with no way to get a distance
-  invalid_input,      ///< a non-finite capsule, a negative radius or a bad period
+  invalid_input,      ///< a capsule outside the domain (is_valid), a wrong count or a bad period
   no_history,         ///< the paper criterion needs the previous cycle and there is none
   backend_failure,    ///< the backend (and fallback) returned failed/unsupported
 };
