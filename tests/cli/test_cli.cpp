@@ -147,7 +147,11 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"negative_radius", "0,0,0,1,0,0,-0.1,0,1,0,1,1,0,0.1",
                                "column ar: radius -0.10000000000000001 is negative"},
                       BadInput{"empty_field", "0,0,0,1,0,0,0.1,0,1,0,1,1,,0.1",
-                               "column bz1: empty value"}),
+                               "column bz1: empty value"},
+                      BadInput{"coordinate_outside_domain", "0,0,0,1,0,0,0.1,0,1,0,1e308,1,0,0.1",
+                               "column bx1: coordinate 1e+308 is outside [-1000000, 1000000] m"},
+                      BadInput{"radius_outside_domain", "0,0,0,1,0,0,0.1,0,1,0,1,1,0,2e6",
+                               "column br: radius 2000000 is outside [0, 1000000] m"}),
     [](const auto& p) { return std::string(p.param.what); });
 
 TEST(Cli, BadHeaderUnknownBackendAndMissingFile) {
@@ -177,6 +181,11 @@ TEST(Cli, BadFlags) {
   r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,-1", "--b", "0,0,0,1,0,0,1"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("--a[6]: radius -1 is negative"), std::string::npos) << r.err;
+  r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,0,0,1,0,-1e100,1"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--b[5]: coordinate -1e+100 is outside [-1000000, 1000000] m"),
+            std::string::npos)
+      << r.err;
   r = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,nan,0,1,0,0,1"});
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("--b[1]: 'nan' is not finite"), std::string::npos) << r.err;

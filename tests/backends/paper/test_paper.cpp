@@ -115,10 +115,14 @@ TEST(PaperBackend, NearParallelAboveKappaMaxIsIllConditioned) {
 
 TEST(PaperBackend, OverflowingSystemIsTreatedAsSingular) {
   // Coordinates of 1e120 m overflow det(A) (~1e480): the solver cannot invert and must not answer.
+  // Such input is outside the capsule domain, so distance() answers failed without solving; the
+  // solver's own overflow guard is checked directly.
+  const PaperSolve s = paper_solve({0, 0, 0}, {1e120, 0, 0}, {0, 1e120, 1e120}, {0, 2e120, 1e120});
+  EXPECT_TRUE(s.singular);
   PaperBackend paper;
   const DistanceResult r =
       paper.distance(seg({0, 0, 0}, {1e120, 0, 0}), seg({0, 1e120, 1e120}, {0, 2e120, 1e120}));
-  EXPECT_EQ(r.status, Status::parallel);
+  EXPECT_EQ(r.status, Status::failed);
   EXPECT_TRUE(std::isnan(r.distance_m));
 }
 
