@@ -25,10 +25,15 @@ double lower_bound_m(const Capsule& a, const Capsule& b) {
   return centres - 0.5 * (length_m(a) + length_m(b));
 }
 
-double upper_bound_m(const Capsule& a, const Capsule& b) {
-  const double d2 = std::min({(a.p0_W - b.p0_W).squaredNorm(), (a.p0_W - b.p1_W).squaredNorm(),
-                              (a.p1_W - b.p0_W).squaredNorm(), (a.p1_W - b.p1_W).squaredNorm()});
-  return std::sqrt(d2);
+double upper_bound_squared(const Capsule& a, const Capsule& b) {
+  return std::min({(a.p0_W - b.p0_W).squaredNorm(), (a.p0_W - b.p1_W).squaredNorm(),
+                   (a.p1_W - b.p0_W).squaredNorm(), (a.p1_W - b.p1_W).squaredNorm()});
+}
+
+// x - tol > sqrt(bound2), without the square root (x is finite here).
+bool above(double x, double tol, double bound2) {
+  const double lim = x - tol;
+  return lim > 0.0 && lim * lim > bound2;
 }
 
 DistanceResult failed_result() { return DistanceResult{}; }  // status failed, numbers NaN
@@ -64,11 +69,13 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
     // above the points' own distance is an over-estimate (the unsafe side). Points farther apart
     // than the axis distance only make the points inaccurate, which the library backends' projected
     // surface witnesses are (see docs/backends.md), so that side is not checked.
-    if (!(r.axis_distance_m <= (r.point_a_W - r.point_b_W).norm() + tol)) return failed_result();
+    if (above(r.axis_distance_m, tol, (r.point_a_W - r.point_b_W).squaredNorm())) {
+      return failed_result();
+    }
   }
   if (caps.segment_distance) {
     const double axis_m = r.distance_m + radii_m;
-    if (!(axis_m <= upper_bound_m(a, b) + tol && axis_m >= lower_bound_m(a, b) - tol)) {
+    if (above(axis_m, tol, upper_bound_squared(a, b)) || !(axis_m >= lower_bound_m(a, b) - tol)) {
       return failed_result();
     }
   }
