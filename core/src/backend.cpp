@@ -1,11 +1,99 @@
 #include "capwatch/core/backend.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace capwatch {
+namespace {
+
+// The check's tolerance for a pair: check_tolerance relative to the pair's size (the largest side
+// of the endpoints' bounding box, or a radius; at least 1 m), plus 1e-12 of the largest |coordinate|
+// for the rounding of coordinates far from the origin (~4500 ulp).
+double pair_tolerance_m(const Capsule& a, const Capsule& b, double check_tolerance) {
+  const Eigen::Vector3d lo = a.p0_W.cwiseMin(a.p1_W).cwiseMin(b.p0_W).cwiseMin(b.p1_W);
+  const Eigen::Vector3d hi = a.p0_W.cwiseMax(a.p1_W).cwiseMax(b.p0_W).cwiseMax(b.p1_W);
+  const double size = std::max({1.0, (hi - lo).maxCoeff(), a.radius_m, b.radius_m});
+  const double coords = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  return check_tolerance * size + 1e-12 * coords;
+}
+
+// The axis distance of two segments is at least that of their bounding spheres (centre at the
+// midpoint, radius half the length) and at most that of any pair of their endpoints.
+double lower_bound_m(const Capsule& a, const Capsule& b) {
+  const double centres = (0.5 * (a.p0_W + a.p1_W) - 0.5 * (b.p0_W + b.p1_W)).norm();
+  return centres - 0.5 * (length_m(a) + length_m(b));
+}
+
+double upper_bound_squared(const Capsule& a, const Capsule& b) {
+  return std::min({(a.p0_W - b.p0_W).squaredNorm(), (a.p0_W - b.p1_W).squaredNorm(),
+                   (a.p1_W - b.p0_W).squaredNorm(), (a.p1_W - b.p1_W).squaredNorm()});
+}
+
+// x - tol > sqrt(bound2), without the square root (x is finite here).
+bool above(double x, double tol, double bound2) {
+  const double lim = x - tol;
+  return lim > 0.0 && lim * lim > bound2;
+}
+
+DistanceResult failed_result() { return DistanceResult{}; }  // status failed, numbers NaN
+
+}  // namespace
+
+DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                            DistanceResult r) {
+  constexpr double kNaN = DistanceResult::kNaN;
+  if (!r.ok()) {
+    r.distance_m = kNaN;
+    r.axis_distance_m = kNaN;
+    r.point_a_W.setConstant(kNaN);
+    r.point_b_W.setConstant(kNaN);
+    return r;
+  }
+  const double tol = pair_tolerance_m(a, b, caps.check_tolerance);
+  const double radii_m = a.radius_m + b.radius_m;
+  // The distance: finite and inside what the domain allows (NaN fails every comparison).
+  if (!(r.distance_m >= -radii_m - tol && r.distance_m <= kMaxAxisDistance_m)) {
+    return failed_result();
+  }
+  const bool have_axis = caps.witness_points || !std::isnan(r.axis_distance_m);
+  if (have_axis) {
+    if (!(r.axis_distance_m >= -tol && r.axis_distance_m <= kMaxAxisDistance_m)) {
+      return failed_result();
+    }
+    if (!(std::abs(r.distance_m - (r.axis_distance_m - radii_m)) <= tol)) return failed_result();
+  }
+  if (caps.witness_points) {
+    if (!r.point_a_W.allFinite() || !r.point_b_W.allFinite()) return failed_result();
+    // Points of the two segments are never closer than the segments: a reported axis distance
+    // above the points' own distance is an over-estimate (the unsafe side). Points farther apart
+    // than the axis distance only make the points inaccurate, which the library backends' projected
+    // surface witnesses are (see docs/backends.md), so that side is not checked.
+    if (above(r.axis_distance_m, tol, (r.point_a_W - r.point_b_W).squaredNorm())) {
+      return failed_result();
+    }
+  }
+  if (caps.segment_distance) {
+    const double axis_m = r.distance_m + radii_m;
+    if (above(axis_m, tol, upper_bound_squared(a, b)) || !(axis_m >= lower_bound_m(a, b) - tol)) {
+      return failed_result();
+    }
+  }
+  return r;
+}
+
+DistanceResult DistanceBackend::distance(const Capsule& a, const Capsule& b) {
+  if (!is_valid(a) || !is_valid(b)) return failed_result();
+  return check_result(a, b, capabilities(), do_distance(a, b));
+}
 
 bool DistanceBackend::intersects(const Capsule& a, const Capsule& b, double inflate_m) {
-  const DistanceResult r = distance(a, b);
+  if (!is_valid(a) || !is_valid(b) || !std::isfinite(inflate_m)) return true;  // unknown: contact
+  return do_intersects(a, b, inflate_m);
+}
+
+bool DistanceBackend::do_intersects(const Capsule& a, const Capsule& b, double inflate_m) {
+  const DistanceResult r = check_result(a, b, capabilities(), do_distance(a, b));
   if (!r.ok()) return true;  // unknown is treated as contact
   return r.distance_m <= inflate_m;
 }
@@ -16,8 +104,31 @@ void DistanceBackend::distance_batch(std::span<const Capsule> capsules,
   if (out.size() != pairs.size()) {
     throw std::invalid_argument("distance_batch: out.size() != pairs.size()");
   }
+  for (const PairIndex& p : pairs) {
+    if (p.a >= capsules.size() || p.b >= capsules.size()) {
+      throw std::invalid_argument("distance_batch: pair index out of range");
+    }
+  }
+  const bool all_valid =
+      std::all_of(capsules.begin(), capsules.end(), [](const Capsule& c) { return is_valid(c); });
+  if (!all_valid) {  // rare: answer pair by pair, so that no invalid capsule reaches the backend
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+    }
+    return;
+  }
+  do_distance_batch(capsules, pairs, out);
+  const BackendCapabilities caps = capabilities();
   for (std::size_t i = 0; i < pairs.size(); ++i) {
-    out[i] = distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+    out[i] = check_result(capsules[pairs[i].a], capsules[pairs[i].b], caps, out[i]);
+  }
+}
+
+void DistanceBackend::do_distance_batch(std::span<const Capsule> capsules,
+                                        std::span<const PairIndex> pairs,
+                                        std::span<DistanceResult> out) {
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    out[i] = do_distance(capsules[pairs[i].a], capsules[pairs[i].b]);
   }
 }
 
