@@ -19,6 +19,7 @@ add_library(capwatch_core
   src/error.cpp
   src/format.cpp
   src/frames.cpp
+  src/limits.cpp
   src/io/csv.cpp
   src/io/files.cpp
   src/io/ini.cpp

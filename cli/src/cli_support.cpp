@@ -1,6 +1,7 @@
 #include "cli_support.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <ostream>
 
@@ -10,7 +11,20 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
                    const std::string& usage, po::variables_map& vm, Io io) {
   desc.add_options()("help,h", "print this help and exit");
   try {
-    po::store(po::command_line_parser(args).options(desc).run(), vm);
+    // Plain arguments are collected into a hidden option and refused by name, not silently dropped.
+    po::options_description all;
+    all.add(desc).add_options()("capwatch-positional",
+                                po::value<std::vector<std::string>>()->multitoken(), "");
+    po::positional_options_description positional;
+    positional.add("capwatch-positional", -1);
+    po::store(po::command_line_parser(args).options(all).positional(positional).run(), vm);
+    if (vm.count("capwatch-positional")) {
+      throw InputError("options", "unexpected argument " +
+                                      quoted_excerpt(vm["capwatch-positional"]
+                                                         .as<std::vector<std::string>>()
+                                                         .front()) +
+                                      " (every value belongs to a --flag)");
+    }
     if (vm.count("help")) {
       io.out << usage << "\n\n" << desc << "\n";
       return false;
@@ -20,6 +34,30 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
     throw InputError("options", e.what());
   }
   return true;
+}
+
+std::int64_t integer_flag(const po::variables_map& vm, const char* flag, const Limit& limit) {
+  const std::string name = std::string("--") + flag;
+  return parse_limited_integer(vm[flag].as<std::string>(), limit, {name, 0, ""});
+}
+
+double number_flag(const po::variables_map& vm, const char* flag, const Limit& limit) {
+  return check_limit(vm[flag].as<double>(), limit, {std::string("--") + flag, 0, ""});
+}
+
+std::string limit_help(const Limit& limit) {
+  return " (limit " + std::string(limit.name) + " = " + range_text(limit) + ")";
+}
+
+void add_force_flag(po::options_description& d) {
+  d.add_options()("force", po::bool_switch(),
+                  ("write the output even when it is estimated above the limit output_bytes = " +
+                   range_text(limits::output_bytes))
+                      .c_str());
+}
+
+void check_output(const po::variables_map& vm, double estimated_bytes, const std::string& what) {
+  check_output_size(estimated_bytes, vm.count("force") && vm["force"].as<bool>(), what);
 }
 
 int guarded(const char* command, Io io, const std::function<int()>& body) {

@@ -1,6 +1,7 @@
 #pragma once
 // Shared plumbing for subcommands: option parsing with --help, and the bad-input exit path.
 
+#include "capwatch/core/limits.hpp"
 #include "cli.hpp"
 
 #include <boost/program_options.hpp>
@@ -18,6 +19,19 @@ namespace po = boost::program_options;
 /// Throws InputError for unknown options, missing values and bad values.
 bool parse_options(const std::vector<std::string>& args, po::options_description& desc,
                    const std::string& usage, po::variables_map& vm, Io io);
+
+/// The value of the integer flag --<flag> (declared as po::value<std::string>, so that "-1" is not
+/// wrapped into a huge unsigned number), checked against `limit`.
+std::int64_t integer_flag(const po::variables_map& vm, const char* flag, const Limit& limit);
+/// The value of the number flag --<flag> (po::value<double>), checked against `limit`.
+double number_flag(const po::variables_map& vm, const char* flag, const Limit& limit);
+/// " (limit NAME = [min, max])", for the help line of a flag.
+std::string limit_help(const Limit& limit);
+
+/// Declares --force: write an output estimated above limits::output_bytes.
+void add_force_flag(po::options_description& d);
+/// check_output_size with the --force flag (when declared) and `what` naming the output.
+void check_output(const po::variables_map& vm, double estimated_bytes, const std::string& what);
 
 /// Runs `body`, turning InputError (and Boost option errors) into one line on stderr and exit 2,
 /// and any other exception into exit 1.

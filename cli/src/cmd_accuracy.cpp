@@ -6,6 +6,7 @@
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/build_info.hpp"
 #include "cli_support.hpp"
+#include "watchdog_flags.hpp"
 #include "capwatch/core/pair_sets.hpp"
 
 #include <sys/wait.h>
@@ -178,20 +179,11 @@ void write_row(std::ostream& os, const std::string& backend, Tally& t) {
 std::vector<std::string> list_flag(const po::variables_map& vm, const char* flag,
                                    const std::vector<std::string>& all) {
   if (!vm.count(flag)) return all;
-  std::vector<std::string> out;
-  for (std::string_view s : split(vm[flag].as<std::string>(), ',')) {
-    const std::string name(trim(s));
-    if (name.empty()) throw InputError(std::string("--") + flag, "empty name in the list");
-    out.push_back(name);
-  }
-  return out;
+  return split_list(vm[flag].as<std::string>(), std::string("--") + flag);
 }
 
 std::size_t count_flag(const po::variables_map& vm, const char* flag) {
-  const std::string f = std::string("--") + flag;
-  const long n = parse_long(vm[flag].as<std::string>(), {"", 0, f});
-  if (n < 1) throw InputError(f, "must be at least 1");
-  return static_cast<std::size_t>(n);
+  return static_cast<std::size_t>(integer_flag(vm, flag, limits::pair_count));
 }
 
 constexpr const char* kUsage =
@@ -226,10 +218,10 @@ constexpr const char* kUsage =
 po::options_description accuracy_options() {
   po::options_description desc("options");
   desc.add_options()("pairs,n", po::value<std::string>()->default_value("100000"),
-                     "N: pairs in the random set")(
+                     ("N: pairs in the random set" + limit_help(limits::pair_count)).c_str())(
       "adversarial-pairs,m", po::value<std::string>()->default_value("10000"),
-      "M: pairs in each adversarial set")(
-      "seed,s", po::value<std::string>()->default_value("1"), "seed of every pair set")(
+      ("M: pairs in each adversarial set" + limit_help(limits::pair_count)).c_str())(
+      "seed,s", po::value<std::string>()->default_value("1"), ("seed of every pair set" + limit_help(limits::seed)).c_str())(
       "backends,b", po::value<std::string>(),
       "comma-separated backend names (default: every compiled backend)")(
       "sets", po::value<std::string>(),
@@ -311,13 +303,13 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
 
     const std::size_t n_random = count_flag(vm, "pairs");
     const std::size_t n_adversarial = count_flag(vm, "adversarial-pairs");
-    const auto seed = static_cast<std::uint64_t>(
-        parse_long(vm["seed"].as<std::string>(), {"", 0, "--seed"}));
+    const auto seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
     const Registry registry = make_registry();
     const std::vector<std::string> backend_names = list_flag(vm, "backends", registry.names());
     const std::vector<std::string> set_names = list_flag(vm, "sets", pair_set_names());
     // Check every name before the long run starts.
     std::vector<std::unique_ptr<DistanceBackend>> backends;
+    for (const auto& name : backend_names) check_backend(registry, name, "--backends");
     for (const auto& name : backend_names) backends.push_back(registry.create(name));
     for (const auto& set : set_names) {
       if (std::find(pair_set_names().begin(), pair_set_names().end(), set) ==

@@ -18,16 +18,13 @@ void add_backend_options(po::options_description& desc) {
   desc.add_options()("backend,b", po::value<std::string>()->required(),
                      "distance backend (capwatch backends lists them)")(
       "kappa-max", po::value<double>()->default_value(BackendOptions{}.kappa_max),
-      "paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned");
+      ("paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned" +
+       limit_help(limits::kappa_max)).c_str());
 }
 
 std::unique_ptr<DistanceBackend> make_backend(const po::variables_map& vm) {
   BackendOptions options;
-  options.kappa_max = vm["kappa-max"].as<double>();
-  if (std::isnan(options.kappa_max) || options.kappa_max <= 0.0) {
-    throw InputError("--kappa-max", "must be a positive number, got " +
-                                        format_double(options.kappa_max));
-  }
+  options.kappa_max = number_flag(vm, "kappa-max", limits::kappa_max);
   return make_registry().create(vm["backend"].as<std::string>(), options);
 }
 

@@ -4,6 +4,7 @@
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
+#include "watchdog_flags.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/candidates.hpp"
@@ -120,10 +121,12 @@ po::options_description candidates_options() {
   po::options_description desc("options");
   desc.add_options()("cell", po::value<std::string>()->required(), "cell file")(
       "samples", po::value<std::string>()->default_value("0"),
-      "random configurations for the sampled stage (0: skip it)")(
-      "seed", po::value<std::string>()->default_value("1"), "seed of the sampled stage")(
+      ("random configurations for the sampled stage (0: skip it)" + limit_help(limits::samples))
+          .c_str())("seed", po::value<std::string>()->default_value("1"),
+                    ("seed of the sampled stage" + limit_help(limits::seed)).c_str())(
       "margin", po::value<std::string>()->default_value("0"),
-      "metres: a pair is kept when it can come (or came, sampled) within this distance")(
+      ("metres: a pair is kept when it can come (or came, sampled) within this distance" +
+       limit_help(limits::distance)).c_str())(
       "backend", po::value<std::string>()->default_value("exact"),
       "distance backend of the sampled stage")(
       "out,o", po::value<std::string>(), "write the surviving pairs here (a,b CSV)");
@@ -209,10 +212,12 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
-    const long samples = parse_long(vm["samples"].as<std::string>(), {"--samples", 0, "--samples"});
-    const long seed = parse_long(vm["seed"].as<std::string>(), {"--seed", 0, "--seed"});
-    const double margin_m = parse_double(vm["margin"].as<std::string>(), {"--margin", 0, "--margin"});
-    if (margin_m < 0.0) throw InputError("--margin", "must not be negative");
+    // Every flag is checked before anything is printed.
+    const auto samples = static_cast<long>(integer_flag(vm, "samples", limits::samples));
+    const auto seed = static_cast<long>(integer_flag(vm, "seed", limits::seed));
+    const double margin_m =
+        parse_limited_double(vm["margin"].as<std::string>(), limits::distance, {"--margin", 0, ""});
+    check_backend(make_registry(), vm["backend"].as<std::string>(), "--backend");
     const std::string cell_path = vm["cell"].as<std::string>();
     kin::Cell cell = kin::Cell::load(cell_path);
     const std::size_t n = cell.num_components();

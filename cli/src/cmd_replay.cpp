@@ -4,6 +4,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/experiments/evaluate.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "watchdog_flags.hpp"
@@ -21,63 +22,65 @@ namespace {
 
 void add_motion_options(po::options_description& d) {
   d.add_options()("acceleration-scale", po::value<double>()->default_value(4.0),
-                  "joint acceleration limit = this * velocity limit, 1/s (the data sheet gives none)")(
+                  ("joint acceleration limit = this * velocity limit, 1/s (the data sheet gives "
+                   "none)" + limit_help(limits::scale)).c_str())(
       "speed-scale", po::value<double>()->default_value(1.0),
-      "time scaling: velocity limits x this, acceleration limits x its square")(
+      ("time scaling: velocity limits x this, acceleration limits x its square" +
+       limit_help(limits::scale)).c_str())(
       "slowest-factor", po::value<double>()->default_value(2.0),
-      "each segment lasts between 1 and this many times its shortest feasible duration")(
+      ("each segment lasts between 1 and this many times its shortest feasible duration" +
+       limit_help(limits::slowest_factor)).c_str())(
       "unchecked", po::bool_switch(),
       "do not reject self-contact along the motions or contact at the start")(
       "shared-bias", po::value<double>()->default_value(0.5),
-      "probability that a waypoint must put the flange into the shared workspace (within "
-      "--shared-reach of another robot's base), so that the robots meet often")(
+      ("probability that a waypoint must put the flange into the shared workspace (within "
+       "--shared-reach of another robot's base), so that the robots meet often" +
+       limit_help(limits::fraction)).c_str())(
       "shared-reach", po::value<double>()->default_value(0.58),
-      "m; the IRB 120 reaches 0.58 m");
+      ("m; the IRB 120 reaches 0.58 m" + limit_help(limits::reach)).c_str());
+}
+
+// --duration and --period: each within its limit, together at least two samples.
+std::size_t sample_flags(const po::variables_map& vm, double& duration_s, double& period_s) {
+  duration_s = number_flag(vm, "duration", limits::duration);
+  period_s = number_flag(vm, "period", limits::period);
+  return trajectory_sample_count(duration_s, period_s, {"--duration", 0, ""});
 }
 
 // The generator settings of the motion flags, validated.
 CellMotionSettings motion_flags(const po::variables_map& vm) {
   CellMotionSettings m;
   TrajectoryOptions& o = m.options;
-  o.duration_s = vm["duration"].as<double>();
-  o.slowest_factor = vm["slowest-factor"].as<double>();
-  o.speed_scale = vm["speed-scale"].as<double>();
-  m.acceleration_per_s = vm["acceleration-scale"].as<double>();
-  if (!(o.duration_s > 0.0) || !std::isfinite(o.duration_s)) {
-    throw InputError("--duration", "must be a finite number > 0");
-  }
-  if (!(m.acceleration_per_s > 0.0) || !std::isfinite(m.acceleration_per_s)) {
-    throw InputError("--acceleration-scale", "must be > 0");
-  }
-  if (!(o.speed_scale > 0.0) || !std::isfinite(o.speed_scale)) {
-    throw InputError("--speed-scale", "must be > 0");
-  }
-  if (!(o.slowest_factor >= 1.0) || !std::isfinite(o.slowest_factor)) {
-    throw InputError("--slowest-factor", "must be >= 1");
-  }
-  m.shared_bias = vm["shared-bias"].as<double>();
-  m.shared_reach_m = vm["shared-reach"].as<double>();
-  if (!(m.shared_bias >= 0.0 && m.shared_bias <= 1.0)) {
-    throw InputError("--shared-bias", "must be in [0, 1]");
-  }
-  if (!(m.shared_reach_m > 0.0) || !std::isfinite(m.shared_reach_m)) {
-    throw InputError("--shared-reach", "must be > 0");
-  }
+  sample_flags(vm, o.duration_s, o.period_s);
+  o.slowest_factor = number_flag(vm, "slowest-factor", limits::slowest_factor);
+  o.speed_scale = number_flag(vm, "speed-scale", limits::scale);
+  m.acceleration_per_s = number_flag(vm, "acceleration-scale", limits::scale);
+  m.shared_bias = number_flag(vm, "shared-bias", limits::fraction);
+  m.shared_reach_m = number_flag(vm, "shared-reach", limits::reach);
   m.checked = !vm["unchecked"].as<bool>();
   return m;
 }
 
+// --duration and --period (the period is fixed at the ABB rate in evaluate's help unless given).
+void add_sample_flags(po::options_description& d) {
+  d.add_options()("duration", po::value<double>()->default_value(10.0),
+                  ("seconds per trajectory" + limit_help(limits::duration)).c_str())(
+      "period", po::value<double>()->default_value(0.004),
+      ("sample period, s (0.004 = 250 Hz, ABB externally guided motion)" +
+       limit_help(limits::period) + "; duration / period + 1 samples" +
+       limit_help(limits::trajectory_samples)).c_str());
+}
+
 void add_substeps_flag(po::options_description& d) {
-  d.add_options()("substeps", po::value<int>()->default_value(8),
-                  "ground truth grid: this many points per trajectory period, then bisection to "
-                  "1e-9 s");
+  d.add_options()("substeps", po::value<std::string>()->default_value("8"),
+                  ("ground truth grid: this many points per trajectory period, then bisection to "
+                   "1e-9 s" + limit_help(limits::substeps)).c_str());
 }
 
 ReplayOptions replay_options(const po::variables_map& vm) {
   ReplayOptions o;
   static_cast<CellWatchdogOptions&>(o) = watchdog_options(vm);
-  o.ground_truth_substeps = vm["substeps"].as<int>();
-  if (o.ground_truth_substeps < 1) throw InputError("--substeps", "must be >= 1");
+  o.ground_truth_substeps = static_cast<int>(integer_flag(vm, "substeps", limits::substeps));
   return o;
 }
 
@@ -109,12 +112,12 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
   return guarded("trajectory", io, [&] {
     po::options_description desc("options");
     add_cell_flags(desc, false);
-    desc.add_options()("duration", po::value<double>()->default_value(10.0), "seconds")(
-        "seed", po::value<std::uint64_t>()->default_value(1), "seed of the waypoints")(
-        "period", po::value<double>()->default_value(0.004),
-        "sample period, s (0.004 = 250 Hz, ABB externally guided motion)")(
+    add_sample_flags(desc);
+    desc.add_options()("seed", po::value<std::string>()->default_value("1"),
+                       ("seed of the waypoints" + limit_help(limits::seed)).c_str())(
         "out", po::value<std::string>()->required(), "output CSV");
     add_motion_options(desc);
+    add_force_flag(desc);
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch trajectory --cell FILE --duration D --seed S --out FILE\n\n"
@@ -123,18 +126,18 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
                        "respects the velocity and\nacceleration limits. Unless --unchecked, no "
                        "robot touches itself along its motion and the\ncell starts without "
                        "contact (the robots may still meet later: that is the point).\nCSV header "
-                       "t,<robot>.q1,...; seconds and radians.",
+                       "t,<robot>.q1,...; seconds and radians. The file's size is estimated first;\n"
+                       "above the limit output_bytes it is refused unless --force.",
                        vm, io)) {
       return kExitOk;
     }
-    CellMotionSettings m = motion_flags(vm);
+    const CellMotionSettings m = motion_flags(vm);
+    const auto seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
+    const std::size_t samples =
+        trajectory_sample_count(m.options.duration_s, m.options.period_s, {"--duration", 0, ""});
     const WatchedCell w = load_watched_cell(vm);
-    m.options.period_s = vm["period"].as<double>();
-    if (!(m.options.period_s > 0.0) || !std::isfinite(m.options.period_s)) {
-      throw InputError("--period", "must be > 0");
-    }
-    const Trajectory t =
-        generate_cell_trajectory(*w.cell, w.candidates, m, vm["seed"].as<std::uint64_t>());
+    check_output(vm, estimated_trajectory_csv_bytes(samples, w.cell->num_joints()), "--out");
+    const Trajectory t = generate_cell_trajectory(*w.cell, w.candidates, m, seed);
     std::ostringstream csv;
     write_trajectory_csv(t, csv);
     write_file_atomic(vm["out"].as<std::string>(), csv.str(), "--out");
@@ -188,7 +191,7 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     }
     const ReplayOptions o = replay_options(vm);
     const Registry registry = make_registry();
-    if (!registry.contains(o.backend)) registry.create(o.backend);  // throws the listing error
+    check_backend(registry, o.backend, "--backend");
     const WatchedCell w = load_watched_cell(vm);
     const Trajectory traj = read_trajectory_csv(vm["trajectory"].as<std::string>(),
                                                 w.cell->robot_names(), w.cell->joints_per_robot());
@@ -216,17 +219,21 @@ namespace {
 po::options_description evaluate_options() {
   po::options_description desc("options");
   add_cell_flags(desc, true);
-  desc.add_options()("trajectories", po::value<std::size_t>()->default_value(20),
-                     "number of seeded trajectories")(
-      "seed", po::value<std::uint64_t>()->default_value(1), "trajectory i uses seed + i")(
-      "duration", po::value<double>()->default_value(10.0), "seconds per trajectory")(
-      "backends", po::value<std::string>()->default_value("paper,exact"), "comma-separated")(
+  desc.add_options()("trajectories", po::value<std::string>()->default_value("20"),
+                     ("number of seeded trajectories" + limit_help(limits::trajectories)).c_str())(
+      "seed", po::value<std::string>()->default_value("1"),
+      ("trajectory i uses seed + i" + limit_help(limits::seed)).c_str());
+  add_sample_flags(desc);
+  desc.add_options()("backends", po::value<std::string>()->default_value("paper,exact"),
+                     "comma-separated")(
       "criteria", po::value<std::string>()->default_value("paper,bound"), "comma-separated")(
       "skip-policies", po::value<std::string>()->default_value("previous,fallback,stop"),
-      "comma-separated")("threads", po::value<unsigned>()->default_value(1),
-                         "worker threads (one trajectory at a time each)")(
+      "comma-separated")("threads", po::value<std::string>()->default_value("1"),
+                         ("worker threads (one trajectory at a time each)" +
+                          limit_help(limits::threads)).c_str())(
       "out", po::value<std::string>(), "folder for evaluation.csv and table.md");
   add_motion_options(desc);
+  add_force_flag(desc);
   add_watchdog_flags(desc, false, false);
   add_substeps_flag(desc);
   return desc;
@@ -245,18 +252,10 @@ EvaluationSettings evaluation_settings(const po::variables_map& vm, const Regist
   for (const auto& p : split_list(vm["skip-policies"].as<std::string>(), "--skip-policies")) {
     es.policies.push_back(parse_policy(p, "--skip-policies"));
   }
-  for (const auto& b : es.backends) {
-    if (!registry.contains(b)) {
-      try {
-        registry.create(b);
-      } catch (const std::exception& e) {
-        throw InputError("--backends", e.what());
-      }
-    }
-  }
-  es.trajectories = vm["trajectories"].as<std::size_t>();
-  es.seed = vm["seed"].as<std::uint64_t>();
-  es.threads = std::max(1u, vm["threads"].as<unsigned>());
+  for (const auto& b : es.backends) check_backend(registry, b, "--backends");
+  es.trajectories = static_cast<std::size_t>(integer_flag(vm, "trajectories", limits::trajectories));
+  es.seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
+  es.threads = static_cast<std::size_t>(integer_flag(vm, "threads", limits::threads));
   es.motion = motion_flags(vm);
   return es;
 }

@@ -17,23 +17,6 @@
 namespace capwatch::cli {
 namespace {
 
-double positive(const po::variables_map& vm, const char* flag) {
-  const double v = vm[flag].as<double>();
-  if (!(v > 0.0) || !std::isfinite(v)) {
-    throw InputError(std::string("--") + flag,
-                     "must be a positive number, got " + format_double(v));
-  }
-  return v;
-}
-
-double non_negative(const po::variables_map& vm, const char* flag) {
-  const double v = vm[flag].as<double>();
-  if (!(v >= 0.0) || !std::isfinite(v)) {
-    throw InputError(std::string("--") + flag, "must be >= 0, got " + format_double(v));
-  }
-  return v;
-}
-
 std::ofstream open_output(const std::string& path, const char* flag) {
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, flag, "cannot open for writing");
@@ -49,12 +32,14 @@ po::options_description watchdog_command_options() {
       "listen", po::value<std::string>()->required(),
       "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
       "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
-      "a robot silent for longer than this (s, server clock) is a fault")(
+      ("a robot silent for longer than this (s, server clock) is a fault" +
+       limit_help(limits::stale_after)).c_str())(
       "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(
-      "max-cycles", po::value<std::uint64_t>()->default_value(0),
-      "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+      "max-cycles", po::value<std::string>()->default_value("0"),
+      ("exit after this many cycles (0: run until SIGINT or SIGTERM)" +
+       limit_help(limits::max_cycles)).c_str());
   return desc;
 }
 
@@ -104,12 +89,13 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     }
     const CellWatchdogOptions options = watchdog_options(vm);
     service::ServerOptions server_options;
-    server_options.service.stale_after_s = positive(vm, "stale-after");
-    server_options.max_cycles = vm["max-cycles"].as<std::uint64_t>();
+    server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
+    server_options.max_cycles =
+        static_cast<std::uint64_t>(integer_flag(vm, "max-cycles", limits::max_cycles));
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
 
     const Registry registry = make_registry();
-    if (!registry.contains(options.backend)) registry.create(options.backend);  // the listing error
+    check_backend(registry, options.backend, "--backend");
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
     service::CellEvaluator evaluator(w.cell, std::move(w.pairs), options, registry);
@@ -157,12 +143,13 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
         "connect", po::value<std::string>()->required(), "server HOST:PORT (or PORT: 127.0.0.1)")(
         "robot", po::value<std::string>()->required(), "the robot whose columns are sent")(
         "rate", po::value<double>()->default_value(0.0),
-        "rows per second (0: the file's own timestamps)")(
+        ("rows per second (0: the file's own timestamps)" + limit_help(limits::rate)).c_str())(
         "start-at", po::value<double>(),
         "system-clock time (s since the epoch) of row 0; give every client the same value")(
         "reset", po::bool_switch(), "send RESET before the first state")(
         "drain", po::value<double>()->default_value(1.0),
-        "after the last row, wait up to this long (s) for its decision");
+        ("after the last row, wait up to this long (s) for its decision" +
+         limit_help(limits::time_window)).c_str());
     po::variables_map vm;
     if (!parse_options(
             args, desc,
@@ -178,14 +165,14 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     service::StreamOptions options;
     options.server = service::parse_endpoint(vm["connect"].as<std::string>(), "--connect");
     options.robot = vm["robot"].as<std::string>();
-    options.rate_hz = non_negative(vm, "rate");
+    options.rate_hz = number_flag(vm, "rate", limits::rate);
     if (vm.count("start-at")) {
       const double start_at = vm["start-at"].as<double>();
       if (!std::isfinite(start_at)) throw InputError("--start-at", "must be finite");
       options.start_at_unix_s = start_at;
     }
     options.send_reset = vm["reset"].as<bool>();
-    options.drain_s = non_negative(vm, "drain");
+    options.drain_s = number_flag(vm, "drain", limits::time_window);
     const std::string path = vm["trajectory"].as<std::string>();
     const Trajectory trajectory = service::read_trajectory_any(path);
     if (trajectory.t_s.empty()) throw InputError(path, 0, "", "no rows");

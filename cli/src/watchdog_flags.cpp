@@ -21,17 +21,6 @@ E parse_enum(const std::string& flag, const std::string& text,
   return *v;
 }
 
-double finite_at_least(const po::variables_map& vm, const char* flag, double lo, bool strict) {
-  const double v = vm[flag].as<double>();
-  const bool ok = std::isfinite(v) && (strict ? v > lo : v >= lo);
-  if (!ok) {
-    throw InputError(std::string("--") + flag, std::string("must be a finite number ") +
-                                                   (strict ? "> " : ">= ") + format_double(lo) +
-                                                   ", got " + format_double(v));
-  }
-  return v;
-}
-
 }  // namespace
 
 void add_cell_flags(po::options_description& d, bool with_scope) {
@@ -57,6 +46,20 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
       kinematics::Cell::load(vm["cell"].as<std::string>()));
   w.candidates = kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>());
   w.pairs = w.scope == "inter" ? kinematics::inter_robot_pairs(*w.cell, w.candidates) : w.candidates;
+  // The rule is CellWatchdog's (unwatchable_pairs); here it is told with the file and the scope.
+  const std::string problem = unwatchable_pairs(*w.cell, w.pairs);
+  if (!problem.empty()) {
+    const std::string& file = vm["candidates"].as<std::string>();
+    const std::string source =
+        file.empty() ? "the default candidates of the cell " + quoted_excerpt(vm["cell"].as<std::string>())
+                     : "the candidate file " + quoted_excerpt(file);
+    throw InputError("", "no pairs to watch: " + source + " (" + std::to_string(w.candidates.size()) +
+                             " candidate pairs) under --pairs " + w.scope + " leaves " +
+                             (w.pairs.empty() ? "no pair"
+                                              : std::to_string(w.pairs.size()) +
+                                                    " pairs, none of two different robots") +
+                             "; the watchdog would answer GO to every cycle");
+  }
   return w;
 }
 
@@ -74,11 +77,13 @@ void add_watchdog_flags(po::options_description& d, bool with_backend, bool with
   }
   d.add_options()("response-time",
                   po::value<double>()->default_value(defaults.watchdog.response_time_s),
-                  "t_r of eq. (3), s (the paper measured 0.5 s)")(
+                  ("t_r of eq. (3), s (the paper measured 0.5 s)" +
+                   limit_help(limits::response_time)).c_str())(
       "safety", po::value<double>()->default_value(defaults.watchdog.safety_m),
-      "S of eq. (3), the safety reserve, m")(
+      ("S of eq. (3), the safety reserve, m" + limit_help(limits::distance)).c_str())(
       "kappa-max", po::value<double>()->default_value(defaults.backend_options.kappa_max),
-      "paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned")(
+      ("paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned" +
+       limit_help(limits::kappa_max)).c_str())(
       "bound-speeds", po::value<std::string>()->default_value("measured"),
       "bound criterion: joint speeds 'measured' (|dq|/dT of the last period) or 'limits' (joint "
       "velocity limits)");
@@ -91,10 +96,9 @@ CellWatchdogOptions watchdog_options(const po::variables_map& vm) {
   if (vm.count("skip-policy")) {
     o.watchdog.skip_policy = parse_policy(vm["skip-policy"].as<std::string>());
   }
-  o.watchdog.response_time_s = finite_at_least(vm, "response-time", 0.0, false);
-  o.watchdog.safety_m = finite_at_least(vm, "safety", 0.0, false);
-  o.backend_options.kappa_max = vm["kappa-max"].as<double>();
-  if (!(o.backend_options.kappa_max > 0.0)) throw InputError("--kappa-max", "must be > 0");
+  o.watchdog.response_time_s = number_flag(vm, "response-time", limits::response_time);
+  o.watchdog.safety_m = number_flag(vm, "safety", limits::distance);
+  o.backend_options.kappa_max = number_flag(vm, "kappa-max", limits::kappa_max);
   const std::string speeds = vm["bound-speeds"].as<std::string>();
   if (speeds != "measured" && speeds != "limits") {
     throw InputError("--bound-speeds", "unknown value '" + speeds + "' (known: measured, limits)");
@@ -109,6 +113,13 @@ Criterion parse_criterion(const std::string& s, const std::string& flag) {
 
 SkipPolicy parse_policy(const std::string& s, const std::string& flag) {
   return parse_enum<SkipPolicy>(flag, s, skip_policy_from_string, "previous, fallback, stop");
+}
+
+void check_backend(const Registry& registry, const std::string& name, const std::string& flag) {
+  if (registry.contains(name)) return;
+  std::string known;
+  for (const auto& n : registry.names()) known += (known.empty() ? "" : ", ") + n;
+  throw InputError(flag, "unknown backend " + quoted_excerpt(name) + " (known: " + known + ")");
 }
 
 std::vector<std::string> split_list(const std::string& text, const std::string& flag) {

@@ -32,6 +32,9 @@ CellWatchdogOptions watchdog_options(const po::variables_map& vm);
 Criterion parse_criterion(const std::string& s, const std::string& flag = "--criterion");
 SkipPolicy parse_policy(const std::string& s, const std::string& flag = "--skip-policy");
 
+/// Throws InputError naming `flag` when `name` is not a backend of the registry, listing the known.
+void check_backend(const Registry& registry, const std::string& name, const std::string& flag);
+
 /// Comma-separated list; empty entries, duplicates and an empty list are errors naming the flag.
 std::vector<std::string> split_list(const std::string& text, const std::string& flag);
 

@@ -6,6 +6,7 @@
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/build_info.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
@@ -151,6 +152,14 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
            << " stage whose components belong to two different robots\n";
   }
   s.pairs = chosen;
+  // The watchdog sweep and the cycle latency run CellWatchdog on these pairs: refuse now, naming
+  // the keys, instead of in the middle of the run.
+  const std::string problem = unwatchable_pairs(cell, s.pairs);
+  if ((c.trajectories > 0 || c.metric_latency) && !problem.empty()) {
+    c.fail("cell.scope", "no pairs to watch: cell.candidates = " + c.candidates +
+                             " under cell.scope = " + c.scope + " leaves " +
+                             std::to_string(s.pairs.size()) + " pairs (" + problem + ")");
+  }
   s.pair_counts_csv = counts.str();
   for (const PairIndex& p : s.pairs) {
     s.pair_names.push_back(cell.pair_name(p));
@@ -195,7 +204,7 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
   cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
   double points = 1.0;
   for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
-  if (points > 1e7) c.fail("grid.steps", "more than 1e7 grid points");
+  // grid.steps ^ joints is within limits::grid_points (checked with the config).
   s.grid_points = static_cast<std::size_t>(points);
 }
 
@@ -651,6 +660,7 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
                     ExperimentIo io) {
   const auto start = std::chrono::steady_clock::now();
   const CellSetup setup = setup_cell(c, registry);
+  check_output_size(estimated_output_bytes(c, setup.pairs.size()), run.force, "output.dir");
   const fs::path dir(c.out_dir);
   std::error_code ec;
   fs::create_directories(dir, ec);

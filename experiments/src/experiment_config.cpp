@@ -1,9 +1,12 @@
 #include "capwatch/experiments/experiment_config.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/watchdog.hpp"
 #include "capwatch/core/pair_sets.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
 
 #include <boost/program_options.hpp>
 
@@ -89,37 +92,29 @@ class Resolver {
     throw InputError(w.source == "default" ? key : w.source, message);
   }
 
-  double number(const std::string& key, double lo, double hi, bool allow_nan = false) const {
+  // Numbers and counts are checked against their named limit (capwatch/core/limits.hpp); the
+  // limit's message is told at the key's origin.
+  double number(const std::string& key, const Limit& limit, bool allow_nan = false) const {
     const std::string t = text(key);
     double v = 0.0;
     try {
       v = parse_double(t, where(key), allow_nan);
     } catch (const InputError&) {
-      fail(key, "'" + t + "' is not a number");
+      fail(key, quoted_excerpt(t) + " is not a number");
     }
     if (allow_nan && std::isnan(v)) return v;
-    if (!(v >= lo && v <= hi)) {
-      char range[64];
-      std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
-      fail(key, "'" + t + "' is outside " + range);
-    }
-    return v;
-  }
-  double positive(const std::string& key) const {
-    const double v = number(key, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max());
-    if (!(v > 0.0)) fail(key, "must be positive, got '" + text(key) + "'");
-    return v;
-  }
-  std::size_t count(const std::string& key, std::size_t lo = 0) const {
-    const std::string t = text(key);
-    long v = 0;
     try {
-      v = parse_long(t, where(key));
-    } catch (const InputError&) {
-      fail(key, "'" + t + "' is not a non-negative integer");
+      return check_limit(v, limit, {});
+    } catch (const InputError& e) {
+      fail(key, e.what());
     }
-    if (static_cast<std::size_t>(v) < lo) fail(key, "must be at least " + std::to_string(lo));
-    return static_cast<std::size_t>(v);
+  }
+  std::size_t count(const std::string& key, const Limit& limit) const {
+    try {
+      return static_cast<std::size_t>(parse_limited_integer(text(key), limit, {}));
+    } catch (const InputError& e) {
+      fail(key, e.what());
+    }
   }
   std::vector<std::string> list(const std::string& key,
                                 const std::vector<std::string>* allowed) const {
@@ -257,6 +252,10 @@ std::string experiment_usage() {
         "  --threads N       worker threads (default 1); results do not depend on N, timings are\n"
         "                    always measured on one thread after the sweeps\n"
         "  --shard i/N       evaluate only items k with k % N == i; `capwatch merge` combines shards\n"
+        "  --force           write results estimated above the limit output_bytes\n"
+        "\n"
+        "Every number is checked against a named limit before anything runs (docs/experiments.md,\n"
+        "\"Limits\"); so is the estimated size of the results.\n"
         "\n"
         "keys (section.key = default: meaning):\n";
   for (const ConfigKey& k : experiment_config_keys()) {
@@ -272,7 +271,8 @@ po::variables_map parse_command_line(const std::vector<std::string>& args) {
   po::options_description desc("options");
   desc.add_options()("help,h", "")("config", po::value<std::string>(), "")(
       "backend", po::value<std::string>(), "")("out", po::value<std::string>(), "")(
-      "threads", po::value<std::string>(), "")("shard", po::value<std::string>(), "");
+      "threads", po::value<std::string>(), "")("shard", po::value<std::string>(), "")(
+      "force", "");
   for (const ConfigKey& k : experiment_config_keys()) {
     desc.add_options()(k.name, po::value<std::string>(), k.help);
   }
@@ -303,14 +303,14 @@ void resolve_experiment(const Resolver& r, const std::vector<std::string>& known
                         ExperimentConfig& c) {
   c.name = r.text("experiment.name");
   if (c.name.empty()) r.fail("experiment.name", "must not be empty");
-  c.seed = r.count("experiment.seed");
+  c.seed = r.count("experiment.seed", limits::seed);
   std::vector<std::string> backends = {"all"};
   if (r.text("experiment.backends") != "all") {
     backends = r.list("experiment.backends", &known_backends);
   }
   c.backends = backends == std::vector<std::string>{"all"} ? known_backends : backends;
   if (c.backends.empty()) r.fail("experiment.backends", "names no backend");
-  c.kappa_max = r.positive("experiment.kappa_max");
+  c.kappa_max = r.number("experiment.kappa_max", limits::kappa_max);
 }
 
 void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& c) {
@@ -321,9 +321,9 @@ void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& 
   }
   c.candidates = r.choice("cell.candidates", kCandidateStages);
   c.scope = r.choice("cell.scope", {"between_robots", "all"});
-  c.reach_margin_m = r.number("cell.reach_margin_m", 0.0, 1e3);
-  c.never_close_samples = r.count("cell.never_close_samples");
-  c.never_close_margin_m = r.number("cell.never_close_margin_m", 0.0, 1e3);
+  c.reach_margin_m = r.number("cell.reach_margin_m", limits::distance);
+  c.never_close_samples = r.count("cell.never_close_samples", limits::samples);
+  c.never_close_margin_m = r.number("cell.never_close_margin_m", limits::distance);
   if (c.candidates == "never_close" && c.never_close_samples == 0) {
     r.fail("cell.never_close_samples", "must be at least 1 when cell.candidates = never_close");
   }
@@ -333,11 +333,19 @@ void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& 
 void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_backends,
                     ExperimentConfig& c) {
   c.pair_sets = r.list("pairs.sets", &pair_set_names());
-  c.pairs_per_set = r.count("pairs.count");
+  c.pairs_per_set = r.count("pairs.count", limits::sweep_count);
   c.pairs_exclude = r.list("pairs.exclude_backends", &known_backends);
-  c.configurations = r.count("configurations.count");
+  c.configurations = r.count("configurations.count", limits::sweep_count);
   c.grid_joints = r.list("grid.joints", nullptr);
-  c.grid_steps = r.count("grid.steps", 2);
+  c.grid_steps = r.count("grid.steps", limits::grid_steps);
+  const double points = std::pow(static_cast<double>(c.grid_steps),
+                                 static_cast<double>(c.grid_joints.size()));
+  if (points > limits::grid_points.max) {
+    r.fail("grid.steps", std::to_string(c.grid_steps) + " steps over " +
+                             std::to_string(c.grid_joints.size()) + " joints give " +
+                             format_double(points) + " grid points, outside the limit grid_points = " +
+                             range_text(limits::grid_points));
+  }
   const std::string base = r.text("grid.base");
   if (!base.empty()) {
     try {
@@ -349,22 +357,24 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
 }
 
 void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
-  c.trajectories = r.count("trajectories.count");
-  c.duration_s = r.positive("trajectories.duration_s");
-  c.period_s = r.positive("trajectories.period_s");
-  c.slowest_factor = r.number("trajectories.slowest_factor", 1.0, 1e3);
-  c.acceleration_per_s = r.positive("trajectories.acceleration_per_s");
-  c.speed_scale = r.positive("trajectories.speed_scale");
-  c.shared_bias = r.number("trajectories.shared_bias", 0.0, 1.0);
-  c.shared_reach_m = r.positive("trajectories.shared_reach_m");
+  c.trajectories = r.count("trajectories.count", limits::trajectory_count);
+  c.duration_s = r.number("trajectories.duration_s", limits::duration);
+  c.period_s = r.number("trajectories.period_s", limits::period);
+  try {
+    trajectory_sample_count(c.duration_s, c.period_s, {});
+  } catch (const InputError& e) {
+    r.fail("trajectories.period_s", e.what());
+  }
+  c.slowest_factor = r.number("trajectories.slowest_factor", limits::slowest_factor);
+  c.acceleration_per_s = r.number("trajectories.acceleration_per_s", limits::scale);
+  c.speed_scale = r.number("trajectories.speed_scale", limits::scale);
+  c.shared_bias = r.number("trajectories.shared_bias", limits::fraction);
+  c.shared_reach_m = r.number("trajectories.shared_reach_m", limits::reach);
   c.checked_trajectories = r.choice("trajectories.checked", {"0", "1"}) == "1";
-  c.figure6_trajectory = r.count("trajectories.figure6");
+  c.figure6_trajectory = r.count("trajectories.figure6", limits::trajectory_count);
   if (c.trajectories > 0 && c.figure6_trajectory >= c.trajectories) {
     r.fail("trajectories.figure6", "must be below trajectories.count = " +
                                        std::to_string(c.trajectories));
-  }
-  if (c.duration_s / c.period_s > 1e7) {
-    r.fail("trajectories.period_s", "more than 1e7 samples per trajectory");
   }
 }
 
@@ -381,11 +391,11 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
       r.fail("watchdog.skip_policies", "unknown policy '" + s + "' (known: previous, fallback, stop)");
     }
   }
-  c.response_time_s = r.number("watchdog.response_time_s", 0.0, 1e3);
-  c.safety_m = r.number("watchdog.safety_m", 0.0, 1e3);
-  c.ground_truth_substeps = static_cast<int>(r.count("watchdog.ground_truth_substeps", 1));
-  if (c.ground_truth_substeps > 1000) r.fail("watchdog.ground_truth_substeps", "at most 1000");
-  c.false_stop_window_s = r.number("watchdog.false_stop_window_s", 0.0, 1e6, true);
+  c.response_time_s = r.number("watchdog.response_time_s", limits::response_time);
+  c.safety_m = r.number("watchdog.safety_m", limits::distance);
+  c.ground_truth_substeps =
+      static_cast<int>(r.count("watchdog.ground_truth_substeps", limits::substeps));
+  c.false_stop_window_s = r.number("watchdog.false_stop_window_s", limits::time_window, true);
 }
 
 // The metrics and the latency series; the watchdog metric needs the watchdog section resolved.
@@ -396,15 +406,15 @@ void resolve_metrics(const Resolver& r, ExperimentConfig& c) {
   c.metric_conditioning = has("conditioning");
   c.metric_watchdog = has("watchdog");
   c.metric_latency = has("latency");
-  c.tolerance_m = r.number("metrics.tolerance_m", 0.0, 1.0);
+  c.tolerance_m = r.number("metrics.tolerance_m", limits::tolerance);
   if (c.metric_watchdog && c.trajectories > 0 &&
       (c.watchdog_backends.empty() || c.criteria.empty() || c.skip_policies.empty())) {
     r.fail("watchdog.backends", "the watchdog metric needs backends, criteria and skip policies");
   }
 
-  c.latency_pairs = r.count("latency.pairs");
-  c.latency_cycles = r.count("latency.cycles");
-  c.latency_warmup = r.count("latency.warmup");
+  c.latency_pairs = r.count("latency.pairs", limits::sweep_count);
+  c.latency_cycles = r.count("latency.cycles", limits::sweep_count);
+  c.latency_warmup = r.count("latency.warmup", limits::sweep_count);
 }
 
 // The config as it was resolved, in the INI dialect it was read in, so that a run can be repeated
@@ -433,19 +443,20 @@ std::string resolved_config_text(const Resolver& r, const ExperimentConfig& c) {
 // --threads and --shard are not config keys: results do not depend on them.
 RunSettings parse_run_settings(const po::variables_map& cmdline) {
   RunSettings run;
+  run.force = cmdline.count("force") > 0;
   if (cmdline.count("threads")) {
-    const std::string t = cmdline["threads"].as<std::string>();
-    const long n = parse_long(t, {"--threads", 0, ""});
-    if (n < 1 || n > 256) throw InputError("--threads", "must be in 1..256, got '" + t + "'");
-    run.threads = static_cast<std::size_t>(n);
+    run.threads = static_cast<std::size_t>(
+        parse_limited_integer(cmdline["threads"].as<std::string>(), limits::threads, {"--threads", 0, ""}));
   }
   if (cmdline.count("shard")) {
     const std::string t = cmdline["shard"].as<std::string>();
     const auto parts = split(t, '/');
     if (parts.size() != 2) throw InputError("--shard", "expected i/N, got '" + t + "'");
-    run.shard_index = static_cast<std::size_t>(parse_long(parts[0], {"--shard", 0, ""}));
-    run.shard_count = static_cast<std::size_t>(parse_long(parts[1], {"--shard", 0, ""}));
-    if (run.shard_count < 1 || run.shard_index >= run.shard_count) {
+    run.shard_count =
+        static_cast<std::size_t>(parse_limited_integer(parts[1], limits::shards, {"--shard", 0, ""}));
+    run.shard_index =
+        static_cast<std::size_t>(parse_limited_integer(parts[0], limits::shard_index, {"--shard", 0, ""}));
+    if (run.shard_index >= run.shard_count) {
       throw InputError("--shard", "expected 0 <= i < N, got '" + t + "'");
     }
   }
@@ -453,6 +464,27 @@ RunSettings parse_run_settings(const po::variables_map& cmdline) {
 }
 
 }  // namespace
+
+double estimated_output_bytes(const ExperimentConfig& c, std::size_t num_pairs) {
+  // Generous bytes per row: the fixed columns, then three per backend.
+  const double distance_row = 160.0 + 48.0 * static_cast<double>(c.backends.size());
+  const double pairs = static_cast<double>(num_pairs);
+  double grid_points = c.grid_joints.empty() ? 0.0 : 1.0;
+  for (std::size_t i = 0; i < c.grid_joints.size(); ++i) grid_points *= static_cast<double>(c.grid_steps);
+  const double distance_rows = static_cast<double>(c.pair_sets.size() * c.pairs_per_set) +
+                               (static_cast<double>(c.configurations) + grid_points) * pairs;
+  const double samples = std::floor(c.duration_s / c.period_s) + 1.0;
+  const double trajectories = static_cast<double>(c.trajectories);
+  const double combos = static_cast<double>(c.watchdog_backends.size() * c.criteria.size() *
+                                            c.skip_policies.size());
+  const double kappa_rows = trajectories > 0 ? samples * pairs : 0.0;  // the figure-6 trajectory
+  const double streak_rows = trajectories * pairs * 2.0 * samples / 2.0;  // at most every other cycle
+  const double watchdog_rows = trajectories * combos;
+  const double latency_rows = static_cast<double>(c.backends.size()) *
+                              static_cast<double>(c.latency_pairs + c.latency_cycles);
+  return distance_row * distance_rows + 120.0 * kappa_rows + 80.0 * streak_rows +
+         300.0 * watchdog_rows + 60.0 * latency_rows;
+}
 
 ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
                                            const std::vector<std::string>& known_backends,

@@ -114,6 +114,7 @@ Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
       !(o.speed_scale > 0.0)) {
     throw std::invalid_argument("generate_trajectory: bad options");
   }
+  const std::size_t samples = trajectory_sample_count(o.duration_s, o.period_s, {"trajectory", 0, ""});
   Trajectory traj;
   for (const auto& r : robots) {
     traj.robot_names.push_back(r.name);
@@ -140,7 +141,6 @@ Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
     }
   }
 
-  const auto samples = static_cast<std::size_t>(std::floor(o.duration_s / o.period_s + 1e-9)) + 1;
   const std::size_t n = traj.num_joints();
   traj.t_s.resize(samples);
   traj.q_rad.assign(samples, std::vector<double>(n));

@@ -3,6 +3,7 @@
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/kinematics/candidates.hpp"
 
 #include <algorithm>
 #include <array>
@@ -66,10 +67,28 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
   return {};
 }
 
+std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs) {
+  if (pairs.empty()) return "no pairs to watch: the watchdog was given no pair";
+  if (cell.robots().size() > 1 && kinematics::inter_robot_pairs(cell, pairs).empty()) {
+    return "no pairs to watch: none of the " + std::to_string(pairs.size()) +
+           " pairs joins two different robots, so no collision of the robots would stop the cell";
+  }
+  return {};
+}
+
+namespace {
+// Checked before any member is built: a watchdog that watches nothing would answer GO forever.
+std::vector<PairIndex> watchable(const kinematics::Cell& cell, std::vector<PairIndex> pairs) {
+  const std::string problem = unwatchable_pairs(cell, pairs);
+  if (!problem.empty()) throw InputError("", problem);
+  return pairs;
+}
+}  // namespace
+
 CellWatchdog::CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> pairs,
                            const CellWatchdogOptions& options, const Registry& registry)
     : cell_(&cell),
-      pairs_(std::move(pairs)),
+      pairs_(watchable(cell, std::move(pairs))),
       options_(options),
       watchdog_(options.watchdog, registry.create(options.backend, options.backend_options),
                 std::make_unique<ExactBackend>(), pairs_, cell.num_components()),

@@ -5,6 +5,7 @@
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/csv.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/limits.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,6 +23,26 @@ std::size_t Trajectory::num_joints() const {
 std::size_t Trajectory::offset(std::size_t robot) const {
   return std::accumulate(joints_per_robot.begin(), joints_per_robot.begin() + robot,
                          std::size_t{0});
+}
+
+std::size_t trajectory_sample_count(double duration_s, double period_s, const SourceRef& where) {
+  check_limit(duration_s, limits::duration, where);
+  check_limit(period_s, limits::period, where);
+  // The same count as the generator's loop: no accumulated rounding, a hair of slack for d/p.
+  const double samples = std::floor(duration_s / period_s + 1e-9) + 1.0;
+  if (!(samples >= limits::trajectory_samples.min && samples <= limits::trajectory_samples.max)) {
+    throw InputError(where.source, where.line, where.field,
+                     "duration " + format_double(duration_s) + " s at period " +
+                         format_double(period_s) + " s gives " + format_double(samples) +
+                         " samples, outside the limit trajectory_samples = " +
+                         range_text(limits::trajectory_samples) +
+                         " (the first sample only primes the watchdog)");
+  }
+  return static_cast<std::size_t>(samples);
+}
+
+double estimated_trajectory_csv_bytes(std::size_t samples, std::size_t num_joints) {
+  return 25.0 * static_cast<double>(num_joints + 1) * static_cast<double>(samples + 1);
 }
 
 namespace {
@@ -98,6 +119,12 @@ Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& ro
     traj.q_rad.push_back(std::move(q));
   }
   if (!have_header) throw InputError(source, reader.line(), "header", "file is empty");
+  if (traj.t_s.size() < kMinTrajectorySamples) {
+    throw InputError(source, reader.line(), "rows",
+                     "a trajectory needs at least " + std::to_string(kMinTrajectorySamples) +
+                         " samples (the first one primes the watchdog), got " +
+                         std::to_string(traj.t_s.size()));
+  }
   return traj;
 }
 

@@ -91,7 +91,13 @@ struct RunSettings {
   std::size_t threads = 1;
   std::size_t shard_index = 0;  ///< --shard i/N: this run evaluates the items k with k % N == i
   std::size_t shard_count = 1;
+  bool force = false;  ///< --force: write results estimated above limits::output_bytes
 };
+
+/// An upper bound of the bytes a run writes into output.dir (distances.csv, the trajectory,
+/// watchdog and latency files) when the sweeps test `num_pairs` cell pairs; run_experiment refuses
+/// a run above limits::output_bytes unless RunSettings::force.
+double estimated_output_bytes(const ExperimentConfig& config, std::size_t num_pairs);
 
 struct ParsedExperimentArgs {
   bool help = false;  ///< --help was given; the usage has been written

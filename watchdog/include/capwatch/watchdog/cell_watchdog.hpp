@@ -47,7 +47,14 @@ void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> ca
 /// value is valid. Allocates only when it finds one.
 std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q_rad);
 
+/// Why a watchdog on `pairs` of `cell` would watch nothing, as a message starting "no pairs to
+/// watch: "; empty when it is watchable. Unwatchable: no pair at all, or (in a cell of two or more
+/// robots) no pair of two different robots, for then no collision of the robots could ever stop
+/// the cell and every cycle would answer GO.
+std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs);
+
 /// One watchdog on a cell. The rules, decided here once:
+/// - The watched pairs must be watchable (unwatchable_pairs): otherwise construction throws.
 /// - A sample is bad when any joint is non-finite or outside its limits (or the count is wrong):
 ///   the verdict is STOP invalid_input with the offending joint in `detail`, and the sample is not
 ///   differenced against: the next good sample has no measured speed.
@@ -58,7 +65,8 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
 /// Not thread safe; one per thread. step() allocates nothing for a good sample.
 class CellWatchdog {
  public:
-  /// Throws InputError for an unknown backend, a pair index outside the cell, or the bound criterion
+  /// Throws InputError for unwatchable pairs (the message of unwatchable_pairs), an unknown
+  /// backend, a pair index outside the cell, or the bound criterion
   /// on a cell with prismatic joints. The fallback backend (skip policies) is `exact`. The cell must
   /// outlive the watchdog (it is immutable and may be shared by the watchdogs of many threads).
   CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> pairs,
