@@ -65,7 +65,7 @@ CellMotionSettings motion_flags(const po::variables_map& vm) {
 void add_sample_flags(po::options_description& d) {
   d.add_options()("duration", po::value<double>()->default_value(10.0),
                   ("seconds per trajectory" + limit_help(limits::duration)).c_str())(
-      "period", po::value<double>()->default_value(0.004),
+      "period", po::value<double>()->default_value(0.004, "0.004"),
       ("sample period, s (0.004 = 250 Hz, ABB externally guided motion)" +
        limit_help(limits::period) + "; duration / period + 1 samples" +
        limit_help(limits::trajectory_samples)).c_str());
@@ -277,7 +277,9 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             "least t_r before the contact), late (before it, by\nless than t_r), missed (no stop "
             "before the contact); false stops (a stop with no contact within\n2 t_r after it), "
             "lead time percentiles over the stopped avoidable contacts, and the longest skip\n"
-            "streak.",
+            "streak. Every count is checked against its limit first (docs/experiments.md, "
+            "\"Limits\"),\nand --out is refused when evaluation.csv is estimated above the limit "
+            "output_bytes,\nunless --force.",
             vm, io)) {
       return kExitOk;
     }
@@ -285,6 +287,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     EvaluationSettings es = evaluation_settings(vm, registry);
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
+    if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");
     std::mutex err_mutex;
     const Evaluation e =
         run_evaluation(*w.cell, w.candidates, w.pairs, es, registry, [&](std::size_t done) {

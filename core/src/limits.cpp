@@ -6,6 +6,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 
 namespace capwatch {
 namespace {
@@ -22,6 +23,19 @@ constexpr std::array kAll{
     limits::kappa_max,      limits::output_bytes,
 };
 
+// Integers as integers, other values in the shortest text that reads back the same: limits and the
+// values checked against them are short decimals, and "%.17g" would print 0.1 as 0.10000000000000001.
+std::string number_text(double v) {
+  char buf[64];
+  if (std::isfinite(v) && v == std::trunc(v) && std::abs(v) < 1e16) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
+  }
+  if (!std::isfinite(v)) return format_double(v);
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return ec == std::errc{} ? std::string(buf, end) : format_double(v);
+}
+
 [[noreturn]] void fail(const SourceRef& where, const std::string& message) {
   throw InputError(where.source, where.line, where.field, message);
 }
@@ -30,15 +44,17 @@ constexpr std::array kAll{
 
 std::span<const Limit> all_limits() { return kAll; }
 
+std::string limit_number_text(double value) { return number_text(value); }
+
 std::string range_text(const Limit& limit) {
-  std::string out = "[" + format_double(limit.min) + ", " + format_double(limit.max) + "]";
+  std::string out = "[" + number_text(limit.min) + ", " + number_text(limit.max) + "]";
   if (!limit.unit.empty()) out += " " + std::string(limit.unit);
   return out;
 }
 
 double check_limit(double value, const Limit& limit, const SourceRef& where) {
   if (!(std::isfinite(value) && value >= limit.min && value <= limit.max)) {
-    fail(where, format_double(value) + " is outside the limit " + std::string(limit.name) + " = " +
+    fail(where, number_text(value) + " is outside the limit " + std::string(limit.name) + " = " +
                     range_text(limit));
   }
   return value;
@@ -70,7 +86,7 @@ double parse_limited_double(std::string_view text, const Limit& limit, const Sou
 
 void check_output_size(double estimated_bytes, bool force, const std::string& what) {
   if (force || estimated_bytes <= limits::output_bytes.max) return;
-  throw InputError(what, "the output is estimated at " + format_double(std::ceil(estimated_bytes)) +
+  throw InputError(what, "the output is estimated at " + number_text(std::ceil(estimated_bytes)) +
                              " bytes, above the limit output_bytes = " +
                              range_text(limits::output_bytes) + "; give --force to write it");
 }

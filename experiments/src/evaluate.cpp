@@ -60,6 +60,11 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
   return e;
 }
 
+double estimated_evaluation_csv_bytes(const EvaluationSettings& s) {
+  return 400.0 * static_cast<double>(s.trajectories) *
+         static_cast<double>(s.backends.size() * s.criteria.size() * s.policies.size());
+}
+
 std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settings) {
   std::ostringstream csv;
   csv << "trajectory,seed,backend,criterion,skip_policy,first_contact_t,first_stop_t,lead_time,"

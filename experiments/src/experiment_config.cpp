@@ -343,7 +343,7 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
   if (points > limits::grid_points.max) {
     r.fail("grid.steps", std::to_string(c.grid_steps) + " steps over " +
                              std::to_string(c.grid_joints.size()) + " joints give " +
-                             format_double(points) + " grid points, outside the limit grid_points = " +
+                             limit_number_text(points) + " grid points, outside the limit grid_points = " +
                              range_text(limits::grid_points));
   }
   const std::string base = r.text("grid.base");

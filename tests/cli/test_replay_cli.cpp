@@ -4,8 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 
 namespace capwatch {
 namespace {
@@ -53,6 +56,158 @@ TEST(ReplayCli, SummaryAndCyclesFiles) {
   EXPECT_EQ(rows, 750u);
   EXPECT_TRUE(std::filesystem::exists(dir / "summary.json"));
   std::filesystem::remove_all(dir);
+}
+
+// The cell's shipped candidates without the pairs that involve r2: only r1's own pairs are left.
+std::string r1_only_candidates(const testing::TempDir& dir) {
+  std::ifstream in(kRoot + "/data/cells/two_irb120.candidates.csv");
+  std::string line, body;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line.find("r2.") != std::string::npos) continue;
+    body += line + "\n";
+  }
+  return dir.file("r1_only.csv", body);
+}
+
+// Exit 2, one line on stderr, and `needle` in it.
+void expect_refused(const std::vector<std::string>& args, const std::string& needle) {
+  const CliRun r = run(args);
+  std::string cmd;
+  for (const auto& a : args) cmd += a + " ";
+  EXPECT_EQ(r.rc, 2) << cmd << r.err << r.out;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << cmd << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << cmd << r.err;
+}
+
+TEST(ReplayCli, NoPairsToWatchIsRefusedByReplayEvaluateAndTheService) {
+  // Proves a watchdog that would watch nothing never starts: a header-only candidate file, or one
+  // holding only one robot's own pairs (under --pairs inter and --pairs all), is bad input naming
+  // the file and the scope for replay, evaluate and the watchdog service (which refuses before it
+  // listens), instead of a summary with "pairs":0 or GO to every cycle.
+  testing::TempDir dir;
+  const std::string empty = dir.file("empty.csv", "a,b\n");
+  const std::string r1_only = r1_only_candidates(dir);
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  for (const std::string& file : {empty, r1_only}) {
+    for (const std::string scope : {"inter", "all"}) {
+      // The file name is quoted (and cut at 80 characters, quoted_excerpt).
+      const std::string needle = "no pairs to watch: the candidate file '" + file.substr(0, 20);
+      const std::string named_scope = "under --pairs " + scope;
+      for (const std::vector<std::string>& args :
+           {std::vector<std::string>{"replay", "--cell", cell, "--candidates", file, "--pairs",
+                                     scope, "--trajectory", traj},
+            std::vector<std::string>{"evaluate", "--cell", cell, "--candidates", file, "--pairs",
+                                     scope, "--trajectories", "1", "--duration", "0.1"},
+            std::vector<std::string>{"watchdog", "--cell", cell, "--candidates", file, "--pairs",
+                                     scope, "--backend", "exact", "--listen", "0"}}) {
+        expect_refused(args, needle);
+        expect_refused(args, named_scope);
+        EXPECT_EQ(run(args).out, "") << args[0];  // nothing printed: no summary, no "listening"
+      }
+    }
+  }
+}
+
+TEST(ReplayCli, TrajectoriesOfFewerThanTwoSamplesAreBadInput) {
+  // Proves a header-only or one-row trajectory file is refused by replay (it gave 0 cycles and
+  // "stopped_in_time": true), and that the generator refuses a duration that gives one sample.
+  testing::TempDir dir;
+  std::ifstream in(kRoot + "/data/trajectories/collide_s5.csv");
+  std::string header, row;
+  std::getline(in, header);
+  std::getline(in, row);
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string none = dir.file("none.csv", header + "\n");
+  const std::string one = dir.file("one.csv", header + "\n" + row + "\n");
+  expect_refused({"replay", "--cell", cell, "--trajectory", none},
+                 none + ":1: rows: a trajectory needs at least 2 samples");
+  expect_refused({"replay", "--cell", cell, "--trajectory", one},
+                 one + ":2: rows: a trajectory needs at least 2 samples");
+  expect_refused({"trajectory", "--cell", cell, "--duration", "0.001", "--out", dir.path("t.csv")},
+                 "outside the limit trajectory_samples = [2, 10000000]");
+  EXPECT_FALSE(std::filesystem::exists(dir.path("t.csv")));
+  // Two samples are the least a trajectory can have.
+  const CliRun two = run({"trajectory", "--cell", cell, "--duration", "0.004", "--out",
+                          dir.path("t.csv")});
+  EXPECT_EQ(two.rc, 0) << two.err;
+  EXPECT_NE(two.out.find("wrote 2 samples"), std::string::npos) << two.out;
+}
+
+TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
+  // Proves each value that used to crash, hang, wrap or be accepted is bad input naming the flag
+  // and the limit, before any work: threads -1/100000/0 (terminate), substeps 1e9 (hang), duration
+  // 1e5 (6.4 GB), seed -1 (2^64-1), max-cycles -1 (forever), zero trajectories, duplicate and
+  // empty backend list entries, a stray plain argument.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  const std::string out = dir.path("t.csv");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
+      {{"evaluate", "--threads", "-1"}, "--threads: '-1' is outside the limit threads = [1, 256]"},
+      {{"evaluate", "--threads", "100000"}, "--threads: '100000' is outside the limit threads"},
+      {{"evaluate", "--threads", "0"}, "--threads: '0' is outside the limit threads"},
+      {{"evaluate", "--trajectories", "0"}, "--trajectories: '0' is outside the limit trajectories"},
+      {{"evaluate", "--trajectories", "1e3"}, "--trajectories: '1e3' is not an integer"},
+      {{"evaluate", "--seed", "-1"}, "--seed: '-1' is outside the limit seed"},
+      {{"evaluate", "--backends", "exact,exact"}, "--backends: 'exact' given twice"},
+      {{"evaluate", "--backends", "exact,"}, "--backends: empty entry"},
+      {{"evaluate", "--backends", "nope"}, "--backends: unknown backend 'nope'"},
+      {{"evaluate", "--duration", "1e5"}, "--duration: 100000 is outside the limit duration"},
+      {{"evaluate", "--response-time", "1e9"}, "--response-time: 1000000000 is outside the limit"},
+      {{"replay", "--trajectory", traj, "--substeps", "1e9"},
+       "--substeps: '1e9' is not an integer in the limit substeps = [1, 1000]"},
+      {{"replay", "--trajectory", traj, "--substeps", "1000000000"},
+       "--substeps: '1000000000' is outside the limit substeps = [1, 1000]"},
+      {{"replay", "--trajectory", traj, "--safety", "-0.1"}, "--safety: -0.1 is outside the limit distance = [0, 100] m"},
+      {{"replay", "--trajectory", traj, "--kappa-max", "nan"}, "--kappa-max: nan is outside"},
+      {{"trajectory", "--duration", "1e5", "--out", out}, "--duration: 100000 is outside"},
+      {{"trajectory", "--seed", "-1", "--out", out},
+       "--seed: '-1' is outside the limit seed = [0, 9007199254740991]"},
+      {{"trajectory", "--period", "0", "--out", out}, "--period: 0 is outside the limit period"},
+      {{"trajectory", "--speed-scale", "0", "--out", out}, "--speed-scale: 0 is outside"},
+      {{"trajectory", "--shared-bias", "2", "--out", out}, "--shared-bias: 2 is outside"},
+      {{"trajectory", "--cell", cell, "--duration", "3600", "--period", "0.0004", "--out", out},
+       "--out: the output is estimated at"},
+      {{"watchdog", "--backend", "exact", "--listen", "0", "--max-cycles", "-1"},
+       "--max-cycles: '-1' is outside the limit max_cycles"},
+      {{"watchdog", "--backend", "exact", "--listen", "0", "--stale-after", "1e9"},
+       "--stale-after: 1000000000 is outside"},
+      {{"stream", "--trajectory", traj, "--connect", "1", "--robot", "r1", "--drain", "1e9"},
+       "--drain: 1000000000 is outside"},
+      {{"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,0,3,1,0,3,1", "stray"},
+       "unexpected argument 'stray'"},
+      {{"candidates", "--cell", cell, "--samples", "-1"}, "--samples: '-1' is outside"},
+      {{"candidates", "--cell", cell, "--seed", "-1"}, "--seed: '-1' is outside"},
+      {{"candidates", "--cell", cell, "--margin", "1e6"}, "--margin: 1000000 is outside"},
+      {{"candidates", "--cell", cell, "--backend", "nope"}, "--backend: unknown backend 'nope'"},
+      {{"accuracy", "--pairs", "0"}, "--pairs: '0' is outside the limit pair_count"},
+      {{"accuracy", "--seed", "-1"}, "--seed: '-1' is outside the limit seed"},
+      {{"accuracy", "--backends", "exact,exact"}, "--backends: 'exact' given twice"},
+  };
+  for (const auto& [args, needle] : cases) {
+    expect_refused(args, needle);
+    // Every flag is checked before any work: nothing on stdout (candidates printed counts first).
+    EXPECT_EQ(run(args).out, "") << args[0] << " " << needle;
+  }
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(ReplayCli, HelpStatesTheLimits) {
+  // Proves --help shows the named limits of the flags it bounds and the --force override.
+  const CliRun r = run({"evaluate", "--help"});
+  ASSERT_EQ(r.rc, 0);
+  std::string text;  // the help wraps its lines: compare with the blanks collapsed
+  for (const char c : r.out) {
+    if (std::isspace(static_cast<unsigned char>(c))) {
+      if (text.empty() || text.back() != ' ') text += ' ';
+    } else {
+      text += c;
+    }
+  }
+  EXPECT_NE(text.find("(limit threads = [1, 256])"), std::string::npos) << text;
+  EXPECT_NE(text.find("(limit trajectories = [1, 100000])"), std::string::npos) << text;
+  EXPECT_NE(text.find("--force"), std::string::npos) << text;
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/frames.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
 
@@ -10,6 +11,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <set>
 #include <limits>
 
 namespace capwatch {
@@ -197,3 +202,86 @@ TEST(Format, InputErrorIsOneLine) {
   EXPECT_EQ(what.find('\r'), std::string::npos);
   EXPECT_EQ(what, "bad\\x0afile.csv:3: x: value 'a\\x0db'");
 }
+
+namespace capwatch {
+namespace {
+
+std::string limit_error(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Limits, CheckLimitAcceptsTheClosedRangeAndNamesFlagValueAndLimit) {
+  // Proves the one checking helper keeps both ends, refuses just outside them and NaN, and that its
+  // message names where the value came from, the value and the limit with its range.
+  const Limit& t = limits::threads;
+  EXPECT_EQ(check_limit(1, t, {"--threads", 0, ""}), 1.0);
+  EXPECT_EQ(check_limit(256, t, {"--threads", 0, ""}), 256.0);
+  EXPECT_EQ(limit_error([&] { check_limit(257, t, {"--threads", 0, ""}); }),
+            "--threads: 257 is outside the limit threads = [1, 256]");
+  EXPECT_EQ(limit_error([&] { check_limit(0.5, t, {"c.ini", 3, "run.threads"}); }),
+            "c.ini:3: run.threads: 0.5 is outside the limit threads = [1, 256]");
+  EXPECT_NE(limit_error([&] { check_limit(std::nan(""), limits::duration, {"--duration", 0, ""}); }),
+            "");
+  EXPECT_NE(limit_error([&] { check_limit(INFINITY, limits::kappa_max, {"--kappa-max", 0, ""}); }),
+            "");
+  EXPECT_EQ(limit_error([&] { check_limit(1e5, limits::duration, {"--duration", 0, ""}); }),
+            "--duration: 100000 is outside the limit duration = [0.001, 3600] s");
+}
+
+TEST(Limits, IntegersAreParsedSignedAndWhole) {
+  // Proves "-1" cannot wrap into 2^64 - 1 and that exponents, fractions and junk are refused with
+  // the limit named, while a plain (or '+'-signed) integer within the range is returned.
+  const SourceRef w{"--seed", 0, ""};
+  EXPECT_EQ(parse_limited_integer("0", limits::seed, w), 0);
+  EXPECT_EQ(parse_limited_integer(" +42 ", limits::seed, w), 42);
+  EXPECT_EQ(parse_limited_integer("9007199254740991", limits::seed, w), 9007199254740991LL);
+  EXPECT_EQ(limit_error([&] { parse_limited_integer("-1", limits::seed, w); }),
+            "--seed: '-1' is outside the limit seed = [0, 9007199254740991]");
+  EXPECT_EQ(limit_error([&] { parse_limited_integer("1e9", limits::substeps, w); }),
+            "--seed: '1e9' is not an integer in the limit substeps = [1, 1000]");
+  for (const char* bad : {"", "3.5", "x", "18446744073709551615", "9007199254740992"}) {
+    EXPECT_NE(limit_error([&] { parse_limited_integer(bad, limits::seed, w); }), "") << bad;
+  }
+}
+
+TEST(Limits, EveryLimitIsARangeWithAUniqueName) {
+  // Proves the table is well formed: min <= max, finite, and no two limits share a name (the
+  // name is what errors and the docs table refer to).
+  std::set<std::string_view> names;
+  for (const Limit& l : all_limits()) {
+    EXPECT_TRUE(std::isfinite(l.min) && std::isfinite(l.max) && l.min <= l.max) << l.name;
+    EXPECT_TRUE(names.insert(l.name).second) << l.name;
+  }
+  EXPECT_GE(names.size(), 20u);
+}
+
+TEST(Limits, DocsTableMatchesTheConstants) {
+  // Proves docs/experiments.md lists every limit with the range the code enforces: the table row
+  // "| `name` | range |" must hold range_text of each constant.
+  std::ifstream in(std::string(CAPWATCH_SOURCE_DIR) + "/docs/experiments.md");
+  ASSERT_TRUE(in) << "docs/experiments.md";
+  const std::string docs((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const Limit& l : all_limits()) {
+    const std::string row = "| `" + std::string(l.name) + "` | " + range_text(l) + " |";
+    EXPECT_NE(docs.find(row), std::string::npos) << "missing or different: " << row;
+  }
+}
+
+TEST(Limits, OutputAboveTheLimitNeedsForce) {
+  // Proves the output size check refuses an estimate above output_bytes unless forced, and says how
+  // to override.
+  EXPECT_EQ(limit_error([] { check_output_size(limits::output_bytes.max, false, "--out"); }), "");
+  const std::string err =
+      limit_error([] { check_output_size(limits::output_bytes.max + 1, false, "--out"); });
+  EXPECT_EQ(err.rfind("--out: the output is estimated at 1073741825 bytes", 0), 0u) << err;
+  EXPECT_NE(err.find("--force"), std::string::npos) << err;
+  EXPECT_EQ(limit_error([] { check_output_size(1e18, true, "--out"); }), "");
+}
+
+}  // namespace
+}  // namespace capwatch

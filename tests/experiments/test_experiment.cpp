@@ -16,6 +16,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 namespace capwatch {
 namespace {
@@ -95,16 +96,79 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
   TempDir dir;
   const std::string cfg = dir.file("c.ini", "[experiment]\nkappa_max = -1\n[pairs]\nsets = random,nope\n");
   EXPECT_EQ(error_of({"--config", cfg, "--pairs.sets", "random"}),
-            cfg + ":2: experiment.kappa_max: must be positive, got '-1'");
+            cfg + ":2: experiment.kappa_max: -1 is outside the limit kappa_max = [1, 1e+300]");
   const std::string err = error_of({"--config", cfg, "--experiment.kappa_max", "2"});
   EXPECT_EQ(err.rfind(cfg + ":4: pairs.sets: unknown name 'nope'", 0), 0u) << err;
   EXPECT_EQ(error_of({"--config", cfg, "--experiment.kappa_max", "x"}),
             "--experiment.kappa_max: 'x' is not a number");
   EXPECT_EQ(error_of({"--config", cfg, "--experiment.kappa_max", "2", "--pairs.count", "-3",
                       "--pairs.sets", "random"}),
-            "--pairs.count: '-3' is not a non-negative integer");
+            "--pairs.count: '-3' is outside the limit sweep_count = [0, 100000000]");
   const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
   EXPECT_EQ(error_of({"--config", good, "--shard", "2/2"}), "--shard: expected 0 <= i < N, got '2/2'");
+}
+
+TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
+  // Proves the numeric keys and run flags are range-checked against the named limits, at the line
+  // of the file or the flag: a wrapped -1 seed, unbounded counts and substeps, a trajectory of one
+  // sample or of more samples than the limit, and 0 or too many threads.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", "[experiment]\nseed = -1\n");
+  EXPECT_EQ(error_of({"--config", cfg}),
+            cfg + ":2: experiment.seed: '-1' is outside the limit seed = [0, 9007199254740991]");
+  const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
+      {{"--trajectories.count", "1000000"},
+       "--trajectories.count: '1000000' is outside the limit trajectory_count = [0, 100000]"},
+      {{"--watchdog.ground_truth_substeps", "1e9"},
+       "--watchdog.ground_truth_substeps: '1e9' is not an integer in the limit substeps"},
+      {{"--trajectories.duration_s", "0.001"},
+       "--trajectories.period_s: duration 0.001 s at period 0.004 s gives 1 "
+       "samples, outside the limit trajectory_samples = [2, 10000000]"},
+      {{"--trajectories.duration_s", "3600", "--trajectories.period_s", "0.0001"},
+       "outside the limit trajectory_samples"},
+      {{"--trajectories.duration_s", "1e5"}, "--trajectories.duration_s: 100000 is outside"},
+      {{"--latency.cycles", "-1"}, "--latency.cycles: '-1' is outside the limit sweep_count"},
+      {{"--grid.joints", "r1.q1,r1.q2,r1.q3", "--grid.steps", "1000"},
+       "--grid.steps: 1000 steps over 3 joints give 1000000000 grid points, outside the limit "
+       "grid_points"},
+      {{"--watchdog.response_time_s", "1e6"}, "--watchdog.response_time_s: 1000000 is outside"},
+      {{"--threads", "0"}, "--threads: '0' is outside the limit threads = [1, 256]"},
+      {{"--threads", "100000"}, "--threads: '100000' is outside the limit threads"},
+      {{"--shard", "0/0"}, "--shard: '0' is outside the limit shards"},
+  };
+  for (const auto& [flags, needle] : cases) {
+    std::vector<std::string> args{"--config", good};
+    args.insert(args.end(), flags.begin(), flags.end());
+    const std::string err = error_of(args);
+    EXPECT_NE(err.find(needle), std::string::npos) << err;
+  }
+}
+
+TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
+  // Proves an experiment whose cell scope leaves no pair of two robots for its watchdog sweep
+  // stops before any sweep with the keys named, and that results estimated above output_bytes
+  // need --force (the estimate counts the distance rows of the pair sets).
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string robots = CAPWATCH_SOURCE_DIR "/data/robots/";
+  const std::string one_robot = dir.file(
+      "one.ini", "[robot]\nname = r1\nmodel = " + robots + "irb120.urdf\ncapsules = " + robots +
+                     "irb120.capsules.ini\nbase_xyz_m = 0, 0, 0\nbase_rpy_rad = 0, 0, 0\n");
+  const CliRun none = cli_run({"experiment", "--config", cfg, "--cell.file", one_robot,
+                               "--cell.scope", "between_robots", "--out", dir.path("o")});
+  EXPECT_EQ(none.rc, 2) << none.err;
+  EXPECT_NE(none.err.find("--cell.scope: no pairs to watch: cell.candidates = reachable under "
+                          "cell.scope = between_robots leaves 0 pairs"),
+            std::string::npos)
+      << none.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("o") + "/distances.csv"));
+  const CliRun big = cli_run({"experiment", "--config", cfg, "--pairs.count", "100000000",
+                              "--out", dir.path("big")});
+  EXPECT_EQ(big.rc, 2) << big.err;
+  EXPECT_NE(big.err.find("output.dir: the output is estimated at"), std::string::npos) << big.err;
+  EXPECT_NE(big.err.find("--force"), std::string::npos) << big.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("big") + "/distances.csv"));
 }
 
 TEST(ExperimentConfig, MissingFileAndUnknownFlagExitTwo) {

@@ -115,7 +115,36 @@ TEST(Trajectory, BadFilesNameFileLineAndColumn) {
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\nnan,1,2\n"), "traj.csv:2: row 0, column t: 'nan' is not finite");
   EXPECT_EQ(error_of(""), "traj.csv: header: file is empty");
   // A NaN joint value is data (a sensor fault), not a malformed file.
-  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,nan,2\n"), "");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,nan,2\n0.004,1,2\n"), "");
+}
+
+}  // namespace
+}  // namespace capwatch
+
+namespace capwatch {
+namespace {
+
+TEST(Trajectory, TheGeneratorMakesAtLeastTwoAndAtMostTheLimitOfSamples) {
+  // Proves the generator shares the reader's rule: a duration shorter than one period (one sample)
+  // and a duration / period above limits::trajectory_samples are InputErrors naming the limit,
+  // and one period gives exactly the two samples a replay needs.
+  TrajectoryOptions o;
+  o.duration_s = 0.003;
+  try {
+    generate_trajectory({robot("r1")}, o);
+    ADD_FAILURE() << "one sample accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("limit trajectory_samples = [2, 10000000]"),
+              std::string::npos)
+        << e.what();
+  }
+  o.duration_s = 3600;
+  o.period_s = 0.0001;  // 3.6e7 samples
+  EXPECT_THROW(generate_trajectory({robot("r1")}, o), InputError);
+  o.duration_s = 0.004;
+  o.period_s = 0.004;
+  EXPECT_EQ(generate_trajectory({robot("r1")}, o).t_s.size(), 2u);
+  EXPECT_EQ(trajectory_sample_count(10.0, 0.004, {}), 2501u);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // NaN and out-of-limit joints stop with the reason, and the replay CLI rejects malformed files.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/reference.hpp"
+#include "capwatch/core/error.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 #include "capwatch/watchdog/replay.hpp"
@@ -197,6 +198,64 @@ TEST_F(ReplayTest, ABadSampleStopsAndTheNextGoodOneHasNoMeasuredSpeed) {
     // A time that does not increase is a bad sample too.
     EXPECT_EQ(w.step(t.t_s[3], t.q_rad[3]).verdict.reason, StopReason::invalid_input);
   }
+}
+
+}  // namespace
+}  // namespace capwatch
+
+namespace capwatch {
+namespace {
+
+std::string construction_error(const kinematics::Cell& cell, std::vector<PairIndex> pairs,
+                               const Registry& registry) {
+  try {
+    CellWatchdog w(cell, std::move(pairs), CellWatchdogOptions{}, registry);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST_F(ReplayTest, AWatchdogThatWatchesNothingCannotBeBuilt) {
+  // Proves the invariant lives in CellWatchdog itself (so replay, evaluate, the sweeps, the service
+  // and the bench all get it): no pair, or only pairs of one robot in a two-robot cell, throws
+  // "no pairs to watch"; one cross-robot pair is enough.
+  EXPECT_EQ(construction_error(cell, {}, registry),
+            "no pairs to watch: the watchdog was given no pair");
+  std::vector<PairIndex> own;
+  for (const PairIndex& p : kinematics::load_candidates(cell, "")) {
+    if (kinematics::inter_robot_pairs(cell, std::vector<PairIndex>{p}).empty()) own.push_back(p);
+  }
+  ASSERT_FALSE(own.empty());
+  EXPECT_EQ(construction_error(cell, own, registry).rfind("no pairs to watch: none of the", 0), 0u);
+  EXPECT_EQ(unwatchable_pairs(cell, own), construction_error(cell, own, registry));
+  own.push_back(pairs.front());
+  EXPECT_EQ(construction_error(cell, own, registry), "");
+  EXPECT_EQ(unwatchable_pairs(cell, own), "");
+}
+
+TEST_F(ReplayTest, ATrajectoryFileOfOneSampleIsBadInput) {
+  // Proves the CSV reader refuses fewer than two samples with the file and line: one sample only
+  // primes the watchdog, so a replay of it would judge nothing.
+  std::ifstream in(kRoot + "/data/trajectories/safe_s6.csv");
+  std::string header, row;
+  std::getline(in, header);
+  std::getline(in, row);
+  for (const std::string& text : {header + "\n", header + "\n" + row + "\n"}) {
+    std::istringstream csv(text);
+    try {
+      read_trajectory_csv(csv, "one.csv", cell.robot_names(), cell.joints_per_robot());
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("one.csv:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("at least 2 samples"), std::string::npos) << e.what();
+    }
+  }
+  const std::string later = "0.004" + row.substr(1);  // the same joints 4 ms later
+  std::istringstream two(header + "\n" + row + "\n" + later + "\n");
+  EXPECT_EQ(read_trajectory_csv(two, "two.csv", cell.robot_names(), cell.joints_per_robot())
+                .t_s.size(),
+            2u);
 }
 
 }  // namespace

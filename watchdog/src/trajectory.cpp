@@ -32,8 +32,8 @@ std::size_t trajectory_sample_count(double duration_s, double period_s, const So
   const double samples = std::floor(duration_s / period_s + 1e-9) + 1.0;
   if (!(samples >= limits::trajectory_samples.min && samples <= limits::trajectory_samples.max)) {
     throw InputError(where.source, where.line, where.field,
-                     "duration " + format_double(duration_s) + " s at period " +
-                         format_double(period_s) + " s gives " + format_double(samples) +
+                     "duration " + limit_number_text(duration_s) + " s at period " +
+                         limit_number_text(period_s) + " s gives " + limit_number_text(samples) +
                          " samples, outside the limit trajectory_samples = " +
                          range_text(limits::trajectory_samples) +
                          " (the first sample only primes the watchdog)");

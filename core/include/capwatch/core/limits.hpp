@@ -30,7 +30,7 @@ inline constexpr Limit trajectories{"trajectories", 1, 100000, ""};
 inline constexpr Limit sweep_count{"sweep_count", 0, 100000000, ""};
 inline constexpr Limit trajectory_count{"trajectory_count", 0, 100000, ""};
 inline constexpr Limit grid_steps{"grid_steps", 2, 10000, ""};
-inline constexpr Limit grid_points{"grid_points", 1, 100000000, ""};
+inline constexpr Limit grid_points{"grid_points", 1, 10000000, ""};
 inline constexpr Limit pair_count{"pair_count", 1, 100000000, ""};
 inline constexpr Limit samples{"samples", 0, 100000000, ""};
 inline constexpr Limit substeps{"substeps", 1, 1000, ""};
@@ -64,6 +64,10 @@ inline constexpr Limit output_bytes{"output_bytes", 0, 1073741824.0, "bytes"};
 
 /// Every limit above, in the order of the docs table.
 std::span<const Limit> all_limits();
+
+/// A limit or a value checked against one as text: integers in full, other numbers in the shortest
+/// form that reads back the same ("0.004", "1e+300").
+std::string limit_number_text(double value);
 
 /// "[1, 256]" (with the unit when it has one: "[0.001, 3600] s").
 std::string range_text(const Limit& limit);

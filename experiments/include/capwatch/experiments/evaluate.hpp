@@ -46,6 +46,9 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
 
 /// evaluation.csv: one row per trajectory and combination, every summary field.
 std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settings);
+/// An upper bound of evaluation_csv's size before the run: 400 bytes per trajectory and
+/// combination (every backend x criterion x policy).
+double estimated_evaluation_csv_bytes(const EvaluationSettings& settings);
 /// table.md: one row per combination (outcome counts, lead times, skip streaks).
 std::string evaluation_table(const Evaluation& e, const EvaluationSettings& settings,
                              std::size_t num_pairs);
