@@ -363,7 +363,7 @@ void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
   try {
     trajectory_sample_count(c.duration_s, c.period_s, {});
   } catch (const InputError& e) {
-    r.fail("trajectories.period_s", e.what());
+    r.fail("trajectories.duration_s", e.what());
   }
   c.slowest_factor = r.number("trajectories.slowest_factor", limits::slowest_factor);
   c.acceleration_per_s = r.number("trajectories.acceleration_per_s", limits::scale);

@@ -123,7 +123,7 @@ TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
       {{"--watchdog.ground_truth_substeps", "1e9"},
        "--watchdog.ground_truth_substeps: '1e9' is not an integer in the limit substeps"},
       {{"--trajectories.duration_s", "0.001"},
-       "--trajectories.period_s: duration 0.001 s at period 0.004 s gives 1 "
+       "--trajectories.duration_s: duration 0.001 s at period 0.004 s gives 1 "
        "samples, outside the limit trajectory_samples = [2, 10000000]"},
       {{"--trajectories.duration_s", "3600", "--trajectories.period_s", "0.0001"},
        "outside the limit trajectory_samples"},
