@@ -221,7 +221,8 @@ po::options_description accuracy_options() {
                      ("N: pairs in the random set" + limit_help(limits::pair_count)).c_str())(
       "adversarial-pairs,m", po::value<std::string>()->default_value("10000"),
       ("M: pairs in each adversarial set" + limit_help(limits::pair_count)).c_str())(
-      "seed,s", po::value<std::string>()->default_value("1"), ("seed of every pair set" + limit_help(limits::seed)).c_str())(
+      "seed,s", po::value<std::string>()->default_value("1"),
+      ("seed of every pair set" + limit_help(limits::seed)).c_str())(
       "backends,b", po::value<std::string>(),
       "comma-separated backend names (default: every compiled backend)")(
       "sets", po::value<std::string>(),

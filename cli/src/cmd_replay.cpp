@@ -126,7 +126,8 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
                        "respects the velocity and\nacceleration limits. Unless --unchecked, no "
                        "robot touches itself along its motion and the\ncell starts without "
                        "contact (the robots may still meet later: that is the point).\nCSV header "
-                       "t,<robot>.q1,...; seconds and radians. The file's size is estimated first;\n"
+                       "t,<robot>.q1,...; seconds and radians. The file's size is estimated "
+                       "first;\n"
                        "above the limit output_bytes it is refused unless --force.",
                        vm, io)) {
       return kExitOk;
@@ -253,7 +254,8 @@ EvaluationSettings evaluation_settings(const po::variables_map& vm, const Regist
     es.policies.push_back(parse_policy(p, "--skip-policies"));
   }
   for (const auto& b : es.backends) check_backend(registry, b, "--backends");
-  es.trajectories = static_cast<std::size_t>(integer_flag(vm, "trajectories", limits::trajectories));
+  es.trajectories =
+      static_cast<std::size_t>(integer_flag(vm, "trajectories", limits::trajectories));
   es.seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
   es.threads = static_cast<std::size_t>(integer_flag(vm, "threads", limits::threads));
   es.motion = motion_flags(vm);

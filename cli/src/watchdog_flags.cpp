@@ -51,9 +51,11 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
   if (!problem.empty()) {
     const std::string& file = vm["candidates"].as<std::string>();
     const std::string source =
-        file.empty() ? "the default candidates of the cell " + quoted_excerpt(vm["cell"].as<std::string>())
-                     : "the candidate file " + quoted_excerpt(file);
-    throw InputError("", "no pairs to watch: " + source + " (" + std::to_string(w.candidates.size()) +
+        file.empty()
+            ? "the default candidates of the cell " + quoted_excerpt(vm["cell"].as<std::string>())
+            : "the candidate file " + quoted_excerpt(file);
+    throw InputError("", "no pairs to watch: " + source + " (" +
+                             std::to_string(w.candidates.size()) +
                              " candidate pairs) under --pairs " + w.scope + " leaves " +
                              (w.pairs.empty() ? "no pair"
                                               : std::to_string(w.pairs.size()) +

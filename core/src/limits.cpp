@@ -23,8 +23,9 @@ constexpr std::array kAll{
     limits::kappa_max,      limits::output_bytes,
 };
 
-// Integers as integers, other values in the shortest text that reads back the same: limits and the
-// values checked against them are short decimals, and "%.17g" would print 0.1 as 0.10000000000000001.
+// Integers as integers, other values in the shortest text that reads back the same: limits and
+// the values checked against them are short decimals, and "%.17g" would print 0.1 as
+// 0.10000000000000001.
 std::string number_text(double v) {
   char buf[64];
   if (std::isfinite(v) && v == std::trunc(v) && std::abs(v) < 1e16) {

@@ -343,7 +343,8 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
   if (points > limits::grid_points.max) {
     r.fail("grid.steps", std::to_string(c.grid_steps) + " steps over " +
                              std::to_string(c.grid_joints.size()) + " joints give " +
-                             limit_number_text(points) + " grid points, outside the limit grid_points = " +
+                             limit_number_text(points) +
+                             " grid points, outside the limit grid_points = " +
                              range_text(limits::grid_points));
   }
   const std::string base = r.text("grid.base");
@@ -446,16 +447,19 @@ RunSettings parse_run_settings(const po::variables_map& cmdline) {
   run.force = cmdline.count("force") > 0;
   if (cmdline.count("threads")) {
     run.threads = static_cast<std::size_t>(
-        parse_limited_integer(cmdline["threads"].as<std::string>(), limits::threads, {"--threads", 0, ""}));
+        parse_limited_integer(cmdline["threads"].as<std::string>(), limits::threads,
+                              {"--threads", 0, ""}));
   }
   if (cmdline.count("shard")) {
     const std::string t = cmdline["shard"].as<std::string>();
     const auto parts = split(t, '/');
     if (parts.size() != 2) throw InputError("--shard", "expected i/N, got '" + t + "'");
     run.shard_count =
-        static_cast<std::size_t>(parse_limited_integer(parts[1], limits::shards, {"--shard", 0, ""}));
+        static_cast<std::size_t>(parse_limited_integer(parts[1], limits::shards,
+                                                       {"--shard", 0, ""}));
     run.shard_index =
-        static_cast<std::size_t>(parse_limited_integer(parts[0], limits::shard_index, {"--shard", 0, ""}));
+        static_cast<std::size_t>(parse_limited_integer(parts[0], limits::shard_index,
+                                                       {"--shard", 0, ""}));
     if (run.shard_index >= run.shard_count) {
       throw InputError("--shard", "expected 0 <= i < N, got '" + t + "'");
     }
@@ -470,7 +474,9 @@ double estimated_output_bytes(const ExperimentConfig& c, std::size_t num_pairs) 
   const double distance_row = 160.0 + 48.0 * static_cast<double>(c.backends.size());
   const double pairs = static_cast<double>(num_pairs);
   double grid_points = c.grid_joints.empty() ? 0.0 : 1.0;
-  for (std::size_t i = 0; i < c.grid_joints.size(); ++i) grid_points *= static_cast<double>(c.grid_steps);
+  for (std::size_t i = 0; i < c.grid_joints.size(); ++i) {
+    grid_points *= static_cast<double>(c.grid_steps);
+  }
   const double distance_rows = static_cast<double>(c.pair_sets.size() * c.pairs_per_set) +
                                (static_cast<double>(c.configurations) + grid_points) * pairs;
   const double samples = std::floor(c.duration_s / c.period_s) + 1.0;
@@ -478,7 +484,8 @@ double estimated_output_bytes(const ExperimentConfig& c, std::size_t num_pairs) 
   const double combos = static_cast<double>(c.watchdog_backends.size() * c.criteria.size() *
                                             c.skip_policies.size());
   const double kappa_rows = trajectories > 0 ? samples * pairs : 0.0;  // the figure-6 trajectory
-  const double streak_rows = trajectories * pairs * 2.0 * samples / 2.0;  // at most every other cycle
+  // A streak row per run of cycles above the limit: at most every other cycle, in both units.
+  const double streak_rows = trajectories * pairs * samples;
   const double watchdog_rows = trajectories * combos;
   const double latency_rows = static_cast<double>(c.backends.size()) *
                               static_cast<double>(c.latency_pairs + c.latency_cycles);

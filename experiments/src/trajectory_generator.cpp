@@ -114,7 +114,8 @@ Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
       !(o.speed_scale > 0.0)) {
     throw std::invalid_argument("generate_trajectory: bad options");
   }
-  const std::size_t samples = trajectory_sample_count(o.duration_s, o.period_s, {"trajectory", 0, ""});
+  const std::size_t samples =
+      trajectory_sample_count(o.duration_s, o.period_s, {"trajectory", 0, ""});
   Trajectory traj;
   for (const auto& r : robots) {
     traj.robot_names.push_back(r.name);

@@ -225,8 +225,9 @@ TEST(Limits, CheckLimitAcceptsTheClosedRangeAndNamesFlagValueAndLimit) {
             "--threads: 257 is outside the limit threads = [1, 256]");
   EXPECT_EQ(limit_error([&] { check_limit(0.5, t, {"c.ini", 3, "run.threads"}); }),
             "c.ini:3: run.threads: 0.5 is outside the limit threads = [1, 256]");
-  EXPECT_NE(limit_error([&] { check_limit(std::nan(""), limits::duration, {"--duration", 0, ""}); }),
-            "");
+  const SourceRef duration{"--duration", 0, ""};
+  // NaN fails every comparison: refused, not let through.
+  EXPECT_NE(limit_error([&] { check_limit(std::nan(""), limits::duration, duration); }), "");
   EXPECT_NE(limit_error([&] { check_limit(INFINITY, limits::kappa_max, {"--kappa-max", 0, ""}); }),
             "");
   EXPECT_EQ(limit_error([&] { check_limit(1e5, limits::duration, {"--duration", 0, ""}); }),
