@@ -20,7 +20,8 @@ void add_backend_options(po::options_description& desc) {
   desc.add_options()("backend,b", po::value<std::string>()->required(),
                      "distance backend (capwatch backends lists them)")(
       "kappa-max", po::value<double>()->default_value(BackendOptions{}.kappa_max),
-      "paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned");
+      ("paper backend: kappa_inf(A) above this (SI units) reports ill_conditioned" +
+       limit_help(limits::kappa_max)).c_str());
   add_guard_flags(desc, "time box of one guarded query in seconds (default " +
                             format_double(kDefaultGuardTimeout_s) + ")");
 }
@@ -34,11 +35,7 @@ const char* const kGuardExitHelp =
 
 std::unique_ptr<DistanceBackend> make_backend(const po::variables_map& vm) {
   BackendOptions options;
-  options.kappa_max = vm["kappa-max"].as<double>();
-  if (std::isnan(options.kappa_max) || options.kappa_max <= 0.0) {
-    throw InputError("--kappa-max", "must be a positive number, got " +
-                                        format_double(options.kappa_max));
-  }
+  options.kappa_max = number_flag(vm, "kappa-max", limits::kappa_max);
   read_guard_flags(vm, options);
   return make_registry().create(vm["backend"].as<std::string>(), options);
 }

@@ -19,23 +19,6 @@
 namespace capwatch::cli {
 namespace {
 
-double positive(const po::variables_map& vm, const char* flag) {
-  const double v = vm[flag].as<double>();
-  if (!(v > 0.0) || !std::isfinite(v)) {
-    throw InputError(std::string("--") + flag,
-                     "must be a positive number, got " + format_double(v));
-  }
-  return v;
-}
-
-double non_negative(const po::variables_map& vm, const char* flag) {
-  const double v = vm[flag].as<double>();
-  if (!(v >= 0.0) || !std::isfinite(v)) {
-    throw InputError(std::string("--") + flag, "must be >= 0, got " + format_double(v));
-  }
-  return v;
-}
-
 std::ofstream open_output(const std::string& path, const char* flag) {
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, flag, "cannot open for writing");
@@ -51,15 +34,17 @@ po::options_description watchdog_command_options() {
       "listen", po::value<std::string>()->required(),
       "HOST:PORT or PORT (host 127.0.0.1; port 0 picks a free one, printed on stdout)")(
       "stale-after", po::value<double>()->default_value(service_defaults.stale_after_s),
-      "a robot silent for longer than this (s, server clock) is a fault; so is an evaluation "
-      "that gives no verdict within it")(
+      ("a robot silent for longer than this (s, server clock) is a fault; so is an evaluation "
+       "that gives no verdict within it" +
+       limit_help(limits::stale_after)).c_str())(
       "identify-within", po::value<double>()->default_value(service::kIdentifyWithinS),
       "close a connection that sends neither a state line nor MONITOR within this (s)")(
       "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(
-      "max-cycles", po::value<std::uint64_t>()->default_value(0),
-      "exit after this many cycles (0: run until SIGINT or SIGTERM)");
+      "max-cycles", po::value<std::string>()->default_value("0"),
+      ("exit after this many cycles (0: run until SIGINT or SIGTERM)" +
+       limit_help(limits::max_cycles)).c_str());
   add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default: "
                         "--stale-after, so a failing worker is a STOP within the stale deadline)");
   return desc;
@@ -129,15 +114,17 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     }
     CellWatchdogOptions options = watchdog_options(vm);
     service::ServerOptions server_options;
-    server_options.service.stale_after_s = positive(vm, "stale-after");
+    server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
     options.backend_options.guard_timeout_s =
         std::max(server_options.service.stale_after_s, kMinGuardTimeout_s);
     read_guard_flags(vm, options.backend_options);  // --guard-timeout, if given, wins
-    server_options.identify_within_s = positive(vm, "identify-within");
-    server_options.max_cycles = vm["max-cycles"].as<std::uint64_t>();
+    server_options.identify_within_s = number_flag(vm, "identify-within", limits::identify_within);
+    server_options.max_cycles =
+        static_cast<std::uint64_t>(integer_flag(vm, "max-cycles", limits::max_cycles));
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
 
     const Registry registry = make_registry();
+    check_backend(registry, options.backend, "--backend");
     refuse_unguarded(registry, options, vm);
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
@@ -190,12 +177,13 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
         "connect", po::value<std::string>()->required(), "server HOST:PORT (or PORT: 127.0.0.1)")(
         "robot", po::value<std::string>()->required(), "the robot whose columns are sent")(
         "rate", po::value<double>()->default_value(0.0),
-        "rows per second (0: the file's own timestamps)")(
+        ("rows per second (0: the file's own timestamps)" + limit_help(limits::rate)).c_str())(
         "start-at", po::value<double>(),
         "system-clock time (s since the epoch) of row 0; give every client the same value")(
         "reset", po::bool_switch(), "send RESET before the first state")(
         "drain", po::value<double>()->default_value(1.0),
-        "after the last row, wait up to this long (s) for its decision");
+        ("after the last row, wait up to this long (s) for its decision" +
+         limit_help(limits::time_window)).c_str());
     po::variables_map vm;
     if (!parse_options(
             args, desc,
@@ -211,14 +199,14 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     service::StreamOptions options;
     options.server = service::parse_endpoint(vm["connect"].as<std::string>(), "--connect");
     options.robot = vm["robot"].as<std::string>();
-    options.rate_hz = non_negative(vm, "rate");
+    options.rate_hz = number_flag(vm, "rate", limits::rate);
     if (vm.count("start-at")) {
       const double start_at = vm["start-at"].as<double>();
       if (!std::isfinite(start_at)) throw InputError("--start-at", "must be finite");
       options.start_at_unix_s = start_at;
     }
     options.send_reset = vm["reset"].as<bool>();
-    options.drain_s = non_negative(vm, "drain");
+    options.drain_s = number_flag(vm, "drain", limits::time_window);
     const std::string path = vm["trajectory"].as<std::string>();
     const Trajectory trajectory = service::read_trajectory_any(path);
     if (trajectory.t_s.empty()) throw InputError(path, 0, "", "no rows");

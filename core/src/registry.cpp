@@ -41,11 +41,7 @@ void Registry::add(BackendInfo info, Factory factory) {
 }
 
 void check_guard_timeout(double t_s) {
-  if (!(t_s >= kMinGuardTimeout_s && t_s <= kMaxGuardTimeout_s)) {
-    throw InputError("--guard-timeout", "must be within [" + format_double(kMinGuardTimeout_s) +
-                                            ", " + format_double(kMaxGuardTimeout_s) +
-                                            "] s, got " + format_double(t_s));
-  }
+  check_limit(t_s, limits::guard_timeout, {"--guard-timeout", 0, ""});
 }
 
 void Registry::set_guard(Guard guard) { guard_ = std::move(guard); }

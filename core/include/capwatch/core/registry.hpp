@@ -2,6 +2,7 @@
 // Backends by name. Registration is an explicit register_<name>(Registry&) call per backend.
 
 #include "capwatch/core/backend.hpp"
+#include "capwatch/core/limits.hpp"
 
 #include <functional>
 #include <limits>
@@ -26,8 +27,8 @@ std::optional<GuardMode> guard_mode_from_string(std::string_view s);
 
 /// Time box of one guarded round trip (one pair, or one whole batch), in seconds.
 inline constexpr double kDefaultGuardTimeout_s = 1.0;
-inline constexpr double kMinGuardTimeout_s = 1e-3;  ///< below this a healthy worker cannot answer
-inline constexpr double kMaxGuardTimeout_s = 600.0;
+inline constexpr double kMinGuardTimeout_s = limits::guard_timeout.min;
+inline constexpr double kMaxGuardTimeout_s = limits::guard_timeout.max;
 
 /// Settings a backend may read when it is created. Unknown settings are ignored by backends that
 /// have no use for them.
