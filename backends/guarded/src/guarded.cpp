@@ -457,7 +457,7 @@ bool GuardedBackend::round_trip(Trip& trip) {
   return true;
 }
 
-DistanceResult GuardedBackend::distance(const Capsule& a, const Capsule& b) {
+DistanceResult GuardedBackend::do_distance(const Capsule& a, const Capsule& b) {
   last_failure_.clear();
   const Capsule capsules[2] = {a, b};
   const PairIndex pair{0, 1};
@@ -470,7 +470,7 @@ DistanceResult GuardedBackend::distance(const Capsule& a, const Capsule& b) {
   return r;
 }
 
-bool GuardedBackend::intersects(const Capsule& a, const Capsule& b, double inflate_m) {
+bool GuardedBackend::do_intersects(const Capsule& a, const Capsule& b, double inflate_m) {
   last_failure_.clear();
   const Capsule capsules[2] = {a, b};
   Trip trip;
@@ -481,17 +481,10 @@ bool GuardedBackend::intersects(const Capsule& a, const Capsule& b, double infla
   return trip.intersects;
 }
 
-void GuardedBackend::distance_batch(std::span<const Capsule> capsules,
-                                    std::span<const PairIndex> pairs,
-                                    std::span<DistanceResult> out) {
-  if (out.size() != pairs.size()) {
-    throw std::invalid_argument("distance_batch: out.size() != pairs.size()");
-  }
-  for (const PairIndex& p : pairs) {
-    if (p.a >= capsules.size() || p.b >= capsules.size()) {
-      throw std::invalid_argument("distance_batch: a pair indexes past the capsules");
-    }
-  }
+void GuardedBackend::do_distance_batch(std::span<const Capsule> capsules,
+                                       std::span<const PairIndex> pairs,
+                                       std::span<DistanceResult> out) {
+  // Sizes and indices are checked by DistanceBackend::distance_batch.
   last_failure_.clear();
   for (std::size_t first = 0; first < pairs.size(); first += kGuardMaxPairsPerTrip) {
     const std::size_t n = std::min<std::size_t>(kGuardMaxPairsPerTrip, pairs.size() - first);

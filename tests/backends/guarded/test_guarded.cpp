@@ -59,11 +59,11 @@ class FakeBackend final : public DistanceBackend {
  public:
   std::string_view name() const override { return "fake"; }
   BackendCapabilities capabilities() const override { return exact_.capabilities(); }
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     misbehave(a);
     return exact_.distance(a, b);
   }
-  bool intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
+  bool do_intersects(const Capsule& a, const Capsule& b, double inflate_m) override {
     misbehave(a);
     return exact_.intersects(a, b, inflate_m);
   }

@@ -266,7 +266,7 @@ class BlockingBackend : public DistanceBackend {
       : inner_(std::move(inner)), gate_(std::move(gate)) {}
   std::string_view name() const override { return "blocking"; }
   BackendCapabilities capabilities() const override { return inner_->capabilities(); }
-  DistanceResult distance(const Capsule& a, const Capsule& b) override {
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
     std::unique_lock lock(gate_->m);
     if (!gate_->open) ++gate_->blocked_calls;
     gate_->cv.wait(lock, [&] { return gate_->open; });

@@ -38,12 +38,6 @@ class GuardedBackend final : public DistanceBackend {
   std::string_view name() const override { return inner_->name(); }
   BackendCapabilities capabilities() const override { return capabilities_; }
 
-  DistanceResult distance(const Capsule& a, const Capsule& b) override;
-  /// A failed round trip answers true: an unknown pair is a contact, never clear.
-  bool intersects(const Capsule& a, const Capsule& b, double inflate_m) override;
-  /// One round trip for the whole batch (up to kGuardMaxPairsPerTrip pairs).
-  void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
-                      std::span<DistanceResult> out) override;
   std::unique_ptr<DistanceBackend> clone() const override;
 
   /// Why the last query failed in the guard ("fcl-gjk: the worker was killed by signal 6
@@ -55,6 +49,14 @@ class GuardedBackend final : public DistanceBackend {
   /// The current worker's pid, or -1 when none is running (tests).
   pid_t worker_pid() const { return pid_; }
   double timeout_s() const { return timeout_s_; }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override;
+  /// A failed round trip answers true: an unknown pair is a contact, never clear.
+  bool do_intersects(const Capsule& a, const Capsule& b, double inflate_m) override;
+  /// One round trip for the whole batch (up to kGuardMaxPairsPerTrip pairs).
+  void do_distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
+                         std::span<DistanceResult> out) override;
 
  private:
   struct Trip;
