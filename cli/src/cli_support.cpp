@@ -3,6 +3,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/parse.hpp"
 
 #include <ostream>
 
@@ -11,6 +12,7 @@ namespace capwatch::cli {
 bool parse_options(const std::vector<std::string>& args, po::options_description& desc,
                    const std::string& usage, po::variables_map& vm, Io io) {
   desc.add_options()("help,h", "print this help and exit");
+  check_command_line(args);
   try {
     // Plain arguments are collected into a hidden option and refused by name, not silently dropped.
     po::options_description all;
@@ -32,7 +34,7 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
     }
     po::notify(vm);
   } catch (const po::error& e) {
-    throw InputError("options", e.what());
+    throw_options_error(e.what());
   }
   return true;
 }
@@ -74,7 +76,7 @@ int guarded(const char* command, Io io, const std::function<int()>& body) {
     io.err << "capwatch " << command << ": " << e.what() << "\n";
     return kExitBadInput;
   } catch (const po::error& e) {
-    io.err << "capwatch " << command << ": options: " << e.what() << "\n";
+    io.err << "capwatch " << command << ": options: " << options_error_message(e.what()) << "\n";
     return kExitBadInput;
   } catch (const std::exception& e) {
     io.err << "capwatch " << command << ": internal error: " << e.what() << "\n";

@@ -1,6 +1,7 @@
 // capwatch experiment | merge: the experiment runner and the merge of its shards.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
 #include "capwatch/experiments/experiment.hpp"
 
@@ -44,6 +45,7 @@ int cmd_merge(const std::vector<std::string>& args, Io io) {
     po::positional_options_description positional;
     positional.add("dirs", -1);
     po::variables_map vm;
+    check_command_line(args);
     try {
       po::store(po::command_line_parser(args).options(desc).positional(positional).run(), vm);
       if (vm.count("help")) {
@@ -52,7 +54,7 @@ int cmd_merge(const std::vector<std::string>& args, Io io) {
       }
       po::notify(vm);
     } catch (const po::error& e) {
-      throw InputError("options", e.what());
+      throw_options_error(e.what());
     }
     merge_results(vm["dirs"].as<std::vector<std::string>>(), vm["out"].as<std::string>(),
                   make_registry());

@@ -82,4 +82,37 @@ std::vector<double> parse_double_list(std::string_view text, const SourceRef& wh
   return out;
 }
 
+namespace {
+/// True when text holds "%name%" with name of lower-case letters and '_' (Boost's placeholders).
+bool holds_placeholder(std::string_view text) {
+  for (std::size_t open = text.find('%'); open != std::string_view::npos;
+       open = text.find('%', open + 1)) {
+    std::size_t i = open + 1;
+    while (i < text.size() && ((text[i] >= 'a' && text[i] <= 'z') || text[i] == '_')) ++i;
+    if (i > open + 1 && i < text.size() && text[i] == '%') return true;
+  }
+  return false;
+}
+}  // namespace
+
+void check_command_line(const std::vector<std::string>& args) {
+  for (const std::string& a : args) {
+    if (holds_placeholder(a)) {
+      throw InputError("options", "the argument " + quoted_excerpt(a) +
+                                      " holds '%name%', which capwatch does not accept in arguments");
+    }
+  }
+}
+
+std::string options_error_message(std::string_view message) {
+  constexpr std::size_t kMaxChars = 200;
+  std::string m = escape_nonprintable(message.substr(0, kMaxChars));
+  if (message.size() > kMaxChars) m += "... (" + std::to_string(message.size()) + " bytes)";
+  return m;
+}
+
+void throw_options_error(std::string_view message) {
+  throw InputError("options", options_error_message(message));
+}
+
 }  // namespace capwatch

@@ -282,10 +282,11 @@ po::variables_map parse_command_line(const std::vector<std::string>& args) {
     desc.add_options()(k.name, po::value<std::string>(), k.help);
   }
   po::variables_map cmdline;
+  check_command_line(args);
   try {
     po::store(po::command_line_parser(args).options(desc).run(), cmdline);
   } catch (const po::error& e) {
-    throw InputError("options", e.what());
+    throw_options_error(e.what());
   }
   return cmdline;
 }

@@ -203,6 +203,35 @@ TEST(Cli, BadFlags) {
   EXPECT_EQ(r.rc, 2);
 }
 
+// Proves the Boost.Program_options placeholder loop (the fuzz finding
+// tests/fuzz/corpus/cli/po_placeholder_hang.txt) is refused before the library sees it, for the
+// commands' parser, the experiment's and merge's; and that a long unknown option is cut in the
+// message. Before the fix each of these calls never returned.
+TEST(Cli, ArgumentsHoldingOptionPlaceholdersAreRefusedNotLoopedOn) {
+  const std::vector<std::vector<std::string>> calls = {
+      {"pair", "--backend=paper", "--k%canonical_option%s0.1", "--a", "0,0,0,1,0,0,1"},
+      {"experiment", "--config", "x.ini", "--x%value%"},
+      {"merge", "--out", "o", "a%option%b"},
+  };
+  for (const auto& args : calls) {
+    const CliRun r = cli_run(args);
+    EXPECT_EQ(r.rc, 2) << args[0];
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("which capwatch does not accept in arguments"), std::string::npos)
+        << r.err;
+  }
+  // A percent sign that is no placeholder is an ordinary character.
+  const CliRun ok = cli_run({"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b",
+                             "0,0,3,1,0,3,1", "--kappa-max", "1e6"});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+  const CliRun pct = cli_run({"pair", "--backend", "100%"});
+  EXPECT_EQ(pct.rc, 2);
+  EXPECT_EQ(pct.err.find("does not accept"), std::string::npos) << pct.err;
+  const CliRun long_option = cli_run({"pair", "--" + std::string(5000, 'y')});
+  EXPECT_EQ(long_option.rc, 2);
+  EXPECT_LT(long_option.err.size(), 400u) << long_option.err;
+}
+
 TEST(Cli, HelpExplainsEveryCommand) {
   CliRun r = cli_run({"--help"});
   EXPECT_EQ(r.rc, 0);

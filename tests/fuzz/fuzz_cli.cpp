@@ -52,7 +52,6 @@ bool allowed(const std::vector<std::string>& args) {
   if (args.size() > kMaxArgs) return false;
   for (const std::string& a : args) {
     if (a.size() > kMaxArgBytes || !stays_inside(a)) return false;
-    if (capwatch::fuzz::known_program_options_hang(a)) return false;
   }
   if (args.empty()) return true;
   static const std::array<std::string_view, 4> bounded{"backends", "pair", "pairs", "fk"};

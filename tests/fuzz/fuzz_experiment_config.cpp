@@ -26,7 +26,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     while (!rest.empty() && args.size() < 24) {
       const std::size_t end = rest.find('\n');
       args.emplace_back(rest.substr(0, end));
-      if (fuzz::known_program_options_hang(args.back())) return 0;
       rest = end == std::string_view::npos ? std::string_view{} : rest.substr(end + 1);
     }
   }

@@ -23,14 +23,6 @@ inline std::string_view as_text(const std::uint8_t* data, std::size_t size) {
   return {reinterpret_cast<const char*>(data), size};
 }
 
-/// True for an argument with '%': Boost.Program_options (1.74) loops forever formatting an error
-/// about an option whose text holds one of its placeholders ("--x%canonical_option%"), a known,
-/// unfixed finding (tests/fuzz/known/README.md). The argv harnesses skip such inputs until the
-/// command line rejects them; remove this then.
-inline bool known_program_options_hang(std::string_view arg) {
-  return arg.find('%') != std::string_view::npos;
-}
-
 /// A broken invariant: prints what and aborts, so that libFuzzer records the input as a crash.
 [[noreturn]] void fail(const std::string& what);
 inline void check(bool ok, const char* what) {

@@ -32,4 +32,16 @@ std::vector<double> parse_double_list(std::string_view text, const SourceRef& wh
 
 std::string_view trim(std::string_view text);
 
+/// The command line before Boost.Program_options sees it: an argument holding one of that library's
+/// message placeholders ("%canonical_option%", any "%name%") is an InputError naming the argument,
+/// because Boost 1.74 loops forever substituting a placeholder into an error message that contains
+/// it again. Every argv parser (the CLI's parse_options, the experiment's flags) calls this first.
+void check_command_line(const std::vector<std::string>& args);
+
+/// A Boost.Program_options error message made fit for one line: the library quotes whole arguments,
+/// so the message is cut at 200 characters and escaped like quoted input (quoted_excerpt).
+std::string options_error_message(std::string_view message);
+/// Throws InputError("options", options_error_message(message)).
+[[noreturn]] void throw_options_error(std::string_view message);
+
 }  // namespace capwatch
