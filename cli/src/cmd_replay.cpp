@@ -176,6 +176,8 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     desc.add_options()("trajectory", po::value<std::string>()->required(), "trajectory CSV")(
         "out", po::value<std::string>(), "folder for cycles.csv and summary.json");
     add_watchdog_flags(desc, true, true);
+    add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default " +
+                              format_double(kDefaultGuardTimeout_s) + ")");
     add_substeps_flag(desc);
     po::variables_map vm;
     if (!parse_options(
@@ -238,6 +240,8 @@ po::options_description evaluate_options() {
   add_motion_options(desc);
   add_force_flag(desc);
   add_watchdog_flags(desc, false, false);
+  add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default " +
+                            format_double(kDefaultGuardTimeout_s) + ")");
   add_substeps_flag(desc);
   return desc;
 }

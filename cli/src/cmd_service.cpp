@@ -115,9 +115,11 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     CellWatchdogOptions options = watchdog_options(vm);
     service::ServerOptions server_options;
     server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
-    options.backend_options.guard_timeout_s =
-        std::max(server_options.service.stale_after_s, kMinGuardTimeout_s);
-    read_guard_flags(vm, options.backend_options);  // --guard-timeout, if given, wins
+    // Without --guard-timeout a failing worker is a STOP within the stale deadline.
+    if (!vm.count("guard-timeout")) {
+      options.backend_options.guard_timeout_s =
+          std::max(server_options.service.stale_after_s, kMinGuardTimeout_s);
+    }
     server_options.identify_within_s = number_flag(vm, "identify-within", limits::identify_within);
     server_options.max_cycles =
         static_cast<std::uint64_t>(integer_flag(vm, "max-cycles", limits::max_cycles));

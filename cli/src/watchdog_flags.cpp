@@ -106,6 +106,7 @@ CellWatchdogOptions watchdog_options(const po::variables_map& vm) {
     throw InputError("--bound-speeds", "unknown value '" + speeds + "' (known: measured, limits)");
   }
   o.bound_from_limits = speeds == "limits";
+  if (vm.count("guard")) read_guard_flags(vm, o.backend_options);  // add_guard_flags was declared
   return o;
 }
 

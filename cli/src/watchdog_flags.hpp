@@ -26,7 +26,8 @@ WatchedCell load_watched_cell(const po::variables_map& vm);
 /// --backend (when with_backend), --criterion, --skip-policy (when with_choices), and always
 /// --response-time, --safety, --kappa-max, --bound-speeds.
 void add_watchdog_flags(po::options_description& d, bool with_backend, bool with_choices);
-/// The options of those flags; throws InputError naming the flag for a bad value.
+/// The options of those flags, and of add_guard_flags where the command declares them; throws
+/// InputError naming the flag for a bad value.
 CellWatchdogOptions watchdog_options(const po::variables_map& vm);
 
 Criterion parse_criterion(const std::string& s, const std::string& flag = "--criterion");

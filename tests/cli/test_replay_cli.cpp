@@ -195,6 +195,31 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// Proves replay runs a backend that is not crash-safe in its guarded worker by default and that the
+// guard changes no decision: the summary of collide_s5.csv with --guard on equals --guard off, for
+// the library backend fcl-gjk (skipped visibly when this build has no FCL).
+TEST(ReplayCli, AGuardedBackendDecidesAsTheBackendItself) {
+  const CliRun backends = run({"backends"});
+  if (backends.out.find("fcl-gjk") == std::string::npos) GTEST_SKIP() << "no fcl-gjk in this build";
+  const std::vector<std::string> base = {"replay", "--cell", kRoot + "/data/cells/two_irb120.ini",
+                                         "--trajectory",
+                                         kRoot + "/data/trajectories/collide_s5.csv",
+                                         "--backend", "fcl-gjk", "--guard"};
+  std::vector<std::string> on = base, off = base;
+  on.push_back("on");
+  off.push_back("off");
+  const CliRun guarded = run(on), direct = run(off);
+  ASSERT_EQ(guarded.rc, 0) << guarded.err;
+  ASSERT_EQ(direct.rc, 0) << direct.err;
+  EXPECT_NE(guarded.out.find("\"first_stop_t\""), std::string::npos) << guarded.out;
+  EXPECT_EQ(guarded.out, direct.out);
+  std::vector<std::string> bad = base;
+  bad.push_back("sometimes");
+  const CliRun refused = run(bad);
+  EXPECT_EQ(refused.rc, 2);
+  EXPECT_NE(refused.err.find("--guard: must be auto, on or off"), std::string::npos) << refused.err;
+}
+
 TEST(ReplayCli, HelpStatesTheLimits) {
   // Proves --help shows the named limits of the flags it bounds and the --force override.
   const CliRun r = run({"evaluate", "--help"});

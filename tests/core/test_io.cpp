@@ -195,6 +195,34 @@ TEST(Readers, AUtf8BomIsSkippedByEveryTextReader) {
   EXPECT_EQ(read_text_file(dir.file("y.txt", "\xef" "ab")), "\xef" "ab");
 }
 
+TEST(Readers, AnEndlessOrHugeLineIsAnErrorNotUnboundedMemory) {
+  // Proves the line readers stop at limits::line_bytes: /dev/zero (NULs without a newline, never
+  // ending) given as a CSV or INI file is an InputError naming the file, line and limit, where
+  // std::getline grew one line until memory ran out. Lines just below the limit still read, and
+  // the last line without a newline is kept, as with std::getline.
+  for (const std::function<void()>& read :
+       std::vector<std::function<void()>>{[] { CsvReader r("/dev/zero"); r.next(); },
+                                          [] { IniFile::read("/dev/zero"); }}) {
+    try {
+      read();
+      ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("/dev/zero:1: line longer than 16777216 bytes"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  std::istringstream in("a,b\n" + std::string(1000, 'x') + "\nlast");
+  std::string line;
+  ASSERT_TRUE(read_line(in, line, "s", 1));
+  EXPECT_EQ(line, "a,b");
+  ASSERT_TRUE(read_line(in, line, "s", 2));
+  EXPECT_EQ(line.size(), 1000u);
+  ASSERT_TRUE(read_line(in, line, "s", 3));
+  EXPECT_EQ(line, "last");
+  EXPECT_FALSE(read_line(in, line, "s", 4));
+}
+
 TEST(Readers, AFolderOrAMissingFileIsNamedWithTheReason) {
   // Proves a folder given as a file says so (it used to read as an empty file), and a missing file
   // names its path and the system's reason.

@@ -23,7 +23,7 @@ CsvReader::CsvReader(std::istream& in, std::string source, bool comments)
 }
 
 bool CsvReader::next() {
-  while (std::getline(*in_, raw_)) {
+  while (read_line(*in_, raw_, source_, line_no_ + 1)) {
     ++line_no_;
     text_ = trim(raw_);
     if (text_.empty() || (comments_ && text_.front() == '#')) continue;

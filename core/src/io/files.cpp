@@ -1,5 +1,7 @@
 #include "capwatch/core/io/files.hpp"
 
+#include "capwatch/core/limits.hpp"
+
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/csv.hpp"
@@ -28,13 +30,28 @@ namespace {
 
 std::string reason(int err) { return std::strerror(err); }
 
+// The rest of `in`, refused beyond limits::input_bytes: a device that never ends (/dev/zero) or a
+// file too large for memory is an error naming the limit, not a hang or bad_alloc.
+std::string read_rest(std::istream& in, const std::string& path, const std::string& field) {
+  std::string out;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof buf);
+    out.append(buf, static_cast<std::size_t>(in.gcount()));
+    if (static_cast<double>(out.size()) > limits::input_bytes.max) {
+      throw InputError(path, 0, field,
+                       "more than " + limit_number_text(limits::input_bytes.max) +
+                           " bytes (the limit input_bytes)");
+    }
+  }
+  if (in.bad()) throw InputError(path, 0, field, "read error");
+  return out;
+}
+
 // The bytes of a file as they are on disk (no BOM handling): what the manifest checksums.
 std::string read_raw(const std::string& path, const std::string& field) {
   std::ifstream in = open_input_file(path, field);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(path, 0, field, "read error");
-  return s.str();
+  return read_rest(in, path, field);
 }
 
 std::uint64_t count_lines(std::string_view bytes) {
@@ -90,13 +107,33 @@ void skip_utf8_bom(std::istream& in) {
   if (start != std::istream::pos_type(-1)) in.seekg(start);
 }
 
+bool read_line(std::istream& in, std::string& line, const std::string& source, long line_no) {
+  line.clear();
+  std::streambuf* buf = in.rdbuf();
+  if (buf == nullptr || !in.good()) {
+    in.setstate(std::ios::failbit);
+    return false;
+  }
+  for (;;) {
+    const int c = buf->sbumpc();
+    if (c == std::char_traits<char>::eof()) {
+      in.setstate(line.empty() ? std::ios::eofbit | std::ios::failbit : std::ios::eofbit);
+      return !line.empty();
+    }
+    if (c == '\n') return true;
+    line.push_back(static_cast<char>(c));
+    if (static_cast<double>(line.size()) > limits::line_bytes.max) {
+      throw InputError(source, line_no, "",
+                       "line longer than " + limit_number_text(limits::line_bytes.max) +
+                           " bytes (the limit line_bytes)");
+    }
+  }
+}
+
 std::string read_text_file(const std::string& path, const std::string& field) {
   std::ifstream in = open_input_file(path, field);
   skip_utf8_bom(in);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(path, 0, field, "read error");
-  return s.str();
+  return read_rest(in, path, field);
 }
 
 void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {

@@ -48,7 +48,7 @@ IniFile IniFile::parse(std::istream& in, const std::string& source) {
   skip_utf8_bom(in);
   std::string raw;
   long line_no = 0;
-  while (std::getline(in, raw)) {
+  while (read_line(in, raw, source, line_no + 1)) {
     ++line_no;
     const std::string_view line = trim(strip_comment(raw));
     if (line.empty()) continue;

@@ -64,6 +64,10 @@ inline constexpr Limit kappa_max{"kappa_max", 1, 1e300, ""};
 // Output.
 /// A file (or a results folder) estimated above this is refused unless --force is given.
 inline constexpr Limit output_bytes{"output_bytes", 0, 1073741824.0, "bytes"};
+/// A text input read whole (read_text_file): files, devices and pipes alike.
+inline constexpr Limit input_bytes{"input_bytes", 0, 1073741824.0, "bytes"};
+/// One line of a CSV or INI input.
+inline constexpr Limit line_bytes{"line_bytes", 0, 16777216.0, "bytes"};
 }  // namespace limits
 
 /// Every limit above, in the order of the docs table.

@@ -36,7 +36,13 @@ std::ifstream open_input_file(const std::string& path, const std::string& field 
 /// the same file without it.
 void skip_utf8_bom(std::istream& in);
 
-/// The whole file without a leading UTF-8 BOM; throws as open_input_file, or on a read error.
+/// The next line of a text input (without its '\n'), like std::getline, but a line longer than
+/// limits::line_bytes is an InputError at source:line_no instead of unbounded memory (a file of
+/// NULs, /dev/zero). False at the end of the input. The line readers (CsvReader, IniFile) use it.
+bool read_line(std::istream& in, std::string& line, const std::string& source, long line_no);
+
+/// The whole file without a leading UTF-8 BOM; throws as open_input_file, on a read error, or when
+/// it holds more than limits::input_bytes (so /dev/zero is an error, not a hang).
 std::string read_text_file(const std::string& path, const std::string& field = "");
 
 /// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError when the
