@@ -50,7 +50,7 @@ evaluate() {
   } > "$DOCS/$file.md"
 }
 evaluate evaluate_speed03 "capwatch evaluate at 0.3 of the speed limits, t_r = 0.5 s" \
-  "\`fcl-gjk\` is left out: FCL 0.7's libccd GJK/EPA path aborts the process on an internal assertion for some configurations ([docs/backends.md](../backends.md))." \
+  "\`fcl-gjk\` is left out of this table: FCL 0.7's libccd GJK/EPA path aborts or spins on some configurations. \`evaluate\` now runs it guarded by default (a worker process with a time box, [docs/backends.md](../backends.md), \"Guarded mode\"), so such a query fails instead of the process." \
   --speed-scale 0.3 --backends paper,exact,reference,fcl,bullet,bullet-gjk,libccd \
   --criteria paper,bound --skip-policies previous,fallback,stop
 evaluate evaluate_speed1 "capwatch evaluate at the full speed limits, t_r = 0.5 s" \
@@ -60,4 +60,26 @@ evaluate evaluate_speed1_tr002 "capwatch evaluate at the full speed limits with 
   "The margins shrink to the size of the solver's errors." \
   --speed-scale 1.0 --response-time 0.02 --backends paper,exact --criteria paper,bound \
   --skip-policies previous,stop
-echo "regenerate_results: wrote $DOCS/paper_tables.md, paper_watchdog.md, evaluate_speed03.md, evaluate_speed1.md, evaluate_speed1_tr002.md" >&2
+# The conformance suite's deviation table: what every backend cannot meet, as the suite observed it.
+conformance_bin=${CAPWATCH_CONFORMANCE:-build/tests/test_conformance}
+conformance_cmd="$conformance_bin | grep '^\[deviation'"
+echo "== $conformance_cmd" >&2
+{
+  header "Conformance suite: the deviation table" "$conformance_cmd" "$rev (the same build as paper_tables.md)"
+  cat <<'TEXT'
+How the suite and its tolerances are defined: [docs/backends.md](../backends.md), "Conformance suite".
+
+A backend that cannot meet a scenario is listed in `kDeviations` with the reason; the test asserts that
+the listed effect (wrong distances, the listed statuses and no others, or a process abort) still
+occurs, so the table cannot go stale, and prints each line as `[deviation] ...`. Aborts are checked by
+a death test on a recorded pair; the set itself is then not run in-process. `failed` counts answers
+that the one result check (`check_result`, docs/backends.md) refused.
+
+| backend | scenario | observed | reason |
+|---|---|---|---|
+TEXT
+  "$conformance_bin" 2>/dev/null | grep '^\[deviation' | sed -E \
+    's/^\[deviation\] +([^ ]+) +([^ ]+) +(.*) \(observed: (.*)\)$/| `\1` | \2 | \4 | \3 |/'
+} > "$DOCS/conformance_deviations.md"
+
+echo "regenerate_results: wrote $DOCS/paper_tables.md, paper_watchdog.md, evaluate_speed03.md, evaluate_speed1.md, evaluate_speed1_tr002.md, conformance_deviations.md" >&2
