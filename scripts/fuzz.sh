@@ -49,11 +49,12 @@ for h in "${harnesses[@]}"; do
   fi
 done
 
-# Only what the harnesses need: no tests, benchmarks or library backends; RelWithDebInfo like the
-# ASan stage of scripts/test.sh, so reports have file and line.
+# Only what the harnesses need: no tests, benchmarks or library backends; -O1 with line tables
+# only (reports keep file and line; the build is the smoke stage's largest cost, so it is kept lean).
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   "${launcher[@]}" -DCAPWATCH_FUZZ=ON -DCAPWATCH_BUILD_TESTS=OFF -DCAPWATCH_BUILD_BENCHMARKS=OFF \
   -DCAPWATCH_WITH_FCL=OFF -DCAPWATCH_WITH_BULLET=OFF -DCAPWATCH_WITH_LIBCCD=OFF >/dev/null
 targets=()
