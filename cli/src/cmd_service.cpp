@@ -117,8 +117,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
     // Without --guard-timeout a failing worker is a STOP within the stale deadline.
     if (!vm.count("guard-timeout")) {
-      options.backend_options.guard_timeout_s =
-          std::max(server_options.service.stale_after_s, kMinGuardTimeout_s);
+      options.backend_options.guard_timeout_s = std::clamp(
+          server_options.service.stale_after_s, kMinGuardTimeout_s, kMaxGuardTimeout_s);
     }
     server_options.identify_within_s = number_flag(vm, "identify-within", limits::identify_within);
     server_options.max_cycles =

@@ -111,7 +111,7 @@ TEST(Files, ASecondWriterIsRefusedWhileTheFirstHoldsTheFolder) {
     write_file_atomic(first.file("a.txt"), "first\n");
     const std::string e = error_of([&] { OutputFolder second(out, "--out"); });
     EXPECT_NE(e.find("another capwatch is writing this folder"), std::string::npos) << e;
-    EXPECT_NE(e.find("out.lock"), std::string::npos) << e;
+    EXPECT_NE(e.find("out.capwatch-lock"), std::string::npos) << e;
     first.commit();
   }
   EXPECT_EQ(read_text_file(out + "/a.txt"), "first\n");
@@ -146,6 +146,39 @@ TEST(Files, OutputFolderRefusesAFolderThatIsNotAResultsFolder) {
   e = error_of([&] { OutputFolder f(dir.path("a") + std::string("\0b", 2), "--out"); });
   EXPECT_NE(e.find("NUL"), std::string::npos) << e;
   EXPECT_FALSE(fs::exists(dir.path("a")));
+}
+
+TEST(Files, OutputFolderNeverDeletesWhatIsNotItsOwn) {
+  // Proves the three ways a results folder could have taken user files with it are closed: a
+  // folder holding a user's own manifest.csv (another format) or files a capwatch manifest does not
+  // list is refused and left as it was; a user's "<out>.lock" (yarn.lock for --out yarn) is not
+  // the lock and survives; and only "<out>.tmp-<digits>" counts as a stale temporary folder.
+  TempDir dir;
+  const std::string theirs = dir.file("data/manifest.csv", "name,size\nx,1\n");
+  const std::string more = dir.file("data/more.txt", "keep\n");
+  std::string e = error_of([&] { OutputFolder f(dir.path("data"), "--out"); });
+  EXPECT_NE(e.find("is not a capwatch results folder"), std::string::npos) << e;
+  EXPECT_EQ(read_text_file(theirs), "name,size\nx,1\n");
+  EXPECT_EQ(read_text_file(more), "keep\n");
+  {  // A capwatch results folder, then a file the user added to it.
+    OutputFolder f(dir.path("res"), "--out");
+    write_file_atomic(f.file("table.md"), "t\n");
+    f.commit();
+  }
+  const std::string added = dir.file("res/figures/plot.png", "png");
+  e = error_of([&] { OutputFolder f(dir.path("res"), "--out"); });
+  EXPECT_NE(e.find("holds 'figures'"), std::string::npos) << e;
+  EXPECT_EQ(read_text_file(added), "png");
+  const std::string lock = dir.file("yarn.lock", "lockfile v1\n");
+  const std::string notes = dir.file("yarn.tmp-notes/n.txt", "keep\n");
+  {
+    OutputFolder f(dir.path("yarn"), "--out");
+    write_file_atomic(f.file("table.md"), "t\n");
+    f.commit();
+  }
+  EXPECT_EQ(read_text_file(lock), "lockfile v1\n");
+  EXPECT_EQ(read_text_file(notes), "keep\n");
+  EXPECT_EQ(read_text_file(dir.path("yarn") + "/table.md"), "t\n");
 }
 
 TEST(Files, VerifyManifestNamesADeletedRowATruncationAndAnAlteredByte) {

@@ -203,6 +203,14 @@ std::uint64_t parse_u64(std::string_view text, int base, const SourceRef& where)
   return v;
 }
 
+// "<name>.tmp-<digits>": the temporary folder of an OutputFolder for <name>, nothing else.
+bool is_stale_temporary(const std::string& entry, const std::string& name) {
+  const std::string prefix = name + ".tmp-";
+  if (entry.size() <= prefix.size() || entry.compare(0, prefix.size(), prefix) != 0) return false;
+  return std::all_of(entry.begin() + static_cast<std::ptrdiff_t>(prefix.size()), entry.end(),
+                     [](char c) { return c >= '0' && c <= '9'; });
+}
+
 std::vector<ManifestEntry> read_manifest(const std::string& dir) {
   const std::string path = (fs::path(dir) / kManifestName).string();
   std::error_code ec;
@@ -284,9 +292,10 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
   const std::string parent = target.parent_path().string();
   ensure_directory(parent, field);
 
-  // The lock: flock on <out>.lock. A lock file removed by its previous holder between our open and
-  // our flock is a different inode than the path names now: then we try again.
-  lock_path_ = target_ + ".lock";
+  // The lock: flock on <out>.capwatch-lock (a name of our own: "<out>.lock" could be a user's
+  // yarn.lock). A lock file removed by its previous holder between our open and our flock is a
+  // different inode than the path names now: then we try again.
+  lock_path_ = target_ + ".capwatch-lock";
   for (int attempt = 0; lock_fd_ < 0; ++attempt) {
     const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
@@ -316,24 +325,15 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
   }
 
   try {
-    // Under the lock no other writer is active: leftovers of an interrupted run are stale.
-    const std::string prefix = name + ".tmp-";
+    // Under the lock no other writer is active: leftovers of an interrupted run (exactly
+    // "<name>.tmp-<pid>") are stale. A folder moved aside by a failed replace (".tmp-old-<pid>")
+    // is the user's old results and is left alone.
     for (const auto& entry : fs::directory_iterator(parent, ec)) {
-      const std::string n = entry.path().filename().string();
-      if (n.rfind(prefix, 0) == 0) fs::remove_all(entry.path(), ec);
-    }
-    const fs::file_status st = fs::symlink_status(target_, ec);
-    if (fs::exists(st)) {
-      if (!fs::is_directory(st)) {
-        throw InputError(out, 0, field, "exists and is not a folder");
-      }
-      // Without a manifest, only files (no subfolders) may be there; commit() checks their names.
-      if (!fs::exists(target / kManifestName, ec)) {
-        for (const auto& entry : fs::directory_iterator(target_, ec)) {
-          if (!entry.is_regular_file()) refuse_foreign(entry.path().filename().string());
-        }
+      if (is_stale_temporary(entry.path().filename().string(), name)) {
+        fs::remove_all(entry.path(), ec);
       }
     }
+    check_replaceable(nullptr);
     tmp_ = target_ + ".tmp-" + std::to_string(::getpid());
     if (!fs::create_directory(tmp_, ec) || ec) {
       throw InputError(out, 0, field, "cannot create folder " + tmp_ + ": " + ec.message());
@@ -345,11 +345,46 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
   }
 }
 
+bool OutputFolder::check_replaceable(const std::vector<std::string>* written) const {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(target_, ec);
+  if (!fs::exists(st)) return false;
+  if (!fs::is_directory(st)) throw InputError(out_, 0, field_, "exists and is not a folder");
+  // A results folder of ours: a manifest that reads, and nothing in the folder but regular files
+  // it lists. Without one (written before manifests existed): regular files only, and at commit
+  // only of the names written now, i.e. an earlier run of the same command. Anything else, or a
+  // folder that cannot be listed, is refused: replacing it would delete the user's files.
+  std::vector<std::string> listed;
+  if (fs::exists(fs::path(target_) / kManifestName, ec)) {
+    try {
+      for (const ManifestEntry& e : read_manifest(target_)) listed.push_back(e.file);
+    } catch (const InputError&) {
+      refuse_foreign(kManifestName);
+    }
+    listed.push_back(kManifestName);
+    std::sort(listed.begin(), listed.end());
+  }
+  const bool have_manifest = !listed.empty();
+  fs::directory_iterator it(target_, ec);
+  for (; !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string n = it->path().filename().string();
+    std::error_code type_ec;
+    const bool regular = fs::is_regular_file(it->symlink_status(type_ec)) && !type_ec;
+    const bool known = have_manifest ? std::binary_search(listed.begin(), listed.end(), n)
+                                     : written == nullptr ||
+                                           std::binary_search(written->begin(), written->end(), n);
+    if (!regular || !known) refuse_foreign(n);
+  }
+  if (ec) throw InputError(out_, 0, field_, "cannot list the folder: " + ec.message());
+  return true;
+}
+
 void OutputFolder::refuse_foreign(const std::string& entry) const {
   throw InputError(out_, 0, field_,
-                   std::string("exists and is not a capwatch results folder (no ") + kManifestName +
-                       ", and it holds " + quoted_excerpt(entry) +
-                       ", which this command does not write); remove it or choose another folder");
+                   "exists and is not a capwatch results folder (it holds " +
+                       quoted_excerpt(entry) + ", which " + kManifestName +
+                       " does not list or this command does not write); remove it or choose "
+                       "another folder");
 }
 
 OutputFolder::~OutputFolder() {
@@ -380,17 +415,7 @@ void OutputFolder::commit() {
   write_file_atomic(file(kManifestName), manifest, field_);
   sync_directory(tmp_);
 
-  if (fs::exists(fs::symlink_status(target_, ec))) {
-    // A folder without a manifest (written before manifests existed) is replaced only when it
-    // holds nothing but files of the names written now: an earlier run of the same command.
-    if (!fs::exists(fs::path(target_) / kManifestName, ec)) {
-      for (const auto& entry : fs::directory_iterator(target_, ec)) {
-        const std::string n = entry.path().filename().string();
-        if (!entry.is_regular_file() || !std::binary_search(names.begin(), names.end(), n)) {
-          refuse_foreign(n);
-        }
-      }
-    }
+  if (check_replaceable(&names)) {
     // Swap the new folder and the old one in one step; the old one then sits at tmp_.
     if (::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
       const int err = errno;
@@ -404,7 +429,10 @@ void OutputFolder::commit() {
       }
       if (std::rename(tmp_.c_str(), target_.c_str()) != 0) {
         const int rename_err = errno;
-        std::rename(old.c_str(), target_.c_str());
+        if (std::rename(old.c_str(), target_.c_str()) != 0) {
+          throw OutputError(out_ + ": cannot rename into place (" + reason(rename_err) +
+                            "), and the old folder could not be moved back: it is at " + old);
+        }
         throw OutputError(out_ + ": cannot rename into place: " + reason(rename_err));
       }
       fs::remove_all(old, ec);

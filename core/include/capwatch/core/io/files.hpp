@@ -105,6 +105,9 @@ class OutputFolder {
 
  private:
   [[noreturn]] void refuse_foreign(const std::string& entry) const;
+  /// False when the target does not exist; true when it is a results folder that may be replaced
+  /// (with `written`, the file names of this run, at commit); else throws naming what is foreign.
+  bool check_replaceable(const std::vector<std::string>* written) const;
 
   std::string out_;    // as the user wrote it, for messages
   std::string field_;
