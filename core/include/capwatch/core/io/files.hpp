@@ -78,16 +78,17 @@ inline constexpr const char* kManifestName = "manifest.csv";
 std::vector<ManifestEntry> verify_manifest(const std::string& dir,
                                            const std::vector<std::string>& required = {});
 
-/// A results folder written all at once. The constructor takes the lock `<out>.lock` (flock; a
-/// second writer of the same folder gets InputError, exit 2) and creates the empty temporary
-/// sibling `<out>.tmp-<pid>`, where the caller writes every file (path()). commit() writes
-/// manifest.csv (every regular file: size, lines, FNV-1a), syncs, and renames the temporary folder
-/// into place, replacing an existing results folder atomically (RENAME_EXCHANGE where the file
-/// system supports it). Without commit() — an error, an exception — the destructor removes the
+/// A results folder written all at once. The constructor takes the lock `<out>.capwatch-lock`
+/// (flock; a second writer of the same folder gets InputError, exit 2) and creates the empty
+/// temporary sibling `<out>.tmp-<pid>`, where the caller writes every file (path()). commit()
+/// writes manifest.csv (every regular file: size, lines, FNV-1a), syncs, and renames the temporary
+/// folder into place, replacing an existing results folder atomically (RENAME_EXCHANGE where the
+/// file system supports it). Without commit() — an error, an exception — the destructor removes the
 /// temporary folder and `<out>` stays as it was. An existing `<out>` is replaced only when it is
-/// empty, holds a manifest.csv (an earlier results folder), or holds only files named as the ones
-/// written now (a results folder from before manifests); any other folder or file is refused
-/// (InputError, at construction or at commit), so a mistyped --out never deletes unrelated files.
+/// empty, is a results folder of ours (its manifest.csv reads and the folder holds nothing but the
+/// regular files it lists), or holds only files named as the ones written now (a results folder
+/// from before manifests); any other folder or file is refused (InputError, at construction or at
+/// commit), so a mistyped --out never deletes unrelated files.
 class OutputFolder {
  public:
   OutputFolder(const std::string& out, const std::string& field);
