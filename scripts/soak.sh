@@ -82,8 +82,8 @@ lines = [
     f'Two robots at {d["rate_hz"]:g} Hz for {d["duration_s"]:g} s on `data/cells/two_irb120.ini`, '
     f"backend `{backend}`, the server's default deadlines; one fault injected every few seconds. "
     f"Load average of the machine (2 cores, shared) at start {load_start}, at end {load_end}: "
-    "the latency tails and the `stale` faults beyond the injected stalls are the scheduling of a "
-    "loaded machine.",
+    "the latency tails and the `stale` faults beyond the injected stalls depend on how the "
+    "machine schedules the server, so they are read against that load.",
     "", "| figure | value |", "|---|---|",
     f'| cycles sent | {d["cycles_sent"]} |',
     f'| cycles with a valid state from both robots | {d["cycles_both_valid"]} |',
