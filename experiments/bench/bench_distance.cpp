@@ -14,10 +14,11 @@ namespace {
 constexpr std::size_t kPairs = 4096;
 constexpr std::uint64_t kSeed = 20261214;
 
-void bench_backend(benchmark::State& state, const std::string& backend_name,
-                   const std::string& set_name) {
+// One distance() per iteration over the pair set, the backend made with `options`.
+void bench_calls(benchmark::State& state, const std::string& backend_name,
+                 const std::string& set_name, const capwatch::BackendOptions& options) {
   const capwatch::Registry registry = capwatch::make_registry();
-  auto backend = registry.create(backend_name);
+  auto backend = registry.create(backend_name, options);
   const auto pairs = capwatch::pair_set(set_name, kPairs, kSeed);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -29,6 +30,11 @@ void bench_backend(benchmark::State& state, const std::string& backend_name,
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
+void bench_backend(benchmark::State& state, const std::string& backend_name,
+                   const std::string& set_name) {
+  bench_calls(state, backend_name, set_name, {});
+}
+
 capwatch::BackendOptions guarded_options() {
   capwatch::BackendOptions options;
   options.guard = capwatch::GuardMode::on;
@@ -38,16 +44,7 @@ capwatch::BackendOptions guarded_options() {
 // One guarded distance() per iteration: a round trip to the worker plus the backend's own time
 // (compare distance/<backend>/random for the overhead per call).
 void bench_guarded(benchmark::State& state, const std::string& backend_name) {
-  const capwatch::Registry registry = capwatch::make_registry();
-  auto backend = registry.create(backend_name, guarded_options());
-  const auto pairs = capwatch::pair_set("random", kPairs, kSeed);
-  std::size_t i = 0;
-  for (auto _ : state) {
-    const auto& p = pairs[i];
-    benchmark::DoNotOptimize(backend->distance(p.a, p.b));
-    i = (i + 1 == pairs.size()) ? 0 : i + 1;
-  }
-  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+  bench_calls(state, backend_name, "random", guarded_options());
 }
 
 // One guarded distance_batch() of state.range(0) pairs per iteration: one round trip per batch (a

@@ -143,21 +143,20 @@ class LineClient {
   std::optional<std::string> read_until_containing(
       const std::string& text, int max_lines = 100,
       std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (int i = 0; i < max_lines; ++i) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          deadline - std::chrono::steady_clock::now());
-      if (left.count() <= 0) return std::nullopt;
-      auto line = read_line(left);
-      if (!line) return std::nullopt;
-      if (line->find(text) != std::string::npos) return line;
-    }
-    return std::nullopt;
+    return read_until([&](const std::string& l) { return l.find(text) != std::string::npos; },
+                      max_lines, timeout);
   }
   /// Reads lines until one starts with `prefix`, giving up after max_lines lines or the timeout.
   std::optional<std::string> read_until_prefix(
       const std::string& prefix, int max_lines = 100,
       std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
+    return read_until([&](const std::string& l) { return l.rfind(prefix, 0) == 0; }, max_lines,
+                      timeout);
+  }
+  /// Reads lines until `wanted(line)`, giving up after max_lines lines or the timeout.
+  template <class Wanted>
+  std::optional<std::string> read_until(const Wanted& wanted, int max_lines,
+                                        std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     for (int i = 0; i < max_lines; ++i) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -165,7 +164,7 @@ class LineClient {
       if (left.count() <= 0) return std::nullopt;
       auto line = read_line(left);
       if (!line) return std::nullopt;
-      if (line->rfind(prefix, 0) == 0) return line;
+      if (wanted(*line)) return line;
     }
     return std::nullopt;
   }
