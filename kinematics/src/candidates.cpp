@@ -67,11 +67,13 @@ std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
   const std::vector<double> zeros(n, 0.0);
   chain.forward(zeros, fk);
 
-  // Points: joint origins 0..n-1, the flange n, the tool tip n+1. Point m moves with joints < min(m, n).
+  // Points: joint origins 0..n-1, the flange n, the tool tip n+1 (of a [tool] or of the last
+  // link's extension; a spec has at most one). Point m moves with joints < min(m, n).
   std::vector<Eigen::Vector3d> P(fk.p_RJ.begin(), fk.p_RJ.end());
   P.push_back(fk.X_RF.translation());
   const ToolSegment tool = model.capsule_spec().tool.value_or(ToolSegment{});
-  P.push_back(fk.X_RF.translation() + tool.length_m * fk.axis_R[n - 1]);
+  const double extension_m = model.capsule_spec().last_link_extension_m;
+  P.push_back(fk.X_RF.translation() + (tool.length_m + extension_m) * fk.axis_R[n - 1]);
   const std::size_t num_points = P.size();
   auto moved_by = [&](std::size_t m) { return std::min(m, n); };
 
@@ -129,7 +131,8 @@ std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
 
   std::vector<Capsule> out;
   for (std::size_t k = 0; k < n; ++k) {
-    out.push_back(bound_of(k, k + 1, model.capsule_spec().link_radius_m[k]));
+    const std::size_t far = k + 1 == n && extension_m > 0.0 ? n + 1 : k + 1;
+    out.push_back(bound_of(k, far, model.capsule_spec().link_radius_m[k]));
   }
   if (model.capsule_spec().tool) out.push_back(bound_of(n, n + 1, tool.radius_m));
   if (const auto& base = model.capsule_spec().base) {

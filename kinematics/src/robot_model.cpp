@@ -2,6 +2,7 @@
 
 #include "capwatch/core/capsule.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 
@@ -13,6 +14,8 @@ namespace {
 
 // Joint origins closer than this are one point: far below any link dimension, far above rounding.
 constexpr double kZeroLength_m = 1e-12;
+// A tool carried by the last link is at most this long (the bound of a joint offset).
+constexpr double kMaxExtension_m = kMaxJointOffset_m;
 
 double radius_value(const IniSectionView& s, const std::string& key) {
   const double r = s.number(key);
@@ -40,15 +43,25 @@ CapsuleSpec load_capsule_spec(const std::string& path, std::size_t num_links) {
       for (std::size_t k = 1; k <= num_links; ++k) {
         spec.link_radius_m.push_back(radius_value(s, "link" + std::to_string(k) + "_radius_m"));
       }
+      if (s.has("last_link_extension_m")) {
+        const double e = s.number("last_link_extension_m");
+        if (!(e >= 0.0) || !(e <= kMaxExtension_m)) {
+          const SourceRef w = s.where("last_link_extension_m");
+          throw InputError(w.source, w.line, w.field,
+                           format_double(e) + " is outside [0, " + format_double(kMaxExtension_m) +
+                               "] m");
+        }
+        spec.last_link_extension_m = e;
+      }
       for (const IniEntry& e : section.entries) {
-        bool known = false;
+        bool known = e.key == "last_link_extension_m";
         for (std::size_t k = 1; k <= num_links; ++k) {
           known = known || e.key == "link" + std::to_string(k) + "_radius_m";
         }
         if (!known) {
           throw InputError(path, e.line, "[links] " + e.key,
                            "unknown key (the model has links 1.." + std::to_string(num_links) +
-                               ": link<k>_radius_m)");
+                               ": link<k>_radius_m, last_link_extension_m)");
         }
       }
     } else if (section.name == "tool") {
@@ -67,6 +80,10 @@ CapsuleSpec load_capsule_spec(const std::string& path, std::size_t num_links) {
     }
   }
   if (!have_links) throw InputError(path, 0, "[links]", "missing section");
+  if (spec.tool && spec.last_link_extension_m > 0.0) {
+    throw InputError(path, 0, "[links] last_link_extension_m",
+                     "give a [tool] section or a last-link extension, not both");
+  }
   return spec;
 }
 
@@ -84,8 +101,9 @@ RobotModel::RobotModel(SerialChain chain, CapsuleSpec capsules)
     // the far end, so only a revolute link with no offset is a sphere in every configuration.
     const Eigen::Vector3d offset =
         k + 1 < n ? joints[k + 1].X_PJ.translation() : chain_.X_JF().translation();
+    const double extension = k + 1 == n ? spec_.last_link_extension_m : 0.0;
     zero_length_.push_back(joints[k].type != JointType::prismatic &&
-                           offset.norm() <= kZeroLength_m);
+                           offset.norm() <= kZeroLength_m && extension <= kZeroLength_m);
     names_.push_back("link" + std::to_string(k + 1));
   }
   // Components in chain order (base, links, tool) with their zero-length flags; two components are
@@ -127,7 +145,8 @@ void RobotModel::capsules(const FkResult& fk, std::span<Capsule> out) const {
   const std::size_t n = chain_.num_joints();
   for (std::size_t k = 0; k < n; ++k) {
     out[k].p0_W = fk.p_RJ[k];
-    out[k].p1_W = k + 1 < n ? fk.p_RJ[k + 1] : fk.X_RF.translation();
+    out[k].p1_W = k + 1 < n ? fk.p_RJ[k + 1]
+                            : fk.X_RF.translation() + spec_.last_link_extension_m * fk.axis_R[n - 1];
     out[k].radius_m = spec_.link_radius_m[k];
   }
   std::size_t next = n;

@@ -97,15 +97,13 @@ TEST(Candidates, AlwaysOverlappingPairsOverlapInEveryConfiguration) {
   }
 }
 
-TEST(Candidates, ReachBoundsContainEveryConfiguration) {
-  // The reach stage is only sound if each component stays inside its bound whatever the joints do:
-  // checked on 20000 configurations drawn from twice the joint range (limits are not assumed).
-  Cell cell = Cell::load(kCell);
+void expect_reach_bounds_contain_every_configuration(const std::string& cell_file, int samples) {
+  Cell cell = Cell::load(cell_file);
   const std::vector<Capsule> bounds = reach_bounds(cell);
   std::vector<Capsule> caps = cell.make_capsule_buffer();
   std::vector<double> q(cell.num_joints());
   Rng rng(11);
-  for (int s = 0; s < 20000; ++s) {
+  for (int s = 0; s < samples; ++s) {
     for (std::size_t j = 0; j < q.size(); ++j) q[j] = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
     {
       kinematics::CellState fk_state = cell.make_state();
@@ -114,10 +112,24 @@ TEST(Candidates, ReachBoundsContainEveryConfiguration) {
     for (std::size_t i = 0; i < caps.size(); ++i) {
       for (const Eigen::Vector3d& p : {caps[i].p0_W, caps[i].p1_W}) {
         ASSERT_LE(point_segment_distance(p, bounds[i]) + caps[i].radius_m, bounds[i].radius_m + 1e-12)
-            << cell.component_names()[i];
+            << cell_file << ": " << cell.component_names()[i];
       }
     }
   }
+}
+
+TEST(Candidates, ReachBoundsContainEveryConfiguration) {
+  // The reach stage is only sound if each component stays inside its bound whatever the joints do:
+  // checked on 20000 configurations drawn from twice the joint range (limits are not assumed).
+  expect_reach_bounds_contain_every_configuration(kCell, 20000);
+}
+
+TEST(Candidates, ReachBoundsContainTheToolSegmentOfLinkSix) {
+  // With link 6 extended 0.1 m beyond the flange (the tool-segment cell), its far end reaches
+  // farther than the flange: the bound must contain it too (it would fail if the bound still ended
+  // at the flange, since the tool tip is 0.1 m beyond it).
+  expect_reach_bounds_contain_every_configuration(testing::data_path("cells/two_irb120_tool.ini"),
+                                                  5000);
 }
 
 TEST(Candidates, MarginKeepsMorePairs) {
@@ -127,15 +139,20 @@ TEST(Candidates, MarginKeepsMorePairs) {
   EXPECT_GT(without_unreachable(cell, pairs, 0.2).size(), without_unreachable(cell, pairs, 0.0).size());
 }
 
-TEST(CandidatePairs, ShippedFileIsTheConservativeSet) {
-  // data/cells/two_irb120.candidates.csv holds the pairs after the provable stages (no sampling).
-  Cell cell = Cell::load(kCell);
-  const auto expected = without_unreachable(
-      cell, without_always_overlapping(cell, without_adjacent(cell, all_pairs(cell.num_components()))),
-      0.0);
-  EXPECT_EQ(read_candidate_pairs(testing::data_path("cells/two_irb120.candidates.csv"),
-                                 cell.component_names()),
-            expected);
+TEST(CandidatePairs, ShippedFilesAreTheConservativeSets) {
+  // data/cells/<cell>.candidates.csv holds the pairs after the provable stages (no sampling), for
+  // the flange-point cell and the tool-segment cell alike.
+  for (const std::string name : {"two_irb120", "two_irb120_tool"}) {
+    Cell cell = Cell::load(testing::data_path("cells/" + name + ".ini"));
+    const auto expected = without_unreachable(
+        cell,
+        without_always_overlapping(cell, without_adjacent(cell, all_pairs(cell.num_components()))),
+        0.0);
+    EXPECT_EQ(read_candidate_pairs(testing::data_path("cells/" + name + ".candidates.csv"),
+                                   cell.component_names()),
+              expected)
+        << name;
+  }
 }
 
 TEST(CandidatePairs, WriteThenReadRoundTrips) {

@@ -241,6 +241,55 @@ radius_m = 0.22
             (std::vector<P>{{0, 7}, {0, 1}, {1, 2}, {2, 3}, {3, 4}, {4, 5}, {4, 6}, {5, 6}}));
 }
 
+TEST(CapsuleChain, ToolSegmentAsLinkSixOfTheShippedVariant) {
+  // irb120_tool.capsules.ini: link 6 runs from the flange 0.1 m along the approach axis instead of
+  // being a sphere there. Known answers: at q = 0 the flange is at (0.374, 0, 0.63) with the
+  // approach axis +x; at q5 = 90 deg it points down from (0.302, 0, 0.558). Link 6 is no longer a
+  // sphere, so nothing becomes adjacent across it, and the component names stay those of the
+  // flange-point model (the two cells' pairs compare one to one).
+  const RobotModel tool = RobotModel::load(kUrdf, testing::data_path("robots/irb120_tool.capsules.ini"));
+  EXPECT_DOUBLE_EQ(tool.capsule_spec().last_link_extension_m, 0.1);
+  EXPECT_EQ(tool.zero_length_links(), std::vector<bool>(6, false));
+  EXPECT_EQ(tool.capsule_names(), RobotModel::load(kUrdf, kCapsules).capsule_names());
+  using P = std::pair<std::size_t, std::size_t>;
+  EXPECT_EQ(tool.adjacent_capsules(), (std::vector<P>{{0, 1}, {1, 2}, {2, 3}, {3, 4}, {4, 5}}));
+  FkResult fk = tool.chain().make_result();
+  std::vector<Capsule> c(tool.num_capsules());
+  tool.chain().forward(std::vector<double>(6, 0.0), fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p0_W, {0.374, 0, 0.63}, kTol, "link6 start (q = 0)");
+  expect_near(c[5].p1_W, {0.474, 0, 0.63}, kTol, "link6 tip (q = 0)");
+  EXPECT_DOUBLE_EQ(c[5].radius_m, 0.025);
+  tool.chain().forward(std::vector<double>{0, 0, 0, 0, kPi / 2, 0}, fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p0_W, {0.302, 0, 0.558}, kTol, "link6 start (q5 = 90 deg)");
+  expect_near(c[5].p1_W, {0.302, 0, 0.458}, kTol, "link6 tip (q5 = 90 deg)");
+  // Joint 6 turns the tool about its own axis: the segment does not move.
+  tool.chain().forward(std::vector<double>{0, 0, 0, 0, kPi / 2, 1.0}, fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p1_W, {0.302, 0, 0.458}, kTol, "link6 tip (q6 = 1 rad)");
+}
+
+TEST(CapsuleChain, LastLinkExtensionIsCheckedAndExcludesATool) {
+  // A negative or non-finite extension, and an extension beside a [tool] section (two tools on one
+  // flange), are errors naming the file and the key.
+  TempDir dir;
+  const std::string links = "[links]\nlink1_radius_m = 0.1\nlink2_radius_m = 0.1\n"
+                            "link3_radius_m = 0.1\nlink4_radius_m = 0.1\nlink5_radius_m = 0.1\n"
+                            "link6_radius_m = 0.1\n";
+  for (const std::string extra :
+       {std::string("last_link_extension_m = -0.1\n"), std::string("last_link_extension_m = nan\n"),
+        std::string("last_link_extension_m = 0.1\n[tool]\nlength_m = 0.1\nradius_m = 0.03\n")}) {
+    const std::string spec = dir.file("bad.ini", links + extra);
+    try {
+      RobotModel::load(kUrdf, spec);
+      ADD_FAILURE() << "accepted: " << extra;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("last_link_extension_m"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Cell, DefaultCellPlacesRobotsFacingEachOther) {
   Cell cell = Cell::load(kCell);
   ASSERT_EQ(cell.robots().size(), 2u);

@@ -31,6 +31,10 @@ struct CapsuleSpec {
   /// One radius per movable joint: link k spans joint origin k -> joint origin k+1, the last link
   /// joint origin N -> flange origin.
   std::vector<double> link_radius_m;
+  /// A tool segment carried by the last link ([links] last_link_extension_m): link N's capsule ends
+  /// this far beyond the flange origin along the last joint's axis, with link N's radius. 0: link N
+  /// ends at the flange (the URDF's link 6 is then a sphere there). Excludes a [tool] section.
+  double last_link_extension_m = 0.0;
   std::optional<ToolSegment> tool;
   std::optional<BaseCapsule> base;
 };
