@@ -258,16 +258,22 @@ int cmd_fit_radii(const std::vector<std::string>& args, Io io) {
         "mesh-dir", po::value<std::string>(),
         "folder that package:// mesh names are resolved against (default: the URDF's folder)")(
         "capsules", po::value<std::string>(),
-        "capsule file to compare with (its [base] segment is the one the base is fitted about)");
+        "capsule file to compare with (its [base] segment is the one the base is fitted about)")(
+        "enclose", "add the radius the capsule file should hold so that every vertex is inside "
+                   "(at least the fitted and the given radius, rounded up to 0.1 mm) and its change");
     add_link_options(desc);
     po::variables_map vm;
     if (!parse_options(args, desc,
                        "usage: capwatch fit-radii --urdf FILE [--mesh-dir DIR] [--capsules FILE] "
-                       "[--base-link L] [--tip-link L]\n\nFor each body of the chain, the smallest "
+                       "[--base-link L] [--tip-link L] [--enclose]\n\nFor each body of the "
+                       "chain, the smallest "
                        "capsule radius about its segment (joint origin k -> k+1, body frame) that "
                        "encloses its collision geometry. CSV: component,urdf_links,points,p0_x,"
                        "p0_y,p0_z,p1_x,p1_y,p1_z,radius_m,capsules_radius_m,difference_m "
-                       "(the last two nan without --capsules).",
+                       "(the last two nan without --capsules); --enclose adds enclosing_radius_m "
+                       "(the smallest multiple of 0.1 mm at least radius_m and capsules_radius_m: "
+                       "every vertex lies inside a capsule of that radius) and change_m "
+                       "(enclosing_radius_m - capsules_radius_m).",
                        vm, io)) {
       return kExitOk;
     }
@@ -282,8 +288,10 @@ int cmd_fit_radii(const std::vector<std::string>& args, Io io) {
     const std::vector<kin::FittedRadius> fits = kin::fit_radii(
         urdf, optional_text(vm, "mesh-dir"), base_link, tip_link,
         spec ? spec->base : std::nullopt);
+    const bool enclose = vm.count("enclose") > 0;
     io.out << "component,urdf_links,points,p0_x,p0_y,p0_z,p1_x,p1_y,p1_z,radius_m,"
-              "capsules_radius_m,difference_m\n";
+              "capsules_radius_m,difference_m"
+           << (enclose ? ",enclosing_radius_m,change_m" : "") << "\n";
     for (std::size_t k = 0; k < fits.size(); ++k) {
       const kin::FittedRadius& f = fits[k];
       double given = std::numeric_limits<double>::quiet_NaN();
@@ -296,7 +304,12 @@ int cmd_fit_radii(const std::vector<std::string>& args, Io io) {
         for (int c = 0; c < 3; ++c) io.out << ',' << format_double((*p)[c]);
       }
       io.out << ',' << format_double(f.radius_m) << ',' << format_double(given) << ','
-             << format_double(f.radius_m - given) << '\n';
+             << format_double(f.radius_m - given);
+      if (enclose) {
+        const double r = kin::enclosing_radius_on_grid(f.radius_m, given);
+        io.out << ',' << format_double(r) << ',' << format_double(r - given);
+      }
+      io.out << '\n';
     }
     return kExitOk;
   });

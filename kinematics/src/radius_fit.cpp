@@ -147,6 +147,17 @@ double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Ve
   return r;
 }
 
+double enclosing_radius_on_grid(double fitted_m, double at_least_m) {
+  if (std::isnan(fitted_m)) return fitted_m;
+  const double target = std::isnan(at_least_m) ? fitted_m : std::max(fitted_m, at_least_m);
+  constexpr double kPerMetre = 1.0 / kEnclosingStep_m;
+  double k = std::ceil(target * kPerMetre);
+  // The product may round either way; step until the printed value can no longer be below.
+  while (k / kPerMetre < target) k += 1.0;
+  while (k > 0.0 && (k - 1.0) / kPerMetre >= target) k -= 1.0;
+  return k / kPerMetre;
+}
+
 std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
   if (!fs::is_regular_file(path)) throw InputError(path, 0, "mesh", "no such file");
   std::error_code ec;

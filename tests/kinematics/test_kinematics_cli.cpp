@@ -155,5 +155,30 @@ TEST(FitRadiiCli, ReportsEachBodyAgainstACapsuleFile) {
   EXPECT_TRUE(contains(r.out, "\nlink3,link_3,")) << r.out;
 }
 
+TEST(FitRadiiCli, EncloseGivesAGridRadiusAtLeastTheFitAndTheFile) {
+  // A synthetic URDF (no meshes needed): a box 0.2 x 0.1 x 0.1 centred 0.2 up link 1's segment
+  // (0,0,0)-(0,0,0.4) has its farthest corners sqrt(0.1^2 + 0.05^2) = 0.1118 m off the segment. With
+  // --enclose the radius to ship is 0.1119 against a file's 0.1 (change 0.0119) and stays 0.2
+  // against a file's 0.2 (change 0): never below the fit, never below what the file had.
+  TempDir dir;
+  const std::string urdf = dir.file("p.urdf", R"(<robot name="p">
+  <link name="base"/>
+  <link name="a"><collision><origin xyz="0 0 0.2"/><geometry><box size="0.2 0.1 0.1"/></geometry></collision></link>
+  <link name="tip"/>
+  <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="0"/></joint>
+  <joint name="jt" type="fixed"><parent link="a"/><child link="tip"/><origin xyz="0 0 0.4"/></joint>
+</robot>)");
+  for (const auto& [given, expected] : {std::pair<std::string, std::string>{"0.1", ",0.1119,0.011899999999999994\n"},
+                                        {"0.2", ",0.20000000000000001,0\n"}}) {
+    const std::string caps = dir.file("c" + given + ".ini", "[links]\nlink1_radius_m = " + given + "\n");
+    const CliRun r = cli_run({"fit-radii", "--urdf", urdf, "--capsules", caps, "--enclose"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+    EXPECT_TRUE(contains(r.out, "difference_m,enclosing_radius_m,change_m\n")) << r.out;
+    EXPECT_TRUE(contains(r.out, expected)) << given << ": " << r.out;
+  }
+  const CliRun plain = cli_run({"fit-radii", "--urdf", urdf});
+  EXPECT_FALSE(contains(plain.out, "enclosing_radius_m")) << plain.out;
+}
+
 }  // namespace
 }  // namespace capwatch::kinematics

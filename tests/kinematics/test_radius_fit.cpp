@@ -1,6 +1,7 @@
 // Radius fitting: synthetic meshes with known answers, URDF primitives, package:// resolution, and
 // the ros-industrial IRB 120 description against the radii in DESIGN and against capwatch's URDF.
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/radius_fit.hpp"
@@ -154,7 +155,7 @@ TEST(FitRadii, ThirdPartyIrb120MeshesGiveDesignRadii) {
   const auto fits = fit_radii(kThirdParty + "/irb120_3_58.urdf", kThirdParty, "base_link", "tool0", base);
   const std::vector<std::pair<std::string, double>> design{
       {"base", 0.220}, {"link1", 0.117}, {"link2", 0.143}, {"link3", 0.168},
-      {"link4", 0.074}, {"link5", 0.076}, {"link6", 0.025}};
+      {"link4", 0.0741}, {"link5", 0.0764}, {"link6", 0.025}};
   ASSERT_EQ(fits.size(), design.size());
   for (std::size_t i = 0; i < design.size(); ++i) {
     EXPECT_EQ(fits[i].component, design[i].first);
@@ -163,9 +164,53 @@ TEST(FitRadii, ThirdPartyIrb120MeshesGiveDesignRadii) {
   }
 }
 
+TEST(FitRadii, EnclosingRadiusOnGridNeverBelowTheFitNorTheGivenRadius) {
+  // Known answers (the IRB 120's link 4 and 6 fits against the old shipped radii), NaN for a body
+  // without geometry, and on random point sets: the grid radius, also once printed and read back,
+  // holds every point. It would fail if the rounding went down or ignored the given radius.
+  EXPECT_EQ(enclosing_radius_on_grid(0.074031653020177432, 0.074), 0.0741);
+  EXPECT_EQ(enclosing_radius_on_grid(0.024950279943064386, 0.025), 0.025);
+  EXPECT_EQ(enclosing_radius_on_grid(0.0741, std::nan("")), 0.0741);
+  EXPECT_EQ(enclosing_radius_on_grid(0.07410000001, std::nan("")), 0.0742);
+  EXPECT_TRUE(std::isnan(enclosing_radius_on_grid(std::nan(""), 0.1)));
+  Rng rng(3);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<Eigen::Vector3d> points;
+    for (int k = 0; k < 50; ++k) {
+      points.emplace_back(rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.5));
+    }
+    const Eigen::Vector3d p0(0, 0, 0), p1(0, 0, rng.uniform(0.0, 0.4));
+    const double r = enclosing_radius_on_grid(enclosing_radius(points, p0, p1), std::nan(""));
+    const double printed = std::stod(format_double(r));
+    for (const Eigen::Vector3d& x : points) {
+      ASSERT_LE(enclosing_radius(std::span(&x, 1), p0, p1), printed);
+    }
+    ASSERT_LT(r - enclosing_radius(points, p0, p1), kEnclosingStep_m + 1e-15);
+  }
+}
+
+TEST(FitRadii, ShippedRadiiEncloseEveryThirdPartyMeshVertex) {
+  // The guarantee of the shipped capsule files: every vertex of the ros-industrial collision
+  // meshes lies inside its capsule (fit <= shipped radius) for the flange-point model, the base
+  // capsule file and the tool-segment model (whose longer link 6 can only enclose more).
+  if (!have_third_party()) GTEST_SKIP() << "no " << kThirdParty << ": the meshes are not shipped";
+  BaseCapsule base;
+  base.p1_B = {0, 0, 0.29};
+  const auto fits = fit_radii(kThirdParty + "/irb120_3_58.urdf", kThirdParty, "base_link", "tool0", base);
+  ASSERT_EQ(fits.size(), 7u);
+  for (const std::string file : {"irb120.capsules.ini", "irb120_with_base.capsules.ini",
+                                 "irb120_tool.capsules.ini"}) {
+    const CapsuleSpec spec = load_capsule_spec(testing::data_path("robots/" + file), 6);
+    if (spec.base) EXPECT_LE(fits[0].radius_m, spec.base->radius_m) << file << " base";
+    for (std::size_t k = 0; k < 6; ++k) {
+      EXPECT_LE(fits[k + 1].radius_m, spec.link_radius_m[k]) << file << " link" << k + 1;
+    }
+  }
+}
+
 TEST(FitRadii, ThirdPartyLink5AboutTheDhWristSphereNeedsMore) {
   // Under the DH placement link 5 is a sphere at the wrist centre (joint 5's origin); the same
-  // mesh then needs 0.0796 m, 3.6 mm more than DESIGN's 0.076 (fitted about joint 5 -> joint 6).
+  // mesh then needs 0.0796 m, 3.2 mm more than the shipped 0.0764 (fitted about joint 5 -> joint 6).
   if (!have_third_party()) GTEST_SKIP() << "no " << kThirdParty;
   const auto v = load_mesh_vertices(kThirdParty + "/collision/link_5.stl");
   EXPECT_NEAR(enclosing_radius(v, {0, 0, 0}, {0, 0, 0}), 0.0796, 1e-4);

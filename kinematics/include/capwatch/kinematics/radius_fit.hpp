@@ -26,6 +26,15 @@ inline constexpr std::size_t kMaxMeshVertices = 10'000'000;
 double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& p0,
                         const Eigen::Vector3d& p1);
 
+/// The grid of radii `fit-radii --enclose` writes: 0.1 mm, i.e. four decimals in metres.
+inline constexpr double kEnclosingStep_m = 1e-4;
+
+/// The radius a capsule file should hold so that every point a fit enclosed lies inside: the
+/// smallest k * kEnclosingStep_m (computed as k / 10^4, the double that the text "0.0741" reads as)
+/// that is >= fitted_m and >= at_least_m (a radius already given; NaN: none). NaN when fitted_m is
+/// NaN (a body without geometry). Never below fitted_m, so the guarantee survives printing.
+double enclosing_radius_on_grid(double fitted_m, double at_least_m);
+
 /// Every vertex of every mesh in a file that assimp reads (STL, Collada, ...), in the file's frame:
 /// node transforms and Collada's <unit> are applied, Collada's up_axis is not (URDF meshes are
 /// authored in the link frame). Throws InputError naming the file when assimp cannot read it, when
