@@ -29,6 +29,25 @@ TEST(Outcome, EachClassAtItsBoundaries) {
   EXPECT_EQ(of(std::nullopt, 3.0), Outcome::missed);
 }
 
+TEST(Outcome, BrakingModelJudgesTheStopByThePathToRest) {
+  // Under the braking model a stop is in time only when the path to rest does not touch: a stop
+  // with t_r of lead whose braking distance still reaches the contact is late; unavoidable and
+  // missed stay what the trajectory's contact makes them; braking off the planned path into a
+  // contact that the trajectory never had is late, not "no contact".
+  auto braking = [](std::optional<double> stop, std::optional<double> contact, bool touches) {
+    return classify_braking(RunTimes{0.0, stop, contact}, kTr, touches);
+  };
+  EXPECT_EQ(braking(1.0, 1.5, false), Outcome::in_time);
+  EXPECT_EQ(braking(1.0, 1.5, true), Outcome::late);
+  EXPECT_EQ(braking(1.2, 1.5, false), Outcome::in_time);  // short of t_r, but at rest before it
+  EXPECT_EQ(braking(0.004, 0.49, false), Outcome::unavoidable);
+  EXPECT_EQ(braking(std::nullopt, 3.0, false), Outcome::missed);
+  EXPECT_EQ(braking(2.0, 1.5, false), Outcome::missed);
+  EXPECT_EQ(braking(1.0, std::nullopt, false), Outcome::no_contact);
+  EXPECT_EQ(braking(1.0, std::nullopt, true), Outcome::late);
+  EXPECT_EQ(braking(std::nullopt, std::nullopt, false), Outcome::no_contact);
+}
+
 TEST(Outcome, FalseStopsUseTheWindowOrTwiceTheResponseTime) {
   EXPECT_FALSE(is_false_stop({0.0, std::nullopt, std::nullopt}, kTr, NAN));
   EXPECT_TRUE(is_false_stop({0.0, 1.0, std::nullopt}, kTr, NAN));

@@ -97,6 +97,71 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
   }
 }
 
+// r1 turns joint 2 (leaning towards r2) at a constant v rad/s from 0 for 2 s, and r2 too when
+// `both`; everything else at rest; sampled every 4 ms.
+Trajectory lean_forward(const kinematics::Cell& cell, double v = 1.0, bool both = false) {
+  Trajectory t;
+  t.robot_names = cell.robot_names();
+  t.joints_per_robot = cell.joints_per_robot();
+  for (int i = 0; i <= 500; ++i) {
+    t.t_s.push_back(0.004 * i);
+    std::vector<double> q(cell.num_joints(), 0.0);
+    q[1] = v * 0.004 * i;
+    if (both) q[7] = q[1];
+    t.q_rad.push_back(q);
+  }
+  return t;
+}
+
+TEST_F(ReplayTest, BrakingModelMatchesTheAnalyticStop) {
+  // Known answer: joint 2 at v = 1 rad/s, stopped at t_s, moves on for t_r = 0.5 s, then brakes at
+  // d = 4 * its velocity limit: it rests at t_s + t_r + v / d, at q(t_s) + v t_r + v^2 / (2 d), and
+  // halfway through braking it has covered 3/4 of the braking distance. Joints at rest stay put.
+  const Trajectory t = lean_forward(cell);
+  const double d = 4.0 * cell.velocity_limits()[1];
+  BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, 8);
+  const double stop = 0.1;
+  const BrakingPath& path = braking.after_stop(stop);
+  EXPECT_NEAR(path.rest_t_s, stop + 0.5 + 1.0 / d, 1e-12);
+  std::vector<double> q;
+  braking.braked_joints(stop, path.rest_t_s + 1.0, q);
+  EXPECT_NEAR(q[1], stop + 0.5 + 1.0 / (2.0 * d), 1e-12);
+  braking.braked_joints(stop, stop + 0.5 + 0.5 / d, q);
+  EXPECT_NEAR(q[1], stop + 0.5 + 0.75 / (2.0 * d), 1e-12);
+  EXPECT_EQ(q[0], 0.0);
+  EXPECT_EQ(q[7], 0.0);
+}
+
+TEST_F(ReplayTest, BrakingModelFindsContactsThatTheResponseTimeRuleMisses) {
+  // Both arms lean towards each other at 0.25 rad/s and touch at t_c (ground truth). A stop
+  // exactly t_r before t_c is "in time" by the response-time rule, but the arms still brake into
+  // contact: late under the braking model. A stop t_r + the braking time + 0.1 s before t_c comes
+  // to rest clear: in time under both.
+  const Trajectory t = lean_forward(cell, 0.25, true);
+  const auto tc = first_contact_time(cell, pairs, t, 8);
+  ASSERT_TRUE(tc.has_value());
+  const double brake_s = 0.25 / (4.0 * cell.velocity_limits()[1]);
+  ASSERT_GT(*tc, 0.5 + brake_s + 0.1);
+  BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, 8);
+  const BrakingPath& tight = braking.after_stop(*tc - 0.5);
+  ASSERT_TRUE(tight.contact_t_s.has_value());
+  EXPECT_NEAR(*tight.contact_t_s, *tc, 1e-6);  // the same contact, reached while braking
+  EXPECT_EQ(classify(RunTimes{0.0, *tc - 0.5, tc}, 0.5), Outcome::in_time);
+  EXPECT_EQ(classify_braking(RunTimes{0.0, *tc - 0.5, tc}, 0.5, true), Outcome::late);
+  const double early = *tc - 0.5 - brake_s - 0.1;
+  EXPECT_FALSE(braking.after_stop(early).contact_t_s.has_value());
+  // Through replay: the fields are filled when the model is asked for.
+  ReplayOptions o;
+  o.backend = "exact";
+  o.braking_deceleration_per_s = 4.0;
+  const ReplayResult r = replay(cell, pairs, t, o, registry);
+  ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
+  EXPECT_FALSE(std::isnan(r.summary.braking_rest_t_s));
+  EXPECT_EQ(r.summary.braking_outcome,
+            classify_braking(RunTimes{0.0, r.summary.first_stop_t_s, r.summary.first_contact_t_s},
+                             0.5, !std::isnan(r.summary.braking_contact_t_s)));
+}
+
 TEST_F(ReplayTest, BoundCriterionStopsNoLaterThanItNeeds) {
   // The bound covers every point of both capsules; with the speeds measured it cannot be less
   // conservative than the critical-point term on these approaches.

@@ -32,6 +32,21 @@ Outcome classify(const RunTimes& run, double response_time_s) {
   return contact - *run.first_stop_t_s >= response_time_s ? Outcome::in_time : Outcome::late;
 }
 
+Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_path_contact) {
+  const Outcome without_braking = classify(run, response_time_s);
+  switch (without_braking) {
+    case Outcome::unavoidable:
+    case Outcome::missed:
+      return without_braking;
+    case Outcome::no_contact:
+      return run.first_stop_t_s && stop_path_contact ? Outcome::late : Outcome::no_contact;
+    case Outcome::in_time:
+    case Outcome::late:
+      return stop_path_contact ? Outcome::late : Outcome::in_time;
+  }
+  return without_braking;
+}
+
 bool is_false_stop(const RunTimes& run, double response_time_s, double window_s) {
   const double window = std::isnan(window_s) ? 2.0 * response_time_s : window_s;
   return run.first_stop_t_s &&

@@ -44,7 +44,8 @@ void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const Repla
 ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,
-                    const std::optional<std::optional<double>>& first_contact_t_s) {
+                    const std::optional<std::optional<double>>& first_contact_t_s,
+                    BrakingGroundTruth* braking) {
   CellWatchdog watchdog(cell, pairs, options, registry);
   ReplayResult result;
   const auto& ts = trajectory.t_s;
@@ -58,6 +59,26 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
       first_contact_t_s ? *first_contact_t_s
                         : first_contact_time(cell, pairs, trajectory, options.ground_truth_substeps);
   judge(result.cycles, ts.empty() ? 0.0 : ts.front(), options, result.summary);
+  if (options.braking_deceleration_per_s) {
+    std::optional<BrakingGroundTruth> own;
+    if (!braking) {
+      own.emplace(cell, pairs, trajectory,
+                  BrakingModel{options.watchdog.response_time_s, *options.braking_deceleration_per_s},
+                  options.ground_truth_substeps);
+      braking = &*own;
+    }
+    ReplaySummary& s = result.summary;
+    bool touches = false;
+    if (s.first_stop_t_s) {
+      const BrakingPath& path = braking->after_stop(*s.first_stop_t_s);
+      s.braking_rest_t_s = path.rest_t_s;
+      if (path.contact_t_s) s.braking_contact_t_s = *path.contact_t_s;
+      touches = path.contact_t_s.has_value();
+    }
+    s.braking_outcome = classify_braking(
+        RunTimes{ts.empty() ? 0.0 : ts.front(), s.first_stop_t_s, s.first_contact_t_s},
+        options.watchdog.response_time_s, touches);
+  }
   return result;
 }
 

@@ -5,6 +5,8 @@
 #include "capwatch/kinematics/cell.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
 
+#include <map>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -20,5 +22,45 @@ namespace capwatch {
 std::optional<double> first_contact_time(const kinematics::Cell& cell,
                                          const std::vector<PairIndex>& pairs,
                                          const Trajectory& trajectory, int substeps);
+
+/// The braking model: after a stop at t_stop the robots follow the trajectory for the response
+/// time t_r (held at the last sample if it ends sooner), then every joint decelerates from the
+/// trajectory's velocity at t_stop + t_r (the slope of the sample interval it falls in) at its own
+/// constant rate to rest, each joint on its own straight line in joint space (joint limits are not
+/// enforced while braking).
+struct BrakingModel {
+  double response_time_s = 0.5;
+  /// Joint deceleration = this * the joint's velocity limit (rad/s^2 per rad/s); like the
+  /// generator's acceleration limit (trajectories.acceleration_per_s), since the data sheet gives none.
+  double deceleration_per_s = 4.0;
+};
+
+/// The path from a stop to rest under a BrakingModel, judged by the ground truth.
+struct BrakingPath {
+  double rest_t_s = 0.0;                 ///< when the last joint comes to rest
+  std::optional<double> contact_t_s;     ///< first contact in [t_stop, rest] (nullopt: none)
+};
+
+/// Ground truth under the braking model for one trajectory: where the robots come to rest after a
+/// stop at a given time, and whether they touch before. Contacts are found as by
+/// first_contact_time (grid of period / substeps, bisection to 1e-9 s, `reference` decides). A
+/// joint without a velocity limit (0) stops at once when braking starts. Memoised per stop time,
+/// since many watchdogs of one trajectory stop in the same cycle; not thread safe.
+class BrakingGroundTruth {
+ public:
+  BrakingGroundTruth(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
+                     const Trajectory& trajectory, const BrakingModel& model, int substeps);
+  ~BrakingGroundTruth();
+  BrakingGroundTruth(const BrakingGroundTruth&) = delete;
+  BrakingGroundTruth& operator=(const BrakingGroundTruth&) = delete;
+
+  const BrakingPath& after_stop(double stop_t_s);
+  /// Joint values at time t of the path after a stop at stop_t_s (for tests and plots).
+  void braked_joints(double stop_t_s, double t_s, std::vector<double>& q_out) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace capwatch

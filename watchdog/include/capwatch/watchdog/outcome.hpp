@@ -31,6 +31,14 @@ struct RunTimes {
 
 Outcome classify(const RunTimes& run, double response_time_s);
 
+/// The same classes under the braking model of the ground truth (ground_truth.hpp): after the first
+/// stop the robots move on for t_r and then brake to rest, and a stop is in time when they come to
+/// rest without contact (stop_path_contact false). `unavoidable` and `missed` are decided by the
+/// trajectory's own first contact exactly as in classify(); a stop before it whose path to rest
+/// touches is late. A trajectory without contact whose braking path touches (braking leaves the
+/// planned path) is late too.
+Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_path_contact);
+
 /// A first stop is false when no contact follows within the window after it (NaN window = 2 t_r,
 /// the look-ahead the paper's doubled response time implies).
 bool is_false_stop(const RunTimes& run, double response_time_s, double window_s);

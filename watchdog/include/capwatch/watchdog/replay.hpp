@@ -3,6 +3,7 @@
 
 #include "capwatch/core/registry.hpp"
 #include "capwatch/watchdog/cell_watchdog.hpp"
+#include "capwatch/watchdog/ground_truth.hpp"
 #include "capwatch/watchdog/outcome.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
 
@@ -18,6 +19,9 @@ struct ReplayOptions : CellWatchdogOptions {
   double false_stop_window_s = DistanceResult::kNaN;
   /// Ground truth is evaluated on a grid this many times finer than the trajectory's samples.
   int ground_truth_substeps = 8;
+  /// The braking model of the ground truth (ground_truth.hpp) with this deceleration factor, judged
+  /// beside the response-time rule; nullopt: not evaluated (the braking fields keep their defaults).
+  std::optional<double> braking_deceleration_per_s;
 };
 
 /// One cycle of a replay (the first sample primes the watchdog and has no record).
@@ -38,6 +42,11 @@ struct ReplaySummary {
   /// stop (true when there is no contact). The first stop ends a real run, but a stop long before
   /// the contact may have been for another near miss; this asks whether this approach was seen.
   bool warned_in_time = true;
+  /// Under the braking model (when evaluated): the outcome (classify_braking), when the robots
+  /// come to rest after the first stop and the first contact on the way (NaN: none or no stop).
+  Outcome braking_outcome = Outcome::no_contact;
+  double braking_rest_t_s = DistanceResult::kNaN;
+  double braking_contact_t_s = DistanceResult::kNaN;
   std::string first_stop_reason;
   std::string first_stop_pair;          ///< component names "r1.link3-r2.link4"
   std::size_t cycles = 0;
@@ -57,9 +66,13 @@ struct ReplayResult {
 /// joint values outside the limits or non-finite stop with reason invalid_input.
 /// first_contact_t_s: the ground truth when already known (evaluate computes it once per
 /// trajectory); when not given it is computed here.
+/// braking: the trajectory's braking ground truth when already made (a run of many watchdogs on one
+/// trajectory shares its memo; its model must match options); when null and
+/// options.braking_deceleration_per_s is set, one is made here.
 ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,
-                    const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt);
+                    const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt,
+                    BrakingGroundTruth* braking = nullptr);
 
 }  // namespace capwatch
