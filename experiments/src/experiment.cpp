@@ -94,6 +94,7 @@ struct Worker {
 
 struct CellSetup {
   std::optional<kin::Cell> cell;
+  std::string label;             // the cell file's stem: the cell column of the trajectory files
   std::vector<PairIndex> pairs;  // tested by the sweeps
   std::vector<std::string> pair_names;
   std::vector<std::size_t> grid_joints;  // cell joint indices
@@ -210,13 +211,36 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
   s.grid_points = static_cast<std::size_t>(points);
 }
 
-CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
+CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const std::string& file,
+                     bool main) {
   CellSetup s;
-  if (c.cell_file.empty()) return s;
-  s.cell.emplace(kin::Cell::load(c.cell_file));
+  if (file.empty()) return s;
+  s.cell.emplace(kin::Cell::load(file));
+  s.label = fs::path(file).stem().string();
   choose_pairs(c, registry, *s.cell, s);
-  setup_grid(c, *s.cell, s);
+  if (main) setup_grid(c, *s.cell, s);
   return s;
+}
+
+// One setup per cell of the cell.file axis; the first is the main one (every sweep but the
+// trajectories uses it, and only it has the grid).
+std::vector<CellSetup> setup_cells(const ExperimentConfig& c, const Registry& registry) {
+  std::vector<CellSetup> out;
+  for (std::size_t i = 0; i < c.axes.cell_files.size(); ++i) {
+    out.push_back(setup_cell(c, registry, c.axes.cell_files[i], i == 0));
+  }
+  if (out.empty()) out.emplace_back();
+  return out;
+}
+
+// A trajectory task's place on the axes: its set (cell, period, bias) and its index in the set.
+struct TrajectoryItem {
+  std::size_t cell = 0, period = 0, bias = 0, index = 0;
+};
+TrajectoryItem trajectory_item(const ExperimentConfig& c, std::size_t task_index) {
+  const std::size_t set = task_index / c.trajectories;
+  const std::size_t nb = c.axes.shared_bias.size(), np = c.axes.period_s.size();
+  return {set / (np * nb), (set / nb) % np, set % nb, task_index % c.trajectories};
 }
 
 // The columns every distance row has, then three per backend.
@@ -268,95 +292,133 @@ struct TrajectoryOutput {
 // pairs of one robot's capsules that overlap in almost every configuration (link2-link4), and no
 // start would pass.
 Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
-                           const std::vector<PairIndex>& tested, std::size_t index) {
+                           const std::vector<PairIndex>& tested, std::size_t index,
+                           double period_s, double shared_bias) {
   CellMotionSettings m;
   m.options.duration_s = c.duration_s;
-  m.options.period_s = c.period_s;
+  m.options.period_s = period_s;
   m.options.slowest_factor = c.slowest_factor;
   m.options.speed_scale = c.speed_scale;
   m.acceleration_per_s = c.acceleration_per_s;
-  m.shared_bias = c.shared_bias;
+  m.shared_bias = shared_bias;
   m.shared_reach_m = c.shared_reach_m;
   m.checked = c.checked_trajectories;
   return generate_cell_trajectory(cell, tested, m, derive_seed(c.seed, kTrajectories, index));
 }
 
-// Row ids of the trajectory files leave room for every cycle of the longest trajectory.
+// Row ids of the trajectory files leave room for every cycle of the longest trajectory (the
+// shortest period of the axis).
 std::uint64_t cycle_stride(const ExperimentConfig& c) {
-  return static_cast<std::uint64_t>(std::ceil(c.duration_s / c.period_s)) + 2;
+  const double period = *std::min_element(c.axes.period_s.begin(), c.axes.period_s.end());
+  return static_cast<std::uint64_t>(std::ceil(c.duration_s / period)) + 2;
 }
 
-void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
-                    Worker& w, std::size_t index, TrajectoryOutput& out) {
-  const kin::Cell& cell = *w.cell;
-  const Trajectory traj = make_trajectory(c, cell, setup.pairs, index);
+// One trajectory of one set (cell, period, bias): its kappa series (Figure 6, the first period and
+// bias of each cell only), its above-limit streaks for every kappa limit, and every watchdog on it
+// for every kappa limit x safety distance, judged by both ground-truth models.
+void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups,
+                    const Registry& registry, std::size_t task_index, TrajectoryOutput& out) {
+  const TrajectoryItem item = trajectory_item(c, task_index);
+  const CellSetup& setup = setups[item.cell];
+  const kin::Cell& cell = *setup.cell;
+  const double period_s = c.axes.period_s[item.period];
+  const double shared_bias = c.axes.shared_bias[item.bias];
+  const std::size_t index = item.index;
+  const Trajectory traj = make_trajectory(c, cell, setup.pairs, index, period_s, shared_bias);
   const std::size_t np = setup.pairs.size();
   const std::size_t cycles = traj.t_s.size();
   const std::uint64_t stride = cycle_stride(c);
-  // above[(p * 2 + unit) * cycles + i]: pair p over the limit at cycle i, unit 0 = SI, 1 = mm.
-  std::unique_ptr<bool[]> above(new bool[np * 2 * cycles]);
-  const bool figure6 = index == c.figure6_trajectory;
+  // The set's values, as the trajectory files' last columns: cell, period, bias.
+  const std::string set_columns =
+      setup.label + "," + format_double(period_s) + "," + format_double(shared_bias);
+  kin::CellState fk_state = cell.make_state();
+  std::vector<Capsule> capsules = cell.make_capsule_buffer();
+  // kappa[(p * 2 + unit) * cycles + i]: pair p's kappa at cycle i, unit 0 = SI, 1 = mm.
+  std::vector<double> kappa(np * 2 * cycles);
+  const bool figure6 = index == c.figure6_trajectory && item.period == 0 && item.bias == 0;
   for (std::size_t i = 0; i < cycles; ++i) {
-    cell.capsules_W(traj.q_rad[i], w.fk_state, w.capsules);
+    cell.capsules_W(traj.q_rad[i], fk_state, capsules);
     for (std::size_t p = 0; p < np; ++p) {
-      const PaperView pv = paper_view(w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b]);
-      // A singular system (kappa = inf) is above every limit: the paper skips it too.
-      above[(p * 2 + 0) * cycles + i] = !(pv.kappa_si <= c.kappa_max);
-      above[(p * 2 + 1) * cycles + i] = !(pv.kappa_mm <= c.kappa_max);
+      const PaperView pv = paper_view(capsules[setup.pairs[p].a], capsules[setup.pairs[p].b]);
+      kappa[(p * 2 + 0) * cycles + i] = pv.kappa_si;
+      kappa[(p * 2 + 1) * cycles + i] = pv.kappa_mm;
       if (figure6) {
-        out.kappa_rows += std::to_string(i * np + p) + "," + std::to_string(index) + "," +
-                          std::to_string(i) + "," + format_double(traj.t_s[i]) + "," +
-                          setup.pair_names[p] + "," + std::to_string(pv.case_id) + "," +
-                          format_double(pv.kappa_si) + "," + format_double(pv.kappa_mm) + "\n";
+        out.kappa_rows += std::to_string(item.cell * stride * np + i * np + p) + "," +
+                          std::to_string(index) + "," + std::to_string(i) + "," +
+                          format_double(traj.t_s[i]) + "," + setup.pair_names[p] + "," +
+                          std::to_string(pv.case_id) + "," + format_double(pv.kappa_si) + "," +
+                          format_double(pv.kappa_mm) + "," + setup.label + "\n";
       }
     }
   }
-  for (std::size_t p = 0; p < np; ++p) {
-    for (std::size_t unit = 0; unit < 2; ++unit) {
-      const std::span<const bool> flags(above.get() + (p * 2 + unit) * cycles, cycles);
-      for (const stats::Run& run : stats::runs(flags)) {
-        const std::uint64_t row = ((index * np + p) * 2 + unit) * stride + run.start;
-        out.streak_rows += std::to_string(row) + "," + std::to_string(index) + "," +
-                           setup.pair_names[p] + "," + (unit == 0 ? "si" : "mm") + "," +
-                           std::to_string(run.start) + "," + std::to_string(run.length) + "," +
-                           std::to_string(cycles) + "\n";
+  const std::size_t nk = c.axes.kappa_max.size();
+  std::unique_ptr<bool[]> flags(new bool[cycles]);
+  for (std::size_t kj = 0; kj < nk; ++kj) {
+    const double limit = c.axes.kappa_max[kj];
+    for (std::size_t p = 0; p < np; ++p) {
+      const bool degenerate =
+          cell.zero_length(setup.pairs[p].a) || cell.zero_length(setup.pairs[p].b);
+      for (std::size_t unit = 0; unit < 2; ++unit) {
+        // A singular system (kappa = inf) is above every limit: the paper skips it too.
+        for (std::size_t i = 0; i < cycles; ++i) {
+          flags[i] = !(kappa[(p * 2 + unit) * cycles + i] <= limit);
+        }
+        for (const stats::Run& run : stats::runs(std::span<const bool>(flags.get(), cycles))) {
+          const std::uint64_t row =
+              (((task_index * nk + kj) * np + p) * 2 + unit) * stride + run.start;
+          out.streak_rows += std::to_string(row) + "," + std::to_string(index) + "," +
+                             setup.pair_names[p] + "," + (unit == 0 ? "si" : "mm") + "," +
+                             std::to_string(run.start) + "," + std::to_string(run.length) + "," +
+                             std::to_string(cycles) + "," + set_columns + "," +
+                             format_double(limit) + "," + (degenerate ? "1" : "0") + "\n";
+        }
       }
     }
   }
   if (!c.metric_watchdog) return;
   const std::optional<double> contact =
       first_contact_time(cell, setup.pairs, traj, c.ground_truth_substeps);
-  std::uint64_t row = index * c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
-  for (const std::string& backend : c.watchdog_backends) {
-    for (const std::string& criterion : c.criteria) {
-      for (const std::string& policy : c.skip_policies) {
-        ReplayOptions o;
-        o.backend = backend;
-        o.backend_options.kappa_max = c.kappa_max;
-        o.watchdog.response_time_s = c.response_time_s;
-        o.watchdog.safety_m = c.safety_m;
-        o.watchdog.criterion = *criterion_from_string(criterion);
-        o.watchdog.skip_policy = *skip_policy_from_string(policy);
-        o.false_stop_window_s = c.false_stop_window_s;
-        o.ground_truth_substeps = c.ground_truth_substeps;
-        const ReplaySummary s =
-            replay(cell, setup.pairs, traj, o, registry, std::optional<std::optional<double>>(contact)).summary;
-        auto opt = [](const std::optional<double>& v) {
-          return v ? format_double(*v) : std::string("nan");
-        };
-        out.watchdog_rows += std::to_string(row++) + "," + std::to_string(index) + "," + backend +
-                             "," + criterion + "," + policy + "," + std::to_string(s.cycles) + "," +
-                             opt(s.first_contact_t_s) + "," + opt(s.first_stop_t_s) + "," +
-                             format_double(s.lead_time_s) + "," +
-                             std::string(to_string(s.outcome)) + "," +
-                             (s.stopped_in_time ? "1" : "0") +
-                             "," + (s.false_stop ? "1" : "0") + "," +
-                             (s.first_stop_reason.empty() ? "-" : s.first_stop_reason) + "," +
-                             (s.first_stop_pair.empty() ? "-" : s.first_stop_pair) + "," +
-                             std::to_string(s.stop_cycles) + "," +
-                             std::to_string(s.skipped_pair_cycles) + "," +
-                             std::to_string(s.escalated_pair_cycles) + "," +
-                             std::to_string(s.longest_skip_streak) + "\n";
+  BrakingGroundTruth braking(cell, setup.pairs, traj,
+                             BrakingModel{c.response_time_s, c.braking_deceleration_per_s},
+                             c.ground_truth_substeps);
+  const std::size_t combos = c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
+  std::uint64_t row = task_index * c.axes.watchdog_settings() * combos;
+  auto opt = [](const std::optional<double>& v) { return v ? format_double(*v) : std::string("nan"); };
+  for (const double kappa_max : c.axes.kappa_max) {
+    for (const double safety_m : c.axes.safety_m) {
+      for (const std::string& backend : c.watchdog_backends) {
+        for (const std::string& criterion : c.criteria) {
+          for (const std::string& policy : c.skip_policies) {
+            ReplayOptions o;
+            o.backend = backend;
+            o.backend_options.kappa_max = kappa_max;
+            o.watchdog.response_time_s = c.response_time_s;
+            o.watchdog.safety_m = safety_m;
+            o.watchdog.criterion = *criterion_from_string(criterion);
+            o.watchdog.skip_policy = *skip_policy_from_string(policy);
+            o.false_stop_window_s = c.false_stop_window_s;
+            o.ground_truth_substeps = c.ground_truth_substeps;
+            o.braking_deceleration_per_s = c.braking_deceleration_per_s;
+            const ReplaySummary s = replay(cell, setup.pairs, traj, o, registry,
+                                           std::optional<std::optional<double>>(contact), &braking)
+                                        .summary;
+            out.watchdog_rows +=
+                std::to_string(row++) + "," + std::to_string(index) + "," + backend + "," +
+                criterion + "," + policy + "," + std::to_string(s.cycles) + "," +
+                opt(s.first_contact_t_s) + "," + opt(s.first_stop_t_s) + "," +
+                format_double(s.lead_time_s) + "," + std::string(to_string(s.outcome)) + "," +
+                (s.stopped_in_time ? "1" : "0") + "," + (s.false_stop ? "1" : "0") + "," +
+                (s.first_stop_reason.empty() ? "-" : s.first_stop_reason) + "," +
+                (s.first_stop_pair.empty() ? "-" : s.first_stop_pair) + "," +
+                std::to_string(s.stop_cycles) + "," + std::to_string(s.skipped_pair_cycles) + "," +
+                std::to_string(s.escalated_pair_cycles) + "," +
+                std::to_string(s.longest_skip_streak) + "," + set_columns + "," +
+                format_double(kappa_max) + "," + format_double(safety_m) + "," +
+                std::string(to_string(s.braking_outcome)) + "," +
+                format_double(s.braking_rest_t_s) + "," + format_double(s.braking_contact_t_s) +
+                "\n";
+          }
+        }
       }
     }
   }
@@ -449,7 +511,7 @@ void time_cycles(const ExperimentConfig& c, const CellSetup& setup, const Regist
                  volatile double& sink) {
   using clock = std::chrono::steady_clock;
   const kin::Cell& cell = *setup.cell;
-  const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0);
+  const Trajectory traj = make_trajectory(c, cell, setup.pairs, 0, c.period_s, c.shared_bias);
   for (std::size_t b = 0; b < c.backends.size(); ++b) {
     const std::string& name = c.backends[b];
     CellWatchdogOptions wo;
@@ -512,7 +574,7 @@ std::vector<Task> shard_tasks(const ExperimentConfig& c, const RunSettings& run,
   auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
   std::vector<Task> tasks;
   // Trajectories first: they are the longest items, and a pool balances best when they start early.
-  for (std::size_t k = 0; k < c.trajectories; ++k) {
+  for (std::size_t k = 0; k < c.trajectories * c.axes.trajectory_sets(); ++k) {
     if (in_shard(k)) tasks.push_back({Sweep::trajectory, k});
   }
   for (std::size_t k = 0; k < c.pair_sets.size() * c.pairs_per_set; ++k) {
@@ -563,8 +625,9 @@ void cell_rows(const CellSetup& setup, Worker& w, const char* sweep, std::uint64
   }
 }
 
-void run_task(const ExperimentConfig& c, const CellSetup& setup, const Registry& registry,
-              Worker& w, const Task& t, SweepRows& out) {
+void run_task(const ExperimentConfig& c, std::span<const CellSetup> setups,
+              const Registry& registry, Worker& w, const Task& t, SweepRows& out) {
+  const CellSetup& setup = setups.front();
   const std::uint64_t config_offset = c.pair_sets.size() * c.pairs_per_set;
   const std::uint64_t grid_offset = config_offset + c.configurations * setup.pairs.size();
   switch (t.sweep) {
@@ -594,24 +657,25 @@ void run_task(const ExperimentConfig& c, const CellSetup& setup, const Registry&
       break;
     }
     case Sweep::trajectory:
-      run_trajectory(c, setup, registry, w, t.index, out.traj_out[t.index]);
+      run_trajectory(c, setups, registry, t.index, out.traj_out[t.index]);
       break;
   }
 }
 
-SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run, const CellSetup& setup,
-                     const Registry& registry, ExperimentIo io) {
+SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
+                     std::span<const CellSetup> setups, const Registry& registry, ExperimentIo io) {
+  const CellSetup& setup = setups.front();
   const std::vector<Task> tasks = shard_tasks(c, run, setup);
   SweepRows out;
   for (const auto& name : c.pair_sets) out.sets.push_back(pair_set(name, c.pairs_per_set, c.seed));
   out.pair_rows.resize(c.pair_sets.size() * c.pairs_per_set);
   out.config_rows.resize(c.configurations);
   out.grid_rows.resize(setup.grid_points);
-  out.traj_out.resize(c.trajectories);
+  out.traj_out.resize(c.trajectories * c.axes.trajectory_sets());
   Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
   parallel_for(
       tasks.size(), run.threads, [&] { return make_worker(c, setup, registry); },
-      [&](Worker& w, std::size_t i) { run_task(c, setup, registry, w, tasks[i], out); },
+      [&](Worker& w, std::size_t i) { run_task(c, setups, registry, w, tasks[i], out); },
       [&] { progress.add(); });
   return out;
 }
@@ -638,12 +702,15 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
     for (const auto& r : *rows) distances += r;
   }
   write_file(dir / "distances.csv", distances);
-  std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm\n";
-  std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
+  std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm,cell\n";
+  std::string streaks =
+      "row,trajectory,pair,unit,start,length,cycles,cell,period_s,shared_bias,kappa_max,"
+      "degenerate\n";
   std::string watchdog =
       "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
       "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
-      "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak\n";
+      "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak,cell,period_s,shared_bias,"
+      "kappa_max,safety_m,braking_outcome,braking_rest_t_s,braking_contact_t_s\n";
   for (const auto& t : out.traj_out) {
     kappa += t.kappa_rows;
     streaks += t.streak_rows;
@@ -663,11 +730,14 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   const auto start = std::chrono::steady_clock::now();
   // The folder first: a second writer of the same folder is refused before any work.
   OutputFolder folder(c.out_dir, "output.dir");
-  const CellSetup setup = setup_cell(c, registry);
-  check_output_size(estimated_output_bytes(c, setup.pairs.size()), run.force, "output.dir");
+  const std::vector<CellSetup> setups = setup_cells(c, registry);
+  const CellSetup& setup = setups.front();
+  std::size_t most_pairs = 0;
+  for (const CellSetup& s : setups) most_pairs = std::max(most_pairs, s.pairs.size());
+  check_output_size(estimated_output_bytes(c, most_pairs), run.force, "output.dir");
   const fs::path dir(folder.path());
 
-  const SweepRows rows = run_sweeps(c, run, setup, registry, io);
+  const SweepRows rows = run_sweeps(c, run, setups, registry, io);
   const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   write_config(dir, c, registry);
   write_sweep_files(dir, c, setup, rows);

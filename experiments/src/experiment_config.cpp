@@ -109,6 +109,30 @@ class Resolver {
       fail(key, e.what());
     }
   }
+  // A comma list of numbers, each within the limit (an axis of the trajectory sweep), at least one.
+  std::vector<double> numbers(const std::string& key, const Limit& limit) const {
+    const std::string t = text(key);
+    std::vector<double> out;
+    for (std::string_view part : split(t, ',')) {
+      const std::string item(trim(part));
+      double v = 0.0;
+      try {
+        v = parse_double(item, where(key), false);
+      } catch (const InputError&) {
+        fail(key, quoted_excerpt(item) + " is not a number");
+      }
+      try {
+        check_limit(v, limit, {});
+      } catch (const InputError& e) {
+        fail(key, e.what());
+      }
+      if (std::find(out.begin(), out.end(), v) != out.end()) {
+        fail(key, quoted_excerpt(item) + " is listed twice");
+      }
+      out.push_back(v);
+    }
+    return out;
+  }
   std::size_t count(const std::string& key, const Limit& limit) const {
     try {
       return static_cast<std::size_t>(parse_limited_integer(text(key), limit, {}));
@@ -157,8 +181,11 @@ const std::vector<ConfigKey>& experiment_config_keys() {
       {"experiment.backends", "paper,exact,reference",
        "backends to evaluate, comma-separated, or 'all' (every compiled one); --backend B picks one"},
       {"experiment.kappa_max", "1e6",
-       "paper backend and conditioning: kappa_inf(A) above this (SI units) is a skip"},
-      {"cell.file", "", "cell file (relative to this config's folder); needed by the cell sweeps"},
+       "paper backend and conditioning: kappa_inf(A) above this (SI units) is a skip; a comma "
+       "list is an axis of the trajectory sweep (the other sweeps use the first value)"},
+      {"cell.file", "",
+       "cell file (relative to this config's folder); needed by the cell sweeps; a comma list is an "
+       "axis of the trajectory sweep (the other sweeps and the pair counts use the first)"},
       {"cell.candidates", "reachable",
        "pruning stage whose pairs the cell sweeps test: all, non_adjacent, structural, reachable, "
        "never_close"},
@@ -184,14 +211,16 @@ const std::vector<ConfigKey>& experiment_config_keys() {
        "values of all cell joints off the grid (comma-separated, rad); empty: mid-range"},
       {"trajectories.count", "0", "random trajectories of the cell (trajectory.hpp); 0: none"},
       {"trajectories.duration_s", "10", "length of each trajectory"},
-      {"trajectories.period_s", "0.004", "sampling period dT (the 4 ms sensor period)"},
+      {"trajectories.period_s", "0.004",
+       "sampling period dT (the 4 ms sensor period); a comma list is an axis"},
       {"trajectories.slowest_factor", "2",
        "each motion segment lasts 1..slowest_factor times its shortest feasible duration"},
       {"trajectories.acceleration_per_s", "4",
        "joint acceleration limit = this * the joint's velocity limit (the data sheet gives none)"},
       {"trajectories.speed_scale", "1", "velocity limits x this, acceleration limits x its square"},
       {"trajectories.shared_bias", "0.5",
-       "probability that a waypoint puts the flange within shared_reach_m of the other robot's base"},
+       "probability that a waypoint puts the flange within shared_reach_m of the other robot's base; "
+       "a comma list is an axis"},
       {"trajectories.shared_reach_m", "0.58", "the IRB 120 reaches 0.58 m"},
       {"trajectories.checked", "1",
        "1: no self-contact along a robot's motion and no contact at the start (as `capwatch "
@@ -201,10 +230,13 @@ const std::vector<ConfigKey>& experiment_config_keys() {
       {"watchdog.criteria", "paper,bound", "velocity terms of eq. (3): paper, bound"},
       {"watchdog.skip_policies", "previous", "skip policies: previous, fallback, stop"},
       {"watchdog.response_time_s", "0.5", "t_r of eq. (3)"},
-      {"watchdog.safety_m", "0", "S of eq. (3)"},
+      {"watchdog.safety_m", "0", "S of eq. (3); a comma list is an axis"},
       {"watchdog.ground_truth_substeps", "8", "ground truth grid: this many steps per period"},
       {"watchdog.false_stop_window_s", "nan",
        "a stop with no contact within this time is false; nan: 2 t_r"},
+      {"watchdog.braking_deceleration_per_s", "4",
+       "braking model of the ground truth (reported beside the t_r rule): after a stop the robots "
+       "move on for t_r, then brake at this x each joint's velocity limit (rad/s^2) to rest"},
       {"metrics.names", "accuracy,conditioning,watchdog,latency",
        "metrics computed: accuracy, conditioning, watchdog, latency"},
       {"metrics.tolerance_m", "1e-12",
@@ -316,15 +348,20 @@ void resolve_experiment(const Resolver& r, const std::vector<std::string>& known
   }
   c.backends = backends == std::vector<std::string>{"all"} ? known_backends : backends;
   if (c.backends.empty()) r.fail("experiment.backends", "names no backend");
-  c.kappa_max = r.number("experiment.kappa_max", limits::kappa_max);
+  c.axes.kappa_max = r.numbers("experiment.kappa_max", limits::kappa_max);
+  c.kappa_max = c.axes.kappa_max.front();
 }
 
 void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& c) {
-  c.cell_file = r.text("cell.file");
-  if (!c.cell_file.empty() && r.from_file("cell.file") &&
-      std::filesystem::path(c.cell_file).is_relative()) {
-    c.cell_file = (std::filesystem::path(path).parent_path() / c.cell_file).lexically_normal().string();
+  for (const std::string& file : r.list("cell.file", nullptr)) {
+    std::string resolved = file;
+    if (r.from_file("cell.file") && std::filesystem::path(file).is_relative()) {
+      resolved = (std::filesystem::path(path).parent_path() / file).lexically_normal().string();
+    }
+    c.axes.cell_files.push_back(resolved);
   }
+  c.cell_file = c.axes.cell_files.empty() ? std::string() : c.axes.cell_files.front();
+  if (c.axes.cell_files.empty()) c.axes.cell_files.push_back("");
   c.candidates = r.choice("cell.candidates", kCandidateStages);
   c.scope = r.choice("cell.scope", {"between_robots", "all"});
   c.reach_margin_m = r.number("cell.reach_margin_m", limits::distance);
@@ -366,16 +403,20 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
 void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
   c.trajectories = r.count("trajectories.count", limits::trajectory_count);
   c.duration_s = r.number("trajectories.duration_s", limits::duration);
-  c.period_s = r.number("trajectories.period_s", limits::period);
-  try {
-    trajectory_sample_count(c.duration_s, c.period_s, {});
-  } catch (const InputError& e) {
-    r.fail("trajectories.duration_s", e.what());
+  c.axes.period_s = r.numbers("trajectories.period_s", limits::period);
+  c.period_s = c.axes.period_s.front();
+  for (const double period : c.axes.period_s) {
+    try {
+      trajectory_sample_count(c.duration_s, period, {});
+    } catch (const InputError& e) {
+      r.fail("trajectories.duration_s", e.what());
+    }
   }
   c.slowest_factor = r.number("trajectories.slowest_factor", limits::slowest_factor);
   c.acceleration_per_s = r.number("trajectories.acceleration_per_s", limits::scale);
   c.speed_scale = r.number("trajectories.speed_scale", limits::scale);
-  c.shared_bias = r.number("trajectories.shared_bias", limits::fraction);
+  c.axes.shared_bias = r.numbers("trajectories.shared_bias", limits::fraction);
+  c.shared_bias = c.axes.shared_bias.front();
   c.shared_reach_m = r.number("trajectories.shared_reach_m", limits::reach);
   c.checked_trajectories = r.choice("trajectories.checked", {"0", "1"}) == "1";
   c.figure6_trajectory = r.count("trajectories.figure6", limits::trajectory_count);
@@ -403,10 +444,12 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
     }
   }
   c.response_time_s = r.number("watchdog.response_time_s", limits::response_time);
-  c.safety_m = r.number("watchdog.safety_m", limits::distance);
+  c.axes.safety_m = r.numbers("watchdog.safety_m", limits::distance);
+  c.safety_m = c.axes.safety_m.front();
   c.ground_truth_substeps =
       static_cast<int>(r.count("watchdog.ground_truth_substeps", limits::substeps));
   c.false_stop_window_s = r.number("watchdog.false_stop_window_s", limits::time_window, true);
+  c.braking_deceleration_per_s = r.number("watchdog.braking_deceleration_per_s", limits::scale);
 }
 
 // The metrics and the latency series; the watchdog metric needs the watchdog section resolved.
@@ -489,13 +532,22 @@ double estimated_output_bytes(const ExperimentConfig& c, std::size_t num_pairs) 
   }
   const double distance_rows = static_cast<double>(c.pair_sets.size() * c.pairs_per_set) +
                                (static_cast<double>(c.configurations) + grid_points) * pairs;
-  const double samples = std::floor(c.duration_s / c.period_s) + 1.0;
-  const double trajectories = static_cast<double>(c.trajectories);
+  const double shortest_period =
+      c.axes.period_s.empty() ? c.period_s
+                              : *std::min_element(c.axes.period_s.begin(), c.axes.period_s.end());
+  const double samples = std::floor(c.duration_s / shortest_period) + 1.0;
+  const double sets = static_cast<double>(std::max<std::size_t>(c.axes.trajectory_sets(), 1));
+  const double trajectories = static_cast<double>(c.trajectories) * sets;
   const double combos = static_cast<double>(c.watchdog_backends.size() * c.criteria.size() *
-                                            c.skip_policies.size());
-  const double kappa_rows = trajectories > 0 ? samples * pairs : 0.0;  // the figure-6 trajectory
-  // A streak row per run of cycles above the limit: at most every other cycle, in both units.
-  const double streak_rows = trajectories * pairs * samples;
+                                            c.skip_policies.size() *
+                                            std::max<std::size_t>(c.axes.watchdog_settings(), 1));
+  // The figure-6 trajectory, once per cell.
+  const double kappa_rows =
+      trajectories > 0 ? samples * pairs * static_cast<double>(c.axes.cell_files.size()) : 0.0;
+  // A streak row per run of cycles above the limit: at most every other cycle, in both units, per
+  // kappa limit.
+  const double streak_rows = trajectories * pairs * samples *
+                             static_cast<double>(std::max<std::size_t>(c.axes.kappa_max.size(), 1));
   const double watchdog_rows = trajectories * combos;
   const double latency_rows = static_cast<double>(c.backends.size()) *
                               static_cast<double>(c.latency_pairs + c.latency_cycles);

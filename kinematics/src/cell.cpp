@@ -129,6 +129,13 @@ std::optional<std::uint32_t> Cell::component_index(std::string_view name) const 
   return std::nullopt;
 }
 
+bool Cell::zero_length(std::uint32_t component) const {
+  const CellRobot& r = robots_[robot_of_[component]];
+  const std::size_t k = component - r.first_component;
+  const std::vector<bool>& zero = r.model.zero_length_links();
+  return k < zero.size() && zero[k];
+}
+
 bool Cell::adjacent(std::uint32_t a, std::uint32_t b) const {
   const PairIndex p{std::min(a, b), std::max(a, b)};
   return std::find(adjacent_.begin(), adjacent_.end(), p) != adjacent_.end();

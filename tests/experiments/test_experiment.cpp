@@ -2,7 +2,9 @@
 // the metrics on hand-worked inputs, determinism, and shards + merge == one run, byte for byte.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/csv.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/watchdog/outcome.hpp"
 #include "capwatch/testing/cli_run.hpp"
 #include "capwatch/testing/temp_dir.hpp"
 #include "capwatch/experiments/experiment.hpp"
@@ -17,6 +19,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <utility>
 
@@ -108,6 +111,55 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
             "--pairs.count: '-3' is outside the limit sweep_count = [0, 100000000]");
   const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
   EXPECT_EQ(error_of({"--config", good, "--shard", "2/2"}), "--shard: expected 0 <= i < N, got '2/2'");
+}
+
+TEST(ExperimentConfig, AxesAreCommaListsOfTheirKeys) {
+  // The five axes of the trajectory sweep: each key takes a comma list, its first value is the
+  // scalar every other sweep uses, and the set counts are the products. A bad, repeated or
+  // out-of-limit item is an error at the key's line; keys that are not axes still take one value.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", std::string("[experiment]\nkappa_max = 1e3, 1e2\n") +
+      "[cell]\nfile = ../a.ini,b.ini\n[trajectories]\nperiod_s = 0.004,0.1,0.05\n"
+      "shared_bias = 0\n[watchdog]\nsafety_m = 0,0.05\n");
+  const ExperimentConfig c = parse({"--config", cfg}).config;
+  EXPECT_EQ(c.axes.kappa_max, (std::vector<double>{1e3, 1e2}));
+  EXPECT_EQ(c.kappa_max, 1e3);
+  ASSERT_EQ(c.axes.cell_files.size(), 2u);
+  EXPECT_EQ(c.cell_file, c.axes.cell_files[0]);
+  EXPECT_EQ(fs::path(c.axes.cell_files[1]).filename(), "b.ini");
+  EXPECT_EQ(c.period_s, 0.004);
+  EXPECT_EQ(c.axes.trajectory_sets(), 2u * 3u * 1u);
+  EXPECT_EQ(c.axes.watchdog_settings(), 2u * 2u);
+  EXPECT_EQ(c.safety_m, 0.0);
+  const ExperimentConfig one = parse({"--config", dir.file("d.ini", "[experiment]\n")}).config;
+  EXPECT_EQ(one.axes.trajectory_sets(), 1u);
+  EXPECT_EQ(one.axes.watchdog_settings(), 1u);
+  EXPECT_EQ(error_of({"--config", cfg, "--experiment.kappa_max", "1e2,x"}),
+            "--experiment.kappa_max: 'x' is not a number");
+  EXPECT_EQ(error_of({"--config", cfg, "--watchdog.safety_m", "0,0"}),
+            "--watchdog.safety_m: '0' is listed twice");
+  EXPECT_NE(error_of({"--config", cfg, "--trajectories.period_s", "0.004,20"}).find("period"),
+            std::string::npos);
+  EXPECT_NE(error_of({"--config", cfg, "--watchdog.response_time_s", "0.5,1"}).find("not a number"),
+            std::string::npos);
+}
+
+TEST(ExperimentConfig, TheShippedSensitivitySuiteIsTheIssuesGrid) {
+  // data/experiments/sensitivity.ini spans 5 kappa limits x 4 periods x 2 link-6 models x 2 biases
+  // x 2 safety distances, for paper and exact under both criteria, and runs only trajectories.
+  const ExperimentConfig c =
+      parse({"--config", CAPWATCH_SOURCE_DIR "/data/experiments/sensitivity.ini"}).config;
+  EXPECT_EQ(c.axes.kappa_max, (std::vector<double>{1e2, 1e3, 1e4, 1e5, 1e6}));
+  EXPECT_EQ(c.axes.period_s, (std::vector<double>{0.004, 0.012, 0.05, 0.1}));
+  ASSERT_EQ(c.axes.cell_files.size(), 2u);
+  EXPECT_EQ(fs::path(c.axes.cell_files[1]).filename(), "two_irb120_tool.ini");
+  EXPECT_EQ(c.axes.shared_bias, (std::vector<double>{0, 0.5}));
+  EXPECT_EQ(c.axes.safety_m, (std::vector<double>{0, 0.05}));
+  EXPECT_EQ(c.watchdog_backends, (std::vector<std::string>{"paper", "exact"}));
+  EXPECT_EQ(c.criteria, (std::vector<std::string>{"paper", "bound"}));
+  EXPECT_EQ(c.pairs_per_set * c.pair_sets.size() + c.configurations, 0u);
+  EXPECT_TRUE(c.grid_joints.empty());
+  EXPECT_FALSE(c.metric_latency);
 }
 
 TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
@@ -300,6 +352,55 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
                                 dir.path("m3")});
   EXPECT_EQ(twice.rc, 2);
   EXPECT_NE(twice.err.find("given twice"), std::string::npos) << twice.err;
+}
+
+TEST(Experiment, AGridOfAxesRunsEveryCombinationAndShardsMerge) {
+  // A tiny sensitivity grid: 2 cells (flange point, tool segment) x 2 periods x 2 kappa limits x 2
+  // safety distances, 2 trajectories of 0.2 s. Every (cell, period, kappa, S, backend) combination
+  // has one watchdog row per trajectory with both ground-truth outcomes; streaks of degenerate
+  // (zero-length link 6) pairs occur only in the flange-point cell; two shards merge into the run.
+  TempDir dir;
+  const std::string cfg = dir.file("g.ini", std::string("[experiment]\nname = g\nseed = 3\n") +
+      "backends = paper,exact\nkappa_max = 1e2,1e6\n[cell]\nfile = " CAPWATCH_SOURCE_DIR
+      "/data/cells/two_irb120.ini," CAPWATCH_SOURCE_DIR "/data/cells/two_irb120_tool.ini\n"
+      "never_close_samples = 0\n[pairs]\nsets =\ncount = 0\n"
+      "[trajectories]\ncount = 2\nduration_s = 0.2\nperiod_s = 0.004,0.05\n"
+      "[watchdog]\nbackends = paper,exact\ncriteria = paper\nsafety_m = 0,0.05\n"
+      "ground_truth_substeps = 1\n[metrics]\nnames = conditioning,watchdog\n");
+  const CliRun one = cli_run({"experiment", "--config", cfg, "--out", dir.path("one")});
+  ASSERT_EQ(one.rc, 0) << one.err;
+  const CsvTable w = read_csv_table(dir.path("one/watchdog.csv"));
+  ASSERT_EQ(w.rows.size(), 2u * 2u * 2u * 2u * 2u * 2u);  // trajectories x cells x periods x kappa x S x backends
+  std::map<std::string, int> combos;
+  for (std::size_t r = 0; r < w.rows.size(); ++r) {
+    const auto& row = w.rows[r];
+    ++combos[row[w.column("cell")] + "/" + row[w.column("period_s")] + "/" +
+             row[w.column("kappa_max")] + "/" + row[w.column("safety_m")] + "/" +
+             row[w.column("backend")]];
+    EXPECT_TRUE(outcome_from_string(row[w.column("braking_outcome")]).has_value());
+  }
+  EXPECT_EQ(combos.size(), 32u);
+  for (const auto& [k, n] : combos) EXPECT_EQ(n, 2) << k;
+  const CsvTable st = read_csv_table(dir.path("one/streaks.csv"));
+  std::map<std::string, int> degenerate;
+  for (std::size_t r = 0; r < st.rows.size(); ++r) {
+    if (st.rows[r][st.column("degenerate")] == "1") ++degenerate[st.rows[r][st.column("cell")]];
+  }
+  EXPECT_GT(degenerate["two_irb120"], 0);
+  EXPECT_EQ(degenerate.count("two_irb120_tool"), 0u);
+  const CsvTable k = read_csv_table(dir.path("one/kappa_trajectory.csv"));
+  std::set<std::string> figure6_cells;
+  for (const auto& row : k.rows) figure6_cells.insert(row[k.column("cell")]);
+  EXPECT_EQ(figure6_cells, (std::set<std::string>{"two_irb120", "two_irb120_tool"}));
+  for (const char* s : {"0/2", "1/2"}) {
+    const CliRun r = cli_run({"experiment", "--config", cfg, "--out",
+                              dir.path(std::string("s") + s[0]), "--shard", s});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  ASSERT_EQ(cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")}).rc, 0);
+  for (const char* f : {"streaks.csv", "watchdog.csv", "kappa_trajectory.csv"}) {
+    EXPECT_EQ(slurp(dir.path(std::string("one/") + f)), slurp(dir.path(std::string("m/") + f))) << f;
+  }
 }
 
 // Every file of a results folder, name -> bytes: to prove a failed command left it untouched.

@@ -29,6 +29,25 @@ struct ExperimentConfig {
   std::vector<std::string> backends;  ///< resolved against the registry ("all" expanded)
   double kappa_max = 1e6;             ///< SI units, as the paper defines kappa
 
+  /// The axes of the trajectory sweep (sensitivity grids): experiment.kappa_max, cell.file,
+  /// trajectories.period_s, trajectories.shared_bias and watchdog.safety_m each take a comma list,
+  /// and the trajectories are run for every combination. The scalar fields hold each list's first
+  /// value, which is what every other sweep (pairs, configurations, grid, latency) uses.
+  struct Axes {
+    std::vector<double> kappa_max;
+    std::vector<std::string> cell_files;  ///< resolved paths
+    std::vector<double> period_s;
+    std::vector<double> shared_bias;
+    std::vector<double> safety_m;
+    /// Trajectory sets: one per (cell, period, bias), cell slowest, bias fastest.
+    std::size_t trajectory_sets() const {
+      return cell_files.size() * period_s.size() * shared_bias.size();
+    }
+    /// Watchdog settings per trajectory and backend x criterion x policy: kappa x safety.
+    std::size_t watchdog_settings() const { return kappa_max.size() * safety_m.size(); }
+  };
+  Axes axes;
+
   std::string cell_file;   ///< resolved path ("" when the config uses no cell)
   std::string candidates;  ///< all | non_adjacent | reachable | never_close
   std::string scope;       ///< between_robots | all
@@ -64,6 +83,9 @@ struct ExperimentConfig {
   double safety_m = 0.0;
   int ground_truth_substeps = 0;
   double false_stop_window_s = 0.0;  ///< NaN: 2 t_r
+  /// The braking model of the ground truth, judged beside the response-time rule (ground_truth.hpp):
+  /// joint deceleration = this * the joint's velocity limit.
+  double braking_deceleration_per_s = 4.0;
 
   bool metric_accuracy = true, metric_conditioning = true, metric_watchdog = true,
        metric_latency = true;

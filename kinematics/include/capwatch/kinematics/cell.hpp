@@ -67,6 +67,9 @@ class Cell {
   /// as cell indices with a < b, sorted. Components of different robots are never adjacent.
   const std::vector<PairIndex>& adjacent_pairs() const { return adjacent_; }
   bool adjacent(std::uint32_t a, std::uint32_t b) const;
+  /// A link of zero length (a sphere in every configuration: RobotModel::zero_length_links), whose
+  /// pairs the paper's solver finds singular in every cycle; tools and base capsules are not.
+  bool zero_length(std::uint32_t component) const;
 
   /// Limits over the cell joint vector (rad or m; rad/s or m/s), from each robot's model.
   const std::vector<double>& lower_limits() const { return lower_; }
