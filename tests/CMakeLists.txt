@@ -61,6 +61,10 @@ if(CAPWATCH_PYTHON3 AND TARGET capwatch)
     COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_make_figures.py
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  add_test(NAME Plots.SensitivityTablesAndFigures
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_sensitivity.py
+      $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Plots.SensitivityTablesAndFigures PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
   capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)

@@ -236,7 +236,11 @@ po::options_description evaluate_options() {
       "comma-separated")("threads", po::value<std::string>()->default_value("1"),
                          ("worker threads (one trajectory at a time each)" +
                           limit_help(limits::threads)).c_str())(
-      "out", po::value<std::string>(), "folder for evaluation.csv and table.md");
+      "out", po::value<std::string>(), "folder for evaluation.csv and table.md")(
+      "braking-deceleration", po::value<std::string>()->default_value("4"),
+      ("braking model of the ground truth, judged beside the t_r rule: after a stop the robots "
+       "move on for t_r, then brake at this x each joint's velocity limit (rad/s^2) to rest" +
+       limit_help(limits::scale)).c_str());
   add_motion_options(desc);
   add_force_flag(desc);
   add_watchdog_flags(desc, false, false);
@@ -250,6 +254,8 @@ po::options_description evaluate_options() {
 EvaluationSettings evaluation_settings(const po::variables_map& vm, const Registry& registry) {
   EvaluationSettings es;
   es.replay = replay_options(vm);
+  es.replay.braking_deceleration_per_s = parse_limited_double(
+      vm["braking-deceleration"].as<std::string>(), limits::scale, {"--braking-deceleration", 0, ""});
   es.backends = split_list(vm["backends"].as<std::string>(), "--backends");
   es.criteria.clear();
   for (const auto& c : split_list(vm["criteria"].as<std::string>(), "--criteria")) {
@@ -285,7 +291,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             "least t_r before the contact), late (before it, by\nless than t_r), missed (no stop "
             "before the contact); false stops (a stop with no contact within\n2 t_r after it), "
             "lead time percentiles over the stopped avoidable contacts, and the longest skip\n"
-            "streak. Every count is checked against its limit first (docs/experiments.md, "
+            "streak; in time and late also under the braking model (--braking-deceleration). Every count is checked against its limit first (docs/experiments.md, "
             "\"Limits\"),\nand --out is refused when evaluation.csv is estimated above the limit "
             "output_bytes,\nunless --force.",
             vm, io)) {

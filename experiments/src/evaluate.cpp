@@ -69,7 +69,8 @@ std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settin
   std::ostringstream csv;
   csv << "trajectory,seed,backend,criterion,skip_policy,first_contact_t,first_stop_t,lead_time,"
          "outcome,stopped_in_time,false_stop,warned_in_time,first_stop_reason,first_stop_pair,"
-         "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak,condition_max\n";
+         "skipped_pair_cycles,escalated_pair_cycles,longest_skip_streak,condition_max,"
+         "braking_outcome\n";
   for (std::size_t c = 0; c < e.combos.size(); ++c) {
     for (std::size_t i = 0; i < e.rows.size(); ++i) {
       const ReplaySummary& s = e.rows[i][c];
@@ -81,7 +82,9 @@ std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settin
           << s.stopped_in_time << ',' << s.false_stop << ',' << s.warned_in_time << ','
           << s.first_stop_reason << ',' << s.first_stop_pair << ',' << s.skipped_pair_cycles << ','
           << s.escalated_pair_cycles << ',' << s.longest_skip_streak << ','
-          << format_double(s.condition_max) << '\n';
+          << format_double(s.condition_max) << ','
+          << (settings.replay.braking_deceleration_per_s ? to_string(s.braking_outcome) : "")
+          << '\n';
     }
   }
   return csv.str();
@@ -99,16 +102,19 @@ std::string evaluation_table(const Evaluation& e, const EvaluationSettings& sett
         << " s, S = " << format_double(settings.replay.watchdog.safety_m) << " m, bound speeds "
         << (settings.replay.bound_from_limits ? "limits" : "measured") << ".\n\n"
         << "| backend | criterion | skip policy | contacts | unavoidable | in time | late | missed | "
+           "in time (braking) | late (braking) | "
            "not warned | false stops | lead p10 (s) | lead p50 (s) | lead min (s) | longest skip "
            "streak | escalated pair-cycles |\n"
-        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  const bool braking_model = settings.replay.braking_deceleration_per_s.has_value();
   for (std::size_t c = 0; c < e.combos.size(); ++c) {
-    OutcomeCounts counts;
+    OutcomeCounts counts, braking;
     std::uint32_t streak = 0;
     std::size_t escalated = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const ReplaySummary& s = e.rows[i][c];
       counts.add(s.outcome, s.false_stop, s.warned_in_time, s.lead_time_s);
+      braking.add(s.braking_outcome, false, true, s.lead_time_s);
       streak = std::max(streak, s.longest_skip_streak);
       escalated += s.escalated_pair_cycles;
     }
@@ -117,7 +123,10 @@ std::string evaluation_table(const Evaluation& e, const EvaluationSettings& sett
     table << "| " << e.combos[c].backend << " | " << to_string(e.combos[c].criterion) << " | "
           << (e.combos[c].backend == "paper" ? std::string(to_string(e.combos[c].policy)) : "—")
           << " | " << counts.contacts << " | " << counts.unavoidable << " | " << counts.in_time
-          << " | " << counts.late << " | " << counts.missed << " | " << counts.not_warned << " | "
+          << " | " << counts.late << " | " << counts.missed << " | "
+          << (braking_model ? std::to_string(braking.in_time) : "—") << " | "
+          << (braking_model ? std::to_string(braking.late) : "—") << " | " << counts.not_warned
+          << " | "
           << counts.false_stops << " | " << short_number(stats::percentile_sorted(leads, 10))
           << " | " << short_number(stats::percentile_sorted(leads, 50)) << " | "
           << (leads.empty() ? "nan" : short_number(leads.front())) << " | " << streak << " | "

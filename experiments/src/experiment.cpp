@@ -309,7 +309,9 @@ Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
 // Row ids of the trajectory files leave room for every cycle of the longest trajectory (the
 // shortest period of the axis).
 std::uint64_t cycle_stride(const ExperimentConfig& c) {
-  const double period = *std::min_element(c.axes.period_s.begin(), c.axes.period_s.end());
+  const double period = c.axes.period_s.empty()
+                            ? c.period_s
+                            : *std::min_element(c.axes.period_s.begin(), c.axes.period_s.end());
   return static_cast<std::uint64_t>(std::ceil(c.duration_s / period)) + 2;
 }
 

@@ -159,7 +159,8 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
                     w_p = w.column("skip_policy"), w_outcome = w.column("outcome"),
                     w_lead = w.column("lead_time_s"), w_false = w.column("false_stop"),
                     w_cycles = w.column("cycles"), w_stops = w.column("stop_cycles"),
-                    w_streak = w.column("longest_skip_streak");
+                    w_streak = w.column("longest_skip_streak"),
+                    w_braking = w.column("braking_outcome");
   Table t{"watchdog", "Watchdog outcomes against ground truth",
           "Per trajectory: the first stop against the first contact of the ground truth "
           "(reference distances on a finer grid). *unavoidable*: contact sooner than t_r = " +
@@ -167,15 +168,20 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
               " s after the start; *in time*: stop ≥ t_r before the contact; *late*: before it, "
               "by less than t_r; *missed*: no stop before the contact. *false stop*: no contact "
               "within the false-stop window after the stop. Lead time = contact − first stop, over "
-              "the in-time and late trajectories.",
+              "the in-time and late trajectories. *braking*: the same runs under the braking model "
+              "of the ground truth (after the stop the robots move on for t_r, then brake each joint "
+              "at " + format_double(c.braking_deceleration_per_s) +
+              " × its velocity limit to rest; in time = at rest without contact; unavoidable and "
+              "missed are the same in both models).",
           {"backend", "criterion", "skip policy", "trajectories", "with contact", "unavoidable",
-           "in time", "late", "missed", "false stops", "lead p10 (s)", "lead p50 (s)",
+           "in time", "late", "missed", "in time (braking)", "late (braking)", "false stops",
+           "lead p10 (s)", "lead p50 (s)",
            "lead min (s)", "longest skip streak", "stop cycles"},
           {}};
   for (const auto& b : c.watchdog_backends) {
     for (const auto& cr : c.criteria) {
       for (const auto& p : c.skip_policies) {
-        OutcomeCounts counts;
+        OutcomeCounts counts, braking;
         std::size_t cycles = 0, stops = 0, streak = 0;
         for (std::size_t r = 0; r < w.rows.size(); ++r) {
           if (w.rows[r][w_b] != b || w.rows[r][w_c] != cr || w.rows[r][w_p] != p) continue;
@@ -188,12 +194,19 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
                              "unknown outcome " + quoted_excerpt(w.rows[r][w_outcome]));
           }
           counts.add(*outcome, w.rows[r][w_false] == "1", true, w.number(r, w_lead));
+          const auto braked = outcome_from_string(w.rows[r][w_braking]);
+          if (!braked) {
+            throw InputError(w.source, w.lines[r], "braking_outcome",
+                             "unknown outcome " + quoted_excerpt(w.rows[r][w_braking]));
+          }
+          braking.add(*braked, false, true, kNaN);
         }
         counts.finish();
         const auto& leads = counts.leads_s;
         t.rows.push_back({txt(b), txt(cr), txt(p), count(counts.runs), count(counts.contacts),
                           count(counts.unavoidable), count(counts.in_time), count(counts.late),
-                          count(counts.missed), count(counts.false_stops),
+                          count(counts.missed), count(braking.in_time), count(braking.late),
+                          count(counts.false_stops),
                           num(stats::percentile_sorted(leads, 10)),
                           num(stats::percentile_sorted(leads, 50)),
                           num(leads.empty() ? kNaN : leads.front()), count(streak),
