@@ -151,15 +151,16 @@ def markdown(results, out_path, streaks, watchdog, revision, run, parser):
 
     L.append("## Streaks above the κ limit (the paper: bad conditioning only within one timestamp)\n")
     L.append("SI units. *moving*: streaks of pairs of two links of non-zero length; *one cycle*: those "
-             "that last one cycle; *degenerate*: streaks of pairs with the zero-length link 6 (A is "
-             "singular in every cycle: each lasts the whole trajectory). *paper skips*: share of the "
-             "paper watchdog's pair-cycles that were skips (S = 0, criterion paper); *longest skip*: "
-             "its longest skip streak in cycles. *verdict*: holds = every streak lasts one cycle; "
+             "that last one cycle; *lengths*: the moving streaks by length in cycles; *degenerate*: "
+             "streaks of pairs with the zero-length link 6 (A is singular in every cycle: each lasts "
+             "the whole trajectory). *paper skips*: pairs the paper watchdog skipped per cycle, over "
+             "all its cycles (S = 0, criterion paper); *longest skip*: its longest skip streak in "
+             "cycles. *verdict*: holds = every streak lasts one cycle; "
              "moving pairs only = every moving streak does, the degenerate ones do not; fails = some "
              "moving streak lasts longer.\n")
-    L.append("| link 6 | ΔT (ms) | κ limit | bias | moving | one cycle | longest | degenerate | "
-             "paper skips | longest skip | verdict |")
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    L.append("| link 6 | ΔT (ms) | κ limit | bias | moving | one cycle | lengths 1 / 2–9 / 10–99 / ≥100 | "
+             "longest | degenerate | paper skips | longest skip | verdict |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for cell in cells:
         for period in periods:
             for k in kappas:
@@ -169,11 +170,13 @@ def markdown(results, out_path, streaks, watchdog, revision, run, parser):
                     ones = sum(1 for n in moving if n == 1)
                     s = skips[(cell, period, k, b)]
                     share = s[0] / (s[2] * 1.0) if s[2] else float("nan")
+                    bins = [sum(1 for n in moving if lo <= n <= hi)
+                            for lo, hi in ((1, 1), (2, 9), (10, 99), (100, math.inf))]
                     L.append(f"| {model(cell)} | {ms(period)} | {kap(k)} | {num(b):g} | {len(moving)} | "
-                             f"{ones} | {max(moving) if moving else 0} | {g['degenerate']} | "
+                             f"{ones} | {' / '.join(map(str, bins))} | "
+                             f"{max(moving) if moving else 0} | {g['degenerate']} | "
                              f"{share:.3g} per cycle | {s[3]} | {one_timestamp_verdict(g)} |")
     L.append("")
-    L.append("(*paper skips* is skipped pairs per cycle, summed over the watched pairs.)\n")
 
     L.append("## Watchdog outcomes under both ground-truth models\n")
     L.append("Per trajectory, its first contact (if any) against the watchdog's first stop. *t_r rule*: "
