@@ -20,11 +20,16 @@ option(CAPWATCH_COVERAGE "Instrument for gcov line and branch coverage" OFF)
 option(CAPWATCH_WITH_FCL "Build the fcl and fcl-gjk backends (Debian: libfcl-dev)" ON)
 option(CAPWATCH_WITH_BULLET "Build the bullet and bullet-gjk backends (Debian: libbullet-dev)" ON)
 option(CAPWATCH_WITH_LIBCCD "Build the libccd backend (Debian: libccd-dev)" ON)
+option(CAPWATCH_WITH_SIMD
+  "Build the exact backend's SIMD batch kernel with Google Highway (Debian: libhwy-dev)" ON)
 
 include(GNUInstallDirs)
 include(cmake/CapwatchWarnings.cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+if(CAPWATCH_WITH_SIMD)
+  find_package(hwy REQUIRED)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(backends)

@@ -4,7 +4,7 @@ set -euo pipefail
 packages=(
   cmake ninja-build g++ pkg-config git
   libeigen3-dev libboost-program-options-dev libboost-system-dev libboost-dev
-  libfcl-dev libccd-dev libbullet-dev
+  libfcl-dev libccd-dev libbullet-dev libhwy-dev
   liburdfdom-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev gcovr
   python3 python3-matplotlib python3-numpy

@@ -1,131 +1,89 @@
-// Method. The squared distance |a(s) - b(t)|^2 is convex on the unit square, so its minimum is either
-// an interior stationary point or lies on the square's boundary, where it is one of the four
-// endpoint-to-segment distances (point-segment projection is well conditioned). When the directions
-// are well separated, the line-line parameters decide which of these candidates can hold the
-// minimum (the interior point, or the at most two edges whose bounds the line-line point violates);
-// near parallel, all four edges are evaluated and the interior point is added when it is inside.
-// Every candidate is a real pair of points on the two segments, so each is an upper bound on the true
-// distance and an inaccurate interior guess can never make the answer too small; the interior guess
-// is polished by alternating projections, each of which can only lower it.
+// Method. With r = b0 - a0, the squared distance q(s, t) = |a(s) - b(t)|^2 = |s da - t db - r|^2 is
+// a convex quadratic on the unit square of the segment parameters. Its constrained minimum is found
+// by clamp and reproject:
+//   s1 = clamp(s_line),   t = clamp(T(s1)),   s = clamp(S(t)),
+// where s_line is the parameter on a of the line-line closest points, T(s) = (s da.db - r.db)/|db|^2
+// is the parameter of the foot of a(s) on line b, S(t) = (t da.db + r.da)/|da|^2 that of b(t) on
+// line a, and clamp is to [0, 1].
 //
-// Tolerances. The only decision with a threshold is "numerically parallel": |da x db| <= eps |da||db|,
-// i.e. sin(angle) below the double epsilon — a dimensionless test. Below it the boundary candidates
-// are exact up to |d| * sin(angle) ~ 1e-16 |d|. A segment is a point only when its length is exactly
-// zero; a tiny non-zero segment is projected onto like any other (its parameter is clamped to [0, 1],
-// so the result stays on the segment whatever the rounding). The problem is first translated to a
-// local origin so that coordinates far from the world origin lose no precision in the differences.
+// Why it is the exact minimum. Let g(s) = min over real t of q(s, t) = q(s, T(s)), the squared
+// distance of a(s) from line b: a convex quadratic, minimised at s_line (by every s when the
+// segments are parallel). So s1 minimises g on [0, 1], and P = (s1, T(s1)) minimises q on the strip
+// [0, 1] x R, which contains the square.
+//  (a) T(s1) in [0, 1]: P lies in the square, so it is the minimum; then t = T(s1), and S(t), the
+//      minimiser of q(., t), gives back s1 (or an equally good s when the segments are parallel).
+//  (b) T(s1) > 1: let M be a minimiser on the square. As q(P) <= q(M) and q is convex, q does not
+//      increase from M towards P; if M had t < 1, the segment M -> P, which stays in the strip,
+//      would cross the edge t = 1 at a point of the square no worse than M. So the edge t = 1
+//      holds a minimiser, and the minimum on that edge is s = clamp(S(1)): exactly the method.
+//  (c) T(s1) < 0: the same with the edge t = 0.
+// Zero-length segments need no special case: 1/|d|^2 = 0 (CapsuleBuffer::inverse_length_sq) makes
+// a projection onto a point return its start, and n = 0 gives s_line = 0. There is no tolerance at
+// all, and s, t stay in [0, 1] whatever the rounding, so the answer is always a real pair of points
+// on the two segments, an upper bound on the true distance.
+//
+// Accuracy. The argument of (a)-(c) holds for any s1 in [0, 1] with the bound
+// min <= answer <= g(s1) (in (b), q <= max(q(M), q(P)) along M -> P), so an error in s_line costs
+// only what it costs on g, whose curvature is |da|^2 sin^2(angle): near parallel, where s_line is
+// inaccurate, g is flat and s1 hardly matters; at large angles s_line is accurate. Computing s_line
+// in the cross-product form (r x db).(da x db) / |da x db|^2, whose error is ~eps/sin(angle), keeps
+// the product at the rounding level of the inputs (the normal equations, eps/sin^2, would not).
+// The projections T and S are well conditioned. The problem is posed in the frame at a0 (r, da, db
+// are differences of world coordinates), so coordinates far from the world origin lose nothing.
+// The batch kernel (exact_batch-inl.h) is the same arithmetic, one lane per pair
+// (segment_kernel.hpp).
 #include "capwatch/backends/exact.hpp"
 
-#include <Eigen/Geometry>
+#include "capwatch/backends/exact_simd.hpp"
 
-#include <algorithm>
+#include "exact_batch.hpp"
+#include "segment_kernel.hpp"
+
 #include <cmath>
-#include <limits>
+#include <stdexcept>
 
 namespace capwatch {
+
+SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                                            const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
+  // Plain doubles, no Eigen temporaries: this is the per-call hot path of every watchdog cycle.
+  const double dax = a1.x() - a0.x(), day = a1.y() - a0.y(), daz = a1.z() - a0.z();
+  const double dbx = b1.x() - b0.x(), dby = b1.y() - b0.y(), dbz = b1.z() - b0.z();
+  const double rx = b0.x() - a0.x(), ry = b0.y() - a0.y(), rz = b0.z() - a0.z();
+  // The same 1/|d|^2 as a CapsuleBuffer stores, so that the batch kernel agrees bit for bit.
+  const double inv_aa = CapsuleBuffer::inverse_length_sq(dax * dax + day * day + daz * daz);
+  const double inv_bb = CapsuleBuffer::inverse_length_sq(dbx * dbx + dby * dby + dbz * dbz);
+  const exact_detail::ClosestParameters c =
+      exact_detail::closest_parameters(rx, ry, rz, dax, day, daz, inv_aa, dbx, dby, dbz, inv_bb);
+
+  SegmentClosestPoints out;
+  out.s = c.s;
+  out.t = c.t;
+  out.distance = std::sqrt(c.distance_sq_m2);
+  // Endpoints bit-exactly; an interior point from its own segment's start.
+  if (c.s >= 1.0) {
+    out.point_a = a1;
+  } else {
+    out.point_a = {a0.x() + c.s * dax, a0.y() + c.s * day, a0.z() + c.s * daz};
+  }
+  if (c.t >= 1.0) {
+    out.point_b = b1;
+  } else {
+    out.point_b = {b0.x() + c.t * dbx, b0.y() + c.t * dby, b0.z() + c.t * dbz};
+  }
+  return out;
+}
+
 namespace {
 
-using Eigen::Vector3d;
+static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double),
+              "the kernel writes points as x, y, z triples into arrays of Eigen::Vector3d");
 
-// Point on the segment p0 + t d, returning the endpoints bit-exactly at t = 0 and t = 1.
-Vector3d at(const Vector3d& p0, const Vector3d& p1, const Vector3d& d, double t) {
-  if (t <= 0.0) return p0;
-  if (t >= 1.0) return p1;
-  return p0 + t * d;
-}
-
-// Parameter in [0, 1] of the point of segment p0 + t d nearest to x; dd = d.d.
-double project(const Vector3d& x, const Vector3d& p0, const Vector3d& d, double dd) {
-  if (dd == 0.0) return 0.0;
-  const double t = (x - p0).dot(d) / dd;
-  return std::clamp(t, 0.0, 1.0);  // a NaN from an underflowed dd compares false and is caught below
-}
-
-struct Candidate {
-  double s = 0.0, t = 0.0, d2 = std::numeric_limits<double>::infinity();
-};
+double* xyz(std::span<Eigen::Vector3d> points) { return points.empty() ? nullptr : points.data()->data(); }
 
 }  // namespace
 
-SegmentClosestPoints segment_closest_points(const Vector3d& a0_in, const Vector3d& a1_in,
-                                            const Vector3d& b0_in, const Vector3d& b1_in) {
-  const Vector3d origin = a0_in;
-  const Vector3d a0 = Vector3d::Zero();
-  const Vector3d a1 = a1_in - origin;
-  const Vector3d b0 = b0_in - origin;
-  const Vector3d b1 = b1_in - origin;
-  const Vector3d da = a1 - a0;
-  const Vector3d db = b1 - b0;
-  const double aa = da.squaredNorm();
-  const double bb = db.squaredNorm();
-
-  Candidate best;
-  auto consider = [&](double s, double t) {
-    if (!(s >= 0.0 && s <= 1.0)) s = 0.0;  // NaN guard: fall back to an endpoint, still on the segment
-    if (!(t >= 0.0 && t <= 1.0)) t = 0.0;
-    const double d2 = (at(a0, a1, da, s) - at(b0, b1, db, t)).squaredNorm();
-    if (d2 < best.d2) best = {s, t, d2};
-  };
-  // The four edges of the parameter square: an endpoint of one segment against the other segment.
-  auto edge_s0 = [&] { consider(0.0, project(a0, b0, db, bb)); };
-  auto edge_s1 = [&] { consider(1.0, project(a1, b0, db, bb)); };
-  auto edge_t0 = [&] { consider(project(b0, a0, da, aa), 0.0); };
-  auto edge_t1 = [&] { consider(project(b1, a0, da, aa), 1.0); };
-
-  const Vector3d n = da.cross(db);
-  const double nn = n.squaredNorm();
-  // sin^2(angle) above 1e-6: the line-line parameters below carry a relative error of at most
-  // ~eps / sin(angle) ~ 2e-13, accurate enough to decide which edges can hold the minimum.
-  const bool well_separated_directions = aa > 0.0 && bb > 0.0 && nn > 1e-6 * aa * bb;
-  if (!well_separated_directions) {
-    // Parallel, nearly parallel or degenerate: all four edges. On parallel segments the minimum is
-    // attained on an edge; near parallel, an interior minimum (if any) is polished in below.
-    edge_s0();
-    edge_s1();
-    edge_t0();
-    edge_t1();
-  }
-  const double eps = std::numeric_limits<double>::epsilon();
-  if (aa > 0.0 && bb > 0.0 && nn > eps * eps * aa * bb) {
-    // Line-line closest parameters from the cross-product form, which loses only eps / sin(angle)
-    // relative accuracy (the normal equations lose eps / sin^2).
-    const Vector3d r = b0 - a0;
-    const double s = r.cross(db).dot(n) / nn;
-    const double t = r.cross(da).dot(n) / nn;
-    const bool s_inside = s >= 0.0 && s <= 1.0;
-    const bool t_inside = t >= 0.0 && t <= 1.0;
-    if (s_inside && t_inside) {
-      // Interior stationary point: the global minimum of the convex distance. Polish by alternating
-      // exact one-dimensional minimisations, which never increase the distance and put the pair on
-      // the floor of the distance function's valley.
-      const double ti = project(at(a0, a1, da, s), b0, db, bb);
-      const double si = project(at(b0, b1, db, ti), a0, da, aa);
-      consider(s, t);
-      consider(si, project(at(a0, a1, da, si), b0, db, bb));
-    } else if (well_separated_directions) {
-      // The unconstrained minimum lies outside the square. Along the segment from the constrained
-      // minimum to it the convex distance strictly decreases, so that segment leaves the square
-      // through an edge whose bound the unconstrained minimum violates: only those edges can hold
-      // the constrained minimum (at most two).
-      if (s < 0.0) edge_s0();
-      if (s > 1.0) edge_s1();
-      if (t < 0.0) edge_t0();
-      if (t > 1.0) edge_t1();
-    }
-  }
-
-  SegmentClosestPoints out;
-  out.s = best.s;
-  out.t = best.t;
-  out.distance = std::sqrt(best.d2);
-  out.point_a = at(a0, a1, da, best.s) + origin;
-  out.point_b = at(b0, b1, db, best.t) + origin;
-  if (best.s <= 0.0) out.point_a = a0_in;  // exact endpoints, no round trip through the origin
-  if (best.s >= 1.0) out.point_a = a1_in;
-  if (best.t <= 0.0) out.point_b = b0_in;
-  if (best.t >= 1.0) out.point_b = b1_in;
-  return out;
-}
+ExactBackend::ExactBackend() { exact_simd_target(); }
 
 DistanceResult ExactBackend::distance(const Capsule& a, const Capsule& b) {
   const SegmentClosestPoints c = segment_closest_points(a.p0_W, a.p1_W, b.p0_W, b.p1_W);
@@ -138,13 +96,63 @@ DistanceResult ExactBackend::distance(const Capsule& a, const Capsule& b) {
   return r;
 }
 
+void ExactBackend::distance_batch(std::span<const Capsule> capsules,
+                                  std::span<const PairIndex> pairs,
+                                  std::span<DistanceResult> out) {
+  check_batch_size(out.size(), pairs.size(), "distance_batch");
+  buffer_.assign(capsules);
+  check_pair_indices(buffer_, pairs, "distance_batch");
+  const std::size_t n = pairs.size();
+  // resize() keeps the capacity: after the first call of a given size nothing is allocated.
+  distance_m_.resize(n);
+  axis_distance_m_.resize(n);
+  point_a_W_.resize(n);
+  point_b_W_.resize(n);
+  if (n == 0) return;
+  exact_batch::run(exact_batch::arrays_of(buffer_), pairs.data(), n,
+                   {distance_m_.data(), axis_distance_m_.data(), xyz(point_a_W_), xyz(point_b_W_)});
+  for (std::size_t i = 0; i < n; ++i) {
+    DistanceResult& r = out[i];
+    r = DistanceResult{};
+    r.distance_m = distance_m_[i];
+    r.axis_distance_m = axis_distance_m_[i];
+    r.point_a_W = point_a_W_[i];
+    r.point_b_W = point_b_W_[i];
+    r.status = Status::ok;
+  }
+}
+
+void ExactBackend::signed_distance_batch(const CapsuleBuffer& capsules,
+                                         std::span<const PairIndex> pairs,
+                                         std::span<double> distance_m) {
+  check_batch_size(distance_m.size(), pairs.size(), "signed_distance_batch");
+  check_pair_indices(capsules, pairs, "signed_distance_batch");
+  if (pairs.empty()) return;
+  exact_batch::run(exact_batch::arrays_of(capsules), pairs.data(), pairs.size(),
+                   {distance_m.data(), nullptr, nullptr, nullptr});
+}
+
+void ExactBackend::closest_points_batch(const CapsuleBuffer& capsules,
+                                        std::span<const PairIndex> pairs,
+                                        std::span<double> distance_m,
+                                        std::span<Eigen::Vector3d> point_a_W,
+                                        std::span<Eigen::Vector3d> point_b_W) {
+  check_batch_size(distance_m.size(), pairs.size(), "closest_points_batch");
+  check_batch_size(point_a_W.size(), pairs.size(), "closest_points_batch");
+  check_batch_size(point_b_W.size(), pairs.size(), "closest_points_batch");
+  check_pair_indices(capsules, pairs, "closest_points_batch");
+  if (pairs.empty()) return;
+  exact_batch::run(exact_batch::arrays_of(capsules), pairs.data(), pairs.size(),
+                   {distance_m.data(), nullptr, xyz(point_a_W), xyz(point_b_W)});
+}
+
 std::unique_ptr<DistanceBackend> ExactBackend::clone() const {
   return std::make_unique<ExactBackend>(*this);
 }
 
 void register_exact(Registry& registry) {
   registry.add({"exact", "capwatch", "0.1.0",
-                "robust segment closest points in double (boundary candidates + polished interior)"},
+                "robust segment closest points in double (clamp and reproject; SIMD batch kernel)"},
                [](const BackendOptions&) { return std::make_unique<ExactBackend>(); });
 }
 

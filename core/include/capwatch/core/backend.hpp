@@ -2,6 +2,7 @@
 // The narrow interface every distance backend implements.
 
 #include "capwatch/core/capsule.hpp"
+#include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/distance_result.hpp"
 
 #include <memory>
@@ -40,6 +41,23 @@ class DistanceBackend {
   /// out.size() must equal pairs.size(). The default loops; a backend may vectorise.
   virtual void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
                               std::span<DistanceResult> out);
+
+  /// Lean batch entry point: distance_m[i] is the signed surface distance (m) of capsules
+  /// pairs[i].a and pairs[i].b of one buffer, i.e. distance(...).distance_m; NaN where the backend
+  /// has no answer (status != ok), which a watchdog must treat as a contact. distance_m.size() must
+  /// equal pairs.size() (std::invalid_argument) and every index must be < capsules.size()
+  /// (std::out_of_range). The default loops over distance(); a backend may vectorise.
+  virtual void signed_distance_batch(const CapsuleBuffer& capsules,
+                                     std::span<const PairIndex> pairs,
+                                     std::span<double> distance_m);
+
+  /// signed_distance_batch plus the closest points on the two segments (world frame, m), the
+  /// point_a_W / point_b_W of distance(); NaN where the backend has no answer. Every span has one
+  /// entry per pair.
+  virtual void closest_points_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                                    std::span<double> distance_m,
+                                    std::span<Eigen::Vector3d> point_a_W,
+                                    std::span<Eigen::Vector3d> point_b_W);
 
   /// A fresh, independent instance with the same settings.
   virtual std::unique_ptr<DistanceBackend> clone() const = 0;

@@ -6,6 +6,8 @@
 
 #include <Eigen/Core>
 
+#include <vector>
+
 namespace capwatch {
 
 /// Closest points between segment a (a0 -> a1) and segment b (b0 -> b1), both in the same frame.
@@ -23,12 +25,35 @@ struct SegmentClosestPoints {
 SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
                                             const Eigen::Vector3d& b0, const Eigen::Vector3d& b1);
 
+/// The exact method per pair (distance) and, for the batch entry points, its SIMD kernel (see
+/// exact_simd.hpp for the choice of instruction set). The batch answers are the same pairs of
+/// points as distance() up to rounding.
 class ExactBackend final : public DistanceBackend {
  public:
+  /// Applies CAPWATCH_SIMD (exact_simd.hpp): throws InputError if it names no available target.
+  ExactBackend();
+
   std::string_view name() const override { return "exact"; }
   BackendCapabilities capabilities() const override { return {}; }
   DistanceResult distance(const Capsule& a, const Capsule& b) override;
+
+  /// Through the SIMD kernel; the capsules are copied into a buffer kept between calls, so a
+  /// steady batch size allocates nothing after the first call.
+  void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
+                      std::span<DistanceResult> out) override;
+  void signed_distance_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                             std::span<double> distance_m) override;
+  void closest_points_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                            std::span<double> distance_m, std::span<Eigen::Vector3d> point_a_W,
+                            std::span<Eigen::Vector3d> point_b_W) override;
+
   std::unique_ptr<DistanceBackend> clone() const override;
+
+ private:
+  // Scratch of distance_batch.
+  CapsuleBuffer buffer_;
+  std::vector<double> distance_m_, axis_distance_m_;
+  std::vector<Eigen::Vector3d> point_a_W_, point_b_W_;
 };
 
 void register_exact(Registry& registry);

@@ -1,0 +1,170 @@
+// The SIMD kernel of the exact method, one pair per lane; compiled once per Highway target by
+// exact_batch.cpp (hwy/foreach_target.h re-includes this file with a different HWY_TARGET each
+// time, hence the toggling include guard instead of #pragma once).
+//
+// The arithmetic is segment_kernel.hpp's, operation for operation (see there and exact.cpp for why
+// it is exact). It has no data-dependent branch at all: the method needs none (clamps are Min/Max),
+// and the one guard (parallel or degenerate, |da x db|^2 = 0) is a mask. Per pair it gathers 8
+// doubles of each capsule from the structure-of-arrays buffer (16 with the points) and allocates
+// nothing.
+
+#if defined(CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_) == defined(HWY_TARGET_TOGGLE)
+#ifdef CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_
+#undef CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_
+#else
+#define CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_
+#endif
+
+#include "exact_batch.hpp"
+
+#include <hwy/highway.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+HWY_BEFORE_NAMESPACE();
+namespace capwatch {
+namespace exact_batch {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+static_assert(sizeof(PairIndex) == sizeof(std::uint64_t) && alignof(PairIndex) == 4,
+              "pairs are loaded as one 64-bit lane each: a in the low half, b in the high half");
+
+// Pairs [i, i + Lanes(d)) of `pairs`: distances (and points) written to `out` at those entries.
+template <bool kWithPoints, class D>
+HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
+                          std::size_t i, const Outputs& out) {
+  const hn::RebindToUnsigned<D> du;
+  const hn::RebindToSigned<D> di;
+  // PairIndex {uint32 a, uint32 b} read as one little-endian uint64: a | b << 32.
+  const auto packed = hn::LoadU(du, reinterpret_cast<const std::uint64_t*>(pairs + i));
+  const auto ia = hn::BitCast(di, hn::And(packed, hn::Set(du, 0xFFFFFFFFull)));
+  const auto ib = hn::BitCast(di, hn::ShiftRight<32>(packed));
+
+  const auto a0x = hn::GatherIndex(d, arr.p0_W[0], ia);
+  const auto a0y = hn::GatherIndex(d, arr.p0_W[1], ia);
+  const auto a0z = hn::GatherIndex(d, arr.p0_W[2], ia);
+  const auto b0x = hn::GatherIndex(d, arr.p0_W[0], ib);
+  const auto b0y = hn::GatherIndex(d, arr.p0_W[1], ib);
+  const auto b0z = hn::GatherIndex(d, arr.p0_W[2], ib);
+  const auto dax = hn::GatherIndex(d, arr.d_W[0], ia);
+  const auto day = hn::GatherIndex(d, arr.d_W[1], ia);
+  const auto daz = hn::GatherIndex(d, arr.d_W[2], ia);
+  const auto dbx = hn::GatherIndex(d, arr.d_W[0], ib);
+  const auto dby = hn::GatherIndex(d, arr.d_W[1], ib);
+  const auto dbz = hn::GatherIndex(d, arr.d_W[2], ib);
+  const auto inv_aa = hn::GatherIndex(d, arr.inv_length_sq_per_m2, ia);
+  const auto inv_bb = hn::GatherIndex(d, arr.inv_length_sq_per_m2, ib);
+
+  // r = b0 - a0: the problem in the frame at a0.
+  const auto rx = hn::Sub(b0x, a0x);
+  const auto ry = hn::Sub(b0y, a0y);
+  const auto rz = hn::Sub(b0z, a0z);
+
+  // s_line = ((r x db) . n) / |n|^2 with n = da x db (cross-product form, see exact.cpp).
+  const auto nx = hn::MulSub(day, dbz, hn::Mul(daz, dby));
+  const auto ny = hn::MulSub(daz, dbx, hn::Mul(dax, dbz));
+  const auto nz = hn::MulSub(dax, dby, hn::Mul(day, dbx));
+  const auto nn = hn::MulAdd(nx, nx, hn::MulAdd(ny, ny, hn::Mul(nz, nz)));
+  const auto wx = hn::MulSub(ry, dbz, hn::Mul(rz, dby));
+  const auto wy = hn::MulSub(rz, dbx, hn::Mul(rx, dbz));
+  const auto wz = hn::MulSub(rx, dby, hn::Mul(ry, dbx));
+  const auto wn = hn::MulAdd(wx, nx, hn::MulAdd(wy, ny, hn::Mul(wz, nz)));
+  const auto zero = hn::Zero(d);
+  const auto one = hn::Set(d, 1.0);
+  // Parallel or degenerate lanes (nn == 0) take s_line = 0; their 0/0 is computed and discarded.
+  const auto s_line = hn::IfThenElseZero(nn > zero, hn::Div(wn, nn));
+  const auto s1 = hn::Min(hn::Max(zero, s_line), one);
+
+  const auto ab = hn::MulAdd(dax, dbx, hn::MulAdd(day, dby, hn::Mul(daz, dbz)));
+  const auto ra = hn::MulAdd(rx, dax, hn::MulAdd(ry, day, hn::Mul(rz, daz)));
+  const auto rb = hn::MulAdd(rx, dbx, hn::MulAdd(ry, dby, hn::Mul(rz, dbz)));
+  // Clamp and reproject: t = clamp(T(s1)), s = clamp(S(t)).
+  const auto t = hn::Min(hn::Max(zero, hn::Mul(hn::MulSub(ab, s1, rb), inv_bb)), one);
+  const auto s = hn::Min(hn::Max(zero, hn::Mul(hn::MulAdd(ab, t, ra), inv_aa)), one);
+
+  // a(s) - b(t) = s da - (t db + r).
+  const auto ex = hn::MulSub(s, dax, hn::MulAdd(t, dbx, rx));
+  const auto ey = hn::MulSub(s, day, hn::MulAdd(t, dby, ry));
+  const auto ez = hn::MulSub(s, daz, hn::MulAdd(t, dbz, rz));
+  const auto axis_m = hn::Sqrt(hn::MulAdd(ex, ex, hn::MulAdd(ey, ey, hn::Mul(ez, ez))));
+  const auto radius_a = hn::GatherIndex(d, arr.radius_m, ia);
+  const auto radius_b = hn::GatherIndex(d, arr.radius_m, ib);
+  hn::StoreU(hn::Sub(hn::Sub(axis_m, radius_a), radius_b), d, out.distance_m + i);
+
+  if constexpr (kWithPoints) {
+    if (out.axis_distance_m != nullptr) hn::StoreU(axis_m, d, out.axis_distance_m + i);
+    // World-frame points; an endpoint at parameter 1 is the stored p1 bit-exactly (at 0,
+    // p0 + 0 * d is p0 already).
+    const auto s_is_1 = s == one;
+    const auto t_is_1 = t == one;
+    const auto pax = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[0], ia),
+                                    hn::MulAdd(s, dax, a0x));
+    const auto pay = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[1], ia),
+                                    hn::MulAdd(s, day, a0y));
+    const auto paz = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[2], ia),
+                                    hn::MulAdd(s, daz, a0z));
+    const auto pbx = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[0], ib),
+                                    hn::MulAdd(t, dbx, b0x));
+    const auto pby = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[1], ib),
+                                    hn::MulAdd(t, dby, b0y));
+    const auto pbz = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[2], ib),
+                                    hn::MulAdd(t, dbz, b0z));
+    hn::StoreInterleaved3(pax, pay, paz, d, out.point_a_W + 3 * i);
+    hn::StoreInterleaved3(pbx, pby, pbz, d, out.point_b_W + 3 * i);
+  }
+}
+
+template <bool kWithPoints>
+HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs, std::size_t count,
+                         const Outputs& out) {
+  const hn::ScalableTag<double> d;
+  const std::size_t lanes = hn::Lanes(d);
+  std::size_t i = 0;
+  for (; i + lanes <= count; i += lanes) PairLanes<kWithPoints>(d, arr, pairs, i, out);
+  if (i == count) return;
+
+  // The last, partial vector: run a full one on a copy padded with the last pair, into local
+  // outputs, and copy back the lanes that exist. Fixed-size stack arrays: no allocation.
+  constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(double);
+  const std::size_t rest = count - i;
+  PairIndex tail_pairs[kMaxLanes];
+  HWY_ALIGN double tail_distance[kMaxLanes];
+  HWY_ALIGN double tail_axis[kMaxLanes];
+  HWY_ALIGN double tail_a[3 * kMaxLanes];
+  HWY_ALIGN double tail_b[3 * kMaxLanes];
+  for (std::size_t k = 0; k < lanes; ++k) tail_pairs[k] = pairs[i + (k < rest ? k : rest - 1)];
+  const Outputs tail{tail_distance, out.axis_distance_m != nullptr ? tail_axis : nullptr, tail_a,
+                     tail_b};
+  PairLanes<kWithPoints>(d, arr, tail_pairs, 0, tail);
+  std::memcpy(out.distance_m + i, tail_distance, rest * sizeof(double));
+  if constexpr (kWithPoints) {
+    if (out.axis_distance_m != nullptr) {
+      std::memcpy(out.axis_distance_m + i, tail_axis, rest * sizeof(double));
+    }
+    std::memcpy(out.point_a_W + 3 * i, tail_a, 3 * rest * sizeof(double));
+    std::memcpy(out.point_b_W + 3 * i, tail_b, 3 * rest * sizeof(double));
+  }
+}
+
+// The per-target entry points that exact_batch.cpp exports for dynamic dispatch.
+HWY_NOINLINE void Run(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs, std::size_t count,
+                      const Outputs& out) {
+  if (out.point_a_W != nullptr) {
+    RunPairs<true>(arr, pairs, count, out);
+  } else {
+    RunPairs<false>(arr, pairs, count, out);
+  }
+}
+
+HWY_NOINLINE const char* ActiveTargetName() { return hwy::TargetName(HWY_TARGET); }
+
+// NOLINTNEXTLINE(google-readability-namespace-comments)
+}  // namespace HWY_NAMESPACE
+}  // namespace exact_batch
+}  // namespace capwatch
+HWY_AFTER_NAMESPACE();
+
+#endif  // include guard toggle

@@ -1,0 +1,198 @@
+#pragma once
+// Capsules as a structure of arrays, the input of the batch distance queries.
+//
+// A batch kernel gathers the same quantity of many capsules into one SIMD register, so each
+// quantity lives in its own array. The per-capsule quantities every pair needs (the direction
+// d = p1 - p0, |d|^2, 1/|d|^2) are computed once when a capsule is stored, not once per pair it
+// appears in. Every array starts on a 64-byte boundary (one cache line, one AVX-512 register) and
+// is padded with zeros to a multiple of 8 entries.
+//
+// Header-only on purpose: the buffer is a plain container that core and every backend share.
+
+#include "capwatch/core/capsule.hpp"
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <new>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace capwatch {
+
+namespace detail {
+
+/// std::allocator with a fixed over-alignment, so that a std::vector can own SIMD arrays.
+template <class T, std::size_t kAlignment_bytes>
+struct AlignedAllocator {
+  using value_type = T;
+  template <class U>
+  struct rebind {
+    using other = AlignedAllocator<U, kAlignment_bytes>;
+  };
+
+  AlignedAllocator() = default;
+  template <class U>
+  explicit AlignedAllocator(const AlignedAllocator<U, kAlignment_bytes>&) noexcept {}
+
+  T* allocate(std::size_t n) {
+    if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_array_new_length();
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{kAlignment_bytes}));
+  }
+  void deallocate(T* p, std::size_t) noexcept {
+    ::operator delete(p, std::align_val_t{kAlignment_bytes});
+  }
+  friend bool operator==(const AlignedAllocator&, const AlignedAllocator&) { return true; }
+};
+
+}  // namespace detail
+
+/// Capsules in the world frame W as a structure of arrays (see the file comment). Not thread safe
+/// for writing; concurrent reads are fine.
+class CapsuleBuffer {
+ public:
+  static constexpr std::size_t kAlignment_bytes = 64;
+  /// Every array holds a multiple of this many entries (one 64-byte line of doubles).
+  static constexpr std::size_t kPadding = kAlignment_bytes / sizeof(double);
+
+  CapsuleBuffer() = default;
+  explicit CapsuleBuffer(std::span<const Capsule> capsules) { assign(capsules); }
+
+  /// Replaces the contents by `capsules`. Allocates only when the capacity has to grow, so that a
+  /// buffer refilled every cycle with the same number of capsules allocates once.
+  void assign(std::span<const Capsule> capsules) {
+    resize(capsules.size());
+    for (std::size_t i = 0; i < capsules.size(); ++i) set(i, capsules[i]);
+  }
+
+  /// n capsules; added ones are points at the origin with radius 0. Allocates only when the
+  /// capacity grows (existing capsules are kept).
+  void resize(std::size_t n) {
+    if (n > std::numeric_limits<std::uint32_t>::max()) {
+      throw std::length_error("CapsuleBuffer: more capsules than a PairIndex can address");
+    }
+    const std::size_t stride = (n + kPadding - 1) / kPadding * kPadding;
+    if (stride > stride_) {
+      Storage grown(kFieldCount * stride, 0.0);
+      for (std::size_t f = 0; f < kFieldCount; ++f) {
+        std::copy_n(storage_.data() + f * stride_, size_, grown.data() + f * stride);
+      }
+      storage_.swap(grown);
+      stride_ = stride;
+    } else {
+      // Shrinking: zero the entries given up, so that the padding stays valid input.
+      for (std::size_t f = 0; f < kFieldCount; ++f) {
+        std::fill(storage_.data() + f * stride_ + std::min(n, size_),
+                  storage_.data() + f * stride_ + size_, 0.0);
+      }
+    }
+    size_ = n;
+  }
+
+  /// Stores capsule i (i < size()) and computes its per-capsule quantities. The input must satisfy
+  /// is_valid(); like the backends, the buffer does not check.
+  void set(std::size_t i, const Capsule& c) {
+    if (i >= size_) throw std::out_of_range("CapsuleBuffer::set: index out of range");
+    double* s = storage_.data() + i;
+    const double dx = c.p1_W.x() - c.p0_W.x();
+    const double dy = c.p1_W.y() - c.p0_W.y();
+    const double dz = c.p1_W.z() - c.p0_W.z();
+    const double dd = dx * dx + dy * dy + dz * dz;
+    const double inv_dd = inverse_length_sq(dd);
+    s[kP0x * stride_] = c.p0_W.x();
+    s[kP0y * stride_] = c.p0_W.y();
+    s[kP0z * stride_] = c.p0_W.z();
+    s[kP1x * stride_] = c.p1_W.x();
+    s[kP1y * stride_] = c.p1_W.y();
+    s[kP1z * stride_] = c.p1_W.z();
+    s[kDx * stride_] = dx;
+    s[kDy * stride_] = dy;
+    s[kDz * stride_] = dz;
+    s[kLengthSq * stride_] = dd;
+    s[kInvLengthSq * stride_] = inv_dd;
+    s[kRadius * stride_] = c.radius_m;
+  }
+
+  /// Capsule i as it was stored (bit-exact endpoints and radius).
+  Capsule capsule(std::size_t i) const {
+    if (i >= size_) throw std::out_of_range("CapsuleBuffer::capsule: index out of range");
+    const double* s = storage_.data() + i;
+    Capsule c;
+    c.p0_W = {s[kP0x * stride_], s[kP0y * stride_], s[kP0z * stride_]};
+    c.p1_W = {s[kP1x * stride_], s[kP1y * stride_], s[kP1z * stride_]};
+    c.radius_m = s[kRadius * stride_];
+    return c;
+  }
+
+  /// 1/|d|^2 as stored: 0 for a point, so that a projection onto the segment returns its start.
+  /// A non-zero |d|^2 so small that 1/|d|^2 overflows (|d| < 1e-154 m) is treated as a point too,
+  /// which moves an answer by less than |d|.
+  static double inverse_length_sq(double length_sq_m2) {
+    const double inv = length_sq_m2 > 0.0 ? 1.0 / length_sq_m2 : 0.0;
+    return inv <= std::numeric_limits<double>::max() ? inv : 0.0;
+  }
+
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+
+  // The arrays, each size() entries long (plus zero padding), 64-byte aligned. axis is 0, 1, 2
+  // for x, y, z.
+  const double* p0_W(int axis) const { return field(kP0x + axis); }
+  const double* p1_W(int axis) const { return field(kP1x + axis); }
+  /// Direction d = p1_W - p0_W (world frame, m).
+  const double* d_W(int axis) const { return field(kDx + axis); }
+  /// |d|^2 in m^2.
+  const double* length_sq_m2() const { return field(kLengthSq); }
+  /// 1/|d|^2 in 1/m^2, 0 for a zero-length segment.
+  const double* inv_length_sq_per_m2() const { return field(kInvLengthSq); }
+  const double* radius_m() const { return field(kRadius); }
+
+ private:
+  enum Field : std::size_t {
+    kP0x,
+    kP0y,
+    kP0z,
+    kP1x,
+    kP1y,
+    kP1z,
+    kDx,
+    kDy,
+    kDz,
+    kLengthSq,
+    kInvLengthSq,
+    kRadius,
+    kFieldCount
+  };
+  using Storage = std::vector<double, detail::AlignedAllocator<double, kAlignment_bytes>>;
+
+  const double* field(std::size_t f) const { return storage_.data() + f * stride_; }
+
+  Storage storage_;
+  std::size_t size_ = 0;
+  std::size_t stride_ = 0;  ///< entries per array, a multiple of kPadding
+};
+
+/// Throws std::invalid_argument unless an output span has one entry per pair.
+inline void check_batch_size(std::size_t out_size, std::size_t pair_count, const char* what) {
+  if (out_size != pair_count) {
+    throw std::invalid_argument(std::string(what) + ": output size " + std::to_string(out_size) +
+                                " != " + std::to_string(pair_count) + " pairs");
+  }
+}
+
+/// Throws std::out_of_range when a pair indexes past the buffer. The batch entry points check
+/// once, up front, so that their loops read without bounds checks.
+inline void check_pair_indices(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                               const char* what) {
+  std::uint32_t max_index = 0;
+  for (const PairIndex& p : pairs) max_index = std::max(max_index, std::max(p.a, p.b));
+  if (!pairs.empty() && max_index >= capsules.size()) {
+    throw std::out_of_range(std::string(what) + ": capsule index " + std::to_string(max_index) +
+                            " >= " + std::to_string(capsules.size()) + " capsules");
+  }
+}
+
+}  // namespace capwatch
