@@ -1,12 +1,18 @@
 // ns per pair for every registered backend on seeded pair sets. Benchmarks are generated from the
 // registry, so a new backend is measured without touching this file.
+//  - distance/<backend>/<set>: one distance() call per iteration (time per iteration = ns/pair);
+//  - distance_batch/<backend>/<set>: one signed_distance_batch() of kPairs pairs per iteration,
+//    counter ns_per_pair. The exact backend's kernel runs on the SIMD target in the context line
+//    exact_simd_target; CAPWATCH_SIMD=<target> forces a lower one (see exact_simd.hpp).
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/experiments/pair_sets.hpp"
 
 #include <benchmark/benchmark.h>
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -28,6 +34,35 @@ void bench_backend(benchmark::State& state, const std::string& backend_name,
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
+// The batch entry point on one buffer holding the set's capsules in pair order (a0, b0, a1, b1,
+// ...), pairs (2i, 2i + 1).
+void bench_backend_batch(benchmark::State& state, const std::string& backend_name,
+                         const std::string& set_name) {
+  const capwatch::Registry registry = capwatch::make_registry();
+  auto backend = registry.create(backend_name);
+  const auto set = capwatch::pair_set(set_name, kPairs, kSeed);
+  std::vector<capwatch::Capsule> capsules;
+  std::vector<capwatch::PairIndex> pairs;
+  for (const auto& p : set) {
+    pairs.push_back({static_cast<std::uint32_t>(capsules.size()),
+                     static_cast<std::uint32_t>(capsules.size() + 1)});
+    capsules.push_back(p.a);
+    capsules.push_back(p.b);
+  }
+  const capwatch::CapsuleBuffer buffer(capsules);
+  std::vector<double> distance_m(pairs.size());
+  for (auto _ : state) {
+    backend->signed_distance_batch(buffer, pairs, distance_m);
+    benchmark::DoNotOptimize(distance_m.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pairs.size()));
+  // Inverted rate of (pairs * 1e-9) per iteration: seconds * 1e9 / pairs = ns per pair.
+  state.counters["ns_per_pair"] =
+      benchmark::Counter(static_cast<double>(pairs.size()) * 1e-9,
+                         benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -39,6 +74,14 @@ int main(int argc, char** argv) {
           ->Unit(benchmark::kNanosecond);
     }
   }
+  for (const std::string& name : registry.names()) {
+    for (const std::string set : {"random", "near_parallel", "overlapping"}) {
+      benchmark::RegisterBenchmark(("distance_batch/" + name + "/" + set).c_str(),
+                                   bench_backend_batch, name, set)
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  benchmark::AddCustomContext("exact_simd_target", capwatch::exact_simd_target());
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -4,9 +4,11 @@
 //
 // The arithmetic is segment_kernel.hpp's, operation for operation (see there and exact.cpp for why
 // it is exact). It has no data-dependent branch at all: the method needs none (clamps are Min/Max),
-// and the one guard (parallel or degenerate, |da x db|^2 = 0) is a mask. Per pair it gathers 8
-// doubles of each capsule from the structure-of-arrays buffer (16 with the points) and allocates
-// nothing.
+// and the one guard (parallel or degenerate, |da x db|^2 = 0) is a mask. Per pair it reads the
+// 64-byte record of each capsule (CapsuleBuffer::records: 8 doubles, one aligned load per lane
+// width) and transposes the records of one vector of pairs in registers, which is four times
+// cheaper than gathering the same doubles from the arrays (see capsule_buffer.hpp). With the
+// points it also gathers the p1 arrays, for endpoints that are bit-exact. It allocates nothing.
 
 #if defined(CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_
@@ -32,31 +34,51 @@ namespace hn = hwy::HWY_NAMESPACE;
 static_assert(sizeof(PairIndex) == sizeof(std::uint64_t) && alignof(PairIndex) == 4,
               "pairs are loaded as one 64-bit lane each: a in the low half, b in the high half");
 
+constexpr std::size_t kFields = CapsuleBuffer::kRecordDoubles;
+
+// fields[f] lane k = record field f of capsule idx(k), for the Lanes(d) capsules of one vector of
+// pairs. Each record is 8 / N vectors of N fields; every block of N fields of the N capsules is an
+// N x N transpose in log2(N) rounds of ConcatEven / ConcatOdd (one two-source permute each on
+// AVX-512): round after round the low bit of the field index moves from the lanes into the vector
+// index while a capsule bit moves into the lanes.
+template <class D, class Index>
+HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records, Index idx,
+                            hn::Vec<D> (&fields)[kFields]) {
+  constexpr std::size_t kN = hn::MaxLanes(D());
+  static_assert(kFields % kN == 0, "a record is a whole number of vectors");
+  for (std::size_t block = 0; block < kFields / kN; ++block) {
+    hn::Vec<D> v[kN];
+    for (std::size_t k = 0; k < kN; ++k) {
+      v[k] = hn::Load(d, records + kFields * std::size_t{idx(k)} + block * kN);
+    }
+#if HWY_TARGET != HWY_SCALAR  // one lane: nothing to transpose (and no ConcatEven)
+    for (std::size_t round = 1; round < kN; round *= 2) {
+      hn::Vec<D> w[kN];
+      for (std::size_t k = 0; k < kN / 2; ++k) {
+        w[k] = hn::ConcatEven(d, v[2 * k + 1], v[2 * k]);
+        w[k + kN / 2] = hn::ConcatOdd(d, v[2 * k + 1], v[2 * k]);
+      }
+      for (std::size_t k = 0; k < kN; ++k) v[k] = w[k];
+    }
+#endif
+    for (std::size_t k = 0; k < kN; ++k) fields[block * kN + k] = v[k];
+  }
+}
+
 // Pairs [i, i + Lanes(d)) of `pairs`: distances (and points) written to `out` at those entries.
 template <bool kWithPoints, class D>
 HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
                           std::size_t i, const Outputs& out) {
-  const hn::RebindToUnsigned<D> du;
-  const hn::RebindToSigned<D> di;
-  // PairIndex {uint32 a, uint32 b} read as one little-endian uint64: a | b << 32.
-  const auto packed = hn::LoadU(du, reinterpret_cast<const std::uint64_t*>(pairs + i));
-  const auto ia = hn::BitCast(di, hn::And(packed, hn::Set(du, 0xFFFFFFFFull)));
-  const auto ib = hn::BitCast(di, hn::ShiftRight<32>(packed));
-
-  const auto a0x = hn::GatherIndex(d, arr.p0_W[0], ia);
-  const auto a0y = hn::GatherIndex(d, arr.p0_W[1], ia);
-  const auto a0z = hn::GatherIndex(d, arr.p0_W[2], ia);
-  const auto b0x = hn::GatherIndex(d, arr.p0_W[0], ib);
-  const auto b0y = hn::GatherIndex(d, arr.p0_W[1], ib);
-  const auto b0z = hn::GatherIndex(d, arr.p0_W[2], ib);
-  const auto dax = hn::GatherIndex(d, arr.d_W[0], ia);
-  const auto day = hn::GatherIndex(d, arr.d_W[1], ia);
-  const auto daz = hn::GatherIndex(d, arr.d_W[2], ia);
-  const auto dbx = hn::GatherIndex(d, arr.d_W[0], ib);
-  const auto dby = hn::GatherIndex(d, arr.d_W[1], ib);
-  const auto dbz = hn::GatherIndex(d, arr.d_W[2], ib);
-  const auto inv_aa = hn::GatherIndex(d, arr.inv_length_sq_per_m2, ia);
-  const auto inv_bb = hn::GatherIndex(d, arr.inv_length_sq_per_m2, ib);
+  using RF = CapsuleBuffer::RecordField;
+  hn::Vec<D> fa[kFields], fb[kFields];
+  LoadRecords(d, arr.records, [&](std::size_t k) { return pairs[i + k].a; }, fa);
+  LoadRecords(d, arr.records, [&](std::size_t k) { return pairs[i + k].b; }, fb);
+  const auto a0x = fa[RF::kRecordP0x], a0y = fa[RF::kRecordP0y], a0z = fa[RF::kRecordP0z];
+  const auto b0x = fb[RF::kRecordP0x], b0y = fb[RF::kRecordP0y], b0z = fb[RF::kRecordP0z];
+  const auto dax = fa[RF::kRecordDx], day = fa[RF::kRecordDy], daz = fa[RF::kRecordDz];
+  const auto dbx = fb[RF::kRecordDx], dby = fb[RF::kRecordDy], dbz = fb[RF::kRecordDz];
+  const auto inv_aa = fa[RF::kRecordInvLengthSq];
+  const auto inv_bb = fb[RF::kRecordInvLengthSq];
 
   // r = b0 - a0: the problem in the frame at a0.
   const auto rx = hn::Sub(b0x, a0x);
@@ -90,14 +112,19 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
   const auto ey = hn::MulSub(s, day, hn::MulAdd(t, dby, ry));
   const auto ez = hn::MulSub(s, daz, hn::MulAdd(t, dbz, rz));
   const auto axis_m = hn::Sqrt(hn::MulAdd(ex, ex, hn::MulAdd(ey, ey, hn::Mul(ez, ez))));
-  const auto radius_a = hn::GatherIndex(d, arr.radius_m, ia);
-  const auto radius_b = hn::GatherIndex(d, arr.radius_m, ib);
-  hn::StoreU(hn::Sub(hn::Sub(axis_m, radius_a), radius_b), d, out.distance_m + i);
+  hn::StoreU(hn::Sub(hn::Sub(axis_m, fa[RF::kRecordRadius]), fb[RF::kRecordRadius]), d,
+             out.distance_m + i);
 
   if constexpr (kWithPoints) {
     if (out.axis_distance_m != nullptr) hn::StoreU(axis_m, d, out.axis_distance_m + i);
     // World-frame points; an endpoint at parameter 1 is the stored p1 bit-exactly (at 0,
     // p0 + 0 * d is p0 already).
+    const hn::RebindToUnsigned<D> du;
+    const hn::RebindToSigned<D> di;
+    // PairIndex {uint32 a, uint32 b} read as one little-endian uint64: a | b << 32.
+    const auto packed = hn::LoadU(du, reinterpret_cast<const std::uint64_t*>(pairs + i));
+    const auto ia = hn::BitCast(di, hn::And(packed, hn::Set(du, 0xFFFFFFFFull)));
+    const auto ib = hn::BitCast(di, hn::ShiftRight<32>(packed));
     const auto s_is_1 = s == one;
     const auto t_is_1 = t == one;
     const auto pax = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[0], ia),

@@ -9,8 +9,11 @@
 
 namespace capwatch::exact_batch {
 
-/// The buffer's arrays, as the kernel reads them.
+/// The buffer's arrays, as the kernel reads them: the per-capsule records (p0, d, 1/|d|^2, radius;
+/// see CapsuleBuffer::RecordField) and the p1 arrays for bit-exact endpoints. The portable loop
+/// reads the other arrays.
 struct Arrays {
+  const double* records;
   const double* p0_W[3];
   const double* p1_W[3];
   const double* d_W[3];
@@ -19,7 +22,8 @@ struct Arrays {
 };
 
 inline Arrays arrays_of(const CapsuleBuffer& b) {
-  return {{b.p0_W(0), b.p0_W(1), b.p0_W(2)},
+  return {b.records(),
+          {b.p0_W(0), b.p0_W(1), b.p0_W(2)},
           {b.p1_W(0), b.p1_W(1), b.p1_W(2)},
           {b.d_W(0), b.d_W(1), b.d_W(2)},
           b.inv_length_sq_per_m2(),
