@@ -10,6 +10,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <ctime>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +36,12 @@ void bench_backend(benchmark::State& state, const std::string& backend_name,
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
+double thread_cpu_ns() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+}
+
 // The batch entry point on one buffer holding the set's capsules in pair order (a0, b0, a1, b1,
 // ...), pairs (2i, 2i + 1).
 void bench_backend_batch(benchmark::State& state, const std::string& backend_name,
@@ -51,16 +59,17 @@ void bench_backend_batch(benchmark::State& state, const std::string& backend_nam
   }
   const capwatch::CapsuleBuffer buffer(capsules);
   std::vector<double> distance_m(pairs.size());
+  const double start_ns = thread_cpu_ns();
   for (auto _ : state) {
     backend->signed_distance_batch(buffer, pairs, distance_m);
     benchmark::DoNotOptimize(distance_m.data());
     benchmark::ClobberMemory();
   }
+  const double cpu_ns = thread_cpu_ns() - start_ns;
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pairs.size()));
-  // Inverted rate of (pairs * 1e-9) per iteration: seconds * 1e9 / pairs = ns per pair.
+  // CPU time of this thread per pair: on a shared machine, wall time also counts other processes.
   state.counters["ns_per_pair"] =
-      benchmark::Counter(static_cast<double>(pairs.size()) * 1e-9,
-                         benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+      cpu_ns / static_cast<double>(state.iterations() * pairs.size());
 }
 
 }  // namespace

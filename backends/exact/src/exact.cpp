@@ -2,16 +2,17 @@
 // a convex quadratic on the unit square of the segment parameters. Its constrained minimum is found
 // by clamp and reproject:
 //   s1 = clamp(s_line),   t = clamp(T(s1)),   s = clamp(S(t)),
-// where s_line is the parameter on a of the line-line closest points, T(s) = (s da.db - r.db)/|db|^2
-// is the parameter of the foot of a(s) on line b, S(t) = (t da.db + r.da)/|da|^2 that of b(t) on
-// line a, and clamp is to [0, 1].
+// where s_line is the parameter on a of the line-line closest points, clamp is to [0, 1], and the
+// projections onto the lines are T(s) = (s da.db - r.db) / |db|^2 (the parameter of the foot of
+// a(s) on line b) and S(t) = (t da.db + r.da) / |da|^2 (that of b(t) on line a).
 //
 // Why it is the exact minimum. Let g(s) = min over real t of q(s, t) = q(s, T(s)), the squared
 // distance of a(s) from line b: a convex quadratic, minimised at s_line (by every s when the
 // segments are parallel). So s1 minimises g on [0, 1], and P = (s1, T(s1)) minimises q on the strip
 // [0, 1] x R, which contains the square.
-//  (a) T(s1) in [0, 1]: P lies in the square, so it is the minimum; then t = T(s1), and S(t), the
-//      minimiser of q(., t), gives back s1 (or an equally good s when the segments are parallel).
+//  (a) T(s1) in [0, 1]: P lies in the square, so it is the minimum; then t = T(s1), and
+//      s = clamp(S(t)), the minimiser of q(., t) on [0, 1], is s1 again (or, for parallel segments,
+//      an s at the same distance).
 //  (b) T(s1) > 1: let M be a minimiser on the square. As q(P) <= q(M) and q is convex, q does not
 //      increase from M towards P; if M had t < 1, the segment M -> P, which stays in the strip,
 //      would cross the edge t = 1 at a point of the square no worse than M. So the edge t = 1
@@ -23,15 +24,15 @@
 // on the two segments, an upper bound on the true distance.
 //
 // Accuracy. The argument of (a)-(c) holds for any s1 in [0, 1] with the bound
-// min <= answer <= g(s1) (in (b), q <= max(q(M), q(P)) along M -> P), so an error in s_line costs
-// only what it costs on g, whose curvature is |da|^2 sin^2(angle): near parallel, where s_line is
-// inaccurate, g is flat and s1 hardly matters; at large angles s_line is accurate. Computing s_line
-// in the cross-product form (r x db).(da x db) / |da x db|^2, whose error is ~eps/sin(angle), keeps
-// the product at the rounding level of the inputs (the normal equations, eps/sin^2, would not).
-// The projections T and S are well conditioned. The problem is posed in the frame at a0 (r, da, db
-// are differences of world coordinates), so coordinates far from the world origin lose nothing.
-// The batch kernel (exact_batch-inl.h) is the same arithmetic, one lane per pair
-// (segment_kernel.hpp).
+// min <= answer <= max(min, g(s1)) (in (b), q <= max(q(M), q(P)) along M -> P), so an error in
+// s_line costs only what it costs on g, whose curvature is |da|^2 sin^2(angle): near parallel,
+// where s_line is inaccurate, g is flat and s1 hardly matters; at large angles s_line is accurate.
+// Computing s_line in the cross-product form (r x db).(da x db) / |da x db|^2, whose error is
+// ~eps/sin(angle), keeps the product at the rounding level of the inputs (the normal equations,
+// eps/sin^2, would not). The projections T and S are well conditioned. The problem is posed in the
+// frame at a0 (r, da, db are differences of world coordinates), so coordinates far from the world
+// origin lose nothing. The batch kernel (exact_batch-inl.h) is the same arithmetic, one lane per
+// pair (segment_kernel.hpp).
 #include "capwatch/backends/exact.hpp"
 
 #include "capwatch/backends/exact_simd.hpp"
@@ -43,6 +44,17 @@
 #include <stdexcept>
 
 namespace capwatch {
+
+namespace {
+
+static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double),
+              "the kernel writes points as x, y, z triples into arrays of Eigen::Vector3d");
+
+double* xyz(std::span<Eigen::Vector3d> points) {
+  return points.empty() ? nullptr : points.data()->data();
+}
+
+}  // namespace
 
 SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
                                             const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
@@ -60,7 +72,7 @@ SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eig
   out.s = c.s;
   out.t = c.t;
   out.distance = std::sqrt(c.distance_sq_m2);
-  // Endpoints bit-exactly; an interior point from its own segment's start.
+  // Endpoints bit-exactly (at s = 0, p0 + 0 * d is p0 already), interior points from the start.
   if (c.s >= 1.0) {
     out.point_a = a1;
   } else {
@@ -74,31 +86,23 @@ SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eig
   return out;
 }
 
-namespace {
-
-static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double),
-              "the kernel writes points as x, y, z triples into arrays of Eigen::Vector3d");
-
-double* xyz(std::span<Eigen::Vector3d> points) { return points.empty() ? nullptr : points.data()->data(); }
-
-}  // namespace
-
 ExactBackend::ExactBackend() { exact_simd_target(); }
 
 DistanceResult ExactBackend::distance(const Capsule& a, const Capsule& b) {
   const SegmentClosestPoints c = segment_closest_points(a.p0_W, a.p1_W, b.p0_W, b.p1_W);
-  DistanceResult r;
-  r.point_a_W = c.point_a;
-  r.point_b_W = c.point_b;
-  r.axis_distance_m = c.distance;  // from the local frame: more accurate than |point_a - point_b|
-  r.distance_m = c.distance - a.radius_m - b.radius_m;
-  r.status = Status::ok;
-  return r;
+  // Built in one go (the diagnostics keep their defaults) rather than default-built and
+  // overwritten: at ~20 ns per call the second set of stores shows.
+  return DistanceResult{
+      .distance_m = c.distance - a.radius_m - b.radius_m,
+      .axis_distance_m = c.distance,  // from the local frame: more accurate than |pa - pb|
+      .point_a_W = c.point_a,
+      .point_b_W = c.point_b,
+      .status = Status::ok,
+  };
 }
 
 void ExactBackend::distance_batch(std::span<const Capsule> capsules,
-                                  std::span<const PairIndex> pairs,
-                                  std::span<DistanceResult> out) {
+                                  std::span<const PairIndex> pairs, std::span<DistanceResult> out) {
   check_batch_size(out.size(), pairs.size(), "distance_batch");
   buffer_.assign(capsules);
   check_pair_indices(buffer_, pairs, "distance_batch");

@@ -36,11 +36,50 @@ static_assert(sizeof(PairIndex) == sizeof(std::uint64_t) && alignof(PairIndex) =
 
 constexpr std::size_t kFields = CapsuleBuffer::kRecordDoubles;
 
+// In-place transpose of kN vectors of kN doubles: afterwards v[f] lane k is what v[k] lane f was.
+// The cheapest shuffles of each width (one instruction each, no index vectors): lane pairs within
+// 128-bit blocks, then 128-bit blocks, then 256-bit halves.
+template <class D, std::size_t kN>
+HWY_INLINE void Transpose(D d, hn::Vec<D> (&v)[kN]) {
+  (void)d;
+#if HWY_TARGET != HWY_SCALAR  // one lane: nothing to do
+  // Lane pairs: t[2m] = (v[2m][0], v[2m+1][0], v[2m][2], v[2m+1][2], ...), t[2m+1] the odd lanes.
+  hn::Vec<D> t[kN];
+  for (std::size_t m = 0; m < kN / 2; ++m) {
+    t[2 * m] = hn::InterleaveLower(d, v[2 * m], v[2 * m + 1]);
+    t[2 * m + 1] = hn::InterleaveUpper(d, v[2 * m], v[2 * m + 1]);
+  }
+#if HWY_MAX_BYTES == 16
+  for (std::size_t k = 0; k < kN; ++k) v[k] = t[k];
+#elif HWY_MAX_BYTES == 32
+  // Halves: field f (f < 2) of rows 0-1 in t[f] low, rows 2-3 in t[2 + f] low; f + 2 in the highs.
+  v[0] = hn::ConcatLowerLower(d, t[2], t[0]);
+  v[1] = hn::ConcatLowerLower(d, t[3], t[1]);
+  v[2] = hn::ConcatUpperUpper(d, t[2], t[0]);
+  v[3] = hn::ConcatUpperUpper(d, t[3], t[1]);
+#elif HWY_MAX_BYTES == 64
+  // Blocks: u[...] puts rows 0-1 and 2-3 (or 4-5 and 6-7) side by side in adjacent blocks.
+  hn::Vec<D> u[kN];
+  for (std::size_t q = 0; q < 2; ++q) {    // rows 0-3, rows 4-7
+    for (std::size_t f = 0; f < 2; ++f) {  // even, odd fields
+      const hn::Vec<D> lo = t[4 * q + f], hi = t[4 * q + 2 + f];
+      u[4 * q + f] = hn::OddEvenBlocks(hn::SwapAdjacentBlocks(hi), lo);      // fields f, f + 4
+      u[4 * q + 2 + f] = hn::OddEvenBlocks(hi, hn::SwapAdjacentBlocks(lo));  // fields f + 2, f + 6
+    }
+  }
+  // Halves: rows 0-3 in the low half, rows 4-7 in the high half.
+  for (std::size_t f = 0; f < 4; ++f) {
+    v[f] = hn::ConcatLowerLower(d, u[4 + f], u[f]);
+    v[f + 4] = hn::ConcatUpperUpper(d, u[4 + f], u[f]);
+  }
+#else
+#error "unexpected vector width"
+#endif
+#endif  // HWY_TARGET != HWY_SCALAR
+}
+
 // fields[f] lane k = record field f of capsule idx(k), for the Lanes(d) capsules of one vector of
-// pairs. Each record is 8 / N vectors of N fields; every block of N fields of the N capsules is an
-// N x N transpose in log2(N) rounds of ConcatEven / ConcatOdd (one two-source permute each on
-// AVX-512): round after round the low bit of the field index moves from the lanes into the vector
-// index while a capsule bit moves into the lanes.
+// pairs: per block of kN fields, kN aligned loads (one per capsule) and a kN x kN transpose.
 template <class D, class Index>
 HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records, Index idx,
                             hn::Vec<D> (&fields)[kFields]) {
@@ -51,16 +90,7 @@ HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records, Index idx,
     for (std::size_t k = 0; k < kN; ++k) {
       v[k] = hn::Load(d, records + kFields * std::size_t{idx(k)} + block * kN);
     }
-#if HWY_TARGET != HWY_SCALAR  // one lane: nothing to transpose (and no ConcatEven)
-    for (std::size_t round = 1; round < kN; round *= 2) {
-      hn::Vec<D> w[kN];
-      for (std::size_t k = 0; k < kN / 2; ++k) {
-        w[k] = hn::ConcatEven(d, v[2 * k + 1], v[2 * k]);
-        w[k + kN / 2] = hn::ConcatOdd(d, v[2 * k + 1], v[2 * k]);
-      }
-      for (std::size_t k = 0; k < kN; ++k) v[k] = w[k];
-    }
-#endif
+    Transpose(d, v);
     for (std::size_t k = 0; k < kN; ++k) fields[block * kN + k] = v[k];
   }
 }
@@ -71,8 +101,10 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
                           std::size_t i, const Outputs& out) {
   using RF = CapsuleBuffer::RecordField;
   hn::Vec<D> fa[kFields], fb[kFields];
-  LoadRecords(d, arr.records, [&](std::size_t k) { return pairs[i + k].a; }, fa);
-  LoadRecords(d, arr.records, [&](std::size_t k) { return pairs[i + k].b; }, fb);
+  LoadRecords(
+      d, arr.records, [&](std::size_t k) { return pairs[i + k].a; }, fa);
+  LoadRecords(
+      d, arr.records, [&](std::size_t k) { return pairs[i + k].b; }, fb);
   const auto a0x = fa[RF::kRecordP0x], a0y = fa[RF::kRecordP0y], a0z = fa[RF::kRecordP0z];
   const auto b0x = fb[RF::kRecordP0x], b0y = fb[RF::kRecordP0y], b0z = fb[RF::kRecordP0z];
   const auto dax = fa[RF::kRecordDx], day = fa[RF::kRecordDy], daz = fa[RF::kRecordDz];
@@ -127,18 +159,18 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
     const auto ib = hn::BitCast(di, hn::ShiftRight<32>(packed));
     const auto s_is_1 = s == one;
     const auto t_is_1 = t == one;
-    const auto pax = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[0], ia),
-                                    hn::MulAdd(s, dax, a0x));
-    const auto pay = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[1], ia),
-                                    hn::MulAdd(s, day, a0y));
-    const auto paz = hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[2], ia),
-                                    hn::MulAdd(s, daz, a0z));
-    const auto pbx = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[0], ib),
-                                    hn::MulAdd(t, dbx, b0x));
-    const auto pby = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[1], ib),
-                                    hn::MulAdd(t, dby, b0y));
-    const auto pbz = hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[2], ib),
-                                    hn::MulAdd(t, dbz, b0z));
+    const auto pax =
+        hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[0], ia), hn::MulAdd(s, dax, a0x));
+    const auto pay =
+        hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[1], ia), hn::MulAdd(s, day, a0y));
+    const auto paz =
+        hn::IfThenElse(s_is_1, hn::GatherIndex(d, arr.p1_W[2], ia), hn::MulAdd(s, daz, a0z));
+    const auto pbx =
+        hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[0], ib), hn::MulAdd(t, dbx, b0x));
+    const auto pby =
+        hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[1], ib), hn::MulAdd(t, dby, b0y));
+    const auto pbz =
+        hn::IfThenElse(t_is_1, hn::GatherIndex(d, arr.p1_W[2], ib), hn::MulAdd(t, dbz, b0z));
     hn::StoreInterleaved3(pax, pay, paz, d, out.point_a_W + 3 * i);
     hn::StoreInterleaved3(pbx, pby, pbz, d, out.point_b_W + 3 * i);
   }

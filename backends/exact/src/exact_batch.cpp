@@ -14,7 +14,7 @@
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "exact_batch.cpp"  // this file, found through the private include path
-#include <hwy/foreach_target.h>  // must come before highway.h
+#include <hwy/foreach_target.h>               // must come before highway.h
 
 #include <hwy/highway.h>
 

@@ -51,10 +51,8 @@ void run(const Arrays& arr, const PairIndex* pairs, std::size_t count, const Out
     if (out.point_a_W == nullptr) continue;
     if (out.axis_distance_m != nullptr) out.axis_distance_m[i] = axis_m;
     for (int k = 0; k < 3; ++k) {
-      out.point_a_W[3 * i + k] =
-          c.s >= 1.0 ? arr.p1_W[k][a] : arr.p0_W[k][a] + c.s * arr.d_W[k][a];
-      out.point_b_W[3 * i + k] =
-          c.t >= 1.0 ? arr.p1_W[k][b] : arr.p0_W[k][b] + c.t * arr.d_W[k][b];
+      out.point_a_W[3 * i + k] = c.s >= 1.0 ? arr.p1_W[k][a] : arr.p0_W[k][a] + c.s * arr.d_W[k][a];
+      out.point_b_W[3 * i + k] = c.t >= 1.0 ? arr.p1_W[k][b] : arr.p0_W[k][b] + c.t * arr.d_W[k][b];
     }
   }
 }

@@ -15,6 +15,7 @@ struct ClosestParameters {
   double distance_sq_m2 = 0.0;  ///< |a(s) - b(t)|^2, from the local frame at a0
 };
 
+/// min(max(0, x), 1), in the operand order of the kernel's Min(Max(zero, x), one).
 inline double clamp01(double x) { return std::min(std::max(0.0, x), 1.0); }
 
 /// Closest parameters of a(s) = a0 + s da and b(t) = b0 + t db, given r = b0 - a0 and the inverse

@@ -131,9 +131,10 @@ std::vector<double> scalar_distances(const std::vector<CapsulePair>& set) {
 
 void expect_agreement(const std::string& target, const std::string& what, const Agreement& a,
                       std::size_t n) {
-  std::printf("%-7s %-14s n=%-8zu worst |batch - scalar| = %.3g m, / scale = %.3g, %zu not "
-              "bit-identical\n",
-              target.c_str(), what.c_str(), n, a.worst_abs_m, a.worst_rel_scale, a.not_identical);
+  std::printf(
+      "%-7s %-14s n=%-8zu worst |batch - scalar| = %.3g m, / scale = %.3g, %zu not "
+      "bit-identical\n",
+      target.c_str(), what.c_str(), n, a.worst_abs_m, a.worst_rel_scale, a.not_identical);
   EXPECT_LE(a.worst_abs_m, kTolerance_m) << what;
   // The same selection and arithmetic: a few roundings of the configuration's size apart.
   EXPECT_LE(a.worst_rel_scale, 1e-15) << what;
@@ -229,9 +230,10 @@ TEST_P(ExactBatchSets, WitnessPointsLieOnTheSegmentsAndSpanTheAxisDistance) {
       const DistanceResult s = exact.distance(p.a, p.b);
       if (pa[i] != s.point_a_W || pb[i] != s.point_b_W) ++not_identical;
     }
-    std::printf("%-7s %-14s points: off segment <= %.3g m, ||pa - pb| - axis| <= %.3g m, %zu "
-                "not bit-identical to scalar\n",
-                target.c_str(), GetParam().c_str(), off_segment, span, not_identical);
+    std::printf(
+        "%-7s %-14s points: off segment <= %.3g m, ||pa - pb| - axis| <= %.3g m, %zu "
+        "not bit-identical to scalar\n",
+        target.c_str(), GetParam().c_str(), off_segment, span, not_identical);
     EXPECT_LE(off_segment, kTolerance_m);
     EXPECT_LE(span, kTolerance_m);
     // Without FMA the same operations give the same points, endpoints included. With FMA the
@@ -245,9 +247,8 @@ TEST_P(ExactBatchSets, WitnessPointsLieOnTheSegmentsAndSpanTheAxisDistance) {
 
 TEST(ExactBatch, EndpointsAreReportedBitExactly) {
   // Far from the origin, where p0 + (p1 - p0) is not p1: the answer is the pair (a1, b0).
-  const std::vector<Capsule> capsules = {
-      seg({1000.1, 2000.2, -3000.3}, {1001.7, 2000.9, -3000.0}),
-      seg({1003.0, 2003.0, -2999.0}, {1004.0, 2005.0, -2998.0})};
+  const std::vector<Capsule> capsules = {seg({1000.1, 2000.2, -3000.3}, {1001.7, 2000.9, -3000.0}),
+                                         seg({1003.0, 2003.0, -2999.0}, {1004.0, 2005.0, -2998.0})};
   const CapsuleBuffer buffer(capsules);
   const std::vector<PairIndex> pairs(13, PairIndex{0, 1});  // full vectors and a tail
   ExactBackend exact;
@@ -280,7 +281,8 @@ long double full_candidate_distance(const Capsule& a, const Capsule& b) {
   auto S = [&](L t) { return aa == 0 ? L(0) : clamp01((t * ab + ra) / aa); };
   auto q = [&](L s, L t) {
     L e2 = 0;
-    for (int k = 0; k < 3; ++k) e2 += (s * da[k] - t * db[k] - r[k]) * (s * da[k] - t * db[k] - r[k]);
+    for (int k = 0; k < 3; ++k)
+      e2 += (s * da[k] - t * db[k] - r[k]) * (s * da[k] - t * db[k] - r[k]);
     return e2;
   };
   L best = std::min({q(0, T(0)), q(1, T(1)), q(S(0), 0), q(S(1), 1)});

@@ -47,10 +47,10 @@ struct AlignedAllocator {
 
   T* allocate(std::size_t n) {
     if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_array_new_length();
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{kAlignment_bytes}));
+    return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{kAlignment_bytes}));
   }
   void deallocate(T* p, std::size_t) noexcept {
-    ::operator delete(p, std::align_val_t{kAlignment_bytes});
+    ::operator delete (p, std::align_val_t{kAlignment_bytes});
   }
   friend bool operator==(const AlignedAllocator&, const AlignedAllocator&) { return true; }
 };
