@@ -3,7 +3,9 @@
 //  - distance/<backend>/<set>: one distance() call per iteration (time per iteration = ns/pair);
 //  - distance_batch/<backend>/<set>: one signed_distance_batch() of kPairs pairs per iteration,
 //    counter ns_per_pair. The exact backend's kernel runs on the SIMD target in the context line
-//    exact_simd_target; CAPWATCH_SIMD=<target> forces a lower one (see exact_simd.hpp).
+//    exact_simd_target; CAPWATCH_SIMD=<target> forces a lower one (see exact_simd.hpp);
+//  - distance_batch/exact@<target>/<set>: the same on each SIMD target this CPU supports, forced
+//    for the benchmark only, so that one run compares them all.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/experiments/pair_sets.hpp"
@@ -45,7 +47,10 @@ double thread_cpu_ns() {
 // The batch entry point on one buffer holding the set's capsules in pair order (a0, b0, a1, b1,
 // ...), pairs (2i, 2i + 1).
 void bench_backend_batch(benchmark::State& state, const std::string& backend_name,
-                         const std::string& set_name) {
+                         const std::string& set_name, const std::string& simd_target) {
+  // Forced for this benchmark only; the target chosen at start-up (CAPWATCH_SIMD) comes back.
+  const std::string start_target = capwatch::exact_simd_target();
+  if (!simd_target.empty()) capwatch::exact_simd_force(simd_target);
   const capwatch::Registry registry = capwatch::make_registry();
   auto backend = registry.create(backend_name);
   const auto set = capwatch::pair_set(set_name, kPairs, kSeed);
@@ -70,6 +75,8 @@ void bench_backend_batch(benchmark::State& state, const std::string& backend_nam
   // CPU time of this thread per pair: on a shared machine, wall time also counts other processes.
   state.counters["ns_per_pair"] =
       cpu_ns / static_cast<double>(state.iterations() * pairs.size());
+  state.SetLabel(backend_name == "exact" ? capwatch::exact_simd_target() : "");
+  if (!simd_target.empty()) capwatch::exact_simd_force(start_target == "none" ? "" : start_target);
 }
 
 }  // namespace
@@ -86,7 +93,14 @@ int main(int argc, char** argv) {
   for (const std::string& name : registry.names()) {
     for (const std::string set : {"random", "near_parallel", "overlapping"}) {
       benchmark::RegisterBenchmark(("distance_batch/" + name + "/" + set).c_str(),
-                                   bench_backend_batch, name, set)
+                                   bench_backend_batch, name, set, std::string())
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  for (const std::string& target : capwatch::exact_simd_targets()) {
+    for (const std::string set : {"random", "near_parallel", "overlapping"}) {
+      benchmark::RegisterBenchmark(("distance_batch/exact@" + target + "/" + set).c_str(),
+                                   bench_backend_batch, std::string("exact"), set, target)
           ->Unit(benchmark::kMicrosecond);
     }
   }

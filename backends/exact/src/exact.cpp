@@ -41,7 +41,9 @@
 #include "segment_kernel.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+#include <string>
 
 namespace capwatch {
 
@@ -52,6 +54,16 @@ static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double),
 
 double* xyz(std::span<Eigen::Vector3d> points) {
   return points.empty() ? nullptr : points.data()->data();
+}
+
+// check_pair_indices of core, with the vectorised maximum of the kernel.
+void check_indices(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                   const char* what) {
+  const std::uint32_t max_index = exact_batch::max_pair_index(pairs.data(), pairs.size());
+  if (!pairs.empty() && max_index >= capsules.size()) {
+    throw std::out_of_range(std::string(what) + ": capsule index " + std::to_string(max_index) +
+                            " >= " + std::to_string(capsules.size()) + " capsules");
+  }
 }
 
 }  // namespace
@@ -105,7 +117,7 @@ void ExactBackend::distance_batch(std::span<const Capsule> capsules,
                                   std::span<const PairIndex> pairs, std::span<DistanceResult> out) {
   check_batch_size(out.size(), pairs.size(), "distance_batch");
   buffer_.assign(capsules);
-  check_pair_indices(buffer_, pairs, "distance_batch");
+  check_indices(buffer_, pairs, "distance_batch");
   const std::size_t n = pairs.size();
   // resize() keeps the capacity: after the first call of a given size nothing is allocated.
   distance_m_.resize(n);
@@ -130,7 +142,7 @@ void ExactBackend::signed_distance_batch(const CapsuleBuffer& capsules,
                                          std::span<const PairIndex> pairs,
                                          std::span<double> distance_m) {
   check_batch_size(distance_m.size(), pairs.size(), "signed_distance_batch");
-  check_pair_indices(capsules, pairs, "signed_distance_batch");
+  check_indices(capsules, pairs, "signed_distance_batch");
   if (pairs.empty()) return;
   exact_batch::run(exact_batch::arrays_of(capsules), pairs.data(), pairs.size(),
                    {distance_m.data(), nullptr, nullptr, nullptr});
@@ -144,7 +156,7 @@ void ExactBackend::closest_points_batch(const CapsuleBuffer& capsules,
   check_batch_size(distance_m.size(), pairs.size(), "closest_points_batch");
   check_batch_size(point_a_W.size(), pairs.size(), "closest_points_batch");
   check_batch_size(point_b_W.size(), pairs.size(), "closest_points_batch");
-  check_pair_indices(capsules, pairs, "closest_points_batch");
+  check_indices(capsules, pairs, "closest_points_batch");
   if (pairs.empty()) return;
   exact_batch::run(exact_batch::arrays_of(capsules), pairs.data(), pairs.size(),
                    {distance_m.data(), nullptr, xyz(point_a_W), xyz(point_b_W)});

@@ -6,6 +6,7 @@
 #include "capwatch/core/capsule_buffer.hpp"
 
 #include <cstddef>
+#include <cstdint>
 
 namespace capwatch::exact_batch {
 
@@ -42,5 +43,8 @@ struct Outputs {
 
 /// Runs the kernel on the target chosen at run time (SIMD build) or the portable loop.
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out);
+
+/// The largest capsule index in pairs[0, count), 0 for none (vectorised like the kernel).
+std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count);
 
 }  // namespace capwatch::exact_batch

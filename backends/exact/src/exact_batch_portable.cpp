@@ -6,6 +6,7 @@
 #include "exact_batch.hpp"
 #include "segment_kernel.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -55,6 +56,12 @@ void run(const Arrays& arr, const PairIndex* pairs, std::size_t count, const Out
       out.point_b_W[3 * i + k] = c.t >= 1.0 ? arr.p1_W[k][b] : arr.p0_W[k][b] + c.t * arr.d_W[k][b];
     }
   }
+}
+
+std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
+  std::uint32_t result = 0;
+  for (std::size_t k = 0; k < count; ++k) result = std::max({result, pairs[k].a, pairs[k].b});
+  return result;
 }
 
 }  // namespace exact_batch
