@@ -78,17 +78,19 @@ HWY_INLINE void Transpose(D d, hn::Vec<D> (&v)[kN]) {
 #endif  // HWY_TARGET != HWY_SCALAR
 }
 
-// fields[f] lane k = record field f of capsule idx(k), for the Lanes(d) capsules of one vector of
-// pairs: per block of kN fields, kN aligned loads (one per capsule) and a kN x kN transpose.
-template <class D, class Index>
-HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records, Index idx,
+// fields[f] lane k = record field f of capsule pairs[k].*side (side: &PairIndex::a or ::b), for the
+// Lanes(d) pairs of one vector: per block of kN fields, kN aligned loads (one per capsule) and a
+// kN x kN transpose.
+template <class D>
+HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records,
+                            const PairIndex* HWY_RESTRICT pairs, std::uint32_t PairIndex::*side,
                             hn::Vec<D> (&fields)[kFields]) {
   constexpr std::size_t kN = hn::MaxLanes(D());
   static_assert(kFields % kN == 0, "a record is a whole number of vectors");
   for (std::size_t block = 0; block < kFields / kN; ++block) {
     hn::Vec<D> v[kN];
     for (std::size_t k = 0; k < kN; ++k) {
-      v[k] = hn::Load(d, records + kFields * std::size_t{idx(k)} + block * kN);
+      v[k] = hn::Load(d, records + kFields * std::size_t{pairs[k].*side} + block * kN);
     }
     Transpose(d, v);
     for (std::size_t k = 0; k < kN; ++k) fields[block * kN + k] = v[k];
@@ -101,10 +103,8 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
                           std::size_t i, const Outputs& out) {
   using RF = CapsuleBuffer::RecordField;
   hn::Vec<D> fa[kFields], fb[kFields];
-  LoadRecords(
-      d, arr.records, [&](std::size_t k) { return pairs[i + k].a; }, fa);
-  LoadRecords(
-      d, arr.records, [&](std::size_t k) { return pairs[i + k].b; }, fb);
+  LoadRecords(d, arr.records, pairs + i, &PairIndex::a, fa);
+  LoadRecords(d, arr.records, pairs + i, &PairIndex::b, fb);
   const auto a0x = fa[RF::kRecordP0x], a0y = fa[RF::kRecordP0y], a0z = fa[RF::kRecordP0z];
   const auto b0x = fb[RF::kRecordP0x], b0y = fb[RF::kRecordP0y], b0z = fb[RF::kRecordP0z];
   const auto dax = fa[RF::kRecordDx], day = fa[RF::kRecordDy], daz = fa[RF::kRecordDz];
