@@ -22,8 +22,8 @@ void check_target(std::string_view name, const char* field) {
   for (char& c : wanted) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (wanted.empty() || wanted == "scalar") return;
   throw InputError(field, "'" + std::string(name) +
-                              "' cannot be used: capwatch was built without SIMD "
-                              "(CAPWATCH_WITH_SIMD=OFF); only scalar is available");
+                              "' is not a SIMD target of this build (built with "
+                              "CAPWATCH_WITH_SIMD=OFF: only scalar)");
 }
 
 void check_environment() {
