@@ -8,12 +8,13 @@
 //    for the benchmark only, so that one run compares them all.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact_simd.hpp"
+#include "capwatch/core/error.hpp"
 #include "capwatch/experiments/pair_sets.hpp"
 
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
 #include <ctime>
-
 #include <memory>
 #include <string>
 #include <vector>
@@ -82,6 +83,13 @@ void bench_backend_batch(benchmark::State& state, const std::string& backend_nam
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::string simd_target;
+  try {
+    simd_target = capwatch::exact_simd_target();  // applies CAPWATCH_SIMD
+  } catch (const capwatch::InputError& e) {
+    std::fprintf(stderr, "capwatch_bench_distance: %s\n", e.what());
+    return 2;
+  }
   const capwatch::Registry registry = capwatch::make_registry();
   for (const std::string& name : registry.names()) {
     for (const std::string set : {"random", "near_parallel", "overlapping"}) {
@@ -104,7 +112,7 @@ int main(int argc, char** argv) {
           ->Unit(benchmark::kMicrosecond);
     }
   }
-  benchmark::AddCustomContext("exact_simd_target", capwatch::exact_simd_target());
+  benchmark::AddCustomContext("exact_simd_target", simd_target);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

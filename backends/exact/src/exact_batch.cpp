@@ -80,10 +80,12 @@ class Targets {
       if (lower(hwy::TargetName(t)) == wanted) return t;
     }
     std::string choices;
-    for (const std::int64_t t : available_) choices += std::string(hwy::TargetName(t)) + ", ";
+    for (const std::int64_t t : available_) {
+      choices += (choices.empty() ? "" : ", ") + std::string(hwy::TargetName(t));
+    }
     throw InputError(field, "'" + std::string(name) +
-                                "' is not a SIMD target of this build on this CPU (choose one of " +
-                                choices + "or scalar)");
+                                "' is not a SIMD target of this build on this CPU (one of " +
+                                choices + "; 'scalar' names the last)");
   }
 
   std::vector<std::int64_t> available_;
