@@ -128,13 +128,11 @@ void ExactBackend::distance_batch(std::span<const Capsule> capsules,
   exact_batch::run(exact_batch::arrays_of(buffer_), pairs.data(), n,
                    {distance_m_.data(), axis_distance_m_.data(), xyz(point_a_W_), xyz(point_b_W_)});
   for (std::size_t i = 0; i < n; ++i) {
-    DistanceResult& r = out[i];
-    r = DistanceResult{};
-    r.distance_m = distance_m_[i];
-    r.axis_distance_m = axis_distance_m_[i];
-    r.point_a_W = point_a_W_[i];
-    r.point_b_W = point_b_W_[i];
-    r.status = Status::ok;
+    out[i] = DistanceResult{.distance_m = distance_m_[i],
+                            .axis_distance_m = axis_distance_m_[i],
+                            .point_a_W = point_a_W_[i],
+                            .point_b_W = point_b_W_[i],
+                            .status = Status::ok};
   }
 }
 

@@ -12,7 +12,9 @@
 // consecutive entries from the arrays; it has to gather, and a hardware gather moves well under one
 // double per cycle on current x86 cores (measured: 16 gathered doubles per pair cost ~5 ns per pair
 // on a Zen 5 core, four times the arithmetic). One aligned load per capsule and an in-register
-// transpose cost about as much as the arithmetic.
+// transpose cost about as much as the arithmetic. The arrays stay the buffer's description of the
+// capsules: capsule(i) reads them, the kernel gathers p1 from them for bit-exact endpoints, and a
+// build without SIMD loops over them.
 //
 // Header-only on purpose: the buffer is a plain container that core and every backend share.
 
@@ -47,10 +49,10 @@ struct AlignedAllocator {
 
   T* allocate(std::size_t n) {
     if (n > std::numeric_limits<std::size_t>::max() / sizeof(T)) throw std::bad_array_new_length();
-    return static_cast<T*>(::operator new (n * sizeof(T), std::align_val_t{kAlignment_bytes}));
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t{kAlignment_bytes}));
   }
   void deallocate(T* p, std::size_t) noexcept {
-    ::operator delete (p, std::align_val_t{kAlignment_bytes});
+    ::operator delete(p, std::align_val_t{kAlignment_bytes});
   }
   friend bool operator==(const AlignedAllocator&, const AlignedAllocator&) { return true; }
 };
