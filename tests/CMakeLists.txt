@@ -35,6 +35,8 @@ capwatch_add_test(test_watchdog LINK capwatch::backends capwatch_test_allocation
 capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exact
   capwatch::backend_reference SOURCES backends/paper/test_paper.cpp)
 capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
+capwatch_add_test(test_exact_batch LINK capwatch::backends
+  SOURCES backends/exact/test_exact_batch.cpp)
 capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
 capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
 capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)

@@ -132,4 +132,99 @@ void DistanceBackend::do_distance_batch(std::span<const Capsule> capsules,
   }
 }
 
+double check_signed_distance(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                             double d, const Eigen::Vector3d* point_a_W,
+                             const Eigen::Vector3d* point_b_W) {
+  DistanceResult r{.distance_m = d,
+                   .axis_distance_m = d + a.radius_m + b.radius_m,
+                   .status = std::isnan(d) ? Status::failed : Status::ok};
+  BackendCapabilities lean = caps;
+  lean.witness_points = point_a_W != nullptr && point_b_W != nullptr;
+  if (lean.witness_points) {
+    r.point_a_W = *point_a_W;
+    r.point_b_W = *point_b_W;
+  }
+  return check_result(a, b, lean, r).distance_m;
+}
+
+namespace {
+
+// The shared prologue of the lean batches: sizes and indices (exceptions, as for distance_batch).
+void check_lean_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                      std::size_t out_size, const char* what) {
+  check_batch_size(out_size, pairs.size(), what);
+  check_pair_indices(capsules, pairs, what);
+}
+
+}  // namespace
+
+void DistanceBackend::signed_distance_batch(const CapsuleBuffer& capsules,
+                                            std::span<const PairIndex> pairs,
+                                            std::span<double> distance_m) {
+  check_lean_batch(capsules, pairs, distance_m.size(), "signed_distance_batch");
+  if (!capsules.all_valid()) {  // rare: pair by pair, so that no invalid capsule reaches the backend
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      distance_m[i] = distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b)).distance_m;
+    }
+    return;
+  }
+  do_signed_distance_batch(capsules, pairs, distance_m);
+  const BackendCapabilities caps = capabilities();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    distance_m[i] = check_signed_distance(capsules.capsule(pairs[i].a),
+                                          capsules.capsule(pairs[i].b), caps, distance_m[i]);
+  }
+}
+
+void DistanceBackend::closest_points_batch(const CapsuleBuffer& capsules,
+                                           std::span<const PairIndex> pairs,
+                                           std::span<double> distance_m,
+                                           std::span<Eigen::Vector3d> point_a_W,
+                                           std::span<Eigen::Vector3d> point_b_W) {
+  check_lean_batch(capsules, pairs, distance_m.size(), "closest_points_batch");
+  check_batch_size(point_a_W.size(), pairs.size(), "closest_points_batch");
+  check_batch_size(point_b_W.size(), pairs.size(), "closest_points_batch");
+  const bool all_valid = capsules.all_valid();
+  if (all_valid) do_closest_points_batch(capsules, pairs, distance_m, point_a_W, point_b_W);
+  const BackendCapabilities caps = capabilities();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const Capsule a = capsules.capsule(pairs[i].a);
+    const Capsule b = capsules.capsule(pairs[i].b);
+    if (!all_valid) {
+      const DistanceResult r = distance(a, b);
+      distance_m[i] = r.distance_m;
+      point_a_W[i] = r.point_a_W;
+      point_b_W[i] = r.point_b_W;
+      continue;
+    }
+    distance_m[i] = check_signed_distance(a, b, caps, distance_m[i], &point_a_W[i], &point_b_W[i]);
+    if (std::isnan(distance_m[i])) {
+      point_a_W[i].setConstant(DistanceResult::kNaN);
+      point_b_W[i].setConstant(DistanceResult::kNaN);
+    }
+  }
+}
+
+void DistanceBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,
+                                               std::span<const PairIndex> pairs,
+                                               std::span<double> distance_m) {
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    distance_m[i] =
+        do_distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b)).distance_m;
+  }
+}
+
+void DistanceBackend::do_closest_points_batch(const CapsuleBuffer& capsules,
+                                              std::span<const PairIndex> pairs,
+                                              std::span<double> distance_m,
+                                              std::span<Eigen::Vector3d> point_a_W,
+                                              std::span<Eigen::Vector3d> point_b_W) {
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const DistanceResult r = do_distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b));
+    distance_m[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
+    point_a_W[i] = r.point_a_W;
+    point_b_W[i] = r.point_b_W;
+  }
+}
+
 }  // namespace capwatch

@@ -2,6 +2,7 @@
 // The narrow interface every distance backend implements.
 
 #include "capwatch/core/capsule.hpp"
+#include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/distance_result.hpp"
 
 #include <memory>
@@ -46,6 +47,12 @@ struct BackendCapabilities {
 DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
                             DistanceResult r);
 
+/// check_result for the lean batches: the signed distance d of capsules a and b (and, when given,
+/// the closest points) checked with the same bounds and tolerance; NaN when a check fails.
+double check_signed_distance(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                             double d, const Eigen::Vector3d* point_a_W = nullptr,
+                             const Eigen::Vector3d* point_b_W = nullptr);
+
 /// One distance backend. Not thread safe: use clone() for one instance per thread. No globals.
 ///
 /// The public queries are not virtual: they check the input against the domain (is_valid) and
@@ -75,6 +82,21 @@ class DistanceBackend {
   void distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
                       std::span<DistanceResult> out);
 
+  /// Lean batch entry point: distance_m[i] is the signed surface distance (m) of capsules
+  /// pairs[i].a and pairs[i].b of one buffer, i.e. distance(...).distance_m; NaN where there is no
+  /// answer (an invalid capsule, status != ok, or an answer that fails check_signed_distance),
+  /// which a watchdog must treat as a contact. distance_m.size() must equal pairs.size()
+  /// (std::invalid_argument) and every index must be < capsules.size() (std::out_of_range).
+  void signed_distance_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                             std::span<double> distance_m);
+
+  /// signed_distance_batch plus the closest points on the two segments (world frame, m), the
+  /// point_a_W / point_b_W of distance(); NaN where there is no answer. Every span has one entry
+  /// per pair.
+  void closest_points_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                            std::span<double> distance_m, std::span<Eigen::Vector3d> point_a_W,
+                            std::span<Eigen::Vector3d> point_b_W);
+
   /// A fresh, independent instance with the same settings.
   virtual std::unique_ptr<DistanceBackend> clone() const = 0;
 
@@ -88,6 +110,16 @@ class DistanceBackend {
   /// distance_batch. The default loops over do_distance; a backend may vectorise.
   virtual void do_distance_batch(std::span<const Capsule> capsules,
                                  std::span<const PairIndex> pairs, std::span<DistanceResult> out);
+  /// The lean batches for a buffer of valid capsules and in-range indices; each answer is checked
+  /// by the public entry point. The defaults loop over do_distance; a backend may vectorise.
+  virtual void do_signed_distance_batch(const CapsuleBuffer& capsules,
+                                        std::span<const PairIndex> pairs,
+                                        std::span<double> distance_m);
+  virtual void do_closest_points_batch(const CapsuleBuffer& capsules,
+                                       std::span<const PairIndex> pairs,
+                                       std::span<double> distance_m,
+                                       std::span<Eigen::Vector3d> point_a_W,
+                                       std::span<Eigen::Vector3d> point_b_W);
 };
 
 }  // namespace capwatch
