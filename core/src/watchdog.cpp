@@ -1,5 +1,7 @@
 #include "capwatch/core/watchdog.hpp"
 
+#include "capwatch/core/lean_batch.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -89,7 +91,8 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       fallback_(std::move(fallback)),
       pairs_(std::move(pairs)),
       num_capsules_(num_capsules),
-      results_(pairs_.size()),
+      distance_m_(pairs_.size(), DistanceResult::kNaN),
+      status_(pairs_.size(), Status::failed),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules) {
@@ -101,6 +104,12 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
   }
   if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0)) {
     throw std::invalid_argument("Watchdog: response time and safety reserve must be >= 0");
+  }
+  lean_ = lean_batch_suffices(backend_->capabilities());
+  if (lean_) {
+    buffer_.resize(num_capsules_);  // sized once: assign() in step() then never allocates
+  } else {
+    results_.resize(pairs_.size());
   }
 }
 
@@ -143,7 +152,23 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   }
 
   const bool by_distance = backend_->capabilities().separation_distance;
-  if (by_distance) backend_->distance_batch(capsules, pairs_, results_);
+  double condition_max = WatchdogVerdict::kNaN;
+  if (lean_) {
+    buffer_.assign(capsules);
+    backend_->signed_distance_batch(buffer_, pairs_, distance_m_);
+    // No answer (NaN) is a failure: only the paper solver declines pairs with a skip status.
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      status_[i] = std::isnan(distance_m_[i]) ? Status::failed : Status::ok;
+    }
+  } else if (by_distance) {
+    backend_->distance_batch(capsules, pairs_, results_);
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      const DistanceResult& r = results_[i];
+      status_[i] = r.status;
+      distance_m_[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
+      if (!std::isnan(r.condition)) condition_max = std::fmax(condition_max, r.condition);
+    }
+  }
 
   StopReason forced = StopReason::none;  // a stop that is not eq. (3)'s
   int forced_pair = -1;
@@ -156,7 +181,6 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   double best_margin = std::numeric_limits<double>::infinity();
   int best_pair = -1;
   double best_distance = WatchdogVerdict::kNaN;
-  double condition_max = WatchdogVerdict::kNaN;
   std::uint32_t skipped = 0, escalated = 0, longest = 0;
   int first_boolean_hit = -1;
 
@@ -182,14 +206,13 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       continue;
     }
 
-    DistanceResult& r = results_[i];
-    if (!std::isnan(r.condition)) condition_max = std::fmax(condition_max, r.condition);
+    const Status status = status_[i];
     PairState& s = state_[i];
     double used_m = WatchdogVerdict::kNaN;
-    if (r.ok()) {
-      s = {r.distance_m, 0.0, 0};
-      used_m = r.distance_m;
-    } else if (is_skip(r.status)) {
+    if (status == Status::ok) {
+      s = {distance_m_[i], 0.0, 0};
+      used_m = distance_m_[i];
+    } else if (is_skip(status)) {
       ++skipped;
       ++s.streak;
       s.age_s += dt_s;
@@ -206,7 +229,9 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
           used_m -= (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) * s.age_s;
         }
       } else if (fallback_) {
-        r = fallback_->distance(a, b);
+        const DistanceResult r = fallback_->distance(a, b);
+        status_[i] = r.status;
+        distance_m_[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
         if (r.ok()) {
           used_m = r.distance_m;
           s.last_distance_m = r.distance_m;  // a valid distance, but the streak stays counted

@@ -127,7 +127,7 @@ TEST(Watchdog, PreviousPolicyReusesOneCycleThenFallsBack) {
   EXPECT_EQ(v.skipped, 1u);
   EXPECT_EQ(v.escalated, 1u);
   EXPECT_EQ(v.longest_streak, 2u);
-  EXPECT_EQ(w.last_results()[0].status, Status::ok);
+  EXPECT_EQ(w.last_statuses()[0], Status::ok);
   EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
   EXPECT_FALSE(v.stop);
 }

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -63,6 +64,64 @@ TEST_F(ReplayTest, FirstContactTimeBracketsTheContact) {
   const auto coarse = first_contact_time(cell, pairs, t, 1);
   ASSERT_TRUE(coarse.has_value());
   EXPECT_NEAR(*coarse, *tc, 1e-8);
+}
+
+// The ground truth's definition walked point by point: every grid point's every pair through
+// `reference` (no screen, no batch, no bounds), bisection as first_contact_time does it.
+std::optional<double> first_contact_point_by_point(const kinematics::Cell& cell,
+                                                   const std::vector<PairIndex>& pairs,
+                                                   const Trajectory& traj, int substeps) {
+  ReferenceBackend reference;
+  kinematics::CellState state = cell.make_state();
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  std::vector<double> q;
+  auto contact_at = [&](double t) {
+    interpolate(traj, t, q);
+    if (!std::all_of(q.begin(), q.end(), [](double v) { return std::isfinite(v); })) return false;
+    cell.capsules_W_generic(q, state, caps);
+    for (const PairIndex& p : pairs) {
+      if (reference.distance(caps[p.a], caps[p.b]).distance_m < 0.0) return true;
+    }
+    return false;
+  };
+  const auto& ts = traj.t_s;
+  if (contact_at(ts.front())) return ts.front();
+  double previous = ts.front();
+  for (std::size_t i = 0; i + 1 < ts.size(); ++i) {
+    for (int k = 1; k <= substeps; ++k) {
+      const double t = k == substeps ? ts[i + 1]
+                                     : ts[i] + (ts[i + 1] - ts[i]) * k / static_cast<double>(substeps);
+      if (!contact_at(t)) {
+        previous = t;
+        continue;
+      }
+      double lo = previous, hi = t;
+      while (hi - lo > 1e-9) {
+        const double mid = 0.5 * (lo + hi);
+        (contact_at(mid) ? hi : lo) = mid;
+      }
+      return hi;
+    }
+  }
+  return std::nullopt;
+}
+
+TEST_F(ReplayTest, FirstContactTimeIsThePointByPointWalksAnswer) {
+  // first_contact_time (exact screening in configuration batches of 8, grid points passed over
+  // where the chain speed bounds prove every pair clear) gives exactly the time of the plain walk
+  // that asks reference at every grid point, on colliding and safe shipped trajectories, and on
+  // the whole cell's candidate pairs (robots' own pairs too).
+  for (const char* name : {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv"}) {
+    const Trajectory t = load(name);
+    for (const auto& watched : {pairs, kinematics::load_candidates(cell, "")}) {
+      const auto fast = first_contact_time(cell, watched, t, 4);
+      const auto plain = first_contact_point_by_point(cell, watched, t, 4);
+      ASSERT_EQ(fast.has_value(), plain.has_value()) << name;
+      if (fast) {
+        EXPECT_EQ(*fast, *plain) << name;
+      }
+    }
+  }
 }
 
 TEST_F(ReplayTest, SafeTrajectoriesHaveNoContactAndNeverStop) {
@@ -158,20 +217,22 @@ TEST_F(ReplayTest, SpeedBoundsOfTheCellChain) {
 
 TEST_F(ReplayTest, AFullCycleOfTheCellAllocatesNothing) {
   // The production cycle itself (CellWatchdog::step: joint checks, FK of both robots, the bound
-  // criterion's speed bounds, the eq. (3) step with the paper solver and its exact fallback) makes
-  // no allocation once constructed.
+  // criterion's speed bounds, the eq. (3) step with the paper solver and its exact fallback, or
+  // exact's lean batch over the refilled capsule buffer) makes no allocation once constructed.
   const Trajectory t = load("collide_s5.csv");
-  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
-    CellWatchdogOptions o;
-    o.backend = "paper";
-    o.watchdog.criterion = c;
-    CellWatchdog w(cell, pairs, o, registry);
-    w.step(t.t_s[0], t.q_rad[0]);
-    std::size_t stops = 0;
-    const long before = testing::allocations();
-    for (std::size_t i = 1; i < 200; ++i) stops += w.step(t.t_s[i], t.q_rad[i]).verdict.stop;
-    EXPECT_EQ(testing::allocations() - before, 0) << to_string(c);
-    EXPECT_LT(stops, 199u) << "the cycles ran the criterion, not only the invalid-input path";
+  for (const std::string backend : {"paper", "exact", "reference"}) {
+    for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+      CellWatchdogOptions o;
+      o.backend = backend;
+      o.watchdog.criterion = c;
+      CellWatchdog w(cell, pairs, o, registry);
+      w.step(t.t_s[0], t.q_rad[0]);
+      std::size_t stops = 0;
+      const long before = testing::allocations();
+      for (std::size_t i = 1; i < 200; ++i) stops += w.step(t.t_s[i], t.q_rad[i]).verdict.stop;
+      EXPECT_EQ(testing::allocations() - before, 0) << backend << " " << to_string(c);
+      EXPECT_LT(stops, 199u) << "the cycles ran the criterion, not only the invalid-input path";
+    }
   }
 }
 

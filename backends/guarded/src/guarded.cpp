@@ -499,6 +499,18 @@ void GuardedBackend::do_distance_batch(std::span<const Capsule> capsules,
   }
 }
 
+void GuardedBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,
+                                              std::span<const PairIndex> pairs,
+                                              std::span<double> distance_m) {
+  lean_capsules_.resize(capsules.size());
+  for (std::size_t i = 0; i < capsules.size(); ++i) lean_capsules_[i] = capsules.capsule(i);
+  lean_results_.resize(pairs.size());
+  do_distance_batch(lean_capsules_, pairs, lean_results_);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    distance_m[i] = lean_results_[i].ok() ? lean_results_[i].distance_m : DistanceResult::kNaN;
+  }
+}
+
 std::string guard_failure(const DistanceBackend& backend) {
   const auto* g = dynamic_cast<const GuardedBackend*>(&backend);
   return g ? g->last_failure() : std::string();

@@ -90,6 +90,15 @@ void chain_speed_bounds(std::span<const double> lengths_m, std::span<const doubl
 
 /// One watchdog: the candidate pairs, the backend, the settings and the per-pair skip state.
 /// step() allocates nothing: every buffer is sized at construction.
+///
+/// A cycle asks the backend once for every pair. A backend with a separation distance and no
+/// per-pair diagnostics answers through the lean batch (DistanceBackend::signed_distance_batch over
+/// one CapsuleBuffer, refilled in place each cycle): no virtual call and no DistanceResult per pair.
+/// Eq. (3) needs only the signed distances, for its velocity term comes from the critical points of
+/// eq. (5), which are per capsule. A pair the lean batch leaves without an answer (NaN) counts as
+/// failed (STOP backend_failure), as a failed result did before. Only the paper solver
+/// (paper_diagnostics) declines pairs with a skip status (ill_conditioned, parallel, degenerate)
+/// and reports kappa for every pair, so it answers through distance_batch's full results.
 class Watchdog {
  public:
   /// num_capsules: size of the capsule arrays passed to step(); pairs index into them.
@@ -114,8 +123,12 @@ class Watchdog {
   WatchdogVerdict step(std::span<const Capsule> capsules, double dt_s,
                        std::span<const double> speed_bounds_mps = {});
 
-  /// Per-pair results of the last step (after the skip policy), for diagnostics and experiments.
-  std::span<const DistanceResult> last_results() const { return results_; }
+  /// Per-pair signed distances of the last step (after the skip policy, m; NaN where the pair had
+  /// none), and each pair's status (ok, a skip status, failed), for diagnostics and experiments.
+  std::span<const double> last_distances_m() const { return distance_m_; }
+  std::span<const Status> last_statuses() const { return status_; }
+  /// True when cycles go through the lean batch (see the class comment).
+  bool lean() const { return lean_; }
   std::span<const PairIndex> pairs() const { return pairs_; }
   const WatchdogConfig& config() const { return config_; }
 
@@ -133,7 +146,11 @@ class Watchdog {
   std::unique_ptr<DistanceBackend> fallback_;
   std::vector<PairIndex> pairs_;
   std::size_t num_capsules_;
-  std::vector<DistanceResult> results_;
+  bool lean_ = false;
+  CapsuleBuffer buffer_;                // the cycle's capsules (lean path)
+  std::vector<DistanceResult> results_;  // the cycle's full results (paper_diagnostics path)
+  std::vector<double> distance_m_;       // per pair: the signed distance, NaN when none
+  std::vector<Status> status_;           // per pair: ok, a skip status or failed
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
   bool have_history_ = false;

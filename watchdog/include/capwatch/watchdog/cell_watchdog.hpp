@@ -85,8 +85,8 @@ class CellWatchdog {
   const CellWatchdogOptions& options() const { return options_; }
   /// The capsules of the last good sample (world frame).
   std::span<const Capsule> capsules_W() const { return capsules_; }
-  /// Per-pair distances of the last step (after the skip policy).
-  std::span<const DistanceResult> last_results() const { return watchdog_.last_results(); }
+  /// Per-pair signed distances of the last step (after the skip policy; NaN where none).
+  std::span<const double> last_distances_m() const { return watchdog_.last_distances_m(); }
   /// "r1.link3-r2.link4" for an index into pairs().
   std::string pair_name(int pair) const;
 

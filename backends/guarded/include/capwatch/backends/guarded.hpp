@@ -57,6 +57,9 @@ class GuardedBackend final : public DistanceBackend {
   /// One round trip for the whole batch (up to kGuardMaxPairsPerTrip pairs).
   void do_distance_batch(std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
                          std::span<DistanceResult> out) override;
+  /// The lean batch through the same one round trip per batch (not one per pair).
+  void do_signed_distance_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
+                                std::span<double> distance_m) override;
 
  private:
   struct Trip;
@@ -76,6 +79,8 @@ class GuardedBackend final : public DistanceBackend {
   std::uint64_t failures_ = 0;
   std::uint64_t seq_ = 0;  // numbers the requests; an answer must carry its request's
   std::vector<unsigned char> buffer_;  // reused request/answer bytes
+  std::vector<Capsule> lean_capsules_;        // scratch of do_signed_distance_batch
+  std::vector<DistanceResult> lean_results_;  // scratch of do_signed_distance_batch
 };
 
 /// If backend is a GuardedBackend, its last_failure(), else empty.
