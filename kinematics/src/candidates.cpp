@@ -1,5 +1,7 @@
 #include "capwatch/kinematics/candidates.hpp"
 
+#include "capwatch/kinematics/config_batch.hpp"
+
 #include "capwatch/core/io/csv.hpp"
 
 #include "capwatch/core/error.hpp"
@@ -218,19 +220,23 @@ std::vector<PairIndex> without_never_close(const Cell& cell, std::span<const Pai
                                            double margin_m, const JointSampler& sample_q,
                                            std::vector<double>* min_distance_m) {
   std::vector<double> closest(pairs.size(), std::numeric_limits<double>::infinity());
-  std::vector<double> q(cell.num_joints(), 0.0);
-  std::vector<Capsule> capsules = cell.make_capsule_buffer();
-  CellState state = cell.make_state();
-  for (std::size_t s = 0; s < samples; ++s) {
-    sample_q(q);
-    cell.capsules_W(q, state, capsules);
-    for (std::size_t i = 0; i < pairs.size(); ++i) {
-      const DistanceResult r = backend.distance(capsules[pairs[i].a], capsules[pairs[i].b]);
-      // A distance the backend could not give keeps the pair: unknown is never "far".
-      const double d = r.ok() && std::isfinite(r.distance_m)
-                           ? r.distance_m
-                           : -std::numeric_limits<double>::infinity();
-      closest[i] = std::min(closest[i], d);
+  // The samples in configuration batches, drawn in order: the same configurations as one by one.
+  ConfigurationBatch batch(cell, std::vector<PairIndex>(pairs.begin(), pairs.end()));
+  const std::size_t n = cell.num_joints();
+  std::vector<double> q(batch.max_configurations() * n, 0.0);
+  std::vector<double> distance_m(batch.max_configurations() * pairs.size());
+  for (std::size_t first = 0; first < samples; first += batch.max_configurations()) {
+    const std::size_t count = std::min(batch.max_configurations(), samples - first);
+    for (std::size_t c = 0; c < count; ++c) sample_q(std::span<double>(q).subspan(c * n, n));
+    batch.set_configurations(std::span<const double>(q).first(count * n));
+    const std::span<double> d = std::span<double>(distance_m).first(count * pairs.size());
+    batch.signed_distances(backend, d);
+    for (std::size_t c = 0; c < count; ++c) {
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        // A distance the backend could not give (NaN) keeps the pair: unknown is never "far".
+        const double v = d[c * pairs.size() + i];
+        closest[i] = std::min(closest[i], std::isfinite(v) ? v : -std::numeric_limits<double>::infinity());
+      }
     }
   }
   std::vector<PairIndex> out;

@@ -6,6 +6,7 @@
 #include "capwatch/core/io/ini.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace capwatch::kinematics {
@@ -72,6 +73,52 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
   std::sort(adjacent_.begin(), adjacent_.end(), [](const PairIndex& x, const PairIndex& y) {
     return x.a != y.a ? x.a < y.a : x.b < y.b;
   });
+  for (const CellRobot& robot : robots_) {
+    const SerialChain& chain = robot.model.chain();
+    const CapsuleSpec& spec = robot.model.capsule_spec();
+    FastChain f;
+    for (const Joint& j : chain.joints()) {
+      FastJoint fj;
+      fj.R_PJ = j.X_PJ.linear();
+      fj.p_PJ = j.X_PJ.translation();
+      fj.axis_J = j.axis_J;
+      fj.rotates = !fj.R_PJ.isIdentity(0.0);
+      fj.translates = !fj.p_PJ.isZero(0.0);
+      fj.prismatic = j.type == JointType::prismatic;
+      for (int k = 0; k < 3; ++k) {
+        if (std::abs(j.axis_J[k]) == 1.0) {
+          fj.axis_index = k;
+          fj.axis_sign = j.axis_J[k];
+        }
+      }
+      f.joints.push_back(fj);
+    }
+    // The same products as SerialChain::forward's first step, done once.
+    const FastJoint& first = f.joints.front();
+    f.R_W0 = robot.X_WB.linear();
+    f.p_W0 = robot.X_WB.translation();
+    f.p_W0 += f.R_W0 * first.p_PJ;
+    if (first.rotates) f.R_W0 = f.R_W0 * first.R_PJ;
+    f.p_JF = chain.X_JF().translation();
+    f.flange_translates = !f.p_JF.isZero(0.0);
+    const FastJoint& last = f.joints.back();
+    // A turn about the last axis moves no capsule point when the flange lies on that axis (the
+    // tool runs along the axis, which the turn keeps).
+    f.skip_last_turn = !last.prismatic && last.axis_J.cross(f.p_JF).isZero(0.0);
+    f.link_radius_m = spec.link_radius_m;
+    f.tool = spec.tool.has_value();
+    if (spec.tool) {
+      f.tool_length_m = spec.tool->length_m;
+      f.tool_radius_m = spec.tool->radius_m;
+    }
+    f.base = spec.base.has_value();
+    if (spec.base) {
+      f.base_W.p0_W = robot.X_WB * spec.base->p0_B;
+      f.base_W.p1_W = robot.X_WB * spec.base->p1_B;
+      f.base_W.radius_m = spec.base->radius_m;
+    }
+    fast_.push_back(std::move(f));
+  }
 }
 
 Cell Cell::load(const std::string& path) {
@@ -170,7 +217,58 @@ CellState Cell::make_state() const {
   return s;
 }
 
-void Cell::capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const {
+void Cell::capsules_W(std::span<const double> q, CellState&, std::span<Capsule> out) const {
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    const FastChain& f = fast_[r];
+    const std::size_t n = f.joints.size();
+    const double* qr = q.data() + robots_[r].first_joint;
+    Capsule* c = out.data() + robots_[r].first_component;
+    // The running frame, joint i after its motion (as in SerialChain::forward, same products).
+    Eigen::Matrix3d R = f.R_W0;
+    Eigen::Vector3d p = f.p_W0;
+    Eigen::Vector3d axis_W = Eigen::Vector3d::UnitZ();
+    for (std::size_t i = 0; i < n; ++i) {
+      const FastJoint& j = f.joints[i];
+      if (i > 0) {
+        if (j.translates) p += R * j.p_PJ;
+        if (j.rotates) R = R * j.R_PJ;
+      }
+      axis_W = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R.col(j.axis_index))
+                                 : Eigen::Vector3d(R * j.axis_J);
+      c[i].p0_W = p;
+      if (i > 0) c[i - 1].p1_W = p;
+      c[i].radius_m = f.link_radius_m[i];
+      if (j.prismatic) {
+        p += qr[i] * axis_W;
+      } else if (i + 1 == n && f.skip_last_turn) {
+        break;
+      } else if (j.axis_index >= 0) {
+        const double angle = j.axis_sign * qr[i];
+        double sn, cs;
+        ::sincos(angle, &sn, &cs);
+        const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
+        const Eigen::Vector3d a = R.col(u), b = R.col(v);
+        R.col(u) = cs * a + sn * b;
+        R.col(v) = cs * b - sn * a;
+      } else {
+        R = R * Eigen::AngleAxisd(qr[i], j.axis_J).toRotationMatrix();
+      }
+    }
+    const Eigen::Vector3d p_flange = f.flange_translates ? Eigen::Vector3d(p + R * f.p_JF) : p;
+    c[n - 1].p1_W = p_flange;
+    std::size_t next = n;
+    if (f.tool) {
+      c[next].p0_W = p_flange;
+      c[next].p1_W = p_flange + f.tool_length_m * axis_W;
+      c[next].radius_m = f.tool_radius_m;
+      ++next;
+    }
+    if (f.base) c[next] = f.base_W;
+  }
+}
+
+void Cell::capsules_W_generic(std::span<const double> q, CellState& state,
+                              std::span<Capsule> out) const {
   for (std::size_t r = 0; r < robots_.size(); ++r) {
     const CellRobot& robot = robots_[r];
     const std::size_t n = robot.model.chain().num_joints();

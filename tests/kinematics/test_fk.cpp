@@ -306,3 +306,73 @@ TEST(Cell, JointValueChecksNameRobotAndJoint) {
 
 }  // namespace
 }  // namespace capwatch::kinematics
+
+namespace capwatch::kinematics {
+namespace {
+
+// A cell file in dir with the given robots lines (model, capsules, base) for the fast-path tests.
+std::string write_cell(const TempDir& dir, const std::string& model, const std::string& capsules) {
+  return dir.file("cell.ini", "[robot]\nname = a\nmodel = " + model + "\ncapsules = " + capsules +
+                                  "\nbase_xyz_m = 0.1, -0.2, 0.05\nbase_rpy_rad = 0.1, 0.2, 0.3\n"
+                                  "[robot]\nname = b\nmodel = " + model + "\ncapsules = " +
+                                  capsules + "\nbase_xyz_m = 1, 0, 0\nbase_rpy_rad = 0, 0, 3.1\n");
+}
+
+double worst_fast_vs_generic(const Cell& cell, int configurations, std::uint64_t seed) {
+  CellState state = cell.make_state();
+  std::vector<Capsule> fast = cell.make_capsule_buffer(), generic = cell.make_capsule_buffer();
+  Rng rng(seed);
+  double worst_m = 0.0;
+  for (int s = 0; s < configurations; ++s) {
+    std::vector<double> q;
+    for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+      q.push_back(rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
+    }
+    cell.capsules_W(q, state, fast);
+    cell.capsules_W_generic(q, state, generic);
+    for (std::size_t i = 0; i < fast.size(); ++i) {
+      EXPECT_EQ(fast[i].radius_m, generic[i].radius_m);
+      worst_m = std::max({worst_m, (fast[i].p0_W - generic[i].p0_W).norm(),
+                          (fast[i].p1_W - generic[i].p1_W).norm()});
+    }
+  }
+  return worst_m;
+}
+
+TEST(CellFastPath, AgreesWithTheGenericFkOnEveryShippedModel) {
+  // The fast path of capsules_W (folded fixed transforms, origins only, one sincos per joint, the
+  // last turn skipped) gives the generic FK's capsules to 1e-12 m in 2000 random configurations of
+  // the URDF and DH models, with a base capsule, tilted bases and the DH model's fixed rotations.
+  TempDir dir;
+  const std::string with_base = testing::data_path("robots/irb120_with_base.capsules.ini");
+  for (const auto& [model, capsules] : std::vector<std::pair<std::string, std::string>>{
+           {kUrdf, kCapsules}, {kDh, kCapsules}, {kUrdf, with_base}, {kDh, with_base}}) {
+    const Cell cell = Cell::load(write_cell(dir, model, capsules));
+    EXPECT_LE(worst_fast_vs_generic(cell, 2000, 11), 1e-12) << model << " " << capsules;
+  }
+  EXPECT_LE(worst_fast_vs_generic(Cell::load(kCell), 2000, 12), 1e-12) << kCell;
+}
+
+TEST(CellFastPath, KnownAnswersAtHandWorkedPoses) {
+  // The fast path at poses worked by hand for the default cell: the zero pose (flanges 0.374 m out,
+  // 0.630 m up), joint 1 at +90 degrees (the arm turned onto +y), joint 2 at +90 degrees (the upper
+  // arm laid along +x: link 2 ends 0.27 m out at the shoulder height of 0.29 m).
+  const Cell cell = Cell::load(kCell);
+  CellState state = cell.make_state();
+  std::vector<Capsule> c = cell.make_capsule_buffer();
+  std::vector<double> q(12, 0.0);
+  cell.capsules_W(q, state, c);
+  expect_near(c[5].p1_W, {0.374, 0, 0.630}, kTol, "r1 flange at zero");
+  expect_near(c[11].p1_W, {0.626, 0, 0.630}, kTol, "r2 flange at zero");
+  q[0] = kPi / 2;
+  cell.capsules_W(q, state, c);
+  expect_near(c[5].p1_W, {0, 0.374, 0.630}, kTol, "r1 flange, joint 1 at 90 degrees");
+  q[0] = 0.0;
+  q[1] = kPi / 2;
+  cell.capsules_W(q, state, c);
+  expect_near(c[1].p1_W, {0.270, 0, 0.290}, kTol, "r1 elbow, joint 2 at 90 degrees");
+  EXPECT_LE(worst_fast_vs_generic(cell, 1, 5), 1e-12);
+}
+
+}  // namespace
+}  // namespace capwatch::kinematics

@@ -86,7 +86,16 @@ class Cell {
   CellState make_state() const;
   /// Every component in the world frame for the cell joint vector q (num_joints() values), written
   /// to out (num_components() entries), with state from make_state(). No checks, no allocation.
+  /// The fast path (see FastChain in cell.cpp): the fixed transforms are folded at construction
+  /// (the base pose into the first joint, static base capsules into the world frame), only the
+  /// joint origins are walked, a joint about a coordinate axis turns two columns with one sincos,
+  /// and the last joint's turn is skipped when the flange sits on its axis (it moves no capsule
+  /// point). It agrees with capsules_W_generic to rounding (tests: <= 1e-12 m).
   void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
+  /// The same through the generic FK (SerialChain::forward + RobotModel::capsules): the
+  /// reference of the fast path.
+  void capsules_W_generic(std::span<const double> q, CellState& state,
+                          std::span<Capsule> out) const;
   /// A buffer of num_components() capsules for capsules_W.
   std::vector<Capsule> make_capsule_buffer() const { return std::vector<Capsule>(num_components()); }
 
@@ -98,6 +107,32 @@ class Cell {
   std::vector<std::size_t> robot_of_;
   std::vector<PairIndex> adjacent_;
   std::vector<double> lower_, upper_, velocity_;
+
+  // The fast path of capsules_W, one per robot (built once by the constructor).
+  struct FastJoint {
+    Eigen::Matrix3d R_PJ;
+    Eigen::Vector3d p_PJ;
+    Eigen::Vector3d axis_J;
+    bool rotates = false;     // R_PJ is not the identity
+    bool translates = false;  // p_PJ is not zero
+    bool prismatic = false;
+    int axis_index = -1;  // 0, 1, 2 for +-x, +-y, +-z; -1 for a general axis
+    double axis_sign = 1.0;
+  };
+  struct FastChain {
+    Eigen::Matrix3d R_W0;  // the first joint's frame in W before its motion (X_WB * X_PJ folded)
+    Eigen::Vector3d p_W0;
+    std::vector<FastJoint> joints;  // joints[0]'s fixed transform is folded into R_W0, p_W0
+    Eigen::Vector3d p_JF;           // the flange origin in the last joint's frame
+    bool flange_translates = false;
+    bool skip_last_turn = false;  // the flange is on the last joint's axis
+    std::vector<double> link_radius_m;
+    bool tool = false;
+    double tool_length_m = 0.0, tool_radius_m = 0.0;
+    bool base = false;
+    Capsule base_W;  // the static base capsule, in W
+  };
+  std::vector<FastChain> fast_;
 };
 
 }  // namespace capwatch::kinematics
