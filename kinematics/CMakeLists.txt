@@ -6,6 +6,8 @@ find_package(assimp REQUIRED)
 add_library(capwatch_kinematics
   src/candidates.cpp
   src/cell.cpp
+  src/cell_generator.cpp
+  src/config_batch.cpp
   src/dh.cpp
   src/radius_fit.cpp
   src/robot_model.cpp

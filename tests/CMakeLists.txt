@@ -40,6 +40,10 @@ capwatch_add_test(test_exact_batch LINK capwatch::backends
 capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
 capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
 capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)
+capwatch_add_test(test_kinematics_config_batch LINK capwatch::kinematics capwatch::backends
+  SOURCES kinematics/test_config_batch.cpp)
+capwatch_add_test(test_kinematics_cell_generator LINK capwatch::cli
+  SOURCES kinematics/test_cell_generator.cpp)
 capwatch_add_test(test_kinematics_candidates LINK capwatch::kinematics capwatch::backends
   SOURCES kinematics/test_candidates.cpp)
 capwatch_add_test(test_kinematics_radius_fit LINK capwatch::kinematics

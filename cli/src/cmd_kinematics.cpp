@@ -1,4 +1,4 @@
-// capwatch fk | candidates | fit-radii: the kinematics side of the CLI (README "Kinematics").
+// capwatch fk | candidates | cell | fit-radii: the kinematics side of the CLI (README "Kinematics").
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
@@ -8,11 +8,13 @@
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/kinematics/cell_generator.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/radius_fit.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <ostream>
@@ -193,6 +195,38 @@ std::string touching_at_zero(const kin::Cell& cell, const std::vector<PairIndex>
          (num_touching ? " (" + touching + ")" : "");
 }
 
+// The candidate stages of `candidates` (and `cell`): every count printed; the pairs written to
+// out_path (a,b CSV with the report as its header) unless it is empty.
+std::vector<PairIndex> candidate_stages(const kin::Cell& cell, const std::string& cell_path,
+                                        double margin_m, long samples, long seed,
+                                        const std::string& backend, const std::string& out_path,
+                                        Io io) {
+  const std::size_t n = cell.num_components();
+  CandidateReport report{io.out, {}};
+  report.say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
+  report.say("paper's claim (n-1)! for n = " + std::to_string(n) + ": " + factorial_text(n - 1) +
+             " combinations; the number of pairs is n(n-1)/2");
+  std::vector<PairIndex> pairs = kin::all_pairs(n);
+  report.say("all pairs: " + std::to_string(pairs.size()));
+  pairs = kin::without_adjacent(cell, pairs);
+  report.say("without adjacent pairs: " + std::to_string(pairs.size()));
+  pairs = kin::without_always_overlapping(cell, pairs);
+  report.say("without pairs of one robot that overlap in every configuration: " +
+             std::to_string(pairs.size()));
+  pairs = kin::without_unreachable(cell, pairs, margin_m);
+  report.say("without pairs out of each other's reach (margin " + format_double(margin_m) +
+             " m): " + std::to_string(pairs.size()));
+  if (samples > 0) pairs = prune_never_close(cell, pairs, backend, samples, seed, margin_m, report);
+  report.say(touching_at_zero(cell, pairs, margin_m));
+  if (!out_path.empty()) {
+    std::ostringstream body;
+    kin::write_candidate_pairs(body, cell, pairs, report.lines);
+    write_file_atomic(out_path, body.str(), "--out");
+    io.out << "wrote " << pairs.size() << " pairs to " << out_path << '\n';
+  }
+  return pairs;
+}
+
 }  // namespace
 
 int cmd_candidates(const std::vector<std::string>& args, Io io) {
@@ -220,33 +254,75 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
     check_backend(make_registry(), vm["backend"].as<std::string>(), "--backend");
     const std::string cell_path = vm["cell"].as<std::string>();
     kin::Cell cell = kin::Cell::load(cell_path);
-    const std::size_t n = cell.num_components();
 
-    CandidateReport report{io.out, {}};
-    report.say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
-    report.say("paper's claim (n-1)! for n = " + std::to_string(n) + ": " + factorial_text(n - 1) +
-               " combinations; the number of pairs is n(n-1)/2");
-    std::vector<PairIndex> pairs = kin::all_pairs(n);
-    report.say("all pairs: " + std::to_string(pairs.size()));
-    pairs = kin::without_adjacent(cell, pairs);
-    report.say("without adjacent pairs: " + std::to_string(pairs.size()));
-    pairs = kin::without_always_overlapping(cell, pairs);
-    report.say("without pairs of one robot that overlap in every configuration: " +
-               std::to_string(pairs.size()));
-    pairs = kin::without_unreachable(cell, pairs, margin_m);
-    report.say("without pairs out of each other's reach (margin " + format_double(margin_m) +
-               " m): " + std::to_string(pairs.size()));
-    if (samples > 0) {
-      pairs = prune_never_close(cell, pairs, vm["backend"].as<std::string>(), samples, seed,
-                                margin_m, report);
+    const std::vector<PairIndex> pairs =
+        candidate_stages(cell, cell_path, margin_m, samples, seed,
+                         vm["backend"].as<std::string>(), optional_text(vm, "out"), io);
+    (void)pairs;
+    return kExitOk;
+  });
+}
+
+int cmd_cell(const std::vector<std::string>& args, Io io) {
+  return guarded("cell", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("robots", po::value<std::string>()->required(),
+                       ("number of robots" + limit_help(limits::cell_robots)).c_str())(
+        "layout", po::value<std::string>()->default_value("ring"),
+        "ring (every robot facing the centre) or line (side by side along x, facing +y)")(
+        "spacing", po::value<std::string>()->default_value("1"),
+        ("metres between neighbouring bases" + limit_help(limits::reach)).c_str())(
+        "model", po::value<std::string>()->required(), "robot model file (URDF or DH INI)")(
+        "capsules", po::value<std::string>()->required(), "capsule file of the model")(
+        "out,o", po::value<std::string>()->required(),
+        "the cell file to write (NAME.ini); the candidates go to NAME.candidates.csv");
+    po::variables_map vm;
+    if (!parse_options(args, desc,
+                       "usage: capwatch cell --robots N [--layout ring|line] [--spacing M] "
+                       "--model FILE --capsules FILE --out NAME.ini\n\nWrites a cell of N "
+                       "identical robots r1..rN (model and capsule paths relative to the cell "
+                       "file) and its candidate pairs, the output of `capwatch candidates --cell "
+                       "NAME.ini --out NAME.candidates.csv` (every stage but the sampled one).",
+                       vm, io)) {
+      return kExitOk;
     }
-    report.say(touching_at_zero(cell, pairs, margin_m));
-    if (vm.count("out")) {
-      std::ostringstream body;
-      kin::write_candidate_pairs(body, cell, pairs, report.lines);
-      write_file_atomic(vm["out"].as<std::string>(), body.str(), "--out");
-      io.out << "wrote " << pairs.size() << " pairs to " << vm["out"].as<std::string>() << '\n';
+    const auto robots = static_cast<std::size_t>(integer_flag(vm, "robots", limits::cell_robots));
+    const double spacing_m =
+        parse_limited_double(vm["spacing"].as<std::string>(), limits::reach, {"--spacing", 0, ""});
+    const std::string layout_name = vm["layout"].as<std::string>();
+    if (layout_name != "ring" && layout_name != "line") {
+      throw InputError("", 0, "--layout",
+                       quoted_excerpt(layout_name) + " is not a layout (ring, line)");
     }
+    const kin::CellLayout layout =
+        layout_name == "ring" ? kin::CellLayout::ring : kin::CellLayout::line;
+    const std::string out = vm["out"].as<std::string>();
+    const std::string suffix = ".ini";
+    if (out.size() <= suffix.size() || out.compare(out.size() - suffix.size(), suffix.size(),
+                                                   suffix) != 0) {
+      throw InputError("", 0, "--out", quoted_excerpt(out) + " must end in .ini");
+    }
+    const std::string model = vm["model"].as<std::string>();
+    const std::string capsules = vm["capsules"].as<std::string>();
+    kin::RobotModel::load(model, capsules);  // the files must make a robot before one is written
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::absolute(fs::path(out)).parent_path();
+    auto relative = [&](const std::string& p) {
+      return fs::absolute(fs::path(p)).lexically_normal().lexically_relative(dir).string();
+    };
+    const std::string text = kin::generated_cell_ini(
+        robots, layout, spacing_m, relative(model), relative(capsules),
+        std::to_string(robots) + " IRB 120 style robots in a " + layout_name + ", " +
+            format_double(spacing_m) +
+            " m between neighbouring bases.\nWritten by: capwatch cell --robots " +
+            std::to_string(robots) + " --layout " + layout_name + " --spacing " +
+            format_double(spacing_m) + " --model M --capsules C --out " +
+            fs::path(out).filename().string());
+    write_file_atomic(out, text, "--out");
+    io.out << "wrote " << out << '\n';
+    const kin::Cell cell = kin::Cell::load(out);
+    const std::string candidates = out.substr(0, out.size() - suffix.size()) + ".candidates.csv";
+    candidate_stages(cell, out, 0.0, 0, 1, "exact", candidates, io);
     return kExitOk;
   });
 }

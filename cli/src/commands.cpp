@@ -8,6 +8,7 @@ int cmd_pair(const std::vector<std::string>& args, Io io);
 int cmd_pairs(const std::vector<std::string>& args, Io io);
 int cmd_fk(const std::vector<std::string>& args, Io io);
 int cmd_candidates(const std::vector<std::string>& args, Io io);
+int cmd_cell(const std::vector<std::string>& args, Io io);
 int cmd_fit_radii(const std::vector<std::string>& args, Io io);
 int cmd_accuracy(const std::vector<std::string>& args, Io io);
 int cmd_trajectory(const std::vector<std::string>& args, Io io);
@@ -26,6 +27,8 @@ const std::vector<Command>& commands() {
       {"fk", "forward kinematics of a robot model: joint origins, axes, flange, capsules (JSON)",
        cmd_fk},
       {"candidates", "candidate pairs of a cell, counted after each pruning stage", cmd_candidates},
+      {"cell", "generate a cell of N identical robots in a ring or a line, and its candidates",
+       cmd_cell},
       {"fit-radii", "capsule radii enclosing a URDF's collision meshes (CSV)", cmd_fit_radii},
       {"accuracy", "every backend against reference on seeded pair sets (Markdown)", cmd_accuracy},
       {"trajectory", "generate a seeded random joint-space trajectory of a cell (CSV)",

@@ -23,6 +23,7 @@
 #include "capwatch/watchdog/ground_truth.hpp"
 #include "capwatch/watchdog/replay.hpp"
 #include "capwatch/service/stream_client.hpp"
+#include "capwatch/testing/temp_dir.hpp"
 #include "service_test_support.hpp"
 
 namespace capwatch::service {
@@ -412,6 +413,77 @@ TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("cannot connect to 127.0.0.1:" + std::to_string(port)), std::string::npos)
       << r.err;
+}
+
+}  // namespace
+}  // namespace capwatch::service
+
+namespace capwatch::service {
+namespace {
+
+TEST(ServiceEightRobots, EveryRobotOfTheRingGetsTheCellsVerdicts) {
+  // The service on the generated ring of eight IRB 120 (data/cells/irb120_ring8.ini, its
+  // cross-robot candidates): eight `capwatch stream` clients, one per robot, on a generated
+  // trajectory of the cell. Every client hears the same decisions, the first is STOP no_history,
+  // every later one is a verdict (GO, or STOP with a reason) at the file's sample times, and the
+  // service decides what `replay` decides on the same cycle.
+  const std::string cell_path = std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/irb120_ring8.ini";
+  const std::string candidates =
+      std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/irb120_ring8.candidates.csv";
+  const auto cell = std::make_shared<const kinematics::Cell>(kinematics::Cell::load(cell_path));
+  ASSERT_EQ(cell->robots().size(), 8u);
+  const std::vector<PairIndex> pairs =
+      kinematics::inter_robot_pairs(*cell, kinematics::load_candidates(*cell, candidates));
+  const capwatch::testing::TempDir dir;
+  const std::string traj_path = dir.path("ring8.csv");
+  const CliRun gen = cli_run({"trajectory", "--cell", cell_path, "--candidates", candidates,
+                              "--duration", "1", "--seed", "3", "--out", traj_path});
+  ASSERT_EQ(gen.rc, 0) << gen.err;
+  const Trajectory traj = read_trajectory_any(traj_path);
+  ASSERT_EQ(traj.robot_names.size(), 8u);
+
+  ReplayOptions options;
+  options.backend = "exact";
+  const Registry registry = make_registry();
+  const ReplayResult replayed = replay(*cell, pairs, traj, options, registry,
+                                       std::optional<std::optional<double>>(std::nullopt));
+  ServerOptions server_options;
+  server_options.service.stale_after_s = 5.0;
+  server_options.service.max_pending_states = 1 << 14;
+  CellEvaluator eval(cell, pairs, options, registry);
+  ServerThread server(eval, server_options);
+  const std::string start = start_in(0.5);
+  std::vector<CliRun> runs(8);
+  std::vector<std::thread> threads;
+  for (std::size_t r = 0; r < 8; ++r) {
+    threads.emplace_back([&, r] {
+      runs[r] = cli_run(stream_args(server.port(), traj_path, "r" + std::to_string(r + 1), start));
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (std::size_t r = 0; r < 8; ++r) {
+    ASSERT_EQ(runs[r].rc, 0) << "r" << r + 1 << ": " << runs[r].err;
+    EXPECT_EQ(runs[r].out, runs[0].out) << "r" << r + 1;
+  }
+  const auto lines = lines_of(runs[0].out);
+  ASSERT_GE(lines.size(), 100u);
+  EXPECT_EQ(lines[0].rfind("STOP ", 0), 0u) << lines[0];
+  EXPECT_NE(lines[0].find(" no_history"), std::string::npos) << lines[0];
+  std::size_t verdicts = 0;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    ASSERT_TRUE(lines[i].rfind("GO ", 0) == 0 || lines[i].rfind("STOP ", 0) == 0) << lines[i];
+    ++verdicts;
+  }
+  EXPECT_GT(verdicts, 0u);
+  // The first stop (if any) is replay's.
+  std::optional<double> first_stop;
+  for (std::size_t i = 1; i < lines.size() && !first_stop; ++i) {
+    if (lines[i].rfind("STOP ", 0) == 0) first_stop = time_of(lines[i]);
+  }
+  EXPECT_EQ(first_stop.has_value(), replayed.summary.first_stop_t_s.has_value());
+  if (first_stop && replayed.summary.first_stop_t_s) {
+    EXPECT_EQ(*first_stop, *replayed.summary.first_stop_t_s);
+  }
 }
 
 }  // namespace

@@ -33,6 +33,7 @@ inline constexpr Limit grid_steps{"grid_steps", 2, 10000, ""};
 inline constexpr Limit grid_points{"grid_points", 1, 10000000, ""};
 inline constexpr Limit pair_count{"pair_count", 1, 100000000, ""};
 inline constexpr Limit samples{"samples", 0, 100000000, ""};
+inline constexpr Limit cell_robots{"cell_robots", 1, 32, ""};
 inline constexpr Limit substeps{"substeps", 1, 1000, ""};
 inline constexpr Limit max_cycles{"max_cycles", 0, 1e12, ""};
 inline constexpr Limit shards{"shards", 1, 10000, ""};
