@@ -105,6 +105,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
   if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0)) {
     throw std::invalid_argument("Watchdog: response time and safety reserve must be >= 0");
   }
+  by_distance_ = backend_->capabilities().separation_distance;
   lean_ = lean_batch_suffices(backend_->capabilities());
   if (lean_) {
     buffer_.resize(num_capsules_);  // sized once: assign() in step() then never allocates
@@ -139,7 +140,11 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       paper || (speed_bounds_mps.size() == num_capsules_ &&
                 std::all_of(speed_bounds_mps.begin(), speed_bounds_mps.end(),
                             [](double s) { return s >= 0.0 && std::isfinite(s); }));
-  if (!valid_input(capsules) || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
+  // The lean path stores the capsules in its buffer first, which checks each one (is_valid) once.
+  const bool capsules_ok = lean_ && capsules.size() == num_capsules_
+                               ? (buffer_.assign(capsules), buffer_.all_valid())
+                               : valid_input(capsules);
+  if (!capsules_ok || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
@@ -151,10 +156,9 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     return v;
   }
 
-  const bool by_distance = backend_->capabilities().separation_distance;
+  const bool by_distance = by_distance_;
   double condition_max = WatchdogVerdict::kNaN;
   if (lean_) {
-    buffer_.assign(capsules);
     backend_->signed_distance_batch(buffer_, pairs_, distance_m_);
     // No answer (NaN) is a failure: only the paper solver declines pairs with a skip status.
     for (std::size_t i = 0; i < pairs_.size(); ++i) {

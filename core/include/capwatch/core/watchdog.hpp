@@ -146,6 +146,7 @@ class Watchdog {
   std::unique_ptr<DistanceBackend> fallback_;
   std::vector<PairIndex> pairs_;
   std::size_t num_capsules_;
+  bool by_distance_ = true;  // capabilities().separation_distance, asked once
   bool lean_ = false;
   CapsuleBuffer buffer_;                // the cycle's capsules (lean path)
   std::vector<DistanceResult> results_;  // the cycle's full results (paper_diagnostics path)
