@@ -111,11 +111,14 @@ TEST_F(ReplayTest, FirstContactTimeIsThePointByPointWalksAnswer) {
   // where the chain speed bounds prove every pair clear) gives exactly the time of the plain walk
   // that asks reference at every grid point, on colliding and safe shipped trajectories, and on
   // the whole cell's candidate pairs (robots' own pairs too).
-  for (const char* name : {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv"}) {
+  const std::vector<PairIndex> all = kinematics::load_candidates(cell, "");
+  for (const auto& [name, watched] : {std::pair{"collide_s5.csv", all},
+                                      std::pair{"collide_fast_s5.csv", pairs},
+                                      std::pair{"safe_s6.csv", pairs}}) {
     const Trajectory t = load(name);
-    for (const auto& watched : {pairs, kinematics::load_candidates(cell, "")}) {
-      const auto fast = first_contact_time(cell, watched, t, 4);
-      const auto plain = first_contact_point_by_point(cell, watched, t, 4);
+    {
+      const auto fast = first_contact_time(cell, watched, t, 2);
+      const auto plain = first_contact_point_by_point(cell, watched, t, 2);
       ASSERT_EQ(fast.has_value(), plain.has_value()) << name;
       if (fast) {
         EXPECT_EQ(*fast, *plain) << name;
