@@ -31,9 +31,9 @@ def load(results, name):
 
 
 def ns(b):
-    """Time per iteration in ns."""
+    """CPU time per iteration in ns (on a shared machine wall time also counts other processes)."""
     scale = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}[b.get("time_unit", "ns")]
-    return b["real_time"] * scale
+    return b["cpu_time"] * scale
 
 
 def fmt(v, digits=3):
@@ -92,7 +92,7 @@ def main():
         rows.append([f"`{be}`"] + [fmt(v) for v in call_ns] + [fmt(v) for v in batch_ns] +
                     [fmt(ratio(fcl_ns, call_ns[0])), fmt(ratio(fcl_ns, batch_ns[0]))])
     md.append("## Distance (ns per pair)\n")
-    md.append("`distance/<backend>/<set>`: one `distance()` call; `distance_batch/<backend>/<set>`: "
+    md.append("`distance/<backend>/<set>`: one `distance()` call (CPU time per call); `distance_batch/<backend>/<set>`: "
               "one `signed_distance_batch()` of 4096 pairs (counter `ns_per_pair`, thread CPU "
               "time). The ratios divide `distance/fcl/random` by the random set's figure.\n")
     md.append(table(["backend"] + [f"call {s}" for s in sets] + [f"batch {s}" for s in sets] +

@@ -5,11 +5,13 @@
 # Release build of the benchmarks (bash scripts/setup.sh). About 3 minutes on 2 cores.
 #   bash scripts/bench.sh                 # everything
 #   BENCH_MIN_TIME=0.05 bash scripts/bench.sh   # a quicker, noisier run
+#   BENCH_BACKENDS='exact|fcl|bullet|paper' bash scripts/bench.sh   # only these backends
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${CAPWATCH_BUILD:-build}
 OUT=${CAPWATCH_RESULTS:-$BUILD/results/bench}
 MIN_TIME=${BENCH_MIN_TIME:-0.2}
+B=${BENCH_BACKENDS:-[^/@]+}  # a regular expression of backend names
 PY=/usr/bin/python3
 for b in capwatch_bench_distance capwatch_bench_cycle capwatch_bench_kinematics; do
   [ -x "$BUILD/experiments/bench/$b" ] || {
@@ -24,12 +26,12 @@ run() {  # run NAME FILTER
     --benchmark_format=json --benchmark_out="$OUT/$1.json" --benchmark_out_format=json >/dev/null
 }
 # Per-call and batch distances on the three pair sets (the guarded round trips are left out).
-run capwatch_bench_distance '^distance(_batch)?/'
-run capwatch_bench_cycle '.'
+run capwatch_bench_distance "^distance(_batch)?/($B)[/@]"
+run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/"
 run capwatch_bench_kinematics '.'
 revision=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
 git diff --quiet 2>/dev/null || revision="$revision (with uncommitted changes)"
 "$PY" plots/bench_tables.py "$OUT" --revision "$revision" \
-  --command "BENCH_MIN_TIME=$MIN_TIME bash scripts/bench.sh" \
+  --command "BENCH_MIN_TIME=$MIN_TIME BENCH_BACKENDS='$B' bash scripts/bench.sh" \
   --markdown docs/results/bench.md --figure docs/figures/cycle_scaling.png
 cat docs/results/bench.md

@@ -48,6 +48,7 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
   CellWatchdog watchdog(cell, pairs, options, registry);
   ReplayResult result;
   const auto& ts = trajectory.t_s;
+  result.cycles.reserve(ts.size());  // one record per cycle: grown once, not by doubling
   for (std::size_t i = 0; i < ts.size(); ++i) {
     const CellVerdict& v = watchdog.step(ts[i], trajectory.q_rad[i]);
     if (v.primed) continue;
