@@ -32,6 +32,7 @@ include(cmake/CapwatchWarnings.cmake)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 if(CAPWATCH_WITH_SIMD)
   find_package(hwy REQUIRED)
+  include(cmake/CapwatchHighway.cmake)
 endif()
 
 add_subdirectory(core)

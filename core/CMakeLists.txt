@@ -31,6 +31,20 @@ add_library(capwatch_core
   src/watchdog.cpp
 )
 add_dependencies(capwatch_core capwatch_build_revision)
+# The lean batches' result check: vectorised with Highway (one copy per x86 target, dispatched at
+# run time, as the exact kernel) or a plain loop.
+if(CAPWATCH_WITH_SIMD)
+  target_sources(capwatch_core PRIVATE src/check_batch.cpp)
+  # foreach_target.h re-includes check_batch.cpp by name (HWY_TARGET_INCLUDE).
+  target_include_directories(capwatch_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  capwatch_link_highway(capwatch_core)
+else()
+  target_sources(capwatch_core PRIVATE src/check_batch_portable.cpp)
+endif()
+# The arithmetic of the checks is the written one: no compiler-fused a*b+c, so that every target
+# and the scalar check round alike.
+set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC

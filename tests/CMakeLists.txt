@@ -37,6 +37,10 @@ capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exac
 capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
 capwatch_add_test(test_exact_batch LINK capwatch::backends
   SOURCES backends/exact/test_exact_batch.cpp)
+# Instrumented builds run the 10^6-pair comparison on 10^5 pairs (ten times faster, same code).
+if(CAPWATCH_SANITIZE OR CAPWATCH_COVERAGE)
+  target_compile_definitions(test_exact_batch PRIVATE CAPWATCH_INSTRUMENTED_BUILD=1)
+endif()
 capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
 capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
 capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)

@@ -5,11 +5,7 @@ if(CAPWATCH_WITH_SIMD)
   # foreach_target.h re-includes exact_batch.cpp by name (HWY_TARGET_INCLUDE): its folder must be on
   # the include path.
   target_include_directories(capwatch_backend_exact PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  # Highway in the build tree; an installed capwatch links libhwy by its path, so that
-  # find_package(capwatch) needs no find_package(hwy).
-  get_target_property(_capwatch_hwy_library hwy::hwy LOCATION)
-  target_link_libraries(capwatch_backend_exact PRIVATE $<BUILD_INTERFACE:hwy::hwy>
-    INTERFACE $<INSTALL_INTERFACE:${_capwatch_hwy_library}>)
+  capwatch_link_highway(capwatch_backend_exact)
 else()
   capwatch_add_backend(exact EXPORT SOURCES src/exact.cpp src/exact_batch_portable.cpp)
 endif()

@@ -1,5 +1,9 @@
 #include "cli.hpp"
 
+#include "capwatch/backends/exact_simd.hpp"
+#include "capwatch/core/error.hpp"
+
+#include <cstdlib>
 #include <ostream>
 
 namespace capwatch::cli {
@@ -27,6 +31,16 @@ int run(const std::vector<std::string>& args, Io io) {
   if (args[0] == "--version") {
     io.out << "capwatch 0.1.0\n";
     return kExitOk;
+  }
+  // A CAPWATCH_SIMD that names no available target is refused by every command, not only by those
+  // that reach the exact kernel (exact_simd.hpp).
+  if (const char* simd = std::getenv("CAPWATCH_SIMD"); simd != nullptr && *simd != '\0') {
+    try {
+      (void)exact_simd_target();
+    } catch (const InputError& e) {
+      io.err << "capwatch: " << e.what() << "\n";
+      return kExitBadInput;
+    }
   }
   for (const Command& c : commands()) {
     if (args[0] == c.name) return c.run({args.begin() + 1, args.end()}, io);

@@ -1,5 +1,6 @@
 // capwatch backends | pair | pairs: the distance queries of the CLI contract (DESIGN §2).
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/backends/guarded.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
@@ -84,7 +85,13 @@ int cmd_backends(const std::vector<std::string>& args, Io io) {
                        "usage: capwatch backends\n\nOne line per compiled backend: name, library, "
                        "version, description, crash-safe\n(tab-separated). crash-safe is no for a "
                        "library that can abort, fault or spin on some\ninputs: --guard auto runs "
-                       "it in a worker process, and the watchdog service refuses it\nunguarded.",
+                       "it in a worker process, and the watchdog service refuses it\nunguarded. "
+                       "Then one comment line, '# simd\t<target>\t<available>': the SIMD\ntarget "
+                       "the exact batch kernel runs on (AVX3, AVX2, SSE4, EMU128 or SCALAR; none "
+                       "in a\nbuild without SIMD) and the comma-separated targets this build and "
+                       "CPU offer, best\nfirst. CAPWATCH_SIMD=<target> (or scalar, the last one) "
+                       "forces a lower one for any\ncommand; a name that is not available is an "
+                       "error (exit 2).",
                        vm, io)) {
       return kExitOk;
     }
@@ -92,6 +99,10 @@ int cmd_backends(const std::vector<std::string>& args, Io io) {
       io.out << b.name << '\t' << b.library << '\t' << b.version << '\t' << b.description << '\t'
               << (b.crash_safe ? "yes" : "no") << '\n';
     }
+    std::string available;
+    for (const std::string& t : exact_simd_targets()) available += (available.empty() ? "" : ",") + t;
+    io.out << "# simd\t" << exact_simd_target() << '\t' << (available.empty() ? "none" : available)
+           << '\n';
     return kExitOk;
   });
 }

@@ -1,5 +1,8 @@
 #include "capwatch/core/backend.hpp"
 
+#include "check_batch.hpp"
+#include "result_check_fast.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -38,6 +41,27 @@ bool above(double x, double tol, double bound2) {
 
 DistanceResult failed_result() { return DistanceResult{}; }  // status failed, numbers NaN
 
+// check_result's fast test (result_check_fast.hpp) of an ok answer: true means check_result
+// passes it unchanged. Only for segment distances (the paper solver's answers are not).
+bool passes_fast(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                 const DistanceResult& r) {
+  if (!caps.segment_distance || !(caps.check_tolerance >= check_detail::kMinFastCheckTolerance)) {
+    return false;
+  }
+  const double h = check_detail::half_tolerance_m(caps.check_tolerance, a.radius_m, b.radius_m);
+  const bool have_axis = caps.witness_points || !std::isnan(r.axis_distance_m);
+  // Without an axis distance check_result compares none: d + r_a + r_b passes what it is tested for.
+  const double axis = have_axis ? r.axis_distance_m : r.distance_m + (a.radius_m + b.radius_m);
+  const Eigen::Vector3d da = a.p1_W - a.p0_W;
+  const Eigen::Vector3d db = b.p1_W - b.p0_W;
+  if (!check_detail::passes_segment_test(a.p0_W.data(), da.data(), a.radius_m, b.p0_W.data(),
+                                         db.data(), b.radius_m, r.distance_m, axis, h)) {
+    return false;
+  }
+  return !caps.witness_points ||
+         check_detail::passes_points_test(r.point_a_W.data(), r.point_b_W.data(), axis, h);
+}
+
 }  // namespace
 
 DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
@@ -50,6 +74,7 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
     r.point_b_W.setConstant(kNaN);
     return r;
   }
+  if (passes_fast(a, b, caps, r)) return r;
   const double tol = pair_tolerance_m(a, b, caps.check_tolerance);
   const double radii_m = a.radius_m + b.radius_m;
   // The distance: finite and inside what the domain allows (NaN fails every comparison).
@@ -158,6 +183,49 @@ void check_lean_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> 
 
 }  // namespace
 
+namespace {
+
+// What check_batch hands a pair it does not pass to: check_result, through check_signed_distance.
+struct LeanCheck {
+  const CapsuleBuffer& capsules;
+  std::span<const PairIndex> pairs;
+  const BackendCapabilities& caps;
+  std::span<double> distance_m;
+  std::span<Eigen::Vector3d> point_a_W, point_b_W;  // empty for signed_distance_batch
+
+  static void decide(void* context, std::size_t i) {
+    LeanCheck& c = *static_cast<LeanCheck*>(context);
+    const Capsule a = c.capsules.capsule(c.pairs[i].a);
+    const Capsule b = c.capsules.capsule(c.pairs[i].b);
+    c.distance_m[i] = c.check_points() ? check_signed_distance(a, b, c.caps, c.distance_m[i],
+                                                               &c.point_a_W[i], &c.point_b_W[i])
+                                         : check_signed_distance(a, b, c.caps, c.distance_m[i]);
+    if (std::isnan(c.distance_m[i]) && !c.point_a_W.empty()) {
+      c.point_a_W[i].setConstant(DistanceResult::kNaN);
+      c.point_b_W[i].setConstant(DistanceResult::kNaN);
+    }
+  }
+
+  // The points are checked when there are any: closest_points_batch of a backend with witness
+  // points (one without, such as libccd, reports NaN points and only its distance is checked).
+  bool check_points() const { return !point_a_W.empty() && caps.witness_points; }
+
+  void run() {
+    static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "points as x, y, z triples");
+    if (!caps.segment_distance) {  // the fast test is for segment distances only
+      for (std::size_t i = 0; i < pairs.size(); ++i) decide(this, i);
+      return;
+    }
+    const bool points = check_points();
+    check_batch::run(capsules.records(), pairs.data(), pairs.size(), distance_m.data(),
+                     points ? point_a_W.data()->data() : nullptr,
+                     points ? point_b_W.data()->data() : nullptr, caps.check_tolerance, &decide,
+                     this);
+  }
+};
+
+}  // namespace
+
 void DistanceBackend::signed_distance_batch(const CapsuleBuffer& capsules,
                                             std::span<const PairIndex> pairs,
                                             std::span<double> distance_m) {
@@ -168,12 +236,10 @@ void DistanceBackend::signed_distance_batch(const CapsuleBuffer& capsules,
     }
     return;
   }
+  if (pairs.empty()) return;
   do_signed_distance_batch(capsules, pairs, distance_m);
   const BackendCapabilities caps = capabilities();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    distance_m[i] = check_signed_distance(capsules.capsule(pairs[i].a),
-                                          capsules.capsule(pairs[i].b), caps, distance_m[i]);
-  }
+  LeanCheck{capsules, pairs, caps, distance_m, {}, {}}.run();
 }
 
 void DistanceBackend::closest_points_batch(const CapsuleBuffer& capsules,
@@ -184,25 +250,19 @@ void DistanceBackend::closest_points_batch(const CapsuleBuffer& capsules,
   check_lean_batch(capsules, pairs, distance_m.size(), "closest_points_batch");
   check_batch_size(point_a_W.size(), pairs.size(), "closest_points_batch");
   check_batch_size(point_b_W.size(), pairs.size(), "closest_points_batch");
-  const bool all_valid = capsules.all_valid();
-  if (all_valid) do_closest_points_batch(capsules, pairs, distance_m, point_a_W, point_b_W);
-  const BackendCapabilities caps = capabilities();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const Capsule a = capsules.capsule(pairs[i].a);
-    const Capsule b = capsules.capsule(pairs[i].b);
-    if (!all_valid) {
-      const DistanceResult r = distance(a, b);
+  if (!capsules.all_valid()) {  // rare: pair by pair, so that no invalid capsule reaches the backend
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      const DistanceResult r = distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b));
       distance_m[i] = r.distance_m;
       point_a_W[i] = r.point_a_W;
       point_b_W[i] = r.point_b_W;
-      continue;
     }
-    distance_m[i] = check_signed_distance(a, b, caps, distance_m[i], &point_a_W[i], &point_b_W[i]);
-    if (std::isnan(distance_m[i])) {
-      point_a_W[i].setConstant(DistanceResult::kNaN);
-      point_b_W[i].setConstant(DistanceResult::kNaN);
-    }
+    return;
   }
+  if (pairs.empty()) return;
+  do_closest_points_batch(capsules, pairs, distance_m, point_a_W, point_b_W);
+  const BackendCapabilities caps = capabilities();
+  LeanCheck{capsules, pairs, caps, distance_m, point_a_W, point_b_W}.run();
 }
 
 void DistanceBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,

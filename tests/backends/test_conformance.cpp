@@ -3,6 +3,8 @@
 //
 //  - Known answers: hand-built pairs whose distance and closest points are known exactly.
 //  - Agreement with `reference` on every seeded pair set, within a tolerance named per backend.
+//  Both through each way of asking (Path): distance() per pair, distance_batch() and the lean
+//  closest_points_batch() over a CapsuleBuffer (exact's SIMD kernel), with the same expectations.
 //  - intersects(a, b, inflate) against `reference` for inflations just above and just below the
 //    true distance (by a margin well above the backend's tolerance).
 //
@@ -181,6 +183,56 @@ double distance_to_segment(const Vector3d& x, const Capsule& c) {
   return (c.p0_W + t * d - x).norm();
 }
 
+// The ways a caller asks a backend, each checked against the same expectations: distance() per
+// pair, distance_batch() over a capsule list, and the lean closest_points_batch() over a
+// CapsuleBuffer (whose answer has no status: NaN is shown as failed, and its axis distance is
+// distance + r_a + r_b).
+enum class Path { distance, distance_batch, lean_batch };
+const Path kPaths[] = {Path::distance, Path::distance_batch, Path::lean_batch};
+
+std::string path_name(Path p) {
+  switch (p) {
+    case Path::distance: return "distance";
+    case Path::distance_batch: return "distance_batch";
+    case Path::lean_batch: return "closest_points_batch";
+  }
+  return "?";
+}
+
+std::vector<DistanceResult> answers(DistanceBackend& backend, const std::vector<CapsulePair>& set,
+                                    Path path) {
+  std::vector<DistanceResult> out(set.size());
+  if (path == Path::distance) {
+    for (std::size_t i = 0; i < set.size(); ++i) out[i] = backend.distance(set[i].a, set[i].b);
+    return out;
+  }
+  std::vector<Capsule> capsules;
+  std::vector<PairIndex> pairs;
+  for (const CapsulePair& p : set) {
+    pairs.push_back({static_cast<std::uint32_t>(capsules.size()),
+                     static_cast<std::uint32_t>(capsules.size() + 1)});
+    capsules.push_back(p.a);
+    capsules.push_back(p.b);
+  }
+  if (path == Path::distance_batch) {
+    backend.distance_batch(capsules, pairs, out);
+    return out;
+  }
+  const CapsuleBuffer buffer(capsules);
+  std::vector<double> d(set.size());
+  std::vector<Vector3d> pa(set.size()), pb(set.size());
+  backend.closest_points_batch(buffer, pairs, d, pa, pb);
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    if (std::isnan(d[i])) continue;  // failed, numbers NaN
+    out[i].status = Status::ok;
+    out[i].distance_m = d[i];
+    out[i].axis_distance_m = d[i] + set[i].a.radius_m + set[i].b.radius_m;
+    out[i].point_a_W = pa[i];
+    out[i].point_b_W = pb[i];
+  }
+  return out;
+}
+
 struct KnownAnswer {
   std::string name;
   Capsule a, b;
@@ -268,31 +320,41 @@ class Conformance : public ::testing::TestWithParam<std::string> {
 TEST_P(Conformance, KnownAnswers) {
   const std::string& name = GetParam();
   const BackendCapabilities caps = backend_->capabilities();
-  for (const KnownAnswer& k : known_answers()) {
+  const std::vector<KnownAnswer> known = known_answers();
+  std::vector<CapsulePair> set;
+  for (const KnownAnswer& k : known) set.push_back({k.a, k.b});
+  for (const Path path : kPaths) {
+  SCOPED_TRACE(path_name(path));
+  const std::vector<DistanceResult> results = answers(*backend_, set, path);
+  for (std::size_t i = 0; i < known.size(); ++i) {
+    const KnownAnswer& k = known[i];
     SCOPED_TRACE(k.name);
     const double tol = k.far ? tolerance(name).far_m : tolerance(name).near_m;
-    const DistanceResult r = backend_->distance(k.a, k.b);
+    const DistanceResult& r = results[i];
     const Deviation* dev = deviation(name, k.name);
     if (dev != nullptr) {
       if (!dev->statuses.empty()) {
-        EXPECT_EQ(r.status, dev->statuses.front()) << "listed deviation no longer occurs";
-        report(name, k.name, *dev, std::string(to_string(r.status)));
+        // The lean batch has no status, only NaN.
+        EXPECT_EQ(r.status, path == Path::lean_batch ? Status::failed : dev->statuses.front())
+            << "listed deviation no longer occurs";
+        if (path == Path::distance) report(name, k.name, *dev, std::string(to_string(r.status)));
       } else {
         ASSERT_TRUE(r.ok()) << to_string(r.status);
         EXPECT_GT(std::abs(r.distance_m - k.distance_m), tol) << "listed deviation no longer occurs";
-        report(name, k.name, *dev, "distance " + std::to_string(r.distance_m) + " m, true " +
+        if (path == Path::distance) report(name, k.name, *dev, "distance " + std::to_string(r.distance_m) + " m, true " +
                                        std::to_string(k.distance_m) + " m");
       }
       continue;
     }
     if (!caps.separation_distance && k.distance_m > tol) {
-      EXPECT_EQ(r.status, Status::unsupported) << "no separation distance: must say unsupported";
+      EXPECT_EQ(r.status, path == Path::lean_batch ? Status::failed : Status::unsupported)
+          << "no separation distance: must say unsupported";
       EXPECT_TRUE(std::isnan(r.distance_m));
       continue;
     }
     if (!caps.separation_distance && std::abs(k.distance_m) <= tol && !r.ok()) {
       // An exact touch is a tie for a boolean test: either answer is right.
-      EXPECT_EQ(r.status, Status::unsupported);
+      EXPECT_EQ(r.status, path == Path::lean_batch ? Status::failed : Status::unsupported);
       continue;
     }
     ASSERT_TRUE(r.ok()) << to_string(r.status);
@@ -309,6 +371,7 @@ TEST_P(Conformance, KnownAnswers) {
       EXPECT_LT((r.point_a_W - *k.point_a_W).norm(), point_tol);
       EXPECT_LT((r.point_b_W - *k.point_b_W).norm(), point_tol);
     }
+  }
   }
 }
 
@@ -344,13 +407,25 @@ TEST_P(ConformanceSets, AgreeWithReference) {
       continue;
     }
     const double tol = set == "far" ? tolerance(name).far_m : tolerance(name).near_m;
+    const std::vector<CapsulePair> set_pairs = pair_set(set, pairs_in(set), kSetSeed);
+    const std::vector<DistanceResult> refs = answers(*reference_, set_pairs, Path::distance);
+    const std::vector<DistanceResult> per_pair = answers(*backend_, set_pairs, Path::distance);
+    for (const Path path : kPaths) {
+    SCOPED_TRACE(path_name(path));
+    const std::vector<DistanceResult> results =
+        path == Path::distance ? per_pair : answers(*backend_, set_pairs, path);
     std::size_t pairs = 0, off_count = 0;
     double worst_m = 0.0;
     std::map<Status, std::size_t> statuses;
-    for (const CapsulePair& p : pair_set(set, pairs_in(set), kSetSeed)) {
+    for (std::size_t i = 0; i < set_pairs.size(); ++i) {
       ++pairs;
-      const DistanceResult ref = reference_->distance(p.a, p.b);
-      const DistanceResult r = backend_->distance(p.a, p.b);
+      const DistanceResult& ref = refs[i];
+      // The lean batch has no status: a pair it does not answer has the per-pair call's status.
+      const DistanceResult& r = path == Path::lean_batch && !results[i].ok() ? per_pair[i]
+                                                                             : results[i];
+      if (path == Path::lean_batch) {
+        EXPECT_EQ(results[i].ok(), per_pair[i].ok()) << "pair " << i << ": the same pairs answered";
+      }
       if (!caps.separation_distance && ref.distance_m > -tol && r.status == Status::unsupported) {
         continue;  // by capability: separated (or touching within tolerance) pairs are unsupported
       }
@@ -374,7 +449,7 @@ TEST_P(ConformanceSets, AgreeWithReference) {
       EXPECT_TRUE(statuses.empty()) << observed;
       continue;
     }
-    report(name, scenario, *dev, observed);
+    if (path == Path::distance) report(name, scenario, *dev, observed);
     if (dev->off) {
       EXPECT_GT(off_count, 0u) << "listed deviation no longer occurs: " << observed;
     } else {
@@ -386,6 +461,7 @@ TEST_P(ConformanceSets, AgreeWithReference) {
     for (const auto& [st, n] : statuses) {
       EXPECT_NE(std::find(dev->statuses.begin(), dev->statuses.end(), st), dev->statuses.end())
           << "unlisted status " << to_string(st) << " occurs " << n << " times";
+    }
     }
   }
 }

@@ -29,13 +29,123 @@ int count_lines(const std::string& s) {
   return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
 }
 
+// A pairs CSV of `pairs`, every number in full precision.
+std::string pairs_csv(const std::vector<CapsulePair>& pairs) {
+  std::ostringstream in;
+  in << kPairsInputHeader << "\n";
+  for (const auto& p : pairs) {
+    std::string row;
+    for (const Capsule* c : {&p.a, &p.b}) {
+      for (int i = 0; i < 3; ++i) row += format_double(c->p0_W[i]) + ",";
+      for (int i = 0; i < 3; ++i) row += format_double(c->p1_W[i]) + ",";
+      row += format_double(c->radius_m) + ",";
+    }
+    row.pop_back();
+    in << row << "\n";
+  }
+  return in.str();
+}
+
+// The distance column of a `pairs` output.
+std::vector<double> read_distances(const std::string& out) {
+  std::vector<double> d;
+  std::stringstream text(out);
+  std::string line;
+  std::getline(text, line);  // header
+  while (std::getline(text, line)) d.push_back(parse_double(split(line, ',').at(1), {}));
+  return d;
+}
+
 TEST(Cli, BackendsListsTheBuiltInOnes) {
   const CliRun r = cli_run({"backends"});
   ASSERT_EQ(r.rc, 0) << r.err;
   for (const char* name : {"paper\t", "exact\t", "reference\t"}) {
     EXPECT_NE(r.out.find(name), std::string::npos) << name;
   }
-  EXPECT_EQ(count_lines(r.out), static_cast<int>(make_registry().names().size()));
+  // One line per backend and the SIMD line.
+  EXPECT_EQ(count_lines(r.out), static_cast<int>(make_registry().names().size()) + 1);
+}
+
+// Runs the real executable with `env` prepended (the SIMD target is chosen once per process, so
+// forcing it needs a process of its own); returns the exit status, stdout and stderr (kept in dir).
+CliRun run_binary_with(const TempDir& dir, const std::string& env, const std::string& args) {
+  const std::string out = dir.path("out.txt"), err = dir.path("err.txt");
+  const std::string cmd = env + " " + std::string(CAPWATCH_CLI) + " " + args + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  auto slurp = [](const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  };
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+}
+
+// The "# simd" line of `capwatch backends`: the target in use and the available ones.
+std::vector<std::string> simd_line(const std::string& out) {
+  const std::size_t at = out.find("# simd\t");
+  if (at == std::string::npos) return {};
+  std::vector<std::string> fields;
+  std::stringstream line(out.substr(at, out.find('\n', at) - at));
+  for (std::string f; std::getline(line, f, '\t');) fields.push_back(f);
+  return fields;
+}
+
+TEST(Cli, BackendsPrintsTheSimdTargetAndCapwatchSimdForcesEachOne) {
+  // Proves `capwatch backends` names the SIMD target in use and the available ones, that
+  // CAPWATCH_SIMD forces each printed name (and `scalar`, the last), and that `pairs` with exact
+  // gives the same distances on every target (its output is the batch kernel's, within 1e-12 m).
+  TempDir dir;
+  const CliRun best = run_binary_with(dir, "", "backends");
+  ASSERT_EQ(best.rc, 0) << best.err;
+  const std::vector<std::string> f = simd_line(best.out);
+  ASSERT_EQ(f.size(), 3u) << best.out;
+  const std::string input = dir.file("in.csv", pairs_csv(pair_set("random", 50, 3)));
+  const CliRun reference = cli_run({"pairs", "--backend", "reference", "--input", input});
+  ASSERT_EQ(reference.rc, 0) << reference.err;
+  const auto truth = read_distances(reference.out);
+  if (f[1] == "none") {  // a build without SIMD: only scalar
+    EXPECT_EQ(f[2], "none");
+    EXPECT_EQ(run_binary_with(dir, "CAPWATCH_SIMD=scalar", "backends").rc, 0);
+    return;
+  }
+  std::vector<std::string> available;
+  std::stringstream list(f[2]);
+  for (std::string t; std::getline(list, t, ',');) available.push_back(t);
+  ASSERT_FALSE(available.empty());
+  EXPECT_EQ(f[1], available.front()) << "the best target by default";
+  available.push_back("scalar");
+  for (const std::string& t : available) {
+    SCOPED_TRACE(t);
+    const CliRun forced = run_binary_with(dir, "CAPWATCH_SIMD=" + t, "backends");
+    ASSERT_EQ(forced.rc, 0) << forced.err;
+    const std::vector<std::string> g = simd_line(forced.out);
+    ASSERT_EQ(g.size(), 3u);
+    EXPECT_EQ(g[1], t == "scalar" ? available[available.size() - 2] : t);
+    EXPECT_EQ(g[2], f[2]) << "the available targets do not change";
+    const CliRun pairs =
+        run_binary_with(dir, "CAPWATCH_SIMD=" + t, "pairs --backend exact --input " + input);
+    ASSERT_EQ(pairs.rc, 0) << pairs.err;
+    const auto d = read_distances(pairs.out);
+    ASSERT_EQ(d.size(), truth.size());
+    for (std::size_t i = 0; i < d.size(); ++i) EXPECT_NEAR(d[i], truth[i], 1e-12) << i;
+  }
+}
+
+TEST(Cli, AnUnknownCapwatchSimdIsOneErrorLineAndExitTwo) {
+  // Proves a CAPWATCH_SIMD that names no available target is refused by every command with one
+  // line naming the variable and the value, exit 2, nothing on stdout.
+  TempDir dir;
+  for (const std::string& args :
+       {std::string("backends"), std::string("pair --backend paper --a 0,0,0,1,0,0,0 --b 0,1,0,1,1,0,0"),
+        std::string("pair --backend exact --a 0,0,0,1,0,0,0 --b 0,1,0,1,1,0,0")}) {
+    const CliRun r = run_binary_with(dir, "CAPWATCH_SIMD=avx9000", args);
+    EXPECT_EQ(r.rc, 2) << args;
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("CAPWATCH_SIMD: 'avx9000' is not a SIMD target"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.out, "") << args;
+  }
 }
 
 TEST(Cli, PairPrintsTheContractFieldsInOrder) {
@@ -57,22 +167,11 @@ TEST(Cli, PairReportsUndefinedAsNull) {
 }
 
 TEST(Cli, PairsRoundTripIsBitExact) {
-  // Every output number parses back to exactly what the backend computed (%.17g).
+  // Every output number parses back to exactly what the backend's distance_batch computed (%.17g):
+  // `pairs` answers a file through the batch path.
   TempDir dir;
   const auto pairs = random_pairs(50, 3);
-  std::ostringstream in;
-  in << kPairsInputHeader << "\n";
-  for (const auto& p : pairs) {
-    std::string row;
-    for (const Capsule* c : {&p.a, &p.b}) {
-      for (int i = 0; i < 3; ++i) row += format_double(c->p0_W[i]) + ",";
-      for (int i = 0; i < 3; ++i) row += format_double(c->p1_W[i]) + ",";
-      row += format_double(c->radius_m) + ",";
-    }
-    row.pop_back();
-    in << row << "\n";
-  }
-  const std::string input = dir.file("in.csv", in.str());
+  const std::string input = dir.file("in.csv", pairs_csv(pairs));
   const std::string output = dir.path("out.csv");
   for (const std::string backend : {"paper", "exact"}) {
     const CliRun r = cli_run({"pairs", "--backend", backend, "--input", input, "--output", output,
@@ -82,14 +181,28 @@ TEST(Cli, PairsRoundTripIsBitExact) {
     std::string line;
     std::getline(f, line);
     EXPECT_EQ(line, kPairsOutputHeader);
-    auto be = make_registry().create(backend);
+    BackendOptions options;
+    options.kappa_max = 1e6;
+    auto be = make_registry().create(backend, options);
+    std::vector<Capsule> capsules;
+    std::vector<PairIndex> index;
+    for (const auto& p : pairs) {
+      index.push_back({static_cast<std::uint32_t>(capsules.size()),
+                       static_cast<std::uint32_t>(capsules.size() + 1)});
+      capsules.push_back(p.a);
+      capsules.push_back(p.b);
+    }
+    std::vector<DistanceResult> batch(pairs.size());
+    be->distance_batch(capsules, index, batch);
     for (std::size_t i = 0; i < pairs.size(); ++i) {
       ASSERT_TRUE(std::getline(f, line));
-      EXPECT_EQ(line, format_pair_row(i, be->distance(pairs[i].a, pairs[i].b)));
+      EXPECT_EQ(line, format_pair_row(i, batch[i]));
       const auto fields = split(line, ',');
       ASSERT_EQ(fields.size(), 12u);
-      const DistanceResult direct = be->distance(pairs[i].a, pairs[i].b);
+      const DistanceResult& direct = batch[i];
       if (direct.ok()) {
+        // The batch is the per-pair answer up to rounding (exact's kernel may fuse a*b + c).
+        EXPECT_NEAR(direct.distance_m, be->distance(pairs[i].a, pairs[i].b).distance_m, 1e-12);
         EXPECT_EQ(parse_double(fields[1], {}), direct.distance_m);
       } else {
         EXPECT_EQ(fields[1], "nan");

@@ -5,6 +5,7 @@
 #include "capwatch/core/frames.hpp"
 #include "capwatch/core/io/pairs_csv.hpp"
 #include "capwatch/core/limits.hpp"
+#include "capwatch/core/pair_sets.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
 
@@ -210,6 +211,172 @@ TEST(CheckResult, NonOkKeepsItsStatusAndDiagnosticsButNoNumbers) {
   EXPECT_EQ(c.condition, 1e9);
   EXPECT_TRUE(std::isnan(c.distance_m));
   EXPECT_TRUE(c.point_a_W.array().isNaN().all());
+}
+
+// check_result's contract as backend.hpp states it, written out independently (the full
+// comparisons with the bounding-box tolerance): whether an ok answer with distance d, axis distance
+// axis and, if given, points pa, pb passes.
+bool contract_passes(const Capsule& a, const Capsule& b, double check_tolerance, double d,
+                     double axis, const Eigen::Vector3d* pa, const Eigen::Vector3d* pb) {
+  const Eigen::Vector3d lo = a.p0_W.cwiseMin(a.p1_W).cwiseMin(b.p0_W).cwiseMin(b.p1_W);
+  const Eigen::Vector3d hi = a.p0_W.cwiseMax(a.p1_W).cwiseMax(b.p0_W).cwiseMax(b.p1_W);
+  const double tol =
+      check_tolerance * std::max({1.0, (hi - lo).maxCoeff(), a.radius_m, b.radius_m}) +
+      1e-12 * std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  const double radii = a.radius_m + b.radius_m;
+  if (!(d >= -radii - tol && d <= kMaxAxisDistance_m)) return false;
+  if (!(axis >= -tol && axis <= kMaxAxisDistance_m)) return false;
+  if (!(std::abs(d - (axis - radii)) <= tol)) return false;
+  if (pa != nullptr && axis - tol > (*pa - *pb).norm()) return false;
+  const double ub = std::sqrt(std::min({(a.p0_W - b.p0_W).squaredNorm(),
+                                        (a.p0_W - b.p1_W).squaredNorm(),
+                                        (a.p1_W - b.p0_W).squaredNorm(),
+                                        (a.p1_W - b.p1_W).squaredNorm()}));
+  const double lb = (0.5 * (a.p0_W + a.p1_W) - 0.5 * (b.p0_W + b.p1_W)).norm() -
+                    0.5 * (length_m(a) + length_m(b));
+  return d + radii - tol <= ub && d + radii >= lb - tol;
+}
+
+// A backend whose answers are set by the test, through every entry point.
+class ScriptedBackend final : public DistanceBackend {
+ public:
+  explicit ScriptedBackend(double check_tolerance) : check_tolerance_(check_tolerance) {}
+  std::string_view name() const override { return "scripted"; }
+  BackendCapabilities capabilities() const override {
+    BackendCapabilities c;
+    c.check_tolerance = check_tolerance_;
+    return c;
+  }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<ScriptedBackend>(*this);
+  }
+  std::vector<double> distance_m;
+  std::vector<Eigen::Vector3d> point_a_W, point_b_W;
+
+ protected:
+  DistanceResult do_distance(const Capsule&, const Capsule&) override { return {}; }
+  void do_signed_distance_batch(const CapsuleBuffer&, std::span<const PairIndex> pairs,
+                                std::span<double> d) override {
+    for (std::size_t i = 0; i < pairs.size(); ++i) d[i] = distance_m[i];
+  }
+  void do_closest_points_batch(const CapsuleBuffer&, std::span<const PairIndex> pairs,
+                               std::span<double> d, std::span<Eigen::Vector3d> pa,
+                               std::span<Eigen::Vector3d> pb) override {
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      d[i] = distance_m[i];
+      pa[i] = point_a_W[i];
+      pb[i] = point_b_W[i];
+    }
+  }
+
+ private:
+  double check_tolerance_;
+};
+
+TEST(CheckResult, TheFastTestsDecideExactlyAsTheWrittenContract) {
+  // Proves that the cheap checks (the fast test of check_result and the vectorised check of the
+  // lean batches, which fall back to the full comparisons for what they do not pass) accept and
+  // reject exactly what the contract in backend.hpp says: answers 0.5 and 1.5 tolerances beyond
+  // and inside each bound (the endpoint pairs, the bounding spheres, zero axis distance, the
+  // witness points' distance), for pairs near the origin, 3e5 m away and with large radii, and
+  // for tolerances above and below the fast tests' minimum. Every pair is also answered through
+  // check_signed_distance; all four must agree with the contract on every answer.
+  std::size_t rejected = 0, accepted = 0;
+  for (const double ct : {1e-6, 5e-3, 1e-9}) {
+    for (const int variant : {0, 1, 2}) {
+      std::vector<CapsulePair> set = random_pairs(200, 17 + variant);
+      for (CapsulePair& p : set) {
+        for (Capsule* c : {&p.a, &p.b}) {
+          if (variant == 1) {
+            const Eigen::Vector3d offset(3e5, -2e5, 1e5);
+            c->p0_W += offset;
+            c->p1_W += offset;
+          }
+          if (variant == 2) c->radius_m *= 40.0;
+        }
+      }
+      std::vector<Capsule> capsules;
+      std::vector<PairIndex> pairs;
+      ScriptedBackend backend(ct);
+      std::vector<bool> expected;
+      for (const CapsulePair& p : set) {
+        const Capsule& a = p.a;
+        const Capsule& b = p.b;
+        const Eigen::Vector3d lo = a.p0_W.cwiseMin(a.p1_W).cwiseMin(b.p0_W).cwiseMin(b.p1_W);
+        const Eigen::Vector3d hi = a.p0_W.cwiseMax(a.p1_W).cwiseMax(b.p0_W).cwiseMax(b.p1_W);
+        const double tol =
+            ct * std::max({1.0, (hi - lo).maxCoeff(), a.radius_m, b.radius_m}) +
+            1e-12 * std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+        const double ub = std::sqrt(std::min({(a.p0_W - b.p0_W).squaredNorm(),
+                                              (a.p0_W - b.p1_W).squaredNorm(),
+                                              (a.p1_W - b.p0_W).squaredNorm(),
+                                              (a.p1_W - b.p1_W).squaredNorm()}));
+        const double lb = (0.5 * (a.p0_W + a.p1_W) - 0.5 * (b.p0_W + b.p1_W)).norm() -
+                          0.5 * (length_m(a) + length_m(b));
+        const double radii = a.radius_m + b.radius_m;
+        std::vector<double> axes = {0.5 * (std::max(lb, 0.0) + ub)};
+        for (const double k : {-1.5, -0.5, 0.5, 1.5}) {
+          axes.push_back(ub + k * tol);
+          axes.push_back(lb + k * tol);
+          axes.push_back(k * tol);
+        }
+        for (const double axis : axes) {
+          // Points a valid distance apart, and points 0.5 and 1.5 tolerances too close.
+          for (const double gap : {0.0, 0.5, 1.5}) {
+            const Eigen::Vector3d pa = a.p0_W;
+            const Eigen::Vector3d pb = pa + Eigen::Vector3d(std::max(axis - gap * tol, 0.0), 0, 0);
+            const double d = axis - radii;
+            const double lean_axis = d + a.radius_m + b.radius_m;
+            const bool want = contract_passes(a, b, ct, d, axis, &pa, &pb);
+            // The scalar check of a full answer.
+            DistanceResult r;
+            r.status = Status::ok;
+            r.distance_m = d;
+            r.axis_distance_m = axis;
+            r.point_a_W = pa;
+            r.point_b_W = pb;
+            BackendCapabilities caps;
+            caps.check_tolerance = ct;
+            EXPECT_EQ(check_result(a, b, caps, r).ok(), want) << "axis " << axis << " gap " << gap;
+            EXPECT_EQ(!std::isnan(check_signed_distance(a, b, caps, d, &pa, &pb)),
+                      contract_passes(a, b, ct, d, lean_axis, &pa, &pb));
+            // The lean batches.
+            pairs.push_back({static_cast<std::uint32_t>(capsules.size()),
+                             static_cast<std::uint32_t>(capsules.size() + 1)});
+            capsules.push_back(a);
+            capsules.push_back(b);
+            backend.distance_m.push_back(d);
+            backend.point_a_W.push_back(pa);
+            backend.point_b_W.push_back(pb);
+            expected.push_back(contract_passes(a, b, ct, d, lean_axis, &pa, &pb));
+            (expected.back() ? accepted : rejected) += 1;
+          }
+        }
+      }
+      const CapsuleBuffer buffer(capsules);
+      std::vector<double> d(pairs.size()), dp(pairs.size());
+      std::vector<Eigen::Vector3d> pa(pairs.size()), pb(pairs.size());
+      backend.closest_points_batch(buffer, pairs, dp, pa, pb);
+      // Without points the points' comparison does not apply.
+      backend.signed_distance_batch(buffer, pairs, d);
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const Capsule a = capsules[pairs[i].a], b = capsules[pairs[i].b];
+        const double lean_axis = backend.distance_m[i] + a.radius_m + b.radius_m;
+        EXPECT_EQ(!std::isnan(dp[i]), expected[i]) << "closest_points_batch, pair " << i;
+        if (!expected[i]) {
+          EXPECT_TRUE(pa[i].array().isNaN().all());
+        }
+        EXPECT_EQ(!std::isnan(d[i]),
+                  contract_passes(a, b, ct, backend.distance_m[i], lean_axis, nullptr, nullptr))
+            << "signed_distance_batch, pair " << i;
+        if (!std::isnan(d[i])) {
+          EXPECT_EQ(d[i], backend.distance_m[i]) << "kept unchanged";
+        }
+      }
+    }
+  }
+  EXPECT_GT(accepted, 1000u);
+  EXPECT_GT(rejected, 1000u);
 }
 
 TEST(PairsCsv, DomainEdgesAreReadAndTheNextValueIsRejected) {

@@ -6,8 +6,9 @@
 // it is exact). It has no data-dependent branch at all: the method needs none (clamps are Min/Max),
 // and the one guard (parallel or degenerate, |da x db|^2 = 0) is a mask. Per pair it reads the
 // 64-byte record of each capsule (CapsuleBuffer::records: 8 doubles, one aligned load per lane
-// width) and transposes the records of one vector of pairs in registers, which is four times
-// cheaper than gathering the same doubles from the arrays (see capsule_buffer.hpp). With the
+// width) and transposes the records of one vector of pairs in registers
+// (capwatch/core/simd/capsule_records-inl.h), which is four times cheaper than gathering the same
+// doubles from the arrays (see capsule_buffer.hpp). With the
 // points it also gathers the p1 arrays, for endpoints that are bit-exact. It allocates nothing.
 
 #if defined(CAPWATCH_BACKENDS_EXACT_BATCH_INL_H_) == defined(HWY_TARGET_TOGGLE)
@@ -18,6 +19,8 @@
 #endif
 
 #include "exact_batch.hpp"
+
+#include "capwatch/core/simd/capsule_records-inl.h"
 
 #include <hwy/highway.h>
 
@@ -34,68 +37,8 @@ namespace hn = hwy::HWY_NAMESPACE;
 static_assert(sizeof(PairIndex) == sizeof(std::uint64_t) && alignof(PairIndex) == 4,
               "pairs are loaded as one 64-bit lane each: a in the low half, b in the high half");
 
-constexpr std::size_t kFields = CapsuleBuffer::kRecordDoubles;
-
-// In-place transpose of kN vectors of kN doubles: afterwards v[f] lane k is what v[k] lane f was.
-// The cheapest shuffles of each width (one instruction each, no index vectors): lane pairs within
-// 128-bit blocks, then 128-bit blocks, then 256-bit halves.
-template <class D, std::size_t kN>
-HWY_INLINE void Transpose(D d, hn::Vec<D> (&v)[kN]) {
-  (void)d;
-#if HWY_TARGET != HWY_SCALAR  // one lane: nothing to do
-  // Lane pairs: t[2m] = (v[2m][0], v[2m+1][0], v[2m][2], v[2m+1][2], ...), t[2m+1] the odd lanes.
-  hn::Vec<D> t[kN];
-  for (std::size_t m = 0; m < kN / 2; ++m) {
-    t[2 * m] = hn::InterleaveLower(d, v[2 * m], v[2 * m + 1]);
-    t[2 * m + 1] = hn::InterleaveUpper(d, v[2 * m], v[2 * m + 1]);
-  }
-#if HWY_MAX_BYTES == 16
-  for (std::size_t k = 0; k < kN; ++k) v[k] = t[k];
-#elif HWY_MAX_BYTES == 32
-  // Halves: field f (f < 2) of rows 0-1 in t[f] low, rows 2-3 in t[2 + f] low; f + 2 in the highs.
-  v[0] = hn::ConcatLowerLower(d, t[2], t[0]);
-  v[1] = hn::ConcatLowerLower(d, t[3], t[1]);
-  v[2] = hn::ConcatUpperUpper(d, t[2], t[0]);
-  v[3] = hn::ConcatUpperUpper(d, t[3], t[1]);
-#elif HWY_MAX_BYTES == 64
-  // Blocks: u[...] puts rows 0-1 and 2-3 (or 4-5 and 6-7) side by side in adjacent blocks.
-  hn::Vec<D> u[kN];
-  for (std::size_t q = 0; q < 2; ++q) {    // rows 0-3, rows 4-7
-    for (std::size_t f = 0; f < 2; ++f) {  // even, odd fields
-      const hn::Vec<D> lo = t[4 * q + f], hi = t[4 * q + 2 + f];
-      u[4 * q + f] = hn::OddEvenBlocks(hn::SwapAdjacentBlocks(hi), lo);      // fields f, f + 4
-      u[4 * q + 2 + f] = hn::OddEvenBlocks(hi, hn::SwapAdjacentBlocks(lo));  // fields f + 2, f + 6
-    }
-  }
-  // Halves: rows 0-3 in the low half, rows 4-7 in the high half.
-  for (std::size_t f = 0; f < 4; ++f) {
-    v[f] = hn::ConcatLowerLower(d, u[4 + f], u[f]);
-    v[f + 4] = hn::ConcatUpperUpper(d, u[4 + f], u[f]);
-  }
-#else
-#error "unexpected vector width"
-#endif
-#endif  // HWY_TARGET != HWY_SCALAR
-}
-
-// fields[f] lane k = record field f of capsule pairs[k].*side (side: &PairIndex::a or ::b), for the
-// Lanes(d) pairs of one vector: per block of kN fields, kN aligned loads (one per capsule) and a
-// kN x kN transpose.
-template <class D>
-HWY_INLINE void LoadRecords(D d, const double* HWY_RESTRICT records,
-                            const PairIndex* HWY_RESTRICT pairs, std::uint32_t PairIndex::*side,
-                            hn::Vec<D> (&fields)[kFields]) {
-  constexpr std::size_t kN = hn::MaxLanes(D());
-  static_assert(kFields % kN == 0, "a record is a whole number of vectors");
-  for (std::size_t block = 0; block < kFields / kN; ++block) {
-    hn::Vec<D> v[kN];
-    for (std::size_t k = 0; k < kN; ++k) {
-      v[k] = hn::Load(d, records + kFields * std::size_t{pairs[k].*side} + block * kN);
-    }
-    Transpose(d, v);
-    for (std::size_t k = 0; k < kN; ++k) fields[block * kN + k] = v[k];
-  }
-}
+using simd_records::HWY_NAMESPACE::kFields;
+using simd_records::HWY_NAMESPACE::LoadRecords;
 
 // Pairs [i, i + Lanes(d)) of `pairs`: distances (and points) written to `out` at those entries.
 template <bool kWithPoints, class D>

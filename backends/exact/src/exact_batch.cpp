@@ -24,6 +24,7 @@
 
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <cctype>
 #include <cstdint>
@@ -83,8 +84,8 @@ class Targets {
     for (const std::int64_t t : available_) {
       choices += (choices.empty() ? "" : ", ") + std::string(hwy::TargetName(t));
     }
-    throw InputError(field, "'" + std::string(name) +
-                                "' is not a SIMD target of this build on this CPU (one of " +
+    throw InputError(field, quoted_excerpt(name) +
+                                " is not a SIMD target of this build on this CPU (one of " +
                                 choices + "; 'scalar' names the last)");
   }
 

@@ -2,6 +2,7 @@
 // kernel, one pair at a time, over the same structure-of-arrays buffer.
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include "exact_batch.hpp"
 #include "segment_kernel.hpp"
@@ -21,8 +22,8 @@ void check_target(std::string_view name, const char* field) {
   std::string wanted(name);
   for (char& c : wanted) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (wanted.empty() || wanted == "scalar") return;
-  throw InputError(field, "'" + std::string(name) +
-                              "' is not a SIMD target of this build (built with "
+  throw InputError(field, quoted_excerpt(name) +
+                              " is not a SIMD target of this build (built with "
                               "CAPWATCH_WITH_SIMD=OFF: only scalar)");
 }
 

@@ -143,12 +143,20 @@ void expect_agreement(const std::string& target, const std::string& what, const 
   }
 }
 
+// Pairs per chunk of the million-pair comparison: 10^5, or 10^4 in a sanitizer or coverage build
+// (CAPWATCH_INSTRUMENTED_BUILD, tests/CMakeLists.txt), where the same code runs ten times slower.
+#ifdef CAPWATCH_INSTRUMENTED_BUILD
+constexpr std::size_t kChunkPairs = 10000;
+#else
+constexpr std::size_t kChunkPairs = 100000;
+#endif
+
 TEST(ExactBatch, MatchesScalarExactOnAMillionRandomPairs) {
   // Ten seeded chunks of 10^5 pairs: 10^6 pairs without holding them all at once.
   std::vector<std::vector<CapsulePair>> sets;
   std::vector<std::vector<double>> scalar;
   for (std::uint64_t chunk = 0; chunk < 10; ++chunk) {
-    sets.push_back(random_pairs(100000, 1000 + chunk));
+    sets.push_back(random_pairs(kChunkPairs, 1000 + chunk));
     scalar.push_back(scalar_distances(sets.back()));
   }
   for_each_target([&](const std::string& target) {
@@ -159,7 +167,7 @@ TEST(ExactBatch, MatchesScalarExactOnAMillionRandomPairs) {
       all.worst_rel_scale = std::max(all.worst_rel_scale, a.worst_rel_scale);
       all.not_identical += a.not_identical;
     }
-    expect_agreement(target, "random", all, 1000000);
+    expect_agreement(target, "random", all, 10 * kChunkPairs);
   });
 }
 

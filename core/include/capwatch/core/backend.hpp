@@ -91,8 +91,8 @@ class DistanceBackend {
                              std::span<double> distance_m);
 
   /// signed_distance_batch plus the closest points on the two segments (world frame, m), the
-  /// point_a_W / point_b_W of distance(); NaN where there is no answer. Every span has one entry
-  /// per pair.
+  /// point_a_W / point_b_W of distance(); NaN where there is no answer (and for a backend without
+  /// witness points, whose distances alone are checked). Every span has one entry per pair.
   void closest_points_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
                             std::span<double> distance_m, std::span<Eigen::Vector3d> point_a_W,
                             std::span<Eigen::Vector3d> point_b_W);
