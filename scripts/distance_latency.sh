@@ -5,21 +5,22 @@
 # goals in docs/design.md, every ratio from this one run. Needs a Release build
 # (bash scripts/setup.sh). About 10 minutes on 2 cores (fcl-gjk's near-parallel pairs are ~20 ms).
 #   bash scripts/distance_latency.sh              # writes the file
-#   REPETITIONS=1 bash scripts/distance_latency.sh  # a quicker, noisier run
+#   REPETITIONS=3 MIN_TIME=0.2 bash scripts/distance_latency.sh  # a quicker, noisier run
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BENCH=${CAPWATCH_BENCH_DISTANCE:-build/experiments/bench/capwatch_bench_distance}
 OUT=${CAPWATCH_RESULTS:-build/results}
 REPETITIONS=${REPETITIONS:-5}
+MIN_TIME=${MIN_TIME:-0.5}  # seconds of CPU time per repetition (Google Benchmark's default)
 [ -x "$BENCH" ] || { echo "distance_latency: $BENCH missing (run bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p "$OUT"
 # Per call: every backend. Batch: the backends whose batch of 4096 pairs takes well under a second.
 FILTER='^distance/|^distance_batch/(exact|exact@[A-Za-z0-9]+|paper|fcl|bullet)/'
 cmd="$BENCH --benchmark_filter='$FILTER' --benchmark_repetitions=$REPETITIONS \
---benchmark_report_aggregates_only=true --benchmark_format=json"
+--benchmark_min_time=$MIN_TIME --benchmark_report_aggregates_only=true --benchmark_format=json"
 echo "== $cmd" >&2
 "$BENCH" --benchmark_filter="$FILTER" --benchmark_repetitions="$REPETITIONS" \
-  --benchmark_report_aggregates_only=true --benchmark_format=json > "$OUT/distance_latency.json"
+  --benchmark_min_time="$MIN_TIME" --benchmark_report_aggregates_only=true --benchmark_format=json > "$OUT/distance_latency.json"
 rev=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
 if ! git diff --quiet HEAD -- 2>/dev/null; then rev="$rev (with uncommitted changes)"; fi
 /usr/bin/python3 - "$OUT/distance_latency.json" "$cmd" "$rev" "$REPETITIONS" \

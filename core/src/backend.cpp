@@ -178,7 +178,10 @@ namespace {
 void check_lean_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
                       std::size_t out_size, const char* what) {
   check_batch_size(out_size, pairs.size(), what);
-  check_pair_indices(capsules, pairs, what);
+  // The vector loop finds the largest index; check_pair_indices says which one is out of range.
+  if (!pairs.empty() && check_batch::max_pair_index(pairs.data(), pairs.size()) >= capsules.size()) {
+    check_pair_indices(capsules, pairs, what);
+  }
 }
 
 }  // namespace

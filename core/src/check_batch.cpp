@@ -98,6 +98,25 @@ HWY_INLINE hn::Mask<D> PassLanes(D d, const double* HWY_RESTRICT records,
   return ok;
 }
 
+static_assert(sizeof(PairIndex) == 2 * sizeof(std::uint32_t), "a pair is two uint32 indices");
+
+// The largest capsule index of `pairs` (0 for none): the index check of the lean batches,
+// one vector Max per Lanes / 2 pairs where a scalar loop would cost a sizeable part of the kernel.
+HWY_NOINLINE std::uint32_t MaxPairIndex(const PairIndex* HWY_RESTRICT pairs, std::size_t count) {
+  const hn::ScalableTag<std::uint32_t> du;
+  const std::size_t lanes = hn::Lanes(du);
+  // The pairs as one array of uint32: a, b, a, b, ... (the static_assert above).
+  const std::uint32_t* HWY_RESTRICT indices = reinterpret_cast<const std::uint32_t*>(pairs);
+  auto max = hn::Zero(du);
+  std::size_t i = 0;
+  for (; i + lanes <= 2 * count; i += lanes) max = hn::Max(max, hn::LoadU(du, indices + i));
+  std::uint32_t result = hn::GetLane(hn::MaxOfLanes(du, max));
+  for (std::size_t k = i / 2; k < count; ++k) {
+    result = HWY_MAX(result, HWY_MAX(pairs[k].a, pairs[k].b));
+  }
+  return result;
+}
+
 HWY_NOINLINE void Run(const double* HWY_RESTRICT records, const PairIndex* HWY_RESTRICT pairs,
                       std::size_t count, const double* HWY_RESTRICT distance_m,
                       const double* HWY_RESTRICT point_a_W, const double* HWY_RESTRICT point_b_W,
@@ -157,6 +176,11 @@ HWY_AFTER_NAMESPACE();
 namespace capwatch::check_batch {
 
 HWY_EXPORT(Run);
+HWY_EXPORT(MaxPairIndex);
+
+std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
+  return HWY_DYNAMIC_DISPATCH(MaxPairIndex)(pairs, count);
+}
 
 void run(const double* records, const PairIndex* pairs, std::size_t count, const double* distance_m,
          const double* point_a_W, const double* point_b_W, double check_tolerance, Decide decide,

@@ -8,6 +8,7 @@
 #include "capwatch/core/capsule.hpp"
 
 #include <cstddef>
+#include <cstdint>
 
 namespace capwatch::check_batch {
 
@@ -20,5 +21,9 @@ using Decide = void (*)(void* context, std::size_t i);
 void run(const double* records, const PairIndex* pairs, std::size_t count, const double* distance_m,
          const double* point_a_W, const double* point_b_W, double check_tolerance, Decide decide,
          void* context);
+
+/// The largest capsule index in pairs[0, count), 0 for none (vectorised where the build has SIMD:
+/// a scalar loop costs a sizeable part of the kernel).
+std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count);
 
 }  // namespace capwatch::check_batch

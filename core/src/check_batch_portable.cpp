@@ -4,7 +4,15 @@
 #include "capwatch/core/capsule_buffer.hpp"
 #include "result_check_fast.hpp"
 
+#include <algorithm>
+
 namespace capwatch::check_batch {
+
+std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
+  std::uint32_t result = 0;
+  for (std::size_t k = 0; k < count; ++k) result = std::max({result, pairs[k].a, pairs[k].b});
+  return result;
+}
 
 void run(const double* records, const PairIndex* pairs, std::size_t count, const double* distance_m,
          const double* point_a_W, const double* point_b_W, double check_tolerance, Decide decide,

@@ -151,23 +151,6 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
   }
 }
 
-// The largest capsule index of `pairs` (0 for none): the bounds check of the batch entry points,
-// one vector Max per Lanes / 2 pairs where a scalar loop would cost a sizeable part of the kernel.
-HWY_NOINLINE std::uint32_t MaxPairIndex(const PairIndex* HWY_RESTRICT pairs, std::size_t count) {
-  const hn::ScalableTag<std::uint32_t> du;
-  const std::size_t lanes = hn::Lanes(du);
-  // The pairs as one array of uint32: a, b, a, b, ... (PairIndex is two uint32, see above).
-  const std::uint32_t* HWY_RESTRICT indices = reinterpret_cast<const std::uint32_t*>(pairs);
-  auto max = hn::Zero(du);
-  std::size_t i = 0;
-  for (; i + lanes <= 2 * count; i += lanes) max = hn::Max(max, hn::LoadU(du, indices + i));
-  std::uint32_t result = hn::GetLane(hn::MaxOfLanes(du, max));
-  for (std::size_t k = i / 2; k < count; ++k) {
-    result = HWY_MAX(result, HWY_MAX(pairs[k].a, pairs[k].b));
-  }
-  return result;
-}
-
 // The per-target entry points that exact_batch.cpp exports for dynamic dispatch.
 HWY_NOINLINE void Run(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs, std::size_t count,
                       const Outputs& out) {

@@ -36,7 +36,6 @@ namespace capwatch {
 namespace exact_batch {
 
 HWY_EXPORT(Run);
-HWY_EXPORT(MaxPairIndex);
 HWY_EXPORT(ActiveTargetName);
 
 namespace {
@@ -102,11 +101,6 @@ const Targets& targets() {
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out) {
   targets();  // applies CAPWATCH_SIMD before the first dispatch
   HWY_DYNAMIC_DISPATCH(Run)(arrays, pairs, count, out);
-}
-
-std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
-  targets();
-  return HWY_DYNAMIC_DISPATCH(MaxPairIndex)(pairs, count);
 }
 
 const char* active_target_name() {

@@ -44,7 +44,4 @@ struct Outputs {
 /// Runs the kernel on the target chosen at run time (SIMD build) or the portable loop.
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out);
 
-/// The largest capsule index in pairs[0, count), 0 for none (vectorised like the kernel).
-std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count);
-
 }  // namespace capwatch::exact_batch

@@ -59,12 +59,6 @@ void run(const Arrays& arr, const PairIndex* pairs, std::size_t count, const Out
   }
 }
 
-std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
-  std::uint32_t result = 0;
-  for (std::size_t k = 0; k < count; ++k) result = std::max({result, pairs[k].a, pairs[k].b});
-  return result;
-}
-
 }  // namespace exact_batch
 
 std::string exact_simd_target() {
