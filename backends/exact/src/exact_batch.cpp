@@ -24,6 +24,7 @@
 
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 
 #include <cctype>
 #include <cstdint>
@@ -35,7 +36,6 @@ namespace capwatch {
 namespace exact_batch {
 
 HWY_EXPORT(Run);
-HWY_EXPORT(MaxPairIndex);
 HWY_EXPORT(ActiveTargetName);
 
 namespace {
@@ -83,8 +83,8 @@ class Targets {
     for (const std::int64_t t : available_) {
       choices += (choices.empty() ? "" : ", ") + std::string(hwy::TargetName(t));
     }
-    throw InputError(field, "'" + std::string(name) +
-                                "' is not a SIMD target of this build on this CPU (one of " +
+    throw InputError(field, quoted_excerpt(name) +
+                                " is not a SIMD target of this build on this CPU (one of " +
                                 choices + "; 'scalar' names the last)");
   }
 
@@ -101,11 +101,6 @@ const Targets& targets() {
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out) {
   targets();  // applies CAPWATCH_SIMD before the first dispatch
   HWY_DYNAMIC_DISPATCH(Run)(arrays, pairs, count, out);
-}
-
-std::uint32_t max_pair_index(const PairIndex* pairs, std::size_t count) {
-  targets();
-  return HWY_DYNAMIC_DISPATCH(MaxPairIndex)(pairs, count);
 }
 
 const char* active_target_name() {
