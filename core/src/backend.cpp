@@ -272,8 +272,10 @@ void DistanceBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,
                                                std::span<const PairIndex> pairs,
                                                std::span<double> distance_m) {
   for (std::size_t i = 0; i < pairs.size(); ++i) {
-    distance_m[i] =
-        do_distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b)).distance_m;
+    // A declined pair (status != ok, e.g. a skip) has no answer, even where its result carries a
+    // number: NaN, which the check keeps and a watchdog treats as a contact.
+    const DistanceResult r = do_distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b));
+    distance_m[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
   }
 }
 

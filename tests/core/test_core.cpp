@@ -654,5 +654,44 @@ TEST(Limits, OutputAboveTheLimitNeedsForce) {
   EXPECT_EQ(limit_error([] { check_output_size(1e18, true, "--out"); }), "");
 }
 
+// A backend that declines every pair (status ill_conditioned) yet leaves a number in distance_m,
+// answering the lean batches through the default do_* loops.
+class DecliningBackend final : public DistanceBackend {
+ public:
+  std::string_view name() const override { return "declining"; }
+  BackendCapabilities capabilities() const override { return {}; }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<DecliningBackend>(*this);
+  }
+
+ protected:
+  DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
+    const double axis = (a.p0_W - b.p0_W).norm();
+    return DistanceResult{.distance_m = axis - a.radius_m - b.radius_m,
+                          .axis_distance_m = axis,
+                          .point_a_W = a.p0_W,
+                          .point_b_W = b.p0_W,
+                          .status = Status::ill_conditioned};
+  }
+};
+
+TEST(LeanBatch, ADeclinedPairHasNoAnswerEvenWhenItsResultCarriesANumber) {
+  // Proves that the default lean batches report NaN (no answer, a contact for a watchdog) for a
+  // pair whose backend declined it, rather than the number its result happens to carry: a
+  // declined pair must never read as a clear distance.
+  const std::vector<Capsule> capsules{{{0, 0, 0}, {1, 0, 0}, 0.1}, {{0, 0, 2}, {1, 0, 2}, 0.1}};
+  const CapsuleBuffer buffer(capsules);
+  const std::vector<PairIndex> pairs{{0, 1}};
+  DecliningBackend backend;
+  std::vector<double> d(1, 0.0);
+  backend.signed_distance_batch(buffer, pairs, d);
+  EXPECT_TRUE(std::isnan(d[0])) << d[0];
+  std::vector<Eigen::Vector3d> pa(1), pb(1);
+  d[0] = 0.0;
+  backend.closest_points_batch(buffer, pairs, d, pa, pb);
+  EXPECT_TRUE(std::isnan(d[0])) << d[0];
+  EXPECT_FALSE(backend.distance(capsules[0], capsules[1]).ok());
+}
+
 }  // namespace
 }  // namespace capwatch
