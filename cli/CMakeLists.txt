@@ -16,7 +16,7 @@ add_library(capwatch_cli STATIC
 )
 add_library(capwatch::cli ALIAS capwatch_cli)
 target_include_directories(capwatch_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(capwatch_cli PUBLIC capwatch::experiments capwatch::service_server
+target_link_libraries(capwatch_cli PUBLIC capwatch::experiments capwatch::viewer capwatch::service_server
   capwatch::stream_client Boost::program_options)
 capwatch_target_defaults(capwatch_cli)
 

@@ -8,6 +8,7 @@ packages=(
   liburdfdom-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev gcovr clang libfuzzer-14-dev
   python3 python3-matplotlib python3-numpy
+  libjs-three chromium python3-pil
 )
 missing=()
 for p in "${packages[@]}"; do

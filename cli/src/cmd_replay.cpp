@@ -1,12 +1,14 @@
 // capwatch trajectory | replay | evaluate: the watchdog on recorded or generated motions of a cell,
 // judged against the reference ground truth.
 #include "capwatch/backends/all.hpp"
+#include "capwatch/core/build_info.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/core/limits.hpp"
 #include "capwatch/experiments/evaluate.hpp"
 #include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/viewer/view.hpp"
 #include "watchdog_flags.hpp"
 
 #include <algorithm>
@@ -174,7 +176,12 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     po::options_description desc("options");
     add_cell_flags(desc, true);
     desc.add_options()("trajectory", po::value<std::string>()->required(), "trajectory CSV")(
-        "out", po::value<std::string>(), "folder for cycles.csv and summary.json");
+        "out", po::value<std::string>(), "folder for cycles.csv, summary.json and view.json")(
+        "html", po::value<std::string>(),
+        "write the replay as one self-contained HTML page (3-D view, timeline; docs/viewer.md)")(
+        "compare", po::value<std::string>(),
+        "comma-separated backends to replay instead of --backend, each with the same settings: "
+        "one summary line each, one timeline each in --html (--out holds the first)");
     add_watchdog_flags(desc, true, true);
     add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default " +
                               format_double(kDefaultGuardTimeout_s) + ")");
@@ -183,38 +190,102 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     if (!parse_options(
             args, desc,
             "usage: capwatch replay --cell FILE --trajectory FILE --backend B [--criterion C] "
-            "[--skip-policy P]\n       [--response-time T] [--safety S] [--out DIR]\n\n"
+            "[--skip-policy P]\n       [--response-time T] [--safety S] [--out DIR] [--html FILE] "
+            "[--compare B1,B2]\n\n"
             "Runs the watchdog on every sample after the first (which primes it) and prints the\n"
             "summary JSON. --out also writes cycles.csv "
-            "(t,verdict,min_margin,pair,skipped,condition_max,reason,escalated,detail)\n"
-            "and summary.json. The robots are assumed to keep moving for the response time after a "
-            "stop:\nstopped_in_time means no contact, or a stop at least t_r before it; outcome is "
-            "one of\nno_contact, unavoidable, in_time, late, missed (docs/watchdog.md).",
+            "(t,verdict,min_margin,pair,skipped,condition_max,reason,escalated,detail),\n"
+            "summary.json and view.json (the data of a view page, for capwatch view). The robots "
+            "are assumed to keep moving\nfor the response time after a stop: stopped_in_time means "
+            "no contact, or a stop at least t_r before it;\noutcome is one of no_contact, "
+            "unavoidable, in_time, late, missed (docs/watchdog.md).\n--html FILE writes one HTML "
+            "page that works offline (three.js inlined from Debian's libjs-three):\nthe capsules "
+            "moving, each pair's margin as colour, the deciding pair on STOP, critical points and\n"
+            "velocities, a GO/STOP timeline with the first stop, the first contact and the lead "
+            "time\n(docs/viewer.md). --compare exact,paper replays both backends into one page.",
             vm, io)) {
       return kExitOk;
     }
     const ReplayOptions o = replay_options(vm);
     const Registry registry = make_registry();
-    check_backend(registry, o.backend, "--backend");
+    std::vector<std::string> backends{o.backend};
+    if (vm.count("compare")) {
+      if (!vm["backend"].defaulted()) {
+        throw InputError("--compare", "give either --backend or --compare, not both");
+      }
+      backends = split_list(vm["compare"].as<std::string>(), "--compare");
+    }
+    for (const std::string& b : backends) {
+      check_backend(registry, b, vm.count("compare") ? "--compare" : "--backend");
+    }
+    if (vm.count("html")) viewer::check_view_assets();
     const WatchedCell w = load_watched_cell(vm);
-    const Trajectory traj = read_trajectory_csv(vm["trajectory"].as<std::string>(),
-                                                w.cell->robot_names(), w.cell->joints_per_robot());
+    const std::string traj_path = vm["trajectory"].as<std::string>();
+    const Trajectory traj =
+        read_trajectory_csv(traj_path, w.cell->robot_names(), w.cell->joints_per_robot());
     std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
     if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
-    const ReplayResult r = replay(*w.cell, w.pairs, traj, o, registry);
-    const std::string extra = "\"backend\":" + json_string(o.backend) + ",\"criterion\":" +
-                              json_string(std::string(to_string(o.watchdog.criterion))) +
-                              ",\"skip_policy\":" +
-                              json_string(std::string(to_string(o.watchdog.skip_policy))) +
-                              ",\"trajectory\":" + json_string(vm["trajectory"].as<std::string>()) +
-                              ",\"pairs\":" + std::to_string(w.pairs.size()) + ",";
-    const std::string summary = summary_json(r.summary, o, extra);
+    viewer::ViewBuilder view(*w.cell, w.pairs,
+                             {vm["cell"].as<std::string>(), traj_path, w.scope,
+                              build_info().git_revision});
+    std::optional<std::optional<double>> contact;  // the ground truth, computed once
+    std::string first_summary;
+    for (std::size_t k = 0; k < backends.size(); ++k) {
+      ReplayOptions ok = o;
+      ok.backend = backends[k];
+      const ReplayResult r = view.add_run(traj, ok, registry, contact);
+      contact = r.summary.first_contact_t_s;
+      const std::string extra = "\"backend\":" + json_string(ok.backend) + ",\"criterion\":" +
+                                json_string(std::string(to_string(o.watchdog.criterion))) +
+                                ",\"skip_policy\":" +
+                                json_string(std::string(to_string(o.watchdog.skip_policy))) +
+                                ",\"trajectory\":" + json_string(traj_path) +
+                                ",\"pairs\":" + std::to_string(w.pairs.size()) + ",";
+      const std::string summary = summary_json(r.summary, o, extra);
+      if (folder && k == 0) {
+        write_file_atomic(folder->file("cycles.csv"), cycles_csv(r, *w.cell, w.pairs), "--out");
+        write_file_atomic(folder->file("summary.json"), summary + "\n", "--out");
+      }
+      io.out << summary << "\n";
+    }
+    std::string data;
+    if (folder || vm.count("html")) data = viewer::view_json(view.view());
     if (folder) {
-      write_file_atomic(folder->file("cycles.csv"), cycles_csv(r, *w.cell, w.pairs), "--out");
-      write_file_atomic(folder->file("summary.json"), summary + "\n", "--out");
+      write_file_atomic(folder->file("view.json"), data + "\n", "--out");
       folder->commit();
     }
-    io.out << summary << "\n";
+    if (vm.count("html")) {
+      write_file_atomic(vm["html"].as<std::string>(),
+                        viewer::view_html(data, "capwatch replay: " + traj_path), "--html");
+    }
+    return kExitOk;
+  });
+}
+
+int cmd_view(const std::vector<std::string>& args, Io io) {
+  return guarded("view", io, [&] {
+    po::options_description desc("options");
+    desc.add_options()("in", po::value<std::string>()->required(),
+                       "a replay folder (capwatch replay --out) holding view.json")(
+        "html", po::value<std::string>()->required(), "the HTML page to write");
+    po::variables_map vm;
+    if (!parse_options(args, desc,
+                       "usage: capwatch view --in DIR --html FILE\n\n"
+                       "Writes the view page of a saved replay folder (its view.json): the same "
+                       "page as\ncapwatch replay --html, without replaying (docs/viewer.md).",
+                       vm, io)) {
+      return kExitOk;
+    }
+    const std::string in = vm["in"].as<std::string>();
+    const std::string path = (std::filesystem::path(in) / "view.json").string();
+    viewer::check_view_assets();
+    const std::string data = read_text_file(path, "--in");
+    viewer::check_view_json(data, path);
+    std::string_view body(data);
+    if (!body.empty() && body.back() == '\n') body.remove_suffix(1);
+    const std::string out = vm["html"].as<std::string>();
+    write_file_atomic(out, viewer::view_html(body, "capwatch view: " + in), "--html");
+    io.out << "wrote " << out << "\n";
     return kExitOk;
   });
 }
@@ -236,7 +307,10 @@ po::options_description evaluate_options() {
       "comma-separated")("threads", po::value<std::string>()->default_value("1"),
                          ("worker threads (one trajectory at a time each)" +
                           limit_help(limits::threads)).c_str())(
-      "out", po::value<std::string>(), "folder for evaluation.csv and table.md");
+      "out", po::value<std::string>(), "folder for evaluation.csv and table.md")(
+      "html", po::value<std::string>(),
+      "folder for index.html (every trajectory's outcomes and lead times) and one view page per "
+      "trajectory with every combination's timeline (docs/viewer.md)");
   add_motion_options(desc);
   add_force_flag(desc);
   add_watchdog_flags(desc, false, false);
@@ -296,14 +370,79 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
     if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");
+    const std::vector<EvaluationCombo> combos = evaluation_combos(es);
+    if (vm.count("html")) {
+      viewer::check_view_assets();
+      const std::size_t cycles = trajectory_sample_count(es.motion.options.duration_s,
+                                                         es.motion.options.period_s,
+                                                         {"--duration", 0, ""});
+      const double per_view =
+          viewer::estimated_view_bytes(cycles, w.cell->num_components(), w.pairs.size(),
+                                       combos.size()) +
+          static_cast<double>(std::filesystem::file_size(viewer::three_js_path())) + 16384.0;
+      check_output(vm, per_view * static_cast<double>(es.trajectories), "--html");
+    }
     std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
     if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
+    std::optional<OutputFolder> html;
+    if (vm.count("html")) html.emplace(vm["html"].as<std::string>(), "--html");
+    auto view_name = [](std::size_t i) {
+      char buf[48];
+      std::snprintf(buf, sizeof buf, "trajectory_%03zu.html", i);
+      return std::string(buf);
+    };
+    // One page per trajectory: every combination replayed again with the viewer's recorder.
+    EvaluationTrajectoryHook draw;
+    if (html) {
+      draw = [&](std::size_t i, const Trajectory& t, const std::optional<double>& contact) {
+        const std::string label = "trajectory " + std::to_string(i) + " (generated, seed " +
+                                  std::to_string(es.seed + i) + ")";
+        viewer::ViewBuilder view(*w.cell, w.pairs,
+                                 {vm["cell"].as<std::string>(), label, w.scope,
+                                  build_info().git_revision});
+        for (const EvaluationCombo& c : combos) {
+          view.add_run(t, combo_options(es, c), registry, contact);
+        }
+        write_file_atomic(html->file(view_name(i)),
+                          viewer::view_html(viewer::view_json(view.view()),
+                                            "capwatch evaluate: " + label),
+                          "--html");
+      };
+    }
     std::mutex err_mutex;
-    const Evaluation e =
-        run_evaluation(*w.cell, w.candidates, w.pairs, es, registry, [&](std::size_t done) {
+    const Evaluation e = run_evaluation(
+        *w.cell, w.candidates, w.pairs, es, registry,
+        [&](std::size_t done) {
           std::lock_guard<std::mutex> lock(err_mutex);
           io.err << "evaluate: " << done << "/" << es.trajectories << " trajectories\n";
-        });
+        },
+        draw);
+    if (html) {
+      std::vector<std::string> columns;
+      for (const EvaluationCombo& c : e.combos) {
+        columns.push_back(c.backend + " / " + std::string(to_string(c.criterion)) +
+                          (c.backend == "paper" ? " / " + std::string(to_string(c.policy)) : ""));
+      }
+      std::vector<viewer::IndexRow> rows;
+      for (std::size_t i = 0; i < e.rows.size(); ++i) {
+        viewer::IndexRow row;
+        row.href = view_name(i);
+        row.label = "trajectory " + std::to_string(i) + " (seed " + std::to_string(es.seed + i) + ")";
+        for (const ReplaySummary& s : e.rows[i]) {
+          row.outcome.emplace_back(to_string(s.outcome));
+          row.lead_time_s.push_back(s.lead_time_s);
+          row.false_stop.push_back(s.false_stop);
+          row.first_contact_t_s = s.first_contact_t_s;
+        }
+        rows.push_back(std::move(row));
+      }
+      write_file_atomic(html->file("index.html"),
+                        viewer::index_html("capwatch evaluate: " + std::to_string(es.trajectories) +
+                                               " trajectories",
+                                           columns, rows),
+                        "--html");
+      html->commit();
+    }
     const std::string table = evaluation_table(e, es, w.pairs.size());
     if (folder) {
       write_file_atomic(folder->file("evaluation.csv"), evaluation_csv(e, es), "--out");

@@ -13,6 +13,7 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io);
 int cmd_trajectory(const std::vector<std::string>& args, Io io);
 int cmd_replay(const std::vector<std::string>& args, Io io);
 int cmd_evaluate(const std::vector<std::string>& args, Io io);
+int cmd_view(const std::vector<std::string>& args, Io io);
 int cmd_experiment(const std::vector<std::string>& args, Io io);
 int cmd_merge(const std::vector<std::string>& args, Io io);
 int cmd_watchdog(const std::vector<std::string>& args, Io io);
@@ -34,6 +35,7 @@ const std::vector<Command>& commands() {
        cmd_replay},
       {"evaluate", "many trajectories x backends x criteria x skip policies: does it stop in time?",
        cmd_evaluate},
+      {"view", "the view page (3-D, timeline; HTML) of a saved replay folder", cmd_view},
       {"experiment", "run an experiment config: sweeps, metrics, tables (capwatch experiment --help)",
        cmd_experiment},
       {"merge", "combine the shard folders of one experiment into the result of a single run",

@@ -90,6 +90,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       pairs_(std::move(pairs)),
       num_capsules_(num_capsules),
       results_(pairs_.size()),
+      margins_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules) {
@@ -125,6 +126,7 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input
+  std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
   const bool paper = config_.criterion == Criterion::paper;
   const bool bounds_ok =
       paper || (speed_bounds_mps.size() == num_capsules_ &&
@@ -223,6 +225,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     longest = std::max(longest, s.streak);
     if (!std::isnan(used_m)) {
       const double margin = used_m - required_m;
+      margins_[i] = margin;
       if (margin < best_margin) {
         best_margin = margin;
         best_pair = static_cast<int>(i);

@@ -21,7 +21,9 @@ std::string short_number(double v) {
   return buf;
 }
 
-std::vector<EvaluationCombo> combos_of(const EvaluationSettings& s) {
+}  // namespace
+
+std::vector<EvaluationCombo> evaluation_combos(const EvaluationSettings& s) {
   std::vector<EvaluationCombo> combos;
   for (const auto& b : s.backends) {
     for (Criterion c : s.criteria) {
@@ -34,13 +36,20 @@ std::vector<EvaluationCombo> combos_of(const EvaluationSettings& s) {
   return combos;
 }
 
-}  // namespace
+ReplayOptions combo_options(const EvaluationSettings& settings, const EvaluationCombo& combo) {
+  ReplayOptions ro = settings.replay;
+  ro.backend = combo.backend;
+  ro.watchdog.criterion = combo.criterion;
+  ro.watchdog.skip_policy = combo.policy;
+  return ro;
+}
 
 Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIndex>& candidates,
                           const std::vector<PairIndex>& pairs, const EvaluationSettings& settings,
-                          const Registry& registry, const std::function<void(std::size_t)>& progress) {
+                          const Registry& registry, const std::function<void(std::size_t)>& progress,
+                          const EvaluationTrajectoryHook& on_trajectory) {
   Evaluation e;
-  e.combos = combos_of(settings);
+  e.combos = evaluation_combos(settings);
   e.rows.assign(settings.trajectories, std::vector<ReplaySummary>(e.combos.size()));
   std::atomic<std::size_t> done{0};
   auto make_state = [] { return 0; };
@@ -48,12 +57,10 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
     const Trajectory t = generate_cell_trajectory(cell, candidates, settings.motion, settings.seed + i);
     const auto contact = first_contact_time(cell, pairs, t, settings.replay.ground_truth_substeps);
     for (std::size_t c = 0; c < e.combos.size(); ++c) {
-      ReplayOptions ro = settings.replay;
-      ro.backend = e.combos[c].backend;
-      ro.watchdog.criterion = e.combos[c].criterion;
-      ro.watchdog.skip_policy = e.combos[c].policy;
-      e.rows[i][c] = replay(cell, pairs, t, ro, registry, contact).summary;
+      e.rows[i][c] = replay(cell, pairs, t, combo_options(settings, e.combos[c]), registry, contact)
+                         .summary;
     }
+    if (on_trajectory) on_trajectory(i, t, contact);
   };
   parallel_for(settings.trajectories, settings.threads, make_state, one,
                [&] { progress(++done); });

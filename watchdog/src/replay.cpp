@@ -44,7 +44,8 @@ void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const Repla
 ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,
-                    const std::optional<std::optional<double>>& first_contact_t_s) {
+                    const std::optional<std::optional<double>>& first_contact_t_s,
+                    const CycleObserver& observer) {
   CellWatchdog watchdog(cell, pairs, options, registry);
   ReplayResult result;
   const auto& ts = trajectory.t_s;
@@ -53,6 +54,7 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     if (v.primed) continue;
     result.cycles.push_back(CycleRecord{ts[i], v.verdict, v.detail});
     count_cycle(result.cycles.back(), watchdog, result.summary);
+    if (observer) observer(result.cycles.back(), watchdog);
   }
   result.summary.first_contact_t_s =
       first_contact_t_s ? *first_contact_t_s

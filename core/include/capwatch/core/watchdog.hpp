@@ -116,6 +116,11 @@ class Watchdog {
 
   /// Per-pair results of the last step (after the skip policy), for diagnostics and experiments.
   std::span<const DistanceResult> last_results() const { return results_; }
+  /// Per-pair margins of eq. (3) of the last step (distance used minus distance required, m; < 0
+  /// predicts contact); NaN for a pair without a distance that cycle (skipped and not recovered, a
+  /// boolean backend, an invalid or unprimed cycle). For viewing and diagnostics: the verdict is
+  /// decided in step() alone.
+  std::span<const double> last_margins() const { return margins_; }
   std::span<const PairIndex> pairs() const { return pairs_; }
   const WatchdogConfig& config() const { return config_; }
 
@@ -134,6 +139,7 @@ class Watchdog {
   std::vector<PairIndex> pairs_;
   std::size_t num_capsules_;
   std::vector<DistanceResult> results_;
+  std::vector<double> margins_;
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
   bool have_history_ = false;

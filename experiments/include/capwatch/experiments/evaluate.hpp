@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,11 +39,23 @@ struct Evaluation {
   std::vector<std::vector<ReplaySummary>> rows;  ///< rows[trajectory][combo]
 };
 
+/// Called for each trajectory once it is judged and replayed, on the thread that did it, with its
+/// index, the generated trajectory and its ground truth (e.g. to draw it: `evaluate --html`).
+using EvaluationTrajectoryHook =
+    std::function<void(std::size_t trajectory, const Trajectory&, const std::optional<double>&)>;
+
+/// The combinations of the settings, in the order of Evaluation::combos.
+std::vector<EvaluationCombo> evaluation_combos(const EvaluationSettings& settings);
+
+/// The replay options of one combination: settings.replay with its backend, criterion and policy.
+ReplayOptions combo_options(const EvaluationSettings& settings, const EvaluationCombo& combo);
+
 /// Generates, judges and replays. `candidates`: the pairs the generator keeps clear (self-contact,
 /// start); `pairs`: the pairs watched and judged. progress(done) after each trajectory.
 Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIndex>& candidates,
                           const std::vector<PairIndex>& pairs, const EvaluationSettings& settings,
-                          const Registry& registry, const std::function<void(std::size_t)>& progress);
+                          const Registry& registry, const std::function<void(std::size_t)>& progress,
+                          const EvaluationTrajectoryHook& on_trajectory = {});
 
 /// evaluation.csv: one row per trajectory and combination, every summary field.
 std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settings);

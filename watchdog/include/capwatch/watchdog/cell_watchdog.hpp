@@ -87,6 +87,8 @@ class CellWatchdog {
   std::span<const Capsule> capsules_W() const { return capsules_; }
   /// Per-pair distances of the last step (after the skip policy).
   std::span<const DistanceResult> last_results() const { return watchdog_.last_results(); }
+  /// Per-pair margins of eq. (3) of the last step (Watchdog::last_margins; NaN without a distance).
+  std::span<const double> last_margins() const { return watchdog_.last_margins(); }
   /// "r1.link3-r2.link4" for an index into pairs().
   std::string pair_name(int pair) const;
 

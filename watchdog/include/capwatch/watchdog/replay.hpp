@@ -6,6 +6,7 @@
 #include "capwatch/watchdog/outcome.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,13 +54,19 @@ struct ReplayResult {
   ReplaySummary summary;
 };
 
+/// Called after every recorded cycle with the watchdog that decided it: its capsules (capsules_W,
+/// those of the last good sample), per-pair results and margins of that cycle. What a viewer needs
+/// beyond the record; the replay's decisions do not depend on it.
+using CycleObserver = std::function<void(const CycleRecord&, const CellWatchdog&)>;
+
 /// Replays `trajectory` through a CellWatchdog on `pairs` of `cell`: every sample is one step(), so
 /// joint values outside the limits or non-finite stop with reason invalid_input.
 /// first_contact_t_s: the ground truth when already known (evaluate computes it once per
-/// trajectory); when not given it is computed here.
+/// trajectory); when not given it is computed here. observer, when set, sees every cycle.
 ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,
-                    const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt);
+                    const std::optional<std::optional<double>>& first_contact_t_s = std::nullopt,
+                    const CycleObserver& observer = {});
 
 }  // namespace capwatch

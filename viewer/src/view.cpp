@@ -1,0 +1,382 @@
+#include "capwatch/viewer/view.hpp"
+
+#include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
+#include "capwatch/core/watchdog.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+namespace capwatch::viewer {
+
+// The embedded page template and viewer script (viewer/assets, turned into C++ by
+// cmake/embed_assets.cmake at build time).
+extern const char* const kViewerHtml;
+extern const char* const kViewerJs;
+
+namespace {
+
+static_assert(std::endian::native == std::endian::little, "typed arrays are written little-endian");
+
+constexpr int kFormatVersion = 1;
+constexpr std::int16_t kQuantNaN = std::numeric_limits<std::int16_t>::min();
+/// Pair margins are stored in units of 0.1 mm, saturating at +-3.2767 m.
+constexpr double kMarginUnit_m = 1e-4;
+
+constexpr StopReason kReasons[] = {StopReason::none,          StopReason::predicted_contact,
+                                   StopReason::skipped_pair,  StopReason::invalid_input,
+                                   StopReason::no_history,    StopReason::backend_failure};
+
+float as_float(double v) { return std::isfinite(v) ? static_cast<float>(v) : std::nanf(""); }
+
+std::int16_t quantise(double v, double unit) {
+  if (std::isnan(v)) return kQuantNaN;
+  const double q = std::round(v / unit);
+  return static_cast<std::int16_t>(std::clamp(q, -32767.0, 32767.0));
+}
+
+std::string base64(const void* data, std::size_t bytes) {
+  static constexpr char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const auto* p = static_cast<const unsigned char*>(data);
+  std::string out;
+  out.reserve((bytes + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < bytes; i += 3) {
+    const unsigned v = (p[i] << 16) | (p[i + 1] << 8) | p[i + 2];
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += kAlphabet[(v >> 6) & 63];
+    out += kAlphabet[v & 63];
+  }
+  if (i < bytes) {
+    const unsigned v = (p[i] << 16) | (i + 1 < bytes ? p[i + 1] << 8 : 0);
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += i + 1 < bytes ? kAlphabet[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+template <class T>
+std::string b64(const std::vector<T>& v) {
+  return "\"" + base64(v.data(), v.size() * sizeof(T)) + "\"";
+}
+
+std::string json_opt(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
+
+std::string string_array(const std::vector<std::string>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + json_string(v[i]);
+  return s + "]";
+}
+
+template <class T>
+std::string number_array(const std::vector<T>& v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    s += (i ? "," : "") + json_number(static_cast<double>(v[i]));
+  }
+  return s + "]";
+}
+
+std::string summary_json(const ReplaySummary& s) {
+  std::ostringstream j;
+  j << "{\"first_stop_t\":" << json_opt(s.first_stop_t_s)
+    << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
+    << ",\"lead_time\":" << json_number(s.lead_time_s)
+    << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
+    << ",\"false_stop\":" << (s.false_stop ? "true" : "false")
+    << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
+    << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
+    << ",\"stop_cycles\":" << s.stop_cycles << "}";
+  return j.str();
+}
+
+// Replaces every placeholder {{NAME}} of `tpl` once, in order of appearance.
+std::string fill(std::string_view tpl, const std::vector<std::pair<std::string, std::string_view>>& v) {
+  std::string out;
+  out.reserve(tpl.size() + 64);
+  std::size_t pos = 0;
+  while (pos < tpl.size()) {
+    const std::size_t open = tpl.find("{{", pos);
+    if (open == std::string_view::npos) break;
+    const std::size_t close = tpl.find("}}", open);
+    if (close == std::string_view::npos) break;
+    const std::string_view name = tpl.substr(open + 2, close - open - 2);
+    const auto it = std::find_if(v.begin(), v.end(), [&](const auto& kv) { return kv.first == name; });
+    out.append(tpl.substr(pos, open - pos));
+    if (it != v.end()) {
+      out.append(it->second);
+    } else {
+      out.append(tpl.substr(open, close + 2 - open));
+    }
+    pos = close + 2;
+  }
+  out.append(tpl.substr(pos));
+  return out;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// A file the page inlines: present, or an InputError naming it and the Debian package.
+std::string read_asset(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw InputError(path, 0, what,
+                     "missing; --html inlines it (Debian package libjs-three, scripts/deps.sh)");
+  }
+  return read_text_file(path, what);
+}
+
+}  // namespace
+
+ViewBuilder::ViewBuilder(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
+                         ViewSettings settings)
+    : cell_(cell), pairs_(pairs) {
+  view_.settings = std::move(settings);
+  view_.component_names = cell.component_names();
+  view_.robot_names = cell.robot_names();
+  for (std::uint32_t c = 0; c < cell.num_components(); ++c) {
+    view_.robot_of.push_back(static_cast<std::uint32_t>(cell.robot_of(c)));
+  }
+  view_.pairs = pairs;
+}
+
+ReplayResult ViewBuilder::add_run(const Trajectory& trajectory, const ReplayOptions& options,
+                                  const Registry& registry,
+                                  const std::optional<std::optional<double>>& first_contact_t_s) {
+  const bool first = view_.runs.empty();
+  ViewRun run;
+  run.backend = options.backend;
+  run.criterion = options.watchdog.criterion;
+  run.skip_policy = options.watchdog.skip_policy;
+  run.response_time_s = options.watchdog.response_time_s;
+  run.safety_m = options.watchdog.safety_m;
+  const std::size_t num_pairs = pairs_.size();
+  auto observe = [&](const CycleRecord& rec, const CellWatchdog& w) {
+    const WatchdogVerdict& v = rec.verdict;
+    const std::span<const Capsule> caps = w.capsules_W();
+    if (first) {
+      view_.t_s.push_back(rec.t_s);
+      if (view_.radii_m.empty()) {
+        for (const Capsule& c : caps) view_.radii_m.push_back(c.radius_m);
+      }
+      for (const Capsule& c : caps) {
+        for (int k = 0; k < 3; ++k) view_.capsules_W.push_back(c.p0_W[k]);
+        for (int k = 0; k < 3; ++k) view_.capsules_W.push_back(c.p1_W[k]);
+      }
+    }
+    run.stop.push_back(v.stop ? 1 : 0);
+    run.reason.push_back(static_cast<std::uint8_t>(v.reason));
+    run.deciding_pair.push_back(static_cast<std::int16_t>(v.deciding_pair));
+    run.skipped.push_back(static_cast<std::uint8_t>(std::min<std::uint32_t>(v.skipped, 255)));
+    run.distance_m.push_back(as_float(v.distance_m));
+    run.margin_m.push_back(as_float(v.margin_m));
+    const bool has_pair = v.deciding_pair >= 0 &&
+                          static_cast<std::size_t>(v.deciding_pair) < num_pairs;
+    const auto dp = static_cast<std::size_t>(std::max(v.deciding_pair, 0));
+    run.kappa.push_back(has_pair ? as_float(w.last_results()[dp].condition) : std::nanf(""));
+    if (has_pair) {
+      const Eigen::Vector3d ca = critical_point(caps[pairs_[dp].a]);
+      const Eigen::Vector3d cb = critical_point(caps[pairs_[dp].b]);
+      for (int k = 0; k < 3; ++k) run.critical_W.push_back(as_float(ca[k]));
+      for (int k = 0; k < 3; ++k) run.critical_W.push_back(as_float(cb[k]));
+    } else {
+      run.critical_W.insert(run.critical_W.end(), 6, std::nanf(""));
+    }
+    for (int k = 0; k < 3; ++k) run.velocity_W.push_back(as_float(v.velocity_a_mps[k]));
+    for (int k = 0; k < 3; ++k) run.velocity_W.push_back(as_float(v.velocity_b_mps[k]));
+    const std::span<const double> m = w.last_margins();
+    for (std::size_t p = 0; p < num_pairs; ++p) run.pair_margins_m.push_back(as_float(m[p]));
+  };
+  ReplayResult r = replay(cell_, pairs_, trajectory, options, registry, first_contact_t_s, observe);
+  run.summary = r.summary;
+  view_.runs.push_back(std::move(run));
+  return r;
+}
+
+std::string view_json(const View& v) {
+  const std::size_t n = v.t_s.size();
+  // Capsule end points as int16 around the centre of their bounding box.
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+  bool any = false;
+  for (std::size_t i = 0; i < v.capsules_W.size(); ++i) {
+    const double x = v.capsules_W[i];
+    if (!std::isfinite(x)) continue;
+    const int k = static_cast<int>(i % 3);
+    if (!any) {
+      lo[0] = lo[1] = lo[2] = hi[0] = hi[1] = hi[2] = x;
+    }
+    any = true;
+    lo[k] = std::min(lo[k], x);
+    hi[k] = std::max(hi[k], x);
+  }
+  double centre[3], half = 1e-3;
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (lo[k] + hi[k]);
+    half = std::max(half, 0.5 * (hi[k] - lo[k]));
+  }
+  const double unit = half / 32000.0;
+  std::vector<std::int16_t> geom(v.capsules_W.size());
+  for (std::size_t i = 0; i < geom.size(); ++i) {
+    const double x = v.capsules_W[i];
+    geom[i] = std::isfinite(x) ? quantise(x - centre[i % 3], unit) : 0;
+  }
+  std::ostringstream j;
+  j << "{\"format\":\"capwatch-view\",\"version\":" << kFormatVersion
+    << ",\"settings\":{\"cell\":" << json_string(v.settings.cell)
+    << ",\"trajectory\":" << json_string(v.settings.trajectory)
+    << ",\"pairs_scope\":" << json_string(v.settings.scope)
+    << ",\"revision\":" << json_string(v.settings.revision) << "}";
+  std::vector<std::string> reasons;
+  for (StopReason r : kReasons) {
+    if (static_cast<std::size_t>(r) != reasons.size()) throw std::logic_error("view: reason order");
+    reasons.emplace_back(to_string(r));
+  }
+  j << ",\"reasons\":" << string_array(reasons) << ",\"robots\":" << string_array(v.robot_names)
+    << ",\"components\":{\"names\":" << string_array(v.component_names)
+    << ",\"robot\":" << number_array(v.robot_of) << ",\"radius\":" << number_array(v.radii_m)
+    << "},\"pairs\":[";
+  for (std::size_t p = 0; p < v.pairs.size(); ++p) {
+    j << (p ? "," : "") << "[" << v.pairs[p].a << "," << v.pairs[p].b << "]";
+  }
+  j << "],\"cycles\":" << n << ",\"t\":" << b64(v.t_s)
+    << ",\"geometry\":{\"centre\":[" << json_number(centre[0]) << "," << json_number(centre[1])
+    << "," << json_number(centre[2]) << "],\"unit\":" << json_number(unit)
+    << ",\"int16\":" << b64(geom) << "},\"margin_unit\":" << json_number(kMarginUnit_m)
+    << ",\"runs\":[";
+  for (std::size_t r = 0; r < v.runs.size(); ++r) {
+    const ViewRun& run = v.runs[r];
+    std::vector<std::int16_t> margins(run.pair_margins_m.size());
+    for (std::size_t i = 0; i < margins.size(); ++i) {
+      margins[i] = quantise(run.pair_margins_m[i], kMarginUnit_m);
+    }
+    j << (r ? "," : "") << "{\"backend\":" << json_string(run.backend)
+      << ",\"criterion\":" << json_string(std::string(to_string(run.criterion)))
+      << ",\"skip_policy\":" << json_string(std::string(to_string(run.skip_policy)))
+      << ",\"response_time\":" << json_number(run.response_time_s)
+      << ",\"safety\":" << json_number(run.safety_m) << ",\"summary\":" << summary_json(run.summary)
+      << ",\"stop\":" << b64(run.stop) << ",\"reason\":" << b64(run.reason)
+      << ",\"pair\":" << b64(run.deciding_pair) << ",\"skipped\":" << b64(run.skipped)
+      << ",\"distance\":" << b64(run.distance_m) << ",\"margin\":" << b64(run.margin_m)
+      << ",\"kappa\":" << b64(run.kappa) << ",\"critical\":" << b64(run.critical_W)
+      << ",\"velocity\":" << b64(run.velocity_W) << ",\"pair_margins\":" << b64(margins) << "}";
+  }
+  j << "]}";
+  // No '<' outside strings in JSON: escaping every one keeps "</script>" out of the page.
+  std::string out;
+  for (char c : j.str()) {
+    if (c == '<') {
+      out += "\\u003c";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+double estimated_view_bytes(std::size_t cycles, std::size_t components, std::size_t pairs,
+                            std::size_t runs) {
+  const double per_cycle = 8.0 + 12.0 * static_cast<double>(components) +
+                           static_cast<double>(runs) * (5.0 + 12.0 + 48.0 + 2.0 * static_cast<double>(pairs));
+  return 4096.0 + 4.0 / 3.0 * per_cycle * static_cast<double>(cycles) +
+         1024.0 * static_cast<double>(components);
+}
+
+void check_view_json(const std::string& text, const std::string& source) {
+  const std::string head =
+      "{\"format\":\"capwatch-view\",\"version\":" + std::to_string(kFormatVersion) + ",";
+  if (text.compare(0, head.size(), head) != 0) {
+    throw InputError(source, 1, "format",
+                     "not a capwatch view of version " + std::to_string(kFormatVersion) +
+                         " (it starts " + quoted_excerpt(text.substr(0, 60)) + ")");
+  }
+  std::string_view body(text);
+  if (!body.empty() && body.back() == '\n') body.remove_suffix(1);
+  const std::size_t bad = body.find_first_of("<\n\r");
+  if (bad != std::string_view::npos) {
+    throw InputError(source, 1, "text",
+                     "holds a character a view never writes at byte " + std::to_string(bad));
+  }
+}
+
+std::string three_js_path() { return CAPWATCH_THREE_JS; }
+std::string three_js_license_path() { return CAPWATCH_THREE_LICENSE; }
+
+void check_view_assets() {
+  read_asset(three_js_path(), "three.js");
+  read_asset(three_js_license_path(), "three.js license");
+}
+
+std::string view_html(std::string_view data, const std::string& title) {
+  const std::string three = read_asset(three_js_path(), "three.js");
+  std::string license = read_asset(three_js_license_path(), "three.js license");
+  // The license goes into a /* */ comment: no "*/" may end it early.
+  for (std::size_t p; (p = license.find("*/")) != std::string::npos;) license.replace(p, 2, "* /");
+  std::string js_three = three;
+  for (std::size_t p = 0; (p = js_three.find("</script", p)) != std::string::npos; p += 2) {
+    js_three.replace(p, 2, "<\\/");
+  }
+  return fill(kViewerHtml, {{"TITLE", html_escape(title)},
+                            {"THREE_LICENSE", license},
+                            {"THREE_JS", js_three},
+                            {"DATA", data},
+                            {"VIEWER_JS", kViewerJs}});
+}
+
+std::string index_html(const std::string& title, const std::vector<std::string>& columns,
+                       const std::vector<IndexRow>& rows) {
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>"
+    << html_escape(title)
+    << "</title><style>body{font:14px system-ui,sans-serif;margin:1.5em;background:#fafafa}"
+       "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px;"
+       "text-align:left}th{background:#eee}.in_time{background:#d8f5d0}.late{background:#ffe3a8}"
+       ".missed{background:#ffc4c4}.unavoidable{background:#e4d8f5}.no_contact{color:#555}"
+       "</style></head><body><h1>"
+    << html_escape(title) << "</h1>\n<table><tr><th>view</th><th>first contact (s)</th>";
+  for (const std::string& c : columns) h << "<th>" << html_escape(c) << "</th>";
+  h << "</tr>\n";
+  for (const IndexRow& r : rows) {
+    h << "<tr><td><a href=\"" << html_escape(r.href) << "\">" << html_escape(r.label)
+      << "</a></td><td>" << (r.first_contact_t_s ? format_double(*r.first_contact_t_s) : "—")
+      << "</td>";
+    for (std::size_t c = 0; c < r.outcome.size(); ++c) {
+      h << "<td class=\"" << html_escape(r.outcome[c]) << "\">" << html_escape(r.outcome[c]);
+      if (std::isfinite(r.lead_time_s[c])) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.3f", r.lead_time_s[c]);
+        h << ", lead " << buf << " s";
+      }
+      if (r.false_stop[c]) h << ", false stop";
+      h << "</td>";
+    }
+    h << "</tr>\n";
+  }
+  h << "</table>\n<p>Outcomes as in docs/watchdog.md (\"Outcomes\"): in_time, late, missed, "
+       "unavoidable, no_contact; a false stop is a first stop with no contact within 2 t_r.</p>"
+       "</body></html>\n";
+  return h.str();
+}
+
+}  // namespace capwatch::viewer
