@@ -105,3 +105,14 @@ if(NOT CAPWATCH_SANITIZE AND NOT CAPWATCH_COVERAGE)
             -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.cmake)
   set_tests_properties(Package.FindPackageAndLinkCore PROPERTIES TIMEOUT 300)
 endif()
+
+# The viewer: its data against the replay, its pages from the CLI, and the page in headless
+# Chromium (skipped, exit 77, where chromium or python3-pil is missing).
+capwatch_add_test(test_viewer LINK capwatch::cli SOURCES viewer/test_viewer.cpp)
+if(CAPWATCH_PYTHON3 AND TARGET capwatch)
+  add_test(NAME Viewer.PageRendersAtTheFirstStopInHeadlessChromium
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_view_browser.py
+      $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/viewer_browser)
+  set_tests_properties(Viewer.PageRendersAtTheFirstStopInHeadlessChromium PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 120)
+endif()

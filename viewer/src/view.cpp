@@ -329,8 +329,13 @@ void check_view_assets() {
 }
 
 std::string view_html(std::string_view data, const std::string& title) {
-  const std::string three = read_asset(three_js_path(), "three.js");
-  std::string license = read_asset(three_js_license_path(), "three.js license");
+  return view_html(data, title, three_js_path(), three_js_license_path());
+}
+
+std::string view_html(std::string_view data, const std::string& title, const std::string& three_js,
+                      const std::string& three_js_license) {
+  const std::string three = read_asset(three_js, "three.js");
+  std::string license = read_asset(three_js_license, "three.js license");
   // The license goes into a /* */ comment: no "*/" may end it early.
   for (std::size_t p; (p = license.find("*/")) != std::string::npos;) license.replace(p, 2, "* /");
   std::string js_three = three;

@@ -99,6 +99,9 @@ void check_view_assets();
 /// The page: the embedded template and viewer script, three.js and its license inlined, and the
 /// data. Throws InputError naming the three.js file (or its license) when it is missing.
 std::string view_html(std::string_view view_json, const std::string& title);
+/// The same with three.js and its license read from the given paths.
+std::string view_html(std::string_view view_json, const std::string& title,
+                      const std::string& three_js, const std::string& three_js_license);
 
 /// One row of an index page: a link and what it shows.
 struct IndexRow {

@@ -1,0 +1,224 @@
+// The viewer's data and pages: what a page carries is what the replay decided, the files it needs
+// are named when missing, and `replay --html`, `view` and `evaluate --html` write them.
+#include "capwatch/backends/all.hpp"
+#include "capwatch/core/error.hpp"
+#include "capwatch/testing/cli_run.hpp"
+#include "capwatch/testing/temp_dir.hpp"
+#include "capwatch/viewer/view.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+namespace capwatch {
+namespace {
+
+const std::string kRoot = CAPWATCH_SOURCE_DIR;
+const std::string kCell = kRoot + "/data/cells/two_irb120.ini";
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The JSON between the page's data tags.
+std::string page_data(const std::string& html) {
+  const std::string open = "<script type=\"application/json\" id=\"capwatch-data\">";
+  const std::size_t a = html.find(open);
+  const std::size_t b = html.find("</script>", a);
+  if (a == std::string::npos || b == std::string::npos) return {};
+  return html.substr(a + open.size(), b - a - open.size());
+}
+
+struct Fixture {
+  kinematics::Cell cell = kinematics::Cell::load(kCell);
+  std::vector<PairIndex> pairs;
+  Registry registry = make_registry();
+  Trajectory traj;
+  Fixture() {
+    for (std::uint32_t a = 0; a < cell.num_components(); ++a) {
+      for (std::uint32_t b = a + 1; b < cell.num_components(); ++b) {
+        if (cell.robot_of(a) != cell.robot_of(b)) pairs.push_back({a, b});
+      }
+    }
+    traj = read_trajectory_csv(kRoot + "/data/trajectories/collide_fast_s5.csv", cell.robot_names(),
+                               cell.joints_per_robot());
+  }
+};
+
+// Every recorded cycle carries the replay's own verdict, reason, deciding pair and margin, and the
+// pair margins the core watchdog computed: their minimum is the verdict's margin of eq. (3).
+TEST(Viewer, ARecordedRunIsTheReplaysDecisionCycleByCycle) {
+  Fixture f;
+  viewer::ViewBuilder b(f.cell, f.pairs, {"cell", "traj", "inter", "rev"});
+  ReplayOptions o;
+  o.backend = "exact";
+  const ReplayResult r = b.add_run(f.traj, o, f.registry);
+  const viewer::View& v = b.view();
+  ASSERT_EQ(v.runs.size(), 1u);
+  const viewer::ViewRun& run = v.runs[0];
+  ASSERT_EQ(v.t_s.size(), r.cycles.size());
+  ASSERT_EQ(v.capsules_W.size(), r.cycles.size() * f.cell.num_components() * 6);
+  ASSERT_EQ(run.pair_margins_m.size(), r.cycles.size() * f.pairs.size());
+  std::size_t with_margin = 0;
+  for (std::size_t i = 0; i < r.cycles.size(); ++i) {
+    const WatchdogVerdict& w = r.cycles[i].verdict;
+    EXPECT_EQ(v.t_s[i], r.cycles[i].t_s);
+    EXPECT_EQ(run.stop[i] == 1, w.stop);
+    EXPECT_EQ(run.reason[i], static_cast<std::uint8_t>(w.reason));
+    EXPECT_EQ(run.deciding_pair[i], w.deciding_pair);
+    if (std::isnan(w.margin_m)) continue;
+    ++with_margin;
+    float lowest = INFINITY;
+    for (std::size_t p = 0; p < f.pairs.size(); ++p) {
+      const float m = run.pair_margins_m[i * f.pairs.size() + p];
+      if (!std::isnan(m)) lowest = std::fmin(lowest, m);
+    }
+    EXPECT_EQ(lowest, static_cast<float>(w.margin_m)) << "cycle " << i;
+    EXPECT_EQ(run.pair_margins_m[i * f.pairs.size() + static_cast<std::size_t>(w.deciding_pair)],
+              static_cast<float>(w.margin_m));
+  }
+  EXPECT_GT(with_margin, r.cycles.size() / 2);
+  EXPECT_EQ(run.summary.first_stop_t_s, r.summary.first_stop_t_s);
+}
+
+// The capsules of a cycle are the cell's forward kinematics of that cycle's sample.
+TEST(Viewer, TheGeometryIsTheCellsForwardKinematics) {
+  Fixture f;
+  viewer::ViewBuilder b(f.cell, f.pairs, {"cell", "traj", "inter", "rev"});
+  b.add_run(f.traj, ReplayOptions{}, f.registry);
+  const viewer::View& v = b.view();
+  kinematics::CellState state = f.cell.make_state();
+  std::vector<Capsule> caps = f.cell.make_capsule_buffer();
+  const std::size_t n = f.cell.num_components();
+  for (std::size_t i : {std::size_t{0}, v.t_s.size() / 2, v.t_s.size() - 1}) {
+    f.cell.capsules_W(f.traj.q_rad[i + 1], state, caps);  // sample 0 primes: cycle i is sample i+1
+    for (std::size_t c = 0; c < n; ++c) {
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_EQ(v.capsules_W[(i * n + c) * 6 + static_cast<std::size_t>(k)], caps[c].p0_W[k]);
+        EXPECT_EQ(v.capsules_W[(i * n + c) * 6 + 3 + static_cast<std::size_t>(k)], caps[c].p1_W[k]);
+      }
+      EXPECT_EQ(v.radii_m[c], caps[c].radius_m);
+    }
+  }
+}
+
+// view_json stays within its estimate, starts with the header check_view_json demands, holds no
+// '<' (it is embedded in a script tag), and check_view_json refuses anything else, naming the file.
+TEST(Viewer, ViewJsonIsCheckedAndWithinItsEstimate) {
+  Fixture f;
+  viewer::ViewBuilder b(f.cell, f.pairs, {"<cell>", "traj</script>", "inter", "rev"});
+  b.add_run(f.traj, ReplayOptions{}, f.registry);
+  ReplayOptions o;
+  o.backend = "paper";
+  b.add_run(f.traj, o, f.registry);
+  const std::string j = viewer::view_json(b.view());
+  EXPECT_EQ(j.find('<'), std::string::npos);
+  EXPECT_NO_THROW(viewer::check_view_json(j, "v.json"));
+  EXPECT_LE(static_cast<double>(j.size()),
+            viewer::estimated_view_bytes(b.view().t_s.size(), f.cell.num_components(),
+                                         f.pairs.size(), 2));
+  try {
+    viewer::check_view_json("{\"format\":\"something else\"}", "v.json");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("v.json"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(viewer::check_view_json(j.substr(0, 60) + "</script>", "v.json"), InputError);
+}
+
+// Without three.js the page cannot be written: InputError naming the missing file.
+TEST(Viewer, AMissingThreeJsIsNamed) {
+  testing::TempDir dir;
+  const std::string missing = dir.path("no/three.min.js");
+  try {
+    viewer::view_html("{}", "t", missing, viewer::three_js_license_path());
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("libjs-three"), std::string::npos) << e.what();
+  }
+}
+
+bool have_three() { return std::filesystem::exists(viewer::three_js_path()); }
+
+// replay --html writes one page with three.js, its license, the data and the viewer script
+// inlined (no external reference); view --in of the --out folder writes the same data; --compare
+// puts one run per backend into the page and prints one summary per backend.
+TEST(ViewerCli, ReplayHtmlViewAndCompareWriteSelfContainedPages) {
+  if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
+  testing::TempDir dir;
+  const std::string traj = kRoot + "/data/trajectories/collide_fast_s5.csv";
+  auto r = testing::cli_run({"replay", "--cell", kCell, "--trajectory", traj, "--out",
+                             dir.path("out"), "--html", dir.path("a.html")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string page = slurp(dir.path("a.html"));
+  EXPECT_NE(page.find("Copyright"), std::string::npos);  // the license comment
+  EXPECT_EQ(page.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(page.find("<script src"), std::string::npos);
+  EXPECT_NE(page.find("data-capwatch=\"loading\""), std::string::npos);
+  const std::string data = page_data(page);
+  ASSERT_FALSE(data.empty());
+  EXPECT_NO_THROW(viewer::check_view_json(data, "page"));
+  r = testing::cli_run({"view", "--in", dir.path("out"), "--html", dir.path("b.html")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(page_data(slurp(dir.path("b.html"))), data);
+
+  r = testing::cli_run({"replay", "--cell", kCell, "--trajectory", traj, "--compare",
+                        "exact,paper", "--html", dir.path("c.html")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("{\"backend\":\"exact\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\n{\"backend\":\"paper\""), std::string::npos) << r.out;
+  const std::string c = page_data(slurp(dir.path("c.html")));
+  EXPECT_NE(c.find("\"runs\":[{\"backend\":\"exact\""), std::string::npos);
+  EXPECT_NE(c.find("},{\"backend\":\"paper\""), std::string::npos);
+}
+
+// Bad input to the viewer's commands is one line and exit 2: --compare with --backend, an unknown
+// backend in --compare, a folder without view.json, a view.json that is not ours.
+TEST(ViewerCli, BadInputExitsTwoNamingIt) {
+  testing::TempDir dir;
+  const std::string traj = kRoot + "/data/trajectories/collide_fast_s5.csv";
+  auto r = testing::cli_run({"replay", "--cell", kCell, "--trajectory", traj, "--backend", "paper",
+                             "--compare", "exact,paper", "--html", dir.path("a.html")});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("--compare"), std::string::npos) << r.err;
+  r = testing::cli_run({"replay", "--cell", kCell, "--trajectory", traj, "--compare",
+                        "exact,psychic", "--html", dir.path("a.html")});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("psychic"), std::string::npos) << r.err;
+  if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
+  r = testing::cli_run({"view", "--in", dir.path("nothing"), "--html", dir.path("a.html")});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("view.json"), std::string::npos) << r.err;
+  dir.file("fake/view.json", "{\"format\":\"capwatch-view\",\"version\":99}\n");
+  r = testing::cli_run({"view", "--in", dir.path("fake"), "--html", dir.path("a.html")});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("not a capwatch view"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("a.html")));
+}
+
+// evaluate --html writes index.html linking one page per trajectory, each with every combination.
+TEST(ViewerCli, EvaluateHtmlWritesAnIndexAndOnePagePerTrajectory) {
+  if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
+  testing::TempDir dir;
+  const auto r = testing::cli_run({"evaluate", "--cell", kCell, "--trajectories", "2", "--seed",
+                                   "3", "--duration", "0.4", "--backends", "exact,paper",
+                                   "--criteria", "paper", "--skip-policies", "previous", "--html",
+                                   dir.path("views")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const std::string index = slurp(dir.path("views/index.html"));
+  EXPECT_NE(index.find("href=\"trajectory_000.html\""), std::string::npos);
+  EXPECT_NE(index.find("href=\"trajectory_001.html\""), std::string::npos);
+  EXPECT_NE(index.find("exact / paper"), std::string::npos);
+  const std::string data = page_data(slurp(dir.path("views/trajectory_001.html")));
+  EXPECT_NO_THROW(viewer::check_view_json(data, "page"));
+  EXPECT_NE(data.find("seed 4"), std::string::npos);
+  EXPECT_NE(data.find("},{\"backend\":\"paper\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace capwatch
