@@ -361,7 +361,9 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
             "lead time percentiles over the stopped avoidable contacts, and the longest skip\n"
             "streak. Every count is checked against its limit first (docs/experiments.md, "
             "\"Limits\"),\nand --out is refused when evaluation.csv is estimated above the limit "
-            "output_bytes,\nunless --force.",
+            "output_bytes,\nunless --force. --html DIR writes index.html (every trajectory's "
+            "outcomes and lead times)\nand one 3-D view page per trajectory with every "
+            "combination's timeline (docs/viewer.md),\nchecked against the same limit.",
             vm, io)) {
       return kExitOk;
     }

@@ -364,12 +364,18 @@ std::string index_html(const std::string& title, const std::vector<std::string>&
   h << "</tr>\n";
   for (const IndexRow& r : rows) {
     h << "<tr><td><a href=\"" << html_escape(r.href) << "\">" << html_escape(r.label)
-      << "</a></td><td>" << (r.first_contact_t_s ? format_double(*r.first_contact_t_s) : "—")
-      << "</td>";
+      << "</a></td><td>";
+    char buf[32];
+    if (r.first_contact_t_s) {
+      std::snprintf(buf, sizeof buf, "%.3f", *r.first_contact_t_s);
+      h << buf;
+    } else {
+      h << "—";
+    }
+    h << "</td>";
     for (std::size_t c = 0; c < r.outcome.size(); ++c) {
       h << "<td class=\"" << html_escape(r.outcome[c]) << "\">" << html_escape(r.outcome[c]);
       if (std::isfinite(r.lead_time_s[c])) {
-        char buf[32];
         std::snprintf(buf, sizeof buf, "%.3f", r.lead_time_s[c]);
         h << ", lead " << buf << " s";
       }
