@@ -45,8 +45,8 @@
     if (run.stop.length !== N || run.margins.length !== N * P || run.critical.length !== 6 * N) {
       throw new Error('view data: wrong run array sizes');
     }
-    run.firstStop = -1;
-    for (var i = 0; i < N; ++i) if (run.stop[i]) { run.firstStop = i; break; }
+    // The first stop is the replay's (its summary), not recomputed here.
+    run.firstStop = r.summary.first_stop_t === null ? -1 : cycleAt(r.summary.first_stop_t);
     run.label = r.backend + ' · ' + r.criterion + (r.backend === 'paper' ? ' · ' + r.skip_policy : '');
     return run;
   });
@@ -254,7 +254,7 @@
     run.canvas.addEventListener('click', function (e) {
       var rect = run.canvas.getBoundingClientRect();
       seek(cycleAt(T[0] + (e.clientX - rect.left) / rect.width * (T[N - 1] - T[0])));
-      active = k; el('run').value = String(k); el('settings').innerHTML = settingsHtml();
+      selectRun(k);
     });
     var opt = document.createElement('option');
     opt.value = String(k); opt.textContent = run.label;
@@ -360,9 +360,12 @@
     setPlaying(false);
     if (contactT !== null) seek(cycleAt(contactT));
   });
-  el('run').addEventListener('change', function () {
-    active = Number(el('run').value); el('settings').innerHTML = settingsHtml(); dirty = true;
-  });
+  function selectRun(k) {
+    active = k; el('run').value = String(k); el('settings').innerHTML = settingsHtml();
+    el('to-stop').disabled = runs[active].firstStop < 0;
+    dirty = true;
+  }
+  el('run').addEventListener('change', function () { selectRun(Number(el('run').value)); });
   el('plot-toggle').addEventListener('click', function () { plot.classList.toggle('shown'); resize(); });
   el('to-stop').disabled = runs[active].firstStop < 0;
   el('to-contact').disabled = contactT === null;
