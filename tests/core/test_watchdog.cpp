@@ -64,6 +64,32 @@ TEST(Watchdog, ApproachingFiresOnlyInsideTheRequiredClearance) {
   EXPECT_NEAR(v.velocity_a_mps.norm(), 0.0, 1e-12);
 }
 
+// last_margins holds each pair's eq. (3) margin of the step: the deciding pair's is the verdict's
+// margin, a pair far away has its own, and a cycle without a verdict of eq. (3) (no history)
+// leaves every margin NaN instead of the previous cycle's.
+TEST(Watchdog, LastMarginsAreEachPairsMarginOfTheStep) {
+  WatchdogConfig cfg;
+  cfg.response_time_s = 0.5;
+  // Pair 0: b approaches a at 0.5 m/s (0.4 m apart, 0.5 m required); pair 1: a and a far capsule.
+  Watchdog w(cfg, std::make_unique<ExactBackend>(), nullptr, {{0, 1}, {0, 2}}, 3);
+  auto three = [](double y_b) {
+    std::vector<Capsule> c = scene(y_b);
+    c.push_back(seg({0, 5, -0.5}, {0, 5, 0.5}, 0.05));
+    return c;
+  };
+  w.prime(three(0.5 + 0.002));
+  const WatchdogVerdict v = w.step(three(0.5), kDt);
+  ASSERT_EQ(w.last_margins().size(), 2u);
+  EXPECT_EQ(v.deciding_pair, 0);
+  EXPECT_EQ(w.last_margins()[0], v.margin_m);
+  EXPECT_NEAR(w.last_margins()[0], 0.4 - 0.5, 1e-9);
+  EXPECT_NEAR(w.last_margins()[1], 4.9, 1e-9);  // a still far capsule: margin = distance
+  w.reset();
+  EXPECT_EQ(w.step(three(0.5), kDt).reason, StopReason::no_history);
+  EXPECT_TRUE(std::isnan(w.last_margins()[0]));
+  EXPECT_TRUE(std::isnan(w.last_margins()[1]));
+}
+
 // Eq. (3) uses |v_n - v_m| only: a receding pair needs the same clearance as an approaching one
 // (the paper's criterion is direction-blind, which errs on the false-stop side).
 TEST(Watchdog, RecedingNeedsTheSameClearanceAsApproaching) {

@@ -33,7 +33,11 @@ constexpr StopReason kReasons[] = {StopReason::none,          StopReason::predic
                                    StopReason::skipped_pair,  StopReason::invalid_input,
                                    StopReason::no_history,    StopReason::backend_failure};
 
-float as_float(double v) { return std::isfinite(v) ? static_cast<float>(v) : std::nanf(""); }
+// Finite values beyond float's range saturate (a cast would be undefined); non-finite become NaN.
+float as_float(double v) {
+  constexpr double kMax = std::numeric_limits<float>::max();
+  return std::isfinite(v) ? static_cast<float>(std::clamp(v, -kMax, kMax)) : std::nanf("");
+}
 
 std::int16_t quantise(double v, double unit) {
   if (std::isnan(v)) return kQuantNaN;
