@@ -18,6 +18,8 @@ namespace {
 
 const std::string kRoot = CAPWATCH_SOURCE_DIR;
 const std::string kCell = kRoot + "/data/cells/two_irb120.ini";
+// "The ground truth is known: no contact", so that the library tests do not compute it.
+const std::optional<std::optional<double>> kNoContact{std::optional<double>{}};
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -56,7 +58,7 @@ TEST(Viewer, ARecordedRunIsTheReplaysDecisionCycleByCycle) {
   viewer::ViewBuilder b(f.cell, f.pairs, {"cell", "traj", "inter", "rev"});
   ReplayOptions o;
   o.backend = "exact";
-  const ReplayResult r = b.add_run(f.traj, o, f.registry);
+  const ReplayResult r = b.add_run(f.traj, o, f.registry, kNoContact);
   const viewer::View& v = b.view();
   ASSERT_EQ(v.runs.size(), 1u);
   const viewer::ViewRun& run = v.runs[0];
@@ -89,7 +91,7 @@ TEST(Viewer, ARecordedRunIsTheReplaysDecisionCycleByCycle) {
 TEST(Viewer, TheGeometryIsTheCellsForwardKinematics) {
   Fixture f;
   viewer::ViewBuilder b(f.cell, f.pairs, {"cell", "traj", "inter", "rev"});
-  b.add_run(f.traj, ReplayOptions{}, f.registry);
+  b.add_run(f.traj, ReplayOptions{}, f.registry, kNoContact);
   const viewer::View& v = b.view();
   kinematics::CellState state = f.cell.make_state();
   std::vector<Capsule> caps = f.cell.make_capsule_buffer();
@@ -111,10 +113,10 @@ TEST(Viewer, TheGeometryIsTheCellsForwardKinematics) {
 TEST(Viewer, ViewJsonIsCheckedAndWithinItsEstimate) {
   Fixture f;
   viewer::ViewBuilder b(f.cell, f.pairs, {"<cell>", "traj</script>", "inter", "rev"});
-  b.add_run(f.traj, ReplayOptions{}, f.registry);
+  b.add_run(f.traj, ReplayOptions{}, f.registry, kNoContact);
   ReplayOptions o;
   o.backend = "paper";
-  b.add_run(f.traj, o, f.registry);
+  b.add_run(f.traj, o, f.registry, kNoContact);
   const std::string j = viewer::view_json(b.view());
   EXPECT_EQ(j.find('<'), std::string::npos);
   EXPECT_NO_THROW(viewer::check_view_json(j, "v.json"));
