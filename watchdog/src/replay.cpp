@@ -45,7 +45,7 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,
                     const std::optional<std::optional<double>>& first_contact_t_s,
-                    BrakingGroundTruth* braking) {
+                    BrakingGroundTruth* braking, const CycleObserver& observer) {
   CellWatchdog watchdog(cell, pairs, options, registry);
   ReplayResult result;
   const auto& ts = trajectory.t_s;
@@ -55,6 +55,7 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     if (v.primed) continue;
     result.cycles.push_back(CycleRecord{ts[i], v.verdict, v.detail});
     count_cycle(result.cycles.back(), watchdog, result.summary);
+    if (observer) observer(result.cycles.back(), watchdog);
   }
   result.summary.first_contact_t_s =
       first_contact_t_s ? *first_contact_t_s

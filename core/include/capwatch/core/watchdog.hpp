@@ -129,6 +129,16 @@ class Watchdog {
   std::span<const Status> last_statuses() const { return status_; }
   /// True when cycles go through the lean batch (see the class comment).
   bool lean() const { return lean_; }
+  /// The paper solver's condition number kappa of a pair in the last step (NaN for a backend
+  /// without paper diagnostics, or where the pair had none).
+  double last_condition(std::size_t pair) const {
+    return results_.empty() ? DistanceResult::kNaN : results_[pair].condition;
+  }
+  /// Per-pair margins of eq. (3) of the last step (distance used minus distance required, m; < 0
+  /// predicts contact); NaN for a pair without a distance that cycle (skipped and not recovered, a
+  /// boolean backend, an invalid or unprimed cycle). For viewing and diagnostics: the verdict is
+  /// decided in step() alone.
+  std::span<const double> last_margins() const { return margins_; }
   std::span<const PairIndex> pairs() const { return pairs_; }
   const WatchdogConfig& config() const { return config_; }
 
@@ -152,6 +162,7 @@ class Watchdog {
   std::vector<DistanceResult> results_;  // the cycle's full results (paper_diagnostics path)
   std::vector<double> distance_m_;       // per pair: the signed distance, NaN when none
   std::vector<Status> status_;           // per pair: ok, a skip status or failed
+  std::vector<double> margins_;          // per pair: the margin of eq. (3), NaN when none
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
   bool have_history_ = false;

@@ -87,6 +87,10 @@ class CellWatchdog {
   std::span<const Capsule> capsules_W() const { return capsules_; }
   /// Per-pair signed distances of the last step (after the skip policy; NaN where none).
   std::span<const double> last_distances_m() const { return watchdog_.last_distances_m(); }
+  /// The paper solver's kappa of a pair in the last step (Watchdog::last_condition).
+  double last_condition(std::size_t pair) const { return watchdog_.last_condition(pair); }
+  /// Per-pair margins of eq. (3) of the last step (Watchdog::last_margins; NaN without a distance).
+  std::span<const double> last_margins() const { return watchdog_.last_margins(); }
   /// "r1.link3-r2.link4" for an index into pairs().
   std::string pair_name(int pair) const;
 
