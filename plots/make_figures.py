@@ -5,11 +5,18 @@ usage: python3 plots/make_figures.py RESULTS_DIR [--out DIR]
 
 Reads the CSV files the experiment wrote (distances.csv, latency.csv, kappa_trajectory.csv,
 streaks.csv, watchdog.csv, config.ini) and writes, into --out (default RESULTS_DIR/figures):
-  latency.png     latency distribution per backend: ns per pair and us per watchdog cycle
-  error_cdf.png   CDF of |distance - reference| per paper case group and backend
-  kappa_time.png  Figure 6: kappa_inf of the candidate pairs along one trajectory over time
-  streaks.png     histogram of above-limit streak lengths along trajectories (m and mm)
-  lead_time.png   histogram of the watchdog's warning lead time per backend and criterion
+  latency.png      latency distribution per backend: ns per pair and us per watchdog cycle
+  error_cdf.png    CDF of |distance - reference| per backend: one panel per paper case group (columns)
+                   and per source of the pairs (rows: the adversarial pair sets pooled; the cell's
+                   random configurations and grid pooled)
+  kappa_time.png   Figure 6: kappa_inf of the candidate pairs along one trajectory over time
+  streaks.png      above-limit streaks by length bin, kappa in m beside kappa in mm, moving pairs
+                   and degenerate pairs (singular in every cycle) in separate panels
+  lead_time.png    the watchdog's warning lead time: one panel per backend and criterion, one
+                   series per skip policy
+  case_regions.png the paper solver's signed error over the (mu_n, mu_m) plane with the nine regions
+                   of its decision tree, each labelled with the case the C++ backend reported
+                   (distances.csv: case, mu_n, mu_m, paper:distance_m, reference_m)
 A figure whose data the experiment did not produce is drawn as an empty panel saying so, so that
 the set of files is always the same.
 """
@@ -85,36 +92,116 @@ def latency_figure(results, out):
     plt.close(fig)
 
 
+# The two sources of distances.csv rows that error_cdf.png keeps apart (the sweep column).
+ERROR_SOURCES = (("pairs", {"pairs"}, "adversarial pair sets"),
+                 ("cell", {"configurations", "grid"}, "cell: random configurations + grid"))
+
+
 def error_cdf_figure(results, out, config):
     rows = read_rows(os.path.join(results, "distances.csv"))
     backends = [b for b in config.get("experiment", "backends", fallback="").split(",")
                 if b and b != "reference"]
-    fig, axes = plt.subplots(1, len(CASE_GROUPS), figsize=(15, 4.5), sharey=True)
-    for ax, (group, ids) in zip(axes, CASE_GROUPS.items()):
-        errors = {b: [] for b in backends}
-        for r in rows:
-            if int(r["case"]) not in ids:
+    sets = config.get("pairs", "sets", fallback="")
+    fig, axes = plt.subplots(len(ERROR_SOURCES), len(CASE_GROUPS), figsize=(15, 8.5), sharey=True,
+                             squeeze=False)
+    for row_axes, (_, sweeps, source) in zip(axes, ERROR_SOURCES):
+        for ax, (group, ids) in zip(row_axes, CASE_GROUPS.items()):
+            errors = {b: [] for b in backends}
+            for r in rows:
+                if r["sweep"] not in sweeps or int(r["case"]) not in ids:
+                    continue
+                ref = float(r["reference_m"])
+                for b in backends:
+                    d = float(r[f"{b}:distance_m"])
+                    if not math.isnan(d) and not math.isnan(ref):
+                        errors[b].append(max(abs(d - ref), ERROR_FLOOR_M))
+            if not any(errors.values()):
+                empty(ax, f"{source}, case {group}: no pairs")
                 continue
-            ref = float(r["reference_m"])
             for b in backends:
-                d = float(r[f"{b}:distance_m"])
-                if not math.isnan(d) and not math.isnan(ref):
-                    errors[b].append(max(abs(d - ref), ERROR_FLOOR_M))
-        if not any(errors.values()):
-            empty(ax, f"case {group}: no pairs")
-            continue
-        for b in backends:
-            ecdf(ax, errors[b], b)
-        ax.set_xscale("log")
-        ax.set_xlabel("|distance - reference| (m)")
-        ax.set_title(f"paper case {group}")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    axes[0].set_ylabel("fraction of answered pairs <= x")
-    fig.suptitle("Error CDF against the quad-precision reference, by the pair's paper case "
-                 f"(floor {ERROR_FLOOR_M:g} m)")
+                ecdf(ax, errors[b], b)
+            ax.set_xscale("log")
+            ax.set_xlabel("|distance - reference| (m)")
+            ax.set_title(f"{source}: paper case {group}", fontsize=10)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7)
+        row_axes[0].set_ylabel("fraction of answered pairs <= x")
+    fig.suptitle("Error CDF against the quad-precision reference, by the pair's paper case; top: the "
+                 f"pair sets pooled ({sets or 'none'}), bottom: the cell's random configurations and "
+                 f"grid pooled\n(answered pairs only; |err| below {ERROR_FLOOR_M:g} m drawn at "
+                 f"{ERROR_FLOOR_M:g} m)", fontsize=10)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "error_cdf.png"), dpi=110)
+    plt.close(fig)
+
+
+# The decision tree's classes of mu: [0, 1], below 0, above 1. The figure's axes compress |mu| far
+# from [0, 1] logarithmically so that all nine regions show.
+def mu_forward(mu):
+    mu = np.asarray(mu, dtype=float)
+    low = -1 - np.log10(np.maximum(-mu, 1.0))
+    high = 2 + np.log10(np.maximum(mu, 2.0) / 2)
+    return np.where(mu < -1, low, np.where(mu > 2, high, mu))
+
+
+def mu_inverse(x):
+    x = np.asarray(x, dtype=float)
+    return np.where(x < -1, -np.power(10.0, -1 - x), np.where(x > 2, 2 * np.power(10.0, x - 2), x))
+
+
+def case_region_figure(results, out, config):
+    """The paper solver's signed error over (mu_n, mu_m). The case written in each region is the case
+    the C++ backend reported for the points in it (distances.csv), not computed here."""
+    rows = read_rows(os.path.join(results, "distances.csv"))
+    tolerance = config.getfloat("metrics", "tolerance_m", fallback=1e-12)
+    fig, ax = plt.subplots(figsize=(10, 8.5))
+    have = rows and "mu_n" in rows[0] and "paper:distance_m" in rows[0]
+    if not have:
+        empty(ax, "no paper distances with mu_n, mu_m in distances.csv")
+    else:
+        mu_n, mu_m, err, reported = [], [], [], {}
+        for r in rows:
+            d, ref = float(r["paper:distance_m"]), float(r["reference_m"])
+            a, b = float(r["mu_n"]), float(r["mu_m"])
+            if math.isnan(d) or math.isnan(ref) or math.isnan(a) or math.isnan(b):
+                continue
+            mu_n.append(a)
+            mu_m.append(b)
+            err.append(d - ref)
+            reported.setdefault(int(r["case"]), []).append((a, b, d - ref))
+        mu_n, mu_m, err = np.asarray(mu_n), np.asarray(mu_m), np.asarray(err)
+        x, y = mu_forward(mu_n), mu_forward(mu_m)
+        exact = np.abs(err) <= tolerance
+        for mask, colour, label in ((exact, "0.7", f"|err| <= {tolerance:g} m"),
+                                    (err < -tolerance, "tab:blue", "under-estimate (false-alarm side)"),
+                                    (err > tolerance, "tab:red", "over-estimate (unsafe side)")):
+            size = np.where(mask, 4 + 30 * np.clip(np.log10(np.abs(err) + 1e-18) + 18, 0, 18) / 18, 0)
+            ax.scatter(x[mask], y[mask], s=size[mask], c=colour, alpha=0.5, lw=0, label=
+                       f"{label} ({int(mask.sum())})", rasterized=True)
+        for edge in (0.0, 1.0):
+            ax.axvline(edge, color="black", lw=1)
+            ax.axhline(edge, color="black", lw=1)
+        # Each reported case is written at the median position of its own points: a case drawn
+        # outside the region its label claims would show a disagreement between tree and picture.
+        for case, points in sorted(reported.items()):
+            p = np.asarray(points)
+            worst = p[np.argmax(np.abs(p[:, 2])), 2]
+            ax.text(float(np.median(mu_forward(p[:, 0]))), float(np.median(mu_forward(p[:, 1]))),
+                    f"case {case}\nn = {len(p)}\nworst {worst:+.2g} m", ha="center", va="center",
+                    fontsize=9, bbox=dict(boxstyle="round", fc="white", alpha=0.8))
+        ticks = np.array([-100, -10, -1, 0, 0.5, 1, 2, 20, 200])
+        for setter, lim in ((ax.set_xticks, ax.set_xlim), (ax.set_yticks, ax.set_ylim)):
+            setter(mu_forward(ticks), [f"{t:g}" for t in ticks])
+            lim(-3.2, 5.0)
+        ax.set_xlabel("mu_n (parameter on line n of segment a; |mu| beyond [-1, 2] log-compressed)")
+        ax.set_ylabel("mu_m (parameter on line m of segment b)")
+        ax.legend(loc="upper left", fontsize=8, markerscale=2)
+        outside = int(np.sum((np.abs(x) > 5) | (np.abs(y) > 5)))
+        ax.set_title("The paper solver's signed error (paper - reference) over the decision tree's "
+                     f"nine regions\n(every answered pair of distances.csv; marker size ~ log |err|; "
+                     f"{outside} points beyond the axes)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "case_regions.png"), dpi=110)
     plt.close(fig)
 
 
@@ -154,26 +241,43 @@ def kappa_figure(results, out, config):
     plt.close(fig)
 
 
+# The length bins of the streaks table (stats::streak_bin_labels in C++): lower bounds.
+STREAK_BINS = ((1, "1"), (2, "2"), (3, "3-4"), (5, "5-9"), (10, "10-99"), (100, "100-999"),
+               (1000, ">=1000"))
+
+
+def streak_bin(length):
+    return max(i for i, (lo, _) in enumerate(STREAK_BINS) if length >= lo)
+
+
 def streak_figure(results, out):
     rows = read_rows(os.path.join(results, "streaks.csv"))
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    if not rows:
-        empty(ax, "no above-limit streaks (or no trajectory sweep)")
-    else:
-        longest = max(int(r["length"]) for r in rows)
-        bins = np.unique(np.logspace(0, math.log10(longest + 1), 30).astype(int))
-        for unit, label in (("si", "kappa in m (SI)"), ("mm", "kappa in mm")):
-            lengths = [int(r["length"]) for r in rows if r["unit"] == unit]
-            if lengths:
-                ax.hist(lengths, bins=bins, histtype="step", lw=1.5, label=f"{label} ({len(lengths)})")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.axvline(1.5, color="red", ls="--", lw=1, label="paper: one timestamp")
-        ax.set_xlabel("streak length (cycles above the limit in a row)")
-        ax.set_ylabel("streaks")
-        ax.legend()
-        ax.grid(True, which="both", alpha=0.3)
-    ax.set_title("Above-limit streaks of kappa along trajectories")
+    kinds = (("moving", "moving pairs"), ("degenerate", "degenerate pairs (singular in every cycle)"))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
+    width = 0.4
+    for ax, (kind, title) in zip(axes, kinds):
+        picked = [r for r in rows if r.get("pair_kind", "moving") == kind]
+        if not picked:
+            empty(ax, f"no above-limit streaks of {title}")
+            ax.set_title(title)
+            continue
+        for offset, (unit, label, hatch) in ((-width / 2, ("si", "kappa in m (SI)", "")),
+                                             (width / 2, ("mm", "kappa in mm", "//"))):
+            counts = np.zeros(len(STREAK_BINS))
+            for r in picked:
+                if r["unit"] == unit:
+                    counts[streak_bin(int(r["length"]))] += 1
+            bars = ax.bar(np.arange(len(STREAK_BINS)) + offset, counts, width, hatch=hatch,
+                          edgecolor="black", label=f"{label} ({int(counts.sum())} streaks)")
+            ax.bar_label(bars, labels=[f"{int(c)}" if c else "" for c in counts], fontsize=7)
+        ax.set_yscale("symlog", linthresh=1)
+        ax.set_xticks(np.arange(len(STREAK_BINS)), [label for _, label in STREAK_BINS])
+        ax.set_xlabel("streak length (cycles above the limit in a row); paper: 1 at most")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].set_ylabel("streaks")
+    fig.suptitle("Above-limit streaks of kappa along trajectories")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "streaks.png"), dpi=110)
     plt.close(fig)
@@ -182,26 +286,44 @@ def streak_figure(results, out):
 def lead_figure(results, out, config):
     rows = read_rows(os.path.join(results, "watchdog.csv"))
     t_r = config.getfloat("watchdog", "response_time_s", fallback=0.5)
-    fig, ax = plt.subplots(figsize=(9, 4.5))
     leads = {}
     for r in rows:
         lead = float(r["lead_time_s"])
         if not math.isnan(lead):
-            leads.setdefault(f'{r["backend"]}/{r["criterion"]}/{r["skip_policy"]}', []).append(lead)
+            panel = leads.setdefault((r["backend"], r["criterion"]), {})
+            panel.setdefault(r["skip_policy"], []).append(lead)
     if not leads:
+        fig, ax = plt.subplots(figsize=(9, 4.5))
         empty(ax, "no trajectory with both a stop and a contact")
+        ax.set_title("Watchdog warning lead time against ground truth")
     else:
-        everything = np.concatenate([np.asarray(v) for v in leads.values()])
+        backends = sorted({b for b, _ in leads})
+        criteria = sorted({c for _, c in leads})
+        fig, axes = plt.subplots(len(criteria), len(backends), figsize=(3.6 * len(backends) + 1,
+                                 3.0 * len(criteria) + 1), sharex=True, sharey=True, squeeze=False)
+        everything = np.concatenate([np.asarray(v) for p in leads.values() for v in p.values()])
         bins = np.linspace(min(everything.min(), 0.0), everything.max() + 1e-9, 30)
-        for label, values in leads.items():
-            ax.hist(values, bins=bins, histtype="step", lw=1.5, label=f"{label} ({len(values)})")
-        ax.axvline(t_r, color="red", ls="--", lw=1, label=f"t_r = {t_r:g} s")
-        ax.axvline(0.0, color="black", lw=0.8)
-        ax.set_xlabel("lead time = first contact - first stop (s); < t_r is late, <= 0 missed")
-        ax.set_ylabel("trajectories")
-        ax.legend(fontsize=8)
-        ax.grid(True, alpha=0.3)
-    ax.set_title("Watchdog warning lead time against ground truth")
+        for i, criterion in enumerate(criteria):
+            for j, backend in enumerate(backends):
+                ax = axes[i][j]
+                # Identical series (a backend that never skips) stay visible: wide solid under
+                # narrow dashed under dotted.
+                series = sorted(leads.get((backend, criterion), {}).items())
+                for k, (policy, values) in enumerate(series):
+                    ax.hist(values, bins=bins, histtype="step", lw=3.0 - k, ls=("-", "--", ":")[k % 3],
+                            label=f"{policy} ({len(values)})")
+                ax.axvline(t_r, color="red", ls="--", lw=1)
+                ax.axvline(0.0, color="black", lw=0.8)
+                ax.set_title(f"{backend}, criterion {criterion}", fontsize=9)
+                ax.grid(True, alpha=0.3)
+                if ax.get_legend_handles_labels()[0]:
+                    ax.legend(fontsize=7, title="skip policy", title_fontsize=7)
+                if i == len(criteria) - 1:
+                    ax.set_xlabel("lead time (s)")
+                if j == 0:
+                    ax.set_ylabel("trajectories")
+        fig.suptitle(f"Watchdog warning lead time = first contact - first stop\n(red: t_r = {t_r:g} s; "
+                     "< t_r is late; trajectories with a contact and a stop)", fontsize=10)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "lead_time.png"), dpi=110)
     plt.close(fig)
@@ -223,7 +345,8 @@ def main(argv):
     kappa_figure(args.results, out, config)
     streak_figure(args.results, out)
     lead_figure(args.results, out, config)
-    print(f"wrote {out}/{{latency,error_cdf,kappa_time,streaks,lead_time}}.png")
+    case_region_figure(args.results, out, config)
+    print(f"wrote {out}/{{latency,error_cdf,kappa_time,streaks,lead_time,case_regions}}.png")
     return 0
 
 

@@ -64,9 +64,13 @@ void write_file(const fs::path& path, const std::string& body) {
   write_file_atomic(path.string(), body, "output.dir");
 }
 
-// The paper's diagnostics of one pair, whatever the backends: its case and its kappa in two units.
+// The paper's diagnostics of one pair, whatever the backends: its case, the infinite-line
+// parameters that decide it (the paper backend's own paper_solve and paper_case_id) and its kappa in
+// two units.
 struct PaperView {
   int case_id = 0;  // 0: a singular system (parallel or zero length), kappa = inf
+  double mu_n = DistanceResult::kNaN;
+  double mu_m = DistanceResult::kNaN;
   double kappa_si = kInf;
   double kappa_mm = kInf;
 };
@@ -76,6 +80,8 @@ PaperView paper_view(const Capsule& a, const Capsule& b) {
   PaperView v;
   if (si.singular) return v;
   v.case_id = paper_case_id(si.mu_n, si.mu_m);
+  v.mu_n = si.mu_n;
+  v.mu_m = si.mu_m;
   v.kappa_si = std::fmax(si.kappa_n, si.kappa_m);
   const PaperSolve mm = paper_solve(a.p0_W, a.p1_W, b.p0_W, b.p1_W, kMillimetresPerMetre);
   v.kappa_mm = mm.singular ? kInf : std::fmax(mm.kappa_n, mm.kappa_m);
@@ -221,7 +227,7 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry) {
 
 // The columns every distance row has, then three per backend.
 std::string distances_header(const std::vector<std::string>& backends) {
-  std::string h = "row,sweep,group,item,pair,case,kappa_si,kappa_mm,reference_m";
+  std::string h = "row,sweep,group,item,pair,case,mu_n,mu_m,kappa_si,kappa_mm,reference_m";
   for (const auto& b : backends) h += "," + b + ":distance_m," + b + ":status," + b + ":clear";
   return h + "\n";
 }
@@ -235,7 +241,8 @@ void distance_row(std::string& out, std::uint64_t row, const char* sweep, const 
   const PaperView pv = paper_view(a, b);
   const double ref = w.reference ? w.reference->distance(a, b).distance_m : DistanceResult::kNaN;
   out += std::to_string(row) + "," + sweep + "," + group + "," + std::to_string(item) + "," +
-         std::to_string(pair) + "," + std::to_string(pv.case_id) + "," + format_double(pv.kappa_si) +
+         std::to_string(pair) + "," + std::to_string(pv.case_id) + "," + format_double(pv.mu_n) + "," +
+         format_double(pv.mu_m) + "," + format_double(pv.kappa_si) +
          "," + format_double(pv.kappa_mm) + "," + format_double(ref);
   for (std::size_t i = 0; i < w.backends.size(); ++i) {
     if (std::string_view(sweep) == "pairs" && w.skip_on_pairs[i]) {
@@ -296,10 +303,15 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
   // above[(p * 2 + unit) * cycles + i]: pair p over the limit at cycle i, unit 0 = SI, 1 = mm.
   std::unique_ptr<bool[]> above(new bool[np * 2 * cycles]);
   const bool figure6 = index == c.figure6_trajectory;
+  // degenerate[p]: the paper's system of pair p is singular in every cycle (a zero-length link such
+  // as the flange-point link 6): its streaks are the whole trajectory whatever the limit, and are
+  // reported apart from those of the moving pairs.
+  std::vector<bool> degenerate(np, cycles > 0);
   for (std::size_t i = 0; i < cycles; ++i) {
     cell.capsules_W(traj.q_rad[i], w.fk_state, w.capsules);
     for (std::size_t p = 0; p < np; ++p) {
       const PaperView pv = paper_view(w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b]);
+      if (pv.case_id != 0) degenerate[p] = false;
       // A singular system (kappa = inf) is above every limit: the paper skips it too.
       above[(p * 2 + 0) * cycles + i] = !(pv.kappa_si <= c.kappa_max);
       above[(p * 2 + 1) * cycles + i] = !(pv.kappa_mm <= c.kappa_max);
@@ -319,7 +331,8 @@ void run_trajectory(const ExperimentConfig& c, const CellSetup& setup, const Reg
         out.streak_rows += std::to_string(row) + "," + std::to_string(index) + "," +
                            setup.pair_names[p] + "," + (unit == 0 ? "si" : "mm") + "," +
                            std::to_string(run.start) + "," + std::to_string(run.length) + "," +
-                           std::to_string(cycles) + "\n";
+                           std::to_string(cycles) + "," +
+                           (degenerate[p] ? "degenerate" : "moving") + "\n";
       }
     }
   }
@@ -639,7 +652,7 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
   }
   write_file(dir / "distances.csv", distances);
   std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm\n";
-  std::string streaks = "row,trajectory,pair,unit,start,length,cycles\n";
+  std::string streaks = "row,trajectory,pair,unit,start,length,cycles,pair_kind\n";
   std::string watchdog =
       "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
       "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"

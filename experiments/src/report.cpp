@@ -366,13 +366,16 @@ std::size_t tested_pair_count(const ExperimentConfig& c, const Csv& pc) {
 Table streaks_table(const ExperimentConfig& c, const fs::path& dir) {
   const Csv s = read_csv(dir / "streaks.csv");
   const std::size_t s_unit = s.column("unit"), s_len = s.column("length"),
-                    s_cycles = s.column("cycles"), s_pair = s.column("pair");
+                    s_cycles = s.column("cycles"), s_pair = s.column("pair"),
+                    s_kind = s.column("pair_kind");
   Table t{"streaks", "Above-limit streaks along trajectories (the paper: one timestamp at most)",
           "A streak is a maximal run of consecutive cycles in which a candidate pair's κ exceeds "
-          "the limit (or is ∞). *whole trajectory*: a pair above the limit in every cycle (a "
-          "zero-length link makes A singular forever). Pair-cycles above: share of all (cycle, "
-          "pair) evaluations of all trajectories.",
-          {"unit", "streaks"}, {}};
+          "the limit (or is ∞). *pairs*: *moving* pairs apart from the *degenerate* ones, whose "
+          "system is singular in every cycle of the trajectory (a zero-length link makes A "
+          "singular forever), and *all* of them. *whole trajectory*: a pair above the limit in "
+          "every cycle. Pair-cycles above: share of all (cycle, pair) evaluations of all "
+          "trajectories.",
+          {"unit", "pairs", "streaks"}, {}};
   for (const auto& label : stats::streak_bin_labels()) t.columns.push_back("len " + label);
   t.columns.insert(t.columns.end(), {"longest (cycles)", "whole trajectory", "pairs involved",
                                      "pair-cycles above"});
@@ -380,24 +383,27 @@ Table streaks_table(const ExperimentConfig& c, const fs::path& dir) {
       c.trajectories * static_cast<std::size_t>(std::llround(c.duration_s / c.period_s) + 1) *
       tested_pair_count(c, read_csv(dir / "pair_counts.csv"));
   for (const char* unit : {"si", "mm"}) {
-    std::vector<std::size_t> bins(stats::streak_bin_labels().size(), 0);
-    std::size_t n = 0, longest = 0, whole = 0, cycles_above = 0;
-    std::set<std::string> pairs;
-    for (std::size_t r = 0; r < s.rows.size(); ++r) {
-      if (s.rows[r][s_unit] != unit) continue;
-      const auto len = static_cast<std::size_t>(s.number(r, s_len));
-      ++n;
-      ++bins[stats::streak_bin(len)];
-      longest = std::max(longest, len);
-      if (len == static_cast<std::size_t>(s.number(r, s_cycles))) ++whole;
-      cycles_above += len;
-      pairs.insert(s.rows[r][s_pair]);
+    for (const char* kind : {"moving", "degenerate", "all"}) {
+      std::vector<std::size_t> bins(stats::streak_bin_labels().size(), 0);
+      std::size_t n = 0, longest = 0, whole = 0, cycles_above = 0;
+      std::set<std::string> pairs;
+      for (std::size_t r = 0; r < s.rows.size(); ++r) {
+        if (s.rows[r][s_unit] != unit) continue;
+        if (std::string_view(kind) != "all" && s.rows[r][s_kind] != kind) continue;
+        const auto len = static_cast<std::size_t>(s.number(r, s_len));
+        ++n;
+        ++bins[stats::streak_bin(len)];
+        longest = std::max(longest, len);
+        if (len == static_cast<std::size_t>(s.number(r, s_cycles))) ++whole;
+        cycles_above += len;
+        pairs.insert(s.rows[r][s_pair]);
+      }
+      std::vector<Cell> row{txt(std::string(unit) == "si" ? "m (SI)" : "mm"), txt(kind), count(n)};
+      for (std::size_t b : bins) row.push_back(count(b));
+      row.insert(row.end(), {count(longest), count(whole), count(pairs.size()),
+                             fraction(cycles_above, total_pair_cycles)});
+      t.rows.push_back(std::move(row));
     }
-    std::vector<Cell> row{txt(std::string(unit) == "si" ? "m (SI)" : "mm"), count(n)};
-    for (std::size_t b : bins) row.push_back(count(b));
-    row.insert(row.end(), {count(longest), count(whole), count(pairs.size()),
-                           fraction(cycles_above, total_pair_cycles)});
-    t.rows.push_back(std::move(row));
   }
   if (c.trajectories == 0) t.rows.clear();
   return t;

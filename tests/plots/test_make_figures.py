@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Plots.MakeFiguresWritesNonEmptyPngs: runs a tiny experiment with every sweep, then
-plots/make_figures.py on its folder, and checks that each of the five figures is a non-empty PNG.
+plots/make_figures.py on its folder, and checks that each of the six figures is a non-empty PNG.
 Exit 77 (CTest SKIP_RETURN_CODE) when matplotlib or numpy is not installed.
 
 usage: test_make_figures.py CAPWATCH_BINARY SOURCE_DIR
@@ -10,7 +10,8 @@ import subprocess
 import sys
 import tempfile
 
-FIGURES = ["latency.png", "error_cdf.png", "kappa_time.png", "streaks.png", "lead_time.png"]
+FIGURES = ["latency.png", "error_cdf.png", "kappa_time.png", "streaks.png", "lead_time.png",
+           "case_regions.png"]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
