@@ -24,7 +24,7 @@ NOTES_MARK='<!-- notes -->'
 # ---------------------------------------------------------------------------------------------
 # The steps. One line per step: name, group, the docs/results files (and figures) it writes.
 # Group `default` runs without flags; the others need --with GROUP (or --only NAME).
-# tests/docs/check_doc_numbers.py reads this list: every docs/results/*.md must be named here.
+# scripts/check_doc_numbers.py (ctest Docs.QuotedNumbersMatchTheirSources) reads this list: every docs/results/*.md must be named here.
 STEPS=(
   "paper               default   paper_tables.md paper_watchdog.md paper_pair_counts.md paper_timing.md paper_accuracy_by_case.md paper_accuracy_adversarial.md paper_conditioning.md paper_streaks.md"
   "paper_kappa100      default   paper_kappa100_tables.md paper_streaks_kappa100.md"

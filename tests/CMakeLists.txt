@@ -62,6 +62,16 @@ if(CAPWATCH_PYTHON3 AND TARGET capwatch)
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
+# Every number quoted in README.md and docs/ equals the results-file cell its `from:` marker names,
+# and every docs/results file has a producer, a command and a revision (scripts/check_doc_numbers.py;
+# reads files only, no suite runs); the second test proves that the checker catches a mismatch.
+if(CAPWATCH_PYTHON3)
+  add_test(NAME Docs.QuotedNumbersMatchTheirSources
+    COMMAND ${CAPWATCH_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check_doc_numbers.py
+      --root ${PROJECT_SOURCE_DIR})
+  add_test(NAME Docs.NumberCheckerCatchesAMismatch
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_doc_numbers.py ${PROJECT_SOURCE_DIR})
+endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
   capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)
 capwatch_add_test(test_outcome LINK capwatch::watchdog SOURCES watchdog/test_outcome.cpp)
