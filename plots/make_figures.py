@@ -57,11 +57,12 @@ def empty(ax, message):
     ax.set_yticks([])
 
 
-def ecdf(ax, values, label):
+def ecdf(ax, values, label, color=None):
     v = np.sort(np.asarray(values, dtype=float))
     if v.size == 0:
         return
-    ax.step(v, np.arange(1, v.size + 1) / v.size, where="post", label=f"{label} (n={v.size})")
+    ax.step(v, np.arange(1, v.size + 1) / v.size, where="post", label=f"{label} (n={v.size})",
+            color=color)
 
 
 def latency_figure(results, out):
@@ -118,18 +119,18 @@ def error_cdf_figure(results, out, config):
             if not any(errors.values()):
                 empty(ax, f"{source}, case {group}: no pairs")
                 continue
-            for b in backends:
-                ecdf(ax, errors[b], b)
+            for k, b in enumerate(backends):  # one colour per backend in every panel
+                ecdf(ax, errors[b], b, color=f"C{k % 10}")
             ax.set_xscale("log")
             ax.set_xlabel("|distance - reference| (m)")
             ax.set_title(f"{source}: paper case {group}", fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=7, loc="lower right")
         row_axes[0].set_ylabel("fraction of answered pairs <= x")
-    fig.suptitle("Error CDF against the quad-precision reference, by the pair's paper case; top: the "
-                 f"pair sets pooled ({sets or 'none'}), bottom: the cell's random configurations and "
-                 f"grid pooled\n(answered pairs only; |err| below {ERROR_FLOOR_M:g} m drawn at "
-                 f"{ERROR_FLOOR_M:g} m)", fontsize=10)
+    fig.suptitle("Error CDF against the quad-precision reference, by the pair's paper case (answered "
+                 f"pairs only; |err| below {ERROR_FLOOR_M:g} m drawn at {ERROR_FLOOR_M:g} m)\ntop: the "
+                 f"pair sets pooled ({sets.replace(',', ', ') or 'none'}); bottom: the cell's random "
+                 "configurations and grid pooled", fontsize=10)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "error_cdf.png"), dpi=110)
     plt.close(fig)

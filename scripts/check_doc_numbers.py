@@ -132,8 +132,15 @@ def resolve(root, spec):
 def check_markers(root, path, errors):
     text = open(path, encoding="utf-8").read()
     count = 0
+    in_code = False
     for lineno, line in enumerate(text.split("\n"), 1):
+        if line.startswith("```"):
+            in_code = not in_code
+        if in_code:
+            continue  # an example of the syntax, not a quoted number
         for m in MARKER.finditer(line):
+            if line[: m.start()].count("`") % 2:
+                continue  # inside inline code
             count += 1
             where = f"{os.path.relpath(path, root)}:{lineno}"
             before = MARKER.sub("", line[: m.start()])

@@ -153,7 +153,6 @@ step_evaluate() {
 }
 
 step_conformance() {
-  run cmake --build "$BUILD" --parallel 2 --target test_conformance >&2
   local bin=$BUILD/tests/test_conformance
   {
     cat <<'TEXT'
@@ -216,7 +215,6 @@ print(f"| `{sys.argv[1]}` | {num(s.get(\"first_contact_t\"))} | {num(s.get(\"fir
 }
 
 step_unit_accuracy() {
-  run cmake --build "$BUILD" --parallel 2 --target test_exact test_paper >&2
   local cmd="$BUILD/tests/test_exact"
   { echo "Worst |exact − reference| (m) in the unit tests of \`exact\` (\`tests/backends/exact/test_exact.cpp\`), as the tests print it:"
     echo
@@ -250,8 +248,6 @@ for r in csv.DictReader(l for l in sys.stdin if not l.startswith(("Run on", "CPU
 }
 
 step_bench() {
-  run cmake --build "$BUILD" --parallel 2 --target capwatch_bench_distance capwatch_bench_cycle \
-    capwatch_bench_kinematics >&2
   local b=$BUILD/experiments/bench
   bench_table distance_latency.md "Latency of one distance() call, ns per pair" \
     "$b/capwatch_bench_distance" --benchmark_filter=distance/ --benchmark_repetitions=5 \
@@ -305,10 +301,9 @@ while [ $# -gt 0 ]; do
     *) echo "reproduce: unknown argument \"$1\" (see --help)" >&2; exit 2 ;;
   esac
 done
-[ -x "$BIN" ] || { echo "reproduce: $BIN missing (run bash scripts/setup.sh)" >&2; exit 2; }
-mkdir -p "$OUT" "$FIGURES"
+[ -f "$BUILD/CMakeCache.txt" ] || { echo "reproduce: no build in $BUILD (run bash scripts/setup.sh)" >&2; exit 2; }
 
-total_start=$(date +%s.%N)
+selected=()
 for entry in "${STEPS[@]}"; do
   read -r name group _ <<<"$entry"
   if [ -n "$only" ]; then
@@ -316,7 +311,18 @@ for entry in "${STEPS[@]}"; do
   elif [ "$group" != default ] && [[ $with != *,$group,* && $with != *,all,* ]]; then
     continue
   fi
-  [ "$group" = none ] && continue
+  [ "$group" = none ] || selected+=("$name")
+done
+
+# Every binary first, before any step writes docs/: a binary records the revision of the tree it
+# is built from, and docs/results files changed by a step would mark a later build -dirty.
+targets=(capwatch test_conformance test_exact test_paper)
+[[ " ${selected[*]} " == *" bench "* ]] && targets+=(capwatch_bench_distance capwatch_bench_cycle capwatch_bench_kinematics)
+total_start=$(date +%s.%N)
+run cmake --build "$BUILD" --parallel 2 --target "${targets[@]}" >&2
+mkdir -p "$OUT" "$FIGURES"
+
+for name in "${selected[@]}"; do
   CURRENT_STEP=$name
   start=$(date +%s.%N)
   echo "reproduce: step $name" >&2
