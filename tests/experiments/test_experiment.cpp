@@ -1,6 +1,7 @@
 // capwatch experiment and merge: config parsing (flags over the file, errors with file:line:key),
 // the metrics on hand-worked inputs, determinism, and shards + merge == one run, byte for byte.
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/paper.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/testing/cli_run.hpp"
@@ -420,6 +421,76 @@ TEST(Experiment, ReportsCarryProvenanceAndThePairCounts) {
   EXPECT_NE(tables.find("| all | 66 |"), std::string::npos);
   EXPECT_NE(slurp(dir.path("o/config.ini")).find("# git revision: "), std::string::npos);
   EXPECT_NE(slurp(dir.path("o/timing.md")).find("| paper |"), std::string::npos);
+}
+
+// The lines of a CSV file split at commas (the experiment's files quote nothing).
+std::vector<std::vector<std::string>> csv_rows(const std::string& path) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(slurp(path));
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::istringstream fields(line);
+    for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+    rows.push_back(std::move(cells));
+  }
+  return rows;
+}
+
+TEST(Experiment, StreaksOfDegeneratePairsAreCountedApartFromMovingPairs) {
+  // Proves that streaks.csv marks exactly the pairs with the zero-length link 6 of the flange-point
+  // cell as degenerate (each one streak of the whole trajectory), every other pair as moving, and
+  // that the streaks table's all row is the sum of its moving and degenerate rows.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config() + "[experiment]\nkappa_max = 100\n");
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("o")}).rc, 0);
+  const auto rows = csv_rows(dir.path("o/streaks.csv"));
+  ASSERT_FALSE(rows.empty());
+  ASSERT_EQ(rows[0].back(), "pair_kind");
+  std::map<std::string, std::size_t> streaks;  // "si:moving" -> count
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    const auto& row = rows[r];  // row,trajectory,pair,unit,start,length,cycles,pair_kind
+    ASSERT_EQ(row.size(), 8u);
+    const bool link6 = row[2].find("link6") != std::string::npos;
+    EXPECT_EQ(row[7], link6 ? "degenerate" : "moving") << row[2];
+    if (link6) EXPECT_EQ(row[5], row[6]) << row[2];
+    ++streaks[row[3] + ":" + row[7]];
+  }
+  EXPECT_GT(streaks["si:degenerate"], 0u);
+  const std::string tables = slurp(dir.path("o/tables.md"));
+  for (const auto& [unit, label] : {std::pair{"si", "m (SI)"}, std::pair{"mm", "mm"}}) {
+    const std::size_t moving = streaks[std::string(unit) + ":moving"];
+    const std::size_t degenerate = streaks[std::string(unit) + ":degenerate"];
+    for (const auto& [kind, n] : {std::pair{"moving", moving}, std::pair{"degenerate", degenerate},
+                                  std::pair{"all", moving + degenerate}}) {
+      const std::string cells = std::string("| ") + label + " | " + kind + " | " + std::to_string(n) + " |";
+      EXPECT_NE(tables.find(cells), std::string::npos) << cells;
+    }
+  }
+}
+
+TEST(Experiment, DistancesCarryTheParametersThatDecideThePaperCase) {
+  // Proves that distances.csv's mu_n, mu_m give back its case through the paper backend's own
+  // paper_case_id (the case-region figure reads them), and are nan exactly for singular pairs.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("o")}).rc, 0);
+  const auto rows = csv_rows(dir.path("o/distances.csv"));
+  ASSERT_GT(rows.size(), 1u);
+  ASSERT_EQ(rows[0][5], "case");
+  ASSERT_EQ(rows[0][6], "mu_n");
+  ASSERT_EQ(rows[0][7], "mu_m");
+  std::size_t decided = 0;
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    const int case_id = std::stoi(rows[r][5]);
+    const double mu_n = std::stod(rows[r][6]), mu_m = std::stod(rows[r][7]);
+    if (case_id == 0) {
+      EXPECT_TRUE(std::isnan(mu_n) && std::isnan(mu_m)) << "row " << r;
+      continue;
+    }
+    EXPECT_EQ(paper_case_id(mu_n, mu_m), case_id) << "row " << r;
+    ++decided;
+  }
+  EXPECT_GT(decided, 0u);
 }
 
 TEST(Experiment, UnknownGridJointNamesTheConfigLine) {
