@@ -9,8 +9,8 @@ usage: /usr/bin/python3 scripts/check_doc_numbers.py [--root DIR]
        8 of 2,296<!-- from: docs/results/paper_streaks_kappa100.md | m (SI) & moving | streaks -->
 
    `from: PATH[#HEADING] | ROW | COLUMN[ | n=K]`: PATH from the repository root; #HEADING (a
-   heading's GitHub anchor) limits the search to that section; ROW is one or more cell texts joined
-   by ` & `, all in the row; COLUMN is the header text; n=K takes the K-th number of the cell
+   heading's GitHub anchor) limits the search to that section; ROW is the row's first cell texts,
+   in order, joined by ` & `; COLUMN is the header text; n=K takes the K-th number of the cell
    (default 1). Exactly one cell must match. The number just before the marker (an optional unit of
    up to 3 characters and `**` may follow it) must equal the cell's number rounded to the decimals
    (or, in e-notation, the significant digits) the prose shows; `,` and thin spaces group digits.
@@ -118,7 +118,7 @@ def resolve(root, spec):
             continue
         col = header.index(parts[2])
         for row in rows:
-            if all(k in row for k in keys) and col < len(row):
+            if row[: len(keys)] == keys and col < len(row):
                 found.append(row[col])
     if len(found) != 1:
         return None, (f"{len(found)} cells match row {parts[1]!r}, column {parts[2]!r} in {parts[0]}"

@@ -47,12 +47,12 @@ STEPS=(
 # ---------------------------------------------------------------------------------------------
 # Helpers shared by every step.
 
-# The revision of the tree being measured: HEAD, "-dirty" when code differs from it (docs/results
-# and docs/figures, which this script writes, do not count).
+# The revision of the tree being measured: HEAD, "-dirty" when code differs from it (Markdown and
+# docs/figures, which this script writes, do not count).
 revision() {
   local rev
   rev=$(git rev-parse HEAD 2>/dev/null || echo unknown)
-  git diff --quiet HEAD -- . ':!docs/results' ':!docs/figures' 2>/dev/null || rev="$rev-dirty"
+  git diff --quiet HEAD -- . ':!*.md' ':!docs/figures' 2>/dev/null || rev="$rev-dirty"
   echo "$rev"
 }
 

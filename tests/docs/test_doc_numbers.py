@@ -49,8 +49,8 @@ def main(source):
     src = "<!-- from: docs/results/streaks.md#above-limit-streaks | m (SI) & moving | streaks -->"
     cases = [
         ("for moving pairs 2,296" + src + " streaks", 0, ""),
-        ("rounded: **43%**<!-- from: docs/results/streaks.md | moving | share -->", 0, ""),
-        ("e-notation: 1.5e-7<!-- from: docs/results/streaks.md | degenerate | share -->", 0, ""),
+        ("rounded: **43%**<!-- from: docs/results/streaks.md | m (SI) & moving | share -->", 0, ""),
+        ("e-notation: 1.5e-7<!-- from: docs/results/streaks.md | m (SI) & degenerate | share -->", 0, ""),
         ("stale: 2,295" + src, 1, "says 2,295, its source says 2296"),
         ("no such row: 5<!-- from: docs/results/streaks.md | mm & moving | streaks -->", 1,
          "0 cells match"),
