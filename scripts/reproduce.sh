@@ -174,19 +174,17 @@ TEXT
 }
 
 step_candidates() {
-  local samples rows="" cmd
-  for samples in 0 10000 100000 1000000; do
-    cmd="$BIN candidates --cell data/cells/two_irb120.ini --samples $samples --seed 1"
-    echo "== $cmd" >&2
-    rows+="\`--samples $samples\`"$'\n'"$($cmd)"$'\n\n'
-  done
-  { echo "What each stage removes and why: [docs/kinematics.md](../kinematics.md#candidate-pairs)."
+  local samples cmd
+  { echo "What each stage removes and why: [docs/kinematics.md](../kinematics.md#candidate-pairs). One row per"
+    echo "stage that each command prints, for each number of samples of the sampled stage (0: no sampling)."
     echo
-    echo "The output of each command, one per number of samples of the sampled stage:"
-    echo
-    printf '%s' "$rows" | awk '/^`--samples/ { print; print ""; print "```text"; next }
-                               /^$/ { if (open) print "```"; open = 0; print; next }
-                               { open = 1; print }'; } |
+    echo "| samples | stage | pairs |"
+    echo "|---:|---|---:|"
+    for samples in 0 10000 100000 1000000; do
+      cmd="$BIN candidates --cell data/cells/two_irb120.ini --samples $samples --seed 1"
+      echo "== $cmd" >&2
+      $cmd | sed -n "s/^\([^:]*\): \([0-9][0-9]*\)\( combinations.*\)\{0,1\}$/| $samples | \1 | \2 |/p"
+    done; } |
     emit candidate_pairs.md "Candidate pairs of the default cell" \
       "for N in 0 10000 100000 1000000; do $BIN candidates --cell data/cells/two_irb120.ini --samples \$N --seed 1; done" \
       "$(revision)"
@@ -206,7 +204,7 @@ step_trajectories() {
       "$PYTHON" -c 'import json, sys
 s = json.loads(sys.argv[2])
 num = lambda v: "none" if v is None else f"{v:.3f}"
-print(f"| `{sys.argv[1]}` | {num(s.get(\"first_contact_t\"))} | {num(s.get(\"first_stop_t\"))} | {s[\"outcome\"]} |")' \
+print("| `%s` | %s | %s | %s |" % (sys.argv[1], num(s.get("first_contact_t")), num(s.get("first_stop_t")), s["outcome"]))' \
         "$(basename "$f")" "$json"
     done
   } | emit shipped_trajectories.md "The shipped trajectories: contact and first stop" \
@@ -238,12 +236,17 @@ bench_table() {
   { echo "CPU time per call (Google Benchmark), single thread, on this machine; on a shared machine the"
     echo "numbers carry interference."
     echo
-    echo "| benchmark | time (ns) | cpu (ns) | iterations |"
-    echo "|---|---:|---:|---:|"
+    echo "Median of the repetitions; *counters*: the benchmark's own counters (e.g. cycle percentiles in ns)."
+    echo
+    echo "| benchmark | time | cpu | unit | counters |"
+    echo "|---|---:|---:|---|---|"
     "$bin" "$@" --benchmark_format=csv 2>/dev/null | "$PYTHON" -c 'import csv, sys
+standard = {"name", "iterations", "real_time", "cpu_time", "time_unit", "bytes_per_second",
+            "items_per_second", "label", "error_occurred", "error_message"}
 for r in csv.DictReader(l for l in sys.stdin if not l.startswith(("Run on", "CPU", "Load", "***"))):
-    if r.get("name") and r.get("cpu_time"):
-        print(f"| `{r[\"name\"]}` | {float(r[\"real_time\"]):.1f} | {float(r[\"cpu_time\"]):.1f} | {r[\"iterations\"]} |")'
+    if r.get("name", "").endswith("_median") and r.get("cpu_time"):
+        counters = ", ".join("%s %.4g" % (k, float(v)) for k, v in r.items() if k not in standard and v)
+        print("| `%s` | %.1f | %.1f | %s | %s |" % (r["name"][:-7], float(r["real_time"]), float(r["cpu_time"]), r["time_unit"], counters))'
   } | emit "$file" "$title" "$cmd" "$(revision)"
 }
 
