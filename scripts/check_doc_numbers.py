@@ -11,7 +11,8 @@ usage: /usr/bin/python3 scripts/check_doc_numbers.py [--root DIR]
    `from: PATH[#HEADING] | ROW | COLUMN[ | n=K]`: PATH from the repository root; #HEADING (a
    heading's GitHub anchor) limits the search to that section; ROW is the row's first cell texts,
    in order, joined by ` & `; COLUMN is the header text; n=K takes the K-th number of the cell
-   (default 1). Exactly one cell must match. The number just before the marker (an optional unit of
+   (default 1); a `|` inside a cell or a header is written `\\|`, as in the table. Exactly one cell
+   must match. The number just before the marker (an optional unit of
    up to 3 characters and `**` may follow it) must equal the cell's number rounded to the decimals
    (or, in e-notation, the significant digits) the prose shows; `,` and thin spaces group digits.
 2. Every docs/results/*.md but README.md is written by a step of scripts/reproduce.sh (its STEPS
@@ -67,7 +68,8 @@ def tables(path, anchor):
                 elif active and level is not None and len(m.group(1)) <= level:
                     active = False
         if line.startswith("|") and not in_code:
-            cells = [clean(c) for c in line.strip().strip("|").split("|")]
+            cells = [clean(c).replace("\\|", "|")
+                     for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
             if header is None:
                 header = cells
             elif not all(re.fullmatch(r":?-+:?", c) for c in cells):
@@ -98,7 +100,7 @@ def agrees(doc, cell):
 
 def resolve(root, spec):
     """The cell text a marker names, or an error message."""
-    parts = [p.strip() for p in spec.split("|")]
+    parts = [p.strip().replace("\\|", "|") for p in re.split(r"(?<!\\)\|", spec)]
     if len(parts) not in (3, 4):
         return None, f"marker needs PATH | ROW | COLUMN: {spec!r}"
     path, _, anchor = parts[0].partition("#")

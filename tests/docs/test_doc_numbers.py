@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Docs.NumberCheckerCatchesAMismatch: proves that scripts/check_doc_numbers.py fails on a quoted
 number that differs from its source cell, on a marker that names no cell, and on a results file
-without a command or revision, and passes on a tree where every number agrees (a fixture tree in a
+without a command or revision, and passes on a tree where every number agrees (grouped digits, rounding, e-notation, a `|`
+escaped in a header) (a fixture tree in a
 temporary folder, through the real checker).
 
 usage: test_doc_numbers.py SOURCE_DIR
@@ -23,10 +24,10 @@ revision: 0123456789abcdef0123456789abcdef01234567
 
 ### Above-limit streaks
 
-| unit | pairs | streaks | share |
-|---|---|---:|---:|
-| m (SI) | moving | 2296 | 43.3% |
-| m (SI) | degenerate | 900 | 1.5e-07 |
+| unit | pairs | streaks | share | max \\|err\\| (m) |
+|---|---|---:|---:|---:|
+| m (SI) | moving | 2296 | 43.3% | 0.696 |
+| m (SI) | degenerate | 900 | 1.5e-07 | 0 |
 """
 STEPS = 'STEPS=(\n  "demo default streaks.md"\n)\n'
 
@@ -51,6 +52,8 @@ def main(source):
         ("for moving pairs 2,296" + src + " streaks", 0, ""),
         ("rounded: **43%**<!-- from: docs/results/streaks.md | m (SI) & moving | share -->", 0, ""),
         ("e-notation: 1.5e-7<!-- from: docs/results/streaks.md | m (SI) & degenerate | share -->", 0, ""),
+        ("escaped pipe: up to 0.696 m<!-- from: docs/results/streaks.md | m (SI) & moving | "
+         "max \\|err\\| (m) -->", 0, ""),
         ("stale: 2,295" + src, 1, "says 2,295, its source says 2296"),
         ("no such row: 5<!-- from: docs/results/streaks.md | mm & moving | streaks -->", 1,
          "0 cells match"),
