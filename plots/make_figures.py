@@ -278,6 +278,8 @@ def streak_figure(results, out):
         ax.legend(fontsize=8)
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].set_ylabel("streaks")
+    top = max(ax.get_ylim()[1] for ax in axes)
+    axes[0].set_ylim(0, top * 3)  # room for the count labels on a log axis (shared by both panels)
     fig.suptitle("Above-limit streaks of kappa along trajectories")
     fig.tight_layout()
     fig.savefig(os.path.join(out, "streaks.png"), dpi=110)
