@@ -3,7 +3,7 @@
 # every results file with the command that produced it and the revision of the build. How it works
 # and how to add a step: docs/results/README.md.
 #
-#   bash scripts/reproduce.sh                  # every default step (a few minutes on 2 cores)
+#   bash scripts/reproduce.sh                  # every default step (minutes on 2 cores; each step prints its wall time)
 #   bash scripts/reproduce.sh --list           # the steps, their group and the files they write
 #   bash scripts/reproduce.sh --only paper,evaluate          # just these steps
 #   bash scripts/reproduce.sh --with bench,accuracy          # the default steps and these groups
