@@ -80,7 +80,7 @@ def streak_table(streaks, watchdog, cycles_of):
         if r["unit"] != "si":
             continue
         key = (r["cell"], r["period_s"], r["kappa_max"], r["shared_bias"])
-        if r["degenerate"] == "1":
+        if r["pair_kind"] == "degenerate":
             groups[key]["degenerate"] += 1
             groups[key]["degenerate_pairs"].add(r["pair"])
         else:

@@ -64,9 +64,13 @@ void write_file(const fs::path& path, const std::string& body) {
   write_file_atomic(path.string(), body, "output.dir");
 }
 
-// The paper's diagnostics of one pair, whatever the backends: its case and its kappa in two units.
+// The paper's diagnostics of one pair, whatever the backends: its case, the infinite-line
+// parameters that decide it (the paper backend's own paper_solve and paper_case_id) and its kappa in
+// two units.
 struct PaperView {
   int case_id = 0;  // 0: a singular system (parallel or zero length), kappa = inf
+  double mu_n = DistanceResult::kNaN;
+  double mu_m = DistanceResult::kNaN;
   double kappa_si = kInf;
   double kappa_mm = kInf;
 };
@@ -76,6 +80,8 @@ PaperView paper_view(const Capsule& a, const Capsule& b) {
   PaperView v;
   if (si.singular) return v;
   v.case_id = paper_case_id(si.mu_n, si.mu_m);
+  v.mu_n = si.mu_n;
+  v.mu_m = si.mu_m;
   v.kappa_si = std::fmax(si.kappa_n, si.kappa_m);
   const PaperSolve mm = paper_solve(a.p0_W, a.p1_W, b.p0_W, b.p1_W, kMillimetresPerMetre);
   v.kappa_mm = mm.singular ? kInf : std::fmax(mm.kappa_n, mm.kappa_m);
@@ -245,7 +251,7 @@ TrajectoryItem trajectory_item(const ExperimentConfig& c, std::size_t task_index
 
 // The columns every distance row has, then three per backend.
 std::string distances_header(const std::vector<std::string>& backends) {
-  std::string h = "row,sweep,group,item,pair,case,kappa_si,kappa_mm,reference_m";
+  std::string h = "row,sweep,group,item,pair,case,mu_n,mu_m,kappa_si,kappa_mm,reference_m";
   for (const auto& b : backends) h += "," + b + ":distance_m," + b + ":status," + b + ":clear";
   return h + "\n";
 }
@@ -259,7 +265,8 @@ void distance_row(std::string& out, std::uint64_t row, const char* sweep, const 
   const PaperView pv = paper_view(a, b);
   const double ref = w.reference ? w.reference->distance(a, b).distance_m : DistanceResult::kNaN;
   out += std::to_string(row) + "," + sweep + "," + group + "," + std::to_string(item) + "," +
-         std::to_string(pair) + "," + std::to_string(pv.case_id) + "," + format_double(pv.kappa_si) +
+         std::to_string(pair) + "," + std::to_string(pv.case_id) + "," + format_double(pv.mu_n) + "," +
+         format_double(pv.mu_m) + "," + format_double(pv.kappa_si) +
          "," + format_double(pv.kappa_mm) + "," + format_double(ref);
   for (std::size_t i = 0; i < w.backends.size(); ++i) {
     if (std::string_view(sweep) == "pairs" && w.skip_on_pairs[i]) {
@@ -358,6 +365,9 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
   for (std::size_t kj = 0; kj < nk; ++kj) {
     const double limit = c.axes.kappa_max[kj];
     for (std::size_t p = 0; p < np; ++p) {
+      // A pair with a zero-length link (the flange-point link 6) has a singular system in every
+      // cycle: its streaks are the whole trajectory whatever the limit, and are reported apart
+      // from those of the moving pairs (pair_kind).
       const bool degenerate =
           cell.zero_length(setup.pairs[p].a) || cell.zero_length(setup.pairs[p].b);
       for (std::size_t unit = 0; unit < 2; ++unit) {
@@ -372,7 +382,7 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
                              setup.pair_names[p] + "," + (unit == 0 ? "si" : "mm") + "," +
                              std::to_string(run.start) + "," + std::to_string(run.length) + "," +
                              std::to_string(cycles) + "," + set_columns + "," +
-                             format_double(limit) + "," + (degenerate ? "1" : "0") + "\n";
+                             format_double(limit) + "," + (degenerate ? "degenerate" : "moving") + "\n";
         }
       }
     }
@@ -707,7 +717,7 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
   std::string kappa = "row,trajectory,cycle,t_s,pair,case,kappa_si,kappa_mm,cell\n";
   std::string streaks =
       "row,trajectory,pair,unit,start,length,cycles,cell,period_s,shared_bias,kappa_max,"
-      "degenerate\n";
+      "pair_kind\n";
   std::string watchdog =
       "row,trajectory,backend,criterion,skip_policy,cycles,first_contact_t_s,first_stop_t_s,"
       "lead_time_s,outcome,stopped_in_time,false_stop,first_stop_reason,first_stop_pair,stop_cycles,"
