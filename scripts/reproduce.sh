@@ -33,13 +33,15 @@ STEPS=(
   "candidates          default   candidate_pairs.md"
   "trajectories        default   shipped_trajectories.md"
   "unit_accuracy       default   exact_accuracy.md paper_backend_cases.md"
-  "bench               bench     distance_latency.md cycle_latency.md fk_benchmark.md"
+  "bench               bench     distance_latency.md bench.md cycle_latency.md fk_benchmark.md"
+  "sensitivity         sensitivity sensitivity.md"
+  "viewer              viewer    viewer_size.md"
   "accuracy            accuracy  accuracy.md"
   "service             service   service_latency.md"
   "soak                soak      soak.md"
   "coverage            coverage  paper_coverage.md"
   "radii               radii     radius_fit.md"
-  "prose               none      evaluate_findings.md paper_claims.md"
+  "prose               none      evaluate_findings.md"
 )
 # `prose` is not run: those pages argue from the tables above, and every number in them carries a
 # `from:` marker that the DocNumbers test resolves against the files the steps write.
@@ -252,14 +254,26 @@ for r in csv.DictReader(l for l in sys.stdin if not l.startswith(("Run on", "CPU
 
 step_bench() {
   local b=$BUILD/experiments/bench
-  bench_table distance_latency.md "Latency of one distance() call, ns per pair" \
-    "$b/capwatch_bench_distance" --benchmark_filter=distance/ --benchmark_repetitions=5 \
-    --benchmark_report_aggregates_only=true
+  run bash scripts/distance_latency.sh >&2   # writes distance_latency.md itself
+  run bash scripts/bench.sh >&2              # writes bench.md and figures/cycle_scaling.png itself
   bench_table cycle_latency.md "Watchdog cycle latency (Google Benchmark)" "$b/capwatch_bench_cycle" \
-    --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+    --benchmark_filter='^cycle/[^@]*$' --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
   bench_table fk_benchmark.md "Forward kinematics benchmark" "$b/capwatch_bench_kinematics" \
     --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 }
+
+# The sensitivity suite (data/experiments/sensitivity.ini; about 9 minutes on 2 cores) and its
+# tables and figures (plots/sensitivity.py: sensitivity.md, kappa_time_models.png,
+# sensitivity_verdicts.png).
+step_sensitivity() {
+  run "$BIN" experiment --config data/experiments/sensitivity.ini --threads 2 --force \
+    --out "$OUT/sensitivity" >/dev/null
+  run "$PYTHON" plots/sensitivity.py "$OUT/sensitivity" --figures "$FIGURES" \
+    --markdown "$DOCS/sensitivity.md" >&2
+}
+
+# The viewer's screenshots and page sizes (writes viewer_size.md and docs/figures/view_*.png).
+step_viewer() { run bash scripts/screenshots.sh >&2; }
 
 step_accuracy() {
   local a="$BIN accuracy --pairs 1000000 --adversarial-pairs 100000 --seed 1 --backends paper,exact,reference,fcl,bullet,bullet-gjk,libccd"
@@ -285,12 +299,9 @@ step_coverage() {
     emit paper_coverage.md "Paper backend: line and branch coverage" "$cmd" "$(revision)"
 }
 
-step_radii() {
-  [ -n "${IRB120_DIR:-}" ] || { echo "reproduce: radii needs IRB120_DIR (the ros-industrial irb120_3_58 description)" >&2; return 2; }
-  local cmd="$BIN fit-radii --urdf $IRB120_DIR/irb120_3_58.urdf --mesh-dir $IRB120_DIR --tip-link tool0 --capsules data/robots/irb120_with_base.capsules.ini"
-  { echo '```text'; run $cmd; echo '```'; } |
-    emit radius_fit.md "Capsule radii fitted to the ros-industrial IRB 120 meshes" "$cmd" "$(revision)"
-}
+# The enclosing radii against the meshes (writes radius_fit.md itself); IRB120_DIR defaults to
+# scripts/radius_fit.sh's own default.
+step_radii() { run bash scripts/radius_fit.sh ${IRB120_DIR:+"$IRB120_DIR"} >&2; }
 
 # ---------------------------------------------------------------------------------------------
 # Command line.
