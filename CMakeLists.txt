@@ -23,6 +23,20 @@ option(CAPWATCH_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
 option(CAPWATCH_WITH_FCL "Build the fcl and fcl-gjk backends (Debian: libfcl-dev)" ON)
 option(CAPWATCH_WITH_BULLET "Build the bullet and bullet-gjk backends (Debian: libbullet-dev)" ON)
 option(CAPWATCH_WITH_LIBCCD "Build the libccd backend (Debian: libccd-dev)" ON)
+# The Python module `capwatch` (python/, docs/python.md): ON when pybind11 is found (Debian:
+# pybind11-dev, python3-dev, python3-numpy); built for Debian's /usr/bin/python3 unless
+# Python3_EXECUTABLE says otherwise.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+include(CMakeDependentOption)
+cmake_dependent_option(CAPWATCH_BUILD_PYTHON "Build the Python module capwatch (pybind11)" ON
+  "pybind11_FOUND;CAPWATCH_BUILD_CLI;NOT CAPWATCH_SANITIZE;NOT CAPWATCH_FUZZ;NOT CAPWATCH_COVERAGE"
+  OFF)
 
 include(GNUInstallDirs)
 include(cmake/CapwatchWarnings.cmake)
@@ -41,6 +55,9 @@ endif()
 if(CAPWATCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CAPWATCH_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 if(CAPWATCH_FUZZ)
   add_subdirectory(tests/fuzz)

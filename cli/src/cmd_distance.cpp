@@ -3,6 +3,7 @@
 #include "capwatch/backends/guarded.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "backend_flags.hpp"
 #include "cli_support.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/pairs_csv.hpp"
@@ -14,7 +15,6 @@
 #include <sstream>
 
 namespace capwatch::cli {
-namespace {
 
 void add_backend_options(po::options_description& desc) {
   desc.add_options()("backend,b", po::value<std::string>()->required(),
@@ -26,6 +26,8 @@ void add_backend_options(po::options_description& desc) {
                             format_double(kDefaultGuardTimeout_s) + ")");
 }
 
+namespace {
+
 // The exit-code policy of pair and pairs when the guard failed a query (the worker crashed, was
 // killed or exceeded the time box): every result is still written, stderr names the query.
 const char* const kGuardExitHelp =
@@ -33,12 +35,16 @@ const char* const kGuardExitHelp =
     "aborted or spun past --guard-timeout): its status is failed, the rest is answered, and\n"
     "stderr says which query failed and why; exit 2 for bad input.";
 
+}  // namespace
+
 std::unique_ptr<DistanceBackend> make_backend(const po::variables_map& vm) {
   BackendOptions options;
   options.kappa_max = number_flag(vm, "kappa-max", limits::kappa_max);
   read_guard_flags(vm, options);
   return make_registry().create(vm["backend"].as<std::string>(), options);
 }
+
+namespace {
 
 // Rows per batch of `pairs`: one round trip each when guarded.
 constexpr std::size_t kPairsRowsPerBatch = 256;

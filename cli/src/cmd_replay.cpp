@@ -7,6 +7,7 @@
 #include "capwatch/core/limits.hpp"
 #include "capwatch/experiments/evaluate.hpp"
 #include "capwatch/kinematics/candidates.hpp"
+#include "replay_support.hpp"
 #include "watchdog_flags.hpp"
 
 #include <algorithm>
@@ -72,6 +73,8 @@ void add_sample_flags(po::options_description& d) {
        limit_help(limits::trajectory_samples)).c_str());
 }
 
+}  // namespace
+
 void add_substeps_flag(po::options_description& d) {
   d.add_options()("substeps", po::value<std::string>()->default_value("8"),
                   ("ground truth grid: this many points per trajectory period, then bisection to "
@@ -85,7 +88,11 @@ ReplayOptions replay_options(const po::variables_map& vm) {
   return o;
 }
 
+namespace {
+
 std::string json_opt(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
+
+}  // namespace
 
 std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const std::string& extra) {
   std::ostringstream j;
@@ -106,8 +113,6 @@ std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const s
     << ",\"safety\":" << json_number(o.watchdog.safety_m) << "}";
   return j.str();
 }
-
-}  // namespace
 
 int cmd_trajectory(const std::vector<std::string>& args, Io io) {
   return guarded("trajectory", io, [&] {

@@ -1,0 +1,20 @@
+#pragma once
+// The parts of `capwatch replay` that the Python module (python/) calls too: the --substeps flag,
+// the replay options read from the flags, and the summary JSON.
+
+#include "capwatch/watchdog/replay.hpp"
+#include "cli_support.hpp"
+
+#include <string>
+
+namespace capwatch::cli {
+
+/// --substeps: the ground truth grid of a replay.
+void add_substeps_flag(po::options_description& d);
+/// The watchdog options (watchdog_options) and --substeps of a replay's flags.
+ReplayOptions replay_options(const po::variables_map& vm);
+/// The summary JSON object `capwatch replay` prints; `extra` is inserted first ("key":value, pairs
+/// each followed by a comma).
+std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const std::string& extra);
+
+}  // namespace capwatch::cli

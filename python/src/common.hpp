@@ -1,0 +1,43 @@
+#pragma once
+// What every part of the binding shares: the registry, the CLI's own option parsing for keyword
+// arguments, and the bind_* functions module.cpp calls.
+
+#include "capwatch/core/registry.hpp"
+#include "cli_support.hpp"
+
+#include <pybind11/pybind11.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace capwatch::python {
+
+namespace py = pybind11;
+
+/// The registry of every compiled backend (make_registry, built once per process; immutable).
+const Registry& registry();
+
+/// The flags a Python call stands for ("--backend", "exact", ...): keyword arguments that are None
+/// are left out, so that the CLI's defaults apply.
+class Flags {
+ public:
+  Flags& add(const char* flag, const std::optional<std::string>& value);
+  Flags& add(const char* flag, const std::optional<double>& value);
+  Flags& add(const char* flag, const std::optional<long long>& value);
+  const std::vector<std::string>& args() const { return args_; }
+
+ private:
+  std::vector<std::string> args_;
+};
+
+/// Parses `flags` against `desc` with the CLI's parse_options, so a bad value is the same InputError
+/// (naming the flag) as on the command line.
+cli::po::variables_map parse_flags(cli::po::options_description& desc, const Flags& flags);
+
+void bind_distance(py::module_& m);
+void bind_cell(py::module_& m);
+void bind_watchdog(py::module_& m);
+void bind_experiment(py::module_& m);
+
+}  // namespace capwatch::python
