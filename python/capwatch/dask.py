@@ -96,6 +96,11 @@ def run_experiment(
     shards = int(shards)
     config = os.path.abspath(os.fspath(config))
     out = os.path.abspath(os.fspath(out))
+    # Bad input fails here, once, before any task is sent.
+    capwatch._capwatch._check_experiment_args(
+        capwatch.experiment_args(config, overrides, out, threads=threads, backend=backend,
+                                 shard=(0, shards))
+    )
     report = _print_progress if progress is True else (progress or None)
     start = time.monotonic()
     futures = {

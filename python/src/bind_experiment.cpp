@@ -30,6 +30,15 @@ void bind_experiment(py::module_& m) {
       "Runs `capwatch experiment ARGS...` in this process (GIL released) and returns the output "
       "folder; capwatch.run_experiment wraps this.");
   m.def(
+      "_check_experiment_args",
+      [](const std::vector<std::string>& args) {
+        std::ostringstream help;
+        parse_experiment_args(args, registry().names(), help);
+      },
+      py::arg("args"),
+      "Parses `capwatch experiment ARGS...` without running it (InputError for bad input), so that "
+      "a sweep fails before it dispatches any shard.");
+  m.def(
       "merge",
       [](const std::vector<std::string>& dirs, const std::string& out) {
         py::gil_scoped_release release;

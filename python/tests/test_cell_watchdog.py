@@ -1,0 +1,162 @@
+"""Cells, forward kinematics, replay and the cell watchdog from Python against the CLI."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import capwatch
+
+TRAJECTORIES = ["collide_s5.csv", "safe_s6.csv"]
+
+
+@pytest.fixture(scope="module")
+def cell(root):
+    return capwatch.Cell.load(str(root / "data/cells/two_irb120.ini"))
+
+
+def test_fk_of_the_first_robot_equals_capwatch_fk(root, run_cli, cell):
+    # Proves Cell.fk is the library's FK: robot r1 (base at the world origin) gives the capsules
+    # that `capwatch fk` prints for its model, to the last bit.
+    q = np.array([[0.3, -0.4, 0.5, 0.2, -0.7, 1.1], [0.0] * 6])
+    out = json.loads(run_cli("fk", "--robot", root / "data/robots/irb120.urdf", "--capsules",
+                             root / "data/robots/irb120.capsules.ini",
+                             "--q", ",".join(repr(v) for v in q[0])).stdout)
+    caps = cell.fk(q)
+    names = cell.component_names
+    assert caps.shape == (len(names), 7)
+    for c in out["capsules"]:
+        row = caps[names.index("r1." + c["name"])]
+        assert list(row) == c["p0"] + c["p1"] + [c["radius"]], c["name"]
+
+
+def test_fk_of_many_equals_fk_of_each_and_shapes_are_checked(cell):
+    # Proves the batched FK equals the one-configuration FK in both input layouts, and that bad
+    # joint arrays are refused by name (NaN and out-of-limit values as InputError, like the CLI).
+    rng = np.random.default_rng(3)
+    lo, hi = cell.lower_limits, cell.upper_limits
+    q = rng.uniform(lo, hi, (4, cell.num_joints))
+    many = cell.fk(q)
+    assert many.shape == (4, len(cell.component_names), 7)
+    for t in range(4):
+        np.testing.assert_array_equal(many[t], cell.fk(q[t]))
+        np.testing.assert_array_equal(many[t], cell.fk(q[t].reshape(2, 6)))
+    np.testing.assert_array_equal(cell.fk(q.reshape(4, 2, 6)), many)
+    bad = q[1].copy()
+    bad[3] = np.nan
+    with pytest.raises(capwatch.InputError, match=r"^q\[3\] \(r1\."):
+        cell.fk(bad)
+    with pytest.raises(capwatch.InputError, match=r"^q\[2\]\[0\]"):
+        q2 = q.copy()
+        q2[2, 0] = hi[0] + 1
+        cell.fk(q2)
+    assert np.isfinite(cell.fk(hi + 0.1, enforce_limits=False)).all()
+    with pytest.raises(ValueError, match=r"^q: expected shape \(12,\)"):
+        cell.fk(np.zeros(11))
+    with pytest.raises(TypeError, match="^q: "):
+        cell.fk(np.zeros(12, dtype=np.int64))
+
+
+def test_cell_load_errors_are_the_clis(root, run_cli, tmp_path):
+    # Proves a missing cell file and a bad --pairs value raise InputError with the CLI's message.
+    missing = str(tmp_path / "nope.ini")
+    with pytest.raises(capwatch.InputError) as e:
+        capwatch.Cell.load(missing)
+    r = run_cli("replay", "--cell", missing, "--trajectory", "x.csv", check=False)
+    assert r.returncode == 2 and r.stderr == "capwatch replay: %s\n" % e.value
+    with pytest.raises(capwatch.InputError, match="^--pairs: unknown value 'some'"):
+        capwatch.Cell.load(str(root / "data/cells/two_irb120.ini"), pairs="some")
+
+
+def read_cycles_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def same_number(a, text):
+    b = float(text)
+    return (np.isnan(a) and np.isnan(b)) or a == b
+
+
+@pytest.mark.parametrize("trajectory", TRAJECTORIES)
+@pytest.mark.parametrize("backend,criterion", [("paper", "paper"), ("exact", "bound")])
+def test_replay_equals_capwatch_replay(root, run_cli, cell, tmp_path, trajectory, backend,
+                                       criterion):
+    # Proves capwatch.replay is `capwatch replay`: the same summary (every key) and the same
+    # verdict, margin, deciding pair, counts and reason in every cycle, on the shipped trajectories.
+    path = str(root / "data/trajectories" / trajectory)
+    out = tmp_path / "out"
+    run_cli("replay", "--cell", root / "data/cells/two_irb120.ini", "--trajectory", path,
+            "--backend", backend, "--criterion", criterion, "--out", out)
+    res = capwatch.replay(cell, path, backend=backend, criterion=criterion)
+    assert res.summary == json.loads((out / "summary.json").read_text())
+    rows = read_cycles_csv(out / "cycles.csv")
+    assert len(rows) == len(res.cycles) == res.summary["cycles"]
+    for row, c in zip(rows, res.cycles):
+        assert same_number(c["t"], row["t"])
+        assert c["verdict"] == row["verdict"] and c["stop"] == (row["verdict"] == "stop")
+        assert same_number(c["margin"], row["min_margin"])
+        assert same_number(c["condition_max"], row["condition_max"])
+        assert c["pair"] == row["pair"] and c["reason"] == row["reason"]
+        assert c["skipped"] == int(row["skipped"]) and c["escalated"] == int(row["escalated"])
+        assert c["detail"] == row["detail"]
+
+
+def trajectory_array(path):
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def test_replay_of_an_array_equals_the_replay_of_its_file(root, cell):
+    # Proves a numpy trajectory goes through the same reader: same cycles and summary as the file.
+    path = str(root / "data/trajectories/collide_s5.csv")
+    from_file = capwatch.replay(cell, path, backend="exact")
+    from_array = capwatch.replay(cell, trajectory_array(path), backend="exact")
+    assert from_array.cycles.dtype == from_file.cycles.dtype
+    for name in from_file.cycles.dtype.names:
+        np.testing.assert_array_equal(from_array.cycles[name], from_file.cycles[name], name)
+    assert from_array.summary["trajectory"] == "<array>"
+    assert {**from_array.summary, "trajectory": path} == from_file.summary
+
+
+def test_replay_errors(root, run_cli, cell):
+    # Proves bad watchdog options and bad trajectories raise the CLI's InputError (same message),
+    # and a wrongly shaped array a ValueError naming the argument.
+    path = str(root / "data/trajectories/safe_s6.csv")
+    with pytest.raises(capwatch.InputError) as e:
+        capwatch.replay(cell, path, criterion="nope")
+    r = run_cli("replay", "--trajectory", path, "--criterion", "nope", check=False)
+    assert r.returncode == 2 and r.stderr == "capwatch replay: %s\n" % e.value
+    with pytest.raises(capwatch.InputError, match="^--response-time: "):
+        capwatch.replay(cell, path, response_time=-1.0)
+    with pytest.raises(capwatch.InputError, match="^--backend: unknown backend"):
+        capwatch.replay(cell, path, backend="nope")
+    t = trajectory_array(path)[:5]
+    t[3, 0] = t[1, 0]
+    with pytest.raises(capwatch.InputError, match="^trajectory:5: "):
+        capwatch.replay(cell, t)
+    with pytest.raises(ValueError, match=r"^trajectory: expected shape \(N, 13\)"):
+        capwatch.replay(cell, t[:, :12].copy())
+
+
+def test_cell_watchdog_steps_give_the_replays_verdicts(root, cell):
+    # Proves CellWatchdog.step is the runtime replay runs: stepping the samples of a trajectory
+    # gives the replay's cycles (the first sample primes), and a NaN joint is a STOP, not an error.
+    path = str(root / "data/trajectories/collide_s5.csv")
+    traj = trajectory_array(path)
+    res = capwatch.replay(cell, path, backend="paper", criterion="paper")
+    w = capwatch.CellWatchdog(cell, backend="paper", criterion="paper")
+    first = w.step(traj[0, 0], traj[0, 1:])
+    assert first["primed"] and first["stop"] and first["reason"] == "no_history"
+    for row, c in zip(traj[1:], res.cycles):
+        v = w.step(row[0], row[1:].reshape(2, 6))
+        assert (v["stop"], v["reason"], v["pair"]) == (c["stop"], c["reason"], c["pair"])
+        assert (np.isnan(v["margin"]) and np.isnan(c["margin"])) or v["margin"] == c["margin"]
+    q = traj[-1, 1:].copy()
+    q[7] = np.nan
+    v = w.step(traj[-1, 0] + 0.004, q)
+    assert v["stop"] and v["reason"] == "invalid_input" and v["detail"].startswith("r2.")
+    with pytest.raises(ValueError, match=r"^q: "):
+        w.step(1e3, np.zeros(5))
+    with pytest.raises(capwatch.InputError, match="^--skip-policy: "):
+        capwatch.CellWatchdog(cell, skip_policy="never")

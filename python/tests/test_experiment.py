@@ -1,0 +1,115 @@
+"""The experiment runner from Python and the Dask sweep: the CLI's files, its errors, and the merge
+identity of shards run as Dask tasks."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import capwatch
+import capwatch.dask
+from conftest import RUN_SPECIFIC, folder_files
+
+
+def deterministic(files):
+    return {k: v for k, v in files.items() if k not in RUN_SPECIFIC}
+
+
+def revision(files):
+    for line in files["run.txt"].decode().splitlines():
+        if line.startswith("git_revision = "):
+            return line.split(" = ", 1)[1].encode()
+    raise AssertionError("run.txt names no git_revision")
+
+
+def as_built_by(files, other):
+    """files with the recorded revision of the binary that wrote them replaced by that of other's
+    (the CLI and the module record their own build; a partial rebuild can leave them apart)."""
+    return {k: v.replace(revision(files), revision(other)) for k, v in files.items()}
+
+
+def test_run_experiment_writes_the_files_of_capwatch_experiment(run_cli, tiny_config, tmp_path):
+    # Proves capwatch.run_experiment is `capwatch experiment`: the same bytes in every file that
+    # holds no timings, and the returned summary is the folder's summary.json; an override is
+    # the --section.key flag (another seed changes the rows, so the comparison can fail).
+    run_cli("experiment", "--config", tiny_config, "--out", tmp_path / "cli")
+    summary = capwatch.run_experiment(tiny_config, out=tmp_path / "py", threads=2)
+    cli_files, py_files = folder_files(tmp_path / "cli"), folder_files(tmp_path / "py")
+    cli_files = as_built_by(cli_files, py_files)
+    assert set(cli_files) == set(py_files)
+    assert deterministic(py_files) == deterministic(cli_files)
+    assert summary == json.loads(py_files["summary.json"])
+    capwatch.run_experiment(tiny_config, {"experiment.seed": 6}, tmp_path / "seed6")
+    assert (tmp_path / "seed6/distances.csv").read_bytes() != py_files["distances.csv"]
+
+
+def test_experiment_errors_are_the_clis(run_cli, tiny_config, tmp_path):
+    # Proves a bad key, a bad value and a bad shard raise InputError with the CLI's message.
+    for overrides, flags, shard in [({"pairs.conut": 3}, ["--pairs.conut", "3"], None),
+                                    ({"pairs.count": -1}, ["--pairs.count", "-1"], None),
+                                    ({}, ["--shard", "3/2"], "3/2")]:
+        with pytest.raises(capwatch.InputError) as e:
+            capwatch.run_experiment(tiny_config, overrides, tmp_path / "o", shard=shard)
+        r = run_cli("experiment", "--config", tiny_config, *flags, "--out", tmp_path / "o",
+                    check=False)
+        assert r.returncode == 2 and r.stderr == "capwatch experiment: %s\n" % e.value
+    with pytest.raises(capwatch.InputError, match="have 1 of 2 shards"):
+        capwatch.run_experiment(tiny_config, out=tmp_path / "s0", shard=(0, 2))
+        capwatch.merge([str(tmp_path / "s0")], str(tmp_path / "m"))
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    # Two single-threaded workers in this process (the runner releases the GIL), so that the test
+    # needs no worker start-up of its own; the shards still run as Dask tasks. TCP on the loopback
+    # so that the sweep module's own process can connect to the scheduler.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def test_dask_sweep_merges_into_exactly_the_single_run(cluster, tiny_config, tmp_path):
+    # Proves the Dask sweep's contract: three shards run as tasks on a two-worker LocalCluster
+    # and merged equal the single run byte for byte in every file but the timings, with the same
+    # set of files, and progress is reported once per shard.
+    import distributed
+
+    capwatch.run_experiment(tiny_config, out=tmp_path / "one")
+    seen = []
+    with distributed.Client(cluster) as client:
+        summary = capwatch.dask.run_experiment(
+            tiny_config, client, shards=3, out=tmp_path / "merged",
+            progress=lambda done, total, index, elapsed: seen.append((done, total, index)))
+    one, merged = folder_files(tmp_path / "one"), folder_files(tmp_path / "merged")
+    assert set(one) == set(merged)
+    assert deterministic(merged) == deterministic(one)
+    assert summary == json.loads(one["summary.json"])
+    assert sorted(i for _, _, i in seen) == [0, 1, 2] and [d for d, _, _ in seen] == [1, 2, 3]
+    assert not [p for p in os.listdir(tmp_path) if ".shards-" in p]  # shard folders removed
+
+
+def test_sweep_module_runs_against_a_scheduler(cluster, run_cli, tiny_config, tmp_path):
+    # Proves `python3 -m capwatch.sweep --scheduler ADDRESS` runs the sweep on that cluster and
+    # writes the merged folder (equal to a single run), printing a progress line per shard;
+    # a bad config key exits 2 with the CLI's message.
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = tmp_path / "sweep"
+    r = subprocess.run([sys.executable, "-m", "capwatch.sweep", "--scheduler",
+                        cluster.scheduler_address, "--config", str(tiny_config), "--shards", "2",
+                        "--out", str(out), "--set", "experiment.seed=5"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("capwatch.dask: shard ") == 2
+    capwatch.run_experiment(tiny_config, out=tmp_path / "one")
+    assert deterministic(folder_files(out)) == deterministic(folder_files(tmp_path / "one"))
+    bad = subprocess.run([sys.executable, "-m", "capwatch.sweep", "--scheduler",
+                          cluster.scheduler_address, "--config", str(tiny_config), "--shards",
+                          "2", "--out", str(tmp_path / "bad"), "--set", "pairs.conut=1"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    cli = run_cli("experiment", "--config", tiny_config, "--pairs.conut", "1", check=False)
+    assert bad.returncode == 2 == cli.returncode
+    assert bad.stderr == cli.stderr.replace("capwatch experiment: ", "capwatch.sweep: ")
