@@ -8,6 +8,8 @@ packages=(
   liburdfdom-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev gcovr clang libfuzzer-14-dev
   python3 python3-matplotlib python3-numpy
+  python3-dev pybind11-dev python3-venv python3-pip python3-setuptools python3-wheel
+  python3-pytest python3-dask python3-distributed
 )
 missing=()
 for p in "${packages[@]}"; do

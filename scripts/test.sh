@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's second command: the whole test suite.
-#  1. Release build, every CTest test;
+#  1. Release build, every CTest test; the pytest suite of the Python module (python/tests) against
+#     that build, with Debian's interpreter;
 #  2. AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan/), every test again; any report
 #     fails the run (-fno-sanitize-recover, halt_on_error);
 #  3. gcov build of the paper backend's tests (build-cov/): line and branch coverage of
@@ -14,7 +15,9 @@ jobs=$(nproc)
 
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build --parallel "$jobs"
-ctest --test-dir build --output-on-failure -j "$jobs"
+ctest --test-dir build --output-on-failure -j "$jobs" -LE python
+PYTHONPATH="$PWD/build/python" CAPWATCH_CLI="$PWD/build/cli/capwatch" \
+  /usr/bin/python3 -m pytest -q -p no:cacheprovider python/tests
 
 export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
