@@ -32,3 +32,8 @@ if(CAPWATCH_BUILD_TESTS)
   set_tests_properties(Python.pytest PROPERTIES LABELS python TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};CAPWATCH_CLI=$<TARGET_FILE:capwatch>")
 endif()
+
+# The C++ half of python/benchmarks/bench_python.py (the same batch without Python).
+add_executable(capwatch_python_batch_bench benchmarks/batch_cpp.cpp)
+target_link_libraries(capwatch_python_batch_bench PRIVATE capwatch::backends)
+capwatch_target_defaults(capwatch_python_batch_bench)

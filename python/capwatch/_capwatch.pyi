@@ -88,11 +88,13 @@ class Backend:
     def distance(self, a: Sequence[float], b: Sequence[float]) -> DistanceResult: ...
     @overload
     def distance_batch(
-        self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
+        self, a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], *,
+        out: Optional[BatchResult] = None,
     ) -> BatchResult: ...
     @overload
     def distance_batch(
-        self, a: npt.NDArray[np.float64], b: npt.NDArray[np.integer]
+        self, a: npt.NDArray[np.float64], b: npt.NDArray[np.integer], *,
+        out: Optional[BatchResult] = None,
     ) -> BatchResult: ...
     def guard_failure(self) -> str: ...
 

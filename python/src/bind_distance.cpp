@@ -107,45 +107,61 @@ class Backend {
     return backend_->distance(ca, cb);
   }
 
-  BatchResult distance_batch(const py::handle& first, const py::handle& second) {
+  BatchResult distance_batch(const py::handle& first_arg, const py::handle& second,
+                             std::optional<BatchResult> reuse) {
     const bool index_mode = py::isinstance<py::array>(second) &&
                             (py::reinterpret_borrow<py::array>(second).dtype().kind() == 'i' ||
                              py::reinterpret_borrow<py::array>(second).dtype().kind() == 'u');
     if (index_mode) {
-      const auto caps = float64_array(first, "capsules", {-1, 7});
+      const auto caps = float64_array(first_arg, "capsules", {-1, 7});
       const auto m = static_cast<std::size_t>(caps.shape(0));
       check_count(m, "capsules");
       const std::vector<PairIndex> pairs = pair_index_array(second, "pairs", m);
-      BatchResult result(pairs.size());
+      BatchResult result = output(std::move(reuse), pairs.size());
       BatchColumns columns(result);
       const double* rows = caps.data();
       py::gil_scoped_release release;
       std::vector<Capsule> capsules(m);
       capsules_from_rows(rows, m, capsules.data());
-      run(capsules, pairs, columns);
+      std::vector<DistanceResult> out(std::min(pairs.size(), kChunk));
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (std::size_t first = 0; first < pairs.size(); first += kChunk) {
+        const std::size_t n = std::min(kChunk, pairs.size() - first);
+        batch_distances(*backend_, capsules, std::span(pairs).subspan(first, n),
+                        std::span(out).first(n));
+        for (std::size_t i = 0; i < n; ++i) columns.store(first + i, out[i]);
+      }
       return result;
     }
-    const auto a = float64_array(first, "a", {-1, 7});
+    const auto a = float64_array(first_arg, "a", {-1, 7});
     const auto b = float64_array(second, "b", {-1, 7});
     const auto n = static_cast<std::size_t>(a.shape(0));
     if (b.shape(0) != a.shape(0)) {
       value_error("b", "has " + std::to_string(b.shape(0)) + " rows, a has " + std::to_string(n));
     }
-    check_count(2 * n, "a");
-    BatchResult result(n);
+    BatchResult result = output(std::move(reuse), n);
     BatchColumns columns(result);
     const double* rows_a = a.data();
     const double* rows_b = b.data();
     py::gil_scoped_release release;
-    // Capsule i of a is capsule i, capsule i of b is capsule n + i: the pairs (i, n + i).
-    std::vector<Capsule> capsules(2 * n);
-    capsules_from_rows(rows_a, n, capsules.data());
-    capsules_from_rows(rows_b, n, capsules.data() + n);
-    std::vector<PairIndex> pairs(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      pairs[i] = {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(n + i)};
+    // In chunks that stay in cache: capsule i of a chunk's a is capsule i, of its b capsule
+    // chunk + i, and the pairs are (i, chunk + i).
+    const std::size_t chunk = std::min(n, kChunk);
+    std::vector<Capsule> capsules(2 * chunk);
+    std::vector<PairIndex> pairs(chunk);
+    std::vector<DistanceResult> out(chunk);
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (std::size_t first = 0; first < n; first += kChunk) {
+      const std::size_t k = std::min(kChunk, n - first);
+      capsules_from_rows(rows_a + 7 * first, k, capsules.data());
+      capsules_from_rows(rows_b + 7 * first, k, capsules.data() + k);
+      for (std::size_t i = 0; i < k; ++i) {
+        pairs[i] = {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(k + i)};
+      }
+      batch_distances(*backend_, std::span(capsules).first(2 * k), std::span(pairs).first(k),
+                      std::span(out).first(k));
+      for (std::size_t i = 0; i < k; ++i) columns.store(first + i, out[i]);
     }
-    run(capsules, pairs, columns);
     return result;
   }
 
@@ -157,6 +173,20 @@ class Backend {
 
  private:
   GuardMode guard_mode() const { return *guard_mode_from_string(guard_); }
+
+  /// Pairs per call of batch_distances: the buffers of a chunk stay in cache, and a batch of any
+  /// size allocates no more than one chunk besides its numpy results.
+  static constexpr std::size_t kChunk = 1024;
+
+  /// The result arrays: `reuse` (the `out` argument) when given, else fresh ones.
+  static BatchResult output(std::optional<BatchResult> reuse, std::size_t n) {
+    if (!reuse) return BatchResult(n);
+    if (reuse->size != n) {
+      value_error("out", "has " + std::to_string(reuse->size) + " entries, the batch has " +
+                             std::to_string(n));
+    }
+    return std::move(*reuse);
+  }
 
   static void check_count(std::size_t capsules, const char* arg) {
     if (capsules > std::numeric_limits<std::uint32_t>::max()) {
@@ -174,17 +204,6 @@ class Backend {
     Capsule c;
     capsules_from_rows(a.data(), 1, &c);
     return c;
-  }
-
-  // Without the GIL: the batch, then its results into the numpy columns.
-  void run(const std::vector<Capsule>& capsules, const std::vector<PairIndex>& pairs,
-           const BatchColumns& columns) {
-    std::vector<DistanceResult> out(pairs.size());
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      batch_distances(*backend_, capsules, pairs, out);
-    }
-    for (std::size_t i = 0; i < out.size(); ++i) columns.store(i, out[i]);
   }
 
   std::unique_ptr<DistanceBackend> backend_;
@@ -284,10 +303,12 @@ void bind_distance(py::module_& m) {
       .def("distance", &Backend::distance, py::arg("a"), py::arg("b"),
            "Distance between two capsules, each 7 numbers x0, y0, z0, x1, y1, z1, r (m). A capsule "
            "outside the domain gives status failed, as in the library.")
-      .def("distance_batch", &Backend::distance_batch, py::arg("a"), py::arg("b"),
+      .def("distance_batch", &Backend::distance_batch, py::arg("a"), py::arg("b"), py::kw_only(),
+           py::arg("out") = py::none(),
            "distance_batch(a, b): rows of two float64 (N, 7) arrays, pair i = (a[i], b[i]); or "
            "distance_batch(capsules, pairs): a float64 (M, 7) array and an integer (K, 2) index "
-           "array. Returns a BatchResult; the GIL is released while the batch runs.")
+           "array. Returns a BatchResult; the GIL is released while the batch runs. out: a BatchResult "
+           "of the same size whose arrays are overwritten and returned (no new arrays).")
       .def("guard_failure", &Backend::guard_failure,
            "Guarded backends: why the last query failed (the worker crashed or timed out); '' "
            "when it ran.");

@@ -149,3 +149,19 @@ def test_wrong_arrays_raise_type_or_value_error_naming_the_argument():
         backend.distance(a[0], "seven")
     empty = backend.distance_batch(np.empty((0, 7)), np.empty((0, 7)))
     assert len(empty) == 0 and empty.point_a.shape == (0, 3)
+
+
+def test_out_overwrites_an_earlier_result_in_place():
+    # Proves distance_batch(..., out=r) writes the new answers into r's own arrays (no new arrays)
+    # and equals a fresh batch, and that an out of another size is refused.
+    backend = capwatch.Backend("exact")
+    a, b = random_pairs(50)
+    first = backend.distance_batch(a, b)
+    buffer = first.distance
+    again = backend.distance_batch(b, a, out=first)
+    assert again.distance is buffer
+    fresh = backend.distance_batch(b, a)
+    np.testing.assert_array_equal(again.distance, fresh.distance)
+    np.testing.assert_array_equal(again.point_a, fresh.point_a)
+    with pytest.raises(ValueError, match="^out: has 50 entries, the batch has 49"):
+        backend.distance_batch(a[:49], b[:49], out=first)
