@@ -86,6 +86,30 @@ def folder(path):
             if p.is_file() and p.name not in RUN_SPECIFIC}
 
 
+def differences(one, other):
+    """What differs between two folders' deterministic files: per file, for a CSV the number of
+    rows and the columns that differ."""
+    a, b = folder(one), folder(other)
+    out = []
+    for name in sorted(set(a) | set(b)):
+        if a.get(name) == b.get(name):
+            continue
+        if name not in a or name not in b or not name.endswith(".csv"):
+            out.append(name)
+            continue
+        ra, rb = a[name].decode().splitlines(), b[name].decode().splitlines()
+        header = ra[0].split(",")
+        rows, cols = 0, set()
+        for x, y in zip(ra[1:], rb[1:]):
+            if x != y:
+                rows += 1
+                cols |= {header[i] for i, (u, v) in enumerate(zip(x.split(","), y.split(",")))
+                         if u != v}
+        out.append("%s (%d of %d rows differ, in %s)" % (name, rows, len(ra) - 1,
+                                                         ", ".join(sorted(cols))))
+    return out
+
+
 def sweep_rows(config, shards):
     from distributed import Client, LocalCluster
 
@@ -107,9 +131,8 @@ def sweep_rows(config, shards):
             sweep_s = time.perf_counter() - t1
         timings["Dask, 2 worker processes x 1 thread, %d shards (cluster start %.1f s apart)"
                 % (shards, start_s)] = sweep_s
-        identical = folder(out / "single1") == folder(out / "dask")
-        identical2 = folder(out / "single2") == folder(out / "dask")
-        return timings, identical and identical2
+        return timings, {"one thread": differences(out / "single1", out / "dask"),
+                         "two threads": differences(out / "single2", out / "dask")}
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -166,16 +189,19 @@ def main():
               "| `import capwatch` after `import numpy` | %.3f |" % warm, ""]
 
     if not args.skip_sweep:
-        timings, identical = sweep_rows(args.config, args.shards)
+        timings, diffs = sweep_rows(args.config, args.shards)
         lines += ["## Experiment sweep: `%s`" % os.path.relpath(args.config, ROOT), "",
                   "Wall time of `capwatch.run_experiment` in this process and of "
                   "`capwatch.dask.run_experiment` on a `LocalCluster` (excluding its start).", "",
                   "| run | wall s |", "|---|---|"]
         for k, v in timings.items():
             lines.append("| %s | %.1f |" % (k, v))
-        lines += ["", "Merged Dask folder byte-identical to both single runs (every file but "
-                  "latency.csv, timing.*, run.txt, manifest.csv): **%s**." % (
-                      "yes" if identical else "NO"), ""]
+        lines += ["", "The merged Dask folder against each single run, every file but latency.csv, "
+                  "timing.*, run.txt and manifest.csv:", ""]
+        for run, diff in diffs.items():
+            lines.append("- single run, %s: %s" % (
+                run, "byte-identical" if not diff else "differs in " + "; ".join(diff)))
+        lines.append("")
     Path(args.out).write_text("\n".join(lines))
     print("\n".join(lines))
 
