@@ -62,7 +62,8 @@ def run_shard(
 
 def _print_progress(done: int, total: int, index: int, elapsed_s: float) -> None:
     print(
-        "capwatch.dask: shard %d/%d done (%d of %d, %.1f s)" % (index, total, done, total, elapsed_s),
+        "capwatch.dask: shard %d/%d done (%d of %d, %.1f s)"
+        % (index, total, done, total, elapsed_s),
         file=sys.stderr,
         flush=True,
     )

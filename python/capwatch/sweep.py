@@ -45,7 +45,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            print("capwatch.sweep: --set: expected SECTION.KEY=VALUE, got %r" % item, file=sys.stderr)
+            print("capwatch.sweep: --set: expected SECTION.KEY=VALUE, got %r" % item,
+                  file=sys.stderr)
             return 2
         overrides[key] = value
     from distributed import Client, LocalCluster

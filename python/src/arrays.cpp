@@ -55,7 +55,8 @@ py::array_t<double> float64_array(const py::handle& obj, const char* arg, std::v
     value_error(arg, "expected shape " + shape_text(shape) + ", got " + actual_shape(a));
   }
   if (!(a.flags() & py::array::c_style)) {
-    value_error(arg, "the array is not C-contiguous (numpy.ascontiguousarray makes a copy that is)");
+    value_error(arg,
+                "the array is not C-contiguous (numpy.ascontiguousarray makes a copy that is)");
   }
   return py::reinterpret_borrow<py::array_t<double>>(obj);
 }
@@ -74,7 +75,8 @@ std::vector<PairIndex> pair_index_array(const py::handle& obj, const char* arg, 
     value_error(arg, "expected shape (K, 2), got " + actual_shape(a));
   }
   if (!(a.flags() & py::array::c_style)) {
-    value_error(arg, "the array is not C-contiguous (numpy.ascontiguousarray makes a copy that is)");
+    value_error(arg,
+                "the array is not C-contiguous (numpy.ascontiguousarray makes a copy that is)");
   }
   // One conversion to int64 (exact for every integer dtype but huge uint64, which the range check
   // below refuses as negative).

@@ -47,8 +47,8 @@ py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, bool enforce_l
   py::array_t<double> q;
   bool many = false;
   const std::string one_shape = rj ? "(" + std::to_string(joints) + ",) or (" +
-                                         std::to_string(robots) + ", " +
-                                         std::to_string(per_robot) + ")"
+                                         std::to_string(robots) + ", " + std::to_string(per_robot) +
+                                         ")"
                                    : "(" + std::to_string(joints) + ",)";
   if (nd == 1) {
     q = float64_array(q_obj, "q", {joints});
@@ -62,18 +62,19 @@ py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, bool enforce_l
     q = float64_array(q_obj, "q", {-1, robots, per_robot});
     many = true;
   } else {
-    value_error("q", "expected one configuration " + one_shape + " or many (T, " +
-                         std::to_string(joints) + ")" +
-                         (rj ? " or (T, " + std::to_string(robots) + ", " +
-                                   std::to_string(per_robot) + ")"
-                             : std::string()) +
-                         ", got " + std::to_string(nd) + " dimensions");
+    value_error(
+        "q", "expected one configuration " + one_shape + " or many (T, " + std::to_string(joints) +
+                 ")" +
+                 (rj ? " or (T, " + std::to_string(robots) + ", " + std::to_string(per_robot) + ")"
+                     : std::string()) +
+                 ", got " + std::to_string(nd) + " dimensions");
   }
   const auto t = many ? static_cast<std::size_t>(q.shape(0)) : std::size_t{1};
   const std::size_t c = cell.num_components();
-  py::array_t<double> out = many ? py::array_t<double>({static_cast<py::ssize_t>(t),
-                                                         static_cast<py::ssize_t>(c), py::ssize_t{7}})
-                                 : py::array_t<double>({static_cast<py::ssize_t>(c), py::ssize_t{7}});
+  py::array_t<double> out =
+      many ? py::array_t<double>(
+                 {static_cast<py::ssize_t>(t), static_cast<py::ssize_t>(c), py::ssize_t{7}})
+           : py::array_t<double>({static_cast<py::ssize_t>(c), py::ssize_t{7}});
   const double* qd = q.data();
   double* od = out.mutable_data();
   {
@@ -103,48 +104,54 @@ void bind_cell(py::module_& m) {
                   "Loads a cell file as `capwatch replay --cell PATH` does: candidates is a "
                   "candidate-pair file (default: the cell's conservative candidates), pairs is "
                   "'inter' (default: pairs of different robots) or 'all'. Raises InputError.")
-      .def_property_readonly("path", [](const PyCell& c) { return c.path; }, "the cell file")
-      .def_property_readonly("robot_names",
-                             [](const PyCell& c) { return c.watched.cell->robot_names(); },
-                             "robot names in cell order")
-      .def_property_readonly("joints_per_robot",
-                             [](const PyCell& c) { return c.watched.cell->joints_per_robot(); },
-                             "joint count of each robot")
-      .def_property_readonly("num_joints",
-                             [](const PyCell& c) { return c.watched.cell->num_joints(); },
-                             "length of a cell joint vector")
-      .def_property_readonly("component_names",
-                             [](const PyCell& c) { return c.watched.cell->component_names(); },
-                             "capsule names '<robot>.<capsule>', the rows of fk()")
-      .def_property_readonly("candidates",
-                             [](const PyCell& c) { return pair_array(c.watched.candidates); },
-                             "(K, 2) uint32 candidate pairs (indices into component_names)")
-      .def_property_readonly("pairs", [](const PyCell& c) { return pair_array(c.watched.pairs); },
-                             "(K, 2) uint32 pairs the watchdog watches (candidates under `pairs`)")
-      .def_property_readonly("scope", [](const PyCell& c) { return c.watched.scope; },
-                             "'inter' or 'all'")
-      .def("pair_name",
-           [](const PyCell& c, std::uint32_t a, std::uint32_t b) {
-             const std::size_t n = c.watched.cell->num_components();
-             if (a >= n || b >= n) value_error("a", "component index outside the cell");
-             return c.watched.cell->pair_name({a, b});
-           },
-           py::arg("a"), py::arg("b"), "'r1.link3-r2.link4' for two component indices")
-      .def_property_readonly("lower_limits",
-                             [](const PyCell& c) { return limits_array(c.watched.cell->lower_limits()); },
-                             "joint lower limits (rad or m)")
-      .def_property_readonly("upper_limits",
-                             [](const PyCell& c) { return limits_array(c.watched.cell->upper_limits()); },
-                             "joint upper limits (rad or m)")
+      .def_property_readonly(
+          "path", [](const PyCell& c) { return c.path; }, "the cell file")
+      .def_property_readonly(
+          "robot_names", [](const PyCell& c) { return c.watched.cell->robot_names(); },
+          "robot names in cell order")
+      .def_property_readonly(
+          "joints_per_robot", [](const PyCell& c) { return c.watched.cell->joints_per_robot(); },
+          "joint count of each robot")
+      .def_property_readonly(
+          "num_joints", [](const PyCell& c) { return c.watched.cell->num_joints(); },
+          "length of a cell joint vector")
+      .def_property_readonly(
+          "component_names", [](const PyCell& c) { return c.watched.cell->component_names(); },
+          "capsule names '<robot>.<capsule>', the rows of fk()")
+      .def_property_readonly(
+          "candidates", [](const PyCell& c) { return pair_array(c.watched.candidates); },
+          "(K, 2) uint32 candidate pairs (indices into component_names)")
+      .def_property_readonly(
+          "pairs", [](const PyCell& c) { return pair_array(c.watched.pairs); },
+          "(K, 2) uint32 pairs the watchdog watches (candidates under `pairs`)")
+      .def_property_readonly(
+          "scope", [](const PyCell& c) { return c.watched.scope; }, "'inter' or 'all'")
+      .def(
+          "pair_name",
+          [](const PyCell& c, std::uint32_t a, std::uint32_t b) {
+            const std::size_t n = c.watched.cell->num_components();
+            if (a >= n || b >= n) value_error("a", "component index outside the cell");
+            return c.watched.cell->pair_name({a, b});
+          },
+          py::arg("a"), py::arg("b"), "'r1.link3-r2.link4' for two component indices")
+      .def_property_readonly(
+          "lower_limits",
+          [](const PyCell& c) { return limits_array(c.watched.cell->lower_limits()); },
+          "joint lower limits (rad or m)")
+      .def_property_readonly(
+          "upper_limits",
+          [](const PyCell& c) { return limits_array(c.watched.cell->upper_limits()); },
+          "joint upper limits (rad or m)")
       .def_property_readonly(
           "velocity_limits",
           [](const PyCell& c) { return limits_array(c.watched.cell->velocity_limits()); },
           "joint velocity limits (rad/s or m/s)")
-      .def("fk", &fk, py::arg("q"), py::kw_only(), py::arg("enforce_limits") = true,
-           "Forward kinematics: every capsule in the world frame as rows x0, y0, z0, x1, y1, z1, r. "
-           "q is one configuration, (num_joints,) or (robots, joints), giving (C, 7), or many, "
-           "(T, num_joints) or (T, robots, joints), giving (T, C, 7). A non-finite value (or one "
-           "outside the joint limits, unless enforce_limits=False) raises InputError.");
+      .def(
+          "fk", &fk, py::arg("q"), py::kw_only(), py::arg("enforce_limits") = true,
+          "Forward kinematics: every capsule in the world frame as rows x0, y0, z0, x1, y1, z1, r. "
+          "q is one configuration, (num_joints,) or (robots, joints), giving (C, 7), or many, "
+          "(T, num_joints) or (T, robots, joints), giving (T, C, 7). A non-finite value (or one "
+          "outside the joint limits, unless enforce_limits=False) raises InputError.");
 }
 
 }  // namespace capwatch::python

@@ -238,12 +238,15 @@ void bind_distance(py::module_& m) {
                     "signed surface distance, m (negative: overlap depth)")
       .def_readonly("axis_distance", &DistanceResult::axis_distance_m,
                     "distance between the two segments, m")
-      .def_property_readonly("point_a", [](const DistanceResult& r) { return vec3(r.point_a_W); },
-                             "closest point on segment a (world frame, m), shape (3,)")
-      .def_property_readonly("point_b", [](const DistanceResult& r) { return vec3(r.point_b_W); },
-                             "closest point on segment b (world frame, m), shape (3,)")
+      .def_property_readonly(
+          "point_a", [](const DistanceResult& r) { return vec3(r.point_a_W); },
+          "closest point on segment a (world frame, m), shape (3,)")
+      .def_property_readonly(
+          "point_b", [](const DistanceResult& r) { return vec3(r.point_b_W); },
+          "closest point on segment b (world frame, m), shape (3,)")
       .def_readonly("status", &DistanceResult::status, "a Status")
-      .def_readonly("case_id", &DistanceResult::case_id, "paper case 1..9; 0 where it does not apply")
+      .def_readonly("case_id", &DistanceResult::case_id,
+                    "paper case 1..9; 0 where it does not apply")
       .def_readonly("condition", &DistanceResult::condition, "paper solver: kappa_inf(A), SI units")
       .def_readonly("mu_a", &DistanceResult::mu_a, "paper solver: infinite-line parameter of a")
       .def_readonly("mu_b", &DistanceResult::mu_b, "paper solver: infinite-line parameter of b")
@@ -298,7 +301,8 @@ void bind_distance(py::module_& m) {
            py::arg("guard") = py::none(), py::arg("guard_timeout") = py::none())
       .def_property_readonly("name", &Backend::name, "registry name")
       .def_property_readonly("guard", &Backend::guard, "the guard mode: auto, on or off")
-      .def_property_readonly("guarded", &Backend::guarded, "whether queries run in a worker process")
+      .def_property_readonly("guarded", &Backend::guarded,
+                             "whether queries run in a worker process")
       .def_property_readonly("kappa_max", &Backend::kappa_max, "paper backend's condition limit")
       .def("distance", &Backend::distance, py::arg("a"), py::arg("b"),
            "Distance between two capsules, each 7 numbers x0, y0, z0, x1, y1, z1, r (m). A capsule "
@@ -307,7 +311,8 @@ void bind_distance(py::module_& m) {
            py::arg("out") = py::none(),
            "distance_batch(a, b): rows of two float64 (N, 7) arrays, pair i = (a[i], b[i]); or "
            "distance_batch(capsules, pairs): a float64 (M, 7) array and an integer (K, 2) index "
-           "array. Returns a BatchResult; the GIL is released while the batch runs. out: a BatchResult "
+           "array. Returns a BatchResult; the GIL is released while the batch runs. out: a "
+           "BatchResult "
            "of the same size whose arrays are overwritten and returned (no new arrays).")
       .def("guard_failure", &Backend::guard_failure,
            "Guarded backends: why the last query failed (the worker crashed or timed out); '' "

@@ -15,8 +15,7 @@ void bind_experiment(py::module_& m) {
       "_run_experiment",
       [](const std::vector<std::string>& args, bool progress) {
         std::ostringstream help;
-        const ParsedExperimentArgs parsed =
-            parse_experiment_args(args, registry().names(), help);
+        const ParsedExperimentArgs parsed = parse_experiment_args(args, registry().names(), help);
         if (parsed.help) return std::string();
         std::ostringstream quiet;
         {

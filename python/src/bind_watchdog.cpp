@@ -46,12 +46,12 @@ struct WatchdogArgs {
   }
 };
 
-#define CAPWATCH_WATCHDOG_ARGS                                                                    \
-  py::kw_only(), py::arg("backend") = py::none(), py::arg("criterion") = py::none(),              \
-      py::arg("skip_policy") = py::none(), py::arg("response_time") = py::none(),                 \
-      py::arg("safety") = py::none(), py::arg("kappa_max") = py::none(),                          \
-      py::arg("bound_speeds") = py::none(), py::arg("guard") = py::none(),                        \
-      py::arg("guard_timeout") = py::none()
+#define CAPWATCH_WATCHDOG_ARGS                                                               \
+  py::kw_only(), py::arg("backend") = py::none(), py::arg("criterion") = py::none(),         \
+                 py::arg("skip_policy") = py::none(), py::arg("response_time") = py::none(), \
+                 py::arg("safety") = py::none(), py::arg("kappa_max") = py::none(),          \
+                 py::arg("bound_speeds") = py::none(), py::arg("guard") = py::none(),        \
+                 py::arg("guard_timeout") = py::none()
 
 /// A trajectory from a CSV path, or from a float64 (T, 1 + num_joints) array (column 0 the time),
 /// which goes through the CSV reader's checks (times finite and increasing, at least two rows).
@@ -98,7 +98,8 @@ py::dict replay_py(const PyCell& pc, const py::handle& trajectory, const Watchdo
       distance(static_cast<py::ssize_t>(n)), condition(static_cast<py::ssize_t>(n));
   py::array_t<bool> stop(static_cast<py::ssize_t>(n));
   py::array_t<std::int32_t> pair_index(static_cast<py::ssize_t>(n));
-  py::array_t<std::uint32_t> skipped(static_cast<py::ssize_t>(n)), escalated(static_cast<py::ssize_t>(n));
+  py::array_t<std::uint32_t> skipped(static_cast<py::ssize_t>(n)),
+      escalated(static_cast<py::ssize_t>(n));
   std::vector<std::string> reason, pair, detail;
   for (std::size_t i = 0; i < n; ++i) {
     const CycleRecord& c = r.cycles[i];
@@ -128,12 +129,12 @@ py::dict replay_py(const PyCell& pc, const py::handle& trajectory, const Watchdo
   cycles["reason"] = reason;
   cycles["detail"] = detail;
   // The summary exactly as `capwatch replay` prints it (the same function, the same keys).
-  const std::string extra = "\"backend\":" + json_string(o.backend) + ",\"criterion\":" +
-                            json_string(std::string(to_string(o.watchdog.criterion))) +
-                            ",\"skip_policy\":" +
-                            json_string(std::string(to_string(o.watchdog.skip_policy))) +
-                            ",\"trajectory\":" + json_string(label) +
-                            ",\"pairs\":" + std::to_string(pc.watched.pairs.size()) + ",";
+  const std::string extra =
+      "\"backend\":" + json_string(o.backend) +
+      ",\"criterion\":" + json_string(std::string(to_string(o.watchdog.criterion))) +
+      ",\"skip_policy\":" + json_string(std::string(to_string(o.watchdog.skip_policy))) +
+      ",\"trajectory\":" + json_string(label) +
+      ",\"pairs\":" + std::to_string(pc.watched.pairs.size()) + ",";
   py::dict out;
   out["cycles"] = cycles;
   out["summary_json"] = cli::summary_json(r.summary, o, extra);

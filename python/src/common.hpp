@@ -31,8 +31,8 @@ class Flags {
   std::vector<std::string> args_;
 };
 
-/// Parses `flags` against `desc` with the CLI's parse_options, so a bad value is the same InputError
-/// (naming the flag) as on the command line.
+/// Parses `flags` against `desc` with the CLI's parse_options, so a bad value is the same
+/// InputError (naming the flag) as on the command line.
 cli::po::variables_map parse_flags(cli::po::options_description& desc, const Flags& flags);
 
 void bind_distance(py::module_& m);

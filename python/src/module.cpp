@@ -45,8 +45,9 @@ cli::po::variables_map parse_flags(cli::po::options_description& desc, const Fla
 PYBIND11_MODULE(_capwatch, m) {
   namespace py = pybind11;
   using namespace capwatch;
-  m.doc() = "capwatch's compiled core: distance backends, cells, the watchdog and the experiment "
-            "runner (see the capwatch package and docs/python.md).";
+  m.doc() =
+      "capwatch's compiled core: distance backends, cells, the watchdog and the experiment "
+      "runner (see the capwatch package and docs/python.md).";
   // Bad input (a malformed file, an unknown backend, a value outside its limit): the library's
   // one-line message, unchanged.
   static py::exception<InputError> input_error(m, "InputError", PyExc_Exception);
@@ -65,15 +66,19 @@ PYBIND11_MODULE(_capwatch, m) {
       "field (or the flag the keyword argument stands for).";
   output_error.doc() = "An output that could not be written (the CLI's exit 1).";
   m.attr("__version__") = CAPWATCH_VERSION;
-  m.def("build_info", [] {
-    const BuildInfo& b = build_info();
-    py::dict d;
-    d["git_revision"] = b.git_revision;
-    d["compiler"] = b.compiler;
-    d["compiler_flags"] = b.compiler_flags;
-    d["build_type"] = b.build_type;
-    return d;
-  }, "What built this module: git revision, compiler, flags and build type (as recorded in run.txt).");
+  m.def(
+      "build_info",
+      [] {
+        const BuildInfo& b = build_info();
+        py::dict d;
+        d["git_revision"] = b.git_revision;
+        d["compiler"] = b.compiler;
+        d["compiler_flags"] = b.compiler_flags;
+        d["build_type"] = b.build_type;
+        return d;
+      },
+      "What built this module: git revision, compiler, flags and build type (as recorded in "
+      "run.txt).");
   python::bind_distance(m);
   python::bind_cell(m);
   python::bind_watchdog(m);
