@@ -110,6 +110,13 @@ def differences(one, other):
     return out
 
 
+def _cpu_s():
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def sweep_rows(config, shards):
     from distributed import Client, LocalCluster
 
@@ -117,20 +124,23 @@ def sweep_rows(config, shards):
     try:
         timings = {}
         for threads in (1, 2):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu_s()
             capwatch.run_experiment(config, out=out / ("single%d" % threads), threads=threads)
             timings["single process, %d thread%s" % (threads, "s" if threads > 1 else "")] = (
-                time.perf_counter() - t0)
+                time.perf_counter() - t0, _cpu_s() - c0)
         t0 = time.perf_counter()
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                           dashboard_address=None) as cluster, Client(cluster) as client:
             start_s = time.perf_counter() - t0
-            t1 = time.perf_counter()
+            workers0 = client.run(_cpu_s)
+            t1, c1 = time.perf_counter(), _cpu_s()
             capwatch.dask.run_experiment(config, client, shards=shards, out=out / "dask",
                                          threads=1, progress=True)
             sweep_s = time.perf_counter() - t1
+            workers1 = client.run(_cpu_s)
+            cpu_s = _cpu_s() - c1 + sum(workers1[w] - workers0[w] for w in workers1)
         timings["Dask, 2 worker processes x 1 thread, %d shards (cluster start %.1f s apart)"
-                % (shards, start_s)] = sweep_s
+                % (shards, start_s)] = (sweep_s, cpu_s)
         return timings, {"one thread": differences(out / "single1", out / "dask"),
                          "two threads": differences(out / "single2", out / "dask")}
     finally:
@@ -189,13 +199,20 @@ def main():
               "| `import capwatch` after `import numpy` | %.3f |" % warm, ""]
 
     if not args.skip_sweep:
+        sweep_load = os.getloadavg()
         timings, diffs = sweep_rows(args.config, args.shards)
         lines += ["## Experiment sweep: `%s`" % os.path.relpath(args.config, ROOT), "",
                   "Wall time of `capwatch.run_experiment` in this process and of "
-                  "`capwatch.dask.run_experiment` on a `LocalCluster` (excluding its start).", "",
-                  "| run | wall s |", "|---|---|"]
-        for k, v in timings.items():
-            lines.append("| %s | %.1f |" % (k, v))
+                  "`capwatch.dask.run_experiment` on a `LocalCluster` (excluding its start), and "
+                  "the CPU time they used (user + system; for Dask the client's and both "
+                  "workers'). Every shard repeats the run's fixed work (the cell's candidate "
+                  "pruning, the latency cycles' watchdog history, its own reports), so on one "
+                  "machine shards cost CPU that threads do not; wall time on a machine shared "
+                  "with other jobs follows the load (load average %.1f at the start of the "
+                  "sweeps, %.1f at the end)." % (sweep_load[0], os.getloadavg()[0]), "",
+                  "| run | wall s | CPU s |", "|---|---|---|"]
+        for k, (wall, cpu) in timings.items():
+            lines.append("| %s | %.1f | %.1f |" % (k, wall, cpu))
         lines += ["", "The merged Dask folder against each single run, every file but latency.csv, "
                   "timing.*, run.txt and manifest.csv:", ""]
         for run, diff in diffs.items():
