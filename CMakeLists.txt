@@ -37,11 +37,16 @@ include(CMakeDependentOption)
 cmake_dependent_option(CAPWATCH_BUILD_PYTHON "Build the Python module capwatch (pybind11)" ON
   "pybind11_FOUND;CAPWATCH_BUILD_CLI;NOT CAPWATCH_SANITIZE;NOT CAPWATCH_FUZZ;NOT CAPWATCH_COVERAGE"
   OFF)
+option(CAPWATCH_WITH_SIMD
+  "Build the exact backend's SIMD batch kernel with Google Highway (Debian: libhwy-dev)" ON)
 
 include(GNUInstallDirs)
 include(cmake/CapwatchWarnings.cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+if(CAPWATCH_WITH_SIMD)
+  find_package(hwy REQUIRED)
+endif()
 
 add_subdirectory(core)
 add_subdirectory(backends)

@@ -35,9 +35,15 @@ capwatch_add_test(test_watchdog LINK capwatch::backends capwatch_test_allocation
 capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exact
   capwatch::backend_reference SOURCES backends/paper/test_paper.cpp)
 capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
+capwatch_add_test(test_exact_batch LINK capwatch::backends
+  SOURCES backends/exact/test_exact_batch.cpp)
 capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
 capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
 capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)
+capwatch_add_test(test_kinematics_config_batch LINK capwatch::kinematics capwatch::backends
+  SOURCES kinematics/test_config_batch.cpp)
+capwatch_add_test(test_kinematics_cell_generator LINK capwatch::cli
+  SOURCES kinematics/test_cell_generator.cpp)
 capwatch_add_test(test_kinematics_candidates LINK capwatch::kinematics capwatch::backends
   SOURCES kinematics/test_candidates.cpp)
 capwatch_add_test(test_kinematics_radius_fit LINK capwatch::kinematics
@@ -61,6 +67,10 @@ if(CAPWATCH_PYTHON3 AND TARGET capwatch)
     COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_make_figures.py
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.MakeFiguresWritesNonEmptyPngs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  add_test(NAME Plots.SensitivityTablesAndFigures
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_sensitivity.py
+      $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Plots.SensitivityTablesAndFigures PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
   capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)

@@ -1,10 +1,20 @@
 // ns per pair for every registered backend on seeded pair sets. Benchmarks are generated from the
 // registry, so a new backend is measured without touching this file.
+//  - distance/<backend>/<set>: one distance() call per iteration (time per iteration = ns/pair);
+//  - distance_batch/<backend>/<set>: one signed_distance_batch() of kPairs pairs per iteration,
+//    counter ns_per_pair. The exact backend's kernel runs on the SIMD target in the context line
+//    exact_simd_target; CAPWATCH_SIMD=<target> forces a lower one (see exact_simd.hpp);
+//  - distance_batch/exact@<target>/<set>: the same on each SIMD target this CPU supports, forced
+//    for the benchmark only, so that one run compares them all.
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/exact_simd.hpp"
+#include "capwatch/core/error.hpp"
 #include "capwatch/core/pair_sets.hpp"
 
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <ctime>
 #include <memory>
 #include <string>
 #include <vector>
@@ -69,9 +79,57 @@ void bench_guarded_batch(benchmark::State& state, const std::string& backend_nam
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
 }
 
+double thread_cpu_ns() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+}
+
+// The batch entry point on one buffer holding the set's capsules in pair order (a0, b0, a1, b1,
+// ...), pairs (2i, 2i + 1).
+void bench_backend_batch(benchmark::State& state, const std::string& backend_name,
+                         const std::string& set_name, const std::string& simd_target) {
+  // Forced for this benchmark only; the target chosen at start-up (CAPWATCH_SIMD) comes back.
+  const std::string start_target = capwatch::exact_simd_target();
+  if (!simd_target.empty()) capwatch::exact_simd_force(simd_target);
+  const capwatch::Registry registry = capwatch::make_registry();
+  auto backend = registry.create(backend_name);
+  const auto set = capwatch::pair_set(set_name, kPairs, kSeed);
+  std::vector<capwatch::Capsule> capsules;
+  std::vector<capwatch::PairIndex> pairs;
+  for (const auto& p : set) {
+    pairs.push_back({static_cast<std::uint32_t>(capsules.size()),
+                     static_cast<std::uint32_t>(capsules.size() + 1)});
+    capsules.push_back(p.a);
+    capsules.push_back(p.b);
+  }
+  const capwatch::CapsuleBuffer buffer(capsules);
+  std::vector<double> distance_m(pairs.size());
+  const double start_ns = thread_cpu_ns();
+  for (auto _ : state) {
+    backend->signed_distance_batch(buffer, pairs, distance_m);
+    benchmark::DoNotOptimize(distance_m.data());
+    benchmark::ClobberMemory();
+  }
+  const double cpu_ns = thread_cpu_ns() - start_ns;
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * pairs.size()));
+  // CPU time of this thread per pair: on a shared machine, wall time also counts other processes.
+  state.counters["ns_per_pair"] =
+      cpu_ns / static_cast<double>(state.iterations() * pairs.size());
+  state.SetLabel(backend_name == "exact" ? capwatch::exact_simd_target() : "");
+  if (!simd_target.empty()) capwatch::exact_simd_force(start_target == "none" ? "" : start_target);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::string simd_target;
+  try {
+    simd_target = capwatch::exact_simd_target();  // applies CAPWATCH_SIMD
+  } catch (const capwatch::InputError& e) {
+    std::fprintf(stderr, "capwatch_bench_distance: %s\n", e.what());
+    return 2;
+  }
   const capwatch::Registry registry = capwatch::make_registry();
   for (const std::string& name : registry.names()) {
     for (const std::string set : {"random", "near_parallel", "overlapping"}) {
@@ -93,6 +151,21 @@ int main(int argc, char** argv) {
         ->UseRealTime()
         ->Unit(benchmark::kMicrosecond);
   }
+  for (const std::string& name : registry.names()) {
+    for (const std::string set : {"random", "near_parallel", "overlapping"}) {
+      benchmark::RegisterBenchmark(("distance_batch/" + name + "/" + set).c_str(),
+                                   bench_backend_batch, name, set, std::string())
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  for (const std::string& target : capwatch::exact_simd_targets()) {
+    for (const std::string set : {"random", "near_parallel", "overlapping"}) {
+      benchmark::RegisterBenchmark(("distance_batch/exact@" + target + "/" + set).c_str(),
+                                   bench_backend_batch, std::string("exact"), set, target)
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
+  benchmark::AddCustomContext("exact_simd_target", simd_target);
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();

@@ -1,5 +1,7 @@
 #include "capwatch/kinematics/candidates.hpp"
 
+#include "capwatch/kinematics/config_batch.hpp"
+
 #include "capwatch/core/io/csv.hpp"
 
 #include "capwatch/core/error.hpp"
@@ -67,11 +69,13 @@ std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
   const std::vector<double> zeros(n, 0.0);
   chain.forward(zeros, fk);
 
-  // Points: joint origins 0..n-1, the flange n, the tool tip n+1. Point m moves with joints < min(m, n).
+  // Points: joint origins 0..n-1, the flange n, the tool tip n+1 (of a [tool] or of the last
+  // link's extension; a spec has at most one). Point m moves with joints < min(m, n).
   std::vector<Eigen::Vector3d> P(fk.p_RJ.begin(), fk.p_RJ.end());
   P.push_back(fk.X_RF.translation());
   const ToolSegment tool = model.capsule_spec().tool.value_or(ToolSegment{});
-  P.push_back(fk.X_RF.translation() + tool.length_m * fk.axis_R[n - 1]);
+  const double extension_m = model.capsule_spec().last_link_extension_m;
+  P.push_back(fk.X_RF.translation() + (tool.length_m + extension_m) * fk.axis_R[n - 1]);
   const std::size_t num_points = P.size();
   auto moved_by = [&](std::size_t m) { return std::min(m, n); };
 
@@ -129,7 +133,8 @@ std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
 
   std::vector<Capsule> out;
   for (std::size_t k = 0; k < n; ++k) {
-    out.push_back(bound_of(k, k + 1, model.capsule_spec().link_radius_m[k]));
+    const std::size_t far = k + 1 == n && extension_m > 0.0 ? n + 1 : k + 1;
+    out.push_back(bound_of(k, far, model.capsule_spec().link_radius_m[k]));
   }
   if (model.capsule_spec().tool) out.push_back(bound_of(n, n + 1, tool.radius_m));
   if (const auto& base = model.capsule_spec().base) {
@@ -218,19 +223,23 @@ std::vector<PairIndex> without_never_close(const Cell& cell, std::span<const Pai
                                            double margin_m, const JointSampler& sample_q,
                                            std::vector<double>* min_distance_m) {
   std::vector<double> closest(pairs.size(), std::numeric_limits<double>::infinity());
-  std::vector<double> q(cell.num_joints(), 0.0);
-  std::vector<Capsule> capsules = cell.make_capsule_buffer();
-  CellState state = cell.make_state();
-  for (std::size_t s = 0; s < samples; ++s) {
-    sample_q(q);
-    cell.capsules_W(q, state, capsules);
-    for (std::size_t i = 0; i < pairs.size(); ++i) {
-      const DistanceResult r = backend.distance(capsules[pairs[i].a], capsules[pairs[i].b]);
-      // A distance the backend could not give keeps the pair: unknown is never "far".
-      const double d = r.ok() && std::isfinite(r.distance_m)
-                           ? r.distance_m
-                           : -std::numeric_limits<double>::infinity();
-      closest[i] = std::min(closest[i], d);
+  // The samples in configuration batches, drawn in order: the same configurations as one by one.
+  ConfigurationBatch batch(cell, std::vector<PairIndex>(pairs.begin(), pairs.end()));
+  const std::size_t n = cell.num_joints();
+  std::vector<double> q(batch.max_configurations() * n, 0.0);
+  std::vector<double> distance_m(batch.max_configurations() * pairs.size());
+  for (std::size_t first = 0; first < samples; first += batch.max_configurations()) {
+    const std::size_t count = std::min(batch.max_configurations(), samples - first);
+    for (std::size_t c = 0; c < count; ++c) sample_q(std::span<double>(q).subspan(c * n, n));
+    batch.set_configurations(std::span<const double>(q).first(count * n));
+    const std::span<double> d = std::span<double>(distance_m).first(count * pairs.size());
+    batch.signed_distances(backend, d);
+    for (std::size_t c = 0; c < count; ++c) {
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        // A distance the backend could not give (NaN) keeps the pair: unknown is never "far".
+        const double v = d[c * pairs.size() + i];
+        closest[i] = std::min(closest[i], std::isfinite(v) ? v : -std::numeric_limits<double>::infinity());
+      }
     }
   }
   std::vector<PairIndex> out;

@@ -241,6 +241,55 @@ radius_m = 0.22
             (std::vector<P>{{0, 7}, {0, 1}, {1, 2}, {2, 3}, {3, 4}, {4, 5}, {4, 6}, {5, 6}}));
 }
 
+TEST(CapsuleChain, ToolSegmentAsLinkSixOfTheShippedVariant) {
+  // irb120_tool.capsules.ini: link 6 runs from the flange 0.1 m along the approach axis instead of
+  // being a sphere there. Known answers: at q = 0 the flange is at (0.374, 0, 0.63) with the
+  // approach axis +x; at q5 = 90 deg it points down from (0.302, 0, 0.558). Link 6 is no longer a
+  // sphere, so nothing becomes adjacent across it, and the component names stay those of the
+  // flange-point model (the two cells' pairs compare one to one).
+  const RobotModel tool = RobotModel::load(kUrdf, testing::data_path("robots/irb120_tool.capsules.ini"));
+  EXPECT_DOUBLE_EQ(tool.capsule_spec().last_link_extension_m, 0.1);
+  EXPECT_EQ(tool.zero_length_links(), std::vector<bool>(6, false));
+  EXPECT_EQ(tool.capsule_names(), RobotModel::load(kUrdf, kCapsules).capsule_names());
+  using P = std::pair<std::size_t, std::size_t>;
+  EXPECT_EQ(tool.adjacent_capsules(), (std::vector<P>{{0, 1}, {1, 2}, {2, 3}, {3, 4}, {4, 5}}));
+  FkResult fk = tool.chain().make_result();
+  std::vector<Capsule> c(tool.num_capsules());
+  tool.chain().forward(std::vector<double>(6, 0.0), fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p0_W, {0.374, 0, 0.63}, kTol, "link6 start (q = 0)");
+  expect_near(c[5].p1_W, {0.474, 0, 0.63}, kTol, "link6 tip (q = 0)");
+  EXPECT_DOUBLE_EQ(c[5].radius_m, 0.025);
+  tool.chain().forward(std::vector<double>{0, 0, 0, 0, kPi / 2, 0}, fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p0_W, {0.302, 0, 0.558}, kTol, "link6 start (q5 = 90 deg)");
+  expect_near(c[5].p1_W, {0.302, 0, 0.458}, kTol, "link6 tip (q5 = 90 deg)");
+  // Joint 6 turns the tool about its own axis: the segment does not move.
+  tool.chain().forward(std::vector<double>{0, 0, 0, 0, kPi / 2, 1.0}, fk);
+  tool.capsules(fk, c);
+  expect_near(c[5].p1_W, {0.302, 0, 0.458}, kTol, "link6 tip (q6 = 1 rad)");
+}
+
+TEST(CapsuleChain, LastLinkExtensionIsCheckedAndExcludesATool) {
+  // A negative or non-finite extension, and an extension beside a [tool] section (two tools on one
+  // flange), are errors naming the file and the key.
+  TempDir dir;
+  const std::string links = "[links]\nlink1_radius_m = 0.1\nlink2_radius_m = 0.1\n"
+                            "link3_radius_m = 0.1\nlink4_radius_m = 0.1\nlink5_radius_m = 0.1\n"
+                            "link6_radius_m = 0.1\n";
+  for (const std::string extra :
+       {std::string("last_link_extension_m = -0.1\n"), std::string("last_link_extension_m = nan\n"),
+        std::string("last_link_extension_m = 0.1\n[tool]\nlength_m = 0.1\nradius_m = 0.03\n")}) {
+    const std::string spec = dir.file("bad.ini", links + extra);
+    try {
+      RobotModel::load(kUrdf, spec);
+      ADD_FAILURE() << "accepted: " << extra;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("last_link_extension_m"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Cell, DefaultCellPlacesRobotsFacingEachOther) {
   Cell cell = Cell::load(kCell);
   ASSERT_EQ(cell.robots().size(), 2u);
@@ -302,6 +351,76 @@ TEST(Cell, JointValueChecksNameRobotAndJoint) {
   q[8] = std::nan("");
   EXPECT_THROW(cell.check_joint_values(q, false, "traj.csv", "q"), InputError);
   EXPECT_THROW(cell.check_joint_values(std::vector<double>(11, 0.0), false, "t", "q"), InputError);
+}
+
+}  // namespace
+}  // namespace capwatch::kinematics
+
+namespace capwatch::kinematics {
+namespace {
+
+// A cell file in dir with the given robots lines (model, capsules, base) for the fast-path tests.
+std::string write_cell(const TempDir& dir, const std::string& model, const std::string& capsules) {
+  return dir.file("cell.ini", "[robot]\nname = a\nmodel = " + model + "\ncapsules = " + capsules +
+                                  "\nbase_xyz_m = 0.1, -0.2, 0.05\nbase_rpy_rad = 0.1, 0.2, 0.3\n"
+                                  "[robot]\nname = b\nmodel = " + model + "\ncapsules = " +
+                                  capsules + "\nbase_xyz_m = 1, 0, 0\nbase_rpy_rad = 0, 0, 3.1\n");
+}
+
+double worst_fast_vs_generic(const Cell& cell, int configurations, std::uint64_t seed) {
+  CellState state = cell.make_state();
+  std::vector<Capsule> fast = cell.make_capsule_buffer(), generic = cell.make_capsule_buffer();
+  Rng rng(seed);
+  double worst_m = 0.0;
+  for (int s = 0; s < configurations; ++s) {
+    std::vector<double> q;
+    for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+      q.push_back(rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
+    }
+    cell.capsules_W(q, state, fast);
+    cell.capsules_W_generic(q, state, generic);
+    for (std::size_t i = 0; i < fast.size(); ++i) {
+      EXPECT_EQ(fast[i].radius_m, generic[i].radius_m);
+      worst_m = std::max({worst_m, (fast[i].p0_W - generic[i].p0_W).norm(),
+                          (fast[i].p1_W - generic[i].p1_W).norm()});
+    }
+  }
+  return worst_m;
+}
+
+TEST(CellFastPath, AgreesWithTheGenericFkOnEveryShippedModel) {
+  // The fast path of capsules_W (folded fixed transforms, origins only, one sincos per joint, the
+  // last turn skipped) gives the generic FK's capsules to 1e-12 m in 2000 random configurations of
+  // the URDF and DH models, with a base capsule, tilted bases and the DH model's fixed rotations.
+  TempDir dir;
+  const std::string with_base = testing::data_path("robots/irb120_with_base.capsules.ini");
+  for (const auto& [model, capsules] : std::vector<std::pair<std::string, std::string>>{
+           {kUrdf, kCapsules}, {kDh, kCapsules}, {kUrdf, with_base}, {kDh, with_base}}) {
+    const Cell cell = Cell::load(write_cell(dir, model, capsules));
+    EXPECT_LE(worst_fast_vs_generic(cell, 2000, 11), 1e-12) << model << " " << capsules;
+  }
+  EXPECT_LE(worst_fast_vs_generic(Cell::load(kCell), 2000, 12), 1e-12) << kCell;
+}
+
+TEST(CellFastPath, KnownAnswersAtHandWorkedPoses) {
+  // The fast path at poses worked by hand for the default cell: the zero pose (flanges 0.374 m out,
+  // 0.630 m up), joint 1 at +90 degrees (the arm turned onto +y), joint 2 at +90 degrees (the upper
+  // arm laid along +x: link 2 ends 0.27 m out at the shoulder height of 0.29 m).
+  const Cell cell = Cell::load(kCell);
+  CellState state = cell.make_state();
+  std::vector<Capsule> c = cell.make_capsule_buffer();
+  std::vector<double> q(12, 0.0);
+  cell.capsules_W(q, state, c);
+  expect_near(c[5].p1_W, {0.374, 0, 0.630}, kTol, "r1 flange at zero");
+  expect_near(c[11].p1_W, {0.626, 0, 0.630}, kTol, "r2 flange at zero");
+  q[0] = kPi / 2;
+  cell.capsules_W(q, state, c);
+  expect_near(c[5].p1_W, {0, 0.374, 0.630}, kTol, "r1 flange, joint 1 at 90 degrees");
+  q[0] = 0.0;
+  q[1] = kPi / 2;
+  cell.capsules_W(q, state, c);
+  expect_near(c[1].p1_W, {0.270, 0, 0.290}, kTol, "r1 elbow, joint 2 at 90 degrees");
+  EXPECT_LE(worst_fast_vs_generic(cell, 1, 5), 1e-12);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -65,6 +66,67 @@ TEST_F(ReplayTest, FirstContactTimeBracketsTheContact) {
   EXPECT_NEAR(*coarse, *tc, 1e-8);
 }
 
+// The ground truth's definition walked point by point: every grid point's every pair through
+// `reference` (no screen, no batch, no bounds), bisection as first_contact_time does it.
+std::optional<double> first_contact_point_by_point(const kinematics::Cell& cell,
+                                                   const std::vector<PairIndex>& pairs,
+                                                   const Trajectory& traj, int substeps) {
+  ReferenceBackend reference;
+  kinematics::CellState state = cell.make_state();
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  std::vector<double> q;
+  auto contact_at = [&](double t) {
+    interpolate(traj, t, q);
+    if (!std::all_of(q.begin(), q.end(), [](double v) { return std::isfinite(v); })) return false;
+    cell.capsules_W_generic(q, state, caps);
+    for (const PairIndex& p : pairs) {
+      if (reference.distance(caps[p.a], caps[p.b]).distance_m < 0.0) return true;
+    }
+    return false;
+  };
+  const auto& ts = traj.t_s;
+  if (contact_at(ts.front())) return ts.front();
+  double previous = ts.front();
+  for (std::size_t i = 0; i + 1 < ts.size(); ++i) {
+    for (int k = 1; k <= substeps; ++k) {
+      const double t = k == substeps ? ts[i + 1]
+                                     : ts[i] + (ts[i + 1] - ts[i]) * k / static_cast<double>(substeps);
+      if (!contact_at(t)) {
+        previous = t;
+        continue;
+      }
+      double lo = previous, hi = t;
+      while (hi - lo > 1e-9) {
+        const double mid = 0.5 * (lo + hi);
+        (contact_at(mid) ? hi : lo) = mid;
+      }
+      return hi;
+    }
+  }
+  return std::nullopt;
+}
+
+TEST_F(ReplayTest, FirstContactTimeIsThePointByPointWalksAnswer) {
+  // first_contact_time (exact screening in configuration batches of 8, grid points passed over
+  // where the chain speed bounds prove every pair clear) gives exactly the time of the plain walk
+  // that asks reference at every grid point, on colliding and safe shipped trajectories, and on
+  // the whole cell's candidate pairs (robots' own pairs too).
+  const std::vector<PairIndex> all = kinematics::load_candidates(cell, "");
+  for (const auto& [name, watched] : {std::pair{"collide_s5.csv", all},
+                                      std::pair{"collide_fast_s5.csv", pairs},
+                                      std::pair{"safe_s6.csv", pairs}}) {
+    const Trajectory t = load(name);
+    {
+      const auto fast = first_contact_time(cell, watched, t, 2);
+      const auto plain = first_contact_point_by_point(cell, watched, t, 2);
+      ASSERT_EQ(fast.has_value(), plain.has_value()) << name;
+      if (fast) {
+        EXPECT_EQ(*fast, *plain) << name;
+      }
+    }
+  }
+}
+
 TEST_F(ReplayTest, SafeTrajectoriesHaveNoContactAndNeverStop) {
   for (const char* name : {"safe_s6.csv", "safe_s14.csv"}) {
     const Trajectory t = load(name);
@@ -95,6 +157,71 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
       EXPECT_EQ(r.summary.first_stop_reason, "predicted_contact");
     }
   }
+}
+
+// r1 turns joint 2 (leaning towards r2) at a constant v rad/s from 0 for 2 s, and r2 too when
+// `both`; everything else at rest; sampled every 4 ms.
+Trajectory lean_forward(const kinematics::Cell& cell, double v = 1.0, bool both = false) {
+  Trajectory t;
+  t.robot_names = cell.robot_names();
+  t.joints_per_robot = cell.joints_per_robot();
+  for (int i = 0; i <= 500; ++i) {
+    t.t_s.push_back(0.004 * i);
+    std::vector<double> q(cell.num_joints(), 0.0);
+    q[1] = v * 0.004 * i;
+    if (both) q[7] = q[1];
+    t.q_rad.push_back(q);
+  }
+  return t;
+}
+
+TEST_F(ReplayTest, BrakingModelMatchesTheAnalyticStop) {
+  // Known answer: joint 2 at v = 1 rad/s, stopped at t_s, moves on for t_r = 0.5 s, then brakes at
+  // d = 4 * its velocity limit: it rests at t_s + t_r + v / d, at q(t_s) + v t_r + v^2 / (2 d), and
+  // halfway through braking it has covered 3/4 of the braking distance. Joints at rest stay put.
+  const Trajectory t = lean_forward(cell);
+  const double d = 4.0 * cell.velocity_limits()[1];
+  BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, 8);
+  const double stop = 0.1;
+  const BrakingPath& path = braking.after_stop(stop);
+  EXPECT_NEAR(path.rest_t_s, stop + 0.5 + 1.0 / d, 1e-12);
+  std::vector<double> q;
+  braking.braked_joints(stop, path.rest_t_s + 1.0, q);
+  EXPECT_NEAR(q[1], stop + 0.5 + 1.0 / (2.0 * d), 1e-12);
+  braking.braked_joints(stop, stop + 0.5 + 0.5 / d, q);
+  EXPECT_NEAR(q[1], stop + 0.5 + 0.75 / (2.0 * d), 1e-12);
+  EXPECT_EQ(q[0], 0.0);
+  EXPECT_EQ(q[7], 0.0);
+}
+
+TEST_F(ReplayTest, BrakingModelFindsContactsThatTheResponseTimeRuleMisses) {
+  // Both arms lean towards each other at 0.25 rad/s and touch at t_c (ground truth). A stop
+  // exactly t_r before t_c is "in time" by the response-time rule, but the arms still brake into
+  // contact: late under the braking model. A stop t_r + the braking time + 0.1 s before t_c comes
+  // to rest clear: in time under both.
+  const Trajectory t = lean_forward(cell, 0.25, true);
+  const auto tc = first_contact_time(cell, pairs, t, 8);
+  ASSERT_TRUE(tc.has_value());
+  const double brake_s = 0.25 / (4.0 * cell.velocity_limits()[1]);
+  ASSERT_GT(*tc, 0.5 + brake_s + 0.1);
+  BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, 8);
+  const BrakingPath& tight = braking.after_stop(*tc - 0.5);
+  ASSERT_TRUE(tight.contact_t_s.has_value());
+  EXPECT_NEAR(*tight.contact_t_s, *tc, 1e-6);  // the same contact, reached while braking
+  EXPECT_EQ(classify(RunTimes{0.0, *tc - 0.5, tc}, 0.5), Outcome::in_time);
+  EXPECT_EQ(classify_braking(RunTimes{0.0, *tc - 0.5, tc}, 0.5, true), Outcome::late);
+  const double early = *tc - 0.5 - brake_s - 0.1;
+  EXPECT_FALSE(braking.after_stop(early).contact_t_s.has_value());
+  // Through replay: the fields are filled when the model is asked for.
+  ReplayOptions o;
+  o.backend = "exact";
+  o.braking_deceleration_per_s = 4.0;
+  const ReplayResult r = replay(cell, pairs, t, o, registry);
+  ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
+  EXPECT_FALSE(std::isnan(r.summary.braking_rest_t_s));
+  EXPECT_EQ(r.summary.braking_outcome,
+            classify_braking(RunTimes{0.0, r.summary.first_stop_t_s, r.summary.first_contact_t_s},
+                             0.5, !std::isnan(r.summary.braking_contact_t_s)));
 }
 
 TEST_F(ReplayTest, BoundCriterionStopsNoLaterThanItNeeds) {
@@ -158,20 +285,22 @@ TEST_F(ReplayTest, SpeedBoundsOfTheCellChain) {
 
 TEST_F(ReplayTest, AFullCycleOfTheCellAllocatesNothing) {
   // The production cycle itself (CellWatchdog::step: joint checks, FK of both robots, the bound
-  // criterion's speed bounds, the eq. (3) step with the paper solver and its exact fallback) makes
-  // no allocation once constructed.
+  // criterion's speed bounds, the eq. (3) step with the paper solver and its exact fallback, or
+  // exact's lean batch over the refilled capsule buffer) makes no allocation once constructed.
   const Trajectory t = load("collide_s5.csv");
-  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
-    CellWatchdogOptions o;
-    o.backend = "paper";
-    o.watchdog.criterion = c;
-    CellWatchdog w(cell, pairs, o, registry);
-    w.step(t.t_s[0], t.q_rad[0]);
-    std::size_t stops = 0;
-    const long before = testing::allocations();
-    for (std::size_t i = 1; i < 200; ++i) stops += w.step(t.t_s[i], t.q_rad[i]).verdict.stop;
-    EXPECT_EQ(testing::allocations() - before, 0) << to_string(c);
-    EXPECT_LT(stops, 199u) << "the cycles ran the criterion, not only the invalid-input path";
+  for (const std::string backend : {"paper", "exact", "reference"}) {
+    for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+      CellWatchdogOptions o;
+      o.backend = backend;
+      o.watchdog.criterion = c;
+      CellWatchdog w(cell, pairs, o, registry);
+      w.step(t.t_s[0], t.q_rad[0]);
+      std::size_t stops = 0;
+      const long before = testing::allocations();
+      for (std::size_t i = 1; i < 200; ++i) stops += w.step(t.t_s[i], t.q_rad[i]).verdict.stop;
+      EXPECT_EQ(testing::allocations() - before, 0) << backend << " " << to_string(c);
+      EXPECT_LT(stops, 199u) << "the cycles ran the criterion, not only the invalid-input path";
+    }
   }
 }
 
