@@ -59,11 +59,15 @@ def random_pairs(n, seed=7):
 
 @pytest.mark.parametrize("name", ["paper", "exact", "reference"])
 def test_batch_equals_scalar_and_index_form_equals_row_form(name):
-    # Proves the batch is the scalar query pair by pair (every field), and that the
+    # Proves the batch is the scalar query pair by pair (every field; bit for bit where the backend's
+    # batch is its scalar loop, and for exact's vectorised batch within its documented last-bit
+    # rounding (witness points within the 1e-12 m bound of exact, any valid closest pair where
+    # the closest points are not unique), and that the
     # (capsules, pairs) form answers the same pairs as the (a, b) form.
     a, b = random_pairs(300)
     backend = capwatch.Backend(name)
     r = backend.distance_batch(a, b)
+    vectorised = name == "exact"
     for i in range(len(a)):
         s = backend.distance(a[i], b[i])
         assert int(r.status[i]) == int(s.status)
@@ -71,9 +75,19 @@ def test_batch_equals_scalar_and_index_form_equals_row_form(name):
         for batch, one in [(r.distance[i], s.distance), (r.axis_distance[i], s.axis_distance),
                            (r.condition[i], s.condition), (r.mu_a[i], s.mu_a),
                            (r.mu_b[i], s.mu_b)]:
-            assert (np.isnan(batch) and np.isnan(one)) or batch == one
-        np.testing.assert_array_equal(r.point_a[i], s.point_a)
-        np.testing.assert_array_equal(r.point_b[i], s.point_b)
+            if vectorised and np.isfinite(one):
+                assert abs(batch - one) <= 2e-15 * max(1.0, abs(one))
+            else:
+                assert (np.isnan(batch) and np.isnan(one)) or batch == one
+        if not vectorised:
+            np.testing.assert_array_equal(r.point_a[i], s.point_a)
+            np.testing.assert_array_equal(r.point_b[i], s.point_b)
+        elif i >= 5:  # pairs 0..4 are parallel: any closest pair of points is an answer
+            np.testing.assert_allclose(r.point_a[i], s.point_a, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(r.point_b[i], s.point_b, rtol=0, atol=1e-12)
+        else:
+            gap = np.linalg.norm(r.point_a[i] - r.point_b[i])
+            assert abs(gap - s.axis_distance) <= 1e-15
     capsules = np.vstack([a, b])
     pairs = np.stack([np.arange(len(a)), np.arange(len(a)) + len(a)], axis=1)
     r2 = backend.distance_batch(capsules, pairs)
