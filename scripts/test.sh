@@ -12,12 +12,20 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 jobs=$(nproc)
+# done_stage NAME: prints how long the stage that just ended took (the suite's time budget is
+# ~25 minutes on 2 cores; these lines show where it goes).
+stage_start=$SECONDS
+done_stage() {
+  echo "capwatch: stage $1 took $((SECONDS - stage_start)) s (total $SECONDS s)"
+  stage_start=$SECONDS
+}
 
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build --parallel "$jobs"
 ctest --test-dir build --output-on-failure -j "$jobs" -LE python
 PYTHONPATH="$PWD/build/python" CAPWATCH_CLI="$PWD/build/cli/capwatch" \
   /usr/bin/python3 -m pytest -q -p no:cacheprovider python/tests
+done_stage release
 
 export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
@@ -25,6 +33,7 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAPWATCH_S
   -DCAPWATCH_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build-asan --parallel "$jobs"
 ctest --test-dir build-asan --output-on-failure -j "$jobs"
+done_stage sanitizers
 
 cmake -S . -B build-cov -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCAPWATCH_COVERAGE=ON \
   -DCAPWATCH_BUILD_BENCHMARKS=OFF -DCAPWATCH_WITH_FCL=OFF -DCAPWATCH_WITH_BULLET=OFF \
@@ -35,6 +44,8 @@ find build-cov -name '*.gcda' -delete
 gcovr --root . --object-directory build-cov --filter 'backends/paper/' \
   --exclude-throw-branches --exclude-unreachable-branches \
   --fail-under-line 100 --fail-under-branch 100 --txt -
+done_stage coverage
 
 CAPWATCH_FUZZ_JOBS=2 bash scripts/fuzz.sh 15
+done_stage fuzz
 echo "capwatch: all test stages passed"
