@@ -36,6 +36,7 @@ STEPS=(
   "bench               bench     distance_latency.md bench.md cycle_latency.md fk_benchmark.md"
   "sensitivity         sensitivity sensitivity.md"
   "viewer              viewer    viewer_size.md"
+  "python              python    python.md"
   "accuracy            accuracy  accuracy.md"
   "service             service   service_latency.md"
   "soak                soak      soak.md"
@@ -270,6 +271,13 @@ step_sensitivity() {
     --out "$OUT/sensitivity" >/dev/null
   run "$PYTHON" plots/sensitivity.py "$OUT/sensitivity" --figures "$FIGURES" \
     --markdown "$DOCS/sensitivity.md" >&2
+}
+
+# The Python module: batch overhead against C++, import time, the Dask sweep of paper.ini (writes
+# python.md itself; a few minutes).
+step_python() {
+  run cmake --build "$BUILD" --parallel 2 --target capwatch_python capwatch_python_batch_bench >&2
+  PYTHONPATH=$BUILD/python run "$PYTHON" python/benchmarks/bench_python.py >&2
 }
 
 # The viewer's screenshots and page sizes (writes viewer_size.md and docs/figures/view_*.png).
