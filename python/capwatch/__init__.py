@@ -29,6 +29,8 @@ from capwatch._capwatch import (  # noqa: F401  (re-exported)
     backends,
     build_info,
     merge,
+    simd_target,
+    simd_targets,
 )
 from capwatch import _capwatch
 
@@ -48,6 +50,8 @@ __all__ = [
     "replay",
     "run_experiment",
     "experiment_args",
+    "simd_target",
+    "simd_targets",
 ]
 
 if TYPE_CHECKING:

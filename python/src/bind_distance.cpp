@@ -1,6 +1,7 @@
 // Backends from Python: the registry, one pair, and batches of pairs on numpy arrays.
 #include "arrays.hpp"
 #include "backend_flags.hpp"
+#include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/backends/guarded.hpp"
 #include "capwatch/core/backend.hpp"
 #include "capwatch/core/format.hpp"
@@ -289,6 +290,14 @@ void bind_distance(py::module_& m) {
       },
       "Every compiled backend, in the order `capwatch backends` prints them: dicts with name, "
       "library, version, description, crash_safe.");
+  m.def(
+      "simd_target", [] { return exact_simd_target(); },
+      "The SIMD target exact's batch kernel runs on (as `capwatch backends` prints it: AVX3, AVX2, "
+      "SSE4, SCALAR, or none in a build without SIMD); the environment variable CAPWATCH_SIMD, "
+      "read at the first use, forces a lower one.");
+  m.def(
+      "simd_targets", [] { return exact_simd_targets(); },
+      "The SIMD targets compiled in that this CPU supports, best first (empty without SIMD).");
 
   py::class_<Backend>(m, "Backend",
                       "A distance backend by name (capwatch.backends() lists them), created with "

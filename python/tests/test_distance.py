@@ -16,12 +16,15 @@ def demo_rows(root):
 
 def test_backends_list_equals_the_cli(run_cli):
     # Proves capwatch.backends() is the registry `capwatch backends` prints: same names, libraries,
-    # versions, descriptions and crash-safety, in the same order.
+    # versions, descriptions and crash-safety, in the same order; and simd_target()/simd_targets()
+    # are the kernel's target line it ends with ("# simd", the target in use, the available ones).
     lines = run_cli("backends").stdout.splitlines()
-    expected = [line.split("\t") for line in lines]
+    expected = [line.split("\t") for line in lines if not line.startswith("#")]
     got = [[b["name"], b["library"], b["version"], b["description"],
             "yes" if b["crash_safe"] else "no"] for b in capwatch.backends()]
     assert got == expected
+    simd = [line.split("\t") for line in lines if line.startswith("# simd")]
+    assert simd == [["# simd", capwatch.simd_target(), ",".join(capwatch.simd_targets()) or "none"]]
 
 
 @pytest.mark.parametrize("name", [b["name"] for b in capwatch.backends()])
