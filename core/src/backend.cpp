@@ -41,25 +41,40 @@ bool above(double x, double tol, double bound2) {
 
 DistanceResult failed_result() { return DistanceResult{}; }  // status failed, numbers NaN
 
-// check_result's fast test (result_check_fast.hpp) of an ok answer: true means check_result
-// passes it unchanged. Only for segment distances (the paper solver's answers are not).
-bool passes_fast(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
-                 const DistanceResult& r) {
+// The pair's part of check_result's fast test (result_check_fast.hpp), known before the answer;
+// false when the test does not apply (not a segment distance: the paper solver's answers are not,
+// or a check_tolerance below the fast test's range).
+[[gnu::always_inline]] inline bool fast_bounds(const Capsule& a, const Capsule& b,
+                                               const BackendCapabilities& caps,
+                                               check_detail::SegmentBounds& bounds) {
   if (!caps.segment_distance || !(caps.check_tolerance >= check_detail::kMinFastCheckTolerance)) {
     return false;
   }
   const double h = check_detail::half_tolerance_m(caps.check_tolerance, a.radius_m, b.radius_m);
-  const bool have_axis = caps.witness_points || !std::isnan(r.axis_distance_m);
-  // Without an axis distance check_result compares none: d + r_a + r_b passes what it is tested for.
-  const double axis = have_axis ? r.axis_distance_m : r.distance_m + (a.radius_m + b.radius_m);
   const Eigen::Vector3d da = a.p1_W - a.p0_W;
   const Eigen::Vector3d db = b.p1_W - b.p0_W;
-  if (!check_detail::passes_segment_test(a.p0_W.data(), da.data(), a.radius_m, b.p0_W.data(),
-                                         db.data(), b.radius_m, r.distance_m, axis, h)) {
-    return false;
-  }
+  bounds = check_detail::segment_bounds(a.p0_W.data(), da.data(), a.radius_m, b.p0_W.data(),
+                                        db.data(), b.radius_m, h);
+  return true;
+}
+
+// check_result's fast test of an ok answer r, given fast_bounds of the pair: true means
+// check_result passes r unchanged.
+[[gnu::always_inline]] inline bool passes_fast(const check_detail::SegmentBounds& bounds,
+                                               const BackendCapabilities& caps,
+                                               const DistanceResult& r) {
+  const bool have_axis = caps.witness_points || !std::isnan(r.axis_distance_m);
+  // Without an axis distance check_result compares none: d + r_a + r_b passes what it is tested for.
+  const double axis = have_axis ? r.axis_distance_m : r.distance_m + bounds.radii;
+  if (!check_detail::passes_segment_bounds(bounds, r.distance_m, axis)) return false;
   return !caps.witness_points ||
-         check_detail::passes_points_test(r.point_a_W.data(), r.point_b_W.data(), axis, h);
+         check_detail::passes_points_test(r.point_a_W.data(), r.point_b_W.data(), axis, bounds.h);
+}
+
+bool passes_fast(const Capsule& a, const Capsule& b, const BackendCapabilities& caps,
+                 const DistanceResult& r) {
+  check_detail::SegmentBounds bounds;
+  return fast_bounds(a, b, caps, bounds) && passes_fast(bounds, caps, r);
 }
 
 }  // namespace
@@ -109,7 +124,16 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
 
 DistanceResult DistanceBackend::distance(const Capsule& a, const Capsule& b) {
   if (!is_valid(a) || !is_valid(b)) return failed_result();
-  return check_result(a, b, capabilities(), do_distance(a, b));
+  const BackendCapabilities caps = capabilities();
+  // check_result, with the pair's part of its fast test computed before the backend runs (it does
+  // not depend on the answer, so the processor overlaps it with the backend's latency), and the
+  // answer returned as it is when it passes, which is what check_result would do.
+  check_detail::SegmentBounds bounds;
+  const bool fast = fast_bounds(a, b, caps, bounds);
+  DistanceResult r = do_distance(a, b);
+  // One returned object on both paths, so that it is built in place (no copy of the result).
+  if (!(fast && r.ok() && passes_fast(bounds, caps, r))) r = check_result(a, b, caps, r);
+  return r;
 }
 
 bool DistanceBackend::intersects(const Capsule& a, const Capsule& b, double inflate_m) {

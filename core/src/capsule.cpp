@@ -19,12 +19,6 @@ std::string radius_domain_error(double r) {
   return "radius " + format_double(r) + " is outside [0, " + format_double(kMaxRadius_m) + "] m";
 }
 
-bool is_valid(const Capsule& c) {
-  // |x| <= limit is false for NaN, so this one test also rejects every non-finite value.
-  return (c.p0_W.array().abs() <= kMaxCoordinate_m).all() &&
-         (c.p1_W.array().abs() <= kMaxCoordinate_m).all() && radius_in_domain(c.radius_m);
-}
-
 Eigen::Vector3d closest_point_on_segment(const Eigen::Vector3d& x_W, const Capsule& c) {
   const Eigen::Vector3d d_W = c.p1_W - c.p0_W;
   const double dd = d_W.squaredNorm();

@@ -32,17 +32,20 @@ inline double half_tolerance_m(double check_tolerance, double ra, double rb) {
   return (0.5 * check_tolerance) * std::max(1.0, std::max(ra, rb));
 }
 
-/// True when a segment distance answer (distance d, axis distance axis = d + r_a + r_b as
-/// check_result forms it for the lean batches, or the backend's) passes the domain, consistency
-/// and segment-bound comparisons of check_result with the tolerance h. a0, da: start and
-/// direction of segment a; likewise b. NaN anywhere fails.
-inline bool passes_segment_test(const double* a0, const double* da, double ra, const double* b0,
-                                const double* db, double rb, double d, double axis, double h) {
-  const double radii = ra + rb;
-  bool ok = d >= -radii - h && d <= kMaxAxisDistance_m;
-  ok &= axis >= -h && axis <= kMaxAxisDistance_m;
-  ok &= std::abs(d - (axis - radii)) <= h;
-  // Upper bound: the smallest endpoint-to-endpoint distance, compared squared.
+/// What the segment test needs of the pair alone, before any answer is known: the smallest squared
+/// endpoint-to-endpoint distance, the squared distance of the segments' midpoints and half the sum
+/// of their lengths. Computing it ahead of the backend lets it overlap the backend's own latency.
+struct SegmentBounds {
+  double radii = 0.0;    ///< r_a + r_b
+  double h = 0.0;        ///< the test's tolerance (half_tolerance_m)
+  double ub2 = 0.0;      ///< min of the four squared endpoint-to-endpoint distances
+  double uu = 0.0;       ///< |centre of b - centre of a|^2
+  double half_sum = 0.0; ///< (|da| + |db|) / 2
+};
+
+/// SegmentBounds of segments a (start a0, direction da, radius ra) and b, with tolerance h.
+inline SegmentBounds segment_bounds(const double* a0, const double* da, double ra, const double* b0,
+                                    const double* db, double rb, double h) {
   double e00 = 0.0, e01 = 0.0, e10 = 0.0, e11 = 0.0, uu = 0.0, aa = 0.0, bb = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double r = b0[k] - a0[k];
@@ -58,14 +61,34 @@ inline bool passes_segment_test(const double* a0, const double* da, double ra, c
     aa += da[k] * da[k];
     bb += db[k] * db[k];
   }
-  const double ub2 = std::min(std::min(e00, e01), std::min(e10, e11));
+  return {ra + rb, h, std::min(std::min(e00, e01), std::min(e10, e11)), uu,
+          0.5 * (std::sqrt(aa) + std::sqrt(bb))};
+}
+
+/// True when a segment distance answer (distance d, axis distance axis = d + r_a + r_b as
+/// check_result forms it for the lean batches, or the backend's) passes the domain, consistency
+/// and segment-bound comparisons of check_result with the tolerance bounds.h. NaN anywhere fails.
+inline bool passes_segment_bounds(const SegmentBounds& bounds, double d, double axis) {
+  const double radii = bounds.radii;
+  const double h = bounds.h;
+  bool ok = d >= -radii - h && d <= kMaxAxisDistance_m;
+  ok &= axis >= -h && axis <= kMaxAxisDistance_m;
+  ok &= std::abs(d - (axis - radii)) <= h;
+  // Upper bound: the smallest endpoint-to-endpoint distance, compared squared.
   const double axis_m = d + radii;
   const double lim = axis_m - h;
-  ok &= !(lim > 0.0 && lim * lim > ub2);
+  ok &= !(lim > 0.0 && lim * lim > bounds.ub2);
   // Lower bound: the bounding spheres, |u| <= axis + h + (|da| + |db|) / 2, compared squared.
-  const double y = axis_m + h + 0.5 * (std::sqrt(aa) + std::sqrt(bb));
-  ok &= y >= 0.0 && uu <= y * y;
+  const double y = axis_m + h + bounds.half_sum;
+  ok &= y >= 0.0 && bounds.uu <= y * y;
   return ok;
+}
+
+/// passes_segment_bounds of segment_bounds(a0, da, ra, b0, db, rb, h): the whole segment test.
+/// a0, da: start and direction of segment a; likewise b.
+inline bool passes_segment_test(const double* a0, const double* da, double ra, const double* b0,
+                                const double* db, double rb, double d, double axis, double h) {
+  return passes_segment_bounds(segment_bounds(a0, da, ra, b0, db, rb, h), d, axis);
 }
 
 /// True when the witness points are finite and not closer than axis - h.

@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -47,7 +48,17 @@ struct Capsule {
 
 /// True when every coordinate and the radius lie in the domain (coordinate_in_domain,
 /// radius_in_domain): finite, |coordinate| <= kMaxCoordinate_m, 0 <= radius <= kMaxRadius_m.
-bool is_valid(const Capsule& c);
+/// Inline and without branches: every backend query asks it of both capsules.
+inline bool is_valid(const Capsule& c) {
+  // |x| <= limit is false for NaN, so this one test also rejects every non-finite value.
+  bool ok = c.radius_m >= 0.0;
+  ok &= c.radius_m <= kMaxRadius_m;
+  for (int k = 0; k < 3; ++k) {
+    ok &= std::abs(c.p0_W[k]) <= kMaxCoordinate_m;
+    ok &= std::abs(c.p1_W[k]) <= kMaxCoordinate_m;
+  }
+  return ok;
+}
 
 /// Segment length in metres.
 inline double length_m(const Capsule& c) { return (c.p1_W - c.p0_W).norm(); }
