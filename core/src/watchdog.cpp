@@ -96,7 +96,8 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       margins_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
-      crit_now_W_(num_capsules) {
+      crit_now_W_(num_capsules),
+      crit_step_W_(num_capsules) {
   if (!backend_) throw std::invalid_argument("Watchdog: no backend");
   for (const PairIndex& p : pairs_) {
     if (p.a >= num_capsules_ || p.b >= num_capsules_) {
@@ -158,6 +159,13 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     return v;
   }
 
+  if (paper) {  // each capsule's displacement once, rather than once per pair it is in
+    for (std::size_t i = 0; i < num_capsules_; ++i) {
+      crit_step_W_[i] = crit_now_W_[i] - crit_prev_W_[i];
+    }
+  }
+  const double twice_response_s = 2.0 * config_.response_time_s;
+
   const bool by_distance = by_distance_;
   double condition_max = WatchdogVerdict::kNaN;
   if (lean_) {
@@ -196,9 +204,8 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     // The distance the verdict must keep clear of contact, from eq. (3).
     double required_m = config_.safety_m;
     if (paper) {
-      const Eigen::Vector3d dv = (crit_now_W_[pairs_[i].a] - crit_prev_W_[pairs_[i].a]) -
-                                 (crit_now_W_[pairs_[i].b] - crit_prev_W_[pairs_[i].b]);
-      required_m += 2.0 * config_.response_time_s * dv.norm() / dt_s;
+      const Eigen::Vector3d dv = crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b];
+      required_m += twice_response_s * dv.norm() / dt_s;
     } else {
       required_m += (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
                     (config_.response_time_s + dt_s);

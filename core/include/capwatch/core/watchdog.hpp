@@ -165,6 +165,7 @@ class Watchdog {
   std::vector<double> margins_;          // per pair: the margin of eq. (3), NaN when none
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
+  std::vector<Eigen::Vector3d> crit_step_W_;  ///< crit_now_W_ - crit_prev_W_ (paper criterion)
   bool have_history_ = false;
 };
 
