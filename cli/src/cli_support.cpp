@@ -10,13 +10,16 @@
 namespace capwatch::cli {
 
 bool parse_options(const std::vector<std::string>& args, po::options_description& desc,
-                   const std::string& usage, po::variables_map& vm, Io io) {
+                   const std::string& usage, po::variables_map& vm, Io io,
+                   const po::options_description* hidden) {
   desc.add_options()("help,h", "print this help and exit");
   check_command_line(args);
   try {
     // Plain arguments are collected into a hidden option and refused by name, not silently dropped.
     po::options_description all;
-    all.add(desc).add_options()("capwatch-positional",
+    all.add(desc);
+    if (hidden) all.add(*hidden);
+    all.add_options()("capwatch-positional",
                                 po::value<std::vector<std::string>>()->multitoken(), "");
     po::positional_options_description positional;
     positional.add("capwatch-positional", -1);

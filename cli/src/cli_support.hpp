@@ -18,9 +18,11 @@ namespace po = boost::program_options;
 
 /// Parses `args` against `desc` (plus --help) into `vm`; positional arguments are rejected.
 /// Returns false when --help was given (usage has been printed to io.out).
-/// Throws InputError for unknown options, missing values and bad values.
+/// Throws InputError for unknown options, missing values and bad values. `hidden` options (when
+/// given) are accepted but not listed in the help.
 bool parse_options(const std::vector<std::string>& args, po::options_description& desc,
-                   const std::string& usage, po::variables_map& vm, Io io);
+                   const std::string& usage, po::variables_map& vm, Io io,
+                   const po::options_description* hidden = nullptr);
 
 /// The value of the integer flag --<flag> (declared as po::value<std::string>, so that "-1" is not
 /// wrapped into a huge unsigned number), checked against `limit`.

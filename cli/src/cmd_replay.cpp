@@ -7,6 +7,8 @@
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/core/limits.hpp"
 #include "capwatch/experiments/evaluate.hpp"
+#include "capwatch/experiments/experiment.hpp"
+#include "capwatch/experiments/experiment_config.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/viewer/view.hpp"
 #include "watchdog_flags.hpp"
@@ -109,21 +111,89 @@ std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const s
   return j.str();
 }
 
+// The keys of an experiment config as --section.key, as `capwatch experiment` takes them (but
+// output.dir: nothing is written there), hidden from trajectory's help.
+po::options_description experiment_key_flags() {
+  po::options_description keys("experiment keys");
+  for (const ConfigKey& k : experiment_config_keys()) {
+    if (std::string_view(k.name) != "output.dir") {
+      keys.add_options()(k.name, po::value<std::string>(), k.help);
+    }
+  }
+  return keys;
+}
+
+// trajectory --experiment FILE --index I: the trajectory the experiment's sweep generates and
+// replays, from the config alone (experiment_trajectory); the generator flags are refused.
+int experiment_trajectory_command(const po::variables_map& vm,
+                                  const po::options_description& generator,
+                                  const po::options_description& keys, Io io) {
+  for (const auto& option : generator.options()) {
+    const std::string& name = option->long_name();
+    if (vm.count(name) && !vm[name].defaulted()) {
+      throw InputError("--" + name,
+                       "not with --experiment: the experiment's config decides the trajectory "
+                       "(override one of its keys with --section.key)");
+    }
+  }
+  if (!vm.count("index")) throw InputError("--index", "required with --experiment");
+  std::vector<std::string> args{"--config", vm["experiment"].as<std::string>()};
+  for (const auto& option : keys.options()) {
+    const std::string& name = option->long_name();
+    if (vm.count(name)) {
+      args.push_back("--" + name);
+      args.push_back(vm[name].as<std::string>());
+    }
+  }
+  const Registry registry = make_registry();
+  std::ostringstream no_help;  // --help never reaches the experiment's parser
+  const ExperimentConfig c = parse_experiment_args(args, registry.names(), no_help).config;
+  const auto index = static_cast<std::size_t>(integer_flag(vm, "index", limits::trajectory_count));
+  if (c.trajectories > 0) {
+    const std::size_t samples = trajectory_sample_count(c.duration_s, c.axes.period_s.front(),
+                                                        {"trajectories.duration_s", 0, ""});
+    const std::size_t joints = kinematics::Cell::load(c.axes.cell_files.front()).num_joints();
+    check_output(vm, estimated_trajectory_csv_bytes(samples, joints), "--out");
+  }
+  const ExperimentTrajectory t = experiment_trajectory(c, registry, index, "--index");
+  std::ostringstream csv;
+  write_trajectory_csv(t.trajectory, csv);
+  const std::string out = vm["out"].as<std::string>();
+  write_file_atomic(out, csv.str(), "--out");
+  io.out << "wrote trajectory " << index << " of the experiment " << c.name << " ("
+         << t.trajectory.t_s.size() << " samples, " << format_double(c.duration_s) << " s; cell "
+         << t.cell_file << ", period " << format_double(t.period_s) << " s, shared bias "
+         << format_double(t.shared_bias) << ", seed " << t.seed << ", " << t.watched_pairs
+         << " watched pairs) to " << out << "\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 int cmd_trajectory(const std::vector<std::string>& args, Io io) {
   return guarded("trajectory", io, [&] {
+    po::options_description generator("generator (not with --experiment)");
+    add_cell_flags(generator, false);
+    add_sample_flags(generator);
+    generator.add_options()("seed", po::value<std::string>()->default_value("1"),
+                            ("seed of the waypoints" + limit_help(limits::seed)).c_str());
+    add_motion_options(generator);
     po::options_description desc("options");
-    add_cell_flags(desc, false);
-    add_sample_flags(desc);
-    desc.add_options()("seed", po::value<std::string>()->default_value("1"),
-                       ("seed of the waypoints" + limit_help(limits::seed)).c_str())(
-        "out", po::value<std::string>()->required(), "output CSV");
-    add_motion_options(desc);
+    desc.add_options()("out", po::value<std::string>()->required(), "output CSV")(
+        "experiment", po::value<std::string>(),
+        "an experiment config (capwatch experiment --config): write its trajectory --index "
+        "instead of generating one from the flags below")(
+        "index", po::value<std::string>(),
+        ("with --experiment: the trajectory, 0 to trajectories.count - 1 (the trajectory column "
+         "of its watchdog.csv)" + limit_help(limits::trajectory_count)).c_str());
     add_force_flag(desc);
+    desc.add(generator);
+    const po::options_description keys = experiment_key_flags();
     po::variables_map vm;
     if (!parse_options(args, desc,
-                       "usage: capwatch trajectory --cell FILE --duration D --seed S --out FILE\n\n"
+                       "usage: capwatch trajectory --cell FILE --duration D --seed S --out FILE\n"
+                       "       capwatch trajectory --experiment CONFIG --index I --out FILE "
+                       "[--<section>.<key> VALUE ...]\n\n"
                        "Each robot moves independently through random joint-space waypoints within "
                        "its limits;\nbetween waypoints every joint follows a cosine profile that "
                        "respects the velocity and\nacceleration limits. Unless --unchecked, no "
@@ -131,10 +201,25 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
                        "contact (the robots may still meet later: that is the point).\nCSV header "
                        "t,<robot>.q1,...; seconds and radians. The file's size is estimated "
                        "first;\n"
-                       "above the limit output_bytes it is refused unless --force.",
-                       vm, io)) {
+                       "above the limit output_bytes it is refused unless --force.\n\n"
+                       "--experiment CONFIG --index I writes trajectory I of the experiment's "
+                       "trajectory sweep,\nexactly as `capwatch experiment` generates and replays "
+                       "it (its own seed stream, cell,\nwatched pairs and generator keys): the row "
+                       "trajectory = I of its watchdog.csv. With axes\n(comma lists of cell.file, "
+                       "trajectories.period_s, trajectories.shared_bias) it is the set of\nthe "
+                       "first values; --<section>.<key> VALUE overrides a key of the config as in "
+                       "`capwatch\nexperiment`, e.g. --trajectories.shared_bias 0.8 for another "
+                       "set (docs/experiments.md).",
+                       vm, io, &keys)) {
       return kExitOk;
     }
+    if (vm.count("experiment")) return experiment_trajectory_command(vm, generator, keys, io);
+    for (const auto& option : keys.options()) {
+      if (vm.count(option->long_name())) {
+        throw InputError("--" + option->long_name(), "a key of an experiment config: needs --experiment");
+      }
+    }
+    if (vm.count("index")) throw InputError("--index", "needs --experiment");
     const CellMotionSettings m = motion_flags(vm);
     const auto seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
     const std::size_t samples =

@@ -298,6 +298,10 @@ struct TrajectoryOutput {
 // its motions. The tested pairs, not the whole stage: under scope between_robots the stage holds
 // pairs of one robot's capsules that overlap in almost every configuration (link2-link4), and no
 // start would pass.
+std::uint64_t trajectory_seed(const ExperimentConfig& c, std::size_t index) {
+  return derive_seed(c.seed, kTrajectories, index);
+}
+
 Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
                            const std::vector<PairIndex>& tested, std::size_t index,
                            double period_s, double shared_bias) {
@@ -310,7 +314,7 @@ Trajectory make_trajectory(const ExperimentConfig& c, const kin::Cell& cell,
   m.shared_bias = shared_bias;
   m.shared_reach_m = c.shared_reach_m;
   m.checked = c.checked_trajectories;
-  return generate_cell_trajectory(cell, tested, m, derive_seed(c.seed, kTrajectories, index));
+  return generate_cell_trajectory(cell, tested, m, trajectory_seed(c, index));
 }
 
 // Row ids of the trajectory files leave room for every cycle of the longest trajectory (the
@@ -768,6 +772,31 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   write_reports(folder.path(), registry);
   write_timing(folder.path());
   folder.commit();
+}
+
+ExperimentTrajectory experiment_trajectory(const ExperimentConfig& c, const Registry& registry,
+                                           std::size_t index, const std::string& index_where) {
+  if (c.trajectories == 0) {
+    c.fail("trajectories.count", "the experiment " + quoted_excerpt(c.name) +
+                                     " has no trajectories (trajectories.count = 0)");
+  }
+  if (index >= c.trajectories) {
+    throw InputError(index_where, std::to_string(index) + " is not a trajectory of the experiment " +
+                                      quoted_excerpt(c.name) + ": trajectories.count = " +
+                                      std::to_string(c.trajectories) + " (indices 0 to " +
+                                      std::to_string(c.trajectories - 1) + ")");
+  }
+  // The set of the first values, as trajectory_item numbers it: cell 0, period 0, bias 0.
+  const CellSetup setup = setup_cell(c, registry, c.axes.cell_files.front(), false);
+  ExperimentTrajectory out;
+  out.cell_file = c.axes.cell_files.front();
+  out.watched_pairs = setup.pairs.size();
+  out.period_s = c.axes.period_s.front();
+  out.shared_bias = c.axes.shared_bias.front();
+  out.seed = trajectory_seed(c, index);
+  out.trajectory =
+      make_trajectory(c, *setup.cell, setup.pairs, index, out.period_s, out.shared_bias);
+  return out;
 }
 
 }  // namespace capwatch

@@ -15,7 +15,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -602,6 +604,150 @@ TEST(Experiment, UnknownGridJointNamesTheConfigLine) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_EQ(r.err, "capwatch experiment: --grid.joints: 'r3.q1' is not a joint of the cell "
                    "(<robot>.q<k>)\n");
+}
+
+// The value of "key" in a one-line JSON object of flat fields, as text ("" when missing).
+std::string json_field(const std::string& json, const std::string& key) {
+  const std::string tag = "\"" + key + "\":";
+  const std::size_t at = json.find(tag);
+  if (at == std::string::npos) return "";
+  const std::size_t from = at + tag.size();
+  if (json[from] == '"') return json.substr(from + 1, json.find('"', from + 1) - from - 1);
+  return json.substr(from, json.find_first_of(",}", from) - from);
+}
+
+// A number of watchdog.csv ("nan" for none) against the replay's JSON (null for none): equal bits,
+// or both none.
+bool same_number(const std::string& csv, const std::string& json) {
+  const double a = std::strtod(csv.c_str(), nullptr);
+  if (json == "null") return std::isnan(a);
+  const double b = std::strtod(json.c_str(), nullptr);
+  return a == b || (std::isnan(a) && std::isnan(b));
+}
+
+// Two trajectory sets (shared bias 0.5 and 0.9) of three 2-second trajectories, watched by the
+// paper solver with the paper criterion and the previous policy: seconds.
+std::string export_config(const std::string& extra = "") {
+  return std::string("[experiment]\nname = export\nseed = 11\nbackends = paper\nkappa_max = 1e6\n") +
+         "[cell]\nfile = " CAPWATCH_SOURCE_DIR "/data/cells/two_irb120.ini\n"
+         "never_close_samples = 0\n[pairs]\nsets =\ncount = 0\n"
+         "[trajectories]\ncount = 3\nduration_s = 2\nshared_bias = 0.5,0.9\n" + extra +
+         "[watchdog]\nbackends = paper\ncriteria = paper\nskip_policies = previous\n"
+         "response_time_s = 0.5\nground_truth_substeps = 2\n[metrics]\nnames = watchdog\n";
+}
+
+TEST(Experiment, AnExportedTrajectoryReplaysToItsWatchdogRow) {
+  // Proves `trajectory --experiment CFG --index I` writes exactly the trajectory the experiment
+  // replays: replaying the file with the experiment's watchdog settings (capwatch replay, the
+  // cell's default candidates = the reachable stage, --pairs inter = between_robots) gives the
+  // summary of its watchdog.csv row, field for field, for every trajectory of the first set and,
+  // with the axis key overridden (--trajectories.shared_bias 0.9), of the second set.
+  TempDir dir;
+  const std::string cfg = dir.file("e.ini", export_config());
+  const CliRun run = cli_run({"experiment", "--config", cfg, "--out", dir.path("out")});
+  ASSERT_EQ(run.rc, 0) << run.err;
+  const CsvTable w = read_csv_table(dir.path("out/watchdog.csv"));
+  ASSERT_EQ(w.rows.size(), 6u);
+  int stops = 0, contacts = 0, checked = 0;
+  for (const char* bias : {"0.5", "0.9"}) {
+    for (std::size_t index = 0; index < 3; ++index) {
+      const std::string csv = dir.path("t_" + std::string(bias) + "_" + std::to_string(index) + ".csv");
+      std::vector<std::string> args{"trajectory", "--experiment", cfg,
+                                    "--index",    std::to_string(index), "--out", csv};
+      if (std::string(bias) == "0.9") {
+        args.insert(args.end(), {"--trajectories.shared_bias", bias});
+      }
+      const CliRun t = cli_run(args);
+      ASSERT_EQ(t.rc, 0) << t.err;
+      EXPECT_NE(t.out.find("shared bias " + std::string(bias)), std::string::npos) << t.out;
+      const CliRun r = cli_run({"replay", "--cell", CAPWATCH_SOURCE_DIR "/data/cells/two_irb120.ini",
+                                "--trajectory", csv, "--backend", "paper", "--criterion", "paper",
+                                "--skip-policy", "previous", "--response-time", "0.5",
+                                "--kappa-max", "1e6", "--safety", "0", "--substeps", "2"});
+      ASSERT_EQ(r.rc, 0) << r.err;
+      const std::vector<std::string>* row = nullptr;
+      for (const auto& candidate : w.rows) {
+        if (candidate[w.column("trajectory")] == std::to_string(index) &&
+            std::strtod(candidate[w.column("shared_bias")].c_str(), nullptr) ==
+                std::strtod(bias, nullptr)) {
+          row = &candidate;
+        }
+      }
+      ASSERT_NE(row, nullptr) << bias << " " << index;
+      auto col = [&](const char* name) { return (*row)[w.column(name)]; };
+      const std::string& j = r.out;
+      EXPECT_EQ(col("cycles"), json_field(j, "cycles"));
+      EXPECT_TRUE(same_number(col("first_contact_t_s"), json_field(j, "first_contact_t"))) << j;
+      EXPECT_TRUE(same_number(col("first_stop_t_s"), json_field(j, "first_stop_t"))) << j;
+      EXPECT_TRUE(same_number(col("lead_time_s"), json_field(j, "lead_time"))) << j;
+      EXPECT_EQ(col("outcome"), json_field(j, "outcome"));
+      EXPECT_EQ(col("stopped_in_time") == "1", json_field(j, "stopped_in_time") == "true");
+      EXPECT_EQ(col("false_stop") == "1", json_field(j, "false_stop") == "true");
+      const std::string reason = json_field(j, "first_stop_reason");
+      const std::string pair = json_field(j, "first_stop_pair");
+      EXPECT_EQ(col("first_stop_reason"), reason.empty() ? "-" : reason);
+      EXPECT_EQ(col("first_stop_pair"), pair.empty() ? "-" : pair);
+      for (const char* n : {"stop_cycles", "skipped_pair_cycles", "escalated_pair_cycles",
+                            "longest_skip_streak"}) {
+        EXPECT_EQ(col(n), json_field(j, n)) << n;
+      }
+      stops += col("first_stop_t_s") != "nan";
+      contacts += col("first_contact_t_s") != "nan";
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 6);
+  // The comparison covers trajectories that stop and that reach a contact, not only quiet ones.
+  EXPECT_GT(stops, 0);
+  EXPECT_GT(contacts, 0);
+}
+
+TEST(Experiment, TrajectoryExportRefusesBadInputWithOneLine) {
+  // Proves the bad inputs of `trajectory --experiment` exit 2 with one line naming the problem and
+  // write nothing: an index past trajectories.count, a config without trajectories, a generator
+  // flag beside --experiment, --index or a config key without --experiment, no --index, a bad key.
+  TempDir dir;
+  const std::string cfg = dir.file("e.ini", export_config());
+  const std::string none = dir.file("n.ini", "[experiment]\nname = none\n[pairs]\ncount = 0\n");
+  const std::string out = dir.path("t.csv");
+  struct Case {
+    std::vector<std::string> args;
+    std::string error;
+  };
+  const std::vector<Case> cases{
+      {{"--experiment", cfg, "--index", "3"},
+       "capwatch trajectory: --index: 3 is not a trajectory of the experiment 'export': "
+       "trajectories.count = 3 (indices 0 to 2)\n"},
+      {{"--experiment", cfg, "--index", "-1"}, "--index"},
+      {{"--experiment", none, "--index", "0"},
+       "capwatch trajectory: trajectories.count: the experiment 'none' has no trajectories "
+       "(trajectories.count = 0)\n"},
+      {{"--experiment", cfg, "--index", "0", "--seed", "5"},
+       "capwatch trajectory: --seed: not with --experiment: the experiment's config decides the "
+       "trajectory (override one of its keys with --section.key)\n"},
+      {{"--experiment", cfg, "--index", "0", "--unchecked"}, "--unchecked: not with --experiment"},
+      {{"--experiment", cfg}, "capwatch trajectory: --index: required with --experiment\n"},
+      {{"--index", "0"}, "capwatch trajectory: --index: needs --experiment\n"},
+      {{"--trajectories.count", "5"},
+       "capwatch trajectory: --trajectories.count: a key of an experiment config: needs "
+       "--experiment\n"},
+      {{"--experiment", cfg, "--index", "0", "--trajectories.shared_bias", "2"},
+       "trajectories.shared_bias"},
+      {{"--experiment", dir.path("missing.ini"), "--index", "0"}, "missing.ini"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args{"trajectory", "--out", out};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const CliRun r = cli_run(args);
+    EXPECT_EQ(r.rc, 2) << c.error;
+    if (c.error.back() == '\n') {
+      EXPECT_EQ(r.err, c.error);
+    } else {
+      EXPECT_NE(r.err.find(c.error), std::string::npos) << r.err;
+    }
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.error;
+  }
 }
 
 }  // namespace

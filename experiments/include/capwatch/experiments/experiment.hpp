@@ -5,6 +5,7 @@
 
 #include "capwatch/core/registry.hpp"
 #include "capwatch/experiments/experiment_config.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
 
 #include <cstdint>
 #include <iosfwd>
@@ -37,6 +38,26 @@ void write_timing(const std::string& dir);
 /// the same config and build, a shard is missing or given twice, or a row appears twice.
 void merge_results(const std::vector<std::string>& dirs, const std::string& out_dir,
                    const Registry& registry);
+
+/// One trajectory of an experiment's trajectory sweep, as the sweep generates and replays it.
+struct ExperimentTrajectory {
+  Trajectory trajectory;
+  std::string cell_file;  ///< the cell it moves (the first value of cell.file), resolved path
+  std::size_t watched_pairs = 0;  ///< the pairs the sweep watches on it (cell.candidates, cell.scope)
+  double period_s = 0.0;          ///< the first value of trajectories.period_s
+  double shared_bias = 0.0;       ///< the first value of trajectories.shared_bias
+  std::uint64_t seed = 0;         ///< the generator's seed, derived from experiment.seed and index
+};
+
+/// Trajectory `index` of the experiment's trajectory sweep in the set of the first value of every
+/// axis (cell.file, trajectories.period_s, trajectories.shared_bias): exactly the trajectory that
+/// run_experiment replays as row `trajectory = index` of that set in watchdog.csv (the same seed,
+/// cell, watched pairs and generator settings). A config whose axis lists hold one value each (the
+/// command line can override an axis key) picks any set. Throws InputError naming `index_where`
+/// when index >= trajectories.count, and naming trajectories.count when it is 0.
+ExperimentTrajectory experiment_trajectory(const ExperimentConfig& config, const Registry& registry,
+                                           std::size_t index,
+                                           const std::string& index_where = "index");
 
 /// Seed of sub-stream `index` of sweep `stream`: a SplitMix64 mix, so that item k of a sweep draws
 /// the same numbers whichever shard or thread evaluates it.
