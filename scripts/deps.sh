@@ -9,6 +9,8 @@ packages=(
   libgtest-dev libbenchmark-dev gcovr clang libfuzzer-14-dev
   python3 python3-matplotlib python3-numpy
   libjs-three chromium python3-pil
+  python3-dev pybind11-dev python3-venv python3-pip python3-setuptools python3-wheel
+  python3-pytest python3-dask python3-distributed
 )
 missing=()
 for p in "${packages[@]}"; do
