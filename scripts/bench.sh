@@ -5,13 +5,14 @@
 # Release build of the benchmarks (bash scripts/setup.sh). About 3 minutes on 2 cores.
 #   bash scripts/bench.sh                 # everything
 #   BENCH_MIN_TIME=0.05 bash scripts/bench.sh   # a quicker, noisier run
-#   BENCH_BACKENDS='exact|fcl|bullet|paper' bash scripts/bench.sh   # only these backends
+#   BENCH_BACKENDS='exact|paper' bash scripts/bench.sh   # only these backends (default: exact, paper,
+#   fcl, bullet; fcl-gjk, unguarded here, aborts in FCL's own EPA assertion on some pairs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${CAPWATCH_BUILD:-build}
 OUT=${CAPWATCH_RESULTS:-$BUILD/results/bench}
 MIN_TIME=${BENCH_MIN_TIME:-0.2}
-B=${BENCH_BACKENDS:-[^/@]+}  # a regular expression of backend names
+B=${BENCH_BACKENDS:-exact|paper|fcl|bullet}  # a regular expression of backend names
 PY=/usr/bin/python3
 for b in capwatch_bench_distance capwatch_bench_cycle capwatch_bench_kinematics; do
   [ -x "$BUILD/experiments/bench/$b" ] || {
