@@ -1,6 +1,7 @@
 // The watchdog cycle: eq. (3)-(5) on hand-built two-capsule scenarios (approaching, receding,
 // parallel motion, one still), each skip policy, invalid input, the bound criterion, and no heap
 // allocation per cycle.
+#include "capwatch/testing/capsules.hpp"
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/core/watchdog.hpp"
@@ -20,13 +21,7 @@ namespace {
 
 constexpr double kDt = 0.004;
 
-Capsule seg(Eigen::Vector3d p0, Eigen::Vector3d p1, double r) {
-  Capsule c;
-  c.p0_W = p0;
-  c.p1_W = p1;
-  c.radius_m = r;
-  return c;
-}
+using testing::seg;
 
 // a: along x through the origin; b: along z at y = y_b. Axis distance y_b, radii 0.05 each.
 std::vector<Capsule> scene(double y_b, double y_a = 0.0) {

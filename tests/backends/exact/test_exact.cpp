@@ -1,6 +1,7 @@
 // exact backend: within 1e-12 m of the quad-precision reference on 1e5 seeded random pairs and on
 // every adversarial set (near-parallel to 1e-12 rad, zero and near-zero lengths, crossing, touching,
 // 1e3 m from the origin), plus hand-checked configurations.
+#include "capwatch/testing/capsules.hpp"
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/reference.hpp"
 #include "capwatch/core/pair_sets.hpp"
@@ -16,13 +17,7 @@ namespace {
 
 constexpr double kTolerance_m = 1e-12;
 
-Capsule seg(Eigen::Vector3d p0, Eigen::Vector3d p1, double r = 0.0) {
-  Capsule c;
-  c.p0_W = p0;
-  c.p1_W = p1;
-  c.radius_m = r;
-  return c;
-}
+using testing::seg;
 
 double worst_error(const std::vector<CapsulePair>& pairs) {
   ExactBackend exact;

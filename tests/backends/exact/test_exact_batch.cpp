@@ -12,6 +12,7 @@
 //  - the lean API's defaults on the other backends, argument checks, partial vectors, and the
 //    CAPWATCH_SIMD variable.
 // No timing in here: speed is measured by capwatch_bench_distance.
+#include "capwatch/testing/capsules.hpp"
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/exact_simd.hpp"
@@ -48,13 +49,7 @@ std::vector<std::string> targets() {
 // Targets whose MulAdd is a fused multiply-add: they round differently from the scalar path.
 bool fuses(const std::string& target) { return target.rfind("AVX", 0) == 0; }
 
-Capsule seg(Eigen::Vector3d p0, Eigen::Vector3d p1, double r = 0.0) {
-  Capsule c;
-  c.p0_W = p0;
-  c.p1_W = p1;
-  c.radius_m = r;
-  return c;
-}
+using testing::seg;
 
 // Runs f with the kernel forced onto each target in turn, then restores the best one.
 void for_each_target(const std::function<void(const std::string&)>& f) {

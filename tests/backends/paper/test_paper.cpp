@@ -1,5 +1,6 @@
 // paper backend: every case of the decision tree and every singular branch on hand-derived pairs,
 // and the one-sided error of cases B and C against the reference oracle.
+#include "capwatch/testing/capsules.hpp"
 #include "capwatch/backends/paper.hpp"
 #include "capwatch/backends/reference.hpp"
 #include "capwatch/core/pair_sets.hpp"
@@ -12,13 +13,7 @@
 namespace capwatch {
 namespace {
 
-Capsule seg(Eigen::Vector3d p0, Eigen::Vector3d p1, double r = 0.0) {
-  Capsule c;
-  c.p0_W = p0;
-  c.p1_W = p1;
-  c.radius_m = r;
-  return c;
-}
+using testing::seg;
 
 // Segment n runs along x from (0,0,0) to (1,0,0); segment m runs along +y at height z = 1 from
 // (x0, y0, 1) to (x0, y0 + 1, 1). The lines' closest points are (x0, 0, 0) and (x0, 0, 1), so
