@@ -86,7 +86,7 @@ run_one() {
 
 running=0
 for h in "${harnesses[@]}"; do
-  rm -f "$work/$h.rc"
+  rm -f "$work/$h.rc" "$work/artifacts/$h-"*
   run_one "$h" &
   running=$((running + 1))
   if [ "$running" -ge "$jobs" ]; then
@@ -118,8 +118,18 @@ done
 
 for h in "${failed[@]}"; do
   echo
-  echo "==== $h: $work/$h.log (last 60 lines); reproducer: $work/artifacts/$h-*"
-  tail -60 "$work/$h.log"
+  log="$work/$h.log"
+  # The report from its first line (the access stack comes first), else the end of the log.
+  from=$(grep -m1 -nE '==[0-9]+==ERROR|runtime error|ALARM: working on the last Unit|out-of-memory|deadly signal' "$log" | cut -d: -f1 || true)
+  echo "==== $h: $log (report: 80 lines from line ${from:-end}); reproducer: $work/artifacts/$h-*"
+  if [ -n "$from" ]; then sed -n "${from},$((from + 79))p" "$log"; else tail -60 "$log"; fi
+  # The reproducer itself, so that a run whose work folder is gone (CI) can still be replayed:
+  # base64 -d > crash && build-fuzz/tests/fuzz/fuzz_$h crash
+  for a in "$work/artifacts/$h-"*; do
+    [ -f "$a" ] || continue
+    echo "---- $(basename "$a") ($(wc -c <"$a") bytes), base64:"
+    base64 -w 120 "$a"
+  done
 done
 
 if [ "${CAPWATCH_FUZZ_MERGE:-0}" = 1 ]; then

@@ -131,6 +131,40 @@ TEST(HostileUrdf, DeepNestingIsRefusedBeforeTheXmlParser) {
   EXPECT_EQ(cli_run({"fk", "--robot", commented, "--q", "0"}).rc, 0);
 }
 
+TEST(HostileUrdf, TextThatIsNotUtf8IsRefusedBeforeTheXmlParser) {
+  // TinyXML (inside urdfdom) takes a UTF-8 lead byte's length on trust: a character cut off by the
+  // end of the file made it read past the text (found by fuzz_urdf; its reproducer is in
+  // tests/fuzz/corpus/urdf/). Every malformed byte is refused at its line; real UTF-8 still loads.
+  TempDir dir;
+  const std::string valid = chain_with("<axis xyz=\"0 0 1\"/>");
+  struct Case {
+    const char* name;
+    std::string text;
+    long line;  // of the first bad byte
+    const char* byte;
+  };
+  // chain_with puts the first joint, whose limit is the first "upper=", on line 5.
+  const std::string cut = valid.substr(0, valid.find("upper=")) + "upper=\"\xCF";
+  const std::string head = "<robot name=\"x\">\n<!-- ";
+  const std::string tail = " -->\n</robot>\n";
+  const std::vector<Case> cases{
+      {"cut.urdf", cut, 5, "0xCF"},
+      {"ff.urdf", "<robot name=\"x\">\n<link name=\"a\xFF\"/>\n</robot>\n", 2, "0xFF"},
+      {"overlong.urdf", head + "\xC0\xAF" + tail, 2, "0xC0"},
+      {"surrogate.urdf", head + "\xED\xA0\x80" + tail, 2, "0xED"},
+      {"nul.urdf", head + "a" + std::string(1, '\0') + "b" + tail, 2, "(NUL)"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = dir.file(c.name, c.text);
+    expect_bad_input({"fk", "--robot", path, "--q", "0,0"},
+                     {path + ":" + std::to_string(c.line), c.byte, "UTF-8"});
+  }
+  const std::string accents =
+      dir.file("accents.urdf", "<!-- Gr\xC3\xBC\xC3\x9F\xE2\x82\xAC \xF0\x9F\xA4\x96 -->\n" + valid);
+  const CliRun r = cli_run({"fk", "--robot", accents, "--q", "0,0"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
 TEST(HostileUrdf, CountsAndSizesAreBounded) {
   // Too many elements, too many attributes on one element, too many links, a chain of more than
   // kMaxChainJoints joints, a cell of more than kMaxCellRobots robots, and a file larger than
