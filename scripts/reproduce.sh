@@ -301,9 +301,8 @@ step_service() {
 step_soak() { run bash scripts/soak.sh 10 >&2; }   # writes docs/results/soak.md itself
 
 step_coverage() {
-  local cmd="bash scripts/test.sh coverage stage: gcovr --root . --object-directory build-cov --filter 'backends/paper/'"
-  [ -d build-cov ] || { echo "reproduce: coverage needs build-cov/ (the third stage of bash scripts/test.sh)" >&2; return 2; }
-  { echo '```text'; gcovr --root . --object-directory build-cov --filter 'backends/paper/' --branches 2>/dev/null | tail -8; echo '```'; } |
+  local cmd="bash scripts/paper_coverage.sh"
+  { echo '```text'; run bash scripts/paper_coverage.sh; echo '```'; } |
     emit paper_coverage.md "Paper backend: line and branch coverage" "$cmd" "$(revision)"
 }
 

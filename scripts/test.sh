@@ -4,8 +4,8 @@
 #     that build, with Debian's interpreter;
 #  2. AddressSanitizer + UndefinedBehaviorSanitizer build (build-asan/), every test again; any report
 #     fails the run (-fno-sanitize-recover, halt_on_error);
-#  3. gcov build of the paper backend's tests (build-cov/): line and branch coverage of
-#     backends/paper must be complete;
+#  3. scripts/paper_coverage.sh: gcov build of the paper backend's tests (build-cov/); line and
+#     branch coverage of backends/paper must be complete;
 #  4. fuzz smoke (build-fuzz/, clang + libFuzzer + ASan + UBSan): every harness of tests/fuzz for 15 s
 #     over its seed corpus, two at a time; any crash, leak, UBSan report or timeout fails the run.
 set -euo pipefail
@@ -35,15 +35,7 @@ cmake --build build-asan --parallel "$jobs"
 ctest --test-dir build-asan --output-on-failure -j "$jobs"
 done_stage sanitizers
 
-cmake -S . -B build-cov -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCAPWATCH_COVERAGE=ON \
-  -DCAPWATCH_BUILD_BENCHMARKS=OFF -DCAPWATCH_WITH_FCL=OFF -DCAPWATCH_WITH_BULLET=OFF \
-  -DCAPWATCH_WITH_LIBCCD=OFF >/dev/null
-cmake --build build-cov --parallel "$jobs" --target test_paper
-find build-cov -name '*.gcda' -delete
-./build-cov/tests/test_paper >/dev/null
-gcovr --root . --object-directory build-cov --filter 'backends/paper/' \
-  --exclude-throw-branches --exclude-unreachable-branches \
-  --fail-under-line 100 --fail-under-branch 100 --txt -
+bash scripts/paper_coverage.sh
 done_stage coverage
 
 CAPWATCH_FUZZ_JOBS=2 bash scripts/fuzz.sh 15
