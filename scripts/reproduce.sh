@@ -291,13 +291,8 @@ step_accuracy() {
     emit accuracy.md "Accuracy of every backend against reference" "$a"$'\n'"$b"$'\n'"$c" "$(revision)"
 }
 
-step_service() {
-  local cmd="bash scripts/service_latency.sh"
-  { echo '```json'; OUT=$OUT/service_latency run bash scripts/service_latency.sh >&2
-    cat "$OUT/service_latency/latency.json"; echo; echo '```'; } |
-    emit service_latency.md "Watchdog service: end-to-end latency over loopback" "$cmd" "$(revision)"
-}
-
+# Writes docs/results/service_latency.md itself.
+step_service() { CAPWATCH=$BIN OUT=$OUT/service_latency run bash scripts/service_latency.sh >&2; }
 step_soak() { run bash scripts/soak.sh 10 >&2; }   # writes docs/results/soak.md itself
 
 step_coverage() {

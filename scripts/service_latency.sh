@@ -4,56 +4,112 @@
 # separate processes on a generated trajectory of the default cell. The server measures, for every
 # cycle, the time from the arrival of the cycle's last state to its decision having been handed to
 # the kernel for every connection, and writes the summary (nearest-rank p50/p99/p99.9/max) at exit.
+# One run per RATE:CYCLES pair in RUNS (default: 12,000 cycles at the sensor rate, 250 Hz, then
+# 20,000 at 1 kHz, 68 s in all), one fresh server each; writes REPORT (docs/results/service_latency.md)
+# with the command, revision, machine and load average, and prints one line per run.
 #
-#   bash scripts/service_latency.sh            # 12,000 cycles at 250 Hz (48 s)
-#   CYCLES=20000 RATE=1000 BACKEND=paper bash scripts/service_latency.sh
+#   bash scripts/service_latency.sh                      # regenerates docs/results/service_latency.md
+#   RUNS=1000:5000 BACKEND=paper REPORT= bash scripts/service_latency.sh   # one run, no page
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/service.sh
 BIN=${CAPWATCH:-build/cli/capwatch}
-CYCLES=${CYCLES:-12000}
-RATE=${RATE:-250}
+RUNS=${RUNS:-250:12000 1000:20000}
 BACKEND=${BACKEND:-exact}
-OUT=${OUT:-results/service_latency}
+CRITERION=${CRITERION:-paper}
+OUT=${OUT:-build/service_latency}
+REPORT=${REPORT-docs/results/service_latency.md}
+[ -x "$BIN" ] || { echo "service_latency: $BIN missing (run bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p "$OUT"
 
-# CYCLES rows at the sensor period. The watchdog evaluates every cycle, latched or not, so the
-# verdicts (the paper criterion stops often at full speed) do not change the work measured.
-duration=$(awk -v n="$CYCLES" 'BEGIN { printf "%.3f", (n - 1) * 0.004 }')
-"$BIN" trajectory --duration "$duration" --seed 1 --shared-bias 0 --out "$OUT/trajectory.csv"
+# The command that regenerates the page: the script and whatever of its settings is not the default.
+command="bash scripts/service_latency.sh"
+[ "$RUNS" = "250:12000 1000:20000" ] || command="RUNS='$RUNS' $command"
+[ "$BACKEND" = exact ] || command="BACKEND=$BACKEND $command"
+[ "$CRITERION" = paper ] || command="CRITERION=$CRITERION $command"
+revision=$(source_revision)
+load_start=$(load_average)
 
-"$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" --listen 127.0.0.1:0 \
-  --log "$OUT/log.jsonl" --latency-report "$OUT/latency.json" >"$OUT/server.out" &
-server=$!
-trap 'kill "$server" 2>/dev/null || true' EXIT
-port=""
-for _ in $(seq 100); do
-  port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\) .*/\1/p' "$OUT/server.out")
-  [ -n "$port" ] && break
-  sleep 0.1
+summary=()
+for run in $RUNS; do
+  rate=${run%%:*}
+  cycles=${run##*:}
+  dir=$OUT/${rate}hz
+  mkdir -p "$dir"
+  # CYCLES rows (the generator's period is the sensor's, 4 ms; the clients send them at RATE). The
+  # watchdog evaluates every cycle, latched or not, so the verdicts (the paper criterion stops often
+  # at full speed) do not change the work measured.
+  duration=$(awk -v n="$cycles" 'BEGIN { printf "%.3f", (n - 1) * 0.004 }')
+  "$BIN" trajectory --duration "$duration" --seed 1 --shared-bias 0 --out "$dir/trajectory.csv" \
+    >/dev/null
+  load_run=$(load_average)
+  service_start "$dir" "$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" \
+    --criterion "$CRITERION" --listen 127.0.0.1:0 --log "$dir/log.jsonl" \
+    --latency-report "$dir/latency.json"
+  start=$(awk -v now="$(date +%s.%N)" 'BEGIN { printf "%.6f", now + 1.0 }')
+  clients=()
+  for robot in r1 r2; do
+    "$BIN" stream --trajectory "$dir/trajectory.csv" --connect "$SERVICE_PORT" --robot "$robot" \
+      --rate "$rate" --start-at "$start" >"$dir/$robot.out" &
+    clients+=($!)
+  done
+  wait "${clients[@]}"
+  service_stop
+  summary+=("$rate" "$cycles" "$load_run" "$dir")
+  echo "service_latency: $rate Hz, $cycles cycles (load $load_run): $(cat "$dir/latency.json")" >&2
 done
-[ -n "$port" ] || { echo "service_latency: the server did not start" >&2; exit 1; }
 
-start=$(awk -v now="$(date +%s.%N)" 'BEGIN { printf "%.6f", now + 1.0 }')
-clients=()
-for robot in r1 r2; do
-  "$BIN" stream --trajectory "$OUT/trajectory.csv" --connect "$port" --robot "$robot" \
-    --rate "$RATE" --start-at "$start" >"$OUT/$robot.out" &
-  clients+=($!)
-done
-wait "${clients[@]}"
-kill -INT "$server"
-wait "$server"
-trap - EXIT
-
-echo "decisions received by r1: $(grep -c '^GO' "$OUT/r1.out") GO, $(grep -c '^STOP' "$OUT/r1.out") STOP"
-echo "server summary: $(tail -n 1 "$OUT/server.out")"
-awk -v rate="$RATE" -v backend="$BACKEND" '{
-  match($0, /"count":[0-9]+/); n = substr($0, RSTART + 8, RLENGTH - 8)
-  split("p50_ns p99_ns p999_ns max_ns", k, " ")
-  line = ""
-  for (i = 1; i <= 4; ++i) {
-    match($0, "\"" k[i] "\":[0-9.e+]+"); v = substr($0, RSTART + length(k[i]) + 3, RLENGTH - length(k[i]) - 3)
-    line = line sprintf(" %s %.1f us", k[i], v / 1000)
-  }
-  printf "end-to-end latency over %d cycles (%s Hz, backend %s):%s\n", n, rate, backend, line
-}' "$OUT/latency.json"
+/usr/bin/python3 - "$REPORT" "$command" "$revision" "$BACKEND" "$CRITERION" "$(nproc)" \
+  "$load_start" "$(load_average)" "${summary[@]}" <<'EOF'
+import json, re, sys
+report, command, revision, backend, criterion, cores, load_start, load_end = sys.argv[1:9]
+runs = [sys.argv[i:i + 4] for i in range(9, len(sys.argv), 4)]
+us = lambda ns: f"{ns / 1000:.1f} µs"
+rows, pairs = [], None
+for rate, cycles, load, folder in runs:
+    lat = json.loads(open(f"{folder}/latency.json").read())
+    listening = open(f"{folder}/server.out").readline()
+    pairs = re.search(r" pairs (\d+) ", listening).group(1)
+    r1 = open(f"{folder}/r1.out").read().splitlines()
+    go = sum(1 for line in r1 if line.startswith("GO"))
+    stop = sum(1 for line in r1 if line.startswith("STOP"))
+    rows.append(f'| {rate} Hz | {cycles} | {lat["count"]} | {go} / {stop} | {load} | '
+                f'{us(lat["p50_ns"])} | {us(lat["p99_ns"])} | {us(lat["p999_ns"])} | '
+                f'{us(lat["max_ns"])} |')
+    print(f'end-to-end latency, {rate} Hz, {lat["count"]} cycles (backend {backend}): '
+          f'p50 {us(lat["p50_ns"])}, p99 {us(lat["p99_ns"])}, p99.9 {us(lat["p999_ns"])}, '
+          f'max {us(lat["max_ns"])}')
+if not report:
+    sys.exit(0)
+lines = [
+    "# Watchdog service: end-to-end latency over loopback", "",
+    "command (regenerated by `bash scripts/service_latency.sh`; what is measured: "
+    "[docs/service.md](../service.md#latency)):",
+    "", "```sh", command, "```", "", f"revision: {revision}", "",
+    f"One `capwatch watchdog` server (backend `{backend}`, criterion `{criterion}`, {pairs} "
+    "inter-robot candidate pairs of `data/cells/two_irb120.ini`, decisions logged to a file) and "
+    "two `capwatch stream` clients (r1, r2) as separate processes on one generated trajectory, a "
+    "fresh server per run. Per cycle, from the arrival of its last state to its decision handed to "
+    "the kernel for both connections; nearest-rank percentiles from the server's "
+    "`--latency-report`. The latency of the paper's cell to compare with is its measured response "
+    "time t_r = 0.5 s.", "",
+    f"Machine: {cores} cores, load average (1, 5, 15 min) {load_start} at the start and "
+    f"{load_end} at the end. The machine may be shared: the tails are how it scheduled the server "
+    "and its clients, and are read against that load (the load column is the 1, 5 and 15 minute "
+    "load average as each run started).", "",
+    "| rate | cycles sent | cycles measured | r1 heard GO / STOP | load average | p50 | p99 | "
+    "p99.9 | max |",
+    "|---|---|---|---|---|---|---|---|---|",
+    *rows, "",
+    "A full watchdog cycle on this cell is a few µs ([cycle_latency.md](cycle_latency.md), "
+    "[paper_timing.md](paper_timing.md)); the rest is the loopback TCP stack, the hand-off to the "
+    "evaluation thread and scheduling. Whatever made up the paper's 0.5 s, the central computer's "
+    "share of it need not be more than a fraction of a millisecond: the sensor period (4 ms) and "
+    "the robots' braking dominate.", "",
+]
+with open(report + ".tmp", "w", encoding="utf-8") as f:
+    f.write("\n".join(lines))
+import os
+os.replace(report + ".tmp", report)
+print(f"wrote {report}")
+EOF

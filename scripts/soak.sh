@@ -13,6 +13,7 @@
 #   BACKEND=paper RATE=250 bash scripts/soak.sh 2
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/service.sh
 MINUTES=${1:-10}
 BIN=${CAPWATCH:-build/cli/capwatch}
 BACKEND=${BACKEND:-exact}
@@ -25,30 +26,19 @@ REPORT=${REPORT:-docs/results/soak.md}
 [ -x "$BIN" ] || { echo "soak: $BIN missing (run bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p "$OUT"
 duration=$(awk -v m="$MINUTES" 'BEGIN { printf "%.3f", m * 60 }')
-revision=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
-git diff --quiet HEAD -- . ':!docs/results' 2>/dev/null || revision="$revision (with local changes)"
+revision=$(source_revision)
 
-server_cmd=("$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND"
-  --listen 127.0.0.1:0 --log /dev/null --latency-report "$OUT/latency.json")
-"${server_cmd[@]}" >"$OUT/server.out" 2>"$OUT/server.err" &
-server=$!
-trap 'kill "$server" 2>/dev/null || true' EXIT
-port=""
-for _ in $(seq 100); do
-  port=$(sed -n 's/^listening on 127\.0\.0\.1:\([0-9]*\) .*/\1/p' "$OUT/server.out")
-  [ -n "$port" ] && break
-  sleep 0.1
-done
-[ -n "$port" ] || { echo "soak: the server did not start" >&2; exit 1; }
+service_start "$OUT" "$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" \
+  --listen 127.0.0.1:0 --log /dev/null --latency-report "$OUT/latency.json"
+port=$SERVICE_PORT
+server=$SERVICE_PID
 
 echo "soak: $MINUTES min at $RATE Hz against port $port (backend $BACKEND)" >&2
-load_start=$(cut -d' ' -f1-3 /proc/loadavg)
+load_start=$(load_average)
 /usr/bin/python3 scripts/soak_driver.py --port "$port" --pid "$server" --duration "$duration" \
   --rate "$RATE" --fault-every "$FAULT_EVERY" --out "$OUT/driver.json"
-load_end=$(cut -d' ' -f1-3 /proc/loadavg)
-kill -INT "$server"
-wait "$server"
-trap - EXIT
+load_end=$(load_average)
+service_stop
 
 /usr/bin/python3 - "$OUT/driver.json" "$OUT/server.out" "$OUT/latency.json" "$REPORT" \
   "$RSS_BOUND_KIB" "bash scripts/soak.sh $MINUTES" "$revision" "$BACKEND" "$load_start" \
