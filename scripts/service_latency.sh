@@ -61,13 +61,21 @@ done
 
 /usr/bin/python3 - "$REPORT" "$command" "$revision" "$BACKEND" "$CRITERION" "$(nproc)" \
   "$load_start" "$(load_average)" "${summary[@]}" <<'EOF'
-import json, re, sys
+import json, math, re, sys
 report, command, revision, backend, criterion, cores, load_start, load_end = sys.argv[1:9]
 runs = [sys.argv[i:i + 4] for i in range(9, len(sys.argv), 4)]
 us = lambda ns: f"{ns / 1000:.1f} µs"
+def nearest_rank(values, p):
+    v = sorted(values)
+    return v[min(len(v) - 1, max(0, math.ceil(p * len(v)) - 1))]
+
 rows, pairs = [], None
 for rate, cycles, load, folder in runs:
     lat = json.loads(open(f"{folder}/latency.json").read())
+    # The part of each cycle's span that the hand-off to the evaluation thread, the cycle and the
+    # way back took (the log's evaluation_ns); the rest is parsing and the sends.
+    evaluation = [json.loads(line)["evaluation_ns"] for line in open(f"{folder}/log.jsonl")
+                  if line.startswith('{"event":"cycle"')]
     listening = open(f"{folder}/server.out").readline()
     pairs = re.search(r" pairs (\d+) ", listening).group(1)
     r1 = open(f"{folder}/r1.out").read().splitlines()
@@ -75,7 +83,8 @@ for rate, cycles, load, folder in runs:
     stop = sum(1 for line in r1 if line.startswith("STOP"))
     rows.append(f'| {rate} Hz | {cycles} | {lat["count"]} | {go} / {stop} | {load} | '
                 f'{us(lat["p50_ns"])} | {us(lat["p99_ns"])} | {us(lat["p999_ns"])} | '
-                f'{us(lat["max_ns"])} |')
+                f'{us(lat["max_ns"])} | {us(nearest_rank(evaluation, 0.5))} | '
+                f'{us(nearest_rank(evaluation, 0.99))} |')
     print(f'end-to-end latency, {rate} Hz, {lat["count"]} cycles (backend {backend}): '
           f'p50 {us(lat["p50_ns"])}, p99 {us(lat["p99_ns"])}, p99.9 {us(lat["p999_ns"])}, '
           f'max {us(lat["max_ns"])}')
@@ -91,15 +100,17 @@ lines = [
     "two `capwatch stream` clients (r1, r2) as separate processes on one generated trajectory, a "
     "fresh server per run. Per cycle, from the arrival of its last state to its decision handed to "
     "the kernel for both connections; nearest-rank percentiles from the server's "
-    "`--latency-report`. The latency of the paper's cell to compare with is its measured response "
-    "time t_r = 0.5 s.", "",
+    "`--latency-report`; the last two columns are the part of it from handing the cycle to the "
+    "evaluation thread to having its verdict back (`evaluation_ns` in the log), the rest being "
+    "parsing and the writes to the two connections. The latency of the paper's cell to compare "
+    "with is its measured response time t_r = 0.5 s.", "",
     f"Machine: {cores} cores, load average (1, 5, 15 min) {load_start} at the start and "
     f"{load_end} at the end. The machine may be shared: the tails are how it scheduled the server "
     "and its clients, and are read against that load (the load column is the 1, 5 and 15 minute "
     "load average as each run started).", "",
     "| rate | cycles sent | cycles measured | r1 heard GO / STOP | load average | p50 | p99 | "
-    "p99.9 | max |",
-    "|---|---|---|---|---|---|---|---|---|",
+    "p99.9 | max | hand-off and evaluation p50 | hand-off and evaluation p99 |",
+    "|---|---|---|---|---|---|---|---|---|---|---|",
     *rows, "",
     "A full watchdog cycle on this cell is a few µs ([cycle_latency.md](cycle_latency.md), "
     "[paper_timing.md](paper_timing.md)); the rest is the loopback TCP stack, the hand-off to the "

@@ -6,6 +6,7 @@
 // so that the whole file stays fast; staleness is relaxed because it is not under test here.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -333,6 +334,35 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   // Released, the worker finishes the old call and serves again (and is idle, so it is joined).
   const WatchdogVerdict after = eval->evaluate(std::vector<double>(12, 0.0), 1.0);
   EXPECT_TRUE(after.stop);  // the first verdict after the gap has no history
+}
+
+TEST(ServiceWorkerEvaluator, EveryVerdictIsTheInnerEvaluatorsInOrder) {
+  // WorkerEvaluator hands each cycle to its thread and the verdict back: whether the worker is
+  // still going to sleep, asleep for a while or just done, every evaluate_within() answers what
+  // the inner evaluator answers for those joints (the same fake run directly), in order, and the
+  // inner evaluator runs once per call. The 5 s limit is a hang guard, not a speed check.
+  auto inner = std::make_shared<svctest::FakeEvaluator>();
+  WorkerEvaluator worker(inner);
+  svctest::FakeEvaluator direct;
+  constexpr int kCycles = 200;
+  for (int i = 0; i < kCycles; ++i) {
+    if (i % 4 == 3) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    std::vector<double> q(12, 0.0);
+    q[0] = 0.05 * (i % 23);
+    q[6] = 0.03 * (i % 17);
+    const double t_s = 0.004 * i;
+    const std::optional<WatchdogVerdict> got =
+        worker.evaluate_within(q, t_s, std::chrono::seconds(5));
+    const WatchdogVerdict want = direct.evaluate(q, t_s);
+    ASSERT_TRUE(got.has_value()) << "cycle " << i;
+    EXPECT_EQ(got->stop, want.stop) << "cycle " << i;
+    EXPECT_EQ(got->reason, want.reason) << "cycle " << i;
+    EXPECT_TRUE(got->distance_m == want.distance_m ||
+                (std::isnan(got->distance_m) && std::isnan(want.distance_m)))
+        << "cycle " << i;
+  }
+  EXPECT_EQ(inner->calls.size(), static_cast<std::size_t>(kCycles));
+  EXPECT_EQ(inner->times.back(), 0.004 * (kCycles - 1));
 }
 
 TEST(ServiceCli, WatchdogAndTwoStreamsAsProcessesOverLoopback) {

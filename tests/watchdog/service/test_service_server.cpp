@@ -377,6 +377,8 @@ TEST(ServiceServer, RecordsTheLatencyOfEveryCycle) {
 }
 
 TEST(ServiceServer, TheLogHasOneJsonLinePerEvent) {
+  // Every reset, cycle and fault is one JSON line, in order; a cycle's line carries its end-to-end
+  // latency and the part of it the hand-off and evaluation took.
   FakeEvaluator eval;
   std::ostringstream log;
   ServerOptions o = relaxed();
@@ -404,7 +406,16 @@ TEST(ServiceServer, TheLogHasOneJsonLinePerEvent) {
             0u)
       << lines[1];
   EXPECT_NE(lines[2].find("\"decision\":\"GO\""), std::string::npos) << lines[2];
-  EXPECT_NE(lines[2].find("\"latency_ns\":"), std::string::npos);
+  // The hand-off and evaluation are part of the end-to-end span: 0 <= evaluation <= latency.
+  const auto field = [&](const std::string& l, const std::string& key) -> long long {
+    const auto at = l.find("\"" + key + "\":");
+    if (at == std::string::npos) return -1;
+    return std::stoll(l.substr(at + key.size() + 3));
+  };
+  const long long latency_ns = field(lines[2], "latency_ns");
+  const long long evaluation_ns = field(lines[2], "evaluation_ns");
+  EXPECT_GE(evaluation_ns, 0) << lines[2];
+  EXPECT_LE(evaluation_ns, latency_ns) << lines[2];
   EXPECT_EQ(lines[3],
             "{\"event\":\"fault\",\"t\":0.0040000000000000001,\"reason\":\"malformed\","
             "\"detail\":\"r1: expected 9 fields, got 2\"}");

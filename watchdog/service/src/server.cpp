@@ -17,6 +17,37 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
 
+namespace {
+
+// The evaluator the service calls, timing each evaluate_within(): the hand-off to the evaluation
+// thread, the cycle and the way back, which the log reports beside the end-to-end latency.
+class TimedEvaluator : public CycleEvaluator {
+ public:
+  explicit TimedEvaluator(CycleEvaluator& inner) : inner_(inner) {}
+  const std::vector<RobotLimits>& robots() const override { return inner_.robots(); }
+  void reset() override { inner_.reset(); }
+  void invalidate() override { inner_.invalidate(); }
+  WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
+    return inner_.evaluate(q_rad, t_s);
+  }
+  std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
+                                                 Clock::duration limit) override {
+    const Clock::time_point start = Clock::now();
+    std::optional<WatchdogVerdict> v = inner_.evaluate_within(q_rad, t_s, limit);
+    last_ = Clock::now() - start;
+    return v;
+  }
+  std::string pair_name(int pair) const override { return inner_.pair_name(pair); }
+  /// How long the last evaluate_within() took.
+  Clock::duration last() const { return last_; }
+
+ private:
+  CycleEvaluator& inner_;
+  Clock::duration last_{};
+};
+
+}  // namespace
+
 class WatchdogServer::Impl : public DecisionSink {
  public:
   Impl(asio::io_context& io, const tcp::endpoint& endpoint, CycleEvaluator& evaluator,
@@ -25,7 +56,8 @@ class WatchdogServer::Impl : public DecisionSink {
         acceptor_(io, endpoint),
         timer_(io),
         options_(options),
-        service_(evaluator, options.service, *this, Clock::now()),
+        timed_(evaluator),
+        service_(timed_, options.service, *this, Clock::now()),
         port_(acceptor_.local_endpoint().port()) {
     if (options_.max_line_bytes < 2 || options_.max_connections < 1 ||
         !(options_.identify_within_s > 0.0) || !std::isfinite(options_.identify_within_s)) {
@@ -352,7 +384,9 @@ class WatchdogServer::Impl : public DecisionSink {
             << ",\"deciding_pair\":" << v.deciding_pair
             << ",\"distance\":" << json_number(v.distance_m)
             << ",\"margin\":" << json_number(v.margin_m) << ",\"skipped\":" << v.skipped
-            << ",\"latency_ns\":" << latency_ns << "}\n";
+            << ",\"latency_ns\":" << latency_ns << ",\"evaluation_ns\":"
+            << std::chrono::duration_cast<std::chrono::nanoseconds>(timed_.last()).count()
+            << "}\n";
         break;
       }
       case Decision::Kind::fault:
@@ -375,6 +409,7 @@ class WatchdogServer::Impl : public DecisionSink {
   tcp::acceptor acceptor_;
   asio::steady_timer timer_;
   ServerOptions options_;
+  TimedEvaluator timed_;
   WatchdogService service_;
   std::uint16_t port_;
   std::vector<ConnectionPtr> connections_;
