@@ -40,7 +40,7 @@ COMMAND = re.compile(r"^command[^\n]*\n\s*\n?```sh\n", re.M)
 # Measured before revisions were recorded and not regenerated since (their steps need hardware,
 # meshes or a long run): regenerate with `bash scripts/reproduce.sh --with GROUP` and delete the
 # name here. The check fails for any other file without a revision.
-UNRECORDED = {"paper_coverage.md", "service_latency.md"}
+UNRECORDED = {"paper_coverage.md"}
 
 
 def slug(heading):
