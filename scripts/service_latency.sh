@@ -97,8 +97,8 @@ lines = [
     "", "```sh", command, "```", "", f"revision: {revision}", "",
     f"One `capwatch watchdog` server (backend `{backend}`, criterion `{criterion}`, {pairs} "
     "inter-robot candidate pairs of `data/cells/two_irb120.ini`, decisions logged to a file) and "
-    "two `capwatch stream` clients (r1, r2) as separate processes on one generated trajectory, a "
-    "fresh server per run. Per cycle, from the arrival of its last state to its decision handed to "
+    "two `capwatch stream` clients (r1, r2) as separate processes on one generated trajectory (a "
+    "client that falls behind skips the rows already due), a fresh server per run. Per cycle, from the arrival of its last state to its decision handed to "
     "the kernel for both connections; nearest-rank percentiles from the server's "
     "`--latency-report`; the last two columns are the part of it from handing the cycle to the "
     "evaluation thread to having its verdict back (`evaluation_ns` in the log), the rest being "
@@ -108,15 +108,15 @@ lines = [
     f"{load_end} at the end. The machine may be shared: the tails are how it scheduled the server "
     "and its clients, and are read against that load (the load column is the 1, 5 and 15 minute "
     "load average as each run started).", "",
-    "| rate | cycles sent | cycles measured | r1 heard GO / STOP | load average | p50 | p99 | "
+    "| rate | rows per robot | cycles measured | r1 heard GO / STOP | load average | p50 | p99 | "
     "p99.9 | max | hand-off and evaluation p50 | hand-off and evaluation p99 |",
     "|---|---|---|---|---|---|---|---|---|---|---|",
     *rows, "",
     "A full watchdog cycle on this cell is a few µs ([cycle_latency.md](cycle_latency.md), "
     "[paper_timing.md](paper_timing.md)); the rest is the loopback TCP stack, the hand-off to the "
-    "evaluation thread and scheduling. Whatever made up the paper's 0.5 s, the central computer's "
-    "share of it need not be more than a fraction of a millisecond: the sensor period (4 ms) and "
-    "the robots' braking dominate.", "",
+    "evaluation thread and scheduling, and the tails grow with the load average (where the time "
+    "goes: [docs/service.md](../service.md#latency)). The scale to read the table against is the "
+    "paper's t_r = 0.5 s and the sensor period of 4 ms.", "",
 ]
 with open(report + ".tmp", "w", encoding="utf-8") as f:
     f.write("\n".join(lines))
