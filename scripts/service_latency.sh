@@ -5,10 +5,11 @@
 # cycle, the time from the arrival of the cycle's last state to its decision having been handed to
 # the kernel for every connection, and writes the summary (nearest-rank p50/p99/p99.9/max) at exit.
 # One run per RATE:CYCLES pair in RUNS (default: 12,000 cycles at the sensor rate, 250 Hz, then
-# 20,000 at 1 kHz, 68 s in all), one fresh server each; writes REPORT (docs/results/service_latency.md)
-# with the command, revision, machine and load average, and prints one line per run.
+# 20,000 at 1 kHz, 68 s in all), one fresh server each; writes REPORT
+# (docs/results/service_latency.md) with the command, revision, machine and load average, and
+# prints one line per run.
 #
-#   bash scripts/service_latency.sh                      # regenerates docs/results/service_latency.md
+#   bash scripts/service_latency.sh                 # regenerates docs/results/service_latency.md
 #   RUNS=1000:5000 BACKEND=paper REPORT= bash scripts/service_latency.sh   # one run, no page
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -98,8 +99,9 @@ lines = [
     f"One `capwatch watchdog` server (backend `{backend}`, criterion `{criterion}`, {pairs} "
     "inter-robot candidate pairs of `data/cells/two_irb120.ini`, decisions logged to a file) and "
     "two `capwatch stream` clients (r1, r2) as separate processes on one generated trajectory (a "
-    "client that falls behind skips the rows already due), a fresh server per run. Per cycle, from the arrival of its last state to its decision handed to "
-    "the kernel for both connections; nearest-rank percentiles from the server's "
+    "client that falls behind skips the rows already due), a fresh server per run. Per cycle, "
+    "from the arrival of its last state to its decision handed to the kernel for both "
+    "connections; nearest-rank percentiles from the server's "
     "`--latency-report`; the last two columns are the part of it from handing the cycle to the "
     "evaluation thread to having its verdict back (`evaluation_ns` in the log), the rest being "
     "parsing and the writes to the two connections. The latency of the paper's cell to compare "
