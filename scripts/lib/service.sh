@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Shell functions shared by the scripts that run the watchdog service (scripts/soak.sh,
 # scripts/service_latency.sh). Source it from the repository root:
 #
