@@ -37,10 +37,6 @@ NUMBER_BEFORE = re.compile(
 CELL_NUMBER = re.compile(r"[-−+]?\d[\d,]*(?:\.\d+)?(?:[eE][-−+]?\d+)?")
 REVISION = re.compile(r"^revision:\s+[0-9a-f]{7,40}(-dirty)?\b", re.M)
 COMMAND = re.compile(r"^command[^\n]*\n\s*\n?```sh\n", re.M)
-# Measured before revisions were recorded and not regenerated since (their steps need hardware,
-# meshes or a long run): regenerate with `bash scripts/reproduce.sh --with GROUP` and delete the
-# name here. The check fails for any other file without a revision.
-UNRECORDED = {"service_latency.md"}
 
 
 def slug(heading):
@@ -193,7 +189,7 @@ def main(argv):
             continue
         if not COMMAND.search(text):
             errors.append(f"docs/results/{name}: does not name the command that produced it")
-        if not REVISION.search(text) and name not in UNRECORDED:
+        if not REVISION.search(text):
             errors.append(f"docs/results/{name}: no revision (a line 'revision: <git hash>')")
     for e in errors:
         print(e)
