@@ -22,3 +22,14 @@ target_include_directories(capwatch_kinematics PUBLIC
 target_link_libraries(capwatch_kinematics PUBLIC capwatch::core
   PRIVATE urdfdom::urdfdom_model assimp::assimp)
 capwatch_target_defaults(capwatch_kinematics)
+if(CAPWATCH_WITH_SIMD)
+  # The configuration batch's lane kernel: config_lanes.cpp compiles config_lanes-inl.h once per
+  # x86 target (as the exact kernel) and re-includes itself by name, so its folder is on the
+  # include path. No compiler-fused a*b+c beyond the kernel's explicit MulAdd (as the exact kernel).
+  target_sources(capwatch_kinematics PRIVATE src/config_lanes.cpp)
+  target_include_directories(capwatch_kinematics PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  set_source_files_properties(src/config_lanes.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  capwatch_link_highway(capwatch_kinematics)
+else()
+  target_sources(capwatch_kinematics PRIVATE src/config_lanes_portable.cpp)
+endif()

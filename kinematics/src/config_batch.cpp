@@ -2,10 +2,15 @@
 
 #include "capwatch/core/lean_batch.hpp"
 
+#include "config_lanes.hpp"
+
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
 namespace capwatch::kinematics {
+
+namespace lanes = config_lanes;
 
 ConfigurationBatch::ConfigurationBatch(const Cell& cell, std::vector<PairIndex> pairs,
                                        std::size_t max_configurations)
@@ -14,7 +19,10 @@ ConfigurationBatch::ConfigurationBatch(const Cell& cell, std::vector<PairIndex> 
       max_configurations_(max_configurations),
       num_components_(cell.num_components()),
       state_(cell.make_state()),
-      capsules_(max_configurations * cell.num_components()) {
+      q_(max_configurations * cell.num_joints(), 0.0),
+      have_capsules_(max_configurations, 0),
+      capsules_(max_configurations * cell.num_components()),
+      plan_(make_plan(cell)) {
   if (max_configurations_ == 0) {
     throw std::invalid_argument("ConfigurationBatch: max_configurations must be > 0");
   }
@@ -29,6 +37,58 @@ ConfigurationBatch::ConfigurationBatch(const Cell& cell, std::vector<PairIndex> 
     for (const PairIndex& p : pairs_) batch_pairs_.push_back({p.a + offset, p.b + offset});
   }
   buffer_.resize(capsules_.size());  // the largest batch: later batches never allocate
+  if (plan_) {
+    const std::size_t blocks = (max_configurations_ + lanes::kLaneBlock - 1) / lanes::kLaneBlock;
+    lane_q_.assign(blocks * cell.num_joints() * lanes::kLaneBlock, 0.0);
+    lane_capsules_.assign(blocks * num_components_ * lanes::kLaneFields * lanes::kLaneBlock, 0.0);
+    lane_distance_m_.assign(blocks * pairs_.size() * lanes::kLaneBlock, 0.0);
+  }
+}
+
+std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cell) {
+  if (!lanes::available()) return nullptr;
+  auto plan = std::make_shared<lanes::Plan>();
+  plan->num_joints = cell.num_joints();
+  plan->num_components = cell.num_components();
+  plan->radius_m.assign(cell.num_components(), 0.0);
+  for (std::size_t r = 0; r < cell.robots_.size(); ++r) {
+    const Cell::FastChain& f = cell.fast_[r];
+    lanes::Chain c;
+    for (int i = 0; i < 3; ++i) {
+      for (int k = 0; k < 3; ++k) c.R_W0[i][k] = f.R_W0(i, k);
+      c.p_W0[i] = f.p_W0[i];
+      c.p_JF[i] = f.p_JF[i];
+    }
+    for (const Cell::FastJoint& fj : f.joints) {
+      if (fj.axis_index < 0) return nullptr;  // a general axis: the scalar path only
+      lanes::Joint j;
+      for (int i = 0; i < 3; ++i) {
+        for (int k = 0; k < 3; ++k) j.R_PJ[i][k] = fj.R_PJ(i, k);
+        j.p_PJ[i] = fj.p_PJ[i];
+      }
+      j.rotates = fj.rotates;
+      j.translates = fj.translates;
+      j.prismatic = fj.prismatic;
+      j.axis_index = fj.axis_index;
+      j.axis_sign = fj.axis_sign;
+      c.joints.push_back(j);
+    }
+    c.flange_translates = f.flange_translates;
+    c.skip_last_turn = f.skip_last_turn;
+    c.tool = f.tool;
+    c.tool_length_m = f.tool_length_m;
+    c.base = f.base;
+    c.base_W = f.base_W;
+    c.first_joint = cell.robots_[r].first_joint;
+    c.first_component = cell.robots_[r].first_component;
+    // The radii in capsules_W's component order: links, tool, base.
+    std::size_t i = c.first_component;
+    for (const double radius : f.link_radius_m) plan->radius_m[i++] = radius;
+    if (f.tool) plan->radius_m[i++] = f.tool_radius_m;
+    if (f.base) plan->radius_m[i++] = f.base_W.radius_m;
+    plan->chains.push_back(std::move(c));
+  }
+  return plan;
 }
 
 void ConfigurationBatch::set_configurations(std::span<const double> q) {
@@ -40,23 +100,84 @@ void ConfigurationBatch::set_configurations(std::span<const double> q) {
                                 std::to_string(n) + " joints");
   }
   count_ = q.size() / n;
-  const std::span<Capsule> all(capsules_);
-  for (std::size_t c = 0; c < count_; ++c) {
-    cell_->capsules_W(q.subspan(c * n, n), state_, all.subspan(c * num_components_, num_components_));
+  std::copy(q.begin(), q.end(), q_.begin());
+  std::fill(have_capsules_.begin(), have_capsules_.end(), 0);
+}
+
+std::span<const Capsule> ConfigurationBatch::capsules(std::size_t c) {
+  if (c >= count_) throw std::out_of_range("ConfigurationBatch::capsules: no such configuration");
+  const std::span<Capsule> out = std::span<Capsule>(capsules_).subspan(c * num_components_,
+                                                                       num_components_);
+  if (!have_capsules_[c]) {
+    const std::size_t n = cell_->num_joints();
+    cell_->capsules_W(std::span<const double>(q_).subspan(c * n, n), state_, out);
+    have_capsules_[c] = 1;
   }
+  return out;
+}
+
+Capsule ConfigurationBatch::lane_capsule(std::size_t c, std::size_t i) const {
+  if (!ran_in_lanes_ || c >= count_ || i >= num_components_) {
+    throw std::logic_error("ConfigurationBatch::lane_capsule: no such capsule in lanes");
+  }
+  const std::size_t block = lanes::kLaneBlock;
+  const double* f =
+      lane_capsules_.data() + ((c / block) * num_components_ + i) * lanes::kLaneFields * block +
+      c % block;
+  auto field = [&](std::size_t k) { return f[k * block]; };
+  Capsule out;
+  out.p0_W = {field(lanes::kP0x), field(lanes::kP0y), field(lanes::kP0z)};
+  out.p1_W = out.p0_W + Eigen::Vector3d(field(lanes::kDx), field(lanes::kDy), field(lanes::kDz));
+  out.radius_m = plan_->radius_m[i];
+  return out;
+}
+
+void ConfigurationBatch::scalar_capsules() {
   buffer_.resize(count_ * num_components_);
-  for (std::size_t i = 0; i < count_ * num_components_; ++i) buffer_.set(i, capsules_[i]);
+  for (std::size_t c = 0; c < count_; ++c) {
+    const std::span<const Capsule> caps = capsules(c);
+    for (std::size_t i = 0; i < num_components_; ++i) buffer_.set(c * num_components_ + i, caps[i]);
+  }
+}
+
+bool ConfigurationBatch::run_lanes(std::span<double> distance_m) {
+  const std::size_t n = cell_->num_joints();
+  const std::size_t block = lanes::kLaneBlock;
+  const std::size_t blocks = (count_ + block - 1) / block;
+  // The joints in lanes; the lanes past count() repeat the last configuration.
+  for (std::size_t b = 0; b < blocks; ++b) {
+    for (std::size_t lane = 0; lane < block; ++lane) {
+      const std::size_t c = std::min(b * block + lane, count_ - 1);
+      for (std::size_t j = 0; j < n; ++j) lane_q_[(b * n + j) * block + lane] = q_[c * n + j];
+    }
+  }
+  if (!lanes::forward(*plan_, lane_q_.data(), blocks, lane_capsules_.data())) return false;
+  const std::size_t num_pairs = pairs_.size();
+  lanes::signed_distances(*plan_, pairs_.data(), num_pairs, lane_capsules_.data(), blocks,
+                          lane_distance_m_.data());
+  for (std::size_t c = 0; c < count_; ++c) {
+    const double* from = lane_distance_m_.data() + (c / block) * num_pairs * block + c % block;
+    double* to = distance_m.data() + c * num_pairs;
+    for (std::size_t k = 0; k < num_pairs; ++k) to[k] = from[k * block];
+  }
+  return true;
 }
 
 void ConfigurationBatch::signed_distances(DistanceBackend& backend, std::span<double> distance_m) {
   const auto pairs = std::span<const PairIndex>(batch_pairs_).first(count_ * pairs_.size());
+  check_batch_size(distance_m.size(), pairs.size(), "ConfigurationBatch::signed_distances");
+  // The lanes are the exact method's arithmetic: only `exact` (a final class without options)
+  // may be answered by them.
+  ran_in_lanes_ = plan_ != nullptr && count_ > 0 && backend.name() == "exact" &&
+                  run_lanes(distance_m);
+  if (ran_in_lanes_) return;
+  scalar_capsules();
   if (lean_batch_suffices(backend.capabilities())) {
     backend.signed_distance_batch(buffer_, pairs, distance_m);
     return;
   }
   // The paper solver declines pairs with a skip status (and libccd has no separation distance):
   // the full results' statuses decide, and anything but ok is no answer (NaN).
-  check_batch_size(distance_m.size(), pairs.size(), "ConfigurationBatch::signed_distances");
   results_.resize(pairs.size());
   backend.distance_batch(std::span<const Capsule>(capsules_).first(count_ * num_components_),
                          pairs, results_);

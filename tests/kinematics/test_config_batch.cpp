@@ -1,7 +1,10 @@
 // Configuration batches: the capsules of every configuration in a batch are capsules_W's, and
-// every pair's signed distance from the one lean batch is the scalar cycle's per-pair `exact`
-// distance (to 1e-12 m) and `reference`'s (to 1e-12 m), for batches of 1 to 8 configurations.
+// every pair's signed distance (in lanes with `exact`, from the lean batch otherwise) is the
+// scalar cycle's per-pair `exact` distance (to 1e-12 m) and `reference`'s (to 1e-12 m), for
+// batches of 1 to 8 configurations; the lane FK agrees with capsules_W on every SIMD target.
 #include "capwatch/backends/exact.hpp"
+#include "capwatch/backends/exact_simd.hpp"
+#include "capwatch/backends/paper.hpp"
 #include "capwatch/backends/reference.hpp"
 #include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/candidates.hpp"
@@ -11,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 namespace capwatch::kinematics {
 namespace {
@@ -47,16 +51,15 @@ TEST(ConfigurationBatch, MatchesTheScalarCycleInEveryConfiguration) {
     const std::vector<double> q = random_configurations(cell, count, rng);
     batch.set_configurations(q);
     ASSERT_EQ(batch.count(), count);
-    ASSERT_EQ(batch.capsules().size(), count * cell.num_components());
     std::vector<double> d(count * pairs.size());
     batch.signed_distances(exact, d);
+    EXPECT_EQ(batch.ran_in_lanes(), !exact_simd_targets().empty());
     for (std::size_t c = 0; c < count; ++c) {
       cell.capsules_W(std::span<const double>(q).subspan(c * cell.num_joints(), cell.num_joints()),
                       state, caps);
       for (std::size_t i = 0; i < caps.size(); ++i) {
         EXPECT_EQ(batch.capsule(c, i).p0_W, caps[i].p0_W);
         EXPECT_EQ(batch.capsule(c, i).p1_W, caps[i].p1_W);
-        EXPECT_EQ(batch.capsules().capsule(c * caps.size() + i).p1_W, caps[i].p1_W);
       }
       for (std::size_t k = 0; k < pairs.size(); ++k) {
         const Capsule& a = caps[pairs[k].a];
@@ -73,6 +76,128 @@ TEST(ConfigurationBatch, MatchesTheScalarCycleInEveryConfiguration) {
   EXPECT_EQ(checked, 442u * pairs.size());
   EXPECT_LE(worst_exact_m, 1e-12);
   EXPECT_LE(worst_reference_m, 1e-12);
+}
+
+std::vector<Cell> lane_cells() {
+  // The shipped cells with links only, a tool, static bases, and a DH model (whose joint frames
+  // turn: the fixed rotations of the lane FK).
+  std::vector<Cell> cells;
+  cells.push_back(Cell::load(kCell));
+  cells.push_back(Cell::load(testing::data_path("cells/two_irb120_tool.ini")));
+  std::vector<CellRobot> robots;
+  robots.push_back({"a", RobotModel::load(testing::kDh, testing::data_path("robots/irb120_with_base.capsules.ini")),
+                    Eigen::Isometry3d::Identity()});
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translate(Eigen::Vector3d(0.9, 0.2, 0.0)).rotate(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ()));
+  robots.push_back({"b", RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120_tool.capsules.ini")),
+                    X_WB});
+  cells.emplace_back("dh+urdf", std::move(robots));
+  return cells;
+}
+
+TEST(ConfigurationBatch, LanesAgreeWithTheScalarFkAndExactOnEveryTarget) {
+  // On every SIMD target of this build (the scalar fallback included), 10^5 seeded random
+  // configurations within the joint limits (spread over three cells): every capsule endpoint of
+  // the lane FK is within 1e-12 m of capsules_W's, and every pair's lane distance within 1e-12 m
+  // of the scalar exact distance of capsules_W's capsules.
+  const std::vector<std::string> targets = exact_simd_targets();
+  if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
+  const std::vector<Cell> cells = lane_cells();
+  std::vector<std::vector<PairIndex>> pairs(cells.size());
+  std::vector<ConfigurationBatch> batches;
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const Cell& cell = cells[k];
+    for (std::uint32_t a = 0; a < cell.num_components(); ++a) {
+      for (std::uint32_t b = a + 1; b < cell.num_components(); ++b) pairs[k].push_back({a, b});
+    }
+    batches.emplace_back(cell, pairs[k]);
+  }
+  ExactBackend exact, scalar;
+  std::vector<double> d;
+  for (const std::string& target : targets) {
+    exact_simd_force(target);
+    Rng rng(11);
+    double worst_point_m = 0.0, worst_distance_m = 0.0;
+    std::size_t configurations = 0;
+    for (std::size_t round = 0; configurations < 100000; ++round) {
+      const std::size_t k = round % cells.size();
+      ConfigurationBatch& batch = batches[k];
+      const std::size_t count = 1 + round % kConfigurationsPerBatch;
+      const std::vector<double> q = random_configurations(cells[k], count, rng);
+      batch.set_configurations(q);
+      d.resize(count * pairs[k].size());
+      batch.signed_distances(exact, d);
+      ASSERT_TRUE(batch.ran_in_lanes()) << target;
+      for (std::size_t c = 0; c < count; ++c) {
+        const std::span<const Capsule> caps = batch.capsules(c);
+        for (std::size_t i = 0; i < caps.size(); ++i) {
+          const Capsule lane = batch.lane_capsule(c, i);
+          ASSERT_EQ(lane.radius_m, caps[i].radius_m);
+          worst_point_m = std::max({worst_point_m, (lane.p0_W - caps[i].p0_W).norm(),
+                                    (lane.p1_W - caps[i].p1_W).norm()});
+        }
+        if (round % 7 != 0) continue;  // every seventh batch: each cell and count in turn
+        for (std::size_t p = 0; p < pairs[k].size(); ++p) {
+          const PairIndex& pair = pairs[k][p];
+          const double want = scalar.distance(caps[pair.a], caps[pair.b]).distance_m;
+          worst_distance_m =
+              std::max(worst_distance_m, std::abs(d[c * pairs[k].size() + p] - want));
+        }
+      }
+      configurations += count;
+    }
+    std::cout << target << ": worst endpoint " << worst_point_m << " m, worst distance "
+              << worst_distance_m << " m\n";
+    EXPECT_LE(worst_point_m, 1e-12) << target;
+    EXPECT_LE(worst_distance_m, 1e-12) << target;
+    EXPECT_GT(worst_point_m, 0.0) << target << ": the lane FK is not capsules_W's code";
+  }
+  exact_simd_force("");
+}
+
+TEST(ConfigurationBatch, OutsideTheLanesDomainTheScalarPathAnswers) {
+  // A joint angle beyond the vectorised sine's range (|q| > 39000 rad), or a non-finite one, sends
+  // the batch to the scalar path: the distances are the lean batch's over capsules_W's capsules
+  // (NaN for the capsules outside the domain); another backend never runs in lanes.
+  const Cell cell = Cell::load(kCell);
+  const std::vector<PairIndex> pairs = load_candidates(cell, "");
+  ConfigurationBatch batch(cell, pairs);
+  ExactBackend exact;
+  Rng rng(3);
+  std::vector<double> q = random_configurations(cell, 3, rng);
+  q[cell.num_joints() + 1] = 1e5;
+  std::vector<double> d(3 * pairs.size());
+  batch.set_configurations(q);
+  batch.signed_distances(exact, d);
+  EXPECT_FALSE(batch.ran_in_lanes());
+  std::vector<double> want(d.size());
+  CapsuleBuffer buffer;
+  std::vector<Capsule> all;
+  for (std::size_t c = 0; c < 3; ++c) {
+    for (const Capsule& cap : batch.capsules(c)) all.push_back(cap);
+  }
+  buffer.assign(all);
+  std::vector<PairIndex> batch_pairs;
+  for (std::uint32_t c = 0; c < 3; ++c) {
+    for (const PairIndex& p : pairs) {
+      batch_pairs.push_back({p.a + c * 12u, p.b + c * 12u});
+    }
+  }
+  exact.signed_distance_batch(buffer, batch_pairs, want);
+  for (std::size_t i = 0; i < d.size(); ++i) EXPECT_EQ(d[i], want[i]) << i;
+
+  q[cell.num_joints() + 1] = std::nan("");
+  batch.set_configurations(q);
+  batch.signed_distances(exact, d);
+  EXPECT_FALSE(batch.ran_in_lanes());
+  EXPECT_TRUE(std::isnan(d[pairs.size()]));
+  EXPECT_FALSE(std::isnan(d[0]));
+
+  PaperBackend paper;
+  q[cell.num_joints() + 1] = 0.0;
+  batch.set_configurations(q);
+  batch.signed_distances(paper, d);
+  EXPECT_FALSE(batch.ran_in_lanes());
 }
 
 TEST(ConfigurationBatch, RefusesWrongSizesAndIndices) {

@@ -2,9 +2,9 @@
 // exact_batch.cpp (hwy/foreach_target.h re-includes this file with a different HWY_TARGET each
 // time, hence the toggling include guard instead of #pragma once).
 //
-// The arithmetic is segment_kernel.hpp's, operation for operation (see there and exact.cpp for why
-// it is exact). It has no data-dependent branch at all: the method needs none (clamps are Min/Max),
-// and the one guard (parallel or degenerate, |da x db|^2 = 0) is a mask. Per pair it reads the
+// The arithmetic is segment_kernel.hpp's, operation for operation (capwatch/core/simd/
+// segment_lanes-inl.h, which the configuration batch shares; see exact.cpp for why it is exact).
+// It has no data-dependent branch at all. Per pair it reads the
 // 64-byte record of each capsule (CapsuleBuffer::records: 8 doubles, one aligned load per lane
 // width) and transposes the records of one vector of pairs in registers
 // (capwatch/core/simd/capsule_records-inl.h), which is four times cheaper than gathering the same
@@ -21,6 +21,7 @@
 #include "exact_batch.hpp"
 
 #include "capwatch/core/simd/capsule_records-inl.h"
+#include "capwatch/core/simd/segment_lanes-inl.h"
 
 #include <hwy/highway.h>
 
@@ -39,6 +40,8 @@ static_assert(sizeof(PairIndex) == sizeof(std::uint64_t) && alignof(PairIndex) =
 
 using simd_records::HWY_NAMESPACE::kFields;
 using simd_records::HWY_NAMESPACE::LoadRecords;
+using simd_segment::HWY_NAMESPACE::AxisDistance;
+using simd_segment::HWY_NAMESPACE::ClosestLanes;
 
 // Pairs [i, i + Lanes(d)) of `pairs`: distances (and points) written to `out` at those entries.
 template <bool kWithPoints, class D>
@@ -59,34 +62,9 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
   const auto rx = hn::Sub(b0x, a0x);
   const auto ry = hn::Sub(b0y, a0y);
   const auto rz = hn::Sub(b0z, a0z);
-
-  // s_line = ((r x db) . n) / |n|^2 with n = da x db (cross-product form, see exact.cpp).
-  const auto nx = hn::MulSub(day, dbz, hn::Mul(daz, dby));
-  const auto ny = hn::MulSub(daz, dbx, hn::Mul(dax, dbz));
-  const auto nz = hn::MulSub(dax, dby, hn::Mul(day, dbx));
-  const auto nn = hn::MulAdd(nx, nx, hn::MulAdd(ny, ny, hn::Mul(nz, nz)));
-  const auto wx = hn::MulSub(ry, dbz, hn::Mul(rz, dby));
-  const auto wy = hn::MulSub(rz, dbx, hn::Mul(rx, dbz));
-  const auto wz = hn::MulSub(rx, dby, hn::Mul(ry, dbx));
-  const auto wn = hn::MulAdd(wx, nx, hn::MulAdd(wy, ny, hn::Mul(wz, nz)));
-  const auto zero = hn::Zero(d);
-  const auto one = hn::Set(d, 1.0);
-  // Parallel or degenerate lanes (nn == 0) take s_line = 0; their 0/0 is computed and discarded.
-  const auto s_line = hn::IfThenElseZero(nn > zero, hn::Div(wn, nn));
-  const auto s1 = hn::Min(hn::Max(zero, s_line), one);
-
-  const auto ab = hn::MulAdd(dax, dbx, hn::MulAdd(day, dby, hn::Mul(daz, dbz)));
-  const auto ra = hn::MulAdd(rx, dax, hn::MulAdd(ry, day, hn::Mul(rz, daz)));
-  const auto rb = hn::MulAdd(rx, dbx, hn::MulAdd(ry, dby, hn::Mul(rz, dbz)));
-  // Clamp and reproject: t = clamp(T(s1)), s = clamp(S(t)).
-  const auto t = hn::Min(hn::Max(zero, hn::Mul(hn::MulSub(ab, s1, rb), inv_bb)), one);
-  const auto s = hn::Min(hn::Max(zero, hn::Mul(hn::MulAdd(ab, t, ra), inv_aa)), one);
-
-  // a(s) - b(t) = s da - (t db + r).
-  const auto ex = hn::MulSub(s, dax, hn::MulAdd(t, dbx, rx));
-  const auto ey = hn::MulSub(s, day, hn::MulAdd(t, dby, ry));
-  const auto ez = hn::MulSub(s, daz, hn::MulAdd(t, dbz, rz));
-  const auto axis_m = hn::Sqrt(hn::MulAdd(ex, ex, hn::MulAdd(ey, ey, hn::Mul(ez, ez))));
+  const auto c = ClosestLanes(d, rx, ry, rz, dax, day, daz, inv_aa, dbx, dby, dbz, inv_bb);
+  const auto s = c.s, t = c.t;
+  const auto axis_m = AxisDistance(c);
   hn::StoreU(hn::Sub(hn::Sub(axis_m, fa[RF::kRecordRadius]), fb[RF::kRecordRadius]), d,
              out.distance_m + i);
 
@@ -100,6 +78,7 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
     const auto packed = hn::LoadU(du, reinterpret_cast<const std::uint64_t*>(pairs + i));
     const auto ia = hn::BitCast(di, hn::And(packed, hn::Set(du, 0xFFFFFFFFull)));
     const auto ib = hn::BitCast(di, hn::ShiftRight<32>(packed));
+    const auto one = hn::Set(d, 1.0);
     const auto s_is_1 = s == one;
     const auto t_is_1 = t == one;
     const auto pax =

@@ -26,6 +26,7 @@ struct CellRobot {
 };
 
 class Cell;
+class ConfigurationBatch;
 
 /// The per-thread scratch of a cell's forward kinematics (one FK result per robot), so that
 /// capsules_W allocates nothing and the cell itself stays immutable and shareable between threads.
@@ -103,6 +104,9 @@ class Cell {
   std::vector<Capsule> make_capsule_buffer() const { return std::vector<Capsule>(num_components()); }
 
  private:
+  // Runs the fast path below in SIMD lanes (config_batch.cpp reads fast_).
+  friend class ConfigurationBatch;
+
   std::string source_;
   std::vector<CellRobot> robots_;
   std::size_t num_joints_ = 0;

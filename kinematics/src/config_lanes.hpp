@@ -1,0 +1,80 @@
+#pragma once
+// The lane path of configuration batches (private to kinematics): forward kinematics of
+// kLaneBlock configurations at once, one configuration per SIMD lane, and the exact signed
+// distance of each pair across those lanes. config_lanes-inl.h is the kernel (compiled per
+// Highway target by config_lanes.cpp); a build without SIMD has no lane path (available() is
+// false) and the batch takes its scalar path.
+//
+// Data layout, everything structure of arrays across configurations (no transposition anywhere):
+//  - joints: block b's joint j of its kLaneBlock configurations at q[(b * num_joints + j) * 8 ...];
+//  - capsules: block b's component i, field f (LaneField) at
+//    capsules[((b * num_components + i) * kLaneFields + f) * kLaneBlock ...];
+//  - distances: block b's pair k at distance_m[(b * num_pairs + k) * kLaneBlock ...].
+
+#include "capwatch/core/capsule.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace capwatch::kinematics::config_lanes {
+
+/// Configurations per block: the most doubles a vector holds (AVX-512); narrower targets run a
+/// block as several vectors.
+inline constexpr std::size_t kLaneBlock = 8;
+
+/// The per-capsule quantities a pair needs, one lane vector each: as CapsuleBuffer's record.
+enum LaneField : std::size_t { kP0x, kP0y, kP0z, kDx, kDy, kDz, kInvLengthSq, kLaneFields };
+
+/// One joint of a chain as Cell's fast path holds it (see Cell::FastJoint), in plain arrays.
+struct Joint {
+  double R_PJ[3][3];  ///< [row][column]
+  double p_PJ[3];
+  bool rotates = false;
+  bool translates = false;
+  bool prismatic = false;
+  int axis_index = 0;  ///< 0, 1, 2: the joint turns or slides about +-x, +-y, +-z of its frame
+  double axis_sign = 1.0;
+};
+
+/// One robot's chain (see Cell::FastChain).
+struct Chain {
+  double R_W0[3][3];
+  double p_W0[3];
+  std::vector<Joint> joints;
+  double p_JF[3];
+  bool flange_translates = false;
+  bool skip_last_turn = false;
+  bool tool = false;
+  double tool_length_m = 0.0;
+  bool base = false;
+  Capsule base_W;
+  std::size_t first_joint = 0;
+  std::size_t first_component = 0;
+};
+
+/// A cell as the lane kernel reads it.
+struct Plan {
+  std::vector<Chain> chains;
+  std::size_t num_joints = 0;
+  std::size_t num_components = 0;
+  std::vector<double> radius_m;  ///< per component
+};
+
+/// Whether this build has the lane kernel.
+bool available();
+
+/// FK of `blocks` blocks (q and capsules as in the file comment). False when a capsule point of
+/// some lane is outside the capsule domain or not finite, or a joint angle is outside the range
+/// the vectorised sine and cosine cover (|angle| <= kMaxLaneAngle_rad): the caller then takes the
+/// scalar path.
+bool forward(const Plan& plan, const double* q, std::size_t blocks, double* capsules);
+
+/// Signed distance of every pair in every lane of `blocks` blocks of capsules from forward().
+void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_pairs,
+                      const double* capsules, std::size_t blocks, double* distance_m);
+
+/// Highway's Sin and Cos (hwy/contrib/math) are documented to 3 ulp within this range.
+inline constexpr double kMaxLaneAngle_rad = 39000.0;
+
+}  // namespace capwatch::kinematics::config_lanes
