@@ -51,6 +51,7 @@ std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cel
   plan->num_joints = cell.num_joints();
   plan->num_components = cell.num_components();
   plan->radius_m.assign(cell.num_components(), 0.0);
+  plan->check_points = false;
   for (std::size_t r = 0; r < cell.robots_.size(); ++r) {
     const Cell::FastChain& f = cell.fast_[r];
     lanes::Chain c;
@@ -86,6 +87,18 @@ std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cel
     for (const double radius : f.link_radius_m) plan->radius_m[i++] = radius;
     if (f.tool) plan->radius_m[i++] = f.tool_radius_m;
     if (f.base) plan->radius_m[i++] = f.base_W.radius_m;
+    // Rotations keep lengths: with revolute joints only, every point of the chain is within the
+    // sum of the fixed translations of the base position (the tool runs along a unit axis).
+    double reach_m = Eigen::Vector3d(f.p_W0).norm() + f.p_JF.norm() + f.tool_length_m;
+    bool revolute = true;
+    for (std::size_t k = 0; k < f.joints.size(); ++k) {
+      if (k > 0) reach_m += f.joints[k].p_PJ.norm();
+      revolute = revolute && !f.joints[k].prismatic;
+    }
+    // Half the domain: room for any rounding; a static base outside the domain is checked too.
+    if (!revolute || !(reach_m <= 0.5 * kMaxCoordinate_m) || (f.base && !is_valid(f.base_W))) {
+      plan->check_points = true;
+    }
     plan->chains.push_back(std::move(c));
   }
   return plan;
@@ -102,6 +115,16 @@ void ConfigurationBatch::set_configurations(std::span<const double> q) {
   count_ = q.size() / n;
   std::copy(q.begin(), q.end(), q_.begin());
   std::fill(have_capsules_.begin(), have_capsules_.end(), 0);
+  if (!plan_) return;
+  // The joints in lanes (config_lanes.hpp); the lanes of the last block past count() repeat the
+  // last configuration.
+  const std::size_t block = lanes::kLaneBlock;
+  const std::size_t padded = (count_ + block - 1) / block * block;
+  for (std::size_t c = 0; c < padded; ++c) {
+    const double* from = q.data() + std::min(c, count_ - 1) * n;
+    double* to = lane_q_.data() + (c / block) * n * block + c % block;
+    for (std::size_t j = 0; j < n; ++j) to[j * block] = from[j];
+  }
 }
 
 std::span<const Capsule> ConfigurationBatch::capsules(std::size_t c) {
@@ -141,25 +164,10 @@ void ConfigurationBatch::scalar_capsules() {
 }
 
 bool ConfigurationBatch::run_lanes(std::span<double> distance_m) {
-  const std::size_t n = cell_->num_joints();
-  const std::size_t block = lanes::kLaneBlock;
-  const std::size_t blocks = (count_ + block - 1) / block;
-  // The joints in lanes; the lanes past count() repeat the last configuration.
-  for (std::size_t b = 0; b < blocks; ++b) {
-    for (std::size_t lane = 0; lane < block; ++lane) {
-      const std::size_t c = std::min(b * block + lane, count_ - 1);
-      for (std::size_t j = 0; j < n; ++j) lane_q_[(b * n + j) * block + lane] = q_[c * n + j];
-    }
-  }
+  const std::size_t blocks = (count_ + lanes::kLaneBlock - 1) / lanes::kLaneBlock;
   if (!lanes::forward(*plan_, lane_q_.data(), blocks, lane_capsules_.data())) return false;
-  const std::size_t num_pairs = pairs_.size();
-  lanes::signed_distances(*plan_, pairs_.data(), num_pairs, lane_capsules_.data(), blocks,
-                          lane_distance_m_.data());
-  for (std::size_t c = 0; c < count_; ++c) {
-    const double* from = lane_distance_m_.data() + (c / block) * num_pairs * block + c % block;
-    double* to = distance_m.data() + c * num_pairs;
-    for (std::size_t k = 0; k < num_pairs; ++k) to[k] = from[k * block];
-  }
+  lanes::signed_distances(*plan_, pairs_.data(), pairs_.size(), lane_capsules_.data(), count_,
+                          distance_m.data());
   return true;
 }
 

@@ -20,12 +20,14 @@
 
 #include "config_lanes.hpp"
 
+#include "capwatch/core/simd/capsule_records-inl.h"
 #include "capwatch/core/simd/segment_lanes-inl.h"
 
 #include <hwy/contrib/math/math-inl.h>
 #include <hwy/highway.h>
 
 #include <cstddef>
+#include <cstring>
 #include <limits>
 
 HWY_BEFORE_NAMESPACE();
@@ -52,7 +54,8 @@ struct CapsuleLanes {
   double* at(std::size_t i, std::size_t f) const { return base + (i * kLaneFields + f) * kLaneBlock; }
 };
 
-HWY_INLINE void CheckPoint(D d, const Point& p, M& ok) {
+HWY_INLINE void CheckPoint(D d, const Point& p, M& ok, bool check) {
+  if (!check) return;
   const V limit = hn::Set(d, kMaxCoordinate_m);
   // |x| <= limit is false for NaN: one test for the domain and finiteness (as is_valid).
   for (int k = 0; k < 3; ++k) ok = hn::And(ok, hn::Le(hn::Abs(p.x[k]), limit));
@@ -60,8 +63,8 @@ HWY_INLINE void CheckPoint(D d, const Point& p, M& ok) {
 
 // Component i from p0 to p1: its p0, d = p1 - p0 and 1/|d|^2 (CapsuleBuffer::set's quantities).
 HWY_INLINE void StoreCapsule(D d, const CapsuleLanes& out, std::size_t i, const Point& p0,
-                             const Point& p1, M& ok) {
-  CheckPoint(d, p1, ok);  // p0 is the previous capsule's p1 or checked by the caller
+                             const Point& p1, M& ok, bool check) {
+  CheckPoint(d, p1, ok, check);  // p0 is the previous capsule's p1 or checked by the caller
   V dv[3];
   for (int k = 0; k < 3; ++k) {
     dv[k] = hn::Sub(p1.x[k], p0.x[k]);
@@ -99,7 +102,7 @@ HWY_INLINE V RowTimesConstants(D d, const V (&row)[3], const double (&c)[3]) {
 
 // One chain in the lanes of one vector; q points at the chain's first joint, lane offset applied.
 HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
-                             const CapsuleLanes& out, M& ok) {
+                             const CapsuleLanes& out, M& ok, bool check) {
   const std::size_t n = f.joints.size();
   V R[3][3];
   Point p;
@@ -107,7 +110,7 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
     for (int c = 0; c < 3; ++c) R[r][c] = hn::Set(d, f.R_W0[r][c]);
     p.x[r] = hn::Set(d, f.p_W0[r]);
   }
-  CheckPoint(d, p, ok);
+  CheckPoint(d, p, ok, check);
   Point axis_W;
   Point p0_prev = p;
   const V max_angle = hn::Set(d, kMaxLaneAngle_rad);
@@ -130,7 +133,7 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
           for (int c = 0; c < 3; ++c) R[r][c] = turned[r][c];
         }
       }
-      StoreCapsule(d, out, first + i - 1, p0_prev, p, ok);
+      StoreCapsule(d, out, first + i - 1, p0_prev, p, ok, check);
       p0_prev = p;
     }
     for (int r = 0; r < 3; ++r) {
@@ -159,13 +162,13 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
   if (f.flange_translates) {
     for (int r = 0; r < 3; ++r) flange.x[r] = hn::Add(p.x[r], RowTimesConstants(d, R[r], f.p_JF));
   }
-  StoreCapsule(d, out, first + n - 1, p0_prev, flange, ok);
+  StoreCapsule(d, out, first + n - 1, p0_prev, flange, ok, check);
   std::size_t next = first + n;
   if (f.tool) {
     Point tip;
     const V length = hn::Set(d, f.tool_length_m);
     for (int r = 0; r < 3; ++r) tip.x[r] = hn::MulAdd(length, axis_W.x[r], flange.x[r]);
-    StoreCapsule(d, out, next, flange, tip, ok);
+    StoreCapsule(d, out, next, flange, tip, ok, check);
     ++next;
   }
   if (f.base) {
@@ -174,8 +177,8 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
       b0.x[r] = hn::Set(d, f.base_W.p0_W[r]);
       b1.x[r] = hn::Set(d, f.base_W.p1_W[r]);
     }
-    CheckPoint(d, b0, ok);
-    StoreCapsule(d, out, next, b0, b1, ok);
+    CheckPoint(d, b0, ok, check);
+    StoreCapsule(d, out, next, b0, b1, ok, check);
   }
 }
 
@@ -190,41 +193,66 @@ HWY_NOINLINE bool Forward(const Plan& plan, const double* HWY_RESTRICT q, std::s
     for (std::size_t g = 0; g < kLaneBlock; g += lanes) {
       const CapsuleLanes out{cb + g};
       for (const Chain& f : plan.chains) {
-        ForwardChain(d, f, qb + f.first_joint * kLaneBlock + g, out, ok);
+        ForwardChain(d, f, qb + f.first_joint * kLaneBlock + g, out, ok, plan.check_points);
       }
     }
   }
   return hn::AllTrue(d, ok);
 }
 
-HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRICT pairs,
-                                  std::size_t num_pairs, const double* HWY_RESTRICT capsules,
-                                  std::size_t blocks, double* HWY_RESTRICT distance_m) {
+// Pair k's signed distance in the lanes [g, g + Lanes) of block cb.
+HWY_INLINE V PairDistance(D d, const Plan& plan, const PairIndex& pair, const double* cb,
+                          std::size_t g) {
   using simd_segment::HWY_NAMESPACE::AxisDistance;
   using simd_segment::HWY_NAMESPACE::ClosestLanes;
+  const double* fa = cb + pair.a * kLaneFields * kLaneBlock + g;
+  const double* fb = cb + pair.b * kLaneFields * kLaneBlock + g;
+  auto load = [&](const double* field, std::size_t f) {
+    return hn::LoadU(d, field + f * kLaneBlock);
+  };
+  // r = b0 - a0: the problem in the frame at a0.
+  const V rx = hn::Sub(load(fb, kP0x), load(fa, kP0x));
+  const V ry = hn::Sub(load(fb, kP0y), load(fa, kP0y));
+  const V rz = hn::Sub(load(fb, kP0z), load(fa, kP0z));
+  const auto c = ClosestLanes(d, rx, ry, rz, load(fa, kDx), load(fa, kDy), load(fa, kDz),
+                              load(fa, kInvLengthSq), load(fb, kDx), load(fb, kDy), load(fb, kDz),
+                              load(fb, kInvLengthSq));
+  return hn::Sub(hn::Sub(AxisDistance(c), hn::Set(d, plan.radius_m[pair.a])),
+                 hn::Set(d, plan.radius_m[pair.b]));
+}
+
+HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRICT pairs,
+                                  std::size_t num_pairs, const double* HWY_RESTRICT capsules,
+                                  std::size_t count, double* HWY_RESTRICT distance_m) {
+  using simd_records::HWY_NAMESPACE::Transpose;
   const D d;
+  constexpr std::size_t kN = hn::MaxLanes(D());
+  static_assert(kN == hn::MaxLanes(D()), "a vector of pairs per vector of configurations");
   const std::size_t lanes = hn::Lanes(d);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const double* cb = capsules + b * plan.num_components * kLaneFields * kLaneBlock;
-    double* ob = distance_m + b * num_pairs * kLaneBlock;
-    for (std::size_t k = 0; k < num_pairs; ++k) {
-      const double* fa = cb + pairs[k].a * kLaneFields * kLaneBlock;
-      const double* fb = cb + pairs[k].b * kLaneFields * kLaneBlock;
-      const V ra = hn::Set(d, plan.radius_m[pairs[k].a]);
-      const V rb = hn::Set(d, plan.radius_m[pairs[k].b]);
-      for (std::size_t g = 0; g < kLaneBlock; g += lanes) {
-        auto load = [&](const double* field, std::size_t f) {
-          return hn::LoadU(d, field + f * kLaneBlock + g);
-        };
-        // r = b0 - a0: the problem in the frame at a0.
-        const V rx = hn::Sub(load(fb, kP0x), load(fa, kP0x));
-        const V ry = hn::Sub(load(fb, kP0y), load(fa, kP0y));
-        const V rz = hn::Sub(load(fb, kP0z), load(fa, kP0z));
-        const auto c =
-            ClosestLanes(d, rx, ry, rz, load(fa, kDx), load(fa, kDy), load(fa, kDz),
-                         load(fa, kInvLengthSq), load(fb, kDx), load(fb, kDy), load(fb, kDz),
-                         load(fb, kInvLengthSq));
-        hn::StoreU(hn::Sub(hn::Sub(AxisDistance(c), ra), rb), d, ob + k * kLaneBlock + g);
+  HWY_ALIGN double tail[kN];
+  // Per vector of configurations, Lanes pairs at a time: their distances (one vector per pair,
+  // configurations in lanes) transposed in registers into one vector per configuration (those
+  // pairs in lanes), stored where that configuration's pairs are.
+  for (std::size_t c0 = 0; c0 < count; c0 += lanes) {
+    const double* cb =
+        capsules + (c0 / kLaneBlock) * plan.num_components * kLaneFields * kLaneBlock;
+    const std::size_t g = c0 % kLaneBlock;
+    const std::size_t rows = count - c0 < lanes ? count - c0 : lanes;
+    for (std::size_t k0 = 0; k0 < num_pairs; k0 += lanes) {
+      const std::size_t cols = num_pairs - k0 < lanes ? num_pairs - k0 : lanes;
+      hn::Vec<D> v[kN];
+      for (std::size_t m = 0; m < kN; ++m) {
+        v[m] = PairDistance(d, plan, pairs[k0 + (m < cols ? m : cols - 1)], cb, g);
+      }
+      Transpose(d, v);
+      for (std::size_t m = 0; m < rows; ++m) {
+        double* to = distance_m + (c0 + m) * num_pairs + k0;
+        if (cols == lanes) {
+          hn::StoreU(v[m], d, to);
+        } else {
+          hn::Store(v[m], d, tail);
+          std::memcpy(to, tail, cols * sizeof(double));
+        }
       }
     }
   }

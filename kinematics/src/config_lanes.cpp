@@ -28,8 +28,8 @@ bool forward(const Plan& plan, const double* q, std::size_t blocks, double* caps
 }
 
 void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_pairs,
-                      const double* capsules, std::size_t blocks, double* distance_m) {
-  HWY_DYNAMIC_DISPATCH(SignedDistances)(plan, pairs, num_pairs, capsules, blocks, distance_m);
+                      const double* capsules, std::size_t count, double* distance_m) {
+  HWY_DYNAMIC_DISPATCH(SignedDistances)(plan, pairs, num_pairs, capsules, count, distance_m);
 }
 
 }  // namespace capwatch::kinematics::config_lanes

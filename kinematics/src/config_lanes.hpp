@@ -9,7 +9,8 @@
 //  - joints: block b's joint j of its kLaneBlock configurations at q[(b * num_joints + j) * 8 ...];
 //  - capsules: block b's component i, field f (LaneField) at
 //    capsules[((b * num_components + i) * kLaneFields + f) * kLaneBlock ...];
-//  - distances: block b's pair k at distance_m[(b * num_pairs + k) * kLaneBlock ...].
+//  - distances: as ConfigurationBatch::signed_distances gives them, configuration c's pair k at
+//    distance_m[c * num_pairs + k] (transposed in registers).
 
 #include "capwatch/core/capsule.hpp"
 
@@ -59,6 +60,10 @@ struct Plan {
   std::size_t num_joints = 0;
   std::size_t num_components = 0;
   std::vector<double> radius_m;  ///< per component
+  /// Whether forward() must check every capsule point against the capsule domain: false when no
+  /// point can leave it for finite joint angles (revolute chains whose base distance plus the
+  /// lengths of their fixed translations stays well inside it).
+  bool check_points = true;
 };
 
 /// Whether this build has the lane kernel.
@@ -70,9 +75,10 @@ bool available();
 /// scalar path.
 bool forward(const Plan& plan, const double* q, std::size_t blocks, double* capsules);
 
-/// Signed distance of every pair in every lane of `blocks` blocks of capsules from forward().
+/// Signed distance of every pair in the first `count` configurations of the capsules from
+/// forward().
 void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_pairs,
-                      const double* capsules, std::size_t blocks, double* distance_m);
+                      const double* capsules, std::size_t count, double* distance_m);
 
 /// Highway's Sin and Cos (hwy/contrib/math) are documented to 3 ulp within this range.
 inline constexpr double kMaxLaneAngle_rad = 39000.0;
