@@ -10,8 +10,9 @@
 //    kernel forced onto its portable scalar target), fcl and bullet;
 //  - config_batch/<cell>: a configuration batch (kinematics/config_batch.hpp) of 8 seeded random
 //    configurations: FK of the whole cell and the exact signed distance of every cross-robot
-//    candidate pair (the cycle's inter scope) in each,
-//    counter ns_per_config (thread CPU time per configuration).
+//    candidate pair (the cycle's inter scope) in each (in SIMD lanes, one configuration per lane,
+//    in a SIMD build), counter ns_per_config (thread CPU time per configuration) and lanes (1 when
+//    the batch ran in lanes).
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/rng.hpp"
@@ -150,6 +151,7 @@ void bench_config_batch(benchmark::State& state, const std::string& cell_name) {
   state.SetItemsProcessed(static_cast<std::int64_t>(configs));
   state.counters["pairs"] = static_cast<double>(pairs.size());
   state.counters["ns_per_config"] = cpu_ns / configs;
+  state.counters["lanes"] = batch.ran_in_lanes() ? 1.0 : 0.0;
   state.SetLabel(exact_simd_target());
 }
 
