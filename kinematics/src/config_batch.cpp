@@ -41,7 +41,6 @@ ConfigurationBatch::ConfigurationBatch(const Cell& cell, std::vector<PairIndex> 
     const std::size_t blocks = (max_configurations_ + lanes::kLaneBlock - 1) / lanes::kLaneBlock;
     lane_q_.assign(blocks * cell.num_joints() * lanes::kLaneBlock, 0.0);
     lane_capsules_.assign(blocks * num_components_ * lanes::kLaneFields * lanes::kLaneBlock, 0.0);
-    lane_distance_m_.assign(blocks * pairs_.size() * lanes::kLaneBlock, 0.0);
   }
 }
 

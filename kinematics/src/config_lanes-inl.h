@@ -227,7 +227,6 @@ HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRIC
   using simd_records::HWY_NAMESPACE::Transpose;
   const D d;
   constexpr std::size_t kN = hn::MaxLanes(D());
-  static_assert(kN == hn::MaxLanes(D()), "a vector of pairs per vector of configurations");
   const std::size_t lanes = hn::Lanes(d);
   HWY_ALIGN double tail[kN];
   // Per vector of configurations, Lanes pairs at a time: their distances (one vector per pair,

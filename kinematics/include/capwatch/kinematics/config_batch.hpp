@@ -86,11 +86,10 @@ class ConfigurationBatch {
   CapsuleBuffer buffer_;                     // the stored configurations' capsules
   std::vector<PairIndex> batch_pairs_;       // pairs_ repeated per configuration
   std::vector<DistanceResult> results_;      // the paper solver's full results
-  // The lane path (config_lanes.hpp): the cell's plan (empty when a chain has a joint about a
-  // general axis), joints and capsules in lanes, and the distances per block.
+  // The lane path (config_lanes.hpp): the cell's plan, and the joints and capsules in lanes.
   std::shared_ptr<const config_lanes::Plan> plan_;  // null: no lane path for this cell or build
   bool ran_in_lanes_ = false;
-  std::vector<double> lane_q_, lane_capsules_, lane_distance_m_;
+  std::vector<double> lane_q_, lane_capsules_;
 };
 
 }  // namespace capwatch::kinematics
