@@ -240,8 +240,9 @@ HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRIC
     for (std::size_t k0 = 0; k0 < num_pairs; k0 += lanes) {
       const std::size_t cols = num_pairs - k0 < lanes ? num_pairs - k0 : lanes;
       hn::Vec<D> v[kN];
+      // Past the last pair: zeros, transposed into lanes that are not stored.
       for (std::size_t m = 0; m < kN; ++m) {
-        v[m] = PairDistance(d, plan, pairs[k0 + (m < cols ? m : cols - 1)], cb, g);
+        v[m] = m < cols ? PairDistance(d, plan, pairs[k0 + m], cb, g) : hn::Zero(d);
       }
       Transpose(d, v);
       for (std::size_t m = 0; m < rows; ++m) {
