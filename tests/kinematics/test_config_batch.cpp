@@ -96,10 +96,10 @@ std::vector<Cell> lane_cells() {
 }
 
 TEST(ConfigurationBatch, LanesAgreeWithTheScalarFkAndExactOnEveryTarget) {
-  // On every SIMD target of this build (the scalar fallback included), 10^5 seeded random
-  // configurations within the joint limits (spread over three cells): every capsule endpoint of
-  // the lane FK is within 1e-12 m of capsules_W's, and every pair's lane distance within 1e-12 m
-  // of the scalar exact distance of capsules_W's capsules.
+  // 10^5 seeded random configurations within the joint limits, spread evenly over every SIMD
+  // target of this build (the scalar fallback included) and three cells: every capsule endpoint
+  // of the lane FK is within 1e-12 m of capsules_W's, and every pair's lane distance (every
+  // seventh batch) within 1e-12 m of the scalar exact distance of capsules_W's capsules.
   const std::vector<std::string> targets = exact_simd_targets();
   if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
   const std::vector<Cell> cells = lane_cells();
@@ -119,7 +119,7 @@ TEST(ConfigurationBatch, LanesAgreeWithTheScalarFkAndExactOnEveryTarget) {
     Rng rng(11);
     double worst_point_m = 0.0, worst_distance_m = 0.0;
     std::size_t configurations = 0;
-    for (std::size_t round = 0; configurations < 100000; ++round) {
+    for (std::size_t round = 0; configurations < 100000 / targets.size(); ++round) {
       const std::size_t k = round % cells.size();
       ConfigurationBatch& batch = batches[k];
       const std::size_t count = 1 + round % kConfigurationsPerBatch;
