@@ -44,7 +44,10 @@ endif()
 # The arithmetic of the checks is the written one: no compiler-fused a*b+c, so that every target
 # and the scalar check round alike.
 set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
-  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;$<$<CXX_COMPILER_ID:GNU>:-fno-tree-slp-vectorize>")
+# The watchdog cycle's square roots vectorise only where they need not set errno (a negative
+# argument, which a norm never is; the values are the same).
+set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC

@@ -122,18 +122,24 @@ DistanceResult check_result(const Capsule& a, const Capsule& b, const BackendCap
   return r;
 }
 
-DistanceResult DistanceBackend::distance(const Capsule& a, const Capsule& b) {
-  if (!is_valid(a) || !is_valid(b)) return failed_result();
+DistanceResult DistanceBackend::checked_distance(const Capsule& a, const Capsule& b) {
+  // check_result, through its fast test, and the answer returned as it is when it passes, which is
+  // what check_result would do. The pair's part of the fast test does not depend on the answer:
+  // computed after the backend's call (so that nothing is kept across it) but independent of its
+  // result, it runs while the backend's last operations complete.
+  DistanceResult r = do_distance(a, b);
   const BackendCapabilities caps = capabilities();
-  // check_result, with the pair's part of its fast test computed before the backend runs (it does
-  // not depend on the answer, so the processor overlaps it with the backend's latency), and the
-  // answer returned as it is when it passes, which is what check_result would do.
   check_detail::SegmentBounds bounds;
   const bool fast = fast_bounds(a, b, caps, bounds);
-  DistanceResult r = do_distance(a, b);
-  // One returned object on both paths, so that it is built in place (no copy of the result).
+  // One returned object on every path, so that do_distance builds it in the caller's result (no
+  // copy of the result; a copy would read it back before its stores have retired).
   if (!(fast && r.ok() && passes_fast(bounds, caps, r))) r = check_result(a, b, caps, r);
   return r;
+}
+
+DistanceResult DistanceBackend::distance(const Capsule& a, const Capsule& b) {
+  if (!is_valid(a) || !is_valid(b)) return failed_result();
+  return checked_distance(a, b);
 }
 
 bool DistanceBackend::intersects(const Capsule& a, const Capsule& b, double inflate_m) {

@@ -252,9 +252,10 @@ class ScriptedBackend final : public DistanceBackend {
   }
   std::vector<double> distance_m;
   std::vector<Eigen::Vector3d> point_a_W, point_b_W;
+  DistanceResult answer;  ///< what do_distance answers
 
  protected:
-  DistanceResult do_distance(const Capsule&, const Capsule&) override { return {}; }
+  DistanceResult do_distance(const Capsule&, const Capsule&) override { return answer; }
   void do_signed_distance_batch(const CapsuleBuffer&, std::span<const PairIndex> pairs,
                                 std::span<double> d) override {
     for (std::size_t i = 0; i < pairs.size(); ++i) d[i] = distance_m[i];
@@ -274,13 +275,13 @@ class ScriptedBackend final : public DistanceBackend {
 };
 
 TEST(CheckResult, TheFastTestsDecideExactlyAsTheWrittenContract) {
-  // Proves that the cheap checks (the fast test of check_result and the vectorised check of the
-  // lean batches, which fall back to the full comparisons for what they do not pass) accept and
-  // reject exactly what the contract in backend.hpp says: answers 0.5 and 1.5 tolerances beyond
-  // and inside each bound (the endpoint pairs, the bounding spheres, zero axis distance, the
-  // witness points' distance), for pairs near the origin, 3e5 m away and with large radii, and
-  // for tolerances above and below the fast tests' minimum. Every pair is also answered through
-  // check_signed_distance; all four must agree with the contract on every answer.
+  // Proves that the cheap checks (the fast test of check_result and of distance(), and the
+  // vectorised check of the lean batches, which fall back to the full comparisons for what they do
+  // not pass) accept and reject exactly what the contract in backend.hpp says: answers 0.5 and 1.5
+  // tolerances beyond and inside each bound (the endpoint pairs, the bounding spheres, zero axis
+  // distance, the witness points' distance), for pairs near the origin, 3e5 m away and with large
+  // radii, and for tolerances above and below the fast tests' minimum. Every pair is also answered through
+  // distance() and check_signed_distance; all five must agree with the contract on every answer.
   std::size_t rejected = 0, accepted = 0;
   for (const double ct : {1e-6, 5e-3, 1e-9}) {
     for (const int variant : {0, 1, 2}) {
@@ -338,6 +339,14 @@ TEST(CheckResult, TheFastTestsDecideExactlyAsTheWrittenContract) {
             BackendCapabilities caps;
             caps.check_tolerance = ct;
             EXPECT_EQ(check_result(a, b, caps, r).ok(), want) << "axis " << axis << " gap " << gap;
+            // The scalar fast path of distance(), which passes an answer without check_result.
+            backend.answer = r;
+            const DistanceResult via_distance = backend.distance(a, b);
+            EXPECT_EQ(via_distance.ok(), want) << "distance(), axis " << axis << " gap " << gap;
+            if (via_distance.ok()) {
+              EXPECT_EQ(via_distance.distance_m, d) << "kept unchanged";
+              EXPECT_EQ(via_distance.point_a_W, pa);
+            }
             EXPECT_EQ(!std::isnan(check_signed_distance(a, b, caps, d, &pa, &pb)),
                       contract_passes(a, b, ct, d, lean_axis, &pa, &pb));
             // The lean batches.

@@ -58,9 +58,19 @@ double* xyz(std::span<Eigen::Vector3d> points) {
 
 }  // namespace
 
-SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
-                                            const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
-  // Plain doubles, no Eigen temporaries: this is the per-call hot path of every watchdog cycle.
+namespace {
+
+// The exact method for one pair, written straight into its outputs: the axis distance, the
+// parameters and the closest points (pa on segment a, pb on segment b). Inlined into do_distance,
+// the per-call path: no call, and the points stored component by component into the result (a
+// point built on the stack and copied as a Vector3d costs a stalled store-to-load forwarding). No
+// branch on the data either: the clamps and the endpoint choices are selects between values
+// computed in every case, as in the batch kernel.
+[[gnu::always_inline]] inline void closest_points(const Eigen::Vector3d& a0,
+                                                  const Eigen::Vector3d& a1,
+                                                  const Eigen::Vector3d& b0,
+                                                  const Eigen::Vector3d& b1, double& axis_m,
+                                                  double& s, double& t, double* pa, double* pb) {
   const double dax = a1.x() - a0.x(), day = a1.y() - a0.y(), daz = a1.z() - a0.z();
   const double dbx = b1.x() - b0.x(), dby = b1.y() - b0.y(), dbz = b1.z() - b0.z();
   const double rx = b0.x() - a0.x(), ry = b0.y() - a0.y(), rz = b0.z() - a0.z();
@@ -69,38 +79,42 @@ SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eig
   const double inv_bb = CapsuleBuffer::inverse_length_sq(dbx * dbx + dby * dby + dbz * dbz);
   const exact_detail::ClosestParameters c =
       exact_detail::closest_parameters(rx, ry, rz, dax, day, daz, inv_aa, dbx, dby, dbz, inv_bb);
-
-  SegmentClosestPoints out;
-  out.s = c.s;
-  out.t = c.t;
-  out.distance = std::sqrt(c.distance_sq_m2);
+  axis_m = std::sqrt(c.distance_sq_m2);
+  s = c.s;
+  t = c.t;
   // Endpoints bit-exactly (at s = 0, p0 + 0 * d is p0 already), interior points from the start.
-  if (c.s >= 1.0) {
-    out.point_a = a1;
-  } else {
-    out.point_a = {a0.x() + c.s * dax, a0.y() + c.s * day, a0.z() + c.s * daz};
-  }
-  if (c.t >= 1.0) {
-    out.point_b = b1;
-  } else {
-    out.point_b = {b0.x() + c.t * dbx, b0.y() + c.t * dby, b0.z() + c.t * dbz};
-  }
+  using exact_detail::end_or;
+  pa[0] = end_or(c.s, a1.x(), a0.x() + c.s * dax);
+  pa[1] = end_or(c.s, a1.y(), a0.y() + c.s * day);
+  pa[2] = end_or(c.s, a1.z(), a0.z() + c.s * daz);
+  pb[0] = end_or(c.t, b1.x(), b0.x() + c.t * dbx);
+  pb[1] = end_or(c.t, b1.y(), b0.y() + c.t * dby);
+  pb[2] = end_or(c.t, b1.z(), b0.z() + c.t * dbz);
+}
+
+}  // namespace
+
+SegmentClosestPoints segment_closest_points(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                                            const Eigen::Vector3d& b0, const Eigen::Vector3d& b1) {
+  SegmentClosestPoints out;
+  closest_points(a0, a1, b0, b1, out.distance, out.s, out.t, out.point_a.data(),
+                 out.point_b.data());
   return out;
 }
 
 ExactBackend::ExactBackend() { exact_simd_target(); }
 
 DistanceResult ExactBackend::do_distance(const Capsule& a, const Capsule& b) {
-  const SegmentClosestPoints c = segment_closest_points(a.p0_W, a.p1_W, b.p0_W, b.p1_W);
-  // Built in one go (the diagnostics keep their defaults) rather than default-built and
-  // overwritten: at ~20 ns per call the second set of stores shows.
-  return DistanceResult{
-      .distance_m = c.distance - a.radius_m - b.radius_m,
-      .axis_distance_m = c.distance,  // from the local frame: more accurate than |pa - pb|
-      .point_a_W = c.point_a,
-      .point_b_W = c.point_b,
-      .status = Status::ok,
-  };
+  // The returned object is built in place (the diagnostics keep their defaults); the kernel's
+  // stores replace the defaults of the distance and the points.
+  DistanceResult r;
+  double s = 0.0, t = 0.0;
+  closest_points(a.p0_W, a.p1_W, b.p0_W, b.p1_W, r.axis_distance_m, s, t, r.point_a_W.data(),
+                 r.point_b_W.data());
+  // The axis distance from the local frame: more accurate than |pa - pb|.
+  r.distance_m = r.axis_distance_m - a.radius_m - b.radius_m;
+  r.status = Status::ok;
+  return r;
 }
 
 void ExactBackend::do_distance_batch(std::span<const Capsule> capsules,

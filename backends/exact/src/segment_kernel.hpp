@@ -7,6 +7,10 @@
 
 #include <algorithm>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace capwatch::exact_detail {
 
 struct ClosestParameters {
@@ -15,8 +19,31 @@ struct ClosestParameters {
   double distance_sq_m2 = 0.0;  ///< |a(s) - b(t)|^2, from the local frame at a0
 };
 
-/// min(max(0, x), 1), in the operand order of the kernel's Min(Max(zero, x), one).
-inline double clamp01(double x) { return std::min(std::max(0.0, x), 1.0); }
+/// min(max(0, x), 1), in the operand order of the kernel's Min(Max(zero, x), one): std::min(
+/// std::max(0.0, x), 1.0) bit for bit. On x86 as MAXSD / MINSD, which do not branch: the compiler
+/// turns the std::min / std::max of doubles into branches, which pairs on either side of a bound
+/// (random pairs: about half of them) mispredict.
+inline double clamp01(double x) {
+#if defined(__SSE2__)
+  // MAXSD(x, 0) = x > 0 ? x : 0 = std::max(0.0, x); MINSD(1, y) = 1 < y ? 1 : y = std::min(y, 1.0).
+  const __m128d y = _mm_max_sd(_mm_set_sd(x), _mm_setzero_pd());
+  return _mm_cvtsd_f64(_mm_min_sd(_mm_set_sd(1.0), y));
+#else
+  return std::min(std::max(0.0, x), 1.0);
+#endif
+}
+
+/// u >= 1 ? at_end : inside, bit for bit, without a branch on x86 (see clamp01): the choice of a
+/// segment's endpoint p1 (parameter u = 1) over the interior point p0 + u d.
+inline double end_or(double u, double at_end, double inside) {
+#if defined(__SSE2__)
+  const __m128d end = _mm_cmpge_sd(_mm_set_sd(u), _mm_set_sd(1.0));  // all ones where u >= 1
+  return _mm_cvtsd_f64(
+      _mm_or_pd(_mm_and_pd(end, _mm_set_sd(at_end)), _mm_andnot_pd(end, _mm_set_sd(inside))));
+#else
+  return u >= 1.0 ? at_end : inside;
+#endif
+}
 
 /// Closest parameters of a(s) = a0 + s da and b(t) = b0 + t db, given r = b0 - a0 and the inverse
 /// squared lengths (0 for a point, see CapsuleBuffer::inverse_length_sq).

@@ -120,6 +120,10 @@ class DistanceBackend {
                                        std::span<double> distance_m,
                                        std::span<Eigen::Vector3d> point_a_W,
                                        std::span<Eigen::Vector3d> point_b_W);
+
+ private:
+  /// distance() for two valid capsules: do_distance and check_result.
+  DistanceResult checked_distance(const Capsule& a, const Capsule& b);
 };
 
 }  // namespace capwatch
