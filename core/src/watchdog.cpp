@@ -94,6 +94,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       distance_m_(pairs_.size(), DistanceResult::kNaN),
       status_(pairs_.size(), Status::failed),
       margins_(pairs_.size(), DistanceResult::kNaN),
+      velocity_term_m_(pairs_.size(), 0.0),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
@@ -165,6 +166,21 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     }
   }
   const double twice_response_s = 2.0 * config_.response_time_s;
+  // The velocity term of eq. (3) of every pair, in passes of their own ahead of the per-pair
+  // decisions: the square roots and quotients of consecutive pairs then go through the vector
+  // units together (the same operations as one pair at a time, so the same values).
+  if (paper) {
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      velocity_term_m_[i] = (crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b]).squaredNorm();
+    }
+    // 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
+    for (double& term_m : velocity_term_m_) term_m = twice_response_s * std::sqrt(term_m) / dt_s;
+  } else {
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      velocity_term_m_[i] = (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
+                            (config_.response_time_s + dt_s);
+    }
+  }
 
   const bool by_distance = by_distance_;
   double condition_max = WatchdogVerdict::kNaN;
@@ -202,14 +218,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     const Capsule& a = capsules[pairs_[i].a];
     const Capsule& b = capsules[pairs_[i].b];
     // The distance the verdict must keep clear of contact, from eq. (3).
-    double required_m = config_.safety_m;
-    if (paper) {
-      const Eigen::Vector3d dv = crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b];
-      required_m += twice_response_s * dv.norm() / dt_s;
-    } else {
-      required_m += (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
-                    (config_.response_time_s + dt_s);
-    }
+    const double required_m = config_.safety_m + velocity_term_m_[i];
 
     if (!by_distance) {
       // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.

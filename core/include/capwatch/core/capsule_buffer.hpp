@@ -87,7 +87,7 @@ class CapsuleBuffer {
   /// Replaces the contents by `capsules`. Allocates only when the capacity has to grow, so that a
   /// buffer refilled every cycle with the same number of capsules allocates once.
   void assign(std::span<const Capsule> capsules) {
-    resize(capsules.size());
+    if (capsules.size() != size_) resize(capsules.size());  // a cycle's refill keeps its size
     for (std::size_t i = 0; i < capsules.size(); ++i) set(i, capsules[i]);
   }
 
