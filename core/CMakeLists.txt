@@ -43,13 +43,8 @@ else()
 endif()
 # The arithmetic of the checks is the written one: no compiler-fused a*b+c, so that every target
 # and the scalar check round alike.
-set_source_files_properties(src/check_batch.cpp src/check_batch_portable.cpp
+set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
-# backend.cpp also without GCC's straight-line vectoriser: in distance() it would read the answer's
-# 8-byte fields, just stored by do_distance, in 16-byte pairs, a load that waits for both stores
-# to retire instead of being forwarded from them (measured: several ns per call).
-set_source_files_properties(src/backend.cpp PROPERTIES COMPILE_OPTIONS
-  "-ffp-contract=off;$<$<CXX_COMPILER_ID:GNU>:-fno-tree-slp-vectorize>")
 # The watchdog cycle's square roots vectorise only where they need not set errno (a negative
 # argument, which a norm never is; the values are the same).
 set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
