@@ -61,8 +61,10 @@ inline SegmentBounds segment_bounds(const double* a0, const double* da, double r
     aa += da[k] * da[k];
     bb += db[k] * db[k];
   }
+  // Both lengths in one vector square root (the same correctly rounded values as two std::sqrt).
+  const Eigen::Array2d lengths = Eigen::Array2d(aa, bb).sqrt();
   return {ra + rb, h, std::min(std::min(e00, e01), std::min(e10, e11)), uu,
-          0.5 * (std::sqrt(aa) + std::sqrt(bb))};
+          0.5 * (lengths[0] + lengths[1])};
 }
 
 /// True when a segment distance answer (distance d, axis distance axis = d + r_a + r_b as

@@ -57,7 +57,10 @@ std::optional<SkipPolicy> skip_policy_from_string(std::string_view s) {
   return value_of<SkipPolicy>(kPolicies, s);
 }
 
-Eigen::Vector3d critical_point(const Capsule& c) {
+namespace {
+
+// critical_point, inlined into the cycle's loop over the capsules.
+[[gnu::always_inline]] inline Eigen::Vector3d critical_point_of(const Capsule& c) {
   const Eigen::Vector3d d = c.p1_W - c.p0_W;
   const double length = d.norm();
   const double noise = 64.0 * std::numeric_limits<double>::epsilon() *
@@ -65,6 +68,10 @@ Eigen::Vector3d critical_point(const Capsule& c) {
   if (!(length > noise)) return c.p1_W;
   return c.p1_W + (c.radius_m / length) * d;
 }
+
+}  // namespace
+
+Eigen::Vector3d critical_point(const Capsule& c) { return critical_point_of(c); }
 
 void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
                         std::span<const double> qdot_max_radps, std::span<double> out_mps) {
@@ -130,7 +137,7 @@ bool Watchdog::valid_input(std::span<const Capsule> capsules) const {
 void Watchdog::prime(std::span<const Capsule> capsules) {
   have_history_ = valid_input(capsules);
   if (!have_history_) return;
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point(capsules[i]);
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point_of(capsules[i]);
 }
 
 // Kept whole: one allocation-free pass over the pairs keeps every per-pair decision of the hot
@@ -152,7 +159,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point(capsules[i]);
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point_of(capsules[i]);
   if (paper && !have_history_) {
     std::swap(crit_prev_W_, crit_now_W_);
     have_history_ = true;

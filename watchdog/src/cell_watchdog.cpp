@@ -45,6 +45,23 @@ void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> ca
   }
 }
 
+namespace {
+
+// The index of the first joint value from `from` on that is non-finite or outside its limits;
+// q.size() when there is none. The rule of first_invalid_joint, without its message: step() asks
+// it of every sample and formats only a bad one.
+std::size_t invalid_joint_index(const kinematics::Cell& cell, std::span<const double> q,
+                                std::size_t from = 0) {
+  const auto& lo = cell.lower_limits();
+  const auto& hi = cell.upper_limits();
+  for (std::size_t j = from; j < q.size(); ++j) {
+    if (!(std::isfinite(q[j]) && q[j] >= lo[j] && q[j] <= hi[j])) return j;
+  }
+  return q.size();
+}
+
+}  // namespace
+
 std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q) {
   if (q.size() != cell.num_joints()) {
     return "expected " + std::to_string(cell.num_joints()) + " joint values, got " +
@@ -52,8 +69,8 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
   }
   const auto& lo = cell.lower_limits();
   const auto& hi = cell.upper_limits();
-  for (std::size_t j = 0; j < q.size(); ++j) {
-    if (std::isfinite(q[j]) && q[j] >= lo[j] && q[j] <= hi[j]) continue;
+  for (std::size_t j = invalid_joint_index(cell, q); j < q.size();
+       j = invalid_joint_index(cell, q, j + 1)) {
     for (const auto& r : cell.robots()) {
       if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
         const std::string joint = r.name + ".q" + std::to_string(j - r.first_joint + 1);
@@ -123,7 +140,12 @@ std::string CellWatchdog::pair_name(int pair) const {
 
 const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad) {
   out_.primed = false;
-  out_.detail = first_invalid_joint(*cell_, q_rad);
+  // Formatted only for a bad sample: a good one leaves the detail empty.
+  if (q_rad.size() == cell_->num_joints() && invalid_joint_index(*cell_, q_rad) == q_rad.size()) {
+    out_.detail.clear();
+  } else {
+    out_.detail = first_invalid_joint(*cell_, q_rad);
+  }
   if (out_.detail.empty() && !std::isfinite(t_s)) out_.detail = "t=" + format_double(t_s);
   if (out_.detail.empty() && have_sample_ && !(t_s > t_prev_s_)) {
     out_.detail = "t=" + format_double(t_s) + " not after the previous sample's " +
