@@ -45,6 +45,9 @@ endif()
 # and the scalar check round alike.
 set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The watchdog cycle's square roots vectorise only where they need not set errno (a negative
+# argument, which a norm never is; the values are the same).
+set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC

@@ -57,7 +57,10 @@ std::optional<SkipPolicy> skip_policy_from_string(std::string_view s) {
   return value_of<SkipPolicy>(kPolicies, s);
 }
 
-Eigen::Vector3d critical_point(const Capsule& c) {
+namespace {
+
+// critical_point, inlined into the cycle's loop over the capsules.
+[[gnu::always_inline]] inline Eigen::Vector3d critical_point_of(const Capsule& c) {
   const Eigen::Vector3d d = c.p1_W - c.p0_W;
   const double length = d.norm();
   const double noise = 64.0 * std::numeric_limits<double>::epsilon() *
@@ -65,6 +68,10 @@ Eigen::Vector3d critical_point(const Capsule& c) {
   if (!(length > noise)) return c.p1_W;
   return c.p1_W + (c.radius_m / length) * d;
 }
+
+}  // namespace
+
+Eigen::Vector3d critical_point(const Capsule& c) { return critical_point_of(c); }
 
 void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
                         std::span<const double> qdot_max_radps, std::span<double> out_mps) {
@@ -94,6 +101,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       distance_m_(pairs_.size(), DistanceResult::kNaN),
       status_(pairs_.size(), Status::failed),
       margins_(pairs_.size(), DistanceResult::kNaN),
+      velocity_term_m_(pairs_.size(), 0.0),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
@@ -129,7 +137,7 @@ bool Watchdog::valid_input(std::span<const Capsule> capsules) const {
 void Watchdog::prime(std::span<const Capsule> capsules) {
   have_history_ = valid_input(capsules);
   if (!have_history_) return;
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point(capsules[i]);
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point_of(capsules[i]);
 }
 
 // Kept whole: one allocation-free pass over the pairs keeps every per-pair decision of the hot
@@ -151,7 +159,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point(capsules[i]);
+  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point_of(capsules[i]);
   if (paper && !have_history_) {
     std::swap(crit_prev_W_, crit_now_W_);
     have_history_ = true;
@@ -165,6 +173,21 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     }
   }
   const double twice_response_s = 2.0 * config_.response_time_s;
+  // The velocity term of eq. (3) of every pair, in passes of their own ahead of the per-pair
+  // decisions: the square roots and quotients of consecutive pairs then go through the vector
+  // units together (the same operations as one pair at a time, so the same values).
+  if (paper) {
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      velocity_term_m_[i] = (crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b]).squaredNorm();
+    }
+    // 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
+    for (double& term_m : velocity_term_m_) term_m = twice_response_s * std::sqrt(term_m) / dt_s;
+  } else {
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      velocity_term_m_[i] = (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
+                            (config_.response_time_s + dt_s);
+    }
+  }
 
   const bool by_distance = by_distance_;
   double condition_max = WatchdogVerdict::kNaN;
@@ -202,14 +225,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     const Capsule& a = capsules[pairs_[i].a];
     const Capsule& b = capsules[pairs_[i].b];
     // The distance the verdict must keep clear of contact, from eq. (3).
-    double required_m = config_.safety_m;
-    if (paper) {
-      const Eigen::Vector3d dv = crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b];
-      required_m += twice_response_s * dv.norm() / dt_s;
-    } else {
-      required_m += (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
-                    (config_.response_time_s + dt_s);
-    }
+    const double required_m = config_.safety_m + velocity_term_m_[i];
 
     if (!by_distance) {
       // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.
