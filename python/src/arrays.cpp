@@ -44,7 +44,9 @@ py::array_t<double> float64_array(const py::handle& obj, const char* arg, std::v
                         std::string(py::str(py::type::of(obj).attr("__name__"))));
   }
   const auto a = py::reinterpret_borrow<py::array>(obj);
-  if (!a.dtype().is(py::dtype::of<double>())) {
+  // Equal, not identical: an unpickled array (one that came back from a Dask worker or a
+  // multiprocessing pool) holds its own float64 descriptor; a byte-swapped one is not equal.
+  if (!a.dtype().equal(py::dtype::of<double>())) {
     type_error(arg, "expected dtype float64, got " + std::string(py::str(a.dtype())));
   }
   bool shape_ok = a.ndim() == static_cast<py::ssize_t>(shape.size());

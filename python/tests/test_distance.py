@@ -1,12 +1,14 @@
 """Backends from Python against the CLI, batch against scalar, and every error class."""
 
 import io
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import capwatch
 
+ROOT_CELL = Path(__file__).resolve().parents[2] / "data" / "cells" / "two_irb120.ini"
 STATUS_NAMES = {s.name for s in capwatch.Status.__members__.values()}
 
 
@@ -166,6 +168,30 @@ def test_wrong_arrays_raise_type_or_value_error_naming_the_argument():
         backend.distance(a[0], "seven")
     empty = backend.distance_batch(np.empty((0, 7)), np.empty((0, 7)))
     assert len(empty) == 0 and empty.point_a.shape == (0, 3)
+
+
+def test_an_unpickled_float64_array_is_accepted_and_a_byte_swapped_one_refused():
+    # Proves an array that went through pickle (as every array a Dask worker or a multiprocessing
+    # pool hands back; it holds its own float64 descriptor, not numpy's shared one) is a float64
+    # array to every numpy entry point, with the same answers, while a big-endian array, which is
+    # not native float64, is still refused.
+    import pickle
+
+    backend = capwatch.Backend("exact")
+    a, b = random_pairs(5)
+    a2, b2 = pickle.loads(pickle.dumps(a)), pickle.loads(pickle.dumps(b))
+    assert a2.dtype is not np.dtype(np.float64)
+    np.testing.assert_array_equal(backend.distance_batch(a2, b2).distance,
+                                  backend.distance_batch(a, b).distance)
+    with pytest.raises(TypeError, match="^a: expected dtype float64, got >f8"):
+        backend.distance_batch(a.astype(">f8"), b)
+    cell = capwatch.Cell.load(str(ROOT_CELL))
+    q = np.zeros(cell.num_joints)
+    q2 = pickle.loads(pickle.dumps(q))
+    np.testing.assert_array_equal(cell.fk(q2), cell.fk(q))
+    watchdog = capwatch.CellWatchdog(cell, backend="exact")
+    assert watchdog.step(0.0, q2)["reason"] == "no_history"
+    assert watchdog.step(0.004, q2)["verdict"] == "go"
 
 
 def test_out_overwrites_an_earlier_result_in_place():
