@@ -110,9 +110,14 @@ class Backend {
 
   BatchResult distance_batch(const py::handle& first_arg, const py::handle& second,
                              std::optional<BatchResult> reuse) {
-    const bool index_mode = py::isinstance<py::array>(second) &&
-                            (py::reinterpret_borrow<py::array>(second).dtype().kind() == 'i' ||
-                             py::reinterpret_borrow<py::array>(second).dtype().kind() == 'u');
+    // An integer array, or any (K, 2) array (which pair_index_array refuses unless its dtype is
+    // an integer one: a float (K, 2) array is a mistyped index array, not a capsule array).
+    bool index_mode = false;
+    if (py::isinstance<py::array>(second)) {
+      const auto s = py::reinterpret_borrow<py::array>(second);
+      const char kind = s.dtype().kind();
+      index_mode = kind == 'i' || kind == 'u' || (s.ndim() == 2 && s.shape(1) == 2);
+    }
     if (index_mode) {
       const auto caps = float64_array(first_arg, "capsules", {-1, 7});
       const auto m = static_cast<std::size_t>(caps.shape(0));
@@ -195,8 +200,17 @@ class Backend {
     }
   }
 
+  /// 7 real numbers (a sequence or an array of integers or floats); None, strings, booleans and
+  /// complex numbers are refused, not converted.
   static Capsule one_capsule(const py::handle& obj, const char* arg) {
-    const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
+    const auto raw = py::array::ensure(obj);
+    if (!raw) type_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r");
+    const char kind = raw.dtype().kind();
+    if (kind != 'f' && kind != 'i' && kind != 'u') {
+      type_error(arg, "expected 7 real numbers x0, y0, z0, x1, y1, z1, r, got dtype " +
+                          std::string(py::str(raw.dtype())));
+    }
+    const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(raw);
     if (!a) type_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r");
     if (a.ndim() != 1 || a.shape(0) != 7) {
       value_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r, got shape with " +

@@ -194,6 +194,27 @@ def test_an_unpickled_float64_array_is_accepted_and_a_byte_swapped_one_refused()
     assert watchdog.step(0.004, q2)["verdict"] == "go"
 
 
+def test_a_float_index_array_and_non_numbers_as_a_capsule_are_refused_by_name():
+    # Proves a (K, 2) index array of floats or booleans is refused as `pairs` with a TypeError
+    # (it was taken for a capsule array and refused for its shape under the name b), and that
+    # one capsule of None, strings, booleans or complex numbers is refused instead of converted
+    # (None became NaN, '0' became 0, True became 1).
+    backend = capwatch.Backend("exact")
+    a, b = random_pairs(4)
+    caps = np.vstack([a, b])
+    with pytest.raises(TypeError, match="^pairs: expected an integer dtype, got float64"):
+        backend.distance_batch(caps, np.array([[0.0, 4.0]]))
+    with pytest.raises(TypeError, match="^pairs: expected an integer dtype, got bool"):
+        backend.distance_batch(caps, np.array([[True, False]]))
+    for bad in ([None] * 7, ["0"] * 7, [True] * 7, np.zeros(7) + 1j):
+        with pytest.raises(TypeError, match="^a: expected 7 real numbers"):
+            backend.distance(bad, b[0])
+    np.testing.assert_array_equal(
+        backend.distance(a[0].astype(np.float32).tolist(), b[0]).distance,
+        backend.distance(a[0].astype(np.float32).astype(np.float64), b[0]).distance)
+    assert backend.distance([0, 0, 0, 1, 0, 0, 0], [0, 1, 0, 1, 1, 0, 0]).distance == 1.0
+
+
 def test_out_overwrites_an_earlier_result_in_place():
     # Proves distance_batch(..., out=r) writes the new answers into r's own arrays (no new arrays)
     # and equals a fresh batch, and that an out of another size is refused.
