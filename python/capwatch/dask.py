@@ -9,6 +9,7 @@ output folder is needed. See docs/python.md.
 
 from __future__ import annotations
 
+import operator
 import os
 import shutil
 import sys
@@ -92,29 +93,33 @@ def run_experiment(
     """
     from distributed import as_completed
 
-    if int(shards) < 1:
-        raise ValueError("shards: must be at least 1, got %r" % (shards,))
-    shards = int(shards)
+    if isinstance(shards, bool):
+        raise TypeError("shards: expected an integer, got %r" % (shards,))
+    shards = operator.index(shards)  # TypeError for 2.5 or "2": no silent truncation
     config = os.path.abspath(os.fspath(config))
     out = os.path.abspath(os.fspath(out))
-    # Bad input fails here, once, before any task is sent.
+    # Bad input (the shard count against the runner's limit shards included) fails here, once,
+    # before any task is sent.
     capwatch._capwatch._check_experiment_args(
         capwatch.experiment_args(config, overrides, out, threads=threads, backend=backend,
                                  shard=(0, shards))
     )
     report = _print_progress if progress is True else (progress or None)
-    start = time.monotonic()
-    futures = {
-        client.submit(
-            run_shard, config, i, shards, overrides, threads, backend,
-            key="capwatch-shard-%d-of-%d-%s" % (i, shards, os.urandom(4).hex()), pure=False,
-        ): i
-        for i in range(shards)
-    }
+    # The folder the shards come back to, before any task is sent: an output that cannot be
+    # written fails without running the experiment.
     parent = os.path.dirname(out) or "."
     os.makedirs(parent, exist_ok=True)
     shard_root = tempfile.mkdtemp(prefix=os.path.basename(out) + ".shards-", dir=parent)
+    futures = {}
     try:
+        start = time.monotonic()
+        futures = {
+            client.submit(
+                run_shard, config, i, shards, overrides, threads, backend,
+                key="capwatch-shard-%d-of-%d-%s" % (i, shards, os.urandom(4).hex()), pure=False,
+            ): i
+            for i in range(shards)
+        }
         dirs = []
         for done, future in enumerate(as_completed(futures), start=1):
             index = futures[future]

@@ -49,6 +49,11 @@ def main(argv: Optional[List[str]] = None) -> int:
                   file=sys.stderr)
             return 2
         overrides[key] = value
+    if args.local_workers is not None and args.local_workers < 1:
+        # A LocalCluster without workers would take the tasks and never run them.
+        print("capwatch.sweep: --local-workers: must be at least 1, got %d" % args.local_workers,
+              file=sys.stderr)
+        return 2
     from distributed import Client, LocalCluster
 
     cluster = None
@@ -67,6 +72,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     except capwatch.InputError as e:
         print("capwatch.sweep: %s" % e, file=sys.stderr)
         return 2
+    except OSError as e:
+        # No scheduler at the address, or an output that cannot be written: one line, exit 1 (the
+        # CLI's exit for an output error).
+        print("capwatch.sweep: %s" % e, file=sys.stderr)
+        return 1
     finally:
         if cluster is not None:
             cluster.close()

@@ -113,3 +113,38 @@ def test_sweep_module_runs_against_a_scheduler(cluster, run_cli, tiny_config, tm
     cli = run_cli("experiment", "--config", tiny_config, "--pairs.conut", "1", check=False)
     assert bad.returncode == 2 == cli.returncode
     assert bad.stderr == cli.stderr.replace("capwatch experiment: ", "capwatch.sweep: ")
+
+
+def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tmp_path):
+    # Proves the sweep module's bad arguments end in one line on stderr and an exit code, never a
+    # traceback or a hang: no workers (a LocalCluster of 0 workers took the tasks and never ran
+    # them), a shard count outside the runner's limit (a ValueError traceback), an output that
+    # cannot be written (a traceback, after the tasks were sent); and the Python API refuses a
+    # shard count that is not an integer instead of truncating it.
+    import distributed
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+
+    def sweep(*args):
+        return subprocess.run([sys.executable, "-m", "capwatch.sweep", "--config",
+                               str(tiny_config), *args], capture_output=True, text=True,
+                              env=env, timeout=120)
+
+    for workers in ("0",):
+        r = sweep("--local-workers", workers, "--shards", "2", "--out", str(tmp_path / "w"))
+        assert r.returncode == 2
+        assert r.stderr == "capwatch.sweep: --local-workers: must be at least 1, got %s\n" % workers
+    r = sweep("--scheduler", cluster.scheduler_address, "--shards", "0", "--out",
+              str(tmp_path / "z"))
+    assert r.returncode == 2
+    assert r.stderr == "capwatch.sweep: --shard: '0' is outside the limit shards = [1, 10000]\n"
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    r = sweep("--scheduler", cluster.scheduler_address, "--shards", "2", "--out",
+              str(blocker / "out"))
+    assert r.returncode == 1
+    assert r.stderr.startswith("capwatch.sweep: ") and r.stderr.count("\n") == 1, r.stderr
+    assert not (tmp_path / "w").exists() and not (tmp_path / "z").exists()
+    with distributed.Client(cluster) as client:
+        with pytest.raises(TypeError):
+            capwatch.dask.run_experiment(tiny_config, client, shards=2.5, out=tmp_path / "f")
