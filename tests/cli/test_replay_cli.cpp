@@ -10,6 +10,8 @@
 #include <fstream>
 #include <utility>
 
+#include <sys/stat.h>
+
 namespace capwatch {
 namespace {
 
@@ -37,6 +39,34 @@ TEST(ReplayCli, MalformedTrajectoriesExitTwoWithFileRowAndColumn) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_NE(r.err.find("--criterion: unknown value 'psychic'"), std::string::npos) << r.err;
   std::filesystem::remove_all(dir);
+}
+
+TEST(ReplayCli, AnHtmlPathThatIsAFifoOrAFolderIsRefusedAndLeftAlone) {
+  // Proves --html onto a name that is not a regular file is exit 2 naming the path and the flag,
+  // and leaves it as it was: the atomic write's rename replaced a FIFO or device (/dev/null run as
+  // root became an HTML file) and failed on a folder only after the temporary file was written.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  const std::string fifo = dir.path("page.html");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string folder = dir.path("folder.html");
+  std::filesystem::create_directories(folder);
+  for (const std::string& out : {fifo, folder}) {
+    const CliRun r = run({"replay", "--cell", cell, "--trajectory", traj, "--html", out});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("capwatch replay: " + out + ": --html: "), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
+  EXPECT_TRUE(std::filesystem::is_directory(folder));
+  EXPECT_TRUE(std::filesystem::is_empty(folder));
+  std::size_t entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+    (void)e;
+    ++entries;
+  }
+  EXPECT_EQ(entries, 2u);  // no temporary file left beside them
 }
 
 TEST(ReplayCli, SummaryAndCyclesFiles) {

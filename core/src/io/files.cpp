@@ -138,6 +138,17 @@ std::string read_text_file(const std::string& path, const std::string& field) {
 
 void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {
   check_path(path, field);
+  // The rename below replaces whatever the name holds: a folder fails late, and a device, FIFO or
+  // socket (/dev/null, /dev/stdout) would be replaced by a regular file. Only a missing name or a
+  // regular file (through symbolic links) is written.
+  std::error_code status_ec;
+  const fs::file_status st = fs::status(path, status_ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    throw InputError(path, 0, field,
+                     fs::is_directory(st) ? "is a directory, not a file"
+                                          : "is not a regular file (a device, FIFO or socket); "
+                                            "write to a file");
+  }
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {

@@ -46,7 +46,9 @@ bool read_line(std::istream& in, std::string& line, const std::string& source, l
 std::string read_text_file(const std::string& path, const std::string& field = "");
 
 /// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError when the
-/// file cannot be created (the folder is missing, no permission) and OutputError when it cannot be
+/// file cannot be created (the folder is missing, no permission), when `path` is a folder or
+/// anything else but a regular file (a device such as /dev/null, a FIFO, a socket: the rename
+/// would replace it), and OutputError when it cannot be
 /// written (disk full) or renamed into place.
 void write_file_atomic(const std::string& path, const std::string& text,
                        const std::string& field = "");
