@@ -13,7 +13,7 @@ namespace {
 
 constexpr std::array kAll{
     limits::threads,        limits::trajectories,  limits::sweep_count,
-    limits::trajectory_count, limits::grid_steps,  limits::grid_points,
+    limits::trajectory_count, limits::grid_steps,  limits::grid_points,  limits::trajectory_runs,
     limits::pair_count,     limits::samples,       limits::cell_robots,    limits::substeps,
     limits::max_cycles,     limits::shards,        limits::shard_index,        limits::seed,
     limits::duration,       limits::period,        limits::trajectory_samples,

@@ -452,6 +452,24 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
   c.braking_deceleration_per_s = r.number("watchdog.braking_deceleration_per_s", limits::scale);
 }
 
+// The trajectory sweep's replays, as a double (the product of the axes can overflow a size_t),
+// against their limit before any list of them is allocated.
+void check_trajectory_runs(const Resolver& r, const ExperimentConfig& c) {
+  auto at_least_one = [](std::size_t n) { return static_cast<double>(std::max<std::size_t>(n, 1)); };
+  const double runs =
+      static_cast<double>(c.trajectories) * static_cast<double>(c.axes.cell_files.size()) *
+      static_cast<double>(c.axes.period_s.size()) * static_cast<double>(c.axes.shared_bias.size()) *
+      static_cast<double>(c.axes.kappa_max.size()) * static_cast<double>(c.axes.safety_m.size()) *
+      at_least_one(c.watchdog_backends.size()) * at_least_one(c.criteria.size()) *
+      at_least_one(c.skip_policies.size());
+  if (runs > limits::trajectory_runs.max) {
+    r.fail("trajectories.count",
+           std::to_string(c.trajectories) + " trajectories over the axes of the trajectory sweep "
+           "give " + limit_number_text(runs) + " replays, outside the limit trajectory_runs = " +
+               range_text(limits::trajectory_runs));
+  }
+}
+
 // The metrics and the latency series; the watchdog metric needs the watchdog section resolved.
 void resolve_metrics(const Resolver& r, ExperimentConfig& c) {
   const auto metrics = r.list("metrics.names", &kMetrics);
@@ -579,6 +597,7 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   resolve_sweeps(r, known_backends, c);
   resolve_trajectories(r, c);
   resolve_watchdog(r, known_backends, c);
+  check_trajectory_runs(r, c);
   resolve_metrics(r, c);
 
   c.out_dir = r.text("output.dir");

@@ -228,6 +228,36 @@ TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) 
   EXPECT_FALSE(std::filesystem::exists(dir.path("big") + "/distances.csv"));
 }
 
+TEST(ExperimentConfig, ATrajectorySweepOfTooManyReplaysIsRefusedEvenWithForce) {
+  // Proves the product of the trajectory sweep's axes is held to trajectory_runs when the config
+  // is read, --force or not, with one line naming the key and no output folder: 100000
+  // trajectories over 101 shared biases and 2000 kappa limits (2e10 replays) allocated a result
+  // per trajectory item and ran past 4 GB with --force.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  std::string biases, kappas;
+  for (int i = 0; i <= 100; ++i) biases += (i ? "," : "") + std::to_string(i / 100.0);
+  for (int i = 1; i <= 2000; ++i) kappas += (i > 1 ? "," : "") + std::to_string(i * 100);
+  const CliRun r = cli_run({"experiment", "--config", cfg, "--trajectories.count", "100000",
+                            "--trajectories.shared_bias", biases, "--experiment.kappa_max", kappas,
+                            "--force", "--out", dir.path("h")});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("capwatch experiment: --trajectories.count: 100000 trajectories over the "
+                       "axes of the trajectory sweep give "),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("replays, outside the limit trajectory_runs = [0, 10000000]\n"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("h")));
+  // The shipped sensitivity suite, the largest sweep (64000 replays), reads with ten times its
+  // trajectories.
+  EXPECT_EQ(error_of({"--config", CAPWATCH_SOURCE_DIR "/data/experiments/sensitivity.ini",
+                      "--trajectories.count", "1000"}),
+            "(no error)");
+}
+
 TEST(ExperimentConfig, MissingFileAndUnknownFlagExitTwo) {
   // Proves the CLI turns config errors into exit code 2 with one line on stderr.
   const CliRun missing = cli_run({"experiment", "--config", "/nonexistent/x.ini"});

@@ -31,6 +31,9 @@ inline constexpr Limit sweep_count{"sweep_count", 0, 100000000, ""};
 inline constexpr Limit trajectory_count{"trajectory_count", 0, 100000, ""};
 inline constexpr Limit grid_steps{"grid_steps", 2, 10000, ""};
 inline constexpr Limit grid_points{"grid_points", 1, 10000000, ""};
+/// Replays of an experiment's trajectory sweep: trajectories x axis sets x watchdog settings and
+/// combinations (checked before anything is allocated; --force does not lift it).
+inline constexpr Limit trajectory_runs{"trajectory_runs", 0, 10000000, ""};
 inline constexpr Limit pair_count{"pair_count", 1, 100000000, ""};
 inline constexpr Limit samples{"samples", 0, 100000000, ""};
 inline constexpr Limit cell_robots{"cell_robots", 1, 32, ""};
