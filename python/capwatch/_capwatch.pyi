@@ -1,5 +1,6 @@
 """Type stubs of capwatch._capwatch, the compiled part of capwatch (re-exported by capwatch)."""
 
+import os
 from typing import Any, ClassVar, Dict, List, Optional, Sequence, Union, overload
 
 import numpy as np
@@ -102,7 +103,7 @@ class Backend:
 
 class Cell:
     @staticmethod
-    def load(path: str, *, candidates: Optional[str] = None, pairs: Optional[str] = None) -> Cell: ...
+    def load(path: Union[str, "os.PathLike[str]"], *, candidates: Union[None, str, "os.PathLike[str]"] = None, pairs: Optional[str] = None) -> Cell: ...
     @property
     def path(self) -> str: ...
     @property

@@ -10,8 +10,13 @@
 namespace capwatch::python {
 namespace {
 
-PyCell load_cell(const std::string& path, const std::optional<std::string>& candidates,
+PyCell load_cell(const py::handle& path_obj, const py::handle& candidates_obj,
                  const std::optional<std::string>& pairs) {
+  const std::string path = path_argument(path_obj, "path");
+  const std::optional<std::string> candidates =
+      candidates_obj.is_none() ? std::nullopt
+                               : std::optional<std::string>(path_argument(candidates_obj,
+                                                                          "candidates"));
   cli::po::options_description desc;
   cli::add_cell_flags(desc, true);
   Flags flags;

@@ -56,9 +56,8 @@ struct WatchdogArgs {
 /// A trajectory from a CSV path, or from a float64 (T, 1 + num_joints) array (column 0 the time),
 /// which goes through the CSV reader's checks (times finite and increasing, at least two rows).
 Trajectory trajectory_of(const kinematics::Cell& cell, const py::handle& obj, std::string& label) {
-  if (py::isinstance<py::str>(obj) || py::hasattr(obj, "__fspath__")) {
-    label = py::isinstance<py::str>(obj) ? obj.cast<std::string>()
-                                         : std::string(py::str(obj.attr("__fspath__")()));
+  if (is_path_argument(obj)) {
+    label = path_argument(obj, "trajectory");
     return read_trajectory_csv(label, cell.robot_names(), cell.joints_per_robot());
   }
   const auto cols = static_cast<long>(cell.num_joints() + 1);

@@ -35,6 +35,12 @@ class Flags {
 /// InputError (naming the flag) as on the command line.
 cli::po::variables_map parse_flags(cli::po::options_description& desc, const Flags& flags);
 
+/// A file path argument: a str or an os.PathLike whose __fspath__ gives a str (a bytes path
+/// would not be the file it names after a conversion), else TypeError naming `arg`.
+std::string path_argument(const py::handle& obj, const char* arg);
+/// Whether `obj` is meant as a path (a str or an os.PathLike).
+bool is_path_argument(const py::handle& obj);
+
 void bind_distance(py::module_& m);
 void bind_cell(py::module_& m);
 void bind_watchdog(py::module_& m);

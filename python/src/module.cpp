@@ -33,6 +33,22 @@ Flags& Flags::add(const char* flag, const std::optional<long long>& value) {
   return add(flag, value ? std::optional<std::string>(std::to_string(*value)) : std::nullopt);
 }
 
+bool is_path_argument(const py::handle& obj) {
+  return py::isinstance<py::str>(obj) || py::hasattr(obj, "__fspath__");
+}
+
+std::string path_argument(const py::handle& obj, const char* arg) {
+  const py::object text =
+      py::isinstance<py::str>(obj) ? py::reinterpret_borrow<py::object>(obj)
+      : py::hasattr(obj, "__fspath__") ? obj.attr("__fspath__")()
+                                       : py::object();
+  if (!text || !py::isinstance<py::str>(text)) {
+    throw py::type_error(std::string(arg) + ": expected a path (str or os.PathLike of str), got " +
+                         std::string(py::str(py::type::of(obj).attr("__name__"))));
+  }
+  return text.cast<std::string>();
+}
+
 cli::po::variables_map parse_flags(cli::po::options_description& desc, const Flags& flags) {
   cli::po::variables_map vm;
   std::ostringstream out, err;

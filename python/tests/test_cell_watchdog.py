@@ -79,6 +79,25 @@ def same_number(a, text):
     return (np.isnan(a) and np.isnan(b)) or a == b
 
 
+def test_cell_load_takes_path_objects_and_refuses_other_types(root):
+    # Proves Cell.load takes an os.PathLike (pathlib.Path) for the cell and its candidate file as
+    # replay() does (it raised a TypeError about incompatible arguments), giving the same cell as
+    # the str path, and refuses a non-path with a TypeError naming the argument.
+    import pathlib
+
+    path = root / "data" / "cells" / "two_irb120.ini"
+    by_str = capwatch.Cell.load(str(path))
+    by_path = capwatch.Cell.load(pathlib.Path(path))
+    assert by_path.component_names == by_str.component_names
+    np.testing.assert_array_equal(by_path.pairs, by_str.pairs)
+    with pytest.raises(TypeError, match="^path: expected a path"):
+        capwatch.Cell.load(5)
+    with pytest.raises(TypeError, match="^candidates: expected a path"):
+        capwatch.Cell.load(str(path), candidates=3.0)
+    with pytest.raises(capwatch.InputError, match="cannot open file"):
+        capwatch.Cell.load(str(path), candidates=pathlib.Path("/nonexistent/c.csv"))
+
+
 @pytest.mark.parametrize("trajectory", TRAJECTORIES)
 @pytest.mark.parametrize("backend,criterion", [("paper", "paper"), ("exact", "bound")])
 def test_replay_equals_capwatch_replay(root, run_cli, cell, tmp_path, trajectory, backend,
