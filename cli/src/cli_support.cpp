@@ -66,6 +66,12 @@ void check_output(const po::variables_map& vm, double estimated_bytes, const std
   check_output_size(estimated_bytes, vm.count("force") && vm["force"].as<bool>(), what);
 }
 
+void check_output_files(const po::variables_map& vm, std::initializer_list<const char*> flags) {
+  for (const char* flag : flags) {
+    if (vm.count(flag)) check_output_path(vm[flag].as<std::string>(), std::string("--") + flag);
+  }
+}
+
 int guarded(const char* command, Io io, const std::function<int()>& body) {
   try {
     const int rc = body();

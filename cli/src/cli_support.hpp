@@ -9,6 +9,7 @@
 #include <boost/program_options.hpp>
 
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,9 @@ std::string limit_help(const Limit& limit);
 void add_force_flag(po::options_description& d);
 /// check_output_size with the --force flag (when declared) and `what` naming the output.
 void check_output(const po::variables_map& vm, double estimated_bytes, const std::string& what);
+/// check_output_path (core/io/files.hpp) of the file each of `flags` names, when given: called at
+/// the start of every command that writes a file chosen by a flag, before any work or output.
+void check_output_files(const po::variables_map& vm, std::initializer_list<const char*> flags);
 
 /// Runs `body`, turning InputError (and Boost option errors) into one line on stderr and exit 2,
 /// and an output that could not be written (OutputError: disk full, closed stdout; io.out is

@@ -301,6 +301,7 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
     po::options_description desc = accuracy_options();
     po::variables_map vm;
     if (!parse_options(args, desc, kUsage, vm, io)) return kExitOk;
+    check_output_files(vm, {"output"});
 
     const std::size_t n_random = count_flag(vm, "pairs");
     const std::size_t n_adversarial = count_flag(vm, "adversarial-pairs");

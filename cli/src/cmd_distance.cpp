@@ -174,6 +174,7 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
+    check_output_files(vm, {"output"});
     auto backend = make_backend(vm);
     const std::vector<CapsulePair> pairs = read_pairs_csv(vm["input"].as<std::string>());
     std::size_t failed_rows = 0;

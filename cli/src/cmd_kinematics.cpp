@@ -247,6 +247,7 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
       return kExitOk;
     }
     // Every flag is checked before anything is printed.
+    check_output_files(vm, {"out"});
     const auto samples = static_cast<long>(integer_flag(vm, "samples", limits::samples));
     const auto seed = static_cast<long>(integer_flag(vm, "seed", limits::seed));
     const double margin_m =

@@ -222,6 +222,7 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
                        vm, io, &keys)) {
       return kExitOk;
     }
+    check_output_files(vm, {"out"});
     if (vm.count("experiment")) return experiment_trajectory_command(vm, generator, keys, io);
     for (const auto& option : keys.options()) {
       if (vm.count(option->long_name())) {
@@ -300,6 +301,7 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
             vm, io)) {
       return kExitOk;
     }
+    check_output_files(vm, {"html"});
     const ReplayOptions o = replay_options(vm);
     const Registry registry = make_registry();
     std::vector<std::string> backends{o.backend};
@@ -313,12 +315,12 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
       check_backend(registry, b, vm.count("compare") ? "--compare" : "--backend");
     }
     if (vm.count("html")) viewer::check_view_assets();
+    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
+    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     const WatchedCell w = load_watched_cell(vm);
     const std::string traj_path = vm["trajectory"].as<std::string>();
     const Trajectory traj =
         read_trajectory_csv(traj_path, w.cell->robot_names(), w.cell->joints_per_robot());
-    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
-    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     viewer::ViewBuilder view(*w.cell, w.pairs,
                              {vm["cell"].as<std::string>(), traj_path, w.scope,
                               build_info().git_revision});
@@ -370,6 +372,7 @@ int cmd_view(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
+    check_output_files(vm, {"html"});
     const std::string in = vm["in"].as<std::string>();
     const std::string path = (std::filesystem::path(in) / "view.json").string();
     viewer::check_view_assets();

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 namespace capwatch {
 namespace {
@@ -67,6 +68,62 @@ TEST(ReplayCli, AnHtmlPathThatIsAFifoOrAFolderIsRefusedAndLeftAlone) {
     ++entries;
   }
   EXPECT_EQ(entries, 2u);  // no temporary file left beside them
+}
+
+TEST(ReplayCli, EveryFileOutputFlagIsCheckedBeforeAnyWorkOrOutput) {
+  // Proves every command that writes a file named by a flag refuses a bad name (a folder, a FIFO,
+  // a path under a missing folder or under a file, /dev/full, an unwritable folder) up front: exit
+  // 2, one line naming the path and the flag, nothing on standard output (replay printed its
+  // summary JSON and only then refused) and the bad name left as it was.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  const std::string saved = dir.path("saved");
+  ASSERT_EQ(run({"replay", "--cell", cell, "--trajectory", traj, "--out", saved}).rc, 0);
+  const std::string folder = dir.path("folder.out");
+  std::filesystem::create_directories(folder);
+  const std::string fifo = dir.path("fifo.out");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string plain = dir.file("plain.txt", "keep\n");
+  std::vector<std::string> bad{folder, fifo, dir.path("missing/x.out"), plain + "/x.out",
+                               "/dev/full"};
+  if (::geteuid() != 0) {  // root writes into any folder
+    const std::string locked = dir.path("locked");
+    std::filesystem::create_directories(locked);
+    ::chmod(locked.c_str(), 0500);
+    bad.push_back(locked + "/x.out");
+  }
+  const std::vector<std::pair<std::string, std::vector<std::string>>> commands{
+      {"--html", {"replay", "--cell", cell, "--trajectory", traj, "--html"}},
+      {"--html", {"view", "--in", saved, "--html"}},
+      {"--out", {"trajectory", "--cell", cell, "--duration", "1", "--out"}},
+      {"--out", {"candidates", "--cell", cell, "--out"}},
+      {"--output", {"pairs", "--backend", "exact", "--input", kRoot + "/data/pairs/demo.csv",
+                    "--output"}},
+      {"--output", {"accuracy", "--pairs", "10", "--adversarial-pairs", "10", "--backends",
+                    "exact", "--output"}},
+  };
+  for (const auto& [flag, args] : commands) {
+    for (const std::string& path : bad) {
+      std::vector<std::string> a = args;
+      a.push_back(path);
+      const CliRun r = run(a);
+      EXPECT_EQ(r.rc, 2) << a[0] << " " << path << ": " << r.err;
+      EXPECT_EQ(r.err.find("capwatch " + a[0] + ": " + path + ": " + flag + ": "), 0u)
+          << a[0] << " " << path << ": " << r.err;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+      EXPECT_EQ(r.out, "") << a[0] << " " << path;
+    }
+  }
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
+  EXPECT_TRUE(std::filesystem::is_empty(folder));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("missing")));
+  std::size_t entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+    (void)e;
+    ++entries;
+  }
+  EXPECT_EQ(entries, ::geteuid() != 0 ? 5u : 4u);  // saved, folder, fifo, plain (, locked)
 }
 
 TEST(ReplayCli, SummaryAndCyclesFiles) {

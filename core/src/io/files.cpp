@@ -136,19 +136,37 @@ std::string read_text_file(const std::string& path, const std::string& field) {
   return read_rest(in, path, field);
 }
 
-void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {
+void check_output_path(const std::string& path, const std::string& field) {
+  if (path.empty()) throw InputError(field, "empty file name");
   check_path(path, field);
-  // The rename below replaces whatever the name holds: a folder fails late, and a device, FIFO or
-  // socket (/dev/null, /dev/stdout) would be replaced by a regular file. Only a missing name or a
-  // regular file (through symbolic links) is written.
-  std::error_code status_ec;
-  const fs::file_status st = fs::status(path, status_ec);
+  // The atomic write's rename replaces whatever the name holds: a folder fails late, and a device,
+  // FIFO or socket (/dev/null, /dev/full, /dev/stdout) would be replaced by a regular file. Only a
+  // missing name or a regular file (through symbolic links) is written.
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
   if (fs::exists(st) && !fs::is_regular_file(st)) {
     throw InputError(path, 0, field,
                      fs::is_directory(st) ? "is a directory, not a file"
                                           : "is not a regular file (a device, FIFO or socket); "
                                             "write to a file");
   }
+  fs::path parent = fs::path(path).parent_path();
+  if (parent.empty()) parent = ".";
+  const fs::file_status parent_st = fs::status(parent, ec);
+  if (!fs::exists(parent_st)) {
+    throw InputError(path, 0, field, "the folder " + parent.string() + " does not exist");
+  }
+  if (!fs::is_directory(parent_st)) {
+    throw InputError(path, 0, field, parent.string() + " is not a folder");
+  }
+  if (::access(parent.c_str(), W_OK | X_OK) != 0) {
+    throw InputError(path, 0, field,
+                     "cannot write in the folder " + parent.string() + ": " + reason(errno));
+  }
+}
+
+void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {
+  check_output_path(path, field);
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (f == nullptr) {

@@ -45,10 +45,15 @@ bool read_line(std::istream& in, std::string& line, const std::string& source, l
 /// it holds more than limits::input_bytes (so /dev/zero is an error, not a hang).
 std::string read_text_file(const std::string& path, const std::string& field = "");
 
-/// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError when the
-/// file cannot be created (the folder is missing, no permission), when `path` is a folder or
-/// anything else but a regular file (a device such as /dev/null, a FIFO, a socket: the rename
-/// would replace it), and OutputError when it cannot be
+/// The one check of a file output chosen by `field` (a flag, a config key), done by every command
+/// before any work or output, and again by write_file_atomic: throws InputError naming the path
+/// and `field` unless the path's folder exists and is writable and the path is absent or a regular
+/// file (not a folder, a device such as /dev/null or /dev/full, a FIFO or a socket: the atomic
+/// write's rename would replace it).
+void check_output_path(const std::string& path, const std::string& field);
+
+/// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError as
+/// check_output_path or when the file cannot be created, and OutputError when it cannot be
 /// written (disk full) or renamed into place.
 void write_file_atomic(const std::string& path, const std::string& text,
                        const std::string& field = "");
