@@ -303,6 +303,10 @@ int cmd_cell(const std::vector<std::string>& args, Io io) {
                                                    suffix) != 0) {
       throw InputError("", 0, "--out", quoted_excerpt(out) + " must end in .ini");
     }
+    // Both outputs are checked before either is written.
+    const std::string candidates = out.substr(0, out.size() - suffix.size()) + ".candidates.csv";
+    check_output_path(out, "--out");
+    check_output_path(candidates, "--out");
     const std::string model = vm["model"].as<std::string>();
     const std::string capsules = vm["capsules"].as<std::string>();
     kin::RobotModel::load(model, capsules);  // the files must make a robot before one is written
@@ -322,7 +326,6 @@ int cmd_cell(const std::vector<std::string>& args, Io io) {
     write_file_atomic(out, text, "--out");
     io.out << "wrote " << out << '\n';
     const kin::Cell cell = kin::Cell::load(out);
-    const std::string candidates = out.substr(0, out.size() - suffix.size()) + ".candidates.csv";
     candidate_stages(cell, out, 0.0, 0, 1, "exact", candidates, io);
     return kExitOk;
   });

@@ -10,6 +10,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <utility>
+#include <vector>
 
 namespace capwatch::kinematics {
 namespace {
@@ -122,6 +125,32 @@ TEST(CellGenerator, BadFlagsAreOneLineExitTwo) {
             std::string::npos);
   EXPECT_NE(run({"--robots", "2", "--out", dir.path("c.txt")}).find(".ini"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(CellGenerator, EveryOutputIsCheckedBeforeEitherIsWritten) {
+  // Proves a bad output of `cell` (the candidates path a folder, the cell path a folder or under a
+  // missing folder) is exit 2 with one line naming that path and --out, with nothing printed and
+  // nothing written: the .ini was written first and the candidates failed after it, exit 1.
+  TempDir dir;
+  std::filesystem::create_directories(dir.path("c.candidates.csv"));
+  std::filesystem::create_directories(dir.path("d.ini"));
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {dir.path("c.ini"), dir.path("c.candidates.csv")},
+      {dir.path("d.ini"), dir.path("d.ini")},
+      {dir.path("missing/e.ini"), dir.path("missing/e.ini")}};
+  for (const auto& [out, refused] : cases) {
+    const CliRun r = cli_run({"cell", "--robots", "2", "--model", kUrdf, "--capsules", kCapsules,
+                              "--out", out});
+    EXPECT_EQ(r.rc, cli::kExitBadInput) << r.err;
+    EXPECT_EQ(r.err.find("capwatch cell: " + refused + ": --out: "), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(r.out, "");
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.path("c.ini")));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("d.candidates.csv")));
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path("c.candidates.csv")));
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path("d.ini")));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("missing")));
 }
 
 }  // namespace
