@@ -9,9 +9,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 namespace capwatch {
 namespace {
@@ -177,6 +180,55 @@ TEST(ViewerCli, ReplayHtmlViewAndCompareWriteSelfContainedPages) {
   const std::string c = page_data(slurp(dir.path("c.html")));
   EXPECT_NE(c.find("\"runs\":[{\"backend\":\"exact\""), std::string::npos);
   EXPECT_NE(c.find("},{\"backend\":\"paper\""), std::string::npos);
+}
+
+// A view.json that starts right but is not JSON further on (truncated, a bracket missing or extra,
+// a string not closed, a bad number or escape, text after the end) is refused by view with one
+// line naming the file and the byte, exit 2, and no page: it used to give a blank page. The same
+// check accepts every JSON form (escapes, exponents, empty containers) and a deep nesting.
+TEST(ViewerCli, MalformedViewJsonIsRefusedNamingTheFile) {
+  if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
+  testing::TempDir dir;
+  auto r = testing::cli_run({"replay", "--cell", kCell, "--trajectory",
+                             kRoot + "/data/trajectories/collide_fast_s5.csv", "--out",
+                             dir.path("out")});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  std::string good = slurp(dir.path("out/view.json"));
+  ASSERT_EQ(good.back(), '\n');
+  good.pop_back();
+  ASSERT_EQ(good.back(), '}');
+  const std::size_t comma = good.find(',', good.size() / 2);
+  const std::size_t quote = good.find('"', good.size() / 2);
+  const std::size_t colon = good.find(':', good.size() / 2);
+  ASSERT_NE(comma, std::string::npos);
+  const std::vector<std::string> bad{
+      good.substr(0, good.size() - 1),                        // truncated: '}' missing
+      good.substr(0, good.size() / 2),                        // cut in the middle
+      good + "}",                                             // one '}' too many
+      good + " x",                                            // text after the end
+      good.substr(0, comma) + ";" + good.substr(comma + 1),   // a separator replaced
+      good.substr(0, quote) + good.substr(quote + 1),         // a quote dropped
+      good.substr(0, colon + 1) + "01" + good.substr(colon + 1),  // a number with a leading 0
+      good.substr(0, colon + 1) + "[1,]," + good.substr(colon + 1),
+      good.substr(0, colon + 1) + "\"\\q\"," + good.substr(colon + 1),
+      good.substr(0, colon + 1) + "tru," + good.substr(colon + 1)};
+  const std::string file = dir.path("bad/view.json");
+  for (const std::string& text : bad) {
+    dir.file("bad/view.json", text + "\n");
+    r = testing::cli_run({"view", "--in", dir.path("bad"), "--html", dir.path("a.html")});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_EQ(r.err.find("capwatch view: " + file + ":1: json: malformed JSON at byte "), 0u)
+        << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path("a.html")));
+  }
+  const std::string head = good.substr(0, good.find(",", good.find(",") + 1) + 1);  // format, version
+  const std::vector<std::string> tails{
+      R"("a":[],"b":{},"c":[true,false,null,-0.5e+3,1E2,0],"d":"\u00e9\"\\\/"})",
+      "\"a\":" + std::string(100000, '[') + std::string(100000, ']') + "}"};
+  for (const std::string& tail : tails) {
+    EXPECT_NO_THROW(viewer::check_view_json(head + tail, "v.json")) << tail.substr(0, 80);
+  }
 }
 
 // Bad input to the viewer's commands is one line and exit 2: --compare with --backend, an unknown

@@ -7,11 +7,13 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <limits>
 #include <sstream>
+#include <string_view>
 
 namespace capwatch::viewer {
 
@@ -308,6 +310,145 @@ double estimated_view_bytes(std::size_t cycles, std::size_t components, std::siz
          1024.0 * static_cast<double>(components);
 }
 
+namespace {
+
+// A structural check of one JSON value (RFC 8259 grammar: objects, arrays, strings with their
+// escapes, numbers, true/false/null, nothing after the value) without building it; the nesting
+// is an explicit stack, so a hostile "[[[[..." cannot overflow the call stack. Throws InputError
+// at source:1, field json, naming the byte offset and what was expected.
+class JsonSyntax {
+ public:
+  JsonSyntax(std::string_view s, const std::string& source) : s_(s), source_(source) {}
+
+  void check() {
+    enum class Want { value, key, after };
+    std::string stack;  // '{' and '[' of the open containers
+    Want want = Want::value;
+    for (;;) {
+      skip_space();
+      if (want == Want::after && stack.empty()) {
+        if (i_ != s_.size()) fail("text after the end of the document");
+        return;
+      }
+      if (i_ == s_.size()) {
+        fail(stack.empty()          ? "ends where a value is expected"
+             : stack.back() == '{' ? "ends inside an object (missing '}')"
+                                   : "ends inside an array (missing ']')");
+      }
+      const char c = s_[i_];
+      if (want == Want::key) {
+        if (c != '"') fail("expected a member name in quotes");
+        string();
+        skip_space();
+        if (i_ == s_.size() || s_[i_] != ':') fail("expected ':' after a member name");
+        ++i_;
+        want = Want::value;
+      } else if (want == Want::after) {
+        const char close = stack.back() == '{' ? '}' : ']';
+        if (c == ',') {
+          ++i_;
+          want = stack.back() == '{' ? Want::key : Want::value;
+        } else if (c == close) {
+          ++i_;
+          stack.pop_back();
+        } else {
+          fail(std::string("expected ',' or '") + close + "'");
+        }
+      } else if (c == '{' || c == '[') {
+        ++i_;
+        skip_space();
+        const char close = c == '{' ? '}' : ']';
+        if (i_ < s_.size() && s_[i_] == close) {
+          ++i_;
+          want = Want::after;
+        } else {
+          stack.push_back(c);
+          want = c == '{' ? Want::key : Want::value;
+        }
+      } else {
+        scalar();
+        want = Want::after;
+      }
+    }
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError(source_, 1, "json",
+                     "malformed JSON at byte " + std::to_string(i_) + ": " + what);
+  }
+  void skip_space() {
+    while (i_ < s_.size() && std::string_view(" \t\n\r").find(s_[i_]) != std::string_view::npos) {
+      ++i_;
+    }
+  }
+  bool digit() const { return i_ < s_.size() && s_[i_] >= '0' && s_[i_] <= '9'; }
+  void digits() {
+    if (!digit()) fail("expected a digit");
+    while (digit()) ++i_;
+  }
+  void string() {
+    ++i_;  // the opening quote
+    for (;;) {
+      if (i_ == s_.size()) fail("a string is not closed");
+      const auto c = static_cast<unsigned char>(s_[i_]);
+      if (c == '"') {
+        ++i_;
+        return;
+      }
+      if (c < 0x20) fail("a control character inside a string");
+      if (c == '\\') {
+        ++i_;
+        if (i_ == s_.size()) fail("a string is not closed");
+        const char e = s_[i_];
+        if (e == 'u') {
+          for (int k = 0; k < 4; ++k) {
+            ++i_;
+            if (i_ == s_.size() || !std::isxdigit(static_cast<unsigned char>(s_[i_]))) {
+              fail("\\u needs four hexadecimal digits");
+            }
+          }
+        } else if (std::string_view("\"\\/bfnrt").find(e) == std::string_view::npos) {
+          fail("an unknown escape in a string");
+        }
+      }
+      ++i_;
+    }
+  }
+  void scalar() {
+    const char c = s_[i_];
+    if (c == '"') return string();
+    for (const std::string_view word : {"true", "false", "null"}) {
+      if (s_.substr(i_, word.size()) == word) {
+        i_ += word.size();
+        return;
+      }
+    }
+    if (c != '-' && !digit()) fail("expected a value");
+    if (c == '-') ++i_;
+    if (i_ < s_.size() && s_[i_] == '0') {
+      ++i_;
+    } else {
+      digits();
+    }
+    if (i_ < s_.size() && s_[i_] == '.') {
+      ++i_;
+      digits();
+    }
+    if (i_ < s_.size() && (s_[i_] == 'e' || s_[i_] == 'E')) {
+      ++i_;
+      if (i_ < s_.size() && (s_[i_] == '+' || s_[i_] == '-')) ++i_;
+      digits();
+    }
+  }
+
+  std::string_view s_;
+  const std::string& source_;
+  std::size_t i_ = 0;
+};
+
+}  // namespace
+
 void check_view_json(const std::string& text, const std::string& source) {
   const std::string head =
       "{\"format\":\"capwatch-view\",\"version\":" + std::to_string(kFormatVersion) + ",";
@@ -323,6 +464,7 @@ void check_view_json(const std::string& text, const std::string& source) {
     throw InputError(source, 1, "text",
                      "holds a character a view never writes at byte " + std::to_string(bad));
   }
+  JsonSyntax(body, source).check();
 }
 
 std::string three_js_path() { return CAPWATCH_THREE_JS; }

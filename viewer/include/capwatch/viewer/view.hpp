@@ -84,8 +84,9 @@ std::string view_json(const View& view);
 double estimated_view_bytes(std::size_t cycles, std::size_t components, std::size_t pairs,
                             std::size_t runs);
 
-/// Checks that `text` (read from `source`) is a view_json document of this version; throws
-/// InputError naming source and the field otherwise.
+/// Checks that `text` (read from `source`) is a view_json document of this version: its header,
+/// no character a view never writes, and well-formed JSON throughout (the grammar only, not the
+/// view's fields); throws InputError naming source, the field and the byte otherwise.
 void check_view_json(const std::string& text, const std::string& source);
 
 /// Where the page's three.js and its license come from (found when capwatch was configured).
