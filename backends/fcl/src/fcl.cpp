@@ -35,6 +35,31 @@ FclCapsuleFrame to_fcl_capsule(const Capsule& c) {
 
 namespace {
 
+/// FCL's EPA (fcl-gjk) has no iteration limit, only the absolute termination tolerance
+/// `DistanceRequest::distance_tolerance`. When the axes (nearly) meet at an endpoint of one of them
+/// (identical, coincident, coaxial or concentric capsules, a sphere on the other's axis, segments
+/// sharing an end, a T junction), the points of the Minkowski difference's boundary nearest to the
+/// origin form an arc, a circle or a sphere, not one or two points, and EPA refines all of it to
+/// that tolerance: its polytope, and each iteration's linear search over it, grow without bound
+/// (tenths of a second for identical capsules, minutes for concentric spheres or two segments
+/// sharing an end at 45 degrees). Axes that cross inside both segments do not do this. The bound is
+/// a fraction of the summed radii, so the test does not depend on the scale.
+constexpr double kEpaEndpointFraction = 1e-2;
+
+}  // namespace
+
+bool fcl_gjk_declines(const Capsule& a, const Capsule& b) {
+  // The smallest endpoint-to-segment distance: where the axes meet at an endpoint, it is zero.
+  const double endpoint_gap_m = std::min(
+      {(a.p0_W - closest_point_on_segment(a.p0_W, b)).norm(),
+       (a.p1_W - closest_point_on_segment(a.p1_W, b)).norm(),
+       (b.p0_W - closest_point_on_segment(b.p0_W, a)).norm(),
+       (b.p1_W - closest_point_on_segment(b.p1_W, a)).norm()});
+  return endpoint_gap_m <= kEpaEndpointFraction * (a.radius_m + b.radius_m);
+}
+
+namespace {
+
 
 class FclBackend final : public DistanceBackend {
  public:
@@ -69,10 +94,14 @@ class FclBackend final : public DistanceBackend {
 
  protected:
   DistanceResult do_distance(const Capsule& a, const Capsule& b) override {
+    DistanceResult r;
+    if (solver_ == Solver::gjk && fcl_gjk_declines(a, b)) {
+      r.status = Status::failed;  // FCL's EPA would not finish in bounded time (see above)
+      return r;
+    }
     place(a, *shape_a_, object_a_);
     place(b, *shape_b_, object_b_);
     result_.clear();  // FCL keeps the minimum over calls unless cleared
-    DistanceResult r;
     double d_m = 0.0;
     try {
       d_m = fcl::distance(&object_a_, &object_b_, request_, result_);
