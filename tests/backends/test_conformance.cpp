@@ -88,6 +88,13 @@ const char* const kFclEpaAborts =
     "overlapping pairs whose segments nearly intersect or whose Minkowski difference is nearly "
     "flat; it also takes ~0.15 s per near-parallel pair";
 
+const char* const kFclEpaDeclined =
+    "declined (failed) without calling FCL where an endpoint of one segment lies within 1e-2 of the "
+    "summed radii of the other segment: FCL's EPA has no iteration limit there (fcl_gjk_declines)";
+const char* const kFclEpaDeclinedIsContact =
+    "the pairs it declines (an endpoint within 1e-2 of the summed radii of the other segment) are "
+    "reported as contact, so intersects is true below the true distance";
+
 const char* const kBulletGjkMissed =
     "for some overlapping pairs btGjkPairDetector returns a large positive distance where "
     "contactPairTest on the same shapes is right (missed collisions); its witness points are closer "
@@ -133,8 +140,11 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"paper", "intersects:far"}, off(kCaseBC)},
     {{"fcl", "set:near_parallel"}, off(kNormalEquations)},
     {{"bullet", "set:near_parallel"}, off(kNormalEquations)},
-    {{"fcl-gjk", "set:near_parallel"}, aborts(5000, 1, 3844, kFclEpaAborts)},
-    {{"fcl-gjk", "intersects:near_parallel"}, aborts(5000, 1, 3844, kFclEpaAborts)},
+    {{"fcl-gjk", "set:near_parallel"}, gives({Status::failed}, kFclEpaDeclined)},
+    {{"fcl-gjk", "intersects:near_parallel"}, off(kFclEpaDeclinedIsContact)},
+    {{"fcl-gjk", "collinear_overlapping"}, gives({Status::failed}, kFclEpaDeclined)},
+    {{"fcl-gjk", "set:crossing"}, gives({Status::failed}, kFclEpaDeclined)},
+    {{"fcl-gjk", "intersects:crossing"}, off(kFclEpaDeclinedIsContact)},
     {{"fcl-gjk", "set:touching"}, aborts(500, 20261214, 125, kFclEpaAborts)},
     {{"fcl-gjk", "intersects:touching"}, aborts(500, 20261214, 125, kFclEpaAborts)},
     {{"fcl", "intersects:near_parallel"}, off(kNormalEquations)},
@@ -560,14 +570,7 @@ std::vector<ProbeRow> in_domain_probe() {
 const std::set<std::pair<std::string, std::string>> kNotInProcess{
     {"fcl-gjk", "tiny_cross"},                     // aborts (EPA assertion)
     {"fcl-gjk", "tiny_coordinates_and_radii"},     // aborts
-    {"fcl-gjk", "identical_points"},               // aborts
-    {"fcl-gjk", "identical_points_with_radii"},    // does not return
-    {"fcl-gjk", "concentric_spheres"},             // does not return
-    {"fcl-gjk", "concentric_spheres_at_edge"},     // does not return
     {"fcl-gjk", "collinear_caps_touching"},        // aborts
-    {"fcl-gjk", "collinear_shared_end"},           // does not return
-    {"fcl-gjk", "collinear_shared_end_z"},         // does not return
-    {"fcl-gjk", "radius_max_overlapping"},         // does not return
     {"libccd", "concentric_spheres_at_edge"},      // does not return
 };
 

@@ -12,6 +12,7 @@
 #include "capwatch/testing/cli_run.hpp"
 #include "capwatch/testing/temp_dir.hpp"
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 #include <dirent.h>
@@ -391,6 +392,78 @@ TEST(GuardedLibraries, ProbedInputsNeverCrash) {
   if (tried == 0) GTEST_SKIP() << "no abort-prone library backend in this build";
 }
 
+// The pairs on which FCL's EPA does unbounded work (axes meeting at an endpoint of one of them):
+// identical, reversed, coaxial-contained and concentric capsules, a sphere on the other's axis,
+// segments sharing an end at angles from 1 to 179 degrees, T junctions. Pair k is the k-th kind,
+// moved and turned by k so that no two are alike.
+std::vector<std::pair<Capsule, Capsule>> epa_unbounded_pairs(int n) {
+  std::vector<std::pair<Capsule, Capsule>> pairs;
+  for (int k = 0; k < n; ++k) {
+    const Eigen::Vector3d o_W(0.01 * k, -0.02 * k, 0.5);
+    const double t = 0.03 * k;  // the first segment's direction in the xy plane
+    const Eigen::Vector3d u_W(std::cos(t), std::sin(t), 0.0);
+    const Eigen::Vector3d v_W(-std::sin(t), std::cos(t), 0.0);
+    const double r = 0.02 + 0.001 * k;
+    const Capsule a{o_W, o_W + 0.4 * u_W, r};
+    const double angle = (1 + k % 179) * M_PI / 180.0;
+    const Eigen::Vector3d w_W = std::cos(angle) * u_W + std::sin(angle) * v_W;
+    switch (k % 7) {
+      case 0: pairs.push_back({a, a}); break;
+      case 1: pairs.push_back({a, {a.p1_W, a.p0_W, 0.5 * r}}); break;
+      case 2: pairs.push_back({a, {o_W + 0.1 * u_W, o_W + 0.3 * u_W, 2.0 * r}}); break;
+      case 3: pairs.push_back({{o_W, o_W, r}, {o_W, o_W, 3.0 * r}}); break;
+      case 4: pairs.push_back({a, {o_W + 0.2 * u_W, o_W + 0.2 * u_W, r}}); break;
+      case 5: pairs.push_back({a, {o_W, o_W + 0.3 * w_W, r}}); break;
+      default: pairs.push_back({a, {o_W + 0.2 * u_W, o_W + 0.2 * u_W + 0.3 * w_W, r}}); break;
+    }
+  }
+  return pairs;
+}
+
+// fcl-gjk, guarded with the small time box, answers a batch of 200 such pairs in one round trip
+// (no timeout, no dead worker: bounded work) with failed and NaN for each, and each of them is a
+// deep overlap (reference: at least 0.99 of the summed radii), so failed-as-contact is right;
+// pairs whose axes cross inside both segments are still answered by FCL, within its tolerance.
+// Unfixed, FCL spins on several of these pairs and the round trip times out.
+TEST(GuardedLibraries, FclGjkAnswersEpaUnboundedPairsAsFailed) {
+  const Registry r = make_registry();
+  if (!r.contains("fcl-gjk")) GTEST_SKIP() << "no fcl-gjk in this build";
+  auto b = r.create("fcl-gjk", guard_options(GuardMode::on));
+  auto* guarded = dynamic_cast<GuardedBackend*>(b.get());
+  ASSERT_NE(guarded, nullptr);
+  auto reference = r.create("reference");
+
+  const auto pairs = epa_unbounded_pairs(200);
+  std::vector<Capsule> capsules;
+  std::vector<PairIndex> index;
+  for (const auto& [a, c] : pairs) {
+    index.push_back({static_cast<std::uint32_t>(capsules.size()),
+                     static_cast<std::uint32_t>(capsules.size() + 1)});
+    capsules.push_back(a);
+    capsules.push_back(c);
+  }
+  std::vector<DistanceResult> out(pairs.size());
+  b->distance_batch(capsules, index, out);
+  EXPECT_TRUE(guard_failure(*b).empty()) << guard_failure(*b);
+  EXPECT_EQ(guarded->failures(), 0u);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    SCOPED_TRACE(i);
+    const auto& [a, c] = pairs[i];
+    EXPECT_EQ(out[i].status, Status::failed);
+    EXPECT_TRUE(std::isnan(out[i].distance_m));
+    EXPECT_LE(reference->distance(a, c).distance_m, -0.99 * (a.radius_m + c.radius_m));
+  }
+
+  // Crossing inside both segments: FCL answers.
+  const Capsule x{{0.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 0.1};
+  for (const Capsule& y : {Capsule{{0.5, -0.5, 0.0}, {0.5, 0.5, 0.0}, 0.1},
+                           Capsule{{0.3, -0.5, 0.05}, {0.6, 0.5, 0.05}, 0.2}}) {
+    const DistanceResult got = b->distance(x, y);
+    ASSERT_TRUE(got.ok()) << guard_failure(*b);
+    EXPECT_NEAR(got.distance_m, reference->distance(x, y).distance_m, kGjkTolerance_m);
+  }
+}
+
 // capwatch pairs with FCL's GJK on a file whose middle row aborts it: that row is failed and named
 // on stderr, exit 1, and the other rows are the unguarded answers.
 TEST(GuardedCli, PairsFailsTheBadRowAlone) {
@@ -398,7 +471,7 @@ TEST(GuardedCli, PairsFailsTheBadRowAlone) {
   testing::TempDir dir;
   const std::string header = std::string(kPairsInputHeader) + "\n";
   const std::string good0 = "0,0,0,1,0,0,0.1,0.5,-0.5,1,0.5,0.5,1,0.2\n";
-  const std::string bad = "0.3,0,0,0.3,0,0,0,0.3,0,0,0.3,0,0,0\n";  // two identical points
+  const std::string bad = "0,0,0,1,0,0,0.5,2,0,0,3,0,0,0.5\n";  // collinear caps touching
   const std::string good2 = "0,0,0,0,1,0,0.05,1,0,0,1,1,0,0.05\n";
   const std::string all = dir.file("all.csv", header + good0 + bad + good2);
   const std::string good = dir.file("good.csv", header + good0 + good2);
