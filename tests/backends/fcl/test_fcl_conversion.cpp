@@ -69,3 +69,35 @@ TEST(FclConversion, RoundTripsRandomSegments) {
 
 }  // namespace
 }  // namespace capwatch
+
+namespace capwatch {
+namespace {
+
+// Proves: fcl_gjk_declines is true exactly where an endpoint of one axis lies within 1e-2 of the
+// summed radii of the other axis (identical, reversed, contained, concentric, sphere on the axis,
+// shared end, T junction), false for axes crossing inside both segments, for separated pairs and
+// just outside the bound; and the same at 1e4 times the scale.
+TEST(FclGjkDeclines, EndpointMeetingAxesOnly) {
+  for (const double k : {1.0, 1e4}) {
+    SCOPED_TRACE(k);
+    const auto cap = [k](double x0, double y0, double z0, double x1, double y1, double z1,
+                         double r) { return make(k * Eigen::Vector3d(x0, y0, z0),
+                                                 k * Eigen::Vector3d(x1, y1, z1), k * r); };
+    const Capsule a = cap(0, 0, 0, 1, 0, 0, 0.1);  // summed radii 0.2 with a partner of 0.1
+    EXPECT_TRUE(fcl_gjk_declines(a, a));
+    EXPECT_TRUE(fcl_gjk_declines(a, cap(1, 0, 0, 0, 0, 0, 0.1)));
+    EXPECT_TRUE(fcl_gjk_declines(a, cap(0.2, 0, 0, 0.8, 0, 0, 0.3)));
+    EXPECT_TRUE(fcl_gjk_declines(cap(0, 0, 0, 0, 0, 0, 1), cap(0, 0, 0, 0, 0, 0, 2)));
+    EXPECT_TRUE(fcl_gjk_declines(a, cap(0.5, 0, 0, 0.5, 0, 0, 0.1)));
+    EXPECT_TRUE(fcl_gjk_declines(a, cap(0, 0, 0, 1, 1, 0, 0.1)));         // shared end, 45 deg
+    EXPECT_TRUE(fcl_gjk_declines(a, cap(0.5, 0, 1.9e-3, 0.5, 1, 0, 0.1)));  // T, within 2e-3
+    EXPECT_TRUE(fcl_gjk_declines(make({0, 0, 0}, {0, 0, 0}, 0), make({0, 0, 0}, {0, 0, 0}, 0)));
+    EXPECT_FALSE(fcl_gjk_declines(a, cap(0.5, -0.5, 0, 0.5, 0.5, 0, 0.1)));  // crossing
+    EXPECT_FALSE(fcl_gjk_declines(a, cap(0.5, 0, 2.1e-3, 0.5, 1, 2.1e-3, 0.1)));  // just outside
+    EXPECT_FALSE(fcl_gjk_declines(a, cap(0, 0, 1, 1, 0, 1, 0.1)));           // parallel, apart
+    EXPECT_FALSE(fcl_gjk_declines(a, cap(2, 0, 0, 3, 0, 0, 0.5)));           // collinear, apart
+  }
+}
+
+}  // namespace
+}  // namespace capwatch
