@@ -24,8 +24,9 @@ struct FclCapsuleFrame {
 FclCapsuleFrame to_fcl_capsule(const Capsule& c);
 
 /// Whether `fcl-gjk` declines the pair (Status::failed without calling FCL): an endpoint of one
-/// segment lies within 1e-2 of the summed radii of the other segment (identical, coincident, coaxial
-/// or concentric capsules, a sphere on the other's axis, segments sharing an end, a T junction).
+/// segment lies within 1e-2 of the summed radii of the other segment (identical, coincident,
+/// coaxial or concentric capsules, a sphere on the other's axis, segments sharing an end, a T
+/// junction).
 /// There FCL's EPA, which has no iteration limit, does unbounded work. Such a pair overlaps by at
 /// least 0.99 of the summed radii (or touches, both radii zero): failed is contact to the watchdog.
 bool fcl_gjk_declines(const Capsule& a, const Capsule& b);
