@@ -30,8 +30,8 @@ run() {  # run NAME FILTER
 run capwatch_bench_distance "^distance(_batch)?/($B)[/@]"
 run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/"
 run capwatch_bench_kinematics '.'
-revision=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
-git diff --quiet 2>/dev/null || revision="$revision (with uncommitted changes)"
+. scripts/lib/revision.sh
+revision=$(source_revision --short)
 "$PY" plots/bench_tables.py "$OUT" --revision "$revision" \
   --command "BENCH_MIN_TIME=$MIN_TIME BENCH_BACKENDS='$B' bash scripts/bench.sh" \
   --markdown docs/results/bench.md --figure docs/figures/cycle_scaling.png

@@ -21,8 +21,8 @@ cmd="$BENCH --benchmark_filter='$FILTER' --benchmark_repetitions=$REPETITIONS \
 echo "== $cmd" >&2
 "$BENCH" --benchmark_filter="$FILTER" --benchmark_repetitions="$REPETITIONS" \
   --benchmark_min_time="$MIN_TIME" --benchmark_report_aggregates_only=true --benchmark_format=json > "$OUT/distance_latency.json"
-rev=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
-if ! git diff --quiet HEAD -- 2>/dev/null; then rev="$rev (with uncommitted changes)"; fi
+. scripts/lib/revision.sh
+rev=$(source_revision --short)
 /usr/bin/python3 - "$OUT/distance_latency.json" "$cmd" "$rev" "$REPETITIONS" \
   > docs/results/distance_latency.md <<'PY'
 import json, sys

@@ -17,7 +17,8 @@ fit() { "$BIN" fit-radii --urdf "$DIR/irb120_3_58.urdf" --mesh-dir "$DIR" --tip-
   --capsules "$1" --enclose; }
 fit "$tmp/before.ini" > "$tmp/before.csv"
 fit data/robots/irb120_with_base.capsules.ini > "$tmp/now.csv"
-rev=$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- data/robots || echo -dirty)
+. scripts/lib/revision.sh
+rev=$(source_revision --short)
 /usr/bin/python3 - "$tmp/before.csv" "$tmp/now.csv" "$rev" "$BEFORE" > docs/results/radius_fit.md <<'PY'
 import csv, sys
 before = list(csv.DictReader(open(sys.argv[1])))

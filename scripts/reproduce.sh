@@ -50,14 +50,7 @@ STEPS=(
 # ---------------------------------------------------------------------------------------------
 # Helpers shared by every step.
 
-# The revision of the tree being measured: HEAD, "-dirty" when code differs from it (Markdown and
-# docs/figures, which this script writes, do not count).
-revision() {
-  local rev
-  rev=$(git rev-parse HEAD 2>/dev/null || echo unknown)
-  git diff --quiet HEAD -- . ':!*.md' ':!docs/figures' 2>/dev/null || rev="$rev-dirty"
-  echo "$rev"
-}
+. scripts/lib/revision.sh
 
 # The revision an experiment run recorded (its config.ini header).
 run_revision() { sed -n 's/^# git revision: //p' "$1/config.ini" | head -1; }
@@ -136,7 +129,7 @@ evaluate_table() {
   shift 2
   local cmd="$BIN evaluate --cell data/cells/two_irb120.ini --trajectories 100 --seed 1 --duration 10 --threads 2 $* --out $OUT/${file%.md}"
   run $cmd >/dev/null 2>&1
-  emit "$file" "$title" "$cmd" "$(revision)" < "$OUT/${file%.md}/table.md"
+  emit "$file" "$title" "$cmd" "$(source_revision)" < "$OUT/${file%.md}/table.md"
 }
 
 step_evaluate() {
@@ -173,7 +166,7 @@ TEXT
     "$bin" 2>/dev/null | grep '^\[deviation' | sed -E \
       's/^\[deviation\] +([^ ]+) +([^ ]+) +(.*) \(observed: (.*)\)$/| `\1` | \2 | \4 | \3 |/'
   } | emit conformance_deviations.md "Conformance suite: the deviation table" \
-    "$bin | grep '^\[deviation'" "$(revision)"
+    "$bin | grep '^\[deviation'" "$(source_revision)"
 }
 
 step_candidates() {
@@ -190,7 +183,7 @@ step_candidates() {
     done; } |
     emit candidate_pairs.md "Candidate pairs of the default cell" \
       "for N in 0 10000 100000 1000000; do $BIN candidates --cell data/cells/two_irb120.ini --samples \$N --seed 1; done" \
-      "$(revision)"
+      "$(source_revision)"
 }
 
 step_trajectories() {
@@ -212,7 +205,7 @@ print("| `%s` | %s | %s | %s |" % (sys.argv[1], num(s.get("first_contact_t")), n
     done
   } | emit shipped_trajectories.md "The shipped trajectories: contact and first stop" \
     "for F in data/trajectories/*.csv; do $BIN replay --cell data/cells/two_irb120.ini --trajectory \$F --backend exact; done" \
-    "$(revision)"
+    "$(source_revision)"
 }
 
 step_unit_accuracy() {
@@ -221,13 +214,13 @@ step_unit_accuracy() {
     echo
     echo '```text'
     "$cmd" 2>&1 | grep 'worst |exact - reference|'
-    echo '```'; } | emit exact_accuracy.md "exact backend: worst error against reference in its unit tests" "$cmd" "$(revision)"
+    echo '```'; } | emit exact_accuracy.md "exact backend: worst error against reference in its unit tests" "$cmd" "$(source_revision)"
   cmd="$BUILD/tests/test_paper --gtest_filter=PaperBackend.OneSidedErrorsAgainstReference"
   { echo "What each case can get wrong and why: [docs/backends.md](../backends.md), \"paper\". The test's output:"
     echo
     echo '```text'
     $cmd 2>&1 | grep -E '^(case [0-9]|worst case)'
-    echo '```'; } | emit paper_backend_cases.md "Paper backend: errors by case on seeded random pairs" "$cmd" "$(revision)"
+    echo '```'; } | emit paper_backend_cases.md "Paper backend: errors by case on seeded random pairs" "$cmd" "$(source_revision)"
 }
 
 # bench_table FILE TITLE BINARY ARGS...: a Google Benchmark run as a Markdown table.
@@ -250,7 +243,7 @@ for r in csv.DictReader(l for l in sys.stdin if not l.startswith(("Run on", "CPU
     if r.get("name", "").endswith("_median") and r.get("cpu_time"):
         counters = ", ".join("%s %.4g" % (k, float(v)) for k, v in r.items() if k not in standard and v)
         print("| `%s` | %.1f | %.1f | %s | %s |" % (r["name"][:-7], float(r["real_time"]), float(r["cpu_time"]), r["time_unit"], counters))'
-  } | emit "$file" "$title" "$cmd" "$(revision)"
+  } | emit "$file" "$title" "$cmd" "$(source_revision)"
 }
 
 step_bench() {
@@ -288,7 +281,7 @@ step_accuracy() {
   local b="$BIN accuracy --pairs 1000000 --adversarial-pairs 100000 --seed 1 --backends fcl-gjk --sets random,crossing,touching,zero_length,far,overlapping"
   local c="$BIN accuracy --adversarial-pairs 2000 --seed 1 --backends fcl-gjk --sets near_parallel"
   { run $a; echo; run $b; echo; run $c; } |
-    emit accuracy.md "Accuracy of every backend against reference" "$a"$'\n'"$b"$'\n'"$c" "$(revision)"
+    emit accuracy.md "Accuracy of every backend against reference" "$a"$'\n'"$b"$'\n'"$c" "$(source_revision)"
 }
 
 # Writes docs/results/service_latency.md itself.
@@ -298,7 +291,7 @@ step_soak() { run bash scripts/soak.sh 10 >&2; }   # writes docs/results/soak.md
 step_coverage() {
   local cmd="bash scripts/paper_coverage.sh"
   { echo '```text'; run bash scripts/paper_coverage.sh; echo '```'; } |
-    emit paper_coverage.md "Paper backend: line and branch coverage" "$cmd" "$(revision)"
+    emit paper_coverage.md "Paper backend: line and branch coverage" "$cmd" "$(source_revision)"
 }
 
 # The enclosing radii against the meshes (writes radius_fit.md itself); IRB120_DIR defaults to

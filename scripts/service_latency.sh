@@ -28,7 +28,7 @@ command="bash scripts/service_latency.sh"
 [ "$RUNS" = "250:12000 1000:20000" ] || command="RUNS='$RUNS' $command"
 [ "$BACKEND" = exact ] || command="BACKEND=$BACKEND $command"
 [ "$CRITERION" = paper ] || command="CRITERION=$CRITERION $command"
-revision=$(source_revision)
+revision=$(source_revision --short)
 load_start=$(load_average)
 
 summary=()

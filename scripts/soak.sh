@@ -26,7 +26,7 @@ REPORT=${REPORT:-docs/results/soak.md}
 [ -x "$BIN" ] || { echo "soak: $BIN missing (run bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p "$OUT"
 duration=$(awk -v m="$MINUTES" 'BEGIN { printf "%.3f", m * 60 }')
-revision=$(source_revision)
+revision=$(source_revision --short)
 
 service_start "$OUT" "$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" \
   --listen 127.0.0.1:0 --log /dev/null --latency-report "$OUT/latency.json"

@@ -7,6 +7,8 @@
 #   ... clients against 127.0.0.1:$SERVICE_PORT ...
 #   service_stop
 
+. scripts/lib/revision.sh
+
 # service_start DIR COMMAND...: starts the server COMMAND in the background (stdout in
 # DIR/server.out, stderr in DIR/server.err), waits up to 10 s for its "listening on" line and sets
 # SERVICE_PID and SERVICE_PORT. The server is killed if the calling script exits before
@@ -36,15 +38,6 @@ service_stop() {
   kill -INT "$SERVICE_PID"
   wait "$SERVICE_PID"
   trap - EXIT
-}
-
-# source_revision: the short hash of HEAD, "-dirty" when code differs from it (Markdown, which
-# these scripts write, does not count).
-source_revision() {
-  local rev
-  rev=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
-  git diff --quiet HEAD -- . ':!*.md' 2>/dev/null || rev="$rev-dirty"
-  echo "$rev"
 }
 
 # load_average: the machine's 1, 5 and 15 minute load averages.
