@@ -37,6 +37,10 @@ capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exac
 capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
 capwatch_add_test(test_exact_batch LINK capwatch::backends
   SOURCES backends/exact/test_exact_batch.cpp)
+# The fused-check test calls the kernel (backends/exact/src) and compares with the fast test of
+# core's private result_check_fast.hpp.
+target_include_directories(test_exact_batch PRIVATE ${PROJECT_SOURCE_DIR}/core/src
+                                                    ${PROJECT_SOURCE_DIR}/backends/exact/src)
 # Instrumented builds run the 10^6-pair comparison on 10^5 pairs (ten times faster, same code).
 if(CAPWATCH_SANITIZE OR CAPWATCH_COVERAGE)
   target_compile_definitions(test_exact_batch PRIVATE CAPWATCH_INSTRUMENTED_BUILD=1)

@@ -270,9 +270,15 @@ void DistanceBackend::signed_distance_batch(const CapsuleBuffer& capsules,
     return;
   }
   if (pairs.empty()) return;
-  do_signed_distance_batch(capsules, pairs, distance_m);
   const BackendCapabilities caps = capabilities();
-  LeanCheck{capsules, pairs, caps, distance_m, {}, {}}.run();
+  LeanCheck check{capsules, pairs, caps, distance_m, {}, {}};
+  if (caps.segment_distance && caps.check_tolerance >= check_detail::kMinFastCheckTolerance &&
+      do_signed_distance_batch_fused(capsules, pairs, distance_m,
+                                     {caps.check_tolerance, &LeanCheck::decide, &check})) {
+    return;  // the kernel ran the fast test and handed every pair it did not pass to decide
+  }
+  do_signed_distance_batch(capsules, pairs, distance_m);
+  check.run();
 }
 
 void DistanceBackend::closest_points_batch(const CapsuleBuffer& capsules,
@@ -307,6 +313,12 @@ void DistanceBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,
     const DistanceResult r = do_distance(capsules.capsule(pairs[i].a), capsules.capsule(pairs[i].b));
     distance_m[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
   }
+}
+
+bool DistanceBackend::do_signed_distance_batch_fused(const CapsuleBuffer&,
+                                                     std::span<const PairIndex>,
+                                                     std::span<double>, const FusedCheck&) {
+  return false;
 }
 
 void DistanceBackend::do_closest_points_batch(const CapsuleBuffer& capsules,

@@ -1,5 +1,6 @@
-// The batch result check, vectorised: result_check_fast.hpp's fast test, operation for operation,
-// one pair per lane, over the buffer's 64-byte records (loaded and transposed as the exact kernel
+// The batch result check, vectorised: result_check_fast.hpp's fast test, operation for operation
+// (the segment test in capwatch/core/simd/result_check_lanes-inl.h, which the exact kernel fuses
+// into its own loop), one pair per lane, over the buffer's 64-byte records (loaded and transposed as the exact kernel
 // loads them: capwatch/core/simd/capsule_records-inl.h). hwy/foreach_target.h compiles this file
 // once per target, and the check runs on the target Highway's dispatch chooses (the one the exact
 // kernel runs on; CAPWATCH_SIMD forces both, see exact_simd.hpp). It has no data-dependent branch
@@ -16,6 +17,7 @@
 #include <hwy/highway.h>
 
 #include "capwatch/core/simd/capsule_records-inl.h"
+#include "capwatch/core/simd/result_check_lanes-inl.h"
 
 #include "check_batch.hpp"
 #include "result_check_fast.hpp"
@@ -39,48 +41,13 @@ HWY_INLINE hn::Mask<D> PassLanes(D d, const double* HWY_RESTRICT records,
                                  const double* HWY_RESTRICT distance_m,
                                  const double* HWY_RESTRICT point_a_W,
                                  const double* HWY_RESTRICT point_b_W, hn::Vec<D> half_ct) {
-  using RF = CapsuleBuffer::RecordField;
   hn::Vec<D> fa[kFields], fb[kFields];
   LoadRecords(d, records, pairs, &PairIndex::a, fa);
   LoadRecords(d, records, pairs, &PairIndex::b, fb);
-  const auto ra = fa[RF::kRecordRadius], rb = fb[RF::kRecordRadius];
-  const auto dist = hn::LoadU(d, distance_m);
   const auto zero = hn::Zero(d);
-  const auto half = hn::Set(d, 0.5);
-  const auto max_axis = hn::Set(d, kMaxAxisDistance_m);
-  // half_tolerance_m
-  const auto h = hn::Mul(half_ct, hn::Max(hn::Set(d, 1.0), hn::Max(ra, rb)));
-  const auto radii = hn::Add(ra, rb);
-  const auto axis = hn::Add(hn::Add(dist, ra), rb);
-  // Domain and consistency (NaN fails every comparison).
-  auto ok = hn::And(hn::Ge(dist, hn::Sub(hn::Neg(radii), h)), hn::Le(dist, max_axis));
-  ok = hn::And(ok, hn::And(hn::Ge(axis, hn::Neg(h)), hn::Le(axis, max_axis)));
-  ok = hn::And(ok, hn::Le(hn::Abs(hn::Sub(dist, hn::Sub(axis, radii))), h));
-  // Upper and lower bounds, as passes_segment_test (plain products and sums: no fused
-  // multiply-add, so that every target rounds as the plain loop).
-  hn::Vec<D> e00 = zero, e01 = zero, e10 = zero, e11 = zero, uu = zero, aa = zero, bb = zero;
-  for (std::size_t k = 0; k < 3; ++k) {
-    const auto da = fa[RF::kRecordDx + k], db = fb[RF::kRecordDx + k];
-    const auto r = hn::Sub(fb[RF::kRecordP0x + k], fa[RF::kRecordP0x + k]);
-    const auto r01 = hn::Add(r, db);
-    const auto r10 = hn::Sub(r, da);
-    const auto r11 = hn::Sub(r01, da);
-    const auto u = hn::Add(r, hn::Mul(half, hn::Sub(db, da)));
-    e00 = hn::Add(e00, hn::Mul(r, r));
-    e01 = hn::Add(e01, hn::Mul(r01, r01));
-    e10 = hn::Add(e10, hn::Mul(r10, r10));
-    e11 = hn::Add(e11, hn::Mul(r11, r11));
-    uu = hn::Add(uu, hn::Mul(u, u));
-    aa = hn::Add(aa, hn::Mul(da, da));
-    bb = hn::Add(bb, hn::Mul(db, db));
-  }
-  const auto ub2 = hn::Min(hn::Min(e00, e01), hn::Min(e10, e11));
-  const auto axis_m = hn::Add(dist, radii);
-  const auto lim = hn::Sub(axis_m, h);
-  ok = hn::AndNot(hn::And(hn::Gt(lim, zero), hn::Gt(hn::Mul(lim, lim), ub2)), ok);
-  const auto y =
-      hn::Add(hn::Add(axis_m, h), hn::Mul(half, hn::Add(hn::Sqrt(aa), hn::Sqrt(bb))));
-  ok = hn::And(ok, hn::And(hn::Ge(y, zero), hn::Le(uu, hn::Mul(y, y))));
+  hn::Vec<D> axis, h;
+  auto ok = simd_check::HWY_NAMESPACE::SegmentPassLanes(d, fa, fb, hn::LoadU(d, distance_m),
+                                                        half_ct, axis, h);
   if (point_a_W != nullptr) {
     hn::Vec<D> pax, pay, paz, pbx, pby, pbz;
     hn::LoadInterleaved3(d, point_a_W, pax, pay, paz);
@@ -129,13 +96,9 @@ HWY_NOINLINE void Run(const double* HWY_RESTRICT records, const PairIndex* HWY_R
   const std::size_t lanes = hn::Lanes(d);
   const auto half_ct = hn::Set(d, 0.5 * check_tolerance);
   constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(double);
-  HWY_ALIGN double pass[kMaxLanes];
   const auto decide_failed = [&](hn::Mask<decltype(d)> ok, std::size_t first, std::size_t n) {
-    if (hn::CountTrue(d, ok) == lanes) return;
-    hn::Store(hn::VecFromMask(d, ok), d, pass);
-    for (std::size_t k = 0; k < n; ++k) {
-      if (pass[k] == 0.0) decide(context, first + k);  // an all-ones lane is a NaN, not 0
-    }
+    simd_check::HWY_NAMESPACE::ForEachFailedLane(d, ok, first, n,
+                                                 [&](std::size_t i) { decide(context, i); });
   };
   std::size_t i = 0;
   for (; i + lanes <= count; i += lanes) {

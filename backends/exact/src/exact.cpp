@@ -147,6 +147,14 @@ void ExactBackend::do_signed_distance_batch(const CapsuleBuffer& capsules,
                    {distance_m.data(), nullptr, nullptr, nullptr});
 }
 
+bool ExactBackend::do_signed_distance_batch_fused(const CapsuleBuffer& capsules,
+                                                  std::span<const PairIndex> pairs,
+                                                  std::span<double> distance_m,
+                                                  const FusedCheck& check) {
+  return exact_batch::run_fused(exact_batch::arrays_of(capsules), pairs.data(), pairs.size(),
+                                distance_m.data(), check);
+}
+
 void ExactBackend::do_closest_points_batch(const CapsuleBuffer& capsules,
                                            std::span<const PairIndex> pairs,
                                            std::span<double> distance_m,

@@ -21,6 +21,7 @@
 #include "exact_batch.hpp"
 
 #include "capwatch/core/simd/capsule_records-inl.h"
+#include "capwatch/core/simd/result_check_lanes-inl.h"
 #include "capwatch/core/simd/segment_lanes-inl.h"
 
 #include <hwy/highway.h>
@@ -44,9 +45,13 @@ using simd_segment::HWY_NAMESPACE::AxisDistance;
 using simd_segment::HWY_NAMESPACE::ClosestLanes;
 
 // Pairs [i, i + Lanes(d)) of `pairs`: distances (and points) written to `out` at those entries.
-template <bool kWithPoints, class D>
-HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
-                          std::size_t i, const Outputs& out) {
+// With kFused (distances only), the lanes that pass the result check's fast test, of the distances
+// just stored, are returned as a mask (simd_check::SegmentPassLanes, on the records in registers);
+// all lanes otherwise.
+template <bool kWithPoints, bool kFused = false, class D>
+HWY_INLINE hn::Mask<D> PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
+                                 std::size_t i, const Outputs& out, hn::Vec<D> half_ct) {
+  static_assert(!(kWithPoints && kFused), "the fused check is for distances only");
   using RF = CapsuleBuffer::RecordField;
   hn::Vec<D> fa[kFields], fb[kFields];
   LoadRecords(d, arr.records, pairs + i, &PairIndex::a, fa);
@@ -65,8 +70,12 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
   const auto c = ClosestLanes(d, rx, ry, rz, dax, day, daz, inv_aa, dbx, dby, dbz, inv_bb);
   const auto s = c.s, t = c.t;
   const auto axis_m = AxisDistance(c);
-  hn::StoreU(hn::Sub(hn::Sub(axis_m, fa[RF::kRecordRadius]), fb[RF::kRecordRadius]), d,
-             out.distance_m + i);
+  const auto dist = hn::Sub(hn::Sub(axis_m, fa[RF::kRecordRadius]), fb[RF::kRecordRadius]);
+  hn::StoreU(dist, d, out.distance_m + i);
+  if constexpr (kFused) {
+    hn::Vec<D> check_axis, h;
+    return simd_check::HWY_NAMESPACE::SegmentPassLanes(d, fa, fb, dist, half_ct, check_axis, h);
+  }
 
   if constexpr (kWithPoints) {
     if (out.axis_distance_m != nullptr) hn::StoreU(axis_m, d, out.axis_distance_m + i);
@@ -96,6 +105,7 @@ HWY_INLINE void PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RESTRICT 
     hn::StoreInterleaved3(pax, pay, paz, d, out.point_a_W + 3 * i);
     hn::StoreInterleaved3(pbx, pby, pbz, d, out.point_b_W + 3 * i);
   }
+  return hn::FirstN(d, hn::Lanes(d));
 }
 
 template <bool kWithPoints>
@@ -104,7 +114,7 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
   const hn::ScalableTag<double> d;
   const std::size_t lanes = hn::Lanes(d);
   std::size_t i = 0;
-  for (; i + lanes <= count; i += lanes) PairLanes<kWithPoints>(d, arr, pairs, i, out);
+  for (; i + lanes <= count; i += lanes) PairLanes<kWithPoints>(d, arr, pairs, i, out, hn::Zero(d));
   if (i == count) return;
 
   // The last, partial vector: run a full one on a copy padded with the last pair, into local
@@ -119,7 +129,7 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
   for (std::size_t k = 0; k < lanes; ++k) tail_pairs[k] = pairs[i + (k < rest ? k : rest - 1)];
   const Outputs tail{tail_distance, out.axis_distance_m != nullptr ? tail_axis : nullptr, tail_a,
                      tail_b};
-  PairLanes<kWithPoints>(d, arr, tail_pairs, 0, tail);
+  PairLanes<kWithPoints>(d, arr, tail_pairs, 0, tail, hn::Zero(d));
   std::memcpy(out.distance_m + i, tail_distance, rest * sizeof(double));
   if constexpr (kWithPoints) {
     if (out.axis_distance_m != nullptr) {
@@ -128,6 +138,40 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
     std::memcpy(out.point_a_W + 3 * i, tail_a, 3 * rest * sizeof(double));
     std::memcpy(out.point_b_W + 3 * i, tail_b, 3 * rest * sizeof(double));
   }
+}
+
+// The distances of `pairs` with the fast test fused (run_fused in exact_batch.hpp): each vector's
+// failing lanes go to check.decide once their distances are stored.
+HWY_INLINE void RunPairsFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
+                              std::size_t count, double* HWY_RESTRICT distance_m,
+                              const FusedCheck& check) {
+  const hn::ScalableTag<double> d;
+  const std::size_t lanes = hn::Lanes(d);
+  const auto half_ct = hn::Set(d, 0.5 * check.check_tolerance);
+  const Outputs out{distance_m, nullptr, nullptr, nullptr};
+  const auto decide = [&](std::size_t k) { check.decide(check.context, k); };
+  std::size_t i = 0;
+  for (; i + lanes <= count; i += lanes) {
+    const auto ok = PairLanes<false, true>(d, arr, pairs, i, out, half_ct);
+    simd_check::HWY_NAMESPACE::ForEachFailedLane(d, ok, i, lanes, decide);
+  }
+  if (i == count) return;
+  // The last, partial vector, padded with its last pair as in RunPairs; decided after the copy.
+  constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(double);
+  const std::size_t rest = count - i;
+  PairIndex tail_pairs[kMaxLanes];
+  HWY_ALIGN double tail_distance[kMaxLanes];
+  for (std::size_t k = 0; k < lanes; ++k) tail_pairs[k] = pairs[i + (k < rest ? k : rest - 1)];
+  const auto ok = PairLanes<false, true>(d, arr, tail_pairs, 0,
+                                         Outputs{tail_distance, nullptr, nullptr, nullptr}, half_ct);
+  std::memcpy(distance_m + i, tail_distance, rest * sizeof(double));
+  simd_check::HWY_NAMESPACE::ForEachFailedLane(d, ok, i, rest, decide);
+}
+
+HWY_NOINLINE void RunFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
+                           std::size_t count, double* HWY_RESTRICT distance_m,
+                           const FusedCheck& check) {
+  RunPairsFused(arr, pairs, count, distance_m, check);
 }
 
 // The per-target entry points that exact_batch.cpp exports for dynamic dispatch.

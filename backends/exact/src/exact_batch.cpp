@@ -36,6 +36,7 @@ namespace capwatch {
 namespace exact_batch {
 
 HWY_EXPORT(Run);
+HWY_EXPORT(RunFused);
 HWY_EXPORT(ActiveTargetName);
 
 namespace {
@@ -101,6 +102,13 @@ const Targets& targets() {
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out) {
   targets();  // applies CAPWATCH_SIMD before the first dispatch
   HWY_DYNAMIC_DISPATCH(Run)(arrays, pairs, count, out);
+}
+
+bool run_fused(const Arrays& arrays, const PairIndex* pairs, std::size_t count, double* distance_m,
+               const FusedCheck& check) {
+  targets();
+  HWY_DYNAMIC_DISPATCH(RunFused)(arrays, pairs, count, distance_m, check);
+  return true;
 }
 
 const char* active_target_name() {

@@ -2,6 +2,7 @@
 // The batch kernel of the exact method behind ExactBackend's batch entry points (private to the
 // backend). The callers have checked the arguments: sizes match and every index is in the buffer.
 
+#include "capwatch/core/backend.hpp"
 #include "capwatch/core/capsule.hpp"
 #include "capwatch/core/capsule_buffer.hpp"
 
@@ -43,5 +44,11 @@ struct Outputs {
 
 /// Runs the kernel on the target chosen at run time (SIMD build) or the portable loop.
 void run(const Arrays& arrays, const PairIndex* pairs, std::size_t count, const Outputs& out);
+
+/// The distances of `pairs` into distance_m with the result check's fast test fused into the kernel
+/// (DistanceBackend::do_signed_distance_batch_fused); false, with nothing written, in a build
+/// without SIMD, whose portable loop leaves the test to the check pass.
+bool run_fused(const Arrays& arrays, const PairIndex* pairs, std::size_t count, double* distance_m,
+               const FusedCheck& check);
 
 }  // namespace capwatch::exact_batch

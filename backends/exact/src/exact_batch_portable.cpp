@@ -59,6 +59,11 @@ void run(const Arrays& arr, const PairIndex* pairs, std::size_t count, const Out
   }
 }
 
+bool run_fused(const Arrays&, const PairIndex*, std::size_t, double*,
+               const FusedCheck&) {
+  return false;  // the fast test exists on SIMD lanes only: the check pass runs it
+}
+
 }  // namespace exact_batch
 
 std::string exact_simd_target() {

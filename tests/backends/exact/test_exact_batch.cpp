@@ -21,6 +21,9 @@
 #include "capwatch/core/pair_sets.hpp"
 #include "capwatch/core/rng.hpp"
 
+#include "exact_batch.hpp"        // backends/exact/src: the kernel behind ExactBackend's batches
+#include "result_check_fast.hpp"  // core/src: the fast test the fused check must decide alike
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -390,6 +393,73 @@ TEST(ExactBatch, PartialVectorsGiveTheSameAnswers) {
       for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(d[i], full[i + 3]) << n;
     }
   });
+}
+
+TEST(ExactBatch, TheFusedCheckHandsOnExactlyThePairsTheFastTestDoesNotPass) {
+  // Proves that the result check's fast test fused into the kernel (the path signed_distance_batch
+  // takes for exact) leaves the kernel's own answers bit for bit and hands check_result exactly the
+  // pairs, in increasing order, that result_check_fast.hpp's segment test does not pass: on every
+  // target, for 1003 pairs (a partial last vector) of each set and of the random set 3e5 m from the
+  // origin, at the production tolerance and at tolerances so small that the rounding of
+  // d + r_a + r_b alone fails many pairs (so the handing-on is exercised, not only its absence).
+  std::vector<std::vector<CapsulePair>> sets;
+  for (const std::string name : {"random", "near_parallel", "overlapping"}) {
+    sets.push_back(pair_set(name, 1003, 31));
+  }
+  sets.push_back(pair_set("random", 1003, 32));
+  for (CapsulePair& p : sets.back()) {
+    for (Capsule* c : {&p.a, &p.b}) {
+      c->p0_W += Eigen::Vector3d(3e5, -2e5, 1e5);
+      c->p1_W += Eigen::Vector3d(3e5, -2e5, 1e5);
+    }
+  }
+  const double production = ExactBackend().capabilities().check_tolerance;
+  std::size_t handed_on_total = 0;
+  for_each_target([&](const std::string&) {
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+      const Batch b = make_batch(sets[k], 40 + k);
+      const std::size_t n = b.pairs.size();
+      const exact_batch::Arrays arrays = exact_batch::arrays_of(b.buffer);
+      std::vector<double> alone(n);
+      exact_batch::run(arrays, b.pairs.data(), n, {alone.data(), nullptr, nullptr, nullptr});
+      for (const double ct : {production, 1e-15, 1e-30}) {
+        SCOPED_TRACE("set " + std::to_string(k) + ", check_tolerance " + std::to_string(ct));
+        std::vector<std::size_t> handed;
+        const FusedCheck check{
+            ct, [](void* c, std::size_t i) { static_cast<std::vector<std::size_t>*>(c)->push_back(i); },
+            &handed};
+        std::vector<double> fused(n, -7.0);
+        // ExactBackend::do_signed_distance_batch_fused is this call.
+        if (!exact_batch::run_fused(arrays, b.pairs.data(), n, fused.data(), check)) {
+          EXPECT_TRUE(exact_simd_targets().empty()) << "only a build without SIMD has no fused kernel";
+          return;
+        }
+        std::vector<std::size_t> expected;
+        using RF = CapsuleBuffer::RecordField;
+        for (std::size_t i = 0; i < n; ++i) {
+          EXPECT_EQ(fused[i], alone[i]) << i;
+          const double* ra = b.buffer.records() + RF::kRecordDoubles * b.pairs[i].a;
+          const double* rb = b.buffer.records() + RF::kRecordDoubles * b.pairs[i].b;
+          const double radius_a = ra[RF::kRecordRadius], radius_b = rb[RF::kRecordRadius];
+          const double h = check_detail::half_tolerance_m(ct, radius_a, radius_b);
+          const double d = fused[i];
+          if (!check_detail::passes_segment_test(ra + RF::kRecordP0x, ra + RF::kRecordDx, radius_a,
+                                                 rb + RF::kRecordP0x, rb + RF::kRecordDx, radius_b,
+                                                 d, d + radius_a + radius_b, h)) {
+            expected.push_back(i);
+          }
+        }
+        EXPECT_EQ(handed, expected);
+        if (ct == production) {
+          EXPECT_TRUE(handed.empty()) << "exact's answers pass the fast test";
+        }
+        handed_on_total += handed.size();
+      }
+    }
+  });
+  if (!exact_simd_targets().empty()) {
+    EXPECT_GT(handed_on_total, 100u) << "the tiny tolerances must fail some pairs";
+  }
 }
 
 TEST(ExactBatch, DistanceBatchResultsMatchDistance) {

@@ -53,6 +53,14 @@ double check_signed_distance(const Capsule& a, const Capsule& b, const BackendCa
                              double d, const Eigen::Vector3d* point_a_W = nullptr,
                              const Eigen::Vector3d* point_b_W = nullptr);
 
+/// The result check's fast test as a backend's own batch kernel runs it
+/// (DistanceBackend::do_signed_distance_batch_fused).
+struct FusedCheck {
+  double check_tolerance;                        ///< capabilities().check_tolerance
+  void (*decide)(void* context, std::size_t i);  ///< check_result of pair i's written answer
+  void* context;
+};
+
 /// One distance backend. Not thread safe: use clone() for one instance per thread. No globals.
 ///
 /// The public queries are not virtual: they check the input against the domain (is_valid) and
@@ -120,6 +128,20 @@ class DistanceBackend {
                                        std::span<double> distance_m,
                                        std::span<Eigen::Vector3d> point_a_W,
                                        std::span<Eigen::Vector3d> point_b_W);
+
+  /// do_signed_distance_batch with the fast test of the result check fused into the kernel: for
+  /// each pair, the answer is written to distance_m[i], then the lanes' segment test of
+  /// capwatch/core/simd/result_check_lanes-inl.h (the one the entry point's own check pass runs)
+  /// decides on it with check.check_tolerance, and every pair it does not pass is handed to
+  /// check.decide(check.context, i), in increasing i, which runs check_result on it. The answers
+  /// are then exactly what do_signed_distance_batch and the check pass would leave, for less: the
+  /// kernel has the pair's records in registers already. The default returns false (no fused
+  /// kernel), and the entry point runs do_signed_distance_batch and its check pass instead. Only
+  /// called for a segment-distance backend with check_tolerance >= the fast test's minimum.
+  virtual bool do_signed_distance_batch_fused(const CapsuleBuffer& capsules,
+                                              std::span<const PairIndex> pairs,
+                                              std::span<double> distance_m,
+                                              const FusedCheck& check);
 
  private:
   /// distance() for two valid capsules: do_distance and check_result.

@@ -45,6 +45,11 @@ class ExactBackend final : public DistanceBackend {
                          std::span<DistanceResult> out) override;
   void do_signed_distance_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
                                 std::span<double> distance_m) override;
+  /// The SIMD kernel with the result check's fast test in the same loop (false without SIMD).
+  bool do_signed_distance_batch_fused(const CapsuleBuffer& capsules,
+                                      std::span<const PairIndex> pairs,
+                                      std::span<double> distance_m,
+                                      const FusedCheck& check) override;
   void do_closest_points_batch(const CapsuleBuffer& capsules, std::span<const PairIndex> pairs,
                                std::span<double> distance_m, std::span<Eigen::Vector3d> point_a_W,
                                std::span<Eigen::Vector3d> point_b_W) override;
