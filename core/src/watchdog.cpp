@@ -101,7 +101,8 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       distance_m_(pairs_.size(), DistanceResult::kNaN),
       status_(pairs_.size(), Status::failed),
       margins_(pairs_.size(), DistanceResult::kNaN),
-      velocity_term_m_(pairs_.size(), 0.0),
+      required_m_(pairs_.size(), 0.0),
+      used_m_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
@@ -140,12 +141,13 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point_of(capsules[i]);
 }
 
-// Kept whole: one allocation-free pass over the pairs keeps every per-pair decision of the hot
-// path visible in one place.
+// Kept whole: every per-pair decision of the hot path in one function, in passes over the pairs
+// (velocity terms, distances, the skip state of each pair, the margins of eq. (3)) so that the
+// common cycle, in which every pair has an answer, runs through short loops without branches.
+// Allocation-free.
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input
-  std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
   const bool paper = config_.criterion == Criterion::paper;
   const bool bounds_ok =
       paper || (speed_bounds_mps.size() == num_capsules_ &&
@@ -156,11 +158,13 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                ? (buffer_.assign(capsules), buffer_.all_valid())
                                : valid_input(capsules);
   if (!capsules_ok || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
+    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point_of(capsules[i]);
   if (paper && !have_history_) {
+    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
     std::swap(crit_prev_W_, crit_now_W_);
     have_history_ = true;
     v.reason = StopReason::no_history;
@@ -173,30 +177,36 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     }
   }
   const double twice_response_s = 2.0 * config_.response_time_s;
-  // The velocity term of eq. (3) of every pair, in passes of their own ahead of the per-pair
-  // decisions: the square roots and quotients of consecutive pairs then go through the vector
-  // units together (the same operations as one pair at a time, so the same values).
+  const double safety_m = config_.safety_m;
+  // The right side of eq. (3) of every pair, S + velocity term, in passes of their own ahead of the
+  // per-pair decisions: the square roots and quotients of consecutive pairs then go through the
+  // vector units together (the same operations as one pair at a time, so the same values).
   if (paper) {
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      velocity_term_m_[i] = (crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b]).squaredNorm();
+      required_m_[i] = (crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b]).squaredNorm();
     }
-    // 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
-    for (double& term_m : velocity_term_m_) term_m = twice_response_s * std::sqrt(term_m) / dt_s;
+    // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
+    for (double& r : required_m_) r = safety_m + twice_response_s * std::sqrt(r) / dt_s;
   } else {
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      velocity_term_m_[i] = (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
-                            (config_.response_time_s + dt_s);
+      required_m_[i] = safety_m + (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
+                                      (config_.response_time_s + dt_s);
     }
   }
 
   const bool by_distance = by_distance_;
   double condition_max = WatchdogVerdict::kNaN;
+  bool all_ok = false;  // every pair has an answer (status ok)
   if (lean_) {
     backend_->signed_distance_batch(buffer_, pairs_, distance_m_);
     // No answer (NaN) is a failure: only the paper solver declines pairs with a skip status.
+    unsigned answered = 1;
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      status_[i] = std::isnan(distance_m_[i]) ? Status::failed : Status::ok;
+      const bool ok = !std::isnan(distance_m_[i]);
+      status_[i] = ok ? Status::ok : Status::failed;
+      answered &= static_cast<unsigned>(ok);
     }
+    all_ok = answered != 0;
   } else if (by_distance) {
     backend_->distance_batch(capsules, pairs_, results_);
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
@@ -215,74 +225,86 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       forced_pair = static_cast<int>(i);
     }
   };
+  std::uint32_t skipped = 0, escalated = 0, longest = 0;
+  int first_boolean_hit = -1;
+  // The distance eq. (3) uses for each pair (NaN when none): the answer itself when every pair
+  // has one, else what the skip policy makes of each pair's state.
+  const double* used_m = distance_m_.data();
+
+  if (!by_distance) {
+    // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.
+    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      if (backend_->intersects(capsules[pairs_[i].a], capsules[pairs_[i].b], required_m_[i])) {
+        first_boolean_hit = static_cast<int>(i);
+        break;
+      }
+    }
+  } else if (all_ok) {
+    // Every pair answered: each pair's state restarts at its distance.
+    for (std::size_t i = 0; i < pairs_.size(); ++i) state_[i] = {distance_m_[i], 0.0, 0};
+  } else {
+    used_m = used_m_.data();
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      const Status status = status_[i];
+      PairState& s = state_[i];
+      double used = WatchdogVerdict::kNaN;
+      if (status == Status::ok) {
+        s = {distance_m_[i], 0.0, 0};
+        used = distance_m_[i];
+      } else if (is_skip(status)) {
+        ++skipped;
+        ++s.streak;
+        s.age_s += dt_s;
+        if (s.streak > 1) ++escalated;
+        const bool reuse = config_.skip_policy == SkipPolicy::previous && s.streak == 1 &&
+                           !std::isnan(s.last_distance_m);
+        if (config_.skip_policy == SkipPolicy::stop) {
+          force(StopReason::skipped_pair, i);
+        } else if (reuse) {
+          // The paper: approximate by the previous timestamp. Under the bound criterion the reused
+          // distance is first lowered by what the pair can have closed since it was valid.
+          used = s.last_distance_m;
+          if (!paper) {
+            used -= (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) * s.age_s;
+          }
+        } else if (fallback_) {
+          const DistanceResult r = fallback_->distance(capsules[pairs_[i].a], capsules[pairs_[i].b]);
+          status_[i] = r.status;
+          distance_m_[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
+          if (r.ok()) {
+            used = r.distance_m;
+            s.last_distance_m = r.distance_m;  // a valid distance, but the streak stays counted
+            s.age_s = 0.0;
+          } else {
+            force(StopReason::backend_failure, i);
+          }
+        } else {
+          force(StopReason::skipped_pair, i);
+        }
+      } else {
+        force(StopReason::backend_failure, i);
+      }
+      longest = std::max(longest, s.streak);
+      used_m_[i] = used;
+    }
+  }
+
+  // Eq. (3): the margin of every pair (NaN without a distance) and the smallest, first among equals.
   double best_margin = std::numeric_limits<double>::infinity();
   int best_pair = -1;
   double best_distance = WatchdogVerdict::kNaN;
-  std::uint32_t skipped = 0, escalated = 0, longest = 0;
-  int first_boolean_hit = -1;
-
-  for (std::size_t i = 0; i < pairs_.size(); ++i) {
-    const Capsule& a = capsules[pairs_[i].a];
-    const Capsule& b = capsules[pairs_[i].b];
-    // The distance the verdict must keep clear of contact, from eq. (3).
-    const double required_m = config_.safety_m + velocity_term_m_[i];
-
-    if (!by_distance) {
-      // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.
-      if (backend_->intersects(a, b, required_m) && first_boolean_hit < 0) {
-        first_boolean_hit = static_cast<int>(i);
-      }
-      continue;
+  if (by_distance) {
+    for (std::size_t i = 0; i < pairs_.size(); ++i) margins_[i] = used_m[i] - required_m_[i];
+    double smallest = best_margin;
+    for (std::size_t i = 0; i < pairs_.size(); ++i) {
+      smallest = margins_[i] < smallest ? margins_[i] : smallest;  // NaN never wins
     }
-
-    const Status status = status_[i];
-    PairState& s = state_[i];
-    double used_m = WatchdogVerdict::kNaN;
-    if (status == Status::ok) {
-      s = {distance_m_[i], 0.0, 0};
-      used_m = distance_m_[i];
-    } else if (is_skip(status)) {
-      ++skipped;
-      ++s.streak;
-      s.age_s += dt_s;
-      if (s.streak > 1) ++escalated;
-      const bool reuse = config_.skip_policy == SkipPolicy::previous && s.streak == 1 &&
-                         !std::isnan(s.last_distance_m);
-      if (config_.skip_policy == SkipPolicy::stop) {
-        force(StopReason::skipped_pair, i);
-      } else if (reuse) {
-        // The paper: approximate by the previous timestamp. Under the bound criterion the reused
-        // distance is first lowered by what the pair can have closed since it was valid.
-        used_m = s.last_distance_m;
-        if (!paper) {
-          used_m -= (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) * s.age_s;
-        }
-      } else if (fallback_) {
-        const DistanceResult r = fallback_->distance(a, b);
-        status_[i] = r.status;
-        distance_m_[i] = r.ok() ? r.distance_m : DistanceResult::kNaN;
-        if (r.ok()) {
-          used_m = r.distance_m;
-          s.last_distance_m = r.distance_m;  // a valid distance, but the streak stays counted
-          s.age_s = 0.0;
-        } else {
-          force(StopReason::backend_failure, i);
-        }
-      } else {
-        force(StopReason::skipped_pair, i);
-      }
-    } else {
-      force(StopReason::backend_failure, i);
-    }
-    longest = std::max(longest, s.streak);
-    if (!std::isnan(used_m)) {
-      const double margin = used_m - required_m;
-      margins_[i] = margin;
-      if (margin < best_margin) {
-        best_margin = margin;
-        best_pair = static_cast<int>(i);
-        best_distance = used_m;
-      }
+    if (smallest < best_margin) {
+      best_pair = static_cast<int>(std::find(margins_.begin(), margins_.end(), smallest) -
+                                   margins_.begin());
+      best_margin = smallest;
+      best_distance = used_m[best_pair];
     }
   }
 

@@ -163,7 +163,8 @@ class Watchdog {
   std::vector<double> distance_m_;       // per pair: the signed distance, NaN when none
   std::vector<Status> status_;           // per pair: ok, a skip status or failed
   std::vector<double> margins_;          // per pair: the margin of eq. (3), NaN when none
-  std::vector<double> velocity_term_m_;  // per pair: eq. (3)'s velocity term of the cycle
+  std::vector<double> required_m_;       // per pair: eq. (3)'s right side, S + velocity term
+  std::vector<double> used_m_;           // per pair: the distance eq. (3) uses, NaN when none
   std::vector<PairState> state_;
   std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
   std::vector<Eigen::Vector3d> crit_step_W_;  ///< crit_now_W_ - crit_prev_W_ (paper criterion)
