@@ -46,8 +46,9 @@ endif()
 set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The watchdog cycle's square roots vectorise only where they need not set errno (a negative
-# argument, which a norm never is; the values are the same).
-set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+# argument, which a norm never is; the values are the same), and no a*b + c of eq. (3) is fused, so
+# that a build for a CPU with FMA decides on the same margins as any other.
+set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC

@@ -84,10 +84,11 @@ HWY_NOINLINE std::uint32_t MaxPairIndex(const PairIndex* HWY_RESTRICT pairs, std
   return result;
 }
 
+// The answers are not restrict: decide overwrites the ones it refuses.
 HWY_NOINLINE void Run(const double* HWY_RESTRICT records, const PairIndex* HWY_RESTRICT pairs,
-                      std::size_t count, const double* HWY_RESTRICT distance_m,
-                      const double* HWY_RESTRICT point_a_W, const double* HWY_RESTRICT point_b_W,
-                      double check_tolerance, Decide decide, void* context) {
+                      std::size_t count, const double* distance_m, const double* point_a_W,
+                      const double* point_b_W, double check_tolerance, Decide decide,
+                      void* context) {
   if (!(check_tolerance >= check_detail::kMinFastCheckTolerance)) {
     for (std::size_t i = 0; i < count; ++i) decide(context, i);
     return;

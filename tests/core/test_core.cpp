@@ -702,5 +702,76 @@ TEST(LeanBatch, ADeclinedPairHasNoAnswerEvenWhenItsResultCarriesANumber) {
   EXPECT_FALSE(backend.distance(capsules[0], capsules[1]).ok());
 }
 
+// A backend with a fused kernel (do_signed_distance_batch_fused) whose answers, and the pairs it
+// hands to the full check, are set by the test; it counts which lean path the entry point took.
+class FusedScriptedBackend final : public DistanceBackend {
+ public:
+  std::string_view name() const override { return "fused-scripted"; }
+  BackendCapabilities capabilities() const override { return caps; }
+  std::unique_ptr<DistanceBackend> clone() const override {
+    return std::make_unique<FusedScriptedBackend>(*this);
+  }
+  BackendCapabilities caps;
+  std::vector<double> answers;        ///< distance of pair i
+  std::vector<std::size_t> hand_on;   ///< the pairs the "kernel's" fast test does not pass
+  int fused_calls = 0, plain_calls = 0;
+  double tolerance_seen = 0.0;
+
+ protected:
+  DistanceResult do_distance(const Capsule&, const Capsule&) override { return {}; }
+  void do_signed_distance_batch(const CapsuleBuffer&, std::span<const PairIndex>,
+                                std::span<double> d) override {
+    ++plain_calls;
+    std::copy(answers.begin(), answers.end(), d.begin());
+  }
+  bool do_signed_distance_batch_fused(const CapsuleBuffer&, std::span<const PairIndex>,
+                                      std::span<double> d, const FusedCheck& check) override {
+    ++fused_calls;
+    tolerance_seen = check.check_tolerance;
+    std::copy(answers.begin(), answers.end(), d.begin());
+    for (const std::size_t i : hand_on) check.decide(check.context, i);
+    return true;
+  }
+};
+
+TEST(LeanBatch, AFusedKernelIsUsedWhereTheFastTestAppliesAndWhatItHandsOnGetsTheFullCheck) {
+  // Proves the entry point's side of do_signed_distance_batch_fused: signed_distance_batch asks
+  // the fused kernel (with the backend's check_tolerance) for a segment-distance backend whose
+  // tolerance is in the fast test's range, and then runs no check pass of its own; every pair the
+  // kernel hands on is decided by check_result in place (a wrong answer becomes NaN, a right one
+  // stays); below the range, or for a backend that is not a segment distance, the kernel and the
+  // separate check pass run instead, which refuse the wrong answer by themselves.
+  // Two parallel unit segments 1 m apart with radii 0.1: the signed distance is 0.8 m.
+  const std::vector<Capsule> capsules{{{0, 0, 0}, {1, 0, 0}, 0.1}, {{0, 1, 0}, {1, 1, 0}, 0.1}};
+  const CapsuleBuffer buffer(capsules);
+  const std::vector<PairIndex> pairs{{0, 1}, {0, 1}, {0, 1}};
+  FusedScriptedBackend backend;
+  backend.answers = {0.8, 5.0, 0.8};  // pair 1 is above the endpoints' bound: wrong
+  backend.hand_on = {0, 1};
+  std::vector<double> d(3, -1.0);
+  backend.signed_distance_batch(buffer, pairs, d);
+  EXPECT_EQ(backend.fused_calls, 1);
+  EXPECT_EQ(backend.plain_calls, 0);
+  EXPECT_EQ(backend.tolerance_seen, backend.caps.check_tolerance);
+  EXPECT_EQ(d[0], 0.8) << "handed on and right: kept";
+  EXPECT_TRUE(std::isnan(d[1])) << "handed on and wrong: refused, " << d[1];
+  EXPECT_EQ(d[2], 0.8) << "passed by the kernel's fast test";
+
+  for (const bool segment : {true, false}) {
+    FusedScriptedBackend other;
+    other.answers = backend.answers;
+    other.caps.segment_distance = segment;
+    if (segment) other.caps.check_tolerance = 1e-9;  // below kMinFastCheckTolerance
+    std::fill(d.begin(), d.end(), -1.0);
+    other.signed_distance_batch(buffer, pairs, d);
+    EXPECT_EQ(other.fused_calls, 0) << segment;
+    EXPECT_EQ(other.plain_calls, 1) << segment;
+    EXPECT_EQ(d[0], 0.8) << segment;
+    if (segment) {
+      EXPECT_TRUE(std::isnan(d[1])) << "the check pass refuses it: " << d[1];
+    }
+  }
+}
+
 }  // namespace
 }  // namespace capwatch

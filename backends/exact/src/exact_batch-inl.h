@@ -141,9 +141,10 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
 }
 
 // The distances of `pairs` with the fast test fused (run_fused in exact_batch.hpp): each vector's
-// failing lanes go to check.decide once their distances are stored.
+// failing lanes go to check.decide once their distances are stored. distance_m is not restrict:
+// decide writes to it too.
 HWY_INLINE void RunPairsFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
-                              std::size_t count, double* HWY_RESTRICT distance_m,
+                              std::size_t count, double* distance_m,
                               const FusedCheck& check) {
   const hn::ScalableTag<double> d;
   const std::size_t lanes = hn::Lanes(d);
@@ -169,7 +170,7 @@ HWY_INLINE void RunPairsFused(const Arrays& arr, const PairIndex* HWY_RESTRICT p
 }
 
 HWY_NOINLINE void RunFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
-                           std::size_t count, double* HWY_RESTRICT distance_m,
+                           std::size_t count, double* distance_m,
                            const FusedCheck& check) {
   RunPairsFused(arr, pairs, count, distance_m, check);
 }
