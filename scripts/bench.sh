@@ -2,7 +2,7 @@
 # One benchmark run: distance, cycle, configuration-batch and scaling benchmarks, then the tables
 # (docs/results/bench.md, with the command and the revision) and the scaling figure
 # (docs/figures/cycle_scaling.png). Every ratio in the tables comes from this one run. Needs a
-# Release build of the benchmarks (bash scripts/setup.sh). About 3 minutes on 2 cores.
+# Release build of the benchmarks (bash scripts/setup.sh). Under a minute on 2 cores.
 #   bash scripts/bench.sh                 # everything
 #   BENCH_MIN_TIME=0.05 bash scripts/bench.sh   # a quicker, noisier run
 #   BENCH_BACKENDS='exact|paper' bash scripts/bench.sh   # only these backends (default: exact, paper,
