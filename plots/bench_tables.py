@@ -15,6 +15,10 @@ import json
 import os
 import sys
 
+# The one writer of docs/results pages.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts", "lib"))
+import results_page  # noqa: E402
+
 
 def load(results, name):
     path = os.path.join(results, name + ".json")
@@ -68,10 +72,9 @@ def main():
     if not dist and not cyc:
         sys.exit("bench_tables: no benchmark JSON in " + a.results)
     ctx = cctx or dctx
-    md = ["# Benchmarks: distance, cycle, configuration batches, scaling\n",
-          "command:\n", "```sh\n" + a.command + "\n```\n",
-          f"revision: {a.revision}\n",
-          f"machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
+    page_head = results_page.head("Benchmarks: distance, cycle, configuration batches, scaling",
+                                  a.command, a.revision)
+    md = [f"machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, "
           f"load average {ctx.get('load_avg', '?')}; exact's SIMD target "
           f"{ctx.get('exact_simd_target', '?')}. All figures are from this one run.\n"]
 
@@ -162,8 +165,7 @@ def main():
         md.append(table(["benchmark", "ns"], [[f"`{n}`", fmt(ns(b))] for n, b in sorted(kin.items())]))
 
     os.makedirs(os.path.dirname(a.markdown) or ".", exist_ok=True)
-    with open(a.markdown, "w") as f:
-        f.write("\n".join(md))
+    results_page.write(a.markdown, page_head, "\n".join(md))
     if a.figure:
         import matplotlib
         matplotlib.use("Agg")

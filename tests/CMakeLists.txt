@@ -89,6 +89,11 @@ if(CAPWATCH_PYTHON3)
       --root ${PROJECT_SOURCE_DIR})
   add_test(NAME Docs.NumberCheckerCatchesAMismatch
     COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_doc_numbers.py ${PROJECT_SOURCE_DIR})
+  # Every generated results page has the head of the one page writer (scripts/lib/results_page.py),
+  # which keeps a page's notes and writes atomically.
+  add_test(NAME Docs.EveryResultsPageHasTheOneWritersHead
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_results_pages.py
+      ${PROJECT_SOURCE_DIR})
 endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
   capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)
