@@ -29,8 +29,10 @@ done_stage release
 
 export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+# -O1 with line tables only: the sanitizers need no more to catch and place a fault, and the build
+# is this stage's largest cost (its tests take about a tenth of it).
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAPWATCH_SANITIZE=ON \
-  -DCAPWATCH_BUILD_BENCHMARKS=OFF >/dev/null
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCAPWATCH_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build-asan --parallel "$jobs"
 ctest --test-dir build-asan --output-on-failure -j "$jobs"
 done_stage sanitizers
