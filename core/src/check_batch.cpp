@@ -1,10 +1,10 @@
 // The batch result check, vectorised: result_check_fast.hpp's fast test, operation for operation
 // (the segment test in capwatch/core/simd/result_check_lanes-inl.h, which the exact kernel fuses
-// into its own loop), one pair per lane, over the buffer's 64-byte records (loaded and transposed as the exact kernel
-// loads them: capwatch/core/simd/capsule_records-inl.h). hwy/foreach_target.h compiles this file
-// once per target, and the check runs on the target Highway's dispatch chooses (the one the exact
-// kernel runs on; CAPWATCH_SIMD forces both, see exact_simd.hpp). It has no data-dependent branch
-// but one per vector: whether every lane passed. It allocates nothing.
+// into its own loop), one pair per lane, over the buffer's 64-byte records (loaded and transposed
+// as the exact kernel loads them: capwatch/core/simd/capsule_records-inl.h). hwy/foreach_target.h
+// compiles this file once per target, and the check runs on the target Highway's dispatch chooses
+// (the one the exact kernel runs on; CAPWATCH_SIMD forces both, see exact_simd.hpp). It has no
+// data-dependent branch but one per vector: whether every lane passed. It allocates nothing.
 
 #ifndef HWY_DISABLED_TARGETS
 #define HWY_DISABLED_TARGETS HWY_SSSE3  // as in the exact kernel: SSE4 or the fallback instead

@@ -108,17 +108,31 @@ HWY_INLINE hn::Mask<D> PairLanes(D d, const Arrays& arr, const PairIndex* HWY_RE
   return hn::FirstN(d, hn::Lanes(d));
 }
 
-template <bool kWithPoints>
+// Pairs [0, count) of `pairs`: every full vector, then the last, partial one. With kFused
+// (distances only, run_fused in exact_batch.hpp), each vector's lanes that fail the fast test go to
+// check->decide once their distances are stored; out.distance_m is not restrict: decide writes to
+// it too.
+template <bool kWithPoints, bool kFused = false>
 HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs, std::size_t count,
-                         const Outputs& out) {
+                         const Outputs& out, const FusedCheck* check = nullptr) {
   const hn::ScalableTag<double> d;
   const std::size_t lanes = hn::Lanes(d);
+  const auto half_ct = hn::Set(d, kFused ? 0.5 * check->check_tolerance : 0.0);
+  const auto decide_failed = [&](hn::Mask<decltype(d)> ok, std::size_t first, std::size_t n) {
+    if constexpr (kFused) {
+      simd_check::HWY_NAMESPACE::ForEachFailedLane(
+          d, ok, first, n, [&](std::size_t k) { check->decide(check->context, k); });
+    }
+  };
   std::size_t i = 0;
-  for (; i + lanes <= count; i += lanes) PairLanes<kWithPoints>(d, arr, pairs, i, out, hn::Zero(d));
+  for (; i + lanes <= count; i += lanes) {
+    decide_failed(PairLanes<kWithPoints, kFused>(d, arr, pairs, i, out, half_ct), i, lanes);
+  }
   if (i == count) return;
 
   // The last, partial vector: run a full one on a copy padded with the last pair, into local
-  // outputs, and copy back the lanes that exist. Fixed-size stack arrays: no allocation.
+  // outputs, and copy back the lanes that exist (decided after the copy). Fixed-size stack arrays:
+  // no allocation.
   constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(double);
   const std::size_t rest = count - i;
   PairIndex tail_pairs[kMaxLanes];
@@ -129,7 +143,7 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
   for (std::size_t k = 0; k < lanes; ++k) tail_pairs[k] = pairs[i + (k < rest ? k : rest - 1)];
   const Outputs tail{tail_distance, out.axis_distance_m != nullptr ? tail_axis : nullptr, tail_a,
                      tail_b};
-  PairLanes<kWithPoints>(d, arr, tail_pairs, 0, tail, hn::Zero(d));
+  const auto ok = PairLanes<kWithPoints, kFused>(d, arr, tail_pairs, 0, tail, half_ct);
   std::memcpy(out.distance_m + i, tail_distance, rest * sizeof(double));
   if constexpr (kWithPoints) {
     if (out.axis_distance_m != nullptr) {
@@ -138,41 +152,12 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
     std::memcpy(out.point_a_W + 3 * i, tail_a, 3 * rest * sizeof(double));
     std::memcpy(out.point_b_W + 3 * i, tail_b, 3 * rest * sizeof(double));
   }
-}
-
-// The distances of `pairs` with the fast test fused (run_fused in exact_batch.hpp): each vector's
-// failing lanes go to check.decide once their distances are stored. distance_m is not restrict:
-// decide writes to it too.
-HWY_INLINE void RunPairsFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
-                              std::size_t count, double* distance_m,
-                              const FusedCheck& check) {
-  const hn::ScalableTag<double> d;
-  const std::size_t lanes = hn::Lanes(d);
-  const auto half_ct = hn::Set(d, 0.5 * check.check_tolerance);
-  const Outputs out{distance_m, nullptr, nullptr, nullptr};
-  const auto decide = [&](std::size_t k) { check.decide(check.context, k); };
-  std::size_t i = 0;
-  for (; i + lanes <= count; i += lanes) {
-    const auto ok = PairLanes<false, true>(d, arr, pairs, i, out, half_ct);
-    simd_check::HWY_NAMESPACE::ForEachFailedLane(d, ok, i, lanes, decide);
-  }
-  if (i == count) return;
-  // The last, partial vector, padded with its last pair as in RunPairs; decided after the copy.
-  constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(double);
-  const std::size_t rest = count - i;
-  PairIndex tail_pairs[kMaxLanes];
-  HWY_ALIGN double tail_distance[kMaxLanes];
-  for (std::size_t k = 0; k < lanes; ++k) tail_pairs[k] = pairs[i + (k < rest ? k : rest - 1)];
-  const auto ok = PairLanes<false, true>(d, arr, tail_pairs, 0,
-                                         Outputs{tail_distance, nullptr, nullptr, nullptr}, half_ct);
-  std::memcpy(distance_m + i, tail_distance, rest * sizeof(double));
-  simd_check::HWY_NAMESPACE::ForEachFailedLane(d, ok, i, rest, decide);
+  decide_failed(ok, i, rest);
 }
 
 HWY_NOINLINE void RunFused(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
-                           std::size_t count, double* distance_m,
-                           const FusedCheck& check) {
-  RunPairsFused(arr, pairs, count, distance_m, check);
+                           std::size_t count, double* distance_m, const FusedCheck& check) {
+  RunPairs<false, true>(arr, pairs, count, Outputs{distance_m, nullptr, nullptr, nullptr}, &check);
 }
 
 // The per-target entry points that exact_batch.cpp exports for dynamic dispatch.
