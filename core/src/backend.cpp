@@ -243,9 +243,15 @@ struct LeanCheck {
   // points (one without, such as libccd, reports NaN points and only its distance is checked).
   bool check_points() const { return !point_a_W.empty() && caps.witness_points; }
 
+  // Whether the fast test decides for this backend: segment distances only, and a tolerance in
+  // its range. Otherwise every answer takes the full check.
+  bool fast_test_applies() const {
+    return caps.segment_distance && caps.check_tolerance >= check_detail::kMinFastCheckTolerance;
+  }
+
   void run() {
     static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "points as x, y, z triples");
-    if (!caps.segment_distance) {  // the fast test is for segment distances only
+    if (!fast_test_applies()) {
       for (std::size_t i = 0; i < pairs.size(); ++i) decide(this, i);
       return;
     }
@@ -272,7 +278,7 @@ void DistanceBackend::signed_distance_batch(const CapsuleBuffer& capsules,
   if (pairs.empty()) return;
   const BackendCapabilities caps = capabilities();
   LeanCheck check{capsules, pairs, caps, distance_m, {}, {}};
-  if (caps.segment_distance && caps.check_tolerance >= check_detail::kMinFastCheckTolerance &&
+  if (check.fast_test_applies() &&
       do_signed_distance_batch_fused(capsules, pairs, distance_m,
                                      {caps.check_tolerance, &LeanCheck::decide, &check})) {
     return;  // the kernel ran the fast test and handed every pair it did not pass to decide
