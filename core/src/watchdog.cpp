@@ -242,7 +242,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     }
   } else if (all_ok) {
     // Every pair answered: each pair's state restarts at its distance.
-    for (std::size_t i = 0; i < pairs_.size(); ++i) state_[i] = {distance_m_[i], 0.0, 0};
+    for (std::size_t i = 0; i < pairs_.size(); ++i) state_[i] = PairState::answered(distance_m_[i]);
   } else {
     used_m = used_m_.data();
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
@@ -250,7 +250,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       PairState& s = state_[i];
       double used = WatchdogVerdict::kNaN;
       if (status == Status::ok) {
-        s = {distance_m_[i], 0.0, 0};
+        s = PairState::answered(distance_m_[i]);
         used = distance_m_[i];
       } else if (is_skip(status)) {
         ++skipped;

@@ -147,6 +147,8 @@ class Watchdog {
     double last_distance_m = DistanceResult::kNaN;  // last valid signed distance
     double age_s = 0.0;                              // time since it was valid
     std::uint32_t streak = 0;                        // consecutive skipped cycles
+    /// The state of a pair answered this cycle with distance_m: valid now, no streak.
+    static PairState answered(double distance_m) { return {distance_m, 0.0, 0}; }
   };
 
   bool valid_input(std::span<const Capsule> capsules) const;
