@@ -2,13 +2,13 @@
 #include "capwatch/experiments/trajectory_generator.hpp"
 
 #include "capwatch/backends/exact.hpp"
+#include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/cell.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <memory>
 #include <memory>
 #include <stdexcept>
 
@@ -177,15 +177,29 @@ void add_cell_validity(const kinematics::Cell& cell_in, const std::vector<PairIn
     std::vector<std::vector<PairIndex>> self_pairs;  // per robot, robot-local capsule indices
     std::vector<kinematics::FkResult> fk;
     std::vector<std::vector<Capsule>> robot_caps;
+    std::vector<CapsuleBuffer> robot_buffers;
     std::vector<Capsule> cell_caps;
+    CapsuleBuffer cell_buffer;
     std::vector<PairIndex> pairs;
+    std::vector<double> distance_m;  // one per pair, the longer of the two lists
     ExactBackend exact;
+
+    // Every pair of `buffer` clear (signed distance > 0; no answer is a contact), through exact's
+    // lean batch: the same distances as exact.distance, without a result per pair.
+    bool all_clear(const CapsuleBuffer& buffer, std::span<const PairIndex> p) {
+      const std::span<double> d = std::span<double>(distance_m).first(p.size());
+      exact.signed_distance_batch(buffer, p, d);
+      return std::all_of(d.begin(), d.end(), [](double v) { return v > 0.0; });
+    }
   };
-  auto st = std::make_shared<State>(State{cell_in, cell_in.make_state(), {}, {}, {}, {}, pairs, {}});
+  auto st = std::make_shared<State>(
+      State{cell_in, cell_in.make_state(), {}, {}, {}, {}, {}, {}, pairs, {}, {}});
   st->cell_caps = st->cell.make_capsule_buffer();
+  st->distance_m.assign(pairs.size(), 0.0);
   for (const auto& r : st->cell.robots()) {
     st->fk.push_back(r.model.chain().make_result());
     st->robot_caps.emplace_back(r.model.num_capsules());
+    st->robot_buffers.emplace_back(st->robot_caps.back());
     std::vector<PairIndex> mine;
     for (const PairIndex& p : pairs) {
       if (p.a >= r.first_component && p.b >= r.first_component &&
@@ -201,20 +215,13 @@ void add_cell_validity(const kinematics::Cell& cell_in, const std::vector<PairIn
     const auto& r = st->cell.robots()[robot];
     r.model.chain().forward(q, r.X_WB, st->fk[robot]);
     r.model.capsules(st->fk[robot], st->robot_caps[robot]);
-    const auto& caps = st->robot_caps[robot];
-    for (const PairIndex& p : st->self_pairs[robot]) {
-      if (!(st->exact.distance(caps[p.a], caps[p.b]).distance_m > 0.0)) return false;
-    }
-    return true;
+    st->robot_buffers[robot].assign(st->robot_caps[robot]);
+    return st->all_clear(st->robot_buffers[robot], st->self_pairs[robot]);
   };
   options.start_valid = [st](std::span<const double> q) {
     st->cell.capsules_W(q, st->fk_state, st->cell_caps);
-    for (const PairIndex& p : st->pairs) {
-      if (!(st->exact.distance(st->cell_caps[p.a], st->cell_caps[p.b]).distance_m > 0.0)) {
-        return false;
-      }
-    }
-    return true;
+    st->cell_buffer.assign(st->cell_caps);
+    return st->all_clear(st->cell_buffer, st->pairs);
   };
 }
 

@@ -66,17 +66,20 @@ TEST_F(ReplayTest, FirstContactTimeBracketsTheContact) {
   EXPECT_NEAR(*coarse, *tc, 1e-8);
 }
 
-// The ground truth's definition walked point by point: every grid point's every pair through
-// `reference` (no screen, no batch, no bounds), bisection as first_contact_time does it.
-std::optional<double> first_contact_point_by_point(const kinematics::Cell& cell,
-                                                   const std::vector<PairIndex>& pairs,
-                                                   const Trajectory& traj, int substeps) {
+// The ground truth's definition walked point by point: the joints joints_at(t, q) gives, at every
+// grid point in order, every pair through `reference` (no screen, no batch, no bounds); bisection
+// to 1e-9 s between the first grid point in contact and the one before it (`start` before the
+// first), as first_contact_time and BrakingGroundTruth do it. `start` itself is taken as clear.
+template <class JointsAt>
+std::optional<double> walk_point_by_point(const kinematics::Cell& cell,
+                                          const std::vector<PairIndex>& pairs, JointsAt joints_at,
+                                          double start, const std::vector<double>& grid) {
   ReferenceBackend reference;
   kinematics::CellState state = cell.make_state();
   std::vector<Capsule> caps = cell.make_capsule_buffer();
   std::vector<double> q;
   auto contact_at = [&](double t) {
-    interpolate(traj, t, q);
+    joints_at(t, q);
     if (!std::all_of(q.begin(), q.end(), [](double v) { return std::isfinite(v); })) return false;
     cell.capsules_W_generic(q, state, caps);
     for (const PairIndex& p : pairs) {
@@ -84,26 +87,35 @@ std::optional<double> first_contact_point_by_point(const kinematics::Cell& cell,
     }
     return false;
   };
-  const auto& ts = traj.t_s;
-  if (contact_at(ts.front())) return ts.front();
-  double previous = ts.front();
-  for (std::size_t i = 0; i + 1 < ts.size(); ++i) {
-    for (int k = 1; k <= substeps; ++k) {
-      const double t = k == substeps ? ts[i + 1]
-                                     : ts[i] + (ts[i + 1] - ts[i]) * k / static_cast<double>(substeps);
-      if (!contact_at(t)) {
-        previous = t;
-        continue;
-      }
-      double lo = previous, hi = t;
-      while (hi - lo > 1e-9) {
-        const double mid = 0.5 * (lo + hi);
-        (contact_at(mid) ? hi : lo) = mid;
-      }
-      return hi;
+  double previous = start;
+  for (const double t : grid) {
+    if (!contact_at(t)) {
+      previous = t;
+      continue;
     }
+    double lo = previous, hi = t;
+    while (hi - lo > 1e-9) {
+      const double mid = 0.5 * (lo + hi);
+      (contact_at(mid) ? hi : lo) = mid;
+    }
+    return hi;
   }
   return std::nullopt;
+}
+
+std::optional<double> first_contact_point_by_point(const kinematics::Cell& cell,
+                                                   const std::vector<PairIndex>& pairs,
+                                                   const Trajectory& traj, int substeps) {
+  const auto& ts = traj.t_s;
+  std::vector<double> grid{ts.front()};  // the start is checked first
+  for (std::size_t i = 0; i + 1 < ts.size(); ++i) {
+    for (int k = 1; k <= substeps; ++k) {
+      grid.push_back(k == substeps ? ts[i + 1]
+                                   : ts[i] + (ts[i + 1] - ts[i]) * k / static_cast<double>(substeps));
+    }
+  }
+  auto joints_at = [&](double t, std::vector<double>& q) { interpolate(traj, t, q); };
+  return walk_point_by_point(cell, pairs, joints_at, ts.front(), grid);
 }
 
 TEST_F(ReplayTest, FirstContactTimeIsThePointByPointWalksAnswer) {
@@ -222,6 +234,48 @@ TEST_F(ReplayTest, BrakingModelFindsContactsThatTheResponseTimeRuleMisses) {
   EXPECT_EQ(r.summary.braking_outcome,
             classify_braking(RunTimes{0.0, r.summary.first_stop_t_s, r.summary.first_contact_t_s},
                              0.5, !std::isnan(r.summary.braking_contact_t_s)));
+}
+
+TEST_F(ReplayTest, TheBrakingPathsContactIsThePointByPointWalksAnswer) {
+  // after_stop screens the braking path's grid points (the trajectory period / substeps apart,
+  // from the stop to rest) in configuration batches of 8; its contact time is exactly that of the
+  // plain walk that asks reference at every grid point of braked_joints, for stops early enough
+  // to brake clear, late enough to brake into contact, and on trajectories that collide and not.
+  const int substeps = 2;
+  int contacts = 0, clear = 0;
+  for (const char* name : {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv"}) {
+    const Trajectory t = load(name);
+    const auto tc = first_contact_time(cell, pairs, t, substeps);
+    BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, substeps);
+    const double period = (t.t_s.back() - t.t_s.front()) / static_cast<double>(t.t_s.size() - 1);
+    const double end = tc ? *tc : t.t_s.back();
+    for (const double before : {0.05, 0.3, 0.6, 1.0, 2.5}) {
+      const double stop = std::max(t.t_s.front(), end - before);
+      const BrakingPath& path = braking.after_stop(stop);
+      auto joints_at = [&](double time, std::vector<double>& q) {
+        braking.braked_joints(stop, time, q);
+      };
+      std::vector<double> grid{stop};  // the stop itself is checked first
+      const double step = period / substeps;
+      const auto n = static_cast<long>(std::ceil((path.rest_t_s - stop) / step));
+      for (long k = 1; k <= n; ++k) {
+        grid.push_back(k == n ? path.rest_t_s
+                              : stop + (path.rest_t_s - stop) * static_cast<double>(k) /
+                                           static_cast<double>(n));
+      }
+      const auto plain = walk_point_by_point(cell, pairs, joints_at, stop, grid);
+      ASSERT_EQ(path.contact_t_s.has_value(), plain.has_value()) << name << " stop " << stop;
+      if (plain) {
+        EXPECT_EQ(*path.contact_t_s, *plain) << name << " stop " << stop;
+        ++contacts;
+      } else {
+        ++clear;
+      }
+    }
+  }
+  // Both kinds of path were compared, or the test proves less than it says.
+  EXPECT_GT(contacts, 0);
+  EXPECT_GT(clear, 0);
 }
 
 TEST_F(ReplayTest, BoundCriterionStopsNoLaterThanItNeeds) {

@@ -90,25 +90,51 @@ class ContactOracle {
   ReferenceBackend oracle_;
 };
 
-// The first time in [t0, t1] at which `contact_at` holds, on a grid of `step` (t1 itself always a
-// grid point) refined by bisection to 1e-9 s; nullopt when none. t0 is taken as clear.
+// The first time in (lo, hi] at which `contact_at` holds, to 1e-9 s, by bisection; clear at lo,
+// contact at hi.
 template <class ContactAt>
-std::optional<double> first_contact_on(ContactAt&& contact_at, double t0, double t1, double step) {
+double bisect_contact(ContactAt&& contact_at, double lo, double hi) {
+  while (hi - lo > 1e-9) {
+    const double mid = 0.5 * (lo + hi);
+    (contact_at(mid) ? hi : lo) = mid;
+  }
+  return hi;
+}
+
+// The first time in [t0, t1] at which the joints `joints_at(t, q)` gives are in contact, on a grid
+// of `step` (t1 itself always a grid point) refined by bisection; nullopt when none. t0 is taken as
+// clear. The grid points are screened max_configurations() at a time, in one configuration batch:
+// the first one in contact is the one a walk of single points would find, and the bisection
+// starts from the grid point before it as that walk's would.
+template <class JointsAt>
+std::optional<double> first_contact_on(ContactOracle& oracle, JointsAt&& joints_at, double t0,
+                                       double t1, double step) {
   if (!(t1 > t0)) return std::nullopt;
   const auto n = static_cast<long>(std::ceil((t1 - t0) / step));
-  double previous = t0;
-  for (long k = 1; k <= n; ++k) {
-    const double t = k == n ? t1 : t0 + (t1 - t0) * static_cast<double>(k) / static_cast<double>(n);
-    if (!contact_at(t)) {
-      previous = t;
-      continue;
+  const std::size_t lanes = oracle.max_configurations();
+  std::vector<double> q, batch_q, batch_t;
+  batch_t.reserve(lanes);
+  auto grid = [&](long k) {
+    return k == n ? t1 : t0 + (t1 - t0) * static_cast<double>(k) / static_cast<double>(n);
+  };
+  for (long first = 1; first <= n; first += static_cast<long>(lanes)) {
+    const long last = std::min<long>(n, first + static_cast<long>(lanes) - 1);
+    batch_t.clear();
+    batch_q.clear();
+    for (long k = first; k <= last; ++k) {
+      batch_t.push_back(grid(k));
+      joints_at(batch_t.back(), q);
+      batch_q.insert(batch_q.end(), q.begin(), q.end());
     }
-    double lo = previous, hi = t;  // clear at lo, contact at hi
-    while (hi - lo > 1e-9) {
-      const double mid = 0.5 * (lo + hi);
-      (contact_at(mid) ? hi : lo) = mid;
-    }
-    return hi;
+    const int hit = oracle.first_in_contact(batch_q);
+    if (hit < 0) continue;
+    const long k = first + hit;
+    return bisect_contact(
+        [&](double t) {
+          joints_at(t, q);
+          return oracle.in_contact(q);
+        },
+        k == 1 ? t0 : grid(k - 1), batch_t[static_cast<std::size_t>(hit)]);
   }
   return std::nullopt;
 }
@@ -119,10 +145,16 @@ std::optional<double> first_contact_on(ContactAt&& contact_at, double t0, double
 // closes at most (s_a + s_b) dt. A grid point at which every bound is above the screen's
 // threshold would be screened clear, and is passed over: the first grid point in contact is the
 // same as when every point is screened. Cells with prismatic joints have no such bound here.
+//
+// Within one sample interval every pair closes at a constant rate, so the bounds are not moved at
+// every grid point: the time since they were last brought up to date is, and is compared with the
+// horizon, the earliest time at which any pair's bound could reach the threshold. The bounds
+// themselves are brought up to date only where the rates change (a new interval) or a screened
+// point replaces them.
 class ClearanceBounds {
  public:
   ClearanceBounds(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs)
-      : cell_(cell), pairs_(pairs), lower_m_(pairs.size(), -kInf) {
+      : cell_(cell), pairs_(pairs), lower_m_(pairs.size(), -kInf), closing_mps_(pairs.size(), 0.0) {
     for (const auto& r : cell.robots()) {
       for (const auto& j : r.model.chain().joints()) {
         usable_ = usable_ && j.type != kinematics::JointType::prismatic;
@@ -144,39 +176,71 @@ class ClearanceBounds {
 
   /// The joint speeds of the interval from q0 to q1 (dt_s apart); false when not finite.
   void set_interval(std::span<const double> q0, std::span<const double> q1, double dt_s) {
+    settle();
     interval_ok_ = usable_ && dt_s > 0.0 && all_finite(q0) && all_finite(q1);
     if (!interval_ok_) return;
     for (std::size_t j = 0; j < qdot_.size(); ++j) qdot_[j] = std::abs(q1[j] - q0[j]) / dt_s;
     cell_speed_bounds(cell_, capsules_, qdot_, speed_mps_);
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      closing_mps_[k] = speed_mps_[pairs_[k].a] + speed_mps_[pairs_[k].b];
+    }
+    find_horizon();
   }
   /// Moves the bounds dt_s forward within the current interval.
   void advance(double dt_s) {
     if (!interval_ok_) return forget();
-    for (std::size_t k = 0; k < pairs_.size(); ++k) {
-      lower_m_[k] -= (speed_mps_[pairs_[k].a] + speed_mps_[pairs_[k].b]) * dt_s;
-    }
+    elapsed_s_ += dt_s;
   }
   /// Every pair is provably farther than the screen's threshold.
-  bool clear() const {
-    return std::all_of(lower_m_.begin(), lower_m_.end(),
-                       [](double d) { return d > kScreenClear_m + kBoundSlack_m; });
-  }
+  bool clear() const { return elapsed_s_ < horizon_s_; }
   /// A screened point: its distances (empty: unknown) become the bounds.
   void screened(std::span<const double> distance_m) {
     if (distance_m.empty()) return forget();
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       lower_m_[k] = std::isnan(distance_m[k]) ? -kInf : distance_m[k] - kBoundSlack_m;
     }
+    elapsed_s_ = 0.0;
+    find_horizon();
   }
-  void forget() { std::fill(lower_m_.begin(), lower_m_.end(), -kInf); }
+  void forget() {
+    std::fill(lower_m_.begin(), lower_m_.end(), -kInf);
+    elapsed_s_ = 0.0;
+    horizon_s_ = -kInf;
+  }
 
  private:
   static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kThreshold_m = kScreenClear_m + kBoundSlack_m;
+
+  // Moves every bound by the time elapsed at the current rates.
+  void settle() {
+    if (elapsed_s_ == 0.0) return;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) lower_m_[k] -= closing_mps_[k] * elapsed_s_;
+    elapsed_s_ = 0.0;
+  }
+  // The earliest time from now at which a bound closing at its rate could be at the threshold:
+  // -inf when one already is (or is unknown), +inf when none closes.
+  void find_horizon() {
+    double horizon = kInf;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      const double room = lower_m_[k] - kThreshold_m;
+      if (!(room > 0.0)) {
+        horizon = -kInf;
+        break;
+      }
+      if (closing_mps_[k] > 0.0) horizon = std::min(horizon, room / closing_mps_[k]);
+    }
+    horizon_s_ = horizon;
+  }
+
   const kinematics::Cell& cell_;
   const std::vector<PairIndex>& pairs_;
   std::vector<double> lower_m_;
+  std::vector<double> closing_mps_;  // s_a + s_b of the current interval
   std::vector<Capsule> capsules_;
   std::vector<double> qdot_, speed_mps_;
+  double elapsed_s_ = 0.0;   // since the bounds were last brought up to date
+  double horizon_s_ = -kInf;  // clear while elapsed_s_ is below this
   bool usable_ = true;
   bool interval_ok_ = false;
 };
@@ -269,14 +333,12 @@ const BrakingPath& BrakingGroundTruth::after_stop(double stop_t_s) {
   const double tb = m.brake_start(stop_t_s, q0, v);
   BrakingPath path;
   path.rest_t_s = m.rest_after(tb, v);
-  auto contact_at = [&](double t) {
-    m.joints(stop_t_s, t, m.q);
-    return all_finite(m.q) && m.oracle.in_contact(m.q);
-  };
-  if (contact_at(stop_t_s)) {
+  auto joints_at = [&](double t, std::vector<double>& q) { m.joints(stop_t_s, t, q); };
+  joints_at(stop_t_s, m.q);
+  if (m.oracle.in_contact(m.q)) {
     path.contact_t_s = stop_t_s;
   } else {
-    path.contact_t_s = first_contact_on(contact_at, stop_t_s, path.rest_t_s, m.step_s);
+    path.contact_t_s = first_contact_on(m.oracle, joints_at, stop_t_s, path.rest_t_s, m.step_s);
   }
   return m.memo.emplace(stop_t_s, path).first->second;
 }
@@ -315,13 +377,9 @@ std::optional<double> first_contact_time(const kinematics::Cell& cell,
       batch_q.clear();
       return std::nullopt;
     }
-    double lo = hit == 0 ? previous : batch_t[static_cast<std::size_t>(hit) - 1];
-    double hi = batch_t[static_cast<std::size_t>(hit)];  // clear at lo, contact at hi
-    while (hi - lo > 1e-9) {
-      const double mid = 0.5 * (lo + hi);
-      (contact_at(mid) ? hi : lo) = mid;
-    }
-    return hi;
+    return bisect_contact(contact_at,
+                          hit == 0 ? previous : batch_t[static_cast<std::size_t>(hit) - 1],
+                          batch_t[static_cast<std::size_t>(hit)]);
   };
   double last_t = ts.front();  // the grid point before the current one
   for (std::size_t i = 0; i + 1 < ts.size(); ++i) {
