@@ -4,7 +4,9 @@
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/rng.hpp"
+#include "capwatch/core/error.hpp"
 #include "capwatch/kinematics/cell.hpp"
+#include "capwatch/watchdog/cell_watchdog.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -169,37 +171,95 @@ std::vector<RobotMotionLimits> motion_limits(const kinematics::Cell& cell, doubl
   return out;
 }
 
+namespace {
+
+// A checked configuration's answer carries over to a configuration this much closer: exact's
+// distances are within 1e-12 m of the true ones (tested), so a pair the lever-arm bound keeps
+// farther than this from contact is one exact would also answer clear.
+constexpr double kCarrySlack_m = 1e-9;
+
+// One robot's "own candidate pairs clear" (add_cell_validity's robot_valid), asked of the
+// configurations along a segment, 0.01 rad apart. The last configuration whose capsules were
+// computed is kept with its pairs' distances: a configuration the lever-arm bound (the robot's
+// speed bounds with the joint increments from there) proves still clear is answered without FK.
+// Every other one gets FK and exact's lean batch, the same answer as before, for less.
+class RobotValidity {
+ public:
+  RobotValidity(const kinematics::CellRobot& robot, std::vector<PairIndex> pairs)
+      : robot_(robot),
+        pairs_(std::move(pairs)),
+        fk_(robot.model.chain().make_result()),
+        caps_(robot.model.num_capsules()),
+        buffer_(caps_),
+        distance_m_(pairs_.size(), 0.0),
+        dq_rad_(robot.model.chain().num_joints(), 0.0),
+        move_m_(caps_.size(), 0.0) {
+    try {  // chains the lever-arm bound does not cover are computed at every configuration
+      robot_speed_bounds(robot_, caps_, dq_rad_, move_m_);
+    } catch (const InputError&) {
+      carry_ = false;
+    }
+  }
+
+  bool operator()(std::span<const double> q) {
+    if (known_ && still_clear(q)) return true;
+    robot_.model.chain().forward(q, robot_.X_WB, fk_);
+    robot_.model.capsules(fk_, caps_);
+    buffer_.assign(caps_);
+    exact_.signed_distance_batch(buffer_, pairs_, distance_m_);
+    last_q_.assign(q.begin(), q.end());
+    const bool clear =
+        std::all_of(distance_m_.begin(), distance_m_.end(), [](double d) { return d > 0.0; });
+    known_ = carry_ && clear;
+    return clear;
+  }
+
+ private:
+  bool still_clear(std::span<const double> q) {
+    for (std::size_t j = 0; j < dq_rad_.size(); ++j) dq_rad_[j] = std::abs(q[j] - last_q_[j]);
+    if (!std::all_of(dq_rad_.begin(), dq_rad_.end(), [](double v) { return std::isfinite(v); })) {
+      return false;
+    }
+    robot_speed_bounds(robot_, caps_, dq_rad_, move_m_);
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      if (!(distance_m_[k] - (move_m_[pairs_[k].a] + move_m_[pairs_[k].b]) > kCarrySlack_m)) {
+        return false;
+      }
+    }
+    return true;
+  }
+
+  const kinematics::CellRobot& robot_;
+  std::vector<PairIndex> pairs_;  // robot-local capsule indices
+  kinematics::FkResult fk_;
+  std::vector<Capsule> caps_;
+  CapsuleBuffer buffer_;
+  std::vector<double> distance_m_;  // of last_q_
+  std::vector<double> last_q_, dq_rad_, move_m_;
+  ExactBackend exact_;
+  bool carry_ = true;   // the lever-arm bound covers this chain
+  bool known_ = false;  // last_q_ was checked, every pair clear
+};
+
+}  // namespace
+
 void add_cell_validity(const kinematics::Cell& cell_in, const std::vector<PairIndex>& pairs,
                        TrajectoryOptions& options) {
   struct State {
     const kinematics::Cell& cell;
     kinematics::CellState fk_state;
-    std::vector<std::vector<PairIndex>> self_pairs;  // per robot, robot-local capsule indices
-    std::vector<kinematics::FkResult> fk;
-    std::vector<std::vector<Capsule>> robot_caps;
-    std::vector<CapsuleBuffer> robot_buffers;
+    std::vector<RobotValidity> robots;
     std::vector<Capsule> cell_caps;
     CapsuleBuffer cell_buffer;
     std::vector<PairIndex> pairs;
-    std::vector<double> distance_m;  // one per pair, the longer of the two lists
+    std::vector<double> distance_m;
     ExactBackend exact;
-
-    // Every pair of `buffer` clear (signed distance > 0; no answer is a contact), through exact's
-    // lean batch: the same distances as exact.distance, without a result per pair.
-    bool all_clear(const CapsuleBuffer& buffer, std::span<const PairIndex> p) {
-      const std::span<double> d = std::span<double>(distance_m).first(p.size());
-      exact.signed_distance_batch(buffer, p, d);
-      return std::all_of(d.begin(), d.end(), [](double v) { return v > 0.0; });
-    }
   };
-  auto st = std::make_shared<State>(
-      State{cell_in, cell_in.make_state(), {}, {}, {}, {}, {}, {}, pairs, {}, {}});
+  auto st = std::make_shared<State>(State{cell_in, cell_in.make_state(), {}, {}, {}, pairs, {}, {}});
   st->cell_caps = st->cell.make_capsule_buffer();
   st->distance_m.assign(pairs.size(), 0.0);
+  st->robots.reserve(st->cell.robots().size());
   for (const auto& r : st->cell.robots()) {
-    st->fk.push_back(r.model.chain().make_result());
-    st->robot_caps.emplace_back(r.model.num_capsules());
-    st->robot_buffers.emplace_back(st->robot_caps.back());
     std::vector<PairIndex> mine;
     for (const PairIndex& p : pairs) {
       if (p.a >= r.first_component && p.b >= r.first_component &&
@@ -209,19 +269,17 @@ void add_cell_validity(const kinematics::Cell& cell_in, const std::vector<PairIn
                         static_cast<std::uint32_t>(p.b - r.first_component)});
       }
     }
-    st->self_pairs.push_back(std::move(mine));
+    st->robots.emplace_back(r, std::move(mine));
   }
   options.robot_valid = [st](std::size_t robot, std::span<const double> q) {
-    const auto& r = st->cell.robots()[robot];
-    r.model.chain().forward(q, r.X_WB, st->fk[robot]);
-    r.model.capsules(st->fk[robot], st->robot_caps[robot]);
-    st->robot_buffers[robot].assign(st->robot_caps[robot]);
-    return st->all_clear(st->robot_buffers[robot], st->self_pairs[robot]);
+    return st->robots[robot](q);
   };
   options.start_valid = [st](std::span<const double> q) {
     st->cell.capsules_W(q, st->fk_state, st->cell_caps);
     st->cell_buffer.assign(st->cell_caps);
-    return st->all_clear(st->cell_buffer, st->pairs);
+    st->exact.signed_distance_batch(st->cell_buffer, st->pairs, st->distance_m);
+    return std::all_of(st->distance_m.begin(), st->distance_m.end(),
+                       [](double d) { return d > 0.0; });
   };
 }
 

@@ -1,10 +1,16 @@
 // Trajectory generator and CSV: limits respected (position, velocity, acceleration by finite
-// differences), determinism, exact round trip, and bad files rejected with file, line and column.
+// differences), determinism, exact round trip, bad files rejected with file, line and column, and
+// the cell validity predicates answer as their definition.
+#include "capwatch/backends/exact.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/experiments/trajectory_generator.hpp"
+#include "capwatch/kinematics/candidates.hpp"
+#include "capwatch/kinematics/cell.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -145,6 +151,84 @@ TEST(Trajectory, TheGeneratorMakesAtLeastTwoAndAtMostTheLimitOfSamples) {
   o.period_s = 0.004;
   EXPECT_EQ(generate_trajectory({robot("r1")}, o).t_s.size(), 2u);
   EXPECT_EQ(trajectory_sample_count(10.0, 0.004, {}), 2501u);
+}
+
+}  // namespace
+}  // namespace capwatch
+
+namespace capwatch {
+namespace {
+
+// The definition add_cell_validity's robot_valid answers: FK of the robot alone, and every one of
+// its own candidate pairs (robot-local indices) at a positive distance through exact, one pair at a
+// time.
+bool robot_clear_by_definition(const kinematics::CellRobot& r, const std::vector<PairIndex>& mine,
+                               std::span<const double> q) {
+  kinematics::FkResult fk = r.model.chain().make_result();
+  std::vector<Capsule> caps(r.model.num_capsules());
+  r.model.chain().forward(q, r.X_WB, fk);
+  r.model.capsules(fk, caps);
+  ExactBackend exact;
+  return std::all_of(mine.begin(), mine.end(), [&](const PairIndex& p) {
+    return exact.distance(caps[p.a], caps[p.b]).distance_m > 0.0;
+  });
+}
+
+TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {
+  // robot_valid carries a checked configuration's distances to nearby ones with the lever-arm
+  // bound and asks exact's lean batch for the rest. Walked as the generator walks a segment
+  // (0.01 rad steps of the largest joint) between seeded random configurations, and at random
+  // jumps, its answer is the definition's at every point, on the default cell and the one with
+  // tools. Both answers occur often, so a predicate that always says one of them fails.
+  for (const char* file : {"two_irb120.ini", "two_irb120_tool.ini"}) {
+    const kinematics::Cell cell =
+        kinematics::Cell::load(std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/" + file);
+    const std::vector<PairIndex> candidates = kinematics::load_candidates(cell, "");
+    TrajectoryOptions o;
+    add_cell_validity(cell, candidates, o);
+    ASSERT_TRUE(o.robot_valid && o.start_valid);
+    Rng rng(17);
+    int valid = 0, invalid = 0;
+    for (std::size_t robot = 0; robot < cell.robots().size(); ++robot) {
+      const auto& r = cell.robots()[robot];
+      std::vector<PairIndex> mine;
+      for (const PairIndex& p : candidates) {
+        const auto lo = r.first_component, hi = r.first_component + r.model.num_capsules();
+        if (p.a >= lo && p.a < hi && p.b >= lo && p.b < hi) {
+          mine.push_back({static_cast<std::uint32_t>(p.a - lo), static_cast<std::uint32_t>(p.b - lo)});
+        }
+      }
+      ASSERT_FALSE(mine.empty()) << file;
+      auto draw = [&] {
+        std::vector<double> q;
+        for (const auto& j : r.model.chain().joints()) q.push_back(rng.uniform(j.lower, j.upper));
+        return q;
+      };
+      std::vector<double> from = draw();
+      for (int segment = 0; segment < 40; ++segment) {
+        const std::vector<double> to = draw();
+        double largest = 0.0;
+        for (std::size_t j = 0; j < to.size(); ++j) largest = std::max(largest, std::abs(to[j] - from[j]));
+        const int steps = std::max(1, static_cast<int>(std::ceil(largest / 0.01)));
+        std::vector<double> x(to.size());
+        for (int k = 1; k <= steps; ++k) {
+          const double w = static_cast<double>(k) / steps;
+          for (std::size_t j = 0; j < x.size(); ++j) x[j] = from[j] + w * (to[j] - from[j]);
+          const bool expected = robot_clear_by_definition(r, mine, x);
+          ASSERT_EQ(o.robot_valid(robot, x), expected) << file << " robot " << robot << " segment "
+                                                       << segment << " step " << k;
+          ++(expected ? valid : invalid);
+        }
+        from = to;
+      }
+      // A non-finite joint after a clear configuration is never carried over as clear.
+      std::vector<double> bad = from;
+      bad[2] = std::nan("");
+      EXPECT_FALSE(o.robot_valid(robot, bad)) << file;
+    }
+    EXPECT_GT(valid, 100) << file;
+    EXPECT_GT(invalid, 100) << file;
+  }
 }
 
 }  // namespace

@@ -12,36 +12,46 @@
 
 namespace capwatch {
 
+void robot_speed_bounds(const kinematics::CellRobot& r, std::span<const Capsule> capsules,
+                        std::span<const double> qdot_radps, std::span<double> out_mps) {
+  const auto& chain = r.model.chain();
+  const std::size_t n = chain.num_joints();
+  for (const auto& j : chain.joints()) {
+    if (j.type == kinematics::JointType::prismatic) {
+      throw InputError(chain.source(), 0, "joint " + j.name,
+                       "the bound criterion's lever-arm bound supports revolute joints only");
+    }
+  }
+  const auto& spec = r.model.capsule_spec();
+  const std::size_t moving = n + (spec.tool ? 1 : 0);  // links, then the tool beyond the flange
+  // Fixed-size buffers: this runs in every cycle of the bound criterion and must not allocate.
+  // Only the first `moving` entries are used, and all of them are written below, so the buffers
+  // are not zeroed first (768 bytes of stores per robot and call).
+  constexpr std::size_t kMaxMoving = 32;
+  if (moving > kMaxMoving) {
+    throw InputError(chain.source(), 0, "joints",
+                     "the bound criterion supports chains of at most 31 joints and a tool");
+  }
+  std::array<double, kMaxMoving> lengths_buf, radii_buf, qdot_buf;
+  const std::span<double> lengths(lengths_buf.data(), moving), radii(radii_buf.data(), moving),
+      qdot(qdot_buf.data(), moving);
+  for (std::size_t k = 0; k < moving; ++k) {
+    const Capsule& c = capsules[k];
+    lengths[k] = length_m(c);
+    radii[k] = c.radius_m;
+    qdot[k] = k < n ? std::abs(qdot_radps[k]) : 0.0;  // the tool has no joint of its own
+  }
+  chain_speed_bounds(lengths, radii, qdot, out_mps.first(moving));
+  if (spec.base) out_mps[moving] = 0.0;  // fixed to the base
+}
+
 void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> capsules,
                        std::span<const double> qdot_radps, std::span<double> out_mps) {
   for (const auto& r : cell.robots()) {
-    const auto& chain = r.model.chain();
-    const std::size_t n = chain.num_joints();
-    for (const auto& j : chain.joints()) {
-      if (j.type == kinematics::JointType::prismatic) {
-        throw InputError(chain.source(), 0, "joint " + j.name,
-                         "the bound criterion's lever-arm bound supports revolute joints only");
-      }
-    }
-    const auto& spec = r.model.capsule_spec();
-    const std::size_t moving = n + (spec.tool ? 1 : 0);  // links, then the tool beyond the flange
-    // Fixed-size buffers: this runs in every cycle of the bound criterion and must not allocate.
-    constexpr std::size_t kMaxMoving = 32;
-    if (moving > kMaxMoving) {
-      throw InputError(chain.source(), 0, "joints",
-                       "the bound criterion supports chains of at most 31 joints and a tool");
-    }
-    std::array<double, kMaxMoving> lengths_buf{}, radii_buf{}, qdot_buf{};
-    const std::span<double> lengths(lengths_buf.data(), moving), radii(radii_buf.data(), moving),
-        qdot(qdot_buf.data(), moving);
-    for (std::size_t k = 0; k < moving; ++k) {
-      const Capsule& c = capsules[r.first_component + k];
-      lengths[k] = length_m(c);
-      radii[k] = c.radius_m;
-      if (k < n) qdot[k] = std::abs(qdot_radps[r.first_joint + k]);
-    }
-    chain_speed_bounds(lengths, radii, qdot, out_mps.subspan(r.first_component, moving));
-    if (spec.base) out_mps[r.first_component + moving] = 0.0;  // fixed to the base
+    const std::size_t caps = r.model.num_capsules();
+    robot_speed_bounds(r, capsules.subspan(r.first_component, caps),
+                       qdot_radps.subspan(r.first_joint, r.model.chain().num_joints()),
+                       out_mps.subspan(r.first_component, caps));
   }
 }
 

@@ -43,6 +43,13 @@ struct CellVerdict {
 void cell_speed_bounds(const kinematics::Cell& cell, std::span<const Capsule> capsules,
                        std::span<const double> qdot_radps, std::span<double> out_mps);
 
+/// One robot's part of cell_speed_bounds: `capsules`, `qdot_radps` and `out_mps` are that robot's
+/// (robot order, r.model.num_capsules() capsules and speeds, its joints' speeds). With joint
+/// increments |dq| (rad) in place of speeds, out_mps bounds (m) how far any point of each capsule
+/// moves along the straight joint-space path over those increments.
+void robot_speed_bounds(const kinematics::CellRobot& robot, std::span<const Capsule> capsules,
+                        std::span<const double> qdot_radps, std::span<double> out_mps);
+
 /// The first joint value that is non-finite or outside its limits, as "r1.q3=nan"; empty when every
 /// value is valid. Allocates only when it finds one.
 std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q_rad);
