@@ -5,8 +5,9 @@ usage: python3 plots/bench_tables.py RESULTS_DIR --revision R --command C --mark
                                      [--figure FILE]
 
 Reads the Google Benchmark JSON files capwatch_bench_distance.json, capwatch_bench_cycle.json and
-capwatch_bench_kinematics.json of RESULTS_DIR and writes one Markdown file: distance per call and
-per batch, the watchdog cycle, configuration batches, the scaling over generated cells and FK.
+capwatch_bench_kinematics.json of RESULTS_DIR, and evaluate.json (the wall times of the evaluate
+job) where bench.sh wrote it, and writes one Markdown file: distance per call and per batch, the
+watchdog cycle, configuration batches, the scaling over generated cells, the evaluate job and FK.
 Every ratio is computed from these files, i.e. from one run. --figure draws the cycle p50 against
 the number of pairs per backend (log-log).
 """
@@ -158,6 +159,20 @@ def main():
                      fmt(ratio(p50["exact@scalar"], p50["exact"]))])
     md.append(table(["cell", "pairs"] + [f"{be} p50 / p99" for be in scaled] +
                     ["fcl / exact", "bullet / exact", "exact@scalar / exact"], rows))
+
+    # The evaluate job.
+    ev_path = os.path.join(a.results, "evaluate.json")
+    if os.path.exists(ev_path):
+        with open(ev_path) as f:
+            ev = json.load(f)
+        walls = sorted(ev["walls_s"])
+        md.append("## The offline job: `capwatch evaluate` (s, wall)\n")
+        md.append("Generation, ground truth and replay of 100 seeded trajectories on 2 threads, "
+                  "start-up and output included, timed as a whole after one warm-up run:\n\n"
+                  f"`{ev['command']}`\n")
+        md.append(table(["runs", "fastest", "median", "slowest", "table.md SHA-256"],
+                        [[str(len(walls)), f"{walls[0]:.3f}", f"{walls[len(walls) // 2]:.3f}",
+                          f"{walls[-1]:.3f}", f"`{ev['table_sha256'][:16]}`"]]))
 
     # FK.
     if kin:

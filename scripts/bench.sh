@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # One benchmark run: distance, cycle, configuration-batch and scaling benchmarks, then the tables
 # (docs/results/bench.md, with the command and the revision) and the scaling figure
-# (docs/figures/cycle_scaling.png). Every ratio in the tables comes from this one run. Needs a
-# Release build of the benchmarks (bash scripts/setup.sh). Under a minute on 2 cores.
+# (docs/figures/cycle_scaling.png), and the wall time of one `capwatch evaluate` job. Every ratio
+# in the tables comes from this one run. Needs a Release build of the benchmarks and the CLI (bash
+# scripts/setup.sh). About a minute on 2 cores.
 #   bash scripts/bench.sh                 # everything
 #   BENCH_MIN_TIME=0.05 bash scripts/bench.sh   # a quicker, noisier run
 #   BENCH_BACKENDS='exact|paper' bash scripts/bench.sh   # only these backends (default: exact, paper,
 #   fcl, bullet; fcl-gjk, unguarded here, aborts in FCL's own EPA assertion on some pairs)
+#   EVAL_RUNS=3 bash scripts/bench.sh     # fewer timed runs of the evaluate job (default 5)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${CAPWATCH_BUILD:-build}
@@ -20,6 +22,7 @@ for b in capwatch_bench_distance capwatch_bench_cycle capwatch_bench_kinematics;
     exit 2
   }
 done
+[ -x "$BUILD/cli/capwatch" ] || { echo "bench: $BUILD/cli/capwatch missing (bash scripts/setup.sh)" >&2; exit 2; }
 mkdir -p "$OUT"
 run() {  # run NAME FILTER
   echo "== $1 --benchmark_filter='$2'" >&2
@@ -30,6 +33,33 @@ run() {  # run NAME FILTER
 run capwatch_bench_distance "^distance(_batch)?/($B)[/@]"
 run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/"
 run capwatch_bench_kinematics '.'
+# The whole offline job of the two-robot cell: generation, ground truth and replay of 100 seeded
+# trajectories on 2 threads, the wall time of each of EVAL_RUNS runs after one warm-up (start-up
+# and output included), and the SHA-256 of the table it wrote, so that a faster run is seen to give
+# the same table.
+EVAL_RUNS=${EVAL_RUNS:-5}
+eval_args=(evaluate --cell data/cells/two_irb120.ini --trajectories 100 --seed 1 --duration 10
+  --speed-scale 0.3 --backends exact --criteria paper --skip-policies previous --threads 2)
+echo "== capwatch ${eval_args[*]} (warm-up + $EVAL_RUNS runs)" >&2
+eval_args+=(--out "$OUT/evaluate")
+"$BUILD/cli/capwatch" "${eval_args[@]}" >/dev/null 2>&1
+walls=()
+for _ in $(seq "$EVAL_RUNS"); do
+  t0=$(date +%s.%N)
+  "$BUILD/cli/capwatch" "${eval_args[@]}" >/dev/null 2>&1
+  t1=$(date +%s.%N)
+  walls+=("$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.4f", b - a }')")
+done
+"$PY" - "$OUT/evaluate.json" "$OUT/evaluate/table.md" "capwatch ${eval_args[*]:0:${#eval_args[@]}-2}" \
+  "${walls[@]}" <<'PYEOF'
+import hashlib, json, sys
+out, table, command, *walls = sys.argv[1:]
+with open(table, "rb") as f:
+    digest = hashlib.sha256(f.read()).hexdigest()
+with open(out, "w") as f:
+    json.dump({"command": command.strip(), "walls_s": [float(w) for w in walls],
+               "table_sha256": digest}, f)
+PYEOF
 . scripts/lib/revision.sh
 revision=$(source_revision --short)
 "$PY" plots/bench_tables.py "$OUT" --revision "$revision" \
