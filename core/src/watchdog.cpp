@@ -145,6 +145,14 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
 // (velocity terms, distances, the skip state of each pair, the margins of eq. (3)) so that the
 // common cycle, in which every pair has an answer, runs through short loops without branches.
 // Allocation-free.
+//
+// Compiled three times, for x86-64-v4 (AVX-512), x86-64-v3 (AVX2) and the baseline, and the loader
+// picks the one the CPU runs (target_clones): the passes' square roots and quotients then go
+// through vectors as wide as the CPU has. Every clone computes the same bits: the operations are
+// IEEE ones rounded alike at any width (+, -, *, /, sqrt; the minimum is the x86 min, which is
+// a < b ? a : b), nothing is fused (-ffp-contract=off for this file) or reordered (no fast-math).
+// CAPWATCH_SIMD forces the Highway kernels only, not this choice.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input
