@@ -166,13 +166,13 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                ? (buffer_.assign(capsules), buffer_.all_valid())
                                : valid_input(capsules);
   if (!capsules_ok || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
-    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
+    forget_margins();
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
   for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point_of(capsules[i]);
   if (paper && !have_history_) {
-    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
+    forget_margins();
     std::swap(crit_prev_W_, crit_now_W_);
     have_history_ = true;
     v.reason = StopReason::no_history;
@@ -241,7 +241,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
 
   if (!by_distance) {
     // A boolean backend (no separation distance): eq. (3) as an inflated intersection test.
-    std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN);
+    forget_margins();
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
       if (backend_->intersects(capsules[pairs_[i].a], capsules[pairs_[i].b], required_m_[i])) {
         first_boolean_hit = static_cast<int>(i);

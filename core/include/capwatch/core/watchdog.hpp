@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -152,6 +153,9 @@ class Watchdog {
   };
 
   bool valid_input(std::span<const Capsule> capsules) const;
+  /// A cycle without distances (invalid input, the priming cycle, a boolean backend): every margin
+  /// NaN, as last_margins() promises.
+  void forget_margins() { std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN); }
 
   WatchdogConfig config_;
   std::unique_ptr<DistanceBackend> backend_;
