@@ -14,6 +14,7 @@ the number of pairs per backend (log-log).
 import argparse
 import json
 import os
+import statistics
 import sys
 
 # The one writer of docs/results pages.
@@ -167,11 +168,11 @@ def main():
             ev = json.load(f)
         walls = sorted(ev["walls_s"])
         md.append("## The offline job: `capwatch evaluate` (s, wall)\n")
-        md.append("Generation, ground truth and replay of 100 seeded trajectories on 2 threads, "
-                  "start-up and output included, timed as a whole after one warm-up run:\n\n"
+        md.append("Trajectory generation, ground truth and replay, start-up and output included, "
+                  "each run timed as a whole after one warm-up run, of the command\n\n"
                   f"`{ev['command']}`\n")
         md.append(table(["runs", "fastest", "median", "slowest", "table.md SHA-256"],
-                        [[str(len(walls)), f"{walls[0]:.3f}", f"{walls[len(walls) // 2]:.3f}",
+                        [[str(len(walls)), f"{walls[0]:.3f}", f"{statistics.median(walls):.3f}",
                           f"{walls[-1]:.3f}", f"`{ev['table_sha256'][:16]}`"]]))
 
     # FK.

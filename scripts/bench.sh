@@ -42,11 +42,18 @@ eval_args=(evaluate --cell data/cells/two_irb120.ini --trajectories 100 --seed 1
   --speed-scale 0.3 --backends exact --criteria paper --skip-policies previous --threads 2)
 echo "== capwatch ${eval_args[*]} (warm-up + $EVAL_RUNS runs)" >&2
 eval_args+=(--out "$OUT/evaluate")
-"$BUILD/cli/capwatch" "${eval_args[@]}" >/dev/null 2>&1
+evaluate() {  # one run; its output goes to a log, shown when the run fails
+  "$BUILD/cli/capwatch" "${eval_args[@]}" >"$OUT/evaluate.log" 2>&1 || {
+    cat "$OUT/evaluate.log" >&2
+    echo "bench: the evaluate job failed (log above)" >&2
+    exit 1
+  }
+}
+evaluate
 walls=()
 for _ in $(seq "$EVAL_RUNS"); do
   t0=$(date +%s.%N)
-  "$BUILD/cli/capwatch" "${eval_args[@]}" >/dev/null 2>&1
+  evaluate
   t1=$(date +%s.%N)
   walls+=("$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.4f", b - a }')")
 done

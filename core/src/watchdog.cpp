@@ -151,8 +151,16 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
 // through vectors as wide as the CPU has. Every clone computes the same bits: the operations are
 // IEEE ones rounded alike at any width (+, -, *, /, sqrt; the minimum is the x86 min, which is
 // a < b ? a : b), nothing is fused (-ffp-contract=off for this file) or reordered (no fast-math).
-// CAPWATCH_SIMD forces the Highway kernels only, not this choice.
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+// CAPWATCH_SIMD forces the Highway kernels only, not this choice. GCC on x86-64 only: clang 14
+// emits no callable symbol for a cloned member function (callers in other files do not link), so
+// a clang build (the fuzzing one) compiles the baseline step alone.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define CAPWATCH_CPU_CLONES \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define CAPWATCH_CPU_CLONES
+#endif
+CAPWATCH_CPU_CLONES
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
   WatchdogVerdict v;  // stop, invalid_input

@@ -179,7 +179,9 @@ TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {
   // bound and asks exact's lean batch for the rest. Walked as the generator walks a segment
   // (0.01 rad steps of the largest joint) between seeded random configurations, and at random
   // jumps, its answer is the definition's at every point, on the default cell and the one with
-  // tools. Both answers occur often, so a predicate that always says one of them fails.
+  // tools. Both answers occur often, so a predicate that always says one of them fails. (This
+  // proves the answers, not that the carry-over saves work: that is the evaluate timing of
+  // scripts/bench.sh.)
   for (const char* file : {"two_irb120.ini", "two_irb120_tool.ini"}) {
     const kinematics::Cell cell =
         kinematics::Cell::load(std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/" + file);
@@ -221,8 +223,12 @@ TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {
         }
         from = to;
       }
-      // A non-finite joint after a clear configuration is never carried over as clear.
-      std::vector<double> bad = from;
+      // A non-finite joint right after a clear configuration, whose distances would otherwise be
+      // carried over, is never answered clear.
+      std::vector<double> clear = draw();
+      while (!robot_clear_by_definition(r, mine, clear)) clear = draw();
+      ASSERT_TRUE(o.robot_valid(robot, clear)) << file;
+      std::vector<double> bad = clear;
       bad[2] = std::nan("");
       EXPECT_FALSE(o.robot_valid(robot, bad)) << file;
     }

@@ -219,16 +219,18 @@ class ClearanceBounds {
     elapsed_s_ = 0.0;
   }
   // The earliest time from now at which a bound closing at its rate could be at the threshold:
-  // -inf when one already is (or is unknown), +inf when none closes.
+  // -inf when one already is, or its bound or rate is unknown (NaN, e.g. an infinite speed times a
+  // zero lever), +inf when none closes.
   void find_horizon() {
     double horizon = kInf;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
       const double room = lower_m_[k] - kThreshold_m;
-      if (!(room > 0.0)) {
+      const double rate = closing_mps_[k];
+      if (!(room > 0.0) || !(rate >= 0.0)) {
         horizon = -kInf;
         break;
       }
-      if (closing_mps_[k] > 0.0) horizon = std::min(horizon, room / closing_mps_[k]);
+      if (rate > 0.0) horizon = std::min(horizon, room / rate);
     }
     horizon_s_ = horizon;
   }
