@@ -197,7 +197,8 @@ TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {
       for (const PairIndex& p : candidates) {
         const auto lo = r.first_component, hi = r.first_component + r.model.num_capsules();
         if (p.a >= lo && p.a < hi && p.b >= lo && p.b < hi) {
-          mine.push_back({static_cast<std::uint32_t>(p.a - lo), static_cast<std::uint32_t>(p.b - lo)});
+          mine.push_back(
+              {static_cast<std::uint32_t>(p.a - lo), static_cast<std::uint32_t>(p.b - lo)});
         }
       }
       ASSERT_FALSE(mine.empty()) << file;
@@ -210,7 +211,9 @@ TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {
       for (int segment = 0; segment < 40; ++segment) {
         const std::vector<double> to = draw();
         double largest = 0.0;
-        for (std::size_t j = 0; j < to.size(); ++j) largest = std::max(largest, std::abs(to[j] - from[j]));
+        for (std::size_t j = 0; j < to.size(); ++j) {
+          largest = std::max(largest, std::abs(to[j] - from[j]));
+        }
         const int steps = std::max(1, static_cast<int>(std::ceil(largest / 0.01)));
         std::vector<double> x(to.size());
         for (int k = 1; k <= steps; ++k) {

@@ -240,36 +240,54 @@ TEST_F(ReplayTest, TheBrakingPathsContactIsThePointByPointWalksAnswer) {
   // after_stop screens the braking path's grid points (the trajectory period / substeps apart,
   // from the stop to rest) in configuration batches of 8; its contact time is exactly that of the
   // plain walk that asks reference at every grid point of braked_joints, for stops early enough
-  // to brake clear, late enough to brake into contact, and on trajectories that collide and not.
+  // to brake clear, late enough to brake into contact, at two decelerations, on trajectories that
+  // collide and not, and on one with a NaN joint in the samples the braking path starts from.
   const int substeps = 2;
   int contacts = 0, clear = 0;
-  for (const char* name : {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv"}) {
-    const Trajectory t = load(name);
+  std::vector<std::pair<std::string, Trajectory>> trajectories;
+  for (const char* name :
+       {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv", "collide_s18.csv"}) {
+    trajectories.emplace_back(name, load(name));
+  }
+  {
+    Trajectory t = load("collide_s5.csv");
     const auto tc = first_contact_time(cell, pairs, t, substeps);
-    BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, 4.0}, substeps);
-    const double period = (t.t_s.back() - t.t_s.front()) / static_cast<double>(t.t_s.size() - 1);
-    const double end = tc ? *tc : t.t_s.back();
-    for (const double before : {0.05, 0.3, 0.6, 1.0, 2.5}) {
-      const double stop = std::max(t.t_s.front(), end - before);
-      const BrakingPath& path = braking.after_stop(stop);
-      auto joints_at = [&](double time, std::vector<double>& q) {
-        braking.braked_joints(stop, time, q);
-      };
-      std::vector<double> grid{stop};  // the stop itself is checked first
-      const double step = period / substeps;
-      const auto n = static_cast<long>(std::ceil((path.rest_t_s - stop) / step));
-      for (long k = 1; k <= n; ++k) {
-        grid.push_back(k == n ? path.rest_t_s
-                              : stop + (path.rest_t_s - stop) * static_cast<double>(k) /
-                                           static_cast<double>(n));
-      }
-      const auto plain = walk_point_by_point(cell, pairs, joints_at, stop, grid);
-      ASSERT_EQ(path.contact_t_s.has_value(), plain.has_value()) << name << " stop " << stop;
-      if (plain) {
-        EXPECT_EQ(*path.contact_t_s, *plain) << name << " stop " << stop;
-        ++contacts;
-      } else {
-        ++clear;
+    ASSERT_TRUE(tc.has_value());
+    // The sample 0.25 s before the contact: inside the path of a stop 0.6 s before it.
+    const auto it = std::lower_bound(t.t_s.begin(), t.t_s.end(), *tc - 0.25);
+    t.q_rad[static_cast<std::size_t>(it - t.t_s.begin())][3] = std::nan("");
+    trajectories.emplace_back("collide_s5.csv with a NaN joint", std::move(t));
+  }
+  for (const auto& [name, t] : trajectories) {
+    for (const double deceleration : {4.0, 1.5}) {
+      const auto tc = first_contact_time(cell, pairs, t, substeps);
+      BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, deceleration}, substeps);
+      const double period = (t.t_s.back() - t.t_s.front()) / static_cast<double>(t.t_s.size() - 1);
+      const double end = tc ? *tc : t.t_s.back();
+      for (const double before : {0.05, 0.3, 0.6, 1.0, 2.5}) {
+        const double stop = std::max(t.t_s.front(), end - before);
+        const BrakingPath& path = braking.after_stop(stop);
+        auto joints_at = [&](double time, std::vector<double>& q) {
+          braking.braked_joints(stop, time, q);
+        };
+        std::vector<double> grid{stop};  // the stop itself is checked first
+        const double step = period / substeps;
+        const auto n = static_cast<long>(std::ceil((path.rest_t_s - stop) / step));
+        for (long k = 1; k <= n; ++k) {
+          grid.push_back(k == n ? path.rest_t_s
+                                : stop + (path.rest_t_s - stop) * static_cast<double>(k) /
+                                             static_cast<double>(n));
+        }
+        const auto plain = walk_point_by_point(cell, pairs, joints_at, stop, grid);
+        ASSERT_EQ(path.contact_t_s.has_value(), plain.has_value())
+            << name << " stop " << stop << " deceleration " << deceleration;
+        if (plain) {
+          EXPECT_EQ(*path.contact_t_s, *plain)
+              << name << " stop " << stop << " deceleration " << deceleration;
+          ++contacts;
+        } else {
+          ++clear;
+        }
       }
     }
   }
