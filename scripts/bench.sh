@@ -40,7 +40,8 @@ run capwatch_bench_kinematics '.'
 EVAL_RUNS=${EVAL_RUNS:-5}
 eval_args=(evaluate --cell data/cells/two_irb120.ini --trajectories 100 --seed 1 --duration 10
   --speed-scale 0.3 --backends exact --criteria paper --skip-policies previous --threads 2)
-echo "== capwatch ${eval_args[*]} (warm-up + $EVAL_RUNS runs)" >&2
+eval_command="capwatch ${eval_args[*]}"  # as the page shows it, without the output folder
+echo "== $eval_command (warm-up + $EVAL_RUNS runs)" >&2
 eval_args+=(--out "$OUT/evaluate")
 evaluate() {  # one run; its output goes to a log, shown when the run fails
   "$BUILD/cli/capwatch" "${eval_args[@]}" >"$OUT/evaluate.log" 2>&1 || {
@@ -57,8 +58,7 @@ for _ in $(seq "$EVAL_RUNS"); do
   t1=$(date +%s.%N)
   walls+=("$(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.4f", b - a }')")
 done
-"$PY" - "$OUT/evaluate.json" "$OUT/evaluate/table.md" "capwatch ${eval_args[*]:0:${#eval_args[@]}-2}" \
-  "${walls[@]}" <<'PYEOF'
+"$PY" - "$OUT/evaluate.json" "$OUT/evaluate/table.md" "$eval_command" "${walls[@]}" <<'PYEOF'
 import hashlib, json, sys
 out, table, command, *walls = sys.argv[1:]
 with open(table, "rb") as f:

@@ -3,8 +3,8 @@
 
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/core/capsule_buffer.hpp"
-#include "capwatch/core/rng.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/kinematics/cell.hpp"
 #include "capwatch/watchdog/cell_watchdog.hpp"
 
@@ -178,6 +178,14 @@ namespace {
 // farther than this from contact is one exact would also answer clear.
 constexpr double kCarrySlack_m = 1e-9;
 
+// The validity rule, for a robot's own pairs and the cell's start alike: every pair of `buffer`
+// at a positive exact signed distance (no answer, NaN, is a contact). distance_m receives them.
+bool every_pair_clear(ExactBackend& exact, const CapsuleBuffer& buffer,
+                      std::span<const PairIndex> pairs, std::span<double> distance_m) {
+  exact.signed_distance_batch(buffer, pairs, distance_m);
+  return std::all_of(distance_m.begin(), distance_m.end(), [](double d) { return d > 0.0; });
+}
+
 // One robot's "own candidate pairs clear" (add_cell_validity's robot_valid), asked of the
 // configurations along a segment, 0.01 rad apart. The last configuration whose capsules were
 // computed is kept with its pairs' distances: a configuration the lever-arm bound (the robot's
@@ -206,10 +214,8 @@ class RobotValidity {
     robot_.model.chain().forward(q, robot_.X_WB, fk_);
     robot_.model.capsules(fk_, caps_);
     buffer_.assign(caps_);
-    exact_.signed_distance_batch(buffer_, pairs_, distance_m_);
+    const bool clear = every_pair_clear(exact_, buffer_, pairs_, distance_m_);
     last_q_.assign(q.begin(), q.end());
-    const bool clear =
-        std::all_of(distance_m_.begin(), distance_m_.end(), [](double d) { return d > 0.0; });
     known_ = carry_ && clear;
     return clear;
   }
@@ -277,9 +283,7 @@ void add_cell_validity(const kinematics::Cell& cell_in, const std::vector<PairIn
   options.start_valid = [st](std::span<const double> q) {
     st->cell.capsules_W(q, st->fk_state, st->cell_caps);
     st->cell_buffer.assign(st->cell_caps);
-    st->exact.signed_distance_batch(st->cell_buffer, st->pairs, st->distance_m);
-    return std::all_of(st->distance_m.begin(), st->distance_m.end(),
-                       [](double d) { return d > 0.0; });
+    return every_pair_clear(st->exact, st->cell_buffer, st->pairs, st->distance_m);
   };
 }
 
