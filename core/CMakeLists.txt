@@ -15,6 +15,7 @@ add_library(capwatch_core
   src/build_info.cpp
   ${capwatch_revision_cpp}
   src/capsule.cpp
+  src/capsule_buffer.cpp
   src/distance_result.cpp
   src/error.cpp
   src/format.cpp
@@ -46,9 +47,13 @@ endif()
 set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The watchdog cycle's square roots vectorise only where they need not set errno (a negative
-# argument, which a norm never is; the values are the same), and no a*b + c of eq. (3) is fused, so
-# that a build for a CPU with FMA decides on the same margins as any other.
-set_source_files_properties(src/watchdog.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
+# argument, which a norm never is; the values are the same), its quotients only where the compiler
+# may compute one whose result a select then discards (a sphere's r / 0; -fno-trapping-math: no
+# program here unmasks floating-point traps, and the values are the same), and no a*b + c of eq. (3)
+# is fused, so that a build for a CPU with FMA decides on the same margins as any other.
+# capsule_buffer.cpp: the buffer's per-capsule quotients, for the same reasons.
+set_source_files_properties(src/watchdog.cpp src/capsule_buffer.cpp PROPERTIES COMPILE_OPTIONS
+  "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 add_library(capwatch::core ALIAS capwatch_core)
 set_target_properties(capwatch_core PROPERTIES EXPORT_NAME core OUTPUT_NAME capwatch_core)
 target_include_directories(capwatch_core PUBLIC

@@ -12,6 +12,7 @@ add_library(capwatch_kinematics
   src/radius_fit.cpp
   src/robot_model.cpp
   src/serial_chain.cpp
+  src/sin_cos.cpp
   src/urdf.cpp
 )
 add_library(capwatch::kinematics ALIAS capwatch_kinematics)
@@ -22,6 +23,10 @@ target_include_directories(capwatch_kinematics PUBLIC
 target_link_libraries(capwatch_kinematics PUBLIC capwatch::core
   PRIVATE urdfdom::urdfdom_model assimp::assimp)
 capwatch_target_defaults(capwatch_kinematics)
+# sin_cos.cpp is compiled once per x86-64 level (cpu_clones.hpp): with nothing fused and no errno or
+# trap semantics in its way, every clone vectorises its loop and rounds alike.
+set_source_files_properties(src/sin_cos.cpp PROPERTIES COMPILE_OPTIONS
+  "-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
 if(CAPWATCH_WITH_SIMD)
   # The configuration batch's lane kernel: config_lanes.cpp compiles config_lanes-inl.h once per
   # x86 target (as the exact kernel) and re-includes itself by name, so its folder is on the

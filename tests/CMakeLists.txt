@@ -48,6 +48,7 @@ endif()
 capwatch_add_test(test_reference LINK capwatch::backends SOURCES backends/test_reference.cpp)
 capwatch_add_test(test_invariants LINK capwatch::backends SOURCES backends/test_invariants.cpp)
 capwatch_add_test(test_kinematics_fk LINK capwatch::kinematics SOURCES kinematics/test_fk.cpp)
+capwatch_add_test(test_kinematics_sin_cos LINK capwatch::kinematics SOURCES kinematics/test_sin_cos.cpp)
 capwatch_add_test(test_kinematics_config_batch LINK capwatch::kinematics capwatch::backends
   SOURCES kinematics/test_config_batch.cpp)
 capwatch_add_test(test_kinematics_cell_generator LINK capwatch::cli

@@ -1,5 +1,6 @@
 #include "capwatch/core/watchdog.hpp"
 
+#include "capwatch/core/cpu_clones.hpp"
 #include "capwatch/core/lean_batch.hpp"
 
 #include <algorithm>
@@ -59,19 +60,81 @@ std::optional<SkipPolicy> skip_policy_from_string(std::string_view s) {
 
 namespace {
 
-// critical_point, inlined into the cycle's loop over the capsules.
-[[gnu::always_inline]] inline Eigen::Vector3d critical_point_of(const Capsule& c) {
-  const Eigen::Vector3d d = c.p1_W - c.p0_W;
-  const double length = d.norm();
-  const double noise = 64.0 * std::numeric_limits<double>::epsilon() *
-                       std::max(c.p0_W.cwiseAbs().maxCoeff(), c.p1_W.cwiseAbs().maxCoeff());
-  if (!(length > noise)) return c.p1_W;
-  return c.p1_W + (c.radius_m / length) * d;
+// Eq. (5) for one capsule from its stored quantities: its endpoint p1, its direction d = p1 - p0,
+// |d|^2 and the largest magnitude of its endpoints' coordinates. Both cases are computed and one is
+// chosen, so that a loop over capsules has no branch (a sphere's quotient r / 0 is discarded).
+// critical_point(), the cycle's passes over the capsules and prime() all come here.
+[[gnu::always_inline]] inline void critical_point_of(const double p1[3], const double d[3],
+                                                     double length_sq, double radius,
+                                                     double max_abs, double out[3]) {
+  const double length = std::sqrt(length_sq);
+  const double noise = 64.0 * std::numeric_limits<double>::epsilon() * max_abs;
+  const bool sphere = !(length > noise);
+  const double scale = radius / length;
+  for (int k = 0; k < 3; ++k) out[k] = sphere ? p1[k] : p1[k] + scale * d[k];
+}
+
+[[gnu::always_inline]] inline void critical_point_of(const Capsule& c, double out[3]) {
+  const double d[3] = {c.p1_W.x() - c.p0_W.x(), c.p1_W.y() - c.p0_W.y(), c.p1_W.z() - c.p0_W.z()};
+  const double max_abs = std::max(c.p0_W.cwiseAbs().maxCoeff(), c.p1_W.cwiseAbs().maxCoeff());
+  critical_point_of(c.p1_W.data(), d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2], c.radius_m, max_abs,
+                    out);
+}
+
+// Eq. (5) of every capsule, from the capsules (prime(), and the cycles of a backend without the
+// lean path) or from the lean path's buffer, whose arrays hold d and |d|^2 already.
+[[gnu::always_inline]] inline void critical_points(std::span<const Capsule> capsules,
+                                                   detail::PointArrays& out) {
+  for (std::size_t i = 0; i < capsules.size(); ++i) {
+    double p[3];
+    critical_point_of(capsules[i], p);
+    for (int k = 0; k < 3; ++k) out.axis(k)[i] = p[k];
+  }
+}
+
+// The loop over the buffer's arrays, a function of its own (compiled per CPU level) so that its
+// arrays are restrict parameters: inlined into the cycle, it does not vectorise.
+CAPWATCH_CPU_CLONES
+void critical_points_of_arrays(std::size_t count, const double* __restrict p0x,
+                               const double* __restrict p0y, const double* __restrict p0z,
+                               const double* __restrict p1x, const double* __restrict p1y,
+                               const double* __restrict p1z, const double* __restrict dx,
+                               const double* __restrict dy, const double* __restrict dz,
+                               const double* __restrict dd, const double* __restrict radius,
+                               double* __restrict cx, double* __restrict cy,
+                               double* __restrict cz) {
+  for (std::size_t i = 0; i < count; ++i) {
+    // The largest |coordinate| in any order: the maximum of non-negative finite values is exact.
+    // By value (std::max returns a reference, whose loads keep the loop from vectorising).
+    const auto larger = [](double a, double b) { return a < b ? b : a; };
+    const double max_abs =
+        larger(larger(larger(std::abs(p0x[i]), std::abs(p0y[i])), std::abs(p0z[i])),
+               larger(larger(std::abs(p1x[i]), std::abs(p1y[i])), std::abs(p1z[i])));
+    const double p1[3] = {p1x[i], p1y[i], p1z[i]};
+    const double d[3] = {dx[i], dy[i], dz[i]};
+    double p[3];
+    critical_point_of(p1, d, dd[i], radius[i], max_abs, p);
+    cx[i] = p[0];
+    cy[i] = p[1];
+    cz[i] = p[2];
+  }
+}
+
+// Over the padding too (zeros: points at the origin), so that the loop runs whole vectors.
+void critical_points(const CapsuleBuffer& buffer, detail::PointArrays& out) {
+  critical_points_of_arrays(out.stride, buffer.p0_W(0), buffer.p0_W(1), buffer.p0_W(2),
+                            buffer.p1_W(0), buffer.p1_W(1), buffer.p1_W(2), buffer.d_W(0),
+                            buffer.d_W(1), buffer.d_W(2), buffer.length_sq_m2(),
+                            buffer.radius_m(), out.axis(0), out.axis(1), out.axis(2));
 }
 
 }  // namespace
 
-Eigen::Vector3d critical_point(const Capsule& c) { return critical_point_of(c); }
+Eigen::Vector3d critical_point(const Capsule& c) {
+  Eigen::Vector3d p;
+  critical_point_of(c, p.data());
+  return p;
+}
 
 void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
                         std::span<const double> qdot_max_radps, std::span<double> out_mps) {
@@ -138,7 +201,7 @@ bool Watchdog::valid_input(std::span<const Capsule> capsules) const {
 void Watchdog::prime(std::span<const Capsule> capsules) {
   have_history_ = valid_input(capsules);
   if (!have_history_) return;
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_prev_W_[i] = critical_point_of(capsules[i]);
+  critical_points(capsules, crit_prev_W_);
 }
 
 // Kept whole: every per-pair decision of the hot path in one function, in passes over the pairs
@@ -147,19 +210,10 @@ void Watchdog::prime(std::span<const Capsule> capsules) {
 // Allocation-free.
 //
 // Compiled three times, for x86-64-v4 (AVX-512), x86-64-v3 (AVX2) and the baseline, and the loader
-// picks the one the CPU runs (target_clones): the passes' square roots and quotients then go
+// picks the one the CPU runs (cpu_clones.hpp): the passes' square roots and quotients then go
 // through vectors as wide as the CPU has. Every clone computes the same bits: the operations are
 // IEEE ones rounded alike at any width (+, -, *, /, sqrt; the minimum is the x86 min, which is
 // a < b ? a : b), nothing is fused (-ffp-contract=off for this file) or reordered (no fast-math).
-// CAPWATCH_SIMD forces the Highway kernels only, not this choice. GCC on x86-64 only: clang 14
-// emits no callable symbol for a cloned member function (callers in other files do not link), so
-// a clang build (the fuzzing one) compiles the baseline step alone.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define CAPWATCH_CPU_CLONES \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define CAPWATCH_CPU_CLONES
-#endif
 CAPWATCH_CPU_CLONES
 WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                std::span<const double> speed_bounds_mps) {
@@ -178,7 +232,11 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     have_history_ = false;  // the next cycle must not difference against a bad sample
     return v;
   }
-  for (std::size_t i = 0; i < num_capsules_; ++i) crit_now_W_[i] = critical_point_of(capsules[i]);
+  if (lean_) {
+    critical_points(buffer_, crit_now_W_);  // from the quantities the buffer has computed already
+  } else {
+    critical_points(capsules, crit_now_W_);
+  }
   if (paper && !have_history_) {
     forget_margins();
     std::swap(crit_prev_W_, crit_now_W_);
@@ -188,8 +246,8 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   }
 
   if (paper) {  // each capsule's displacement once, rather than once per pair it is in
-    for (std::size_t i = 0; i < num_capsules_; ++i) {
-      crit_step_W_[i] = crit_now_W_[i] - crit_prev_W_[i];
+    for (std::size_t k = 0; k < crit_step_W_.xyz.size(); ++k) {
+      crit_step_W_.xyz[k] = crit_now_W_.xyz[k] - crit_prev_W_.xyz[k];
     }
   }
   const double twice_response_s = 2.0 * config_.response_time_s;
@@ -198,8 +256,11 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   // per-pair decisions: the square roots and quotients of consecutive pairs then go through the
   // vector units together (the same operations as one pair at a time, so the same values).
   if (paper) {
+    const double *sx = crit_step_W_.axis(0), *sy = crit_step_W_.axis(1), *sz = crit_step_W_.axis(2);
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      required_m_[i] = (crit_step_W_[pairs_[i].a] - crit_step_W_[pairs_[i].b]).squaredNorm();
+      const std::uint32_t a = pairs_[i].a, b = pairs_[i].b;
+      const double ex = sx[a] - sx[b], ey = sy[a] - sy[b], ez = sz[a] - sz[b];
+      required_m_[i] = ex * ex + ey * ey + ez * ez;  // |dv|^2 in the order of Eigen's squaredNorm
     }
     // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
     for (double& r : required_m_) r = safety_m + twice_response_s * std::sqrt(r) / dt_s;
@@ -312,14 +373,29 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   double best_distance = WatchdogVerdict::kNaN;
   if (by_distance) {
     for (std::size_t i = 0; i < pairs_.size(); ++i) margins_[i] = used_m[i] - required_m_[i];
+    // The smallest margin (NaN never wins). In many pairs, in kLanes independent running minima
+    // (a chain of one minimum per pair waits on each), then among them: the minimum of values is
+    // the same in any order, and which of two equal zeros is the first the search below decides.
+    constexpr std::size_t kLanes = 8;
+    const std::size_t n = pairs_.size();
     double smallest = best_margin;
-    for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      smallest = margins_[i] < smallest ? margins_[i] : smallest;  // NaN never wins
+    std::size_t i = 0;
+    if (n >= 4 * kLanes) {
+      std::array<double, kLanes> lane;
+      lane.fill(best_margin);
+      for (; i + kLanes <= n; i += kLanes) {
+        for (std::size_t k = 0; k < kLanes; ++k) {
+          lane[k] = margins_[i + k] < lane[k] ? margins_[i + k] : lane[k];
+        }
+      }
+      for (const double m : lane) smallest = m < smallest ? m : smallest;
     }
+    for (; i < n; ++i) smallest = margins_[i] < smallest ? margins_[i] : smallest;
     if (smallest < best_margin) {
+      // The first pair with the smallest margin: the one a walk in pair order keeps.
       best_pair = static_cast<int>(std::find(margins_.begin(), margins_.end(), smallest) -
                                    margins_.begin());
-      best_margin = smallest;
+      best_margin = margins_[static_cast<std::size_t>(best_pair)];
       best_distance = used_m[best_pair];
     }
   }
@@ -350,8 +426,8 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       v.margin_m = best_margin;
     }
     if (have_history_) {
-      v.velocity_a_mps = (crit_now_W_[p.a] - crit_prev_W_[p.a]) / dt_s;
-      v.velocity_b_mps = (crit_now_W_[p.b] - crit_prev_W_[p.b]) / dt_s;
+      v.velocity_a_mps = (crit_now_W_.point(p.a) - crit_prev_W_.point(p.a)) / dt_s;
+      v.velocity_b_mps = (crit_now_W_.point(p.b) - crit_prev_W_.point(p.b)) / dt_s;
     }
   }
   std::swap(crit_prev_W_, crit_now_W_);

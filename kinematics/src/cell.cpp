@@ -4,8 +4,10 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/kinematics/sin_cos.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 
@@ -225,53 +227,83 @@ CellState Cell::make_state() const {
 }
 
 void Cell::capsules_W(std::span<const double> q, CellState&, std::span<Capsule> out) const {
-  for (std::size_t r = 0; r < robots_.size(); ++r) {
-    const FastChain& f = fast_[r];
-    const std::size_t n = f.joints.size();
-    const double* qr = q.data() + robots_[r].first_joint;
-    Capsule* c = out.data() + robots_[r].first_component;
-    // The running frame, joint i after its motion (as in SerialChain::forward, same products).
-    Eigen::Matrix3d R = f.R_W0;
-    Eigen::Vector3d p = f.p_W0;
-    Eigen::Vector3d axis_W = Eigen::Vector3d::UnitZ();
-    for (std::size_t i = 0; i < n; ++i) {
-      const FastJoint& j = f.joints[i];
-      if (i > 0) {
-        if (j.translates) p += R * j.p_PJ;
-        if (j.rotates) R = R * j.R_PJ;
+  // Robots in groups whose joints fit one chunk: the sines and cosines of a group's joint angles in
+  // one sin_cos() call (vector lanes), then each robot's walk along its chain.
+  // A robot's joints always fit a chunk; the count is padded to whole vectors of 8 (angles 0), so
+  // that sin_cos() runs no scalar remainder.
+  constexpr std::size_t kChunk = kMaxChainJoints, kLanes = 8;
+  std::array<double, kChunk + kLanes> angle, sn, cs;  // not zeroed: every entry used is written
+  std::size_t first = 0;
+  while (first < robots_.size()) {
+    std::size_t end = first, count = 0;
+    while (end < robots_.size() && count + fast_[end].joints.size() <= kChunk) {
+      const FastChain& f = fast_[end];
+      const double* qr = q.data() + robots_[end].first_joint;
+      // Only the turns about a coordinate axis use the chunk; the other entries are ignored.
+      for (std::size_t i = 0; i < f.joints.size(); ++i) {
+        const FastJoint& j = f.joints[i];
+        angle[count + i] = j.axis_index >= 0 && !j.prismatic ? j.axis_sign * qr[i] : 0.0;
       }
-      axis_W = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R.col(j.axis_index))
-                                 : Eigen::Vector3d(R * j.axis_J);
-      c[i].p0_W = p;
-      if (i > 0) c[i - 1].p1_W = p;
-      c[i].radius_m = f.link_radius_m[i];
-      if (j.prismatic) {
-        p += qr[i] * axis_W;
-      } else if (i + 1 == n && f.skip_last_turn) {
-        break;
-      } else if (j.axis_index >= 0) {
-        const double angle = j.axis_sign * qr[i];
-        double sn, cs;
-        ::sincos(angle, &sn, &cs);
-        const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
-        const Eigen::Vector3d a = R.col(u), b = R.col(v);
-        R.col(u) = cs * a + sn * b;
-        R.col(v) = cs * b - sn * a;
-      } else {
-        R = R * Eigen::AngleAxisd(qr[i], j.axis_J).toRotationMatrix();
-      }
+      count += f.joints.size();
+      ++end;
     }
-    const Eigen::Vector3d p_flange = f.flange_translates ? Eigen::Vector3d(p + R * f.p_JF) : p;
-    c[n - 1].p1_W = p_flange;
-    std::size_t next = n;
-    if (f.tool) {
-      c[next].p0_W = p_flange;
-      c[next].p1_W = p_flange + f.tool_length_m * axis_W;
-      c[next].radius_m = f.tool_radius_m;
-      ++next;
+    const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
+    std::fill(angle.begin() + static_cast<std::ptrdiff_t>(count),
+              angle.begin() + static_cast<std::ptrdiff_t>(padded), 0.0);
+    sin_cos(std::span<const double>(angle.data(), padded), std::span<double>(sn.data(), padded),
+            std::span<double>(cs.data(), padded));
+    std::size_t offset = 0;
+    for (std::size_t r = first; r < end; ++r) {
+      chain_capsules(r, q.data() + robots_[r].first_joint, sn.data() + offset, cs.data() + offset,
+                     out.data() + robots_[r].first_component);
+      offset += fast_[r].joints.size();
     }
-    if (f.base) c[next] = f.base_W;
+    first = end;
   }
+}
+
+void Cell::chain_capsules(std::size_t r, const double* qr, const double* sn, const double* cs,
+                          Capsule* c) const {
+  const FastChain& f = fast_[r];
+  const std::size_t n = f.joints.size();
+  // The running frame, joint i after its motion (as in SerialChain::forward, same products).
+  Eigen::Matrix3d R = f.R_W0;
+  Eigen::Vector3d p = f.p_W0;
+  Eigen::Vector3d axis_W = Eigen::Vector3d::UnitZ();
+  for (std::size_t i = 0; i < n; ++i) {
+    const FastJoint& j = f.joints[i];
+    if (i > 0) {
+      if (j.translates) p += R * j.p_PJ;
+      if (j.rotates) R = R * j.R_PJ;
+    }
+    axis_W = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R.col(j.axis_index))
+                               : Eigen::Vector3d(R * j.axis_J);
+    c[i].p0_W = p;
+    if (i > 0) c[i - 1].p1_W = p;
+    c[i].radius_m = f.link_radius_m[i];
+    if (j.prismatic) {
+      p += qr[i] * axis_W;
+    } else if (i + 1 == n && f.skip_last_turn) {
+      break;
+    } else if (j.axis_index >= 0) {
+      const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
+      const Eigen::Vector3d a = R.col(u), b = R.col(v);
+      R.col(u) = cs[i] * a + sn[i] * b;
+      R.col(v) = cs[i] * b - sn[i] * a;
+    } else {
+      R = R * Eigen::AngleAxisd(qr[i], j.axis_J).toRotationMatrix();
+    }
+  }
+  const Eigen::Vector3d p_flange = f.flange_translates ? Eigen::Vector3d(p + R * f.p_JF) : p;
+  c[n - 1].p1_W = p_flange;
+  std::size_t next = n;
+  if (f.tool) {
+    c[next].p0_W = p_flange;
+    c[next].p1_W = p_flange + f.tool_length_m * axis_W;
+    c[next].radius_m = f.tool_radius_m;
+    ++next;
+  }
+  if (f.base) c[next] = f.base_W;
 }
 
 void Cell::capsules_W_generic(std::span<const double> q, CellState& state,

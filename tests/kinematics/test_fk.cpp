@@ -313,7 +313,9 @@ TEST(Cell, DefaultCellPlacesRobotsFacingEachOther) {
 }
 
 TEST(Cell, CapsulesMatchEachRobotsOwnFk) {
-  // capsules_W is the per-robot FK in the world frame, robots in file order.
+  // capsules_W is the per-robot FK in the world frame, robots in file order: the same points to the
+  // rounding of its sines and cosines (sin_cos, within 2 ulp of the C library's that the chain's
+  // FK uses), far below a nanometre.
   Cell cell = Cell::load(kCell);
   const RobotModel model = RobotModel::load(kUrdf, kCapsules);
   FkResult fk = model.chain().make_result();
@@ -331,8 +333,8 @@ TEST(Cell, CapsulesMatchEachRobotsOwnFk) {
       model.chain().forward(std::span<const double>(q).subspan(6 * r, 6), cell.robots()[r].X_WB, fk);
       model.capsules(fk, robot_caps);
       for (std::size_t k = 0; k < 6; ++k) {
-        expect_near(cell_caps[6 * r + k].p0_W, robot_caps[k].p0_W, 0.0, "p0");
-        expect_near(cell_caps[6 * r + k].p1_W, robot_caps[k].p1_W, 0.0, "p1");
+        expect_near(cell_caps[6 * r + k].p0_W, robot_caps[k].p0_W, 1e-14, "p0");
+        expect_near(cell_caps[6 * r + k].p1_W, robot_caps[k].p1_W, 1e-14, "p1");
       }
     }
   }

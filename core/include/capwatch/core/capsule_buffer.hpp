@@ -16,7 +16,7 @@
 // capsules: capsule(i) reads them, the kernel gathers p1 from them for bit-exact endpoints, and a
 // build without SIMD loops over them.
 //
-// Header-only on purpose: the buffer is a plain container that core and every backend share.
+// A plain container that core and every backend share: header-only but for derive_quantities.
 
 #include "capwatch/core/capsule.hpp"
 
@@ -57,6 +57,15 @@ struct AlignedAllocator {
   friend bool operator==(const AlignedAllocator&, const AlignedAllocator&) { return true; }
 };
 
+/// A CapsuleBuffer's per-capsule quantities of entries [begin, end) from their endpoints:
+/// d = p1 - p0, |d|^2 and 1/|d|^2 (CapsuleBuffer::inverse_length_sq). Out of line and compiled per
+/// CPU level (cpu_clones.hpp, capsule_buffer.cpp), so that a refill's quotients go through vectors
+/// as wide as the CPU has; every level computes the same bits. The arrays do not overlap.
+void derive_quantities(std::size_t begin, std::size_t end, const double* p0x, const double* p0y,
+                       const double* p0z, const double* p1x, const double* p1y, const double* p1z,
+                       double* dx, double* dy, double* dz, double* length_sq,
+                       double* inv_length_sq);
+
 }  // namespace detail
 
 /// Capsules in the world frame W as a structure of arrays (see the file comment). Not thread safe
@@ -86,9 +95,30 @@ class CapsuleBuffer {
 
   /// Replaces the contents by `capsules`. Allocates only when the capacity has to grow, so that a
   /// buffer refilled every cycle with the same number of capsules allocates once.
+  ///
+  /// The same values as set() of every capsule, in passes: the given values and their validity,
+  /// capsule by capsule; then the per-capsule quantities over the whole arrays, padding included
+  /// (zeros, whose quantities are zeros again), so that their quotients go through whole vectors;
+  /// then the records. A watchdog cycle refills its buffer this way every cycle.
   void assign(std::span<const Capsule> capsules) {
-    if (capsules.size() != size_) resize(capsules.size());  // a cycle's refill keeps its size
-    for (std::size_t i = 0; i < capsules.size(); ++i) set(i, capsules[i]);
+    const std::size_t n = capsules.size();
+    if (n != size_) resize(n);  // a cycle's refill keeps its size
+    double* s = storage_.data();
+    std::size_t invalid = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Capsule& c = capsules[i];
+      for (std::size_t k = 0; k < 3; ++k) {
+        s[(kP0x + k) * stride_ + i] = c.p0_W[static_cast<Eigen::Index>(k)];
+        s[(kP1x + k) * stride_ + i] = c.p1_W[static_cast<Eigen::Index>(k)];
+      }
+      s[kRadius * stride_ + i] = c.radius_m;
+      const bool valid = is_valid(c);
+      valid_[i] = valid ? 1 : 0;
+      invalid += static_cast<std::size_t>(!valid);
+    }
+    invalid_count_ = invalid;
+    derive(0, stride_);
+    for (std::size_t i = 0; i < n; ++i) store_record(i);
   }
 
   /// n capsules; added ones are points at the origin with radius 0. Allocates only when the
@@ -131,32 +161,15 @@ class CapsuleBuffer {
     invalid_count_ -= static_cast<std::size_t>(!was_valid && valid);
     valid_[i] = valid ? 1 : 0;
     double* s = storage_.data() + i;
-    const double dx = c.p1_W.x() - c.p0_W.x();
-    const double dy = c.p1_W.y() - c.p0_W.y();
-    const double dz = c.p1_W.z() - c.p0_W.z();
-    const double dd = dx * dx + dy * dy + dz * dz;
-    const double inv_dd = inverse_length_sq(dd);
     s[kP0x * stride_] = c.p0_W.x();
     s[kP0y * stride_] = c.p0_W.y();
     s[kP0z * stride_] = c.p0_W.z();
     s[kP1x * stride_] = c.p1_W.x();
     s[kP1y * stride_] = c.p1_W.y();
     s[kP1z * stride_] = c.p1_W.z();
-    s[kDx * stride_] = dx;
-    s[kDy * stride_] = dy;
-    s[kDz * stride_] = dz;
-    s[kLengthSq * stride_] = dd;
-    s[kInvLengthSq * stride_] = inv_dd;
     s[kRadius * stride_] = c.radius_m;
-    double* r = records_.data() + i * kRecordDoubles;
-    r[kRecordP0x] = c.p0_W.x();
-    r[kRecordP0y] = c.p0_W.y();
-    r[kRecordP0z] = c.p0_W.z();
-    r[kRecordDx] = dx;
-    r[kRecordDy] = dy;
-    r[kRecordDz] = dz;
-    r[kRecordInvLengthSq] = inv_dd;
-    r[kRecordRadius] = c.radius_m;
+    derive(i, i + 1);
+    store_record(i);
   }
 
   /// Capsule i as it was stored (bit-exact endpoints and radius).
@@ -172,9 +185,12 @@ class CapsuleBuffer {
 
   /// 1/|d|^2 as stored: 0 for a point, so that a projection onto the segment returns its start.
   /// A non-zero |d|^2 so small that 1/|d|^2 overflows (|d| < 1e-154 m) is treated as a point too,
-  /// which moves an answer by less than |d|.
+  /// which moves an answer by less than |d|. The quotient is taken in every case (of 1 for a point)
+  /// and then chosen, so that a loop of it has no branch and vectorises.
   static double inverse_length_sq(double length_sq_m2) {
-    const double inv = length_sq_m2 > 0.0 ? 1.0 / length_sq_m2 : 0.0;
+    const bool segment = length_sq_m2 > 0.0;
+    const double q = 1.0 / (segment ? length_sq_m2 : 1.0);
+    const double inv = segment ? q : 0.0;
     return inv <= std::numeric_limits<double>::max() ? inv : 0.0;
   }
 
@@ -216,6 +232,30 @@ class CapsuleBuffer {
   using Storage = std::vector<double, detail::AlignedAllocator<double, kAlignment_bytes>>;
 
   const double* field(std::size_t f) const { return storage_.data() + f * stride_; }
+
+  /// The per-capsule quantities of entries [begin, end) from their endpoints (derive_quantities).
+  void derive(std::size_t begin, std::size_t end) {
+    double* s = storage_.data();
+    detail::derive_quantities(begin, end, s + kP0x * stride_, s + kP0y * stride_,
+                              s + kP0z * stride_, s + kP1x * stride_, s + kP1y * stride_,
+                              s + kP1z * stride_, s + kDx * stride_, s + kDy * stride_,
+                              s + kDz * stride_, s + kLengthSq * stride_,
+                              s + kInvLengthSq * stride_);
+  }
+
+  /// Capsule i's record, from its entries in the arrays.
+  void store_record(std::size_t i) {
+    const double* s = storage_.data() + i;
+    double* r = records_.data() + i * kRecordDoubles;
+    r[kRecordP0x] = s[kP0x * stride_];
+    r[kRecordP0y] = s[kP0y * stride_];
+    r[kRecordP0z] = s[kP0z * stride_];
+    r[kRecordDx] = s[kDx * stride_];
+    r[kRecordDy] = s[kDy * stride_];
+    r[kRecordDz] = s[kDz * stride_];
+    r[kRecordInvLengthSq] = s[kInvLengthSq * stride_];
+    r[kRecordRadius] = s[kRadius * stride_];
+  }
 
   Storage storage_;
   Storage records_;

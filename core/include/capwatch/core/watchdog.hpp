@@ -89,6 +89,27 @@ Eigen::Vector3d critical_point(const Capsule& c);
 void chain_speed_bounds(std::span<const double> lengths_m, std::span<const double> radii_m,
                         std::span<const double> qdot_max_radps, std::span<double> out_mps);
 
+namespace detail {
+/// A point per capsule as three arrays (x of every capsule, then y, then z), each padded like a
+/// CapsuleBuffer's (CapsuleBuffer::kPadding), so that the cycle's passes over the capsules run
+/// through whole vectors.
+struct PointArrays {
+  std::size_t n = 0;       ///< capsules
+  std::size_t stride = 0;  ///< entries per axis: n rounded up to CapsuleBuffer::kPadding
+  std::vector<double> xyz;
+  explicit PointArrays(std::size_t count)
+      : n(count),
+        stride((count + CapsuleBuffer::kPadding - 1) / CapsuleBuffer::kPadding *
+               CapsuleBuffer::kPadding),
+        xyz(3 * stride, 0.0) {}
+  double* axis(int k) { return xyz.data() + static_cast<std::size_t>(k) * stride; }
+  const double* axis(int k) const { return xyz.data() + static_cast<std::size_t>(k) * stride; }
+  Eigen::Vector3d point(std::size_t i) const {
+    return {xyz[i], xyz[stride + i], xyz[2 * stride + i]};
+  }
+};
+}  // namespace detail
+
 /// One watchdog: the candidate pairs, the backend, the settings and the per-pair skip state.
 /// step() allocates nothing: every buffer is sized at construction.
 ///
@@ -172,8 +193,8 @@ class Watchdog {
   std::vector<double> required_m_;       // per pair: eq. (3)'s right side, S + velocity term
   std::vector<double> used_m_;           // per pair: the distance eq. (3) uses, NaN when none
   std::vector<PairState> state_;
-  std::vector<Eigen::Vector3d> crit_prev_W_, crit_now_W_;
-  std::vector<Eigen::Vector3d> crit_step_W_;  ///< crit_now_W_ - crit_prev_W_ (paper criterion)
+  detail::PointArrays crit_prev_W_, crit_now_W_;  ///< eq. (5)'s critical point of every capsule
+  detail::PointArrays crit_step_W_;               ///< crit_now_W_ - crit_prev_W_ (paper criterion)
   bool have_history_ = false;
 };
 

@@ -92,9 +92,11 @@ class Cell {
   /// to out (num_components() entries), with state from make_state(). No checks, no allocation.
   /// The fast path (see FastChain in cell.cpp): the fixed transforms are folded at construction
   /// (the base pose into the first joint, static base capsules into the world frame), only the
-  /// joint origins are walked, a joint about a coordinate axis turns two columns with one sincos,
-  /// and the last joint's turn is skipped when the flange sits on its axis (it moves no capsule
-  /// point). It agrees with capsules_W_generic to rounding (tests: <= 1e-12 m).
+  /// joint origins are walked, a joint about a coordinate axis turns two columns by its sine and
+  /// cosine, which come for all joints at once from sin_cos() (sin_cos.hpp: vector lanes, the same
+  /// bits on every CPU, within 2 ulp of the C library), and the last joint's turn is skipped when
+  /// the flange sits on its axis (it moves no capsule point). It agrees with capsules_W_generic to
+  /// rounding (tests: <= 1e-12 m).
   void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
   /// The same through the generic FK (SerialChain::forward + RobotModel::capsules): the
   /// reference of the fast path.
@@ -140,6 +142,11 @@ class Cell {
     Capsule base_W;  // the static base capsule, in W
   };
   std::vector<FastChain> fast_;
+  /// Robot r's capsules (written from c) along its fast chain, given its joint values qr and the
+  /// sines and cosines of its joints' turns (sn, cs: one entry per joint, used where the joint
+  /// turns about a coordinate axis).
+  void chain_capsules(std::size_t r, const double* qr, const double* sn, const double* cs,
+                      Capsule* c) const;
 };
 
 }  // namespace capwatch::kinematics
