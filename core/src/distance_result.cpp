@@ -1,5 +1,7 @@
 #include "capwatch/core/distance_result.hpp"
 
+#include "capwatch/core/enum_names.hpp"
+
 #include <array>
 #include <cmath>
 #include <utility>
@@ -16,18 +18,10 @@ constexpr std::array<std::pair<Status, std::string_view>, 6> kNames{{
 }};
 }  // namespace
 
-std::string_view to_string(Status s) {
-  for (const auto& [status, name] : kNames) {
-    if (status == s) return name;
-  }
-  return "failed";
-}
+std::string_view to_string(Status s) { return name_of(kNames, s, "failed"); }
 
 std::optional<Status> status_from_string(std::string_view s) {
-  for (const auto& [status, name] : kNames) {
-    if (name == s) return status;
-  }
-  return std::nullopt;
+  return value_of<Status>(kNames, s);
 }
 
 DistanceResult make_result(const Eigen::Vector3d& point_a_W, const Eigen::Vector3d& point_b_W,

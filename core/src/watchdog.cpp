@@ -1,6 +1,7 @@
 #include "capwatch/core/watchdog.hpp"
 
 #include "capwatch/core/cpu_clones.hpp"
+#include "capwatch/core/enum_names.hpp"
 #include "capwatch/core/lean_batch.hpp"
 
 #include <algorithm>
@@ -25,22 +26,6 @@ constexpr std::array<std::pair<StopReason, std::string_view>, 6> kReasons{{
     {StopReason::no_history, "no_history"},
     {StopReason::backend_failure, "backend_failure"},
 }};
-
-template <typename Table, typename E>
-std::string_view name_of(const Table& table, E value) {
-  for (const auto& [v, n] : table) {
-    if (v == value) return n;
-  }
-  return "?";
-}
-
-template <typename E, typename Table>
-std::optional<E> value_of(const Table& table, std::string_view name) {
-  for (const auto& [v, n] : table) {
-    if (n == name) return v;
-  }
-  return std::nullopt;
-}
 
 bool is_skip(Status s) {
   return s == Status::ill_conditioned || s == Status::parallel || s == Status::degenerate;
