@@ -135,7 +135,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     const std::optional<service::EvaluationThread> where =
         service::evaluation_thread_from_string(evaluation);
     if (!where) {
-      throw InputError("--evaluation", "must be worker or inline, got " + quoted_excerpt(evaluation));
+      throw InputError("--evaluation",
+                       "must be worker or inline, got " + quoted_excerpt(evaluation));
     }
 
     const Registry registry = make_registry();

@@ -15,7 +15,8 @@ namespace {
 constexpr double kTwoOverPi = 0x1.45f306dc9c883p-1;
 // 1.5 * 2^52: x + kRound rounds x to an integer (to nearest, for |x| < 2^51), held in the low bits.
 constexpr double kRound = 0x1.8p52;
-// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 2^-190; the first two have 33 significant bits.
+// pi/2 = kPio2Hi + kPio2Mid + kPio2Lo to about 1e-37 (2^-123); the first two have 31 and 32
+// significant bits, so that k times them is exact for |k| < 2^21 (here |k| < 2^16).
 constexpr double kPio2Hi = 0x1.921fb54400000p+0;
 constexpr double kPio2Mid = 0x1.0b4611a600000p-34;
 constexpr double kPio2Lo = 0x1.3198a2e037073p-69;
@@ -33,7 +34,8 @@ constexpr double kC4 = 0x1.5555555555555p-5, kC6 = -0x1.6c16c16c16c17p-10,
 CAPWATCH_CPU_CLONES
 bool sin_cos_fast(const double* __restrict x, std::size_t n, double* __restrict s_out,
                   double* __restrict c_out) {
-  std::uint64_t slow = 0;  // a count, not a bool: a bool's reduction keeps the loop from vectorising
+  // A count, not a bool: a bool's reduction keeps the loop from vectorising.
+  std::uint64_t slow = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double xi = x[i];
     slow += static_cast<std::uint64_t>(!(std::abs(xi) <= kSinCosFastRange));  // NaN is slow

@@ -7,10 +7,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <ios>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -21,11 +23,13 @@ using capwatch::Rng;
 using capwatch::kinematics::kSinCosFastRange;
 using capwatch::kinematics::sin_cos;
 
-// |a - b| in units of the last place of b (the spacing of doubles at |b|).
+// |a - b| in units of the last place of b: the smaller spacing of doubles beside |b| (at a power of
+// two the one below, so that a difference there is not counted as half of what it is).
 double ulps(double a, double b) {
-  const double spacing = std::nextafter(std::abs(b), std::numeric_limits<double>::infinity()) -
-                         std::abs(b);
-  return std::abs(a - b) / spacing;
+  const double m = std::abs(b);
+  const double above = std::nextafter(m, std::numeric_limits<double>::infinity()) - m;
+  const double below = m > 0.0 ? m - std::nextafter(m, 0.0) : above;
+  return std::abs(a - b) / std::min(above, below);
 }
 
 struct SinCos {
@@ -46,11 +50,20 @@ std::vector<double> test_angles() {
   std::vector<double> x;
   for (int i = 0; i < 400000; ++i) x.push_back(rng.uniform(-8.0, 8.0));
   for (int i = 0; i < 100000; ++i) x.push_back(rng.uniform(-kSinCosFastRange, kSinCosFastRange));
-  for (int k = -2000; k <= 2000; ++k) {
-    double v = k * (std::numbers::pi / 4.0);
+  // The doubles nearest k pi/4 (from k pi/4 in long double) and their neighbours: every k up to
+  // 2000, then a spread of k up to the fast range's end, where the reduction has most to cancel.
+  const auto around = [&x](long k) {
+    constexpr long double kQuarterPi = std::numbers::pi_v<long double> / 4;
+    double v = static_cast<double>(static_cast<long double>(k) * kQuarterPi);
     for (int step = 0; step < 4; ++step) v = std::nextafter(v, -1e9);
     for (int step = 0; step < 9; ++step, v = std::nextafter(v, 1e9)) x.push_back(v);
+  };
+  for (long k = -2000; k <= 2000; ++k) around(k);
+  for (long k = 2001; k < 127000; k += 97) {
+    around(k);
+    around(-k);
   }
+  x.push_back(0x1.6c6cbc45dc8dep+5);  // within 6.2e-19 of 29 pi/2: the nearest below 1e5
   x.push_back(0.0);
   x.push_back(-0.0);
   x.push_back(1e-300);
@@ -93,11 +106,42 @@ TEST(SinCos, AgreesWithTheCLibraryToOneUlpOnJointAnglesAndTwoBeyond) {
   const Worst all = worst_against_c_library(x, ours, kSinCosFastRange);
   EXPECT_LE(all.sin_ulps, 2.0);
   EXPECT_LE(all.cos_ulps, 2.0);
-  EXPECT_LE(all.absolute, 2.3e-16);
+  EXPECT_LE(all.absolute, 1.2e-16);
   // Not trivially the C library itself: the two differ somewhere.
   std::size_t differing = 0;
   for (std::size_t i = 0; i < x.size(); ++i) differing += ours.s[i] != std::sin(x[i]);
   EXPECT_GT(differing, 0u);
+}
+
+TEST(SinCos, KnownBitsThatEveryCpuLevelComputes) {
+  // Known answers: the bits sin_cos gave when it was written, the same from the baseline, the
+  // x86-64-v3 and the x86-64-v4 clones and from clang (checked then). A build that fuses a*b + c
+  // (without -ffp-contract=off), reorders the series or changes a constant changes them.
+  struct Known {
+    double x;
+    std::uint64_t sin_bits, cos_bits;
+  };
+  const Known known[] = {
+      {0x1.999999999999ap-4, 0x3fb98eaecb8bcb2cu, 0x3fefd712f9a817c1u},
+      {0x1p+0, 0x3feaed548f090ceeu, 0x3fe14a280fb5068cu},
+      {-0x1.4p+1, 0xbfe326af0dcfcab0u, 0xbfe9a2f7ef858b7du},
+      {0x1.921f9f01b866ep+1, 0x3ec6428a6aa44cd1u, 0xbfefffffffff8420u},
+      {0x1.f99999999999ap+2, 0x3feff753d53a5fa9u, 0xbfa78d9732562aabu},
+      {-0x1.34a456d5cfaadp+10, 0xbfb3fa00084ee3ddu, 0xbfefe7053dc31387u},
+      {0x1.869fe66666666p+16, 0x3fc152d095f16415u, 0xbfefb4a09c5331fdu},
+      {0x1.6c6cbc45dc8dep+5, 0x3ff0000000000000u, 0xbc26d61b58c99c43u},
+      {0x1.8p-30, 0x3e18000000000000u, 0x3ff0000000000000u},
+  };
+  std::vector<double> x;
+  for (const Known& k : known) x.push_back(k.x);
+  // Padded to whole vectors and beyond, so that the vector path and the remainder both answer.
+  for (int i = 0; i < 2; ++i) x.insert(x.end(), x.begin(), x.begin() + 9);
+  const SinCos ours = run(x);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const Known& k = known[i % 9];
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(ours.s[i]), k.sin_bits) << std::hexfloat << k.x;
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(ours.c[i]), k.cos_bits) << std::hexfloat << k.x;
+  }
 }
 
 TEST(SinCos, OutsideItsRangeItIsTheCLibrary) {
@@ -121,7 +165,8 @@ TEST(SinCos, IsOddAndEvenBitForBit) {
   for (std::size_t i = 0; i < x.size(); ++i) minus[i] = -x[i];
   const SinCos plus_x = run(x), minus_x = run(minus);
   for (std::size_t i = 0; i < x.size(); ++i) {
-    ASSERT_EQ(std::bit_cast<std::uint64_t>(minus_x.s[i]), std::bit_cast<std::uint64_t>(-plus_x.s[i]))
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(minus_x.s[i]),
+              std::bit_cast<std::uint64_t>(-plus_x.s[i]))
         << x[i];
     ASSERT_EQ(std::bit_cast<std::uint64_t>(minus_x.c[i]), std::bit_cast<std::uint64_t>(plus_x.c[i]))
         << x[i];

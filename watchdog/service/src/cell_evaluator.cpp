@@ -153,7 +153,8 @@ void run_worker(const std::shared_ptr<CycleEvaluator>& inner,
 
 }  // namespace
 
-InlineEvaluator::InlineEvaluator(std::shared_ptr<CycleEvaluator> inner) : inner_(std::move(inner)) {}
+InlineEvaluator::InlineEvaluator(std::shared_ptr<CycleEvaluator> inner)
+    : inner_(std::move(inner)) {}
 
 WatchdogVerdict InlineEvaluator::evaluate(std::span<const double> q_rad, double t_s) {
   try {

@@ -90,6 +90,12 @@ class CapsuleBuffer {
   };
   static_assert(kRecordDoubles * sizeof(double) == kAlignment_bytes, "one record per cache line");
 
+  /// Entries per array for n capsules: n rounded up to a multiple of kPadding. Arrays that run
+  /// beside a buffer's (the watchdog's critical points) are padded alike.
+  static constexpr std::size_t padded_size(std::size_t n) {
+    return (n + kPadding - 1) / kPadding * kPadding;
+  }
+
   CapsuleBuffer() = default;
   explicit CapsuleBuffer(std::span<const Capsule> capsules) { assign(capsules); }
 
@@ -127,7 +133,7 @@ class CapsuleBuffer {
     if (n > std::numeric_limits<std::uint32_t>::max()) {
       throw std::length_error("CapsuleBuffer: more capsules than a PairIndex can address");
     }
-    const std::size_t stride = (n + kPadding - 1) / kPadding * kPadding;
+    const std::size_t stride = padded_size(n);
     if (stride > stride_) {
       Storage grown(kFieldCount * stride, 0.0);
       for (std::size_t f = 0; f < kFieldCount; ++f) {

@@ -91,17 +91,14 @@ void chain_speed_bounds(std::span<const double> lengths_m, std::span<const doubl
 
 namespace detail {
 /// A point per capsule as three arrays (x of every capsule, then y, then z), each padded like a
-/// CapsuleBuffer's (CapsuleBuffer::kPadding), so that the cycle's passes over the capsules run
-/// through whole vectors.
+/// CapsuleBuffer's arrays (CapsuleBuffer::padded_size), so that the cycle's passes over the
+/// capsules run through whole vectors, from a buffer's arrays of the same length.
 struct PointArrays {
   std::size_t n = 0;       ///< capsules
   std::size_t stride = 0;  ///< entries per axis: n rounded up to CapsuleBuffer::kPadding
   std::vector<double> xyz;
   explicit PointArrays(std::size_t count)
-      : n(count),
-        stride((count + CapsuleBuffer::kPadding - 1) / CapsuleBuffer::kPadding *
-               CapsuleBuffer::kPadding),
-        xyz(3 * stride, 0.0) {}
+      : n(count), stride(CapsuleBuffer::padded_size(count)), xyz(3 * stride, 0.0) {}
   double* axis(int k) { return xyz.data() + static_cast<std::size_t>(k) * stride; }
   const double* axis(int k) const { return xyz.data() + static_cast<std::size_t>(k) * stride; }
   Eigen::Vector3d point(std::size_t i) const {
