@@ -5,20 +5,17 @@
 # cycle, the time from the arrival of the cycle's last state to its decision having been handed to
 # the kernel for every connection, and writes the summary (nearest-rank p50/p99/p99.9/max) at exit.
 # One run per RATE:CYCLES pair in RUNS (default: 12,000 cycles at the sensor rate, 250 Hz, then
-# 20,000 at 1 kHz) and per --evaluation in EVALUATIONS (default: worker, then inline, for each rate;
-# 136 s in all), one fresh server each; writes REPORT
+# 20,000 at 1 kHz, 68 s in all), one fresh server each; writes REPORT
 # (docs/results/service_latency.md) with the command, revision, machine and load average, and
 # prints one line per run.
 #
 #   bash scripts/service_latency.sh                 # regenerates docs/results/service_latency.md
-#   RUNS=1000:5000 EVALUATIONS=inline BACKEND=paper REPORT= bash scripts/service_latency.sh
-#                                                   # one run, no page
+#   RUNS=1000:5000 BACKEND=paper REPORT= bash scripts/service_latency.sh   # one run, no page
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/service.sh
 BIN=${CAPWATCH:-build/cli/capwatch}
 RUNS=${RUNS:-250:12000 1000:20000}
-EVALUATIONS=${EVALUATIONS:-worker inline}
 BACKEND=${BACKEND:-exact}
 CRITERION=${CRITERION:-paper}
 OUT=${OUT:-build/service_latency}
@@ -29,7 +26,6 @@ mkdir -p "$OUT"
 # The command that regenerates the page: the script and whatever of its settings is not the default.
 command="bash scripts/service_latency.sh"
 [ "$RUNS" = "250:12000 1000:20000" ] || command="RUNS='$RUNS' $command"
-[ "$EVALUATIONS" = "worker inline" ] || command="EVALUATIONS='$EVALUATIONS' $command"
 [ "$BACKEND" = exact ] || command="BACKEND=$BACKEND $command"
 [ "$CRITERION" = paper ] || command="CRITERION=$CRITERION $command"
 revision=$(source_revision --short)
@@ -37,10 +33,9 @@ load_start=$(load_average)
 
 summary=()
 for run in $RUNS; do
-for evaluation in $EVALUATIONS; do
   rate=${run%%:*}
   cycles=${run##*:}
-  dir=$OUT/${rate}hz_$evaluation
+  dir=$OUT/${rate}hz
   mkdir -p "$dir"
   # CYCLES rows (the generator's period is the sensor's, 4 ms; the clients send them at RATE). The
   # watchdog evaluates every cycle, latched or not, so the verdicts (the paper criterion stops often
@@ -50,8 +45,8 @@ for evaluation in $EVALUATIONS; do
     >/dev/null
   load_run=$(load_average)
   service_start "$dir" "$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" \
-    --criterion "$CRITERION" --evaluation "$evaluation" --listen 127.0.0.1:0 \
-    --log "$dir/log.jsonl" --latency-report "$dir/latency.json"
+    --criterion "$CRITERION" --listen 127.0.0.1:0 --log "$dir/log.jsonl" \
+    --latency-report "$dir/latency.json"
   start=$(awk -v now="$(date +%s.%N)" 'BEGIN { printf "%.6f", now + 1.0 }')
   clients=()
   for robot in r1 r2; do
@@ -61,27 +56,25 @@ for evaluation in $EVALUATIONS; do
   done
   wait "${clients[@]}"
   service_stop
-  summary+=("$rate" "$evaluation" "$cycles" "$load_run" "$dir")
-  echo "service_latency: $rate Hz, --evaluation $evaluation, $cycles cycles (load $load_run):" \
-    "$(cat "$dir/latency.json")" >&2
-done
+  summary+=("$rate" "$cycles" "$load_run" "$dir")
+  echo "service_latency: $rate Hz, $cycles cycles (load $load_run): $(cat "$dir/latency.json")" >&2
 done
 
 /usr/bin/python3 - "$REPORT" "$command" "$revision" "$BACKEND" "$CRITERION" "$(nproc)" \
   "$load_start" "$(load_average)" "${summary[@]}" <<'EOF'
 import json, math, re, sys
 report, command, revision, backend, criterion, cores, load_start, load_end = sys.argv[1:9]
-runs = [sys.argv[i:i + 5] for i in range(9, len(sys.argv), 5)]
+runs = [sys.argv[i:i + 4] for i in range(9, len(sys.argv), 4)]
 us = lambda ns: f"{ns / 1000:.1f} µs"
 def nearest_rank(values, p):
     v = sorted(values)
     return v[min(len(v) - 1, max(0, math.ceil(p * len(v)) - 1))]
 
 rows, pairs = [], None
-for rate, evaluation_thread, cycles, load, folder in runs:
+for rate, cycles, load, folder in runs:
     lat = json.loads(open(f"{folder}/latency.json").read())
-    # The part of each cycle's span that the evaluation took, with --evaluation worker the hand-off
-    # to its thread and back included (the log's evaluation_ns); the rest is parsing and the sends.
+    # The part of each cycle's span that the hand-off to the evaluation thread, the cycle and the
+    # way back took (the log's evaluation_ns); the rest is parsing and the sends.
     evaluation = [json.loads(line)["evaluation_ns"] for line in open(f"{folder}/log.jsonl")
                   if line.startswith('{"event":"cycle"')]
     listening = open(f"{folder}/server.out").readline()
@@ -89,12 +82,11 @@ for rate, evaluation_thread, cycles, load, folder in runs:
     r1 = open(f"{folder}/r1.out").read().splitlines()
     go = sum(1 for line in r1 if line.startswith("GO"))
     stop = sum(1 for line in r1 if line.startswith("STOP"))
-    rows.append(f'| {rate} Hz | {evaluation_thread} | {cycles} | {lat["count"]} | {go} / {stop} | {load} | '
+    rows.append(f'| {rate} Hz | {cycles} | {lat["count"]} | {go} / {stop} | {load} | '
                 f'{us(lat["p50_ns"])} | {us(lat["p99_ns"])} | {us(lat["p999_ns"])} | '
                 f'{us(lat["max_ns"])} | {us(nearest_rank(evaluation, 0.5))} | '
                 f'{us(nearest_rank(evaluation, 0.99))} |')
-    print(f'end-to-end latency, {rate} Hz, --evaluation {evaluation_thread}, {lat["count"]} cycles '
-          f'(backend {backend}): '
+    print(f'end-to-end latency, {rate} Hz, {lat["count"]} cycles (backend {backend}): '
           f'p50 {us(lat["p50_ns"])}, p99 {us(lat["p99_ns"])}, p99.9 {us(lat["p999_ns"])}, '
           f'max {us(lat["max_ns"])}')
 if not report:
@@ -112,24 +104,21 @@ lines = [
     "client that falls behind skips the rows already due), a fresh server per run. Per cycle, "
     "from the arrival of its last state to its decision handed to the kernel for both "
     "connections; nearest-rank percentiles from the server's "
-    "`--latency-report`. Each rate runs with the evaluation on its worker thread "
-    "(`--evaluation worker`, the default) and on the server's own thread (`--evaluation inline`, "
-    "[docs/service.md](../service.md#where-the-evaluation-runs)); the last two columns are the "
-    "part of the span from calling the evaluation to having its verdict (`evaluation_ns` in the "
-    "log: with `worker` the hand-off to the thread and back included), the rest being parsing "
-    "and the writes to the two connections. The latency of the paper's cell to compare "
+    "`--latency-report`; the last two columns are the part of it from handing the cycle to the "
+    "evaluation thread to having its verdict back (`evaluation_ns` in the log), the rest being "
+    "parsing and the writes to the two connections. The latency of the paper's cell to compare "
     "with is its measured response time t_r = 0.5 s.", "",
     f"Machine: {cores} cores, load average (1, 5, 15 min) {load_start} at the start and "
     f"{load_end} at the end. The machine may be shared: the tails are how it scheduled the server "
     "and its clients, and are read against that load (the load column is the 1, 5 and 15 minute "
     "load average as each run started).", "",
-    "| rate | evaluation | rows per robot | cycles measured | r1 heard GO / STOP | load average | "
-    "p50 | p99 | p99.9 | max | evaluation p50 | evaluation p99 |",
-    "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    "| rate | rows per robot | cycles measured | r1 heard GO / STOP | load average | p50 | p99 | "
+    "p99.9 | max | hand-off and evaluation p50 | hand-off and evaluation p99 |",
+    "|---|---|---|---|---|---|---|---|---|---|---|",
     *rows, "",
     "A full watchdog cycle on this cell is a few µs ([cycle_latency.md](cycle_latency.md), "
     "[paper_timing.md](paper_timing.md)); the rest is the loopback TCP stack, the hand-off to the "
-    "evaluation thread (with `worker`) and scheduling, and the tails grow with the load average (where the time "
+    "evaluation thread and scheduling, and the tails grow with the load average (where the time "
     "goes: [docs/service.md](../service.md#latency)). The scale to read the table against is the "
     "paper's t_r = 0.5 s and the sensor period of 4 ms.", "",
 ]

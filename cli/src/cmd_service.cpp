@@ -45,12 +45,6 @@ po::options_description watchdog_command_options() {
       "max-cycles", po::value<std::string>()->default_value("0"),
       ("exit after this many cycles (0: run until SIGINT or SIGTERM)" +
        limit_help(limits::max_cycles)).c_str());
-  desc.add_options()(
-      "evaluation", po::value<std::string>()->default_value("worker"),
-      "worker|inline: where a cycle is evaluated. worker: on a thread of its own, so that a call "
-      "that hangs still gets STOP stale within --stale-after; inline: on the thread that reads the "
-      "sockets, without the two thread wake-ups of the hand-off (lower latency), a late verdict "
-      "discarded as stale afterwards, but nothing said while a call hangs (docs/service.md)");
   add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default: "
                         "--stale-after, so a failing worker is a STOP within the stale deadline)");
   return desc;
@@ -131,23 +125,15 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
         static_cast<std::uint64_t>(integer_flag(vm, "max-cycles", limits::max_cycles));
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
 
-    const std::string evaluation = vm["evaluation"].as<std::string>();
-    const std::optional<service::EvaluationThread> where =
-        service::evaluation_thread_from_string(evaluation);
-    if (!where) {
-      throw InputError("--evaluation",
-                       "must be worker or inline, got " + quoted_excerpt(evaluation));
-    }
-
     const Registry registry = make_registry();
     check_backend(registry, options.backend, "--backend");
     refuse_unguarded(registry, options, vm);
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
-    // By default the evaluation runs on a worker thread of its own: a backend call that never
-    // returns cannot silence the server's staleness timer.
+    // The evaluation runs on a worker thread of its own: a backend call that never returns cannot
+    // silence the server's staleness timer.
     const std::shared_ptr<service::CycleEvaluator> evaluator =
-        service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry, *where);
+        service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry);
 
     std::ofstream log_file;
     if (vm.count("log")) {
@@ -176,7 +162,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     for (const service::RobotLimits& r : evaluator->robots()) robots += " " + r.name;
     io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()
            << " robots" << robots << " pairs " << num_pairs << " backend " << options.backend
-           << " evaluation " << service::to_string(*where) << std::endl;
+           << std::endl;
     ioc.run();
 
     write_watchdog_summary(*server, vm, latency_file, io);

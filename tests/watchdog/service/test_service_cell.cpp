@@ -11,7 +11,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <stdexcept>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
@@ -366,76 +365,20 @@ TEST(ServiceWorkerEvaluator, EveryVerdictIsTheInnerEvaluatorsInOrder) {
   EXPECT_EQ(inner->times.back(), 0.004 * (kCycles - 1));
 }
 
-// The fake, taking `delay` per evaluation, or throwing.
-class SlowEvaluator : public svctest::FakeEvaluator {
- public:
-  WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
-    if (fail) throw std::runtime_error("backend gone");
-    std::this_thread::sleep_for(delay);
-    return FakeEvaluator::evaluate(q_rad, t_s);
-  }
-  std::chrono::milliseconds delay{0};
-  bool fail = false;
-};
-
-TEST(ServiceInlineEvaluator, VerdictsAreTheInnerOnesALateOneIsDiscardedAndAThrowIsAStop) {
-  // InlineEvaluator runs the inner evaluator on the caller's thread: its verdicts are the inner
-  // evaluator's, in order; one that took longer than the limit is discarded (nullopt) and the inner
-  // evaluator invalidated, as a worker does with a late verdict; an exception is STOP. The 5 s
-  // limit is a hang guard; the late case sleeps 20 ms against a 1 ms limit.
-  auto inner = std::make_shared<SlowEvaluator>();
-  InlineEvaluator evaluator(inner);
-  svctest::FakeEvaluator direct;
-  for (int i = 0; i < 50; ++i) {
-    std::vector<double> q(12, 0.0);
-    q[0] = 0.05 * (i % 23);
-    q[6] = 0.03 * (i % 17);
-    const std::optional<WatchdogVerdict> got =
-        evaluator.evaluate_within(q, 0.004 * i, std::chrono::seconds(5));
-    const WatchdogVerdict want = direct.evaluate(q, 0.004 * i);
-    ASSERT_TRUE(got.has_value()) << "cycle " << i;
-    EXPECT_EQ(got->stop, want.stop) << "cycle " << i;
-    EXPECT_EQ(got->reason, want.reason) << "cycle " << i;
-  }
-  EXPECT_FALSE(evaluator.evaluating());
-  EXPECT_EQ(inner->invalidations, 0);
-
-  inner->delay = std::chrono::milliseconds(20);
-  EXPECT_FALSE(evaluator.evaluate_within(std::vector<double>(12, 0.0), 1.0,
-                                         std::chrono::milliseconds(1))
-                   .has_value());
-  EXPECT_EQ(inner->invalidations, 1);
-  EXPECT_FALSE(evaluator.evaluating());  // nothing runs on after the call returned
-
-  inner->delay = std::chrono::milliseconds(0);
-  inner->fail = true;
-  const std::optional<WatchdogVerdict> thrown =
-      evaluator.evaluate_within(std::vector<double>(12, 0.0), 1.1, std::chrono::seconds(5));
-  ASSERT_TRUE(thrown.has_value());
-  EXPECT_TRUE(thrown->stop);
-  EXPECT_EQ(thrown->reason, StopReason::invalid_input);
-}
-
-class ServiceCliEvaluation : public ::testing::TestWithParam<const char*> {};
-
-TEST_P(ServiceCliEvaluation, WatchdogAndTwoStreamsAsProcessesOverLoopback) {
-  // The installed binary as the server (it exits after --max-cycles), the clients in-process, the
-  // evaluation on its worker thread or on the server's own (--evaluation).
-  const std::string evaluation = GetParam();
-  const fs::path dir = fs::temp_directory_path() / ("capwatch_service_cli_" + evaluation);
+TEST(ServiceCli, WatchdogAndTwoStreamsAsProcessesOverLoopback) {
+  // The installed binary as the server (it exits after --max-cycles), the clients in-process.
+  const fs::path dir = fs::temp_directory_path() / "capwatch_service_cli";
   fs::create_directories(dir);
   const std::string log = (dir / "log.jsonl").string(), report = (dir / "latency.json").string();
   const std::string cmd = "timeout 120 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
                           " --backend exact --listen 127.0.0.1:0 --stale-after 5 --max-cycles 751" +
-                          " --evaluation " + evaluation + " --log " + log + " --latency-report " +
-                          report;
+                          " --log " + log + " --latency-report " + report;
   FILE* server = ::popen(cmd.c_str(), "r");
   ASSERT_NE(server, nullptr);
   char first[256] = {};
   ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
   const std::string listening(first);
   ASSERT_EQ(listening.rfind("listening on 127.0.0.1:", 0), 0u) << listening;
-  EXPECT_NE(listening.find(" evaluation " + evaluation + "\n"), std::string::npos) << listening;
   const auto port = static_cast<std::uint16_t>(std::stoi(listening.substr(23)));
 
   // 500 rows/s: the server's default queue (256 states) then absorbs half a second of one
@@ -462,12 +405,6 @@ TEST_P(ServiceCliEvaluation, WatchdogAndTwoStreamsAsProcessesOverLoopback) {
   fs::remove_all(dir);
 }
 
-INSTANTIATE_TEST_SUITE_P(WorkerAndInline, ServiceCliEvaluation,
-                         ::testing::Values("worker", "inline"),
-                         [](const ::testing::TestParamInfo<const char*>& info) {
-                           return std::string(info.param);
-                         });
-
 TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
   const std::string safe = trajectory("safe_s6.csv");
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
@@ -479,9 +416,6 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
        "--stale-after"},
       {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--pairs", "some"},
        "--pairs"},
-      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--evaluation",
-        "thread"},
-       "--evaluation"},
       {{"watchdog", "--cell", kCell, "--backend", "nope", "--listen", "0"}, "unknown backend"},
       {{"watchdog", "--cell", "missing.ini", "--backend", "exact", "--listen", "0"}, "missing.ini"},
       {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r9"}, "--robot"},

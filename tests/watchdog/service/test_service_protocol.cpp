@@ -261,9 +261,7 @@ class OverdueEvaluator : public FakeEvaluator {
     if (overdue) return std::nullopt;
     return evaluate(q_rad, t_s);
   }
-  bool evaluating() const override { return overdue && still_running; }
   bool overdue = false;
-  bool still_running = true;  // a worker's call past its limit; false: a late verdict, discarded
   std::vector<Clock::duration> limits;
 };
 
@@ -301,30 +299,6 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   cycle(4);
   cycle(5);
   EXPECT_EQ(sink.broadcast().back(), "GO 0.02");
-}
-
-TEST(ServiceProtocolDeadline, ALateVerdictOnTheServicesThreadIsStaleAndSaysItCameLate) {
-  // An evaluator that runs on the service's thread (InlineEvaluator) is never still running when
-  // evaluate_within() returns: its overrun is a late verdict, discarded, and the fault says so.
-  OverdueEvaluator eval;
-  eval.still_running = false;
-  Recorder sink;
-  Clock::time_point now = Clock::time_point(1h);
-  WatchdogService svc{eval, ServiceConfig{}, sink, now};
-  for (long seq = 0; seq < 3; ++seq) {
-    if (seq == 2) eval.overdue = true;
-    now += 4ms;
-    for (const char* r : {"r1", "r2"}) {
-      std::string s = std::string(r) + " " + std::to_string(seq) + " ";
-      append_number(s, 0.004 * static_cast<double>(seq));
-      svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
-    }
-  }
-  const auto b = sink.broadcast();
-  ASSERT_EQ(b.size(), 4u);
-  EXPECT_EQ(b[2], "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the verdict came later and "
-                  "is discarded)");
-  EXPECT_EQ(b[3], "STOP 0.008 latched stale");
 }
 
 TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {

@@ -414,8 +414,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     evaluation_overdue_ = true;
     fault(Fault::stale, nullptr,
           "cycle " + std::to_string(seq) + ": no verdict within " + seconds(limit) +
-              (evaluator_.evaluating() ? " (the evaluation is still running)"
-                                       : " (the verdict came later and is discarded)"),
+              " (the evaluation is still running)",
           now);
   } else if (evaluated) {
     evaluation_overdue_ = false;

@@ -37,7 +37,6 @@ class TimedEvaluator : public CycleEvaluator {
     last_ = Clock::now() - start;
     return v;
   }
-  bool evaluating() const override { return inner_.evaluating(); }
   std::string pair_name(int pair) const override { return inner_.pair_name(pair); }
   /// How long the last evaluate_within() took.
   Clock::duration last() const { return last_; }

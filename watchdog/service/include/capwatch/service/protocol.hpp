@@ -51,9 +51,6 @@ class CycleEvaluator {
     (void)limit;
     return evaluate(q_rad, t_s);
   }
-  /// Whether an evaluation is still running after evaluate_within() gave up on it (a worker's call
-  /// past its limit); false for an evaluator that runs on the caller's thread.
-  virtual bool evaluating() const { return false; }
   /// A name for WatchdogVerdict::deciding_pair ("r1.link3-r2.link4").
   virtual std::string pair_name(int pair) const = 0;
 };
