@@ -27,8 +27,11 @@ PYTHONPATH="$PWD/build/python" CAPWATCH_CLI="$PWD/build/cli/capwatch" \
   /usr/bin/python3 -m pytest -q -p no:cacheprovider python/tests
 done_stage release
 
+# Both runtimes end a process they halt with SIGABRT (abort_on_error), not with exit status 1, so
+# that a child stopped by either is seen as killed by a signal: the guarded backend's test of a
+# worker that stores through a null pointer (which UBSan catches before the SEGV) depends on it.
 export ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:abort_on_error=1
-export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:abort_on_error=1
 # -O1 with line tables only: the sanitizers need no more to catch and place a fault, and the build
 # is this stage's largest cost (its tests take about a tenth of it).
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCAPWATCH_SANITIZE=ON \
