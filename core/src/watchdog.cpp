@@ -59,9 +59,20 @@ namespace {
   for (int k = 0; k < 3; ++k) out[k] = sphere ? p1[k] : p1[k] + scale * d[k];
 }
 
+// The largest |coordinate| of a capsule's endpoints, the scale of eq. (5)'s noise test: in any
+// order, as the maximum of non-negative finite values is exact. By value (std::max returns a
+// reference, whose loads keep a loop of it from vectorising).
+[[gnu::always_inline]] inline double largest_magnitude(double p0x, double p0y, double p0z,
+                                                       double p1x, double p1y, double p1z) {
+  const auto larger = [](double a, double b) { return a < b ? b : a; };
+  return larger(larger(larger(std::abs(p0x), std::abs(p0y)), std::abs(p0z)),
+                larger(larger(std::abs(p1x), std::abs(p1y)), std::abs(p1z)));
+}
+
 [[gnu::always_inline]] inline void critical_point_of(const Capsule& c, double out[3]) {
   const double d[3] = {c.p1_W.x() - c.p0_W.x(), c.p1_W.y() - c.p0_W.y(), c.p1_W.z() - c.p0_W.z()};
-  const double max_abs = std::max(c.p0_W.cwiseAbs().maxCoeff(), c.p1_W.cwiseAbs().maxCoeff());
+  const double max_abs = largest_magnitude(c.p0_W.x(), c.p0_W.y(), c.p0_W.z(), c.p1_W.x(),
+                                           c.p1_W.y(), c.p1_W.z());
   critical_point_of(c.p1_W.data(), d, d[0] * d[0] + d[1] * d[1] + d[2] * d[2], c.radius_m, max_abs,
                     out);
 }
@@ -89,12 +100,7 @@ void critical_points_of_arrays(std::size_t count, const double* __restrict p0x,
                                double* __restrict cx, double* __restrict cy,
                                double* __restrict cz) {
   for (std::size_t i = 0; i < count; ++i) {
-    // The largest |coordinate| in any order: the maximum of non-negative finite values is exact.
-    // By value (std::max returns a reference, whose loads keep the loop from vectorising).
-    const auto larger = [](double a, double b) { return a < b ? b : a; };
-    const double max_abs =
-        larger(larger(larger(std::abs(p0x[i]), std::abs(p0y[i])), std::abs(p0z[i])),
-               larger(larger(std::abs(p1x[i]), std::abs(p1y[i])), std::abs(p1z[i])));
+    const double max_abs = largest_magnitude(p0x[i], p0y[i], p0z[i], p1x[i], p1y[i], p1z[i]);
     const double p1[3] = {p1x[i], p1y[i], p1z[i]};
     const double d[3] = {dx[i], dy[i], dz[i]};
     double p[3];

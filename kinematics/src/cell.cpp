@@ -1,6 +1,7 @@
 #include "capwatch/kinematics/cell.hpp"
 
 #include "capwatch/core/capsule.hpp"
+#include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
@@ -231,8 +232,9 @@ void Cell::capsules_W(std::span<const double> q, CellState&, std::span<Capsule> 
   // one sin_cos() call (vector lanes), then each robot's walk along its chain.
   // A robot's joints always fit a chunk; the count is padded to whole vectors of 8 (angles 0), so
   // that sin_cos() runs no scalar remainder.
-  constexpr std::size_t kChunk = kMaxChainJoints, kLanes = 8;
-  std::array<double, kChunk + kLanes> angle, sn, cs;  // not zeroed: every entry used is written
+  constexpr std::size_t kChunk = kMaxChainJoints;
+  constexpr std::size_t kSize = CapsuleBuffer::padded_size(kChunk);
+  std::array<double, kSize> angle, sn, cs;  // not zeroed: every entry used is written
   std::size_t first = 0;
   while (first < robots_.size()) {
     std::size_t end = first, count = 0;
@@ -247,7 +249,7 @@ void Cell::capsules_W(std::span<const double> q, CellState&, std::span<Capsule> 
       count += f.joints.size();
       ++end;
     }
-    const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
+    const std::size_t padded = CapsuleBuffer::padded_size(count);  // whole vectors of 8
     std::fill(angle.begin() + static_cast<std::ptrdiff_t>(count),
               angle.begin() + static_cast<std::ptrdiff_t>(padded), 0.0);
     sin_cos(std::span<const double>(angle.data(), padded), std::span<double>(sn.data(), padded),

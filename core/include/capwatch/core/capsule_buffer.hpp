@@ -109,15 +109,10 @@ class CapsuleBuffer {
   void assign(std::span<const Capsule> capsules) {
     const std::size_t n = capsules.size();
     if (n != size_) resize(n);  // a cycle's refill keeps its size
-    double* s = storage_.data();
     std::size_t invalid = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const Capsule& c = capsules[i];
-      for (std::size_t k = 0; k < 3; ++k) {
-        s[(kP0x + k) * stride_ + i] = c.p0_W[static_cast<Eigen::Index>(k)];
-        s[(kP1x + k) * stride_ + i] = c.p1_W[static_cast<Eigen::Index>(k)];
-      }
-      s[kRadius * stride_ + i] = c.radius_m;
+      store_given(i, c);
       const bool valid = is_valid(c);
       valid_[i] = valid ? 1 : 0;
       invalid += static_cast<std::size_t>(!valid);
@@ -166,14 +161,7 @@ class CapsuleBuffer {
     invalid_count_ += static_cast<std::size_t>(was_valid && !valid);
     invalid_count_ -= static_cast<std::size_t>(!was_valid && valid);
     valid_[i] = valid ? 1 : 0;
-    double* s = storage_.data() + i;
-    s[kP0x * stride_] = c.p0_W.x();
-    s[kP0y * stride_] = c.p0_W.y();
-    s[kP0z * stride_] = c.p0_W.z();
-    s[kP1x * stride_] = c.p1_W.x();
-    s[kP1y * stride_] = c.p1_W.y();
-    s[kP1z * stride_] = c.p1_W.z();
-    s[kRadius * stride_] = c.radius_m;
+    store_given(i, c);
     derive(i, i + 1);
     store_record(i);
   }
@@ -238,6 +226,18 @@ class CapsuleBuffer {
   using Storage = std::vector<double, detail::AlignedAllocator<double, kAlignment_bytes>>;
 
   const double* field(std::size_t f) const { return storage_.data() + f * stride_; }
+
+  /// Capsule i's given values (endpoints, radius) into the arrays.
+  void store_given(std::size_t i, const Capsule& c) {
+    double* s = storage_.data() + i;
+    s[kP0x * stride_] = c.p0_W.x();
+    s[kP0y * stride_] = c.p0_W.y();
+    s[kP0z * stride_] = c.p0_W.z();
+    s[kP1x * stride_] = c.p1_W.x();
+    s[kP1y * stride_] = c.p1_W.y();
+    s[kP1z * stride_] = c.p1_W.z();
+    s[kRadius * stride_] = c.radius_m;
+  }
 
   /// The per-capsule quantities of entries [begin, end) from their endpoints (derive_quantities).
   void derive(std::size_t begin, std::size_t end) {
