@@ -7,6 +7,8 @@
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/sin_cos.hpp"
 
+#include "config_lanes.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -35,6 +37,23 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
                          escape_nonprintable(path) + ")");
   }
   return path;
+}
+
+// Whether two robots walk the same chain (everything but the base pose and the base capsule).
+bool same_walk(const auto& a, const auto& b) {
+  if (a.joints.size() != b.joints.size()) return false;
+  for (std::size_t i = 0; i < a.joints.size(); ++i) {
+    const auto &x = a.joints[i], &y = b.joints[i];
+    if (x.R_PJ != y.R_PJ || x.p_PJ != y.p_PJ || x.axis_J != y.axis_J || x.rotates != y.rotates ||
+        x.translates != y.translates || x.prismatic != y.prismatic ||
+        x.axis_index != y.axis_index || x.axis_sign != y.axis_sign) {
+      return false;
+    }
+  }
+  return a.p_JF == b.p_JF && a.flange_translates == b.flange_translates &&
+         a.skip_last_turn == b.skip_last_turn && a.link_radius_m == b.link_radius_m &&
+         a.tool == b.tool && a.tool_length_m == b.tool_length_m &&
+         a.tool_radius_m == b.tool_radius_m && a.base == b.base;
 }
 
 }  // namespace
@@ -122,6 +141,92 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     }
     fast_.push_back(std::move(f));
   }
+  // Robots of one model walk side by side in the lanes (whole blocks, below); the others alone.
+  std::vector<std::vector<std::size_t>> models;
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    config_lanes::Chain chain;
+    const bool lanes = config_lanes::available() && lane_chain(r, chain) &&
+                       fast_[r].joints.size() <= config_lanes::kMaxLaneJoints;
+    auto same = std::find_if(models.begin(), models.end(), [&](const auto& m) {
+      return same_walk(fast_[m.front()], fast_[r]);
+    });
+    if (!lanes) {
+      walked_alone_.push_back(r);
+    } else if (same == models.end()) {
+      models.push_back({r});
+    } else {
+      same->push_back(r);
+    }
+  }
+  // Whole blocks of kLaneBlock robots only: fewer robots walk faster alone (the lanes' gathering
+  // and scattering cost more than they save for two robots; see docs/design.md).
+  auto groups = std::make_shared<std::vector<config_lanes::RobotGroup>>();
+  constexpr std::size_t kBlock = config_lanes::kLaneBlock;
+  for (std::vector<std::size_t>& members : models) {
+    const std::size_t in_blocks = members.size() / kBlock * kBlock;
+    walked_alone_.insert(walked_alone_.end(), members.begin() + static_cast<std::ptrdiff_t>(in_blocks),
+                         members.end());
+    members.resize(in_blocks);
+    if (members.empty()) continue;
+    config_lanes::RobotGroup g;
+    lane_chain(members.front(), g.chain);
+    const std::size_t blocks = in_blocks / kBlock;
+    g.R_W0.assign(blocks * 9 * kBlock, 0.0);
+    g.p_W0.assign(blocks * 3 * kBlock, 0.0);
+    for (std::size_t m = 0; m < in_blocks; ++m) {
+      const std::size_t r = members[m];
+      const std::size_t block = m / kBlock, lane = m % kBlock;
+      for (int i = 0; i < 3; ++i) {
+        for (int k = 0; k < 3; ++k) {
+          g.R_W0[(block * 9 + 3 * i + k) * kBlock + lane] = fast_[r].R_W0(i, k);
+        }
+        g.p_W0[(block * 3 + i) * kBlock + lane] = fast_[r].p_W0[i];
+      }
+    }
+    for (const std::size_t r : members) {
+      g.first_joint.push_back(robots_[r].first_joint);
+      g.first_component.push_back(robots_[r].first_component);
+      g.base_W.push_back(fast_[r].base_W);
+    }
+    g.radius_m = fast_[members.front()].link_radius_m;
+    if (g.chain.tool) g.radius_m.push_back(fast_[members.front()].tool_radius_m);
+    groups->push_back(std::move(g));
+  }
+  std::sort(walked_alone_.begin(), walked_alone_.end());
+  if (!groups->empty()) robot_lanes_ = std::move(groups);
+}
+
+bool Cell::lane_chain(std::size_t r, config_lanes::Chain& c) const {
+  const FastChain& f = fast_[r];
+  for (int i = 0; i < 3; ++i) {
+    for (int k = 0; k < 3; ++k) c.R_W0[i][k] = f.R_W0(i, k);
+    c.p_W0[i] = f.p_W0[i];
+    c.p_JF[i] = f.p_JF[i];
+  }
+  c.joints.clear();
+  for (const FastJoint& fj : f.joints) {
+    if (fj.axis_index < 0) return false;  // a general axis: the scalar walk only
+    config_lanes::Joint j;
+    for (int i = 0; i < 3; ++i) {
+      for (int k = 0; k < 3; ++k) j.R_PJ[i][k] = fj.R_PJ(i, k);
+      j.p_PJ[i] = fj.p_PJ[i];
+    }
+    j.rotates = fj.rotates;
+    j.translates = fj.translates;
+    j.prismatic = fj.prismatic;
+    j.axis_index = fj.axis_index;
+    j.axis_sign = fj.axis_sign;
+    c.joints.push_back(j);
+  }
+  c.flange_translates = f.flange_translates;
+  c.skip_last_turn = f.skip_last_turn;
+  c.tool = f.tool;
+  c.tool_length_m = f.tool_length_m;
+  c.base = f.base;
+  c.base_W = f.base_W;
+  c.first_joint = robots_[r].first_joint;
+  c.first_component = robots_[r].first_component;
+  return true;
 }
 
 Cell Cell::load(const std::string& path) {
@@ -224,43 +329,56 @@ std::vector<std::size_t> Cell::joints_per_robot() const {
 CellState Cell::make_state() const {
   CellState s;
   for (const CellRobot& r : robots_) s.fk_.push_back(r.model.chain().make_result());
+  const std::size_t padded = CapsuleBuffer::padded_size(num_joints_);
+  s.angle_.assign(padded, 0.0);
+  s.sn_.assign(padded, 0.0);
+  s.cs_.assign(padded, 0.0);
   return s;
 }
 
-void Cell::capsules_W(std::span<const double> q, CellState&, std::span<Capsule> out) const {
-  // Robots in groups whose joints fit one chunk: the sines and cosines of a group's joint angles in
-  // one sin_cos() call (vector lanes), then each robot's walk along its chain.
-  // A robot's joints always fit a chunk; the count is padded to whole vectors of 8 (angles 0), so
-  // that sin_cos() runs no scalar remainder.
-  constexpr std::size_t kChunk = kMaxChainJoints;
-  constexpr std::size_t kSize = CapsuleBuffer::padded_size(kChunk);
-  std::array<double, kSize> angle, sn, cs;  // not zeroed: every entry used is written
-  std::size_t first = 0;
-  while (first < robots_.size()) {
-    std::size_t end = first, count = 0;
-    while (end < robots_.size() && count + fast_[end].joints.size() <= kChunk) {
-      const FastChain& f = fast_[end];
-      const double* qr = q.data() + robots_[end].first_joint;
-      // Only the turns about a coordinate axis use the chunk; the other entries are ignored.
-      for (std::size_t i = 0; i < f.joints.size(); ++i) {
-        const FastJoint& j = f.joints[i];
-        angle[count + i] = j.axis_index >= 0 && !j.prismatic ? j.axis_sign * qr[i] : 0.0;
-      }
-      count += f.joints.size();
-      ++end;
+void Cell::joint_turns(std::span<const double> q, CellState& state) const {
+  // Padded to whole vectors of 8 (angles 0), so that sin_cos() runs no scalar remainder. A state
+  // made by make_state() has the room; another one gets it here, once.
+  const std::size_t padded = CapsuleBuffer::padded_size(num_joints_);
+  if (state.angle_.size() < padded) {
+    state.angle_.assign(padded, 0.0);
+    state.sn_.assign(padded, 0.0);
+    state.cs_.assign(padded, 0.0);
+  }
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    const FastChain& f = fast_[r];
+    const std::size_t first = robots_[r].first_joint;
+    // Only the turns about a coordinate axis use their sine and cosine; the other entries are 0.
+    for (std::size_t i = 0; i < f.joints.size(); ++i) {
+      const FastJoint& j = f.joints[i];
+      state.angle_[first + i] = j.axis_index >= 0 && !j.prismatic ? j.axis_sign * q[first + i] : 0.0;
     }
-    const std::size_t padded = CapsuleBuffer::padded_size(count);  // whole vectors of 8
-    std::fill(angle.begin() + static_cast<std::ptrdiff_t>(count),
-              angle.begin() + static_cast<std::ptrdiff_t>(padded), 0.0);
-    sin_cos(std::span<const double>(angle.data(), padded), std::span<double>(sn.data(), padded),
-            std::span<double>(cs.data(), padded));
-    std::size_t offset = 0;
-    for (std::size_t r = first; r < end; ++r) {
-      chain_capsules(r, q.data() + robots_[r].first_joint, sn.data() + offset, cs.data() + offset,
-                     out.data() + robots_[r].first_component);
-      offset += fast_[r].joints.size();
+  }
+  sin_cos(std::span<const double>(state.angle_.data(), padded),
+          std::span<double>(state.sn_.data(), padded), std::span<double>(state.cs_.data(), padded));
+}
+
+void Cell::capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const {
+  joint_turns(q, state);
+  if (robot_lanes_) {
+    for (const config_lanes::RobotGroup& g : *robot_lanes_) {
+      config_lanes::forward_robots(g, q.data(), state.sn_.data(), state.cs_.data(), out.data());
     }
-    first = end;
+  }
+  for (const std::size_t r : walked_alone_) {
+    const std::size_t j = robots_[r].first_joint;
+    chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
+                   out.data() + robots_[r].first_component);
+  }
+}
+
+void Cell::capsules_W_scalar(std::span<const double> q, CellState& state,
+                             std::span<Capsule> out) const {
+  joint_turns(q, state);
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    const std::size_t j = robots_[r].first_joint;
+    chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
+                   out.data() + robots_[r].first_component);
   }
 }
 

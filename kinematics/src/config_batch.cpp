@@ -54,33 +54,7 @@ std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cel
   for (std::size_t r = 0; r < cell.robots_.size(); ++r) {
     const Cell::FastChain& f = cell.fast_[r];
     lanes::Chain c;
-    for (int i = 0; i < 3; ++i) {
-      for (int k = 0; k < 3; ++k) c.R_W0[i][k] = f.R_W0(i, k);
-      c.p_W0[i] = f.p_W0[i];
-      c.p_JF[i] = f.p_JF[i];
-    }
-    for (const Cell::FastJoint& fj : f.joints) {
-      if (fj.axis_index < 0) return nullptr;  // a general axis: the scalar path only
-      lanes::Joint j;
-      for (int i = 0; i < 3; ++i) {
-        for (int k = 0; k < 3; ++k) j.R_PJ[i][k] = fj.R_PJ(i, k);
-        j.p_PJ[i] = fj.p_PJ[i];
-      }
-      j.rotates = fj.rotates;
-      j.translates = fj.translates;
-      j.prismatic = fj.prismatic;
-      j.axis_index = fj.axis_index;
-      j.axis_sign = fj.axis_sign;
-      c.joints.push_back(j);
-    }
-    c.flange_translates = f.flange_translates;
-    c.skip_last_turn = f.skip_last_turn;
-    c.tool = f.tool;
-    c.tool_length_m = f.tool_length_m;
-    c.base = f.base;
-    c.base_W = f.base_W;
-    c.first_joint = cell.robots_[r].first_joint;
-    c.first_component = cell.robots_[r].first_component;
+    if (!cell.lane_chain(r, c)) return nullptr;  // a general axis: the scalar path only
     // The radii in capsules_W's component order: links, tool, base.
     std::size_t i = c.first_component;
     for (const double radius : f.link_radius_m) plan->radius_m[i++] = radius;

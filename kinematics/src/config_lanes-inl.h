@@ -100,21 +100,30 @@ HWY_INLINE V RowTimesConstants(D d, const V (&row)[3], const double (&c)[3]) {
   return sum;
 }
 
-// One chain in the lanes of one vector; q points at the chain's first joint, lane offset applied.
-HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
-                             const CapsuleLanes& out, M& ok, bool check) {
+// a * b + c, fused (the configuration lanes) or as two roundings (the robot lanes, which must
+// round as the scalar walk does).
+template <bool kFused>
+HWY_INLINE V MulAddAs(V a, V b, V c) {
+  if constexpr (kFused) {
+    return hn::MulAdd(a, b, c);
+  } else {
+    return hn::Add(hn::Mul(a, b), c);
+  }
+}
+
+// One chain in the lanes of one vector: the walk of Cell::chain_capsules, step for step. Lanes
+// (a policy) says where the lanes start, what each joint's value, sine and cosine are, and where
+// the capsules go: Start(R, p); Value(i); Turn(i, angle_sign, sn, cs); Capsule(k, p0, p1) for the
+// chain's k-th capsule (links, then the tool); Base(k) for a base capsule; kFused.
+template <class Lanes>
+HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
+  constexpr bool kFused = Lanes::kFused;
   const std::size_t n = f.joints.size();
   V R[3][3];
   Point p;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) R[r][c] = hn::Set(d, f.R_W0[r][c]);
-    p.x[r] = hn::Set(d, f.p_W0[r]);
-  }
-  CheckPoint(d, p, ok, check);
+  lanes.Start(R, p);
   Point axis_W;
   Point p0_prev = p;
-  const V max_angle = hn::Set(d, kMaxLaneAngle_rad);
-  const std::size_t first = f.first_component;
   for (std::size_t i = 0; i < n; ++i) {
     const Joint& j = f.joints[i];
     if (i > 0) {
@@ -133,28 +142,31 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
           for (int c = 0; c < 3; ++c) R[r][c] = turned[r][c];
         }
       }
-      StoreCapsule(d, out, first + i - 1, p0_prev, p, ok, check);
+      lanes.Capsule(i - 1, p0_prev, p);
       p0_prev = p;
     }
     for (int r = 0; r < 3; ++r) {
       const V col = R[r][j.axis_index];
       axis_W.x[r] = j.axis_sign < 0.0 ? hn::Neg(col) : col;
     }
-    const V qi = hn::LoadU(d, q + i * kLaneBlock);
     if (j.prismatic) {
-      for (int r = 0; r < 3; ++r) p.x[r] = hn::MulAdd(qi, axis_W.x[r], p.x[r]);
+      const V qi = lanes.Value(i);
+      for (int r = 0; r < 3; ++r) p.x[r] = MulAddAs<kFused>(qi, axis_W.x[r], p.x[r]);
     } else if (i + 1 == n && f.skip_last_turn) {
       break;
     } else {
-      const V angle = j.axis_sign < 0.0 ? hn::Neg(qi) : qi;
-      ok = hn::And(ok, hn::Le(hn::Abs(angle), max_angle));
-      const V sn = hn::Sin(d, angle);
-      const V cs = hn::Cos(d, angle);
+      V sn, cs;
+      lanes.Turn(i, j.axis_sign, sn, cs);
       const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
       for (int r = 0; r < 3; ++r) {
         const V a = R[r][u], b = R[r][v];
-        R[r][u] = hn::MulAdd(cs, a, hn::Mul(sn, b));
-        R[r][v] = hn::MulSub(cs, b, hn::Mul(sn, a));
+        if constexpr (kFused) {
+          R[r][u] = hn::MulAdd(cs, a, hn::Mul(sn, b));
+          R[r][v] = hn::MulSub(cs, b, hn::Mul(sn, a));
+        } else {
+          R[r][u] = hn::Add(hn::Mul(cs, a), hn::Mul(sn, b));
+          R[r][v] = hn::Sub(hn::Mul(cs, b), hn::Mul(sn, a));
+        }
       }
     }
   }
@@ -162,23 +174,133 @@ HWY_INLINE void ForwardChain(D d, const Chain& f, const double* HWY_RESTRICT q,
   if (f.flange_translates) {
     for (int r = 0; r < 3; ++r) flange.x[r] = hn::Add(p.x[r], RowTimesConstants(d, R[r], f.p_JF));
   }
-  StoreCapsule(d, out, first + n - 1, p0_prev, flange, ok, check);
-  std::size_t next = first + n;
+  lanes.Capsule(n - 1, p0_prev, flange);
+  std::size_t next = n;
   if (f.tool) {
     Point tip;
     const V length = hn::Set(d, f.tool_length_m);
-    for (int r = 0; r < 3; ++r) tip.x[r] = hn::MulAdd(length, axis_W.x[r], flange.x[r]);
-    StoreCapsule(d, out, next, flange, tip, ok, check);
+    for (int r = 0; r < 3; ++r) tip.x[r] = MulAddAs<kFused>(length, axis_W.x[r], flange.x[r]);
+    lanes.Capsule(next, flange, tip);
     ++next;
   }
-  if (f.base) {
+  if (f.base) lanes.Base(next);
+}
+
+// The configuration lanes of one vector: one chain, the lanes' joints at q (the chain's first
+// joint, lane offset applied), Highway's sine and cosine, capsules into the block's fields, every
+// point checked against the capsule domain when `check`.
+struct ConfigurationLanes {
+  static constexpr bool kFused = true;
+  D d;
+  const Chain& f;
+  const double* HWY_RESTRICT q;
+  CapsuleLanes out;
+  M ok;  // a value, copied back by the caller: kept in a register through the walk
+  bool check;
+  V max_angle = hn::Set(d, kMaxLaneAngle_rad);
+
+  void Start(V (&R)[3][3], Point& p) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) R[r][c] = hn::Set(d, f.R_W0[r][c]);
+      p.x[r] = hn::Set(d, f.p_W0[r]);
+    }
+    CheckPoint(d, p, ok, check);
+  }
+  V Value(std::size_t i) const { return hn::LoadU(d, q + i * kLaneBlock); }
+  void Turn(std::size_t i, double axis_sign, V& sn, V& cs) {
+    const V qi = Value(i);
+    const V angle = axis_sign < 0.0 ? hn::Neg(qi) : qi;
+    ok = hn::And(ok, hn::Le(hn::Abs(angle), max_angle));
+    sn = hn::Sin(d, angle);
+    cs = hn::Cos(d, angle);
+  }
+  void Capsule(std::size_t k, const Point& p0, const Point& p1) {
+    StoreCapsule(d, out, f.first_component + k, p0, p1, ok, check);
+  }
+  void Base(std::size_t k) {
     Point b0, b1;
     for (int r = 0; r < 3; ++r) {
       b0.x[r] = hn::Set(d, f.base_W.p0_W[r]);
       b1.x[r] = hn::Set(d, f.base_W.p1_W[r]);
     }
     CheckPoint(d, b0, ok, check);
-    StoreCapsule(d, out, next, b0, b1, ok, check);
+    StoreCapsule(d, out, f.first_component + k, b0, b1, ok, check);
+  }
+};
+
+// The robot lanes of one vector (RobotGroup): every input and output in lane arrays of
+// kLaneBlock entries at the lane offset, nothing fused, no checks (the watchdog checks the
+// capsules it is given).
+struct RobotLanes {
+  static constexpr bool kFused = false;
+  D d;
+  const double* HWY_RESTRICT R_W0;  // [3 * r + c][lane]
+  const double* HWY_RESTRICT p_W0;  // [k][lane]
+  const double* HWY_RESTRICT q;     // [joint][lane]
+  const double* HWY_RESTRICT sn;
+  const double* HWY_RESTRICT cs;
+  double* HWY_RESTRICT points;  // [capsule][p0 x, y, z, p1 x, y, z][lane]
+
+  void Start(V (&R)[3][3], Point& p) const {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) R[r][c] = hn::LoadU(d, R_W0 + (3 * r + c) * kLaneBlock);
+      p.x[r] = hn::LoadU(d, p_W0 + r * kLaneBlock);
+    }
+  }
+  V Value(std::size_t i) const { return hn::LoadU(d, q + i * kLaneBlock); }
+  void Turn(std::size_t i, double, V& s, V& c) const {
+    s = hn::LoadU(d, sn + i * kLaneBlock);
+    c = hn::LoadU(d, cs + i * kLaneBlock);
+  }
+  void Capsule(std::size_t k, const Point& p0, const Point& p1) const {
+    for (int r = 0; r < 3; ++r) {
+      hn::StoreU(p0.x[r], d, points + (6 * k + r) * kLaneBlock);
+      hn::StoreU(p1.x[r], d, points + (6 * k + 3 + r) * kLaneBlock);
+    }
+  }
+  void Base(std::size_t) const {}  // each robot's own, copied by ForwardRobots
+};
+
+HWY_NOINLINE void ForwardRobots(const RobotGroup& g, const double* HWY_RESTRICT q,
+                                const double* HWY_RESTRICT sn, const double* HWY_RESTRICT cs,
+                                capwatch::Capsule* HWY_RESTRICT out) {
+  const D d;
+  const std::size_t lanes = hn::Lanes(d);
+  const Chain& f = g.chain;
+  const std::size_t n = f.joints.size();
+  const std::size_t moving = n + (f.tool ? 1 : 0);  // the capsules the walk computes
+  const std::size_t robots = g.first_joint.size();
+  // Lane arrays of one block (kMaxLaneJoints joints, a tool): on the stack, no allocation.
+  HWY_ALIGN double lq[kMaxLaneJoints * kLaneBlock];
+  HWY_ALIGN double ls[kMaxLaneJoints * kLaneBlock];
+  HWY_ALIGN double lc[kMaxLaneJoints * kLaneBlock];
+  HWY_ALIGN double points[(kMaxLaneJoints + 1) * 6 * kLaneBlock];
+  for (std::size_t first = 0; first < robots; first += kLaneBlock) {  // whole blocks
+    for (std::size_t l = 0; l < kLaneBlock; ++l) {
+      const std::size_t j0 = g.first_joint[first + l];
+      for (std::size_t i = 0; i < n; ++i) {
+        lq[i * kLaneBlock + l] = q[j0 + i];
+        ls[i * kLaneBlock + l] = sn[j0 + i];
+        lc[i * kLaneBlock + l] = cs[j0 + i];
+      }
+    }
+    const std::size_t block = first / kLaneBlock;
+    for (std::size_t o = 0; o < kLaneBlock; o += lanes) {
+      RobotLanes walk{d,      g.R_W0.data() + block * 9 * kLaneBlock + o,
+                      g.p_W0.data() + block * 3 * kLaneBlock + o,
+                      lq + o, ls + o, lc + o, points + o};
+      WalkChain(d, f, walk);
+    }
+    for (std::size_t l = 0; l < kLaneBlock; ++l) {
+      capwatch::Capsule* c = out + g.first_component[first + l];
+      for (std::size_t k = 0; k < moving; ++k) {
+        const double* pk = points + 6 * k * kLaneBlock + l;
+        c[k].p0_W = {pk[0], pk[kLaneBlock], pk[2 * kLaneBlock]};
+        c[k].p1_W = {pk[3 * kLaneBlock], pk[4 * kLaneBlock], pk[5 * kLaneBlock]};
+        c[k].radius_m = g.radius_m[k];
+      }
+      if (f.base) c[moving] = g.base_W[first + l];
+    }
   }
 }
 
@@ -193,7 +315,10 @@ HWY_NOINLINE bool Forward(const Plan& plan, const double* HWY_RESTRICT q, std::s
     for (std::size_t g = 0; g < kLaneBlock; g += lanes) {
       const CapsuleLanes out{cb + g};
       for (const Chain& f : plan.chains) {
-        ForwardChain(d, f, qb + f.first_joint * kLaneBlock + g, out, ok, plan.check_points);
+        ConfigurationLanes walk{d, f, qb + f.first_joint * kLaneBlock + g, out, ok,
+                                plan.check_points};
+        WalkChain(d, f, walk);
+        ok = walk.ok;
       }
     }
   }

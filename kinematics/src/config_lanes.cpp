@@ -20,6 +20,7 @@ namespace capwatch::kinematics::config_lanes {
 
 HWY_EXPORT(Forward);
 HWY_EXPORT(SignedDistances);
+HWY_EXPORT(ForwardRobots);
 
 bool available() { return true; }
 
@@ -30,6 +31,11 @@ bool forward(const Plan& plan, const double* q, std::size_t blocks, double* caps
 void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_pairs,
                       const double* capsules, std::size_t count, double* distance_m) {
   HWY_DYNAMIC_DISPATCH(SignedDistances)(plan, pairs, num_pairs, capsules, count, distance_m);
+}
+
+void forward_robots(const RobotGroup& group, const double* q, const double* sn, const double* cs,
+                    Capsule* out) {
+  HWY_DYNAMIC_DISPATCH(ForwardRobots)(group, q, sn, cs, out);
 }
 
 }  // namespace capwatch::kinematics::config_lanes

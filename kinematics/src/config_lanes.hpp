@@ -13,6 +13,7 @@
 //    distance_m[c * num_pairs + k] (transposed in registers).
 
 #include "capwatch/core/capsule.hpp"
+#include "capwatch/kinematics/serial_chain.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -82,5 +83,36 @@ void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_
 
 /// Highway's Sin and Cos (hwy/contrib/math) are documented to 3 ulp within this range.
 inline constexpr double kMaxLaneAngle_rad = 39000.0;
+
+/// The most joints a chain may have to run in robot lanes (a longer one takes the scalar walk): it
+/// bounds ForwardRobots' lane arrays on the stack.
+inline constexpr std::size_t kMaxLaneJoints = 16;
+
+/// Robots of one model side by side, one robot per lane: the cycle's FK of cells with many robots
+/// (Cell::capsules_W). The walk is the configuration lanes' (one chain, lanes across copies of it),
+/// but the lanes differ in their base pose and joint values, the sines and cosines come in
+/// (sin_cos.hpp, the scalar walk's) and nothing is fused, so that every SIMD target computes the
+/// same bits. They are the scalar walk's (Cell::chain_capsules) to rounding: its Eigen products
+/// add their three terms in an order of Eigen's choosing (tests: <= 1e-14 m).
+struct RobotGroup {
+  /// The model's chain. Its R_W0, p_W0, base_W, first_joint and first_component are unused: they
+  /// are each robot's, below.
+  Chain chain;
+  /// Per robot of the group, a whole number of blocks of kLaneBlock robots.
+  std::vector<std::size_t> first_joint, first_component;
+  std::vector<Capsule> base_W;  ///< per robot, when chain.base
+  /// Per block: the base rotation R_W0[r][c] of each lane's robot at
+  /// R_W0[(block * 9 + 3 * r + c) * kLaneBlock + lane], its position at
+  /// p_W0[(block * 3 + k) * kLaneBlock + lane].
+  std::vector<double> R_W0, p_W0;
+  /// The radius of each capsule of a robot: links, then the tool (the base has its own).
+  std::vector<double> radius_m;
+};
+
+/// The capsules of every robot of `group` (written to out at each robot's first_component), from
+/// the cell joint vector q and sn[j] = sin(angle_j), cs[j] = cos(angle_j) of each joint's turn
+/// (angle_j = axis_sign * q[j]). Only with available().
+void forward_robots(const RobotGroup& group, const double* q, const double* sn, const double* cs,
+                    Capsule* out);
 
 }  // namespace capwatch::kinematics::config_lanes

@@ -15,4 +15,8 @@ void signed_distances(const Plan&, const PairIndex*, std::size_t, const double*,
   throw std::logic_error("config_lanes::signed_distances: no lane kernel in this build");
 }
 
+void forward_robots(const RobotGroup&, const double*, const double*, const double*, Capsule*) {
+  throw std::logic_error("config_lanes::forward_robots: no lane kernel in this build");
+}
+
 }  // namespace capwatch::kinematics::config_lanes

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <iostream>
 
 namespace capwatch::kinematics {
@@ -93,6 +94,88 @@ std::vector<Cell> lane_cells() {
                     X_WB});
   cells.emplace_back("dh+urdf", std::move(robots));
   return cells;
+}
+
+// A cell of `count` robots of `model` + `capsules` around a circle, bases tilted, and `others` of a
+// second model (each model a lane group of its own).
+Cell mixed_cell(std::size_t count, std::size_t others) {
+  std::vector<CellRobot> robots;
+  const RobotModel urdf = RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120_tool.capsules.ini"));
+  const RobotModel dh = RobotModel::load(testing::kDh, testing::data_path("robots/irb120_with_base.capsules.ini"));
+  for (std::size_t r = 0; r < count + others; ++r) {
+    const double a = 0.7 * static_cast<double>(r);
+    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+    X_WB.translate(Eigen::Vector3d(1.5 * std::cos(a), 1.5 * std::sin(a), 0.01 * static_cast<double>(r)))
+        .rotate(Eigen::AngleAxisd(a + 3.0, Eigen::Vector3d(0.1, -0.2, 1.0).normalized()));
+    robots.push_back({"r" + std::to_string(r), r < count ? urdf : dh, X_WB});
+  }
+  return Cell("mixed", std::move(robots));
+}
+
+TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget) {
+  // capsules_W walks whole blocks of eight robots of one model side by side in SIMD lanes (one
+  // robot per lane); capsules_W_scalar walks every robot alone. In 300 seeded configurations per
+  // cell, within the joint limits and (one in three) anywhere in [-60, 60] rad: every endpoint of
+  // the lanes is within 1e-14 m of the scalar walk's, the radii are equal, and every SIMD target
+  // of this build gives the first target's bits (memcmp). Cells: the 16-robot ring (two blocks),
+  // and a cell of 9 robots of an URDF model with a tool beside 8 of a DH model with fixed joint
+  // rotations and a base capsule (a block of each, one robot left to walk alone). The two-robot
+  // cells and a cell of 1 + 2 robots have no block: the lanes walk none of their robots.
+  const std::vector<std::string> targets = exact_simd_targets();
+  if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
+  EXPECT_EQ(Cell::load(kCell).robots_in_lanes(), 0u);
+  EXPECT_EQ(mixed_cell(1, 2).robots_in_lanes(), 0u);
+  std::vector<Cell> cells;
+  cells.push_back(Cell::load(testing::data_path("cells/irb120_ring16.ini")));
+  cells.push_back(mixed_cell(9, 8));
+  EXPECT_EQ(cells[0].robots_in_lanes(), 16u);
+  EXPECT_EQ(cells[1].robots_in_lanes(), 16u);
+  constexpr int kConfigurations = 300;
+  std::vector<std::vector<std::vector<Capsule>>> first_target(cells.size());
+  double worst_m = 0.0;
+  std::size_t compared = 0;
+  for (const std::string& target : targets) {
+    exact_simd_force(target);
+    Rng rng(29);
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      const Cell& cell = cells[k];
+      CellState state = cell.make_state();
+      std::vector<Capsule> lanes = cell.make_capsule_buffer(), scalar = cell.make_capsule_buffer();
+      for (int s = 0; s < kConfigurations; ++s) {
+        std::vector<double> q;
+        for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+          q.push_back(s % 3 == 0 ? rng.uniform(-60.0, 60.0)
+                                 : rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
+        }
+        cell.capsules_W(q, state, lanes);
+        cell.capsules_W_scalar(q, state, scalar);
+        for (std::size_t i = 0; i < lanes.size(); ++i) {
+          ASSERT_EQ(lanes[i].radius_m, scalar[i].radius_m);
+          worst_m = std::max({worst_m, (lanes[i].p0_W - scalar[i].p0_W).norm(),
+                              (lanes[i].p1_W - scalar[i].p1_W).norm()});
+        }
+        if (target == targets.front()) {
+          first_target[k].push_back(lanes);
+          continue;
+        }
+        const std::vector<Capsule>& expected = first_target[k][static_cast<std::size_t>(s)];
+        for (std::size_t i = 0; i < lanes.size(); ++i) {
+          ASSERT_EQ(std::memcmp(&lanes[i], &expected[i], sizeof(Capsule)), 0)
+              << target << " against " << targets.front() << ": " << cell.source()
+              << " component " << i << " configuration " << s;
+          ++compared;
+        }
+      }
+    }
+  }
+  exact_simd_force("");
+  // For these models the two walks even agree bit for bit (their fixed translations and rotations
+  // have at most two non-zero terms per row, which Eigen and the lanes add alike); a model with a
+  // third term would show Eigen's order.
+  EXPECT_LE(worst_m, 1e-14);
+  std::size_t components = 0;
+  for (const Cell& cell : cells) components += cell.num_components();
+  EXPECT_EQ(compared, (targets.size() - 1) * kConfigurations * components);
 }
 
 TEST(ConfigurationBatch, LanesAgreeWithTheScalarFkAndExactOnEveryTarget) {

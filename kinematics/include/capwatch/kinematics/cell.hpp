@@ -6,6 +6,7 @@
 #include "capwatch/kinematics/robot_model.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -27,6 +28,10 @@ struct CellRobot {
 
 class Cell;
 class ConfigurationBatch;
+namespace config_lanes {
+struct Chain;
+struct RobotGroup;
+}  // namespace config_lanes
 
 /// The per-thread scratch of a cell's forward kinematics (one FK result per robot), so that
 /// capsules_W allocates nothing and the cell itself stays immutable and shareable between threads.
@@ -38,6 +43,7 @@ class CellState {
  private:
   friend class Cell;
   std::vector<FkResult> fk_;
+  std::vector<double> angle_, sn_, cs_;  // the fast path's joint turns, padded to whole vectors
 };
 
 /// Joint vectors of a cell hold every joint of every robot: robots in file order, joints in chain
@@ -95,13 +101,21 @@ class Cell {
   /// joint origins are walked, a joint about a coordinate axis turns two columns by its sine and
   /// cosine, which come for all joints at once from sin_cos() (sin_cos.hpp: vector lanes, the same
   /// bits on every CPU, within 2 ulp of the C library), and the last joint's turn is skipped when
-  /// the flange sits on its axis (it moves no capsule point). It agrees with capsules_W_generic to
-  /// rounding (tests: <= 1e-12 m).
+  /// the flange sits on its axis (it moves no capsule point). In a cell with eight or more robots
+  /// of one model, whole blocks of eight of them walk their chains side by side in SIMD lanes, one
+  /// robot per lane (config_lanes.hpp, RobotGroup): the same bits on every SIMD target, the scalar
+  /// walk's to rounding. It agrees with capsules_W_generic to rounding (tests: <= 1e-12 m).
   void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
+  /// The fast path one robot at a time (no lanes): the reference of the lanes (tests: within
+  /// 1e-14 m), and what capsules_W is in a build without SIMD or a cell without a block of lanes.
+  void capsules_W_scalar(std::span<const double> q, CellState& state,
+                         std::span<Capsule> out) const;
   /// The same through the generic FK (SerialChain::forward + RobotModel::capsules): the
   /// reference of the fast path.
   void capsules_W_generic(std::span<const double> q, CellState& state,
                           std::span<Capsule> out) const;
+  /// How many robots capsules_W walks in lanes (0 in a build without SIMD).
+  std::size_t robots_in_lanes() const { return robots_.size() - walked_alone_.size(); }
   /// A buffer of num_components() capsules for capsules_W.
   std::vector<Capsule> make_capsule_buffer() const { return std::vector<Capsule>(num_components()); }
 
@@ -142,6 +156,17 @@ class Cell {
     Capsule base_W;  // the static base capsule, in W
   };
   std::vector<FastChain> fast_;
+  // The robots the lanes walk, in groups of one model (none in a build without SIMD), and those
+  // walked one at a time (fewer than a block of their model left, a general joint axis, a long
+  // chain).
+  std::shared_ptr<const std::vector<config_lanes::RobotGroup>> robot_lanes_;
+  std::vector<std::size_t> walked_alone_;
+  /// Robot r's fast chain as the lane kernels read it; false when it has a joint about a general
+  /// axis (the lanes turn about coordinate axes only).
+  bool lane_chain(std::size_t r, config_lanes::Chain& out) const;
+  /// Every joint's turn angle (axis_sign * q for a turn about a coordinate axis, else 0), and its
+  /// sine and cosine from sin_cos(), into state.
+  void joint_turns(std::span<const double> q, CellState& state) const;
   /// Robot r's capsules (written from c) along its fast chain, given its joint values qr and the
   /// sines and cosines of its joints' turns (sn, cs: one entry per joint, used where the joint
   /// turns about a coordinate axis).
