@@ -51,7 +51,8 @@ bool same_walk(const auto& a, const auto& b) {
     }
   }
   return a.p_JF == b.p_JF && a.flange_translates == b.flange_translates &&
-         a.skip_last_turn == b.skip_last_turn && a.link_radius_m == b.link_radius_m &&
+         a.skip_last_turn == b.skip_last_turn &&
+         a.last_link_extension_m == b.last_link_extension_m && a.link_radius_m == b.link_radius_m &&
          a.tool == b.tool && a.tool_length_m == b.tool_length_m &&
          a.tool_radius_m == b.tool_radius_m && a.base == b.base;
 }
@@ -128,6 +129,7 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     // tool runs along the axis, which the turn keeps).
     f.skip_last_turn = !last.prismatic && last.axis_J.cross(f.p_JF).isZero(0.0);
     f.link_radius_m = spec.link_radius_m;
+    f.last_link_extension_m = spec.last_link_extension_m;
     f.tool = spec.tool.has_value();
     if (spec.tool) {
       f.tool_length_m = spec.tool->length_m;
@@ -220,6 +222,7 @@ bool Cell::lane_chain(std::size_t r, config_lanes::Chain& c) const {
   }
   c.flange_translates = f.flange_translates;
   c.skip_last_turn = f.skip_last_turn;
+  c.last_link_extension_m = f.last_link_extension_m;
   c.tool = f.tool;
   c.tool_length_m = f.tool_length_m;
   c.base = f.base;
@@ -415,7 +418,11 @@ void Cell::chain_capsules(std::size_t r, const double* qr, const double* sn, con
     }
   }
   const Eigen::Vector3d p_flange = f.flange_translates ? Eigen::Vector3d(p + R * f.p_JF) : p;
-  c[n - 1].p1_W = p_flange;
+  // Link N ends at the flange, or beyond it along the last axis when it carries a tool segment
+  // (RobotModel::capsules).
+  c[n - 1].p1_W = f.last_link_extension_m != 0.0
+                      ? Eigen::Vector3d(p_flange + f.last_link_extension_m * axis_W)
+                      : p_flange;
   std::size_t next = n;
   if (f.tool) {
     c[next].p0_W = p_flange;

@@ -174,7 +174,14 @@ HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
   if (f.flange_translates) {
     for (int r = 0; r < 3; ++r) flange.x[r] = hn::Add(p.x[r], RowTimesConstants(d, R[r], f.p_JF));
   }
-  lanes.Capsule(n - 1, p0_prev, flange);
+  if (f.last_link_extension_m != 0.0) {  // link N carries a tool segment beyond the flange
+    Point end;
+    const V extension = hn::Set(d, f.last_link_extension_m);
+    for (int r = 0; r < 3; ++r) end.x[r] = MulAddAs<kFused>(extension, axis_W.x[r], flange.x[r]);
+    lanes.Capsule(n - 1, p0_prev, end);
+  } else {
+    lanes.Capsule(n - 1, p0_prev, flange);
+  }
   std::size_t next = n;
   if (f.tool) {
     Point tip;

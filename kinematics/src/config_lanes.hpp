@@ -47,6 +47,7 @@ struct Chain {
   double p_JF[3];
   bool flange_translates = false;
   bool skip_last_turn = false;
+  double last_link_extension_m = 0.0;  ///< link N ends this far beyond the flange, along its axis
   bool tool = false;
   double tool_length_m = 0.0;
   bool base = false;

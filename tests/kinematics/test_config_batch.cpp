@@ -118,8 +118,9 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   // cell, within the joint limits and (one in three) anywhere in [-60, 60] rad: every endpoint of
   // the lanes is within 1e-14 m of the scalar walk's, the radii are equal, and every SIMD target
   // of this build gives the first target's bits (memcmp). Cells: the 16-robot ring (two blocks),
-  // and a cell of 9 robots of an URDF model with a tool beside 8 of a DH model with fixed joint
-  // rotations and a base capsule (a block of each, one robot left to walk alone). The two-robot
+  // and a cell of 9 robots of an URDF model whose link 6 carries a tool segment
+  // (last_link_extension_m) beside 8 of a DH model with fixed joint rotations and a base capsule
+  // (a block of each, one robot left to walk alone). The two-robot
   // cells and a cell of 1 + 2 robots have no block: the lanes walk none of their robots.
   const std::vector<std::string> targets = exact_simd_targets();
   if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";

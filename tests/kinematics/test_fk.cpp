@@ -393,15 +393,21 @@ double worst_fast_vs_generic(const Cell& cell, int configurations, std::uint64_t
 TEST(CellFastPath, AgreesWithTheGenericFkOnEveryShippedModel) {
   // The fast path of capsules_W (folded fixed transforms, origins only, one sincos per joint, the
   // last turn skipped) gives the generic FK's capsules to 1e-12 m in 2000 random configurations of
-  // the URDF and DH models, with a base capsule, tilted bases and the DH model's fixed rotations.
+  // the URDF and DH models, with a base capsule, with link 6 carrying a tool segment
+  // (last_link_extension_m), tilted bases and the DH model's fixed rotations; and on the shipped
+  // cells.
   TempDir dir;
   const std::string with_base = testing::data_path("robots/irb120_with_base.capsules.ini");
+  const std::string extended = testing::data_path("robots/irb120_tool.capsules.ini");
   for (const auto& [model, capsules] : std::vector<std::pair<std::string, std::string>>{
-           {kUrdf, kCapsules}, {kDh, kCapsules}, {kUrdf, with_base}, {kDh, with_base}}) {
+           {kUrdf, kCapsules}, {kDh, kCapsules}, {kUrdf, with_base}, {kDh, with_base},
+           {kUrdf, extended}, {kDh, extended}}) {
     const Cell cell = Cell::load(write_cell(dir, model, capsules));
     EXPECT_LE(worst_fast_vs_generic(cell, 2000, 11), 1e-12) << model << " " << capsules;
   }
   EXPECT_LE(worst_fast_vs_generic(Cell::load(kCell), 2000, 12), 1e-12) << kCell;
+  const std::string tool_cell = testing::data_path("cells/two_irb120_tool.ini");
+  EXPECT_LE(worst_fast_vs_generic(Cell::load(tool_cell), 2000, 13), 1e-12) << tool_cell;
 }
 
 TEST(CellFastPath, KnownAnswersAtHandWorkedPoses) {

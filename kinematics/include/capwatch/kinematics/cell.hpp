@@ -149,6 +149,7 @@ class Cell {
     Eigen::Vector3d p_JF;           // the flange origin in the last joint's frame
     bool flange_translates = false;
     bool skip_last_turn = false;  // the flange is on the last joint's axis
+    double last_link_extension_m = 0.0;  // link N ends this far beyond the flange, along its axis
     std::vector<double> link_radius_m;
     bool tool = false;
     double tool_length_m = 0.0, tool_radius_m = 0.0;
