@@ -1,13 +1,15 @@
-// The lane kernel of configuration batches (config_lanes.hpp): one configuration per SIMD lane.
-// Compiled once per Highway target by config_lanes.cpp (hwy/foreach_target.h re-includes this file
-// with a different HWY_TARGET each time, hence the toggling include guard).
+// The lane kernels of kinematics (config_lanes.hpp): configuration batches, one configuration per
+// SIMD lane, and the cycle's FK of many robots of one model, one robot per lane. Compiled once per
+// Highway target by config_lanes.cpp (hwy/foreach_target.h re-includes this file with a different
+// HWY_TARGET each time, hence the toggling include guard).
 //
-// The forward kinematics is Cell::capsules_W's fast path, step for step, with the joints of
-// several configurations side by side: the fixed transforms are constants (a fixed rotation that
-// is a signed permutation, as every joint frame of the IRB 120, costs no multiplication), a joint
-// about a coordinate axis turns two columns of the running rotation, and the sine and cosine are
-// Highway's vectorised ones (hwy/contrib/math: at most 3 ulp from the correctly rounded value,
-// against libm's < 1 ulp). The distances are the exact kernel's arithmetic
+// Both walk Cell::capsules_W's fast path, step for step (WalkChain), with several copies of one
+// chain side by side: the fixed transforms are constants (a fixed rotation that is a signed
+// permutation, as every joint frame of the IRB 120, costs no multiplication) and a joint about a
+// coordinate axis turns two columns of the running rotation. In configuration batches the sine and
+// cosine are Highway's vectorised ones (hwy/contrib/math: at most 3 ulp from the correctly rounded
+// value, against libm's < 1 ulp) and products are fused; the robot lanes take sin_cos()'s and fuse
+// nothing. The distances of configuration batches are the exact kernel's arithmetic
 // (capwatch/core/simd/segment_lanes-inl.h) on one pair across the lanes: every load is a
 // contiguous vector, and the per-capsule quantities (d, 1/|d|^2) are computed once per capsule.
 

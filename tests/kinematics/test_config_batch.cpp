@@ -96,18 +96,40 @@ std::vector<Cell> lane_cells() {
   return cells;
 }
 
-// A cell of `count` robots of `model` + `capsules` around a circle, bases tilted, and `others` of a
-// second model (each model a lane group of its own).
-Cell mixed_cell(std::size_t count, std::size_t others) {
+// A cell of robots of three models around a circle, bases tilted (each model a lane group of its
+// own): `extended` of the URDF model whose link 6 carries a tool segment (last_link_extension_m),
+// `based` of the DH model (fixed joint rotations) with a base capsule, and `tooled` of the URDF
+// model with a tool capsule and a base capsule.
+Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
+  const testing::TempDir dir;
+  const std::string tool_spec = dir.file("tool.capsules.ini", R"([links]
+link1_radius_m = 0.1
+link2_radius_m = 0.1
+link3_radius_m = 0.1
+link4_radius_m = 0.1
+link5_radius_m = 0.1
+link6_radius_m = 0.04
+[tool]
+length_m = 0.15
+radius_m = 0.03
+[base]
+p0_m = 0,0,0
+p1_m = 0,0,0.29
+radius_m = 0.22
+)");
+  const RobotModel models[3] = {
+      RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120_tool.capsules.ini")),
+      RobotModel::load(testing::kDh, testing::data_path("robots/irb120_with_base.capsules.ini")),
+      RobotModel::load(testing::kUrdf, tool_spec)};
   std::vector<CellRobot> robots;
-  const RobotModel urdf = RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120_tool.capsules.ini"));
-  const RobotModel dh = RobotModel::load(testing::kDh, testing::data_path("robots/irb120_with_base.capsules.ini"));
-  for (std::size_t r = 0; r < count + others; ++r) {
+  const std::size_t total = extended + based + tooled;
+  for (std::size_t r = 0; r < total; ++r) {
     const double a = 0.7 * static_cast<double>(r);
     Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
     X_WB.translate(Eigen::Vector3d(1.5 * std::cos(a), 1.5 * std::sin(a), 0.01 * static_cast<double>(r)))
         .rotate(Eigen::AngleAxisd(a + 3.0, Eigen::Vector3d(0.1, -0.2, 1.0).normalized()));
-    robots.push_back({"r" + std::to_string(r), r < count ? urdf : dh, X_WB});
+    const RobotModel& model = models[r < extended ? 0 : r < extended + based ? 1 : 2];
+    robots.push_back({"r" + std::to_string(r), model, X_WB});
   }
   return Cell("mixed", std::move(robots));
 }
@@ -118,19 +140,19 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   // cell, within the joint limits and (one in three) anywhere in [-60, 60] rad: every endpoint of
   // the lanes is within 1e-14 m of the scalar walk's, the radii are equal, and every SIMD target
   // of this build gives the first target's bits (memcmp). Cells: the 16-robot ring (two blocks),
-  // and a cell of 9 robots of an URDF model whose link 6 carries a tool segment
-  // (last_link_extension_m) beside 8 of a DH model with fixed joint rotations and a base capsule
-  // (a block of each, one robot left to walk alone). The two-robot
-  // cells and a cell of 1 + 2 robots have no block: the lanes walk none of their robots.
+  // and a cell of the three models of mixed_cell (link 6 with a tool segment, fixed joint
+  // rotations and a base capsule, a tool capsule): 9 + 8 + 8 robots, a block of each and one robot
+  // left to walk alone. The two-robot cells and a cell of 1 + 2 + 3 robots have no block: the
+  // lanes walk none of their robots.
   const std::vector<std::string> targets = exact_simd_targets();
   if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
   EXPECT_EQ(Cell::load(kCell).robots_in_lanes(), 0u);
-  EXPECT_EQ(mixed_cell(1, 2).robots_in_lanes(), 0u);
+  EXPECT_EQ(mixed_cell(1, 2, 3).robots_in_lanes(), 0u);
   std::vector<Cell> cells;
   cells.push_back(Cell::load(testing::data_path("cells/irb120_ring16.ini")));
-  cells.push_back(mixed_cell(9, 8));
+  cells.push_back(mixed_cell(9, 8, 8));
   EXPECT_EQ(cells[0].robots_in_lanes(), 16u);
-  EXPECT_EQ(cells[1].robots_in_lanes(), 16u);
+  EXPECT_EQ(cells[1].robots_in_lanes(), 24u);
   constexpr int kConfigurations = 300;
   std::vector<std::vector<std::vector<Capsule>>> first_target(cells.size());
   double worst_m = 0.0;
@@ -170,10 +192,11 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
     }
   }
   exact_simd_force("");
-  // For these models the two walks even agree bit for bit (their fixed translations and rotations
-  // have at most two non-zero terms per row, which Eigen and the lanes add alike); a model with a
-  // third term would show Eigen's order.
-  EXPECT_LE(worst_m, 1e-14);
+  // For these models the two walks agree bit for bit: their fixed translations and rotations have
+  // at most two non-zero terms per row, which Eigen and the lanes add alike. A model with a third
+  // term would show Eigen's order of additions, a rounding of the coordinates (hence the 1e-14 m of
+  // the documentation for cells near the origin).
+  EXPECT_EQ(worst_m, 0.0);
   std::size_t components = 0;
   for (const Cell& cell : cells) components += cell.num_components();
   EXPECT_EQ(compared, (targets.size() - 1) * kConfigurations * components);

@@ -106,8 +106,9 @@ class Cell {
   /// robot per lane (config_lanes.hpp, RobotGroup): the same bits on every SIMD target, the scalar
   /// walk's to rounding. It agrees with capsules_W_generic to rounding (tests: <= 1e-12 m).
   void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
-  /// The fast path one robot at a time (no lanes): the reference of the lanes (tests: within
-  /// 1e-14 m), and what capsules_W is in a build without SIMD or a cell without a block of lanes.
+  /// The fast path one robot at a time (no lanes): the reference of the lanes (the same to a
+  /// rounding of the coordinates; bit for bit on the shipped models, tests), and what capsules_W is
+  /// in a build without SIMD or a cell without a block of lanes.
   void capsules_W_scalar(std::span<const double> q, CellState& state,
                          std::span<Capsule> out) const;
   /// The same through the generic FK (SerialChain::forward + RobotModel::capsules): the
