@@ -248,7 +248,7 @@ step_bench() {
     --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 }
 
-# The sensitivity suite (data/experiments/sensitivity.ini; about 9 minutes on 2 cores) and its
+# The sensitivity suite (data/experiments/sensitivity.ini; under a minute on 2 cores, see the page) and its
 # tables and figures (plots/sensitivity.py: sensitivity.md, kappa_time_models.png,
 # sensitivity_verdicts.png).
 step_sensitivity() {
