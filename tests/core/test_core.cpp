@@ -8,6 +8,7 @@
 #include "capwatch/core/pair_sets.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/registry.hpp"
+#include "capwatch/core/rng.hpp"
 
 #include <Eigen/LU>
 #include <gtest/gtest.h>
@@ -771,6 +772,64 @@ TEST(LeanBatch, AFusedKernelIsUsedWhereTheFastTestAppliesAndWhatItHandsOnGetsThe
       EXPECT_TRUE(std::isnan(d[1])) << "the check pass refuses it: " << d[1];
     }
   }
+}
+
+}  // namespace
+}  // namespace capwatch
+
+namespace capwatch {
+namespace {
+
+TEST(CapsuleBuffer, CountsInvalidCapsulesThroughAssignSetAndResize) {
+  // all_valid() is is_valid() of every stored capsule, whichever way they were stored: assign()
+  // (the cycle's refill, which checks in its vectorised pass), set() over a valid or an invalid
+  // one, and resize() that drops or adds capsules. Seeded: 2000 random edits of a buffer of up to
+  // 21 capsules (padding of one and three vectors), each field valid or (one in five) NaN, infinite,
+  // past the domain's limit or a negative radius, compared after every edit with is_valid() of
+  // capsule(i) for every i.
+  Rng rng(41);
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                        std::numeric_limits<double>::infinity(), -2.0 * kMaxCoordinate_m,
+                        1.5 * kMaxCoordinate_m};
+  auto random_capsule = [&] {
+    Capsule c;
+    for (int k = 0; k < 3; ++k) {
+      c.p0_W[k] = rng.uniform(-kMaxCoordinate_m, kMaxCoordinate_m);
+      c.p1_W[k] = rng.uniform(-2.0, 2.0);
+    }
+    c.radius_m = rng.uniform(0.0, kMaxRadius_m);
+    if (rng.uniform(0.0, 1.0) < 0.2) {
+      const int field = static_cast<int>(rng.uniform(0.0, 7.0));
+      const double value = field == 6 && rng.uniform(0.0, 1.0) < 0.5
+                               ? -1e-300  // a negative radius
+                               : bad[static_cast<int>(rng.uniform(0.0, 4.0))];
+      if (field < 3) c.p0_W[field] = value;
+      else if (field < 6) c.p1_W[field - 3] = value;
+      else c.radius_m = value;
+    }
+    return c;
+  };
+  CapsuleBuffer buffer;
+  std::size_t invalid_seen = 0, valid_seen = 0;
+  for (int edit = 0; edit < 2000; ++edit) {
+    const int kind = edit % 3;
+    if (kind == 0) {
+      std::vector<Capsule> capsules(static_cast<std::size_t>(rng.uniform(0.0, 22.0)));
+      for (Capsule& c : capsules) c = random_capsule();
+      buffer.assign(capsules);
+    } else if (kind == 1 && !buffer.empty()) {
+      buffer.set(static_cast<std::size_t>(rng.uniform(0.0, static_cast<double>(buffer.size()))),
+                 random_capsule());
+    } else {
+      buffer.resize(static_cast<std::size_t>(rng.uniform(0.0, 22.0)));
+    }
+    bool all = true;
+    for (std::size_t i = 0; i < buffer.size(); ++i) all = all && is_valid(buffer.capsule(i));
+    ASSERT_EQ(buffer.all_valid(), all) << "edit " << edit;
+    (all ? valid_seen : invalid_seen) += 1;
+  }
+  EXPECT_GT(invalid_seen, 200u);  // both answers occur often
+  EXPECT_GT(valid_seen, 200u);
 }
 
 }  // namespace

@@ -58,13 +58,15 @@ struct AlignedAllocator {
 };
 
 /// A CapsuleBuffer's per-capsule quantities of entries [begin, end) from their endpoints:
-/// d = p1 - p0, |d|^2 and 1/|d|^2 (CapsuleBuffer::inverse_length_sq). Out of line and compiled per
-/// CPU level (cpu_clones.hpp, capsule_buffer.cpp), so that a refill's quotients go through vectors
-/// as wide as the CPU has; every level computes the same bits. The arrays do not overlap.
-void derive_quantities(std::size_t begin, std::size_t end, const double* p0x, const double* p0y,
-                       const double* p0z, const double* p1x, const double* p1y, const double* p1z,
-                       double* dx, double* dy, double* dz, double* length_sq,
-                       double* inv_length_sq);
+/// d = p1 - p0, |d|^2 and 1/|d|^2 (CapsuleBuffer::inverse_length_sq). Returns how many of those
+/// entries are not is_valid() (from their endpoints and radius). Out of line and compiled per CPU
+/// level (cpu_clones.hpp, capsule_buffer.cpp), so that a refill's quotients and checks go through
+/// vectors as wide as the CPU has; every level computes the same bits. The arrays do not overlap.
+std::size_t derive_quantities(std::size_t begin, std::size_t end, const double* p0x,
+                              const double* p0y, const double* p0z, const double* p1x,
+                              const double* p1y, const double* p1z, const double* radius,
+                              double* dx, double* dy, double* dz, double* length_sq,
+                              double* inv_length_sq);
 
 }  // namespace detail
 
@@ -102,23 +104,15 @@ class CapsuleBuffer {
   /// Replaces the contents by `capsules`. Allocates only when the capacity has to grow, so that a
   /// buffer refilled every cycle with the same number of capsules allocates once.
   ///
-  /// The same values as set() of every capsule, in passes: the given values and their validity,
-  /// capsule by capsule; then the per-capsule quantities over the whole arrays, padding included
-  /// (zeros, whose quantities are zeros again), so that their quotients go through whole vectors;
+  /// The same values as set() of every capsule, in passes: the given values, capsule by capsule;
+  /// then the per-capsule quantities and the validity over the whole arrays, padding included
+  /// (zeros: valid, and their quantities are zeros again), so that they go through whole vectors;
   /// then the records. A watchdog cycle refills its buffer this way every cycle.
   void assign(std::span<const Capsule> capsules) {
     const std::size_t n = capsules.size();
     if (n != size_) resize(n);  // a cycle's refill keeps its size
-    std::size_t invalid = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Capsule& c = capsules[i];
-      store_given(i, c);
-      const bool valid = is_valid(c);
-      valid_[i] = valid ? 1 : 0;
-      invalid += static_cast<std::size_t>(!valid);
-    }
-    invalid_count_ = invalid;
-    derive(0, stride_);
+    for (std::size_t i = 0; i < n; ++i) store_given(i, capsules[i]);
+    invalid_count_ = derive(0, stride_);
     for (std::size_t i = 0; i < n; ++i) store_record(i);
   }
 
@@ -137,17 +131,19 @@ class CapsuleBuffer {
       storage_.swap(grown);
       stride_ = stride;
     } else {
-      // Shrinking: zero the entries given up, so that the padding stays valid input.
+      // Shrinking: the entries given up leave the count, and are zeroed, so that the padding stays
+      // valid input.
+      for (std::size_t i = n; i < size_; ++i) {
+        invalid_count_ -= static_cast<std::size_t>(!is_valid(stored(i)));
+      }
       for (std::size_t f = 0; f < kFieldCount; ++f) {
         std::fill(storage_.data() + f * stride_ + std::min(n, size_),
                   storage_.data() + f * stride_ + size_, 0.0);
       }
     }
     // resize() of a vector keeps its capacity, and value-initialises (zeroes) what it adds.
-    records_.resize(n * kRecordDoubles, 0.0);
     // Added capsules are points at the origin with radius 0: valid.
-    for (std::size_t i = n; i < size_; ++i) invalid_count_ -= static_cast<std::size_t>(!valid_[i]);
-    valid_.resize(n, 1);
+    records_.resize(n * kRecordDoubles, 0.0);
     size_ = n;
   }
 
@@ -156,25 +152,16 @@ class CapsuleBuffer {
   /// without the backend (all_valid()).
   void set(std::size_t i, const Capsule& c) {
     if (i >= size_) throw std::out_of_range("CapsuleBuffer::set: index out of range");
-    const bool was_valid = valid_[i] != 0;
-    const bool valid = is_valid(c);
-    invalid_count_ += static_cast<std::size_t>(was_valid && !valid);
-    invalid_count_ -= static_cast<std::size_t>(!was_valid && valid);
-    valid_[i] = valid ? 1 : 0;
+    invalid_count_ -= static_cast<std::size_t>(!is_valid(stored(i)));
     store_given(i, c);
-    derive(i, i + 1);
+    invalid_count_ += derive(i, i + 1);
     store_record(i);
   }
 
   /// Capsule i as it was stored (bit-exact endpoints and radius).
   Capsule capsule(std::size_t i) const {
     if (i >= size_) throw std::out_of_range("CapsuleBuffer::capsule: index out of range");
-    const double* s = storage_.data() + i;
-    Capsule c;
-    c.p0_W = {s[kP0x * stride_], s[kP0y * stride_], s[kP0z * stride_]};
-    c.p1_W = {s[kP1x * stride_], s[kP1y * stride_], s[kP1z * stride_]};
-    c.radius_m = s[kRadius * stride_];
-    return c;
+    return stored(i);
   }
 
   /// 1/|d|^2 as stored: 0 for a point, so that a projection onto the segment returns its start.
@@ -227,6 +214,16 @@ class CapsuleBuffer {
 
   const double* field(std::size_t f) const { return storage_.data() + f * stride_; }
 
+  /// Capsule i (i < size()) as stored.
+  Capsule stored(std::size_t i) const {
+    const double* s = storage_.data() + i;
+    Capsule c;
+    c.p0_W = {s[kP0x * stride_], s[kP0y * stride_], s[kP0z * stride_]};
+    c.p1_W = {s[kP1x * stride_], s[kP1y * stride_], s[kP1z * stride_]};
+    c.radius_m = s[kRadius * stride_];
+    return c;
+  }
+
   /// Capsule i's given values (endpoints, radius) into the arrays.
   void store_given(std::size_t i, const Capsule& c) {
     double* s = storage_.data() + i;
@@ -239,14 +236,15 @@ class CapsuleBuffer {
     s[kRadius * stride_] = c.radius_m;
   }
 
-  /// The per-capsule quantities of entries [begin, end) from their endpoints (derive_quantities).
-  void derive(std::size_t begin, std::size_t end) {
+  /// The per-capsule quantities of entries [begin, end) from their endpoints, and how many of
+  /// those entries are not valid (derive_quantities).
+  std::size_t derive(std::size_t begin, std::size_t end) {
     double* s = storage_.data();
-    detail::derive_quantities(begin, end, s + kP0x * stride_, s + kP0y * stride_,
-                              s + kP0z * stride_, s + kP1x * stride_, s + kP1y * stride_,
-                              s + kP1z * stride_, s + kDx * stride_, s + kDy * stride_,
-                              s + kDz * stride_, s + kLengthSq * stride_,
-                              s + kInvLengthSq * stride_);
+    return detail::derive_quantities(begin, end, s + kP0x * stride_, s + kP0y * stride_,
+                                     s + kP0z * stride_, s + kP1x * stride_, s + kP1y * stride_,
+                                     s + kP1z * stride_, s + kRadius * stride_, s + kDx * stride_,
+                                     s + kDy * stride_, s + kDz * stride_,
+                                     s + kLengthSq * stride_, s + kInvLengthSq * stride_);
   }
 
   /// Capsule i's record, from its entries in the arrays.
@@ -265,8 +263,7 @@ class CapsuleBuffer {
 
   Storage storage_;
   Storage records_;
-  std::vector<unsigned char> valid_;  ///< is_valid() of each capsule
-  std::size_t invalid_count_ = 0;
+  std::size_t invalid_count_ = 0;  ///< stored capsules that are not is_valid()
   std::size_t size_ = 0;
   std::size_t stride_ = 0;  ///< entries per array, a multiple of kPadding
 };
