@@ -158,6 +158,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       required_m_(pairs_.size(), 0.0),
       used_m_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
+      answered_m_(pairs_.size(), DistanceResult::kNaN),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
       crit_step_W_(num_capsules) {
@@ -181,6 +182,7 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
 
 void Watchdog::reset() {
   have_history_ = false;
+  all_answered_ = false;
   for (PairState& s : state_) s = PairState{};
 }
 
@@ -266,6 +268,8 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   double condition_max = WatchdogVerdict::kNaN;
   bool all_ok = false;  // every pair has an answer (status ok)
   if (lean_) {
+    // The last all-answered cycle's distances are the pairs' states (all_answered_): kept aside.
+    if (all_answered_) std::swap(distance_m_, answered_m_);
     backend_->signed_distance_batch(buffer_, pairs_, distance_m_);
     // No answer (NaN) is a failure: only the paper solver declines pairs with a skip status.
     unsigned answered = 1;
@@ -309,9 +313,15 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       }
     }
   } else if (all_ok) {
-    // Every pair answered: each pair's state restarts at its distance.
-    for (std::size_t i = 0; i < pairs_.size(); ++i) state_[i] = PairState::answered(distance_m_[i]);
+    // Every pair answered: each pair's state restarts at its distance, which distance_m_ keeps.
+    all_answered_ = true;
   } else {
+    if (all_answered_) {  // the states the last all-answered cycle left in answered_m_, written out
+      for (std::size_t i = 0; i < pairs_.size(); ++i) {
+        state_[i] = PairState::answered(answered_m_[i]);
+      }
+      all_answered_ = false;
+    }
     used_m = used_m_.data();
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
       const Status status = status_[i];

@@ -141,6 +141,9 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
       f.base_W.p1_W = robot.X_WB * spec.base->p1_B;
       f.base_W.radius_m = spec.base->radius_m;
     }
+    for (const FastJoint& j : f.joints) {
+      turn_sign_.push_back(j.axis_index >= 0 && !j.prismatic ? j.axis_sign : 0.0);
+    }
     fast_.push_back(std::move(f));
   }
   // Robots of one model walk side by side in the lanes (whole blocks, below); the others alone.
@@ -348,15 +351,8 @@ void Cell::joint_turns(std::span<const double> q, CellState& state) const {
     state.sn_.assign(padded, 0.0);
     state.cs_.assign(padded, 0.0);
   }
-  for (std::size_t r = 0; r < robots_.size(); ++r) {
-    const FastChain& f = fast_[r];
-    const std::size_t first = robots_[r].first_joint;
-    // Only the turns about a coordinate axis use their sine and cosine; the other entries are 0.
-    for (std::size_t i = 0; i < f.joints.size(); ++i) {
-      const FastJoint& j = f.joints[i];
-      state.angle_[first + i] = j.axis_index >= 0 && !j.prismatic ? j.axis_sign * q[first + i] : 0.0;
-    }
-  }
+  // Only the turns about a coordinate axis use their sine and cosine; the other angles are +-0.
+  for (std::size_t j = 0; j < num_joints_; ++j) state.angle_[j] = turn_sign_[j] * q[j];
   sin_cos(std::span<const double>(state.angle_.data(), padded),
           std::span<double>(state.sn_.data(), padded), std::span<double>(state.cs_.data(), padded));
 }

@@ -190,6 +190,12 @@ class Watchdog {
   std::vector<double> required_m_;       // per pair: eq. (3)'s right side, S + velocity term
   std::vector<double> used_m_;           // per pair: the distance eq. (3) uses, NaN when none
   std::vector<PairState> state_;
+  // After a cycle in which every pair answered, state_ is not written: every pair's state is then
+  // PairState::answered of that cycle's distance, which distance_m_ keeps, and which the next lean
+  // cycle swaps into answered_m_ before its batch overwrites distance_m_. A cycle with a pair
+  // unanswered writes state_ from answered_m_ first.
+  bool all_answered_ = false;
+  std::vector<double> answered_m_;
   detail::PointArrays crit_prev_W_, crit_now_W_;  ///< eq. (5)'s critical point of every capsule
   detail::PointArrays crit_step_W_;               ///< crit_now_W_ - crit_prev_W_ (paper criterion)
   bool have_history_ = false;

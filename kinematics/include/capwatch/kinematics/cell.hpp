@@ -158,6 +158,9 @@ class Cell {
     Capsule base_W;  // the static base capsule, in W
   };
   std::vector<FastChain> fast_;
+  // Per cell joint: axis_sign of a turn about a coordinate axis, 0 for any other joint (whose
+  // sine and cosine the fast path does not use).
+  std::vector<double> turn_sign_;
   // The robots the lanes walk, in groups of one model (none in a build without SIMD), and those
   // walked one at a time (fewer than a block of their model left, a general joint axis, a long
   // chain).
@@ -166,7 +169,7 @@ class Cell {
   /// Robot r's fast chain as the lane kernels read it; false when it has a joint about a general
   /// axis (the lanes turn about coordinate axes only).
   bool lane_chain(std::size_t r, config_lanes::Chain& out) const;
-  /// Every joint's turn angle (axis_sign * q for a turn about a coordinate axis, else 0), and its
+  /// Every joint's turn angle (axis_sign * q for a turn about a coordinate axis, else +-0), and its
   /// sine and cosine from sin_cos(), into state.
   void joint_turns(std::span<const double> q, CellState& state) const;
   /// Robot r's capsules (written from c) along its fast chain, given its joint values qr and the
