@@ -5,8 +5,6 @@
 
 #include "capwatch/core/cpu_clones.hpp"
 
-#include <cmath>
-
 namespace capwatch::detail {
 
 CAPWATCH_CPU_CLONES
@@ -28,11 +26,8 @@ std::size_t derive_quantities(std::size_t begin, std::size_t end, const double* 
     dz[i] = z;
     length_sq[i] = dd;
     inv_length_sq[i] = CapsuleBuffer::inverse_length_sq(dd);
-    // is_valid() of the stored capsule, without branches: |x| <= limit is false for NaN.
-    const bool valid = (radius[i] >= 0.0) & (radius[i] <= kMaxRadius_m) &
-                       (std::abs(p0x[i]) <= kMaxCoordinate_m) & (std::abs(p0y[i]) <= kMaxCoordinate_m) &
-                       (std::abs(p0z[i]) <= kMaxCoordinate_m) & (std::abs(p1x[i]) <= kMaxCoordinate_m) &
-                       (std::abs(p1y[i]) <= kMaxCoordinate_m) & (std::abs(p1z[i]) <= kMaxCoordinate_m);
+    const bool valid =
+        is_valid_capsule(p0x[i], p0y[i], p0z[i], p1x[i], p1y[i], p1z[i], radius[i]);
     invalid += valid ? 0 : 1;
   }
   return invalid;

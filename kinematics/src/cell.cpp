@@ -364,21 +364,20 @@ void Cell::capsules_W(std::span<const double> q, CellState& state, std::span<Cap
       config_lanes::forward_robots(g, q.data(), state.sn_.data(), state.cs_.data(), out.data());
     }
   }
-  for (const std::size_t r : walked_alone_) {
-    const std::size_t j = robots_[r].first_joint;
-    chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
-                   out.data() + robots_[r].first_component);
-  }
+  for (const std::size_t r : walked_alone_) walk_alone(r, q, state, out);
 }
 
 void Cell::capsules_W_scalar(std::span<const double> q, CellState& state,
                              std::span<Capsule> out) const {
   joint_turns(q, state);
-  for (std::size_t r = 0; r < robots_.size(); ++r) {
-    const std::size_t j = robots_[r].first_joint;
-    chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
-                   out.data() + robots_[r].first_component);
-  }
+  for (std::size_t r = 0; r < robots_.size(); ++r) walk_alone(r, q, state, out);
+}
+
+void Cell::walk_alone(std::size_t r, std::span<const double> q, const CellState& state,
+                      std::span<Capsule> out) const {
+  const std::size_t j = robots_[r].first_joint;
+  chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
+                 out.data() + robots_[r].first_component);
 }
 
 void Cell::chain_capsules(std::size_t r, const double* qr, const double* sn, const double* cs,

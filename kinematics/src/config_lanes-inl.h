@@ -102,14 +102,22 @@ HWY_INLINE V RowTimesConstants(D d, const V (&row)[3], const double (&c)[3]) {
   return sum;
 }
 
-// a * b + c, fused (the configuration lanes) or as two roundings (the robot lanes, which must
-// round as the scalar walk does).
+// a * b + c and a * b - c, fused (the configuration lanes) or as two roundings (the robot lanes,
+// which must round as the scalar walk does).
 template <bool kFused>
 HWY_INLINE V MulAddAs(V a, V b, V c) {
   if constexpr (kFused) {
     return hn::MulAdd(a, b, c);
   } else {
     return hn::Add(hn::Mul(a, b), c);
+  }
+}
+template <bool kFused>
+HWY_INLINE V MulSubAs(V a, V b, V c) {
+  if constexpr (kFused) {
+    return hn::MulSub(a, b, c);
+  } else {
+    return hn::Sub(hn::Mul(a, b), c);
   }
 }
 
@@ -162,13 +170,8 @@ HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
       const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
       for (int r = 0; r < 3; ++r) {
         const V a = R[r][u], b = R[r][v];
-        if constexpr (kFused) {
-          R[r][u] = hn::MulAdd(cs, a, hn::Mul(sn, b));
-          R[r][v] = hn::MulSub(cs, b, hn::Mul(sn, a));
-        } else {
-          R[r][u] = hn::Add(hn::Mul(cs, a), hn::Mul(sn, b));
-          R[r][v] = hn::Sub(hn::Mul(cs, b), hn::Mul(sn, a));
-        }
+        R[r][u] = MulAddAs<kFused>(cs, a, hn::Mul(sn, b));
+        R[r][v] = MulSubAs<kFused>(cs, b, hn::Mul(sn, a));
       }
     }
   }

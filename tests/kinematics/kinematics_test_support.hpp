@@ -21,5 +21,23 @@ inline const std::string kCell = data_path("cells/two_irb120.ini");
 inline const std::string kThirdParty = capwatch::testing::third_party_irb120_dir();
 using capwatch::testing::TempDir;
 
+/// A capsule file for the 6-joint IRB 120 with a tool capsule and a static base capsule (written
+/// into a TempDir by the tests that need one).
+inline constexpr const char* kToolAndBaseCapsules = R"([links]
+link1_radius_m = 0.1
+link2_radius_m = 0.1
+link3_radius_m = 0.1
+link4_radius_m = 0.1
+link5_radius_m = 0.1
+link6_radius_m = 0.1
+[tool]
+length_m = 0.15   # along the approach axis
+radius_m = 0.03
+[base]
+p0_m = 0,0,0
+p1_m = 0,0,0.29
+radius_m = 0.22
+)";
+
 
 }  // namespace capwatch::kinematics::testing

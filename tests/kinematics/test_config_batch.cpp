@@ -102,21 +102,7 @@ std::vector<Cell> lane_cells() {
 // model with a tool capsule and a base capsule.
 Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
   const testing::TempDir dir;
-  const std::string tool_spec = dir.file("tool.capsules.ini", R"([links]
-link1_radius_m = 0.1
-link2_radius_m = 0.1
-link3_radius_m = 0.1
-link4_radius_m = 0.1
-link5_radius_m = 0.1
-link6_radius_m = 0.04
-[tool]
-length_m = 0.15
-radius_m = 0.03
-[base]
-p0_m = 0,0,0
-p1_m = 0,0,0.29
-radius_m = 0.22
-)");
+  const std::string tool_spec = dir.file("tool.capsules.ini", testing::kToolAndBaseCapsules);
   const RobotModel models[3] = {
       RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120_tool.capsules.ini")),
       RobotModel::load(testing::kDh, testing::data_path("robots/irb120_with_base.capsules.ini")),

@@ -208,21 +208,7 @@ TEST(CapsuleChain, ZeroLengthLinkIsWhereEachConventionPutsIt) {
 
 TEST(CapsuleChain, ToolAndBaseCapsules) {
   TempDir dir;
-  const std::string spec = dir.file("c.ini", R"([links]
-link1_radius_m = 0.1
-link2_radius_m = 0.1
-link3_radius_m = 0.1
-link4_radius_m = 0.1
-link5_radius_m = 0.1
-link6_radius_m = 0.1
-[tool]
-length_m = 0.15   # along the approach axis
-radius_m = 0.03
-[base]
-p0_m = 0,0,0
-p1_m = 0,0,0.29
-radius_m = 0.22
-)");
+  const std::string spec = dir.file("c.ini", testing::kToolAndBaseCapsules);
   const RobotModel model = RobotModel::load(kUrdf, spec);
   EXPECT_EQ(model.capsule_names(),
             (std::vector<std::string>{"link1", "link2", "link3", "link4", "link5", "link6", "tool", "base"}));

@@ -46,18 +46,24 @@ struct Capsule {
   double radius_m = 0.0;
 };
 
+/// is_valid of the capsule from p0 to p1 with radius r, on plain values: for a loop over arrays of
+/// capsules (CapsuleBuffer's refill), which it lets vectorise.
+inline bool is_valid_capsule(double p0x, double p0y, double p0z, double p1x, double p1y, double p1z,
+                             double r) {
+  // |x| <= limit is false for NaN, so this one test also rejects every non-finite value. No
+  // branches (& rather than &&).
+  return (r >= 0.0) & (r <= kMaxRadius_m) & (std::abs(p0x) <= kMaxCoordinate_m) &
+         (std::abs(p0y) <= kMaxCoordinate_m) & (std::abs(p0z) <= kMaxCoordinate_m) &
+         (std::abs(p1x) <= kMaxCoordinate_m) & (std::abs(p1y) <= kMaxCoordinate_m) &
+         (std::abs(p1z) <= kMaxCoordinate_m);
+}
+
 /// True when every coordinate and the radius lie in the domain (coordinate_in_domain,
 /// radius_in_domain): finite, |coordinate| <= kMaxCoordinate_m, 0 <= radius <= kMaxRadius_m.
 /// Inline and without branches: every backend query asks it of both capsules.
 inline bool is_valid(const Capsule& c) {
-  // |x| <= limit is false for NaN, so this one test also rejects every non-finite value.
-  bool ok = c.radius_m >= 0.0;
-  ok &= c.radius_m <= kMaxRadius_m;
-  for (int k = 0; k < 3; ++k) {
-    ok &= std::abs(c.p0_W[k]) <= kMaxCoordinate_m;
-    ok &= std::abs(c.p1_W[k]) <= kMaxCoordinate_m;
-  }
-  return ok;
+  return is_valid_capsule(c.p0_W.x(), c.p0_W.y(), c.p0_W.z(), c.p1_W.x(), c.p1_W.y(), c.p1_W.z(),
+                          c.radius_m);
 }
 
 /// Segment length in metres.

@@ -172,6 +172,9 @@ class Cell {
   /// Every joint's turn angle (axis_sign * q for a turn about a coordinate axis, else +-0), and its
   /// sine and cosine from sin_cos(), into state.
   void joint_turns(std::span<const double> q, CellState& state) const;
+  /// Robot r's capsules through chain_capsules, with the turns joint_turns left in state.
+  void walk_alone(std::size_t r, std::span<const double> q, const CellState& state,
+                  std::span<Capsule> out) const;
   /// Robot r's capsules (written from c) along its fast chain, given its joint values qr and the
   /// sines and cosines of its joints' turns (sn, cs: one entry per joint, used where the joint
   /// turns about a coordinate axis).
