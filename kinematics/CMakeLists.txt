@@ -27,6 +27,9 @@ capwatch_target_defaults(capwatch_kinematics)
 # trap semantics in its way, every clone vectorises its loop and rounds alike.
 set_source_files_properties(src/sin_cos.cpp PROPERTIES COMPILE_OPTIONS
   "-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
+# cell.cpp's fast walk rounds every product as written whatever -march a build adds, so that robots
+# walked two by two, alone and in the robot lanes (config_lanes.cpp, also unfused) agree.
+set_source_files_properties(src/cell.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 if(CAPWATCH_WITH_SIMD)
   # The configuration batch's lane kernel: config_lanes.cpp compiles config_lanes-inl.h once per
   # x86 target (as the exact kernel) and re-includes itself by name, so its folder is on the

@@ -27,6 +27,12 @@ constexpr std::array<std::pair<StopReason, std::string_view>, 6> kReasons{{
     {StopReason::backend_failure, "backend_failure"},
 }};
 
+// margins_ and required_m_ hold whole blocks of kPairBlock pairs, so that the passes over them run
+// whole vectors (AVX-512: one block): the padding's margins are +inf, never the smallest, and
+// never written.
+constexpr std::size_t kPairBlock = 8;
+std::size_t padded_pairs(std::size_t n) { return (n + kPairBlock - 1) / kPairBlock * kPairBlock; }
+
 bool is_skip(Status s) {
   return s == Status::ill_conditioned || s == Status::parallel || s == Status::degenerate;
 }
@@ -154,14 +160,15 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       num_capsules_(num_capsules),
       distance_m_(pairs_.size(), DistanceResult::kNaN),
       status_(pairs_.size(), Status::failed),
-      margins_(pairs_.size(), DistanceResult::kNaN),
-      required_m_(pairs_.size(), 0.0),
+      margins_(padded_pairs(pairs_.size()), std::numeric_limits<double>::infinity()),
+      required_m_(padded_pairs(pairs_.size()), 0.0),
       used_m_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
       answered_m_(pairs_.size(), DistanceResult::kNaN),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
       crit_step_W_(num_capsules) {
+  std::fill_n(margins_.begin(), pairs_.size(), DistanceResult::kNaN);
   if (!backend_) throw std::invalid_argument("Watchdog: no backend");
   for (const PairIndex& p : pairs_) {
     if (p.a >= num_capsules_ || p.b >= num_capsules_) {
@@ -238,25 +245,28 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
     return v;
   }
 
-  if (paper) {  // each capsule's displacement once, rather than once per pair it is in
-    for (std::size_t k = 0; k < crit_step_W_.xyz.size(); ++k) {
-      crit_step_W_.xyz[k] = crit_now_W_.xyz[k] - crit_prev_W_.xyz[k];
-    }
-  }
   const double twice_response_s = 2.0 * config_.response_time_s;
   const double safety_m = config_.safety_m;
   // The right side of eq. (3) of every pair, S + velocity term, in passes of their own ahead of the
   // per-pair decisions: the square roots and quotients of consecutive pairs then go through the
   // vector units together (the same operations as one pair at a time, so the same values).
-  if (paper) {
+  if (paper) {  // each capsule's displacement once, rather than once per pair it is in
+    for (std::size_t k = 0; k < crit_step_W_.xyz.size(); ++k) {
+      crit_step_W_.xyz[k] = crit_now_W_.xyz[k] - crit_prev_W_.xyz[k];
+    }
     const double *sx = crit_step_W_.axis(0), *sy = crit_step_W_.axis(1), *sz = crit_step_W_.axis(2);
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
       const std::uint32_t a = pairs_[i].a, b = pairs_[i].b;
       const double ex = sx[a] - sx[b], ey = sy[a] - sy[b], ez = sz[a] - sz[b];
       required_m_[i] = ex * ex + ey * ey + ez * ez;  // |dv|^2 in the order of Eigen's squaredNorm
     }
-    // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it.
-    for (double& r : required_m_) r = safety_m + twice_response_s * std::sqrt(r) / dt_s;
+    // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it; the padding too.
+    for (std::size_t b = 0; b < required_m_.size(); b += kPairBlock) {
+      double* r = required_m_.data() + b;
+      for (std::size_t k = 0; k < kPairBlock; ++k) {
+        r[k] = safety_m + twice_response_s * std::sqrt(r[k]) / dt_s;
+      }
+    }
   } else {
     for (std::size_t i = 0; i < pairs_.size(); ++i) {
       required_m_[i] = safety_m + (speed_bounds_mps[pairs_[i].a] + speed_bounds_mps[pairs_[i].b]) *
@@ -374,28 +384,23 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   double best_distance = WatchdogVerdict::kNaN;
   if (by_distance) {
     for (std::size_t i = 0; i < pairs_.size(); ++i) margins_[i] = used_m[i] - required_m_[i];
-    // The smallest margin (NaN never wins). In many pairs, in kLanes independent running minima
-    // (a chain of one minimum per pair waits on each), then among them: the minimum of values is
-    // the same in any order, and which of two equal zeros is the first the search below decides.
-    constexpr std::size_t kLanes = 8;
-    const std::size_t n = pairs_.size();
-    double smallest = best_margin;
-    std::size_t i = 0;
-    if (n >= 4 * kLanes) {
-      std::array<double, kLanes> lane;
-      lane.fill(best_margin);
-      for (; i + kLanes <= n; i += kLanes) {
-        for (std::size_t k = 0; k < kLanes; ++k) {
-          lane[k] = margins_[i + k] < lane[k] ? margins_[i + k] : lane[k];
-        }
-      }
-      for (const double m : lane) smallest = m < smallest ? m : smallest;
+    // The smallest margin (NaN never wins: m < x ? m : x keeps x), over whole blocks (the padding
+    // is +inf) in kPairBlock running minima, then halving: the minimum of values is the same in
+    // any order, and which of two equal zeros is the first the search below decides.
+    std::array<double, kPairBlock> lane;
+    lane.fill(best_margin);
+    for (std::size_t b = 0; b < margins_.size(); b += kPairBlock) {
+      const double* m = margins_.data() + b;
+      for (std::size_t k = 0; k < kPairBlock; ++k) lane[k] = m[k] < lane[k] ? m[k] : lane[k];
     }
-    for (; i < n; ++i) smallest = margins_[i] < smallest ? margins_[i] : smallest;
+    for (std::size_t w = kPairBlock / 2; w > 0; w /= 2) {
+      for (std::size_t k = 0; k < w; ++k) lane[k] = lane[k + w] < lane[k] ? lane[k + w] : lane[k];
+    }
+    const double smallest = lane[0];
     if (smallest < best_margin) {
       // The first pair with the smallest margin: the one a walk in pair order keeps.
       best_pair = static_cast<int>(std::find(margins_.begin(), margins_.end(), smallest) -
-                                   margins_.begin());
+                                   margins_.begin());  // a pair: the padding is +inf
       best_margin = margins_[static_cast<std::size_t>(best_pair)];
       best_distance = used_m[best_pair];
     }

@@ -199,6 +199,21 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
   }
   std::sort(walked_alone_.begin(), walked_alone_.end());
   if (!groups->empty()) robot_lanes_ = std::move(groups);
+  // The robots outside the lanes walk two by two where two share their walk (their dependent
+  // products then overlap), the rest one at a time.
+  std::vector<std::size_t> left = walked_alone_;
+  while (!left.empty()) {
+    const std::size_t r = left.front();
+    left.erase(left.begin());
+    const auto mate = std::find_if(left.begin(), left.end(),
+                                   [&](std::size_t m) { return same_walk(fast_[r], fast_[m]); });
+    if (mate == left.end()) {
+      walked_one_by_one_.push_back(r);
+    } else {
+      walked_in_twos_.push_back({r, *mate});
+      left.erase(mate);
+    }
+  }
 }
 
 bool Cell::lane_chain(std::size_t r, config_lanes::Chain& c) const {
@@ -364,68 +379,98 @@ void Cell::capsules_W(std::span<const double> q, CellState& state, std::span<Cap
       config_lanes::forward_robots(g, q.data(), state.sn_.data(), state.cs_.data(), out.data());
     }
   }
-  for (const std::size_t r : walked_alone_) walk_alone(r, q, state, out);
+  for (const auto& two : walked_in_twos_) {
+    chain_capsules(two, q.data(), state.sn_.data(), state.cs_.data(), out.data());
+  }
+  for (const std::size_t r : walked_one_by_one_) {
+    chain_capsules(std::array{r}, q.data(), state.sn_.data(), state.cs_.data(), out.data());
+  }
 }
 
 void Cell::capsules_W_scalar(std::span<const double> q, CellState& state,
                              std::span<Capsule> out) const {
   joint_turns(q, state);
-  for (std::size_t r = 0; r < robots_.size(); ++r) walk_alone(r, q, state, out);
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    chain_capsules(std::array{r}, q.data(), state.sn_.data(), state.cs_.data(), out.data());
+  }
 }
 
-void Cell::walk_alone(std::size_t r, std::span<const double> q, const CellState& state,
-                      std::span<Capsule> out) const {
-  const std::size_t j = robots_[r].first_joint;
-  chain_capsules(r, q.data() + j, state.sn_.data() + j, state.cs_.data() + j,
-                 out.data() + robots_[r].first_component);
-}
-
-void Cell::chain_capsules(std::size_t r, const double* qr, const double* sn, const double* cs,
-                          Capsule* c) const {
-  const FastChain& f = fast_[r];
+template <std::size_t K>
+void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q, const double* sn,
+                          const double* cs, Capsule* out) const {
+  // The robots share their walk (same_walk): the chain of rs[0] gives the joints, each robot its
+  // base frame, joint offset and capsules. The K walks advance joint by joint together, each with
+  // the operations of a walk alone (so the same values), so that their chains of dependent
+  // products overlap instead of following one another.
+  const FastChain& f = fast_[rs[0]];
   const std::size_t n = f.joints.size();
-  // The running frame, joint i after its motion (as in SerialChain::forward, same products).
-  Eigen::Matrix3d R = f.R_W0;
-  Eigen::Vector3d p = f.p_W0;
-  Eigen::Vector3d axis_W = Eigen::Vector3d::UnitZ();
+  // The running frames, joint i after its motion (as in SerialChain::forward, same products).
+  std::array<Eigen::Matrix3d, K> R;
+  std::array<Eigen::Vector3d, K> p, axis_W;
+  std::array<const double*, K> qr, sr, cr;
+  std::array<Capsule*, K> c;
+  for (std::size_t k = 0; k < K; ++k) {
+    const std::size_t r = rs[k];
+    R[k] = fast_[r].R_W0;
+    p[k] = fast_[r].p_W0;
+    axis_W[k] = Eigen::Vector3d::UnitZ();
+    const std::size_t j = robots_[r].first_joint;
+    qr[k] = q + j;
+    sr[k] = sn + j;
+    cr[k] = cs + j;
+    c[k] = out + robots_[r].first_component;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const FastJoint& j = f.joints[i];
     if (i > 0) {
-      if (j.translates) p += R * j.p_PJ;
-      if (j.rotates) R = R * j.R_PJ;
+      if (j.translates) {
+        for (std::size_t k = 0; k < K; ++k) p[k] += R[k] * j.p_PJ;
+      }
+      if (j.rotates) {
+        for (std::size_t k = 0; k < K; ++k) R[k] = R[k] * j.R_PJ;
+      }
     }
-    axis_W = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R.col(j.axis_index))
-                               : Eigen::Vector3d(R * j.axis_J);
-    c[i].p0_W = p;
-    if (i > 0) c[i - 1].p1_W = p;
-    c[i].radius_m = f.link_radius_m[i];
+    for (std::size_t k = 0; k < K; ++k) {
+      axis_W[k] = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R[k].col(j.axis_index))
+                                    : Eigen::Vector3d(R[k] * j.axis_J);
+      c[k][i].p0_W = p[k];
+      if (i > 0) c[k][i - 1].p1_W = p[k];
+      c[k][i].radius_m = f.link_radius_m[i];
+    }
     if (j.prismatic) {
-      p += qr[i] * axis_W;
+      for (std::size_t k = 0; k < K; ++k) p[k] += qr[k][i] * axis_W[k];
     } else if (i + 1 == n && f.skip_last_turn) {
       break;
     } else if (j.axis_index >= 0) {
       const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
-      const Eigen::Vector3d a = R.col(u), b = R.col(v);
-      R.col(u) = cs[i] * a + sn[i] * b;
-      R.col(v) = cs[i] * b - sn[i] * a;
+      for (std::size_t k = 0; k < K; ++k) {
+        const Eigen::Vector3d a = R[k].col(u), b = R[k].col(v);
+        R[k].col(u) = cr[k][i] * a + sr[k][i] * b;
+        R[k].col(v) = cr[k][i] * b - sr[k][i] * a;
+      }
     } else {
-      R = R * Eigen::AngleAxisd(qr[i], j.axis_J).toRotationMatrix();
+      for (std::size_t k = 0; k < K; ++k) {
+        R[k] = R[k] * Eigen::AngleAxisd(qr[k][i], j.axis_J).toRotationMatrix();
+      }
     }
   }
-  const Eigen::Vector3d p_flange = f.flange_translates ? Eigen::Vector3d(p + R * f.p_JF) : p;
-  // Link N ends at the flange, or beyond it along the last axis when it carries a tool segment
-  // (RobotModel::capsules).
-  c[n - 1].p1_W = f.last_link_extension_m != 0.0
-                      ? Eigen::Vector3d(p_flange + f.last_link_extension_m * axis_W)
-                      : p_flange;
-  std::size_t next = n;
-  if (f.tool) {
-    c[next].p0_W = p_flange;
-    c[next].p1_W = p_flange + f.tool_length_m * axis_W;
-    c[next].radius_m = f.tool_radius_m;
-    ++next;
+  for (std::size_t k = 0; k < K; ++k) {
+    const Eigen::Vector3d p_flange =
+        f.flange_translates ? Eigen::Vector3d(p[k] + R[k] * f.p_JF) : p[k];
+    // Link N ends at the flange, or beyond it along the last axis when it carries a tool segment
+    // (RobotModel::capsules).
+    c[k][n - 1].p1_W = f.last_link_extension_m != 0.0
+                           ? Eigen::Vector3d(p_flange + f.last_link_extension_m * axis_W[k])
+                           : p_flange;
+    std::size_t next = n;
+    if (f.tool) {
+      c[k][next].p0_W = p_flange;
+      c[k][next].p1_W = p_flange + f.tool_length_m * axis_W[k];
+      c[k][next].radius_m = f.tool_radius_m;
+      ++next;
+    }
+    if (f.base) c[k][next] = fast_[rs[k]].base_W;
   }
-  if (f.base) c[next] = f.base_W;
 }
 
 void Cell::capsules_W_generic(std::span<const double> q, CellState& state,

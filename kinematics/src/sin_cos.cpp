@@ -44,16 +44,18 @@ bool sin_cos_fast(const double* __restrict x, std::size_t n, double* __restrict 
     const std::uint64_t k = std::bit_cast<std::uint64_t>(t);  // k mod 4 in the low two bits
     const double r = ((xi - kd * kPio2Hi) - kd * kPio2Mid) - kd * kPio2Lo;
     const double z = r * r;
-    const double ps =
-        kS3 + z * (kS5 + z * (kS7 + z * (kS9 + z * (kS11 + z * (kS13 + z * (kS15 + z * kS17))))));
+    const double z2 = z * z;
+    const double z4 = z2 * z2;
+    const double ps = ((kS3 + z * kS5) + z2 * (kS7 + z * kS9)) +
+                      z4 * ((kS11 + z * kS13) + z2 * (kS15 + z * kS17));
     // Below 2^-27 the series' correction is under half an ulp of r, so sin r rounds to r; taking r
     // there also keeps the sign of a zero (r + (r z) ps would turn -0 into +0).
     const double sin_r = std::abs(r) < 0x1p-27 ? r : r + (r * z) * ps;
-    const double pc =
-        kC4 + z * (kC6 + z * (kC8 + z * (kC10 + z * (kC12 + z * (kC14 + z * (kC16 + z * kC18))))));
+    const double pc = ((kC4 + z * kC6) + z2 * (kC8 + z * kC10)) +
+                      z4 * ((kC12 + z * kC14) + z2 * (kC16 + z * kC18));
     const double half_z = 0.5 * z;
     const double w = 1.0 - half_z;  // 1 - r^2/2; (1 - w) - half_z is its rounding error, exactly
-    const double cos_r = w + (((1.0 - w) - half_z) + (z * z) * pc);
+    const double cos_r = w + (((1.0 - w) - half_z) + z2 * pc);
     // Quadrant k mod 4: (sin, cos) = (s, c), (c, -s), (-s, -c), (-c, s).
     const std::uint64_t sb = std::bit_cast<std::uint64_t>(sin_r);
     const std::uint64_t cb = std::bit_cast<std::uint64_t>(cos_r);

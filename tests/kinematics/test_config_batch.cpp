@@ -120,6 +120,16 @@ Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
   return Cell("mixed", std::move(robots));
 }
 
+// Configuration s of a walk test: within the joint limits, and every third anywhere in [-60, 60] rad.
+std::vector<double> walk_test_configuration(const Cell& cell, Rng& rng, int s) {
+  std::vector<double> q;
+  for (std::size_t j = 0; j < cell.num_joints(); ++j) {
+    q.push_back(s % 3 == 0 ? rng.uniform(-60.0, 60.0)
+                           : rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
+  }
+  return q;
+}
+
 TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget) {
   // capsules_W walks whole blocks of eight robots of one model side by side in SIMD lanes (one
   // robot per lane); capsules_W_scalar walks every robot alone. In 300 seeded configurations per
@@ -151,11 +161,7 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
       CellState state = cell.make_state();
       std::vector<Capsule> lanes = cell.make_capsule_buffer(), scalar = cell.make_capsule_buffer();
       for (int s = 0; s < kConfigurations; ++s) {
-        std::vector<double> q;
-        for (std::size_t j = 0; j < cell.num_joints(); ++j) {
-          q.push_back(s % 3 == 0 ? rng.uniform(-60.0, 60.0)
-                                 : rng.uniform(cell.lower_limits()[j], cell.upper_limits()[j]));
-        }
+        const std::vector<double> q = walk_test_configuration(cell, rng, s);
         cell.capsules_W(q, state, lanes);
         cell.capsules_W_scalar(q, state, scalar);
         for (std::size_t i = 0; i < lanes.size(); ++i) {
@@ -186,6 +192,43 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   std::size_t components = 0;
   for (const Cell& cell : cells) components += cell.num_components();
   EXPECT_EQ(compared, (targets.size() - 1) * kConfigurations * components);
+}
+
+TEST(CellFastPath, RobotsWalkedTwoByTwoGiveTheBitsOfAWalkAlone) {
+  // capsules_W walks the robots outside the lanes two by two where two share their chain (one
+  // loop, both robots a joint at a time); capsules_W_scalar walks each robot alone. Both must give
+  // the same bits (memcmp of every capsule) in 300 seeded configurations per cell, within the
+  // joint limits and (one in three) anywhere in [-60, 60] rad. Cells: the paper's (one two), its
+  // tool variant (link 6 with a tool segment), 1 + 2 + 3 robots of three models (a model alone; a
+  // two of DH robots with fixed joint rotations and base capsules; a two of robots with a tool
+  // capsule and one left over) and 9 + 8 + 8 robots (the lanes take a block of each, one walks
+  // alone). How many robots walk in twos is asserted too, so that the twos do run.
+  struct Case {
+    Cell cell;
+    std::size_t in_twos;
+  };
+  std::vector<Case> cases;
+  cases.push_back({Cell::load(kCell), 2});
+  cases.push_back({Cell::load(testing::data_path("cells/two_irb120_tool.ini")), 2});
+  cases.push_back({mixed_cell(1, 2, 3), 4});
+  // With lanes, 8 + 8 + 8 of these walk in lanes and the ninth alone; without, 8 + 4 + 4 twos.
+  cases.push_back({mixed_cell(9, 8, 8), exact_simd_targets().empty() ? 24u : 0u});
+  for (const Case& c : cases) {
+    const Cell& cell = c.cell;
+    ASSERT_EQ(cell.robots_walked_in_twos(), c.in_twos) << cell.source();
+    CellState state = cell.make_state();
+    std::vector<Capsule> walked = cell.make_capsule_buffer(), alone = cell.make_capsule_buffer();
+    Rng rng(31);
+    for (int s = 0; s < 300; ++s) {
+      const std::vector<double> q = walk_test_configuration(cell, rng, s);
+      cell.capsules_W(q, state, walked);
+      cell.capsules_W_scalar(q, state, alone);
+      for (std::size_t i = 0; i < walked.size(); ++i) {
+        ASSERT_EQ(std::memcmp(&walked[i], &alone[i], sizeof(Capsule)), 0)
+            << cell.source() << " component " << i << " configuration " << s;
+      }
+    }
+  }
 }
 
 TEST(ConfigurationBatch, LanesAgreeWithTheScalarFkAndExactOnEveryTarget) {

@@ -263,7 +263,7 @@ TEST(CapsuleChain, LastLinkExtensionIsCheckedAndExcludesATool) {
   const std::string links = "[links]\nlink1_radius_m = 0.1\nlink2_radius_m = 0.1\n"
                             "link3_radius_m = 0.1\nlink4_radius_m = 0.1\nlink5_radius_m = 0.1\n"
                             "link6_radius_m = 0.1\n";
-  for (const std::string extra :
+  for (const std::string& extra :
        {std::string("last_link_extension_m = -0.1\n"), std::string("last_link_extension_m = nan\n"),
         std::string("last_link_extension_m = 0.1\n[tool]\nlength_m = 0.1\nradius_m = 0.03\n")}) {
     const std::string spec = dir.file("bad.ini", links + extra);

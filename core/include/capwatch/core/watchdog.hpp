@@ -157,7 +157,9 @@ class Watchdog {
   /// predicts contact); NaN for a pair without a distance that cycle (skipped and not recovered, a
   /// boolean backend, an invalid or unprimed cycle). For viewing and diagnostics: the verdict is
   /// decided in step() alone.
-  std::span<const double> last_margins() const { return margins_; }
+  std::span<const double> last_margins() const {
+    return std::span<const double>(margins_).first(pairs_.size());
+  }
   std::span<const PairIndex> pairs() const { return pairs_; }
   const WatchdogConfig& config() const { return config_; }
 
@@ -173,7 +175,9 @@ class Watchdog {
   bool valid_input(std::span<const Capsule> capsules) const;
   /// A cycle without distances (invalid input, the priming cycle, a boolean backend): every margin
   /// NaN, as last_margins() promises.
-  void forget_margins() { std::fill(margins_.begin(), margins_.end(), DistanceResult::kNaN); }
+  void forget_margins() {
+    std::fill_n(margins_.begin(), pairs_.size(), DistanceResult::kNaN);
+  }
 
   WatchdogConfig config_;
   std::unique_ptr<DistanceBackend> backend_;
@@ -186,6 +190,8 @@ class Watchdog {
   std::vector<DistanceResult> results_;  // the cycle's full results (paper_diagnostics path)
   std::vector<double> distance_m_;       // per pair: the signed distance, NaN when none
   std::vector<Status> status_;           // per pair: ok, a skip status or failed
+  // margins_ and required_m_ are padded to whole blocks (watchdog.cpp): the padding's margins are
+  // +inf, never written.
   std::vector<double> margins_;          // per pair: the margin of eq. (3), NaN when none
   std::vector<double> required_m_;       // per pair: eq. (3)'s right side, S + velocity term
   std::vector<double> used_m_;           // per pair: the distance eq. (3) uses, NaN when none

@@ -5,6 +5,7 @@
 #include "capwatch/core/capsule.hpp"
 #include "capwatch/kinematics/robot_model.hpp"
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -117,6 +118,10 @@ class Cell {
                           std::span<Capsule> out) const;
   /// How many robots capsules_W walks in lanes (0 in a build without SIMD).
   std::size_t robots_in_lanes() const { return robots_.size() - walked_alone_.size(); }
+  /// How many of the others capsules_W walks two by two (robots that share their chain: one loop
+  /// advances both, each with a walk alone's operations, so the two chains of dependent products
+  /// overlap); the rest walk one at a time.
+  std::size_t robots_walked_in_twos() const { return 2 * walked_in_twos_.size(); }
   /// A buffer of num_components() capsules for capsules_W.
   std::vector<Capsule> make_capsule_buffer() const { return std::vector<Capsule>(num_components()); }
 
@@ -166,20 +171,22 @@ class Cell {
   // chain).
   std::shared_ptr<const std::vector<config_lanes::RobotGroup>> robot_lanes_;
   std::vector<std::size_t> walked_alone_;
+  // walked_alone_ as capsules_W walks it: in twos (robots that share their walk), or one by one.
+  std::vector<std::array<std::size_t, 2>> walked_in_twos_;
+  std::vector<std::size_t> walked_one_by_one_;
   /// Robot r's fast chain as the lane kernels read it; false when it has a joint about a general
   /// axis (the lanes turn about coordinate axes only).
   bool lane_chain(std::size_t r, config_lanes::Chain& out) const;
   /// Every joint's turn angle (axis_sign * q for a turn about a coordinate axis, else +-0), and its
   /// sine and cosine from sin_cos(), into state.
   void joint_turns(std::span<const double> q, CellState& state) const;
-  /// Robot r's capsules through chain_capsules, with the turns joint_turns left in state.
-  void walk_alone(std::size_t r, std::span<const double> q, const CellState& state,
-                  std::span<Capsule> out) const;
-  /// Robot r's capsules (written from c) along its fast chain, given its joint values qr and the
-  /// sines and cosines of its joints' turns (sn, cs: one entry per joint, used where the joint
-  /// turns about a coordinate axis).
-  void chain_capsules(std::size_t r, const double* qr, const double* sn, const double* cs,
-                      Capsule* c) const;
+  /// The capsules of robots rs (written at each robot's first component of out) along their fast
+  /// chain, which they share (same_walk in cell.cpp) when K > 1, given the cell's joint values q
+  /// and the sines and cosines of its joints' turns (sn, cs: one entry per cell joint, used where
+  /// the joint turns about a coordinate axis). Each robot's values are those of a walk alone.
+  template <std::size_t K>
+  void chain_capsules(const std::array<std::size_t, K>& rs, const double* q, const double* sn,
+                      const double* cs, Capsule* out) const;
 };
 
 }  // namespace capwatch::kinematics

@@ -9,9 +9,11 @@
 // Method. k = the integer nearest x * 2/pi (by adding and subtracting 1.5 * 2^52, whose sum holds k
 // in its low bits), r = x - k pi/2 with pi/2 in three parts (Cody and Waite), the first two with
 // at most 32 significant bits so that k times them is exact for |k| < 2^21; then the Taylor series
-// of sin and cos on |r| <= pi/4 (+ rounding), truncated where the next term is below 1e-19, by
-// Horner's rule, the cosine's leading 1 - r^2/2 with its rounding error added back; k mod 4 picks
-// the quadrant.
+// of sin and cos on |r| <= pi/4 (+ rounding), truncated where the next term is below 1e-19, each
+// correction polynomial in z = r^2 (eight terms) summed in Estrin's scheme (pairs, then pairs of
+// pairs with z^2 and z^4: three dependent multiply-adds instead of Horner's seven, the same error
+// bounds in the test), the cosine's leading 1 - r^2/2 with its rounding error added back; k mod 4
+// picks the quadrant.
 // Error (tests/kinematics/test_sin_cos.cpp: seeded angles against the C library): within 1 unit in
 // the last place of the C library's value for |x| <= 8 rad (joint angles), within 2 for
 // |x| <= kSinCosFastRange, where the reduction's own rounding adds one; below 1.2e-16 in absolute
