@@ -147,34 +147,39 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     fast_.push_back(std::move(f));
   }
   // Robots of one model walk side by side in the lanes (whole blocks, below); the others alone.
-  std::vector<std::vector<std::size_t>> models;
+  struct Model {
+    config_lanes::Chain chain;  // the lane chain of its first robot, which the others share
+    std::vector<std::size_t> members;
+  };
+  std::vector<Model> models;
   for (std::size_t r = 0; r < robots_.size(); ++r) {
     config_lanes::Chain chain;
     const bool lanes = config_lanes::available() && lane_chain(r, chain) &&
                        fast_[r].joints.size() <= config_lanes::kMaxLaneJoints;
-    auto same = std::find_if(models.begin(), models.end(), [&](const auto& m) {
-      return same_walk(fast_[m.front()], fast_[r]);
+    auto same = std::find_if(models.begin(), models.end(), [&](const Model& m) {
+      return same_walk(fast_[m.members.front()], fast_[r]);
     });
     if (!lanes) {
       walked_alone_.push_back(r);
     } else if (same == models.end()) {
-      models.push_back({r});
+      models.push_back({std::move(chain), {r}});
     } else {
-      same->push_back(r);
+      same->members.push_back(r);
     }
   }
   // Whole blocks of kLaneBlock robots only: fewer robots walk faster alone (the lanes' gathering
   // and scattering cost more than they save for two robots; see docs/design.md).
   auto groups = std::make_shared<std::vector<config_lanes::RobotGroup>>();
   constexpr std::size_t kBlock = config_lanes::kLaneBlock;
-  for (std::vector<std::size_t>& members : models) {
+  for (Model& model : models) {
+    std::vector<std::size_t>& members = model.members;
     const std::size_t in_blocks = members.size() / kBlock * kBlock;
     walked_alone_.insert(walked_alone_.end(), members.begin() + static_cast<std::ptrdiff_t>(in_blocks),
                          members.end());
     members.resize(in_blocks);
     if (members.empty()) continue;
     config_lanes::RobotGroup g;
-    lane_chain(members.front(), g.chain);
+    g.chain = std::move(model.chain);
     const std::size_t blocks = in_blocks / kBlock;
     g.R_W0.assign(blocks * 9 * kBlock, 0.0);
     g.p_W0.assign(blocks * 3 * kBlock, 0.0);
@@ -193,8 +198,7 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
       g.first_component.push_back(robots_[r].first_component);
       g.base_W.push_back(fast_[r].base_W);
     }
-    g.radius_m = fast_[members.front()].link_radius_m;
-    if (g.chain.tool) g.radius_m.push_back(fast_[members.front()].tool_radius_m);
+    g.radius_m = fast_[members.front()].radii();  // the base's, last, goes unread (base_W)
     groups->push_back(std::move(g));
   }
   std::sort(walked_alone_.begin(), walked_alone_.end());

@@ -55,11 +55,9 @@ std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cel
     const Cell::FastChain& f = cell.fast_[r];
     lanes::Chain c;
     if (!cell.lane_chain(r, c)) return nullptr;  // a general axis: the scalar path only
-    // The radii in capsules_W's component order: links, tool, base.
-    std::size_t i = c.first_component;
-    for (const double radius : f.link_radius_m) plan->radius_m[i++] = radius;
-    if (f.tool) plan->radius_m[i++] = f.tool_radius_m;
-    if (f.base) plan->radius_m[i++] = f.base_W.radius_m;
+    const std::vector<double> radii = f.radii();
+    std::copy(radii.begin(), radii.end(),
+              plan->radius_m.begin() + static_cast<std::ptrdiff_t>(c.first_component));
     // Rotations keep lengths: with revolute joints only, every point of the chain is within the
     // sum of the fixed translations of the base position (the tool runs along a unit axis).
     double reach_m = Eigen::Vector3d(f.p_W0).norm() + f.p_JF.norm() + f.tool_length_m;

@@ -161,6 +161,14 @@ class Cell {
     double tool_length_m = 0.0, tool_radius_m = 0.0;
     bool base = false;
     Capsule base_W;  // the static base capsule, in W
+    /// The radius of each of the robot's capsules in capsules_W's component order: links, tool,
+    /// base (the last two when the robot has them).
+    std::vector<double> radii() const {
+      std::vector<double> r = link_radius_m;
+      if (tool) r.push_back(tool_radius_m);
+      if (base) r.push_back(base_W.radius_m);
+      return r;
+    }
   };
   std::vector<FastChain> fast_;
   // Per cell joint: axis_sign of a turn about a coordinate axis, 0 for any other joint (whose
