@@ -96,6 +96,12 @@ if(CAPWATCH_PYTHON3)
     COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_results_pages.py
       ${PROJECT_SOURCE_DIR})
 endif()
+# scripts/bench_ab.sh (comparing builds of a benchmark): its refusals and its output's form.
+if(TARGET capwatch_bench_kinematics)
+  add_test(NAME Scripts.BenchAbRefusesBadArgumentsAndPrintsEachCopy
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_bench_ab.sh
+      ${PROJECT_SOURCE_DIR}/scripts/bench_ab.sh $<TARGET_FILE:capwatch_bench_kinematics>)
+endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
   capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)
 capwatch_add_test(test_outcome LINK capwatch::watchdog SOURCES watchdog/test_outcome.cpp)
