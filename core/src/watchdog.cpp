@@ -27,9 +27,10 @@ constexpr std::array<std::pair<StopReason, std::string_view>, 6> kReasons{{
     {StopReason::backend_failure, "backend_failure"},
 }};
 
-// margins_ and required_m_ hold whole blocks of kPairBlock pairs, so that the passes over them run
-// whole vectors (AVX-512: one block): the padding's margins are +inf, never the smallest, and
-// never written.
+// margins_ and required_m_ hold whole blocks of kPairBlock pairs, so that eq. (3)'s square-root
+// pass and the search for the smallest margin run whole vectors (AVX-512: one block): the
+// padding's margins are +inf, never the smallest, and never written; its right sides are
+// computed from |dv|^2 = 0 and never read.
 constexpr std::size_t kPairBlock = 8;
 std::size_t padded_pairs(std::size_t n) { return (n + kPairBlock - 1) / kPairBlock * kPairBlock; }
 
@@ -175,8 +176,12 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       throw std::invalid_argument("Watchdog: pair index out of range");
     }
   }
-  if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0)) {
-    throw std::invalid_argument("Watchdog: response time and safety reserve must be >= 0");
+  // Finite too: an infinite t_r makes a still pair's velocity term inf * 0 = NaN, a margin that
+  // never decides, and so a GO that no distance justifies.
+  if (!(config_.response_time_s >= 0.0) || !(config_.safety_m >= 0.0) ||
+      !std::isfinite(config_.response_time_s) || !std::isfinite(config_.safety_m)) {
+    throw std::invalid_argument(
+        "Watchdog: response time and safety reserve must be finite and >= 0");
   }
   by_distance_ = backend_->capabilities().separation_distance;
   lean_ = lean_batch_suffices(backend_->capabilities());
@@ -260,6 +265,8 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
       const double ex = sx[a] - sx[b], ey = sy[a] - sy[b], ez = sz[a] - sz[b];
       required_m_[i] = ex * ex + ey * ey + ez * ez;  // |dv|^2 in the order of Eigen's squaredNorm
     }
+    std::fill(required_m_.begin() + static_cast<std::ptrdiff_t>(pairs_.size()), required_m_.end(),
+              0.0);  // the padding, which the pass below turns into S
     // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it; the padding too.
     for (std::size_t b = 0; b < required_m_.size(); b += kPairBlock) {
       double* r = required_m_.data() + b;

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 namespace capwatch::kinematics {
@@ -39,22 +40,39 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
   return path;
 }
 
-// Whether two robots walk the same chain (everything but the base pose and the base capsule).
+// Bit for bit (so that -0 and +0, which == calls equal, are told apart: a walk of one robot's
+// values for another must give that robot's bits).
+bool same_bits(const double* x, const double* y, std::size_t n) {
+  return n == 0 || std::memcmp(x, y, n * sizeof(double)) == 0;
+}
+bool same_bits(double x, double y) { return same_bits(&x, &y, 1); }
+template <int kRows, int kCols>
+bool same_bits(const Eigen::Matrix<double, kRows, kCols>& x,
+               const Eigen::Matrix<double, kRows, kCols>& y) {
+  return same_bits(x.data(), y.data(), static_cast<std::size_t>(kRows * kCols));
+}
+bool same_bits(const std::vector<double>& x, const std::vector<double>& y) {
+  return x.size() == y.size() && same_bits(x.data(), y.data(), x.size());
+}
+
+// Whether two robots walk the same chain (everything but the base pose and the base capsule),
+// bit for bit.
 bool same_walk(const auto& a, const auto& b) {
   if (a.joints.size() != b.joints.size()) return false;
   for (std::size_t i = 0; i < a.joints.size(); ++i) {
     const auto &x = a.joints[i], &y = b.joints[i];
-    if (x.R_PJ != y.R_PJ || x.p_PJ != y.p_PJ || x.axis_J != y.axis_J || x.rotates != y.rotates ||
-        x.translates != y.translates || x.prismatic != y.prismatic ||
-        x.axis_index != y.axis_index || x.axis_sign != y.axis_sign) {
+    if (!same_bits(x.R_PJ, y.R_PJ) || !same_bits(x.p_PJ, y.p_PJ) ||
+        !same_bits(x.axis_J, y.axis_J) || x.rotates != y.rotates || x.translates != y.translates || x.prismatic != y.prismatic ||
+        x.axis_index != y.axis_index || !same_bits(x.axis_sign, y.axis_sign)) {
       return false;
     }
   }
-  return a.p_JF == b.p_JF && a.flange_translates == b.flange_translates &&
+  return same_bits(a.p_JF, b.p_JF) && a.flange_translates == b.flange_translates &&
          a.skip_last_turn == b.skip_last_turn &&
-         a.last_link_extension_m == b.last_link_extension_m && a.link_radius_m == b.link_radius_m &&
-         a.tool == b.tool && a.tool_length_m == b.tool_length_m &&
-         a.tool_radius_m == b.tool_radius_m && a.base == b.base;
+         same_bits(a.last_link_extension_m, b.last_link_extension_m) &&
+         same_bits(a.link_radius_m, b.link_radius_m) && a.tool == b.tool &&
+         same_bits(a.tool_length_m, b.tool_length_m) &&
+         same_bits(a.tool_radius_m, b.tool_radius_m) && a.base == b.base;
 }
 
 }  // namespace
@@ -146,7 +164,8 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     }
     fast_.push_back(std::move(f));
   }
-  // Robots of one model walk side by side in the lanes (whole blocks, below); the others alone.
+  // Robots of one model walk side by side in the lanes (whole blocks, below); the others without
+  // lanes, two by two where two share their walk (at the end).
   struct Model {
     config_lanes::Chain chain;  // the lane chain of its first robot, which the others share
     std::vector<std::size_t> members;

@@ -107,8 +107,8 @@ struct RobotGroup {
   /// R_W0[(block * 9 + 3 * r + c) * kLaneBlock + lane], its position at
   /// p_W0[(block * 3 + k) * kLaneBlock + lane].
   std::vector<double> R_W0, p_W0;
-  /// The radius of each capsule of a robot: links, then the tool (the base capsule, in base_W,
-  /// has its own).
+  /// The radius of each capsule of a robot in component order (FastChain::radii): links, the
+  /// tool, the base; the walk reads the links' and the tool's, the base capsule is base_W.
   std::vector<double> radius_m;
 };
 

@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <new>
 
 
@@ -322,6 +323,25 @@ TEST(Watchdog, StepAllocatesNothing) {
   const long before = testing::allocations();
   for (int i = 0; i < 100; ++i) w.step(i % 3 ? a : b, kDt);
   EXPECT_EQ(testing::allocations() - before, 0);
+}
+
+TEST(Watchdog, RefusesAResponseTimeOrReserveThatIsNotFiniteAndNonNegative) {
+  // An infinite t_r would give a still pair the velocity term inf * 0 = NaN: a margin that never
+  // decides, hence GO without a distance to justify it. Such settings are refused at construction.
+  for (const double bad : {-0.1, std::numeric_limits<double>::infinity(),
+                           std::numeric_limits<double>::quiet_NaN()}) {
+    for (const bool response : {true, false}) {
+      WatchdogConfig cfg;
+      (response ? cfg.response_time_s : cfg.safety_m) = bad;
+      EXPECT_THROW(Watchdog(cfg, std::make_unique<ExactBackend>(), nullptr, {{0, 1}}, 2),
+                   std::invalid_argument)
+          << (response ? "response time " : "safety reserve ") << bad;
+    }
+  }
+  WatchdogConfig ok;
+  ok.response_time_s = 0.0;
+  ok.safety_m = 0.0;
+  EXPECT_NO_THROW(Watchdog(ok, std::make_unique<ExactBackend>(), nullptr, {{0, 1}}, 2));
 }
 
 TEST(Watchdog, PolicyAndCriterionNamesRoundTrip) {

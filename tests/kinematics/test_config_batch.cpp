@@ -120,6 +120,49 @@ Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
   return Cell("mixed", std::move(robots));
 }
 
+// A cell that interleaves two models, neither of which the lanes take: `odd`, a slider carrying
+// a turn about a general axis and a turn about z whose flange is off that axis (so the last turn
+// is walked), with a tool and a base capsule, and the IRB 120 of the URDF. Robots odd, irb, odd,
+// irb, irb: the twos are robots 0 and 2 (with a robot of another model, and other joint and
+// component offsets, between them) and 1 and 3; robot 4 walks alone.
+Cell interleaved_cell() {
+  const testing::TempDir dir;
+  const std::string urdf = dir.file("odd.urdf", R"(<robot name="odd">
+  <link name="base"/><link name="carriage"/><link name="arm"/><link name="hand"/><link name="tip"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/>
+    <origin xyz="0 0 0.1"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" velocity="0.5" effort="0"/></joint>
+  <joint name="tilt" type="revolute"><parent link="carriage"/><child link="arm"/>
+    <origin xyz="0 0 0.4"/><axis xyz="0.6 0 0.8"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
+  <joint name="turn" type="revolute"><parent link="arm"/><child link="hand"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
+  <joint name="flange" type="fixed"><parent link="hand"/><child link="tip"/><origin xyz="0.2 0.05 0"/></joint>
+</robot>)");
+  const std::string spec = dir.file("odd.capsules.ini", R"([links]
+link1_radius_m = 0.12
+link2_radius_m = 0.09
+link3_radius_m = 0.05
+[tool]
+length_m = 0.1
+radius_m = 0.02
+[base]
+p0_m = 0,0,0
+p1_m = 0,0,0.1
+radius_m = 0.15
+)");
+  const RobotModel odd = RobotModel::load(urdf, spec);
+  const RobotModel irb =
+      RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120.capsules.ini"));
+  std::vector<CellRobot> robots;
+  for (int r = 0; r < 5; ++r) {
+    const double a = 1.3 * r;
+    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+    X_WB.translate(Eigen::Vector3d(1.2 * std::cos(a), 1.2 * std::sin(a), 0.02 * r))
+        .rotate(Eigen::AngleAxisd(a, Eigen::Vector3d(0.1, 0.3, 1.0).normalized()));
+    robots.push_back({"r" + std::to_string(r), r == 0 || r == 2 ? odd : irb, X_WB});
+  }
+  return Cell("interleaved", std::move(robots));
+}
+
 // Configuration s of a walk test: within the joint limits, and every third anywhere in [-60, 60] rad.
 std::vector<double> walk_test_configuration(const Cell& cell, Rng& rng, int s) {
   std::vector<double> q;
@@ -201,8 +244,10 @@ TEST(CellFastPath, RobotsWalkedTwoByTwoGiveTheBitsOfAWalkAlone) {
   // joint limits and (one in three) anywhere in [-60, 60] rad. Cells: the paper's (one two), its
   // tool variant (link 6 with a tool segment), 1 + 2 + 3 robots of three models (a model alone; a
   // two of DH robots with fixed joint rotations and base capsules; a two of robots with a tool
-  // capsule and one left over) and 9 + 8 + 8 robots (the lanes take a block of each, one walks
-  // alone). How many robots walk in twos is asserted too, so that the twos do run.
+  // capsule and one left over), 9 + 8 + 8 robots (the lanes take a block of each, one walks
+  // alone), and interleaved_cell (prismatic and general-axis joints, a flange off the last axis,
+  // twos whose members are not neighbours), and two robots whose radii differ only in the sign of
+  // a zero (no two). How many robots walk in twos is asserted too, so that the twos do run.
   struct Case {
     Cell cell;
     std::size_t in_twos;
@@ -213,6 +258,23 @@ TEST(CellFastPath, RobotsWalkedTwoByTwoGiveTheBitsOfAWalkAlone) {
   cases.push_back({mixed_cell(1, 2, 3), 4});
   // With lanes, 8 + 8 + 8 of these walk in lanes and the ninth alone; without, 8 + 4 + 4 twos.
   cases.push_back({mixed_cell(9, 8, 8), exact_simd_targets().empty() ? 24u : 0u});
+  cases.push_back({interleaved_cell(), 4});
+  {
+    // Two IRB 120 whose capsule files differ only in the sign of a zero radius: == calls them
+    // equal, but a walk of one for the other would write the other's zero, so they walk alone.
+    const testing::TempDir dir;
+    const std::string links = "[links]\nlink1_radius_m = 0.1\nlink2_radius_m = 0.1\n"
+                              "link3_radius_m = 0.1\nlink4_radius_m = 0.1\nlink5_radius_m = 0.1\n";
+    const std::string plus = dir.file("plus.ini", links + "link6_radius_m = 0\n");
+    const std::string minus = dir.file("minus.ini", links + "link6_radius_m = -0\n");
+    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+    X_WB.translate(Eigen::Vector3d(1.0, 0.0, 0.0));
+    std::vector<CellRobot> robots;
+    robots.push_back(
+        {"plus", RobotModel::load(testing::kUrdf, plus), Eigen::Isometry3d::Identity()});
+    robots.push_back({"minus", RobotModel::load(testing::kUrdf, minus), X_WB});
+    cases.push_back({Cell("signed zeros", std::move(robots)), 0});
+  }
   for (const Case& c : cases) {
     const Cell& cell = c.cell;
     ASSERT_EQ(cell.robots_walked_in_twos(), c.in_twos) << cell.source();

@@ -115,8 +115,9 @@ TEST(SinCos, AgreesWithTheCLibraryToOneUlpOnJointAnglesAndTwoBeyond) {
 
 TEST(SinCos, KnownBitsThatEveryCpuLevelComputes) {
   // Known answers: the bits sin_cos gave when it was written, the same from the baseline, the
-  // x86-64-v3 and the x86-64-v4 clones and from clang (checked then). A build that fuses a*b + c
-  // (without -ffp-contract=off), reorders the series or changes a constant changes them.
+  // x86-64-v3 and the x86-64-v4 clones and from clang (checked then), the last two with the
+  // series in Estrin's scheme. A build that fuses a*b + c (without -ffp-contract=off), sums the
+  // series in another order or changes a constant changes them.
   struct Known {
     double x;
     std::uint64_t sin_bits, cos_bits;
@@ -131,14 +132,21 @@ TEST(SinCos, KnownBitsThatEveryCpuLevelComputes) {
       {0x1.869fe66666666p+16, 0x3fc152d095f16415u, 0xbfefb4a09c5331fdu},
       {0x1.6c6cbc45dc8dep+5, 0x3ff0000000000000u, 0xbc26d61b58c99c43u},
       {0x1.8p-30, 0x3e18000000000000u, 0x3ff0000000000000u},
+      // Two where the series summed by Horner's rule gives another last bit (sin ...0601, cos
+      // ...056a): these pin Estrin's scheme.
+      {0x1.000000000000ap-1, 0x3fdeaee8744b0602u, 0x3fec1528065b7d4bu},
+      {0x1.00000000000acp+0, 0x3feaed548f090da8u, 0x3fe14a280fb5056bu},
   };
   std::vector<double> x;
   for (const Known& k : known) x.push_back(k.x);
   // Padded to whole vectors and beyond, so that the vector path and the remainder both answer.
-  for (int i = 0; i < 2; ++i) x.insert(x.end(), x.begin(), x.begin() + 9);
+  const std::size_t count = x.size();
+  for (int i = 0; i < 2; ++i) {
+    x.insert(x.end(), x.begin(), x.begin() + static_cast<std::ptrdiff_t>(count));
+  }
   const SinCos ours = run(x);
   for (std::size_t i = 0; i < x.size(); ++i) {
-    const Known& k = known[i % 9];
+    const Known& k = known[i % count];
     EXPECT_EQ(std::bit_cast<std::uint64_t>(ours.s[i]), k.sin_bits) << std::hexfloat << k.x;
     EXPECT_EQ(std::bit_cast<std::uint64_t>(ours.c[i]), k.cos_bits) << std::hexfloat << k.x;
   }

@@ -175,8 +175,8 @@ class Cell {
   // sine and cosine the fast path does not use).
   std::vector<double> turn_sign_;
   // The robots the lanes walk, in groups of one model (none in a build without SIMD), and those
-  // walked one at a time (fewer than a block of their model left, a general joint axis, a long
-  // chain).
+  // walked without lanes (fewer than a block of their model left, a general joint axis, a long
+  // chain): two by two or alone, below.
   std::shared_ptr<const std::vector<config_lanes::RobotGroup>> robot_lanes_;
   std::vector<std::size_t> walked_alone_;
   // walked_alone_ as capsules_W walks it: in twos (robots that share their walk), or one by one.
