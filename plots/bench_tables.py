@@ -96,10 +96,18 @@ def main():
         batch_ns = [b["ns_per_pair"] if b and "ns_per_pair" in b else None for b in batch]
         rows.append([f"`{be}`"] + [fmt(v) for v in call_ns] + [fmt(v) for v in batch_ns] +
                     [fmt(ratio(fcl_ns, call_ns[0])), fmt(ratio(fcl_ns, batch_ns[0]))])
+    kernel = [dist.get(f"segment_kernel/exact/{s}") for s in sets]
+    if any(kernel):
+        kernel_ns = [ns(k) if k else None for k in kernel]
+        rows.append(["`exact` kernel alone"] + [fmt(v) for v in kernel_ns] + ["—"] * 3 +
+                    [fmt(ratio(fcl_ns, kernel_ns[0])), "—"])
     md.append("## Distance (ns per pair)\n")
     md.append("`distance/<backend>/<set>`: one `distance()` call (CPU time per call); `distance_batch/<backend>/<set>`: "
               "one `signed_distance_batch()` of 4096 pairs (counter `ns_per_pair`, thread CPU "
-              "time). The ratios divide `distance/fcl/random` by the random set's figure.\n")
+              "time). The ratios divide `distance/fcl/random` by the random set's figure. "
+              "*`exact` kernel alone* (`segment_kernel/exact/<set>`) is the exact method's "
+              "arithmetic without the backend interface, the input validation and the result "
+              "check that every `distance()` call has: the floor of the per-call figure.\n")
     md.append(table(["backend"] + [f"call {s}" for s in sets] + [f"batch {s}" for s in sets] +
                     ["fcl call / call", "fcl call / batch"], rows))
 

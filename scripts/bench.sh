@@ -29,8 +29,9 @@ run() {  # run NAME FILTER
   "$BUILD/experiments/bench/$1" --benchmark_filter="$2" --benchmark_min_time="$MIN_TIME" \
     --benchmark_format=json --benchmark_out="$OUT/$1.json" --benchmark_out_format=json >/dev/null
 }
-# Per-call and batch distances on the three pair sets (the guarded round trips are left out).
-run capwatch_bench_distance "^distance(_batch)?/($B)[/@]"
+# Per-call and batch distances on the three pair sets, and the exact kernel alone (the guarded
+# round trips are left out).
+run capwatch_bench_distance "^distance(_batch)?/($B)[/@]|^segment_kernel/"
 run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/"
 run capwatch_bench_kinematics '.'
 # The whole offline job of the two-robot cell: generation, ground truth and replay of 100 seeded

@@ -5,8 +5,12 @@
 //    counter ns_per_pair. The exact backend's kernel runs on the SIMD target in the context line
 //    exact_simd_target; CAPWATCH_SIMD=<target> forces a lower one (see exact_simd.hpp);
 //  - distance_batch/exact@<target>/<set>: the same on each SIMD target this CPU supports, forced
-//    for the benchmark only, so that one run compares them all.
+//    for the benchmark only, so that one run compares them all;
+//  - segment_kernel/exact/<set>: the exact method's arithmetic alone (segment_closest_points: no
+//    backend interface, no input validation, no result check), one call per iteration, for what
+//    distance/exact/<set> adds around it.
 #include "capwatch/backends/all.hpp"
+#include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/pair_sets.hpp"
@@ -37,6 +41,18 @@ void bench_calls(benchmark::State& state, const std::string& backend_name,
     i = (i + 1 == pairs.size()) ? 0 : i + 1;
   }
   // One iteration is one pair: the reported time per iteration is ns per pair.
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+
+void bench_segment_kernel(benchmark::State& state, const std::string& set_name) {
+  const auto pairs = capwatch::pair_set(set_name, kPairs, kSeed);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto& p = pairs[i];
+    benchmark::DoNotOptimize(
+        capwatch::segment_closest_points(p.a.p0_W, p.a.p1_W, p.b.p0_W, p.b.p1_W));
+    i = (i + 1 == pairs.size()) ? 0 : i + 1;
+  }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
@@ -137,6 +153,10 @@ int main(int argc, char** argv) {
                                    set)
           ->Unit(benchmark::kNanosecond);
     }
+  }
+  for (const std::string set : {"random", "near_parallel", "overlapping"}) {
+    benchmark::RegisterBenchmark(("segment_kernel/exact/" + set).c_str(), bench_segment_kernel, set)
+        ->Unit(benchmark::kNanosecond);
   }
   for (const std::string& name : registry.names()) {
     // Real time: the work is in the worker process, which the CPU timer of this one does not see.
