@@ -27,12 +27,13 @@ constexpr std::array<std::pair<StopReason, std::string_view>, 6> kReasons{{
     {StopReason::backend_failure, "backend_failure"},
 }};
 
-// margins_ and required_m_ hold whole blocks of kPairBlock pairs, so that eq. (3)'s square-root
-// pass and the search for the smallest margin run whole vectors (AVX-512: one block): the
-// padding's margins are +inf, never the smallest, and never written; its right sides are
-// computed from |dv|^2 = 0 and never read.
-constexpr std::size_t kPairBlock = 8;
-std::size_t padded_pairs(std::size_t n) { return (n + kPairBlock - 1) / kPairBlock * kPairBlock; }
+// margins_ and required_m_ hold whole blocks of kPairBlock pairs, padded as a CapsuleBuffer's
+// arrays are (whole vectors of the widest CPU level), so that eq. (3)'s square-root pass and the
+// search for the smallest margin run whole vectors: the padding's margins are +inf, never the
+// smallest, and never written; its right sides are computed from |dv|^2 = 0 and never read.
+constexpr std::size_t kPairBlock = CapsuleBuffer::kPadding;
+static_assert(kPairBlock > 0 && (kPairBlock & (kPairBlock - 1)) == 0,
+              "the smallest margin's running minima are halved down to one");
 
 bool is_skip(Status s) {
   return s == Status::ill_conditioned || s == Status::parallel || s == Status::degenerate;
@@ -161,15 +162,16 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       num_capsules_(num_capsules),
       distance_m_(pairs_.size(), DistanceResult::kNaN),
       status_(pairs_.size(), Status::failed),
-      margins_(padded_pairs(pairs_.size()), std::numeric_limits<double>::infinity()),
-      required_m_(padded_pairs(pairs_.size()), 0.0),
+      margins_(CapsuleBuffer::padded_size(pairs_.size()),
+               std::numeric_limits<double>::infinity()),
+      required_m_(CapsuleBuffer::padded_size(pairs_.size()), 0.0),
       used_m_(pairs_.size(), DistanceResult::kNaN),
       state_(pairs_.size()),
       answered_m_(pairs_.size(), DistanceResult::kNaN),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
       crit_step_W_(num_capsules) {
-  std::fill_n(margins_.begin(), pairs_.size(), DistanceResult::kNaN);
+  forget_margins();  // the pairs' margins NaN, the padding's +inf
   if (!backend_) throw std::invalid_argument("Watchdog: no backend");
   for (const PairIndex& p : pairs_) {
     if (p.a >= num_capsules_ || p.b >= num_capsules_) {

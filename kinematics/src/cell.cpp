@@ -62,7 +62,8 @@ bool same_walk(const auto& a, const auto& b) {
   for (std::size_t i = 0; i < a.joints.size(); ++i) {
     const auto &x = a.joints[i], &y = b.joints[i];
     if (!same_bits(x.R_PJ, y.R_PJ) || !same_bits(x.p_PJ, y.p_PJ) ||
-        !same_bits(x.axis_J, y.axis_J) || x.rotates != y.rotates || x.translates != y.translates || x.prismatic != y.prismatic ||
+        !same_bits(x.axis_J, y.axis_J) || x.rotates != y.rotates ||
+        x.translates != y.translates || x.prismatic != y.prismatic ||
         x.axis_index != y.axis_index || !same_bits(x.axis_sign, y.axis_sign)) {
       return false;
     }
@@ -164,39 +165,42 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     }
     fast_.push_back(std::move(f));
   }
-  // Robots of one model walk side by side in the lanes (whole blocks, below); the others without
-  // lanes, two by two where two share their walk (at the end).
+  // Robots that share their walk (same_walk) form a model. Of a model the lanes can walk, whole
+  // blocks of kLaneBlock robots go side by side in SIMD lanes; fewer robots walk faster without
+  // them (the lanes' gathering and scattering cost more than they save for two robots; see
+  // docs/design.md). The others walk two by two (one loop advances both, so that their dependent
+  // products overlap), an odd one alone.
   struct Model {
-    config_lanes::Chain chain;  // the lane chain of its first robot, which the others share
+    bool lanes = false;
+    config_lanes::Chain chain;  // the lane chain its robots share, when lanes
     std::vector<std::size_t> members;
   };
   std::vector<Model> models;
   for (std::size_t r = 0; r < robots_.size(); ++r) {
-    config_lanes::Chain chain;
-    const bool lanes = config_lanes::available() && lane_chain(r, chain) &&
-                       fast_[r].joints.size() <= config_lanes::kMaxLaneJoints;
-    auto same = std::find_if(models.begin(), models.end(), [&](const Model& m) {
+    const auto same = std::find_if(models.begin(), models.end(), [&](const Model& m) {
       return same_walk(fast_[m.members.front()], fast_[r]);
     });
-    if (!lanes) {
-      walked_alone_.push_back(r);
-    } else if (same == models.end()) {
-      models.push_back({std::move(chain), {r}});
-    } else {
+    if (same != models.end()) {
       same->members.push_back(r);
+      continue;
     }
+    Model m;
+    m.lanes = config_lanes::available() && lane_chain(r, m.chain) &&
+              fast_[r].joints.size() <= config_lanes::kMaxLaneJoints;
+    m.members = {r};
+    models.push_back(std::move(m));
   }
-  // Whole blocks of kLaneBlock robots only: fewer robots walk faster alone (the lanes' gathering
-  // and scattering cost more than they save for two robots; see docs/design.md).
   auto groups = std::make_shared<std::vector<config_lanes::RobotGroup>>();
   constexpr std::size_t kBlock = config_lanes::kLaneBlock;
   for (Model& model : models) {
     std::vector<std::size_t>& members = model.members;
-    const std::size_t in_blocks = members.size() / kBlock * kBlock;
-    walked_alone_.insert(walked_alone_.end(), members.begin() + static_cast<std::ptrdiff_t>(in_blocks),
-                         members.end());
+    const std::size_t in_blocks = model.lanes ? members.size() / kBlock * kBlock : 0;
+    for (std::size_t k = in_blocks; k + 1 < members.size(); k += 2) {
+      walked_in_twos_.push_back({members[k], members[k + 1]});
+    }
+    if ((members.size() - in_blocks) % 2 == 1) walked_one_by_one_.push_back(members.back());
+    if (in_blocks == 0) continue;
     members.resize(in_blocks);
-    if (members.empty()) continue;
     config_lanes::RobotGroup g;
     g.chain = std::move(model.chain);
     const std::size_t blocks = in_blocks / kBlock;
@@ -220,23 +224,7 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     g.radius_m = fast_[members.front()].radii();  // the base's, last, goes unread (base_W)
     groups->push_back(std::move(g));
   }
-  std::sort(walked_alone_.begin(), walked_alone_.end());
   if (!groups->empty()) robot_lanes_ = std::move(groups);
-  // The robots outside the lanes walk two by two where two share their walk (their dependent
-  // products then overlap), the rest one at a time.
-  std::vector<std::size_t> left = walked_alone_;
-  while (!left.empty()) {
-    const std::size_t r = left.front();
-    left.erase(left.begin());
-    const auto mate = std::find_if(left.begin(), left.end(),
-                                   [&](std::size_t m) { return same_walk(fast_[r], fast_[m]); });
-    if (mate == left.end()) {
-      walked_one_by_one_.push_back(r);
-    } else {
-      walked_in_twos_.push_back({r, *mate});
-      left.erase(mate);
-    }
-  }
 }
 
 bool Cell::lane_chain(std::size_t r, config_lanes::Chain& c) const {

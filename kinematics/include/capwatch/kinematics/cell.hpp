@@ -117,7 +117,9 @@ class Cell {
   void capsules_W_generic(std::span<const double> q, CellState& state,
                           std::span<Capsule> out) const;
   /// How many robots capsules_W walks in lanes (0 in a build without SIMD).
-  std::size_t robots_in_lanes() const { return robots_.size() - walked_alone_.size(); }
+  std::size_t robots_in_lanes() const {
+    return robots_.size() - 2 * walked_in_twos_.size() - walked_one_by_one_.size();
+  }
   /// How many of the others capsules_W walks two by two (robots that share their chain: one loop
   /// advances both, each with a walk alone's operations, so the two chains of dependent products
   /// overlap); the rest walk one at a time.
@@ -176,10 +178,8 @@ class Cell {
   std::vector<double> turn_sign_;
   // The robots the lanes walk, in groups of one model (none in a build without SIMD), and those
   // walked without lanes (fewer than a block of their model left, a general joint axis, a long
-  // chain): two by two or alone, below.
+  // chain): in twos of one model, or one by one.
   std::shared_ptr<const std::vector<config_lanes::RobotGroup>> robot_lanes_;
-  std::vector<std::size_t> walked_alone_;
-  // walked_alone_ as capsules_W walks it: in twos (robots that share their walk), or one by one.
   std::vector<std::array<std::size_t, 2>> walked_in_twos_;
   std::vector<std::size_t> walked_one_by_one_;
   /// Robot r's fast chain as the lane kernels read it; false when it has a joint about a general
