@@ -406,81 +406,179 @@ void Cell::capsules_W_scalar(std::span<const double> q, CellState& state,
   }
 }
 
+namespace {
+
+// The values of a walk: one robot's, a plain double (K = 1), or K robots' side by side, one per lane
+// of a GCC vector (K = 2, 128 bits: one SSE register). Every operation of the walk is an IEEE
+// operation on each lane (no lane reads another, nothing is fused: -ffp-contract=off for this
+// file), so a robot gets the same bits in a lane as alone, and two robots cost one operation.
+template <std::size_t K>
+struct WalkValues;
+template <>
+struct WalkValues<1> {
+  using T = double;
+  template <class F>
+  static T each(F&& value_of) {
+    return value_of(std::size_t{0});
+  }
+  static double lane(T x, std::size_t) { return x; }
+};
+template <>
+struct WalkValues<2> {
+  typedef double T __attribute__((vector_size(16)));
+  // In registers (two values, one vector): not through memory, whose two stores and one load of
+  // both would wait for the stores to reach the cache.
+  template <class F>
+  static T each(F&& value_of) {
+    return T{value_of(std::size_t{0}), value_of(std::size_t{1})};
+  }
+  static double lane(T x, std::size_t k) { return x[k]; }
+};
+
+// sum_k row[k] * c[k], the terms added in order of k.
+template <class T>
+T row_times(const T (&row)[3], const double c0, const double c1, const double c2) {
+  return row[0] * c0 + row[1] * c1 + row[2] * c2;
+}
+
+// R * R_PJ of a fixed joint rotation R_PJ, out of the walk's loop, whose registers it would
+// otherwise crowd (the URDF IRB 120 of the paper's cell has none; a DH chain has one per joint).
+template <std::size_t K>
+[[gnu::noinline]] void fixed_turn(typename WalkValues<K>::T (&R)[3][3], const Eigen::Matrix3d& R_PJ) {
+  typename WalkValues<K>::T turned[3][3];
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) {
+      turned[r][col] = row_times(R[r], R_PJ(0, col), R_PJ(1, col), R_PJ(2, col));
+    }
+  }
+  std::copy(&turned[0][0], &turned[0][0] + 9, &R[0][0]);
+}
+
+// R * the turn of each robot's joint i about the general axis `axis` (rare), out of the loop.
+template <std::size_t K>
+[[gnu::noinline]] void general_turn(typename WalkValues<K>::T (&R)[3][3], const Eigen::Vector3d& axis,
+                                    const double* q, const std::array<std::size_t, K>& first_joint,
+                                    std::size_t i) {
+  using W = WalkValues<K>;
+  std::array<Eigen::Matrix3d, K> turn;
+  for (std::size_t k = 0; k < K; ++k) {
+    turn[k] = Eigen::AngleAxisd(q[first_joint[k] + i], axis).toRotationMatrix();
+  }
+  typename W::T turned[3][3];
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) {
+      const auto m = [&](int a) { return W::each([&](std::size_t k) { return turn[k](a, col); }); };
+      turned[r][col] = R[r][0] * m(0) + R[r][1] * m(1) + R[r][2] * m(2);
+    }
+  }
+  std::copy(&turned[0][0], &turned[0][0] + 9, &R[0][0]);
+}
+
+}  // namespace
+
 template <std::size_t K>
 void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q, const double* sn,
                           const double* cs, Capsule* out) const {
   // The robots share their walk (same_walk): the chain of rs[0] gives the joints, each robot its
-  // base frame, joint offset and capsules. The K walks advance joint by joint together, each with
-  // the operations of a walk alone (so the same values), so that their chains of dependent
-  // products overlap instead of following one another.
+  // base frame, joint offset and capsules. The K walks advance joint by joint together in the
+  // lanes of WalkValues<K>, each with the operations of a walk alone (so the same values): every
+  // product of a row and a vector adds its three terms in order (row_times), as the robot lanes
+  // do (config_lanes-inl.h, which drop the zero terms: the same values but for the sign of a zero).
+  using W = WalkValues<K>;
+  using T = typename W::T;
   const FastChain& f = fast_[rs[0]];
   const std::size_t n = f.joints.size();
-  // The running frames, joint i after its motion (as in SerialChain::forward, same products).
-  std::array<Eigen::Matrix3d, K> R;
-  std::array<Eigen::Vector3d, K> p, axis_W;
-  std::array<const double*, K> qr, sr, cr;
-  std::array<Capsule*, K> c;
+  std::array<std::size_t, K> first_joint{};
+  std::array<Capsule*, K> c{};
   for (std::size_t k = 0; k < K; ++k) {
-    const std::size_t r = rs[k];
-    R[k] = fast_[r].R_W0;
-    p[k] = fast_[r].p_W0;
-    axis_W[k] = Eigen::Vector3d::UnitZ();
-    const std::size_t j = robots_[r].first_joint;
-    qr[k] = q + j;
-    sr[k] = sn + j;
-    cr[k] = cs + j;
-    c[k] = out + robots_[r].first_component;
+    first_joint[k] = robots_[rs[k]].first_joint;
+    c[k] = out + robots_[rs[k]].first_component;
+  }
+  // One value per robot of a per-robot quantity.
+  const auto each = [](auto&& value_of) { return W::each(value_of); };
+  const auto joint_value = [&](const double* values, std::size_t i) {
+    return each([&](std::size_t k) { return values[first_joint[k] + i]; });
+  };
+  const auto store_p0 = [&](const T (&x)[3], std::size_t i) {
+    for (std::size_t k = 0; k < K; ++k) {
+      c[k][i].p0_W = Eigen::Vector3d(W::lane(x[0], k), W::lane(x[1], k), W::lane(x[2], k));
+    }
+  };
+  const auto store_p1 = [&](const T (&x)[3], std::size_t i) {
+    for (std::size_t k = 0; k < K; ++k) {
+      c[k][i].p1_W = Eigen::Vector3d(W::lane(x[0], k), W::lane(x[1], k), W::lane(x[2], k));
+    }
+  };
+  // The running frame, joint i after its motion (as SerialChain::forward), row by row.
+  T R[3][3], p[3], axis_W[3];
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) {
+      R[r][col] = each([&](std::size_t k) { return fast_[rs[k]].R_W0(r, col); });
+    }
+    p[r] = each([&](std::size_t k) { return fast_[rs[k]].p_W0[r]; });
   }
   for (std::size_t i = 0; i < n; ++i) {
     const FastJoint& j = f.joints[i];
     if (i > 0) {
       if (j.translates) {
-        for (std::size_t k = 0; k < K; ++k) p[k] += R[k] * j.p_PJ;
+        for (int r = 0; r < 3; ++r) {
+          p[r] = p[r] + row_times(R[r], j.p_PJ[0], j.p_PJ[1], j.p_PJ[2]);
+        }
       }
-      if (j.rotates) {
-        for (std::size_t k = 0; k < K; ++k) R[k] = R[k] * j.R_PJ;
-      }
+      if (j.rotates) fixed_turn<K>(R, j.R_PJ);
     }
-    for (std::size_t k = 0; k < K; ++k) {
-      axis_W[k] = j.axis_index >= 0 ? Eigen::Vector3d(j.axis_sign * R[k].col(j.axis_index))
-                                    : Eigen::Vector3d(R[k] * j.axis_J);
-      c[k][i].p0_W = p[k];
-      if (i > 0) c[k][i - 1].p1_W = p[k];
-      c[k][i].radius_m = f.link_radius_m[i];
+    for (int r = 0; r < 3; ++r) {
+      axis_W[r] = j.axis_index < 0 ? row_times(R[r], j.axis_J[0], j.axis_J[1], j.axis_J[2])
+                  : j.axis_sign < 0.0 ? -R[r][j.axis_index]
+                                      : R[r][j.axis_index];
     }
+    store_p0(p, i);
+    if (i > 0) store_p1(p, i - 1);
+    for (std::size_t k = 0; k < K; ++k) c[k][i].radius_m = f.link_radius_m[i];
     if (j.prismatic) {
-      for (std::size_t k = 0; k < K; ++k) p[k] += qr[k][i] * axis_W[k];
+      const T qi = joint_value(q, i);
+      for (int r = 0; r < 3; ++r) p[r] = qi * axis_W[r] + p[r];
     } else if (i + 1 == n && f.skip_last_turn) {
       break;
     } else if (j.axis_index >= 0) {
+      // A turn about a coordinate axis turns the other two columns.
       const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
-      for (std::size_t k = 0; k < K; ++k) {
-        const Eigen::Vector3d a = R[k].col(u), b = R[k].col(v);
-        R[k].col(u) = cr[k][i] * a + sr[k][i] * b;
-        R[k].col(v) = cr[k][i] * b - sr[k][i] * a;
+      const T cosine = joint_value(cs, i), sine = joint_value(sn, i);
+      for (int r = 0; r < 3; ++r) {
+        const T a = R[r][u], b = R[r][v];
+        R[r][u] = cosine * a + sine * b;
+        R[r][v] = cosine * b - sine * a;
       }
     } else {
-      for (std::size_t k = 0; k < K; ++k) {
-        R[k] = R[k] * Eigen::AngleAxisd(qr[k][i], j.axis_J).toRotationMatrix();
-      }
+      general_turn<K>(R, j.axis_J, q, first_joint, i);
     }
   }
-  for (std::size_t k = 0; k < K; ++k) {
-    const Eigen::Vector3d p_flange =
-        f.flange_translates ? Eigen::Vector3d(p[k] + R[k] * f.p_JF) : p[k];
-    // Link N ends at the flange, or beyond it along the last axis when it carries a tool segment
-    // (RobotModel::capsules).
-    c[k][n - 1].p1_W = f.last_link_extension_m != 0.0
-                           ? Eigen::Vector3d(p_flange + f.last_link_extension_m * axis_W[k])
-                           : p_flange;
-    std::size_t next = n;
-    if (f.tool) {
-      c[k][next].p0_W = p_flange;
-      c[k][next].p1_W = p_flange + f.tool_length_m * axis_W[k];
-      c[k][next].radius_m = f.tool_radius_m;
-      ++next;
+  T flange[3] = {p[0], p[1], p[2]};
+  if (f.flange_translates) {
+    for (int r = 0; r < 3; ++r) {
+      flange[r] = p[r] + row_times(R[r], f.p_JF[0], f.p_JF[1], f.p_JF[2]);
     }
-    if (f.base) c[k][next] = fast_[rs[k]].base_W;
+  }
+  // Link N ends at the flange, or beyond it along the last axis when it carries a tool segment
+  // (RobotModel::capsules).
+  if (f.last_link_extension_m != 0.0) {
+    T end[3];
+    for (int r = 0; r < 3; ++r) end[r] = f.last_link_extension_m * axis_W[r] + flange[r];
+    store_p1(end, n - 1);
+  } else {
+    store_p1(flange, n - 1);
+  }
+  std::size_t next = n;
+  if (f.tool) {
+    T tip[3];
+    for (int r = 0; r < 3; ++r) tip[r] = f.tool_length_m * axis_W[r] + flange[r];
+    store_p0(flange, next);
+    store_p1(tip, next);
+    for (std::size_t k = 0; k < K; ++k) c[k][next].radius_m = f.tool_radius_m;
+    ++next;
+  }
+  if (f.base) {
+    for (std::size_t k = 0; k < K; ++k) c[k][next] = fast_[rs[k]].base_W;
   }
 }
 

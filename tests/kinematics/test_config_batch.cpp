@@ -177,7 +177,7 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   // capsules_W walks whole blocks of eight robots of one model side by side in SIMD lanes (one
   // robot per lane); capsules_W_scalar walks every robot alone. In 300 seeded configurations per
   // cell, within the joint limits and (one in three) anywhere in [-60, 60] rad: every endpoint of
-  // the lanes is within 1e-14 m of the scalar walk's, the radii are equal, and every SIMD target
+  // the lanes is the scalar walk's (a difference of norm 0), the radii are equal, and every SIMD target
   // of this build gives the first target's bits (memcmp). Cells: the 16-robot ring (two blocks),
   // and a cell of the three models of mixed_cell (link 6 with a tool segment, fixed joint
   // rotations and a base capsule, a tool capsule): 9 + 8 + 8 robots, a block of each and one robot
@@ -227,10 +227,9 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
     }
   }
   exact_simd_force("");
-  // For these models the two walks agree bit for bit: their fixed translations and rotations have
-  // at most two non-zero terms per row, which Eigen and the lanes add alike. A model with a third
-  // term would show Eigen's order of additions, a rounding of the coordinates (hence the 1e-14 m of
-  // the documentation for cells near the origin).
+  // The two walks add each product's terms in the same order; the lanes skip the terms of zero
+  // constants, which can change only the sign of a zero, and no distance sees that: the endpoints
+  // agree exactly, for any model.
   EXPECT_EQ(worst_m, 0.0);
   std::size_t components = 0;
   for (const Cell& cell : cells) components += cell.num_components();
