@@ -124,6 +124,12 @@ def main():
                      fmt(b.get("cycle_p99_ns")),
                      fmt(ratio(base and base.get("cycle_p50_ns"), b.get("cycle_p50_ns")))])
     md.append(table(["benchmark", "pairs", "p50", "p99", "fcl p50 / p50 (inter)"], rows))
+    clock = cyc.get("clock/steady_interval")
+    if clock:
+        md.append(f"Every reading includes the clock's own time: two readings with nothing between "
+                  f"them (`clock/steady_interval`) take p50 {fmt(clock.get('interval_p50_ns'))} ns, "
+                  f"p99 {fmt(clock.get('interval_p99_ns'))} ns. The ratios are of the readings as "
+                  f"they are.\n")
 
     # Configuration batches.
     md.append("## Configuration batches (ns per configuration)\n")

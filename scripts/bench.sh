@@ -32,7 +32,7 @@ run() {  # run NAME FILTER
 # Per-call and batch distances on the three pair sets, and the exact kernel alone (the guarded
 # round trips are left out).
 run capwatch_bench_distance "^distance(_batch)?/($B)[/@]|^segment_kernel/"
-run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/"
+run capwatch_bench_cycle "^cycle/($B)[/@]|^config_batch/|^clock/"
 run capwatch_bench_kinematics '.'
 # The whole offline job of the two-robot cell: generation, ground truth and replay of 100 seeded
 # trajectories on 2 threads, the wall time of each of EVAL_RUNS runs after one warm-up (start-up

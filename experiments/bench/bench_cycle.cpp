@@ -8,6 +8,8 @@
 //    data/cells/<cell>.ini (2 to 16 robots, every cross-robot candidate pair; robot k follows
 //    robot (k mod 2) + 1 of the trajectory) for exact (its best SIMD target), exact@scalar (the
 //    kernel forced onto its portable scalar target), fcl and bullet;
+//  - clock/steady_interval: two steady_clock readings back to back, timed as a cycle is (counters
+//    interval_p50_ns, interval_p99_ns): the clock's own share of every cycle_p50_ns;
 //  - config_batch/<cell>: a configuration batch (kinematics/config_batch.hpp) of 8 seeded random
 //    configurations: FK of the whole cell and the exact signed distance of every cross-robot
 //    candidate pair (the cycle's inter scope) in each (in SIMD lanes, one configuration per lane,
@@ -115,6 +117,28 @@ void bench_cycle(benchmark::State& state, const std::string& backend, capwatch::
   if (!simd_target.empty()) exact_simd_force(start_target == "none" ? "" : start_target);
 }
 
+// What the clock itself adds to a cycle's reading: bench_cycle's two readings with nothing between.
+void bench_clock(benchmark::State& state) {
+  std::vector<double> interval_ns;
+  interval_ns.reserve(1 << 20);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto t1 = std::chrono::steady_clock::now();
+    if (interval_ns.size() < interval_ns.capacity()) {
+      interval_ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    }
+  }
+  std::sort(interval_ns.begin(), interval_ns.end());
+  const auto pct = [&](double p) {
+    return interval_ns.empty()
+               ? 0.0
+               : interval_ns[std::min(interval_ns.size() - 1,
+                                      static_cast<std::size_t>(p * static_cast<double>(interval_ns.size())))];
+  };
+  state.counters["interval_p50_ns"] = pct(0.50);
+  state.counters["interval_p99_ns"] = pct(0.99);
+}
+
 void bench_config_batch(benchmark::State& state, const std::string& cell_name) {
   using namespace capwatch;
   const kinematics::Cell cell = kinematics::Cell::load(kRoot + "/data/cells/" + cell_name + ".ini");
@@ -183,6 +207,7 @@ int main(int argc, char** argv) {
           ->Unit(benchmark::kNanosecond);
     }
   }
+  benchmark::RegisterBenchmark("clock/steady_interval", bench_clock)->Unit(benchmark::kNanosecond);
   for (const std::string cell :
        {"two_irb120", "irb120_ring2", "irb120_ring4", "irb120_ring8", "irb120_ring16"}) {
     benchmark::RegisterBenchmark(("config_batch/" + cell).c_str(), bench_config_batch, cell)
