@@ -27,8 +27,10 @@ capwatch_target_defaults(capwatch_kinematics)
 # trap semantics in its way, every clone vectorises its loop and rounds alike.
 set_source_files_properties(src/sin_cos.cpp PROPERTIES COMPILE_OPTIONS
   "-ffp-contract=off;-fno-math-errno;-fno-trapping-math")
-# cell.cpp's fast walk rounds every product as written whatever -march a build adds, so that robots
-# walked two by two, alone and in the robot lanes (config_lanes.cpp, also unfused) agree.
+# cell.cpp's fast walk rounds every product it writes out as written whatever -march a build adds,
+# so that robots walked two by two, alone and in the robot lanes (config_lanes.cpp, also unfused)
+# agree. (The constructor's Eigen products, which fold the fixed transforms once, may still fuse
+# through Eigen's intrinsics; every walk reads the same folded values.)
 set_source_files_properties(src/cell.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 if(CAPWATCH_WITH_SIMD)
   # The configuration batch's lane kernel: config_lanes.cpp compiles config_lanes-inl.h once per

@@ -451,7 +451,9 @@ template <std::size_t K>
       turned[r][col] = row_times(R[r], R_PJ(0, col), R_PJ(1, col), R_PJ(2, col));
     }
   }
-  std::copy(&turned[0][0], &turned[0][0] + 9, &R[0][0]);
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) R[r][col] = turned[r][col];
+  }
 }
 
 // R * the turn of each robot's joint i about the general axis `axis` (rare), out of the loop.
@@ -471,7 +473,9 @@ template <std::size_t K>
       turned[r][col] = R[r][0] * m(0) + R[r][1] * m(1) + R[r][2] * m(2);
     }
   }
-  std::copy(&turned[0][0], &turned[0][0] + 9, &R[0][0]);
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) R[r][col] = turned[r][col];
+  }
 }
 
 }  // namespace

@@ -93,8 +93,10 @@ inline constexpr std::size_t kMaxLaneJoints = 16;
 /// (Cell::capsules_W). The walk is the configuration lanes' (one chain, lanes across copies of it),
 /// but the lanes differ in their base pose and joint values, the sines and cosines come in
 /// (sin_cos.hpp, the scalar walk's) and nothing is fused, so that every SIMD target computes the
-/// same bits. They are the scalar walk's (Cell::chain_capsules) but for the sign of a zero: both
-/// add a product's terms in order, and the lanes drop the terms of zero constants (tests).
+/// same bits. For finite joint values they are the scalar walk's (Cell::chain_capsules) but for
+/// the sign of a zero: both add a product's terms in order, and the lanes drop the terms of zero
+/// constants (tests). A NaN or infinite joint value (which every caller refuses first) can leave
+/// coordinates finite here that are NaN in the scalar walk, which multiplies it by those zeros.
 struct RobotGroup {
   /// The model's chain. Its R_W0, p_W0, base_W, first_joint and first_component are unused: they
   /// are each robot's, below.

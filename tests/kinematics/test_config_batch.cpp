@@ -163,6 +163,77 @@ radius_m = 0.15
   return Cell("interleaved", std::move(robots));
 }
 
+// `count` robots of a six-joint arm whose every joint origin is rotated and offset on all three
+// axes (every row of every fixed transform has three non-zero terms, which the shipped models
+// never have), its joints about coordinate axes of their frames (so that the lanes take it), a
+// tool, bases around a circle.
+Cell tilted_cell(std::size_t count) {
+  const testing::TempDir dir;
+  std::string urdf = R"(<robot name="tilted"><link name="l0"/>)";
+  const char* axes[6] = {"0 0 1", "0 1 0", "0 -1 0", "1 0 0", "0 1 0", "-1 0 0"};
+  for (int j = 1; j <= 6; ++j) {
+    const double k = 0.1 * j;
+    urdf += "<link name=\"l" + std::to_string(j) + "\"/><joint name=\"j" + std::to_string(j) +
+            "\" type=\"revolute\"><parent link=\"l" + std::to_string(j - 1) +
+            "\"/><child link=\"l" + std::to_string(j) + "\"/><origin xyz=\"" +
+            std::to_string(0.03 + k * 0.1) + " " + std::to_string(-0.02 - k * 0.05) + " " +
+            std::to_string(0.15 + k * 0.2) + "\" rpy=\"" + std::to_string(0.3 - k) + " " +
+            std::to_string(0.2 + k) + " " + std::to_string(-0.4 + k) + "\"/><axis xyz=\"" +
+            axes[j - 1] + "\"/><limit lower=\"-3\" upper=\"3\" velocity=\"1\" effort=\"0\"/></joint>";
+  }
+  urdf += R"(<link name="tip"/><joint name="flange" type="fixed"><parent link="l6"/>)"
+          R"(<child link="tip"/><origin xyz="0.05 0.04 0.03" rpy="0.1 0.2 0.3"/></joint></robot>)";
+  const std::string spec = dir.file("tilted.capsules.ini", R"([links]
+link1_radius_m = 0.1
+link2_radius_m = 0.09
+link3_radius_m = 0.08
+link4_radius_m = 0.07
+link5_radius_m = 0.06
+link6_radius_m = 0.05
+[tool]
+length_m = 0.1
+radius_m = 0.02
+)");
+  const RobotModel model = RobotModel::load(dir.file("tilted.urdf", urdf), spec);
+  std::vector<CellRobot> robots;
+  for (std::size_t r = 0; r < count; ++r) {
+    const double a = 0.9 * static_cast<double>(r);
+    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+    X_WB.translate(Eigen::Vector3d(1.4 * std::cos(a), 1.4 * std::sin(a), 0.03))
+        .rotate(Eigen::AngleAxisd(a, Eigen::Vector3d(0.2, 0.1, 1.0).normalized()));
+    robots.push_back({"t" + std::to_string(r), model, X_WB});
+  }
+  return Cell("tilted", std::move(robots));
+}
+
+// Two robots of an arm whose last joint slides (along x, the flange beyond it on that axis), with
+// turns about z and about a general axis before it: a walk two by two whose last step moves p.
+Cell sliding_tip_cell() {
+  const testing::TempDir dir;
+  const std::string urdf = dir.file("slide.urdf", R"(<robot name="slide">
+  <link name="base"/><link name="a"/><link name="b"/><link name="c"/><link name="tip"/>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="a"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
+  <joint name="lean" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
+  <joint name="reach" type="prismatic"><parent link="b"/><child link="c"/>
+    <origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" velocity="0.5" effort="0"/></joint>
+  <joint name="flange" type="fixed"><parent link="c"/><child link="tip"/><origin xyz="0.1 0 0"/></joint>
+</robot>)");
+  const std::string spec = dir.file("slide.capsules.ini", R"([links]
+link1_radius_m = 0.1
+link2_radius_m = 0.08
+link3_radius_m = 0.05
+)");
+  const RobotModel model = RobotModel::load(urdf, spec);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translate(Eigen::Vector3d(0.9, 0.1, 0.0)).rotate(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ()));
+  std::vector<CellRobot> robots;
+  robots.push_back({"s1", model, Eigen::Isometry3d::Identity()});
+  robots.push_back({"s2", model, X_WB});
+  return Cell("sliding tip", std::move(robots));
+}
+
 // Configuration s of a walk test: within the joint limits, and every third anywhere in [-60, 60] rad.
 std::vector<double> walk_test_configuration(const Cell& cell, Rng& rng, int s) {
   std::vector<double> q;
@@ -181,7 +252,8 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   // of this build gives the first target's bits (memcmp). Cells: the 16-robot ring (two blocks),
   // and a cell of the three models of mixed_cell (link 6 with a tool segment, fixed joint
   // rotations and a base capsule, a tool capsule): 9 + 8 + 8 robots, a block of each and one robot
-  // left to walk alone. The two-robot cells and a cell of 1 + 2 + 3 robots have no block: the
+  // left to walk alone; and 8 robots of tilted_cell, whose fixed transforms have three non-zero
+  // terms in every row, so that the order of the additions shows. The two-robot cells and a cell of 1 + 2 + 3 robots have no block: the
   // lanes walk none of their robots.
   const std::vector<std::string> targets = exact_simd_targets();
   if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
@@ -190,8 +262,10 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   std::vector<Cell> cells;
   cells.push_back(Cell::load(testing::data_path("cells/irb120_ring16.ini")));
   cells.push_back(mixed_cell(9, 8, 8));
+  cells.push_back(tilted_cell(8));
   EXPECT_EQ(cells[0].robots_in_lanes(), 16u);
   EXPECT_EQ(cells[1].robots_in_lanes(), 24u);
+  EXPECT_EQ(cells[2].robots_in_lanes(), 8u);
   constexpr int kConfigurations = 300;
   std::vector<std::vector<std::vector<Capsule>>> first_target(cells.size());
   double worst_m = 0.0;
@@ -228,8 +302,9 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   }
   exact_simd_force("");
   // The two walks add each product's terms in the same order; the lanes skip the terms of zero
-  // constants, which can change only the sign of a zero, and no distance sees that: the endpoints
-  // agree exactly, for any model.
+  // constants, which for finite joint values can change only the sign of a zero, and no distance
+  // sees that: the endpoints agree exactly, for any model (a NaN or infinite joint value, which
+  // the callers refuse first, would make 0 * NaN terms that only the scalar walk has).
   EXPECT_EQ(worst_m, 0.0);
   std::size_t components = 0;
   for (const Cell& cell : cells) components += cell.num_components();
@@ -258,6 +333,8 @@ TEST(CellFastPath, RobotsWalkedTwoByTwoGiveTheBitsOfAWalkAlone) {
   // With lanes, 8 + 8 + 8 of these walk in lanes and the ninth alone; without, 8 + 4 + 4 twos.
   cases.push_back({mixed_cell(9, 8, 8), exact_simd_targets().empty() ? 24u : 0u});
   cases.push_back({interleaved_cell(), 4});
+  cases.push_back({tilted_cell(3), 2});
+  cases.push_back({sliding_tip_cell(), 2});
   {
     // Two IRB 120 whose capsule files differ only in the sign of a zero radius: == calls them
     // equal, but a walk of one for the other would write the other's zero, so they walk alone.
@@ -289,6 +366,39 @@ TEST(CellFastPath, RobotsWalkedTwoByTwoGiveTheBitsOfAWalkAlone) {
             << cell.source() << " component " << i << " configuration " << s;
       }
     }
+  }
+}
+
+TEST(CellFastPath, AgreesWithTheGenericFkOnEveryKindOfJoint) {
+  // capsules_W against capsules_W_generic (SerialChain::forward + RobotModel::capsules, Eigen's
+  // products and the C library's sines) within 1e-12 m on the cells whose joints the shipped models
+  // do not have: interleaved_cell (a slider, a general axis, a flange off the last axis, tools and
+  // bases), sliding_tip_cell (a last joint that slides) and tilted_cell (fixed transforms with three
+  // terms a row; 9 robots: a block of lanes and one alone), in 300 seeded configurations each, within
+  // the joint limits and (one in three) anywhere in [-60, 60] rad or m. A walk that both the fast
+  // paths share (pair and alone) is checked here, not by their agreement with each other.
+  std::vector<Cell> cells;
+  cells.push_back(interleaved_cell());
+  cells.push_back(sliding_tip_cell());
+  cells.push_back(tilted_cell(9));
+  for (const Cell& cell : cells) {
+    CellState state = cell.make_state();
+    std::vector<Capsule> fast = cell.make_capsule_buffer(), generic = cell.make_capsule_buffer();
+    Rng rng(37);
+    double worst_m = 0.0;
+    for (int s = 0; s < 300; ++s) {
+      const std::vector<double> q = walk_test_configuration(cell, rng, s);
+      cell.capsules_W(q, state, fast);
+      cell.capsules_W_generic(q, state, generic);
+      for (std::size_t i = 0; i < fast.size(); ++i) {
+        ASSERT_EQ(fast[i].radius_m, generic[i].radius_m) << cell.source() << " component " << i;
+        worst_m = std::max({worst_m, (fast[i].p0_W - generic[i].p0_W).norm(),
+                            (fast[i].p1_W - generic[i].p1_W).norm()});
+      }
+    }
+    EXPECT_LE(worst_m, 1e-12) << cell.source();
+    EXPECT_GT(worst_m, 0.0) << cell.source() << ": the generic FK rounds otherwise, so equal "
+                                                "answers would mean one path ran twice";
   }
 }
 

@@ -104,12 +104,13 @@ class Cell {
   /// bits on every CPU, within 2 ulp of the C library), and the last joint's turn is skipped when
   /// the flange sits on its axis (it moves no capsule point). In a cell with eight or more robots
   /// of one model, whole blocks of eight of them walk their chains side by side in SIMD lanes, one
-  /// robot per lane (config_lanes.hpp, RobotGroup): the same bits on every SIMD target, the scalar
-  /// walk's to rounding. It agrees with capsules_W_generic to rounding (tests: <= 1e-12 m).
+  /// robot per lane (config_lanes.hpp, RobotGroup): the same bits on every SIMD target, and for
+  /// finite joint values the scalar walk's but for the sign of a zero. It agrees with
+  /// capsules_W_generic to rounding (tests: <= 1e-12 m).
   void capsules_W(std::span<const double> q, CellState& state, std::span<Capsule> out) const;
-  /// The fast path one robot at a time (no lanes): the reference of the lanes (the same to a
-  /// rounding of the coordinates; bit for bit on the shipped models, tests), and what capsules_W is
-  /// in a build without SIMD or a cell without a block of lanes.
+  /// The fast path one robot at a time (no lanes, no twos): the reference of the lanes and of the
+  /// walks two by two (the same bits; the lanes' but for the sign of a zero for finite joint
+  /// values; tests), and what capsules_W is for robots in no block of lanes and no two.
   void capsules_W_scalar(std::span<const double> q, CellState& state,
                          std::span<Capsule> out) const;
   /// The same through the generic FK (SerialChain::forward + RobotModel::capsules): the
