@@ -103,7 +103,7 @@ if(TARGET capwatch_bench_kinematics)
       ${PROJECT_SOURCE_DIR}/scripts/bench_ab.sh $<TARGET_FILE:capwatch_bench_kinematics>)
 endif()
 capwatch_add_test(test_replay LINK capwatch::watchdog capwatch::backends
-  capwatch_test_allocation_counter SOURCES watchdog/test_replay.cpp)
+  capwatch_test_allocation_counter capwatch_test_support SOURCES watchdog/test_replay.cpp)
 capwatch_add_test(test_outcome LINK capwatch::watchdog SOURCES watchdog/test_outcome.cpp)
 target_compile_definitions(test_cli PRIVATE CAPWATCH_CLI="$<TARGET_FILE:capwatch>")
 add_dependencies(test_cli capwatch)

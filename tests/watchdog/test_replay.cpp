@@ -1,6 +1,7 @@
 // Replay and ground truth on the default cell: shipped colliding trajectories stop in time with
 // exact and the bound criterion, safe ones never stop, first_contact_time brackets the contact,
-// NaN and out-of-limit joints stop with the reason, and the replay CLI rejects malformed files.
+// NaN and out-of-limit joints stop with the reason (and an infinite value of a continuous joint,
+// whose limits are infinite), and the replay CLI rejects malformed files.
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/reference.hpp"
 #include "capwatch/core/error.hpp"
@@ -10,6 +11,8 @@
 #include "capwatch/kinematics/cell.hpp"
 
 #include "capwatch/testing/allocation_counter.hpp"
+#include "capwatch/testing/temp_dir.hpp"
+#include "capwatch/watchdog/cell_watchdog.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <new>
 #include <sstream>
 
@@ -324,6 +328,44 @@ TEST_F(ReplayTest, NaNAndOutOfLimitJointsStopWithTheReason) {
   EXPECT_TRUE(r.cycles[100].verdict.stop);
   EXPECT_EQ(r.cycles[100].verdict.reason, StopReason::no_history);
   EXPECT_FALSE(r.cycles[101].verdict.stop);
+}
+
+TEST(CellWatchdogInput, AnInfiniteValueOfAContinuousJointIsInvalidThoughItsLimitsAreInfinite) {
+  // A continuous joint has the limits -inf and +inf, so only the finiteness test stops an infinite
+  // value: every sample with +-inf or NaN on it is STOP invalid_input naming the joint, whatever the
+  // previous verdict; a large finite angle is a valid sample (its verdict is eq. (3)'s).
+  const testing::TempDir dir;
+  const std::string urdf = dir.file("spin.urdf", R"(<robot name="spin">
+  <link name="base"/><link name="arm"/><link name="tip"/>
+  <joint name="spin" type="continuous"><parent link="base"/><child link="arm"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/></joint>
+  <joint name="flange" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint>
+</robot>)");
+  const std::string spec = dir.file("spin.capsules.ini", "[links]\nlink1_radius_m = 0.05\n");
+  const kinematics::RobotModel model = kinematics::RobotModel::load(urdf, spec);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translate(Eigen::Vector3d(2.0, 0.0, 0.0));
+  std::vector<kinematics::CellRobot> robots;
+  robots.push_back({"a", model, Eigen::Isometry3d::Identity()});
+  robots.push_back({"b", model, X_WB});
+  const kinematics::Cell cell("spinners", std::move(robots));
+  const Registry registry = make_registry();
+  CellWatchdog watchdog(cell, {PairIndex{0, 1}}, CellWatchdogOptions{}, registry);
+  const double inf = std::numeric_limits<double>::infinity();
+  double t = 0.0;
+  watchdog.step(t, std::vector<double>{0.0, 0.0});  // primes
+  const auto step = [&](double qa) { return watchdog.step(t += 0.004, std::vector<double>{qa, 0.0}); };
+  EXPECT_FALSE(step(0.0).verdict.stop);  // 2 m apart, still: GO
+  for (const double bad : {inf, -inf, std::nan("")}) {
+    const CellVerdict& v = step(bad);
+    EXPECT_TRUE(v.verdict.stop) << bad;
+    EXPECT_EQ(v.verdict.reason, StopReason::invalid_input) << bad;
+    EXPECT_EQ(v.detail.rfind("a.q1=", 0), 0u) << v.detail;
+  }
+  EXPECT_EQ(step(0.0).verdict.reason, StopReason::no_history);  // good again, no history yet
+  const CellVerdict& big = step(1e4);  // valid; the jump makes eq. (3) stop, not the input rule
+  EXPECT_NE(big.verdict.reason, StopReason::invalid_input);
+  EXPECT_TRUE(big.detail.empty()) << big.detail;
 }
 
 TEST_F(ReplayTest, PaperBackendSkipsTheZeroLengthWristForeverAndFallsBack) {
