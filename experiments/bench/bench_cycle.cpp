@@ -42,6 +42,13 @@ double thread_cpu_ns() {
   return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
 }
 
+// The p-quantile of sorted readings (the entry at p * size, the last for p near 1; 0 for none).
+double percentile(const std::vector<double>& sorted, double p) {
+  if (sorted.empty()) return 0.0;
+  const auto at = static_cast<std::size_t>(p * static_cast<double>(sorted.size()));
+  return sorted[std::min(sorted.size() - 1, at)];
+}
+
 // The two-robot trajectory for a cell of any number of robots: robot k follows robot (k mod 2).
 capwatch::Trajectory trajectory_for(const capwatch::kinematics::Cell& cell) {
   using namespace capwatch;
@@ -103,11 +110,7 @@ void bench_cycle(benchmark::State& state, const std::string& backend, capwatch::
     }
   }
   std::sort(cycle_ns.begin(), cycle_ns.end());
-  auto pct = [&](double p) {
-    return cycle_ns.empty() ? 0.0
-                            : cycle_ns[std::min(cycle_ns.size() - 1,
-                                                static_cast<std::size_t>(p * static_cast<double>(cycle_ns.size())))];
-  };
+  const auto pct = [&](double p) { return percentile(cycle_ns, p); };
   state.counters["pairs"] = static_cast<double>(pairs.size());
   state.counters["robots"] = static_cast<double>(cell.robots().size());
   state.counters["cycle_p50_ns"] = pct(0.50);
@@ -129,14 +132,8 @@ void bench_clock(benchmark::State& state) {
     }
   }
   std::sort(interval_ns.begin(), interval_ns.end());
-  const auto pct = [&](double p) {
-    return interval_ns.empty()
-               ? 0.0
-               : interval_ns[std::min(interval_ns.size() - 1,
-                                      static_cast<std::size_t>(p * static_cast<double>(interval_ns.size())))];
-  };
-  state.counters["interval_p50_ns"] = pct(0.50);
-  state.counters["interval_p99_ns"] = pct(0.99);
+  state.counters["interval_p50_ns"] = percentile(interval_ns, 0.50);
+  state.counters["interval_p99_ns"] = percentile(interval_ns, 0.99);
 }
 
 void bench_config_batch(benchmark::State& state, const std::string& cell_name) {
