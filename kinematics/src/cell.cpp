@@ -408,8 +408,8 @@ void Cell::capsules_W_scalar(std::span<const double> q, CellState& state,
 
 namespace {
 
-// The values of a walk: one robot's, a plain double (K = 1), or K robots' side by side, one per lane
-// of a GCC vector (K = 2, 128 bits: one SSE register). Every operation of the walk is an IEEE
+// The values of a walk: one robot's, a plain double (K = 1), or K robots' side by side, one per
+// lane of a GCC vector (K = 2, 128 bits: one SSE register). Every operation of the walk is an IEEE
 // operation on each lane (no lane reads another, nothing is fused: -ffp-contract=off for this
 // file), so a robot gets the same bits in a lane as alone, and two robots cost one operation.
 template <std::size_t K>
@@ -435,20 +435,19 @@ struct WalkValues<2> {
   static double lane(T x, std::size_t k) { return x[k]; }
 };
 
-// sum_k row[k] * c[k], the terms added in order of k.
-template <class T>
-T row_times(const T (&row)[3], const double c0, const double c1, const double c2) {
+// sum_k row[k] * c[k], the terms added in order of k (c: constants, or one value per lane).
+template <class T, class C>
+T row_times(const T (&row)[3], const C& c0, const C& c1, const C& c2) {
   return row[0] * c0 + row[1] * c1 + row[2] * c2;
 }
 
-// R * R_PJ of a fixed joint rotation R_PJ, out of the walk's loop, whose registers it would
-// otherwise crowd (the URDF IRB 120 of the paper's cell has none; a DH chain has one per joint).
-template <std::size_t K>
-[[gnu::noinline]] void fixed_turn(typename WalkValues<K>::T (&R)[3][3], const Eigen::Matrix3d& R_PJ) {
-  typename WalkValues<K>::T turned[3][3];
+// R = R * M, M's entry (a, col) given by m(a, col): a constant or one value per lane.
+template <class T, class M>
+void times(T (&R)[3][3], M&& m) {
+  T turned[3][3];
   for (int r = 0; r < 3; ++r) {
     for (int col = 0; col < 3; ++col) {
-      turned[r][col] = row_times(R[r], R_PJ(0, col), R_PJ(1, col), R_PJ(2, col));
+      turned[r][col] = row_times(R[r], m(0, col), m(1, col), m(2, col));
     }
   }
   for (int r = 0; r < 3; ++r) {
@@ -456,26 +455,26 @@ template <std::size_t K>
   }
 }
 
-// R * the turn of each robot's joint i about the general axis `axis` (rare), out of the loop.
+// The two rare steps of a walk, out of its loop, whose registers they would otherwise crowd:
+// R * R_PJ of a fixed joint rotation (the URDF IRB 120 of the paper's cell has none; a DH chain
+// has one per joint), and R * each robot's turn of joint i about the general axis `axis`.
 template <std::size_t K>
-[[gnu::noinline]] void general_turn(typename WalkValues<K>::T (&R)[3][3], const Eigen::Vector3d& axis,
-                                    const double* q, const std::array<std::size_t, K>& first_joint,
-                                    std::size_t i) {
-  using W = WalkValues<K>;
+[[gnu::noinline]] void fixed_turn(typename WalkValues<K>::T (&R)[3][3],
+                                  const Eigen::Matrix3d& R_PJ) {
+  times(R, [&](int a, int col) { return R_PJ(a, col); });
+}
+
+template <std::size_t K>
+[[gnu::noinline]] void general_turn(typename WalkValues<K>::T (&R)[3][3],
+                                    const Eigen::Vector3d& axis, const double* q,
+                                    const std::array<std::size_t, K>& first_joint, std::size_t i) {
   std::array<Eigen::Matrix3d, K> turn;
   for (std::size_t k = 0; k < K; ++k) {
     turn[k] = Eigen::AngleAxisd(q[first_joint[k] + i], axis).toRotationMatrix();
   }
-  typename W::T turned[3][3];
-  for (int r = 0; r < 3; ++r) {
-    for (int col = 0; col < 3; ++col) {
-      const auto m = [&](int a) { return W::each([&](std::size_t k) { return turn[k](a, col); }); };
-      turned[r][col] = R[r][0] * m(0) + R[r][1] * m(1) + R[r][2] * m(2);
-    }
-  }
-  for (int r = 0; r < 3; ++r) {
-    for (int col = 0; col < 3; ++col) R[r][col] = turned[r][col];
-  }
+  times(R, [&](int a, int col) {
+    return WalkValues<K>::each([&](std::size_t k) { return turn[k](a, col); });
+  });
 }
 
 }  // namespace
@@ -498,28 +497,22 @@ void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q,
     first_joint[k] = robots_[rs[k]].first_joint;
     c[k] = out + robots_[rs[k]].first_component;
   }
-  // One value per robot of a per-robot quantity.
-  const auto each = [](auto&& value_of) { return W::each(value_of); };
   const auto joint_value = [&](const double* values, std::size_t i) {
-    return each([&](std::size_t k) { return values[first_joint[k] + i]; });
+    return W::each([&](std::size_t k) { return values[first_joint[k] + i]; });
   };
-  const auto store_p0 = [&](const T (&x)[3], std::size_t i) {
+  // Point x of every robot's lane into its capsule i's end (&Capsule::p0_W or &Capsule::p1_W).
+  const auto store = [&](const T (&x)[3], Eigen::Vector3d Capsule::*end, std::size_t i) {
     for (std::size_t k = 0; k < K; ++k) {
-      c[k][i].p0_W = Eigen::Vector3d(W::lane(x[0], k), W::lane(x[1], k), W::lane(x[2], k));
-    }
-  };
-  const auto store_p1 = [&](const T (&x)[3], std::size_t i) {
-    for (std::size_t k = 0; k < K; ++k) {
-      c[k][i].p1_W = Eigen::Vector3d(W::lane(x[0], k), W::lane(x[1], k), W::lane(x[2], k));
+      c[k][i].*end = Eigen::Vector3d(W::lane(x[0], k), W::lane(x[1], k), W::lane(x[2], k));
     }
   };
   // The running frame, joint i after its motion (as SerialChain::forward), row by row.
   T R[3][3], p[3], axis_W[3];
   for (int r = 0; r < 3; ++r) {
     for (int col = 0; col < 3; ++col) {
-      R[r][col] = each([&](std::size_t k) { return fast_[rs[k]].R_W0(r, col); });
+      R[r][col] = W::each([&](std::size_t k) { return fast_[rs[k]].R_W0(r, col); });
     }
-    p[r] = each([&](std::size_t k) { return fast_[rs[k]].p_W0[r]; });
+    p[r] = W::each([&](std::size_t k) { return fast_[rs[k]].p_W0[r]; });
   }
   for (std::size_t i = 0; i < n; ++i) {
     const FastJoint& j = f.joints[i];
@@ -536,8 +529,8 @@ void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q,
                   : j.axis_sign < 0.0 ? -R[r][j.axis_index]
                                       : R[r][j.axis_index];
     }
-    store_p0(p, i);
-    if (i > 0) store_p1(p, i - 1);
+    store(p, &Capsule::p0_W, i);
+    if (i > 0) store(p, &Capsule::p1_W, i - 1);
     for (std::size_t k = 0; k < K; ++k) c[k][i].radius_m = f.link_radius_m[i];
     if (j.prismatic) {
       const T qi = joint_value(q, i);
@@ -568,16 +561,16 @@ void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q,
   if (f.last_link_extension_m != 0.0) {
     T end[3];
     for (int r = 0; r < 3; ++r) end[r] = f.last_link_extension_m * axis_W[r] + flange[r];
-    store_p1(end, n - 1);
+    store(end, &Capsule::p1_W, n - 1);
   } else {
-    store_p1(flange, n - 1);
+    store(flange, &Capsule::p1_W, n - 1);
   }
   std::size_t next = n;
   if (f.tool) {
     T tip[3];
     for (int r = 0; r < 3; ++r) tip[r] = f.tool_length_m * axis_W[r] + flange[r];
-    store_p0(flange, next);
-    store_p1(tip, next);
+    store(flange, &Capsule::p0_W, next);
+    store(tip, &Capsule::p1_W, next);
     for (std::size_t k = 0; k < K; ++k) c[k][next].radius_m = f.tool_radius_m;
     ++next;
   }
