@@ -96,6 +96,23 @@ std::vector<Cell> lane_cells() {
   return cells;
 }
 
+// A base pose on a circle of `radius` about the world z axis at angle a, height z, turned by `turn`
+// about `axis` (normalised here): the bases of the test cells below.
+Eigen::Isometry3d base_on_circle(double radius, double a, double z, double turn,
+                                 const Eigen::Vector3d& axis) {
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translate(Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), z))
+      .rotate(Eigen::AngleAxisd(turn, axis.normalized()));
+  return X_WB;
+}
+
+// A robot model from the texts of its URDF and its capsule file (written to a scratch folder).
+RobotModel model_of(const std::string& name, const std::string& urdf, const std::string& capsules) {
+  const testing::TempDir dir;
+  return RobotModel::load(dir.file(name + ".urdf", urdf),
+                          dir.file(name + ".capsules.ini", capsules));
+}
+
 // A cell of robots of three models around a circle, bases tilted (each model a lane group of its
 // own): `extended` of the URDF model whose link 6 carries a tool segment (last_link_extension_m),
 // `based` of the DH model (fixed joint rotations) with a base capsule, and `tooled` of the URDF
@@ -111,11 +128,10 @@ Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
   const std::size_t total = extended + based + tooled;
   for (std::size_t r = 0; r < total; ++r) {
     const double a = 0.7 * static_cast<double>(r);
-    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-    X_WB.translate(Eigen::Vector3d(1.5 * std::cos(a), 1.5 * std::sin(a), 0.01 * static_cast<double>(r)))
-        .rotate(Eigen::AngleAxisd(a + 3.0, Eigen::Vector3d(0.1, -0.2, 1.0).normalized()));
     const RobotModel& model = models[r < extended ? 0 : r < extended + based ? 1 : 2];
-    robots.push_back({"r" + std::to_string(r), model, X_WB});
+    robots.push_back({"r" + std::to_string(r), model,
+                      base_on_circle(1.5, a, 0.01 * static_cast<double>(r), a + 3.0,
+                                     Eigen::Vector3d(0.1, -0.2, 1.0))});
   }
   return Cell("mixed", std::move(robots));
 }
@@ -126,8 +142,7 @@ Cell mixed_cell(std::size_t extended, std::size_t based, std::size_t tooled) {
 // irb, irb: the twos are robots 0 and 2 (with a robot of another model, and other joint and
 // component offsets, between them) and 1 and 3; robot 4 walks alone.
 Cell interleaved_cell() {
-  const testing::TempDir dir;
-  const std::string urdf = dir.file("odd.urdf", R"(<robot name="odd">
+  const RobotModel odd = model_of("odd", R"(<robot name="odd">
   <link name="base"/><link name="carriage"/><link name="arm"/><link name="hand"/><link name="tip"/>
   <joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/>
     <origin xyz="0 0 0.1"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" velocity="0.5" effort="0"/></joint>
@@ -136,8 +151,8 @@ Cell interleaved_cell() {
   <joint name="turn" type="revolute"><parent link="arm"/><child link="hand"/>
     <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
   <joint name="flange" type="fixed"><parent link="hand"/><child link="tip"/><origin xyz="0.2 0.05 0"/></joint>
-</robot>)");
-  const std::string spec = dir.file("odd.capsules.ini", R"([links]
+</robot>)",
+                                  R"([links]
 link1_radius_m = 0.12
 link2_radius_m = 0.09
 link3_radius_m = 0.05
@@ -149,16 +164,13 @@ p0_m = 0,0,0
 p1_m = 0,0,0.1
 radius_m = 0.15
 )");
-  const RobotModel odd = RobotModel::load(urdf, spec);
   const RobotModel irb =
       RobotModel::load(testing::kUrdf, testing::data_path("robots/irb120.capsules.ini"));
   std::vector<CellRobot> robots;
   for (int r = 0; r < 5; ++r) {
     const double a = 1.3 * r;
-    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-    X_WB.translate(Eigen::Vector3d(1.2 * std::cos(a), 1.2 * std::sin(a), 0.02 * r))
-        .rotate(Eigen::AngleAxisd(a, Eigen::Vector3d(0.1, 0.3, 1.0).normalized()));
-    robots.push_back({"r" + std::to_string(r), r == 0 || r == 2 ? odd : irb, X_WB});
+    robots.push_back({"r" + std::to_string(r), r == 0 || r == 2 ? odd : irb,
+                      base_on_circle(1.2, a, 0.02 * r, a, Eigen::Vector3d(0.1, 0.3, 1.0))});
   }
   return Cell("interleaved", std::move(robots));
 }
@@ -168,7 +180,6 @@ radius_m = 0.15
 // never have), its joints about coordinate axes of their frames (so that the lanes take it), a
 // tool, bases around a circle.
 Cell tilted_cell(std::size_t count) {
-  const testing::TempDir dir;
   std::string urdf = R"(<robot name="tilted"><link name="l0"/>)";
   const char* axes[6] = {"0 0 1", "0 1 0", "0 -1 0", "1 0 0", "0 1 0", "-1 0 0"};
   for (int j = 1; j <= 6; ++j) {
@@ -183,7 +194,7 @@ Cell tilted_cell(std::size_t count) {
   }
   urdf += R"(<link name="tip"/><joint name="flange" type="fixed"><parent link="l6"/>)"
           R"(<child link="tip"/><origin xyz="0.05 0.04 0.03" rpy="0.1 0.2 0.3"/></joint></robot>)";
-  const std::string spec = dir.file("tilted.capsules.ini", R"([links]
+  const RobotModel model = model_of("tilted", urdf, R"([links]
 link1_radius_m = 0.1
 link2_radius_m = 0.09
 link3_radius_m = 0.08
@@ -194,14 +205,11 @@ link6_radius_m = 0.05
 length_m = 0.1
 radius_m = 0.02
 )");
-  const RobotModel model = RobotModel::load(dir.file("tilted.urdf", urdf), spec);
   std::vector<CellRobot> robots;
   for (std::size_t r = 0; r < count; ++r) {
     const double a = 0.9 * static_cast<double>(r);
-    Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-    X_WB.translate(Eigen::Vector3d(1.4 * std::cos(a), 1.4 * std::sin(a), 0.03))
-        .rotate(Eigen::AngleAxisd(a, Eigen::Vector3d(0.2, 0.1, 1.0).normalized()));
-    robots.push_back({"t" + std::to_string(r), model, X_WB});
+    robots.push_back({"t" + std::to_string(r), model,
+                      base_on_circle(1.4, a, 0.03, a, Eigen::Vector3d(0.2, 0.1, 1.0))});
   }
   return Cell("tilted", std::move(robots));
 }
@@ -209,8 +217,7 @@ radius_m = 0.02
 // Two robots of an arm whose last joint slides (along x, the flange beyond it on that axis), with
 // turns about z and about a general axis before it: a walk two by two whose last step moves p.
 Cell sliding_tip_cell() {
-  const testing::TempDir dir;
-  const std::string urdf = dir.file("slide.urdf", R"(<robot name="slide">
+  const RobotModel model = model_of("slide", R"(<robot name="slide">
   <link name="base"/><link name="a"/><link name="b"/><link name="c"/><link name="tip"/>
   <joint name="turn" type="revolute"><parent link="base"/><child link="a"/>
     <origin xyz="0 0 0.2"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1" effort="0"/></joint>
@@ -219,13 +226,12 @@ Cell sliding_tip_cell() {
   <joint name="reach" type="prismatic"><parent link="b"/><child link="c"/>
     <origin xyz="0.25 0 0"/><axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" velocity="0.5" effort="0"/></joint>
   <joint name="flange" type="fixed"><parent link="c"/><child link="tip"/><origin xyz="0.1 0 0"/></joint>
-</robot>)");
-  const std::string spec = dir.file("slide.capsules.ini", R"([links]
+</robot>)",
+                                    R"([links]
 link1_radius_m = 0.1
 link2_radius_m = 0.08
 link3_radius_m = 0.05
 )");
-  const RobotModel model = RobotModel::load(urdf, spec);
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
   X_WB.translate(Eigen::Vector3d(0.9, 0.1, 0.0)).rotate(Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ()));
   std::vector<CellRobot> robots;
