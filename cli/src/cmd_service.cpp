@@ -44,7 +44,17 @@ po::options_description watchdog_command_options() {
       "write the end-to-end latency summary (JSON) here at exit")(
       "max-cycles", po::value<std::string>()->default_value("0"),
       ("exit after this many cycles (0: run until SIGINT or SIGTERM)" +
-       limit_help(limits::max_cycles)).c_str());
+       limit_help(limits::max_cycles)).c_str())(
+      "evaluation", po::value<std::string>()->default_value("worker"),
+      "worker|inline: where a cycle is evaluated. worker: on a thread of its own, so that a call "
+      "that hangs still gets STOP stale within --stale-after; inline: on the thread that reads the "
+      "sockets, without the hand-off's two thread wake-ups (lower latency); a verdict later than "
+      "--stale-after is discarded as stale with the input that queued meanwhile, but nothing is "
+      "said while a call hangs (docs/service.md, \"Where the evaluation runs\")")(
+      "realtime-priority", po::value<std::string>()->default_value("0"),
+      ("run the server under SCHED_FIFO at this priority (1-99; 0: the default scheduler). Needs "
+       "CAP_SYS_NICE or an rtprio limit; refused (exit 2) without" +
+       limit_help(limits::realtime_priority)).c_str());
   add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default: "
                         "--stale-after, so a failing worker is a STOP within the stale deadline)");
   return desc;
@@ -96,7 +106,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
             "         --backend B [--criterion C] [--skip-policy P] --listen HOST:PORT\n"
             "         [--stale-after S] [--identify-within S] [--log FILE] [--response-time T]\n"
             "         [--safety S] [--latency-report FILE] [--max-cycles N]\n"
-            "         [--guard auto|on|off] [--guard-timeout S]\n\n"
+            "         [--guard auto|on|off] [--guard-timeout S] [--evaluation worker|inline]\n"
+            "         [--realtime-priority N]\n\n"
             "The central computer of the paper's cell: every robot streams lines\n"
             "'<robot> <seq> <t> <q1> ... <qN>'; once every robot has sent sequence number k, the\n"
             "watchdog cycle runs and every connection gets 'GO <t>' or 'STOP <t> <reason>'. Any\n"
@@ -124,16 +135,26 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     server_options.max_cycles =
         static_cast<std::uint64_t>(integer_flag(vm, "max-cycles", limits::max_cycles));
     const auto endpoint = service::parse_endpoint(vm["listen"].as<std::string>(), "--listen");
+    const std::string evaluation = vm["evaluation"].as<std::string>();
+    const std::optional<service::EvaluationThread> where =
+        service::evaluation_thread_from_string(evaluation);
+    if (!where) {
+      throw InputError("--evaluation", "must be worker or inline, got " + quoted_excerpt(evaluation));
+    }
+    const int priority =
+        static_cast<int>(integer_flag(vm, "realtime-priority", limits::realtime_priority));
 
     const Registry registry = make_registry();
     check_backend(registry, options.backend, "--backend");
     refuse_unguarded(registry, options, vm);
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
-    // The evaluation runs on a worker thread of its own: a backend call that never returns cannot
-    // silence the server's staleness timer.
+    // Before any thread starts, so that the worker (and a guarded backend's) inherit the policy.
+    if (priority > 0) service::use_realtime_scheduling(priority, "--realtime-priority");
+    // By default the evaluation runs on a worker thread of its own: a backend call that never
+    // returns cannot silence the server's staleness timer.
     const std::shared_ptr<service::CycleEvaluator> evaluator =
-        service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry);
+        service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry, *where);
 
     std::ofstream log_file;
     if (vm.count("log")) {
@@ -162,7 +183,9 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     for (const service::RobotLimits& r : evaluator->robots()) robots += " " + r.name;
     io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()
            << " robots" << robots << " pairs " << num_pairs << " backend " << options.backend
-           << std::endl;
+           << " evaluation " << service::to_string(*where);
+    if (priority > 0) io.out << " realtime-priority " << priority;
+    io.out << std::endl;
     ioc.run();
 
     write_watchdog_summary(*server, vm, latency_file, io);

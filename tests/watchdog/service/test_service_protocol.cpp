@@ -21,6 +21,9 @@ using svctest::FakeEvaluator;
 class Recorder : public DecisionSink {
  public:
   void publish(const Decision& d) override { events.push_back(d); }
+  void discard_queued_input() override { discards.push_back(events.size()); }
+  /// For each discard_queued_input(): how many events had been published before it.
+  std::vector<std::size_t> discards;
   std::vector<std::string> broadcast() const {
     std::vector<std::string> out;
     for (const Decision& d : events) {
@@ -261,6 +264,8 @@ class OverdueEvaluator : public FakeEvaluator {
     if (overdue) return std::nullopt;
     return evaluate(q_rad, t_s);
   }
+  // As a worker: the evaluation that gave no verdict is still running.
+  bool evaluating() const override { return overdue; }
   bool overdue = false;
   std::vector<Clock::duration> limits;
 };
@@ -299,6 +304,63 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   cycle(4);
   cycle(5);
   EXPECT_EQ(sink.broadcast().back(), "GO 0.02");
+}
+
+// The fake, but as an evaluator on the service's thread whose verdict comes too late while `late`
+// is set (InlineEvaluator's nullopt: nothing is still running).
+class LateEvaluator : public FakeEvaluator {
+ public:
+  std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
+                                                 Clock::duration) override {
+    const WatchdogVerdict v = evaluate(q_rad, t_s);
+    if (late) return std::nullopt;
+    return v;
+  }
+  bool late = false;
+};
+
+TEST(ServiceProtocolDeadline, AVerdictThatCameLateIsStaleLatchesAndDiscardsTheQueuedInput) {
+  // A late verdict on the service's thread: a `stale` fault that says the verdict came later, the
+  // cycle answered `latched stale` (never GO), and the transport told to drop what queued while
+  // the thread was held (after the fault), once per late cycle, each one its own fault. A verdict
+  // in time afterwards asks for nothing; RESET and two fresh cycles resume.
+  LateEvaluator eval;
+  Recorder sink;
+  Clock::time_point now = Clock::time_point(1h);
+  WatchdogService svc{eval, ServiceConfig{}, sink, now};
+  const auto cycle = [&](long seq) {
+    now += 4ms;
+    for (const char* r : {"r1", "r2"}) {
+      std::string s = std::string(r) + " " + std::to_string(seq) + " ";
+      append_number(s, 0.004 * static_cast<double>(seq));
+      svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
+    }
+  };
+  cycle(0);
+  cycle(1);
+  ASSERT_EQ(sink.broadcast().back(), "GO 0.004");
+  EXPECT_TRUE(sink.discards.empty());
+  eval.late = true;
+  cycle(2);
+  ASSERT_EQ(sink.discards.size(), 1u);
+  const std::size_t fault_at = sink.discards[0] - 1;  // the last event before the discard
+  EXPECT_EQ(sink.events[fault_at].kind, Decision::Kind::fault);
+  EXPECT_EQ(sink.events[fault_at].line,
+            "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the verdict came later and is "
+            "discarded)");
+  EXPECT_EQ(sink.broadcast().back(), "STOP 0.008 latched stale");
+  cycle(3);
+  EXPECT_EQ(sink.discards.size(), 2u);
+  EXPECT_EQ(svc.counters().fault_count(Fault::stale), 2u);
+  EXPECT_EQ(sink.broadcast().back(), "STOP 0.012 latched stale");
+  eval.late = false;
+  cycle(4);
+  EXPECT_EQ(sink.broadcast().back(), "STOP 0.016 latched stale");
+  EXPECT_EQ(sink.discards.size(), 2u);
+  svc.on_line(kR1, "RESET", now);
+  cycle(5);
+  cycle(6);
+  EXPECT_EQ(sink.broadcast().back(), "GO 0.024");
 }
 
 TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {

@@ -1,5 +1,8 @@
 #include "capwatch/service/cell_evaluator.hpp"
 
+#include "capwatch/core/enum_names.hpp"
+
+#include <array>
 #include <condition_variable>
 #include <mutex>
 #include <utility>
@@ -64,6 +67,11 @@ WorkerEvaluator::~WorkerEvaluator() {
   } else {
     worker_.join();
   }
+}
+
+bool WorkerEvaluator::evaluating() const {
+  std::lock_guard lock(shared_->m);
+  return shared_->busy || shared_->job;
 }
 
 void WorkerEvaluator::reset() {
@@ -146,11 +154,46 @@ void run_worker(const std::shared_ptr<CycleEvaluator>& inner,
 
 }  // namespace
 
+InlineEvaluator::InlineEvaluator(std::shared_ptr<CycleEvaluator> inner) : inner_(std::move(inner)) {}
+
+WatchdogVerdict InlineEvaluator::evaluate(std::span<const double> q_rad, double t_s) {
+  try {
+    return inner_->evaluate(q_rad, t_s);
+  } catch (...) {
+    return WatchdogVerdict{};  // STOP invalid_input
+  }
+}
+
+std::optional<WatchdogVerdict> InlineEvaluator::evaluate_within(std::span<const double> q_rad,
+                                                                double t_s,
+                                                                Clock::duration limit) {
+  const Clock::time_point start = Clock::now();
+  const WatchdogVerdict verdict = evaluate(q_rad, t_s);
+  if (Clock::now() - start > limit) {
+    inner_->invalidate();  // the verdict is discarded: no speeds across the gap next cycle
+    return std::nullopt;
+  }
+  return verdict;
+}
+
+namespace {
+constexpr std::array<std::pair<EvaluationThread, std::string_view>, 2> kEvaluationThreads{
+    {{EvaluationThread::worker, "worker"}, {EvaluationThread::inline_, "inline"}}};
+}  // namespace
+
+std::string_view to_string(EvaluationThread e) { return name_of(kEvaluationThreads, e); }
+
+std::optional<EvaluationThread> evaluation_thread_from_string(std::string_view s) {
+  return value_of<EvaluationThread>(kEvaluationThreads, s);
+}
+
 std::shared_ptr<CycleEvaluator> make_service_evaluator(
     std::shared_ptr<const kinematics::Cell> cell, std::vector<PairIndex> pairs,
-    const CellWatchdogOptions& options, const Registry& registry) {
-  return std::make_shared<WorkerEvaluator>(
-      std::make_shared<CellEvaluator>(std::move(cell), std::move(pairs), options, registry));
+    const CellWatchdogOptions& options, const Registry& registry, EvaluationThread where) {
+  auto inner =
+      std::make_shared<CellEvaluator>(std::move(cell), std::move(pairs), options, registry);
+  if (where == EvaluationThread::inline_) return std::make_shared<InlineEvaluator>(inner);
+  return std::make_shared<WorkerEvaluator>(inner);
 }
 
 }  // namespace capwatch::service

@@ -409,16 +409,22 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
       std::chrono::duration<double>(config_.stale_after_s));
   const std::optional<WatchdogVerdict> evaluated =
       evaluator_.evaluate_within(cycle_q_rad_, t_s, limit);
+  // nullopt and no evaluation running: the verdict came late on this thread (InlineEvaluator).
+  const bool came_late = !evaluated && !evaluator_.evaluating();
   if (!evaluated && !evaluation_overdue_) {
     // Once per overrun: while the evaluation hangs every cycle answers `latched stale` at once.
-    evaluation_overdue_ = true;
+    evaluation_overdue_ = !came_late;
     fault(Fault::stale, nullptr,
           "cycle " + std::to_string(seq) + ": no verdict within " + seconds(limit) +
-              " (the evaluation is still running)",
+              (came_late ? " (the verdict came later and is discarded)"
+                         : " (the evaluation is still running)"),
           now);
   } else if (evaluated) {
     evaluation_overdue_ = false;
   }
+  // What queued while this thread was held must not pass for fresh input (a RESET among it would
+  // release the latch on states older than stale_after).
+  if (came_late) sink_.discard_queued_input();
   if (!evaluated) latch(std::string(to_string(Fault::stale)));
   const WatchdogVerdict verdict = evaluated ? *evaluated : WatchdogVerdict{};
   Decision& d = decision_;

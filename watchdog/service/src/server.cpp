@@ -1,11 +1,13 @@
 #include <algorithm>
 #include <boost/asio/post.hpp>
 #include <boost/asio/write.hpp>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <ostream>
+#include <sched.h>
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
@@ -38,6 +40,7 @@ class TimedEvaluator : public CycleEvaluator {
     return v;
   }
   std::string pair_name(int pair) const override { return inner_.pair_name(pair); }
+  bool evaluating() const override { return inner_.evaluating(); }
   /// How long the last evaluate_within() took.
   Clock::duration last() const { return last_; }
 
@@ -96,6 +99,8 @@ class WatchdogServer::Impl : public DecisionSink {
     if (options_.on_shutdown) options_.on_shutdown();
   }
 
+  void discard_queued_input() override { discard_requested_ = true; }
+
   void publish(const Decision& d) override {
     if (d.broadcast && !d.line.empty()) {
       out_line_.assign(d.line).push_back('\n');
@@ -128,6 +133,7 @@ class WatchdogServer::Impl : public DecisionSink {
     std::string writing;      // the bytes of the write in flight
     bool write_active = false;
     bool closed = false;
+    bool doomed = false;  // closing (posted): what it sends is no longer read
     Clock::time_point accepted_at;
   };
   using ConnectionPtr = std::shared_ptr<Connection>;
@@ -236,7 +242,7 @@ class WatchdogServer::Impl : public DecisionSink {
   }
 
   void on_read(const ConnectionPtr& conn, const error_code& ec, std::size_t n) {
-    if (conn->closed) return;
+    if (conn->closed || conn->doomed) return;
     if (ec) {
       close(conn, ec == asio::error::eof ? "" : ec.message());
       return;
@@ -255,6 +261,10 @@ class WatchdogServer::Impl : public DecisionSink {
         service_.on_line(conn->id, std::string_view(conn->in.data() + line_start, i - line_start),
                          now);
         if (conn->closed) return;
+        if (discard_requested_) {
+          discard_queued(conn, i + 1);
+          return;
+        }
         check_monitor_share(conn);
         if (conn->closed) return;
       }
@@ -271,6 +281,51 @@ class WatchdogServer::Impl : public DecisionSink {
     }
     if (conn->discarding) conn->used = 0;
     read(conn);
+  }
+
+  // DecisionSink::discard_queued_input, from the read handler of `current`, whose line ending at
+  // in[next - 1] was the last one served: its later lines, every connection's line in progress
+  // and whatever the kernel has queued for any connection are dropped, up to the end of the last
+  // line begun (a connection whose dropped bytes end inside a line discards up to its newline).
+  // A connection with more than kMaxDiscardBytes queued is closed. Then `current` reads again.
+  void discard_queued(const ConnectionPtr& current, std::size_t next) {
+    discard_requested_ = false;
+    constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
+    std::uint64_t dropped = 0;
+    char sink[4096];
+    const std::vector<ConnectionPtr> open = connections_;  // close_later() leaves it as it is
+    for (const auto& conn : open) {
+      if (conn->closed || conn->doomed) continue;
+      // The bytes held: for `current` those after the line just served; for another, a line begun.
+      const std::size_t from = conn == current ? next : 0;
+      bool in_line = conn->used > from ? conn->in[conn->used - 1] != '\n' : false;
+      std::size_t drained = conn->used > from ? conn->used - from : 0;
+      if (conn == current) conn->used = 0;  // no read is pending on it
+      error_code ec;
+      while (drained <= kMaxDiscardBytes) {
+        const std::size_t got = conn->socket.read_some(asio::buffer(sink), ec);
+        if (ec || got == 0) break;  // would_block: nothing more queued; an error: its read sees it
+        drained += got;
+        in_line = sink[got - 1] != '\n';
+      }
+      dropped += drained;
+      if (drained > kMaxDiscardBytes) {
+        conn->doomed = true;
+        close_later(conn, "more than " + std::to_string(kMaxDiscardBytes) +
+                              " bytes queued while the server was held");
+        continue;
+      }
+      // Another connection's pending read still appends after its held bytes, which a newline
+      // then ends as one discarded line.
+      if (in_line) conn->discarding = true;
+    }
+    ++stats_.input_discards;
+    stats_.discarded_bytes += dropped;
+    if (options_.log != nullptr) {
+      *options_.log << "{\"event\":\"input_discarded\",\"bytes\":" << dropped << "}\n";
+      options_.log->flush();
+    }
+    if (!current->closed && !current->doomed) read(current);
   }
 
   void send(const ConnectionPtr& conn, const std::string& data) {
@@ -416,6 +471,7 @@ class WatchdogServer::Impl : public DecisionSink {
   Clock::duration identify_within_{};
   std::uint64_t next_id_ = 1;
   bool shutting_down_ = false;
+  bool discard_requested_ = false;  // DecisionSink::discard_queued_input, served in on_read
   ServerStats stats_;
   std::string out_line_;
   std::vector<std::int64_t> latencies_ns_;
@@ -432,6 +488,20 @@ const ServiceCounters& WatchdogServer::counters() const { return impl_->counters
 const ServerStats& WatchdogServer::stats() const { return impl_->stats(); }
 stats::Distribution WatchdogServer::latency_ns() const { return impl_->latency_ns(); }
 bool WatchdogServer::stopped() const { return impl_->stopped(); }
+
+void use_realtime_scheduling(int priority, const std::string& flag) {
+  if (priority < sched_get_priority_min(SCHED_FIFO) || priority > sched_get_priority_max(SCHED_FIFO)) {
+    throw InputError(flag, std::to_string(priority) + " is not a SCHED_FIFO priority (1-99)");
+  }
+  sched_param param{};
+  param.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+    const int err = errno;
+    throw InputError(flag, "cannot run under SCHED_FIFO at priority " + std::to_string(priority) +
+                               ": " + std::strerror(err) +
+                               " (needs CAP_SYS_NICE or an rtprio limit, ulimit -r)");
+  }
+}
 
 tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag) {
   const auto colon = text.rfind(':');

@@ -5,7 +5,10 @@
 #include "capwatch/service/protocol.hpp"
 #include "capwatch/watchdog/cell_watchdog.hpp"
 
+#include <cstdint>
 #include <memory>
+#include <optional>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -57,6 +60,7 @@ class WorkerEvaluator : public CycleEvaluator {
                                                  Clock::duration limit) override;
   /// The inner evaluator's names (immutable data, safe beside a running evaluation).
   std::string pair_name(int pair) const override { return inner_->pair_name(pair); }
+  bool evaluating() const override;
 
   struct Shared;  // the state the service's thread and the worker share (cell_evaluator.cpp)
 
@@ -69,10 +73,43 @@ class WorkerEvaluator : public CycleEvaluator {
   std::thread worker_;
 };
 
-/// The evaluator `capwatch watchdog` serves: a CellEvaluator on its own WorkerEvaluator thread.
-/// Throws like CellEvaluator.
+/// Runs another evaluator's evaluate() on the calling thread (the service's: no hand-off to a
+/// worker and back) and applies the limit afterwards: a verdict that took longer than the limit
+/// given to evaluate_within() is discarded (nullopt: the service answers STOP latched stale and
+/// discards the input that queued meanwhile, DecisionSink::discard_queued_input) and the inner
+/// evaluator invalidated, so that the next cycle does not measure speeds across the gap. What it
+/// cannot do is answer while evaluate() still runs: the thread that would answer is the one inside
+/// the call (docs/service.md, "Where the evaluation runs"). An exception from evaluate() is a STOP
+/// (invalid_input), as on the worker.
+class InlineEvaluator : public CycleEvaluator {
+ public:
+  explicit InlineEvaluator(std::shared_ptr<CycleEvaluator> inner);
+
+  const std::vector<RobotLimits>& robots() const override { return inner_->robots(); }
+  void reset() override { inner_->reset(); }
+  void invalidate() override { inner_->invalidate(); }
+  WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override;
+  std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
+                                                 Clock::duration limit) override;
+  std::string pair_name(int pair) const override { return inner_->pair_name(pair); }
+
+ private:
+  std::shared_ptr<CycleEvaluator> inner_;
+};
+
+/// Where `capwatch watchdog` evaluates a cycle (--evaluation).
+enum class EvaluationThread : std::uint8_t {
+  worker,  ///< WorkerEvaluator: a thread of its own; the deadline holds while a call hangs
+  inline_  ///< InlineEvaluator: the service's thread, no hand-off; the deadline applied after
+};
+std::string_view to_string(EvaluationThread e);
+std::optional<EvaluationThread> evaluation_thread_from_string(std::string_view s);
+
+/// The evaluator `capwatch watchdog` serves: a CellEvaluator on its own WorkerEvaluator thread or,
+/// with EvaluationThread::inline_, behind an InlineEvaluator. Throws like CellEvaluator.
 std::shared_ptr<CycleEvaluator> make_service_evaluator(
     std::shared_ptr<const kinematics::Cell> cell, std::vector<PairIndex> pairs,
-    const CellWatchdogOptions& options, const Registry& registry);
+    const CellWatchdogOptions& options, const Registry& registry,
+    EvaluationThread where = EvaluationThread::worker);
 
 }  // namespace capwatch::service

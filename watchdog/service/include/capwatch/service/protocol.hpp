@@ -51,6 +51,10 @@ class CycleEvaluator {
     (void)limit;
     return evaluate(q_rad, t_s);
   }
+  /// Whether an evaluation is still running after evaluate_within() gave up on it (a worker's call
+  /// past its limit); false for an evaluator that runs on the caller's thread, whose nullopt means
+  /// that the verdict came after the limit and was discarded.
+  virtual bool evaluating() const { return false; }
   /// A name for WatchdogVerdict::deciding_pair ("r1.link3-r2.link4").
   virtual std::string pair_name(int pair) const = 0;
 };
@@ -116,6 +120,11 @@ class DecisionSink {
  public:
   virtual ~DecisionSink() = default;
   virtual void publish(const Decision& d) = 0;
+  /// The service's thread was held longer than stale_after (an evaluation on it whose verdict came
+  /// late): every line that queued meanwhile would be read as if it had just arrived, so the
+  /// transport discards what it holds and what the kernel has queued for every connection, up to
+  /// the end of the line in progress (WatchdogServer). Called after the fault is published.
+  virtual void discard_queued_input() {}
 };
 
 struct ServiceCounters {

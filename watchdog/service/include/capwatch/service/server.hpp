@@ -63,6 +63,10 @@ struct ServerStats {
   std::size_t input_high_water_bytes = 0;   ///< most bytes held in one connection's line buffer
   std::size_t output_high_water_bytes = 0;  ///< most bytes queued for one connection
   std::uint64_t bytes_received = 0;
+  /// Input dropped after a late verdict (DecisionSink::discard_queued_input): how often, and the
+  /// bytes (held in line buffers or queued in the kernel).
+  std::uint64_t input_discards = 0;
+  std::uint64_t discarded_bytes = 0;
 };
 
 class WatchdogServer {
@@ -93,6 +97,10 @@ class WatchdogServer {
   class Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Puts the calling thread, and the threads it starts afterwards, under SCHED_FIFO at `priority`
+/// (1-99). Throws InputError naming `flag` when the system refuses the policy.
+void use_realtime_scheduling(int priority, const std::string& flag);
 
 /// "HOST:PORT" or "PORT" (host 127.0.0.1). Throws InputError naming `flag`.
 boost::asio::ip::tcp::endpoint parse_endpoint(const std::string& text, const std::string& flag);
