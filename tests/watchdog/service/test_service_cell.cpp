@@ -336,6 +336,91 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   EXPECT_TRUE(after.stop);  // the first verdict after the gap has no history
 }
 
+TEST_F(ServiceCell, InlineALateVerdictDiscardsTheQueuedInputSoAQueuedResetReleasesNothing) {
+  // --evaluation inline (make_service_evaluator, as `capwatch watchdog` builds it) on a backend
+  // whose calls block while its gate is closed. While one cycle's call holds the reading thread
+  // longer than --stale-after, r1 sends RESET and both robots two more cycles, which queue in the
+  // kernel. Read after the stall they would look fresh, and the RESET would release the latch on
+  // states older than the deadline (the case that once sent GO). Instead: the late verdict is
+  // STOP stale and latched, everything queued is discarded (no decision for those cycles, no GO),
+  // and only a RESET sent after the stall, with fresh cycles, resumes. Timeouts are hang guards.
+  auto gate = std::make_shared<Gate>();
+  gate->open = true;
+  Registry blocking;
+  register_exact(blocking);
+  blocking.add({"blocking", "test", "0", "exact behind a gate"}, [gate](const BackendOptions& o) {
+    return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
+  });
+  ReplayOptions o = options;
+  o.backend = "blocking";
+  const std::shared_ptr<CycleEvaluator> eval =
+      make_service_evaluator(cell, pairs, o, blocking, EvaluationThread::inline_);
+  ServerOptions so = server_options;
+  so.service.stale_after_s = 0.05;
+  so.identify_within_s = 600.0;
+  std::ostringstream log;
+  so.log = &log;
+  ServerThread server(*eval, so);
+  const std::unique_ptr<Gate, void (*)(Gate*)> release_on_exit(gate.get(),
+                                                               [](Gate* g) { g->release(); });
+  LineClient r1(server.port()), r2(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  const auto cycle = [&](long seq) {
+    r1.send(svctest::state_line("r1", seq));
+    r2.send(svctest::state_line("r2", seq));
+  };
+  cycle(0);
+  cycle(1);
+  ASSERT_EQ(r1.read_until_prefix("GO ", 5), "GO 0.004");
+  {
+    std::lock_guard lock(gate->m);
+    gate->open = false;
+  }
+  cycle(2);
+  for (int i = 0; i < 500; ++i) {  // until the call is stuck on the reading thread
+    {
+      std::lock_guard lock(gate->m);
+      if (gate->blocked_calls > 0) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  r1.send("RESET\n");
+  cycle(3);
+  cycle(4);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // past --stale-after
+  gate->release();
+  const auto late = r1.read_until_containing(" stale cycle 2: ", 5);
+  ASSERT_TRUE(late.has_value());
+  EXPECT_EQ(*late,
+            "STOP 0.008 stale cycle 2: no verdict within 0.05 s (the verdict came later and is "
+            "discarded)");
+  EXPECT_EQ(r1.read_line(), "STOP 0.008 latched stale");
+  // Nothing queued is served: no decision for cycles 3 and 4, no GO (only the staleness timer's
+  // faults may come, the robots being silent now).
+  for (auto l = r1.read_line(std::chrono::milliseconds(300)); l;
+       l = r1.read_line(std::chrono::milliseconds(300))) {
+    EXPECT_NE(l->rfind("GO ", 0), 0u) << *l;
+    EXPECT_EQ(l->find(" latched "), std::string::npos) << *l;
+    EXPECT_NE(l->find(" no state for "), std::string::npos) << *l;
+  }
+  const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
+  EXPECT_EQ(stats.input_discards, 1u);
+  // RESET and four state lines at least (part may have been read with cycle 2's lines).
+  EXPECT_GE(stats.discarded_bytes, 6u);
+  // The robots' next states skip the discarded sequence numbers: a sequence fault. A RESET after
+  // it and fresh, consecutive cycles resume.
+  cycle(5);
+  EXPECT_TRUE(r1.read_until_containing(" sequence r1: seq 5 after 2 ", 5).has_value());
+  EXPECT_TRUE(r1.read_until_containing(" sequence r2: seq 5 after 2 ", 5).has_value());
+  r1.send("RESET\n");
+  // RESET counts states read after it: r2's next ones must not be read before it is.
+  std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (long seq = 6; seq < 9; ++seq) cycle(seq);
+  EXPECT_TRUE(r1.read_until_prefix("GO ", 20).has_value());
+  server.stop();
+  EXPECT_NE(log.str().find("{\"event\":\"input_discarded\",\"bytes\":"), std::string::npos);
+}
+
 TEST(ServiceWorkerEvaluator, EveryVerdictIsTheInnerEvaluatorsInOrder) {
   // WorkerEvaluator hands each cycle to its thread and the verdict back: whether the worker is
   // still going to sleep, asleep for a while or just done, every evaluate_within() answers what
