@@ -8,12 +8,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
+#include <unistd.h>
 
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact.hpp"
@@ -502,6 +504,14 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
       {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--pairs", "some"},
        "--pairs"},
       {{"watchdog", "--cell", kCell, "--backend", "nope", "--listen", "0"}, "unknown backend"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--evaluation", "fast"},
+       "--evaluation"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
+        "--realtime-priority", "100"},
+       "--realtime-priority"},
+      {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
+        "--realtime-priority", "1.5"},
+       "--realtime-priority"},
       {{"watchdog", "--cell", "missing.ini", "--backend", "exact", "--listen", "0"}, "missing.ini"},
       {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r9"}, "--robot"},
       {{"stream", "--trajectory", safe, "--connect", "nowhere:1", "--robot", "r1"}, "--connect"},
@@ -515,6 +525,34 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
     EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
+}
+
+TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {
+  // As an unprivileged user (no CAP_SYS_NICE, rtprio limit 0) SCHED_FIFO is refused: the server
+  // says so in one line naming the flag and exits 2 rather than run without it. Needs root, to
+  // become that user, and util-linux's setpriv.
+  if (::geteuid() != 0 || std::system("command -v setpriv >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "needs root and setpriv to run the server as an unprivileged user";
+  }
+  const std::string cmd = "setpriv --reuid=65534 --regid=65534 --clear-groups " +
+                          std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                          " --backend exact --listen 127.0.0.1:0 --realtime-priority 50 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  for (char buf[512]; std::fgets(buf, sizeof buf, p) != nullptr;) out += buf;
+  const int status = ::pclose(p);
+  if (out.find("Permission denied") != std::string::npos && out.find("SCHED_FIFO") == std::string::npos) {
+    GTEST_SKIP() << "the unprivileged user cannot read the build: " << out;
+  }
+  ASSERT_TRUE(WIFEXITED(status)) << out;
+  EXPECT_EQ(WEXITSTATUS(status), 2) << out;
+  EXPECT_EQ(out.rfind("capwatch watchdog: --realtime-priority: cannot run under SCHED_FIFO at "
+                      "priority 50: ",
+                      0),
+            0u)
+      << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
 }
 
 TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
