@@ -255,6 +255,16 @@ TEST_F(ServiceProtocol, AConnectionIsPendingUntilItSendsAStateOrMonitor) {
   EXPECT_EQ(svc.robots_absent(), 2u);
 }
 
+// Both robots' states of cycle `seq` (t = 0.004 seq, every joint 0), 4 ms after the last ones.
+void both_robots(WatchdogService& svc, Clock::time_point& now, long seq) {
+  now += 4ms;
+  for (const char* r : {"r1", "r2"}) {
+    std::string s = std::string(r) + " " + std::to_string(seq) + " ";
+    append_number(s, 0.004 * static_cast<double>(seq));
+    svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
+  }
+}
+
 // The fake, but with evaluations that give no verdict in time while `overdue` is set.
 class OverdueEvaluator : public FakeEvaluator {
  public:
@@ -277,14 +287,7 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   Recorder sink;
   Clock::time_point now = Clock::time_point(1h);
   WatchdogService svc{eval, ServiceConfig{}, sink, now};
-  const auto cycle = [&](long seq) {
-    now += 4ms;
-    for (const char* r : {"r1", "r2"}) {
-      std::string s = std::string(r) + " " + std::to_string(seq) + " ";
-      append_number(s, 0.004 * static_cast<double>(seq));
-      svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
-    }
-  };
+  const auto cycle = [&](long seq) { both_robots(svc, now, seq); };
   cycle(0);
   cycle(1);
   ASSERT_EQ(sink.broadcast().back(), "GO 0.004");
@@ -328,14 +331,7 @@ TEST(ServiceProtocolDeadline, AVerdictThatCameLateIsStaleLatchesAndDiscardsTheQu
   Recorder sink;
   Clock::time_point now = Clock::time_point(1h);
   WatchdogService svc{eval, ServiceConfig{}, sink, now};
-  const auto cycle = [&](long seq) {
-    now += 4ms;
-    for (const char* r : {"r1", "r2"}) {
-      std::string s = std::string(r) + " " + std::to_string(seq) + " ";
-      append_number(s, 0.004 * static_cast<double>(seq));
-      svc.on_line(r[1] == '1' ? kR1 : kR2, s + " 0 0 0 0 0 0", now);
-    }
-  };
+  const auto cycle = [&](long seq) { both_robots(svc, now, seq); };
   cycle(0);
   cycle(1);
   ASSERT_EQ(sink.broadcast().back(), "GO 0.004");
