@@ -11,6 +11,7 @@
 #   bash scripts/soak.sh          # 10 minutes
 #   bash scripts/soak.sh 1        # 1 minute
 #   BACKEND=paper RATE=250 bash scripts/soak.sh 2
+#   EVALUATION=inline REPORT=/tmp/soak_inline.md bash scripts/soak.sh 1   # --evaluation inline
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/service.sh
@@ -18,6 +19,7 @@ MINUTES=${1:-10}
 BIN=${CAPWATCH:-build/cli/capwatch}
 BACKEND=${BACKEND:-exact}
 RATE=${RATE:-1000}
+EVALUATION=${EVALUATION:-worker}
 FAULT_EVERY=${FAULT_EVERY:-3}
 # The server keeps the latencies of its last 2^20 cycles (8 MiB at most); the rest is headroom.
 RSS_BOUND_KIB=${RSS_BOUND_KIB:-16384}
@@ -29,23 +31,27 @@ duration=$(awk -v m="$MINUTES" 'BEGIN { printf "%.3f", m * 60 }')
 revision=$(source_revision --short)
 
 service_start "$OUT" "$BIN" watchdog --cell data/cells/two_irb120.ini --backend "$BACKEND" \
-  --listen 127.0.0.1:0 --log /dev/null --latency-report "$OUT/latency.json"
+  --listen 127.0.0.1:0 --log /dev/null --latency-report "$OUT/latency.json" \
+  --evaluation "$EVALUATION"
 port=$SERVICE_PORT
 server=$SERVICE_PID
 
-echo "soak: $MINUTES min at $RATE Hz against port $port (backend $BACKEND)" >&2
+echo "soak: $MINUTES min at $RATE Hz against port $port (backend $BACKEND, evaluation $EVALUATION)" >&2
 load_start=$(load_average)
 /usr/bin/python3 scripts/soak_driver.py --port "$port" --pid "$server" --duration "$duration" \
   --rate "$RATE" --fault-every "$FAULT_EVERY" --out "$OUT/driver.json"
 load_end=$(load_average)
 service_stop
+command="bash scripts/soak.sh $MINUTES"
+[ "$EVALUATION" = worker ] || command="EVALUATION=$EVALUATION $command"
+[ "$BACKEND" = exact ] || command="BACKEND=$BACKEND $command"
+[ "$RATE" = 1000 ] || command="RATE=$RATE $command"
 
 /usr/bin/python3 - "$OUT/driver.json" "$OUT/server.out" "$OUT/latency.json" "$REPORT" \
-  "$RSS_BOUND_KIB" "bash scripts/soak.sh $MINUTES" "$revision" "$BACKEND" "$load_start" \
-  "$load_end" <<'EOF'
+  "$RSS_BOUND_KIB" "$command" "$revision" "$BACKEND" "$load_start" "$load_end" "$EVALUATION" <<'EOF'
 import json, sys
 (driver_path, server_path, latency_path, report, bound, command, revision, backend, load_start,
- load_end) = sys.argv[1:]
+ load_end, evaluation) = sys.argv[1:]
 d = json.load(open(driver_path))
 server = json.loads(open(server_path).read().splitlines()[-1])
 lat = json.loads(open(latency_path).read())
@@ -71,7 +77,8 @@ page_head = results_page.head(
     note="what it does: [docs/service.md](../service.md#soak-test)")
 lines = [
     f'Two robots at {d["rate_hz"]:g} Hz for {d["duration_s"]:g} s on `data/cells/two_irb120.ini`, '
-    f"backend `{backend}`, the server's default deadlines; one fault injected every few seconds. "
+    f"backend `{backend}`, `--evaluation {evaluation}`, the server's default deadlines; one fault "
+    "injected every few seconds. "
     f"Load average of the machine (2 cores, shared) at start {load_start}, at end {load_end}: "
     "the latency tails and the `stale` faults beyond the injected stalls depend on how the "
     "machine schedules the server, so they are read against that load.",
