@@ -6,6 +6,7 @@
 // so that the whole file stays fast; staleness is relaxed because it is not under test here.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -35,6 +36,7 @@ namespace {
 namespace fs = std::filesystem;
 using svctest::LineClient;
 using svctest::ServerThread;
+using namespace std::chrono_literals;
 
 const std::string kCell = std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/two_irb120.ini";
 std::string trajectory(const std::string& name) {
@@ -421,6 +423,76 @@ TEST_F(ServiceCell, InlineALateVerdictDiscardsTheQueuedInputSoAQueuedResetReleas
   EXPECT_TRUE(r1.read_until_prefix("GO ", 20).has_value());
   server.stop();
   EXPECT_NE(log.str().find("{\"event\":\"input_discarded\",\"bytes\":"), std::string::npos);
+}
+
+// The fake evaluator, but one call sleeps for `delay_ms` (set from the test's thread).
+class StallingFake : public svctest::FakeEvaluator {
+ public:
+  WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
+    const int ms = delay_ms.exchange(0);
+    if (ms > 0) {
+      stalled = true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    }
+    return FakeEvaluator::evaluate(q_rad, t_s);
+  }
+  std::atomic<int> delay_ms{0};
+  std::atomic<bool> stalled{false};
+};
+
+TEST(ServiceInline, ConnectionsOpenedDuringALateVerdictDoNotPassForFreshInput) {
+  // While a late inline verdict holds the reading thread, both robots' connections drop and they
+  // reconnect (a new stream may start anywhere), and a third connection sends RESET. All of it
+  // waits in the kernel (the listen backlog and the new sockets' queues) through the stall. Were
+  // it accepted and read afterwards, the RESET would be timed before the states and all of them
+  // as fresh: the latch released and GO on states far older than --stale-after. None of it may
+  // count: no GO until a RESET and states sent after the stall.
+  auto fake = std::make_shared<StallingFake>();
+  InlineEvaluator eval(fake);
+  ServerOptions so;
+  so.service.stale_after_s = 0.05;
+  so.identify_within_s = 600.0;
+  ServerThread server(eval, so);
+  auto r1 = std::make_unique<LineClient>(server.port());
+  auto r2 = std::make_unique<LineClient>(server.port());
+  ASSERT_TRUE(server.await_connections(2));
+  r1->send(svctest::state_line("r1", 0));
+  r2->send(svctest::state_line("r2", 0));
+  r1->send(svctest::state_line("r1", 1));
+  r2->send(svctest::state_line("r2", 1));
+  ASSERT_TRUE(r1->read_until_prefix("GO 0.004", 5).has_value());
+  fake->delay_ms = 400;
+  r1->send(svctest::state_line("r1", 2));
+  r2->send(svctest::state_line("r2", 2));
+  for (int i = 0; i < 500 && !fake->stalled; ++i) std::this_thread::sleep_for(1ms);
+  ASSERT_TRUE(fake->stalled);
+  r1->close();
+  r2->close();
+  std::this_thread::sleep_for(5ms);
+  LineClient m(server.port());
+  m.send("RESET\n");
+  std::this_thread::sleep_for(5ms);
+  LineClient n1(server.port());
+  n1.send(svctest::state_line("r1", 0) + svctest::state_line("r1", 1));
+  std::this_thread::sleep_for(5ms);
+  LineClient n2(server.port());
+  n2.send(svctest::state_line("r2", 0) + svctest::state_line("r2", 1));
+  const auto queued_at = std::chrono::steady_clock::now();
+  for (auto l = m.read_line(600ms); l; l = m.read_line(300ms)) {
+    EXPECT_NE(l->rfind("GO ", 0), 0u)
+        << *l << " (on states queued "
+        << std::chrono::duration<double>(std::chrono::steady_clock::now() - queued_at).count()
+        << " s and more before)";
+  }
+  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats().input_discards; }), 1u);
+  // A RESET and states sent after the stall resume.
+  m.send("RESET\n");
+  std::this_thread::sleep_for(10ms);
+  for (long seq = 2; seq < 5; ++seq) {
+    n1.send(svctest::state_line("r1", seq));
+    n2.send(svctest::state_line("r2", seq));
+  }
+  EXPECT_TRUE(m.read_until_prefix("GO ", 20).has_value());
 }
 
 TEST(ServiceWorkerEvaluator, EveryVerdictIsTheInnerEvaluatorsInOrder) {

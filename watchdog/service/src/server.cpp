@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <ostream>
+#include <utility>
 #include <sched.h>
 
 #include "capwatch/core/error.hpp"
@@ -70,6 +71,9 @@ class WatchdogServer::Impl : public DecisionSink {
     identify_within_ = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(options_.identify_within_s));
     latencies_ns_.reserve(std::min<std::size_t>(options_.latency_window, 1 << 16));
+    // Non-blocking so that discard_queued() can take the connections waiting in the backlog.
+    error_code ignored;
+    acceptor_.non_blocking(true, ignored);
     accept();
     tick();
   }
@@ -129,6 +133,7 @@ class WatchdogServer::Impl : public DecisionSink {
     std::vector<char> in;  // fixed size: the line buffer never grows
     std::size_t used = 0;
     bool discarding = false;  // inside an oversized line, until its newline
+    std::size_t stale_prefix = 0;  // held bytes of a line begun before a discard (dropped)
     std::string queued;       // decisions not yet handed to a write
     std::string writing;      // the bytes of the write in flight
     bool write_active = false;
@@ -141,12 +146,14 @@ class WatchdogServer::Impl : public DecisionSink {
   void accept() {
     acceptor_.async_accept([this](const error_code& ec, tcp::socket socket) {
       if (shutting_down_) return;
-      if (!ec) admit(std::move(socket));
+      // Accepted before a discard whose queued handlers have not all run yet: what the socket
+      // holds may have waited through the stall.
+      if (!ec) admit(std::move(socket), flushes_pending_ > 0);
       accept();
     });
   }
 
-  void admit(tcp::socket socket) {
+  void admit(tcp::socket socket, bool discard_queued_bytes = false) {
     error_code ignored;
     const Clock::time_point now = Clock::now();
     if (connections_.size() >= options_.max_connections) {
@@ -175,6 +182,18 @@ class WatchdogServer::Impl : public DecisionSink {
     ++stats_.accepted;
     stats_.open_connections = connections_.size();
     stats_.max_open_connections = std::max(stats_.max_open_connections, connections_.size());
+    if (discard_queued_bytes) {
+      bool in_line = false;
+      const std::size_t dropped = drain_kernel(*conn, in_line);
+      stats_.discarded_bytes += dropped;
+      if (dropped > kMaxDiscardBytes) {
+        conn->doomed = true;
+        close_later(conn, "more than " + std::to_string(kMaxDiscardBytes) +
+                              " bytes queued while the server was held");
+        return;
+      }
+      conn->discarding = in_line;
+    }
     read(conn);
   }
 
@@ -247,12 +266,24 @@ class WatchdogServer::Impl : public DecisionSink {
       close(conn, ec == asio::error::eof ? "" : ec.message());
       return;
     }
-    const Clock::time_point now = Clock::now();
     stats_.bytes_received += n;
+    if (flushes_pending_ > 0) {
+      // A read that completed before the discard ran (Asio reads speculatively when a read is
+      // started, and queues the handler) or in the discard's wake: its bytes may have waited
+      // through the stall. Dropped with what the connection held; losing a fresh line only stops.
+      stats_.discarded_bytes += conn->used + n;
+      if (n > 0) conn->discarding = conn->discarding || conn->in[conn->used + n - 1] != '\n';
+      conn->used = 0;
+      conn->stale_prefix = 0;
+      read(conn);
+      return;
+    }
+    const Clock::time_point now = Clock::now();
     const std::size_t scanned = conn->used;
     conn->used += n;
     stats_.input_high_water_bytes = std::max(stats_.input_high_water_bytes, conn->used);
-    std::size_t line_start = 0;
+    // Bytes held across a discard (a line begun before it) are not part of the next line.
+    std::size_t line_start = std::exchange(conn->stale_prefix, 0);
     for (std::size_t i = scanned; i < conn->used; ++i) {
       if (conn->in[i] != '\n') continue;
       if (conn->discarding) {
@@ -260,11 +291,11 @@ class WatchdogServer::Impl : public DecisionSink {
       } else {
         service_.on_line(conn->id, std::string_view(conn->in.data() + line_start, i - line_start),
                          now);
-        if (conn->closed) return;
-        if (discard_requested_) {
+        if (discard_requested_) {  // even if `conn` closed: the others' input is still queued
           discard_queued(conn, i + 1);
           return;
         }
+        if (conn->closed) return;
         check_monitor_share(conn);
         if (conn->closed) return;
       }
@@ -290,9 +321,12 @@ class WatchdogServer::Impl : public DecisionSink {
   // A connection with more than kMaxDiscardBytes queued is closed. Then `current` reads again.
   void discard_queued(const ConnectionPtr& current, std::size_t next) {
     discard_requested_ = false;
-    constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
+    // Handlers Asio has already queued (reads it performed speculatively when they were started,
+    // accepts likewise) hold input from before the stall that neither the line buffers nor the
+    // kernel show: until this marker runs, whatever they deliver is dropped (on_read, accept).
+    ++flushes_pending_;
+    asio::post(io_, [this] { --flushes_pending_; });
     std::uint64_t dropped = 0;
-    char sink[4096];
     const std::vector<ConnectionPtr> open = connections_;  // close_later() leaves it as it is
     for (const auto& conn : open) {
       if (conn->closed || conn->doomed) continue;
@@ -300,14 +334,13 @@ class WatchdogServer::Impl : public DecisionSink {
       const std::size_t from = conn == current ? next : 0;
       bool in_line = conn->used > from ? conn->in[conn->used - 1] != '\n' : false;
       std::size_t drained = conn->used > from ? conn->used - from : 0;
-      if (conn == current) conn->used = 0;  // no read is pending on it
-      error_code ec;
-      while (drained <= kMaxDiscardBytes) {
-        const std::size_t got = conn->socket.read_some(asio::buffer(sink), ec);
-        if (ec || got == 0) break;  // would_block: nothing more queued; an error: its read sees it
-        drained += got;
-        in_line = sink[got - 1] != '\n';
+      if (conn == current) {
+        conn->used = 0;  // no read is pending on it
+      } else {
+        // Its pending read appends after the held bytes: the next line starts after them.
+        conn->stale_prefix = conn->used;
       }
+      drained += drain_kernel(*conn, in_line);
       dropped += drained;
       if (drained > kMaxDiscardBytes) {
         conn->doomed = true;
@@ -315,9 +348,15 @@ class WatchdogServer::Impl : public DecisionSink {
                               " bytes queued while the server was held");
         continue;
       }
-      // Another connection's pending read still appends after its held bytes, which a newline
-      // then ends as one discarded line.
       if (in_line) conn->discarding = true;
+    }
+    // Connections that waited in the listen backlog: what they sent queued meanwhile too.
+    for (std::size_t i = 0; i < options_.max_connections * 4; ++i) {
+      tcp::socket socket(io_);
+      error_code ec;
+      acceptor_.accept(socket, ec);
+      if (ec) break;  // would_block: nobody else waiting
+      admit(std::move(socket), true);
     }
     ++stats_.input_discards;
     stats_.discarded_bytes += dropped;
@@ -326,6 +365,23 @@ class WatchdogServer::Impl : public DecisionSink {
       options_.log->flush();
     }
     if (!current->closed && !current->doomed) read(current);
+  }
+
+  static constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
+
+  // Reads and drops what the kernel has queued for `conn` (up to just over kMaxDiscardBytes);
+  // in_line tells whether the last byte dropped ends inside a line (unchanged if none).
+  static std::size_t drain_kernel(Connection& conn, bool& in_line) {
+    char sink[4096];
+    std::size_t drained = 0;
+    error_code ec;
+    while (drained <= kMaxDiscardBytes) {
+      const std::size_t got = conn.socket.read_some(asio::buffer(sink), ec);
+      if (ec || got == 0) break;  // would_block: nothing more queued; an error: its read sees it
+      drained += got;
+      in_line = sink[got - 1] != '\n';
+    }
+    return drained;
   }
 
   void send(const ConnectionPtr& conn, const std::string& data) {
@@ -472,6 +528,7 @@ class WatchdogServer::Impl : public DecisionSink {
   std::uint64_t next_id_ = 1;
   bool shutting_down_ = false;
   bool discard_requested_ = false;  // DecisionSink::discard_queued_input, served in on_read
+  int flushes_pending_ = 0;         // discards whose already-queued handlers have not all run
   ServerStats stats_;
   std::string out_line_;
   std::vector<std::int64_t> latencies_ns_;
