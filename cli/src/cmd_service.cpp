@@ -52,7 +52,8 @@ po::options_description watchdog_command_options() {
       "--stale-after is discarded as stale with the input that queued meanwhile, but nothing is "
       "said while a call hangs (docs/service.md, \"Where the evaluation runs\")")(
       "realtime-priority", po::value<std::string>()->default_value("0"),
-      ("run the server under SCHED_FIFO at this priority (1-99; 0: the default scheduler). Needs "
+      ("run the server's answering thread under SCHED_FIFO at this priority (1-98; 0: the "
+       "default scheduler; the threads and processes it starts keep the default). Needs "
        "CAP_SYS_NICE or an rtprio limit; refused (exit 2) without" +
        limit_help(limits::realtime_priority)).c_str());
   add_guard_flags(desc, "time box of one guarded cycle's distances in seconds (default: "

@@ -579,7 +579,7 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
       {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0", "--evaluation", "fast"},
        "--evaluation"},
       {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
-        "--realtime-priority", "100"},
+        "--realtime-priority", "99"},
        "--realtime-priority"},
       {{"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
         "--realtime-priority", "1.5"},

@@ -275,14 +275,16 @@ class OverdueEvaluator : public FakeEvaluator {
     return evaluate(q_rad, t_s);
   }
   // As a worker: the evaluation that gave no verdict is still running.
-  bool evaluating() const override { return overdue; }
+  bool left_running() const override { return overdue; }
   bool overdue = false;
   std::vector<Clock::duration> limits;
 };
 
 TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches) {
   // The evaluation gets stale_after; no verdict in it is one broadcast `stale` fault, and every
-  // cycle until a verdict comes is answered `latched stale` (never GO), then RESET resumes.
+  // cycle until a verdict comes is answered `latched stale` (never GO), then RESET resumes. The
+  // wait held the service's thread for the whole limit: the transport is told once, after the
+  // fault, to drop what queued meanwhile; the cycles answered at once later hold nothing.
   OverdueEvaluator eval;
   Recorder sink;
   Clock::time_point now = Clock::time_point(1h);
@@ -301,6 +303,8 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   EXPECT_EQ(b[3], "STOP 0.008 latched stale");
   EXPECT_EQ(b[4], "STOP 0.012 latched stale");
   EXPECT_EQ(svc.counters().fault_count(Fault::stale), 1u);
+  ASSERT_EQ(sink.discards.size(), 1u);
+  EXPECT_EQ(sink.events[sink.discards[0] - 1].line, b[2]);
   EXPECT_EQ(eval.limits.back(), std::chrono::duration_cast<Clock::duration>(20ms));
   eval.overdue = false;
   svc.on_line(kR1, "RESET", now);

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <random>
+#include <sched.h>
 #include <sstream>
+#include <thread>
 
 #include "capwatch/core/error.hpp"
 #include "service_test_support.hpp"
@@ -428,6 +430,49 @@ TEST(ServiceEndpoint, ParsesHostPortAndDefaultsToLoopback) {
   EXPECT_EQ(parse_endpoint("::1:81", "--listen").address().to_string(), "::1");
   for (const char* bad : {"", "host:", "127.0.0.1:70000", "127.0.0.1:x", "example.org:80"}) {
     EXPECT_THROW(parse_endpoint(bad, "--listen"), InputError) << bad;
+  }
+}
+
+}  // namespace
+}  // namespace capwatch::service
+
+namespace capwatch::service {
+namespace {
+
+TEST(ServiceRealtime, OnlyTheAnsweringThreadRunsUnderSchedFifo) {
+  // use_realtime_scheduling (--realtime-priority) on a thread of the test's own (the test process
+  // keeps its scheduler): that thread runs SCHED_FIFO at the priority, and a thread it starts
+  // afterwards (as the evaluation worker and a guarded backend's worker process are) runs under
+  // the default scheduler, so that one that spins cannot keep the answering thread from its
+  // processor. Skipped where the system refuses SCHED_FIFO.
+  int policy = -1, priority = -1, child_policy = -1;
+  std::string refused;
+  std::thread answering([&] {
+    try {
+      use_realtime_scheduling(10, "--realtime-priority");
+    } catch (const InputError& e) {
+      refused = e.what();
+      return;
+    }
+    sched_param p{};
+    policy = sched_getscheduler(0) & ~SCHED_RESET_ON_FORK;
+    sched_getparam(0, &p);
+    priority = p.sched_priority;
+    std::thread started([&] { child_policy = sched_getscheduler(0); });
+    started.join();
+  });
+  answering.join();
+  if (!refused.empty()) GTEST_SKIP() << refused;
+  EXPECT_EQ(policy, SCHED_FIFO);
+  EXPECT_EQ(priority, 10);
+  EXPECT_EQ(child_policy, SCHED_OTHER);
+}
+
+TEST(ServiceRealtime, APriorityOutsideOneToNinetyEightIsRefused) {
+  // 99 is the kernel's own watchdog threads' level; 0 means no real-time scheduling at all and is
+  // never passed here (the CLI's default).
+  for (const int p : {0, 99, -3}) {
+    EXPECT_THROW(use_realtime_scheduling(p, "--realtime-priority"), InputError) << p;
   }
 }
 

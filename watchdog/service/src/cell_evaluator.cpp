@@ -69,11 +69,6 @@ WorkerEvaluator::~WorkerEvaluator() {
   }
 }
 
-bool WorkerEvaluator::evaluating() const {
-  std::lock_guard lock(shared_->m);
-  return shared_->busy || shared_->job;
-}
-
 void WorkerEvaluator::reset() {
   std::lock_guard lock(shared_->m);
   shared_->pending_reset = true;
@@ -99,7 +94,11 @@ std::optional<WatchdogVerdict> WorkerEvaluator::submit(std::span<const double> q
                                                        std::optional<Clock::duration> limit) {
   Shared& s = *shared_;
   std::unique_lock lock(s.m);
-  if (limit && (s.busy || s.job)) return std::nullopt;  // the previous evaluation still runs
+  left_running_ = false;
+  if (limit && (s.busy || s.job)) {  // the previous evaluation still runs
+    left_running_ = true;
+    return std::nullopt;
+  }
   s.cv.wait(lock, [&] { return !s.busy && !s.job; });
   s.q_rad.assign(q_rad.begin(), q_rad.end());
   s.t_s = t_s;
@@ -112,6 +111,7 @@ std::optional<WatchdogVerdict> WorkerEvaluator::submit(std::span<const double> q
   } else if (!s.cv.wait_for(lock, *limit, done)) {
     // Its verdict will be discarded; the next cycle must not measure speeds across the gap.
     s.pending_invalidate = true;
+    left_running_ = true;
     return std::nullopt;
   }
   return s.result;

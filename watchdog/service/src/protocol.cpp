@@ -409,9 +409,11 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
       std::chrono::duration<double>(config_.stale_after_s));
   const std::optional<WatchdogVerdict> evaluated =
       evaluator_.evaluate_within(cycle_q_rad_, t_s, limit);
-  // nullopt and no evaluation running: the verdict came late on this thread (InlineEvaluator).
-  const bool came_late = !evaluated && !evaluator_.evaluating();
-  if (!evaluated && !evaluation_overdue_) {
+  // nullopt and no evaluation left running: the verdict came late on this thread (InlineEvaluator).
+  const bool came_late = !evaluated && !evaluator_.left_running();
+  // This thread waited the whole limit for a verdict (a first overrun) or longer (a late verdict).
+  const bool held = !evaluated && !evaluation_overdue_;
+  if (held) {
     // Once per overrun: while the evaluation hangs every cycle answers `latched stale` at once.
     evaluation_overdue_ = !came_late;
     fault(Fault::stale, nullptr,
@@ -424,7 +426,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   }
   // What queued while this thread was held must not pass for fresh input (a RESET among it would
   // release the latch on states older than stale_after).
-  if (came_late) sink_.discard_queued_input();
+  if (held) sink_.discard_queued_input();
   if (!evaluated) latch(std::string(to_string(Fault::stale)));
   const WatchdogVerdict verdict = evaluated ? *evaluated : WatchdogVerdict{};
   Decision& d = decision_;

@@ -41,7 +41,7 @@ class TimedEvaluator : public CycleEvaluator {
     return v;
   }
   std::string pair_name(int pair) const override { return inner_.pair_name(pair); }
-  bool evaluating() const override { return inner_.evaluating(); }
+  bool left_running() const override { return inner_.left_running(); }
   /// How long the last evaluate_within() took.
   Clock::duration last() const { return last_; }
 
@@ -547,12 +547,18 @@ stats::Distribution WatchdogServer::latency_ns() const { return impl_->latency_n
 bool WatchdogServer::stopped() const { return impl_->stopped(); }
 
 void use_realtime_scheduling(int priority, const std::string& flag) {
-  if (priority < sched_get_priority_min(SCHED_FIFO) || priority > sched_get_priority_max(SCHED_FIFO)) {
-    throw InputError(flag, std::to_string(priority) + " is not a SCHED_FIFO priority (1-99)");
+  // 99 is the kernel's own watchdog and migration threads'.
+  if (priority < sched_get_priority_min(SCHED_FIFO) ||
+      priority >= sched_get_priority_max(SCHED_FIFO)) {
+    throw InputError(flag, std::to_string(priority) + " is not a SCHED_FIFO priority below the "
+                                                      "kernel's own (1-98)");
   }
   sched_param param{};
   param.sched_priority = priority;
-  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+  // SCHED_RESET_ON_FORK: threads and processes started afterwards (the evaluation worker, a
+  // guarded backend's worker process) run under the default scheduler, so that one that spins
+  // never keeps the thread that answers from its processor.
+  if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &param) != 0) {
     const int err = errno;
     throw InputError(flag, "cannot run under SCHED_FIFO at priority " + std::to_string(priority) +
                                ": " + std::strerror(err) +

@@ -39,7 +39,7 @@ inline constexpr Limit samples{"samples", 0, 100000000, ""};
 inline constexpr Limit cell_robots{"cell_robots", 1, 32, ""};
 inline constexpr Limit substeps{"substeps", 1, 1000, ""};
 inline constexpr Limit max_cycles{"max_cycles", 0, 1e12, ""};
-inline constexpr Limit realtime_priority{"realtime_priority", 0, 99, ""};
+inline constexpr Limit realtime_priority{"realtime_priority", 0, 98, ""};
 inline constexpr Limit shards{"shards", 1, 10000, ""};
 inline constexpr Limit shard_index{"shard_index", 0, 9999, ""};
 /// Seeds are integers a double holds exactly (and JSON numbers keep).

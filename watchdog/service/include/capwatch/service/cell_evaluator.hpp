@@ -60,7 +60,7 @@ class WorkerEvaluator : public CycleEvaluator {
                                                  Clock::duration limit) override;
   /// The inner evaluator's names (immutable data, safe beside a running evaluation).
   std::string pair_name(int pair) const override { return inner_->pair_name(pair); }
-  bool evaluating() const override;
+  bool left_running() const override { return left_running_; }
 
   struct Shared;  // the state the service's thread and the worker share (cell_evaluator.cpp)
 
@@ -71,6 +71,7 @@ class WorkerEvaluator : public CycleEvaluator {
   std::vector<RobotLimits> robots_;
   std::shared_ptr<Shared> shared_;
   std::thread worker_;
+  bool left_running_ = false;  // the last submit() without a verdict left its evaluation running
 };
 
 /// Runs another evaluator's evaluate() on the calling thread (the service's: no hand-off to a

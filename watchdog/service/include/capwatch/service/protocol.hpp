@@ -51,10 +51,11 @@ class CycleEvaluator {
     (void)limit;
     return evaluate(q_rad, t_s);
   }
-  /// Whether an evaluation is still running after evaluate_within() gave up on it (a worker's call
-  /// past its limit); false for an evaluator that runs on the caller's thread, whose nullopt means
-  /// that the verdict came after the limit and was discarded.
-  virtual bool evaluating() const { return false; }
+  /// Why the last evaluate_within() gave no verdict, as it stood when that call returned: true when
+  /// an evaluation was still running (a worker's call past its limit, or one an earlier call left
+  /// running), false when the verdict came after the limit and was discarded (an evaluator on the
+  /// caller's thread). Meaningful only right after a nullopt.
+  virtual bool left_running() const { return false; }
   /// A name for WatchdogVerdict::deciding_pair ("r1.link3-r2.link4").
   virtual std::string pair_name(int pair) const = 0;
 };
@@ -120,8 +121,9 @@ class DecisionSink {
  public:
   virtual ~DecisionSink() = default;
   virtual void publish(const Decision& d) = 0;
-  /// The service's thread was held longer than stale_after (an evaluation on it whose verdict came
-  /// late): every line that queued meanwhile would be read as if it had just arrived, so the
+  /// The service's thread was held for stale_after or longer (an evaluation without a verdict in
+  /// that time: a worker's that still runs, or one on this thread whose verdict came late): every
+  /// line that queued meanwhile would be read as if it had just arrived, so the
   /// transport discards what it holds and what the kernel has queued for every connection, up to
   /// the end of the line in progress (WatchdogServer). Called after the fault is published.
   virtual void discard_queued_input() {}

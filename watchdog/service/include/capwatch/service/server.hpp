@@ -98,8 +98,10 @@ class WatchdogServer {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Puts the calling thread, and the threads it starts afterwards, under SCHED_FIFO at `priority`
-/// (1-99). Throws InputError naming `flag` when the system refuses the policy.
+/// Puts the calling thread under SCHED_FIFO at `priority` (1-98), with SCHED_RESET_ON_FORK: the
+/// threads and processes it starts afterwards run under the default scheduler, so that a call that
+/// spins on one never takes the processor from the thread that answers. Throws InputError naming
+/// `flag` for a priority out of range or when the system refuses the policy.
 void use_realtime_scheduling(int priority, const std::string& flag);
 
 /// "HOST:PORT" or "PORT" (host 127.0.0.1). Throws InputError naming `flag`.
