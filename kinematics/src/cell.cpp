@@ -477,6 +477,25 @@ template <std::size_t K>
   });
 }
 
+// The turn of R about coordinate axis A by an angle of this cosine and sine: it turns the other
+// two columns. A is a constant: indexed at run time, R's columns are loads and stores through
+// memory on the walk's chain of dependent products; indexed by constants, they are registers.
+template <int A, class T>
+void coordinate_turn(T (&R)[3][3], T cosine, T sine) {
+  constexpr int u = (A + 1) % 3, v = (A + 2) % 3;
+  for (int r = 0; r < 3; ++r) {
+    const T a = R[r][u], b = R[r][v];
+    R[r][u] = cosine * a + sine * b;
+    R[r][v] = cosine * b - sine * a;
+  }
+}
+
+// Column A of R, negated for a negative sign: a joint's axis in W.
+template <int A, class T>
+void coordinate_axis(const T (&R)[3][3], double sign, T (&axis)[3]) {
+  for (int r = 0; r < 3; ++r) axis[r] = sign < 0.0 ? -R[r][A] : R[r][A];
+}
+
 }  // namespace
 
 template <std::size_t K>
@@ -524,10 +543,20 @@ void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q,
       }
       if (j.rotates) fixed_turn<K>(R, j.R_PJ);
     }
-    for (int r = 0; r < 3; ++r) {
-      axis_W[r] = j.axis_index < 0 ? row_times(R[r], j.axis_J[0], j.axis_J[1], j.axis_J[2])
-                  : j.axis_sign < 0.0 ? -R[r][j.axis_index]
-                                      : R[r][j.axis_index];
+    switch (j.axis_index) {
+      case 0:
+        coordinate_axis<0>(R, j.axis_sign, axis_W);
+        break;
+      case 1:
+        coordinate_axis<1>(R, j.axis_sign, axis_W);
+        break;
+      case 2:
+        coordinate_axis<2>(R, j.axis_sign, axis_W);
+        break;
+      default:
+        for (int r = 0; r < 3; ++r) {
+          axis_W[r] = row_times(R[r], j.axis_J[0], j.axis_J[1], j.axis_J[2]);
+        }
     }
     store(p, &Capsule::p0_W, i);
     if (i > 0) store(p, &Capsule::p1_W, i - 1);
@@ -538,13 +567,13 @@ void Cell::chain_capsules(const std::array<std::size_t, K>& rs, const double* q,
     } else if (i + 1 == n && f.skip_last_turn) {
       break;
     } else if (j.axis_index >= 0) {
-      // A turn about a coordinate axis turns the other two columns.
-      const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
       const T cosine = joint_value(cs, i), sine = joint_value(sn, i);
-      for (int r = 0; r < 3; ++r) {
-        const T a = R[r][u], b = R[r][v];
-        R[r][u] = cosine * a + sine * b;
-        R[r][v] = cosine * b - sine * a;
+      if (j.axis_index == 0) {
+        coordinate_turn<0>(R, cosine, sine);
+      } else if (j.axis_index == 1) {
+        coordinate_turn<1>(R, cosine, sine);
+      } else {
+        coordinate_turn<2>(R, cosine, sine);
       }
     } else {
       general_turn<K>(R, j.axis_J, q, first_joint, i);

@@ -121,6 +121,24 @@ HWY_INLINE V MulSubAs(V a, V b, V c) {
   }
 }
 
+// Column A of R, negated for a negative sign: a joint's axis in W. A is a constant, as in
+// Cell::chain_capsules' coordinate_axis: indexed at run time, R would live in memory.
+template <int A>
+HWY_INLINE void AxisColumn(const V (&R)[3][3], double sign, Point& axis) {
+  for (int r = 0; r < 3; ++r) axis.x[r] = sign < 0.0 ? hn::Neg(R[r][A]) : R[r][A];
+}
+
+// The turn of R about coordinate axis A by (cs, sn): it turns the other two columns.
+template <int A, bool kFused>
+HWY_INLINE void TurnAbout(V (&R)[3][3], V cs, V sn) {
+  constexpr int u = (A + 1) % 3, v = (A + 2) % 3;
+  for (int r = 0; r < 3; ++r) {
+    const V a = R[r][u], b = R[r][v];
+    R[r][u] = MulAddAs<kFused>(cs, a, hn::Mul(sn, b));
+    R[r][v] = MulSubAs<kFused>(cs, b, hn::Mul(sn, a));
+  }
+}
+
 // One chain in the lanes of one vector: the walk of Cell::chain_capsules, step for step. Lanes
 // (a policy) says where the lanes start, what each joint's value, sine and cosine are, and where
 // the capsules go: Start(R, p); Value(i); Turn(i, angle_sign, sn, cs); Capsule(k, p0, p1) for the
@@ -155,9 +173,12 @@ HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
       lanes.Capsule(i - 1, p0_prev, p);
       p0_prev = p;
     }
-    for (int r = 0; r < 3; ++r) {
-      const V col = R[r][j.axis_index];
-      axis_W.x[r] = j.axis_sign < 0.0 ? hn::Neg(col) : col;
+    if (j.axis_index == 0) {
+      AxisColumn<0>(R, j.axis_sign, axis_W);
+    } else if (j.axis_index == 1) {
+      AxisColumn<1>(R, j.axis_sign, axis_W);
+    } else {
+      AxisColumn<2>(R, j.axis_sign, axis_W);
     }
     if (j.prismatic) {
       const V qi = lanes.Value(i);
@@ -167,11 +188,12 @@ HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
     } else {
       V sn, cs;
       lanes.Turn(i, j.axis_sign, sn, cs);
-      const int u = (j.axis_index + 1) % 3, v = (j.axis_index + 2) % 3;
-      for (int r = 0; r < 3; ++r) {
-        const V a = R[r][u], b = R[r][v];
-        R[r][u] = MulAddAs<kFused>(cs, a, hn::Mul(sn, b));
-        R[r][v] = MulSubAs<kFused>(cs, b, hn::Mul(sn, a));
+      if (j.axis_index == 0) {
+        TurnAbout<0, kFused>(R, cs, sn);
+      } else if (j.axis_index == 1) {
+        TurnAbout<1, kFused>(R, cs, sn);
+      } else {
+        TurnAbout<2, kFused>(R, cs, sn);
       }
     }
   }
