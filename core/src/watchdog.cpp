@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -129,6 +130,57 @@ void critical_points(const CapsuleBuffer& buffer, detail::PointArrays& out) {
 
 }  // namespace
 
+namespace {
+
+// The paper criterion's |dv|^2 of every pair, where dv is the difference of its two capsules'
+// displacements (eq. (4) times dT). A pair reads six numbers of two capsules anywhere in the
+// arrays; read one at a time, that loop was bound by its loads (six a pair, plus the indices). So
+// each capsule's displacement is stored as one 32-byte record (x, y, z, 0), read with one aligned
+// load, and four pairs' squared components are transposed in registers into x, y and z vectors.
+// The operations are those of one pair at a time, in Eigen's squaredNorm order
+// ((ex ex + ey ey) + ez ez, nothing fused in this file), so the bits are too; the fourth component
+// is never added.
+using Record4 = double __attribute__((vector_size(32)));
+static_assert(sizeof(Record4) == 4 * sizeof(double));
+
+[[gnu::always_inline]] inline void displacement_records(const detail::PointArrays& now,
+                                                        const detail::PointArrays& prev,
+                                                        double* __restrict records) {
+  const double *nx = now.axis(0), *ny = now.axis(1), *nz = now.axis(2);
+  const double *px = prev.axis(0), *py = prev.axis(1), *pz = prev.axis(2);
+  for (std::size_t k = 0; k < now.n; ++k) {
+    records[4 * k] = nx[k] - px[k];
+    records[4 * k + 1] = ny[k] - py[k];
+    records[4 * k + 2] = nz[k] - pz[k];  // records[4 k + 3] stays 0
+  }
+}
+
+// out[i] = |dv|^2 of pairs[i], for count pairs, a multiple of four (the padding pairs are {0, 0}:
+// |dv|^2 = 0).
+[[gnu::always_inline]] inline void squared_relative_displacements(
+    const Record4* __restrict records, const PairIndex* __restrict pairs, std::size_t count,
+    double* __restrict out) {
+  for (std::size_t i = 0; i < count; i += 4) {
+    const PairIndex* p = pairs + i;
+    Record4 sq[4];  // pair j's (ex^2, ey^2, ez^2, 0)
+    for (int j = 0; j < 4; ++j) {
+      const Record4 e = records[p[j].a] - records[p[j].b];
+      sq[j] = e * e;
+    }
+    const Record4 xz01 = __builtin_shufflevector(sq[0], sq[1], 0, 4, 2, 6);  // x0 x1 z0 z1
+    const Record4 y01 = __builtin_shufflevector(sq[0], sq[1], 1, 5, 3, 7);   // y0 y1 0 0
+    const Record4 xz23 = __builtin_shufflevector(sq[2], sq[3], 0, 4, 2, 6);
+    const Record4 y23 = __builtin_shufflevector(sq[2], sq[3], 1, 5, 3, 7);
+    const Record4 x = __builtin_shufflevector(xz01, xz23, 0, 1, 4, 5);
+    const Record4 y = __builtin_shufflevector(y01, y23, 0, 1, 4, 5);
+    const Record4 z = __builtin_shufflevector(xz01, xz23, 2, 3, 6, 7);
+    const Record4 sum = (x + y) + z;
+    std::memcpy(out + i, &sum, sizeof sum);
+  }
+}
+
+}  // namespace
+
 Eigen::Vector3d critical_point(const Capsule& c) {
   Eigen::Vector3d p;
   critical_point_of(c, p.data());
@@ -170,8 +222,11 @@ Watchdog::Watchdog(WatchdogConfig config, std::unique_ptr<DistanceBackend> backe
       answered_m_(pairs_.size(), DistanceResult::kNaN),
       crit_prev_W_(num_capsules),
       crit_now_W_(num_capsules),
-      crit_step_W_(num_capsules) {
+      crit_step_W_(4 * num_capsules, 0.0) {
+  static_assert(kPairBlock % 4 == 0, "the |dv|^2 pass takes four pairs at a time");
   forget_margins();  // the pairs' margins NaN, the padding's +inf
+  padded_pairs_ = pairs_;
+  padded_pairs_.resize(required_m_.size(), PairIndex{0, 0});  // |dv|^2 = 0: the padding's S
   if (!backend_) throw std::invalid_argument("Watchdog: no backend");
   for (const PairIndex& p : pairs_) {
     if (p.a >= num_capsules_ || p.b >= num_capsules_) {
@@ -258,17 +313,9 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
   // per-pair decisions: the square roots and quotients of consecutive pairs then go through the
   // vector units together (the same operations as one pair at a time, so the same values).
   if (paper) {  // each capsule's displacement once, rather than once per pair it is in
-    for (std::size_t k = 0; k < crit_step_W_.xyz.size(); ++k) {
-      crit_step_W_.xyz[k] = crit_now_W_.xyz[k] - crit_prev_W_.xyz[k];
-    }
-    const double *sx = crit_step_W_.axis(0), *sy = crit_step_W_.axis(1), *sz = crit_step_W_.axis(2);
-    for (std::size_t i = 0; i < pairs_.size(); ++i) {
-      const std::uint32_t a = pairs_[i].a, b = pairs_[i].b;
-      const double ex = sx[a] - sx[b], ey = sy[a] - sy[b], ez = sz[a] - sz[b];
-      required_m_[i] = ex * ex + ey * ey + ez * ez;  // |dv|^2 in the order of Eigen's squaredNorm
-    }
-    std::fill(required_m_.begin() + static_cast<std::ptrdiff_t>(pairs_.size()), required_m_.end(),
-              0.0);  // the padding, which the pass below turns into S
+    displacement_records(crit_now_W_, crit_prev_W_, crit_step_W_.data());
+    squared_relative_displacements(reinterpret_cast<const Record4*>(crit_step_W_.data()),
+                                   padded_pairs_.data(), padded_pairs_.size(), required_m_.data());
     // S + 2 t_r |dv| / dT, with |dv| = sqrt(|dv|^2) as Eigen's norm() forms it; the padding too.
     for (std::size_t b = 0; b < required_m_.size(); b += kPairBlock) {
       double* r = required_m_.data() + b;

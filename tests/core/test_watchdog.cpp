@@ -4,6 +4,8 @@
 #include "capwatch/testing/capsules.hpp"
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/paper.hpp"
+#include "capwatch/core/capsule_buffer.hpp"
+#include "capwatch/core/rng.hpp"
 #include "capwatch/core/watchdog.hpp"
 
 #include "capwatch/testing/allocation_counter.hpp"
@@ -12,6 +14,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <limits>
 #include <new>
@@ -84,6 +87,51 @@ TEST(Watchdog, LastMarginsAreEachPairsMarginOfTheStep) {
   EXPECT_EQ(w.step(three(0.5), kDt).reason, StopReason::no_history);
   EXPECT_TRUE(std::isnan(w.last_margins()[0]));
   EXPECT_TRUE(std::isnan(w.last_margins()[1]));
+}
+
+// Every pair's margin is eq. (3) of its own two capsules, bit for bit: d - (S + 2 t_r |dv| / dT),
+// where dv is the difference of the two capsules' critical-point displacements (critical_point()
+// before and after) and |dv| = sqrt((dvx dvx + dvy dvy) + dvz dvz). Eleven capsules and all 55 of
+// their pairs, shuffled and each either way round, fill whole blocks of pairs and a partial one:
+// a pair whose velocity term came from another pair's capsules, or lost a component, fails.
+TEST(Watchdog, EveryPairsMarginIsEqThreeOfItsOwnCapsulesBitForBit) {
+  Rng rng(20261224);
+  constexpr std::uint32_t kCapsules = 11;
+  std::vector<Capsule> before, after;
+  for (std::uint32_t k = 0; k < kCapsules; ++k) {
+    const Eigen::Vector3d p0 = rng.in_cube(2.0), dir = rng.in_cube(0.5);
+    const double r = rng.uniform(0.01, 0.1);
+    before.push_back(seg(p0, p0 + dir, r));
+    after.push_back(seg(p0 + rng.in_cube(0.004), p0 + dir + rng.in_cube(0.004), r));
+  }
+  std::vector<PairIndex> pairs;
+  for (std::uint32_t a = 0; a < kCapsules; ++a) {
+    for (std::uint32_t b = a + 1; b < kCapsules; ++b) {
+      pairs.push_back(rng.uniform() < 0.5 ? PairIndex{a, b} : PairIndex{b, a});
+    }
+  }
+  for (std::size_t i = pairs.size() - 1; i > 0; --i) {  // Fisher-Yates on the seeded stream
+    const auto j = static_cast<std::size_t>(rng.uniform() * static_cast<double>(i + 1));
+    std::swap(pairs[i], pairs[j]);
+  }
+  WatchdogConfig cfg;
+  cfg.response_time_s = 0.3;
+  cfg.safety_m = 0.02;
+  Watchdog w(cfg, std::make_unique<ExactBackend>(), nullptr, pairs, kCapsules);
+  w.prime(before);
+  w.step(after, kDt);
+  // The distances of the watchdog's lean batch: the same backend's batch over the same capsules.
+  std::vector<double> d(pairs.size());
+  ExactBackend().signed_distance_batch(CapsuleBuffer(after), pairs, d);
+  ASSERT_EQ(w.last_margins().size(), pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const std::uint32_t a = pairs[i].a, b = pairs[i].b;
+    const Eigen::Vector3d dv = (critical_point(after[a]) - critical_point(before[a])) -
+                               (critical_point(after[b]) - critical_point(before[b]));
+    const double dv_sq = (dv.x() * dv.x() + dv.y() * dv.y()) + dv.z() * dv.z();
+    const double required = cfg.safety_m + 2.0 * cfg.response_time_s * std::sqrt(dv_sq) / kDt;
+    EXPECT_EQ(w.last_margins()[i], d[i] - required) << "pair " << i << ": " << a << ", " << b;
+  }
 }
 
 // Eq. (3) uses |v_n - v_m| only: a receding pair needs the same clearance as an approaching one

@@ -183,6 +183,7 @@ class Watchdog {
   std::unique_ptr<DistanceBackend> backend_;
   std::unique_ptr<DistanceBackend> fallback_;
   std::vector<PairIndex> pairs_;
+  std::vector<PairIndex> padded_pairs_;  // pairs_, then {0, 0} up to required_m_.size()
   std::size_t num_capsules_;
   bool by_distance_ = true;  // capabilities().separation_distance, asked once
   bool lean_ = false;
@@ -203,7 +204,9 @@ class Watchdog {
   bool all_answered_ = false;
   std::vector<double> answered_m_;
   detail::PointArrays crit_prev_W_, crit_now_W_;  ///< eq. (5)'s critical point of every capsule
-  detail::PointArrays crit_step_W_;               ///< crit_now_W_ - crit_prev_W_ (paper criterion)
+  /// crit_now_W_ - crit_prev_W_ of every capsule (the paper criterion's displacement) as a
+  /// 32-byte record (x, y, z, 0): one aligned load per capsule of a pair (watchdog.cpp).
+  std::vector<double, detail::AlignedAllocator<double, 32>> crit_step_W_;
   bool have_history_ = false;
 };
 
