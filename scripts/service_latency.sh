@@ -96,7 +96,7 @@ runs = [sys.argv[i:i + 5] for i in range(10, len(sys.argv), 5)]
 setups = {"worker": "worker", "inline": "inline",
           "inline-rt": "inline, SCHED_FIFO 50"}
 us = lambda ns: f"{ns / 1000:.1f} µs"
-SLOW_NS, EPISODE_GAP = 1_000_000, 25
+SLOW_NS = 1_000_000
 def nearest_rank(values, p):
     v = sorted(values)
     return v[min(len(v) - 1, max(0, math.ceil(p * len(v)) - 1))]
@@ -109,11 +109,13 @@ for rate, cycles, setup, load, folder in runs:
     cycle_lines = [json.loads(line) for line in open(f"{folder}/log.jsonl")
                    if line.startswith('{"event":"cycle"')]
     evaluation = [c["evaluation_ns"] for c in cycle_lines]
-    # Cycles slower than SLOW_NS, and the episodes they form: runs of slow cycles at most
-    # EPISODE_GAP cycles apart in the log. The work of every cycle is the same, so a tail that
-    # comes in a few runs of consecutive cycles is the machine's, not the cycles'.
+    # Cycles slower than SLOW_NS, and the longest run of consecutive ones among them: a stretch
+    # of slow cycles and slow cycles one at a time have different causes (the log tells which).
     slow = [i for i, c in enumerate(cycle_lines) if c["latency_ns"] > SLOW_NS]
-    episodes = sum(1 for k, i in enumerate(slow) if k == 0 or i - slow[k - 1] > EPISODE_GAP)
+    longest, run = 0, 0
+    for k, i in enumerate(slow):
+        run = run + 1 if k > 0 and i == slow[k - 1] + 1 else 1
+        longest = max(longest, run)
     listening = open(f"{folder}/server.out").readline()
     pairs = re.search(r" pairs (\d+) ", listening).group(1)
     r1 = open(f"{folder}/r1.out").read().splitlines()
@@ -122,7 +124,7 @@ for rate, cycles, setup, load, folder in runs:
     rows.append(f'| {rate} Hz | {setups[setup]} | {cycles} | {lat["count"]} | {go} / {stop} | {load} | '
                 f'{us(lat["p50_ns"])} | {us(lat["p99_ns"])} | {us(lat["p999_ns"])} | '
                 f'{us(lat["max_ns"])} | {us(nearest_rank(evaluation, 0.5))} | '
-                f'{us(nearest_rank(evaluation, 0.99))} | {len(slow)} ({episodes}) |')
+                f'{us(nearest_rank(evaluation, 0.99))} | {len(slow)} / {longest} |')
     print(f'end-to-end latency, {rate} Hz, {setups[setup]}, {lat["count"]} cycles (backend {backend}): '
           f'p50 {us(lat["p50_ns"])}, p99 {us(lat["p99_ns"])}, p99.9 {us(lat["p999_ns"])}, '
           f'max {us(lat["max_ns"])}')
@@ -156,7 +158,7 @@ lines = [
     "and its clients, and are read against that load (the load column is the 1, 5 and 15 minute "
     "load average as each run started).", "",
     "| rate | server | rows per robot | cycles measured | r1 heard GO / STOP | load average | p50 | "
-    "p99 | p99.9 | max | evaluation p50 | evaluation p99 | over 1 ms (episodes) |",
+    "p99 | p99.9 | max | evaluation p50 | evaluation p99 | over 1 ms / longest run |",
     "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     *rows, "",
     "A full watchdog cycle on this cell is a few µs ([cycle_latency.md](cycle_latency.md), "
@@ -164,11 +166,10 @@ lines = [
     "evaluation thread (`worker`) and scheduling, and the tails grow with the load average (where "
     "the time goes: [docs/service.md](../service.md#latency)). The scale to read the table against "
     "is the paper's t_r = 0.5 s and the sensor period of 4 ms.", "",
-    "The last column counts the cycles slower than 1 ms and, in brackets, the episodes they "
-    "form (runs of slow cycles no more than 25 cycles apart in the log). Every cycle does the "
-    "same work, so slow cycles that come in a few runs of consecutive cycles, and not spread over "
-    "the run, are a stretch of time in which the machine ran the server slowly, not a cycle that "
-    "costs more.", "",
+    "The last column counts the cycles slower than 1 ms and the longest run of consecutive "
+    "cycles among them. The per-cycle log of each run (`log.jsonl` in the run's folder: each "
+    "cycle's `latency_ns` and `evaluation_ns`) tells which cycles they were: how to read them, "
+    "[docs/service.md](../service.md#latency).", "",
 ]
 results_page.write(report, page_head, "\n".join(lines))
 print(f"wrote {report}")
