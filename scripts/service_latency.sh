@@ -104,10 +104,10 @@ def nearest_rank(values, p):
 rows, pairs = [], None
 for rate, cycles, setup, load, folder in runs:
     lat = json.loads(open(f"{folder}/latency.json").read())
-    # The part of each cycle's span that the hand-off to the evaluation thread, the cycle and the
-    # way back took (the log's evaluation_ns); the rest is parsing and the sends.
     cycle_lines = [json.loads(line) for line in open(f"{folder}/log.jsonl")
                    if line.startswith('{"event":"cycle"')]
+    # The part of each cycle's span that the hand-off to the evaluation thread, the cycle and the
+    # way back took (the log's evaluation_ns); the rest is parsing and the sends.
     evaluation = [c["evaluation_ns"] for c in cycle_lines]
     # Cycles slower than SLOW_NS, and the longest run of consecutive ones among them: a stretch
     # of slow cycles and slow cycles one at a time have different causes (the log tells which).

@@ -6,8 +6,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -127,10 +127,6 @@ void critical_points(const CapsuleBuffer& buffer, detail::PointArrays& out) {
                             buffer.d_W(1), buffer.d_W(2), buffer.length_sq_m2(),
                             buffer.radius_m(), out.axis(0), out.axis(1), out.axis(2));
 }
-
-}  // namespace
-
-namespace {
 
 // The paper criterion's |dv|^2 of every pair, where dv is the difference of its two capsules'
 // displacements (eq. (4) times dT). A pair reads six numbers of two capsules anywhere in the
