@@ -14,9 +14,11 @@
 #       build/experiments/bench/capwatch_bench_cycle
 #   AB_COUNTER=cycle_p50_ns bash scripts/bench_ab.sh 'cycle/exact/paper/inter$' A B
 #
-# Defaults: 3 copies, 2 rounds, --benchmark_min_time 0.3. Exit 2 on bad arguments.
+# Defaults: 3 copies, 2 rounds, --benchmark_min_time 0.3. Exit 2 on bad arguments. AB_COUNTER may
+# also name a field of Google Benchmark's JSON such as cpu_time; AB_TSV=FILE also writes the medians
+# as lines "benchmark<TAB>binary number (1, 2, ...)<TAB>median", for a script to read.
 set -euo pipefail
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
 copies=3 rounds=2 min_time=0.3
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -73,9 +75,10 @@ EOF
   done
 done
 [ -s "$work/runs.tsv" ] || { echo "bench_ab: the filter '$filter' selected no benchmark" >&2; exit 2; }
-/usr/bin/python3 - "$work/runs.tsv" "$counter" "$@" <<'EOF'
+/usr/bin/python3 - "$work/runs.tsv" "$counter" "${AB_TSV:-}" "$@" <<'EOF'
 import statistics, sys
-path, counter, *binaries = sys.argv[1:]
+path, counter, tsv, *binaries = sys.argv[1:]
+rows = []
 best = {}  # (benchmark, binary, copy) -> best value over the rounds
 for line in open(path):
     binary, copy, name, value = line.rstrip("\n").split("\t")
@@ -87,4 +90,8 @@ for name in sorted({k[0] for k in best}):
     for i, b in enumerate(binaries, start=1):
         values = [v for (n, bi, _), v in sorted(best.items()) if n == name and bi == i]
         print(f"  {b}: {' '.join(f'{v:.4g}' for v in values)}   median {statistics.median(values):.4g}")
+        rows.append(f"{name}\t{i}\t{statistics.median(values)!r}")
+if tsv:
+    with open(tsv, "w") as f:
+        f.write("".join(r + "\n" for r in rows))
 EOF

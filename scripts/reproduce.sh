@@ -37,6 +37,7 @@ STEPS=(
   "viewer              viewer    viewer_size.md"
   "python              python    python.md"
   "accuracy            accuracy  accuracy.md"
+  "ablation            ablation  ablation.md"
   "service             service   service_latency.md"
   "soak                soak      soak.md"
   "coverage            coverage  paper_coverage.md"
@@ -279,6 +280,7 @@ step_accuracy() {
 # Writes docs/results/service_latency.md itself.
 step_service() { CAPWATCH=$BIN OUT=$OUT/service_latency run bash scripts/service_latency.sh >&2; }
 step_soak() { run bash scripts/soak.sh 10 >&2; }   # writes docs/results/soak.md itself
+step_ablation() { run bash scripts/bench_ablation.sh >&2; }   # writes docs/results/ablation.md itself
 
 step_coverage() {
   local cmd="bash scripts/paper_coverage.sh"

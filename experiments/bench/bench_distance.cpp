@@ -9,6 +9,11 @@
 //  - segment_kernel/exact/<set>: the exact method's arithmetic alone (segment_closest_points: no
 //    backend interface, no input validation, no result check), one call per iteration, for what
 //    distance/exact/<set> adds around it.
+//  - distance_chain/exact/random, segment_kernel_chain/exact/random: the same calls made one after
+//    another: each call's first coordinate is moved by 0 x the previous call's distance, so that it
+//    cannot start before that call has ended. Time per iteration is then the latency of one call
+//    (plus that multiply and add), where the figures above are the throughput of independent calls:
+//    how far successive calls overlap (docs/results/ablation.md).
 #include "capwatch/backends/all.hpp"
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/backends/exact_simd.hpp"
@@ -17,6 +22,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <memory>
@@ -53,6 +59,27 @@ void bench_segment_kernel(benchmark::State& state, const std::string& set_name) 
         capwatch::segment_closest_points(p.a.p0_W, p.a.p1_W, p.b.p0_W, p.b.p1_W));
     i = (i + 1 == pairs.size()) ? 0 : i + 1;
   }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+}
+
+// One call after another (see the file comment): `kernel` chooses segment_closest_points over
+// distance().
+void bench_chain(benchmark::State& state, bool kernel) {
+  const capwatch::Registry registry = capwatch::make_registry();
+  auto backend = registry.create("exact");
+  const auto pairs = capwatch::pair_set("random", kPairs, kSeed);
+  std::size_t i = 0;
+  double carry = 0.0;
+  for (auto _ : state) {
+    const auto& p = pairs[i];
+    capwatch::Capsule a = p.a;
+    a.p0_W.x() += 0.0 * carry;  // a NaN carry would poison every later call: checked below
+    carry = kernel ? capwatch::segment_closest_points(a.p0_W, a.p1_W, p.b.p0_W, p.b.p1_W).distance
+                   : backend->distance(a, p.b).distance_m;
+    i = (i + 1 == pairs.size()) ? 0 : i + 1;
+  }
+  benchmark::DoNotOptimize(carry);
+  if (!std::isfinite(carry)) state.SkipWithError("a call of the chain had no finite answer");
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
 }
 
@@ -158,6 +185,10 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark(("segment_kernel/exact/" + set).c_str(), bench_segment_kernel, set)
         ->Unit(benchmark::kNanosecond);
   }
+  benchmark::RegisterBenchmark("distance_chain/exact/random", bench_chain, false)
+      ->Unit(benchmark::kNanosecond);
+  benchmark::RegisterBenchmark("segment_kernel_chain/exact/random", bench_chain, true)
+      ->Unit(benchmark::kNanosecond);
   for (const std::string& name : registry.names()) {
     // Real time: the work is in the worker process, which the CPU timer of this one does not see.
     benchmark::RegisterBenchmark(("distance_guarded/" + name).c_str(), bench_guarded, name)

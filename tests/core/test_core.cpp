@@ -99,6 +99,26 @@ TEST(Capsule, ValidityRejectsNonFiniteAndNegativeRadius) {
   EXPECT_FALSE(is_valid(make(0, 0, 0, 1, 0, 0, std::numeric_limits<double>::infinity())));
 }
 
+TEST(Capsule, ValidityTestsEachOfTheSevenValuesWhereverItIs) {
+  // is_valid compares the values in pairs (x86) or one at a time; either way each of the seven
+  // values, in its own position, must decide as the one-value definitions of the domain do, for
+  // values on both sides of every edge and those that fail every comparison.
+  const double c = kMaxCoordinate_m, inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double probes[] = {0.0, -0.0, 4.9e-324, -4.9e-324, -1e-9, 0.5, c, -c,
+                           std::nextafter(c, inf), std::nextafter(-c, -inf), 1e308, -1e308,
+                           inf, -inf, nan, -nan};
+  for (int position = 0; position < 7; ++position) {
+    for (double probe : probes) {
+      double v[7] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.05};
+      v[position] = probe;
+      const bool expected = position < 6 ? coordinate_in_domain(probe) : radius_in_domain(probe);
+      EXPECT_EQ(is_valid(make(v[0], v[1], v[2], v[3], v[4], v[5], v[6])), expected)
+          << "value " << position << " = " << probe;
+    }
+  }
+}
+
 TEST(Capsule, DomainIncludesItsEdgesAndNothingBeyond) {
   // The domain is closed: +-kMaxCoordinate_m and kMaxRadius_m are valid, the next double is not,
   // for every one of the seven values of a capsule.

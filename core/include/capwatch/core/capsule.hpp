@@ -3,6 +3,10 @@
 
 #include <Eigen/Core>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -60,10 +64,32 @@ inline bool is_valid_capsule(double p0x, double p0y, double p0z, double p1x, dou
 
 /// True when every coordinate and the radius lie in the domain (coordinate_in_domain,
 /// radius_in_domain): finite, |coordinate| <= kMaxCoordinate_m, 0 <= radius <= kMaxRadius_m.
-/// Inline and without branches: every backend query asks it of both capsules.
+/// Inline and without branches: every backend query asks it of both capsules. On x86 the six
+/// coordinates are compared two at a time (three packed |x| <= limit, and the radius against both
+/// of its bounds in one more): the same comparisons, each false for NaN, in a quarter of the
+/// instructions of one at a time, which in a distance() call compete for the window that lets
+/// successive calls overlap (docs/results/ablation.md).
 inline bool is_valid(const Capsule& c) {
+#if defined(__SSE2__)
+  const double* p0 = c.p0_W.data();
+  const double* p1 = c.p1_W.data();
+  const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7fffffffffffffff));
+  const __m128d limit = _mm_set1_pd(kMaxCoordinate_m);
+  const auto in_limit = [&](__m128d v) { return _mm_cmple_pd(_mm_and_pd(v, abs_mask), limit); };
+  __m128d ok = in_limit(_mm_loadu_pd(p0));                              // p0 x, y
+  ok = _mm_and_pd(ok, in_limit(_mm_loadh_pd(_mm_load_sd(p0 + 2), p1)));  // p0 z, p1 x
+  ok = _mm_and_pd(ok, in_limit(_mm_loadu_pd(p1 + 1)));                  // p1 y, z
+  // (r, r) against (0, kMaxRadius_m): r >= 0 in the low lane, r <= kMaxRadius_m in the high one.
+  const __m128d r = _mm_set1_pd(c.radius_m);
+  const __m128d r_ok = _mm_or_pd(
+      _mm_and_pd(_mm_cmpge_pd(r, _mm_setzero_pd()), _mm_castsi128_pd(_mm_set_epi64x(0, -1))),
+      _mm_and_pd(_mm_cmple_pd(r, _mm_set1_pd(kMaxRadius_m)),
+                 _mm_castsi128_pd(_mm_set_epi64x(-1, 0))));
+  return _mm_movemask_pd(_mm_and_pd(ok, r_ok)) == 3;
+#else
   return is_valid_capsule(c.p0_W.x(), c.p0_W.y(), c.p0_W.z(), c.p1_W.x(), c.p1_W.y(), c.p1_W.z(),
                           c.radius_m);
+#endif
 }
 
 /// Segment length in metres.
