@@ -37,6 +37,7 @@ class FakeEvaluator : public CycleEvaluator {
   }
   void invalidate() override { ++invalidations; }
   WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
+    if (delay > Clock::duration::zero()) std::this_thread::sleep_for(delay);
     calls.emplace_back(q_rad.begin(), q_rad.end());
     times.push_back(t_s);
     WatchdogVerdict v;
@@ -57,6 +58,7 @@ class FakeEvaluator : public CycleEvaluator {
 
   int resets = 0;
   int invalidations = 0;
+  Clock::duration delay{};  ///< how long each evaluate() sleeps (wall clock)
   std::vector<std::vector<double>> calls;
   std::vector<double> times;
 

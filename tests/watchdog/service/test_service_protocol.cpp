@@ -126,11 +126,58 @@ TEST_F(ServiceProtocol, TheEvaluatorGetsJointsInCellOrderWhateverTheArrivalOrder
 }
 
 TEST_F(ServiceProtocol, TheCycleTimeIsTheNewestSensorTimeOfItsStates) {
+  // Within the spread one instant allows (rounding of each robot's clock), the newest time.
   now += 4ms;
-  line(kR1, "r1 0 1.25 0 0 0 0 0 0");
-  line(kR2, "r2 0 1.5 0 0 0 0 0 0");
-  EXPECT_EQ(last(), "STOP 1.5 no_history");
-  EXPECT_EQ(eval.times.back(), 1.5);
+  line(kR1, "r1 0 1.5 0 0 0 0 0 0");
+  line(kR2, "r2 0 1.5000005 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 1.5000005 no_history");
+  EXPECT_EQ(eval.times.back(), 1.5000005);
+}
+
+TEST_F(ServiceProtocol, StatesOfOneCycleStampedWithDifferentTimesAreATimeFault) {
+  // A sequence number is one instant: a robot whose clock says otherwise (here 0.25 s apart, or
+  // a clock that stepped) would put eq. (4)'s velocities on the wrong time base.
+  run_to_go();
+  now += 4ms;
+  line(kR1, "r1 2 0.008 0 0 0 0 0 0");
+  line(kR2, "r2 2 0.258 0 0 0 0 0 0");
+  const auto b = sink.broadcast();
+  ASSERT_GE(b.size(), 2u);
+  EXPECT_EQ(b[b.size() - 2],
+            "STOP 0.258 time cycle 2: r1 t=0.008 but r2 t=0.258 (one sequence number is one "
+            "instant)");
+  EXPECT_EQ(b.back(), "STOP 0.258 latched time");
+  EXPECT_TRUE(svc.stopped());
+}
+
+TEST_F(ServiceProtocol, ASensorClockThatRunsAheadOfTheServersIsATimeFault) {
+  // Both robots agree, but claim a second between states read 4 ms apart: every speed of eq. (4)
+  // would come out 250 times too small. A sensor clock ahead by at most stale_after passes.
+  run_to_go();
+  now += 4ms;
+  line(kR1, "r1 2 0.0234375 0 0 0 0 0 0");  // 19.4 ms of sensor time in 4 ms: within 4 + 20
+  line(kR2, "r2 2 0.0234375 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "GO 0.0234375");
+  now += 4ms;
+  line(kR1, "r1 3 1.0234375 0 0 0 0 0 0");
+  line(kR2, "r2 3 1.0234375 0 0 0 0 0 0");
+  const auto b = sink.broadcast();
+  ASSERT_GE(b.size(), 2u);
+  EXPECT_EQ(b[b.size() - 2], "STOP 1.0234375 time cycle 3: sensor time advanced 1 s in 0.004 s of "
+                             "server time");
+  EXPECT_EQ(b.back(), "STOP 1.0234375 latched time");
+  // A sensor clock behind the server's only makes speeds larger: no fault.
+  FakeEvaluator e;
+  Recorder r;
+  WatchdogService s(e, ServiceConfig{}, r, now);
+  for (long seq = 0; seq < 4; ++seq) {
+    now += 15ms;
+    const std::string t = std::to_string(0.004 * static_cast<double>(seq));
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+  }
+  EXPECT_EQ(s.counters().fault_count(Fault::time), 0u);
+  EXPECT_EQ(s.counters().go, 3u);
 }
 
 TEST_F(ServiceProtocol, BlanksTabsAndACarriageReturnAreAccepted) {
@@ -206,6 +253,8 @@ TEST_F(ServiceProtocol, EveryKindOfMalformedLineStops) {
       {"r1 2 soon 0 0 0 0 0 0", "r1: time 'soon' is not a number"},
       {"r1 2 0.008 0 0 zero 0 0 0", "r1: q3 'zero' is not a number"},
       {"r1 2 0.008 0 0 0 0 0 1e999", "r1: q6 '1e999' is not a number"},
+      {"r1 2 0.008 +-1.5 0 0 0 0 0", "r1: q1 '+-1.5' is not a number"},
+      {"r1 2 0.008 ++1.5 0 0 0 0 0", "r1: q1 '++1.5' is not a number"},
   };
   for (const auto& [text, detail] : cases) {
     FakeEvaluator e;
@@ -453,17 +502,84 @@ TEST_F(ServiceProtocol, NoStaleFaultWithinTheLimit) {
 }
 
 TEST_F(ServiceProtocol, ACycleWhoseStateWaitedTooLongIsStale) {
-  // Both robots keep sending, but r2's sequence numbers lag: the cycle combines a fresh state
-  // with one that is 30 ms old.
+  // Neither robot is silent for 20 ms, but r2's sequence numbers lag: cycle 3 combines a fresh
+  // state of r2 with one of r1 that is 25 ms old.
   run_to_go();
   now += 4ms;
   state(kR1, "r1", 2);
-  now += 30ms;
+  state(kR1, "r1", 3);
+  now += 10ms;
   state(kR2, "r2", 2);
+  EXPECT_EQ(last(), "GO 0.008");
+  now += 15ms;
+  state(kR2, "r2", 3);
   const auto b = sink.broadcast();
   ASSERT_GE(b.size(), 2u);
-  EXPECT_EQ(b[b.size() - 2], "STOP 0.008 stale cycle 2: r1's state waited 0.03 s for the others");
-  EXPECT_EQ(b.back(), "STOP 0.008 latched stale");
+  EXPECT_EQ(b[b.size() - 2],
+            "STOP 0.012 stale cycle 3: r1's state waited 0.025 s for the others");
+  EXPECT_EQ(b.back(), "STOP 0.012 latched stale");
+}
+
+TEST_F(ServiceProtocol, ASilenceLongerThanStaleAfterIsStaleEvenWhenNoTickSawIt) {
+  // The timer ticks every stale_after / 4; a silence of 21 ms that ends between two ticks is
+  // still a silence: the state that ends it reports it, and the cycle it completes is not GO.
+  run_to_go();
+  now += 21ms;
+  state(kR1, "r1", 2);
+  EXPECT_EQ(last(), "STOP 0.004 stale r1: no state for 0.021 s");
+  state(kR2, "r2", 2);
+  EXPECT_EQ(last(), "STOP 0.008 latched stale");
+  EXPECT_EQ(svc.counters().go, 1u);  // run_to_go's only
+  // Once per silence: the tick that comes next does not report it again.
+  svc.on_tick(now + 1ms);
+  EXPECT_EQ(svc.counters().fault_count(Fault::stale), 2u);  // r1's and r2's silences
+}
+
+TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
+  // Four cycles read at one instant, each evaluation taking 2 ms, stale_after 5 ms: the cycles
+  // are decided at 2, 4, 6 and 8 ms after their states were read (at least), so the third cannot
+  // be GO. Wall-clock sleeps: a slow machine only makes the evaluations longer, and then the
+  // stale fault comes earlier, never later.
+  FakeEvaluator e;
+  Recorder r;
+  ServiceConfig config;
+  config.stale_after_s = 0.005;
+  WatchdogService s(e, config, r, now);
+  s.on_line(kR1, "r1 0 0 0 0 0 0 0 0", now);
+  s.on_line(kR2, "r2 0 0 0 0 0 0 0 0", now);
+  now += 4ms;
+  e.delay = 2ms;
+  for (long seq = 1; seq <= 4; ++seq) {
+    const std::string t = std::to_string(0.004 * static_cast<double>(seq));
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+  }
+  EXPECT_LE(s.counters().go, 2u);
+  EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
+  EXPECT_TRUE(s.stopped());
+  bool stale_seen = false;
+  for (const Decision& d : r.events) {
+    if (d.kind == Decision::Kind::fault && d.reason == "stale") {
+      stale_seen = true;
+      EXPECT_NE(d.detail.find("after its oldest state was read"), std::string::npos) << d.detail;
+    }
+    if (d.kind == Decision::Kind::cycle && !d.stop) {
+      EXPECT_FALSE(stale_seen) << "a GO after the stale fault";
+      EXPECT_GE(d.evaluation, 2ms);  // each cycle's evaluation time is in its decision
+    }
+  }
+}
+
+TEST_F(ServiceProtocol, AHeldThreadIsStaleAndDiscardsWhatQueued) {
+  // The transport's thread was busy (a log write that blocked) for longer than stale_after after
+  // a read: a stale fault, then everything queued meanwhile is discarded.
+  run_to_go();
+  svc.on_held(30ms, now + 30ms);
+  EXPECT_EQ(last(), "STOP 0.004 stale the service's thread was held 0.03 s after a read; what "
+                    "queued meanwhile is discarded");
+  ASSERT_EQ(sink.discards.size(), 1u);
+  EXPECT_EQ(sink.discards[0], sink.events.size());  // after the fault was published
+  EXPECT_TRUE(svc.stopped());
 }
 
 TEST_F(ServiceProtocol, ADisconnectStops) {

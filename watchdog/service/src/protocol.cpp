@@ -56,7 +56,10 @@ std::size_t count_fields(std::string_view line) {
 bool parse_number(std::string_view field, double& out) {
   const char* begin = field.data();
   const char* end = begin + field.size();
-  if (begin != end && *begin == '+') ++begin;
+  if (begin != end && *begin == '+') {
+    ++begin;
+    if (begin != end && (*begin == '+' || *begin == '-')) return false;  // one sign, as strtod
+  }
   const auto [ptr, ec] = std::from_chars(begin, end, out);
   return begin != end && ec == std::errc{} && ptr == end;
 }
@@ -298,6 +301,8 @@ bool WatchdogService::accept_joints(Connection& conn, const Robot& r, Clock::tim
 
 void WatchdogService::enqueue(Connection& conn, Robot& r, std::int64_t seq, double t_s,
                               Clock::time_point now) {
+  // A silence that this state ends before the timer's next tick has seen it is still a silence.
+  report_silence(r, now);
   r.have_data = true;
   r.last_arrival = now;
   r.stale_reported = false;
@@ -356,6 +361,7 @@ void WatchdogService::try_cycles(Clock::time_point now) {
 void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
   const CycleStates states = pop_cycle_states(now);
   ++counters_.cycles;
+  check_cycle_times(seq, states, now);
 
   const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
   const bool fresh = now - states.oldest <= stale_after;
@@ -369,15 +375,51 @@ void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
   if (stopped_ && reset_armed_ && fresh && states.oldest > reset_armed_at_) {
     publish_reset(seq, states.t_s, now);
   }
-  publish_cycle(seq, states.t_s, now);
+  publish_cycle(seq, states.t_s, now, states.oldest);
+}
+
+// Eq. (4) divides by the difference of two cycles' sensor times, so they are checked, not trusted:
+// the states of one cycle must carry one time (a sequence number is one instant), and the sensor
+// clock must not run ahead of the server's between two cycles by more than stale_after (a clock
+// that claims a long time between states read a period apart would make every speed small).
+// Sensor time running slower than the server's only makes speeds larger.
+bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& states,
+                                        Clock::time_point now) {
+  std::string detail;
+  if (states.t_s - states.earliest_t_s > config_.max_time_spread_s) {
+    detail = "cycle " + std::to_string(seq) + ": " + states.earliest->limits.name + " t=";
+    append_number(detail, states.earliest_t_s);
+    detail += " but " + states.latest->limits.name + " t=";
+    append_number(detail, states.t_s);
+    detail += " (one sequence number is one instant)";
+  } else if (have_cycle_clock_) {
+    const double sensor_s = states.t_s - cycle_clock_t_s_;
+    const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
+    if (sensor_s > server_s + config_.stale_after_s) {
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced ";
+      append_number(detail, sensor_s);
+      detail += " s in " + seconds(now - cycle_clock_read_) + " of server time";
+    }
+  }
+  if (detail.empty()) return true;
+  fault(Fault::time, connection(states.latest->connection), std::move(detail), now);
+  return false;
 }
 
 WatchdogService::CycleStates WatchdogService::pop_cycle_states(Clock::time_point now) {
-  CycleStates states{-std::numeric_limits<double>::infinity(), now, nullptr};
+  CycleStates states{-std::numeric_limits<double>::infinity(),
+                     std::numeric_limits<double>::infinity(), nullptr, nullptr, now, nullptr};
   std::size_t offset = 0;
   for (Robot& r : robots_) {
     const std::size_t slot = r.head;
-    states.t_s = std::max(states.t_s, r.q_t_s[slot]);
+    if (r.q_t_s[slot] > states.t_s) {
+      states.t_s = r.q_t_s[slot];
+      states.latest = &r;
+    }
+    if (r.q_t_s[slot] < states.earliest_t_s) {
+      states.earliest_t_s = r.q_t_s[slot];
+      states.earliest = &r;
+    }
     if (r.q_arrival[slot] <= states.oldest) {
       states.oldest = r.q_arrival[slot];
       states.waited = &r;
@@ -397,18 +439,28 @@ void WatchdogService::publish_reset(std::int64_t seq, double t_s, Clock::time_po
   latched_reason_.clear();
   for (Connection& c : connections_) c.reported_mask = 0;
   evaluator_.reset();
+  have_cycle_clock_ = false;
   Decision& d = begin_event(Decision::Kind::reset, t_s, false, seq, now);
   d.reason = "reset";
   sink_.publish(d);
 }
 
-void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_point now) {
+void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_point now,
+                                    Clock::time_point oldest) {
   // The evaluation gets stale_after: a verdict later than that is stale like a late state, so a
   // backend call that never returns answers STOP within the deadline instead of silence.
   const auto limit = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(config_.stale_after_s));
+  const Clock::time_point started = std::max(now, busy_until_);
+  const Clock::time_point evaluation_start = Clock::now();
   const std::optional<WatchdogVerdict> evaluated =
       evaluator_.evaluate_within(cycle_q_rad_, t_s, limit);
+  const Clock::duration evaluation = Clock::now() - evaluation_start;
+  busy_until_ = started + evaluation;
+  // This cycle is the base of the next one's time check (a fault below takes it away again).
+  have_cycle_clock_ = true;
+  cycle_clock_t_s_ = t_s;
+  cycle_clock_read_ = now;
   // nullopt and no evaluation left running: the verdict came late on this thread (InlineEvaluator).
   const bool came_late = !evaluated && !evaluator_.left_running();
   // This thread waited the whole limit for a verdict (a first overrun) or longer (a late verdict).
@@ -423,6 +475,14 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
           now);
   } else if (evaluated) {
     evaluation_overdue_ = false;
+    // A verdict is about states read at `oldest`; given later than stale_after after that (the
+    // cycles of one read decided one after another), it is stale like a state that waited.
+    if (!stopped_ && busy_until_ - oldest > limit) {  // (stopped: the answer is STOP anyway)
+      fault(Fault::stale, nullptr,
+            "cycle " + std::to_string(seq) + ": decided " + seconds(busy_until_ - oldest) +
+                " after its oldest state was read",
+            now);
+    }
   }
   // What queued while this thread was held must not pass for fresh input (a RESET among it would
   // release the latch on states older than stale_after).
@@ -436,6 +496,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   d.seq = seq;
   d.verdict = verdict;
   d.arrival = now;
+  d.evaluation = evaluation;
   d.detail.clear();
   d.latched = stopped_;
   if (stopped_) {
@@ -495,6 +556,7 @@ Decision& WatchdogService::begin_event(Decision::Kind kind, double t_s, bool lat
   d.seq = seq;
   d.verdict = WatchdogVerdict{};
   d.arrival = now;
+  d.evaluation = Clock::duration{};
   return d;
 }
 
@@ -513,8 +575,9 @@ void WatchdogService::fault(Fault f, Connection* source, std::string detail,
   ++counters_.faults[static_cast<std::size_t>(f)];
   latch(std::string(to_string(f)));
   // Whatever the fault, the samples around it are not one period apart: the watchdog's rule for a
-  // bad sample applies (no speed is measured across it).
+  // bad sample applies (no speed is measured across it), and no time is compared across it.
   evaluator_.invalidate();
+  have_cycle_clock_ = false;
   // A flood of one kind of bad line from one connection is one report: the latch holds anyway, and
   // answering every line would turn the flood around onto every client.
   const std::uint32_t bit = 1u << static_cast<unsigned>(f);
@@ -586,15 +649,25 @@ std::string WatchdogService::absent_robot_names() const {
   return names;
 }
 
-void WatchdogService::on_tick(Clock::time_point now) {
+void WatchdogService::report_silence(Robot& r, Clock::time_point now) {
   const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
-  for (Robot& r : robots_) {
-    if (!r.connected || !r.have_data || r.stale_reported) continue;
-    if (now - r.last_arrival <= stale_after) continue;
-    r.stale_reported = true;  // once per silence: it clears with the robot's next state
-    fault(Fault::stale, connection(r.connection),
-          r.limits.name + ": no state for " + seconds(now - r.last_arrival), now);
-  }
+  if (!r.connected || !r.have_data || r.stale_reported) return;
+  if (now - r.last_arrival <= stale_after) return;
+  r.stale_reported = true;  // once per silence: it clears with the robot's next state
+  fault(Fault::stale, connection(r.connection),
+        r.limits.name + ": no state for " + seconds(now - r.last_arrival), now);
+}
+
+void WatchdogService::on_tick(Clock::time_point now) {
+  for (Robot& r : robots_) report_silence(r, now);
+}
+
+void WatchdogService::on_held(Clock::duration held, Clock::time_point now) {
+  fault(Fault::stale, nullptr,
+        "the service's thread was held " + seconds(held) + " after a read; what queued meanwhile "
+        "is discarded",
+        now);
+  sink_.discard_queued_input();
 }
 
 }  // namespace capwatch::service

@@ -20,38 +20,6 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 using boost::system::error_code;
 
-namespace {
-
-// The evaluator the service calls, timing each evaluate_within(): the hand-off to the evaluation
-// thread, the cycle and the way back, which the log reports beside the end-to-end latency.
-class TimedEvaluator : public CycleEvaluator {
- public:
-  explicit TimedEvaluator(CycleEvaluator& inner) : inner_(inner) {}
-  const std::vector<RobotLimits>& robots() const override { return inner_.robots(); }
-  void reset() override { inner_.reset(); }
-  void invalidate() override { inner_.invalidate(); }
-  WatchdogVerdict evaluate(std::span<const double> q_rad, double t_s) override {
-    return inner_.evaluate(q_rad, t_s);
-  }
-  std::optional<WatchdogVerdict> evaluate_within(std::span<const double> q_rad, double t_s,
-                                                 Clock::duration limit) override {
-    const Clock::time_point start = Clock::now();
-    std::optional<WatchdogVerdict> v = inner_.evaluate_within(q_rad, t_s, limit);
-    last_ = Clock::now() - start;
-    return v;
-  }
-  std::string pair_name(int pair) const override { return inner_.pair_name(pair); }
-  bool left_running() const override { return inner_.left_running(); }
-  /// How long the last evaluate_within() took.
-  Clock::duration last() const { return last_; }
-
- private:
-  CycleEvaluator& inner_;
-  Clock::duration last_{};
-};
-
-}  // namespace
-
 class WatchdogServer::Impl : public DecisionSink {
  public:
   Impl(asio::io_context& io, const tcp::endpoint& endpoint, CycleEvaluator& evaluator,
@@ -60,8 +28,7 @@ class WatchdogServer::Impl : public DecisionSink {
         acceptor_(io, endpoint),
         timer_(io),
         options_(options),
-        timed_(evaluator),
-        service_(timed_, options.service, *this, Clock::now()),
+        service_(evaluator, options.service, *this, Clock::now()),
         port_(acceptor_.local_endpoint().port()) {
     if (options_.max_line_bytes < 2 || options_.max_connections < 1 ||
         !(options_.identify_within_s > 0.0) || !std::isfinite(options_.identify_within_s)) {
@@ -70,6 +37,13 @@ class WatchdogServer::Impl : public DecisionSink {
     }
     identify_within_ = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(options_.identify_within_s));
+    stale_after_ = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(options_.service.stale_after_s));
+    // The timer serves both limits: a silent robot within 1.25 stale_after, a connection that does
+    // not identify within 1.25 identify_within.
+    tick_period_ = std::min(service_.tick_period(), std::max<Clock::duration>(
+                                                        identify_within_ / 4,
+                                                        std::chrono::milliseconds(1)));
     latencies_ns_.reserve(std::min<std::size_t>(options_.latency_window, 1 << 16));
     // Non-blocking so that discard_queued() can take the connections waiting in the backlog.
     error_code ignored;
@@ -291,6 +265,12 @@ class WatchdogServer::Impl : public DecisionSink {
       } else {
         service_.on_line(conn->id, std::string_view(conn->in.data() + line_start, i - line_start),
                          now);
+        // Busy since the read for stale_after or longer (a log write that blocked, cycles of one
+        // read decided one after another): what queued meanwhile must not pass for fresh.
+        if (!discard_requested_) {
+          const Clock::time_point after = Clock::now();
+          if (after - now >= stale_after_) service_.on_held(after - now, after);
+        }
         if (discard_requested_) {  // even if `conn` closed: the others' input is still queued
           discard_queued(conn, i + 1);
           return;
@@ -446,7 +426,7 @@ class WatchdogServer::Impl : public DecisionSink {
   }
 
   void tick() {
-    timer_.expires_after(service_.tick_period());
+    timer_.expires_after(tick_period_);
     timer_.async_wait([this](const error_code& ec) {
       if (ec || shutting_down_) return;
       const Clock::time_point now = Clock::now();
@@ -496,7 +476,7 @@ class WatchdogServer::Impl : public DecisionSink {
             << ",\"distance\":" << json_number(v.distance_m)
             << ",\"margin\":" << json_number(v.margin_m) << ",\"skipped\":" << v.skipped
             << ",\"latency_ns\":" << latency_ns << ",\"evaluation_ns\":"
-            << std::chrono::duration_cast<std::chrono::nanoseconds>(timed_.last()).count()
+            << std::chrono::duration_cast<std::chrono::nanoseconds>(d.evaluation).count()
             << "}\n";
         break;
       }
@@ -520,11 +500,12 @@ class WatchdogServer::Impl : public DecisionSink {
   tcp::acceptor acceptor_;
   asio::steady_timer timer_;
   ServerOptions options_;
-  TimedEvaluator timed_;
   WatchdogService service_;
   std::uint16_t port_;
   std::vector<ConnectionPtr> connections_;
   Clock::duration identify_within_{};
+  Clock::duration stale_after_{};  // options_.service.stale_after_s
+  Clock::duration tick_period_{};
   std::uint64_t next_id_ = 1;
   bool shutting_down_ = false;
   bool discard_requested_ = false;  // DecisionSink::discard_queued_input, served in on_read

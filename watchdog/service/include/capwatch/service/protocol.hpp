@@ -67,9 +67,13 @@ enum class Fault : std::uint8_t {
   robot_conflict,  ///< a robot on two connections, or two robots on one connection
   bad_joint,       ///< a NaN, an infinite or an out-of-limit joint value
   sequence,        ///< a sequence number that skips or goes backwards; a robot too far ahead
-  time,            ///< a sensor time that is not finite or does not increase
-  stale,           ///< no state from a robot for longer than stale_after_s, a cycle that waited,
-                   ///< or an evaluation that did not finish within stale_after_s
+  time,            ///< a sensor time that is not finite or does not increase; the states of one
+                   ///< cycle stamped with different times; sensor time that ran ahead of the
+                   ///< server's clock between two cycles
+  stale,           ///< no state from a robot for longer than stale_after_s, a cycle that waited
+                   ///< or was decided later than that after its oldest state was read, an
+                   ///< evaluation that did not finish within stale_after_s, or a service thread
+                   ///< held that long
   disconnect,      ///< a robot's connection closed
   oversized,       ///< a line longer than the connection's buffer (discarded up to its newline)
 };
@@ -85,6 +89,9 @@ struct ServiceConfig {
   /// further ahead is a fault while running; while stopped its oldest states are dropped, so that a
   /// robot that streams alone (the others not yet connected) uses bounded memory.
   std::size_t max_pending_states = 256;
+  /// The largest difference of the sensor times of the states of one cycle: a sequence number is
+  /// one instant of the common sensor clock, so its states carry one time (to rounding).
+  double max_time_spread_s = 1e-6;
 };
 
 /// What a connection has said it is: nothing yet (pending), a robot (its first well-formed state
@@ -115,6 +122,8 @@ struct Decision {
   /// cycle: when the last state of the cycle arrived (the start of the end-to-end latency);
   /// otherwise when the event was detected.
   Clock::time_point arrival{};
+  /// cycle: how long evaluate_within() took (the hand-off, the cycle and the way back).
+  Clock::duration evaluation{};
 };
 
 class DecisionSink {
@@ -173,6 +182,10 @@ class WatchdogService {
   void on_close(ConnectionId c, std::string_view why, Clock::time_point now);
   /// Staleness check; the transport calls it every tick_period().
   void on_tick(Clock::time_point now);
+  /// The transport's thread has been busy for `held` (>= stale_after) since it read the input it is
+  /// serving (a log that blocked, a burst of cycles): whatever queued meanwhile would be read as
+  /// if it had just arrived. A stale fault, then DecisionSink::discard_queued_input.
+  void on_held(Clock::duration held, Clock::time_point now);
 
   /// What connection c has identified as (pending for a connection the service has not seen).
   ConnectionRole role(ConnectionId c) const;
@@ -231,6 +244,9 @@ class WatchdogService {
   // The states at the heads of the queues, taken for one cycle.
   struct CycleStates {
     double t_s;
+    double earliest_t_s;       // the smallest sensor time among them
+    const Robot* earliest;     // its robot
+    const Robot* latest;       // the robot of t_s
     Clock::time_point oldest;  // arrival of the state that waited longest
     const Robot* waited;       // its robot
   };
@@ -254,8 +270,13 @@ class WatchdogService {
   void try_cycles(Clock::time_point now);
   void run_cycle(std::int64_t seq, Clock::time_point now);
   CycleStates pop_cycle_states(Clock::time_point now);
+  // The cycle's sensor times against each other and against the server's clock (Fault::time).
+  bool check_cycle_times(std::int64_t seq, const CycleStates& states, Clock::time_point now);
+  // A robot silent for longer than stale_after (on_tick, and a state that ends the silence).
+  void report_silence(Robot& r, Clock::time_point now);
   void publish_reset(std::int64_t seq, double t_s, Clock::time_point now);
-  void publish_cycle(std::int64_t seq, double t_s, Clock::time_point now);
+  void publish_cycle(std::int64_t seq, double t_s, Clock::time_point now,
+                     Clock::time_point oldest);
   std::string robot_label(const Connection& conn) const;
 
   CycleEvaluator& evaluator_;
@@ -273,6 +294,15 @@ class WatchdogService {
   ServiceCounters counters_;
   Decision decision_;  // reused so that a cycle's strings keep their capacity
   bool evaluation_overdue_ = false;  // the last evaluation gave no verdict within stale_after
+  // How far the service's thread has got past the `now` of the input it serves: each evaluation
+  // adds its duration, so that cycles decided one after another from one read are not all timed
+  // at that read.
+  Clock::time_point busy_until_{};
+  // The previous cycle's sensor time and read time, for the time check of the next (none after a
+  // fault or a reset: the watchdog does not difference across those either).
+  bool have_cycle_clock_ = false;
+  double cycle_clock_t_s_ = 0.0;
+  Clock::time_point cycle_clock_read_{};
 };
 
 /// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.
