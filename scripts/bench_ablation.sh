@@ -36,12 +36,20 @@ rev=$(source_revision --short)
 case "$rev" in
   *-dirty) echo "bench_ablation: the tree differs from HEAD; the variants are built from HEAD ($rev)" >&2 ;;
 esac
-repo=$(pwd)
+# The scratch worktree stays in build/ablation/tree (git-ignored) with its build, so that a second
+# run rebuilds only what changed; each run first puts it at HEAD with no change.
+tree=$(pwd)/build/ablation/tree
+if [ -d "$tree/.git" ] || [ -f "$tree/.git" ]; then
+  git -C "$tree" checkout -q --force --detach "$(git rev-parse HEAD)"
+else
+  rm -rf "$tree"
+  mkdir -p "$(dirname "$tree")"
+  git worktree prune
+  git worktree add -q --detach "$tree" HEAD
+fi
 work=$(mktemp -d)
-tree=$work/tree
-cleanup() { git -C "$repo" worktree remove --force "$tree" 2>/dev/null || true; rm -rf "$work"; }
+cleanup() { git -C "$tree" checkout -q -- . 2>/dev/null || true; rm -rf "$work"; }
 trap cleanup EXIT
-git worktree add -q --detach "$tree" HEAD
 mkdir -p "$work/bin"
 
 variants=(base validation call-check check-roots eq3-roots)
