@@ -59,8 +59,8 @@ class WaypointMotion {
   }
 
   [[noreturn]] void fail(const char* what) const {
-    throw std::runtime_error("generate_trajectory: robot " + limits_.name + ": no " + what + " in " +
-                             std::to_string(options_.max_draws) + " draws");
+    throw InfeasibleMotion("robot " + limits_.name + ": no " + what + " in " +
+                           std::to_string(options_.max_draws) + " draws");
   }
 
   // The whole straight joint-space segment from from_ to q satisfies robot_valid.
@@ -137,8 +137,8 @@ Trajectory generate_trajectory(const std::vector<RobotMotionLimits>& robots,
       for (const auto& m : motions) q0.insert(q0.end(), m.start().begin(), m.start().end());
       if (o.start_valid(q0)) break;
       if (k == o.max_draws) {
-        throw std::runtime_error("generate_trajectory: no valid start of the cell in " +
-                                 std::to_string(o.max_draws) + " draws");
+        throw InfeasibleMotion("no valid start of the cell in " + std::to_string(o.max_draws) +
+                               " draws");
       }
       for (auto& m : motions) m.restart();
     }
@@ -319,7 +319,16 @@ Trajectory generate_cell_trajectory(const kinematics::Cell& cell,
     add_shared_workspace_bias(cell, settings.shared_bias, settings.shared_reach_m, o);
   }
   if (settings.checked) add_cell_validity(cell, candidates, o);
-  return generate_trajectory(motion_limits(cell, settings.acceleration_per_s), o);
+  try {
+    return generate_trajectory(motion_limits(cell, settings.acceleration_per_s), o);
+  } catch (const InfeasibleMotion& e) {
+    // Not an internal error: the cell (robots that overlap wherever they stand, one robot with a
+    // shared-workspace bias) or the motion settings admit no motion.
+    throw InputError(cell.source(), 0, "cell",
+                     std::string(e.what()) + " (the cell's robots may overlap in every " +
+                         "configuration, or --shared-bias / --shared-reach ask for a shared " +
+                         "workspace the cell does not have)");
+  }
 }
 
 }  // namespace capwatch

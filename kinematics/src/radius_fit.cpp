@@ -150,6 +150,9 @@ double enclosing_radius(std::span<const Eigen::Vector3d> points, const Eigen::Ve
 double enclosing_radius_on_grid(double fitted_m, double at_least_m) {
   if (std::isnan(fitted_m)) return fitted_m;
   const double target = std::isnan(at_least_m) ? fitted_m : std::max(fitted_m, at_least_m);
+  // Beyond the radius domain the grid's steps no longer change k (k + 1 == k above 2^53): the
+  // loops below would not end. Such a radius is refused where it is fitted; returned as it is here.
+  if (!radius_in_domain(target)) return target;
   constexpr double kPerMetre = 1.0 / kEnclosingStep_m;
   double k = std::ceil(target * kPerMetre);
   // The product may round either way; step until the printed value can no longer be below.
@@ -251,7 +254,14 @@ std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::str
         std::vector<Eigen::Vector3d> p_Body;
         p_Body.reserve(g.p_C.size());
         for (const Eigen::Vector3d& p : g.p_C) p_Body.push_back(X_BodyC * p);
-        radius = std::max(radius, enclosing_radius(p_Body, fit.p0_m, fit.p1_m) + g.inflate_m);
+        const double r = enclosing_radius(p_Body, fit.p0_m, fit.p1_m) + g.inflate_m;
+        // A capsule radius outside the domain (a sphere of 1e12 m, a mesh scaled by 1e300, an
+        // origin at 1e300 m) is no capsule any query accepts: refused here, with its element.
+        if (!radius_in_domain(r)) {
+          throw InputError(urdf_path, 0, element, "encloses its geometry only with a " +
+                                                      radius_domain_error(r));
+        }
+        radius = std::max(radius, r);
         fit.num_points += p_Body.size();
       }
     }

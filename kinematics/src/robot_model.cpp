@@ -27,6 +27,18 @@ double radius_value(const IniSectionView& s, const std::string& key) {
   return r;
 }
 
+// A length or a coordinate of the capsule file, in [lo, kMaxExtension_m] m: the same bound as the
+// last-link extension, so that every capsule the model places stays far inside the coordinate
+// domain of the queries (a tool of 1e7 m would leave it, and each of its cycles be invalid input).
+double extent_value(double v, double lo, const SourceRef& w) {
+  if (!(v >= lo) || !(v <= kMaxExtension_m)) {
+    throw InputError(w.source, w.line, w.field,
+                     format_double(v) + " is outside [" + format_double(lo) + ", " +
+                         format_double(kMaxExtension_m) + "] m");
+  }
+  return v;
+}
+
 }  // namespace
 
 CapsuleSpec load_capsule_spec(const std::string& path, std::size_t num_links) {
@@ -35,6 +47,7 @@ CapsuleSpec load_capsule_spec(const std::string& path, std::size_t num_links) {
   CapsuleSpec spec;
   spec.source = path;
   bool have_links = false;
+  std::size_t tool_line = 0;
   for (const IniSection& section : file.sections()) {
     const IniSectionView s(file, section);
     if (section.name == "links") {
@@ -67,22 +80,24 @@ CapsuleSpec load_capsule_spec(const std::string& path, std::size_t num_links) {
     } else if (section.name == "tool") {
       if (spec.tool) throw InputError(path, section.line, "[tool]", "section given twice");
       s.require_keys_in({"length_m", "radius_m"});
-      const double length = s.number("length_m");
-      if (length < 0.0) {
-        const SourceRef w = s.where("length_m");
-        throw InputError(w.source, w.line, w.field, "length must not be negative");
-      }
+      const double length = extent_value(s.number("length_m"), 0.0, s.where("length_m"));
       spec.tool = ToolSegment{length, radius_value(s, "radius_m")};
+      tool_line = section.line;
     } else {
       if (spec.base) throw InputError(path, section.line, "[base]", "section given twice");
       s.require_keys_in({"p0_m", "p1_m", "radius_m"});
       spec.base = BaseCapsule{s.vec3("p0_m"), s.vec3("p1_m"), radius_value(s, "radius_m")};
+      for (const char* key : {"p0_m", "p1_m"}) {
+        const Eigen::Vector3d& p = key[1] == '0' ? spec.base->p0_B : spec.base->p1_B;
+        for (int c = 0; c < 3; ++c) extent_value(p[c], -kMaxExtension_m, s.where(key));
+      }
     }
   }
   if (!have_links) throw InputError(path, 0, "[links]", "missing section");
   if (spec.tool && spec.last_link_extension_m > 0.0) {
-    throw InputError(path, 0, "[links] last_link_extension_m",
-                     "give a [tool] section or a last-link extension, not both");
+    throw InputError(path, tool_line, "[tool]",
+                     "give a [tool] section or a last-link extension ([links] "
+                     "last_link_extension_m), not both");
   }
   return spec;
 }

@@ -12,7 +12,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
+
+#include <unistd.h>
 
 namespace capwatch {
 namespace {
@@ -172,6 +176,42 @@ bool robot_clear_by_definition(const kinematics::CellRobot& r, const std::vector
   return std::all_of(mine.begin(), mine.end(), [&](const PairIndex& p) {
     return exact.distance(caps[p.a], caps[p.b]).distance_m > 0.0;
   });
+}
+
+TEST(Trajectory, ACellThatAdmitsNoMotionIsAnInputErrorOnTheCellFile) {
+  // Two robots on one base overlap in every configuration: no valid start exists. That is bad
+  // input (exit 2 naming the cell file), not an internal error.
+  const std::string data = std::string(CAPWATCH_SOURCE_DIR) + "/data/";
+  std::ifstream in(data + "cells/two_irb120.ini");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string cell_text = text.str();
+  for (std::size_t at; (at = cell_text.find("../")) != std::string::npos;) {
+    cell_text.replace(at, 3, data);
+  }
+  const std::string moved = "base_xyz_m = 1.0, 0, 0";
+  const std::size_t at = cell_text.find(moved);
+  ASSERT_NE(at, std::string::npos);
+  cell_text.replace(at, moved.size(), "base_xyz_m = 0, 0, 0");
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("capwatch_same_base_" +
+                                                 std::to_string(::getpid()) + ".ini"))
+          .string();
+  std::ofstream(path) << cell_text;
+  const kinematics::Cell cell = kinematics::Cell::load(path);
+  CellMotionSettings settings;
+  settings.options.duration_s = 0.1;
+  settings.options.max_draws = 50;
+  try {
+    generate_cell_trajectory(cell, kinematics::load_candidates(cell, ""), settings, 1);
+    ADD_FAILURE() << "a trajectory of robots on one base";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.source(), path);
+    EXPECT_NE(std::string(e.what()).find("no valid start of the cell in 50 draws"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(path);
 }
 
 TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {

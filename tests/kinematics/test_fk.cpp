@@ -276,6 +276,47 @@ TEST(CapsuleChain, LastLinkExtensionIsCheckedAndExcludesATool) {
   }
 }
 
+TEST(CapsuleChain, ToolLengthAndBaseCoordinatesAreInTheirRange) {
+  // A tool of 1e7 m (or 1e300 m, inf) or a base capsule point 1e9 m away would put capsules
+  // outside the query domain: every cycle would be invalid input, and the ground truth would see
+  // no contact where there is one. Each is refused with the file, the line and the key.
+  TempDir dir;
+  const std::string links = "[links]\nlink1_radius_m = 0.1\nlink2_radius_m = 0.1\n"
+                            "link3_radius_m = 0.1\nlink4_radius_m = 0.1\nlink5_radius_m = 0.1\n"
+                            "link6_radius_m = 0.1\n";
+  struct Case {
+    std::string extra, field;
+    long line;
+    std::string why;
+  };
+  const Case cases[] = {
+      {"[tool]\nlength_m = 1e7\nradius_m = 0.03\n", "[tool] length_m", 9, "outside [0, 1000] m"},
+      {"[tool]\nlength_m = inf\nradius_m = 0.03\n", "[tool] length_m", 9, "not finite"},
+      {"[tool]\nlength_m = -0.1\nradius_m = 0.03\n", "[tool] length_m", 9, "outside [0, 1000] m"},
+      {"[base]\np0_m = 0, 0, 0\np1_m = 0, 0, 1e9\nradius_m = 0.1\n", "[base] p1_m", 10,
+       "outside [-1000, 1000] m"},
+      {"[base]\np0_m = -1001, 0, 0\np1_m = 0, 0, 0.3\nradius_m = 0.1\n", "[base] p0_m", 9,
+       "outside [-1000, 1000] m"},
+  };
+  for (const Case& c : cases) {
+    const std::string spec = dir.file("bad.ini", links + c.extra);
+    try {
+      RobotModel::load(kUrdf, spec);
+      ADD_FAILURE() << "accepted: " << c.extra;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.source(), spec);
+      EXPECT_EQ(e.line(), c.line) << e.what();
+      EXPECT_EQ(e.field(), c.field) << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.why), std::string::npos) << e.what();
+    }
+  }
+  // The bounds themselves are inside.
+  const std::string edge = dir.file(
+      "edge.ini", links + "[tool]\nlength_m = 1000\nradius_m = 0.03\n[base]\np0_m = -1000, 0, 0\n"
+                          "p1_m = 0, 0, 1000\nradius_m = 0.1\n");
+  EXPECT_NO_THROW(RobotModel::load(kUrdf, edge));
+}
+
 TEST(Cell, DefaultCellPlacesRobotsFacingEachOther) {
   Cell cell = Cell::load(kCell);
   ASSERT_EQ(cell.robots().size(), 2u);

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <numbers>
 #include <sstream>
@@ -162,6 +163,34 @@ TEST(FitRadii, ThirdPartyIrb120MeshesGiveDesignRadii) {
     EXPECT_GT(fits[i].num_points, 0u);
     EXPECT_NEAR(fits[i].radius_m, design[i].second, 1e-3) << design[i].first;
   }
+}
+
+TEST(FitRadii, AGeometryOutsideTheRadiusDomainIsRefusedNamingItsElement) {
+  // A sphere of 1e12 m, and one whose origin is at 1e300 m (an infinite radius): no capsule of the
+  // domain encloses them. Before, the first printed a radius no query accepts and the grid rounding
+  // of --enclose never ended (k + 1 == k above 2^53); the grid rounding now returns such a value
+  // as it is, at once.
+  TempDir dir;
+  for (const std::string collision :
+       {R"(<geometry><sphere radius="1e12"/></geometry>)",
+        R"(<origin xyz="1e300 0 0"/><geometry><box size="0.1 0.1 0.1"/></geometry>)"}) {
+    const std::string urdf = dir.file("big.urdf", R"(<robot name="big">
+  <link name="base"/>
+  <link name="a"><collision>)" + collision + R"(</collision></link>
+  <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="0"/></joint>
+</robot>)");
+    try {
+      fit_radii(urdf, "");
+      FAIL() << "no error for " << collision;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.source(), urdf);
+      EXPECT_EQ(e.field(), "link 'a' collision 1") << e.what();
+      EXPECT_NE(std::string(e.what()).find("outside [0, 1000000] m"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(enclosing_radius_on_grid(1e12, std::nan("")), 1e12);
+  EXPECT_EQ(enclosing_radius_on_grid(std::numeric_limits<double>::infinity(), 0.1),
+            std::numeric_limits<double>::infinity());
 }
 
 TEST(FitRadii, EnclosingRadiusOnGridNeverBelowTheFitNorTheGivenRadius) {

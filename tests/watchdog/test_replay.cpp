@@ -57,6 +57,19 @@ class ReplayTest : public ::testing::Test {
   }
 };
 
+TEST_F(ReplayTest, FirstContactTimeEndsOnEpochTimestamps) {
+  // Times near 1e9 s (Unix epoch seconds) are spaced 1.2e-7 s apart, wider than the bisection's
+  // 1e-9 s: it ends when no double lies between its bounds (it looped forever before), one
+  // spacing after the contact of the same trajectory shifted to start at 0.
+  Trajectory t = load("collide_s5.csv");
+  const auto tc = first_contact_time(cell, pairs, t, 8);
+  ASSERT_TRUE(tc.has_value());
+  for (double& time : t.t_s) time += 1e9;
+  const auto shifted = first_contact_time(cell, pairs, t, 8);
+  ASSERT_TRUE(shifted.has_value());
+  EXPECT_NEAR(*shifted - 1e9, *tc, 1e-6);
+}
+
 TEST_F(ReplayTest, FirstContactTimeBracketsTheContact) {
   // The reported time is in contact and 1e-6 s earlier is not (bisection to 1e-9 s).
   const Trajectory t = load("collide_s5.csv");

@@ -96,6 +96,9 @@ template <class ContactAt>
 double bisect_contact(ContactAt&& contact_at, double lo, double hi) {
   while (hi - lo > 1e-9) {
     const double mid = 0.5 * (lo + hi);
+    // Times of 2^23 s and more (epoch timestamps) are spaced wider than 1e-9 s: once no double
+    // lies between lo and hi, the bracket is as narrow as it gets.
+    if (!(mid > lo && mid < hi)) break;
     (contact_at(mid) ? hi : lo) = mid;
   }
   return hi;

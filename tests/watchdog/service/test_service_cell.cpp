@@ -325,10 +325,11 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
     std::lock_guard lock(gate->m);
     EXPECT_GE(gate->blocked_calls, 1);  // the call really is stuck
   }
-  // The next cycle is answered while the call still hangs.
+  // The next cycle is answered while the call still hangs (the robots' states come more than
+  // stale_after after their last, so a silence fault may come first).
   r1.send(svctest::state_line("r1", 2));
   r2.send(svctest::state_line("r2", 2));
-  EXPECT_EQ(r1.read_until_prefix("STOP 0.008 ", 10), "STOP 0.008 latched stale");
+  EXPECT_TRUE(r1.read_until_containing("STOP 0.008 latched stale", 10).has_value());
   // Then silence from both robots: the server's own timer still catches it.
   const auto silent = r2.read_until_containing(": no state for ", 10);
   ASSERT_TRUE(silent.has_value());

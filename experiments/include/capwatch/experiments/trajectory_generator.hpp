@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,13 @@ struct TrajectoryOptions {
   std::function<bool(std::size_t robot, std::span<const double> q_robot)> waypoint_preferred;
   /// Draws per waypoint before generate_trajectory gives up (std::runtime_error).
   int max_draws = 10000;
+};
+
+/// What generate_trajectory throws when its draws find no valid start or waypoint (a cell or
+/// options that admit no motion); generate_cell_trajectory turns it into an InputError on the cell.
+class InfeasibleMotion : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 /// Each robot moves independently through random joint-space waypoints; between two waypoints every
