@@ -744,6 +744,20 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
 void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Registry& registry,
                     ExperimentIo io) {
   const auto start = std::chrono::steady_clock::now();
+  // Unguarded, a backend that aborts on some adversarial pairs would take the run down (and leave
+  // its folder locked): refused before anything is written.
+  if (!c.pair_sets.empty() && c.pairs_per_set > 0) {
+    for (const std::string& name : c.backends) {
+      const std::string& why = registry.info(name).aborts_on_pair_sets;
+      if (why.empty() || std::find(c.pairs_exclude.begin(), c.pairs_exclude.end(), name) !=
+                             c.pairs_exclude.end()) {
+        continue;
+      }
+      c.fail("pairs.exclude_backends",
+             name + " aborts the process on some of the pair sets (" + why +
+                 "): list it here, or leave the pair sets out (pairs.count = 0)");
+    }
+  }
   // The folder first: a second writer of the same folder is refused before any work.
   OutputFolder folder(c.out_dir, "output.dir");
   const std::vector<CellSetup> setups = setup_cells(c, registry);

@@ -201,8 +201,9 @@ const std::vector<ConfigKey>& experiment_config_keys() {
        "adversarial segment-pair sets (pair_sets.hpp); empty: no pair sweep"},
       {"pairs.count", "1000", "pairs per set; 0: no pair sweep"},
       {"pairs.exclude_backends", "",
-       "backends not run on the pair sets (their rows say not_run), e.g. fcl-gjk: FCL's libccd "
-       "GJK/EPA aborts on an internal assertion for some of them"},
+       "backends not run on the pair sets (their rows say not_run); fcl-gjk must be listed when "
+       "it runs with pair sets: FCL's libccd GJK/EPA aborts on an internal assertion for some "
+       "of them, so a config without it here is refused"},
       {"configurations.count", "0",
        "uniform random joint configurations of the cell (within limits), every candidate pair"},
       {"grid.joints", "", "cell joints spanned by a grid, e.g. r1.q2,r2.q3; empty: no grid sweep"},

@@ -228,6 +228,28 @@ TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) 
   EXPECT_FALSE(std::filesystem::exists(dir.path("big") + "/distances.csv"));
 }
 
+TEST(ExperimentConfig, ABackendThatAbortsOnThePairSetsIsRefusedUnlessExcluded) {
+  // fcl-gjk aborts the process (FCL's EPA assertion) on some touching and near-parallel pairs, and
+  // the experiment calls backends unguarded: on the pair sets it must be excluded, which the error
+  // says at the key's line, before the output folder exists. Excluded, or without pair sets, the
+  // same config is accepted.
+  TempDir dir;
+  const std::string cfg = dir.file("g.ini", tiny_config() + "[pairs]\nexclude_backends =\n");
+  const CliRun refused = cli_run({"experiment", "--config", cfg, "--experiment.backends",
+                                  "exact,fcl-gjk", "--out", dir.path("o")});
+  EXPECT_EQ(refused.rc, 2) << refused.err;
+  EXPECT_NE(refused.err.find("g.ini:28: pairs.exclude_backends: fcl-gjk aborts the process on "
+                             "some of the pair sets"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_EQ(std::count(refused.err.begin(), refused.err.end(), '\n'), 1) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("o")));
+  const CliRun excluded = cli_run({"experiment", "--config", cfg, "--experiment.backends",
+                                   "exact,fcl-gjk", "--pairs.exclude_backends", "fcl-gjk",
+                                   "--trajectories.count", "0", "--out", dir.path("ok")});
+  EXPECT_EQ(excluded.rc, 0) << excluded.err;
+}
+
 TEST(ExperimentConfig, ATrajectorySweepOfTooManyReplaysIsRefusedEvenWithForce) {
   // Proves the product of the trajectory sweep's axes is held to trajectory_runs when the config
   // is read, --force or not, with one line naming the key and no output folder: 100000

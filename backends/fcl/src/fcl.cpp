@@ -138,13 +138,14 @@ class FclBackend final : public DistanceBackend {
 void register_fcl(Registry& registry) {
   registry.add({"fcl", "FCL", FCL_VERSION,
                 "fcl::distance, default request: FCL's closed-form capsule-capsule distance",
-                /*crash_safe=*/true},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::closed_form);
                });
   registry.add({"fcl-gjk", "FCL", FCL_VERSION,
                 "fcl::distance with signed distance on and the libccd GJK/EPA solver",
-                /*crash_safe=*/false},
+                /*crash_safe=*/false,
+                "FCL's libccd EPA asserts: isOutsidePolytopeFace"},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::gjk);
                });

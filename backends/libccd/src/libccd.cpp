@@ -127,7 +127,7 @@ void register_libccd(Registry& registry) {
   registry.add({"libccd", "libccd", "2.1 (Debian package; no version macro in headers), double",
                 "ccdGJKIntersect for intersects(); ccdGJKPenetration (GJK+EPA) depth for overlaps; "
                 "no separation distance",
-                /*crash_safe=*/false},
+                /*crash_safe=*/false, /*aborts_on_pair_sets=*/""},
                [](const BackendOptions&) { return std::make_unique<LibccdBackend>(); });
 }
 

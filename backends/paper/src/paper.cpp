@@ -154,7 +154,7 @@ std::unique_ptr<DistanceBackend> PaperBackend::clone() const {
 void register_paper(Registry& registry) {
   registry.add({"paper", "capwatch", "0.1.0",
                 "the paper's solver as published: eq. (9) by inversion, kappa_inf watchdog, 9-case tree",
-                /*crash_safe=*/true},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
                [](const BackendOptions& o) { return std::make_unique<PaperBackend>(o.kappa_max); });
 }
 

@@ -296,7 +296,7 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   auto gate = std::make_shared<Gate>();
   Registry blocking;
   register_exact(blocking);  // the fallback
-  blocking.add({"blocking", "test", "0", "exact behind a gate"}, [gate](const BackendOptions& o) {
+  blocking.add({"blocking", "test", "0", "exact behind a gate", false, ""}, [gate](const BackendOptions& o) {
     return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
   });
   ReplayOptions o = options;
@@ -353,7 +353,7 @@ TEST_F(ServiceCell, InlineALateVerdictDiscardsTheQueuedInputSoAQueuedResetReleas
   gate->open = true;
   Registry blocking;
   register_exact(blocking);
-  blocking.add({"blocking", "test", "0", "exact behind a gate"}, [gate](const BackendOptions& o) {
+  blocking.add({"blocking", "test", "0", "exact behind a gate", false, ""}, [gate](const BackendOptions& o) {
     return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
   });
   ReplayOptions o = options;

@@ -57,6 +57,10 @@ struct BackendInfo {
   /// default, for a library that asserts, faults or spins on some inputs: GuardMode::automatic
   /// runs it guarded, and the service refuses to run it unguarded.
   bool crash_safe = false;
+  /// Non-empty for a backend known to abort the calling process on some inputs of the adversarial
+  /// pair sets (pair_sets.hpp): why. The experiment runner, which calls backends unguarded so
+  /// that it measures the library call itself, refuses to run it on them.
+  std::string aborts_on_pair_sets;
 };
 
 /// True when a backend described by info, created with mode, runs guarded. The one place of that
