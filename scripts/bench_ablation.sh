@@ -102,7 +102,8 @@ AB_COUNTER=ns_per_pair AB_TSV=$work/batch.tsv bash scripts/bench_ab.sh "${ab_arg
   '^distance_batch/exact/random$' "${distance_bins[@]}" >&2
 AB_COUNTER=cycle_p50_ns AB_TSV=$work/cycle.tsv bash scripts/bench_ab.sh "${ab_args[@]}" \
   '^cycle/exact/paper/inter(@irb120_ring16)?$' "${cycle_bins[@]}" >&2
-"$work/bin/distance.base" --benchmark_filter='^$' --benchmark_format=json 2>/dev/null >"$work/context.json" || true
+"$work/bin/distance.base" --benchmark_filter='^segment_kernel/exact/random$' --benchmark_min_time=0.01 \
+  --benchmark_format=json 2>/dev/null >"$work/context.json" || true
 
 args_text="${ab_args[*]}"
 /usr/bin/python3 - "$work" "$args_text" "${variants[@]}" <<'PY' |
@@ -120,7 +121,7 @@ except (ValueError, KeyError, FileNotFoundError):
     ctx = {}
 load = ctx.get("load_avg", [])
 print(f"Machine: {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, load average "
-      f"{', '.join(f'{x:.1f}' for x in load) if load else 'unknown'} at the end of the builds; "
+      f"{', '.join(f'{x:.1f}' for x in load) if load else 'unknown'} after the runs; "
       f"exact's SIMD target {ctx.get('exact_simd_target', '?')}. Every figure is the median over "
       "copies of each copy's best run (scripts/bench_ab.sh"
       f"{' ' + args_text if args_text else ''}), all variants timed in alternation in one run.\n")
