@@ -47,6 +47,7 @@ def run_shard(
     overrides: Optional[Mapping[str, Any]] = None,
     threads: Optional[int] = None,
     backend: Optional[str] = None,
+    force: bool = False,
 ) -> Dict[str, bytes]:
     """One task: shard ``index``/``count`` of the experiment in a temporary folder of the worker,
     returned as {relative path: bytes} (every file, manifest.csv included)."""
@@ -54,7 +55,8 @@ def run_shard(
     try:
         out = os.path.join(tmp, "shard")
         capwatch.run_experiment(
-            config, overrides, out, threads=threads, shard=(index, count), backend=backend
+            config, overrides, out, threads=threads, shard=(index, count), backend=backend,
+            force=force,
         )
         return _read_folder(out)
     finally:
@@ -81,12 +83,13 @@ def run_experiment(
     backend: Optional[str] = None,
     progress: Union[bool, Callable[[int, int, int, float], None]] = True,
     keep_shards: bool = False,
+    force: bool = False,
 ) -> dict:
     """Runs the experiment of ``config`` as ``shards`` Dask tasks on ``client``
     (a ``distributed.Client``), merges the shards into ``out`` and returns the merged summary.
 
-    ``overrides``, ``threads`` (per task) and ``backend`` are those of
-    :func:`capwatch.run_experiment`. ``progress``: True prints a line on stderr as each shard
+    ``overrides``, ``threads`` (per task), ``backend`` and ``force`` (write an output estimated
+    above 1 GiB, which each shard otherwise refuses) are those of :func:`capwatch.run_experiment`. ``progress``: True prints a line on stderr as each shard
     finishes; a callable gets ``(done, total, shard_index, elapsed_s)``. The shard folders are
     written next to ``out`` (``<out>.shards-*``) and removed after the merge unless
     ``keep_shards``. A failed shard raises its error (InputError with the CLI's message).
@@ -102,7 +105,7 @@ def run_experiment(
     # before any task is sent.
     capwatch._capwatch._check_experiment_args(
         capwatch.experiment_args(config, overrides, out, threads=threads, backend=backend,
-                                 shard=(0, shards))
+                                 shard=(0, shards), force=force)
     )
     report = _print_progress if progress is True else (progress or None)
     # The folder the shards come back to, before any task is sent: an output that cannot be
@@ -115,7 +118,7 @@ def run_experiment(
         start = time.monotonic()
         futures = {
             client.submit(
-                run_shard, config, i, shards, overrides, threads, backend,
+                run_shard, config, i, shards, overrides, threads, backend, force,
                 key="capwatch-shard-%d-of-%d-%s" % (i, shards, os.urandom(4).hex()), pure=False,
             ): i
             for i in range(shards)

@@ -36,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, help="runner threads per task (default 1)")
     p.add_argument("--backend", help="experiment.backends = BACKEND")
     p.add_argument("--keep-shards", action="store_true", help="keep the shard folders")
+    p.add_argument("--force", action="store_true",
+                   help="write an output estimated above 1 GiB (as capwatch experiment --force)")
     return p
 
 
@@ -68,6 +70,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             capwatch.dask.run_experiment(
                 args.config, client, args.shards, args.out, overrides=overrides,
                 threads=args.threads, backend=args.backend, keep_shards=args.keep_shards,
+                force=args.force,
             )
     except capwatch.InputError as e:
         print("capwatch.sweep: %s" % e, file=sys.stderr)

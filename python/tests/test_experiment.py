@@ -92,6 +92,27 @@ def test_dask_sweep_merges_into_exactly_the_single_run(cluster, tiny_config, tmp
     assert not [p for p in os.listdir(tmp_path) if ".shards-" in p]  # shard folders removed
 
 
+def test_dask_sweep_hands_force_to_every_shard(cluster, tiny_config, tmp_path, monkeypatch):
+    # Proves force= reaches the runner of every shard (the shipped sensitivity suite is estimated
+    # above 1 GiB, which every shard refused for want of it): the in-process workers call
+    # capwatch.run_experiment, recorded here, with force=True, and the sweep still merges.
+    import distributed
+
+    seen = []
+    original = capwatch.run_experiment
+
+    def recording(*args, **kwargs):
+        seen.append(kwargs.get("force"))
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(capwatch, "run_experiment", recording)
+    with distributed.Client(cluster) as client:
+        capwatch.dask.run_experiment(tiny_config, client, shards=2, out=tmp_path / "forced",
+                                     progress=False, force=True)
+    assert seen == [True, True]
+    assert (tmp_path / "forced" / "summary.json").exists()
+
+
 def test_sweep_module_runs_against_a_scheduler(cluster, run_cli, tiny_config, tmp_path):
     # Proves `python3 -m capwatch.sweep --scheduler ADDRESS` runs the sweep on that cluster and
     # writes the merged folder (equal to a single run), printing a progress line per shard;
