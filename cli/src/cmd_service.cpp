@@ -2,6 +2,7 @@
 // client.
 #include <boost/asio/signal_set.hpp>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <fstream>
@@ -236,6 +237,32 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     const std::string path = vm["trajectory"].as<std::string>();
     const Trajectory trajectory = service::read_trajectory_any(path);
     if (trajectory.t_s.empty()) throw InputError(path, 0, "", "no rows");
+    // The schedule is kept in steady-clock nanoseconds: a start or a last row more than a day
+    // away would overflow it (and a schedule that long is not a stream anyone waits for).
+    constexpr double kLongestSchedule_s = 86400.0;
+    if (options.start_at_unix_s) {
+      const double now_s = std::chrono::duration<double>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+      if (!(std::abs(*options.start_at_unix_s - now_s) <= kLongestSchedule_s)) {
+        throw InputError("--start-at", format_double(*options.start_at_unix_s) +
+                                           " is more than a day from now (" +
+                                           format_double(now_s) + ")");
+      }
+    }
+    const double span_s =
+        options.rate_hz > 0.0
+            ? static_cast<double>(trajectory.t_s.size() - 1) / options.rate_hz
+            : trajectory.t_s.back() - trajectory.t_s.front();
+    if (!(span_s <= kLongestSchedule_s)) {
+      if (options.rate_hz > 0.0) {
+        throw InputError("--rate", format_double(options.rate_hz) + " Hz spreads the " +
+                                       std::to_string(trajectory.t_s.size()) +
+                                       " rows over more than a day");
+      }
+      throw InputError(path, 0, "t", "the rows span more than a day (" + format_double(span_s) +
+                                         " s); give --rate");
+    }
     const service::StreamResult r = service::stream_trajectory(trajectory, options, io.out);
     if (r.server_closed) {
       io.err << "capwatch stream: the server closed the connection after " << r.rows_sent

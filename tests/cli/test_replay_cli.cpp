@@ -264,6 +264,12 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
        "--stale-after: 1000000000 is outside"},
       {{"stream", "--trajectory", traj, "--connect", "1", "--robot", "r1", "--drain", "1e9"},
        "--drain: 1000000000 is outside"},
+      // A schedule more than a day long would overflow the client's nanosecond clock (it sent
+      // nothing, or everything at once, with exit 0).
+      {{"stream", "--trajectory", traj, "--connect", "1", "--robot", "r1", "--start-at", "1e12"},
+       "--start-at: 1000000000000 is more than a day from now"},
+      {{"stream", "--trajectory", traj, "--connect", "1", "--robot", "r1", "--rate", "1e-300"},
+       "--rate: 1e-300 Hz spreads the"},
       {{"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,0,3,1,0,3,1", "stray"},
        "unexpected argument 'stray'"},
       {{"candidates", "--cell", cell, "--samples", "-1"}, "--samples: '-1' is outside"},
