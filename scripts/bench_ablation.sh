@@ -147,11 +147,16 @@ for group, what in groups:
         print(f"| `{name}` | {what} | " + " | ".join(cells) + " |")
 print()
 calls = {n: median[("calls", n, "base")] for (g, n, v) in median if g == "calls" and v == "base"}
-if {"distance/exact/random", "distance_chain/exact/random"} <= calls.keys():
-    print("Overlap of successive calls (latency of one call in a chain / time per independent call): "
-          f"`distance()` {calls['distance_chain/exact/random'] / calls['distance/exact/random']:.2f}, "
-          "the kernel alone "
-          f"{calls['segment_kernel_chain/exact/random'] / calls['segment_kernel/exact/random']:.2f}.")
+print("How far successive calls overlap, at `base`: the time per call of a chain of calls (each "
+      "waits for the previous answer: the latency of one call) over the time per independent "
+      "call. 1 is no overlap.\n")
+print("| call | chain / independent |")
+print("|---|---:|")
+for label, chain, alone in (("distance()", "distance_chain/exact/random", "distance/exact/random"),
+                            ("kernel alone", "segment_kernel_chain/exact/random",
+                             "segment_kernel/exact/random")):
+    if chain in calls and alone in calls:
+        print(f"| `{label}` | {calls[chain] / calls[alone]:.2f} |")
 PY
 /usr/bin/python3 scripts/lib/results_page.py docs/results/ablation.md \
   --title "Ablation: where the time of the exact path goes" \
