@@ -92,7 +92,7 @@ int cmd_fk(const std::vector<std::string>& args, Io io) {
       spec.link_radius_m.assign(chain.num_joints(), 0.0);
     }
     const std::vector<double> q = parse_double_list(vm["q"].as<std::string>(),
-                                                    {"--q", 0, "--q"}, chain.num_joints());
+                                                    {"", 0, "--q"}, chain.num_joints());
     chain.check_joint_values(q, true, "", "--q");
     const kin::RobotModel model(std::move(chain), std::move(spec));
     kin::FkResult fk = model.chain().make_result();

@@ -440,6 +440,15 @@ EvaluationSettings evaluation_settings(const po::variables_map& vm, const Regist
   es.trajectories =
       static_cast<std::size_t>(integer_flag(vm, "trajectories", limits::trajectories));
   es.seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
+  // Trajectory i uses seed + i: the last one's seed must be one `capwatch trajectory` accepts, so
+  // that every trajectory of the run can be regenerated.
+  const auto max_seed = static_cast<std::uint64_t>(limits::seed.max);  // 2^53 - 1: exact
+  if (es.trajectories > 0 && es.seed > max_seed - (es.trajectories - 1)) {
+    throw InputError("--seed", std::to_string(es.seed) + " + " +
+                                   std::to_string(es.trajectories - 1) +
+                                   " (the last trajectory's seed) is outside the limit seed = " +
+                                   range_text(limits::seed));
+  }
   es.threads = static_cast<std::size_t>(integer_flag(vm, "threads", limits::threads));
   es.motion = motion_flags(vm);
   return es;

@@ -11,6 +11,7 @@
 #include <boost/program_options.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -176,7 +177,9 @@ class Resolver {
 
 const std::vector<ConfigKey>& experiment_config_keys() {
   static const std::vector<ConfigKey> keys{
-      {"experiment.name", "experiment", "a label for the run; the default output folder is results/<name>"},
+      {"experiment.name", "experiment",
+       "a label for the run, one folder name (letters, digits, _ - .); the default output folder "
+       "is results/<name>"},
       {"experiment.seed", "1", "seed of every sweep (pair sets, configurations, grids, trajectories)"},
       {"experiment.backends", "paper,exact,reference",
        "backends to evaluate, comma-separated, or 'all' (every compiled one); --backend B picks one"},
@@ -342,6 +345,18 @@ void resolve_experiment(const Resolver& r, const std::vector<std::string>& known
                         ExperimentConfig& c) {
   c.name = r.text("experiment.name");
   if (c.name.empty()) r.fail("experiment.name", "must not be empty");
+  // The default output folder is results/<name>: a name is one folder name, so that it cannot
+  // reach outside results/ ("../x", "/tmp/x") or carry control bytes into config.ini.
+  const bool one_folder =
+      c.name != "." && c.name != ".." && c.name.size() <= 128 &&
+      std::all_of(c.name.begin(), c.name.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+      });
+  if (!one_folder) {
+    r.fail("experiment.name", quoted_excerpt(c.name) +
+                                  " is not a folder name (letters, digits, '_', '-', '.'; at most "
+                                  "128)");
+  }
   c.seed = r.count("experiment.seed", limits::seed);
   std::vector<std::string> backends = {"all"};
   if (r.text("experiment.backends") != "all") {

@@ -238,6 +238,9 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
        "--trajectories: '0' is outside the limit trajectories"},
       {{"evaluate", "--trajectories", "1e3"}, "--trajectories: '1e3' is not an integer"},
       {{"evaluate", "--seed", "-1"}, "--seed: '-1' is outside the limit seed"},
+      // Trajectory i uses seed + i: the last one's seed must be in the limit too.
+      {{"evaluate", "--seed", "9007199254740991", "--trajectories", "3"},
+       "--seed: 9007199254740991 + 2 (the last trajectory's seed) is outside the limit seed"},
       {{"evaluate", "--backends", "exact,exact"}, "--backends: 'exact' given twice"},
       {{"evaluate", "--backends", "exact,"}, "--backends: empty entry"},
       {{"evaluate", "--backends", "nope"}, "--backends: unknown backend 'nope'"},

@@ -114,6 +114,12 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
             "--pairs.count: '-3' is outside the limit sweep_count = [0, 100000000]");
   const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
   EXPECT_EQ(error_of({"--config", good, "--shard", "2/2"}), "--shard: expected 0 <= i < N, got '2/2'");
+  // The name is the default output folder under results/: one folder name, nothing that leaves it.
+  for (const std::string name : {"../../../tmp/evil", "/tmp/evil", "..", "a b"}) {
+    EXPECT_EQ(error_of({"--config", good, "--experiment.name", name}),
+              "--experiment.name: '" + name +
+                  "' is not a folder name (letters, digits, '_', '-', '.'; at most 128)");
+  }
 }
 
 TEST(ExperimentConfig, AxesAreCommaListsOfTheirKeys) {

@@ -43,7 +43,7 @@ TEST(FkCli, PrintsOriginsAxesFlangeAndCapsules) {
 }
 
 TEST(FkCli, BadJointValuesExitTwoNamingTheJoint) {
-  expect_bad_input({"fk", "--robot", kUrdf, "--q", "0,0,0,0,0"}, {"--q", "expected 6"});
+  expect_bad_input({"fk", "--robot", kUrdf, "--q", "0,0,0,0,0"}, {"capwatch fk: --q: expected 6"});
   expect_bad_input({"fk", "--robot", kUrdf, "--q", "0,0,nan,0,0,0"}, {"--q[2]", "not finite"});
   expect_bad_input({"fk", "--robot", kUrdf, "--q", "0,0,1.3,0,0,0"}, {"--q[2] (joint_3)", "outside the joint limits"});
   expect_bad_input({"fk", "--robot", kDh, "--q", "0,0,0,0,0,7"}, {"--q[5] (joint_6)", "outside"});

@@ -353,7 +353,7 @@ TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches
   EXPECT_EQ(b[4], "STOP 0.012 latched stale");
   EXPECT_EQ(svc.counters().fault_count(Fault::stale), 1u);
   ASSERT_EQ(sink.discards.size(), 1u);
-  EXPECT_EQ(sink.events[sink.discards[0] - 1].line, b[2]);
+  EXPECT_EQ(sink.events[sink.discards[0]].line, b[2]);  // the discard, then the fault
   EXPECT_EQ(eval.limits.back(), std::chrono::duration_cast<Clock::duration>(20ms));
   eval.overdue = false;
   svc.on_line(kR1, "RESET", now);
@@ -392,7 +392,7 @@ TEST(ServiceProtocolDeadline, AVerdictThatCameLateIsStaleLatchesAndDiscardsTheQu
   eval.late = true;
   cycle(2);
   ASSERT_EQ(sink.discards.size(), 1u);
-  const std::size_t fault_at = sink.discards[0] - 1;  // the last event before the discard
+  const std::size_t fault_at = sink.discards[0];  // the first event after the discard
   EXPECT_EQ(sink.events[fault_at].kind, Decision::Kind::fault);
   EXPECT_EQ(sink.events[fault_at].line,
             "STOP 0.008 stale cycle 2: no verdict within 0.02 s (the verdict came later and is "
@@ -578,7 +578,7 @@ TEST_F(ServiceProtocol, AHeldThreadIsStaleAndDiscardsWhatQueued) {
   EXPECT_EQ(last(), "STOP 0.004 stale the service's thread was held 0.03 s after a read; what "
                     "queued meanwhile is discarded");
   ASSERT_EQ(sink.discards.size(), 1u);
-  EXPECT_EQ(sink.discards[0], sink.events.size());  // after the fault was published
+  EXPECT_EQ(sink.discards[0], sink.events.size() - 1);  // before the fault was published
   EXPECT_TRUE(svc.stopped());
 }
 

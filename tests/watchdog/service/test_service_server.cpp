@@ -245,7 +245,11 @@ TEST(ServiceServer, AConnectionThatDoesNotIdentifyIsClosedWithOneLineSayingWhy) 
   EXPECT_TRUE(closed_by_server(idle));
   const ServerStats stats = server.query([](WatchdogServer& s) { return s.stats(); });
   EXPECT_EQ(stats.unidentified, 1u);
-  EXPECT_EQ(stats.open_connections, 2u);
+  // The robot, silent since its one state, may be closed as silent (the next test) by now, but
+  // never as unidentified; the monitor stays.
+  EXPECT_GE(stats.open_connections, 1u);
+  const auto robot_close = robot.read_until_prefix("CLOSE ", 1);
+  if (robot_close) EXPECT_EQ(*robot_close, "CLOSE silent no state for longer than 0.3 s");
 }
 
 TEST(ServiceServer, AnAbsentRobotGetsAPlaceWhenIdleConnectionsFillTheServer) {
@@ -358,6 +362,39 @@ TEST(ServiceServer, ARobotThatReconnectsResumesAfterReset) {
   }
   EXPECT_EQ(monitor.read_until_prefix("STOP 0.008", 5), "STOP 0.008 no_history");
   EXPECT_EQ(monitor.read_line(), "GO 0.012");
+}
+
+TEST(ServiceServer, ASilentRobotConnectionIsClosedSoThatTheRobotCanRejoin) {
+  // A robot whose peer went away without closing (a reboot: the socket stays open, nothing comes)
+  // held its name: the reconnection got robot_conflict for every line until TCP gave up. After
+  // identify_within of silence the server closes it with one line, and the robot rejoins with a
+  // RESET and a fresh stream.
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  o.service.stale_after_s = 0.2;  // the timer ticks every 50 ms
+  o.identify_within_s = 0.3;
+  ServerThread server(eval, o);
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  monitor.send("MONITOR\n");
+  run_to_go(r1, r2, monitor);
+  // Both robots fall silent with their connections open: each is closed with one line, the
+  // monitor (which never sends states) stays.
+  for (LineClient* robot : {&r1, &r2}) {
+    EXPECT_EQ(robot->read_until_prefix("CLOSE ", 10),
+              "CLOSE silent no state for longer than 0.3 s");
+    EXPECT_TRUE(closed_by_server(*robot));
+  }
+  LineClient again1(server.port()), again2(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  again1.send("RESET\n");
+  std::this_thread::sleep_for(5ms);  // the states below arrive after the RESET
+  for (long seq = 2; seq <= 3; ++seq) {
+    again1.send(state_line("r1", seq));
+    again2.send(state_line("r2", seq));
+  }
+  EXPECT_TRUE(monitor.read_until_prefix("GO 0.012", 10).has_value());
+  EXPECT_EQ(server.query([](WatchdogServer& s) { return s.stats(); }).open_connections, 3u);
 }
 
 TEST(ServiceServer, RecordsTheLatencyOfEveryCycle) {

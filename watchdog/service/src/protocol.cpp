@@ -466,6 +466,11 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   // This thread waited the whole limit for a verdict (a first overrun) or longer (a late verdict).
   const bool held = !evaluated && !evaluation_overdue_;
   if (held) {
+    // What queued while this thread was held must not pass for fresh input (a RESET among it would
+    // release the latch on states older than stale_after). Asked first, so that the transport
+    // sends no line about the stall, this fault's included, before it has discarded: a client
+    // that answers such a line at once must not have its answer discarded with the stale input.
+    sink_.discard_queued_input();
     // Once per overrun: while the evaluation hangs every cycle answers `latched stale` at once.
     evaluation_overdue_ = !came_late;
     fault(Fault::stale, nullptr,
@@ -484,9 +489,6 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
             now);
     }
   }
-  // What queued while this thread was held must not pass for fresh input (a RESET among it would
-  // release the latch on states older than stale_after).
-  if (held) sink_.discard_queued_input();
   if (!evaluated) latch(std::string(to_string(Fault::stale)));
   const WatchdogVerdict verdict = evaluated ? *evaluated : WatchdogVerdict{};
   Decision& d = decision_;
@@ -636,6 +638,15 @@ ConnectionRole WatchdogService::role(ConnectionId c) const {
   return ConnectionRole::pending;
 }
 
+Clock::duration WatchdogService::robot_silent_for(ConnectionId c, Clock::time_point now) const {
+  for (const Connection& conn : connections_) {
+    if (conn.id != c || conn.robot < 0) continue;
+    const Robot& r = robots_[static_cast<std::size_t>(conn.robot)];
+    return r.have_data ? now - r.last_arrival : Clock::duration::zero();
+  }
+  return Clock::duration::zero();
+}
+
 std::size_t WatchdogService::robots_absent() const {
   return static_cast<std::size_t>(
       std::count_if(robots_.begin(), robots_.end(), [](const Robot& r) { return !r.connected; }));
@@ -663,11 +674,11 @@ void WatchdogService::on_tick(Clock::time_point now) {
 }
 
 void WatchdogService::on_held(Clock::duration held, Clock::time_point now) {
+  sink_.discard_queued_input();  // first, as for a late verdict (publish_cycle)
   fault(Fault::stale, nullptr,
         "the service's thread was held " + seconds(held) + " after a read; what queued meanwhile "
         "is discarded",
         now);
-  sink_.discard_queued_input();
 }
 
 }  // namespace capwatch::service

@@ -149,6 +149,10 @@ class WatchdogServer::Impl : public DecisionSink {
     // Decisions are small and latency-bound: no Nagle delay. Non-blocking so that send() can hand
     // a decision to the kernel at once and fall back to an asynchronous write only when it is full.
     socket.set_option(tcp::no_delay(true), ignored);
+    // A small kernel send buffer (the kernel doubles it): so that a client that does not read its
+    // decisions fills the server's own queue (max_output_bytes) and is dropped, instead of vanishing
+    // into megabytes of an autotuned buffer.
+    socket.set_option(asio::socket_base::send_buffer_size(kSendBufferBytes), ignored);
     socket.non_blocking(true, ignored);
     auto conn =
         std::make_shared<Connection>(next_id_++, std::move(socket), options_.max_line_bytes, now);
@@ -338,6 +342,8 @@ class WatchdogServer::Impl : public DecisionSink {
       if (ec) break;  // would_block: nobody else waiting
       admit(std::move(socket), true);
     }
+    // The lines held while the discard was pending (send()) go out now.
+    for (const auto& conn : connections_) start_write(conn);
     ++stats_.input_discards;
     stats_.discarded_bytes += dropped;
     if (options_.log != nullptr) {
@@ -348,6 +354,8 @@ class WatchdogServer::Impl : public DecisionSink {
   }
 
   static constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
+  // SO_SNDBUF of every accepted connection (admit()).
+  static constexpr int kSendBufferBytes = 16 * 1024;
 
   // Reads and drops what the kernel has queued for `conn` (up to just over kMaxDiscardBytes);
   // in_line tells whether the last byte dropped ends inside a line (unchanged if none).
@@ -366,7 +374,9 @@ class WatchdogServer::Impl : public DecisionSink {
 
   void send(const ConnectionPtr& conn, const std::string& data) {
     if (conn->closed) return;
-    if (!conn->write_active && conn->queued.empty()) {
+    // A discard is pending (DecisionSink::discard_queued_input): the line waits for it, so that no
+    // client can answer it before the discard has dropped what queued during the stall.
+    if (!discard_requested_ && !conn->write_active && conn->queued.empty()) {
       error_code ec;
       std::size_t written = conn->socket.write_some(asio::buffer(data), ec);
       if (ec == asio::error::would_block || ec == asio::error::try_again) {
@@ -389,7 +399,7 @@ class WatchdogServer::Impl : public DecisionSink {
     }
     stats_.output_high_water_bytes =
         std::max(stats_.output_high_water_bytes, conn->queued.size() + conn->writing.size());
-    start_write(conn);
+    if (!discard_requested_) start_write(conn);
   }
 
   void start_write(const ConnectionPtr& conn) {
@@ -450,6 +460,16 @@ class WatchdogServer::Impl : public DecisionSink {
       ++stats_.unidentified;
       say_and_close(conn, "CLOSE unidentified no state line or MONITOR within " + seconds +
                               " s\n");
+    }
+    // A robot's connection that has sent nothing for as long (a peer that rebooted without
+    // closing, whose socket stays open) is closed too: it would hold the robot's name, and its
+    // reconnection would be a robot_conflict for every line until TCP gave up, minutes later.
+    std::vector<ConnectionPtr> silent;
+    for (const auto& conn : connections_) {
+      if (service_.robot_silent_for(conn->id, now) > identify_within_) silent.push_back(conn);
+    }
+    for (const auto& conn : silent) {
+      say_and_close(conn, "CLOSE silent no state for longer than " + seconds + " s\n");
     }
   }
 

@@ -134,7 +134,9 @@ class DecisionSink {
   /// that time: a worker's that still runs, or one on this thread whose verdict came late): every
   /// line that queued meanwhile would be read as if it had just arrived, so the
   /// transport discards what it holds and what the kernel has queued for every connection, up to
-  /// the end of the line in progress (WatchdogServer). Called after the fault is published.
+  /// the end of the line in progress (WatchdogServer). Called before the fault is published: the
+  /// transport holds the lines it is given until it has discarded, so that no client answers a
+  /// line about the stall before the discard and loses its answer with the stale input.
   virtual void discard_queued_input() {}
 };
 
@@ -189,6 +191,9 @@ class WatchdogService {
 
   /// What connection c has identified as (pending for a connection the service has not seen).
   ConnectionRole role(ConnectionId c) const;
+  /// How long the robot bound to connection c has sent no state (zero for any other connection,
+  /// and for a robot that has sent none on it yet).
+  Clock::duration robot_silent_for(ConnectionId c, Clock::time_point now) const;
   /// Robots of the cell not bound to a connection.
   std::size_t robots_absent() const;
   /// Their names, blank-separated.
