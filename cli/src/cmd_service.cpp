@@ -39,7 +39,8 @@ po::options_description watchdog_command_options() {
        "that gives no verdict within it" +
        limit_help(limits::stale_after)).c_str())(
       "identify-within", po::value<double>()->default_value(service::kIdentifyWithinS),
-      "close a connection that sends neither a state line nor MONITOR within this (s)")(
+      "close a connection that sends neither a state line nor MONITOR within this (s), and a "
+      "robot's that sends no accepted state for this long (or --stale-after, if longer)")(
       "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(

@@ -332,8 +332,8 @@ class OverdueEvaluator : public FakeEvaluator {
 TEST(ServiceProtocolDeadline, AnEvaluationWithoutAVerdictInTimeIsStaleAndLatches) {
   // The evaluation gets stale_after; no verdict in it is one broadcast `stale` fault, and every
   // cycle until a verdict comes is answered `latched stale` (never GO), then RESET resumes. The
-  // wait held the service's thread for the whole limit: the transport is told once, after the
-  // fault, to drop what queued meanwhile; the cycles answered at once later hold nothing.
+  // wait held the service's thread for the whole limit: the transport is told once, just before
+  // the fault, to drop what queued meanwhile; the cycles answered at once later hold nothing.
   OverdueEvaluator eval;
   Recorder sink;
   Clock::time_point now = Clock::time_point(1h);
@@ -378,7 +378,7 @@ class LateEvaluator : public FakeEvaluator {
 TEST(ServiceProtocolDeadline, AVerdictThatCameLateIsStaleLatchesAndDiscardsTheQueuedInput) {
   // A late verdict on the service's thread: a `stale` fault that says the verdict came later, the
   // cycle answered `latched stale` (never GO), and the transport told to drop what queued while
-  // the thread was held (after the fault), once per late cycle, each one its own fault. A verdict
+  // the thread was held (just before the fault), once per late cycle, each one its own fault. A verdict
   // in time afterwards asks for nothing; RESET and two fresh cycles resume.
   LateEvaluator eval;
   Recorder sink;
@@ -568,6 +568,20 @@ TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
       EXPECT_GE(d.evaluation, 2ms);  // each cycle's evaluation time is in its decision
     }
   }
+}
+
+TEST_F(ServiceProtocol, ARobotsSilenceCountsFromItsLastAcceptedStateOrItsBind) {
+  // What the server's CLOSE silent reads: a robot bound by a line that was then rejected (a NaN
+  // joint at boot) has sent no accepted state, and its silence counts from the bind, so that it
+  // cannot hold the robot's name for ever; after a state, from that state.
+  line(kR1, "r1 0 0 nan 0 0 0 0 0");
+  ASSERT_EQ(svc.role(kR1), ConnectionRole::robot);
+  EXPECT_EQ(svc.robot_silent_for(kR1, now + 7s), 7s);
+  EXPECT_EQ(svc.robot_silent_for(kR2, now + 7s), Clock::duration::zero());  // not seen yet
+  now += 2s;
+  state(kR2, "r2", 0);
+  EXPECT_EQ(svc.robot_silent_for(kR2, now + 1s), 1s);
+  EXPECT_EQ(svc.robot_silent_for(kR1, now), 2s);
 }
 
 TEST_F(ServiceProtocol, AHeldThreadIsStaleAndDiscardsWhatQueued) {

@@ -174,7 +174,7 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
   Robot& r = robots_[static_cast<std::size_t>(state.robot)];
   // Bound by its first well-formed state line: a garbage line that happens to start with a robot
   // name does not claim the robot.
-  if (conn.robot < 0) bind(conn, state.robot);
+  if (conn.robot < 0) bind(conn, state.robot, now);
   conn.monitor = false;
   if (!accept_sequence_and_time(conn, r, state.seq, state.t_s, now)) return;
   if (!accept_joints(conn, r, now)) return;
@@ -230,7 +230,7 @@ WatchdogService::parse_state(const Connection& conn, std::string_view line) {
   return state;
 }
 
-void WatchdogService::bind(Connection& conn, int robot) {
+void WatchdogService::bind(Connection& conn, int robot, Clock::time_point now) {
   Robot& r = robots_[static_cast<std::size_t>(robot)];
   conn.robot = robot;
   r.connected = true;
@@ -239,6 +239,7 @@ void WatchdogService::bind(Connection& conn, int robot) {
   r.have_data = false;
   r.stale_reported = false;
   r.size = 0;
+  r.bound_at = now;
 }
 
 bool WatchdogService::accept_sequence_and_time(Connection& conn, Robot& r, std::int64_t seq,
@@ -361,7 +362,7 @@ void WatchdogService::try_cycles(Clock::time_point now) {
 void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
   const CycleStates states = pop_cycle_states(now);
   ++counters_.cycles;
-  check_cycle_times(seq, states, now);
+  const bool times_ok = check_cycle_times(seq, states, now);
 
   const auto stale_after = std::chrono::duration<double>(config_.stale_after_s);
   const bool fresh = now - states.oldest <= stale_after;
@@ -375,7 +376,7 @@ void WatchdogService::run_cycle(std::int64_t seq, Clock::time_point now) {
   if (stopped_ && reset_armed_ && fresh && states.oldest > reset_armed_at_) {
     publish_reset(seq, states.t_s, now);
   }
-  publish_cycle(seq, states.t_s, now, states.oldest);
+  publish_cycle(seq, states.t_s, now, states.oldest, times_ok && fresh);
 }
 
 // Eq. (4) divides by the difference of two cycles' sensor times, so they are checked, not trusted:
@@ -396,9 +397,10 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
     const double sensor_s = states.t_s - cycle_clock_t_s_;
     const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
     if (sensor_s > server_s + config_.stale_after_s) {
-      detail = "cycle " + std::to_string(seq) + ": sensor time advanced ";
-      append_number(detail, sensor_s);
-      detail += " s in " + seconds(now - cycle_clock_read_) + " of server time";
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
+               seconds(std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(sensor_s))) +
+               " in " + seconds(now - cycle_clock_read_) + " of server time";
     }
   }
   if (detail.empty()) return true;
@@ -446,7 +448,7 @@ void WatchdogService::publish_reset(std::int64_t seq, double t_s, Clock::time_po
 }
 
 void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_point now,
-                                    Clock::time_point oldest) {
+                                    Clock::time_point oldest, bool anchor) {
   // The evaluation gets stale_after: a verdict later than that is stale like a late state, so a
   // backend call that never returns answers STOP within the deadline instead of silence.
   const auto limit = std::chrono::duration_cast<Clock::duration>(
@@ -457,8 +459,9 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
       evaluator_.evaluate_within(cycle_q_rad_, t_s, limit);
   const Clock::duration evaluation = Clock::now() - evaluation_start;
   busy_until_ = started + evaluation;
-  // This cycle is the base of the next one's time check (a fault below takes it away again).
-  have_cycle_clock_ = true;
+  // This cycle is the base of the next one's time check, if it passed its own checks (a fault
+  // below takes it away again).
+  have_cycle_clock_ = anchor;
   cycle_clock_t_s_ = t_s;
   cycle_clock_read_ = now;
   // nullopt and no evaluation left running: the verdict came late on this thread (InlineEvaluator).
@@ -642,7 +645,7 @@ Clock::duration WatchdogService::robot_silent_for(ConnectionId c, Clock::time_po
   for (const Connection& conn : connections_) {
     if (conn.id != c || conn.robot < 0) continue;
     const Robot& r = robots_[static_cast<std::size_t>(conn.robot)];
-    return r.have_data ? now - r.last_arrival : Clock::duration::zero();
+    return now - (r.have_data ? r.last_arrival : r.bound_at);
   }
   return Clock::duration::zero();
 }

@@ -273,6 +273,7 @@ class WatchdogServer::Impl : public DecisionSink {
         // read decided one after another): what queued meanwhile must not pass for fresh.
         if (!discard_requested_) {
           const Clock::time_point after = Clock::now();
+          service_.on_served(after);
           if (after - now >= stale_after_) service_.on_held(after - now, after);
         }
         if (discard_requested_) {  // even if `conn` closed: the others' input is still queued
@@ -303,6 +304,7 @@ class WatchdogServer::Impl : public DecisionSink {
   // and whatever the kernel has queued for any connection are dropped, up to the end of the last
   // line begun (a connection whose dropped bytes end inside a line discards up to its newline).
   // A connection with more than kMaxDiscardBytes queued is closed. Then `current` reads again.
+  // From the timer, `current` is null: every connection has a read pending.
   void discard_queued(const ConnectionPtr& current, std::size_t next) {
     discard_requested_ = false;
     // Handlers Asio has already queued (reads it performed speculatively when they were started,
@@ -315,7 +317,7 @@ class WatchdogServer::Impl : public DecisionSink {
     for (const auto& conn : open) {
       if (conn->closed || conn->doomed) continue;
       // The bytes held: for `current` those after the line just served; for another, a line begun.
-      const std::size_t from = conn == current ? next : 0;
+      const std::size_t from = current != nullptr && conn == current ? next : 0;
       bool in_line = conn->used > from ? conn->in[conn->used - 1] != '\n' : false;
       std::size_t drained = conn->used > from ? conn->used - from : 0;
       if (conn == current) {
@@ -350,7 +352,7 @@ class WatchdogServer::Impl : public DecisionSink {
       *options_.log << "{\"event\":\"input_discarded\",\"bytes\":" << dropped << "}\n";
       options_.log->flush();
     }
-    if (!current->closed && !current->doomed) read(current);
+    if (current != nullptr && !current->closed && !current->doomed) read(current);
   }
 
   static constexpr std::size_t kMaxDiscardBytes = std::size_t{16} << 20;
@@ -442,6 +444,13 @@ class WatchdogServer::Impl : public DecisionSink {
       const Clock::time_point now = Clock::now();
       service_.on_tick(now);
       close_unidentified(now);
+      // A timer handler held as long (its fault's log write blocked) is a stall like a read
+      // handler's: what queued meanwhile is discarded.
+      const Clock::time_point after = Clock::now();
+      if (after - now >= stale_after_ && !shutting_down_) {
+        service_.on_held(after - now, after);
+        if (discard_requested_) discard_queued(nullptr, 0);
+      }
       tick();
     });
   }
@@ -464,12 +473,18 @@ class WatchdogServer::Impl : public DecisionSink {
     // A robot's connection that has sent nothing for as long (a peer that rebooted without
     // closing, whose socket stays open) is closed too: it would hold the robot's name, and its
     // reconnection would be a robot_conflict for every line until TCP gave up, minutes later.
+    // The longer of the two limits, so that a robot whose period exceeds identify_within but not
+    // stale_after is not closed.
+    const Clock::duration silent_limit = std::max(identify_within_, stale_after_);
+    std::string silent_seconds;
+    append_number(silent_seconds, std::max(options_.identify_within_s,
+                                           options_.service.stale_after_s));
     std::vector<ConnectionPtr> silent;
     for (const auto& conn : connections_) {
-      if (service_.robot_silent_for(conn->id, now) > identify_within_) silent.push_back(conn);
+      if (service_.robot_silent_for(conn->id, now) > silent_limit) silent.push_back(conn);
     }
     for (const auto& conn : silent) {
-      say_and_close(conn, "CLOSE silent no state for longer than " + seconds + " s\n");
+      say_and_close(conn, "CLOSE silent no state for longer than " + silent_seconds + " s\n");
     }
   }
 

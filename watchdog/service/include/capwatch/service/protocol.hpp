@@ -185,14 +185,19 @@ class WatchdogService {
   /// Staleness check; the transport calls it every tick_period().
   void on_tick(Clock::time_point now);
   /// The transport's thread has been busy for `held` (>= stale_after) since it read the input it is
-  /// serving (a log that blocked, a burst of cycles): whatever queued meanwhile would be read as
-  /// if it had just arrived. A stale fault, then DecisionSink::discard_queued_input.
+  /// serving, or since its timer fired (a log that blocked, a burst of cycles): whatever queued
+  /// meanwhile would be read as if it had just arrived. DecisionSink::discard_queued_input, then
+  /// a stale fault.
   void on_held(Clock::duration held, Clock::time_point now);
+  /// The transport's clock after it served a line: the decision time of the cycles that follow in
+  /// the same read counts everything the thread did since the read (sends and log writes as well
+  /// as evaluations), not only the evaluations.
+  void on_served(Clock::time_point now) { busy_until_ = std::max(busy_until_, now); }
 
   /// What connection c has identified as (pending for a connection the service has not seen).
   ConnectionRole role(ConnectionId c) const;
-  /// How long the robot bound to connection c has sent no state (zero for any other connection,
-  /// and for a robot that has sent none on it yet).
+  /// How long the robot bound to connection c has sent no accepted state (since it bound, if none
+  /// yet); zero for any other connection.
   Clock::duration robot_silent_for(ConnectionId c, Clock::time_point now) const;
   /// Robots of the cell not bound to a connection.
   std::size_t robots_absent() const;
@@ -221,6 +226,7 @@ class WatchdogService {
     bool have_data = false;  // a state was accepted on the current connection
     Clock::time_point last_arrival{};
     bool stale_reported = false;
+    Clock::time_point bound_at{};  // when the current connection bound the robot
     // Queue of accepted states not yet in a cycle: a ring of max_pending_states slots.
     std::vector<std::int64_t> q_seq;
     std::vector<double> q_t_s;
@@ -259,7 +265,7 @@ class WatchdogService {
   Connection* connection(ConnectionId c);
   void handle_state(Connection& conn, std::string_view line, Clock::time_point now);
   std::variant<ParsedState, LineFault> parse_state(const Connection& conn, std::string_view line);
-  void bind(Connection& conn, int robot);
+  void bind(Connection& conn, int robot, Clock::time_point now);
   bool accept_sequence_and_time(Connection& conn, Robot& r, std::int64_t seq, double t_s,
                                 Clock::time_point now);
   bool accept_joints(Connection& conn, const Robot& r, Clock::time_point now);
@@ -280,8 +286,10 @@ class WatchdogService {
   // A robot silent for longer than stale_after (on_tick, and a state that ends the silence).
   void report_silence(Robot& r, Clock::time_point now);
   void publish_reset(std::int64_t seq, double t_s, Clock::time_point now);
+  // anchor: the cycle passed its time and freshness checks, so the next cycle's time check may
+  // compare with it.
   void publish_cycle(std::int64_t seq, double t_s, Clock::time_point now,
-                     Clock::time_point oldest);
+                     Clock::time_point oldest, bool anchor);
   std::string robot_label(const Connection& conn) const;
 
   CycleEvaluator& evaluator_;
