@@ -470,6 +470,11 @@ TEST_F(ServiceProtocol, ASequenceThatSkipsOrGoesBackwardsStops) {
   state(kR1, "r1", 2);
   EXPECT_EQ(svc.counters().fault_count(Fault::sequence), 3u);
   EXPECT_EQ(sent(), 4u);  // r1's second sequence fault is not broadcast again
+  // The largest sequence number, then 0: a fault, computed without overflow (UBSan would flag
+  // last_seq + 1 here).
+  line(kR2, "r2 9223372036854775807 0.008 0 0 0 0 0 0");
+  line(kR2, "r2 0 0.012 0 0 0 0 0 0");
+  EXPECT_EQ(svc.counters().fault_count(Fault::sequence), 5u);
 }
 
 TEST_F(ServiceProtocol, ATimeThatDoesNotIncreaseOrIsNotFiniteStops) {

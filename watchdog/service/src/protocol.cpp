@@ -252,7 +252,8 @@ bool WatchdogService::accept_sequence_and_time(Connection& conn, Robot& r, std::
   r.have_seq = true;
   r.last_seq = seq;
   if (std::isfinite(t_s)) r.last_t_s = t_s;
-  if (had_seq && seq != last_seq + 1) {
+  // seq - 1, not last_seq + 1: seq is at least 0, last_seq may be INT64_MAX (no overflow).
+  if (had_seq && seq - 1 != last_seq) {
     counters_.dropped_states += r.size;
     r.size = 0;  // the queued states precede a gap: no cycle can use them with the new ones
     const std::string what = seq <= last_seq
