@@ -495,9 +495,17 @@ void resolve_metrics(const Resolver& r, ExperimentConfig& c) {
   c.metric_watchdog = has("watchdog");
   c.metric_latency = has("latency");
   c.tolerance_m = r.number("metrics.tolerance_m", limits::tolerance);
-  if (c.metric_watchdog && c.trajectories > 0 &&
-      (c.watchdog_backends.empty() || c.criteria.empty() || c.skip_policies.empty())) {
-    r.fail("watchdog.backends", "the watchdog metric needs backends, criteria and skip policies");
+  if (c.metric_watchdog && c.trajectories > 0) {
+    // The key that is empty, at its own line.
+    for (const auto& [key, values] :
+         {std::pair<const char*, const std::vector<std::string>*>{"watchdog.backends",
+                                                                  &c.watchdog_backends},
+          {"watchdog.criteria", &c.criteria},
+          {"watchdog.skip_policies", &c.skip_policies}}) {
+      if (values->empty()) {
+        r.fail(key, "is empty; the watchdog metric needs backends, criteria and skip policies");
+      }
+    }
   }
 
   c.latency_pairs = r.count("latency.pairs", limits::sweep_count);

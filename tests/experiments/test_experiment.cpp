@@ -114,6 +114,11 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
             "--pairs.count: '-3' is outside the limit sweep_count = [0, 100000000]");
   const std::string good = dir.file("good.ini", "[pairs]\ncount = 3\n");
   EXPECT_EQ(error_of({"--config", good, "--shard", "2/2"}), "--shard: expected 0 <= i < N, got '2/2'");
+  // An empty list of the watchdog sweep is named at its own line (it was blamed on the backends).
+  const std::string empty = dir.file("e.ini", "[trajectories]\ncount = 1\n[watchdog]\ncriteria =\n");
+  EXPECT_EQ(error_of({"--config", empty}),
+            empty + ":4: watchdog.criteria: is empty; the watchdog metric needs backends, criteria "
+                    "and skip policies");
   // The name is the default output folder under results/: one folder name, nothing that leaves it.
   for (const std::string name : {"../../../tmp/evil", "/tmp/evil", "..", "a b"}) {
     EXPECT_EQ(error_of({"--config", good, "--experiment.name", name}),
