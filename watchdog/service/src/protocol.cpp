@@ -104,6 +104,8 @@ WatchdogService::WatchdogService(CycleEvaluator& evaluator, ServiceConfig config
   if (!(config_.stale_after_s > 0.0) || !std::isfinite(config_.stale_after_s)) {
     throw std::invalid_argument("WatchdogService: stale_after_s must be positive");
   }
+  stale_after_ = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(config_.stale_after_s));
   if (config_.max_pending_states < 1) {
     throw std::invalid_argument("WatchdogService: max_pending_states must be at least 1");
   }
@@ -452,8 +454,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
                                     Clock::time_point oldest, bool anchor) {
   // The evaluation gets stale_after: a verdict later than that is stale like a late state, so a
   // backend call that never returns answers STOP within the deadline instead of silence.
-  const auto limit = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(config_.stale_after_s));
+  const Clock::duration limit = stale_after_;
   const Clock::time_point started = std::max(now, busy_until_);
   const Clock::time_point evaluation_start = Clock::now();
   const std::optional<WatchdogVerdict> evaluated =

@@ -37,8 +37,6 @@ class WatchdogServer::Impl : public DecisionSink {
     }
     identify_within_ = std::chrono::duration_cast<Clock::duration>(
         std::chrono::duration<double>(options_.identify_within_s));
-    stale_after_ = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(options_.service.stale_after_s));
     // The timer serves both limits: a silent robot within 1.25 stale_after, a connection that does
     // not identify within 1.25 identify_within.
     tick_period_ = std::min(service_.tick_period(), std::max<Clock::duration>(
@@ -274,7 +272,7 @@ class WatchdogServer::Impl : public DecisionSink {
         if (!discard_requested_) {
           const Clock::time_point after = Clock::now();
           service_.on_served(after);
-          if (after - now >= stale_after_) service_.on_held(after - now, after);
+          if (after - now >= service_.stale_after()) service_.on_held(after - now, after);
         }
         if (discard_requested_) {  // even if `conn` closed: the others' input is still queued
           discard_queued(conn, i + 1);
@@ -447,7 +445,7 @@ class WatchdogServer::Impl : public DecisionSink {
       // A timer handler held as long (its fault's log write blocked) is a stall like a read
       // handler's: what queued meanwhile is discarded.
       const Clock::time_point after = Clock::now();
-      if (after - now >= stale_after_ && !shutting_down_) {
+      if (after - now >= service_.stale_after() && !shutting_down_) {
         service_.on_held(after - now, after);
         if (discard_requested_) discard_queued(nullptr, 0);
       }
@@ -475,7 +473,7 @@ class WatchdogServer::Impl : public DecisionSink {
     // reconnection would be a robot_conflict for every line until TCP gave up, minutes later.
     // The longer of the two limits, so that a robot whose period exceeds identify_within but not
     // stale_after is not closed.
-    const Clock::duration silent_limit = std::max(identify_within_, stale_after_);
+    const Clock::duration silent_limit = std::max(identify_within_, service_.stale_after());
     std::string silent_seconds;
     append_number(silent_seconds, std::max(options_.identify_within_s,
                                            options_.service.stale_after_s));
@@ -539,7 +537,6 @@ class WatchdogServer::Impl : public DecisionSink {
   std::uint16_t port_;
   std::vector<ConnectionPtr> connections_;
   Clock::duration identify_within_{};
-  Clock::duration stale_after_{};  // options_.service.stale_after_s
   Clock::duration tick_period_{};
   std::uint64_t next_id_ = 1;
   bool shutting_down_ = false;

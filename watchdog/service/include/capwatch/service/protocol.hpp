@@ -207,6 +207,9 @@ class WatchdogService {
 
   /// A quarter of stale_after (at least 1 ms): a silent robot is caught within 1.25 stale_after.
   Clock::duration tick_period() const;
+  /// stale_after_s on the service's clock: an evaluation's time limit, and the transport's measure
+  /// of a held thread.
+  Clock::duration stale_after() const { return stale_after_; }
 
   bool stopped() const { return stopped_; }
   bool reset_pending() const { return reset_armed_; }
@@ -307,6 +310,7 @@ class WatchdogService {
   ServiceCounters counters_;
   Decision decision_;  // reused so that a cycle's strings keep their capacity
   bool evaluation_overdue_ = false;  // the last evaluation gave no verdict within stale_after
+  Clock::duration stale_after_{};    // config_.stale_after_s, converted once (stale_after())
   // How far the service's thread has got past the `now` of the input it serves: each evaluation
   // adds its duration, so that cycles decided one after another from one read are not all timed
   // at that read.
