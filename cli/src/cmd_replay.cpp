@@ -95,6 +95,10 @@ ReplayOptions replay_options(const po::variables_map& vm) {
 namespace {
 
 std::string json_opt(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
+// null when the ground truth cannot tell (an unjudged run).
+std::string json_flag(const std::optional<bool>& v) {
+  return v ? (*v ? "true" : "false") : "null";
+}
 
 }  // namespace
 
@@ -104,9 +108,11 @@ std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const s
     << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
     << ",\"lead_time\":" << json_number(s.lead_time_s)
     << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
-    << ",\"stopped_in_time\":" << (s.stopped_in_time ? "true" : "false")
-    << ",\"false_stop\":" << (s.false_stop ? "true" : "false")
-    << ",\"warned_in_time\":" << (s.warned_in_time ? "true" : "false")
+    << ",\"judged_until_t\":" << json_opt(s.judged_until_t_s)
+    << ",\"unjudged_sample\":" << (s.unjudged_sample.empty() ? "null" : json_string(s.unjudged_sample))
+    << ",\"stopped_in_time\":" << json_flag(s.stopped_in_time)
+    << ",\"false_stop\":" << json_flag(s.false_stop)
+    << ",\"warned_in_time\":" << json_flag(s.warned_in_time)
     << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
     << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
     << ",\"stop_cycles\":" << s.stop_cycles << ",\"skipped_pair_cycles\":" << s.skipped_pair_cycles
@@ -293,7 +299,9 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
             "summary.json and view.json (the data of a view page, for capwatch view). The robots "
             "are assumed to keep moving\nfor the response time after a stop: stopped_in_time means "
             "no contact, or a stop at least t_r before it;\noutcome is one of no_contact, "
-            "unavoidable, in_time, late, missed (docs/watchdog.md).\n--html FILE writes one HTML "
+            "unavoidable, in_time, late, missed, or unjudged when no contact comes before a sample\n"
+            "outside the joint domain (nan, or beyond a limit: unjudged_sample names it), after "
+            "which the ground truth cannot tell (docs/watchdog.md).\n--html FILE writes one HTML "
             "page that works offline (three.js inlined from Debian's libjs-three):\nthe capsules "
             "moving, each pair's margin as colour, the deciding pair on STOP, critical points and\n"
             "velocities, a GO/STOP timeline with the first stop, the first contact and the lead "
@@ -545,7 +553,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
         for (const ReplaySummary& s : e.rows[i]) {
           row.outcome.emplace_back(to_string(s.outcome));
           row.lead_time_s.push_back(s.lead_time_s);
-          row.false_stop.push_back(s.false_stop);
+          row.false_stop.push_back(judged_flag(s.false_stop));
           row.first_contact_t_s = s.first_contact_t_s;
         }
         rows.push_back(std::move(row));

@@ -86,7 +86,8 @@ std::string evaluation_csv(const Evaluation& e, const EvaluationSettings& settin
           << (s.first_contact_t_s ? format_double(*s.first_contact_t_s) : "") << ','
           << (s.first_stop_t_s ? format_double(*s.first_stop_t_s) : "") << ','
           << format_double(s.lead_time_s) << ',' << to_string(s.outcome) << ','
-          << s.stopped_in_time << ',' << s.false_stop << ',' << s.warned_in_time << ','
+          << judged_flag(s.stopped_in_time) << ',' << judged_flag(s.false_stop) << ','
+          << judged_flag(s.warned_in_time) << ','
           << s.first_stop_reason << ',' << s.first_stop_pair << ',' << s.skipped_pair_cycles << ','
           << s.escalated_pair_cycles << ',' << s.longest_skip_streak << ','
           << format_double(s.condition_max) << ','
@@ -120,7 +121,7 @@ std::string evaluation_table(const Evaluation& e, const EvaluationSettings& sett
     std::size_t escalated = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const ReplaySummary& s = e.rows[i][c];
-      counts.add(s.outcome, s.false_stop, s.warned_in_time, s.lead_time_s);
+      counts.add(s.outcome, judged_flag(s.false_stop), judged_flag(s.warned_in_time), s.lead_time_s);
       braking.add(s.braking_outcome, false, true, s.lead_time_s);
       streak = std::max(streak, s.longest_skip_streak);
       escalated += s.escalated_pair_cycles;

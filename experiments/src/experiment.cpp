@@ -423,7 +423,8 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
                 criterion + "," + policy + "," + std::to_string(s.cycles) + "," +
                 opt(s.first_contact_t_s) + "," + opt(s.first_stop_t_s) + "," +
                 format_double(s.lead_time_s) + "," + std::string(to_string(s.outcome)) + "," +
-                (s.stopped_in_time ? "1" : "0") + "," + (s.false_stop ? "1" : "0") + "," +
+                (judged_flag(s.stopped_in_time) ? "1" : "0") + "," +
+                (judged_flag(s.false_stop) ? "1" : "0") + "," +
                 (s.first_stop_reason.empty() ? "-" : s.first_stop_reason) + "," +
                 (s.first_stop_pair.empty() ? "-" : s.first_stop_pair) + "," +
                 std::to_string(s.stop_cycles) + "," + std::to_string(s.skipped_pair_cycles) + "," +

@@ -145,6 +145,34 @@ TEST(ReplayCli, SummaryAndCyclesFiles) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(ReplayCli, ARunWhoseGroundTruthEndsBeforeAnyContactIsUnjudged) {
+  // collide_s5.csv with r1.q1 = nan from 0.4 s on: the watchdog stops on the bad samples, and the
+  // summary says that the ground truth cannot tell (it had said no_contact and a false stop).
+  const testing::TempDir dir;
+  std::ifstream in(kRoot + "/data/trajectories/collide_s5.csv");
+  std::string line, body;
+  for (int row = 0; std::getline(in, line); ++row) {
+    if (row > 100) line = line.substr(0, line.find(',')) + ",nan" + line.substr(line.find(',', line.find(',') + 1));
+    body += line + "\n";
+  }
+  const std::string traj = dir.file("nan.csv", body);
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const CliRun r = run({"replay", "--cell", cell, "--trajectory", traj, "--backend", "exact"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.out.find("\"outcome\":\"unjudged\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"unjudged_sample\":\"r1.q1=nan at t=0.40"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"judged_until_t\":0.39"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"stopped_in_time\":null"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"false_stop\":null"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"first_stop_reason\":\"invalid_input\""), std::string::npos) << r.out;
+  // The clean file is judged throughout.
+  const CliRun c =
+      run({"replay", "--cell", cell, "--trajectory", kRoot + "/data/trajectories/collide_s5.csv"});
+  ASSERT_EQ(c.rc, 0) << c.err;
+  EXPECT_NE(c.out.find("\"judged_until_t\":null,\"unjudged_sample\":null"), std::string::npos)
+      << c.out;
+}
+
 // The cell's shipped candidates without the pairs that involve r2: only r1's own pairs are left.
 std::string r1_only_candidates(const testing::TempDir& dir) {
   std::ifstream in(kRoot + "/data/cells/two_irb120.candidates.csv");

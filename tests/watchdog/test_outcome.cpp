@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 namespace capwatch {
 namespace {
@@ -12,7 +14,7 @@ namespace {
 constexpr double kTr = 0.5;
 
 Outcome of(std::optional<double> stop, std::optional<double> contact, double start = 0.0) {
-  return classify(RunTimes{start, stop, contact}, kTr);
+  return classify(RunTimes{start, stop, contact, std::nullopt}, kTr);
 }
 
 TEST(Outcome, EachClassAtItsBoundaries) {
@@ -35,7 +37,7 @@ TEST(Outcome, BrakingModelJudgesTheStopByThePathToRest) {
   // missed stay what the trajectory's contact makes them; braking off the planned path into a
   // contact that the trajectory never had is late, not "no contact".
   auto braking = [](std::optional<double> stop, std::optional<double> contact, bool touches) {
-    return classify_braking(RunTimes{0.0, stop, contact}, kTr, touches);
+    return classify_braking(RunTimes{0.0, stop, contact, std::nullopt}, kTr, touches);
   };
   EXPECT_EQ(braking(1.0, 1.5, false), Outcome::in_time);
   EXPECT_EQ(braking(1.0, 1.5, true), Outcome::late);
@@ -49,16 +51,44 @@ TEST(Outcome, BrakingModelJudgesTheStopByThePathToRest) {
 }
 
 TEST(Outcome, FalseStopsUseTheWindowOrTwiceTheResponseTime) {
-  EXPECT_FALSE(is_false_stop({0.0, std::nullopt, std::nullopt}, kTr, NAN));
-  EXPECT_TRUE(is_false_stop({0.0, 1.0, std::nullopt}, kTr, NAN));
-  EXPECT_FALSE(is_false_stop({0.0, 1.0, 2.0}, kTr, NAN));  // contact within 2 t_r
-  EXPECT_TRUE(is_false_stop({0.0, 1.0, 2.001}, kTr, NAN));
-  EXPECT_FALSE(is_false_stop({0.0, 1.0, 2.5}, kTr, 1.5));
+  EXPECT_EQ(is_false_stop({0.0, std::nullopt, std::nullopt, std::nullopt}, kTr, NAN), std::optional<bool>(false));
+  EXPECT_EQ(is_false_stop({0.0, 1.0, std::nullopt, std::nullopt}, kTr, NAN), std::optional<bool>(true));
+  EXPECT_EQ(is_false_stop({0.0, 1.0, 2.0, std::nullopt}, kTr, NAN), std::optional<bool>(false));  // contact within 2 t_r
+  EXPECT_EQ(is_false_stop({0.0, 1.0, 2.001, std::nullopt}, kTr, NAN), std::optional<bool>(true));
+  EXPECT_EQ(is_false_stop({0.0, 1.0, 2.5, std::nullopt}, kTr, 1.5), std::optional<bool>(false));
+}
+
+TEST(Outcome, WithoutAContactWhereTheGroundTruthJudgesTheRunIsUnjudged) {
+  // The ground truth ends at judged_until (the sample before one outside the joint domain). A
+  // contact before it is definite and classifies as always; without one, nothing is known of what
+  // followed: unjudged, never no_contact, under either model. A false stop is known only when its
+  // window ends where the ground truth still judges.
+  const double until = 2.0;
+  auto run = [&](std::optional<double> stop, std::optional<double> contact) {
+    return RunTimes{0.0, stop, contact, until};
+  };
+  EXPECT_EQ(classify(run(std::nullopt, std::nullopt), kTr), Outcome::unjudged);
+  EXPECT_EQ(classify(run(1.0, std::nullopt), kTr), Outcome::unjudged);
+  EXPECT_EQ(classify(run(1.0, 1.5), kTr), Outcome::in_time);
+  EXPECT_EQ(classify(run(std::nullopt, 1.5), kTr), Outcome::missed);
+  EXPECT_EQ(classify_braking(run(1.0, std::nullopt), kTr, false), Outcome::unjudged);
+  EXPECT_EQ(classify_braking(run(1.0, std::nullopt), kTr, true), Outcome::unjudged);
+  EXPECT_EQ(classify(RunTimes{0.0, std::nullopt, std::nullopt,
+                              -std::numeric_limits<double>::infinity()}, kTr),
+            Outcome::unjudged);  // not even the first sample judged
+  // The window of a stop at 1.0 ends at 1.0 + 2 t_r = 2.0, the last judged time: known.
+  EXPECT_EQ(is_false_stop(run(1.0, std::nullopt), kTr, NAN), std::optional<bool>(true));
+  EXPECT_EQ(is_false_stop(run(1.1, std::nullopt), kTr, NAN), std::nullopt);
+  EXPECT_EQ(is_false_stop(run(1.1, 1.5), kTr, NAN), std::optional<bool>(false));
+  EXPECT_EQ(is_false_stop(run(std::nullopt, std::nullopt), kTr, NAN), std::optional<bool>(false));
+  // Counts are of judged runs: an unjudged one is a caller's error, not a silent class.
+  OutcomeCounts counts;
+  EXPECT_THROW(counts.add(Outcome::unjudged, false, true, NAN), std::logic_error);
 }
 
 TEST(Outcome, NamesRoundTrip) {
   for (Outcome o : {Outcome::no_contact, Outcome::unavoidable, Outcome::in_time, Outcome::late,
-                    Outcome::missed}) {
+                    Outcome::missed, Outcome::unjudged}) {
     EXPECT_EQ(outcome_from_string(to_string(o)), o);
   }
   EXPECT_FALSE(outcome_from_string("stopped").has_value());

@@ -25,6 +25,7 @@
 #include <limits>
 #include <new>
 #include <sstream>
+#include <tuple>
 
 
 namespace capwatch {
@@ -163,8 +164,8 @@ TEST_F(ReplayTest, SafeTrajectoriesHaveNoContactAndNeverStop) {
     const ReplayResult r = replay(cell, pairs, t, o, registry);
     EXPECT_FALSE(r.summary.first_contact_t_s.has_value()) << name;
     EXPECT_EQ(r.summary.stop_cycles, 0u) << name;
-    EXPECT_TRUE(r.summary.stopped_in_time);
-    EXPECT_FALSE(r.summary.false_stop);
+    EXPECT_EQ(r.summary.stopped_in_time, std::optional<bool>(true));
+    EXPECT_EQ(r.summary.false_stop, std::optional<bool>(false));
     EXPECT_EQ(r.cycles.size(), t.t_s.size() - 1);  // the first sample primes the watchdog
   }
 }
@@ -180,9 +181,9 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
       SCOPED_TRACE(std::string(name) + " " + std::string(to_string(c)));
       ASSERT_TRUE(r.summary.first_contact_t_s.has_value());
       ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
-      EXPECT_TRUE(r.summary.stopped_in_time);
+      EXPECT_EQ(r.summary.stopped_in_time, std::optional<bool>(true));
       EXPECT_GE(r.summary.lead_time_s, o.watchdog.response_time_s);
-      EXPECT_TRUE(r.summary.warned_in_time);
+      EXPECT_EQ(r.summary.warned_in_time, std::optional<bool>(true));
       EXPECT_EQ(r.summary.first_stop_reason, "predicted_contact");
     }
   }
@@ -237,8 +238,8 @@ TEST_F(ReplayTest, BrakingModelFindsContactsThatTheResponseTimeRuleMisses) {
   const BrakingPath& tight = braking.after_stop(*tc - 0.5);
   ASSERT_TRUE(tight.contact_t_s.has_value());
   EXPECT_NEAR(*tight.contact_t_s, *tc, 1e-6);  // the same contact, reached while braking
-  EXPECT_EQ(classify(RunTimes{0.0, *tc - 0.5, tc}, 0.5), Outcome::in_time);
-  EXPECT_EQ(classify_braking(RunTimes{0.0, *tc - 0.5, tc}, 0.5, true), Outcome::late);
+  EXPECT_EQ(classify(RunTimes{0.0, *tc - 0.5, tc, std::nullopt}, 0.5), Outcome::in_time);
+  EXPECT_EQ(classify_braking(RunTimes{0.0, *tc - 0.5, tc, std::nullopt}, 0.5, true), Outcome::late);
   const double early = *tc - 0.5 - brake_s - 0.1;
   EXPECT_FALSE(braking.after_stop(early).contact_t_s.has_value());
   // Through replay: the fields are filled when the model is asked for.
@@ -249,7 +250,8 @@ TEST_F(ReplayTest, BrakingModelFindsContactsThatTheResponseTimeRuleMisses) {
   ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
   EXPECT_FALSE(std::isnan(r.summary.braking_rest_t_s));
   EXPECT_EQ(r.summary.braking_outcome,
-            classify_braking(RunTimes{0.0, r.summary.first_stop_t_s, r.summary.first_contact_t_s},
+            classify_braking(RunTimes{0.0, r.summary.first_stop_t_s, r.summary.first_contact_t_s,
+                                     std::nullopt},
                              0.5, !std::isnan(r.summary.braking_contact_t_s)));
 }
 
@@ -261,23 +263,26 @@ TEST_F(ReplayTest, TheBrakingPathsContactIsThePointByPointWalksAnswer) {
   // collide and not, and on one with a NaN joint in the samples the braking path starts from.
   const int substeps = 2;
   int contacts = 0, clear = 0;
-  std::vector<std::pair<std::string, Trajectory>> trajectories;
+  // Each trajectory with the contact time the stops are placed before.
+  std::vector<std::tuple<std::string, Trajectory, std::optional<double>>> trajectories;
   for (const char* name :
        {"collide_s5.csv", "collide_fast_s5.csv", "safe_s6.csv", "collide_s18.csv"}) {
-    trajectories.emplace_back(name, load(name));
+    Trajectory t = load(name);
+    const auto tc = first_contact_time(cell, pairs, t, substeps);
+    trajectories.emplace_back(name, std::move(t), tc);
   }
   {
     Trajectory t = load("collide_s5.csv");
     const auto tc = first_contact_time(cell, pairs, t, substeps);
     ASSERT_TRUE(tc.has_value());
-    // The sample 0.25 s before the contact: inside the path of a stop 0.6 s before it.
+    // The sample 0.25 s before the contact: inside the path of a stop 0.6 s before it. (Its own
+    // ground truth now ends before that sample; the stops keep the clean trajectory's contact.)
     const auto it = std::lower_bound(t.t_s.begin(), t.t_s.end(), *tc - 0.25);
     t.q_rad[static_cast<std::size_t>(it - t.t_s.begin())][3] = std::nan("");
-    trajectories.emplace_back("collide_s5.csv with a NaN joint", std::move(t));
+    trajectories.emplace_back("collide_s5.csv with a NaN joint", std::move(t), tc);
   }
-  for (const auto& [name, t] : trajectories) {
+  for (const auto& [name, t, tc] : trajectories) {
     for (const double deceleration : {4.0, 1.5}) {
-      const auto tc = first_contact_time(cell, pairs, t, substeps);
       BrakingGroundTruth braking(cell, pairs, t, BrakingModel{0.5, deceleration}, substeps);
       const double period = (t.t_s.back() - t.t_s.front()) / static_cast<double>(t.t_s.size() - 1);
       const double end = tc ? *tc : t.t_s.back();
@@ -343,6 +348,67 @@ TEST_F(ReplayTest, NaNAndOutOfLimitJointsStopWithTheReason) {
   EXPECT_FALSE(r.cycles[101].verdict.stop);
 }
 
+TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoContact) {
+  // A sample with a NaN joint (pose unknown) or one beyond a limit (a pose the robot cannot take)
+  // ends the ground truth at the sample before it. Before this rule, the NaN samples were passed
+  // over and collide_s5's contact at 4.71 s, 0.3 s after them, was lost: outcome no_contact.
+  const Trajectory clean = load("collide_s5.csv");
+  const auto tc = first_contact_time(cell, pairs, clean, 8);
+  ASSERT_TRUE(tc.has_value());
+  EXPECT_FALSE(first_unjudged_sample(cell, clean).has_value());
+  const std::size_t k = static_cast<std::size_t>(
+      std::lower_bound(clean.t_s.begin(), clean.t_s.end(), *tc - 0.3) - clean.t_s.begin());
+  for (const double bad : {std::nan(""), cell.upper_limits()[1] + 0.01}) {
+    Trajectory t = clean;
+    t.q_rad[k][1] = bad;  // r1.q2
+    const auto unjudged = first_unjudged_sample(cell, t);
+    ASSERT_TRUE(unjudged.has_value());
+    EXPECT_EQ(unjudged->index, k);
+    EXPECT_EQ(unjudged->detail.rfind("r1.q2=", 0), 0u) << unjudged->detail;
+    EXPECT_FALSE(first_contact_time(cell, pairs, t, 8).has_value());  // none before the sample
+    ReplayOptions o;
+    o.braking_deceleration_per_s = 4.0;
+    const ReplayResult r = replay(cell, pairs, t, o, registry);
+    const ReplaySummary& s = r.summary;
+    EXPECT_EQ(s.outcome, Outcome::unjudged) << bad;
+    EXPECT_EQ(s.braking_outcome, Outcome::unjudged) << bad;
+    ASSERT_TRUE(s.judged_until_t_s.has_value());
+    EXPECT_EQ(*s.judged_until_t_s, t.t_s[k - 1]);
+    EXPECT_EQ(s.unjudged_sample.rfind(unjudged->detail + " at t=", 0), 0u) << s.unjudged_sample;
+    EXPECT_EQ(s.stopped_in_time, std::nullopt);
+    EXPECT_EQ(s.warned_in_time, std::nullopt);
+    EXPECT_FALSE(s.first_contact_t_s.has_value());
+    // The watchdog itself is unchanged: the bad sample is STOP invalid_input.
+    EXPECT_TRUE(r.cycles[k - 1].verdict.stop);
+    EXPECT_EQ(r.cycles[k - 1].verdict.reason, StopReason::invalid_input);
+  }
+  {
+    // After the contact, the same sample changes nothing: the contact before it is definite.
+    Trajectory t = clean;
+    const auto after = static_cast<std::size_t>(
+        std::lower_bound(t.t_s.begin(), t.t_s.end(), *tc + 0.2) - t.t_s.begin());
+    t.q_rad[after][1] = std::nan("");
+    const ReplaySummary with = replay(cell, pairs, t, ReplayOptions{}, registry).summary;
+    const ReplaySummary without = replay(cell, pairs, clean, ReplayOptions{}, registry).summary;
+    EXPECT_EQ(with.first_contact_t_s, without.first_contact_t_s);
+    EXPECT_EQ(with.outcome, without.outcome);
+    EXPECT_NE(with.outcome, Outcome::unjudged);
+    EXPECT_EQ(with.stopped_in_time, without.stopped_in_time);
+    EXPECT_EQ(with.false_stop, without.false_stop);
+  }
+  {
+    // A trajectory that never touches, with one NaN sample: unjudged, not no_contact.
+    Trajectory t = load("safe_s6.csv");
+    t.q_rad[t.q_rad.size() / 2][0] = std::nan("");
+    EXPECT_EQ(replay(cell, pairs, t, ReplayOptions{}, registry).summary.outcome, Outcome::unjudged);
+  }
+  // Every shipped trajectory is judged throughout.
+  for (const char* name : {"collide_s5.csv", "collide_fast_s5.csv", "collide_s18.csv",
+                           "safe_s6.csv", "safe_s14.csv"}) {
+    EXPECT_FALSE(first_unjudged_sample(cell, load(name)).has_value()) << name;
+  }
+}
+
 TEST(CellWatchdogInput, AnInfiniteValueOfAContinuousJointIsInvalidThoughItsLimitsAreInfinite) {
   // A continuous joint has the limits -inf and +inf, so only the finiteness test stops an infinite
   // value: every sample with +-inf or NaN on it is STOP invalid_input naming the joint, whatever the
@@ -390,7 +456,7 @@ TEST_F(ReplayTest, PaperBackendSkipsTheZeroLengthWristForeverAndFallsBack) {
   const ReplayResult r = replay(cell, pairs, t, o, registry);
   EXPECT_EQ(r.summary.longest_skip_streak, r.summary.cycles);
   EXPECT_GT(r.summary.escalated_pair_cycles, 0u);
-  EXPECT_TRUE(r.summary.stopped_in_time);
+  EXPECT_EQ(r.summary.stopped_in_time, std::optional<bool>(true));
   o.watchdog.skip_policy = SkipPolicy::stop;
   const ReplayResult s = replay(cell, pairs, t, o, registry);
   EXPECT_EQ(s.summary.first_stop_reason, "skipped_pair");

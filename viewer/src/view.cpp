@@ -99,7 +99,7 @@ std::string summary_json(const ReplaySummary& s) {
     << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
     << ",\"lead_time\":" << json_number(s.lead_time_s)
     << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
-    << ",\"false_stop\":" << (s.false_stop ? "true" : "false")
+    << ",\"false_stop\":" << (s.false_stop ? (*s.false_stop ? "true" : "false") : "null")
     << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
     << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
     << ",\"stop_cycles\":" << s.stop_cycles << "}";

@@ -348,11 +348,23 @@ const BrakingPath& BrakingGroundTruth::after_stop(double stop_t_s) {
   return m.memo.emplace(stop_t_s, path).first->second;
 }
 
+std::optional<UnjudgedSample> first_unjudged_sample(const kinematics::Cell& cell,
+                                                    const Trajectory& trajectory) {
+  for (std::size_t i = 0; i < trajectory.q_rad.size(); ++i) {
+    std::string detail = first_invalid_joint(cell, trajectory.q_rad[i]);
+    if (!detail.empty()) return UnjudgedSample{i, std::move(detail)};
+  }
+  return std::nullopt;
+}
+
 std::optional<double> first_contact_time(const kinematics::Cell& cell,
                                          const std::vector<PairIndex>& pairs,
                                          const Trajectory& trajectory, int substeps) {
   if (substeps < 1) throw std::invalid_argument("first_contact_time: substeps < 1");
-  const auto& ts = trajectory.t_s;
+  // Only the samples before the first unjudged one, and the intervals between them, are walked.
+  const std::optional<UnjudgedSample> unjudged = first_unjudged_sample(cell, trajectory);
+  const std::size_t judged = unjudged ? unjudged->index : trajectory.t_s.size();
+  const std::span<const double> ts(trajectory.t_s.data(), judged);
   if (ts.empty()) return std::nullopt;
   ContactOracle oracle(cell, pairs);
   ClearanceBounds bounds(cell, pairs);

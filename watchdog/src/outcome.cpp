@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace capwatch {
 
@@ -12,20 +13,21 @@ std::string_view to_string(Outcome o) {
     case Outcome::in_time: return "in_time";
     case Outcome::late: return "late";
     case Outcome::missed: return "missed";
+    case Outcome::unjudged: return "unjudged";
   }
   return "?";
 }
 
 std::optional<Outcome> outcome_from_string(std::string_view s) {
   for (Outcome o : {Outcome::no_contact, Outcome::unavoidable, Outcome::in_time, Outcome::late,
-                    Outcome::missed}) {
+                    Outcome::missed, Outcome::unjudged}) {
     if (to_string(o) == s) return o;
   }
   return std::nullopt;
 }
 
 Outcome classify(const RunTimes& run, double response_time_s) {
-  if (!run.first_contact_t_s) return Outcome::no_contact;
+  if (!run.first_contact_t_s) return run.judged_until_t_s ? Outcome::unjudged : Outcome::no_contact;
   const double contact = *run.first_contact_t_s;
   if (contact - run.start_t_s < response_time_s) return Outcome::unavoidable;
   if (!run.first_stop_t_s || !(*run.first_stop_t_s < contact)) return Outcome::missed;
@@ -37,6 +39,7 @@ Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_
   switch (without_braking) {
     case Outcome::unavoidable:
     case Outcome::missed:
+    case Outcome::unjudged:
       return without_braking;
     case Outcome::no_contact:
       return run.first_stop_t_s && stop_path_contact ? Outcome::late : Outcome::no_contact;
@@ -47,10 +50,14 @@ Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_
   return without_braking;
 }
 
-bool is_false_stop(const RunTimes& run, double response_time_s, double window_s) {
+std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, double window_s) {
   const double window = std::isnan(window_s) ? 2.0 * response_time_s : window_s;
-  return run.first_stop_t_s &&
-         (!run.first_contact_t_s || *run.first_contact_t_s > *run.first_stop_t_s + window);
+  if (!run.first_stop_t_s) return false;
+  const double end = *run.first_stop_t_s + window;
+  if (run.first_contact_t_s) return *run.first_contact_t_s > end;
+  // No contact where the ground truth judges: known only for a window that ends there.
+  if (run.judged_until_t_s && !(end <= *run.judged_until_t_s)) return std::nullopt;
+  return true;
 }
 
 void OutcomeCounts::add(Outcome o, bool false_stop, bool warned_in_time, double lead_time_s) {
@@ -62,6 +69,8 @@ void OutcomeCounts::add(Outcome o, bool false_stop, bool warned_in_time, double 
     case Outcome::in_time: ++in_time; break;
     case Outcome::late: ++late; break;
     case Outcome::missed: ++missed; break;
+    case Outcome::unjudged:
+      throw std::logic_error("OutcomeCounts: an unjudged run cannot be counted");
   }
   ++contacts;
   if (o == Outcome::unavoidable) return;

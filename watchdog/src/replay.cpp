@@ -1,9 +1,11 @@
 #include "capwatch/watchdog/replay.hpp"
 
+#include "capwatch/core/format.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace capwatch {
 namespace {
@@ -26,11 +28,16 @@ void count_cycle(const CycleRecord& rec, const CellWatchdog& watchdog, ReplaySum
 void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const ReplayOptions& options,
            ReplaySummary& s) {
   const double t_r = options.watchdog.response_time_s;
-  const RunTimes run{start_t_s, s.first_stop_t_s, s.first_contact_t_s};
+  const RunTimes run{start_t_s, s.first_stop_t_s, s.first_contact_t_s, s.judged_until_t_s};
   s.outcome = classify(run, t_r);
   if (s.first_contact_t_s && s.first_stop_t_s) s.lead_time_s = *s.first_contact_t_s - *s.first_stop_t_s;
-  s.stopped_in_time = s.outcome == Outcome::no_contact || s.outcome == Outcome::in_time;
   s.false_stop = is_false_stop(run, t_r, options.false_stop_window_s);
+  if (s.outcome == Outcome::unjudged) {
+    s.stopped_in_time = std::nullopt;
+    s.warned_in_time = std::nullopt;
+    return;
+  }
+  s.stopped_in_time = s.outcome == Outcome::no_contact || s.outcome == Outcome::in_time;
   if (s.first_contact_t_s) {
     const double tc = *s.first_contact_t_s;
     s.warned_in_time = std::any_of(cycles.begin(), cycles.end(), [&](const CycleRecord& c) {
@@ -57,6 +64,13 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     count_cycle(result.cycles.back(), watchdog, result.summary);
     if (observer) observer(result.cycles.back(), watchdog);
   }
+  if (const auto unjudged = first_unjudged_sample(cell, trajectory)) {
+    result.summary.judged_until_t_s = unjudged->index > 0
+                                          ? ts[unjudged->index - 1]
+                                          : -std::numeric_limits<double>::infinity();
+    result.summary.unjudged_sample =
+        unjudged->detail + " at t=" + format_double(ts[unjudged->index]);
+  }
   result.summary.first_contact_t_s =
       first_contact_t_s ? *first_contact_t_s
                         : first_contact_time(cell, pairs, trajectory, options.ground_truth_substeps);
@@ -71,15 +85,23 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     }
     ReplaySummary& s = result.summary;
     bool touches = false;
-    if (s.first_stop_t_s) {
+    // The braking path follows the trajectory to first stop + t_r and takes its velocity there;
+    // an unavoidable or missed contact is the trajectory's own, whatever the path.
+    const bool braking_judged =
+        !s.judged_until_t_s || !s.first_stop_t_s || s.outcome == Outcome::unavoidable ||
+        s.outcome == Outcome::missed ||
+        *s.first_stop_t_s + options.watchdog.response_time_s < *s.judged_until_t_s;
+    if (s.first_stop_t_s && braking_judged) {
       const BrakingPath& path = braking->after_stop(*s.first_stop_t_s);
       s.braking_rest_t_s = path.rest_t_s;
       if (path.contact_t_s) s.braking_contact_t_s = *path.contact_t_s;
       touches = path.contact_t_s.has_value();
     }
-    s.braking_outcome = classify_braking(
-        RunTimes{ts.empty() ? 0.0 : ts.front(), s.first_stop_t_s, s.first_contact_t_s},
-        options.watchdog.response_time_s, touches);
+    s.braking_outcome =
+        braking_judged ? classify_braking(RunTimes{ts.empty() ? 0.0 : ts.front(), s.first_stop_t_s,
+                                                   s.first_contact_t_s, s.judged_until_t_s},
+                                          options.watchdog.response_time_s, touches)
+                       : Outcome::unjudged;
   }
   return result;
 }

@@ -8,14 +8,27 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace capwatch {
 
+/// The first sample of a trajectory that the ground truth cannot judge: one outside the joint
+/// domain the watchdog accepts (first_invalid_joint: a non-finite value, whose pose is unknown, or
+/// one beyond a joint limit, a pose the robot cannot take). Between the sample before it and the
+/// next judged one the motion is unknown, so the ground truth ends at the sample before it.
+struct UnjudgedSample {
+  std::size_t index = 0;  ///< of the sample in the trajectory
+  std::string detail;     ///< the first offending joint, as the watchdog reports it ("r1.q1=nan")
+};
+std::optional<UnjudgedSample> first_unjudged_sample(const kinematics::Cell& cell,
+                                                    const Trajectory& trajectory);
+
 /// First time any of `pairs` has a `reference` signed distance below zero: a grid of
 /// (sample interval) / substeps with joint values interpolated linearly finds the first grid point in
-/// contact, and bisection between it and the grid point before refines the time to 1e-9 s. Grid
-/// points with non-finite joint values are passed over. nullopt when there is no contact. `exact`
+/// contact, and bisection between it and the grid point before refines the time to 1e-9 s. The
+/// walk ends at the last sample before first_unjudged_sample's: nullopt when there is no contact
+/// up to there (replay then calls the run unjudged, not contact-free). `exact`
 /// screens each pair first (its agreement with `reference` is tested to 1e-12 m, so a pair it places
 /// more than 1 um clear cannot be in contact for the oracle). Throws std::invalid_argument for
 /// substeps < 1.

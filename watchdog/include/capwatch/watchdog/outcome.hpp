@@ -18,6 +18,10 @@ enum class Outcome : std::uint8_t {
   in_time,      ///< the first stop came at least t_r before the contact
   late,         ///< the first stop came before the contact, by less than t_r
   missed,       ///< no stop before the contact at all
+  /// The ground truth cannot tell: no contact before the first sample outside the joint domain the
+  /// watchdog accepts (non-finite, or beyond a limit), whose pose is unknown or impossible, so
+  /// whether the robots touched after it is not known (first_unjudged_sample in ground_truth.hpp).
+  unjudged,
 };
 std::string_view to_string(Outcome o);
 std::optional<Outcome> outcome_from_string(std::string_view s);
@@ -27,6 +31,10 @@ struct RunTimes {
   double start_t_s = 0.0;                ///< the first sample of the run
   std::optional<double> first_stop_t_s;  ///< the first cycle that said STOP
   std::optional<double> first_contact_t_s;
+  /// Where the ground truth ends: the last sample before the first one it cannot judge (-inf when
+  /// that is the first sample; nullopt: it judges every sample). Without a contact up to here the
+  /// run is unjudged.
+  std::optional<double> judged_until_t_s;
 };
 
 Outcome classify(const RunTimes& run, double response_time_s);
@@ -40,8 +48,9 @@ Outcome classify(const RunTimes& run, double response_time_s);
 Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_path_contact);
 
 /// A first stop is false when no contact follows within the window after it (NaN window = 2 t_r,
-/// the look-ahead the paper's doubled response time implies).
-bool is_false_stop(const RunTimes& run, double response_time_s, double window_s);
+/// the look-ahead the paper's doubled response time implies). nullopt when that is not known: no
+/// contact was found, and the window ends after judged_until_t_s.
+std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, double window_s);
 
 /// Counts over many runs of one watchdog, for the tables of `evaluate` and the experiment report.
 struct OutcomeCounts {
@@ -54,6 +63,8 @@ struct OutcomeCounts {
   /// by finish().
   std::vector<double> leads_s;
 
+  /// Throws std::logic_error for Outcome::unjudged: counts are of judged runs only (the generated
+  /// trajectories of evaluate and the experiments always are).
   void add(Outcome o, bool false_stop, bool warned_in_time, double lead_time_s);
   void finish();
 };

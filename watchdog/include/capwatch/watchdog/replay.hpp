@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -37,14 +38,21 @@ struct ReplaySummary {
   std::optional<double> first_contact_t_s;
   double lead_time_s = DistanceResult::kNaN;  ///< contact - first stop (NaN without both)
   Outcome outcome = Outcome::no_contact;      ///< the one classification (outcome.hpp)
-  bool stopped_in_time = true;  ///< no contact, or outcome in_time
-  bool false_stop = false;      ///< a stop with no contact within the false-stop window after it
+  /// Where the ground truth ends when it cannot judge every sample (RunTimes::judged_until_t_s),
+  /// and the first sample it cannot judge ("r1.q1=nan at t=0.404"); nullopt and empty otherwise.
+  std::optional<double> judged_until_t_s;
+  std::string unjudged_sample;
+  // The three flags below are nullopt when the ground truth cannot tell (an unjudged run).
+  std::optional<bool> stopped_in_time = true;  ///< no contact, or outcome in_time
+  /// A stop with no contact within the false-stop window after it.
+  std::optional<bool> false_stop = false;
   /// Independent of earlier, unrelated stops: some cycle in [contact - 2 t_r, contact - t_r] said
   /// stop (true when there is no contact). The first stop ends a real run, but a stop long before
   /// the contact may have been for another near miss; this asks whether this approach was seen.
-  bool warned_in_time = true;
+  std::optional<bool> warned_in_time = true;
   /// Under the braking model (when evaluated): the outcome (classify_braking), when the robots
   /// come to rest after the first stop and the first contact on the way (NaN: none or no stop).
+  /// Unjudged, too, when the braking starts (first stop + t_r) at or after judged_until_t_s.
   Outcome braking_outcome = Outcome::no_contact;
   double braking_rest_t_s = DistanceResult::kNaN;
   double braking_contact_t_s = DistanceResult::kNaN;
@@ -57,6 +65,14 @@ struct ReplaySummary {
   std::uint32_t longest_skip_streak = 0;
   double condition_max = DistanceResult::kNaN;
 };
+
+/// The value of one of ReplaySummary's flags, for a caller whose runs are always judged (evaluate
+/// and the experiments replay the trajectories they generate, every sample in the joint domain).
+/// Throws std::logic_error when the ground truth could not tell.
+inline bool judged_flag(const std::optional<bool>& flag) {
+  if (!flag) throw std::logic_error("replay: a flag of an unjudged run was read as known");
+  return *flag;
+}
 
 struct ReplayResult {
   std::vector<CycleRecord> cycles;
