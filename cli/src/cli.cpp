@@ -2,6 +2,7 @@
 
 #include "capwatch/backends/exact_simd.hpp"
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/io/files.hpp"
 
 #include <cstdlib>
 #include <ostream>
@@ -43,7 +44,9 @@ int run(const std::vector<std::string>& args, Io io) {
     }
   }
   for (const Command& c : commands()) {
-    if (args[0] == c.name) return c.run({args.begin() + 1, args.end()}, io);
+    if (args[0] != c.name) continue;
+    const InputRecord inputs;  // no output of this command may replace one of its inputs
+    return c.run({args.begin() + 1, args.end()}, io);
   }
   io.err << "capwatch: unknown command '" << args[0] << "' (capwatch --help lists the commands)\n";
   return kExitBadInput;

@@ -453,8 +453,7 @@ SerialChain load_urdf_chain(const std::string& path, const std::string& base_lin
 }
 
 bool is_urdf_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "", "cannot open file");
+  std::ifstream in = open_input_file(path);
   std::string head;
   char buffer[4096];
   while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {

@@ -8,6 +8,8 @@
 #include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <tuple>
 #include <utility>
 
 #include <sys/stat.h>
@@ -19,6 +21,12 @@ namespace {
 const std::string kRoot = CAPWATCH_SOURCE_DIR;
 using testing::CliRun;
 CliRun run(const std::vector<std::string>& args) { return testing::cli_run(args); }
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
 
 TEST(ReplayCli, MalformedTrajectoriesExitTwoWithFileRowAndColumn) {
   const auto dir = std::filesystem::temp_directory_path() / "capwatch_replay_cli";
@@ -124,6 +132,36 @@ TEST(ReplayCli, EveryFileOutputFlagIsCheckedBeforeAnyWorkOrOutput) {
     ++entries;
   }
   EXPECT_EQ(entries, ::geteuid() != 0 ? 5u : 4u);  // saved, folder, fifo, plain (, locked)
+}
+
+TEST(ReplayCli, AnOutputOntoAnInputOfTheSameCommandIsRefusedAndTheInputKept) {
+  // Proves that a file output naming one of the command's own inputs (by the same or another path)
+  // is exit 2 with one line naming the output, its flag and the input, and that the input is
+  // unchanged: before, each of these replaced the input with the output.
+  testing::TempDir dir;
+  std::filesystem::copy(kRoot + "/data", dir.path("data"), std::filesystem::copy_options::recursive);
+  const std::string cell = dir.path("data/cells/two_irb120.ini");
+  const std::string traj = dir.path("data/trajectories/collide_s5.csv");
+  const std::string saved = dir.path("saved");
+  ASSERT_EQ(run({"replay", "--cell", cell, "--trajectory", traj, "--out", saved}).rc, 0);
+  const std::string pairs = dir.path("data/pairs/demo.csv");
+  const std::vector<std::tuple<std::string, std::string, std::vector<std::string>>> cases{
+      {cell, "--out", {"trajectory", "--cell", cell, "--duration", "1", "--out", cell}},
+      {cell, "--out", {"trajectory", "--cell", cell, "--duration", "1", "--out",
+                       dir.path("data/cells/../cells/two_irb120.ini")}},
+      {saved + "/view.json", "--html", {"view", "--in", saved, "--html", saved + "/view.json"}},
+      {pairs, "--output", {"pairs", "--backend", "exact", "--input", pairs, "--output", pairs}},
+      {traj, "--html", {"replay", "--cell", cell, "--trajectory", traj, "--html", traj}},
+  };
+  for (const auto& [input, flag, args] : cases) {
+    const std::string before = slurp(input);
+    const CliRun r = run(args);
+    EXPECT_EQ(r.rc, 2) << args.back() << ": " << r.err;
+    EXPECT_NE(r.err.find(": " + flag + ": is an input of this command (read as "), std::string::npos)
+        << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(slurp(input), before) << input;
+  }
 }
 
 TEST(ReplayCli, SummaryAndCyclesFiles) {

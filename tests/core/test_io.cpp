@@ -100,6 +100,63 @@ TEST(Files, OutputFolderWithoutCommitLeavesTheOldFolderAndCommitReplacesIt) {
   EXPECT_EQ(entries_starting(dir.path(), "out"), std::vector<std::string>{"out"});
 }
 
+TEST(Files, AnOutputThatWouldReplaceAnInputOfTheCommandIsRefused) {
+  // Proves the input record: while an InputRecord lives, a file output that is a file the command
+  // read (by another name too: a hard link) and a results folder that holds one are refused,
+  // naming the output's field and the input, and the input is unchanged. Reads outside a record,
+  // and after it ends, refuse nothing, so separate commands in one process never collide; the
+  // manifest a results folder reads of itself to be replaced is no input.
+  TempDir dir;
+  const std::string cell = dir.file("cell.ini", "[cell]\nname = c\n");
+  const std::string out = dir.path("out"), shard = dir.path("shard");
+  for (const std::string& folder : {out, shard}) {
+    OutputFolder first(folder, "--out");
+    write_file_atomic(first.file("a.csv"), "h\n1\n");
+    first.commit();
+  }
+  (void)read_text_file(cell);  // no record: nothing remembered
+  EXPECT_EQ(error_of([&] { write_file_atomic(cell, "x\n", "--out"); }), "(no error)");
+  write_file_atomic(cell, "[cell]\nname = c\n");
+  fs::create_hard_link(cell, dir.path("alias.ini"));  // after the atomic write's new inode
+  {
+    const InputRecord record;
+    EXPECT_EQ(read_text_file(cell, "--cell"), "[cell]\nname = c\n");
+    for (const std::string& target : {cell, dir.path("alias.ini")}) {
+      const std::string e = error_of([&] { write_file_atomic(target, "replaced\n", "--out"); });
+      EXPECT_NE(e.find("--out: is an input of this command (read as " + cell + ")"),
+                std::string::npos)
+          << e;
+    }
+    EXPECT_EQ(read_text_file(cell), "[cell]\nname = c\n");
+    // A results folder replaced by a later run: its own manifest is read, and it is not an input.
+    EXPECT_EQ(error_of([&] {
+                OutputFolder again(out, "--out");
+                write_file_atomic(again.file("a.csv"), "h\n2\n");
+                again.commit();
+              }),
+              "(no error)");
+    // A results folder holding a file the command read (written before the command).
+    (void)read_text_file(shard + "/a.csv", "DIR");
+    const std::string e = error_of([&] { OutputFolder over(shard, "--out"); });
+    EXPECT_NE(e.find("--out: holds " + shard + "/a.csv, an input of this command"),
+              std::string::npos)
+        << e;
+    // A file the command wrote itself and reads back is no input: it may write it again.
+    const std::string own = dir.path("own.txt");
+    write_file_atomic(own, "1\n", "--out");
+    (void)read_text_file(own);
+    EXPECT_EQ(error_of([&] { write_file_atomic(own, "2\n", "--out"); }), "(no error)");
+    {
+      const InputRecord nested;  // shares the outer record
+      EXPECT_NE(error_of([&] { write_file_atomic(cell, "x\n", "--out"); }), "(no error)");
+    }
+    EXPECT_NE(error_of([&] { write_file_atomic(cell, "x\n", "--out"); }), "(no error)");
+  }
+  EXPECT_EQ(read_text_file(out + "/a.csv"), "h\n2\n");
+  EXPECT_EQ(read_text_file(shard + "/a.csv"), "h\n1\n");
+  EXPECT_EQ(error_of([&] { write_file_atomic(cell, "x\n", "--out"); }), "(no error)");
+}
+
 TEST(Files, ASecondWriterIsRefusedWhileTheFirstHoldsTheFolder) {
   // Proves the lock: a second OutputFolder of the same folder (another open file description, as
   // another process has) is refused with an InputError naming the lock, and is allowed again once

@@ -418,6 +418,16 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
                                 dir.path("m3")});
   EXPECT_EQ(twice.rc, 2);
   EXPECT_NE(twice.err.find("given twice"), std::string::npos) << twice.err;
+  // Merged onto one of its own shards: refused (the shard was about to be replaced by the merge),
+  // and the shard still verifies.
+  const std::string s0_rows = slurp(dir.path("s0/distances.csv"));
+  const CliRun onto = cli_run({"merge", dir.path("s0"), dir.path("s1"), dir.path("s2"), "--out",
+                               dir.path("s0")});
+  EXPECT_EQ(onto.rc, 2);
+  EXPECT_NE(onto.err.find("--out: holds " + dir.path("s0") + "/"), std::string::npos) << onto.err;
+  EXPECT_NE(onto.err.find("an input of this command"), std::string::npos) << onto.err;
+  EXPECT_EQ(slurp(dir.path("s0/distances.csv")), s0_rows);
+  verify_manifest(dir.path("s0"));
 }
 
 TEST(Experiment, AGridOfAxesRunsEveryCombinationAndShardsMerge) {

@@ -83,6 +83,77 @@ void check_path(const std::string& path, const std::string& field) {
 
 }  // namespace
 
+namespace {
+
+// The inputs of the command running on this thread (InputRecord).
+struct RecordedInput {
+  dev_t device = 0;
+  ino_t inode = 0;
+  std::string path;       // as the command named it, for messages
+  std::string canonical;  // for the folder test
+};
+struct InputRecords {
+  int depth = 0;         // live InputRecord objects
+  int unrecorded = 0;    // live Unrecorded scopes: an OutputFolder reading its own manifest
+  std::vector<RecordedInput> inputs;
+  std::vector<std::pair<dev_t, ino_t>> written;  // files this command wrote: never its inputs
+};
+thread_local InputRecords t_inputs;
+
+struct Unrecorded {
+  Unrecorded() { ++t_inputs.unrecorded; }
+  ~Unrecorded() { --t_inputs.unrecorded; }
+  Unrecorded(const Unrecorded&) = delete;
+  Unrecorded& operator=(const Unrecorded&) = delete;
+};
+
+void record_input(const std::string& path) {
+  if (t_inputs.depth == 0 || t_inputs.unrecorded > 0) return;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return;  // a device or FIFO
+  for (const RecordedInput& r : t_inputs.inputs) {
+    if (r.device == st.st_dev && r.inode == st.st_ino) return;
+  }
+  for (const auto& [device, inode] : t_inputs.written) {
+    if (device == st.st_dev && inode == st.st_ino) return;  // read back what it wrote
+  }
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(path, ec);
+  t_inputs.inputs.push_back({st.st_dev, st.st_ino, path, ec ? std::string() : canonical.string()});
+}
+
+// The recorded input that `path` names, or none.
+const RecordedInput* recorded_input(const std::string& path) {
+  if (t_inputs.inputs.empty()) return nullptr;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return nullptr;
+  for (const RecordedInput& r : t_inputs.inputs) {
+    if (r.device == st.st_dev && r.inode == st.st_ino) return &r;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+InputRecord::InputRecord() { ++t_inputs.depth; }
+
+InputRecord::~InputRecord() {
+  if (--t_inputs.depth == 0) {
+    t_inputs.inputs.clear();
+    t_inputs.written.clear();
+  }
+}
+
+namespace {
+
+void record_output(const std::string& path) {
+  if (t_inputs.depth == 0) return;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0) t_inputs.written.emplace_back(st.st_dev, st.st_ino);
+}
+
+}  // namespace
+
 std::ifstream open_input_file(const std::string& path, const std::string& field) {
   check_path(path, field);
   std::error_code ec;
@@ -94,6 +165,7 @@ std::ifstream open_input_file(const std::string& path, const std::string& field)
     throw InputError(path, 0, field,
                      "cannot open file" + (err != 0 ? ": " + reason(err) : std::string()));
   }
+  record_input(path);
   return in;
 }
 
@@ -163,6 +235,11 @@ void check_output_path(const std::string& path, const std::string& field) {
     throw InputError(path, 0, field,
                      "cannot write in the folder " + parent.string() + ": " + reason(errno));
   }
+  if (const RecordedInput* input = recorded_input(path)) {
+    throw InputError(path, 0, field,
+                     "is an input of this command (read as " + input->path +
+                         "): writing it would replace the input; choose another path");
+  }
 }
 
 void write_file_atomic(const std::string& path, const std::string& text, const std::string& field) {
@@ -188,6 +265,7 @@ void write_file_atomic(const std::string& path, const std::string& text, const s
     std::remove(tmp.c_str());
     throw OutputError(path + ": cannot rename into place: " + ec.message());
   }
+  record_output(path);
 }
 
 void ensure_directory(const std::string& path, const std::string& field) {
@@ -383,9 +461,21 @@ bool OutputFolder::check_replaceable(const std::vector<std::string>* written) co
   // it lists. Without one (written before manifests existed): regular files only, and at commit
   // only of the names written now, i.e. an earlier run of the same command. Anything else, or a
   // folder that cannot be listed, is refused: replacing it would delete the user's files.
+  const fs::path canonical = fs::weakly_canonical(target_, ec);
+  if (!ec) {
+    const std::string inside = canonical.string() + "/";
+    for (const RecordedInput& r : t_inputs.inputs) {
+      if (r.canonical.compare(0, inside.size(), inside) == 0) {
+        throw InputError(out_, 0, field_,
+                         "holds " + r.path + ", an input of this command: replacing the folder "
+                         "would delete it; choose another folder");
+      }
+    }
+  }
   std::vector<std::string> listed;
   if (fs::exists(fs::path(target_) / kManifestName, ec)) {
     try {
+      const Unrecorded own;  // the folder's own manifest is no input
       for (const ManifestEntry& e : read_manifest(target_)) listed.push_back(e.file);
     } catch (const InputError&) {
       refuse_foreign(kManifestName);
@@ -436,6 +526,7 @@ void OutputFolder::commit() {
   if (ec) throw OutputError(tmp_ + ": cannot list folder: " + ec.message());
   std::sort(names.begin(), names.end());
   std::string manifest = std::string(kManifestHeader) + "\n";
+  const Unrecorded own;  // the files of this run's folder are outputs, not inputs
   for (const std::string& n : names) {
     const std::string bytes = read_raw(file(n), field_);
     manifest += n + "," + std::to_string(bytes.size()) + "," + std::to_string(count_lines(bytes)) +

@@ -28,8 +28,26 @@ class OutputError : public std::runtime_error {
 };
 
 /// Opens a file for reading. Throws InputError(path, field, ...) naming the reason: "is a
-/// directory, not a file", or "cannot open file: <strerror>" (missing, unreadable).
+/// directory, not a file", or "cannot open file: <strerror>" (missing, unreadable). While an
+/// InputRecord is alive on this thread, the file is remembered as an input.
 std::ifstream open_input_file(const std::string& path, const std::string& field = "");
+
+/// The inputs of one command. While one is alive on a thread, every regular file open_input_file
+/// opens on it is remembered (its device and inode, and its path), and an output that would
+/// replace one of them is bad input (InputError naming the output's path and field, exit 2): a
+/// file output (check_output_path, so write_file_atomic too) that is the same file, and an
+/// OutputFolder whose folder holds one (merge --out onto a shard it merges). The input stays as it
+/// was. The CLI holds one for each command it runs (the Python package's in-process commands go
+/// through the same entry point), so separate commands in one process never refuse each other's
+/// files; a record inside another shares the outer one. The results folder's own manifest, read
+/// to decide whether the folder may be replaced, is not an input.
+class InputRecord {
+ public:
+  InputRecord();
+  ~InputRecord();
+  InputRecord(const InputRecord&) = delete;
+  InputRecord& operator=(const InputRecord&) = delete;
+};
 
 /// Skips a UTF-8 byte order mark at the current position of `in` (the start of a text file). Every
 /// text reader (read_text_file, CsvReader, IniFile) calls this, so a file saved with a BOM reads as
