@@ -44,7 +44,9 @@ py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, bool enforce_l
   const auto robots = static_cast<long>(cell.robots().size());
   const auto joints = static_cast<long>(cell.num_joints());
   const long per_robot = joints / robots;
-  const bool rj = uniform_joints(cell, per_robot);
+  // (robots, joints) is one configuration only where it cannot be read as (T, num_joints): in a
+  // cell of one robot a 2-D q is always a batch, (1, J) a batch of one.
+  const bool rj = robots > 1 && uniform_joints(cell, per_robot);
   if (!py::isinstance<py::array>(q_obj)) {
     type_error("q", "expected a numpy float64 array of joint values");
   }
@@ -155,7 +157,8 @@ void bind_cell(py::module_& m) {
           "fk", &fk, py::arg("q"), py::kw_only(), py::arg("enforce_limits") = true,
           "Forward kinematics: every capsule in the world frame as rows x0, y0, z0, x1, y1, z1, r. "
           "q is one configuration, (num_joints,) or (robots, joints), giving (C, 7), or many, "
-          "(T, num_joints) or (T, robots, joints), giving (T, C, 7). A non-finite value (or one "
+          "(T, num_joints) or (T, robots, joints), giving (T, C, 7); in a cell of one robot a 2-D q "
+          "is always many. A non-finite value (or one "
           "outside the joint limits, unless enforce_limits=False) raises InputError.");
 }
 

@@ -31,6 +31,23 @@ def test_fk_of_the_first_robot_equals_capwatch_fk(root, run_cli, cell):
         assert list(row) == c["p0"] + c["p1"] + [c["radius"]], c["name"]
 
 
+def test_fk_of_a_one_robot_cell_reads_a_2d_array_as_a_batch(root, tmp_path):
+    # Proves that in a cell of one robot, where (robots, joints) = (1, 6) and a batch of one
+    # configuration (T, num_joints) = (1, 6) have the same shape, a 2-D q is the batch: the result
+    # is (1, C, 7), its one entry the FK of the 1-D configuration.
+    robots = root / "data/robots"
+    cell_file = tmp_path / "one.ini"
+    cell_file.write_text("[robot]\nname = solo\nmodel = %s\ncapsules = %s\nbase_xyz_m = 0, 0, 0\n"
+                         % (robots / "irb120.urdf", robots / "irb120.capsules.ini"))
+    one = capwatch.Cell.load(str(cell_file), pairs="all")  # one robot: no inter pairs
+    q = np.array([0.3, -0.4, 0.5, 0.2, -0.7, 1.1])
+    single = one.fk(q)
+    batch = one.fk(q.reshape(1, 6))
+    assert batch.shape == (1,) + single.shape
+    np.testing.assert_array_equal(batch[0], single)
+    np.testing.assert_array_equal(one.fk(np.stack([q, q]))[1], single)
+
+
 def test_fk_of_many_equals_fk_of_each_and_shapes_are_checked(cell):
     # Proves the batched FK equals the one-configuration FK in both input layouts, and that bad
     # joint arrays are refused by name (NaN and out-of-limit values as InputError, like the CLI).
