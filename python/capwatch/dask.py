@@ -12,8 +12,10 @@ from __future__ import annotations
 import operator
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 from typing import Any, Callable, Dict, Mapping, Optional, Union
 
@@ -72,6 +74,10 @@ def _print_progress(done: int, total: int, index: int, elapsed_s: float) -> None
     )
 
 
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 def run_experiment(
     config: Union[str, "os.PathLike[str]"],
     client: Any,
@@ -114,6 +120,11 @@ def run_experiment(
     os.makedirs(parent, exist_ok=True)
     shard_root = tempfile.mkdtemp(prefix=os.path.basename(out) + ".shards-", dir=parent)
     futures = {}
+    # A SIGTERM (a batch system's kill) ends the sweep through the clean-up below, exit status
+    # 128 + 15, instead of leaving the shard folders behind; only the main thread can set it.
+    previous_sigterm = None
+    if threading.current_thread() is threading.main_thread():
+        previous_sigterm = signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         start = time.monotonic()
         futures = {
@@ -137,6 +148,8 @@ def run_experiment(
             future.cancel()
         if not keep_shards:
             shutil.rmtree(shard_root, ignore_errors=True)
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
     import json
 
     with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:

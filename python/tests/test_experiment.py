@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import sys
+import textwrap
 
 import pytest
 
@@ -111,6 +112,32 @@ def test_dask_sweep_hands_force_to_every_shard(cluster, tiny_config, tmp_path, m
                                      progress=False, force=True)
     assert seen == [True, True]
     assert (tmp_path / "forced" / "summary.json").exists()
+
+
+def test_a_sigterm_during_a_dask_sweep_removes_the_shard_folders(tiny_config, tmp_path):
+    # Proves that a sweep ended by SIGTERM (here sent by the process to itself when the first
+    # shard is back, so that the test does not depend on timing) exits with status 143 through
+    # its clean-up: no <out>.shards-* folder and no output folder are left.
+    pytest.importorskip("distributed")
+    script = textwrap.dedent("""
+        import os, signal, sys, distributed, capwatch, capwatch.dask
+        def first(done, total, index, elapsed):
+            if done == 1:
+                os.kill(os.getpid(), signal.SIGTERM)
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                      dashboard_address=None) as cluster:
+            with distributed.Client(cluster) as client:
+                capwatch.dask.run_experiment(sys.argv[1], client, shards=2, out=sys.argv[2],
+                                             progress=first)
+        sys.exit(0)
+    """)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = tmp_path / "killed"
+    r = subprocess.run([sys.executable, "-c", script, str(tiny_config), str(out)],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 143, r.stderr
+    assert not [p for p in os.listdir(tmp_path) if ".shards-" in p]
+    assert not out.exists()
 
 
 def test_sweep_module_runs_against_a_scheduler(cluster, run_cli, tiny_config, tmp_path):
