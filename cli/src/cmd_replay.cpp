@@ -323,12 +323,14 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
       check_backend(registry, b, vm.count("compare") ? "--compare" : "--backend");
     }
     if (vm.count("html")) viewer::check_view_assets();
-    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
-    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     const WatchedCell w = load_watched_cell(vm);
     const std::string traj_path = vm["trajectory"].as<std::string>();
     const Trajectory traj =
         read_trajectory_csv(traj_path, w.cell->robot_names(), w.cell->joints_per_robot());
+    // Now that every input is read: neither output may replace one, checked before any work.
+    check_output_files(vm, {"html"});
+    std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
+    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
     viewer::ViewBuilder view(*w.cell, w.pairs,
                              {vm["cell"].as<std::string>(), traj_path, w.scope,
                               build_info().git_revision});

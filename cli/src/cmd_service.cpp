@@ -21,6 +21,7 @@ namespace capwatch::cli {
 namespace {
 
 std::ofstream open_output(const std::string& path, const char* flag) {
+  check_not_an_input(path, flag);  // opening truncates: never one of the command's inputs
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, flag, "cannot open for writing");
   return f;

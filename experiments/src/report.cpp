@@ -188,16 +188,22 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
           cycles += static_cast<std::size_t>(w.number(r, w_cycles));
           stops += static_cast<std::size_t>(w.number(r, w_stops));
           streak = std::max(streak, static_cast<std::size_t>(w.number(r, w_streak)));
+          // An experiment's runs are always judged (it generates its trajectories): an unjudged
+          // row is not one it wrote.
           const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
-          if (!outcome) {
+          if (!outcome || *outcome == Outcome::unjudged) {
             throw InputError(w.source, w.lines[r], "outcome",
-                             "unknown outcome " + quoted_excerpt(w.rows[r][w_outcome]));
+                             (outcome ? "an unjudged run in an experiment's rows: "
+                                      : "unknown outcome ") +
+                                 quoted_excerpt(w.rows[r][w_outcome]));
           }
           counts.add(*outcome, w.rows[r][w_false] == "1", true, w.number(r, w_lead));
           const auto braked = outcome_from_string(w.rows[r][w_braking]);
-          if (!braked) {
+          if (!braked || *braked == Outcome::unjudged) {
             throw InputError(w.source, w.lines[r], "braking_outcome",
-                             "unknown outcome " + quoted_excerpt(w.rows[r][w_braking]));
+                             (braked ? "an unjudged run in an experiment's rows: "
+                                     : "unknown outcome ") +
+                                 quoted_excerpt(w.rows[r][w_braking]));
           }
           braking.add(*braked, false, true, kNaN);
         }

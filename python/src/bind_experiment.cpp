@@ -1,5 +1,6 @@
 // The experiment runner from Python: `capwatch experiment` (and its --shard i/N) and `capwatch
 // merge`, through the same argument parser and runner.
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/experiments/experiment.hpp"
 #include "common.hpp"
 
@@ -14,6 +15,7 @@ void bind_experiment(py::module_& m) {
   m.def(
       "_run_experiment",
       [](const std::vector<std::string>& args, bool progress) {
+        const InputRecord inputs;  // as cli::run: no output may replace an input of this run
         std::ostringstream help;
         const ParsedExperimentArgs parsed = parse_experiment_args(args, registry().names(), help);
         if (parsed.help) return std::string();
@@ -41,6 +43,7 @@ void bind_experiment(py::module_& m) {
       "merge",
       [](const std::vector<std::string>& dirs, const std::string& out) {
         py::gil_scoped_release release;
+        const InputRecord inputs;  // merging onto one of the shards is refused, as by the CLI
         merge_results(dirs, out, registry());
       },
       py::arg("dirs"), py::arg("out"),

@@ -152,7 +152,20 @@ TEST(ReplayCli, AnOutputOntoAnInputOfTheSameCommandIsRefusedAndTheInputKept) {
       {saved + "/view.json", "--html", {"view", "--in", saved, "--html", saved + "/view.json"}},
       {pairs, "--output", {"pairs", "--backend", "exact", "--input", pairs, "--output", pairs}},
       {traj, "--html", {"replay", "--cell", cell, "--trajectory", traj, "--html", traj}},
+      // The service's log is streamed (opened, so truncated, at start): refused before that.
+      {cell, "--log", {"watchdog", "--cell", cell, "--listen", "0", "--log", cell}},
+      {cell, "--latency-report",
+       {"watchdog", "--cell", cell, "--listen", "0", "--latency-report", cell}},
   };
+  // Both outputs are checked against the inputs before any is written: --out is not committed
+  // when --html names the trajectory.
+  {
+    const CliRun r = run({"replay", "--cell", cell, "--trajectory", traj, "--out",
+                          dir.path("fresh"), "--html", traj});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_EQ(r.out, "");
+    EXPECT_FALSE(std::filesystem::exists(dir.path("fresh")));
+  }
   for (const auto& [input, flag, args] : cases) {
     const std::string before = slurp(input);
     const CliRun r = run(args);

@@ -29,6 +29,7 @@ capwatch_add_fuzzer(experiment_config LINK capwatch::experiments)
 capwatch_add_fuzzer(service LINK capwatch::service capwatch::backends)
 capwatch_add_fuzzer(cli LINK capwatch::cli)
 capwatch_add_fuzzer(geometry LINK capwatch::backend_exact capwatch::backend_reference)
+capwatch_add_fuzzer(view_json LINK capwatch::viewer)
 
 # Every harness at once: cmake --build build-fuzz --target capwatch_fuzzers
 add_custom_target(capwatch_fuzzers DEPENDS ${CAPWATCH_FUZZERS})

@@ -184,16 +184,24 @@ TEST(ViewerCli, ReplayHtmlViewAndCompareWriteSelfContainedPages) {
 
 // A view.json that starts right but is not JSON further on (truncated, a bracket missing or extra,
 // a string not closed, a bad number or escape, text after the end) is refused by view with one
-// line naming the file and the byte, exit 2, and no page: it used to give a blank page. The same
-// check accepts every JSON form (escapes, exponents, empty containers) and a deep nesting.
+// line naming the file and the byte, exit 2, and no page: it used to give a blank page. Every JSON
+// form (escapes, exponents, empty containers) passes the grammar, and a deep nesting is refused by
+// its depth without overflowing the stack.
+// The view.json of a replay of collide_fast_s5.csv into dir/out.
+std::string saved_view(const testing::TempDir& dir) {
+  const auto r = testing::cli_run({"replay", "--cell", kCell, "--trajectory",
+                                   kRoot + "/data/trajectories/collide_fast_s5.csv", "--out",
+                                   dir.path("out")});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  return slurp(dir.path("out/view.json"));
+}
+
 TEST(ViewerCli, MalformedViewJsonIsRefusedNamingTheFile) {
   if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
   testing::TempDir dir;
-  auto r = testing::cli_run({"replay", "--cell", kCell, "--trajectory",
-                             kRoot + "/data/trajectories/collide_fast_s5.csv", "--out",
-                             dir.path("out")});
-  ASSERT_EQ(r.rc, 0) << r.err;
-  std::string good = slurp(dir.path("out/view.json"));
+  std::string good = saved_view(dir);
+  ASSERT_FALSE(good.empty());
+  testing::CliRun r;
   ASSERT_EQ(good.back(), '\n');
   good.pop_back();
   ASSERT_EQ(good.back(), '}');
@@ -222,12 +230,64 @@ TEST(ViewerCli, MalformedViewJsonIsRefusedNamingTheFile) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_FALSE(std::filesystem::exists(dir.path("a.html")));
   }
+  // Grammatical JSON that is no view: refused by its fields, and a hostile nesting by its depth
+  // (without overflowing the stack).
   const std::string head = good.substr(0, good.find(",", good.find(",") + 1) + 1);  // format, version
-  const std::vector<std::string> tails{
-      R"("a":[],"b":{},"c":[true,false,null,-0.5e+3,1E2,0],"d":"\u00e9\"\\\/"})",
-      "\"a\":" + std::string(100000, '[') + std::string(100000, ']') + "}"};
-  for (const std::string& tail : tails) {
-    EXPECT_NO_THROW(viewer::check_view_json(head + tail, "v.json")) << tail.substr(0, 80);
+  const std::vector<std::pair<std::string, std::string>> tails{
+      {R"("a":[],"b":{},"c":[true,false,null,-0.5e+3,1E2,0],"d":"\u00e9\"\\\/"})",
+       ":1: settings: missing"},
+      {"\"a\":" + std::string(100000, '[') + std::string(100000, ']') + "}",
+       ":1: json: nested deeper than 16 levels"}};
+  for (const auto& [tail, message] : tails) {
+    try {
+      viewer::check_view_json(head + tail, "v.json");
+      ADD_FAILURE() << "accepted " << tail.substr(0, 80);
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).find("v.json" + message), 0u) << e.what();
+    }
+  }
+}
+
+TEST(ViewerCli, AViewJsonWithWrongFieldsIsRefusedNamingTheField) {
+  // Proves that check_view_json reads the fields as the page does: a view.json that is good JSON
+  // but misses a field, has an array of the wrong size, an index or a reason out of range, an
+  // unknown criterion, a non-positive scale, a damaged base64 string or a key given twice is
+  // exit 2 with one line naming the file and the field's path; before, `capwatch view` wrote a
+  // page that failed in the browser. The unchanged file passes.
+  if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
+  testing::TempDir dir;
+  const std::string good = saved_view(dir);
+  ASSERT_FALSE(good.empty());
+  EXPECT_NO_THROW(viewer::check_view_json(good, "v.json"));
+  testing::CliRun r;
+  // `good` with the first `from` after `after` replaced by `to`.
+  auto edit = [&](const std::string& after, const std::string& from, const std::string& to) {
+    const std::size_t at = good.find(from, good.find(after));
+    EXPECT_NE(at, std::string::npos) << from;
+    return good.substr(0, at) + to + good.substr(at + from.size());
+  };
+  const std::string cycles = "\"cycles\":" + std::to_string(std::stoi(good.substr(good.find("\"cycles\":") + 9)));
+  const std::string stop_field = "\"stop\":\"";
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {edit("", ",\"runs\":[", ",\"ruins\":["), "runs: missing"},
+      {edit("", cycles, cycles + "1"), "t: holds "},
+      {edit("", "\"pairs\":[[", "\"pairs\":[[9999,"), "pairs[0]: has 3 entries, expected 2"},
+      {edit("", "\"pairs\":[[", "\"pairs\":[[9999],["), "pairs[0]: has 1 entries, expected 2"},
+      {edit("", "\"criterion\":\"paper\"", "\"criterion\":\"nope\""), "runs[0].criterion: unknown criterion"},
+      {edit("", "\"unit\":", "\"unit\":0,\"was\":"), "geometry.unit: must be above 0"},
+      {edit("", "\"predicted_contact\"", "\"predicted\""), "reasons[1]: "},
+      {edit("", stop_field, stop_field + "*"), "runs[0].stop: "},
+      {edit("", "\"robots\":[", "\"robots\":[],\"robots\":["), "robots: given twice"},
+      {edit("", "\"radius\":[", "\"radius\":[-1,"), "components.radius: has "},
+  };
+  const std::string file = dir.path("bad/view.json");
+  for (const auto& [text, field] : cases) {
+    dir.file("bad/view.json", text);
+    r = testing::cli_run({"view", "--in", dir.path("bad"), "--html", dir.path("a.html")});
+    EXPECT_EQ(r.rc, 2) << field << ": " << r.err;
+    EXPECT_EQ(r.err.find("capwatch view: " + file + ":1: " + field), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(dir.path("a.html")));
   }
 }
 

@@ -71,8 +71,18 @@ TEST(Outcome, WithoutAContactWhereTheGroundTruthJudgesTheRunIsUnjudged) {
   EXPECT_EQ(classify(run(1.0, std::nullopt), kTr), Outcome::unjudged);
   EXPECT_EQ(classify(run(1.0, 1.5), kTr), Outcome::in_time);
   EXPECT_EQ(classify(run(std::nullopt, 1.5), kTr), Outcome::missed);
+  // Braking: a known path that touches is late even in an unjudged run; one that does not leaves
+  // no_contact and in_time open. A path not known (braking starts after the end) is late when the
+  // known contact comes before the braking starts, else unjudged; unavoidable and missed stay.
   EXPECT_EQ(classify_braking(run(1.0, std::nullopt), kTr, false), Outcome::unjudged);
-  EXPECT_EQ(classify_braking(run(1.0, std::nullopt), kTr, true), Outcome::unjudged);
+  EXPECT_EQ(classify_braking(run(1.0, std::nullopt), kTr, true), Outcome::late);
+  EXPECT_EQ(classify_braking(run(1.8, std::nullopt), kTr, std::nullopt), Outcome::unjudged);
+  EXPECT_EQ(classify_braking(run(1.7, 1.9), kTr, std::nullopt), Outcome::late);  // late anyway
+  EXPECT_EQ(classify_braking(run(1.5, 2.0), kTr, std::nullopt), Outcome::late);  // at t_r exactly
+  EXPECT_EQ(classify_braking(run(1.0, 1.5), kTr, false), Outcome::in_time);
+  EXPECT_EQ(classify_braking(run(std::nullopt, 1.5), kTr, std::nullopt), Outcome::missed);
+  EXPECT_EQ(classify_braking(run(0.2, 0.4), kTr, std::nullopt), Outcome::unavoidable);
+  EXPECT_EQ(classify_braking(run(std::nullopt, std::nullopt), kTr, false), Outcome::unjudged);
   EXPECT_EQ(classify(RunTimes{0.0, std::nullopt, std::nullopt,
                               -std::numeric_limits<double>::infinity()}, kTr),
             Outcome::unjudged);  // not even the first sample judged

@@ -358,6 +358,15 @@ TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoCon
   EXPECT_FALSE(first_unjudged_sample(cell, clean).has_value());
   const std::size_t k = static_cast<std::size_t>(
       std::lower_bound(clean.t_s.begin(), clean.t_s.end(), *tc - 0.3) - clean.t_s.begin());
+  ReplayOptions braked;
+  braked.braking_deceleration_per_s = 4.0;
+  const ReplaySummary clean_run = replay(cell, pairs, clean, braked, registry).summary;
+  ASSERT_TRUE(clean_run.first_stop_t_s.has_value());
+  // The first stop + t_r lies before the bad sample: the braking path is known, and only one that
+  // touches decides (late); one that does not leaves the run unjudged.
+  ASSERT_LT(*clean_run.first_stop_t_s + 0.5, clean.t_s[k - 1]);
+  const Outcome braking_expected =
+      std::isnan(clean_run.braking_contact_t_s) ? Outcome::unjudged : Outcome::late;
   for (const double bad : {std::nan(""), cell.upper_limits()[1] + 0.01}) {
     Trajectory t = clean;
     t.q_rad[k][1] = bad;  // r1.q2
@@ -371,7 +380,8 @@ TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoCon
     const ReplayResult r = replay(cell, pairs, t, o, registry);
     const ReplaySummary& s = r.summary;
     EXPECT_EQ(s.outcome, Outcome::unjudged) << bad;
-    EXPECT_EQ(s.braking_outcome, Outcome::unjudged) << bad;
+    EXPECT_EQ(s.braking_outcome, braking_expected) << bad;
+    EXPECT_EQ(s.braking_rest_t_s, clean_run.braking_rest_t_s);  // the same known path
     ASSERT_TRUE(s.judged_until_t_s.has_value());
     EXPECT_EQ(*s.judged_until_t_s, t.t_s[k - 1]);
     EXPECT_EQ(s.unjudged_sample.rfind(unjudged->detail + " at t=", 0), 0u) << s.unjudged_sample;
@@ -395,6 +405,20 @@ TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoCon
     EXPECT_NE(with.outcome, Outcome::unjudged);
     EXPECT_EQ(with.stopped_in_time, without.stopped_in_time);
     EXPECT_EQ(with.false_stop, without.false_stop);
+  }
+  {
+    // A contact at the last judged sample is found: the first sample after the contact (in
+    // contact) is the last judged one, the bad sample right after it, one substep, so the walk's
+    // last grid point is that sample (interpolating towards the NaN with weight 0 had made it NaN,
+    // and the contact was lost).
+    const auto at = static_cast<std::size_t>(
+        std::upper_bound(clean.t_s.begin(), clean.t_s.end(), *tc) - clean.t_s.begin());
+    ASSERT_LT(min_distance(clean, clean.t_s[at]), 0.0);
+    Trajectory t = clean;
+    t.q_rad[at + 1][0] = std::nan("");
+    const auto found = first_contact_time(cell, pairs, t, 1);
+    ASSERT_TRUE(found.has_value());
+    EXPECT_EQ(*found, *first_contact_time(cell, pairs, clean, 1));
   }
   {
     // A trajectory that never touches, with one NaN sample: unjudged, not no_contact.

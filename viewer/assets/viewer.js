@@ -237,7 +237,8 @@
       ['revision', s.revision],
       ['first stop', sum.first_stop_t === null ? 'none' : fmt(sum.first_stop_t, 3) + ' s (' + sum.first_stop_reason + ')'],
       ['first contact', contactT === null ? 'none' : fmt(contactT, 3) + ' s'],
-      ['lead time', sum.lead_time === null ? 'none' : fmt(sum.lead_time, 3) + ' s'], ['outcome', sum.outcome + (sum.false_stop ? ', false stop' : '')]];
+      ['lead time', sum.lead_time === null ? 'none' : fmt(sum.lead_time, 3) + ' s'], ['outcome', sum.outcome + (sum.false_stop ? ', false stop' : '') +
+        (sum.unjudged_sample ? ' (ground truth ends before ' + sum.unjudged_sample + ')' : '')]];
     return '<table>' + rows.map(function (r) {
       return '<tr><td>' + esc(r[0]) + '</td><td>' + esc(r[1]) + '</td></tr>';
     }).join('') + '</table>';

@@ -3,12 +3,14 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/watchdog.hpp"
 
 #include <algorithm>
 #include <bit>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -99,6 +101,8 @@ std::string summary_json(const ReplaySummary& s) {
     << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
     << ",\"lead_time\":" << json_number(s.lead_time_s)
     << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
+    << ",\"judged_until_t\":" << json_opt(s.judged_until_t_s)
+    << ",\"unjudged_sample\":" << (s.unjudged_sample.empty() ? "null" : json_string(s.unjudged_sample))
     << ",\"false_stop\":" << (s.false_stop ? (*s.false_stop ? "true" : "false") : "null")
     << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
     << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
@@ -447,6 +451,387 @@ class JsonSyntax {
   std::size_t i_ = 0;
 };
 
+// A JSON value of a document JsonSyntax has accepted (so the reader need not re-check the
+// grammar); the nesting is limited, since a view is only four levels deep.
+struct Json {
+  enum class Kind { null, boolean, number, string, array, object };
+  Kind kind = Kind::null;
+  bool boolean = false;
+  double number = 0.0;
+  std::string text;  ///< a string's value, escapes decoded
+  std::vector<Json> items;        ///< an array's values, or an object's member values
+  std::vector<std::string> keys;  ///< an object's member names, one per item
+};
+
+class JsonReader {
+ public:
+  static constexpr int kMaxDepth = 16;
+  JsonReader(std::string_view s, const std::string& source) : s_(s), source_(source) {}
+  Json read() { return value(0); }
+
+ private:
+  void skip_space() {
+    while (i_ < s_.size() && std::string_view(" \t\n\r").find(s_[i_]) != std::string_view::npos) {
+      ++i_;
+    }
+  }
+  Json value(int depth) {
+    if (depth > kMaxDepth) {
+      throw InputError(source_, 1, "json",
+                       "nested deeper than " + std::to_string(kMaxDepth) +
+                           " levels at byte " + std::to_string(i_) + " (a view has four)");
+    }
+    skip_space();
+    Json v;
+    const char c = s_[i_];
+    if (c == '{' || c == '[') {
+      const bool object = c == '{';
+      v.kind = object ? Json::Kind::object : Json::Kind::array;
+      ++i_;
+      skip_space();
+      if (s_[i_] == (object ? '}' : ']')) {
+        ++i_;
+        return v;
+      }
+      for (;;) {
+        skip_space();
+        if (object) {
+          v.keys.push_back(string());
+          skip_space();
+          ++i_;  // ':'
+        }
+        v.items.push_back(value(depth + 1));
+        skip_space();
+        if (s_[i_++] != ',') return v;  // the closing bracket
+      }
+    }
+    if (c == '"') {
+      v.kind = Json::Kind::string;
+      v.text = string();
+      return v;
+    }
+    if (c == 't' || c == 'f' || c == 'n') {
+      v.kind = c == 'n' ? Json::Kind::null : Json::Kind::boolean;
+      v.boolean = c == 't';
+      i_ += c == 'f' ? 5 : 4;
+      return v;
+    }
+    const std::size_t start = i_;
+    while (i_ < s_.size() && std::string_view("+-.0123456789eE").find(s_[i_]) != std::string_view::npos) {
+      ++i_;
+    }
+    v.kind = Json::Kind::number;
+    v.number = std::strtod(std::string(s_.substr(start, i_ - start)).c_str(), nullptr);
+    return v;
+  }
+  static void append_utf8(std::string& out, unsigned cp) {
+    if (cp < 0x80) {
+      out += static_cast<char>(cp);
+    } else if (cp < 0x800) {
+      out += static_cast<char>(0xC0 | (cp >> 6));
+      out += static_cast<char>(0x80 | (cp & 0x3F));
+    } else if (cp < 0x10000) {
+      out += static_cast<char>(0xE0 | (cp >> 12));
+      out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+      out += static_cast<char>(0x80 | (cp & 0x3F));
+    } else {
+      out += static_cast<char>(0xF0 | (cp >> 18));
+      out += static_cast<char>(0x80 | ((cp >> 12) & 0x3F));
+      out += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+      out += static_cast<char>(0x80 | (cp & 0x3F));
+    }
+  }
+  unsigned hex4() {
+    unsigned cp = 0;
+    for (int k = 0; k < 4; ++k) {
+      const char h = s_[++i_];
+      cp = cp * 16 + static_cast<unsigned>(std::isdigit(static_cast<unsigned char>(h))
+                                               ? h - '0'
+                                               : (std::tolower(static_cast<unsigned char>(h)) - 'a' + 10));
+    }
+    return cp;
+  }
+  std::string string() {
+    std::string out;
+    ++i_;  // the opening quote
+    for (;;) {
+      const char c = s_[i_];
+      if (c == '"') {
+        ++i_;
+        return out;
+      }
+      if (c != '\\') {
+        out += c;
+        ++i_;
+        continue;
+      }
+      const char e = s_[++i_];
+      switch (e) {
+        case 'b': out += '\b'; break;
+        case 'f': out += '\f'; break;
+        case 'n': out += '\n'; break;
+        case 'r': out += '\r'; break;
+        case 't': out += '\t'; break;
+        case 'u': {
+          unsigned cp = hex4();
+          // A high surrogate followed by an escaped low one is one code point; any other
+          // surrogate is not a character: U+FFFD.
+          if (cp >= 0xD800 && cp < 0xDC00 && s_.substr(i_ + 1, 2) == "\\u") {
+            const std::size_t at = i_;
+            i_ += 2;
+            const unsigned low = hex4();
+            if (low >= 0xDC00 && low < 0xE000) {
+              cp = 0x10000 + ((cp - 0xD800) << 10) + (low - 0xDC00);
+            } else {
+              i_ = at;
+              cp = 0xFFFD;
+            }
+          } else if (cp >= 0xD800 && cp < 0xE000) {
+            cp = 0xFFFD;
+          }
+          append_utf8(out, cp);
+          break;
+        }
+        default: out += e;  // '"', '\\', '/'
+      }
+      ++i_;
+    }
+  }
+
+  std::string_view s_;
+  const std::string& source_;
+  std::size_t i_ = 0;
+};
+
+// The fields of a view, as viewer.js reads them: every key present with its type, every per-cycle
+// array of the size the cycle, component and pair counts give, every index in range. Throws
+// InputError(source, 1, "<path of the field>", what is wrong).
+class ViewFields {
+ public:
+  explicit ViewFields(const std::string& source) : source_(source) {}
+
+  void check(const Json& root) {
+    object(root, "(document)");
+    const Json& settings = member(root, "settings", "");
+    for (const char* key : {"cell", "trajectory", "pairs_scope", "revision"}) {
+      text(member(settings, key, "settings"), "settings." + std::string(key));
+    }
+    const std::vector<std::string> reasons = strings(member(root, "reasons", ""), "reasons");
+    if (reasons.size() != std::size(kReasons)) {
+      fail("reasons", "lists " + std::to_string(reasons.size()) + " reasons, this version has " +
+                          std::to_string(std::size(kReasons)));
+    }
+    for (std::size_t k = 0; k < reasons.size(); ++k) {
+      if (reasons[k] != to_string(kReasons[k])) {
+        fail("reasons[" + std::to_string(k) + "]",
+             quoted_excerpt(reasons[k]) + " is not the reason '" +
+                 std::string(to_string(kReasons[k])) + "' of this version");
+      }
+    }
+    const std::size_t robots = strings(member(root, "robots", ""), "robots").size();
+    if (robots == 0) fail("robots", "no robot");
+    const Json& components = member(root, "components", "");
+    const std::size_t c =
+        strings(member(components, "names", "components"), "components.names").size();
+    if (c == 0) fail("components.names", "no component");
+    const Json& robot_of = sized(member(components, "robot", "components"), "components.robot", c);
+    const Json& radius = sized(member(components, "radius", "components"), "components.radius", c);
+    for (std::size_t k = 0; k < c; ++k) {
+      const std::string at = "[" + std::to_string(k) + "]";
+      integer(robot_of.items[k], "components.robot" + at, 0, static_cast<double>(robots) - 1);
+      finite(radius.items[k], "components.radius" + at, 0.0);
+    }
+    const Json& pairs = array(member(root, "pairs", ""), "pairs");
+    for (std::size_t k = 0; k < pairs.items.size(); ++k) {
+      const std::string at = "pairs[" + std::to_string(k) + "]";
+      const Json& pair = sized(pairs.items[k], at, 2);
+      integer(pair.items[0], at + "[0]", 0, static_cast<double>(c) - 1);
+      integer(pair.items[1], at + "[1]", 0, static_cast<double>(c) - 1);
+    }
+    const std::size_t p = pairs.items.size();
+    const auto n = static_cast<std::size_t>(
+        integer(member(root, "cycles", ""), "cycles", 0, limits::trajectory_samples.max));
+    const std::vector<unsigned char> t = bytes(member(root, "t", ""), "t", 8 * n);
+    double previous = -std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < n; ++k) {
+      double v;
+      std::memcpy(&v, t.data() + 8 * k, 8);
+      if (!std::isfinite(v) || !(v > previous)) {
+        fail("t", "cycle " + std::to_string(k) + "'s time " + format_double(v) +
+                      " is not finite and after the previous one");
+      }
+      previous = v;
+    }
+    const Json& geometry = member(root, "geometry", "");
+    const Json& centre = sized(member(geometry, "centre", "geometry"), "geometry.centre", 3);
+    for (std::size_t k = 0; k < 3; ++k) {
+      finite(centre.items[k], "geometry.centre[" + std::to_string(k) + "]",
+             -std::numeric_limits<double>::infinity());
+    }
+    positive(member(geometry, "unit", "geometry"), "geometry.unit");
+    bytes(member(geometry, "int16", "geometry"), "geometry.int16", n * c * 6 * 2);
+    positive(member(root, "margin_unit", ""), "margin_unit");
+    const Json& runs = array(member(root, "runs", ""), "runs");
+    if (runs.items.empty()) fail("runs", "no run");
+    for (std::size_t r = 0; r < runs.items.size(); ++r) {
+      run(runs.items[r], "runs[" + std::to_string(r) + "]", n, p);
+    }
+  }
+
+ private:
+  void run(const Json& run, const std::string& at, std::size_t n, std::size_t p) {
+    object(run, at);
+    text(member(run, "backend", at), at + ".backend");
+    const std::string criterion = text(member(run, "criterion", at), at + ".criterion");
+    if (!criterion_from_string(criterion)) fail(at + ".criterion", "unknown criterion " + quoted_excerpt(criterion));
+    const std::string policy = text(member(run, "skip_policy", at), at + ".skip_policy");
+    if (!skip_policy_from_string(policy)) fail(at + ".skip_policy", "unknown skip policy " + quoted_excerpt(policy));
+    finite(member(run, "response_time", at), at + ".response_time", 0.0);
+    finite(member(run, "safety", at), at + ".safety", 0.0);
+    const Json& summary = member(run, "summary", at);
+    object(summary, at + ".summary");
+    for (const char* key : {"first_stop_t", "first_contact_t", "lead_time"}) {
+      const Json& v = member(summary, key, at + ".summary");
+      if (v.kind != Json::Kind::null) finite(v, at + ".summary." + key, -std::numeric_limits<double>::infinity());
+    }
+    for (const char* key : {"outcome", "first_stop_reason"}) {
+      text(member(summary, key, at + ".summary"), at + ".summary." + key);
+    }
+    const Json& false_stop = member(summary, "false_stop", at + ".summary");
+    if (false_stop.kind != Json::Kind::boolean && false_stop.kind != Json::Kind::null) {
+      fail(at + ".summary.false_stop", "expected true, false or null");
+    }
+    const std::vector<unsigned char> stop = bytes(member(run, "stop", at), at + ".stop", n);
+    const std::vector<unsigned char> reason = bytes(member(run, "reason", at), at + ".reason", n);
+    const std::vector<unsigned char> pair = bytes(member(run, "pair", at), at + ".pair", 2 * n);
+    for (std::size_t k = 0; k < n; ++k) {
+      if (stop[k] > 1) fail(at + ".stop", "cycle " + std::to_string(k) + ": not 0 or 1");
+      if (reason[k] >= std::size(kReasons)) {
+        fail(at + ".reason", "cycle " + std::to_string(k) + ": reason " + std::to_string(reason[k]) +
+                                 " is not one of the " + std::to_string(std::size(kReasons)));
+      }
+      std::int16_t dp;
+      std::memcpy(&dp, pair.data() + 2 * k, 2);
+      if (dp < -1 || dp >= static_cast<long>(p)) {
+        fail(at + ".pair", "cycle " + std::to_string(k) + ": pair " + std::to_string(dp) +
+                               " is not -1 or one of the " + std::to_string(p) + " pairs");
+      }
+    }
+    bytes(member(run, "skipped", at), at + ".skipped", n);
+    for (const char* key : {"distance", "margin", "kappa"}) {
+      bytes(member(run, key, at), at + "." + key, 4 * n);
+    }
+    for (const char* key : {"critical", "velocity"}) bytes(member(run, key, at), at + "." + key, 24 * n);
+    bytes(member(run, "pair_margins", at), at + ".pair_margins", 2 * n * p);
+  }
+
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw InputError(source_, 1, field, what);
+  }
+  static std::string kind_name(Json::Kind k) {
+    switch (k) {
+      case Json::Kind::null: return "null";
+      case Json::Kind::boolean: return "a boolean";
+      case Json::Kind::number: return "a number";
+      case Json::Kind::string: return "a string";
+      case Json::Kind::array: return "an array";
+      case Json::Kind::object: return "an object";
+    }
+    return "?";
+  }
+  void expect(const Json& v, Json::Kind k, const std::string& at) const {
+    if (v.kind != k) fail(at, "expected " + kind_name(k) + ", got " + kind_name(v.kind));
+  }
+  void object(const Json& v, const std::string& at) const { expect(v, Json::Kind::object, at); }
+  const Json& array(const Json& v, const std::string& at) const {
+    expect(v, Json::Kind::array, at);
+    return v;
+  }
+  const Json& member(const Json& obj, const std::string& key, const std::string& at) const {
+    const std::string where = at.empty() ? key : at + "." + key;
+    object(obj, at.empty() ? "(document)" : at);
+    const Json* found = nullptr;
+    for (std::size_t k = 0; k < obj.keys.size(); ++k) {
+      if (obj.keys[k] != key) continue;
+      if (found != nullptr) fail(where, "given twice");
+      found = &obj.items[k];
+    }
+    if (found == nullptr) fail(where, "missing");
+    return *found;
+  }
+  const Json& sized(const Json& v, const std::string& at, std::size_t size) const {
+    array(v, at);
+    if (v.items.size() != size) {
+      fail(at, "has " + std::to_string(v.items.size()) + " entries, expected " + std::to_string(size));
+    }
+    return v;
+  }
+  std::string text(const Json& v, const std::string& at) const {
+    expect(v, Json::Kind::string, at);
+    return v.text;
+  }
+  std::vector<std::string> strings(const Json& v, const std::string& at) const {
+    array(v, at);
+    std::vector<std::string> out;
+    for (std::size_t k = 0; k < v.items.size(); ++k) {
+      out.push_back(text(v.items[k], at + "[" + std::to_string(k) + "]"));
+    }
+    return out;
+  }
+  double finite(const Json& v, const std::string& at, double lowest) const {
+    expect(v, Json::Kind::number, at);
+    if (!std::isfinite(v.number) || !(v.number >= lowest)) {
+      fail(at, format_double(v.number) + (std::isfinite(lowest) ? " is not a finite number >= " + format_double(lowest)
+                                                                 : " is not a finite number"));
+    }
+    return v.number;
+  }
+  void positive(const Json& v, const std::string& at) const {
+    if (!(finite(v, at, 0.0) > 0.0)) fail(at, "must be above 0");
+  }
+  double integer(const Json& v, const std::string& at, double lo, double hi) const {
+    expect(v, Json::Kind::number, at);
+    if (!(v.number >= lo && v.number <= hi) || v.number != std::floor(v.number)) {
+      fail(at, format_double(v.number) + " is not an integer in [" + format_double(lo) + ", " +
+                   format_double(hi) + "]");
+    }
+    return v.number;
+  }
+  // A base64 string of exactly `size` bytes, decoded.
+  std::vector<unsigned char> bytes(const Json& v, const std::string& at, std::size_t size) const {
+    const std::string& s = text(v, at);
+    if (s.size() % 4 != 0) fail(at, "base64 of " + std::to_string(s.size()) + " characters, not a multiple of 4");
+    const std::size_t pad = s.size() >= 1 && s.back() == '=' ? (s.size() >= 2 && s[s.size() - 2] == '=' ? 2 : 1) : 0;
+    const std::size_t have = s.size() / 4 * 3 - pad;
+    if (have != size) {
+      fail(at, "holds " + std::to_string(have) + " bytes, expected " + std::to_string(size));
+    }
+    std::vector<unsigned char> out;
+    out.reserve(size);
+    unsigned acc = 0;
+    int bits = 0;
+    for (std::size_t k = 0; k < s.size() - pad; ++k) {
+      const char ch = s[k];
+      int d;
+      if (ch >= 'A' && ch <= 'Z') d = ch - 'A';
+      else if (ch >= 'a' && ch <= 'z') d = ch - 'a' + 26;
+      else if (ch >= '0' && ch <= '9') d = ch - '0' + 52;
+      else if (ch == '+') d = 62;
+      else if (ch == '/') d = 63;
+      else fail(at, "not base64 at character " + std::to_string(k));
+      acc = (acc << 6) | static_cast<unsigned>(d);
+      bits += 6;
+      if (bits >= 8) {
+        bits -= 8;
+        out.push_back(static_cast<unsigned char>((acc >> bits) & 0xFF));
+      }
+    }
+    return out;
+  }
+
+  const std::string& source_;
+};
+
 }  // namespace
 
 void check_view_json(const std::string& text, const std::string& source) {
@@ -465,6 +850,7 @@ void check_view_json(const std::string& text, const std::string& source) {
                      "holds a character a view never writes at byte " + std::to_string(bad));
   }
   JsonSyntax(body, source).check();
+  ViewFields(source).check(JsonReader(body, source).read());
 }
 
 std::string three_js_path() { return CAPWATCH_THREE_JS; }

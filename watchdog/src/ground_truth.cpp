@@ -361,10 +361,17 @@ std::optional<double> first_contact_time(const kinematics::Cell& cell,
                                          const std::vector<PairIndex>& pairs,
                                          const Trajectory& trajectory, int substeps) {
   if (substeps < 1) throw std::invalid_argument("first_contact_time: substeps < 1");
-  // Only the samples before the first unjudged one, and the intervals between them, are walked.
-  const std::optional<UnjudgedSample> unjudged = first_unjudged_sample(cell, trajectory);
-  const std::size_t judged = unjudged ? unjudged->index : trajectory.t_s.size();
-  const std::span<const double> ts(trajectory.t_s.data(), judged);
+  // Only the samples before the first unjudged one, and the intervals between them, are walked:
+  // on a copy that ends there, so that interpolating at its last sample's time is that sample
+  // (in the whole trajectory, the interval towards the unjudged sample with weight 0: NaN).
+  if (const std::optional<UnjudgedSample> unjudged = first_unjudged_sample(cell, trajectory)) {
+    const auto k = static_cast<std::ptrdiff_t>(unjudged->index);
+    const Trajectory judged{trajectory.robot_names, trajectory.joints_per_robot,
+                            {trajectory.t_s.begin(), trajectory.t_s.begin() + k},
+                            {trajectory.q_rad.begin(), trajectory.q_rad.begin() + k}};
+    return first_contact_time(cell, pairs, judged, substeps);
+  }
+  const auto& ts = trajectory.t_s;
   if (ts.empty()) return std::nullopt;
   ContactOracle oracle(cell, pairs);
   ClearanceBounds bounds(cell, pairs);

@@ -34,18 +34,25 @@ Outcome classify(const RunTimes& run, double response_time_s) {
   return contact - *run.first_stop_t_s >= response_time_s ? Outcome::in_time : Outcome::late;
 }
 
-Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_path_contact) {
+Outcome classify_braking(const RunTimes& run, double response_time_s,
+                         std::optional<bool> stop_path_contact) {
   const Outcome without_braking = classify(run, response_time_s);
+  const bool touches = stop_path_contact.value_or(false);
   switch (without_braking) {
     case Outcome::unavoidable:
     case Outcome::missed:
-    case Outcome::unjudged:
       return without_braking;
+    case Outcome::unjudged:
+      return run.first_stop_t_s && touches ? Outcome::late : Outcome::unjudged;
     case Outcome::no_contact:
-      return run.first_stop_t_s && stop_path_contact ? Outcome::late : Outcome::no_contact;
+      return run.first_stop_t_s && touches ? Outcome::late : Outcome::no_contact;
     case Outcome::in_time:
     case Outcome::late:
-      return stop_path_contact ? Outcome::late : Outcome::in_time;
+      if (!stop_path_contact) {  // a path not known: only a contact before the braking decides
+        return *run.first_contact_t_s <= *run.first_stop_t_s + response_time_s ? Outcome::late
+                                                                                : Outcome::unjudged;
+      }
+      return touches ? Outcome::late : Outcome::in_time;
   }
   return without_braking;
 }

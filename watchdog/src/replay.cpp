@@ -84,24 +84,28 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
       braking = &*own;
     }
     ReplaySummary& s = result.summary;
-    bool touches = false;
-    // The braking path follows the trajectory to first stop + t_r and takes its velocity there;
-    // an unavoidable or missed contact is the trajectory's own, whatever the path.
-    const bool braking_judged =
-        !s.judged_until_t_s || !s.first_stop_t_s || s.outcome == Outcome::unavoidable ||
-        s.outcome == Outcome::missed ||
-        *s.first_stop_t_s + options.watchdog.response_time_s < *s.judged_until_t_s;
-    if (s.first_stop_t_s && braking_judged) {
+    const double t_r = options.watchdog.response_time_s;
+    // The path from the stop to rest follows the trajectory to the first stop + t_r and takes its
+    // velocity there: known when that lies where the ground truth judges.
+    const bool path_known =
+        s.first_stop_t_s && (!s.judged_until_t_s || *s.first_stop_t_s + t_r < *s.judged_until_t_s);
+    std::optional<bool> touches;
+    if (path_known) {
       const BrakingPath& path = braking->after_stop(*s.first_stop_t_s);
       s.braking_rest_t_s = path.rest_t_s;
       if (path.contact_t_s) s.braking_contact_t_s = *path.contact_t_s;
       touches = path.contact_t_s.has_value();
+    } else if (!s.first_stop_t_s) {
+      touches = false;  // no stop, no path
     }
-    s.braking_outcome =
-        braking_judged ? classify_braking(RunTimes{ts.empty() ? 0.0 : ts.front(), s.first_stop_t_s,
-                                                   s.first_contact_t_s, s.judged_until_t_s},
-                                          options.watchdog.response_time_s, touches)
-                       : Outcome::unjudged;
+    s.braking_outcome = classify_braking(
+        RunTimes{ts.empty() ? 0.0 : ts.front(), s.first_stop_t_s, s.first_contact_t_s,
+                 s.judged_until_t_s},
+        t_r, touches);
+    // A path not known that runs through the trajectory's contact before braking: that contact.
+    if (!touches.has_value() && s.braking_outcome == Outcome::late) {
+      s.braking_contact_t_s = *s.first_contact_t_s;
+    }
   }
   return result;
 }

@@ -235,6 +235,10 @@ void check_output_path(const std::string& path, const std::string& field) {
     throw InputError(path, 0, field,
                      "cannot write in the folder " + parent.string() + ": " + reason(errno));
   }
+  check_not_an_input(path, field);
+}
+
+void check_not_an_input(const std::string& path, const std::string& field) {
   if (const RecordedInput* input = recorded_input(path)) {
     throw InputError(path, 0, field,
                      "is an input of this command (read as " + input->path +

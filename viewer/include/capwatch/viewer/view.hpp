@@ -85,8 +85,10 @@ double estimated_view_bytes(std::size_t cycles, std::size_t components, std::siz
                             std::size_t runs);
 
 /// Checks that `text` (read from `source`) is a view_json document of this version: its header,
-/// no character a view never writes, and well-formed JSON throughout (the grammar only, not the
-/// view's fields); throws InputError naming source, the field and the byte otherwise.
+/// no character a view never writes, well-formed JSON throughout, and the view's fields as the
+/// page reads them (every key with its type, every per-cycle array of the size the cycle,
+/// component and pair counts give, cycle times finite and increasing, every index and reason in
+/// range); throws InputError naming source, the field (its path, "runs[0].stop") and what is wrong.
 void check_view_json(const std::string& text, const std::string& source);
 
 /// Where the page's three.js and its license come from (found when capwatch was configured).

@@ -44,8 +44,13 @@ Outcome classify(const RunTimes& run, double response_time_s);
 /// rest without contact (stop_path_contact false). `unavoidable` and `missed` are decided by the
 /// trajectory's own first contact exactly as in classify(); a stop before it whose path to rest
 /// touches is late. A trajectory without contact whose braking path touches (braking leaves the
-/// planned path) is late too.
-Outcome classify_braking(const RunTimes& run, double response_time_s, bool stop_path_contact);
+/// planned path) is late too. With a ground truth that ends (judged_until_t_s), stop_path_contact
+/// is nullopt when the path is not known (it follows the trajectory to the first stop + t_r, past
+/// the end): then a known contact before the braking starts is late (the path runs through it),
+/// anything else unjudged. A known path that touches in an unjudged run is late; one that does not
+/// leaves open whether the run had a contact (in_time) or not (no_contact): unjudged.
+Outcome classify_braking(const RunTimes& run, double response_time_s,
+                         std::optional<bool> stop_path_contact);
 
 /// A first stop is false when no contact follows within the window after it (NaN window = 2 t_r,
 /// the look-ahead the paper's doubled response time implies). nullopt when that is not known: no

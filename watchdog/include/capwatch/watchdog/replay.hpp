@@ -52,7 +52,8 @@ struct ReplaySummary {
   std::optional<bool> warned_in_time = true;
   /// Under the braking model (when evaluated): the outcome (classify_braking), when the robots
   /// come to rest after the first stop and the first contact on the way (NaN: none or no stop).
-  /// Unjudged, too, when the braking starts (first stop + t_r) at or after judged_until_t_s.
+  /// In a run whose ground truth ends, the path is known only when the braking starts (first stop
+  /// + t_r) before judged_until_t_s; classify_braking says what is decided without it.
   Outcome braking_outcome = Outcome::no_contact;
   double braking_rest_t_s = DistanceResult::kNaN;
   double braking_contact_t_s = DistanceResult::kNaN;

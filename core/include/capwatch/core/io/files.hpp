@@ -37,9 +37,9 @@ std::ifstream open_input_file(const std::string& path, const std::string& field 
 /// replace one of them is bad input (InputError naming the output's path and field, exit 2): a
 /// file output (check_output_path, so write_file_atomic too) that is the same file, and an
 /// OutputFolder whose folder holds one (merge --out onto a shard it merges). The input stays as it
-/// was. The CLI holds one for each command it runs (the Python package's in-process commands go
-/// through the same entry point), so separate commands in one process never refuse each other's
-/// files; a record inside another shares the outer one. The results folder's own manifest, read
+/// was. The CLI holds one for each command it runs (cli::run), and so do the Python bindings that
+/// run a command's writing part in-process (the experiment runner and merge), so separate commands
+/// in one process never refuse each other's files; a record inside another shares the outer one. The results folder's own manifest, read
 /// to decide whether the folder may be replaced, is not an input.
 class InputRecord {
  public:
@@ -69,6 +69,11 @@ std::string read_text_file(const std::string& path, const std::string& field = "
 /// file (not a folder, a device such as /dev/null or /dev/full, a FIFO or a socket: the atomic
 /// write's rename would replace it).
 void check_output_path(const std::string& path, const std::string& field);
+
+/// Throws InputError naming `path` and `field` when `path` is a file the command running on this
+/// thread has read (InputRecord): for outputs that are not written through check_output_path's
+/// writers (a log streamed while the service runs).
+void check_not_an_input(const std::string& path, const std::string& field);
 
 /// Writes `text` to `path` atomically (temporary name, then rename). Throws InputError as
 /// check_output_path or when the file cannot be created, and OutputError when it cannot be
