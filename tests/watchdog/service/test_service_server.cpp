@@ -253,6 +253,21 @@ TEST(ServiceServer, AConnectionThatDoesNotIdentifyIsClosedWithOneLineSayingWhy) 
   EXPECT_GE(server.query([](WatchdogServer& s) { return s.stats(); }).open_connections, 1u);
 }
 
+TEST(ServiceServer, TheIdentificationDeadlineIsKeptWhenStaleAfterIsLong) {
+  // The staleness timer ticks every stale_after / 4, but at least every identify_within / 4: with
+  // --stale-after 20 an idle connection was closed only at the first tick, 5 s after it came, not
+  // after --identify-within 0.3 s. It must now be closed well before that tick (within 2.5 s:
+  // half of it, eight times the deadline; a protocol deadline, not a speed).
+  FakeEvaluator eval;
+  ServerOptions o = relaxed();
+  o.service.stale_after_s = 20.0;
+  o.identify_within_s = 0.3;
+  ServerThread server(eval, o);
+  LineClient idle(server.port());
+  EXPECT_EQ(idle.read_until_prefix("CLOSE ", 10, std::chrono::milliseconds(2500)),
+            "CLOSE unidentified no state line or MONITOR within 0.3 s");
+}
+
 TEST(ServiceServer, AnAbsentRobotGetsAPlaceWhenIdleConnectionsFillTheServer) {
   // Four slots: r2 streams, three idle connections fill the rest. r1 returns: the oldest idle one
   // gives way with a CLOSE evicted line, and r1's states make cycles with r2's.
