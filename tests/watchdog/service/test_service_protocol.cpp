@@ -575,6 +575,35 @@ TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
   }
 }
 
+TEST_F(ServiceProtocol, TimeTheTransportSpentAfterALineCountsInTheNextCyclesDecision) {
+  // on_served: the transport reports its clock after it served a line (a send or a log write
+  // that blocked). Two cycles read at one instant, instant evaluations, stale_after 5 ms: with
+  // 6 ms reported served between them, the second cycle is decided 6 ms after its states were
+  // read, so it is stale, not GO (before on_served only evaluations counted, and it was GO).
+  FakeEvaluator e;
+  Recorder r;
+  ServiceConfig config;
+  config.stale_after_s = 0.005;
+  WatchdogService s(e, config, r, now);
+  for (long seq = 0; seq <= 2; ++seq) {  // startup, no_history, GO: one cycle every 4 ms
+    const std::string t = std::to_string(0.004 * static_cast<double>(seq));
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+    now += 4ms;
+  }
+  now -= 4ms;
+  ASSERT_EQ(r.broadcast().back(), "GO 0.008");
+  ASSERT_EQ(s.counters().go, 1u);
+  s.on_served(now + 6ms);  // the thread then spent 6 ms on that cycle's line
+  s.on_line(kR1, "r1 3 0.012 0 0 0 0 0 0", now);  // read with the last one, at the same instant
+  s.on_line(kR2, "r2 3 0.012 0 0 0 0 0 0", now);
+  EXPECT_EQ(s.counters().go, 1u);
+  EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
+  EXPECT_TRUE(s.stopped());
+  // A report of an earlier time never moves the decision time back.
+  s.on_served(now - 1s);
+}
+
 TEST_F(ServiceProtocol, ARobotsSilenceCountsFromItsLastAcceptedStateOrItsBind) {
   // What the server's CLOSE silent reads: a robot bound by a line that was then rejected (a NaN
   // joint at boot) has sent no accepted state, and its silence counts from the bind, so that it
