@@ -330,7 +330,10 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     // Now that every input is read: neither output may replace one, checked before any work.
     check_output_files(vm, {"html"});
     std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
-    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
+    if (vm.count("out")) {
+      folder.emplace(vm["out"].as<std::string>(), "--out",
+                     std::vector<std::string>{"cycles.csv", "summary.json", "view.json"});
+    }
     viewer::ViewBuilder view(*w.cell, w.pairs,
                              {vm["cell"].as<std::string>(), traj_path, w.scope,
                               build_info().git_revision});
@@ -507,7 +510,10 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
       check_output(vm, per_view * static_cast<double>(es.trajectories), "--html");
     }
     std::optional<OutputFolder> folder;  // written whole or not at all (core/io/files.hpp)
-    if (vm.count("out")) folder.emplace(vm["out"].as<std::string>(), "--out");
+    if (vm.count("out")) {
+      folder.emplace(vm["out"].as<std::string>(), "--out",
+                     std::vector<std::string>{"evaluation.csv", "table.md"});
+    }
     std::optional<OutputFolder> html;
     if (vm.count("html")) html.emplace(vm["html"].as<std::string>(), "--html");
     auto view_name = [](std::size_t i) {

@@ -157,6 +157,16 @@ TEST(ReplayCli, AnOutputOntoAnInputOfTheSameCommandIsRefusedAndTheInputKept) {
       {cell, "--latency-report",
        {"watchdog", "--cell", cell, "--listen", "0", "--latency-report", cell}},
   };
+  // A folder of someone else's files as --out is refused before the replay (nothing printed).
+  {
+    const std::string theirs = dir.file("theirs/notes.txt", "keep\n");
+    const CliRun r = run({"replay", "--cell", cell, "--trajectory", traj, "--out",
+                          dir.path("theirs")});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_EQ(r.out, "");
+    EXPECT_NE(r.err.find("is not a capwatch results folder"), std::string::npos) << r.err;
+    EXPECT_EQ(slurp(theirs), "keep\n");
+  }
   // Both outputs are checked against the inputs before any is written: --out is not committed
   // when --html names the trajectory.
   {

@@ -238,6 +238,30 @@ TEST(Files, OutputFolderNeverDeletesWhatIsNotItsOwn) {
   EXPECT_EQ(read_text_file(dir.path("yarn") + "/table.md"), "t\n");
 }
 
+TEST(Files, AFolderWithoutManifestIsJudgedByTheNamesToWriteBeforeTheWork) {
+  // Proves that a command which names its files up front has a folder of other regular files and
+  // no manifest refused at construction (before its work; without the names only commit could
+  // tell it from a results folder of before manifests), that a folder holding just those names is
+  // replaced, and that the refused folder is left as it was.
+  TempDir dir;
+  const std::string notes = dir.file("theirs/notes.txt", "keep\n");
+  const std::string e = error_of([&] {
+    OutputFolder f(dir.path("theirs"), "--out", {"cycles.csv", "summary.json"});
+  });
+  EXPECT_NE(e.find("--out: exists and is not a capwatch results folder (it holds 'notes.txt'"),
+            std::string::npos)
+      << e;
+  EXPECT_EQ(read_text_file(notes), "keep\n");
+  dir.file("old/summary.json", "{}\n");  // an earlier run's file, from before manifests
+  {
+    OutputFolder f(dir.path("old"), "--out", {"cycles.csv", "summary.json"});
+    write_file_atomic(f.file("summary.json"), "{\"new\":1}\n");
+    write_file_atomic(f.file("cycles.csv"), "t\n");
+    f.commit();
+  }
+  EXPECT_EQ(read_text_file(dir.path("old/summary.json")), "{\"new\":1}\n");
+}
+
 TEST(Files, VerifyManifestNamesADeletedRowATruncationAndAnAlteredByte) {
   // Proves each kind of damage to a committed folder is found and named with the file.
   TempDir dir;

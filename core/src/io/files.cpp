@@ -387,8 +387,10 @@ std::vector<ManifestEntry> verify_manifest(const std::string& dir,
   return entries;
 }
 
-OutputFolder::OutputFolder(const std::string& out, const std::string& field)
+OutputFolder::OutputFolder(const std::string& out, const std::string& field,
+                           std::vector<std::string> names)
     : out_(out), field_(field) {
+  std::sort(names.begin(), names.end());
   if (out.empty()) throw InputError(field, "empty folder name");
   check_path(out, field);
   std::error_code ec;
@@ -444,7 +446,7 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field)
         fs::remove_all(entry.path(), ec);
       }
     }
-    check_replaceable(nullptr);
+    check_replaceable(names.empty() ? nullptr : &names);
     tmp_ = target_ + ".tmp-" + std::to_string(::getpid());
     if (!fs::create_directory(tmp_, ec) || ec) {
       throw InputError(out, 0, field, "cannot create folder " + tmp_ + ": " + ec.message());

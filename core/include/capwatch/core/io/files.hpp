@@ -121,7 +121,11 @@ std::vector<ManifestEntry> verify_manifest(const std::string& dir,
 /// commit), so a mistyped --out never deletes unrelated files.
 class OutputFolder {
  public:
-  OutputFolder(const std::string& out, const std::string& field);
+  /// names: the files this run will write, when the command knows them before its work; a
+  /// results folder from before manifests is then judged against them at construction (before
+  /// the work, not only at commit against the names written).
+  OutputFolder(const std::string& out, const std::string& field,
+               std::vector<std::string> names = {});
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;
