@@ -91,6 +91,10 @@ const char* const kFclEpaAborts =
 const char* const kFclEpaDeclined =
     "declined (failed) without calling FCL where an endpoint of one segment lies within 1e-2 of the "
     "summed radii of the other segment: FCL's EPA has no iteration limit there (fcl_gjk_declines)";
+const char* const kFclGjkBareDeclined =
+    "declined (failed) without calling FCL where the radii sum to less than 1e-4 m: on bare "
+    "segments FCL's GJK stops at a tie of a segment's support function and returns an endpoint's "
+    "distance, an over-estimate with status ok (fcl_gjk_declines)";
 const char* const kFclEpaDeclinedIsContact =
     "the pairs it declines (an endpoint within 1e-2 of the summed radii of the other segment) are "
     "reported as contact, so intersects is true below the true distance";
@@ -119,6 +123,13 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"paper", "collinear_overlapping"}, gives({Status::parallel}, kParallel)},
     {{"paper", "zero_length_vs_segment"}, gives({Status::degenerate}, kZeroLength)},
     {{"paper", "zero_length_vs_zero_length"}, gives({Status::degenerate}, kZeroLength)},
+    {{"paper", "bare_point_over_midpoint"}, gives({Status::degenerate}, kZeroLength)},
+    {{"fcl-gjk", "bare_point_over_midpoint"}, gives({Status::failed}, kFclGjkBareDeclined)},
+    {{"fcl-gjk", "bare_segment_over_midpoint"}, gives({Status::failed}, kFclGjkBareDeclined)},
+    {{"fcl-gjk", "endpoint_to_interior_lines_meet_outside"},
+     gives({Status::failed}, kFclGjkBareDeclined)},
+    {{"fcl-gjk", "endpoint_to_endpoint_foot_off_segment"},
+     gives({Status::failed}, kFclGjkBareDeclined)},
     {{"paper", "endpoint_to_interior_lines_meet_outside"},
      off("case C takes the two nearer endpoints, but the nearest point of b is interior: "
          "over-estimate, the unsafe side")},
@@ -289,6 +300,14 @@ std::vector<KnownAnswer> known_answers() {
                Vector3d(0.5, 0, 0)});
   k.push_back({"zero_length_vs_zero_length", make({0, 0, 0}, {0, 0, 0}, 0.1),
                make({1, 2, 2}, {1, 2, 2}, 0.2), 2.7, false, Vector3d(0, 0, 0), Vector3d(1, 2, 2)});
+  // Bare segments (radius 0) with the nearest point over a's midpoint, where a segment's support
+  // function ties between its ends: a point, and a segment perpendicular to a.
+  k.push_back({"bare_point_over_midpoint", make({0, 0, 0}, {1, 0, 0}, 0.0),
+               make({0.5, 1, 0}, {0.5, 1, 0}, 0.0), 1.0, false, Vector3d(0.5, 0, 0),
+               Vector3d(0.5, 1, 0)});
+  k.push_back({"bare_segment_over_midpoint", make({0, 0, 0}, {1, 0, 0}, 0.0),
+               make({0.5, 1, 0}, {0.5, 1.5, 0}, 0.0), 1.0, false, Vector3d(0.5, 0, 0),
+               Vector3d(0.5, 1, 0)});
   k.push_back({"touching", make({0, 0, 0}, {1, 0, 0}, 0.25), make({0.5, 0.5, -1}, {0.5, 0.5, 1}, 0.25),
                0.0, false, Vector3d(0.5, 0, 0), Vector3d(0.5, 0.5, 0)});
   k.push_back({"overlapping_known_depth", make({0, 0, 0}, {1, 0, 0}, 0.3),

@@ -46,6 +46,15 @@ namespace {
 /// a fraction of the summed radii, so the test does not depend on the scale.
 constexpr double kEpaEndpointFraction = 1e-2;
 
+/// FCL's GJK (fcl-gjk) on capsules of (almost) no radius, bare segments: where the support
+/// function of a segment ties between its two endpoints (the other shape's nearest point lies
+/// over its midpoint, e.g. axis-aligned poses with exact coordinates), GJK stops at one endpoint
+/// and returns the endpoint's distance, an over-estimate of up to the segment's half length with
+/// status ok (1.118 m for 1 m between a point and the midpoint of a bare 1 m segment). Seen for
+/// summed radii up to 6e-7 m, not at 2e-6 m; declined below 1e-4 m. Capsules of a robot are
+/// centimetres thick.
+constexpr double kGjkMinRadiusSum_m = 1e-4;
+
 }  // namespace
 
 bool fcl_gjk_declines(const Capsule& a, const Capsule& b) {
@@ -55,7 +64,8 @@ bool fcl_gjk_declines(const Capsule& a, const Capsule& b) {
        (a.p1_W - closest_point_on_segment(a.p1_W, b)).norm(),
        (b.p0_W - closest_point_on_segment(b.p0_W, a)).norm(),
        (b.p1_W - closest_point_on_segment(b.p1_W, a)).norm()});
-  return endpoint_gap_m <= kEpaEndpointFraction * (a.radius_m + b.radius_m);
+  return endpoint_gap_m <= kEpaEndpointFraction * (a.radius_m + b.radius_m) ||
+         !(a.radius_m + b.radius_m >= kGjkMinRadiusSum_m);
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // local z) at a pose whose z axis runs from p0 to p1. Known answers, plus the round trip back to the
 // endpoints for random and degenerate segments.
 #include "capwatch/backends/fcl.hpp"
+#include "capwatch/core/registry.hpp"
 #include "capwatch/core/rng.hpp"
 
 #include <gtest/gtest.h>
@@ -97,6 +98,30 @@ TEST(FclGjkDeclines, EndpointMeetingAxesOnly) {
     EXPECT_FALSE(fcl_gjk_declines(a, cap(0, 0, 1, 1, 0, 1, 0.1)));           // parallel, apart
     EXPECT_FALSE(fcl_gjk_declines(a, cap(2, 0, 0, 3, 0, 0, 0.5)));           // collinear, apart
   }
+}
+
+// Proves: fcl_gjk_declines is true for bare segments, radii summing to less than 1e-4 m, where
+// FCL's GJK returned an endpoint distance (1.118 m for a point 1 m over the midpoint of a bare 1 m
+// segment) with status ok, and false from 1e-4 m on; and fcl-gjk answers such a pair failed
+// (contact to the watchdog), never the over-estimate.
+TEST(FclGjkDeclines, BareSegmentsAreDeclined) {
+  const Capsule a = make({0, 0, 0}, {1, 0, 0}, 0.0);
+  const Capsule point = make({0.5, 1, 0}, {0.5, 1, 0}, 0.0);
+  EXPECT_TRUE(fcl_gjk_declines(a, point));
+  EXPECT_TRUE(fcl_gjk_declines(make({0, 0, 0}, {1, 0, 0}, 4e-5),
+                               make({0.5, 1, 0}, {0.5, 1.5, 0}, 5e-5)));
+  EXPECT_FALSE(fcl_gjk_declines(make({0, 0, 0}, {1, 0, 0}, 5e-5),
+                                make({0.5, 1, 0}, {0.5, 1, 0}, 5e-5)));
+  EXPECT_FALSE(fcl_gjk_declines(a, make({0.5, 1, 0}, {0.5, 1, 0}, 0.05)));
+  Registry registry;
+  register_fcl(registry);
+  const auto gjk = registry.create("fcl-gjk");
+  EXPECT_EQ(gjk->distance(a, point).status, Status::failed);
+  // From 1e-4 m on it is answered, and right (the same pose, no tie broken).
+  const DistanceResult thick =
+      gjk->distance(make({0, 0, 0}, {1, 0, 0}, 5e-5), make({0.5, 1, 0}, {0.5, 1, 0}, 5e-5));
+  ASSERT_EQ(thick.status, Status::ok);
+  EXPECT_NEAR(thick.distance_m, 1.0 - 1e-4, 5e-3);
 }
 
 }  // namespace

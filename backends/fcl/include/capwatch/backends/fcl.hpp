@@ -29,6 +29,8 @@ FclCapsuleFrame to_fcl_capsule(const Capsule& c);
 /// junction).
 /// There FCL's EPA, which has no iteration limit, does unbounded work. Such a pair overlaps by at
 /// least 0.99 of the summed radii (or touches, both radii zero): failed is contact to the watchdog.
+/// Also a pair whose radii sum to less than 1e-4 m (bare segments): there FCL's GJK can stop at a
+/// tie of a segment's support function and over-estimate with status ok (fcl.cpp).
 bool fcl_gjk_declines(const Capsule& a, const Capsule& b);
 
 /// Registers `fcl` and `fcl-gjk`.
