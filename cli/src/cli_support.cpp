@@ -23,7 +23,14 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
                                 po::value<std::vector<std::string>>()->multitoken(), "");
     po::positional_options_description positional;
     positional.add("capwatch-positional", -1);
-    po::store(po::command_line_parser(args).options(all).positional(positional).run(), vm);
+    // No abbreviations: a flag is spelt in full (Boost would take --back for --backend, and a
+    // prefix of two flags for the one it happens to match).
+    po::store(po::command_line_parser(args)
+                  .options(all)
+                  .positional(positional)
+                  .style(command_line_style())
+                  .run(),
+              vm);
     if (vm.count("capwatch-positional")) {
       throw InputError("options", "unexpected argument " +
                                       quoted_excerpt(vm["capwatch-positional"]

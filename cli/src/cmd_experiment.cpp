@@ -47,7 +47,12 @@ int cmd_merge(const std::vector<std::string>& args, Io io) {
     po::variables_map vm;
     check_command_line(args);
     try {
-      po::store(po::command_line_parser(args).options(desc).positional(positional).run(), vm);
+      po::store(po::command_line_parser(args)
+                    .options(desc)
+                    .positional(positional)
+                    .style(command_line_style())
+                    .run(),
+                vm);
       if (vm.count("help")) {
         io.out << usage << "\n\n" << desc << "\n";
         return kExitOk;

@@ -3,6 +3,8 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 
+#include <boost/program_options/cmdline.hpp>
+
 #include <charconv>
 #include <cmath>
 #include <string>
@@ -109,6 +111,11 @@ std::string options_error_message(std::string_view message) {
   std::string m = escape_nonprintable(message.substr(0, kMaxChars));
   if (message.size() > kMaxChars) m += "... (" + std::to_string(message.size()) + " bytes)";
   return m;
+}
+
+int command_line_style() {
+  namespace style = boost::program_options::command_line_style;
+  return style::default_style & ~style::allow_guessing;
 }
 
 void throw_options_error(std::string_view message) {

@@ -317,12 +317,30 @@ po::variables_map parse_command_line(const std::vector<std::string>& args) {
   for (const ConfigKey& k : experiment_config_keys()) {
     desc.add_options()(k.name, po::value<std::string>(), k.help);
   }
+  // Plain arguments are collected and refused by name; flags are spelt in full (no guessing of
+  // --experiment.nam for --experiment.name).
+  desc.add_options()("capwatch-positional", po::value<std::vector<std::string>>()->multitoken(),
+                     "");
+  po::positional_options_description positional;
+  positional.add("capwatch-positional", -1);
   po::variables_map cmdline;
   check_command_line(args);
   try {
-    po::store(po::command_line_parser(args).options(desc).run(), cmdline);
+    po::store(po::command_line_parser(args)
+                  .options(desc)
+                  .positional(positional)
+                  .style(command_line_style())
+                  .run(),
+              cmdline);
   } catch (const po::error& e) {
     throw_options_error(e.what());
+  }
+  if (cmdline.count("capwatch-positional")) {
+    throw InputError("options", "unexpected argument " +
+                                    quoted_excerpt(cmdline["capwatch-positional"]
+                                                       .as<std::vector<std::string>>()
+                                                       .front()) +
+                                    " (every value belongs to a --flag)");
   }
   return cmdline;
 }

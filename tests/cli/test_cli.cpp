@@ -345,6 +345,27 @@ TEST(Cli, ArgumentsHoldingOptionPlaceholdersAreRefusedNotLoopedOn) {
   EXPECT_LT(long_option.err.size(), 400u) << long_option.err;
 }
 
+// Proves that a flag is spelt in full in every parser (the commands', the experiment's, merge's):
+// Boost took an abbreviation for the one flag it matched (--back for --backend, --experiment.nam
+// for --experiment.name, --pairs.c for --pairs.count), and the experiment dropped a stray plain
+// argument; each is now exit 2 with one line naming it.
+TEST(Cli, AbbreviatedFlagsAndStrayArgumentsAreRefused) {
+  const std::string config = std::string(CAPWATCH_SOURCE_DIR) + "/data/experiments/quick.ini";
+  const std::vector<std::pair<std::vector<std::string>, std::string>> calls = {
+      {{"pair", "--back", "exact", "--a", "0,0,0,1,0,0,1", "--b", "0,0,3,1,0,3,1"}, "--back"},
+      {{"experiment", "--config", config, "--experiment.nam", "x"}, "--experiment.nam"},
+      {{"experiment", "--config", config, "--pairs.c", "5"}, "--pairs.c"},
+      {{"experiment", "--config", config, "stray"}, "unexpected argument 'stray'"},
+      {{"merge", "--o", "out", "a", "b"}, "--o"},
+  };
+  for (const auto& [args, needle] : calls) {
+    const CliRun r = cli_run(args);
+    EXPECT_EQ(r.rc, 2) << args[0] << " " << needle << ": " << r.err;
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+  }
+}
+
 TEST(Cli, HelpExplainsEveryCommand) {
   CliRun r = cli_run({"--help"});
   EXPECT_EQ(r.rc, 0);

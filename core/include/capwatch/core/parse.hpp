@@ -38,6 +38,11 @@ std::string_view trim(std::string_view text);
 /// it again. Every argv parser (the CLI's parse_options, the experiment's flags) calls this first.
 void check_command_line(const std::vector<std::string>& args);
 
+/// The Boost.Program_options style of every argv parser (its command_line_style bits): the default
+/// without allow_guessing, so that a flag is spelt in full (Boost would take --back for
+/// --backend, and --experiment.nam for --experiment.name).
+int command_line_style();
+
 /// A Boost.Program_options error message made fit for one line: the library quotes whole arguments,
 /// so the message is cut at 200 characters and escaped like quoted input (quoted_excerpt).
 std::string options_error_message(std::string_view message);
