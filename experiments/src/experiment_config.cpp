@@ -392,6 +392,23 @@ void resolve_cell(const Resolver& r, const std::string& path, ExperimentConfig& 
     if (r.from_file("cell.file") && std::filesystem::path(file).is_relative()) {
       resolved = (std::filesystem::path(path).parent_path() / file).lexically_normal().string();
     }
+    // The rows name a cell by its file's stem: two entries that are one file (by another path)
+    // or two files of one stem would be run twice, or could not be told apart in the tables.
+    const std::string stem = std::filesystem::path(resolved).stem().string();
+    for (const std::string& other : c.axes.cell_files) {
+      std::error_code ec;
+      if (std::filesystem::equivalent(other, resolved, ec) ||
+          std::filesystem::path(other).lexically_normal() ==
+              std::filesystem::path(resolved).lexically_normal()) {
+        r.fail("cell.file", quoted_excerpt(file) + " is listed twice (as " +
+                                quoted_excerpt(other) + ")");
+      }
+      if (std::filesystem::path(other).stem().string() == stem) {
+        r.fail("cell.file", quoted_excerpt(file) + " and " + quoted_excerpt(other) +
+                                " have one name, '" + stem +
+                                "', which the rows name a cell by: rename one");
+      }
+    }
     c.axes.cell_files.push_back(resolved);
   }
   c.cell_file = c.axes.cell_files.empty() ? std::string() : c.axes.cell_files.front();

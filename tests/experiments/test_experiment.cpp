@@ -119,6 +119,20 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
   EXPECT_EQ(error_of({"--config", empty}),
             empty + ":4: watchdog.criteria: is empty; the watchdog metric needs backends, criteria "
                     "and skip policies");
+  // The cell axis names a cell by its file's stem: one file by two paths, or two files of one
+  // stem, are refused at the key (they ran twice, or pooled in the tables as one cell).
+  const std::string cells = std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/";
+  std::filesystem::create_directories(dir.path("alt"));
+  std::filesystem::copy_file(cells + "two_irb120.ini", dir.path("alt/two_irb120.ini"));
+  const std::string same_path = cells + "two_irb120.ini," + cells + "../cells/two_irb120.ini";
+  std::string twice = error_of({"--config", good, "--cell.file", same_path});
+  EXPECT_EQ(twice.rfind("--cell.file: '" + cells + "../cells/two_irb120.ini' is listed twice", 0), 0u)
+      << twice;
+  twice = error_of({"--config", good, "--cell.file",
+                    cells + "two_irb120.ini," + dir.path("alt/two_irb120.ini")});
+  EXPECT_NE(twice.find("have one name, 'two_irb120', which the rows name a cell by"),
+            std::string::npos)
+      << twice;
   // The name is the default output folder under results/: one folder name, nothing that leaves it.
   for (const std::string name : {"../../../tmp/evil", "/tmp/evil", "..", "a b"}) {
     EXPECT_EQ(error_of({"--config", good, "--experiment.name", name}),
