@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
 """Plots.SensitivityTablesAndFigures: runs a tiny grid of axes (two link-6 models x two periods x
-two kappa limits x two safety distances, one trajectory each) through `capwatch experiment`, then
-plots/sensitivity.py on it, and checks the markdown's tables cover every combination (a streak row
-per model x period x kappa x bias, a watchdog row per model x bias x S x period x kappa x backend x
-criterion) and that both figures are non-empty PNGs. Exit 77 (CTest SKIP_RETURN_CODE) when
+two kappa limits x two safety distances, one trajectory each, two skip policies) through `capwatch
+experiment`, then plots/sensitivity.py on it, and checks the markdown's tables cover every
+combination (a streak row per model x period x kappa x bias, a watchdog row per model x bias x S x
+period x kappa x backend x criterion x skip policy, the policy in a column of its own, so that
+rows of two policies are never pooled), that a limit which is no power of ten is printed as it is
+(300000, not rounded to 1e5), that the header names the run's policies, and that both figures are
+non-empty PNGs. Exit 77 (CTest SKIP_RETURN_CODE) when
 matplotlib or numpy is not installed.
 
 usage: test_sensitivity.py CAPWATCH_BINARY SOURCE_DIR
@@ -29,7 +32,7 @@ def main(capwatch, source):
             f.write(f"""[experiment]
 name = grid
 backends = paper,exact
-kappa_max = 1e2,1e6
+kappa_max = 1e2,3e5
 [cell]
 file = {source}/data/cells/two_irb120.ini,{source}/data/cells/two_irb120_tool.ini
 never_close_samples = 0
@@ -42,6 +45,7 @@ duration_s = 0.3
 period_s = 0.004,0.05
 [watchdog]
 criteria = paper
+skip_policies = previous,stop
 safety_m = 0,0.05
 ground_truth_substeps = 1
 [metrics]
@@ -58,9 +62,19 @@ names = conditioning,watchdog
         streak_rows = [l for l in lines if l.startswith("| flange point |") or l.startswith("| tool segment |")]
         watchdog_rows = [l for l in streak_rows if l.count("|") > 13]
         streak_rows = [l for l in streak_rows if l.count("|") <= 13]
-        if len(streak_rows) != 2 * 2 * 2 * 1 or len(watchdog_rows) != 2 * 1 * 2 * 2 * 2 * 2 * 1:
-            print(f"expected 8 streak rows and 32 watchdog rows, got {len(streak_rows)} and "
+        if len(streak_rows) != 2 * 2 * 2 * 1 or len(watchdog_rows) != 2 * 1 * 2 * 2 * 2 * 2 * 1 * 2:
+            print(f"expected 8 streak rows and 64 watchdog rows, got {len(streak_rows)} and "
                   f"{len(watchdog_rows)}")
+            return 1
+        for policy in ("previous", "stop"):
+            if sum(1 for l in watchdog_rows if f"| {policy} |" in l) != 32:
+                print(f"expected 32 watchdog rows of skip policy {policy}")
+                return 1
+        if not any("| 300000 |" in l for l in streak_rows):
+            print("the limit 3e5 is not printed as 300000")
+            return 1
+        if not any("skip policies `previous` and `stop`" in l for l in lines):
+            print("the header does not name the run's skip policies")
             return 1
         if not any(l.endswith("| moving pairs only |") or l.endswith("| fails |") for l in streak_rows
                    if l.startswith("| flange point |")):
