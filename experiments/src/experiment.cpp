@@ -703,11 +703,15 @@ void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry
   std::string header = "# capwatch experiment: resolved config (file, then flags)\n";
   header += "# git revision: " + build.git_revision + "\n";
   header += "# compiler: " + build.compiler + "; flags: " + build.compiler_flags + " (" + build.build_type + ")\n";
+  // Every backend the run uses: the sweeps' and the watchdog metric's.
   header += "# backends:";
+  const auto used = [&c](const std::string& name) {
+    return std::find(c.backends.begin(), c.backends.end(), name) != c.backends.end() ||
+           (c.metric_watchdog && std::find(c.watchdog_backends.begin(), c.watchdog_backends.end(),
+                                           name) != c.watchdog_backends.end());
+  };
   for (const BackendInfo& info : registry.list()) {
-    if (std::find(c.backends.begin(), c.backends.end(), info.name) != c.backends.end()) {
-      header += " " + info.name + " (" + info.library + " " + info.version + ");";
-    }
+    if (used(info.name)) header += " " + info.name + " (" + info.library + " " + info.version + ");";
   }
   write_file(dir / "config.ini", header + "\n" + c.resolved_text);
 }

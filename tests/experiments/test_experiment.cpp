@@ -611,6 +611,13 @@ TEST(Experiment, ReportsCarryProvenanceAndThePairCounts) {
   EXPECT_NE(tables.find("| all | 66 |"), std::string::npos);
   EXPECT_NE(slurp(dir.path("o/config.ini")).find("# git revision: "), std::string::npos);
   EXPECT_NE(slurp(dir.path("o/timing.md")).find("| paper |"), std::string::npos);
+  // The library versions are of every backend the run used: a watchdog-only backend too.
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("w"), "--watchdog.backends",
+                     "paper,reference"}).rc, 0);
+  const std::string config = slurp(dir.path("w/config.ini"));
+  const std::string versions = config.substr(config.find("# backends:"));
+  EXPECT_NE(versions.find(" reference ("), std::string::npos) << versions.substr(0, 200);
+  EXPECT_NE(versions.find(" exact ("), std::string::npos) << versions.substr(0, 200);
 }
 
 // The lines of a CSV file split at commas (the experiment's files quote nothing).
