@@ -153,9 +153,13 @@ def markdown(results, out_path, streaks, watchdog, revision, run, parser):
     L.append("```sh\n./build/cli/capwatch experiment --config data/experiments/sensitivity.ini --threads 2 "
              "--force --out results/sensitivity\n/usr/bin/python3 plots/sensitivity.py results/sensitivity "
              "--figures docs/figures --markdown docs/results/sensitivity.md\n```\n")
-    L.append(f"revision: {revision}; wall time of the run: {float(run.get('sweep_s', 'nan')):.0f} s "
-             f"(`sweep_s`, threads {run.get('threads', '?')}, shard {run.get('shard', '?')}, host "
-             f"{run.get('host', '?')})\n")
+    if "sweep_s" in run:
+        L.append(f"revision: {revision}; wall time of the run: {float(run['sweep_s']):.0f} s "
+                 f"(`sweep_s`, threads {run.get('threads', '?')}, shard {run.get('shard', '?')}, host "
+                 f"{run.get('host', '?')})\n")
+    else:  # a merge of shards: each shard's run.txt has its own time
+        L.append(f"revision: {revision}; wall time: not recorded in this folder (a merge of shards; "
+                 "each shard's run.txt has its own)\n")
     L.append(f"Full factorial: {len(cells)} link-6 models × {len(periods)} periods × {len(kappas)} κ "
              f"limits × {len(biases)} shared biases × {len(safeties)} safety distances S; "
              f"{trajectories} trajectories of {duration} s per (model, period, bias), the same seeds "
