@@ -27,6 +27,12 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
 MODEL_NAMES = {"two_irb120": "flange point", "two_irb120_tool": "tool segment"}
+# What the header says of each shipped cell (a cell of another name is named by its file).
+MODEL_TEXT = {
+    "two_irb120": "*flange point*: `data/cells/two_irb120.ini` (link 6 a sphere at the flange)",
+    "two_irb120_tool": "*tool segment*: `data/cells/two_irb120_tool.ini` (link 6 a 0.1 m segment "
+                       "along the approach axis)",
+}
 # The paper's own watchdog: its solver and its criterion.
 PAPER_WATCHDOG = ("paper", "paper")
 
@@ -49,11 +55,12 @@ def ms(period):
 
 
 def kap(k):
-    """A kappa limit as written in the tables: 1eN for a power of ten, else its %g form."""
+    """A kappa limit as written in the tables: 1eN for a power of ten, else as the CSV writes it
+    (the shortest text that reads back as the same double: no rounding to a look-alike)."""
     v = num(k)
     if v > 0 and 10.0 ** round(math.log10(v)) == v:
         return f"1e{round(math.log10(v))}"
-    return f"{v:g}"
+    return k
 
 
 def word_list(items):
@@ -143,9 +150,14 @@ def markdown(results, out_path, streaks, watchdog, revision, run, parser):
     skip_policy = "previous" if "previous" in policies else policies[0]
     trajectories = parser.get("trajectories", "count", fallback="?")
     duration = parser.get("trajectories", "duration_s", fallback="?")
-    backends = parser.get("watchdog", "backends", fallback="?").split(",")
-    criteria = parser.get("watchdog", "criteria", fallback="?").split(",")
-    response = parser.get("watchdog", "response_time_s", fallback="?")
+    # What the rows hold, in the config's order where it has one.
+    def in_rows(column, listed):
+        present = {r[column] for r in watchdog}
+        order = [x.strip() for x in listed.split(",")]
+        return [x for x in order if x in present] + sorted(present - set(order))
+    backends = in_rows("backend", parser.get("watchdog", "backends", fallback=""))
+    criteria = in_rows("criterion", parser.get("watchdog", "criteria", fallback=""))
+    response = parser.get("watchdog", "response_time_s", fallback="nan")
     groups, skips = streak_table(streaks, watchdog, skip_policy)
     L = []
     L.append("# Sensitivity of the paper's claims: kappa limit, period, link-6 model, bias, S\n")
@@ -166,9 +178,8 @@ def markdown(results, out_path, streaks, watchdog, revision, run, parser):
              "in every set (the same motions sampled at each period, as far as the generator's "
              f"waypoints do not depend on it); watchdogs {word_list(backends)} × criteria "
              f"{word_list(criteria)}, skip polic{'y' if len(policies) == 1 else 'ies'} "
-             f"{word_list(policies)}, t_r = {num(response):g} s. *flange point*: "
-             "`data/cells/two_irb120.ini` (link 6 a sphere at the flange); *tool segment*: "
-             "`data/cells/two_irb120_tool.ini` (link 6 a 0.1 m segment along the approach axis).\n")
+             f"{word_list(policies)}, t_r = {num(response):g} s. " +
+             "; ".join(MODEL_TEXT.get(c, f"`{c}`: a cell file of that name") for c in cells) + ".\n")
 
     L.append("## Streaks above the κ limit (the paper: bad conditioning only within one timestamp)\n")
     L.append("SI units. *moving*: streaks of pairs of two links of non-zero length; *one cycle*: those "

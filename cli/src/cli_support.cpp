@@ -32,11 +32,7 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
                   .run(),
               vm);
     if (vm.count("capwatch-positional")) {
-      throw InputError("options", "unexpected argument " +
-                                      quoted_excerpt(vm["capwatch-positional"]
-                                                         .as<std::vector<std::string>>()
-                                                         .front()) +
-                                      " (every value belongs to a --flag)");
+      throw_unexpected_argument(vm["capwatch-positional"].as<std::vector<std::string>>().front());
     }
     if (vm.count("help")) {
       io.out << usage << "\n\n" << desc << "\n";

@@ -118,6 +118,11 @@ int command_line_style() {
   return style::default_style & ~style::allow_guessing;
 }
 
+void throw_unexpected_argument(const std::string& argument) {
+  throw InputError("options", "unexpected argument " + quoted_excerpt(argument) +
+                                  " (every value belongs to a --flag)");
+}
+
 void throw_options_error(std::string_view message) {
   throw InputError("options", options_error_message(message));
 }

@@ -280,7 +280,7 @@ std::string experiment_usage() {
         "                  out of the files above, so that shards merge into one run exactly\n"
         "  manifest.csv    bytes, lines and FNV-1a checksum of every file (checked by merge)\n"
         "The folder is written as <out>.tmp-<pid> and renamed into place when complete, under\n"
-        "the lock <out>.lock: a second writer exits 2, an error leaves <out> as it was, and only\n"
+        "the lock <out>.capwatch-lock: a second writer exits 2, an error leaves <out> as it was, and only\n"
         "an empty folder or an earlier results folder is replaced. A write error (disk full)\n"
         "exits 1.\n"
         "Config files are INI: [section] headers, key = value, '#' comments. Every key is also a\n"
@@ -336,11 +336,7 @@ po::variables_map parse_command_line(const std::vector<std::string>& args) {
     throw_options_error(e.what());
   }
   if (cmdline.count("capwatch-positional")) {
-    throw InputError("options", "unexpected argument " +
-                                    quoted_excerpt(cmdline["capwatch-positional"]
-                                                       .as<std::vector<std::string>>()
-                                                       .front()) +
-                                    " (every value belongs to a --flag)");
+    throw_unexpected_argument(cmdline["capwatch-positional"].as<std::vector<std::string>>().front());
   }
   return cmdline;
 }

@@ -124,6 +124,7 @@ const std::map<std::pair<std::string, std::string>, Deviation> kDeviations{
     {{"paper", "zero_length_vs_segment"}, gives({Status::degenerate}, kZeroLength)},
     {{"paper", "zero_length_vs_zero_length"}, gives({Status::degenerate}, kZeroLength)},
     {{"paper", "bare_point_over_midpoint"}, gives({Status::degenerate}, kZeroLength)},
+    {{"paper", "thin_point_over_midpoint"}, gives({Status::degenerate}, kZeroLength)},
     {{"fcl-gjk", "bare_point_over_midpoint"}, gives({Status::failed}, kFclGjkBareDeclined)},
     {{"fcl-gjk", "bare_segment_over_midpoint"}, gives({Status::failed}, kFclGjkBareDeclined)},
     {{"fcl-gjk", "endpoint_to_interior_lines_meet_outside"},
@@ -304,6 +305,10 @@ std::vector<KnownAnswer> known_answers() {
   // function ties between its ends: a point, and a segment perpendicular to a.
   k.push_back({"bare_point_over_midpoint", make({0, 0, 0}, {1, 0, 0}, 0.0),
                make({0.5, 1, 0}, {0.5, 1, 0}, 0.0), 1.0, false, Vector3d(0.5, 0, 0),
+               Vector3d(0.5, 1, 0)});
+  // The same tie just above fcl-gjk's bound for bare segments: answered, within its tolerance.
+  k.push_back({"thin_point_over_midpoint", make({0, 0, 0}, {1, 0, 0}, 5e-4),
+               make({0.5, 1, 0}, {0.5, 1, 0}, 5e-4), 1.0 - 1e-3, false, Vector3d(0.5, 0, 0),
                Vector3d(0.5, 1, 0)});
   k.push_back({"bare_segment_over_midpoint", make({0, 0, 0}, {1, 0, 0}, 0.0),
                make({0.5, 1, 0}, {0.5, 1.5, 0}, 0.0), 1.0, false, Vector3d(0.5, 0, 0),

@@ -80,6 +80,27 @@ names = conditioning,watchdog
                    if l.startswith("| flange point |")):
             print("the flange-point model's degenerate link-6 streaks are missing")
             return 1
+        # The same grid as two shards, merged: the same rows, and a header that says the wall
+        # time is not recorded in a merged folder (it said "nan s").
+        shards = []
+        for i in (0, 1):
+            shards.append(os.path.join(tmp, f"s{i}"))
+            subprocess.run([capwatch, "experiment", "--config", config, "--out", shards[-1],
+                            "--shard", f"{i}/2"], check=True, stdout=subprocess.DEVNULL)
+        merged = os.path.join(tmp, "merged")
+        subprocess.run([capwatch, "merge", *shards, "--out", merged], check=True,
+                       stdout=subprocess.DEVNULL)
+        md2 = os.path.join(tmp, "merged.md")
+        subprocess.run([sys.executable, os.path.join(source, "plots", "sensitivity.py"), merged,
+                        "--figures", os.path.join(tmp, "figures2"), "--markdown", md2], check=True)
+        with open(md2) as f:
+            merged_lines = f.read().splitlines()
+        if not any("wall time: not recorded in this folder (a merge of shards" in l for l in merged_lines):
+            print("the merged folder's header does not say that its wall time is not recorded")
+            return 1
+        if [l for l in merged_lines if l.startswith("| ")] != [l for l in lines if l.startswith("| ")]:
+            print("the merged folder's tables differ from the single run's")
+            return 1
         for name in ("kappa_time_models.png", "sensitivity_verdicts.png"):
             path = os.path.join(figures, name)
             with open(path, "rb") as png:

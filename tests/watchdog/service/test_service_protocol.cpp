@@ -579,7 +579,8 @@ TEST_F(ServiceProtocol, TimeTheTransportSpentAfterALineCountsInTheNextCyclesDeci
   // on_served: the transport reports its clock after it served a line (a send or a log write
   // that blocked). Two cycles read at one instant, instant evaluations, stale_after 5 ms: with
   // 6 ms reported served between them, the second cycle is decided 6 ms after its states were
-  // read, so it is stale, not GO (before on_served only evaluations counted, and it was GO).
+  // read, so it is stale, not GO (before on_served only evaluations counted, and it was GO); a
+  // later report of an earlier time does not take that back.
   FakeEvaluator e;
   Recorder r;
   ServiceConfig config;
@@ -595,13 +596,12 @@ TEST_F(ServiceProtocol, TimeTheTransportSpentAfterALineCountsInTheNextCyclesDeci
   ASSERT_EQ(r.broadcast().back(), "GO 0.008");
   ASSERT_EQ(s.counters().go, 1u);
   s.on_served(now + 6ms);  // the thread then spent 6 ms on that cycle's line
+  s.on_served(now - 1s);   // a report of an earlier time never moves the decision time back
   s.on_line(kR1, "r1 3 0.012 0 0 0 0 0 0", now);  // read with the last one, at the same instant
   s.on_line(kR2, "r2 3 0.012 0 0 0 0 0 0", now);
   EXPECT_EQ(s.counters().go, 1u);
   EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
   EXPECT_TRUE(s.stopped());
-  // A report of an earlier time never moves the decision time back.
-  s.on_served(now - 1s);
 }
 
 TEST_F(ServiceProtocol, ARobotsSilenceCountsFromItsLastAcceptedStateOrItsBind) {

@@ -48,5 +48,8 @@ int command_line_style();
 std::string options_error_message(std::string_view message);
 /// Throws InputError("options", options_error_message(message)).
 [[noreturn]] void throw_options_error(std::string_view message);
+/// Throws the InputError of a plain argument where only --flags are taken (every argv parser
+/// collects plain arguments into a hidden option and refuses the first by name).
+[[noreturn]] void throw_unexpected_argument(const std::string& argument);
 
 }  // namespace capwatch
