@@ -152,9 +152,46 @@ constexpr const char* kAccuracyNote =
     "distance > 0, or !intersects for boolean backends; an unanswered pair is a contact) with the "
     "reference beyond the tolerance. Unanswered pairs (paper skips, libccd) have no error.";
 
+// `value` is one of `allowed`, else an InputError at the row's line naming the column.
+void expect_one_of(const Csv& t, std::size_t r, std::size_t col, const std::vector<std::string>& allowed) {
+  const std::string& v = t.rows[r][col];
+  if (std::find(allowed.begin(), allowed.end(), v) != allowed.end()) return;
+  std::string known;
+  for (const auto& a : allowed) known += (known.empty() ? "" : ", ") + a;
+  throw InputError(t.source, t.lines[r], t.header[col],
+                   "unexpected value " + quoted_excerpt(v) + " (expected one of: " + known + ")");
+}
+
+// Every row of watchdog.csv is one the runner could have written for this config: a listed
+// backend, criterion and skip policy, flags 0 or 1, an outcome whose contact time agrees with it
+// (none for no_contact, a finite one for every other class). A row outside that would otherwise be
+// passed over (an unlisted backend) or counted as something it is not.
+void check_watchdog_rows(const ExperimentConfig& c, const Csv& w) {
+  const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
+                    w_p = w.column("skip_policy"), w_outcome = w.column("outcome"),
+                    w_false = w.column("false_stop"), w_in_time = w.column("stopped_in_time"),
+                    w_contact = w.column("first_contact_t_s");
+  for (std::size_t r = 0; r < w.rows.size(); ++r) {
+    expect_one_of(w, r, w_b, c.watchdog_backends);
+    expect_one_of(w, r, w_c, c.criteria);
+    expect_one_of(w, r, w_p, c.skip_policies);
+    expect_one_of(w, r, w_false, {"0", "1"});
+    expect_one_of(w, r, w_in_time, {"0", "1"});
+    const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
+    const double contact = w.number(r, w_contact);
+    if (outcome && *outcome != Outcome::unjudged &&
+        (*outcome == Outcome::no_contact) != std::isnan(contact)) {
+      throw InputError(w.source, w.lines[r], "outcome",
+                       quoted_excerpt(w.rows[r][w_outcome]) + " disagrees with first_contact_t_s " +
+                           quoted_excerpt(w.rows[r][w_contact]));
+    }
+  }
+}
+
 // Watchdog outcomes per backend x criterion x skip policy, from the one classification that the
 // runs wrote into watchdog.csv's `outcome` column.
 Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
+  check_watchdog_rows(c, w);
   const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
                     w_p = w.column("skip_policy"), w_outcome = w.column("outcome"),
                     w_lead = w.column("lead_time_s"), w_false = w.column("false_stop"),
@@ -246,7 +283,29 @@ struct DistanceGroups {
   bool has_paper = false;
 };
 
+// Every row of distances.csv has, per backend, a status the runner writes (a Status, or not_run)
+// and a clear flag of 0 or 1: an unknown status would count as a paper skip, a bad flag as a
+// verdict.
+void check_distance_rows(const ExperimentConfig& c, const Csv& d) {
+  std::vector<std::size_t> c_status, c_clear;
+  for (const auto& b : c.backends) {
+    c_status.push_back(d.column(b + ":status"));
+    c_clear.push_back(d.column(b + ":clear"));
+  }
+  for (std::size_t r = 0; r < d.rows.size(); ++r) {
+    for (std::size_t b = 0; b < c.backends.size(); ++b) {
+      const std::string& status = d.rows[r][c_status[b]];
+      if (status != "not_run" && !status_from_string(status)) {
+        throw InputError(d.source, d.lines[r], d.header[c_status[b]],
+                         "unknown status " + quoted_excerpt(status));
+      }
+      expect_one_of(d, r, c_clear[b], {"0", "1"});
+    }
+  }
+}
+
 DistanceGroups group_distances(const ExperimentConfig& c, const Csv& d) {
+  check_distance_rows(c, d);
   const double tol = c.tolerance_m;
   const std::size_t c_sweep = d.column("sweep"), c_group = d.column("group"), c_case = d.column("case"),
                     c_ksi = d.column("kappa_si"), c_kmm = d.column("kappa_mm"),
@@ -543,7 +602,7 @@ struct ShardSet {
 };
 
 // Every shard must come from the same config and build, and the shards i/N must be complete.
-ShardSet check_shards(const std::vector<std::string>& dirs) {
+ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& registry) {
   ShardSet set;
   std::size_t shard_count = 0;
   std::set<std::size_t> seen;
@@ -566,9 +625,14 @@ ShardSet check_shards(const std::vector<std::string>& dirs) {
     std::string line;
     std::getline(run, line);
     std::size_t i = 0, n = 0;
-    if (std::sscanf(line.c_str(), "shard = %zu/%zu", &i, &n) != 2 || n == 0) {
-      throw InputError((dir / "run.txt").string(), 1, "shard", "expected 'shard = i/N'");
+    if (std::sscanf(line.c_str(), "shard = %zu/%zu", &i, &n) != 2 || n == 0 || i >= n) {
+      throw InputError((dir / "run.txt").string(), 1, "shard", "expected 'shard = i/N', i < N");
     }
+    // The rows as this shard's run could have written them, named in the shard's own files (the
+    // report reads them again, merged, from the temporary output).
+    const ExperimentConfig c = read_config(dir, registry);
+    check_distance_rows(c, read_csv(dir / "distances.csv"));
+    if (c.metric_watchdog) check_watchdog_rows(c, read_csv(dir / "watchdog.csv"));
     if (shard_count == 0) shard_count = n;
     if (n != shard_count) {
       throw InputError((dir / "run.txt").string(), 1, "shard",
@@ -588,7 +652,12 @@ ShardSet check_shards(const std::vector<std::string>& dirs) {
 // Rows are ordered by their leading id, so the merge of shards equals the single run.
 void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs::path& out) {
   std::string header;
-  std::vector<std::pair<unsigned long long, std::string>> rows;
+  struct Row {
+    unsigned long long id;
+    std::string text;
+    std::string source;  // the shard's file and line, for a row given twice
+  };
+  std::vector<Row> rows;
   for (const auto& d : dirs) {
     const fs::path path = fs::path(d) / name;
     std::istringstream in(read_text(path));
@@ -602,17 +671,18 @@ void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs:
       if (line.empty()) continue;
       const std::size_t comma = line.find(',');
       const long id = parse_long(std::string_view(line).substr(0, comma), {path.string(), n, "row"});
-      rows.emplace_back(static_cast<unsigned long long>(id), std::move(line));
+      rows.push_back({static_cast<unsigned long long>(id), std::move(line),
+                      path.string() + ":" + std::to_string(n)});
     }
   }
-  std::sort(rows.begin(), rows.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.id < b.id; });
   std::string body = header + "\n";
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    if (i > 0 && rows[i].first == rows[i - 1].first) {
-      throw InputError(name, 0, "row", "row " + std::to_string(rows[i].first) + " appears twice");
+    if (i > 0 && rows[i].id == rows[i - 1].id) {
+      throw InputError(rows[i].source, "row " + std::to_string(rows[i].id) +
+                                           " appears twice (also at " + rows[i - 1].source + ")");
     }
-    body += rows[i].second + "\n";
+    body += rows[i].text + "\n";
   }
   write_text(out / name, body);
 }
@@ -622,7 +692,7 @@ void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs:
 void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
                    const Registry& registry) {
   if (dirs.empty()) throw InputError("merge", "no input folders");
-  const ShardSet shards = check_shards(dirs);
+  const ShardSet shards = check_shards(dirs, registry);
   OutputFolder folder(out_text, "--out");
   const fs::path out(folder.path());
 

@@ -553,6 +553,89 @@ TEST(Experiment, OutIntoAFolderOfOtherFilesIsRefused) {
   EXPECT_EQ(slurp(mine), "keep\n");
 }
 
+std::vector<std::vector<std::string>> csv_rows(const std::string& path);  // below
+
+// Rewrites dir/manifest.csv for the files it lists as they are now: a shard edited on purpose,
+// whose manifest no longer tells.
+void rewrite_manifest(const std::string& dir) {
+  std::ifstream in(dir + "/manifest.csv");
+  std::string line, out;
+  std::getline(in, line);
+  out = line + "\n";
+  while (std::getline(in, line)) {
+    const std::string name = line.substr(0, line.find(','));
+    const std::string bytes = slurp(dir + "/" + name);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a64(bytes)));
+    out += name + "," + std::to_string(bytes.size()) + "," +
+           std::to_string(std::count(bytes.begin(), bytes.end(), '\n')) + "," + hex + "\n";
+  }
+  std::ofstream(dir + "/manifest.csv", std::ios::binary | std::ios::trunc) << out;
+}
+
+TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
+  // Proves that merge does not take a shard's rows on its manifest's word: values the runner
+  // never writes (an unknown status, a clear flag of 7, an unlisted backend, an in_time outcome
+  // without a contact, shard 5 of 2) are exit 2 naming the shard's own file, line and column,
+  // even when the manifest was rewritten to match; before, an unknown status counted as a paper
+  // skip and a row of an unlisted backend was silently left out of the tables.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  for (const char* s : {"0/2", "1/2"}) {
+    ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path(std::string("s") + s[0]),
+                       "--shard", s}).rc, 0);
+  }
+  // `file` of shard 1 with the first `from` after its header replaced by `to`.
+  struct Edit {
+    std::string file, from, to, expect;
+  };
+  const std::vector<Edit> edits{
+      {"distances.csv", ",ok,", ",bogus,", "distances.csv:2: paper:status: unknown status 'bogus'"},
+      {"distances.csv", ",ok,1,", ",ok,7,", ":clear: unexpected value '7' (expected one of: 0, 1)"},
+      {"watchdog.csv", ",paper,paper,", ",nope,paper,", "watchdog.csv:2: backend: unexpected value 'nope'"},
+      {"run.txt", "shard = 1/2", "shard = 5/2", "run.txt:1: shard: expected 'shard = i/N', i < N"},
+  };
+  for (const Edit& e : edits) {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    std::string text = slurp(dir.path("bad/" + e.file));
+    const std::size_t at = text.find(e.from, e.file == "run.txt" ? 0 : text.find('\n'));
+    ASSERT_NE(at, std::string::npos) << e.from;
+    text.replace(at, e.from.size(), e.to);
+    std::ofstream(dir.path("bad/" + e.file), std::ios::binary | std::ios::trunc) << text;
+    rewrite_manifest(dir.path("bad"));
+    verify_manifest(dir.path("bad"));  // the manifest agrees: only the rows can tell
+    const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+    EXPECT_EQ(r.rc, 2) << e.to << ": " << r.err;
+    EXPECT_NE(r.err.find(dir.path("bad") + "/"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.path("m")));
+  }
+  // An outcome that disagrees with its contact time: the first row's class swapped between
+  // no_contact and in_time.
+  fs::remove_all(dir.path("bad"));
+  fs::copy(dir.path("s1"), dir.path("bad"));
+  auto table = csv_rows(dir.path("bad/watchdog.csv"));
+  ASSERT_GE(table.size(), 2u);
+  const auto column = static_cast<std::size_t>(
+      std::find(table[0].begin(), table[0].end(), "outcome") - table[0].begin());
+  ASSERT_LT(column, table[0].size());
+  const std::string swapped = table[1][column] == "no_contact" ? "in_time" : "no_contact";
+  table[1][column] = swapped;
+  std::string text;
+  for (const auto& row : table) {
+    for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
+    text += "\n";
+  }
+  std::ofstream(dir.path("bad/watchdog.csv"), std::ios::binary | std::ios::trunc) << text;
+  rewrite_manifest(dir.path("bad"));
+  const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("watchdog.csv:2: outcome: '" + swapped + "' disagrees with first_contact_t_s"),
+            std::string::npos)
+      << r.err;
+}
+
 TEST(Experiment, MergeOfADamagedShardFailsAndLeavesTheOutputUntouched) {
   // Proves merge checks every shard against its manifest: a deleted row, a truncated file and an
   // altered byte (same size and rows, another checksum) each exit 2 naming the file, and the
