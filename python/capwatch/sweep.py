@@ -20,6 +20,7 @@ import capwatch.dask
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python3 -m capwatch.sweep",
+        allow_abbrev=False,  # flags spelt in full, as in every parser of capwatch's CLI
         description="Runs `capwatch experiment --config FILE` as SHARDS Dask tasks (the runner's "
         "--shard i/N) and merges them into OUT, which equals a single run byte for byte except "
         "the timings (latency.csv, timing.*, run.txt).",

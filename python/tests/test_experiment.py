@@ -193,6 +193,11 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
     assert r.returncode == 1
     assert r.stderr.startswith("capwatch.sweep: ") and r.stderr.count("\n") == 1, r.stderr
     assert not (tmp_path / "w").exists() and not (tmp_path / "z").exists()
+    # Flags are spelt in full: --shard is not taken for --shards.
+    r = sweep("--scheduler", cluster.scheduler_address, "--shard", "2", "--out",
+              str(tmp_path / "a"))
+    assert r.returncode == 2 and "--shard" in r.stderr, r.stderr
+    assert not (tmp_path / "a").exists()
     with distributed.Client(cluster) as client:
         with pytest.raises(TypeError):
             capwatch.dask.run_experiment(tiny_config, client, shards=2.5, out=tmp_path / "f")
