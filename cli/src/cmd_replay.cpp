@@ -94,38 +94,6 @@ ReplayOptions replay_options(const po::variables_map& vm) {
 
 namespace {
 
-std::string json_opt(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
-// null when the ground truth cannot tell (an unjudged run).
-std::string json_flag(const std::optional<bool>& v) {
-  return v ? (*v ? "true" : "false") : "null";
-}
-
-}  // namespace
-
-std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const std::string& extra) {
-  std::ostringstream j;
-  j << "{" << extra << "\"first_stop_t\":" << json_opt(s.first_stop_t_s)
-    << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
-    << ",\"lead_time\":" << json_number(s.lead_time_s)
-    << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
-    << ",\"judged_until_t\":" << json_opt(s.judged_until_t_s)
-    << ",\"unjudged_sample\":" << (s.unjudged_sample.empty() ? "null" : json_string(s.unjudged_sample))
-    << ",\"stopped_in_time\":" << json_flag(s.stopped_in_time)
-    << ",\"false_stop\":" << json_flag(s.false_stop)
-    << ",\"warned_in_time\":" << json_flag(s.warned_in_time)
-    << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
-    << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
-    << ",\"stop_cycles\":" << s.stop_cycles << ",\"skipped_pair_cycles\":" << s.skipped_pair_cycles
-    << ",\"escalated_pair_cycles\":" << s.escalated_pair_cycles
-    << ",\"longest_skip_streak\":" << s.longest_skip_streak
-    << ",\"condition_max\":" << json_number(s.condition_max)
-    << ",\"response_time\":" << json_number(o.watchdog.response_time_s)
-    << ",\"safety\":" << json_number(o.watchdog.safety_m) << "}";
-  return j.str();
-}
-
-namespace {
-
 // The keys of an experiment config as --section.key, as `capwatch experiment` takes them (but
 // output.dir: nothing is written there), hidden from trajectory's help.
 po::options_description experiment_key_flags() {
@@ -350,7 +318,8 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
                                 json_string(std::string(to_string(o.watchdog.skip_policy))) +
                                 ",\"trajectory\":" + json_string(traj_path) +
                                 ",\"pairs\":" + std::to_string(w.pairs.size()) + ",";
-      const std::string summary = summary_json(r.summary, o, extra);
+      const std::string summary =
+          summary_json(r.summary, o.watchdog.response_time_s, o.watchdog.safety_m, extra);
       if (folder && k == 0) {
         write_file_atomic(folder->file("cycles.csv"), cycles_csv(r, *w.cell, w.pairs), "--out");
         write_file_atomic(folder->file("summary.json"), summary + "\n", "--out");

@@ -13,8 +13,5 @@ namespace capwatch::cli {
 void add_substeps_flag(po::options_description& d);
 /// The watchdog options (watchdog_options) and --substeps of a replay's flags.
 ReplayOptions replay_options(const po::variables_map& vm);
-/// The summary JSON object `capwatch replay` prints; `extra` is inserted first ("key":value, pairs
-/// each followed by a comma).
-std::string summary_json(const ReplaySummary& s, const ReplayOptions& o, const std::string& extra);
 
 }  // namespace capwatch::cli

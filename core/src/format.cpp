@@ -15,6 +15,12 @@ std::string format_double(double v) {
 
 std::string json_number(double v) { return std::isfinite(v) ? format_double(v) : "null"; }
 
+std::string json_optional(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
+
+std::string json_flag(const std::optional<bool>& v) { return v ? (*v ? "true" : "false") : "null"; }
+
+std::string json_string_or_null(const std::string& s) { return s.empty() ? "null" : json_string(s); }
+
 std::string json_vec3(const Eigen::Vector3d& v) {
   return "[" + json_number(v.x()) + "," + json_number(v.y()) + "," + json_number(v.z()) + "]";
 }

@@ -136,7 +136,8 @@ py::dict replay_py(const PyCell& pc, const py::handle& trajectory, const Watchdo
       ",\"pairs\":" + std::to_string(pc.watched.pairs.size()) + ",";
   py::dict out;
   out["cycles"] = cycles;
-  out["summary_json"] = cli::summary_json(r.summary, o, extra);
+  out["summary_json"] =
+      summary_json(r.summary, o.watchdog.response_time_s, o.watchdog.safety_m, extra);
   return out;
 }
 

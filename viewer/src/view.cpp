@@ -78,8 +78,6 @@ std::string b64(const std::vector<T>& v) {
   return "\"" + base64(v.data(), v.size() * sizeof(T)) + "\"";
 }
 
-std::string json_opt(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
-
 std::string string_array(const std::vector<std::string>& v) {
   std::string s = "[";
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + json_string(v[i]);
@@ -95,20 +93,6 @@ std::string number_array(const std::vector<T>& v) {
   return s + "]";
 }
 
-std::string summary_json(const ReplaySummary& s) {
-  std::ostringstream j;
-  j << "{\"first_stop_t\":" << json_opt(s.first_stop_t_s)
-    << ",\"first_contact_t\":" << json_opt(s.first_contact_t_s)
-    << ",\"lead_time\":" << json_number(s.lead_time_s)
-    << ",\"outcome\":" << json_string(std::string(to_string(s.outcome)))
-    << ",\"judged_until_t\":" << json_opt(s.judged_until_t_s)
-    << ",\"unjudged_sample\":" << (s.unjudged_sample.empty() ? "null" : json_string(s.unjudged_sample))
-    << ",\"false_stop\":" << (s.false_stop ? (*s.false_stop ? "true" : "false") : "null")
-    << ",\"first_stop_reason\":" << json_string(s.first_stop_reason)
-    << ",\"first_stop_pair\":" << json_string(s.first_stop_pair) << ",\"cycles\":" << s.cycles
-    << ",\"stop_cycles\":" << s.stop_cycles << "}";
-  return j.str();
-}
 
 // Replaces every placeholder {{NAME}} of `tpl` once, in order of appearance.
 std::string fill(std::string_view tpl, const std::vector<std::pair<std::string, std::string_view>>& v) {
@@ -286,7 +270,8 @@ std::string view_json(const View& v) {
       << ",\"criterion\":" << json_string(std::string(to_string(run.criterion)))
       << ",\"skip_policy\":" << json_string(std::string(to_string(run.skip_policy)))
       << ",\"response_time\":" << json_number(run.response_time_s)
-      << ",\"safety\":" << json_number(run.safety_m) << ",\"summary\":" << summary_json(run.summary)
+      << ",\"safety\":" << json_number(run.safety_m) << ",\"summary\":"
+      << summary_json(run.summary, run.response_time_s, run.safety_m)
       << ",\"stop\":" << b64(run.stop) << ",\"reason\":" << b64(run.reason)
       << ",\"pair\":" << b64(run.deciding_pair) << ",\"skipped\":" << b64(run.skipped)
       << ",\"distance\":" << b64(run.distance_m) << ",\"margin\":" << b64(run.margin_m)

@@ -48,6 +48,29 @@ void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const Repla
 
 }  // namespace
 
+std::string summary_json(const ReplaySummary& s, double response_time_s, double safety_m,
+                         const std::string& extra) {
+  return "{" + extra + "\"first_stop_t\":" + json_optional(s.first_stop_t_s) +
+         ",\"first_contact_t\":" + json_optional(s.first_contact_t_s) +
+         ",\"lead_time\":" + json_number(s.lead_time_s) +
+         ",\"outcome\":" + json_string(std::string(to_string(s.outcome))) +
+         ",\"judged_until_t\":" + json_optional(s.judged_until_t_s) +
+         ",\"unjudged_sample\":" + json_string_or_null(s.unjudged_sample) +
+         ",\"stopped_in_time\":" + json_flag(s.stopped_in_time) +
+         ",\"false_stop\":" + json_flag(s.false_stop) +
+         ",\"warned_in_time\":" + json_flag(s.warned_in_time) +
+         ",\"first_stop_reason\":" + json_string(s.first_stop_reason) +
+         ",\"first_stop_pair\":" + json_string(s.first_stop_pair) +
+         ",\"cycles\":" + std::to_string(s.cycles) +
+         ",\"stop_cycles\":" + std::to_string(s.stop_cycles) +
+         ",\"skipped_pair_cycles\":" + std::to_string(s.skipped_pair_cycles) +
+         ",\"escalated_pair_cycles\":" + std::to_string(s.escalated_pair_cycles) +
+         ",\"longest_skip_streak\":" + std::to_string(s.longest_skip_streak) +
+         ",\"condition_max\":" + json_number(s.condition_max) +
+         ",\"response_time\":" + json_number(response_time_s) +
+         ",\"safety\":" + json_number(safety_m) + "}";
+}
+
 ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs,
                     const Trajectory& trajectory, const ReplayOptions& options,
                     const Registry& registry,

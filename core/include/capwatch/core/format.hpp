@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -17,6 +18,12 @@ std::string json_number(double v);
 std::string json_vec3(const Eigen::Vector3d& v);
 /// A JSON string literal with the characters JSON requires escaped.
 std::string json_string(const std::string& s);
+/// json_number of the value, null without one.
+std::string json_optional(const std::optional<double>& v);
+/// true, false, or null without a value (a flag that is not known).
+std::string json_flag(const std::optional<bool>& v);
+/// json_string of s, null for an empty one.
+std::string json_string_or_null(const std::string& s);
 
 /// Input text as an error message may quote it: one line of printable ASCII. Bytes outside 0x20..0x7e
 /// are written as \xHH (so a NUL, a newline or binary garbage cannot cut or split the message), and

@@ -75,6 +75,12 @@ inline bool judged_flag(const std::optional<bool>& flag) {
   return *flag;
 }
 
+/// The summary as one JSON object (the keys of docs/watchdog.md, "capwatch replay"), after
+/// `extra` (members with a trailing comma, or empty): what `capwatch replay` prints, its
+/// summary.json, the Python package's summary and each run of a view page.
+std::string summary_json(const ReplaySummary& s, double response_time_s, double safety_m,
+                         const std::string& extra = "");
+
 struct ReplayResult {
   std::vector<CycleRecord> cycles;
   ReplaySummary summary;
