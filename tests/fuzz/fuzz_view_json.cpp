@@ -1,7 +1,7 @@
 // view.json documents (viewer::check_view_json, what `capwatch view` reads): any bytes are accepted
-// or give one InputError. The reader of the fields walks text the grammar check has accepted, so a
-// gap between the two (a document the grammar passes and the reader misreads) is a crash here, not
-// a wrong page; accepted documents are accepted again (the check has no state).
+// or give one InputError, never a crash, a hang or another exception (the JSON reader checks the
+// grammar as it builds the tree, with a depth limit); accepted documents are accepted again (the
+// check has no state).
 #include "fuzz_support.hpp"
 
 #include "capwatch/core/error.hpp"

@@ -301,70 +301,43 @@ double estimated_view_bytes(std::size_t cycles, std::size_t components, std::siz
 
 namespace {
 
-// A structural check of one JSON value (RFC 8259 grammar: objects, arrays, strings with their
-// escapes, numbers, true/false/null, nothing after the value) without building it; the nesting
-// is an explicit stack, so a hostile "[[[[..." cannot overflow the call stack. Throws InputError
-// at source:1, field json, naming the byte offset and what was expected.
-class JsonSyntax {
- public:
-  JsonSyntax(std::string_view s, const std::string& source) : s_(s), source_(source) {}
+// One JSON value, read into a tree and checked against the RFC 8259 grammar as it is read
+// (objects, arrays, strings with their escapes, numbers, true/false/null, nothing after the
+// value). The nesting is limited (a view is four levels deep), so a hostile "[[[[..." cannot
+// overflow the call stack. Throws InputError at source:1, field json, naming the byte offset and
+// what was expected.
+struct Json {
+  enum class Kind { null, boolean, number, string, array, object };
+  Kind kind = Kind::null;
+  bool boolean = false;
+  double number = 0.0;
+  std::string text;  ///< a string's value, escapes decoded
+  std::vector<Json> items;        ///< an array's values, or an object's member values
+  std::vector<std::string> keys;  ///< an object's member names, one per item
+};
 
-  void check() {
-    enum class Want { value, key, after };
-    std::string stack;  // '{' and '[' of the open containers
-    Want want = Want::value;
-    for (;;) {
-      skip_space();
-      if (want == Want::after && stack.empty()) {
-        if (i_ != s_.size()) fail("text after the end of the document");
-        return;
-      }
-      if (i_ == s_.size()) {
-        fail(stack.empty()          ? "ends where a value is expected"
-             : stack.back() == '{' ? "ends inside an object (missing '}')"
-                                   : "ends inside an array (missing ']')");
-      }
-      const char c = s_[i_];
-      if (want == Want::key) {
-        if (c != '"') fail("expected a member name in quotes");
-        string();
-        skip_space();
-        if (i_ == s_.size() || s_[i_] != ':') fail("expected ':' after a member name");
-        ++i_;
-        want = Want::value;
-      } else if (want == Want::after) {
-        const char close = stack.back() == '{' ? '}' : ']';
-        if (c == ',') {
-          ++i_;
-          want = stack.back() == '{' ? Want::key : Want::value;
-        } else if (c == close) {
-          ++i_;
-          stack.pop_back();
-        } else {
-          fail(std::string("expected ',' or '") + close + "'");
-        }
-      } else if (c == '{' || c == '[') {
-        ++i_;
-        skip_space();
-        const char close = c == '{' ? '}' : ']';
-        if (i_ < s_.size() && s_[i_] == close) {
-          ++i_;
-          want = Want::after;
-        } else {
-          stack.push_back(c);
-          want = c == '{' ? Want::key : Want::value;
-        }
-      } else {
-        scalar();
-        want = Want::after;
-      }
-    }
+class JsonReader {
+ public:
+  static constexpr int kMaxDepth = 16;
+  JsonReader(std::string_view s, const std::string& source) : s_(s), source_(source) {}
+
+  Json read() {
+    Json v = value(0, '\0');
+    skip_space();
+    if (i_ != s_.size()) fail("text after the end of the document");
+    return v;
   }
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
     throw InputError(source_, 1, "json",
                      "malformed JSON at byte " + std::to_string(i_) + ": " + what);
+  }
+  // The end of the text inside the container opened by `open` ('\0': at the top).
+  [[noreturn]] void fail_end(char open) const {
+    fail(open == '\0' ? "ends where a value is expected"
+         : open == '{' ? "ends inside an object (missing '}')"
+                       : "ends inside an array (missing ']')");
   }
   void skip_space() {
     while (i_ < s_.size() && std::string_view(" \t\n\r").find(s_[i_]) != std::string_view::npos) {
@@ -376,43 +349,70 @@ class JsonSyntax {
     if (!digit()) fail("expected a digit");
     while (digit()) ++i_;
   }
-  void string() {
-    ++i_;  // the opening quote
-    for (;;) {
-      if (i_ == s_.size()) fail("a string is not closed");
-      const auto c = static_cast<unsigned char>(s_[i_]);
-      if (c == '"') {
-        ++i_;
-        return;
-      }
-      if (c < 0x20) fail("a control character inside a string");
-      if (c == '\\') {
-        ++i_;
-        if (i_ == s_.size()) fail("a string is not closed");
-        const char e = s_[i_];
-        if (e == 'u') {
-          for (int k = 0; k < 4; ++k) {
-            ++i_;
-            if (i_ == s_.size() || !std::isxdigit(static_cast<unsigned char>(s_[i_]))) {
-              fail("\\u needs four hexadecimal digits");
-            }
-          }
-        } else if (std::string_view("\"\\/bfnrt").find(e) == std::string_view::npos) {
-          fail("an unknown escape in a string");
-        }
-      }
-      ++i_;
+
+  // A value inside the container opened by `open`, `depth` containers deep.
+  Json value(int depth, char open) {
+    if (depth > kMaxDepth) {
+      throw InputError(source_, 1, "json",
+                       "nested deeper than " + std::to_string(kMaxDepth) + " levels at byte " +
+                           std::to_string(i_) + " (a view has four)");
     }
-  }
-  void scalar() {
+    skip_space();
+    if (i_ == s_.size()) fail_end(open);
+    Json v;
     const char c = s_[i_];
-    if (c == '"') return string();
+    if (c == '{' || c == '[') {
+      const bool object = c == '{';
+      const char close = object ? '}' : ']';
+      v.kind = object ? Json::Kind::object : Json::Kind::array;
+      ++i_;
+      skip_space();
+      if (i_ < s_.size() && s_[i_] == close) {
+        ++i_;
+        return v;
+      }
+      for (;;) {
+        if (object) {
+          skip_space();
+          if (i_ == s_.size()) fail_end(c);
+          if (s_[i_] != '"') fail("expected a member name in quotes");
+          v.keys.push_back(string());
+          skip_space();
+          if (i_ == s_.size() || s_[i_] != ':') fail("expected ':' after a member name");
+          ++i_;
+        }
+        v.items.push_back(value(depth + 1, c));
+        skip_space();
+        if (i_ == s_.size()) fail_end(c);
+        if (s_[i_] == close) {
+          ++i_;
+          return v;
+        }
+        if (s_[i_] != ',') fail(std::string("expected ',' or '") + close + "'");
+        ++i_;
+      }
+    }
+    if (c == '"') {
+      v.kind = Json::Kind::string;
+      v.text = string();
+      return v;
+    }
     for (const std::string_view word : {"true", "false", "null"}) {
       if (s_.substr(i_, word.size()) == word) {
         i_ += word.size();
-        return;
+        v.kind = word == "null" ? Json::Kind::null : Json::Kind::boolean;
+        v.boolean = word == "true";
+        return v;
       }
     }
+    v.kind = Json::Kind::number;
+    v.number = number();
+    return v;
+  }
+
+  double number() {
+    const std::size_t start = i_;
+    const char c = s_[i_];
     if (c != '-' && !digit()) fail("expected a value");
     if (c == '-') ++i_;
     if (i_ < s_.size() && s_[i_] == '0') {
@@ -429,86 +429,9 @@ class JsonSyntax {
       if (i_ < s_.size() && (s_[i_] == '+' || s_[i_] == '-')) ++i_;
       digits();
     }
+    return std::strtod(std::string(s_.substr(start, i_ - start)).c_str(), nullptr);
   }
 
-  std::string_view s_;
-  const std::string& source_;
-  std::size_t i_ = 0;
-};
-
-// A JSON value of a document JsonSyntax has accepted (so the reader need not re-check the
-// grammar); the nesting is limited, since a view is only four levels deep.
-struct Json {
-  enum class Kind { null, boolean, number, string, array, object };
-  Kind kind = Kind::null;
-  bool boolean = false;
-  double number = 0.0;
-  std::string text;  ///< a string's value, escapes decoded
-  std::vector<Json> items;        ///< an array's values, or an object's member values
-  std::vector<std::string> keys;  ///< an object's member names, one per item
-};
-
-class JsonReader {
- public:
-  static constexpr int kMaxDepth = 16;
-  JsonReader(std::string_view s, const std::string& source) : s_(s), source_(source) {}
-  Json read() { return value(0); }
-
- private:
-  void skip_space() {
-    while (i_ < s_.size() && std::string_view(" \t\n\r").find(s_[i_]) != std::string_view::npos) {
-      ++i_;
-    }
-  }
-  Json value(int depth) {
-    if (depth > kMaxDepth) {
-      throw InputError(source_, 1, "json",
-                       "nested deeper than " + std::to_string(kMaxDepth) +
-                           " levels at byte " + std::to_string(i_) + " (a view has four)");
-    }
-    skip_space();
-    Json v;
-    const char c = s_[i_];
-    if (c == '{' || c == '[') {
-      const bool object = c == '{';
-      v.kind = object ? Json::Kind::object : Json::Kind::array;
-      ++i_;
-      skip_space();
-      if (s_[i_] == (object ? '}' : ']')) {
-        ++i_;
-        return v;
-      }
-      for (;;) {
-        skip_space();
-        if (object) {
-          v.keys.push_back(string());
-          skip_space();
-          ++i_;  // ':'
-        }
-        v.items.push_back(value(depth + 1));
-        skip_space();
-        if (s_[i_++] != ',') return v;  // the closing bracket
-      }
-    }
-    if (c == '"') {
-      v.kind = Json::Kind::string;
-      v.text = string();
-      return v;
-    }
-    if (c == 't' || c == 'f' || c == 'n') {
-      v.kind = c == 'n' ? Json::Kind::null : Json::Kind::boolean;
-      v.boolean = c == 't';
-      i_ += c == 'f' ? 5 : 4;
-      return v;
-    }
-    const std::size_t start = i_;
-    while (i_ < s_.size() && std::string_view("+-.0123456789eE").find(s_[i_]) != std::string_view::npos) {
-      ++i_;
-    }
-    v.kind = Json::Kind::number;
-    v.number = std::strtod(std::string(s_.substr(start, i_ - start)).c_str(), nullptr);
-    return v;
-  }
   static void append_utf8(std::string& out, unsigned cp) {
     if (cp < 0x80) {
       out += static_cast<char>(cp);
@@ -526,32 +449,41 @@ class JsonReader {
       out += static_cast<char>(0x80 | (cp & 0x3F));
     }
   }
+  // The four hexadecimal digits after "\u" (i_ on the 'u'); i_ ends on the last digit.
   unsigned hex4() {
     unsigned cp = 0;
     for (int k = 0; k < 4; ++k) {
-      const char h = s_[++i_];
-      cp = cp * 16 + static_cast<unsigned>(std::isdigit(static_cast<unsigned char>(h))
-                                               ? h - '0'
-                                               : (std::tolower(static_cast<unsigned char>(h)) - 'a' + 10));
+      ++i_;
+      if (i_ == s_.size() || !std::isxdigit(static_cast<unsigned char>(s_[i_]))) {
+        fail("\\u needs four hexadecimal digits");
+      }
+      const auto h = static_cast<unsigned char>(s_[i_]);
+      cp = cp * 16 + static_cast<unsigned>(std::isdigit(h) ? h - '0' : std::tolower(h) - 'a' + 10);
     }
     return cp;
   }
+  // A string at i_ (its opening quote), escapes decoded.
   std::string string() {
     std::string out;
-    ++i_;  // the opening quote
+    ++i_;
     for (;;) {
-      const char c = s_[i_];
+      if (i_ == s_.size()) fail("a string is not closed");
+      const auto c = static_cast<unsigned char>(s_[i_]);
       if (c == '"') {
         ++i_;
         return out;
       }
+      if (c < 0x20) fail("a control character inside a string");
       if (c != '\\') {
-        out += c;
+        out += static_cast<char>(c);
         ++i_;
         continue;
       }
-      const char e = s_[++i_];
+      ++i_;
+      if (i_ == s_.size()) fail("a string is not closed");
+      const char e = s_[i_];
       switch (e) {
+        case '"': case '\\': case '/': out += e; break;
         case 'b': out += '\b'; break;
         case 'f': out += '\f'; break;
         case 'n': out += '\n'; break;
@@ -568,7 +500,7 @@ class JsonReader {
             if (low >= 0xDC00 && low < 0xE000) {
               cp = 0x10000 + ((cp - 0xD800) << 10) + (low - 0xDC00);
             } else {
-              i_ = at;
+              i_ = at;  // the second escape is read again as a character of its own
               cp = 0xFFFD;
             }
           } else if (cp >= 0xD800 && cp < 0xE000) {
@@ -577,7 +509,7 @@ class JsonReader {
           append_utf8(out, cp);
           break;
         }
-        default: out += e;  // '"', '\\', '/'
+        default: fail("an unknown escape in a string");
       }
       ++i_;
     }
@@ -834,7 +766,6 @@ void check_view_json(const std::string& text, const std::string& source) {
     throw InputError(source, 1, "text",
                      "holds a character a view never writes at byte " + std::to_string(bad));
   }
-  JsonSyntax(body, source).check();
   ViewFields(source).check(JsonReader(body, source).read());
 }
 
