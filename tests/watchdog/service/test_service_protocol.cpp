@@ -47,6 +47,13 @@ class ServiceProtocol : public ::testing::Test {
     return s;
   }
   void line(WatchdogService::ConnectionId c, const std::string& text) { svc.on_line(c, text, now); }
+  // Both robots' states of sequence number seq (at 4 ms * seq, all joints 0) to the service s of a
+  // test's own config, read at now.
+  void both_states(WatchdogService& s, long seq) {
+    const double t_s = 0.004 * static_cast<double>(seq);
+    s.on_line(kR1, state_line("r1", seq, t_s, 0.0), now);
+    s.on_line(kR2, state_line("r2", seq, t_s, 0.0), now);
+  }
   void state(WatchdogService::ConnectionId c, const std::string& robot, long seq, double q1 = 0.0) {
     line(c, state_line(robot, seq, 0.004 * static_cast<double>(seq), q1));
   }
@@ -550,15 +557,10 @@ TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
   ServiceConfig config;
   config.stale_after_s = 0.005;
   WatchdogService s(e, config, r, now);
-  s.on_line(kR1, "r1 0 0 0 0 0 0 0 0", now);
-  s.on_line(kR2, "r2 0 0 0 0 0 0 0 0", now);
+  both_states(s, 0);
   now += 4ms;
   e.delay = 2ms;
-  for (long seq = 1; seq <= 4; ++seq) {
-    const std::string t = std::to_string(0.004 * static_cast<double>(seq));
-    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
-    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
-  }
+  for (long seq = 1; seq <= 4; ++seq) both_states(s, seq);
   EXPECT_LE(s.counters().go, 2u);
   EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
   EXPECT_TRUE(s.stopped());
@@ -587,18 +589,14 @@ TEST_F(ServiceProtocol, TimeTheTransportSpentAfterALineCountsInTheNextCyclesDeci
   config.stale_after_s = 0.005;
   WatchdogService s(e, config, r, now);
   for (long seq = 0; seq <= 2; ++seq) {  // startup, no_history, GO: one cycle every 4 ms
-    const std::string t = std::to_string(0.004 * static_cast<double>(seq));
-    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
-    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
-    now += 4ms;
+    if (seq > 0) now += 4ms;
+    both_states(s, seq);
   }
-  now -= 4ms;
   ASSERT_EQ(r.broadcast().back(), "GO 0.008");
   ASSERT_EQ(s.counters().go, 1u);
   s.on_served(now + 6ms);  // the thread then spent 6 ms on that cycle's line
   s.on_served(now - 1s);   // a report of an earlier time never moves the decision time back
-  s.on_line(kR1, "r1 3 0.012 0 0 0 0 0 0", now);  // read with the last one, at the same instant
-  s.on_line(kR2, "r2 3 0.012 0 0 0 0 0 0", now);
+  both_states(s, 3);  // read with the last one, at the same instant
   EXPECT_EQ(s.counters().go, 1u);
   EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
   EXPECT_TRUE(s.stopped());
