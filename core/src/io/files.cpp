@@ -107,30 +107,36 @@ struct Unrecorded {
   Unrecorded& operator=(const Unrecorded&) = delete;
 };
 
+// The file's device and inode, or false when it cannot be stat'ed.
+bool file_id(const std::string& path, struct stat& st) { return ::stat(path.c_str(), &st) == 0; }
+bool is_file(const struct stat& st, dev_t device, ino_t inode) {
+  return st.st_dev == device && st.st_ino == inode;
+}
+
+// The recorded input that the file `st` is, or none.
+const RecordedInput* recorded_input(const struct stat& st) {
+  for (const RecordedInput& r : t_inputs.inputs) {
+    if (is_file(st, r.device, r.inode)) return &r;
+  }
+  return nullptr;
+}
+
 void record_input(const std::string& path) {
   if (t_inputs.depth == 0 || t_inputs.unrecorded > 0) return;
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return;  // a device or FIFO
-  for (const RecordedInput& r : t_inputs.inputs) {
-    if (r.device == st.st_dev && r.inode == st.st_ino) return;
-  }
+  if (!file_id(path, st) || !S_ISREG(st.st_mode)) return;  // a device or FIFO
+  if (recorded_input(st) != nullptr) return;
   for (const auto& [device, inode] : t_inputs.written) {
-    if (device == st.st_dev && inode == st.st_ino) return;  // read back what it wrote
+    if (is_file(st, device, inode)) return;  // read back what it wrote
   }
   std::error_code ec;
   const fs::path canonical = fs::weakly_canonical(path, ec);
   t_inputs.inputs.push_back({st.st_dev, st.st_ino, path, ec ? std::string() : canonical.string()});
 }
 
-// The recorded input that `path` names, or none.
-const RecordedInput* recorded_input(const std::string& path) {
-  if (t_inputs.inputs.empty()) return nullptr;
+void record_output(const std::string& path) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return nullptr;
-  for (const RecordedInput& r : t_inputs.inputs) {
-    if (r.device == st.st_dev && r.inode == st.st_ino) return &r;
-  }
-  return nullptr;
+  if (t_inputs.depth > 0 && file_id(path, st)) t_inputs.written.emplace_back(st.st_dev, st.st_ino);
 }
 
 }  // namespace
@@ -143,16 +149,6 @@ InputRecord::~InputRecord() {
     t_inputs.written.clear();
   }
 }
-
-namespace {
-
-void record_output(const std::string& path) {
-  if (t_inputs.depth == 0) return;
-  struct stat st {};
-  if (::stat(path.c_str(), &st) == 0) t_inputs.written.emplace_back(st.st_dev, st.st_ino);
-}
-
-}  // namespace
 
 std::ifstream open_input_file(const std::string& path, const std::string& field) {
   check_path(path, field);
@@ -239,7 +235,9 @@ void check_output_path(const std::string& path, const std::string& field) {
 }
 
 void check_not_an_input(const std::string& path, const std::string& field) {
-  if (const RecordedInput* input = recorded_input(path)) {
+  struct stat st {};
+  if (t_inputs.inputs.empty() || !file_id(path, st)) return;
+  if (const RecordedInput* input = recorded_input(st)) {
     throw InputError(path, 0, field,
                      "is an input of this command (read as " + input->path +
                          "): writing it would replace the input; choose another path");
