@@ -150,7 +150,8 @@ HWY_INLINE void WalkChain(D d, const Chain& f, Lanes& lanes) {
   V R[3][3];
   Point p;
   lanes.Start(R, p);
-  Point axis_W;
+  Point axis_W;  // every joint sets it; zero before the first (which GCC cannot see)
+  for (int r = 0; r < 3; ++r) axis_W.x[r] = hn::Zero(d);
   Point p0_prev = p;
   for (std::size_t i = 0; i < n; ++i) {
     const Joint& j = f.joints[i];

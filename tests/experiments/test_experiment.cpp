@@ -732,7 +732,9 @@ TEST(Experiment, StreaksOfDegeneratePairsAreCountedApartFromMovingPairs) {
     ASSERT_EQ(row.size(), rows[0].size());
     const bool link6 = row[2].find("link6") != std::string::npos;
     EXPECT_EQ(row.back(), link6 ? "degenerate" : "moving") << row[2];
-    if (link6) EXPECT_EQ(row[5], row[6]) << row[2];
+    if (link6) {
+      EXPECT_EQ(row[5], row[6]) << row[2];
+    }
     ++streaks[row[3] + ":" + row.back()];
   }
   EXPECT_GT(streaks["si:degenerate"], 0u);

@@ -230,7 +230,9 @@ TEST(FitRadii, ShippedRadiiEncloseEveryThirdPartyMeshVertex) {
   for (const std::string file : {"irb120.capsules.ini", "irb120_with_base.capsules.ini",
                                  "irb120_tool.capsules.ini"}) {
     const CapsuleSpec spec = load_capsule_spec(testing::data_path("robots/" + file), 6);
-    if (spec.base) EXPECT_LE(fits[0].radius_m, spec.base->radius_m) << file << " base";
+    if (spec.base) {
+      EXPECT_LE(fits[0].radius_m, spec.base->radius_m) << file << " base";
+    }
     for (std::size_t k = 0; k < 6; ++k) {
       EXPECT_LE(fits[k + 1].radius_m, spec.link_radius_m[k]) << file << " link" << k + 1;
     }

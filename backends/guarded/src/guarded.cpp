@@ -112,8 +112,11 @@ bool from_wire(const WireResult& w, DistanceResult& r) {
 
 template <class T>
 void append(std::vector<unsigned char>& buf, const T& v) {
-  const auto* p = reinterpret_cast<const unsigned char*>(&v);
-  buf.insert(buf.end(), p, p + sizeof(T));
+  // resize and copy, not insert from a pointer range: GCC 12 warns (falsely) that the range
+  // insert after a clear() overflows.
+  const std::size_t at = buf.size();
+  buf.resize(at + sizeof(T));
+  std::memcpy(buf.data() + at, &v, sizeof(T));
 }
 template <class T>
 T load(const unsigned char* p) {

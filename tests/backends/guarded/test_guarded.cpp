@@ -169,7 +169,9 @@ TEST_P(GuardedFake, FailsTheQueryAndAnswersTheNext) {
     EXPECT_NE(g->last_failure().find(GetParam().detail), std::string::npos) << g->last_failure();
 
     expect_good_answer(*b);
-    if (std::string(GetParam().name) != "throw") EXPECT_NE(g->worker_pid(), first);
+    if (std::string(GetParam().name) != "throw") {
+      EXPECT_NE(g->worker_pid(), first);
+    }
     EXPECT_EQ(count_children(), children_before + 1);  // the one live worker
   }
   EXPECT_EQ(count_children(), children_before);
@@ -191,7 +193,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Misbehaviour{"segv", kSegvRadius, "the worker was"},
                       Misbehaviour{"spin", kSpinRadius, "time box of 0.2 s"},
                       Misbehaviour{"throw", kThrowRadius, "fake library error"}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& test_param) { return std::string(test_param.param.name); });
 
 // Outside sanitizers the abort is reported as the signal it was.
 TEST(Guarded, NamesTheSignal) {
@@ -325,7 +327,9 @@ TEST(GuardRegistry, CompiledBackendsAreMarked) {
   const Registry r = make_registry();
   for (const char* safe : {"paper", "exact", "reference"}) EXPECT_TRUE(r.info(safe).crash_safe);
   for (const char* unsafe : {"fcl-gjk", "libccd", "bullet-gjk"}) {
-    if (r.contains(unsafe)) EXPECT_FALSE(r.info(unsafe).crash_safe) << unsafe;
+    if (r.contains(unsafe)) {
+      EXPECT_FALSE(r.info(unsafe).crash_safe) << unsafe;
+    }
   }
 }
 
@@ -387,7 +391,9 @@ TEST(GuardedLibraries, ProbedInputsNeverCrash) {
     EXPECT_TRUE(guard_failure(*b).empty()) << name << ": " << guard_failure(*b);
     const DistanceResult direct = r.create(name)->distance(kGoodA, kGoodB);
     EXPECT_EQ(good.status, direct.status) << name;
-    if (direct.ok()) EXPECT_EQ(good.distance_m, direct.distance_m) << name;
+    if (direct.ok()) {
+      EXPECT_EQ(good.distance_m, direct.distance_m) << name;
+    }
   }
   if (tried == 0) GTEST_SKIP() << "no abort-prone library backend in this build";
 }

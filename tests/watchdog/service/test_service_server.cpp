@@ -248,7 +248,9 @@ TEST(ServiceServer, AConnectionThatDoesNotIdentifyIsClosedWithOneLineSayingWhy) 
   // The robot, silent since its one state, may be closed as silent (the next test) by now, but
   // never as unidentified; the monitor is never closed.
   const auto robot_close = robot.read_until_prefix("CLOSE ", 1);
-  if (robot_close) EXPECT_EQ(*robot_close, "CLOSE silent no state for longer than 0.3 s");
+  if (robot_close) {
+    EXPECT_EQ(*robot_close, "CLOSE silent no state for longer than 0.3 s");
+  }
   EXPECT_FALSE(monitor.read_until_prefix("CLOSE ", 1).has_value());
   EXPECT_GE(server.query([](WatchdogServer& s) { return s.stats(); }).open_connections, 1u);
 }
