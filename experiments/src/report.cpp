@@ -633,6 +633,11 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     const ExperimentConfig c = read_config(dir, registry);
     check_distance_rows(c, read_csv(dir / "distances.csv"));
     if (c.metric_watchdog) check_watchdog_rows(c, read_csv(dir / "watchdog.csv"));
+    // The other files are merged row by row, by id: their rows' widths are checked here too, so that
+    // a bad row is named in the shard's file rather than in the temporary output.
+    for (const char* name : {"kappa_trajectory.csv", "streaks.csv", "latency.csv"}) {
+      read_csv(dir / name);
+    }
     if (shard_count == 0) shard_count = n;
     if (n != shard_count) {
       throw InputError((dir / "run.txt").string(), 1, "shard",

@@ -576,7 +576,8 @@ void rewrite_manifest(const std::string& dir) {
 TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
   // Proves that merge does not take a shard's rows on its manifest's word: values the runner
   // never writes (an unknown status, a clear flag of 7, an unlisted backend, an in_time outcome
-  // without a contact, shard 5 of 2) are exit 2 naming the shard's own file, line and column,
+  // without a contact, shard 5 of 2, a row one column wider in a file merged by id alone) are
+  // exit 2 naming the shard's own file, line and column,
   // even when the manifest was rewritten to match; before, an unknown status counted as a paper
   // skip and a row of an unlisted backend was silently left out of the tables.
   TempDir dir;
@@ -594,6 +595,10 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
       {"distances.csv", ",ok,1,", ",ok,7,", ":clear: unexpected value '7' (expected one of: 0, 1)"},
       {"watchdog.csv", ",paper,paper,", ",nope,paper,", "watchdog.csv:2: backend: unexpected value 'nope'"},
       {"run.txt", "shard = 1/2", "shard = 5/2", "run.txt:1: shard: expected 'shard = i/N', i < N"},
+      // A row one column wider, in each file that is merged by row id alone.
+      {"kappa_trajectory.csv", ",", ",,", "kappa_trajectory.csv:2: expected "},
+      {"streaks.csv", ",", ",,", "streaks.csv:2: expected "},
+      {"latency.csv", ",", ",,", "latency.csv:2: expected "},
   };
   for (const Edit& e : edits) {
     fs::remove_all(dir.path("bad"));
