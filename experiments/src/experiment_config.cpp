@@ -75,6 +75,14 @@ class Resolver {
     return {"default", 0, key};
   }
   bool from_file(const std::string& key) const { return !cmdline_.count(key) && file_.count(key); }
+  /// Of two keys that decide one value together, the one given most directly (a flag before the
+  /// file, the file before a default); `first` when they tie. A check of the pair blames it.
+  const std::string& given_of(const std::string& first, const std::string& second) const {
+    const auto rank = [&](const std::string& key) {
+      return cmdline_.count(key) ? 2 : file_.count(key) ? 1 : 0;
+    };
+    return rank(second) > rank(first) ? second : first;
+  }
 
   std::string text(const std::string& key) const {
     // A flag wins over the file, the file over the default.
@@ -456,7 +464,8 @@ void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
     try {
       trajectory_sample_count(c.duration_s, period, {});
     } catch (const InputError& e) {
-      r.fail("trajectories.duration_s", e.what());
+      // The sample count is duration over period: the key the user gave is the one to fix.
+      r.fail(r.given_of("trajectories.duration_s", "trajectories.period_s"), e.what());
     }
   }
   c.slowest_factor = r.number("trajectories.slowest_factor", limits::slowest_factor);

@@ -225,6 +225,16 @@ TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
     const std::string err = error_of(args);
     EXPECT_NE(err.find(needle), std::string::npos) << err;
   }
+  // The sample count is duration over period: the key given most directly is named (the flag over
+  // the file's line), not always the duration.
+  const std::string short_run = dir.file("short.ini", "[trajectories]\nduration_s = 1\n");
+  EXPECT_EQ(error_of({"--config", short_run, "--trajectories.period_s", "5"}),
+            "--trajectories.period_s: duration 1 s at period 5 s gives 1 samples, outside the "
+            "limit trajectory_samples = [2, 10000000] (the first sample only primes the watchdog)");
+  const std::string long_period = dir.file("period.ini", "[trajectories]\nperiod_s = 5\n");
+  EXPECT_NE(error_of({"--config", long_period, "--trajectories.duration_s", "1"})
+                .find("--trajectories.duration_s: duration 1 s at period 5 s"),
+            std::string::npos);
 }
 
 TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
