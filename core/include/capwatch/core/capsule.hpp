@@ -55,11 +55,12 @@ struct Capsule {
 inline bool is_valid_capsule(double p0x, double p0y, double p0z, double p1x, double p1y, double p1z,
                              double r) {
   // |x| <= limit is false for NaN, so this one test also rejects every non-finite value. No
-  // branches (& rather than &&).
-  return (r >= 0.0) & (r <= kMaxRadius_m) & (std::abs(p0x) <= kMaxCoordinate_m) &
-         (std::abs(p0y) <= kMaxCoordinate_m) & (std::abs(p0z) <= kMaxCoordinate_m) &
-         (std::abs(p1x) <= kMaxCoordinate_m) & (std::abs(p1y) <= kMaxCoordinate_m) &
-         (std::abs(p1z) <= kMaxCoordinate_m);
+  // branches: the comparisons as 0/1 combined with & (rather than &&).
+  const auto in = [](bool holds) { return static_cast<unsigned>(holds); };
+  return (in(r >= 0.0) & in(r <= kMaxRadius_m) & in(std::abs(p0x) <= kMaxCoordinate_m) &
+          in(std::abs(p0y) <= kMaxCoordinate_m) & in(std::abs(p0z) <= kMaxCoordinate_m) &
+          in(std::abs(p1x) <= kMaxCoordinate_m) & in(std::abs(p1y) <= kMaxCoordinate_m) &
+          in(std::abs(p1z) <= kMaxCoordinate_m)) != 0;
 }
 
 /// True when every coordinate and the radius lie in the domain (coordinate_in_domain,
