@@ -38,11 +38,20 @@ std::string actual_shape(const py::array& a) {
 
 }  // namespace
 
+void refuse_masked(const py::handle& obj, const char* arg) {
+  if (!py::hasattr(obj, "mask")) return;  // a plain ndarray has no mask: no import on this path
+  if (py::isinstance(obj, py::module_::import("numpy.ma").attr("MaskedArray"))) {
+    type_error(arg, "a masked array is not accepted: its masked entries would be read as numbers "
+                    "(fill them, e.g. numpy.ma.filled(a, numpy.nan), or drop them)");
+  }
+}
+
 py::array_t<double> float64_array(const py::handle& obj, const char* arg, std::vector<long> shape) {
   if (!py::isinstance<py::array>(obj)) {
     type_error(arg, "expected a numpy array of float64 with shape " + shape_text(shape) + ", got " +
                         std::string(py::str(py::type::of(obj).attr("__name__"))));
   }
+  refuse_masked(obj, arg);
   const auto a = py::reinterpret_borrow<py::array>(obj);
   // Equal, not identical: an unpickled array (one that came back from a Dask worker or a
   // multiprocessing pool) holds its own float64 descriptor; a byte-swapped one is not equal.
@@ -68,6 +77,7 @@ std::vector<PairIndex> pair_index_array(const py::handle& obj, const char* arg, 
     type_error(arg, "expected a numpy integer array with shape (K, 2), got " +
                         std::string(py::str(py::type::of(obj).attr("__name__"))));
   }
+  refuse_masked(obj, arg);
   const auto a = py::reinterpret_borrow<py::array>(obj);
   const char kind = a.dtype().kind();
   if (kind != 'i' && kind != 'u') {

@@ -36,5 +36,8 @@ py::array_t<std::uint32_t> pair_array(const std::vector<PairIndex>& pairs);
 /// Raises ValueError naming `arg` with `message`.
 [[noreturn]] void value_error(const char* arg, const std::string& message);
 [[noreturn]] void type_error(const char* arg, const std::string& message);
+/// TypeError naming `arg` when obj is a numpy masked array: its masked entries would be read as the
+/// numbers underneath (missing input turned into values). Every array argument is checked.
+void refuse_masked(const py::handle& obj, const char* arg);
 
 }  // namespace capwatch::python

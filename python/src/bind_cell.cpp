@@ -31,13 +31,6 @@ py::array_t<double> limits_array(const std::vector<double>& v) {
   return a;
 }
 
-// True when every robot has `joints` joints (so that q can be given as (R, J)).
-bool uniform_joints(const kinematics::Cell& cell, long joints) {
-  for (std::size_t j : cell.joints_per_robot()) {
-    if (static_cast<long>(j) != joints) return false;
-  }
-  return true;
-}
 
 py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, bool enforce_limits) {
   const kinematics::Cell& cell = *pc.watched.cell;
@@ -160,6 +153,13 @@ void bind_cell(py::module_& m) {
           "(T, num_joints) or (T, robots, joints), giving (T, C, 7); in a cell of one robot a 2-D q "
           "is always many. A non-finite value (or one "
           "outside the joint limits, unless enforce_limits=False) raises InputError.");
+}
+
+bool uniform_joints(const kinematics::Cell& cell, long joints) {
+  for (std::size_t j : cell.joints_per_robot()) {
+    if (static_cast<long>(j) != joints) return false;
+  }
+  return true;
 }
 
 }  // namespace capwatch::python

@@ -203,6 +203,7 @@ class Backend {
   /// 7 real numbers (a sequence or an array of integers or floats); None, strings, booleans and
   /// complex numbers are refused, not converted.
   static Capsule one_capsule(const py::handle& obj, const char* arg) {
+    refuse_masked(obj, arg);
     const auto raw = py::array::ensure(obj);
     if (!raw) type_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r");
     const char kind = raw.dtype().kind();

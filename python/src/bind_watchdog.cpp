@@ -153,9 +153,14 @@ class PyCellWatchdog {
     const auto joints = static_cast<long>(cell_->num_joints());
     py::array_t<double> q;
     if (py::isinstance<py::array>(q_obj) && py::reinterpret_borrow<py::array>(q_obj).ndim() == 2) {
+      // (robots, joints) only where every robot has as many joints, as Cell.fk reads it: rows of
+      // unequal robots would be re-cut silently.
       const auto robots = static_cast<long>(cell_->robots().size());
+      if (!uniform_joints(*cell_, joints / robots)) {
+        value_error("q", "the robots have different numbers of joints: give one sample as (" +
+                             std::to_string(joints) + ",), not as (robots, joints)");
+      }
       q = float64_array(q_obj, "q", {robots, joints / robots});
-      if (robots * (joints / robots) != joints) value_error("q", "expected shape (num_joints,)");
     } else {
       q = float64_array(q_obj, "q", {joints});
     }
@@ -249,7 +254,9 @@ void bind_watchdog(py::module_& m) {
            "One sample at sensor time t (s) of the cell joint vector q, (num_joints,) or (robots, "
            "joints): a dict with t, stop, verdict ('go'/'stop'), reason, pair, pair_index, margin, "
            "distance, skipped, escalated, condition_max, primed, detail. The first sample primes "
-           "(STOP no_history); a bad sample is STOP invalid_input, never an exception.")
+           "(STOP no_history); a sample with bad values (NaN, beyond a limit, time not after the last) "
+           "is STOP invalid_input; a q of the wrong type, dtype or shape (a masked array, rows of "
+           "robots with different joint counts) raises TypeError or ValueError.")
       .def("reset", &PyCellWatchdog::reset, "Forgets every sample: the next one primes.")
       .def("invalidate", &PyCellWatchdog::invalidate,
            "The next sample must not be differenced against the last one.")

@@ -11,4 +11,8 @@ struct PyCell {
   std::string path;
 };
 
+/// True when every robot of the cell has `joints` joints: only then can one configuration be
+/// given as (robots, joints) (Cell.fk, CellWatchdog.step).
+bool uniform_joints(const kinematics::Cell& cell, long joints);
+
 }  // namespace capwatch::python

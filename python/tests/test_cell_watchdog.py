@@ -196,3 +196,49 @@ def test_cell_watchdog_steps_give_the_replays_verdicts(root, cell):
         w.step(1e3, np.zeros(5))
     with pytest.raises(capwatch.InputError, match="^--skip-policy: "):
         capwatch.CellWatchdog(cell, skip_policy="never")
+
+
+def test_step_reads_rows_only_of_robots_with_equal_joint_counts(root, tmp_path):
+    # Proves a (robots, joints) sample is refused where the robots have different joint counts: a
+    # (2, 6) array for a 5-joint and a 7-joint robot was re-cut into 5 + 7 joints (row 0's sixth
+    # value became r2.q1) and answered GO. Cell.fk already refused that shape; the flat sample is
+    # still taken.
+    src = (root / "data/robots/irb120_dh.ini").read_text().split("[joint]")
+    head, joints = src[0], ["[joint]" + j for j in src[1:]]
+    (tmp_path / "r5.ini").write_text(head + "".join(joints[:5]))
+    (tmp_path / "r7.ini").write_text(head + "".join(joints) + joints[5].replace("joint_6", "joint_7"))
+    caps = (root / "data/robots/irb120.capsules.ini").read_text()
+    (tmp_path / "c5.ini").write_text(caps.replace("link6_radius_m = 0.025\n", ""))
+    (tmp_path / "c7.ini").write_text(caps + "link7_radius_m = 0.02\n")
+    (tmp_path / "cell.ini").write_text(
+        "[robot]\nname = r1\nmodel = r5.ini\ncapsules = c5.ini\nbase_xyz_m = 0, 0, 0\n"
+        "[robot]\nname = r2\nmodel = r7.ini\ncapsules = c7.ini\nbase_xyz_m = 1, 0, 0\n"
+        "base_rpy_rad = 0, 0, 3.141592653589793\n")
+    mixed = capwatch.Cell.load(tmp_path / "cell.ini")
+    assert list(mixed.joints_per_robot) == [5, 7]
+    w = capwatch.CellWatchdog(mixed, backend="exact")
+    assert w.step(0.0, np.zeros(12))["primed"]
+    with pytest.raises(ValueError, match=r"^q: the robots have different numbers of joints"):
+        w.step(0.004, np.zeros((2, 6)))
+    with pytest.raises(ValueError, match=r"^q: "):
+        mixed.fk(np.zeros((2, 6)))
+    assert w.step(0.004, np.zeros(12))["reason"] != "invalid_input"
+
+
+def test_masked_arrays_are_refused_not_read_as_their_data(root, cell):
+    # Proves a masked array is a TypeError naming the argument wherever an array is taken: its
+    # masked entries (missing joints, a missing capsule) were read as the numbers underneath, and a
+    # missing joint gave GO.
+    q = np.ma.masked_array(np.zeros(12), mask=[True] + [False] * 11)
+    w = capwatch.CellWatchdog(cell, backend="exact")
+    w.step(0.0, np.zeros(12))
+    with pytest.raises(TypeError, match=r"^q: a masked array is not accepted"):
+        w.step(0.004, q)
+    with pytest.raises(TypeError, match=r"^q: a masked array is not accepted"):
+        cell.fk(q)
+    capsules = np.ma.masked_all((1, 7))
+    other = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.1]])
+    with pytest.raises(TypeError, match=r"^a: a masked array is not accepted"):
+        capwatch.Backend("exact").distance_batch(capsules, other)
+    with pytest.raises(TypeError, match=r"^a: a masked array is not accepted"):
+        capwatch.Backend("exact").distance(capsules[0], other[0])
