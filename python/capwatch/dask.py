@@ -106,6 +106,9 @@ def run_experiment(
         raise TypeError("shards: expected an integer, got %r" % (shards,))
     shards = operator.index(shards)  # TypeError for 2.5 or "2": no silent truncation
     config = os.path.abspath(os.fspath(config))
+    # The results folder as the merge will judge it, before any work: "" (which abspath would turn
+    # into the current folder), a file, someone else's folder, or a folder that holds the config.
+    capwatch._capwatch._check_output_folder(os.fspath(out), [config], "out")
     out = os.path.abspath(os.fspath(out))
     # Bad input (the shard count against the runner's limit shards included) fails here, once,
     # before any task is sent.
@@ -142,7 +145,7 @@ def run_experiment(
             dirs.append(folder)
             if report:
                 report(done, shards, index, time.monotonic() - start)
-        capwatch.merge(sorted(dirs), out)
+        capwatch.merge(sorted(dirs), out, inputs=[config])
     finally:
         for future in futures:
             future.cancel()

@@ -167,7 +167,8 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
     # Proves the sweep module's bad arguments end in one line on stderr and an exit code, never a
     # traceback or a hang: no workers (a LocalCluster of 0 workers took the tasks and never ran
     # them), a shard count outside the runner's limit (a ValueError traceback), an output that
-    # cannot be written (a traceback, after the tasks were sent); and the Python API refuses a
+    # cannot be written (a traceback, after the tasks were sent; now bad input before any task is
+    # sent); and the Python API refuses a
     # shard count that is not an integer instead of truncating it.
     import distributed
 
@@ -190,8 +191,10 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
     blocker.write_text("")
     r = sweep("--scheduler", cluster.scheduler_address, "--shards", "2", "--out",
               str(blocker / "out"))
-    assert r.returncode == 1
+    # Bad input, judged before any task is sent (the results folder's own checks).
+    assert r.returncode == 2
     assert r.stderr.startswith("capwatch.sweep: ") and r.stderr.count("\n") == 1, r.stderr
+    assert "out: cannot create folder" in r.stderr, r.stderr
     assert not (tmp_path / "w").exists() and not (tmp_path / "z").exists()
     # Flags are spelt in full: --shard is not taken for --shards.
     r = sweep("--scheduler", cluster.scheduler_address, "--shard", "2", "--out",
@@ -201,3 +204,38 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
     with distributed.Client(cluster) as client:
         with pytest.raises(TypeError):
             capwatch.dask.run_experiment(tiny_config, client, shards=2.5, out=tmp_path / "f")
+
+
+def test_dask_sweep_refuses_an_output_that_would_replace_its_config_or_the_current_folder(
+        cluster, tiny_config, tmp_path, monkeypatch):
+    # Proves the sweep judges its results folder as the CLI does, before any task is sent: a
+    # folder that holds the sweep's own config (re-running from OUT/config.ini) was replaced with
+    # the config in it, and out="" became the current folder, whose files the merge replaced.
+    import distributed
+
+    capwatch.run_experiment(tiny_config, out=tmp_path / "res")
+    config = tmp_path / "res" / "config.ini"
+    before = config.read_bytes()
+    work = tmp_path / "cwd"
+    work.mkdir()
+    (work / "keep.txt").write_text("mine\n")
+    monkeypatch.chdir(work)
+    with distributed.Client(cluster) as client:
+        with pytest.raises(capwatch.InputError, match=r"an input of this command"):
+            capwatch.dask.run_experiment(config, client, shards=2, out=tmp_path / "res")
+        with pytest.raises(capwatch.InputError, match=r"^out: empty folder name"):
+            capwatch.dask.run_experiment(tiny_config, client, shards=2, out="")
+    assert config.read_bytes() == before
+    assert sorted(os.listdir(work)) == ["keep.txt"]
+    assert not [p for p in os.listdir(tmp_path) if ".shards-" in p]
+
+
+def test_merge_takes_path_objects_and_refuses_a_str_as_the_folder_list(tiny_config, tmp_path):
+    # Proves merge takes os.PathLike as every other function does (it printed a pybind11 signature
+    # dump), and that one str is not read as a list of one-letter folders.
+    for i in range(2):
+        capwatch.run_experiment(tiny_config, out=tmp_path / ("s%d" % i), shard=(i, 2))
+    capwatch.merge([tmp_path / "s0", tmp_path / "s1"], tmp_path / "m")
+    assert (tmp_path / "m" / "summary.json").exists()
+    with pytest.raises(TypeError, match=r"^dirs: expected a list"):
+        capwatch.merge(str(tmp_path / "s0"), tmp_path / "m2")
