@@ -99,6 +99,15 @@ int cmd_fk(const std::vector<std::string>& args, Io io) {
     model.chain().forward(q, fk);
     std::vector<Capsule> capsules(model.num_capsules());
     model.capsules(fk, capsules);
+    // Numbers outside the capsule domain are no answer any backend or watchdog would take: the
+    // configuration is refused, as `pair` refuses such a capsule.
+    for (std::size_t c = 0; c < capsules.size(); ++c) {
+      if (!is_valid(capsules[c])) {
+        throw InputError("--q", "places capsule " + model.capsule_names()[c] +
+                                    " outside the capsule domain (|coordinate| <= " +
+                                    format_double(kMaxCoordinate_m) + " m)");
+      }
+    }
 
     const Eigen::Matrix3d R = fk.X_RF.linear();
     std::size_t i = 0;

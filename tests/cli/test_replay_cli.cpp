@@ -1,4 +1,5 @@
 // The replay and evaluate commands on malformed input: exit 2 with file, row and column.
+#include "capwatch/kinematics/cell.hpp"
 #include "capwatch/testing/cli_run.hpp"
 #include "capwatch/testing/temp_dir.hpp"
 
@@ -232,6 +233,52 @@ TEST(ReplayCli, ARunWhoseGroundTruthEndsBeforeAnyContactIsUnjudged) {
   ASSERT_EQ(c.rc, 0) << c.err;
   EXPECT_NE(c.out.find("\"judged_until_t\":null,\"unjudged_sample\":null"), std::string::npos)
       << c.out;
+}
+
+TEST(ReplayCli, ASampleWhoseCapsulesLeaveTheDomainEndsTheGroundTruth) {
+  // A slide of +-1e9 m (a URDF's limits are not bounded) puts r1's link through r2 at 1e8 m, where
+  // the capsule leaves the coordinate domain: the watchdog stops (invalid_input), and the ground
+  // truth, which took the sample as clear (no_contact, false_stop: true), now ends before it
+  // (unjudged). The same contact with a shorter slide (1e5 m) is judged: unavoidable. `fk` refuses
+  // the configuration instead of printing the out-of-domain capsule.
+  const testing::TempDir dir;
+  const std::string urdf = dir.file(
+      "slide.urdf",
+      "<robot name=\"slide\"><link name=\"a\"/><link name=\"b\"/><link name=\"c\"/>\n"
+      "<joint name=\"j1\" type=\"prismatic\"><parent link=\"a\"/><child link=\"b\"/>"
+      "<origin xyz=\"0 0 0\"/><axis xyz=\"0 0 1\"/>"
+      "<limit lower=\"-1e9\" upper=\"1e9\" effort=\"0\" velocity=\"1\"/></joint>\n"
+      "<joint name=\"j2\" type=\"revolute\"><parent link=\"b\"/><child link=\"c\"/>"
+      "<origin xyz=\"0 0 0.3\"/><axis xyz=\"0 1 0\"/>"
+      "<limit lower=\"-1\" upper=\"1\" effort=\"0\" velocity=\"1\"/></joint></robot>\n");
+  const std::string caps =
+      dir.file("slide.capsules.ini", "[links]\nlink1_radius_m = 0.05\nlink2_radius_m = 0.05\n");
+  const std::string robot = "model = " + urdf + "\ncapsules = " + caps + "\n";
+  const std::string cell = dir.file("cell.ini", "[robot]\nname = r1\n" + robot +
+                                                    "base_xyz_m = 0, 0, 0\n[robot]\nname = r2\n" +
+                                                    robot + "base_xyz_m = 0, 0, 2\n");
+  EXPECT_FALSE(kinematics::Cell::load(cell).capsules_stay_in_domain());
+  EXPECT_TRUE(kinematics::Cell::load(kRoot + "/data/cells/two_irb120.ini").capsules_stay_in_domain());
+  for (const std::string q : {"1e5", "1e8"}) {
+    const std::string traj = dir.file("slide_" + q + ".csv",
+                                      "t,r1.q1,r1.q2,r2.q1,r2.q2\n0,0,0,0,0\n0.004,0,0,0,0\n"
+                                      "0.008," + q + ",0,0,0\n0.012," + q + ",0,0,0\n");
+    const CliRun r = run({"replay", "--cell", cell, "--trajectory", traj, "--backend", "exact"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+    if (q == "1e5") {
+      EXPECT_NE(r.out.find("\"outcome\":\"unavoidable\""), std::string::npos) << r.out;
+    } else {
+      EXPECT_NE(r.out.find("\"outcome\":\"unjudged\""), std::string::npos) << r.out;
+      EXPECT_NE(r.out.find("\"unjudged_sample\":\"r1.link1 outside the capsule domain at t=0.008"),
+                std::string::npos)
+          << r.out;
+      EXPECT_NE(r.out.find("\"false_stop\":null"), std::string::npos) << r.out;
+    }
+  }
+  const CliRun fk = run({"fk", "--robot", urdf, "--capsules", caps, "--q", "1e8,0"});
+  EXPECT_EQ(fk.rc, 2) << fk.out;
+  EXPECT_NE(fk.err.find("--q: places capsule link1 outside the capsule domain"), std::string::npos)
+      << fk.err;
 }
 
 // The cell's shipped candidates without the pairs that involve r2: only r1's own pairs are left.

@@ -60,10 +60,18 @@ class ContactOracle {
       for (std::size_t k = 0; k < pairs.size(); ++k) {
         const double s = screen[c * pairs.size() + k];
         if (!std::isnan(s) && s > kScreenClear_m) continue;
-        if (oracle_.distance(batch_.capsule(c, pairs[k].a), batch_.capsule(c, pairs[k].b))
-                .distance_m < 0.0) {
-          return static_cast<int>(c);
+        const Capsule& a = batch_.capsule(c, pairs[k].a);
+        const Capsule& b = batch_.capsule(c, pairs[k].b);
+        const DistanceResult r = oracle_.distance(a, b);
+        // No answer is no judgement: only a capsule outside the domain has none, at a point between
+        // two judged samples of a model whose limits let a capsule leave it (first_unjudged_sample
+        // ends the ground truth at such a sample). Never taken as clear.
+        if (!r.ok()) {
+          throw InputError("ground truth", "no distance for a configuration between two samples (a "
+                                           "capsule outside the capsule domain): cannot judge the "
+                                           "run");
         }
+        if (r.distance_m < 0.0) return static_cast<int>(c);
       }
     }
     return -1;
@@ -350,8 +358,22 @@ const BrakingPath& BrakingGroundTruth::after_stop(double stop_t_s) {
 
 std::optional<UnjudgedSample> first_unjudged_sample(const kinematics::Cell& cell,
                                                     const Trajectory& trajectory) {
+  // Inside the limits, the capsules of a model whose reach the domain bounds are valid: only
+  // other models need the forward kinematics of every sample.
+  const bool check_capsules = !cell.capsules_stay_in_domain();
+  kinematics::CellState state = cell.make_state();
+  std::vector<Capsule> capsules = cell.make_capsule_buffer();
   for (std::size_t i = 0; i < trajectory.q_rad.size(); ++i) {
     std::string detail = first_invalid_joint(cell, trajectory.q_rad[i]);
+    if (detail.empty() && check_capsules) {
+      cell.capsules_W(trajectory.q_rad[i], state, capsules);
+      for (std::size_t c = 0; c < capsules.size(); ++c) {
+        if (!is_valid(capsules[c])) {
+          detail = cell.component_names()[c] + " outside the capsule domain";
+          break;
+        }
+      }
+    }
     if (!detail.empty()) return UnjudgedSample{i, std::move(detail)};
   }
   return std::nullopt;

@@ -70,6 +70,12 @@ class Cell {
   std::string pair_name(const PairIndex& p) const { return names_[p.a] + "-" + names_[p.b]; }
   /// The robot a component belongs to.
   std::size_t robot_of(std::uint32_t component) const { return robot_of_[component]; }
+  /// True when every configuration inside the joint limits places every capsule inside the capsule
+  /// domain (is_valid): a bound on each robot's reach (its fixed offsets and prismatic travel)
+  /// proves it. False for a model whose limits let a capsule leave the domain (a prismatic joint of
+  /// 1e9 m, a base at the domain's edge): there a sample inside the limits can still have no
+  /// capsules the watchdog and the ground truth can judge.
+  bool capsules_stay_in_domain() const { return capsules_stay_in_domain_; }
 
   /// Components that share a joint origin in every configuration (RobotModel::adjacent_capsules),
   /// as cell indices with a < b, sorted. Components of different robots are never adjacent.
@@ -174,6 +180,7 @@ class Cell {
     }
   };
   std::vector<FastChain> fast_;
+  bool capsules_stay_in_domain_ = true;  // see capsules_stay_in_domain()
   // Per cell joint: axis_sign of a turn about a coordinate axis, 0 for any other joint (whose
   // sine and cosine the fast path does not use).
   std::vector<double> turn_sign_;
