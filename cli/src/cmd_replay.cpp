@@ -354,12 +354,13 @@ int cmd_view(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
-    check_output_files(vm, {"html"});
     const std::string in = vm["in"].as<std::string>();
     const std::string path = (std::filesystem::path(in) / "view.json").string();
     viewer::check_view_assets();
+    // The input first (a small file): an --html onto it is then named as the input it is.
     const std::string data = read_text_file(path, "--in");
     viewer::check_view_json(data, path);
+    check_output_files(vm, {"html"});
     std::string_view body(data);
     if (!body.empty() && body.back() == '\n') body.remove_suffix(1);
     const std::string out = vm["html"].as<std::string>();

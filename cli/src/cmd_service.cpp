@@ -160,6 +160,10 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     const std::shared_ptr<service::CycleEvaluator> evaluator =
         service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry, *where);
 
+    // Both outputs are checked before either is opened (opening truncates).
+    for (const char* flag : {"log", "latency-report"}) {
+      if (vm.count(flag)) check_not_an_input(vm[flag].as<std::string>(), std::string("--") + flag);
+    }
     std::ofstream log_file;
     if (vm.count("log")) {
       log_file = open_output(vm["log"].as<std::string>(), "--log");

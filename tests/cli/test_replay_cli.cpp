@@ -235,6 +235,57 @@ TEST(ReplayCli, ARunWhoseGroundTruthEndsBeforeAnyContactIsUnjudged) {
       << c.out;
 }
 
+TEST(ReplayCli, TwoOutputsOfOneCommandNeverShareAPathAndAListedFileIsNotReplacedAlone) {
+  // Proves that an output that is another output of the same command, lies in the folder another
+  // writes whole, or is a file a results folder's manifest lists, is exit 2 with one line naming
+  // both flags, before any work: before, --log and --latency-report on one file left neither valid,
+  // `replay --out D --html D/view.json` put the page in place of view.json (the folder then failed
+  // its own manifest), `evaluate --out S --html S` blamed "another capwatch", and `evaluate --out
+  // ev --html ev/pages` ran every trajectory first.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  const std::string saved = dir.path("saved");
+  ASSERT_EQ(run({"replay", "--cell", cell, "--trajectory", traj, "--out", saved}).rc, 0);
+  const std::string view_before = slurp(saved + "/view.json");
+  const std::string cycles_before = slurp(saved + "/cycles.csv");
+  const std::vector<std::string> evaluate{"evaluate", "--cell", cell, "--trajectories", "1",
+                                          "--duration", "0.5", "--backends", "exact",
+                                          "--criteria", "paper", "--skip-policies", "previous"};
+  const auto with = [&](std::vector<std::string> args, const std::vector<std::string>& more) {
+    args.insert(args.end(), more.begin(), more.end());
+    return args;
+  };
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
+      {{"watchdog", "--cell", cell, "--listen", "0", "--log", dir.path("same.jsonl"),
+        "--latency-report", dir.path("same.jsonl")},
+       "--latency-report: is also the output of --log"},
+      {{"replay", "--cell", cell, "--trajectory", traj, "--out", saved, "--html",
+        saved + "/view.json"},
+       "--html: is listed in " + saved + "/manifest.csv"},
+      {with(evaluate, {"--out", dir.path("S"), "--html", dir.path("S")}),
+       "--html: is also the output of --out"},
+      {with(evaluate, {"--out", dir.path("ev"), "--html", dir.path("ev/pages")}),
+       "--html: lies in " + dir.path("ev") + ", the folder --out writes whole"},
+      {{"view", "--in", saved, "--html", saved + "/cycles.csv"},
+       "--html: is listed in " + saved + "/manifest.csv"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const CliRun r = run(args);
+    EXPECT_EQ(r.rc, 2) << args.front() << ": " << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(r.out, "") << r.out;
+  }
+  EXPECT_EQ(slurp(saved + "/view.json"), view_before);
+  EXPECT_EQ(slurp(saved + "/cycles.csv"), cycles_before);
+  EXPECT_FALSE(std::filesystem::exists(dir.path("same.jsonl")));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("S")));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("ev")));
+  // A page beside a results folder's files that the manifest does not list is still written.
+  EXPECT_EQ(run({"view", "--in", saved, "--html", saved + "/page.html"}).rc, 0);
+}
+
 TEST(ReplayCli, ASampleWhoseCapsulesLeaveTheDomainEndsTheGroundTruth) {
   // A slide of +-1e9 m (a URDF's limits are not bounded) puts r1's link through r2 at 1e8 m, where
   // the capsule leaves the coordinate domain: the watchdog stops (invalid_input), and the ground

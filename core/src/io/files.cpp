@@ -92,11 +92,19 @@ struct RecordedInput {
   std::string path;       // as the command named it, for messages
   std::string canonical;  // for the folder test
 };
+// An output path the command has claimed (check_not_an_input, OutputFolder): no other output of
+// the same command may be it, lie in it (a folder) or hold it.
+struct ClaimedOutput {
+  fs::path path;  // absolute, normalised, symbolic links resolved where they exist
+  std::string field;
+  bool folder = false;
+};
 struct InputRecords {
   int depth = 0;         // live InputRecord objects
   int unrecorded = 0;    // live Unrecorded scopes: an OutputFolder reading its own manifest
   std::vector<RecordedInput> inputs;
   std::vector<std::pair<dev_t, ino_t>> written;  // files this command wrote: never its inputs
+  std::vector<ClaimedOutput> outputs;
 };
 thread_local InputRecords t_inputs;
 
@@ -134,6 +142,43 @@ void record_input(const std::string& path) {
   t_inputs.inputs.push_back({st.st_dev, st.st_ino, path, ec ? std::string() : canonical.string()});
 }
 
+// True when `inner` is `outer` or lies below it (both absolute and normalised).
+bool within(const fs::path& inner, const fs::path& outer) {
+  auto o = outer.begin();
+  for (auto i = inner.begin(); o != outer.end(); ++i, ++o) {
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
+// Claims `path` as an output of the running command under `field` (a folder, or a file): an
+// InputError when another of its outputs is the same path, lies in this folder or holds this path.
+// The same field may claim its path again (a file checked before the work and again when written).
+void claim_output(const std::string& path, const std::string& field, bool folder) {
+  if (t_inputs.depth == 0) return;
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(path, ec), ec).lexically_normal();
+  if (ec) return;
+  if (!p.has_filename()) p = p.parent_path();
+  for (const ClaimedOutput& c : t_inputs.outputs) {
+    if (c.field == field) continue;
+    if (c.path == p) {
+      throw InputError(path, 0, field, "is also the output of " + c.field + "; choose another path");
+    }
+    if (c.folder && within(p, c.path)) {
+      throw InputError(path, 0, field,
+                       "lies in " + c.path.string() + ", the folder " + c.field +
+                           " writes whole: choose a path outside it");
+    }
+    if (folder && within(c.path, p)) {
+      throw InputError(path, 0, field,
+                       "holds " + c.path.string() + ", the output of " + c.field +
+                           ": choose a folder that does not");
+    }
+  }
+  t_inputs.outputs.push_back({p, field, folder});
+}
+
 void record_output(const std::string& path) {
   struct stat st {};
   if (t_inputs.depth > 0 && file_id(path, st)) t_inputs.written.emplace_back(st.st_dev, st.st_ino);
@@ -147,6 +192,7 @@ InputRecord::~InputRecord() {
   if (--t_inputs.depth == 0) {
     t_inputs.inputs.clear();
     t_inputs.written.clear();
+    t_inputs.outputs.clear();
   }
 }
 
@@ -204,6 +250,10 @@ std::string read_text_file(const std::string& path, const std::string& field) {
   return read_rest(in, path, field);
 }
 
+namespace {
+std::vector<ManifestEntry> read_manifest(const std::string& dir);  // below, with the manifest
+}  // namespace
+
 void check_output_path(const std::string& path, const std::string& field) {
   if (path.empty()) throw InputError(field, "empty file name");
   check_path(path, field);
@@ -232,9 +282,28 @@ void check_output_path(const std::string& path, const std::string& field) {
                      "cannot write in the folder " + parent.string() + ": " + reason(errno));
   }
   check_not_an_input(path, field);
+  // A file that a results folder's manifest lists is part of that folder: replaced alone by a
+  // command, it would leave the folder at odds with its manifest (the next reader refuses it). A
+  // manifest that does not read is no results folder of ours.
+  if (t_inputs.depth > 0 && fs::exists(parent / kManifestName, ec)) {
+    const std::string name = fs::path(path).filename().string();
+    bool listed = false;
+    try {
+      const Unrecorded not_an_input;
+      for (const ManifestEntry& e : read_manifest(parent.string())) listed = listed || e.file == name;
+    } catch (const InputError&) {
+    }
+    if (listed) {
+      throw InputError(path, 0, field,
+                       "is listed in " + (parent / kManifestName).string() +
+                           ": replacing it would leave that results folder inconsistent; write "
+                           "elsewhere");
+    }
+  }
 }
 
 void check_not_an_input(const std::string& path, const std::string& field) {
+  claim_output(path, field, /*folder=*/false);
   struct stat st {};
   if (t_inputs.inputs.empty() || !file_id(path, st)) return;
   if (const RecordedInput* input = recorded_input(st)) {
@@ -391,6 +460,7 @@ OutputFolder::OutputFolder(const std::string& out, const std::string& field,
   std::sort(names.begin(), names.end());
   if (out.empty()) throw InputError(field, "empty folder name");
   check_path(out, field);
+  claim_output(out, field, /*folder=*/true);
   std::error_code ec;
   fs::path target = fs::absolute(out, ec).lexically_normal();
   if (ec) throw InputError(out, 0, field, "cannot resolve the folder: " + ec.message());
