@@ -306,7 +306,10 @@ Cell Cell::load(const std::string& path) {
     }
     const std::string base_link = s.has("base_link") ? s.text("base_link") : std::string{};
     const std::string tip_link = s.has("tip_link") ? s.text("tip_link") : std::string{};
-    const Eigen::Vector3d xyz = s.has("base_xyz_m") ? s.vec3("base_xyz_m") : Eigen::Vector3d::Zero();
+    const std::string model_path = named_file(s, path, "model");
+    const std::string capsules_path = named_file(s, path, "capsules");
+    // Required: a robot left at the origin by a forgotten key would share its base with another.
+    const Eigen::Vector3d xyz = s.vec3("base_xyz_m");
     for (int i = 0; i < 3; ++i) {  // a base outside the capsule domain of core/capsule.hpp
       const std::string why = coordinate_domain_error(xyz[i]);
       if (!why.empty()) {
@@ -316,8 +319,6 @@ Cell Cell::load(const std::string& path) {
     }
     const Eigen::Vector3d rpy =
         s.has("base_rpy_rad") ? s.vec3("base_rpy_rad") : Eigen::Vector3d::Zero();
-    const std::string model_path = named_file(s, path, "model");
-    const std::string capsules_path = named_file(s, path, "capsules");
     robots.push_back(CellRobot{name,
                                RobotModel::load(model_path, capsules_path, base_link, tip_link),
                                pose_from_xyz_rpy(xyz, rpy)});

@@ -70,7 +70,8 @@ std::string chain_with(
 /// A cell of one robot with this model and the shipped capsules.
 std::string cell_for(const TempDir& dir, const std::string& name, const std::string& model) {
   return dir.file(name,
-                  "[robot]\nname = r1\nmodel = " + model + "\ncapsules = " + kCapsules + "\n");
+                  "[robot]\nname = r1\nmodel = " + model + "\ncapsules = " + kCapsules +
+                      "\nbase_xyz_m = 0, 0, 0\n");
 }
 
 TEST(HostileUrdf, LoopsInTheJointGraphAreRefusedByEveryCommand) {
@@ -199,10 +200,10 @@ TEST(HostileUrdf, CountsAndSizesAreBounded) {
   std::string cell;
   for (std::size_t k = 0; k <= kMaxCellRobots; ++k) {
     cell += "[robot]\nname = r" + std::to_string(k) + "\nmodel = " + kUrdf + "\ncapsules = " +
-            kCapsules + "\n";
+            kCapsules + "\nbase_xyz_m = " + std::to_string(k) + ", 0, 0\n";
   }
   expect_bad_input({"candidates", "--cell", dir.file("robots.ini", cell)},
-                   {"robots.ini:" + std::to_string(4 * kMaxCellRobots + 1), "[robot]",
+                   {"robots.ini:" + std::to_string(5 * kMaxCellRobots + 1), "[robot]",
                     "more than " + std::to_string(kMaxCellRobots) + " robots"});
   const std::string big = dir.file("big.urdf", "<robot name=\"x\">");
   std::filesystem::resize_file(big, kMaxUrdfBytes + 1);
@@ -321,11 +322,12 @@ TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   expect_bad_input(
       {"candidates", "--cell", dir.file("c3.ini", robot_text + "base_xyz_m = 0, nan, 0\n")},
       {"c3.ini:5", "[robot] base_xyz_m"});
+  const std::string placed = robot_text + "base_xyz_m = 0, 0, 0\n";
   expect_bad_input(
-      {"candidates", "--cell", dir.file("c4.ini", robot_text + "base_rpy_rad = 0, 0, inf\n")},
-      {"c4.ini:5", "[robot] base_rpy_rad"});
-  expect_bad_input({"candidates", "--cell", dir.file("c5.ini", robot_text + robot_text)},
-                   {"c5.ini:6", "[robot] name", "given twice"});
+      {"candidates", "--cell", dir.file("c4.ini", placed + "base_rpy_rad = 0, 0, inf\n")},
+      {"c4.ini:6", "[robot] base_rpy_rad"});
+  expect_bad_input({"candidates", "--cell", dir.file("c5.ini", placed + placed)},
+                   {"c5.ini:7", "[robot] name", "given twice"});
 }
 
 /// A binary STL: 80-byte header, the facet count, then 50 bytes per facet.

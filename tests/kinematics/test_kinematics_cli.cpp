@@ -136,8 +136,12 @@ TEST(CandidatesCli, BadCellFilesExitTwoNamingFileAndField) {
                    {"c1.ini:5", "[robot] base_xyz_m", "expected 3"});
   expect_bad_input({"candidates", "--cell", dir.file("c2.ini", robot + "yaw = 1\n")},
                    {"c2.ini:5", "[robot] yaw", "unknown key"});
-  expect_bad_input({"candidates", "--cell", dir.file("c3.ini", robot + robot)},
-                   {"c3.ini:6", "[robot] name", "given twice"});
+  const std::string placed = robot + "base_xyz_m = 0, 0, 0\n";
+  expect_bad_input({"candidates", "--cell", dir.file("c3.ini", placed + placed)},
+                   {"c3.ini:7", "[robot] name", "given twice"});
+  // No default for the base: two robots left at the origin would share it.
+  expect_bad_input({"candidates", "--cell", dir.file("c7.ini", robot)},
+                   {"c7.ini:1", "[robot] base_xyz_m", "missing key"});
   expect_bad_input({"candidates", "--cell", dir.file("c4.ini", "[robots]\n")}, {"c4.ini:1", "[robots]"});
   expect_bad_input({"candidates", "--cell", dir.file("c5.ini", "[robot]\nname = r.1\n")}, {"c5.ini:2", "[robot] name"});
   expect_bad_input({"candidates", "--cell", dir.file("c6.ini", "[robot]\nname = r1\nmodel = nope.urdf\ncapsules = x\n")},
