@@ -209,7 +209,7 @@ std::string touching_at_zero(const kin::Cell& cell, const std::vector<PairIndex>
 std::vector<PairIndex> candidate_stages(const kin::Cell& cell, const std::string& cell_path,
                                         double margin_m, long samples, long seed,
                                         const std::string& backend, const std::string& out_path,
-                                        Io io) {
+                                        Io io, const std::string& out_field = "--out") {
   const std::size_t n = cell.num_components();
   CandidateReport report{io.out, {}};
   report.say("cell: " + cell_path + " (" + std::to_string(n) + " components)");
@@ -230,7 +230,7 @@ std::vector<PairIndex> candidate_stages(const kin::Cell& cell, const std::string
   if (!out_path.empty()) {
     std::ostringstream body;
     kin::write_candidate_pairs(body, cell, pairs, report.lines);
-    write_file_atomic(out_path, body.str(), "--out");
+    write_file_atomic(out_path, body.str(), out_field);
     io.out << "wrote " << pairs.size() << " pairs to " << out_path << '\n';
   }
   return pairs;
@@ -312,13 +312,13 @@ int cmd_cell(const std::vector<std::string>& args, Io io) {
                                                    suffix) != 0) {
       throw InputError("", 0, "--out", quoted_excerpt(out) + " must end in .ini");
     }
-    // Both outputs are checked before either is written.
     const std::string candidates = out.substr(0, out.size() - suffix.size()) + ".candidates.csv";
-    check_output_path(out, "--out");
-    check_output_path(candidates, "--out");
     const std::string model = vm["model"].as<std::string>();
     const std::string capsules = vm["capsules"].as<std::string>();
     kin::RobotModel::load(model, capsules);  // the files must make a robot before one is written
+    // Both outputs are checked, against the inputs just read too, before either is written.
+    check_output_path(out, "--out");
+    check_output_path(candidates, "--out (its candidates file)");
     namespace fs = std::filesystem;
     const fs::path dir = fs::absolute(fs::path(out)).parent_path();
     auto relative = [&](const std::string& p) {
@@ -335,7 +335,7 @@ int cmd_cell(const std::vector<std::string>& args, Io io) {
     write_file_atomic(out, text, "--out");
     io.out << "wrote " << out << '\n';
     const kin::Cell cell = kin::Cell::load(out);
-    candidate_stages(cell, out, 0.0, 0, 1, "exact", candidates, io);
+    candidate_stages(cell, out, 0.0, 0, 1, "exact", candidates, io, "--out (its candidates file)");
     return kExitOk;
   });
 }

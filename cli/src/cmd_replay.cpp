@@ -484,13 +484,18 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
       folder.emplace(vm["out"].as<std::string>(), "--out",
                      std::vector<std::string>{"evaluation.csv", "table.md"});
     }
-    std::optional<OutputFolder> html;
-    if (vm.count("html")) html.emplace(vm["html"].as<std::string>(), "--html");
     auto view_name = [](std::size_t i) {
       char buf[48];
       std::snprintf(buf, sizeof buf, "trajectory_%03zu.html", i);
       return std::string(buf);
     };
+    std::optional<OutputFolder> html;
+    if (vm.count("html")) {
+      // Every name it will write, so that someone else's folder is refused before the work.
+      std::vector<std::string> pages{"index.html"};
+      for (std::size_t i = 0; i < es.trajectories; ++i) pages.push_back(view_name(i));
+      html.emplace(vm["html"].as<std::string>(), "--html", std::move(pages));
+    }
     // One page per trajectory: every combination replayed again with the viewer's recorder.
     EvaluationTrajectoryHook draw;
     if (html) {

@@ -22,12 +22,7 @@ namespace {
 const std::string kRoot = CAPWATCH_SOURCE_DIR;
 using testing::CliRun;
 CliRun run(const std::vector<std::string>& args) { return testing::cli_run(args); }
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 TEST(ReplayCli, MalformedTrajectoriesExitTwoWithFileRowAndColumn) {
   const auto dir = std::filesystem::temp_directory_path() / "capwatch_replay_cli";
@@ -252,6 +247,8 @@ TEST(ReplayCli, TwoOutputsOfOneCommandNeverShareAPathAndAListedFileIsNotReplaced
   const std::vector<std::string> evaluate{"evaluate", "--cell", cell, "--trajectories", "1",
                                           "--duration", "0.5", "--backends", "exact",
                                           "--criteria", "paper", "--skip-policies", "previous"};
+  const std::string theirs = dir.path("theirs");
+  dir.file("theirs/notes.txt", "keep\n");
   const auto with = [&](std::vector<std::string> args, const std::vector<std::string>& more) {
     args.insert(args.end(), more.begin(), more.end());
     return args;
@@ -269,6 +266,9 @@ TEST(ReplayCli, TwoOutputsOfOneCommandNeverShareAPathAndAListedFileIsNotReplaced
        "--html: lies in " + dir.path("ev") + ", the folder --out writes whole"},
       {{"view", "--in", saved, "--html", saved + "/cycles.csv"},
        "--html: is listed in " + saved + "/manifest.csv"},
+      // Someone else's folder as --html: refused before the first trajectory (one line, no
+      // progress), as --out is.
+      {with(evaluate, {"--html", theirs}), "--html: exists and is not a capwatch results folder"},
   };
   for (const auto& [args, needle] : cases) {
     const CliRun r = run(args);

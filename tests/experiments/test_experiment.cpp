@@ -35,12 +35,7 @@ using testing::cli_run;
 using testing::TempDir;
 
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
 
 ParsedExperimentArgs parse(const std::vector<std::string>& args) {

@@ -23,6 +23,7 @@ using testing::data_path;
 using testing::kCapsules;
 using testing::kCell;
 using testing::kUrdf;
+using capwatch::testing::slurp;
 using testing::TempDir;
 
 CliRun generate(const TempDir& dir, const std::string& name, int robots, const std::string& layout) {
@@ -129,23 +130,34 @@ TEST(CellGenerator, BadFlagsAreOneLineExitTwo) {
 
 TEST(CellGenerator, EveryOutputIsCheckedBeforeEitherIsWritten) {
   // Proves a bad output of `cell` (the candidates path a folder, the cell path a folder or under a
-  // missing folder) is exit 2 with one line naming that path and --out, with nothing printed and
-  // nothing written: the .ini was written first and the candidates failed after it, exit 1.
+  // missing folder, the candidates path the capsule file it reads) is exit 2 with one line naming
+  // that path and its flag, with nothing printed and nothing written: the .ini was written first
+  // and the candidates failed after it (exit 1, or exit 2 with the .ini already replaced).
   TempDir dir;
   std::filesystem::create_directories(dir.path("c.candidates.csv"));
   std::filesystem::create_directories(dir.path("d.ini"));
-  const std::vector<std::pair<std::string, std::string>> cases{
-      {dir.path("c.ini"), dir.path("c.candidates.csv")},
-      {dir.path("d.ini"), dir.path("d.ini")},
-      {dir.path("missing/e.ini"), dir.path("missing/e.ini")}};
-  for (const auto& [out, refused] : cases) {
-    const CliRun r = cli_run({"cell", "--robots", "2", "--model", kUrdf, "--capsules", kCapsules,
-                              "--out", out});
+  const std::string capsule_text = slurp(kCapsules);
+  const std::string input = dir.file("f.candidates.csv", capsule_text);
+  const std::string kept = dir.file("f.ini", "precious\n");
+  const std::string candidates_flag = "--out (its candidates file)";
+  struct Case {
+    std::string out, capsules, refused, flag;
+  };
+  const std::vector<Case> cases{
+      {dir.path("c.ini"), kCapsules, dir.path("c.candidates.csv"), candidates_flag},
+      {dir.path("d.ini"), kCapsules, dir.path("d.ini"), "--out"},
+      {dir.path("missing/e.ini"), kCapsules, dir.path("missing/e.ini"), "--out"},
+      {kept, input, input, candidates_flag}};
+  for (const Case& c : cases) {
+    const CliRun r = cli_run({"cell", "--robots", "2", "--model", kUrdf, "--capsules", c.capsules,
+                              "--out", c.out});
     EXPECT_EQ(r.rc, cli::kExitBadInput) << r.err;
-    EXPECT_EQ(r.err.find("capwatch cell: " + refused + ": --out: "), 0u) << r.err;
+    EXPECT_EQ(r.err.find("capwatch cell: " + c.refused + ": " + c.flag + ": "), 0u) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_EQ(r.out, "");
   }
+  EXPECT_EQ(slurp(kept), "precious\n");
+  EXPECT_EQ(slurp(input), capsule_text);
   EXPECT_FALSE(std::filesystem::exists(dir.path("c.ini")));
   EXPECT_FALSE(std::filesystem::exists(dir.path("d.candidates.csv")));
   EXPECT_TRUE(std::filesystem::is_empty(dir.path("c.candidates.csv")));

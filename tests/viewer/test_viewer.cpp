@@ -24,10 +24,7 @@ const std::string kCell = kRoot + "/data/cells/two_irb120.ini";
 // "The ground truth is known: no contact", so that the library tests do not compute it.
 const std::optional<std::optional<double>> kNoContact{std::optional<double>{}};
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using testing::slurp;
 
 // The JSON between the page's data tags.
 std::string page_data(const std::string& html) {

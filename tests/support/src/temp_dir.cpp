@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <iterator>
 
 namespace capwatch::testing {
 
@@ -40,5 +41,10 @@ std::string TempDir::file(const std::string& name, const std::string& content) c
 }
 
 std::string TempDir::path(const std::string& name) const { return (path_ / name).string(); }
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 
 }  // namespace capwatch::testing

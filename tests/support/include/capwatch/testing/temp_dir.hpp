@@ -12,6 +12,9 @@ std::string data_path(const std::string& relative);
 /// when it is absent).
 std::string third_party_irb120_dir();
 
+/// The bytes of a file (empty when it cannot be read): what a test compares a file against.
+std::string slurp(const std::string& path);
+
 /// A fresh folder under the system temp dir, named after the running test, removed at its end.
 class TempDir {
  public:
