@@ -67,16 +67,12 @@ std::vector<DistanceResult> distance_rows(DistanceBackend& backend,
       capsules.push_back(pairs[first + i].b);
       index.push_back({static_cast<std::uint32_t>(2 * i), static_cast<std::uint32_t>(2 * i + 1)});
     }
-    const std::span<DistanceResult> batch(out.data() + first, n);
-    backend.distance_batch(capsules, index, batch);
-    if (guard_failure(backend).empty()) continue;
-    for (std::size_t i = 0; i < n; ++i) {
-      batch[i] = backend.distance(pairs[first + i].a, pairs[first + i].b);
-      const std::string failure = guard_failure(backend);
-      if (failure.empty()) continue;
-      ++failed_rows;
-      io.err << "capwatch pairs: row " << first + i << ": failed: " << failure << "\n";
-    }
+    distance_batch_isolating_failures(
+        backend, capsules, index, std::span<DistanceResult>(out.data() + first, n),
+        [&](std::size_t i, const std::string& failure) {
+          ++failed_rows;
+          io.err << "capwatch pairs: row " << first + i << ": failed: " << failure << "\n";
+        });
   }
   return out;
 }

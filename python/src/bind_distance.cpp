@@ -17,11 +17,11 @@
 namespace capwatch::python {
 namespace {
 
-/// The one call of a batch from Python. Today it is DistanceBackend::distance_batch over
-/// DistanceResult; a leaner batch API replaces this function alone.
+/// The one call of a batch from Python: `capwatch pairs`'s rule, a chunk that the guard failed
+/// redone pair by pair (only the pairs the library cannot answer fail, as in the CLI).
 void batch_distances(DistanceBackend& backend, std::span<const Capsule> capsules,
                      std::span<const PairIndex> pairs, std::span<DistanceResult> out) {
-  backend.distance_batch(capsules, pairs, out);
+  distance_batch_isolating_failures(backend, capsules, pairs, out);
 }
 
 /// The numpy columns of a batch, allocated with the GIL held and filled without it.

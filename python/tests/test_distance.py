@@ -229,3 +229,23 @@ def test_out_overwrites_an_earlier_result_in_place():
     np.testing.assert_array_equal(again.point_a, fresh.point_a)
     with pytest.raises(ValueError, match="^out: has 50 entries, the batch has 49"):
         backend.distance_batch(a[:49], b[:49], out=first)
+
+
+def test_a_guarded_batch_fails_only_the_pair_the_library_cannot_answer(run_cli, tmp_path):
+    # Proves Backend.distance_batch follows `capwatch pairs`'s rule (one function for both): one
+    # pair that aborts FCL's GJK (collinear caps touching) among 300 fails alone, the other 299
+    # are answered, as the CLI answers them; before, every pair of the chunk failed.
+    if "fcl-gjk" not in [b["name"] for b in capwatch.backends()]:
+        pytest.skip("fcl-gjk is not compiled into this build")
+    good = [0, 0, 0, 1, 0, 0, 0.1, 0.5, -0.5, 1, 0.5, 0.5, 1, 0.2]
+    bad = [0, 0, 0, 1, 0, 0, 0.5, 2, 0, 0, 3, 0, 0, 0.5]
+    rows = np.array([good] * 150 + [bad] + [good] * 149, dtype=float)
+    path = tmp_path / "rows.csv"
+    path.write_text("ax0,ay0,az0,ax1,ay1,az1,ar,bx0,by0,bz0,bx1,by1,bz1,br\n" +
+                    "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows))
+    cli = run_cli("pairs", "--backend", "fcl-gjk", "--input", path, check=False)
+    cli_failed = [i for i, line in enumerate(cli.stdout.splitlines()[1:]) if ",failed," in line]
+    r = capwatch.Backend("fcl-gjk").distance_batch(np.ascontiguousarray(rows[:, :7]),
+                                                   np.ascontiguousarray(rows[:, 7:]))
+    failed = [i for i in range(len(rows)) if r.status[i] == int(capwatch.Status.failed)]
+    assert failed == cli_failed == [150]

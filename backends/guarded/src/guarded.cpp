@@ -519,6 +519,19 @@ std::string guard_failure(const DistanceBackend& backend) {
   return g ? g->last_failure() : std::string();
 }
 
+void distance_batch_isolating_failures(
+    DistanceBackend& backend, std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
+    std::span<DistanceResult> out,
+    const std::function<void(std::size_t, const std::string&)>& on_failed) {
+  backend.distance_batch(capsules, pairs, out);
+  if (guard_failure(backend).empty()) return;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    out[i] = backend.distance(capsules[pairs[i].a], capsules[pairs[i].b]);
+    const std::string failure = guard_failure(backend);
+    if (!failure.empty() && on_failed) on_failed(i, failure);
+  }
+}
+
 void register_guard(Registry& registry) {
   registry.set_guard([](std::unique_ptr<DistanceBackend> inner, const BackendOptions& options) {
     return std::make_unique<GuardedBackend>(std::move(inner), options.guard_timeout_s);

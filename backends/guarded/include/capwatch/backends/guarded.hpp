@@ -9,7 +9,9 @@
 #include <sys/types.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -85,6 +87,16 @@ class GuardedBackend final : public DistanceBackend {
 
 /// If backend is a GuardedBackend, its last_failure(), else empty.
 std::string guard_failure(const DistanceBackend& backend);
+
+/// backend.distance_batch of `pairs` over `capsules` into `out`; when the guard failed the batch
+/// (a library that crashed or spun on one of its pairs fails every pair of its round trip), the
+/// batch is redone pair by pair, so that only the pairs the library cannot answer fail, each
+/// reported to on_failed(index in pairs, guard_failure) when given. The one rule of `capwatch
+/// pairs` and of Python's Backend.distance_batch. Without a guard, one distance_batch.
+void distance_batch_isolating_failures(
+    DistanceBackend& backend, std::span<const Capsule> capsules, std::span<const PairIndex> pairs,
+    std::span<DistanceResult> out,
+    const std::function<void(std::size_t, const std::string&)>& on_failed = {});
 
 /// Installs GuardedBackend as the registry's guard (Registry::set_guard).
 void register_guard(Registry& registry);
