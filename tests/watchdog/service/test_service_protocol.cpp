@@ -428,6 +428,18 @@ TEST_F(ServiceProtocol, ARobotOnTwoConnectionsOrTwoRobotsOnOneStop) {
   EXPECT_EQ(svc.counters().fault_count(Fault::robot_conflict), 2u);
 }
 
+TEST_F(ServiceProtocol, AStateFromAMonitorStopsAndIsNotARobotsState) {
+  // Proves a connection that said MONITOR cannot stream a robot: its state line is a fault
+  // (STOP robot_conflict) and the connection stays a monitor; before, it became r1's connection
+  // and its states gave GO.
+  run_to_go();
+  line(7, "MONITOR");
+  line(7, "r1 2 0.008 0 0 0 0 0 0");
+  EXPECT_EQ(last(), "STOP 0.004 robot_conflict connection 7 said MONITOR and sent a state line");
+  EXPECT_EQ(svc.role(7), ConnectionRole::monitor);
+  EXPECT_TRUE(svc.stopped());
+}
+
 TEST_F(ServiceProtocol, AMalformedLineDoesNotClaimTheRobotItNames) {
   line(3, "r1 garbage");
   EXPECT_EQ(last(), "STOP nan malformed r1: expected 9 fields, got 2");

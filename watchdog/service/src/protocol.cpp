@@ -167,6 +167,13 @@ void WatchdogService::on_line(ConnectionId c, std::string_view line, Clock::time
 }
 
 void WatchdogService::handle_state(Connection& conn, std::string_view line, Clock::time_point now) {
+  // A monitor listens only (docs/service.md): a state from it (a console or a logger replaying
+  // data) is a fault, never a robot's state.
+  if (conn.monitor) {
+    fault(Fault::robot_conflict, &conn,
+          "connection " + std::to_string(conn.id) + " said MONITOR and sent a state line", now);
+    return;
+  }
   auto parsed = parse_state(conn, line);
   if (auto* bad = std::get_if<LineFault>(&parsed)) {
     fault(bad->fault, &conn, std::move(bad->detail), now);
@@ -177,7 +184,6 @@ void WatchdogService::handle_state(Connection& conn, std::string_view line, Cloc
   // Bound by its first well-formed state line: a garbage line that happens to start with a robot
   // name does not claim the robot.
   if (conn.robot < 0) bind(conn, state.robot, now);
-  conn.monitor = false;
   if (!accept_sequence_and_time(conn, r, state.seq, state.t_s, now)) return;
   if (!accept_joints(conn, r, now)) return;
   enqueue(conn, r, state.seq, state.t_s, now);
