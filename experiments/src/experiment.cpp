@@ -571,7 +571,7 @@ std::string measure_latency(const ExperimentConfig& c, const RunSettings& run, c
   const std::vector<PairGroup> groups = latency_pair_groups(c, setup);
   std::size_t total = 0;
   for (const auto& g : groups) total += g.second.size() * (c.backends.size() + 1);
-  Progress progress(io.err, io.err_is_terminal, "latency", total);
+  Progress progress(io.err, io.err_is_terminal, "latency", total, io.cancel);
   time_pair_groups(c, registry, groups, layout, rows, progress, sink);
   if (setup.cell && c.latency_cycles > 0 && !setup.pairs.empty()) {
     time_cycles(c, setup, registry, groups.size() * layout.series_per_group, layout, rows, sink);
@@ -689,7 +689,7 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
   out.config_rows.resize(c.configurations);
   out.grid_rows.resize(setup.grid_points);
   out.traj_out.resize(c.trajectories * c.axes.trajectory_sets());
-  Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size());
+  Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size(), io.cancel);
   parallel_for(
       tasks.size(), run.threads, [&] { return make_worker(c, setup, registry); },
       [&](Worker& w, std::size_t i) { run_task(c, setups, registry, w, tasks[i], out); },

@@ -14,8 +14,10 @@ constexpr std::chrono::seconds kLogInterval{10};
 
 }  // namespace
 
-Progress::Progress(std::ostream& err, bool is_terminal, std::string label, std::size_t total)
+Progress::Progress(std::ostream& err, bool is_terminal, std::string label, std::size_t total,
+                   const std::atomic<bool>* cancel)
     : err_(err),
+      cancel_(cancel),
       terminal_(is_terminal),
       label_(std::move(label)),
       total_(total),
@@ -41,6 +43,7 @@ std::string Progress::line(const std::string& label, std::size_t done, std::size
 }
 
 void Progress::add(std::size_t n) {
+  if (cancel_ != nullptr && cancel_->load(std::memory_order_relaxed)) throw Interrupted();
   done_.fetch_add(n, std::memory_order_relaxed);
   const auto now = std::chrono::steady_clock::now();
   if (now - start_ < kQuietStart) return;

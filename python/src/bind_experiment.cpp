@@ -6,6 +6,12 @@
 
 #include <pybind11/stl.h>
 
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <iostream>
 #include <sstream>
 
@@ -15,17 +21,57 @@ void bind_experiment(py::module_& m) {
   m.def(
       "_run_experiment",
       [](const std::vector<std::string>& args, bool progress) {
-        const InputRecord inputs;  // as cli::run: no output may replace an input of this run
-        std::ostringstream help;
-        const ParsedExperimentArgs parsed = parse_experiment_args(args, registry().names(), help);
-        if (parsed.help) return std::string();
+        // The run goes on a thread of its own, so that this one can hand Ctrl-C (SIGINT) to Python
+        // while it waits: Python runs its signal handlers only in the main thread, between
+        // bytecodes, never while a C++ call holds it. On KeyboardInterrupt the run is cancelled at
+        // its next unit of work and its output folder is not committed (an earlier results folder
+        // stays as it was).
+        std::atomic<bool> cancel{false};
+        std::mutex mutex;
+        std::condition_variable finished;
+        bool done = false;
+        std::exception_ptr error;
+        std::string out;
         std::ostringstream quiet;
+        std::ostream& err = progress ? static_cast<std::ostream&>(std::cerr) : quiet;
+        bool interrupted = false;
         {
           py::gil_scoped_release release;
-          run_experiment(parsed.config, parsed.run, registry(),
-                         {progress ? static_cast<std::ostream&>(std::cerr) : quiet, false});
+          std::thread run([&] {
+            try {
+              const InputRecord inputs;  // as cli::run: no output may replace an input of this run
+              std::ostringstream help;
+              const ParsedExperimentArgs parsed =
+                  parse_experiment_args(args, registry().names(), help);
+              if (!parsed.help) {
+                run_experiment(parsed.config, parsed.run, registry(), {err, false, &cancel});
+                out = parsed.config.out_dir;
+              }
+            } catch (...) {
+              error = std::current_exception();
+            }
+            const std::lock_guard lock(mutex);
+            done = true;
+            finished.notify_all();
+          });
+          std::unique_lock lock(mutex);
+          while (!finished.wait_for(lock, std::chrono::milliseconds(100), [&] { return done; })) {
+            lock.unlock();
+            {
+              py::gil_scoped_acquire acquire;
+              if (!interrupted && PyErr_CheckSignals() != 0) {  // KeyboardInterrupt is now set
+                interrupted = true;
+                cancel = true;
+              }
+            }
+            lock.lock();
+          }
+          lock.unlock();
+          run.join();
         }
-        return parsed.config.out_dir;
+        if (interrupted) throw py::error_already_set();
+        if (error) std::rethrow_exception(error);
+        return out;
       },
       py::arg("args"), py::arg("progress") = false,
       "Runs `capwatch experiment ARGS...` in this process (GIL released) and returns the output "

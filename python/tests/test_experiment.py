@@ -239,3 +239,27 @@ def test_merge_takes_path_objects_and_refuses_a_str_as_the_folder_list(tiny_conf
     assert (tmp_path / "m" / "summary.json").exists()
     with pytest.raises(TypeError, match=r"^dirs: expected a list"):
         capwatch.merge(str(tmp_path / "s0"), tmp_path / "m2")
+
+
+def test_ctrl_c_stops_run_experiment_and_keeps_the_earlier_results(tiny_config, tmp_path):
+    # Proves a SIGINT (Ctrl-C) during capwatch.run_experiment raises KeyboardInterrupt within its
+    # next unit of work and leaves an earlier results folder as it was, with no temporary folder:
+    # before, the run went on to the end, replaced the folder, and only then raised.
+    import signal
+    import threading
+    import time
+
+    out = tmp_path / "res"
+    capwatch.run_experiment(tiny_config, out=out)
+    before = folder_files(out)
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            capwatch.run_experiment(tiny_config, {"pairs.count": 200000}, out=out)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - start < 10.0
+    assert folder_files(out) == before
+    assert not [p for p in os.listdir(tmp_path) if p.startswith("res.")]  # no temporary folder

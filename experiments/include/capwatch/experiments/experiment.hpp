@@ -7,6 +7,7 @@
 #include "capwatch/experiments/experiment_config.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
 
+#include <atomic>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
@@ -18,6 +19,9 @@ namespace capwatch {
 struct ExperimentIo {
   std::ostream& err;
   bool err_is_terminal = false;
+  /// When given and set (from another thread), the run stops at its next unit of work by throwing
+  /// Interrupted (progress.hpp), and nothing is committed.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 /// Runs every sweep of `config` (the items of this shard, on run.threads threads), writes the raw

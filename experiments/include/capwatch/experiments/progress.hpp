@@ -8,14 +8,23 @@
 #include <cstddef>
 #include <iosfwd>
 #include <mutex>
+#include <stdexcept>
 #include <string>
 
 namespace capwatch {
 
+/// Thrown by Progress::add once the run's cancel flag is set: the run stops at the next unit and
+/// its output folder is never committed (an interrupt from Python, capwatch.run_experiment).
+struct Interrupted : std::runtime_error {
+  Interrupted() : std::runtime_error("interrupted") {}
+};
+
 class Progress {
  public:
   /// is_terminal: whether `err` is a terminal (isatty on stderr for the CLI, false in tests).
-  Progress(std::ostream& err, bool is_terminal, std::string label, std::size_t total);
+  /// cancel: when given and set, add() throws Interrupted.
+  Progress(std::ostream& err, bool is_terminal, std::string label, std::size_t total,
+           const std::atomic<bool>* cancel = nullptr);
   ~Progress();
 
   /// Counts n more units done; safe from any thread. Prints at most every `interval`.
@@ -31,6 +40,7 @@ class Progress {
   void print(bool final);
 
   std::ostream& err_;
+  const std::atomic<bool>* cancel_;
   bool terminal_;
   std::string label_;
   std::size_t total_;
