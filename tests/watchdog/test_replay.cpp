@@ -546,6 +546,50 @@ TEST_F(ReplayTest, ABadSampleStopsAndTheNextGoodOneHasNoMeasuredSpeed) {
   }
 }
 
+TEST_F(ReplayTest, ASampleMoreThanTheResponseTimeAfterThePreviousOneHasNoHistory) {
+  // Proves a gap longer than t_r is stale history: the sample at collide_s5's first predicted
+  // contact says STOP predicted_contact 4 ms after its predecessor, but 100 s after it the paper
+  // velocity over dt averaged the approach away and said GO; now STOP no_history naming the gap,
+  // and the next sample is judged again. The bound criterion takes the joint velocity limits
+  // instead of the speed measured across the gap (the cycle bound_from_limits gives).
+  const Trajectory t = load("collide_s5.csv");
+  std::size_t k = 1;
+  {
+    CellWatchdog w(cell, pairs, CellWatchdogOptions{}, registry);
+    w.step(t.t_s[0], t.q_rad[0]);
+    while (k < t.t_s.size() &&
+           w.step(t.t_s[k], t.q_rad[k]).verdict.reason != StopReason::predicted_contact) {
+      ++k;
+    }
+    ASSERT_LT(k, t.t_s.size());
+  }
+  for (const double gap : {t.t_s[k] - t.t_s[k - 1], 100.0}) {
+    CellWatchdog w(cell, pairs, CellWatchdogOptions{}, registry);
+    w.step(t.t_s[k] - gap, t.q_rad[k - 1]);
+    const CellVerdict& v = w.step(t.t_s[k], t.q_rad[k]);
+    EXPECT_TRUE(v.verdict.stop) << gap;
+    if (gap < 1.0) {
+      EXPECT_EQ(v.verdict.reason, StopReason::predicted_contact);
+      EXPECT_EQ(v.detail, "");
+    } else {
+      EXPECT_EQ(v.verdict.reason, StopReason::no_history);
+      EXPECT_FALSE(v.primed) << "a cycle, whose stop counts";
+      EXPECT_NE(v.detail.find(" s after the previous sample, more than the response time 0.5 s"),
+                std::string::npos)
+          << v.detail;
+      EXPECT_NE(w.step(t.t_s[k + 1], t.q_rad[k + 1]).verdict.reason, StopReason::no_history);
+    }
+  }
+  CellWatchdogOptions measured, limits;
+  measured.watchdog.criterion = limits.watchdog.criterion = Criterion::bound;
+  limits.bound_from_limits = true;
+  CellWatchdog wm(cell, pairs, measured, registry), wl(cell, pairs, limits, registry);
+  wm.step(t.t_s[1] - 100.0, t.q_rad[0]);
+  wl.step(t.t_s[1] - 100.0, t.q_rad[0]);
+  EXPECT_EQ(wm.step(t.t_s[1], t.q_rad[1]).verdict.margin_m,
+            wl.step(t.t_s[1], t.q_rad[1]).verdict.margin_m);
+}
+
 }  // namespace
 }  // namespace capwatch
 

@@ -175,6 +175,20 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
     out_.verdict = watchdog_.step(invalid_, t_s - t_prev_s_);  // stop, invalid_input
   } else {
     const double dt_s = t_s - t_prev_s_;
+    // A previous sample older than the response time says nothing about the motion within it:
+    // differenced over dt, a fast approach after a silence averages away (GO on stale history).
+    // Such a cycle has no history, as one after a bad sample: the paper criterion says STOP
+    // no_history, the bound criterion takes the joint velocity limits.
+    const double t_r = options_.watchdog.response_time_s;
+    if (t_r > 0.0 && dt_s > t_r) {
+      watchdog_.forget_history();
+      previous_good_ = false;
+      if (options_.watchdog.criterion == Criterion::paper) {
+        out_.detail = "t=" + format_double(t_s) + " is " + format_double(dt_s) +
+                      " s after the previous sample, more than the response time " +
+                      format_double(t_r) + " s";
+      }
+    }
     if (options_.watchdog.criterion == Criterion::bound) {
       const std::vector<double>& limits = cell_->velocity_limits();
       for (std::size_t j = 0; j < qdot_radps_.size(); ++j) {

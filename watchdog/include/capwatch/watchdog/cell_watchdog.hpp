@@ -32,7 +32,9 @@ struct CellVerdict {
   /// The sample was the first one (after construction, reset() or a gap): it primed the watchdog and
   /// the verdict is STOP no_history (or invalid_input for a bad first sample).
   bool primed = false;
-  /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]").
+  /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]");
+  /// for a sample more than the response time after the previous one (paper criterion: STOP
+  /// no_history, the history restarts there), the gap.
   std::string detail;
 };
 
