@@ -508,6 +508,21 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
   c.braking_deceleration_per_s = r.number("watchdog.braking_deceleration_per_s", limits::scale);
 }
 
+// A sample more than t_r after the previous one has stale history (CellWatchdog): with such a
+// period every cycle of the watchdog sweep would be STOP no_history. Refused, not run.
+void check_periods(const Resolver& r, const ExperimentConfig& c) {
+  if (c.trajectories > 0 && c.metric_watchdog && c.response_time_s > 0.0) {
+    for (const double period : c.axes.period_s) {
+      if (period > c.response_time_s) {
+        r.fail(r.given_of("trajectories.period_s", "watchdog.response_time_s"),
+               "period " + format_double(period) + " s is longer than the response time " +
+                   format_double(c.response_time_s) +
+                   " s: every cycle would have stale history (docs/watchdog.md, the cell cycle)");
+      }
+    }
+  }
+}
+
 // The trajectory sweep's replays, as a double (the product of the axes can overflow a size_t),
 // against their limit before any list of them is allocated.
 void check_trajectory_runs(const Resolver& r, const ExperimentConfig& c) {
@@ -663,6 +678,7 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   resolve_watchdog(r, known_backends, c);
   check_trajectory_runs(r, c);
   resolve_metrics(r, c);
+  check_periods(r, c);
 
   c.out_dir = r.text("output.dir");
   if (c.out_dir.empty()) c.out_dir = "results/" + c.name;

@@ -286,6 +286,20 @@ TEST(ReplayCli, TwoOutputsOfOneCommandNeverShareAPathAndAListedFileIsNotReplaced
   EXPECT_EQ(run({"view", "--in", saved, "--html", saved + "/page.html"}).rc, 0);
 }
 
+TEST(ReplayCli, EvaluateRefusesAPeriodLongerThanTheResponseTime) {
+  // Every cycle of such a run would have stale history (STOP no_history): refused before the run.
+  const CliRun r = run({"evaluate", "--cell", kRoot + "/data/cells/two_irb120.ini",
+                        "--trajectories", "1", "--duration", "5", "--period", "1"});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find("--period: 1 s is longer than the response time 0.5 s (--response-time)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(run({"evaluate", "--cell", kRoot + "/data/cells/two_irb120.ini", "--trajectories",
+                 "1", "--duration", "5", "--period", "1", "--response-time", "1"})
+                .rc,
+            0);
+}
+
 TEST(ReplayCli, ASampleWhoseCapsulesLeaveTheDomainEndsTheGroundTruth) {
   // A slide of +-1e9 m (a URDF's limits are not bounded) puts r1's link through r2 at 1e8 m, where
   // the capsule leaves the coordinate domain: the watchdog stops (invalid_input), and the ground

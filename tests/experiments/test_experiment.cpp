@@ -213,6 +213,9 @@ TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
       {{"--threads", "0"}, "--threads: '0' is outside the limit threads = [1, 256]"},
       {{"--threads", "100000"}, "--threads: '100000' is outside the limit threads"},
       {{"--shard", "0/0"}, "--shard: '0' is outside the limit shards"},
+      // A period beyond t_r: every watchdog cycle would have stale history.
+      {{"--trajectories.count", "2", "--trajectories.period_s", "0.004,1"},
+       "--trajectories.period_s: period 1 s is longer than the response time 0.5 s"},
   };
   for (const auto& [flags, needle] : cases) {
     std::vector<std::string> args{"--config", good};
