@@ -42,6 +42,16 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
   } catch (const po::error& e) {
     throw_options_error(e.what());
   }
+  // An input file flag given as "" names no file: said with the flag, not by the reader later.
+  for (const char* flag : {"cell", "trajectory", "input", "robot", "model", "capsules", "config",
+                           "urdf", "in"}) {
+    if (vm.count(flag) && !vm[flag].defaulted()) {
+      const auto* text = boost::any_cast<std::string>(&vm[flag].value());
+      if (text != nullptr && text->empty()) {
+        throw InputError(std::string("--") + flag, "empty file name");
+      }
+    }
+  }
   return true;
 }
 

@@ -37,6 +37,11 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
                      "no such file " + quoted_excerpt(text) + " (looked for " +
                          escape_nonprintable(path) + ")");
   }
+  if (std::filesystem::is_directory(path, ec)) {  // named at the cell's line, not by the reader
+    const SourceRef w = s.where(key);
+    throw InputError(w.source, w.line, w.field,
+                     quoted_excerpt(text) + " is a directory, not a file");
+  }
   return path;
 }
 

@@ -349,6 +349,33 @@ TEST(Cli, ArgumentsHoldingOptionPlaceholdersAreRefusedNotLoopedOn) {
 // Boost took an abbreviation for the one flag it matched (--back for --backend, --experiment.nam
 // for --experiment.name, --pairs.c for --pairs.count), and the experiment dropped a stray plain
 // argument; each is now exit 2 with one line naming it.
+TEST(Cli, AnEmptyFileFlagAndAFolderAsACellsModelAreNamed) {
+  // Proves an input flag given as "" is exit 2 naming the flag (before: "cannot open file: No such
+  // file or directory", no flag), and a cell's model that is a folder is named at the cell's line
+  // and key (before: "/tmp: is a directory, not a file").
+  const std::string cell = testing::data_path("cells/two_irb120.ini");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases{
+      {{"pairs", "--backend", "exact", "--input", ""}, "capwatch pairs: --input: empty file name"},
+      {{"replay", "--cell", cell, "--trajectory", ""}, "capwatch replay: --trajectory: empty file name"},
+      {{"candidates", "--cell", ""}, "capwatch candidates: --cell: empty file name"},
+  };
+  for (const auto& [args, line] : cases) {
+    const CliRun r = cli_run(args);
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_EQ(r.err, line + "\n");
+  }
+  TempDir dir;
+  const std::string folder_model = dir.file(
+      "d.ini", "[robot]\nname = r1\nmodel = " + dir.path() + "\ncapsules = " +
+                   testing::data_path("robots/irb120.capsules.ini") + "\nbase_xyz_m = 0, 0, 0\n");
+  const CliRun r = cli_run({"candidates", "--cell", folder_model});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find(folder_model + ":3: [robot] model: '" + dir.path() +
+                       "' is a directory, not a file"),
+            std::string::npos)
+      << r.err;
+}
+
 TEST(Cli, AbbreviatedFlagsAndStrayArgumentsAreRefused) {
   const std::string config = std::string(CAPWATCH_SOURCE_DIR) + "/data/experiments/quick.ini";
   const std::vector<std::pair<std::vector<std::string>, std::string>> calls = {

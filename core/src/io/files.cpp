@@ -76,6 +76,7 @@ void sync_directory(const std::string& dir) {
 
 // The operating system reads a path up to its first NUL: refuse one rather than use a shorter path.
 void check_path(const std::string& path, const std::string& field) {
+  if (path.empty()) throw InputError(field.empty() ? "file name" : field, "empty file name");
   if (path.find('\0') != std::string::npos) {
     throw InputError(path, 0, field, "the path contains a NUL byte");
   }
