@@ -112,7 +112,8 @@ void add_guard_flags(po::options_description& desc, const std::string& timeout_h
       "auto|on|off: run the backend in a worker process with a time box, so that a library "
       "crash, abort or spin fails the query instead of the process (auto: the backends that are "
       "not crash-safe, capwatch backends lists which)")(
-      "guard-timeout", po::value<double>(), timeout_help.c_str());
+      "guard-timeout", po::value<double>(),
+      (timeout_help + limit_help(limits::guard_timeout)).c_str());
 }
 
 void read_guard_flags(const po::variables_map& vm, BackendOptions& options) {

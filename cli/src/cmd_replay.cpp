@@ -42,7 +42,7 @@ void add_motion_options(po::options_description& d) {
       ("probability that a waypoint must put the flange into the shared workspace (within "
        "--shared-reach of another robot's base), so that the robots meet often" +
        limit_help(limits::fraction)).c_str())(
-      "shared-reach", po::value<double>()->default_value(0.58),
+      "shared-reach", po::value<double>()->default_value(0.58, "0.58"),
       ("m; the IRB 120 reaches 0.58 m" + limit_help(limits::reach)).c_str());
 }
 
@@ -214,7 +214,8 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
     std::ostringstream csv;
     write_trajectory_csv(t, csv);
     write_file_atomic(vm["out"].as<std::string>(), csv.str(), "--out");
-    io.out << "wrote " << t.t_s.size() << " samples (" << format_double(m.options.duration_s) << " s) to "
+    // The time the file ends at: the last sample, which --duration / --period rounds down to.
+    io.out << "wrote " << t.t_s.size() << " samples (0 to " << limit_number_text(t.t_s.back()) << " s) to "
            << vm["out"].as<std::string>() << "\n";
     return kExitOk;
   });

@@ -40,8 +40,9 @@ po::options_description watchdog_command_options() {
        "that gives no verdict within it" +
        limit_help(limits::stale_after)).c_str())(
       "identify-within", po::value<double>()->default_value(service::kIdentifyWithinS),
-      "close a connection that sends neither a state line nor MONITOR within this (s), and a "
-      "robot's that sends no accepted state for this long (or --stale-after, if longer)")(
+      ("close a connection that sends neither a state line nor MONITOR within this (s), and a "
+       "robot's that sends no accepted state for this long (or --stale-after, if longer)" +
+       limit_help(limits::identify_within)).c_str())(
       "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(
@@ -231,6 +232,10 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     }
     service::StreamOptions options;
     options.server = service::parse_endpoint(vm["connect"].as<std::string>(), "--connect");
+    if (options.server.port() == 0) {
+      throw InputError("--connect", "port 0 cannot be connected to (0 picks a free port only for "
+                                    "capwatch watchdog --listen)");
+    }
     options.robot = vm["robot"].as<std::string>();
     options.rate_hz = number_flag(vm, "rate", limits::rate);
     if (vm.count("start-at")) {
@@ -268,6 +273,19 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
       }
       throw InputError(path, 0, "t", "the rows span more than a day (" + format_double(span_s) +
                                          " s); give --rate");
+    }
+    if (options.start_at_unix_s) {
+      // Rows already due are skipped (a late client joins the others): a schedule already over
+      // would send nothing and say nothing.
+      const double now_s = std::chrono::duration<double>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+      if (*options.start_at_unix_s + span_s < now_s) {
+        char ago[32];
+        std::snprintf(ago, sizeof ago, "%.1f", now_s - *options.start_at_unix_s - span_s);
+        throw InputError("--start-at", std::string("the schedule ended ") + ago +
+                                           " s ago: every row is past, nothing would be sent");
+      }
     }
     const service::StreamResult r = service::stream_trajectory(trajectory, options, io.out);
     if (r.server_closed) {

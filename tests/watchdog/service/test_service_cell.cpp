@@ -591,6 +591,12 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
       {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r1", "--rate", "nan"},
        "--rate"},
       {{"stream", "--trajectory", "missing.csv", "--connect", "1", "--robot", "r1"}, "missing.csv"},
+      // Port 0 is a free port for --listen only; a schedule already over would send nothing.
+      {{"stream", "--trajectory", safe, "--connect", "0", "--robot", "r1"},
+       "--connect: port 0 cannot be connected to"},
+      {{"stream", "--trajectory", safe, "--connect", "1", "--robot", "r1", "--start-at",
+        std::to_string(static_cast<long long>(std::time(nullptr)) - 1000)},
+       "--start-at: the schedule ended"},
   };
   for (const auto& [args, needle] : cases) {
     const CliRun r = cli_run(args);
@@ -637,7 +643,8 @@ TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
   const CliRun r = cli_run({"stream", "--trajectory", trajectory("safe_s6.csv"), "--connect",
                             std::to_string(port), "--robot", "r1"});
   EXPECT_EQ(r.rc, 1);
-  EXPECT_NE(r.err.find("cannot connect to 127.0.0.1:" + std::to_string(port)), std::string::npos)
+  // Said as the failure it is (it was reported as an internal error).
+  EXPECT_EQ(r.err.find("capwatch stream: cannot connect to 127.0.0.1:" + std::to_string(port)), 0u)
       << r.err;
 }
 

@@ -79,8 +79,9 @@ class Streamer {
     error_code ec;
     socket_.connect(options_.server, ec);
     if (ec) {
-      throw std::runtime_error("cannot connect to " + options_.server.address().to_string() + ":" +
-                               std::to_string(options_.server.port()) + ": " + ec.message());
+      // The stream's one output is this connection: not reaching it is exit 1, not an internal error.
+      throw OutputError("cannot connect to " + options_.server.address().to_string() + ":" +
+                        std::to_string(options_.server.port()) + ": " + ec.message());
     }
     socket_.set_option(tcp::no_delay(true), ec);
     if (options_.send_reset && !send("RESET\n")) return result_;
