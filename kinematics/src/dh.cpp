@@ -1,5 +1,6 @@
 // DH INI models (README "Robot models").
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 
@@ -110,7 +111,16 @@ SerialChain load_dh_chain(const std::string& path) {
   Eigen::Isometry3d after_previous = Eigen::Isometry3d::Identity();
   for (std::size_t i = 0; i < joint_sections.size(); ++i) {
     DhRow row{};
-    Joint j = read_joint(IniSectionView(file, *joint_sections[i]), i, row);
+    const IniSectionView view(file, *joint_sections[i]);
+    Joint j = read_joint(view, i, row);
+    for (const Joint& earlier : joints) {
+      if (earlier.name == j.name) {  // names a trajectory's columns and a cell's components
+        const SourceRef w = view.has("name") ? view.where("name")
+                                             : SourceRef{path, joint_sections[i]->line, "[joint]"};
+        throw InputError(w.source, w.line, w.field,
+                         "joint name " + quoted_excerpt(j.name) + " given twice");
+      }
+    }
     j.axis_J = Eigen::Vector3d::UnitZ();
     if (convention == DhConvention::standard) {
       j.X_PJ = after_previous;

@@ -284,7 +284,8 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
 }
 
 TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
-  // A DH row with NaN, an infinite offset, equal limits, and a flange beyond kMaxJointOffset_m.
+  // A DH row with NaN, an infinite offset, equal limits, a flange beyond kMaxJointOffset_m, and a
+  // joint name given twice (accepted before, as two joints "j").
   TempDir dir;
   const std::string head =
       "[robot]\nname = x\nconvention = standard\n[joint]\ntype = revolute\n"
@@ -305,6 +306,15 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
       {"fk", "--robot", dir.file("far.ini", head + "a_m = 1e300\nlower_rad = -1\nupper_rad = 1\n"),
        "--q", "0"},
       {"far.ini", "flange", "at most 1000 m"});
+  // Two joints of one name (a trajectory's columns and a cell's components are named by them).
+  const std::string joint =
+      "[joint]\nname = j\ntype = revolute\nalpha_rad = 0\nd_m = 0\ntheta_rad = 0\n"
+      "velocity_rad_s = 1\na_m = 0.1\nlower_rad = -1\nupper_rad = 1\n";
+  expect_bad_input(
+      {"fk", "--robot",
+       dir.file("dup.ini", "[robot]\nname = x\nconvention = standard\n" + joint + joint), "--q",
+       "0,0"},
+      {"dup.ini:15", "[joint] name", "'j' given twice"});
 }
 
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
