@@ -5,6 +5,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/sin_cos.hpp"
 
 #include "config_lanes.hpp"
@@ -324,6 +325,10 @@ Cell Cell::load(const std::string& path) {
     }
     const Eigen::Vector3d rpy =
         s.has("base_rpy_rad") ? s.vec3("base_rpy_rad") : Eigen::Vector3d::Zero();
+    for (int i = 0; i < 3; ++i) {
+      const SourceRef w = s.where("base_rpy_rad");
+      check_limit(rpy[i], limits::base_angle, {w.source, w.line, w.field + "[" + std::to_string(i) + "]"});
+    }
     robots.push_back(CellRobot{name,
                                RobotModel::load(model_path, capsules_path, base_link, tip_link),
                                pose_from_xyz_rpy(xyz, rpy)});

@@ -338,6 +338,10 @@ TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
       {"c4.ini:6", "[robot] base_rpy_rad"});
   expect_bad_input({"candidates", "--cell", dir.file("c5.ini", placed + placed)},
                    {"c5.ini:7", "[robot] name", "given twice"});
+  // A base angle in degrees by mistake: outside the named limit (it was taken as 90 rad).
+  expect_bad_input(
+      {"candidates", "--cell", dir.file("c6.ini", placed + "base_rpy_rad = 0, 0, 90\n")},
+      {"c6.ini:6", "[robot] base_rpy_rad[2]", "outside the limit base_angle = [-10, 10] rad"});
 }
 
 /// A binary STL: 80-byte header, the facet count, then 50 bytes per facet.

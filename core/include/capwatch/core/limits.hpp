@@ -66,6 +66,9 @@ inline constexpr Limit scale{"scale", 0.001, 1000, ""};
 inline constexpr Limit slowest_factor{"slowest_factor", 1, 1000, ""};
 inline constexpr Limit fraction{"fraction", 0, 1, ""};
 inline constexpr Limit kappa_max{"kappa_max", 1, 1e300, ""};
+/// A base's roll, pitch or yaw: every orientation lies within one turn each way; values beyond
+/// 10 rad are most likely degrees.
+inline constexpr Limit base_angle{"base_angle", -10, 10, "rad"};
 // Output.
 /// A file (or a results folder) estimated above this is refused unless --force is given.
 inline constexpr Limit output_bytes{"output_bytes", 0, 1073741824.0, "bytes"};
