@@ -13,6 +13,7 @@ results, defaults and error messages are the CLI's. See docs/python.md.
 from __future__ import annotations
 
 import json
+import operator
 import os
 from typing import TYPE_CHECKING, Any, Mapping, NamedTuple, Optional, Sequence, Tuple, Union
 
@@ -149,6 +150,16 @@ def _flag_value(value: Any) -> str:
     return str(value)
 
 
+def _integer(value: Any, name: str) -> int:
+    """value as an int, refusing what Python would convert silently (a bool, a float)."""
+    if isinstance(value, bool) or type(value).__name__ in ("bool_", "bool") and hasattr(value, "dtype"):
+        raise TypeError("%s: expected an integer, got %r" % (name, value))
+    try:
+        return operator.index(value)
+    except TypeError:
+        raise TypeError("%s: expected an integer, got %r" % (name, value)) from None
+
+
 def experiment_args(
     config: PathLike,
     overrides: Optional[Mapping[str, Any]] = None,
@@ -168,9 +179,15 @@ def experiment_args(
     if out is not None:
         args += ["--out", os.fspath(out)]
     if threads is not None:
-        args += ["--threads", str(threads)]
+        args += ["--threads", str(_integer(threads, "threads"))]
     if shard is not None:
-        args += ["--shard", shard if isinstance(shard, str) else "%d/%d" % tuple(shard)]
+        if isinstance(shard, str):
+            args += ["--shard", shard]
+        else:
+            parts = tuple(shard)
+            if len(parts) != 2:
+                raise TypeError("shard: expected (i, N) or 'i/N', got %r" % (shard,))
+            args += ["--shard", "%d/%d" % tuple(_integer(p, "shard") for p in parts)]
     if backend is not None:
         args += ["--backend", backend]
     if force:

@@ -32,7 +32,8 @@ py::array_t<double> limits_array(const std::vector<double>& v) {
 }
 
 
-py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, bool enforce_limits) {
+py::array_t<double> fk(const PyCell& pc, const py::handle& q_obj, Flag enforce_limits_flag) {
+  const bool enforce_limits = enforce_limits_flag.value;  // True or False, never None
   const kinematics::Cell& cell = *pc.watched.cell;
   const auto robots = static_cast<long>(cell.robots().size());
   const auto joints = static_cast<long>(cell.num_joints());

@@ -80,8 +80,8 @@ struct BatchColumns {
 /// released around every batch.
 class Backend {
  public:
-  Backend(const std::string& name, std::optional<double> kappa_max,
-          std::optional<std::string> guard, std::optional<double> guard_timeout) {
+  Backend(const std::string& name, std::optional<Real> kappa_max,
+          std::optional<std::string> guard, std::optional<Real> guard_timeout) {
     cli::po::options_description desc;
     cli::add_backend_options(desc);
     Flags flags;
@@ -319,8 +319,8 @@ void bind_distance(py::module_& m) {
                       "the options of `capwatch pairs`: kappa_max (paper), guard ('auto', 'on', "
                       "'off'; default 'auto': crash-prone libraries run in a worker process) and "
                       "guard_timeout (s). Bad options raise InputError with the CLI's message.")
-      .def(py::init<const std::string&, std::optional<double>, std::optional<std::string>,
-                    std::optional<double>>(),
+      .def(py::init<const std::string&, std::optional<Real>, std::optional<std::string>,
+                    std::optional<Real>>(),
            py::arg("name"), py::kw_only(), py::arg("kappa_max") = py::none(),
            py::arg("guard") = py::none(), py::arg("guard_timeout") = py::none())
       .def_property_readonly("name", &Backend::name, "registry name")

@@ -20,8 +20,8 @@ namespace {
 /// The keyword arguments of replay() and CellWatchdog, as the flags of `capwatch replay`.
 struct WatchdogArgs {
   std::optional<std::string> backend, criterion, skip_policy, bound_speeds, guard;
-  std::optional<double> response_time, safety, kappa_max, guard_timeout;
-  std::optional<long long> substeps;
+  std::optional<Real> response_time, safety, kappa_max, guard_timeout;
+  std::optional<Integer> substeps;
 
   ReplayOptions options() const {
     cli::po::options_description desc;
@@ -149,7 +149,8 @@ class PyCellWatchdog {
         pairs_(pc.watched.pairs),
         watchdog_(*cell_, pairs_, args.options(), registry()) {}
 
-  py::dict step(double t_s, const py::handle& q_obj) {
+  py::dict step(Real t, const py::handle& q_obj) {
+    const double t_s = t.value;  // a number, not a one-element array or a bool
     const auto joints = static_cast<long>(cell_->num_joints());
     py::array_t<double> q;
     if (py::isinstance<py::array>(q_obj) && py::reinterpret_borrow<py::array>(q_obj).ndim() == 2) {
@@ -198,10 +199,10 @@ class PyCellWatchdog {
 };
 
 WatchdogArgs make_args(std::optional<std::string> backend, std::optional<std::string> criterion,
-                       std::optional<std::string> skip_policy, std::optional<double> response_time,
-                       std::optional<double> safety, std::optional<double> kappa_max,
+                       std::optional<std::string> skip_policy, std::optional<Real> response_time,
+                       std::optional<Real> safety, std::optional<Real> kappa_max,
                        std::optional<std::string> bound_speeds, std::optional<std::string> guard,
-                       std::optional<double> guard_timeout) {
+                       std::optional<Real> guard_timeout) {
   WatchdogArgs a;
   a.backend = std::move(backend);
   a.criterion = std::move(criterion);
@@ -222,10 +223,10 @@ void bind_watchdog(py::module_& m) {
       "_replay",
       [](const PyCell& cell, const py::handle& trajectory, std::optional<std::string> backend,
          std::optional<std::string> criterion, std::optional<std::string> skip_policy,
-         std::optional<double> response_time, std::optional<double> safety,
-         std::optional<double> kappa_max, std::optional<std::string> bound_speeds,
-         std::optional<std::string> guard, std::optional<double> guard_timeout,
-         std::optional<long long> substeps) {
+         std::optional<Real> response_time, std::optional<Real> safety,
+         std::optional<Real> kappa_max, std::optional<std::string> bound_speeds,
+         std::optional<std::string> guard, std::optional<Real> guard_timeout,
+         std::optional<Integer> substeps) {
         WatchdogArgs a = make_args(backend, criterion, skip_policy, response_time, safety,
                                    kappa_max, bound_speeds, guard, guard_timeout);
         a.substeps = substeps;
@@ -242,9 +243,9 @@ void bind_watchdog(py::module_& m) {
                              "Keyword arguments as capwatch.replay. Not thread safe.")
       .def(py::init([](const PyCell& cell, std::optional<std::string> backend,
                        std::optional<std::string> criterion, std::optional<std::string> skip_policy,
-                       std::optional<double> response_time, std::optional<double> safety,
-                       std::optional<double> kappa_max, std::optional<std::string> bound_speeds,
-                       std::optional<std::string> guard, std::optional<double> guard_timeout) {
+                       std::optional<Real> response_time, std::optional<Real> safety,
+                       std::optional<Real> kappa_max, std::optional<std::string> bound_speeds,
+                       std::optional<std::string> guard, std::optional<Real> guard_timeout) {
              return std::make_unique<PyCellWatchdog>(
                  cell, make_args(backend, criterion, skip_policy, response_time, safety, kappa_max,
                                  bound_speeds, guard, guard_timeout));

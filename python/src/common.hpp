@@ -2,6 +2,7 @@
 // What every part of the binding shares: the registry, the CLI's own option parsing for keyword
 // arguments, and the bind_* functions module.cpp calls.
 
+#include "strict_scalars.hpp"
 #include "capwatch/core/registry.hpp"
 #include "cli_support.hpp"
 
@@ -25,6 +26,8 @@ class Flags {
   Flags& add(const char* flag, const std::optional<std::string>& value);
   Flags& add(const char* flag, const std::optional<double>& value);
   Flags& add(const char* flag, const std::optional<long long>& value);
+  Flags& add(const char* flag, const std::optional<Real>& value);
+  Flags& add(const char* flag, const std::optional<Integer>& value);
   const std::vector<std::string>& args() const { return args_; }
 
  private:

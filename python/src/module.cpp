@@ -7,6 +7,9 @@
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "common.hpp"
+#include "strict_scalars.hpp"
+
+#include <pybind11/numpy.h>
 
 #include <sstream>
 
@@ -29,8 +32,30 @@ Flags& Flags::add(const char* flag, const std::optional<double>& value) {
   return add(flag, value ? std::optional<std::string>(format_double(*value)) : std::nullopt);
 }
 
+Flags& Flags::add(const char* flag, const std::optional<Real>& value) {
+  return add(flag, value ? std::optional<double>(value->value) : std::nullopt);
+}
+
+Flags& Flags::add(const char* flag, const std::optional<Integer>& value) {
+  return add(flag, value ? std::optional<long long>(value->value) : std::nullopt);
+}
+
 Flags& Flags::add(const char* flag, const std::optional<long long>& value) {
   return add(flag, value ? std::optional<std::string>(std::to_string(*value)) : std::nullopt);
+}
+
+bool is_boolean(py::handle h) {
+  if (PyBool_Check(h.ptr())) return true;
+  const std::string_view type = Py_TYPE(h.ptr())->tp_name;
+  return type == "numpy.bool_" || type == "numpy.bool";
+}
+
+bool is_array(py::handle h) { return py::isinstance<py::array>(h); }
+
+bool is_numpy_scalar(py::handle h) {
+  const std::string_view type = Py_TYPE(h.ptr())->tp_name;
+  return type.substr(0, 6) == "numpy." && type != "numpy.ndarray" && !py::hasattr(h, "mask") &&
+         py::hasattr(h, "dtype") && py::len(h.attr("shape")) == 0;
 }
 
 bool is_path_argument(const py::handle& obj) {

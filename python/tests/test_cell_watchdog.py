@@ -242,3 +242,32 @@ def test_masked_arrays_are_refused_not_read_as_their_data(root, cell):
         capwatch.Backend("exact").distance_batch(capsules, other)
     with pytest.raises(TypeError, match=r"^a: a masked array is not accepted"):
         capwatch.Backend("exact").distance(capsules[0], other[0])
+
+
+def test_numbers_and_flags_are_not_converted_silently(root, cell, tiny_config):
+    # Proves docs/python.md's "nothing is converted silently" for scalars: None is no flag (it
+    # turned the limit check off), True is no number (response_time=True was 1 s), a float is no
+    # integer (shard=(1.7, 3.2) ran 1/3, substeps=2.0), and a one-element array is no time; ints,
+    # numpy numbers and numpy.bool_ are still taken.
+    safe = str(root / "data/trajectories/safe_s6.csv")
+    q = cell.upper_limits + 1.0
+    with pytest.raises(TypeError):
+        cell.fk(q, enforce_limits=None)
+    assert cell.fk(np.zeros(12), enforce_limits=np.bool_(True)).shape == (12, 7)
+    with pytest.raises(TypeError):
+        capwatch.Backend("paper", kappa_max=True)
+    assert capwatch.Backend("paper", kappa_max=1000).kappa_max == 1000.0
+    assert capwatch.Backend("paper", kappa_max=np.float32(1000)).kappa_max == 1000.0
+    with pytest.raises(TypeError):
+        capwatch.replay(cell, safe, response_time=True)
+    with pytest.raises(TypeError):
+        capwatch.replay(cell, safe, substeps=2.0)
+    capwatch.replay(cell, safe, substeps=np.int64(2))
+    w = capwatch.CellWatchdog(cell, backend="exact")
+    with pytest.raises(TypeError):
+        w.step(np.array([0.0]), np.zeros(12))
+    assert w.step(np.float32(0.0), np.zeros(12))["primed"]
+    for shard in [(1.7, 3.2), (True, 2), (0, 2, 5)]:
+        with pytest.raises(TypeError, match=r"^shard: "):
+            capwatch.experiment_args(tiny_config, shard=shard)
+    assert capwatch.experiment_args(tiny_config, shard=(np.int64(1), 3))[-1] == "1/3"

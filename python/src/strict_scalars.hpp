@@ -1,0 +1,99 @@
+#pragma once
+// Scalars from Python without silent conversion: pybind11's own casters take True for 1.0 and 1,
+// None for False, and 1.7 for the integer 1. These accept what a number or a flag is and refuse the
+// rest with pybind11's TypeError (the function's signature with the expected types).
+//   Real:    int, float, or a numpy number (not bool, numpy.bool_, None or an array)
+//   Integer: int or a numpy integer (not bool, a float or an array)
+//   Flag:    bool or numpy.bool_ (not None or a number)
+
+#include <pybind11/pybind11.h>
+
+namespace capwatch::python {
+
+struct Real {
+  double value = 0.0;
+};
+struct Integer {
+  long long value = 0;
+};
+struct Flag {
+  bool value = false;
+};
+
+/// True for Python's bool and numpy.bool_ (which numbers must not be).
+bool is_boolean(pybind11::handle h);
+/// True for a numpy scalar (numpy.float32, numpy.int64, ...), not an array.
+bool is_numpy_scalar(pybind11::handle h);
+/// True for a numpy array of any shape (a one-element array is no number: ndarray has __index__
+/// and __float__).
+bool is_array(pybind11::handle h);
+
+}  // namespace capwatch::python
+
+namespace pybind11::detail {
+
+template <>
+struct type_caster<capwatch::python::Real> {
+  PYBIND11_TYPE_CASTER(capwatch::python::Real, const_name("float"));
+  bool load(handle src, bool) {
+    if (!src || src.is_none() || capwatch::python::is_boolean(src) ||
+        capwatch::python::is_array(src)) {
+      return false;
+    }
+    if (!PyFloat_Check(src.ptr()) && !PyIndex_Check(src.ptr()) &&
+        !capwatch::python::is_numpy_scalar(src)) {  // numpy.float32 and kin; never an array
+      return false;
+    }
+    const double v = PyFloat_AsDouble(src.ptr());
+    if (v == -1.0 && PyErr_Occurred()) {
+      PyErr_Clear();
+      return false;
+    }
+    value.value = v;
+    return true;
+  }
+  static handle cast(const capwatch::python::Real& r, return_value_policy, handle) {
+    return PyFloat_FromDouble(r.value);
+  }
+};
+
+template <>
+struct type_caster<capwatch::python::Integer> {
+  PYBIND11_TYPE_CASTER(capwatch::python::Integer, const_name("int"));
+  bool load(handle src, bool) {
+    if (!src || capwatch::python::is_boolean(src) || capwatch::python::is_array(src) ||
+        !PyIndex_Check(src.ptr())) {
+      return false;
+    }
+    const object index = reinterpret_steal<object>(PyNumber_Index(src.ptr()));
+    if (!index) {
+      PyErr_Clear();
+      return false;
+    }
+    const long long v = PyLong_AsLongLong(index.ptr());
+    if (v == -1 && PyErr_Occurred()) {
+      PyErr_Clear();
+      return false;
+    }
+    value.value = v;
+    return true;
+  }
+  static handle cast(const capwatch::python::Integer& i, return_value_policy, handle) {
+    return PyLong_FromLongLong(i.value);
+  }
+};
+
+template <>
+struct type_caster<capwatch::python::Flag> {
+  PYBIND11_TYPE_CASTER(capwatch::python::Flag, const_name("bool"));
+  bool load(handle src, bool) {
+    if (!src || !capwatch::python::is_boolean(src)) return false;
+    value.value = PyObject_IsTrue(src.ptr()) == 1;
+    return true;
+  }
+  static handle cast(const capwatch::python::Flag& f, return_value_policy, handle) {
+    return handle(f.value ? Py_True : Py_False).inc_ref();
+  }
+};
+
+}  // namespace pybind11::detail
