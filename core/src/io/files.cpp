@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <istream>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
@@ -253,11 +254,23 @@ std::string read_text_file(const std::string& path, const std::string& field) {
 
 namespace {
 std::vector<ManifestEntry> read_manifest(const std::string& dir);  // below, with the manifest
+
+// The files a results folder's manifest lists (read as none of the command's inputs), or nullopt
+// when the manifest does not read. The caller has seen that `dir` holds one.
+std::optional<std::vector<std::string>> manifest_files(const std::string& dir) {
+  try {
+    const Unrecorded own;
+    std::vector<std::string> files;
+    for (const ManifestEntry& e : read_manifest(dir)) files.push_back(e.file);
+    return files;
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+}
 }  // namespace
 
 void check_output_path(const std::string& path, const std::string& field) {
-  if (path.empty()) throw InputError(field, "empty file name");
-  check_path(path, field);
+  check_path(path, field);  // an empty name included
   // The atomic write's rename replaces whatever the name holds: a folder fails late, and a device,
   // FIFO or socket (/dev/null, /dev/full, /dev/stdout) would be replaced by a regular file. Only a
   // missing name or a regular file (through symbolic links) is written.
@@ -287,14 +300,9 @@ void check_output_path(const std::string& path, const std::string& field) {
   // command, it would leave the folder at odds with its manifest (the next reader refuses it). A
   // manifest that does not read is no results folder of ours.
   if (t_inputs.depth > 0 && fs::exists(parent / kManifestName, ec)) {
-    const std::string name = fs::path(path).filename().string();
-    bool listed = false;
-    try {
-      const Unrecorded not_an_input;
-      for (const ManifestEntry& e : read_manifest(parent.string())) listed = listed || e.file == name;
-    } catch (const InputError&) {
-    }
-    if (listed) {
+    const std::optional<std::vector<std::string>> listed = manifest_files(parent.string());
+    if (listed && std::find(listed->begin(), listed->end(), fs::path(path).filename().string()) !=
+                      listed->end()) {
       throw InputError(path, 0, field,
                        "is listed in " + (parent / kManifestName).string() +
                            ": replacing it would leave that results folder inconsistent; write "
@@ -538,9 +546,8 @@ bool OutputFolder::check_replaceable(const std::vector<std::string>* written) co
   // folder that cannot be listed, is refused: replacing it would delete the user's files.
   const fs::path canonical = fs::weakly_canonical(target_, ec);
   if (!ec) {
-    const std::string inside = canonical.string() + "/";
     for (const RecordedInput& r : t_inputs.inputs) {
-      if (r.canonical.compare(0, inside.size(), inside) == 0) {
+      if (!r.canonical.empty() && within(fs::path(r.canonical), canonical)) {
         throw InputError(out_, 0, field_,
                          "holds " + r.path + ", an input of this command: replacing the folder "
                          "would delete it; choose another folder");
@@ -549,12 +556,9 @@ bool OutputFolder::check_replaceable(const std::vector<std::string>* written) co
   }
   std::vector<std::string> listed;
   if (fs::exists(fs::path(target_) / kManifestName, ec)) {
-    try {
-      const Unrecorded own;  // the folder's own manifest is no input
-      for (const ManifestEntry& e : read_manifest(target_)) listed.push_back(e.file);
-    } catch (const InputError&) {
-      refuse_foreign(kManifestName);
-    }
+    std::optional<std::vector<std::string>> files = manifest_files(target_);
+    if (!files) refuse_foreign(kManifestName);
+    listed = std::move(*files);
     listed.push_back(kManifestName);
     std::sort(listed.begin(), listed.end());
   }
