@@ -437,7 +437,7 @@ EvaluationSettings evaluation_settings(const po::variables_map& vm, const Regist
   es.motion = motion_flags(vm);
   // As the experiment runner refuses it: a period beyond t_r is stale history at every cycle.
   const double t_r = es.replay.watchdog.response_time_s;
-  if (t_r > 0.0 && es.motion.options.period_s > t_r) {
+  if (stale_history(es.motion.options.period_s, t_r)) {
     throw InputError("--period", format_double(es.motion.options.period_s) +
                                      " s is longer than the response time " + format_double(t_r) +
                                      " s (--response-time): every cycle would have stale history");

@@ -6,6 +6,7 @@
 #include "capwatch/core/limits.hpp"
 #include "capwatch/core/watchdog.hpp"
 #include "capwatch/core/pair_sets.hpp"
+#include "capwatch/watchdog/cell_watchdog.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
 
 #include <boost/program_options.hpp>
@@ -511,9 +512,9 @@ void resolve_watchdog(const Resolver& r, const std::vector<std::string>& known_b
 // A sample more than t_r after the previous one has stale history (CellWatchdog): with such a
 // period every cycle of the watchdog sweep would be STOP no_history. Refused, not run.
 void check_periods(const Resolver& r, const ExperimentConfig& c) {
-  if (c.trajectories > 0 && c.metric_watchdog && c.response_time_s > 0.0) {
+  if (c.trajectories > 0 && c.metric_watchdog) {
     for (const double period : c.axes.period_s) {
-      if (period > c.response_time_s) {
+      if (stale_history(period, c.response_time_s)) {
         r.fail(r.given_of("trajectories.period_s", "watchdog.response_time_s"),
                "period " + format_double(period) + " s is longer than the response time " +
                    format_double(c.response_time_s) +

@@ -175,12 +175,10 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
     out_.verdict = watchdog_.step(invalid_, t_s - t_prev_s_);  // stop, invalid_input
   } else {
     const double dt_s = t_s - t_prev_s_;
-    // A previous sample older than the response time says nothing about the motion within it:
-    // differenced over dt, a fast approach after a silence averages away (GO on stale history).
-    // Such a cycle has no history, as one after a bad sample: the paper criterion says STOP
-    // no_history, the bound criterion takes the joint velocity limits.
+    // A stale previous sample (stale_history) is treated as none, as after a bad sample: the
+    // paper criterion says STOP no_history, the bound criterion takes the joint velocity limits.
     const double t_r = options_.watchdog.response_time_s;
-    if (t_r > 0.0 && dt_s > t_r) {
+    if (stale_history(dt_s, t_r)) {
       watchdog_.forget_history();
       previous_good_ = false;
       if (options_.watchdog.criterion == Criterion::paper) {
