@@ -169,10 +169,10 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
     for (const FastJoint& j : f.joints) {
       turn_sign_.push_back(j.axis_index >= 0 && !j.prismatic ? j.axis_sign : 0.0);
     }
-    // Every capsule point lies within `reach` of the base's origin in every configuration inside
-    // the limits: rotations keep lengths, so the chain's fixed offsets, the prismatic joints'
-    // travel, the flange, the last link's extension and the tool add up to a bound (and a
-    // coordinate is at most the distance).
+    // Every capsule point lies within `reach` of the world origin in every configuration inside
+    // the limits: rotations keep lengths, so the base's position, the chain's fixed offsets, the
+    // prismatic joints' travel, the flange, the last link's extension and the tool add up to a
+    // bound (and a coordinate is at most the distance).
     double reach = f.p_W0.norm() + f.p_JF.norm() + std::abs(f.last_link_extension_m) +
                    f.tool_length_m;
     for (std::size_t k = 0; k < f.joints.size(); ++k) {
@@ -182,6 +182,7 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
         reach += std::max(std::abs(lower_[j]), std::abs(upper_[j]));
       }
     }
+    reach_m_.push_back(reach);
     if (!(reach <= kMaxCoordinate_m) || (f.base && !is_valid(f.base_W))) {
       capsules_stay_in_domain_ = false;
     }

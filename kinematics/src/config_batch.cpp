@@ -58,16 +58,13 @@ std::shared_ptr<const lanes::Plan> ConfigurationBatch::make_plan(const Cell& cel
     const std::vector<double> radii = f.radii();
     std::copy(radii.begin(), radii.end(),
               plan->radius_m.begin() + static_cast<std::ptrdiff_t>(c.first_component));
-    // Rotations keep lengths: with revolute joints only, every point of the chain is within the
-    // sum of the fixed translations of the base position (the tool runs along a unit axis).
-    double reach_m = Eigen::Vector3d(f.p_W0).norm() + f.p_JF.norm() + f.tool_length_m;
+    // The cell's reach bound of the robot (Cell::reach_m_, which also bounds a prismatic joint's
+    // travel); as before, only a chain of revolute joints is spared the per-point check.
     bool revolute = true;
-    for (std::size_t k = 0; k < f.joints.size(); ++k) {
-      if (k > 0) reach_m += f.joints[k].p_PJ.norm();
-      revolute = revolute && !f.joints[k].prismatic;
-    }
+    for (const Cell::FastJoint& j : f.joints) revolute = revolute && !j.prismatic;
     // Half the domain: room for any rounding; a static base outside the domain is checked too.
-    if (!revolute || !(reach_m <= 0.5 * kMaxCoordinate_m) || (f.base && !is_valid(f.base_W))) {
+    if (!revolute || !(cell.reach_m_[r] <= 0.5 * kMaxCoordinate_m) ||
+        (f.base && !is_valid(f.base_W))) {
       plan->check_points = true;
     }
     plan->chains.push_back(std::move(c));

@@ -181,6 +181,9 @@ class Cell {
   };
   std::vector<FastChain> fast_;
   bool capsules_stay_in_domain_ = true;  // see capsules_stay_in_domain()
+  // Per robot: a bound on the distance of any of its capsule points from the world origin over
+  // every configuration inside the limits (capsules_stay_in_domain, the configuration batch).
+  std::vector<double> reach_m_;
   // Per cell joint: axis_sign of a turn about a coordinate axis, 0 for any other joint (whose
   // sine and cosine the fast path does not use).
   std::vector<double> turn_sign_;
