@@ -20,8 +20,9 @@
 namespace capwatch::cli {
 namespace {
 
+// Opening truncates: the caller has checked the path (check_not_an_input) with every other output
+// first.
 std::ofstream open_output(const std::string& path, const char* flag) {
-  check_not_an_input(path, flag);  // opening truncates: never one of the command's inputs
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, flag, "cannot open for writing");
   return f;
@@ -161,7 +162,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     const std::shared_ptr<service::CycleEvaluator> evaluator =
         service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry, *where);
 
-    // Both outputs are checked before either is opened (opening truncates).
+    // Both outputs are checked before either is opened (opening truncates): never one of the
+    // command's inputs, nor each other.
     for (const char* flag : {"log", "latency-report"}) {
       if (vm.count(flag)) check_not_an_input(vm[flag].as<std::string>(), std::string("--") + flag);
     }
@@ -251,10 +253,9 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     // The schedule is kept in steady-clock nanoseconds: a start or a last row more than a day
     // away would overflow it (and a schedule that long is not a stream anyone waits for).
     constexpr double kLongestSchedule_s = 86400.0;
+    const double now_s =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     if (options.start_at_unix_s) {
-      const double now_s = std::chrono::duration<double>(
-                               std::chrono::system_clock::now().time_since_epoch())
-                               .count();
       if (!(std::abs(*options.start_at_unix_s - now_s) <= kLongestSchedule_s)) {
         throw InputError("--start-at", format_double(*options.start_at_unix_s) +
                                            " is more than a day from now (" +
@@ -277,9 +278,6 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
     if (options.start_at_unix_s) {
       // Rows already due are skipped (a late client joins the others): a schedule already over
       // would send nothing and say nothing.
-      const double now_s = std::chrono::duration<double>(
-                               std::chrono::system_clock::now().time_since_epoch())
-                               .count();
       if (*options.start_at_unix_s + span_s < now_s) {
         char ago[32];
         std::snprintf(ago, sizeof ago, "%.1f", now_s - *options.start_at_unix_s - span_s);
