@@ -359,14 +359,17 @@ const BrakingPath& BrakingGroundTruth::after_stop(double stop_t_s) {
 std::optional<UnjudgedSample> first_unjudged_sample(const kinematics::Cell& cell,
                                                     const Trajectory& trajectory) {
   // Inside the limits, the capsules of a model whose reach the domain bounds are valid: only
-  // other models need the forward kinematics of every sample.
-  const bool check_capsules = !cell.capsules_stay_in_domain();
-  kinematics::CellState state = cell.make_state();
-  std::vector<Capsule> capsules = cell.make_capsule_buffer();
+  // other models need the forward kinematics of every sample (and its state and buffer).
+  std::optional<kinematics::CellState> state;
+  std::vector<Capsule> capsules;
+  if (!cell.capsules_stay_in_domain()) {
+    state = cell.make_state();
+    capsules = cell.make_capsule_buffer();
+  }
   for (std::size_t i = 0; i < trajectory.q_rad.size(); ++i) {
     std::string detail = first_invalid_joint(cell, trajectory.q_rad[i]);
-    if (detail.empty() && check_capsules) {
-      cell.capsules_W(trajectory.q_rad[i], state, capsules);
+    if (detail.empty() && state) {
+      cell.capsules_W(trajectory.q_rad[i], *state, capsules);
       for (std::size_t c = 0; c < capsules.size(); ++c) {
         if (!is_valid(capsules[c])) {
           detail = cell.component_names()[c] + " outside the capsule domain";
