@@ -179,8 +179,7 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
     // paper criterion says STOP no_history, the bound criterion takes the joint velocity limits.
     const double t_r = options_.watchdog.response_time_s;
     if (stale_history(dt_s, t_r)) {
-      watchdog_.forget_history();
-      previous_good_ = false;
+      invalidate();
       if (options_.watchdog.criterion == Criterion::paper) {
         out_.detail = "t=" + format_double(t_s) + " is " + format_double(dt_s) +
                       " s after the previous sample, more than the response time " +
