@@ -152,7 +152,8 @@ def _flag_value(value: Any) -> str:
 
 def _integer(value: Any, name: str) -> int:
     """value as an int, refusing what Python would convert silently (a bool, a float)."""
-    if isinstance(value, bool) or type(value).__name__ in ("bool_", "bool") and hasattr(value, "dtype"):
+    numpy_bool = type(value).__name__ in ("bool_", "bool") and hasattr(value, "dtype")
+    if isinstance(value, bool) or numpy_bool:
         raise TypeError("%s: expected an integer, got %r" % (name, value))
     try:
         return operator.index(value)

@@ -9,7 +9,6 @@ output folder is needed. See docs/python.md.
 
 from __future__ import annotations
 
-import operator
 import os
 import shutil
 import signal
@@ -102,9 +101,7 @@ def run_experiment(
     """
     from distributed import as_completed
 
-    if isinstance(shards, bool):
-        raise TypeError("shards: expected an integer, got %r" % (shards,))
-    shards = operator.index(shards)  # TypeError for 2.5 or "2": no silent truncation
+    shards = capwatch._integer(shards, "shards")  # TypeError for True, 2.5 or "2": no truncation
     config = os.path.abspath(os.fspath(config))
     # The results folder as the merge will judge it, before any work: "" (which abspath would turn
     # into the current folder), a file, someone else's folder, or a folder that holds the config.
