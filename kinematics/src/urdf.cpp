@@ -406,6 +406,15 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                          "unsupported joint type (a serial chain takes revolute, continuous, "
                          "prismatic and fixed joints)");
     }
+    if (uj->mimic) {
+      // A mimic joint's angle is another joint's, scaled and offset; the chain reads every movable
+      // joint as a configuration value of its own, so a trajectory could set it to an angle the
+      // robot never takes, and the watchdog would judge a pose that does not exist.
+      throw InputError(path, 0, field + " mimic",
+                       "follows joint " + quoted_excerpt(uj->mimic->joint_name) +
+                           "; mimic joints are not supported in the chain from the base to the "
+                           "tip (make the joint fixed, or model the coupling outside the chain)");
+    }
     const double axis_norm = j.axis_J.norm();
     if (!(std::abs(axis_norm - 1.0) <= kAxisUnitTolerance)) {
       throw InputError(path, 0, field + " axis",

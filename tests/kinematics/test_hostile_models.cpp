@@ -239,7 +239,7 @@ TEST(HostileUrdf, ByteOrderMarkAndLeadingBlanksStillMeanUrdf) {
 
 TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
   // Each hostile joint: limits inverted, equal (missing lower/upper default to 0), negative
-  // velocity, a zero, non-unit or non-finite axis, an origin beyond kMaxJointOffset_m, NaN text
+  // velocity, a mimic joint (its angle is not its own), a zero, non-unit or non-finite axis, an origin beyond kMaxJointOffset_m, NaN text
   // (urdfdom's message), duplicate link and joint names, a joint to a missing link.
   TempDir dir;
   struct Case {
@@ -258,6 +258,9 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        chain_with("<axis xyz=\"0 0 1\"/>",
                   "<limit lower=\"-1\" upper=\"1\" velocity=\"-2\" effort=\"0\"/>"),
        {"joint 'j2' limit velocity", "-2"}},
+      {"mimic",
+       chain_with("<axis xyz=\"0 0 1\"/><mimic joint=\"j1\" multiplier=\"2\"/>"),
+       {"joint 'j2' mimic", "follows joint 'j1'"}},
       {"zero_axis", chain_with("<axis xyz=\"0 0 0\"/>"), {"joint 'j2' axis", "not a unit vector"}},
       {"long_axis", chain_with("<axis xyz=\"0 0 2\"/>"), {"joint 'j2' axis", "(0 0 2)"}},
       {"inf_axis", chain_with("<axis xyz=\"0 0 1e999\"/>"), {"urdf", "j2"}},
