@@ -123,7 +123,9 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
                        "Prints one JSON object: backend, distance (signed surface distance), "
                        "axis_distance (segment distance), status, case (paper case id 1..9, 0 "
                        "where it does not apply), condition (kappa_inf), point_a, point_b. "
-                       "Undefined numbers are null.\n" +
+                       "Undefined numbers are null; an infinite one (the condition of a "
+                       "parallel or degenerate pair) is 1e999, which JSON readers take as "
+                       "infinity.\n" +
                            std::string(kGuardExitHelp),
                        vm, io)) {
       return kExitOk;

@@ -13,7 +13,11 @@ std::string format_double(double v) {
   return buf;
 }
 
-std::string json_number(double v) { return std::isfinite(v) ? format_double(v) : "null"; }
+std::string json_number(double v) {
+  if (std::isnan(v)) return "null";
+  if (std::isinf(v)) return v > 0 ? "1e999" : "-1e999";
+  return format_double(v);
+}
 
 std::string json_optional(const std::optional<double>& v) { return v ? json_number(*v) : "null"; }
 

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 
 import numpy as np
 import pytest
@@ -128,6 +129,12 @@ def test_replay_equals_capwatch_replay(root, run_cli, cell, tmp_path, trajectory
     res = capwatch.replay(cell, path, backend=backend, criterion=criterion)
     assert res.summary == json.loads((out / "summary.json").read_text())
     rows = read_cycles_csv(out / "cycles.csv")
+    # The largest condition number of the run is the summary's, infinite ones included (the paper
+    # backend's degenerate pairs; JSON carries them as 1e999, not as null).
+    reported = [float(row["condition_max"]) for row in rows
+                if not math.isnan(float(row["condition_max"]))]
+    assert res.summary["condition_max"] == (max(reported) if reported else None)
+    assert (backend == "paper") == bool(reported)
     assert len(rows) == len(res.cycles) == res.summary["cycles"]
     for row, c in zip(rows, res.cycles):
         assert same_number(c["t"], row["t"])

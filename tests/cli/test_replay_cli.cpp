@@ -191,6 +191,10 @@ TEST(ReplayCli, SummaryAndCyclesFiles) {
                         "--out", dir.string()});
   ASSERT_EQ(r.rc, 0) << r.err;
   EXPECT_NE(r.out.find("\"stopped_in_time\":true"), std::string::npos);
+  // The paper backend's condition number is infinite for a degenerate pair (the URDF model's link6
+  // is a zero-length segment at the flange, a candidate against r2's links): written as 1e999, which
+  // JSON readers take as infinity, not as null, which would read as "not computed".
+  EXPECT_NE(r.out.find("\"condition_max\":1e999,"), std::string::npos) << r.out;
   std::ifstream cycles(dir / "cycles.csv");
   std::string line;
   std::getline(cycles, line);

@@ -12,7 +12,10 @@ namespace capwatch {
 
 /// "%.17g", with "nan", "inf" and "-inf" spelled that way (printf may write "-nan").
 std::string format_double(double v);
-/// A JSON number with "%.17g"; non-finite values become null (JSON has no NaN).
+/// A JSON number with "%.17g". JSON has no NaN or infinity: NaN (no value) becomes null, and an
+/// infinity (a singular pair's condition number, say) becomes 1e999 or -1e999, a number JSON's
+/// grammar allows and that Python's json and JavaScript's JSON.parse read as +/-Infinity, so that
+/// "infinite" is not read as "not computed".
 std::string json_number(double v);
 /// A JSON array of three numbers.
 std::string json_vec3(const Eigen::Vector3d& v);
