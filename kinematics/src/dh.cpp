@@ -3,6 +3,9 @@
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
+#include "capwatch/kinematics/serial_chain.hpp"
+
+#include <cmath>
 
 namespace capwatch::kinematics {
 
@@ -60,6 +63,26 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
     throw InputError(w.source, w.line, w.field, "velocity limit must be positive");
   }
   row = {s.number("a_m"), s.number("alpha_rad"), s.number("d_m"), s.number("theta_rad")};
+  // The row's offset, a along x and d along z: checked here, at the row's own lines, because the
+  // chain sees it as the origin of the next joint (or the flange) in the standard convention and
+  // would name that instead.
+  for (const char* key : {"a_m", "d_m"}) {
+    const double v = s.number(key);
+    if (!(std::abs(v) <= kMaxJointOffset_m)) {
+      const SourceRef w = s.where(key);
+      throw InputError(w.source, w.line, w.field,
+                       format_double(v) + " m is beyond the largest joint offset, " +
+                           format_double(kMaxJointOffset_m) + " m (kMaxJointOffset_m)");
+    }
+  }
+  const double offset_m = std::hypot(row.a_m, row.d_m);
+  if (!(offset_m <= kMaxJointOffset_m)) {
+    const SourceRef w = s.where("d_m");
+    throw InputError(w.source, w.line, w.field,
+                     "with a_m, an offset of " + format_double(offset_m) +
+                         " m, beyond the largest joint offset, " +
+                         format_double(kMaxJointOffset_m) + " m (kMaxJointOffset_m)");
+  }
   return j;
 }
 

@@ -287,7 +287,7 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
 }
 
 TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
-  // A DH row with NaN, an infinite offset, equal limits, a flange beyond kMaxJointOffset_m, and a
+  // A DH row with NaN, an infinite offset, equal limits, an offset beyond kMaxJointOffset_m, and a
   // joint name given twice (accepted before, as two joints "j").
   TempDir dir;
   const std::string head =
@@ -308,7 +308,23 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
   expect_bad_input(
       {"fk", "--robot", dir.file("far.ini", head + "a_m = 1e300\nlower_rad = -1\nupper_rad = 1\n"),
        "--q", "0"},
-      {"far.ini", "flange", "at most 1000 m"});
+      {"far.ini:10", "[joint] a_m", "beyond the largest joint offset, 1000 m"});
+  // In the standard convention a row's offset is the next joint's origin: the error names the row
+  // that holds it, at its line, not the next joint (it did, without a line).
+  expect_bad_input(
+      {"fk", "--robot",
+       dir.file("far_d.ini", head + "a_m = 0\nlower_rad = -1\nupper_rad = 1\n[joint]\n"
+                             "type = revolute\nalpha_rad = 0\nd_m = -2e3\ntheta_rad = 0\n"
+                             "velocity_rad_s = 1\na_m = 0\nlower_rad = -1\nupper_rad = 1\n"),
+       "--q", "0,0"},
+      {"far_d.ini:16", "[joint] d_m", "-2000 m"});
+  expect_bad_input(
+      {"fk", "--robot",
+       dir.file("far_ad.ini", "[robot]\nname = x\nconvention = modified\n[joint]\ntype = revolute\n"
+                              "alpha_rad = 0\nd_m = 800\ntheta_rad = 0\nvelocity_rad_s = 1\n"
+                              "a_m = 800\nlower_rad = -1\nupper_rad = 1\n"),
+       "--q", "0"},
+      {"far_ad.ini:7", "[joint] d_m", "with a_m, an offset of 1131"});
   // Two joints of one name (a trajectory's columns and a cell's components are named by them).
   const std::string joint =
       "[joint]\nname = j\ntype = revolute\nalpha_rad = 0\nd_m = 0\ntheta_rad = 0\n"
