@@ -127,4 +127,16 @@ void read_guard_flags(const po::variables_map& vm, BackendOptions& options) {
   }
 }
 
+void refuse_unguarded(const Registry& registry, const std::string& backend, GuardMode guard,
+                      const std::string& runtime) {
+  const BackendInfo& info = registry.info(backend);
+  if (info.crash_safe || runs_guarded(info, guard)) return;
+  throw InputError("--backend",
+                   "backend " + quoted_excerpt(info.name) + " is not crash-safe (" + info.library +
+                       " can abort, fault or spin on some inputs, which would take " + runtime +
+                       " down) and --guard " + std::string(to_string(guard)) +
+                       " runs it unguarded: use --guard auto or --guard on, or a crash-safe "
+                       "backend (capwatch backends, last column)");
+}
+
 }  // namespace capwatch::cli

@@ -86,20 +86,6 @@ void write_watchdog_summary(const service::WatchdogServer& server, const po::var
   }
 }
 
-// The service runs no backend that can take it down: a backend that is not crash-safe must run
-// guarded. Throws the listing error for an unknown backend.
-void refuse_unguarded(const Registry& registry, const CellWatchdogOptions& options,
-                      const po::variables_map& vm) {
-  const BackendInfo& info = registry.info(options.backend);
-  if (info.crash_safe || runs_guarded(info, options.backend_options.guard)) return;
-  throw InputError("--backend",
-                   "backend " + quoted_excerpt(info.name) + " is not crash-safe (" + info.library +
-                       " can abort, fault or spin on some inputs, which would take the service "
-                       "down) and --guard " + vm["guard"].as<std::string>() +
-                       " runs it unguarded: use --guard auto or --guard on, or a crash-safe "
-                       "backend (capwatch backends, last column)");
-}
-
 }  // namespace
 
 int cmd_watchdog(const std::vector<std::string>& args, Io io) {
@@ -152,7 +138,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
 
     const Registry registry = make_registry();
     check_backend(registry, options.backend, "--backend");
-    refuse_unguarded(registry, options, vm);
+    refuse_unguarded(registry, options.backend, options.backend_options.guard, "the service");
     WatchedCell w = load_watched_cell(vm);
     const std::size_t num_pairs = w.pairs.size();
     // Before any thread starts, so that the worker (and a guarded backend's) inherit the policy.

@@ -141,13 +141,22 @@ py::dict replay_py(const PyCell& pc, const py::handle& trajectory, const Watchdo
   return out;
 }
 
+/// The options of a CellWatchdog: those of replay(), and, as the service, no backend that could
+/// take the interpreter down (a library that is not crash-safe runs guarded; guard="off" with one
+/// is refused).
+ReplayOptions online_options(const WatchdogArgs& args) {
+  ReplayOptions o = args.options();
+  cli::refuse_unguarded(registry(), o.backend, o.backend_options.guard, "the Python interpreter");
+  return o;
+}
+
 /// The runtime's CellWatchdog for online use; keeps its cell alive.
 class PyCellWatchdog {
  public:
   PyCellWatchdog(const PyCell& pc, const WatchdogArgs& args)
       : cell_(pc.watched.cell),
         pairs_(pc.watched.pairs),
-        watchdog_(*cell_, pairs_, args.options(), registry()) {}
+        watchdog_(*cell_, pairs_, online_options(args), registry()) {}
 
   py::dict step(Real t, const py::handle& q_obj) {
     const double t_s = t.value;  // a number, not a one-element array or a bool

@@ -205,6 +205,20 @@ def test_cell_watchdog_steps_give_the_replays_verdicts(root, cell):
         capwatch.CellWatchdog(cell, skip_policy="never")
 
 
+def test_a_cell_watchdog_runs_no_library_that_can_take_the_interpreter_down(cell):
+    # Proves CellWatchdog refuses, as the service does, a backend that is not crash-safe run
+    # unguarded (fcl-gjk aborts on some pairs, which would end the interpreter with the watchdog
+    # in it), and runs the same backend guarded by default.
+    for backend in ("fcl-gjk", "bullet-gjk", "libccd"):
+        with pytest.raises(capwatch.InputError,
+                           match=f"^--backend: backend '{backend}' is not crash-safe .*Python "
+                                 "interpreter down\\) and --guard off runs it unguarded"):
+            capwatch.CellWatchdog(cell, backend=backend, guard="off")
+    w = capwatch.CellWatchdog(cell, backend="fcl-gjk")
+    assert w.step(0.0, np.zeros(12))["primed"]
+    assert capwatch.CellWatchdog(cell, backend="exact", guard="off").backend == "exact"
+
+
 def test_step_reads_rows_only_of_robots_with_equal_joint_counts(root, tmp_path):
     # Proves a (robots, joints) sample is refused where the robots have different joint counts: a
     # (2, 6) array for a 5-joint and a 7-joint robot was re-cut into 5 + 7 joints (row 0's sixth
