@@ -47,13 +47,15 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
   w.candidates = kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>());
   w.pairs = w.scope == "inter" ? kinematics::inter_robot_pairs(*w.cell, w.candidates) : w.candidates;
   // The rule is CellWatchdog's (unwatchable_pairs); here it is told with the file and the scope.
-  const std::string problem = unwatchable_pairs(*w.cell, w.pairs);
+  bool nothing = false;
+  const std::string problem = unwatchable_pairs(*w.cell, w.pairs, &nothing);
   if (!problem.empty()) {
     const std::string& file = vm["candidates"].as<std::string>();
     const std::string source =
         file.empty()
             ? "the default candidates of the cell " + quoted_excerpt(vm["cell"].as<std::string>())
             : "the candidate file " + quoted_excerpt(file);
+    if (!nothing) throw InputError("", source + " under --pairs " + w.scope + ": " + problem);
     throw InputError("", "no pairs to watch: " + source + " (" +
                              std::to_string(w.candidates.size()) +
                              " candidate pairs) under --pairs " + w.scope + " leaves " +

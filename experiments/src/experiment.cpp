@@ -161,8 +161,13 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
   s.pairs = chosen;
   // The watchdog sweep and the cycle latency run CellWatchdog on these pairs: refuse now, naming
   // the keys, instead of in the middle of the run.
-  const std::string problem = unwatchable_pairs(cell, s.pairs);
+  bool nothing = false;
+  const std::string problem = unwatchable_pairs(cell, s.pairs, &nothing);
   if ((c.trajectories > 0 || c.metric_latency) && !problem.empty()) {
+    if (!nothing) {
+      c.fail("cell.scope", "cell.candidates = " + c.candidates + " under cell.scope = " + c.scope +
+                               ": " + problem);
+    }
     c.fail("cell.scope", "no pairs to watch: cell.candidates = " + c.candidates +
                              " under cell.scope = " + c.scope + " leaves " +
                              std::to_string(s.pairs.size()) + " pairs (" + problem + ")");

@@ -331,6 +331,29 @@ std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path
   return conservative_candidates(cell);
 }
 
+std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
+    const Cell& cell, std::span<const PairIndex> pairs) {
+  const std::size_t n = cell.robots().size();
+  if (n < 2) return std::nullopt;
+  std::vector<char> watched(n * n, 0);
+  const auto key = [&](const PairIndex& p) {
+    const std::size_t ra = cell.robot_of(p.a), rb = cell.robot_of(p.b);
+    return std::min(ra, rb) * n + std::max(ra, rb);
+  };
+  for (const PairIndex& p : inter_robot_pairs(cell, pairs)) watched[key(p)] = 1;
+  // Pairs of two robots are never adjacent and never always overlapping (those are one robot's):
+  // the reach stage alone says which robot pairs can meet.
+  std::optional<std::pair<std::size_t, std::size_t>> first;
+  for (const PairIndex& p :
+       without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0)) {
+    const std::size_t k = key(p);
+    if (!watched[k] && (!first || k < first->first * n + first->second)) {
+      first = std::make_pair(k / n, k % n);
+    }
+  }
+  return first;
+}
+
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {
   std::vector<PairIndex> out;
   for (const PairIndex& p : pairs) {

@@ -401,6 +401,46 @@ TEST(ReplayCli, NoPairsToWatchIsRefusedByReplayEvaluateAndTheService) {
   }
 }
 
+TEST(ReplayCli, TwoRobotsThatCanMeetButNoPairJoinsAreRefused) {
+  // Proves a cell of four robots whose candidate file leaves two robots that can reach each other
+  // without a pair between them (r2 and r3 of the ring: their reach bounds meet) is refused by
+  // replay, evaluate and the service, naming both robots: before, only a file without any pair
+  // of two robots was, and a collision of r2 with r3 would have been answered GO. The shipped file,
+  // which joins every robot pair whose reach bounds meet, runs.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/irb120_ring4.ini";
+  const std::string shipped = kRoot + "/data/cells/irb120_ring4.candidates.csv";
+  std::ifstream in(shipped);
+  std::string text, line;
+  std::size_t dropped = 0;
+  while (std::getline(in, line)) {
+    const bool r2_r3 = (line.rfind("r2.", 0) == 0 && line.find(",r3.") != std::string::npos) ||
+                       (line.rfind("r3.", 0) == 0 && line.find(",r2.") != std::string::npos);
+    dropped += r2_r3 ? 1 : 0;
+    if (!r2_r3) text += line + "\n";
+  }
+  ASSERT_GT(dropped, 0u) << "the shipped ring4 candidates join r2 and r3";
+  const std::string file = dir.file("no_r2_r3.csv", text);
+  const std::string traj = dir.path("t.csv");
+  ASSERT_EQ(run({"trajectory", "--cell", cell, "--duration", "0.1", "--seed", "3", "--out", traj})
+                .rc,
+            0);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"replay", "--cell", cell, "--candidates", file, "--trajectory",
+                                 traj},
+        std::vector<std::string>{"evaluate", "--cell", cell, "--candidates", file,
+                                 "--trajectories", "1", "--duration", "0.1"},
+        std::vector<std::string>{"watchdog", "--cell", cell, "--candidates", file, "--backend",
+                                 "exact", "--listen", "0"}}) {
+    expect_refused(args, "robots 'r2' and 'r3' are not watched against each other: their reach "
+                         "bounds meet, but none of the");
+    expect_refused(args, "the candidate file '");
+    EXPECT_EQ(run(args).out, "") << args[0];
+  }
+  const CliRun ok = run({"replay", "--cell", cell, "--candidates", shipped, "--trajectory", traj});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+}
+
 TEST(ReplayCli, TrajectoriesOfFewerThanTwoSamplesAreBadInput) {
   // Proves a header-only or one-row trajectory file is refused by replay (it gave 0 cycles and
   // "stopped_in_time": true), and that the generator refuses a duration that gives one sample.

@@ -236,8 +236,8 @@ TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
 }
 
 TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
-  // Proves an experiment whose cell scope leaves no pair of two robots for its watchdog sweep
-  // stops before any sweep with the keys named, and that results estimated above output_bytes
+  // Proves an experiment whose cell scope leaves no pair of two robots (or no pair of two robots
+  // that can meet) for its watchdog sweep stops before any sweep with the keys named, and that results estimated above output_bytes
   // need --force (the estimate counts the distance rows of the pair sets).
   TempDir dir;
   const std::string cfg = dir.file("c.ini", tiny_config());
@@ -253,6 +253,22 @@ TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) 
             std::string::npos)
       << none.err;
   EXPECT_FALSE(std::filesystem::exists(dir.path("o") + "/distances.csv"));
+  // The sampled stage of a ring of four keeps no pair of two robots across the ring, whose reach
+  // bounds meet: their collision would be neither watched nor judged (no_contact), so the
+  // experiment is refused, naming the stage and both robots.
+  const CliRun ring = cli_run({"experiment", "--config", cfg, "--cell.file",
+                               CAPWATCH_SOURCE_DIR "/data/cells/irb120_ring4.ini",
+                               "--cell.candidates", "never_close", "--cell.never_close_samples",
+                               "300", "--out", dir.path("ring")});
+  EXPECT_EQ(ring.rc, 2) << ring.err;
+  EXPECT_NE(ring.err.find("cell.scope: cell.candidates = never_close under cell.scope = "
+                          "between_robots: robots 'r"),
+            std::string::npos)
+      << ring.err;
+  EXPECT_NE(ring.err.find("are not watched against each other: their reach bounds meet"),
+            std::string::npos)
+      << ring.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("ring")));
   const CliRun big = cli_run({"experiment", "--config", cfg, "--pairs.count", "100000000",
                               "--out", dir.path("big")});
   EXPECT_EQ(big.rc, 2) << big.err;

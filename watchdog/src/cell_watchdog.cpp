@@ -94,11 +94,21 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
   return {};
 }
 
-std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs) {
+std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs,
+                              bool* watches_nothing) {
+  if (watches_nothing != nullptr) *watches_nothing = true;
   if (pairs.empty()) return "no pairs to watch: the watchdog was given no pair";
   if (cell.robots().size() > 1 && kinematics::inter_robot_pairs(cell, pairs).empty()) {
     return "no pairs to watch: none of the " + std::to_string(pairs.size()) +
            " pairs joins two different robots, so no collision of the robots would stop the cell";
+  }
+  if (watches_nothing != nullptr) *watches_nothing = false;
+  if (const auto rp = kinematics::unwatched_robot_pair(cell, pairs)) {
+    return "robots " + quoted_excerpt(cell.robots()[rp->first].name) + " and " +
+           quoted_excerpt(cell.robots()[rp->second].name) +
+           " are not watched against each other: their reach bounds meet, but none of the " +
+           std::to_string(pairs.size()) +
+           " pairs joins them, so a collision of the two would not stop the cell";
   }
   return {};
 }

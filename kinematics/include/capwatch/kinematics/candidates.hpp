@@ -8,8 +8,10 @@
 
 #include <functional>
 #include <iosfwd>
+#include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace capwatch::kinematics {
@@ -74,5 +76,11 @@ std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path
 
 /// Keeps only the pairs whose components belong to different robots.
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs);
+
+/// Two robots (indices into cell.robots(), first < second) whose reach bounds meet, so that they
+/// can collide, but which no pair of `pairs` joins: the first such, in robot order; nullopt when
+/// every robot pair that can meet is watched by at least one pair.
+std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
+    const Cell& cell, std::span<const PairIndex> pairs);
 
 }  // namespace capwatch::kinematics

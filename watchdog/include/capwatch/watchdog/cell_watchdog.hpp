@@ -64,11 +64,14 @@ void robot_speed_bounds(const kinematics::CellRobot& robot, std::span<const Caps
 /// value is valid. Allocates only when it finds one.
 std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q_rad);
 
-/// Why a watchdog on `pairs` of `cell` would watch nothing, as a message starting "no pairs to
-/// watch: "; empty when it is watchable. Unwatchable: no pair at all, or (in a cell of two or more
-/// robots) no pair of two different robots, for then no collision of the robots could ever stop
-/// the cell and every cycle would answer GO.
-std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs);
+/// Why a watchdog on `pairs` of `cell` would not watch the cell, as a message; empty when it is
+/// watchable. Unwatchable: no pair at all, or (in a cell of two or more robots) no pair of two
+/// different robots, for then no collision of the robots could ever stop the cell and every cycle
+/// would answer GO (the message starts "no pairs to watch: ", and *watches_nothing is set true); or
+/// two robots whose reach bounds meet but which no pair joins (kinematics::unwatched_robot_pair:
+/// the message names them, *watches_nothing is false), whose collision would be answered GO.
+std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs,
+                              bool* watches_nothing = nullptr);
 
 /// One watchdog on a cell. The rules, decided here once:
 /// - The watched pairs must be watchable (unwatchable_pairs): otherwise construction throws.
