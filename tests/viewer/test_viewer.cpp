@@ -232,7 +232,7 @@ TEST(ViewerCli, MalformedViewJsonIsRefusedNamingTheFile) {
   const std::string head = good.substr(0, good.find(",", good.find(",") + 1) + 1);  // format, version
   const std::vector<std::pair<std::string, std::string>> tails{
       {R"("a":[],"b":{},"c":[true,false,null,-0.5e+3,1E2,0],"d":"\u00e9\"\\\/"})",
-       ":1: settings: missing"},
+       ":1: a: unknown key"},
       {"\"a\":" + std::string(100000, '[') + std::string(100000, ']') + "}",
        ":1: json: nested deeper than 16 levels"}};
   for (const auto& [tail, message] : tails) {
@@ -248,7 +248,8 @@ TEST(ViewerCli, MalformedViewJsonIsRefusedNamingTheFile) {
 TEST(ViewerCli, AViewJsonWithWrongFieldsIsRefusedNamingTheField) {
   // Proves that check_view_json reads the fields as the page does: a view.json that is good JSON
   // but misses a field, has an array of the wrong size, an index or a reason out of range, an
-  // unknown criterion, a non-positive scale, a damaged base64 string or a key given twice is
+  // unknown criterion, a non-positive scale, a damaged base64 string, a key given twice, a key the
+  // format does not have (a typo: it was ignored) or a component paired with itself is
   // exit 2 with one line naming the file and the field's path; before, `capwatch view` wrote a
   // page that failed in the browser. The unchanged file passes.
   if (!have_three()) GTEST_SKIP() << viewer::three_js_path() << " missing (libjs-three)";
@@ -266,12 +267,17 @@ TEST(ViewerCli, AViewJsonWithWrongFieldsIsRefusedNamingTheField) {
   const std::string cycles = "\"cycles\":" + std::to_string(std::stoi(good.substr(good.find("\"cycles\":") + 9)));
   const std::string stop_field = "\"stop\":\"";
   const std::vector<std::pair<std::string, std::string>> cases{
-      {edit("", ",\"runs\":[", ",\"ruins\":["), "runs: missing"},
+      {edit("", ",\"runs\":[", ",\"ruins\":["), "ruins: unknown key"},
+      {edit("", cycles + ",", ""), "cycles: missing"},
+      {edit("", "\"revision\":", "\"revison\":"), "settings.revison: unknown key"},
+      {edit("", "\"backend\":", "\"colour\":1,\"backend\":"), "runs[0].colour: unknown key"},
+      {edit("", "\"pairs\":[[", "\"pairs\":[[0,0],["), "pairs[0]: a component paired with itself"},
       {edit("", cycles, cycles + "1"), "t: holds "},
       {edit("", "\"pairs\":[[", "\"pairs\":[[9999,"), "pairs[0]: has 3 entries, expected 2"},
       {edit("", "\"pairs\":[[", "\"pairs\":[[9999],["), "pairs[0]: has 1 entries, expected 2"},
       {edit("", "\"criterion\":\"paper\"", "\"criterion\":\"nope\""), "runs[0].criterion: unknown criterion"},
-      {edit("", "\"unit\":", "\"unit\":0,\"was\":"), "geometry.unit: must be above 0"},
+      {edit("", "\"unit\":", "\"unit\":-"), "geometry.unit: -"},
+      {edit("", "\"margin_unit\":", "\"margin_unit\":0,\"was\":"), "was: unknown key"},
       {edit("", "\"predicted_contact\"", "\"predicted\""), "reasons[1]: "},
       {edit("", stop_field, stop_field + "*"), "runs[0].stop: "},
       {edit("", "\"robots\":[", "\"robots\":[],\"robots\":["), "robots: given twice"},

@@ -529,7 +529,10 @@ class ViewFields {
 
   void check(const Json& root) {
     object(root, "(document)");
+    only_keys(root, "", {"format", "version", "settings", "reasons", "robots", "components",
+                         "pairs", "cycles", "t", "geometry", "margin_unit", "runs"});
     const Json& settings = member(root, "settings", "");
+    only_keys(settings, "settings", {"cell", "trajectory", "pairs_scope", "revision"});
     for (const char* key : {"cell", "trajectory", "pairs_scope", "revision"}) {
       text(member(settings, key, "settings"), "settings." + std::string(key));
     }
@@ -548,6 +551,7 @@ class ViewFields {
     const std::size_t robots = strings(member(root, "robots", ""), "robots").size();
     if (robots == 0) fail("robots", "no robot");
     const Json& components = member(root, "components", "");
+    only_keys(components, "components", {"names", "robot", "radius"});
     const std::size_t c =
         strings(member(components, "names", "components"), "components.names").size();
     if (c == 0) fail("components.names", "no component");
@@ -564,6 +568,7 @@ class ViewFields {
       const Json& pair = sized(pairs.items[k], at, 2);
       integer(pair.items[0], at + "[0]", 0, static_cast<double>(c) - 1);
       integer(pair.items[1], at + "[1]", 0, static_cast<double>(c) - 1);
+      if (pair.items[0].number == pair.items[1].number) fail(at, "a component paired with itself");
     }
     const std::size_t p = pairs.items.size();
     const auto n = static_cast<std::size_t>(
@@ -580,6 +585,7 @@ class ViewFields {
       previous = v;
     }
     const Json& geometry = member(root, "geometry", "");
+    only_keys(geometry, "geometry", {"centre", "unit", "int16"});
     const Json& centre = sized(member(geometry, "centre", "geometry"), "geometry.centre", 3);
     for (std::size_t k = 0; k < 3; ++k) {
       finite(centre.items[k], "geometry.centre[" + std::to_string(k) + "]",
@@ -598,6 +604,9 @@ class ViewFields {
  private:
   void run(const Json& run, const std::string& at, std::size_t n, std::size_t p) {
     object(run, at);
+    only_keys(run, at, {"backend", "criterion", "skip_policy", "response_time", "safety", "summary",
+                        "stop", "reason", "pair", "skipped", "distance", "margin", "kappa",
+                        "critical", "velocity", "pair_margins"});
     text(member(run, "backend", at), at + ".backend");
     const std::string criterion = text(member(run, "criterion", at), at + ".criterion");
     if (!criterion_from_string(criterion)) fail(at + ".criterion", "unknown criterion " + quoted_excerpt(criterion));
@@ -675,6 +684,17 @@ class ViewFields {
     }
     if (found == nullptr) fail(where, "missing");
     return *found;
+  }
+  // An object with a key the format does not have: a typo, or a file of another version; either way
+  // not the view it looks like (the summary's keys are the replay's and are not listed here).
+  void only_keys(const Json& obj, const std::string& at,
+                 std::initializer_list<std::string_view> keys) const {
+    object(obj, at.empty() ? "(document)" : at);
+    for (const std::string& key : obj.keys) {
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+        fail(at.empty() ? key : at + "." + key, "unknown key (not a field of this view format)");
+      }
+    }
   }
   const Json& sized(const Json& v, const std::string& at, std::size_t size) const {
     array(v, at);
