@@ -2,6 +2,7 @@
 #include "capwatch/backends/all.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/io/ini.hpp"
 #include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
 #include "watchdog_flags.hpp"
@@ -325,7 +326,8 @@ int cmd_cell(const std::vector<std::string>& args, Io io) {
       return fs::absolute(fs::path(p)).lexically_normal().lexically_relative(dir).string();
     };
     const std::string text = kin::generated_cell_ini(
-        robots, layout, spacing_m, relative(model), relative(capsules),
+        robots, layout, spacing_m, ini_value(relative(model), "--model"),
+        ini_value(relative(capsules), "--capsules"),
         std::to_string(robots) + " IRB 120 style robots in a " + layout_name + ", " +
             format_double(spacing_m) +
             " m between neighbouring bases.\nWritten by: capwatch cell --robots " +

@@ -587,6 +587,10 @@ std::string resolved_config_text(const Resolver& r, const ExperimentConfig& c) {
       value.clear();
       for (const auto& b : c.backends) value += (value.empty() ? "" : ",") + b;
     }
+    // A value the file would read back as another (a path with " #" in it): the run could not be
+    // repeated from its folder.
+    const std::string problem = ini_value_problem(value);
+    if (!problem.empty()) r.fail(name, problem);
     text << name.substr(dot + 1) << " = " << value << "\n";
   }
   return text.str();

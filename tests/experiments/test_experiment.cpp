@@ -235,6 +235,24 @@ TEST(ExperimentConfig, EveryNumberHasANamedLimit) {
             std::string::npos);
 }
 
+TEST(ExperimentConfig, AValueItsConfigIniWouldReadBackAsAnotherIsRefused) {
+  // Proves a flag value that the results folder's config.ini would read back differently (a cell
+  // path holding " #", which starts a comment there) is refused before the run, naming the flag:
+  // the run could not be repeated from its folder, and its record would name another cell.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string cell = dir.file("two #x.ini", capwatch::testing::slurp(
+                                                      CAPWATCH_SOURCE_DIR "/data/cells/two_irb120.ini"));
+  const CliRun r = cli_run({"experiment", "--config", cfg, "--cell.file", cell, "--out",
+                            dir.path("o")});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_EQ(r.err.find("capwatch experiment: --cell.file: '" + cell.substr(0, 10)), 0u) << r.err;
+  EXPECT_NE(r.err.find("would be read back without its end ' #x.ini' (rename the file)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.path("o")));
+}
+
 TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
   // Proves an experiment whose cell scope leaves no pair of two robots (or no pair of two robots
   // that can meet) for its watchdog sweep stops before any sweep with the keys named, and that results estimated above output_bytes

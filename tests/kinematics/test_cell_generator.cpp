@@ -128,6 +128,33 @@ TEST(CellGenerator, BadFlagsAreOneLineExitTwo) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+TEST(CellGenerator, AModelPathTheCellFileWouldReadBackAsAnotherIsRefused) {
+  // Proves `cell` refuses a model or capsule path that its INI output would read back as another
+  // file: "irb120.urdf #narrow" was written as is and read back as "irb120.urdf" (" #" starts a
+  // comment), so a cell meant for a model with narrow limits loaded the wide one, and the watchdog
+  // answered GO at joint values the intended model forbids. Nothing is written.
+  TempDir dir;
+  std::filesystem::copy_file(kUrdf, dir.path("irb120.urdf"));
+  const std::string narrow = dir.file("irb120.urdf #narrow", slurp(kUrdf));
+  const std::string semicolon = dir.file("caps ;2.ini", slurp(kCapsules));
+  const std::string out = dir.path("c.ini");
+  const CliRun m = cli_run({"cell", "--robots", "2", "--model", narrow, "--capsules", kCapsules,
+                            "--out", out});
+  EXPECT_EQ(m.rc, cli::kExitBadInput) << m.out << m.err;
+  EXPECT_EQ(m.err.find("capwatch cell: --model: 'irb120.urdf #narrow' cannot be written as an INI "
+                       "value: a '#' or ';' at its start or after a blank starts a comment, so it "
+                       "would be read back without its end ' #narrow'"),
+            0u)
+      << m.err;
+  const CliRun c = cli_run({"cell", "--robots", "2", "--model", kUrdf, "--capsules", semicolon,
+                            "--out", out});
+  EXPECT_EQ(c.rc, cli::kExitBadInput) << c.out << c.err;
+  EXPECT_NE(c.err.find("--capsules: "), std::string::npos) << c.err;
+  EXPECT_EQ(std::count(c.err.begin(), c.err.end(), '\n'), 1) << c.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("c.candidates.csv")));
+}
+
 TEST(CellGenerator, EveryOutputIsCheckedBeforeEitherIsWritten) {
   // Proves a bad output of `cell` (the candidates path a folder, the cell path a folder or under a
   // missing folder, the candidates path the capsule file it reads) is exit 2 with one line naming

@@ -22,6 +22,34 @@ std::string_view strip_comment(std::string_view line) {
   return line;
 }
 
+}  // namespace
+
+std::string ini_value_problem(const std::string& value) {
+  if (value.find_first_of("\r\n") != std::string::npos) {
+    return quoted_excerpt(value) + " cannot be written as an INI value: it holds a line break";
+  }
+  if (trim(value) != value) {
+    return quoted_excerpt(value) +
+           " cannot be written as an INI value: a blank at its start or end would be trimmed";
+  }
+  if (strip_comment(value) != value) {
+    const std::size_t kept = trim(strip_comment(value)).size();
+    return quoted_excerpt(value) +
+           " cannot be written as an INI value: a '#' or ';' at its start or after a blank starts "
+           "a comment, so it would be read back without its end " +
+           quoted_excerpt(std::string_view(value).substr(kept)) + " (rename the file)";
+  }
+  return {};
+}
+
+const std::string& ini_value(const std::string& value, const std::string& field) {
+  const std::string problem = ini_value_problem(value);
+  if (!problem.empty()) throw InputError(field, problem);
+  return value;
+}
+
+namespace {
+
 // A section or key name as a message names it: as written when it is short and printable, else
 // quoted_excerpt (a field name echoes input too).
 std::string name_excerpt(std::string_view name) {

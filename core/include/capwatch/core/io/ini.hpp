@@ -74,4 +74,12 @@ class IniSectionView {
   const IniSection& section_;
 };
 
+/// `value` as the value of an INI line that capwatch writes, when IniFile reads it back as exactly
+/// `value`; else throws InputError(field) saying why: a line break, a blank at either end (trimmed
+/// on reading), or a '#' or ';' at the start or after a blank (a comment on reading: a model path
+/// "robot.urdf #2" would be read back as "robot.urdf", another file).
+const std::string& ini_value(const std::string& value, const std::string& field);
+/// Why ini_value would refuse `value`; empty when it would not.
+std::string ini_value_problem(const std::string& value);
+
 }  // namespace capwatch
