@@ -2,6 +2,7 @@
 // one line naming the file and the element or field, after bounded work (loops in the joint graph,
 // deep nesting and huge counts used to hang, overflow the stack or exhaust the memory).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
@@ -283,6 +284,22 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
     std::vector<std::string> parts = c.parts;
     parts.push_back(path);
     expect_bad_input({"fk", "--robot", path, "--q", "0,0"}, parts);
+  }
+}
+
+TEST(HostileUrdf, AnInputThatIsAFifoOrADeviceIsRefusedWithoutBlocking) {
+  // Proves a model, capsule or cell input that is a FIFO or a device is exit 2 naming it, at once:
+  // a FIFO without a writer blocked the open for ever (fk, candidates and the service hung), and
+  // /dev/zero was read up to the line limit first.
+  TempDir dir;
+  const std::string fifo = dir.path("model.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& path : {fifo, std::string("/dev/zero")}) {
+    expect_bad_input({"fk", "--robot", path, "--q", "0,0,0,0,0,0"},
+                     {path, "is not a regular file (a device, FIFO or socket)"});
+    expect_bad_input({"fk", "--robot", kUrdf, "--capsules", path, "--q", "0,0,0,0,0,0"},
+                     {path, "is not a regular file"});
+    expect_bad_input({"candidates", "--cell", path}, {path, "is not a regular file"});
   }
 }
 

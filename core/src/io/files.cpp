@@ -201,7 +201,12 @@ InputRecord::~InputRecord() {
 std::ifstream open_input_file(const std::string& path, const std::string& field) {
   check_path(path, field);
   std::error_code ec;
-  if (fs::is_directory(path, ec)) throw InputError(path, 0, field, "is a directory, not a file");
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::is_directory(st)) throw InputError(path, 0, field, "is a directory, not a file");
+  // A FIFO without a writer would block the open for ever, a device never end: inputs are files.
+  if (fs::exists(st) && !fs::is_regular_file(st)) {
+    throw InputError(path, 0, field, "is not a regular file (a device, FIFO or socket); read a file");
+  }
   errno = 0;
   std::ifstream in(path, std::ios::binary);
   if (!in) {

@@ -5,6 +5,7 @@
 // commands reject bad input with exit 2. Streams run at 1000 rows/s (sensor times stay the file's)
 // so that the whole file stays fast; staleness is relaxed because it is not under test here.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <atomic>
 #include <cmath>
@@ -604,6 +605,29 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
     EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
+}
+
+TEST(ServiceCli, ALogThatIsNotARegularFileIsRefusedBeforeListening) {
+  // Proves --log and --latency-report onto a FIFO or a device are exit 2 naming the flag before the
+  // service listens: a FIFO without a reader blocked the open for ever (no "listening" line), and
+  // /dev/full lost every log line of the session without a word until exit. The FIFO is left as
+  // it was.
+  testing::TempDir dir;
+  const std::string fifo = dir.path("log.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const char* flag : {"--log", "--latency-report"}) {
+    for (const std::string& path : {fifo, std::string("/dev/full")}) {
+      const CliRun r = cli_run({"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
+                                flag, path, "--max-cycles", "1"});
+      EXPECT_EQ(r.rc, 2) << flag << " " << path << ": " << r.err;
+      EXPECT_EQ(r.err.find("capwatch watchdog: " + path + ": " + flag +
+                           ": is not a regular file (a device, FIFO or socket)"),
+                0u)
+          << r.err;
+      EXPECT_EQ(r.out, "") << r.out;  // never listened
+    }
+  }
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
 }
 
 TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {
