@@ -310,20 +310,25 @@ TEST(Readers, AUtf8BomIsSkippedByEveryTextReader) {
 }
 
 TEST(Readers, AnEndlessOrHugeLineIsAnErrorNotUnboundedMemory) {
-  // Proves the line readers stop at limits::line_bytes: /dev/zero (NULs without a newline, never
-  // ending) given as a CSV or INI file is an InputError naming the file, line and limit, where
-  // std::getline grew one line until memory ran out. Lines just below the limit still read, and
-  // the last line without a newline is kept, as with std::getline.
-  for (const std::function<void()>& read :
-       std::vector<std::function<void()>>{[] { CsvReader r("/dev/zero"); r.next(); },
-                                          [] { IniFile::read("/dev/zero"); }}) {
-    try {
-      read();
-      ADD_FAILURE() << "no error";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("/dev/zero:1: line longer than 16777216 bytes"),
-                std::string::npos)
-          << e.what();
+  // Proves the line readers stop at limits::line_bytes: a file whose first line is longer (no
+  // newline in 16 MiB and more) given as a CSV or INI file is an InputError naming the file, line
+  // and limit, where std::getline grew one line until memory ran out. /dev/zero, which never ends,
+  // is refused before it is opened (not a regular file). Lines just below the limit still read,
+  // and the last line without a newline is kept, as with std::getline.
+  TempDir dir;
+  const std::string huge = dir.file("huge.csv", std::string((16u << 20) + 10, 'x'));
+  for (const std::string& path : {huge, std::string("/dev/zero")}) {
+    const std::string expected = path == huge ? path + ":1: line longer than 16777216 bytes"
+                                              : path + ": is not a regular file";
+    for (const std::function<void()>& read :
+         std::vector<std::function<void()>>{[&] { CsvReader r(path); r.next(); },
+                                            [&] { IniFile::read(path); }}) {
+      try {
+        read();
+        ADD_FAILURE() << "no error";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      }
     }
   }
   std::istringstream in("a,b\n" + std::string(1000, 'x') + "\nlast");
