@@ -163,28 +163,72 @@ void expect_one_of(const Csv& t, std::size_t r, std::size_t col, const std::vect
 }
 
 // Every row of watchdog.csv is one the runner could have written for this config: a listed
-// backend, criterion and skip policy, flags 0 or 1, an outcome whose contact time agrees with it
-// (none for no_contact, a finite one for every other class). A row outside that would otherwise be
-// passed over (an unlisted backend) or counted as something it is not.
+// backend, criterion and skip policy, flags 0 or 1, and outcomes, flags and lead time that are what
+// the one classification (outcome.hpp) makes of the row's own times: the experiment's trajectories
+// start at 0 and are judged to their end, under the config's t_r and false-stop window. A row
+// outside that would otherwise be passed over (an unlisted backend) or counted as something it is
+// not (a hand-edited "late" beside times that say in time).
 void check_watchdog_rows(const ExperimentConfig& c, const Csv& w) {
   const std::size_t w_b = w.column("backend"), w_c = w.column("criterion"),
                     w_p = w.column("skip_policy"), w_outcome = w.column("outcome"),
                     w_false = w.column("false_stop"), w_in_time = w.column("stopped_in_time"),
-                    w_contact = w.column("first_contact_t_s");
+                    w_contact = w.column("first_contact_t_s"), w_stop = w.column("first_stop_t_s"),
+                    w_lead = w.column("lead_time_s"), w_braking = w.column("braking_outcome"),
+                    w_braking_contact = w.column("braking_contact_t_s");
+  const auto time_or_none = [&](std::size_t r, std::size_t col) -> std::optional<double> {
+    const double v = w.number(r, col);
+    if (std::isnan(v)) return std::nullopt;
+    if (!std::isfinite(v) || v < 0.0) {
+      throw InputError(w.source, w.lines[r], w.header[col],
+                       quoted_excerpt(w.rows[r][col]) + " is not a time of the run (nan or >= 0)");
+    }
+    return v;
+  };
+  const auto judged_outcome = [&](std::size_t r, std::size_t col) {
+    const auto o = outcome_from_string(w.rows[r][col]);
+    // An experiment's runs are always judged (it generates its trajectories).
+    if (!o || *o == Outcome::unjudged) {
+      throw InputError(w.source, w.lines[r], w.header[col],
+                       (o ? "an unjudged run in an experiment's rows: " : "unknown outcome ") +
+                           quoted_excerpt(w.rows[r][col]));
+    }
+    return *o;
+  };
   for (std::size_t r = 0; r < w.rows.size(); ++r) {
     expect_one_of(w, r, w_b, c.watchdog_backends);
     expect_one_of(w, r, w_c, c.criteria);
     expect_one_of(w, r, w_p, c.skip_policies);
     expect_one_of(w, r, w_false, {"0", "1"});
     expect_one_of(w, r, w_in_time, {"0", "1"});
-    const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
-    const double contact = w.number(r, w_contact);
-    if (outcome && *outcome != Outcome::unjudged &&
-        (*outcome == Outcome::no_contact) != std::isnan(contact)) {
-      throw InputError(w.source, w.lines[r], "outcome",
-                       quoted_excerpt(w.rows[r][w_outcome]) + " disagrees with first_contact_t_s " +
-                           quoted_excerpt(w.rows[r][w_contact]));
+    const Outcome outcome = judged_outcome(r, w_outcome);
+    const Outcome braking = judged_outcome(r, w_braking);
+    const RunTimes run{0.0, time_or_none(r, w_stop), time_or_none(r, w_contact), std::nullopt};
+    const auto disagree = [&](std::size_t col, const std::string& expected) {
+      throw InputError(w.source, w.lines[r], w.header[col],
+                       quoted_excerpt(w.rows[r][col]) + " disagrees with the row's first_stop_t_s " +
+                           quoted_excerpt(w.rows[r][w_stop]) + " and first_contact_t_s " +
+                           quoted_excerpt(w.rows[r][w_contact]) + " (t_r = " +
+                           format_double(c.response_time_s) + " s): they give " + expected);
+    };
+    const Outcome expected = classify(run, c.response_time_s);
+    if (outcome != expected) disagree(w_outcome, std::string(to_string(expected)));
+    const bool in_time = expected == Outcome::no_contact || expected == Outcome::in_time;
+    if ((w.rows[r][w_in_time] == "1") != in_time) disagree(w_in_time, in_time ? "1" : "0");
+    const bool false_stop =
+        is_false_stop(run, c.response_time_s, c.false_stop_window_s).value_or(false);
+    if ((w.rows[r][w_false] == "1") != false_stop) disagree(w_false, false_stop ? "1" : "0");
+    const double lead = run.first_stop_t_s && run.first_contact_t_s
+                            ? *run.first_contact_t_s - *run.first_stop_t_s
+                            : kNaN;
+    const double given_lead = w.number(r, w_lead);
+    if (!(given_lead == lead || (std::isnan(given_lead) && std::isnan(lead)))) {
+      disagree(w_lead, format_double(lead));
     }
+    // The braking path of a run without a stop touches nothing; with one, it touched where the
+    // row says (braking_contact_t_s, nan when it came to rest without contact).
+    const bool touches = run.first_stop_t_s && !std::isnan(w.number(r, w_braking_contact));
+    const Outcome braked = classify_braking(run, c.response_time_s, touches);
+    if (braking != braked) disagree(w_braking, std::string(to_string(braked)));
   }
 }
 
@@ -225,24 +269,10 @@ Table watchdog_table(const ExperimentConfig& c, const Csv& w) {
           cycles += static_cast<std::size_t>(w.number(r, w_cycles));
           stops += static_cast<std::size_t>(w.number(r, w_stops));
           streak = std::max(streak, static_cast<std::size_t>(w.number(r, w_streak)));
-          // An experiment's runs are always judged (it generates its trajectories): an unjudged
-          // row is not one it wrote.
-          const auto outcome = outcome_from_string(w.rows[r][w_outcome]);
-          if (!outcome || *outcome == Outcome::unjudged) {
-            throw InputError(w.source, w.lines[r], "outcome",
-                             (outcome ? "an unjudged run in an experiment's rows: "
-                                      : "unknown outcome ") +
-                                 quoted_excerpt(w.rows[r][w_outcome]));
-          }
-          counts.add(*outcome, w.rows[r][w_false] == "1", true, w.number(r, w_lead));
-          const auto braked = outcome_from_string(w.rows[r][w_braking]);
-          if (!braked || *braked == Outcome::unjudged) {
-            throw InputError(w.source, w.lines[r], "braking_outcome",
-                             (braked ? "an unjudged run in an experiment's rows: "
-                                     : "unknown outcome ") +
-                                 quoted_excerpt(w.rows[r][w_braking]));
-          }
-          braking.add(*braked, false, true, kNaN);
+          // check_watchdog_rows has seen that both outcomes are judged classes.
+          counts.add(*outcome_from_string(w.rows[r][w_outcome]), w.rows[r][w_false] == "1", true,
+                     w.number(r, w_lead));
+          braking.add(*outcome_from_string(w.rows[r][w_braking]), false, true, kNaN);
         }
         counts.finish();
         const auto& leads = counts.leads_s;

@@ -617,8 +617,9 @@ void rewrite_manifest(const std::string& dir) {
 
 TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
   // Proves that merge does not take a shard's rows on its manifest's word: values the runner
-  // never writes (an unknown status, a clear flag of 7, an unlisted backend, an in_time outcome
-  // without a contact, shard 5 of 2, a row one column wider in a file merged by id alone) are
+  // never writes (an unknown status, a clear flag of 7, an unlisted backend, an outcome, flag or
+  // lead time its own times contradict, shard 5 of 2, a row one column wider in a file merged by id
+  // alone) are
   // exit 2 naming the shard's own file, line and column,
   // even when the manifest was rewritten to match; before, an unknown status counted as a paper
   // skip and a row of an unlisted backend was silently left out of the tables.
@@ -658,29 +659,64 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
     EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir.path("m")));
   }
-  // An outcome that disagrees with its contact time: the first row's class swapped between
-  // no_contact and in_time.
-  fs::remove_all(dir.path("bad"));
-  fs::copy(dir.path("s1"), dir.path("bad"));
-  auto table = csv_rows(dir.path("bad/watchdog.csv"));
-  ASSERT_GE(table.size(), 2u);
-  const auto column = static_cast<std::size_t>(
-      std::find(table[0].begin(), table[0].end(), "outcome") - table[0].begin());
-  ASSERT_LT(column, table[0].size());
-  const std::string swapped = table[1][column] == "no_contact" ? "in_time" : "no_contact";
-  table[1][column] = swapped;
-  std::string text;
-  for (const auto& row : table) {
-    for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
-    text += "\n";
+  // Rows whose outcomes, flags or lead time are not what the one classification makes of their own
+  // times (t_r = 0.5 s): before, only an outcome beside a contact time that it contradicts in kind
+  // (no_contact with a contact) was caught, and a "late" beside times that say in time changed the
+  // tables; an unknown outcome was named at the temporary merged file, not the shard's.
+  struct RowEdit {
+    std::map<std::string, std::string> set;
+    std::string expect;
+  };
+  const std::vector<RowEdit> row_edits{
+      {{{"outcome", "in_time"}, {"first_contact_t_s", "nan"}, {"first_stop_t_s", "nan"}},
+       "watchdog.csv:2: outcome: 'in_time' disagrees with the row's first_stop_t_s 'nan' and "
+       "first_contact_t_s 'nan' (t_r = 0.5 s): they give no_contact"},
+      {{{"first_stop_t_s", "0.1"}, {"first_contact_t_s", "5"}, {"lead_time_s", "4.9"},
+        {"outcome", "late"}},
+       "watchdog.csv:2: outcome: 'late' disagrees with the row's first_stop_t_s '0.1' and "
+       "first_contact_t_s '5' (t_r = 0.5 s): they give in_time"},
+      {{{"first_stop_t_s", "4.8"}, {"first_contact_t_s", "5"}, {"outcome", "in_time"}},
+       "outcome: 'in_time' disagrees with the row's first_stop_t_s '4.8' and first_contact_t_s "
+       "'5' (t_r = 0.5 s): they give late"},
+      {{{"first_stop_t_s", "nan"}, {"first_contact_t_s", "0.3"}, {"outcome", "missed"}},
+       "they give unavoidable"},
+      {{{"first_stop_t_s", "0.1"}, {"first_contact_t_s", "5"}, {"outcome", "in_time"},
+        {"stopped_in_time", "1"}, {"false_stop", "1"}, {"lead_time_s", "4"}},
+       "lead_time_s: '4' disagrees"},
+      {{{"first_stop_t_s", "0.1"}, {"first_contact_t_s", "5"}, {"outcome", "in_time"},
+        {"stopped_in_time", "0"}},
+       "stopped_in_time: '0' disagrees"},
+      {{{"first_stop_t_s", "-1"}}, "first_stop_t_s: '-1' is not a time of the run"},
+      {{{"outcome", "bogus"}}, "watchdog.csv:2: outcome: unknown outcome 'bogus'"},
+      {{{"braking_outcome", "bogus"}}, "watchdog.csv:2: braking_outcome: unknown outcome 'bogus'"},
+      {{{"braking_outcome", "late"}}, "braking_outcome: 'late' disagrees"},
+  };
+  for (const RowEdit& e : row_edits) {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/watchdog.csv"));
+    ASSERT_GE(table.size(), 2u);
+    for (const auto& [name, value] : e.set) {
+      const auto column = static_cast<std::size_t>(
+          std::find(table[0].begin(), table[0].end(), name) - table[0].begin());
+      ASSERT_LT(column, table[0].size()) << name;
+      table[1][column] = value;
+    }
+    std::string text;
+    for (const auto& row : table) {
+      for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
+      text += "\n";
+    }
+    std::ofstream(dir.path("bad/watchdog.csv"), std::ios::binary | std::ios::trunc) << text;
+    rewrite_manifest(dir.path("bad"));
+    const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+    EXPECT_EQ(r.rc, 2) << e.expect << ": " << r.err;
+    EXPECT_NE(r.err.find(dir.path("bad") + "/watchdog.csv:2: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.path("m")));
   }
-  std::ofstream(dir.path("bad/watchdog.csv"), std::ios::binary | std::ios::trunc) << text;
-  rewrite_manifest(dir.path("bad"));
-  const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
-  EXPECT_EQ(r.rc, 2) << r.err;
-  EXPECT_NE(r.err.find("watchdog.csv:2: outcome: '" + swapped + "' disagrees with first_contact_t_s"),
-            std::string::npos)
-      << r.err;
+  // The shards as written merge.
+  EXPECT_EQ(cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")}).rc, 0);
 }
 
 TEST(Experiment, MergeOfADamagedShardFailsAndLeavesTheOutputUntouched) {
