@@ -204,6 +204,18 @@ class Backend {
   /// complex numbers are refused, not converted.
   static Capsule one_capsule(const py::handle& obj, const char* arg) {
     refuse_masked(obj, arg);
+    // A list or tuple that mixes a bool with numbers becomes an integer array (True as 1): a bool
+    // is refused as in every other numeric argument.
+    if (!py::isinstance<py::array>(obj) && py::isinstance<py::sequence>(obj) &&
+        !py::isinstance<py::str>(obj)) {
+      const auto seq = py::reinterpret_borrow<py::sequence>(obj);
+      for (std::size_t k = 0; k < seq.size(); ++k) {
+        const auto item = py::array::ensure(seq[k]);
+        if (item && item.dtype().kind() == 'b') {
+          type_error(arg, "value " + std::to_string(k) + " is a bool, not a number");
+        }
+      }
+    }
     const auto raw = py::array::ensure(obj);
     if (!raw) type_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r");
     const char kind = raw.dtype().kind();

@@ -268,7 +268,8 @@ def test_masked_arrays_are_refused_not_read_as_their_data(root, cell):
 def test_numbers_and_flags_are_not_converted_silently(root, cell, tiny_config):
     # Proves docs/python.md's "nothing is converted silently" for scalars: None is no flag (it
     # turned the limit check off), True is no number (response_time=True was 1 s), a float is no
-    # integer (shard=(1.7, 3.2) ran 1/3, substeps=2.0), and a one-element array is no time; ints,
+    # integer (shard=(1.7, 3.2) ran 1/3, substeps=2.0), a one-element array is no time, and a bool
+    # in a capsule's list is no radius; ints,
     # numpy numbers and numpy.bool_ are still taken.
     safe = str(root / "data/trajectories/safe_s6.csv")
     q = cell.upper_limits + 1.0
@@ -292,3 +293,9 @@ def test_numbers_and_flags_are_not_converted_silently(root, cell, tiny_config):
         with pytest.raises(TypeError, match=r"^shard: "):
             capwatch.experiment_args(tiny_config, shard=shard)
     assert capwatch.experiment_args(tiny_config, shard=(np.int64(1), 3))[-1] == "1/3"
+    # A capsule given as a list that holds a bool: True was taken as radius 1.
+    b = capwatch.Backend("exact")
+    for capsule in ([0, 0, 0, 1, 0, 0, True], (0.0, 0, 0, 1, 0, 0, np.bool_(False))):
+        with pytest.raises(TypeError, match=r"^a: value 6 is a bool, not a number"):
+            b.distance(capsule, [0.5, -0.5, 1, 0.5, 0.5, 1, 0.2])
+    assert b.distance([0, 0, 0, 1, 0, 0, 1], [0.5, -0.5, 1, 0.5, 0.5, 1, 0.2]).distance == -0.2
