@@ -25,12 +25,22 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
     positional.add("capwatch-positional", -1);
     // No abbreviations: a flag is spelt in full (Boost would take --back for --backend, and a
     // prefix of two flags for the one it happens to match).
-    po::store(po::command_line_parser(args)
-                  .options(all)
-                  .positional(positional)
-                  .style(command_line_style())
-                  .run(),
-              vm);
+    const po::parsed_options parsed = po::command_line_parser(args)
+                                          .options(all)
+                                          .positional(positional)
+                                          .style(command_line_style())
+                                          .run();
+    po::store(parsed, vm);
+    // Boost reads a number flag with its own conversion, which takes 1e-400 as 0 (--response-time
+    // 1e-400 ran with t_r = 0): every number flag's text also goes through the number reader of
+    // every file, which refuses a value out of the range of a double.
+    for (const po::option& o : parsed.options) {
+      if (o.value.empty() || !vm.count(o.string_key) ||
+          vm[o.string_key].value().type() != typeid(double)) {
+        continue;
+      }
+      parse_double(o.value.back(), {"--" + o.string_key, 0, ""}, /*allow_non_finite=*/true);
+    }
     if (vm.count("capwatch-positional")) {
       throw_unexpected_argument(vm["capwatch-positional"].as<std::vector<std::string>>().front());
     }

@@ -25,6 +25,10 @@ double parse_double(std::string_view text, const SourceRef& where, bool allow_no
   const char* begin = t.data();
   const char* end = t.data() + t.size();
   if (*begin == '+') ++begin;  // from_chars rejects a leading '+', people write it
+  if (begin != end && (*begin == '+' || *begin == '-') && begin != t.data()) {
+    // "+-2.9" is no number ("+" then from_chars' own sign).
+    throw InputError(where.source, where.line, where.field, quoted_excerpt(t) + " is not a number");
+  }
   const auto [ptr, ec] = std::from_chars(begin, end, value);
   if (ec == std::errc::result_out_of_range) {
     throw InputError(where.source, where.line, where.field,

@@ -206,9 +206,11 @@ def test_a_float_index_array_and_non_numbers_as_a_capsule_are_refused_by_name():
         backend.distance_batch(caps, np.array([[0.0, 4.0]]))
     with pytest.raises(TypeError, match="^pairs: expected an integer dtype, got bool"):
         backend.distance_batch(caps, np.array([[True, False]]))
-    for bad in ([None] * 7, ["0"] * 7, [True] * 7, np.zeros(7) + 1j):
+    for bad in ([None] * 7, ["0"] * 7, np.zeros(7) + 1j, np.array([True] * 7)):
         with pytest.raises(TypeError, match="^a: expected 7 real numbers"):
             backend.distance(bad, b[0])
+    with pytest.raises(TypeError, match="^a: value 0 is a bool, not a number"):
+        backend.distance([True] * 7, b[0])
     np.testing.assert_array_equal(
         backend.distance(a[0].astype(np.float32).tolist(), b[0]).distance,
         backend.distance(a[0].astype(np.float32).astype(np.float64), b[0]).distance)

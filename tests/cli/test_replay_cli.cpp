@@ -470,7 +470,7 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
   // Proves each value that used to crash, hang, wrap or be accepted is bad input naming the flag
   // and the limit, before any work: threads -1/100000/0 (terminate), substeps 1e9 (hang), duration
   // 1e5 (6.4 GB), seed -1 (2^64-1), max-cycles -1 (forever), zero trajectories, duplicate and
-  // empty backend list entries, a stray plain argument.
+  // empty backend list entries, a stray plain argument, a number below the smallest double.
   testing::TempDir dir;
   const std::string cell = kRoot + "/data/cells/two_irb120.ini";
   const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
@@ -498,6 +498,10 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
       {{"replay", "--trajectory", traj, "--safety", "-0.1"},
        "--safety: -0.1 is outside the limit distance = [0, 100] m"},
       {{"replay", "--trajectory", traj, "--kappa-max", "nan"}, "--kappa-max: nan is outside"},
+      // Below the smallest double: Boost's conversion made it 0, and replay ran with t_r = 0.
+      {{"replay", "--trajectory", traj, "--response-time", "1e-400"},
+       "--response-time: '1e-400' is out of the range of a double"},
+      {{"evaluate", "--safety", "-1e-999"}, "--safety: '-1e-999' is out of the range of a double"},
       {{"trajectory", "--duration", "1e5", "--out", out}, "--duration: 100000 is outside"},
       {{"trajectory", "--seed", "-1", "--out", out},
        "--seed: '-1' is outside the limit seed = [0, 9007199254740991]"},

@@ -559,6 +559,11 @@ TEST(Parse, DoubleIsStrict) {
   EXPECT_THROW(parse_double("nan", w), InputError);
   EXPECT_THROW(parse_double("inf", w), InputError);
   EXPECT_THROW(parse_double("1e999", w), InputError);
+  // Below the smallest double: not read as 0. Two signs: not read as the second.
+  EXPECT_THROW(parse_double("1e-400", w), InputError);
+  EXPECT_THROW(parse_double("+-2.9", w), InputError);
+  EXPECT_THROW(parse_double("++2.9", w), InputError);
+  EXPECT_DOUBLE_EQ(parse_double("-2.9", w), -2.9);
   try {
     parse_double("abc", w);
   } catch (const InputError& e) {
