@@ -59,10 +59,11 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
     throw InputError("", "no pairs to watch: " + source + " (" +
                              std::to_string(w.candidates.size()) +
                              " candidate pairs) under --pairs " + w.scope + " leaves " +
-                             (w.pairs.empty() ? "no pair"
-                                              : std::to_string(w.pairs.size()) +
-                                                    " pairs, none of two different robots") +
-                             "; the watchdog would answer GO to every cycle");
+                             (w.pairs.empty()
+                                  ? "no pair; the watchdog would answer GO to every cycle"
+                                  : std::to_string(w.pairs.size()) +
+                                        " pairs, none of two different robots; no collision of "
+                                        "the robots with each other would stop the cell"));
   }
   return w;
 }
