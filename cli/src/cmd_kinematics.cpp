@@ -165,9 +165,7 @@ std::vector<PairIndex> prune_never_close(const kin::Cell& cell,
   const std::vector<double>& hi = cell.upper_limits();
   const kin::JointSampler sampler = [&](std::span<double> q) {
     for (std::size_t j = 0; j < q.size(); ++j) {
-      // Continuous joints have no limits; one turn covers every pose.
-      q[j] = std::isfinite(lo[j]) ? rng.uniform(lo[j], hi[j])
-                                  : rng.uniform(-std::numbers::pi, std::numbers::pi);
+      q[j] = rng.uniform(kin::sampling_lower(lo[j]), kin::sampling_upper(hi[j]));
     }
   };
   std::vector<PairIndex> kept = kin::without_never_close(

@@ -109,13 +109,10 @@ struct CellSetup {
   std::string pair_counts_csv;
 };
 
-// One joint value in [lo, hi]; a continuous joint (infinite limits) covers one turn.
-double limit_lo(double lo) { return std::isfinite(lo) ? lo : -std::numbers::pi; }
-double limit_hi(double hi) { return std::isfinite(hi) ? hi : std::numbers::pi; }
-
 void random_configuration(const kin::Cell& cell, Rng& rng, std::span<double> q) {
   for (std::size_t j = 0; j < q.size(); ++j) {
-    q[j] = rng.uniform(limit_lo(cell.lower_limits()[j]), limit_hi(cell.upper_limits()[j]));
+    q[j] = rng.uniform(kin::sampling_lower(cell.lower_limits()[j]),
+                       kin::sampling_upper(cell.upper_limits()[j]));
   }
 }
 
@@ -212,7 +209,7 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
   s.grid_base = c.grid_base_rad;
   if (s.grid_base.empty()) {
     for (std::size_t j = 0; j < cell.num_joints(); ++j) {
-      s.grid_base.push_back(0.5 * (limit_lo(cell.lower_limits()[j]) + limit_hi(cell.upper_limits()[j])));
+      s.grid_base.push_back(0.5 * (kin::sampling_lower(cell.lower_limits()[j]) + kin::sampling_upper(cell.upper_limits()[j])));
     }
   }
   cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
@@ -672,7 +669,7 @@ void run_task(const ExperimentConfig& c, std::span<const CellSetup> setups,
       for (std::size_t d = setup.grid_joints.size(); d-- > 0;) {
         const std::size_t j = setup.grid_joints[d], step = rest % c.grid_steps;
         rest /= c.grid_steps;
-        const double lo = limit_lo(w.cell->lower_limits()[j]), hi = limit_hi(w.cell->upper_limits()[j]);
+        const double lo = kin::sampling_lower(w.cell->lower_limits()[j]), hi = kin::sampling_upper(w.cell->upper_limits()[j]);
         qg[j] = lo + (hi - lo) * static_cast<double>(step) / static_cast<double>(c.grid_steps - 1);
       }
       cell_rows(setup, w, "grid", grid_offset, t.index, qg, out.grid_rows[t.index]);

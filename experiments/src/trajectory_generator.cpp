@@ -30,7 +30,7 @@ class WaypointMotion {
   /// A new, valid first waypoint.
   void restart() {
     for (int k = 0;; ++k) {
-      if (k == options_.max_draws) fail("a valid start configuration");
+      if (k == options_.max_draws) fail("valid start configuration");
       from_ = draw();
       if (!options_.robot_valid || options_.robot_valid(robot_, from_)) break;
     }
@@ -161,8 +161,9 @@ std::vector<RobotMotionLimits> motion_limits(const kinematics::Cell& cell, doubl
     RobotMotionLimits m;
     m.name = r.name;
     for (const auto& j : r.model.chain().joints()) {
-      m.lower_rad.push_back(j.lower);
-      m.upper_rad.push_back(j.upper);
+      // A continuous joint moves within one turn (its limits are infinite).
+      m.lower_rad.push_back(kinematics::sampling_lower(j.lower));
+      m.upper_rad.push_back(kinematics::sampling_upper(j.upper));
       m.velocity_radps.push_back(j.velocity);
       m.acceleration_radps2.push_back(acceleration_per_s * j.velocity);
     }

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include <unistd.h>
@@ -212,6 +213,44 @@ TEST(Trajectory, ACellThatAdmitsNoMotionIsAnInputErrorOnTheCellFile) {
         << e.what();
   }
   std::filesystem::remove(path);
+}
+
+TEST(Trajectory, AContinuousJointMovesWithinOneTurn) {
+  // Proves the generator draws a continuous joint (infinite limits) in [-pi, pi], as candidates and
+  // the experiment's configurations do (kinematics::sampling_lower/upper): it drew from infinite
+  // limits, every draw was NaN, and a cell with a continuous joint had "no valid start
+  // configuration in 10000 draws" (and a typo in that message).
+  const std::string data = std::string(CAPWATCH_SOURCE_DIR) + "/data/";
+  std::stringstream urdf, cell_text;
+  urdf << std::ifstream(data + "robots/irb120.urdf").rdbuf();
+  cell_text << std::ifstream(data + "cells/two_irb120.ini").rdbuf();
+  std::string model = urdf.str();
+  const std::string revolute = "<joint name=\"joint_1\" type=\"revolute\">";
+  ASSERT_NE(model.find(revolute), std::string::npos);
+  model.replace(model.find(revolute), revolute.size(),
+                "<joint name=\"joint_1\" type=\"continuous\">");
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("capwatch_continuous_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "continuous.urdf") << model;
+  std::string cell = cell_text.str();
+  for (std::size_t at; (at = cell.find("../robots/irb120.urdf")) != std::string::npos;) {
+    cell.replace(at, 21, (dir / "continuous.urdf").string());
+  }
+  for (std::size_t at; (at = cell.find("../")) != std::string::npos;) cell.replace(at, 3, data);
+  std::ofstream(dir / "cell.ini") << cell;
+  const kinematics::Cell c = kinematics::Cell::load((dir / "cell.ini").string());
+  ASSERT_TRUE(std::isinf(c.lower_limits()[0]));
+  CellMotionSettings settings;
+  settings.options.duration_s = 4.0;
+  const Trajectory t = generate_cell_trajectory(c, kinematics::load_candidates(c, ""), settings, 1);
+  ASSERT_GE(t.q_rad.size(), 2u);
+  for (const auto& q : t.q_rad) {
+    for (const std::size_t j : {std::size_t{0}, std::size_t{6}}) {  // joint_1 of r1 and of r2
+      EXPECT_TRUE(q[j] >= -std::numbers::pi && q[j] <= std::numbers::pi) << q[j];
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Trajectory, CellValidityAnswersAsEveryPairThroughExactWould) {

@@ -5,7 +5,9 @@
 
 #include <Eigen/Geometry>
 
+#include <cmath>
 #include <limits>
+#include <numbers>
 #include <span>
 #include <string>
 #include <vector>
@@ -41,6 +43,16 @@ struct Joint {
   /// Velocity limit: rad/s (revolute, continuous), m/s (prismatic); +infinity when the model has none.
   double velocity = std::numeric_limits<double>::infinity();
 };
+
+/// The range a joint's values are drawn from when configurations are sampled (candidates, the
+/// experiment's random configurations, the trajectory generator): its limits, and one turn
+/// [-pi, pi] for a continuous joint (infinite limits), which covers every pose.
+inline double sampling_lower(double lower) {
+  return std::isfinite(lower) ? lower : -std::numbers::pi;
+}
+inline double sampling_upper(double upper) {
+  return std::isfinite(upper) ? upper : std::numbers::pi;
+}
 
 /// Output of SerialChain::forward, sized once by SerialChain::make_result so that a call allocates
 /// nothing. R is the frame the caller asked for: the base frame B (X_RB = identity) or the world W.
