@@ -748,6 +748,14 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
 
 }  // namespace
 
+const std::vector<std::string>& experiment_file_names() {
+  static const std::vector<std::string> names{
+      "config.ini",  "distances.csv", "kappa_trajectory.csv", "latency.csv",
+      "pair_counts.csv", "run.txt", "streaks.csv", "summary.json",
+      "tables.md",   "timing.json",   "timing.md",            "watchdog.csv"};
+  return names;
+}
+
 void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Registry& registry,
                     ExperimentIo io) {
   const auto start = std::chrono::steady_clock::now();
@@ -766,7 +774,7 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
     }
   }
   // The folder first: a second writer of the same folder is refused before any work.
-  OutputFolder folder(c.out_dir, "output.dir");
+  OutputFolder folder(c.out_dir, "output.dir", experiment_file_names());
   const std::vector<CellSetup> setups = setup_cells(c, registry);
   const CellSetup& setup = setups.front();
   std::size_t most_pairs = 0;

@@ -728,7 +728,7 @@ void merge_results(const std::vector<std::string>& dirs, const std::string& out_
                    const Registry& registry) {
   if (dirs.empty()) throw InputError("merge", "no input folders");
   const ShardSet shards = check_shards(dirs, registry);
-  OutputFolder folder(out_text, "--out");
+  OutputFolder folder(out_text, "--out", experiment_file_names());
   const fs::path out(folder.path());
 
   for (const char* name : {"distances.csv", "kappa_trajectory.csv", "streaks.csv", "watchdog.csv",

@@ -112,7 +112,7 @@ void bind_experiment(py::module_& m) {
         for (const std::string& path : inputs) read_text_file(path, field);  // recorded
         // The results folder's own checks, as a command does them before any work (an empty
         // name, a file, someone else's folder, a folder that holds an input); nothing is written.
-        const OutputFolder folder(out, field);
+        const OutputFolder folder(out, field, experiment_file_names());
       },
       py::arg("out"), py::arg("inputs"), py::arg("field"),
       "Checks OUT as a results folder of a run that reads `inputs` (InputError otherwise), "

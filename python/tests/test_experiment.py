@@ -210,7 +210,8 @@ def test_dask_sweep_refuses_an_output_that_would_replace_its_config_or_the_curre
         cluster, tiny_config, tmp_path, monkeypatch):
     # Proves the sweep judges its results folder as the CLI does, before any task is sent: a
     # folder that holds the sweep's own config (re-running from OUT/config.ini) was replaced with
-    # the config in it, and out="" became the current folder, whose files the merge replaced.
+    # the config in it, out="" became the current folder, whose files the merge replaced, and
+    # someone else's folder was refused only after every shard had run.
     import distributed
 
     capwatch.run_experiment(tiny_config, out=tmp_path / "res")
@@ -225,6 +226,14 @@ def test_dask_sweep_refuses_an_output_that_would_replace_its_config_or_the_curre
             capwatch.dask.run_experiment(config, client, shards=2, out=tmp_path / "res")
         with pytest.raises(capwatch.InputError, match=r"^out: empty folder name"):
             capwatch.dask.run_experiment(tiny_config, client, shards=2, out="")
+        # Someone else's folder (no manifest, a file no experiment writes): refused before the
+        # shards ran too (it was refused by the merge, after them).
+        theirs = tmp_path / "theirs"
+        theirs.mkdir()
+        (theirs / "notes.txt").write_text("mine\n")
+        with pytest.raises(capwatch.InputError, match=r"is not a capwatch results folder"):
+            capwatch.dask.run_experiment(tiny_config, client, shards=2, out=theirs)
+        assert sorted(os.listdir(theirs)) == ["notes.txt"]
     assert config.read_bytes() == before
     assert sorted(os.listdir(work)) == ["keep.txt"]
     assert not [p for p in os.listdir(tmp_path) if ".shards-" in p]

@@ -253,6 +253,25 @@ TEST(ExperimentConfig, AValueItsConfigIniWouldReadBackAsAnotherIsRefused) {
   EXPECT_FALSE(std::filesystem::exists(dir.path("o")));
 }
 
+TEST(ExperimentConfig, SomeoneElsesFolderIsRefusedBeforeTheRun) {
+  // Proves a --out folder without a manifest that holds a file no experiment writes is refused
+  // before any work (as by merge and the Dask sweep): it was refused at the commit, after the run.
+  // The order is seen against the size estimate, which comes before the sweeps: the folder's error
+  // comes first.
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string theirs = dir.path("theirs");
+  dir.file("theirs/notes.txt", "mine\n");
+  const CliRun r = cli_run({"experiment", "--config", cfg, "--pairs.count", "100000000", "--out",
+                            theirs});
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_NE(r.err.find(theirs + ": output.dir: exists and is not a capwatch results folder (it "
+                                "holds 'notes.txt'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(slurp(theirs + "/notes.txt"), "mine\n");
+}
+
 TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
   // Proves an experiment whose cell scope leaves no pair of two robots (or no pair of two robots
   // that can meet) for its watchdog sweep stops before any sweep with the keys named, and that results estimated above output_bytes

@@ -31,6 +31,11 @@ struct ExperimentIo {
 void run_experiment(const ExperimentConfig& config, const RunSettings& run,
                     const Registry& registry, ExperimentIo io);
 
+/// Every file a results folder of an experiment (a run, a shard or a merge) can hold besides its
+/// manifest: what OutputFolder judges a folder without a manifest by before the run, so that
+/// someone else's folder is refused before any work, not at the commit after it.
+const std::vector<std::string>& experiment_file_names();
+
 /// Reads the raw CSV files and config.ini of a results folder and writes summary.json and tables.md.
 void write_reports(const std::string& dir, const Registry& registry);
 
