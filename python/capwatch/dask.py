@@ -105,14 +105,21 @@ def run_experiment(
     config = os.path.abspath(os.fspath(config))
     # The results folder as the merge will judge it, before any work: "" (which abspath would turn
     # into the current folder), a file, someone else's folder, or a folder that holds the config.
-    capwatch._capwatch._check_output_folder(os.fspath(out), [config], "out")
+    capwatch._capwatch._check_output_folder(os.fspath(out), [config], "out", "config")
     out = os.path.abspath(os.fspath(out))
     # Bad input (the shard count against the runner's limit shards included) fails here, once,
     # before any task is sent.
-    capwatch._capwatch._check_experiment_args(
-        capwatch.experiment_args(config, overrides, out, threads=threads, backend=backend,
-                                 shard=(0, shards), force=force)
-    )
+    try:
+        capwatch._capwatch._check_experiment_args(
+            capwatch.experiment_args(config, overrides, out, threads=threads, backend=backend,
+                                     shard=(0, shards), force=force)
+        )
+    except capwatch.InputError as e:
+        # Shard 0 of `shards` is checked as the runner's --shard 0/N: an error there is the count's.
+        text = str(e)
+        if text.startswith("--shard: "):
+            raise capwatch.InputError("shards: " + text[len("--shard: "):]) from None
+        raise
     report = _print_progress if progress is True else (progress or None)
     # The folder the shards come back to, before any task is sent: an output that cannot be
     # written fails without running the experiment.

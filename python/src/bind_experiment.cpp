@@ -107,14 +107,15 @@ void bind_experiment(py::module_& m) {
       "more files of the caller's run that OUT must not replace (a sweep's config).");
   m.def(
       "_check_output_folder",
-      [](const std::string& out, const std::vector<std::string>& inputs, const std::string& field) {
+      [](const std::string& out, const std::vector<std::string>& inputs, const std::string& field,
+         const std::string& input_field) {
         const InputRecord record;
-        for (const std::string& path : inputs) read_text_file(path, field);  // recorded
+        for (const std::string& path : inputs) read_text_file(path, input_field);  // recorded
         // The results folder's own checks, as a command does them before any work (an empty
         // name, a file, someone else's folder, a folder that holds an input); nothing is written.
         const OutputFolder folder(out, field, experiment_file_names());
       },
-      py::arg("out"), py::arg("inputs"), py::arg("field"),
+      py::arg("out"), py::arg("inputs"), py::arg("field"), py::arg("input_field"),
       "Checks OUT as a results folder of a run that reads `inputs` (InputError otherwise), "
       "before the run: capwatch.dask.run_experiment calls it before it dispatches any shard.");
 }

@@ -166,7 +166,8 @@ def test_sweep_module_runs_against_a_scheduler(cluster, run_cli, tiny_config, tm
 def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tmp_path):
     # Proves the sweep module's bad arguments end in one line on stderr and an exit code, never a
     # traceback or a hang: no workers (a LocalCluster of 0 workers took the tasks and never ran
-    # them), a shard count outside the runner's limit (a ValueError traceback), an output that
+    # them), a shard count outside the runner's limit (a ValueError traceback; then named as the
+    # runner's --shard, now as shards), a config that does not exist, an output that
     # cannot be written (a traceback, after the tasks were sent; now bad input before any task is
     # sent); and the Python API refuses a
     # shard count that is not an integer instead of truncating it.
@@ -186,7 +187,14 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
     r = sweep("--scheduler", cluster.scheduler_address, "--shards", "0", "--out",
               str(tmp_path / "z"))
     assert r.returncode == 2
-    assert r.stderr == "capwatch.sweep: --shard: '0' is outside the limit shards = [1, 10000]\n"
+    assert r.stderr == "capwatch.sweep: shards: '0' is outside the limit shards = [1, 10000]\n"
+    # A config that does not exist is named as the config (it was named as "out").
+    missing = tmp_path / "nope.ini"
+    r = subprocess.run([sys.executable, "-m", "capwatch.sweep", "--config", str(missing),
+                        "--scheduler", cluster.scheduler_address, "--shards", "2", "--out",
+                        str(tmp_path / "n")], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr == "capwatch.sweep: %s: config: cannot open file: No such file or directory\n" % missing
     blocker = tmp_path / "file"
     blocker.write_text("")
     r = sweep("--scheduler", cluster.scheduler_address, "--shards", "2", "--out",
