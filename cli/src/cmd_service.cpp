@@ -44,7 +44,9 @@ po::options_description watchdog_command_options() {
       ("close a connection that sends neither a state line nor MONITOR within this (s), and a "
        "robot's that sends no accepted state for this long (or --stale-after, if longer)" +
        limit_help(limits::identify_within)).c_str())(
-      "log", po::value<std::string>(), "JSON lines: every decision, fault and reset")(
+      "log", po::value<std::string>(),
+      "JSON lines: every decision and reset, and each fault (a repeat of one kind from one "
+      "connection once per latch)")(
       "latency-report", po::value<std::string>(),
       "write the end-to-end latency summary (JSON) here at exit")(
       "max-cycles", po::value<std::string>()->default_value("0"),
