@@ -1,5 +1,7 @@
 #include "watchdog_flags.hpp"
 
+#include <filesystem>
+
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/kinematics/candidates.hpp"
@@ -25,7 +27,8 @@ E parse_enum(const std::string& flag, const std::string& text,
 
 void add_cell_flags(po::options_description& d, bool with_scope) {
   d.add_options()("cell", po::value<std::string>()->default_value(kDefaultCell),
-                  "cell file (robots, models, base poses)")(
+                  "cell file (robots, models, base poses); the default is relative to the "
+                  "current folder, the repository's root")(
       "candidates", po::value<std::string>()->default_value(""),
       "candidate-pair file (capwatch candidates --out); default: every pair minus the adjacent "
       "ones, the always-overlapping ones and those the reach bounds keep apart");
@@ -42,8 +45,14 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
   if (w.scope != "inter" && w.scope != "all") {
     throw InputError("--pairs", "unknown value '" + w.scope + "' (known: inter, all)");
   }
-  w.cell = std::make_shared<const kinematics::Cell>(
-      kinematics::Cell::load(vm["cell"].as<std::string>()));
+  const std::string& cell_file = vm["cell"].as<std::string>();
+  std::error_code ec;
+  if (vm["cell"].defaulted() && !std::filesystem::exists(cell_file, ec)) {
+    throw InputError("--cell", "not given, and its default " + cell_file +
+                                   " is not below the current folder (run from the repository's "
+                                   "root, or give --cell)");
+  }
+  w.cell = std::make_shared<const kinematics::Cell>(kinematics::Cell::load(cell_file));
   w.candidates = kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>());
   w.pairs = w.scope == "inter" ? kinematics::inter_robot_pairs(*w.cell, w.candidates) : w.candidates;
   // The rule is CellWatchdog's (unwatchable_pairs); here it is told with the file and the scope.

@@ -441,6 +441,24 @@ TEST(ReplayCli, TwoRobotsThatCanMeetButNoPairJoinsAreRefused) {
   EXPECT_EQ(ok.rc, 0) << ok.err;
 }
 
+TEST(ReplayCli, TheDefaultCellOutsideTheRepositoryIsNamedAsTheDefault) {
+  // Proves a command run outside the repository's root without --cell says that the default of
+  // --cell is relative to the current folder (it said only "cannot open file" of a path the user
+  // never typed); a --cell that is given and missing is still the reader's error.
+  testing::TempDir dir;
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path());
+  const CliRun r = run({"trajectory", "--duration", "1", "--out", dir.path("t.csv")});
+  const CliRun given = run({"replay", "--cell", "mine.ini", "--trajectory", "t.csv"});
+  std::filesystem::current_path(before);
+  EXPECT_EQ(r.rc, 2) << r.err;
+  EXPECT_EQ(r.err, "capwatch trajectory: --cell: not given, and its default "
+                   "data/cells/two_irb120.ini is not below the current folder (run from the "
+                   "repository's root, or give --cell)\n");
+  EXPECT_EQ(given.rc, 2) << given.err;
+  EXPECT_NE(given.err.find("mine.ini: cannot open file"), std::string::npos) << given.err;
+}
+
 TEST(ReplayCli, TrajectoriesOfFewerThanTwoSamplesAreBadInput) {
   // Proves a header-only or one-row trajectory file is refused by replay (it gave 0 cycles and
   // "stopped_in_time": true), and that the generator refuses a duration that gives one sample.
