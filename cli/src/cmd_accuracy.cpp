@@ -7,6 +7,7 @@
 #include "capwatch/core/build_info.hpp"
 #include "cli_support.hpp"
 #include "watchdog_flags.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/pair_sets.hpp"
 
 #include <sys/wait.h>
@@ -316,7 +317,10 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
     for (const auto& set : set_names) {
       if (std::find(pair_set_names().begin(), pair_set_names().end(), set) ==
           pair_set_names().end()) {
-        pair_set(set, 0, seed);  // throws the InputError that lists the known sets
+        std::string known;
+        for (const auto& n : pair_set_names()) known += (known.empty() ? "" : ", ") + n;
+        throw InputError("--sets",
+                         "unknown pair set " + quoted_excerpt(set) + " (known: " + known + ")");
       }
     }
     // With --output the tables are collected and written at the end, atomically.

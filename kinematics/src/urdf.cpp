@@ -335,6 +335,15 @@ void check_xml_bounds(std::string_view xml, const std::string& path, const std::
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link) {
   const std::string xml = read_urdf_text(path);
+  // TinyXML calls a text without an element "empty": a DH model given as a URDF, say.
+  const std::size_t first = first_content(xml);
+  if (first == std::string::npos || xml[first] != '<') {
+    throw InputError(path, 0, "urdf",
+                     first == std::string::npos
+                         ? "the file is empty"
+                         : "not XML (a URDF starts with '<'; a DH model is an INI file, read by "
+                           "--robot)");
+  }
   check_utf8(xml, path, "urdf");
   check_xml_bounds(xml, path, "urdf");
   UrdfChain out;

@@ -549,6 +549,7 @@ TEST(ReplayCli, EveryProbedFlagIsRangeCheckedNamingFlagAndLimit) {
       {{"accuracy", "--pairs", "0"}, "--pairs: '0' is outside the limit pair_count"},
       {{"accuracy", "--seed", "-1"}, "--seed: '-1' is outside the limit seed"},
       {{"accuracy", "--backends", "exact,exact"}, "--backends: 'exact' given twice"},
+      {{"accuracy", "--sets", "random,bogus"}, "--sets: unknown pair set 'bogus' (known: random,"},
   };
   for (const auto& [args, needle] : cases) {
     expect_refused(args, needle);

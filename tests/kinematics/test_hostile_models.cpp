@@ -303,6 +303,16 @@ TEST(HostileUrdf, AnInputThatIsAFifoOrADeviceIsRefusedWithoutBlocking) {
   }
 }
 
+TEST(HostileFitRadii, AFileThatIsNotXmlIsNamedAsSuch) {
+  // Proves fit-radii --urdf of a DH model (or an empty file) says what the file is not, where
+  // TinyXML's "Error document empty" described a file that was not empty.
+  TempDir dir;
+  const std::string dh = CAPWATCH_SOURCE_DIR "/data/robots/irb120_dh.ini";
+  expect_bad_input({"fit-radii", "--urdf", dh}, {dh + ": urdf: not XML (a URDF starts with '<'"});
+  const std::string empty = dir.file("empty.urdf", " \n");
+  expect_bad_input({"fit-radii", "--urdf", empty}, {empty + ": urdf: the file is empty"});
+}
+
 TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
   // A DH row with NaN, an infinite offset, equal limits, an offset beyond kMaxJointOffset_m, and a
   // joint name given twice (accepted before, as two joints "j").
