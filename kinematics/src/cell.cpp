@@ -304,6 +304,13 @@ Cell Cell::load(const std::string& path) {
                            " must not contain '.', ',', '#' or blanks (component names are "
                            "<robot>.<capsule>)");
     }
+    // A robot's name is on every protocol line, CSV header and log line of it: printable ASCII, so
+    // that no control or direction-changing character can hide or reorder what those lines say.
+    if (!std::all_of(name.begin(), name.end(), [](char c) { return c > 0x20 && c < 0x7f; })) {
+      const SourceRef w = s.where("name");
+      throw InputError(w.source, w.line, w.field,
+                       quoted_excerpt(name) + " must be printable ASCII");
+    }
     for (const CellRobot& other : robots) {
       if (other.name == name) {
         const SourceRef w = s.where("name");

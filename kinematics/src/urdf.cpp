@@ -136,50 +136,6 @@ class XmlBoundsScanner {
   std::size_t elements_ = 0;
 };
 
-/// The length of the well-formed UTF-8 character (RFC 3629: no overlong forms, no surrogates, at
-/// most U+10FFFF) that starts at `at`, or 0 when the bytes there are not one.
-std::size_t utf8_length_at(std::string_view s, std::size_t at) {
-  const auto byte = [&](std::size_t k) {
-    return at + k < s.size() ? static_cast<unsigned char>(s[at + k]) : 0u;
-  };
-  const unsigned b0 = byte(0);
-  if (b0 < 0x80) return 1;
-  const auto cont = [](unsigned b, unsigned lo = 0x80, unsigned hi = 0xBF) {
-    return b >= lo && b <= hi;
-  };
-  if (b0 >= 0xC2 && b0 <= 0xDF) return cont(byte(1)) ? 2 : 0;
-  if (b0 >= 0xE0 && b0 <= 0xEF) {
-    const unsigned lo = b0 == 0xE0 ? 0xA0 : 0x80, hi = b0 == 0xED ? 0x9F : 0xBF;
-    return cont(byte(1), lo, hi) && cont(byte(2)) ? 3 : 0;
-  }
-  if (b0 >= 0xF0 && b0 <= 0xF4) {
-    const unsigned lo = b0 == 0xF0 ? 0x90 : 0x80, hi = b0 == 0xF4 ? 0x8F : 0xBF;
-    return cont(byte(1), lo, hi) && cont(byte(2)) && cont(byte(3)) ? 4 : 0;
-  }
-  return 0;
-}
-
-/// Refuses a URDF that is not UTF-8 (or holds a NUL byte), naming the line of the first bad byte.
-/// TinyXML, urdfdom's parser, takes a lead byte's length on trust and steps over the end of the text
-/// when the character is cut off, so this runs before it.
-void check_utf8(std::string_view xml, const std::string& path, const std::string& field) {
-  long line = 1;
-  for (std::size_t i = 0; i < xml.size();) {
-    const std::size_t n = utf8_length_at(xml, i);
-    if (n == 0 || xml[i] == '\0') {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "0x%02X", static_cast<unsigned char>(xml[i]));
-      throw InputError(path, line, field,
-                       std::string("byte ") + hex +
-                           (xml[i] == '\0' ? " (NUL) in the text"
-                                            : " is not part of a valid UTF-8 character") +
-                           " (a URDF is read as UTF-8)");
-    }
-    if (xml[i] == '\n') ++line;
-    i += n;
-  }
-}
-
 /// Up to kMaxNamesInMessage names, quoted, then ", ..." when there are more.
 std::string names_of(const std::vector<std::string>& names) {
   std::string out;
@@ -344,6 +300,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                          : "not XML (a URDF starts with '<'; a DH model is an INI file, read by "
                            "--robot)");
   }
+  // TinyXML, urdfdom's parser, takes a lead byte's length on trust and steps over the end of the
+  // text when the character is cut off: the text is checked before it.
   check_utf8(xml, path, "urdf");
   check_xml_bounds(xml, path, "urdf");
   UrdfChain out;

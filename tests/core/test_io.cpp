@@ -358,7 +358,8 @@ TEST(Readers, AFolderOrAMissingFileIsNamedWithTheReason) {
 
 TEST(Readers, AHugeOrBinaryFieldIsCutAndEscapedInTheMessage) {
   // Proves the echo of input in errors is bounded and one line: a 100 KB header is cut to 80
-  // characters with its length, a NUL or binary bytes in a field are escaped, not cut or split.
+  // characters with its length, a NUL or binary bytes in a field are escaped, not cut or split; an
+  // INI file must be UTF-8 without NUL.
   TempDir dir;
   const std::string huge = dir.file("h.csv", std::string(100000, 'x') + "\n");
   std::string e = error_of([&] { read_pairs_csv(huge); });
@@ -369,9 +370,18 @@ TEST(Readers, AHugeOrBinaryFieldIsCutAndEscapedInTheMessage) {
     read_pairs_csv(dir.file("b.csv", std::string(kPairsInputHeader) + "\n" + row));
   });
   EXPECT_NE(e.find("column bz1: '\\x00\\x01' is not a number"), std::string::npos) << e;
-  e = error_of([&] { IniFile::read(dir.file("b.ini", "[s]\n\x01\xff=1\nnot a key \x7f\n")); });
+  e = error_of([&] { IniFile::read(dir.file("b.ini", "[s]\nnot a key \x01\x7f\n")); });
   EXPECT_EQ(e.find('\n'), std::string::npos) << e;
-  EXPECT_NE(e.find("got 'not a key \\x7f'"), std::string::npos) << e;
+  EXPECT_NE(e.find("got 'not a key \\x01\\x7f'"), std::string::npos) << e;
+  // Text that is not UTF-8, or a NUL: refused at its line before it can become a name.
+  e = error_of([&] { IniFile::read(dir.file("u.ini", "[s]\na = 1\n\x01\xff=1\n")); });
+  EXPECT_NE(e.find("u.ini:3: byte 0xFF is not part of a valid UTF-8 character"), std::string::npos)
+      << e;
+  e = error_of([&] { IniFile::read(dir.file("n.ini", std::string("[s]\nname = r\0x\n", 15))); });
+  EXPECT_NE(e.find("n.ini:2: byte 0x00 (NUL) in the text"), std::string::npos) << e;
+  EXPECT_EQ(IniFile::read(dir.file("v.ini", "[s]\nname = caf\xc3\xa9\n")).sections()[0]
+                .entries[0].value,
+            "caf\xc3\xa9");
   e = error_of([&] { IniFile::read(dir.file("k.ini", "[s]\n" + std::string(5000, 'k') + "\n")); });
   EXPECT_LT(e.size(), 400u) << e.substr(0, 400);
 }

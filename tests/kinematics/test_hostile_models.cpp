@@ -365,7 +365,7 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
 
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
-  // duplicate robot names and a model with a loop are refused.
+  // duplicate robot names, a name that is not printable ASCII and a model with a loop are refused.
   TempDir dir;
   const std::string c1 =
       dir.file("c1.ini", "[robot]\nname = r1\nmodel = nope.urdf\ncapsules = " + kCapsules + "\n");
@@ -388,6 +388,14 @@ TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   expect_bad_input(
       {"candidates", "--cell", dir.file("c6.ini", placed + "base_rpy_rad = 0, 0, 90\n")},
       {"c6.ini:6", "[robot] base_rpy_rad[2]", "outside the limit base_angle = [-10, 10] rad"});
+  // A robot name with a control or a direction-changing character (U+202E), which would hide or
+  // reorder what its protocol and log lines say: printable ASCII only.
+  for (const std::string& name : {std::string("r\x01"), std::string("r\xe2\x80\xae" "1")}) {
+    std::string text = placed;
+    text.replace(text.find("name = r1"), 9, "name = " + name);
+    expect_bad_input({"candidates", "--cell", dir.file("c7.ini", text)},
+                     {"c7.ini:2", "[robot] name", "must be printable ASCII"});
+  }
 }
 
 /// A binary STL: 80-byte header, the facet count, then 50 bytes per facet.

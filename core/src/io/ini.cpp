@@ -78,6 +78,7 @@ IniFile IniFile::parse(std::istream& in, const std::string& source) {
   long line_no = 0;
   while (read_line(in, raw, source, line_no + 1)) {
     ++line_no;
+    check_utf8(raw, source, "", line_no);  // names come from here: no NUL, no stray byte
     const std::string_view line = trim(strip_comment(raw));
     if (line.empty()) continue;
     if (line.front() == '[') {

@@ -59,6 +59,13 @@ void skip_utf8_bom(std::istream& in);
 /// NULs, /dev/zero). False at the end of the input. The line readers (CsvReader, IniFile) use it.
 bool read_line(std::istream& in, std::string& line, const std::string& source, long line_no);
 
+/// Refuses text that is not UTF-8 (RFC 3629: no overlong forms, no surrogates, at most U+10FFFF) or
+/// holds a NUL byte: InputError(path, line of the first bad byte counted from first_line, field).
+/// Every text format capwatch reads is UTF-8 (URDF, INI); a NUL or a stray byte would pass into
+/// names, and from there into JSON that is not valid UTF-8.
+void check_utf8(std::string_view text, const std::string& path, const std::string& field,
+                long first_line = 1);
+
 /// The whole file without a leading UTF-8 BOM; throws as open_input_file, on a read error, or when
 /// it holds more than limits::input_bytes (so /dev/zero is an error, not a hang).
 std::string read_text_file(const std::string& path, const std::string& field = "");
