@@ -50,13 +50,26 @@ class CollectScope {
   CollectScope& operator=(const CollectScope&) = delete;
 };
 
+/// What XmlBoundsScanner reports of each element when asked: its name, its attributes (name and
+/// raw value between the quotes) and the line of its start tag; and each end tag.
+class XmlTagObserver {
+ public:
+  using Attributes = std::vector<std::pair<std::string_view, std::string_view>>;
+  virtual ~XmlTagObserver() = default;
+  virtual void start(std::string_view name, const Attributes& attributes, long line,
+                     bool closes_itself) = 0;
+  virtual void end() = 0;
+};
+
 /// The markup scanner behind check_xml_bounds: counts start tags, their attributes and the open
-/// element depth in one pass, skipping comments, CDATA, processing instructions and declarations.
-/// It does not validate; whatever it cannot make sense of is left to the XML parser to report.
+/// element depth in one pass, skipping comments, CDATA, processing instructions and declarations,
+/// and hands each element to an observer when given one. It does not validate; whatever it cannot
+/// make sense of is left to the XML parser to report.
 class XmlBoundsScanner {
  public:
-  XmlBoundsScanner(std::string_view xml, const std::string& path, const std::string& field)
-      : xml_(xml), path_(path), field_(field) {}
+  XmlBoundsScanner(std::string_view xml, const std::string& path, const std::string& field,
+                   XmlTagObserver* observer = nullptr)
+      : xml_(xml), path_(path), field_(field), observer_(observer) {}
 
   void run() {
     while (i_ < xml_.size()) {
@@ -74,6 +87,7 @@ class XmlBoundsScanner {
         if (!skip_past(">")) return;
       } else if (rest.starts_with("</")) {
         if (depth_ > 0) --depth_;
+        if (observer_ != nullptr) observer_->end();
         if (!skip_past(">")) return;
       } else if (!start_tag()) {
         return;
@@ -105,18 +119,43 @@ class XmlBoundsScanner {
     }
     std::size_t attributes = 0;
     char quote = 0;
+    std::size_t name_end = i_ + 1;
+    while (name_end < xml_.size() && std::string_view(" \t\r\n/>").find(xml_[name_end]) ==
+                                         std::string_view::npos) {
+      ++name_end;
+    }
+    attributes_.clear();
+    std::size_t token = name_end, value_start = 0;  // the start of the attribute name being read
     for (std::size_t j = i_ + 1; j < xml_.size(); ++j) {
       const char c = xml_[j];
       if (quote != 0) {
-        if (c == quote) quote = 0;
+        if (c == quote) {
+          quote = 0;
+          if (observer_ != nullptr && !attributes_.empty()) {
+            attributes_.back().second = xml_.substr(value_start, j - value_start);
+          }
+          token = j + 1;
+        }
       } else if (c == '"' || c == '\'') {
         quote = c;
+        value_start = j + 1;
       } else if (c == '=') {
         if (++attributes > kMaxXmlAttributes) {
           fail("an element with more than " + std::to_string(kMaxXmlAttributes) + " attributes");
         }
+        if (observer_ != nullptr) {
+          std::string_view key = xml_.substr(token, j - token);
+          const std::size_t a = key.find_first_not_of(" \t\r\n");
+          const std::size_t b = key.find_last_not_of(" \t\r\n");
+          key = a == std::string_view::npos ? std::string_view() : key.substr(a, b - a + 1);
+          attributes_.emplace_back(key, std::string_view());
+        }
       } else if (c == '>') {
         const bool closes_itself = xml_[j - 1] == '/';
+        if (observer_ != nullptr) {
+          observer_->start(xml_.substr(i_ + 1, name_end - i_ - 1), attributes_, line_,
+                           closes_itself);
+        }
         skip_to(j + 1);
         if (!closes_itself && ++depth_ > kMaxXmlDepth) {
           fail("elements nested deeper than " + std::to_string(kMaxXmlDepth) + " levels");
@@ -130,10 +169,69 @@ class XmlBoundsScanner {
   std::string_view xml_;
   const std::string& path_;
   const std::string& field_;
+  XmlTagObserver* observer_ = nullptr;
+  XmlTagObserver::Attributes attributes_;
   std::size_t i_ = 0;
   long line_ = 1;
   std::size_t depth_ = 0;
   std::size_t elements_ = 0;
+};
+
+/// What urdfdom reads without a word and a URDF's author did not mean, seen in the text: a second
+/// top-level element (urdfdom reads the first), a child element given twice in a joint (it reads
+/// one of them), and which of lower and upper a joint's <limit> gives (it reads a missing one as
+/// 0). One pass, together with the bounds (XmlBoundsScanner).
+class UrdfTextFacts : public XmlTagObserver {
+ public:
+  struct JointFacts {
+    long limit_line = 0;  ///< 0: no <limit>
+    bool has_lower = false, has_upper = false;
+    std::string repeated;  ///< the first child element given twice, "" when none
+    long repeated_line = 0;
+  };
+  std::map<std::string, JointFacts, std::less<>> joints;
+  long second_root_line = 0;  ///< the line of a top-level element after the first, 0 when none
+
+  void start(std::string_view name, const Attributes& attributes, long line,
+             bool closes_itself) override {
+    if (stack_.empty()) {
+      if (++roots_ > 1 && second_root_line == 0) second_root_line = line;
+    } else if (stack_.size() == 1 && name == "joint") {
+      current_ = nullptr;
+      children_.clear();
+      for (const auto& [key, value] : attributes) {
+        if (key == "name") current_ = &joints[std::string(value)];
+      }
+    } else if (stack_.size() == 2 && stack_.back() == "joint" && current_ != nullptr) {
+      if (std::find(children_.begin(), children_.end(), name) != children_.end()) {
+        if (current_->repeated.empty()) {
+          current_->repeated = std::string(name);
+          current_->repeated_line = line;
+        }
+      } else {
+        children_.emplace_back(name);
+      }
+      if (name == "limit") {
+        current_->limit_line = line;
+        for (const auto& [key, value] : attributes) {
+          current_->has_lower |= key == "lower";
+          current_->has_upper |= key == "upper";
+        }
+      }
+    }
+    if (!closes_itself) stack_.emplace_back(name);
+  }
+  void end() override {
+    if (stack_.empty()) return;
+    if (stack_.size() == 2 && stack_.back() == "joint") current_ = nullptr;
+    stack_.pop_back();
+  }
+
+ private:
+  std::vector<std::string> stack_;
+  std::vector<std::string> children_;
+  JointFacts* current_ = nullptr;
+  std::size_t roots_ = 0;
 };
 
 /// Up to kMaxNamesInMessage names, quoted, then ", ..." when there are more.
@@ -303,7 +401,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   // TinyXML, urdfdom's parser, takes a lead byte's length on trust and steps over the end of the
   // text when the character is cut off: the text is checked before it.
   check_utf8(xml, path, "urdf");
-  check_xml_bounds(xml, path, "urdf");
+  UrdfTextFacts facts;
+  XmlBoundsScanner(xml, path, "urdf", &facts).run();  // check_xml_bounds, and the facts
   UrdfChain out;
   {
     CollectErrors errors;
@@ -314,6 +413,18 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     if (!out.model || !errors.messages.empty()) {
       throw InputError(path, 0, "urdf",
                        errors.messages.empty() ? "not a valid URDF" : errors.messages);
+    }
+  }
+  if (facts.second_root_line != 0) {
+    throw InputError(path, facts.second_root_line, "urdf",
+                     "a second top-level element (urdfdom would read the first and ignore this "
+                     "one)");
+  }
+  for (const auto& [name, f] : facts.joints) {
+    if (!f.repeated.empty()) {
+      throw InputError(path, f.repeated_line, "joint " + quoted_excerpt(name),
+                       "<" + f.repeated + "> given twice (urdfdom would read one and ignore the "
+                       "other)");
     }
   }
   const urdf::ModelInterface& model = *out.model;
@@ -387,6 +498,13 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
       throw InputError(path, 0, field + " axis",
                        "(" + format_double(j.axis_J.x()) + " " + format_double(j.axis_J.y()) + " " +
                            format_double(j.axis_J.z()) + ") is not a unit vector");
+    }
+    if (const auto f = facts.joints.find(uj->name);
+        uj->limits && j.type != JointType::continuous && f != facts.joints.end() &&
+        !(f->second.has_lower && f->second.has_upper)) {
+      throw InputError(path, f->second.limit_line, field + " limit",
+                       std::string("no '") + (f->second.has_lower ? "upper" : "lower") +
+                           "' attribute (urdfdom would read it as 0): give both lower and upper");
     }
     if (uj->limits) {
       j.lower = uj->limits->lower;

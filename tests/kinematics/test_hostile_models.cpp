@@ -239,7 +239,8 @@ TEST(HostileUrdf, ByteOrderMarkAndLeadingBlanksStillMeanUrdf) {
 }
 
 TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
-  // Each hostile joint: limits inverted, equal (missing lower/upper default to 0), negative
+  // Each hostile joint: limits inverted, equal, missing lower or upper (urdfdom's 0), a child
+  // element or the robot given twice (urdfdom reads one), negative
   // velocity, a mimic joint (its angle is not its own), a zero, non-unit or non-finite axis, an origin beyond kMaxJointOffset_m, NaN text
   // (urdfdom's message), duplicate link and joint names, a joint to a missing link.
   TempDir dir;
@@ -253,8 +254,29 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        chain_with("<axis xyz=\"0 0 1\"/>", lim),
        {"joint 'j2' limit", "not below upper"}},
       {"equal",
+       chain_with("<axis xyz=\"0 0 1\"/>",
+                  "<limit lower=\"1\" upper=\"1\" velocity=\"1\" effort=\"0\"/>"),
+       {"joint 'j2' limit", "lower 1 is not below upper 1"}},
+      // A missing lower or upper is read by urdfdom as 0: [-2.9, 0] for a joint meant to turn
+      // both ways. Named at the <limit>'s line.
+      {"no_limits",
        chain_with("<axis xyz=\"0 0 1\"/>", "<limit velocity=\"1\" effort=\"0\"/>"),
-       {"joint 'j2' limit", "default to 0"}},
+       {":6: joint 'j2' limit", "no 'lower' attribute (urdfdom would read it as 0)"}},
+      {"lower_only",
+       chain_with("<axis xyz=\"0 0 1\"/>", "<limit lower=\"-2.9\" velocity=\"1\" effort=\"0\"/>"),
+       {":6: joint 'j2' limit", "no 'upper' attribute"}},
+      // What urdfdom reads one of and ignores the rest of, silently.
+      {"two_limits",
+       chain_with("<axis xyz=\"0 0 1\"/>",
+                  "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"0\"/>"
+                  "<limit lower=\"-3\" upper=\"3\" velocity=\"1\" effort=\"0\"/>"),
+       {":6: joint 'j2'", "<limit> given twice"}},
+      {"two_origins",
+       chain_with("<origin xyz=\"0 0 1\"/><origin xyz=\"0 0 2\"/><axis xyz=\"0 0 1\"/>"),
+       {"joint 'j2'", "<origin> given twice"}},
+      {"two_robots",
+       chain_with("<axis xyz=\"0 0 1\"/>") + "<robot name=\"y\"><link name=\"z\"/></robot>\n",
+       {":8: urdf", "a second top-level element"}},
       {"velocity",
        chain_with("<axis xyz=\"0 0 1\"/>",
                   "<limit lower=\"-1\" upper=\"1\" velocity=\"-2\" effort=\"0\"/>"),
