@@ -199,6 +199,13 @@ std::string resolve_mesh_path(const std::string& filename, const std::string& ur
   if (filename.rfind(package, 0) == 0) {
     fs::path rest(filename.substr(package.size()));
     const fs::path root = mesh_dir.empty() ? fs::path(urdf_path).parent_path() : fs::path(mesh_dir);
+    // A package path names a file inside the package: ".." would resolve it anywhere.
+    for (const fs::path& part : rest) {
+      if (part == "..") {
+        throw InputError(urdf_path, 0, "mesh filename",
+                         quoted_excerpt(filename) + " steps out of its package with '..'");
+      }
+    }
     while (!rest.empty()) {
       if (fs::is_regular_file(root / rest)) return (root / rest).string();
       const auto first = rest.begin();
@@ -213,8 +220,15 @@ std::string resolve_mesh_path(const std::string& filename, const std::string& ur
   }
   fs::path p(filename.rfind(file, 0) == 0 ? filename.substr(file.size()) : filename);
   if (p.is_relative()) p = fs::path(urdf_path).parent_path() / p;
-  if (!fs::is_regular_file(p)) {
-    throw InputError(urdf_path, 0, "mesh filename", "'" + filename + "' not found");
+  std::error_code ec;
+  const fs::file_status st = fs::status(p, ec);
+  if (!fs::is_regular_file(st)) {
+    throw InputError(urdf_path, 0, "mesh filename",
+                     quoted_excerpt(filename) +
+                         (!fs::exists(st)         ? " not found"
+                          : fs::is_directory(st) ? " is a directory, not a mesh file"
+                                                 : " is not a regular file (a device, FIFO or "
+                                                   "socket)"));
   }
   return p.string();
 }

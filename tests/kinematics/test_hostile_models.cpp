@@ -484,7 +484,16 @@ TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
       {"zero_scale",
        "<geometry><mesh filename=\"ok.stl\" scale=\"1 0 1\"/></geometry>",
        {"link 'a' collision 1 mesh scale"}},
+      // A package path that climbs out of the package (it was resolved anywhere above it), and a
+      // mesh name that is a folder (it was "not found").
+      {"escape",
+       "<geometry><mesh filename=\"package://p/../../../../etc/passwd\"/></geometry>",
+       {"mesh filename", "steps out of its package with '..'"}},
+      {"folder",
+       "<geometry><mesh filename=\"sub\"/></geometry>",
+       {"mesh filename", "'sub' is a directory, not a mesh file"}},
   };
+  std::filesystem::create_directories(dir.path("sub"));
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
     const std::string urdf = dir.file(c.name + ".urdf", one_link(c.collision));
