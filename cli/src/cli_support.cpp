@@ -137,6 +137,10 @@ void read_guard_flags(const po::variables_map& vm, BackendOptions& options) {
   }
 }
 
+void note(Io io, const char* command, const std::string& text) {
+  if (!text.empty()) io.err << "capwatch " << command << ": note: " << text << '\n';
+}
+
 void refuse_unguarded(const Registry& registry, const std::string& backend, GuardMode guard,
                       const std::string& runtime) {
   const BackendInfo& info = registry.info(backend);

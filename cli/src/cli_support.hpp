@@ -52,6 +52,9 @@ void add_guard_flags(po::options_description& desc, const std::string& timeout_h
 /// Reads the flags of add_guard_flags into options (guard_timeout_s only when --guard-timeout was
 /// given). Throws InputError for an unknown mode or a time box outside its limits.
 void read_guard_flags(const po::variables_map& vm, BackendOptions& options);
+/// Prints `text`, when not empty, as one line "capwatch <command>: note: <text>" on io.err: what a
+/// command says of its input without refusing it.
+void note(Io io, const char* command, const std::string& text);
 /// A watchdog that runs on (the service, Python's CellWatchdog) runs no backend that could take it
 /// down: throws InputError (--backend) when `backend` is not crash-safe and `guard` runs it
 /// unguarded. `runtime` names what would go down. Throws the listing error for an unknown backend.

@@ -6,6 +6,7 @@
 #include "capwatch/core/io/files.hpp"
 #include "backend_flags.hpp"
 #include "cli_support.hpp"
+#include "watchdog_flags.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/pairs_csv.hpp"
 
@@ -133,6 +134,7 @@ int cmd_pair(const std::vector<std::string>& args, Io io) {
     const Capsule a = parse_capsule_flag(vm["a"].as<std::string>(), "--a");
     const Capsule b = parse_capsule_flag(vm["b"].as<std::string>(), "--b");
     auto backend = make_backend(vm);
+    note(io, "pair", unused_flag_note(vm, {vm["backend"].as<std::string>()}, nullptr));
     const DistanceResult r = backend->distance(a, b);
     const std::string failure = guard_failure(*backend);
     io.out << "{\"backend\":" << json_string(std::string(backend->name()))
@@ -174,6 +176,7 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
     }
     check_output_files(vm, {"output"});
     auto backend = make_backend(vm);
+    note(io, "pairs", unused_flag_note(vm, {vm["backend"].as<std::string>()}, nullptr));
     const std::vector<CapsulePair> pairs = read_pairs_csv(vm["input"].as<std::string>());
     std::size_t failed_rows = 0;
     const std::vector<DistanceResult> results = distance_rows(*backend, pairs, failed_rows, io);

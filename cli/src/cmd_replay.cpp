@@ -291,6 +291,8 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     for (const std::string& b : backends) {
       check_backend(registry, b, vm.count("compare") ? "--compare" : "--backend");
     }
+    const std::vector<Criterion> criteria{o.watchdog.criterion};
+    note(io, "replay", unused_flag_note(vm, backends, &criteria));
     if (vm.count("html")) viewer::check_view_assets();
     const WatchedCell w = load_watched_cell(vm);
     const std::string traj_path = vm["trajectory"].as<std::string>();
@@ -472,6 +474,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     }
     const Registry registry = make_registry();
     EvaluationSettings es = evaluation_settings(vm, registry);
+    note(io, "evaluate", unused_flag_note(vm, es.backends, &es.criteria));
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
     if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");

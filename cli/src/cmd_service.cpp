@@ -118,6 +118,8 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
       return kExitOk;
     }
     CellWatchdogOptions options = watchdog_options(vm);
+    const std::vector<Criterion> criteria{options.watchdog.criterion};
+    note(io, "watchdog", unused_flag_note(vm, {options.backend}, &criteria));
     service::ServerOptions server_options;
     server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
     // Without --guard-timeout a failing worker is a STOP within the stale deadline.

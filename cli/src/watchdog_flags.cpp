@@ -122,6 +122,23 @@ CellWatchdogOptions watchdog_options(const po::variables_map& vm) {
   return o;
 }
 
+std::string unused_flag_note(const po::variables_map& vm, const std::vector<std::string>& backends,
+                             const std::vector<Criterion>* criteria) {
+  const auto given = [&](const char* flag) { return vm.count(flag) && !vm[flag].defaulted(); };
+  std::string list;
+  for (const auto& b : backends) list += (list.empty() ? "" : ",") + b;
+  if (given("kappa-max") && std::find(backends.begin(), backends.end(), "paper") == backends.end()) {
+    return "--kappa-max has no effect: it is the paper backend's condition limit, and no paper "
+           "backend runs (" + list + ")";
+  }
+  if (criteria != nullptr && given("bound-speeds") &&
+      std::find(criteria->begin(), criteria->end(), Criterion::bound) == criteria->end()) {
+    return "--bound-speeds has no effect: it chooses the bound criterion's joint speeds, and the "
+           "bound criterion does not run (the paper criterion uses the measured speeds of eq. (4))";
+  }
+  return {};
+}
+
 Criterion parse_criterion(const std::string& s, const std::string& flag) {
   return parse_enum<Criterion>(flag, s, criterion_from_string, "paper, bound");
 }

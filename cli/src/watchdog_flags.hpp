@@ -30,6 +30,15 @@ void add_watchdog_flags(po::options_description& d, bool with_backend, bool with
 /// InputError naming the flag for a bad value.
 CellWatchdogOptions watchdog_options(const po::variables_map& vm);
 
+/// What a flag that the command's choices leave without effect would silently not do, as one note
+/// ("" when every given flag has an effect): --kappa-max when no `paper` backend is among
+/// `backends`, --bound-speeds when the bound criterion is not among `criteria` (nullptr: the
+/// command has no criterion). Flags not declared or not given are not judged. The commands print
+/// it on stderr ("capwatch <command>: note: ..."), Python issues it as a UserWarning; a script that
+/// gives every backend the same flags still runs.
+std::string unused_flag_note(const po::variables_map& vm, const std::vector<std::string>& backends,
+                             const std::vector<Criterion>* criteria);
+
 Criterion parse_criterion(const std::string& s, const std::string& flag = "--criterion");
 SkipPolicy parse_policy(const std::string& s, const std::string& flag = "--skip-policy");
 

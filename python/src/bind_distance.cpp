@@ -6,6 +6,7 @@
 #include "capwatch/core/backend.hpp"
 #include "capwatch/core/format.hpp"
 #include "common.hpp"
+#include "watchdog_flags.hpp"
 
 #include <pybind11/stl.h>
 
@@ -91,6 +92,7 @@ class Backend {
         .add("--guard-timeout", guard_timeout);
     const auto vm = parse_flags(desc, flags);
     backend_ = cli::make_backend(vm);
+    warn_unused(cli::unused_flag_note(vm, {name}, nullptr));
     guard_ = vm["guard"].as<std::string>();
     kappa_max_ = vm["kappa-max"].as<double>();
   }

@@ -42,6 +42,8 @@ struct WatchdogArgs {
     const auto vm = parse_flags(desc, flags);
     ReplayOptions o = cli::replay_options(vm);
     cli::check_backend(registry(), o.backend, "--backend");
+    const std::vector<Criterion> criteria{o.watchdog.criterion};
+    warn_unused(cli::unused_flag_note(vm, {o.backend}, &criteria));
     return o;
   }
 };

@@ -38,6 +38,10 @@ class Flags {
 /// InputError (naming the flag) as on the command line.
 cli::po::variables_map parse_flags(cli::po::options_description& desc, const Flags& flags);
 
+/// Issues `note` (cli::unused_flag_note, with the keyword names of the flags) as a UserWarning,
+/// when not empty.
+void warn_unused(const std::string& note);
+
 /// A file path argument: a str or an os.PathLike whose __fspath__ gives a str (a bytes path
 /// would not be the file it names after a conversion), else TypeError naming `arg`.
 std::string path_argument(const py::handle& obj, const char* arg);

@@ -81,6 +81,19 @@ cli::po::variables_map parse_flags(cli::po::options_description& desc, const Fla
   return vm;
 }
 
+void warn_unused(const std::string& note) {
+  if (note.empty()) return;
+  // "--kappa-max" is the keyword kappa_max here.
+  std::string text = note;
+  for (const auto& [flag, keyword] : {std::pair<const char*, const char*>{"--kappa-max", "kappa_max"},
+                                      {"--bound-speeds", "bound_speeds"}}) {
+    for (std::size_t at; (at = text.find(flag)) != std::string::npos;) {
+      text.replace(at, std::string(flag).size(), keyword);
+    }
+  }
+  if (PyErr_WarnEx(PyExc_UserWarning, text.c_str(), 1) != 0) throw py::error_already_set();
+}
+
 }  // namespace capwatch::python
 
 PYBIND11_MODULE(_capwatch, m) {

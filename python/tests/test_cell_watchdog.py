@@ -219,6 +219,21 @@ def test_a_cell_watchdog_runs_no_library_that_can_take_the_interpreter_down(cell
     assert capwatch.CellWatchdog(cell, backend="exact", guard="off").backend == "exact"
 
 
+def test_a_keyword_the_choices_leave_without_effect_is_a_warning(root, cell):
+    # Proves kappa_max for a backend that is not paper, and bound_speeds under the paper criterion,
+    # are said as a UserWarning naming the keyword (they were taken without a word); where they
+    # have an effect nothing is said.
+    import warnings
+    with pytest.warns(UserWarning, match=r"^kappa_max has no effect: it is the paper backend's"):
+        capwatch.Backend("exact", kappa_max=100.0)
+    with pytest.warns(UserWarning, match=r"^bound_speeds has no effect"):
+        capwatch.CellWatchdog(cell, backend="exact", bound_speeds="limits")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        capwatch.Backend("paper", kappa_max=100.0)
+        capwatch.CellWatchdog(cell, backend="exact", criterion="bound", bound_speeds="limits")
+
+
 def test_step_reads_rows_only_of_robots_with_equal_joint_counts(root, tmp_path):
     # Proves a (robots, joints) sample is refused where the robots have different joint counts: a
     # (2, 6) array for a 5-joint and a 7-joint robot was re-cut into 5 + 7 joints (row 0's sixth

@@ -459,6 +459,48 @@ TEST(ReplayCli, TheDefaultCellOutsideTheRepositoryIsNamedAsTheDefault) {
   EXPECT_NE(given.err.find("mine.ini: cannot open file"), std::string::npos) << given.err;
 }
 
+TEST(ReplayCli, AFlagTheChoicesLeaveWithoutEffectIsNoted) {
+  // Proves a flag that does nothing under the command's other choices is said on stderr, in one
+  // note line, and the command still runs (a script may give every backend the same flags): it
+  // was accepted without a word. Where it has an effect, nothing is said.
+  const std::string traj = kRoot + "/data/trajectories/safe_s6.csv";
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string kappa = "note: --kappa-max has no effect: it is the paper backend's condition "
+                            "limit, and no paper backend runs (";
+  const std::string speeds = "note: --bound-speeds has no effect: it chooses the bound criterion's";
+  const std::vector<std::tuple<std::vector<std::string>, std::string>> noted{
+      {{"pair", "--backend", "exact", "--a", "0,0,0,1,0,0,0.1", "--b", "0,1,0,1,1,0,0.1",
+        "--kappa-max", "100"},
+       "capwatch pair: " + kappa + "exact)\n"},
+      {{"replay", "--cell", cell, "--trajectory", traj, "--backend", "exact", "--kappa-max", "100"},
+       "capwatch replay: " + kappa + "exact)\n"},
+      {{"replay", "--cell", cell, "--trajectory", traj, "--bound-speeds", "limits"}, "capwatch replay: " + speeds},
+      {{"evaluate", "--cell", cell, "--trajectories", "1", "--duration", "0.1", "--backends", "exact,fcl",
+        "--kappa-max", "100"},
+       "capwatch evaluate: " + kappa + "exact,fcl)\n"},
+      {{"evaluate", "--cell", cell, "--trajectories", "1", "--duration", "0.1", "--criteria", "paper",
+        "--bound-speeds", "limits"},
+       "capwatch evaluate: " + speeds},
+  };
+  for (const auto& [args, expected] : noted) {
+    const CliRun r = run(args);
+    EXPECT_EQ(r.rc, 0) << args[0] << ": " << r.err;
+    EXPECT_EQ(r.err.rfind(expected, 0), 0u) << r.err;
+    EXPECT_EQ(r.err.find("note:", r.err.find("note:") + 1), std::string::npos) << r.err;
+  }
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"replay", "--cell", cell, "--trajectory", traj, "--backend", "paper",
+                                 "--kappa-max", "100"},
+        std::vector<std::string>{"replay", "--cell", cell, "--trajectory", traj, "--criterion", "bound",
+                                 "--bound-speeds", "limits"},
+        std::vector<std::string>{"evaluate", "--cell", cell, "--trajectories", "1", "--duration", "0.1",
+                                 "--kappa-max", "100", "--bound-speeds", "limits"}}) {
+    const CliRun r = run(args);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.err.find("note:"), std::string::npos) << r.err;
+  }
+}
+
 TEST(ReplayCli, TrajectoriesOfFewerThanTwoSamplesAreBadInput) {
   // Proves a header-only or one-row trajectory file is refused by replay (it gave 0 cycles and
   // "stopped_in_time": true), and that the generator refuses a duration that gives one sample.
