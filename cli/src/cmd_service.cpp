@@ -20,8 +20,8 @@
 namespace capwatch::cli {
 namespace {
 
-// Opening truncates: the caller has checked the path (check_output_path) with every other output
-// first.
+// Opening truncates: the caller has checked the path (check_stream_output_path) with every other
+// output first.
 std::ofstream open_output(const std::string& path, const char* flag) {
   std::ofstream f(path);
   if (!f) throw InputError(path, 0, flag, "cannot open for writing");
@@ -152,11 +152,13 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     const std::shared_ptr<service::CycleEvaluator> evaluator =
         service::make_service_evaluator(w.cell, std::move(w.pairs), options, registry, *where);
 
-    // Both outputs are checked before either is opened (opening truncates): regular files (a FIFO
-    // without a reader would block the open before the service listens, /dev/full would lose the
-    // log without a word), never one of the command's inputs, nor each other.
+    // Both outputs are checked before either is opened (opening truncates): a file, a terminal,
+    // /dev/null or a FIFO that a process reads (one without a reader would block the open before
+    // the service listens), never one of the command's inputs, nor each other.
     for (const char* flag : {"log", "latency-report"}) {
-      if (vm.count(flag)) check_output_path(vm[flag].as<std::string>(), std::string("--") + flag);
+      if (vm.count(flag)) {
+        check_stream_output_path(vm[flag].as<std::string>(), std::string("--") + flag);
+      }
     }
     std::ofstream log_file;
     if (vm.count("log")) {

@@ -225,10 +225,7 @@ std::string resolve_mesh_path(const std::string& filename, const std::string& ur
   if (!fs::is_regular_file(st)) {
     throw InputError(urdf_path, 0, "mesh filename",
                      quoted_excerpt(filename) +
-                         (!fs::exists(st)         ? " not found"
-                          : fs::is_directory(st) ? " is a directory, not a mesh file"
-                                                 : " is not a regular file (a device, FIFO or "
-                                                   "socket)"));
+                         (fs::exists(st) ? " " + not_a_regular_file(st) : " not found"));
   }
   return p.string();
 }

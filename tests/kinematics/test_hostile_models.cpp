@@ -491,7 +491,7 @@ TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
        {"mesh filename", "steps out of its package with '..'"}},
       {"folder",
        "<geometry><mesh filename=\"sub\"/></geometry>",
-       {"mesh filename", "'sub' is a directory, not a mesh file"}},
+       {"mesh filename", "'sub' is a directory, not a file"}},
   };
   std::filesystem::create_directories(dir.path("sub"));
   for (const Case& c : cases) {

@@ -251,7 +251,7 @@ std::ifstream open_input_file(const std::string& path, const std::string& field)
   if (fs::is_directory(st)) throw InputError(path, 0, field, "is a directory, not a file");
   // A FIFO without a writer would block the open for ever, a device never end: inputs are files.
   if (fs::exists(st) && !fs::is_regular_file(st)) {
-    throw InputError(path, 0, field, "is not a regular file (a device, FIFO or socket); read a file");
+    throw InputError(path, 0, field, not_a_regular_file(st) + "; read a file");
   }
   errno = 0;
   std::ifstream in(path, std::ios::binary);
@@ -320,6 +320,18 @@ std::optional<std::vector<std::string>> manifest_files(const std::string& dir) {
 }
 }  // namespace
 
+std::string not_a_regular_file(const fs::file_status& st) {
+  return fs::is_directory(st) ? "is a directory, not a file"
+                              : "is not a regular file (a device, FIFO or socket)";
+}
+
+namespace {
+// check_output_path and check_stream_output_path after the kind of entry: the folder the name
+// goes into (when `need_folder`: a name that does not exist yet, or one the atomic write's rename
+// replaces), the inputs of the command, and the results folders' manifests.
+void check_output_rest(const std::string& path, const std::string& field, bool need_folder);
+}  // namespace
+
 void check_output_path(const std::string& path, const std::string& field) {
   check_path(path, field);  // an empty name included
   // The atomic write's rename replaces whatever the name holds: a folder fails late, and a device,
@@ -328,21 +340,45 @@ void check_output_path(const std::string& path, const std::string& field) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   if (fs::exists(st) && !fs::is_regular_file(st)) {
-    throw InputError(path, 0, field,
-                     fs::is_directory(st) ? "is a directory, not a file"
-                                          : "is not a regular file (a device, FIFO or socket); "
-                                            "write to a file");
+    throw InputError(path, 0, field, not_a_regular_file(st) + "; write to a file");
   }
+  check_output_rest(path, field, /*need_folder=*/true);
+}
+
+void check_stream_output_path(const std::string& path, const std::string& field) {
+  check_path(path, field);
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::is_fifo(st)) {
+    // Without a reader, a non-blocking open fails with ENXIO where a blocking one would wait.
+    const int fd = ::open(path.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) {
+      throw InputError(path, 0, field,
+                       errno == ENXIO ? "is a FIFO that no process reads: opening it would block "
+                                        "until one does"
+                                      : "cannot open for writing: " + reason(errno));
+    }
+    ::close(fd);
+  } else if (fs::exists(st) && !fs::is_regular_file(st) && !fs::is_character_file(st)) {
+    throw InputError(path, 0, field,
+                     not_a_regular_file(st) + "; write to a file, a terminal or a FIFO with a reader");
+  }
+  check_output_rest(path, field, /*need_folder=*/!fs::exists(st));
+}
+
+namespace {
+void check_output_rest(const std::string& path, const std::string& field, bool need_folder) {
+  std::error_code ec;
   fs::path parent = fs::path(path).parent_path();
   if (parent.empty()) parent = ".";
   const fs::file_status parent_st = fs::status(parent, ec);
-  if (!fs::exists(parent_st)) {
+  if (need_folder && !fs::exists(parent_st)) {
     throw InputError(path, 0, field, "the folder " + parent.string() + " does not exist");
   }
-  if (!fs::is_directory(parent_st)) {
+  if (need_folder && !fs::is_directory(parent_st)) {
     throw InputError(path, 0, field, parent.string() + " is not a folder");
   }
-  if (::access(parent.c_str(), W_OK | X_OK) != 0) {
+  if (need_folder && ::access(parent.c_str(), W_OK | X_OK) != 0) {
     throw InputError(path, 0, field,
                      "cannot write in the folder " + parent.string() + ": " + reason(errno));
   }
@@ -361,6 +397,7 @@ void check_output_path(const std::string& path, const std::string& field) {
     }
   }
 }
+}  // namespace
 
 void check_not_an_input(const std::string& path, const std::string& field) {
   claim_output(path, field, /*folder=*/false);

@@ -5,6 +5,7 @@
 // commands reject bad input with exit 2. Streams run at 1000 rows/s (sensor times stay the file's)
 // so that the whole file stays fast; staleness is relaxed because it is not under test here.
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <sys/stat.h>
 
 #include <atomic>
@@ -28,6 +29,7 @@
 #include "capwatch/watchdog/ground_truth.hpp"
 #include "capwatch/watchdog/replay.hpp"
 #include "capwatch/service/stream_client.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/testing/temp_dir.hpp"
 #include "service_test_support.hpp"
 
@@ -607,27 +609,34 @@ TEST(ServiceCli, BadInputExitsTwoNamingTheFlag) {
   }
 }
 
-TEST(ServiceCli, ALogThatIsNotARegularFileIsRefusedBeforeListening) {
-  // Proves --log and --latency-report onto a FIFO or a device are exit 2 naming the flag before the
-  // service listens: a FIFO without a reader blocked the open for ever (no "listening" line), and
-  // /dev/full lost every log line of the session without a word until exit. The FIFO is left as
-  // it was.
+TEST(ServiceCli, ALogThatWouldBlockIsRefusedBeforeListeningAndDevNullIsAnOutput) {
+  // Proves --log and --latency-report onto a FIFO that no process reads, or a folder, are exit 2
+  // naming the flag before the service listens: the open of such a FIFO blocked for ever (no
+  // "listening" line). /dev/null stays an output (scripts/soak.sh logs there), and so does a FIFO
+  // that a process reads. The FIFO is left as it was.
   testing::TempDir dir;
   const std::string fifo = dir.path("log.fifo");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   for (const char* flag : {"--log", "--latency-report"}) {
-    for (const std::string& path : {fifo, std::string("/dev/full")}) {
+    for (const auto& [path, why] :
+         {std::pair<std::string, std::string>{fifo, "is a FIFO that no process reads"},
+          {dir.path(""), "is a directory, not a file"}}) {
       const CliRun r = cli_run({"watchdog", "--cell", kCell, "--backend", "exact", "--listen", "0",
                                 flag, path, "--max-cycles", "1"});
       EXPECT_EQ(r.rc, 2) << flag << " " << path << ": " << r.err;
-      EXPECT_EQ(r.err.find("capwatch watchdog: " + path + ": " + flag +
-                           ": is not a regular file (a device, FIFO or socket)"),
-                0u)
-          << r.err;
+      EXPECT_EQ(r.err.find("capwatch watchdog: " + path + ": " + flag + ": " + why), 0u) << r.err;
       EXPECT_EQ(r.out, "") << r.out;  // never listened
     }
   }
   EXPECT_TRUE(std::filesystem::is_fifo(fifo));
+  // A FIFO with a reader (held open here, non-blocking) and /dev/null pass the check.
+  const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0);
+  for (const std::string& path : {fifo, std::string("/dev/null")}) {
+    const InputRecord record;
+    EXPECT_NO_THROW(check_stream_output_path(path, "--log")) << path;
+  }
+  ::close(reader);
 }
 
 TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {

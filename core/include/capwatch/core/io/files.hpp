@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iosfwd>
 #include <stdexcept>
+#include <filesystem>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -76,6 +77,16 @@ std::string read_text_file(const std::string& path, const std::string& field = "
 /// file (not a folder, a device such as /dev/null or /dev/full, a FIFO or a socket: the atomic
 /// write's rename would replace it).
 void check_output_path(const std::string& path, const std::string& field);
+
+/// The check of an output written as a stream while a command runs (the service's log): as
+/// check_output_path, but a terminal or /dev/null, and a FIFO that a process reads, are outputs
+/// too (nothing replaces them), while a folder, a socket, a block device and a FIFO that no process
+/// reads (opening it would block until one does) are refused.
+void check_stream_output_path(const std::string& path, const std::string& field);
+
+/// Why a file system entry that is not a regular file cannot be read or written as one: "is a
+/// directory, not a file" or "is not a regular file (a device, FIFO or socket)".
+std::string not_a_regular_file(const std::filesystem::file_status& st);
 
 /// Throws InputError naming `path` and `field` when `path` is a file the command running on this
 /// thread has read (InputRecord): for outputs that are not written through check_output_path's
