@@ -10,6 +10,8 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <algorithm>
+#include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -177,6 +179,48 @@ class XmlBoundsScanner {
   std::size_t elements_ = 0;
 };
 
+/// An attribute's raw text with XML's character references decoded as the XML parser decodes them
+/// (&amp; &lt; &gt; &quot; &apos;, &#N; and &#xH; as UTF-8); an unknown or malformed reference is
+/// kept as written (the parser reports it).
+std::string decode_xml_references(std::string_view raw) {
+  std::string out;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    const std::size_t semi = raw[i] == '&' ? raw.find(';', i) : std::string_view::npos;
+    if (semi == std::string_view::npos || semi - i > 10) {
+      out += raw[i];
+      continue;
+    }
+    const std::string_view ref = raw.substr(i + 1, semi - i - 1);
+    static constexpr std::array<std::pair<std::string_view, char>, 5> kNamed{
+        {{"amp", '&'}, {"lt", '<'}, {"gt", '>'}, {"quot", '"'}, {"apos", '\''}}};
+    bool done = false;
+    for (const auto& [n, c] : kNamed) {
+      if (ref == n) {
+        out += c;
+        done = true;
+      }
+    }
+    if (!done && ref.size() > 1 && ref[0] == '#') {
+      const bool hex = ref[1] == 'x';
+      unsigned long cp = 0;
+      const std::string_view digits = ref.substr(hex ? 2 : 1);
+      const auto [end, ec] =
+          std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
+      if (ec == std::errc{} && end == digits.data() + digits.size() && !digits.empty() &&
+          cp > 0 && cp <= 0x10FFFF && !(cp >= 0xD800 && cp <= 0xDFFF)) {
+        append_utf8(out, static_cast<std::uint32_t>(cp));
+        done = true;
+      }
+    }
+    if (done) {
+      i = semi;
+    } else {
+      out += raw[i];
+    }
+  }
+  return out;
+}
+
 /// What urdfdom reads without a word and a URDF's author did not mean, seen in the text: a second
 /// top-level element (urdfdom reads the first), a child element given twice in a joint (it reads
 /// one of them), and which of lower and upper a joint's <limit> gives (it reads a missing one as
@@ -198,18 +242,22 @@ class UrdfTextFacts : public XmlTagObserver {
       if (++roots_ > 1 && second_root_line == 0) second_root_line = line;
     } else if (stack_.size() == 1 && name == "joint") {
       current_ = nullptr;
-      children_.clear();
+      seen_ = 0;
       for (const auto& [key, value] : attributes) {
-        if (key == "name") current_ = &joints[std::string(value)];
+        // Keyed as urdfdom names the joint: with its character references decoded.
+        if (key == "name") current_ = &joints[decode_xml_references(value)];
       }
     } else if (stack_.size() == 2 && stack_.back() == "joint" && current_ != nullptr) {
-      if (std::find(children_.begin(), children_.end(), name) != children_.end()) {
-        if (current_->repeated.empty()) {
+      // The children urdfdom reads one of (others are not read at all): a bit each, so that a
+      // joint with 190,000 children costs no more than one with six.
+      const auto known = std::find(kJointChildren.begin(), kJointChildren.end(), name);
+      if (known != kJointChildren.end()) {
+        const auto bit = std::uint32_t{1} << (known - kJointChildren.begin());
+        if ((seen_ & bit) != 0 && current_->repeated.empty()) {
           current_->repeated = std::string(name);
           current_->repeated_line = line;
         }
-      } else {
-        children_.emplace_back(name);
+        seen_ |= bit;
       }
       if (name == "limit") {
         current_->limit_line = line;
@@ -228,8 +276,11 @@ class UrdfTextFacts : public XmlTagObserver {
   }
 
  private:
+  static constexpr std::array<std::string_view, 9> kJointChildren{
+      "origin", "parent", "child", "axis", "limit", "mimic", "calibration", "dynamics",
+      "safety_controller"};
   std::vector<std::string> stack_;
-  std::vector<std::string> children_;
+  std::uint32_t seen_ = 0;
   JointFacts* current_ = nullptr;
   std::size_t roots_ = 0;
 };

@@ -274,6 +274,13 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
       {"two_origins",
        chain_with("<origin xyz=\"0 0 1\"/><origin xyz=\"0 0 2\"/><axis xyz=\"0 0 1\"/>"),
        {"joint 'j2'", "<origin> given twice"}},
+      // A joint named with a character reference is the joint urdfdom names: its facts are
+      // found (the missing lower was passed over, limits [0, 1]), and the message names it decoded.
+      {"entity_name",
+       robot(links({"a", "b", "c"}) + joint("j1", "a", "b") +
+             "<joint name=\"j&#95;2\" type=\"revolute\"><parent link=\"b\"/><child link=\"c\"/>"
+             "<axis xyz=\"0 0 1\"/><limit upper=\"1\" velocity=\"1\" effort=\"0\"/></joint>\n"),
+       {":6: joint 'j_2' limit", "no 'lower' attribute"}},
       {"two_robots",
        chain_with("<axis xyz=\"0 0 1\"/>") + "<robot name=\"y\"><link name=\"z\"/></robot>\n",
        {":8: urdf", "a second top-level element"}},

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -19,6 +20,9 @@ std::string format_double(double v);
 std::string json_number(double v);
 /// A JSON array of three numbers.
 std::string json_vec3(const Eigen::Vector3d& v);
+/// Appends the UTF-8 bytes of a Unicode code point (at most U+10FFFF, no surrogate: the caller's
+/// check) to `out`.
+void append_utf8(std::string& out, std::uint32_t code_point);
 /// A JSON string literal with the characters JSON requires escaped.
 std::string json_string(const std::string& s);
 /// json_number of the value, null without one.
