@@ -226,6 +226,15 @@ std::vector<PairIndex> candidate_stages(const kin::Cell& cell, const std::string
              " m): " + std::to_string(pairs.size()));
   if (samples > 0) pairs = prune_never_close(cell, pairs, backend, samples, seed, margin_m, report);
   report.say(touching_at_zero(cell, pairs, margin_m));
+  // The sampled stage is an estimate: it can drop every pair of two robots that can meet, and a
+  // watchdog refuses such candidates (unwatchable_pairs). Said now, not when the file is used.
+  if (const auto rp = kin::unwatched_robot_pair(cell, pairs)) {
+    note(io, "candidates",
+         "no pair is left between robots " + quoted_excerpt(cell.robots()[rp->first].name) +
+             " and " + quoted_excerpt(cell.robots()[rp->second].name) +
+             ", whose reach bounds meet: a watchdog refuses these candidates (--samples 0 keeps "
+             "every pair the reach bounds allow)");
+  }
   if (!out_path.empty()) {
     std::ostringstream body;
     kin::write_candidate_pairs(body, cell, pairs, report.lines);

@@ -129,6 +129,24 @@ TEST(CandidatesCli, CountsEachStageAndWritesThePairFile) {
   EXPECT_EQ(data_lines, 31);
 }
 
+TEST(CandidatesCli, ASampledStageThatLeavesTwoRobotsUnwatchedIsNoted) {
+  // Proves candidates says, when it writes the file, that its sampled stage dropped every pair of
+  // two robots whose reach bounds meet (across a ring of four), since a watchdog refuses such
+  // candidates; before, the file was written without a word and refused only when used. The
+  // conservative stages never do this: no note.
+  TempDir dir;
+  const std::string ring = CAPWATCH_SOURCE_DIR "/data/cells/irb120_ring4.ini";
+  const CliRun sampled = cli_run({"candidates", "--cell", ring, "--samples", "2000", "--seed", "1",
+                                  "--out", dir.path() + "/s.csv"});
+  ASSERT_EQ(sampled.rc, 0) << sampled.err;
+  EXPECT_EQ(sampled.err.rfind("capwatch candidates: note: no pair is left between robots 'r", 0), 0u)
+      << sampled.err;
+  EXPECT_TRUE(contains(sampled.err, "whose reach bounds meet: a watchdog refuses these candidates"));
+  const CliRun conservative = cli_run({"candidates", "--cell", ring});
+  ASSERT_EQ(conservative.rc, 0) << conservative.err;
+  EXPECT_EQ(conservative.err, "");
+}
+
 TEST(CandidatesCli, BadCellFilesExitTwoNamingFileAndField) {
   TempDir dir;
   const std::string robot = "[robot]\nname = r1\nmodel = " + kUrdf + "\ncapsules = " + kCapsules + "\n";
