@@ -1,6 +1,7 @@
 """Experiment sweeps on a Dask cluster: the runner's deterministic shards (``--shard i/N``) run
 as tasks on the workers, come back to the client as files, and are merged there (``capwatch
-merge``) into one results folder that equals a single run byte for byte (timings aside).
+merge``) into one results folder that equals a single run byte for byte (timings aside, and
+``fcl-gjk``'s answers, which differ in their last digits between any two runs).
 
 Workers need capwatch importable and the experiment's input files (the config and the cell files
 it names) at the same paths as the client; the results travel back through Dask, so no shared

@@ -23,7 +23,8 @@ def _parser() -> argparse.ArgumentParser:
         allow_abbrev=False,  # flags spelt in full, as in every parser of capwatch's CLI
         description="Runs `capwatch experiment --config FILE` as SHARDS Dask tasks (the runner's "
         "--shard i/N) and merges them into OUT, which equals a single run byte for byte except "
-        "the timings (latency.csv, timing.*, run.txt).",
+        "the timings (latency.csv, timing.*, run.txt) and fcl-gjk's answers (they differ in their "
+        "last digits between any two runs).",
     )
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--scheduler", help="address of a Dask scheduler, e.g. tcp://host:8786")
