@@ -167,7 +167,8 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
     }
     c.fail("cell.scope", "no pairs to watch: cell.candidates = " + c.candidates +
                              " under cell.scope = " + c.scope + " leaves " +
-                             std::to_string(s.pairs.size()) + " pairs (" + problem + ")");
+                             std::to_string(s.pairs.size()) + " pairs (" +
+                             problem.substr(std::string_view("no pairs to watch: ").size()) + ")");
   }
   s.pair_counts_csv = counts.str();
   for (const PairIndex& p : s.pairs) {

@@ -203,32 +203,44 @@ void check_watchdog_rows(const ExperimentConfig& c, const Csv& w) {
     const Outcome outcome = judged_outcome(r, w_outcome);
     const Outcome braking = judged_outcome(r, w_braking);
     const RunTimes run{0.0, time_or_none(r, w_stop), time_or_none(r, w_contact), std::nullopt};
-    const auto disagree = [&](std::size_t col, const std::string& expected) {
+    const std::optional<double> braking_contact = time_or_none(r, w_braking_contact);
+    // "<col> '<value>' disagrees with the row's <what> (t_r = ...): they give <expected>".
+    const auto disagree = [&](std::size_t col, const std::string& what,
+                              const std::string& expected) {
       throw InputError(w.source, w.lines[r], w.header[col],
-                       quoted_excerpt(w.rows[r][col]) + " disagrees with the row's first_stop_t_s " +
-                           quoted_excerpt(w.rows[r][w_stop]) + " and first_contact_t_s " +
-                           quoted_excerpt(w.rows[r][w_contact]) + " (t_r = " +
-                           format_double(c.response_time_s) + " s): they give " + expected);
+                       quoted_excerpt(w.rows[r][col]) + " disagrees with the row's " + what +
+                           " (t_r = " + format_double(c.response_time_s) +
+                           " s): they give " + expected);
     };
-    const Outcome expected = classify(run, c.response_time_s);
-    if (outcome != expected) disagree(w_outcome, std::string(to_string(expected)));
-    const bool in_time = expected == Outcome::no_contact || expected == Outcome::in_time;
-    if ((w.rows[r][w_in_time] == "1") != in_time) disagree(w_in_time, in_time ? "1" : "0");
-    const bool false_stop =
-        is_false_stop(run, c.response_time_s, c.false_stop_window_s).value_or(false);
-    if ((w.rows[r][w_false] == "1") != false_stop) disagree(w_false, false_stop ? "1" : "0");
-    const double lead = run.first_stop_t_s && run.first_contact_t_s
-                            ? *run.first_contact_t_s - *run.first_stop_t_s
-                            : kNaN;
-    const double given_lead = w.number(r, w_lead);
-    if (!(given_lead == lead || (std::isnan(given_lead) && std::isnan(lead)))) {
-      disagree(w_lead, format_double(lead));
+    const std::string times = "first_stop_t_s " + quoted_excerpt(w.rows[r][w_stop]) +
+                              " and first_contact_t_s " + quoted_excerpt(w.rows[r][w_contact]);
+    const RunJudgement j = judge_run(run, c.response_time_s, c.false_stop_window_s);
+    if (outcome != j.outcome) disagree(w_outcome, times, std::string(to_string(j.outcome)));
+    if ((w.rows[r][w_in_time] == "1") != *j.stopped_in_time) {
+      disagree(w_in_time, times, *j.stopped_in_time ? "1" : "0");
     }
-    // The braking path of a run without a stop touches nothing; with one, it touched where the
-    // row says (braking_contact_t_s, nan when it came to rest without contact).
-    const bool touches = run.first_stop_t_s && !std::isnan(w.number(r, w_braking_contact));
-    const Outcome braked = classify_braking(run, c.response_time_s, touches);
-    if (braking != braked) disagree(w_braking, std::string(to_string(braked)));
+    if ((w.rows[r][w_false] == "1") != j.false_stop.value_or(false)) {
+      const double window = std::isnan(c.false_stop_window_s) ? 2.0 * c.response_time_s
+                                                              : c.false_stop_window_s;
+      disagree(w_false, times + ", false-stop window " + format_double(window) + " s",
+               j.false_stop.value_or(false) ? "1" : "0");
+    }
+    const double given_lead = w.number(r, w_lead);
+    if (!(given_lead == j.lead_time_s || (std::isnan(given_lead) && std::isnan(j.lead_time_s)))) {
+      disagree(w_lead, times, format_double(j.lead_time_s));
+    }
+    // The braking path starts at the first stop: a row without one has no braking contact, and
+    // one with a stop touched where braking_contact_t_s says (nan: it came to rest untouched).
+    if (!run.first_stop_t_s && braking_contact) {
+      disagree(w_braking_contact, "first_stop_t_s 'nan' (no stop, so no braking path)", "nan");
+    }
+    const Outcome braked =
+        classify_braking(run, c.response_time_s, run.first_stop_t_s && braking_contact.has_value());
+    if (braking != braked) {
+      disagree(w_braking, times + " and braking_contact_t_s " +
+                              quoted_excerpt(w.rows[r][w_braking_contact]),
+               std::string(to_string(braked)));
+    }
   }
 }
 

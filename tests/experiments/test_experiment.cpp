@@ -709,6 +709,14 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
       {{{"outcome", "bogus"}}, "watchdog.csv:2: outcome: unknown outcome 'bogus'"},
       {{{"braking_outcome", "bogus"}}, "watchdog.csv:2: braking_outcome: unknown outcome 'bogus'"},
       {{{"braking_outcome", "late"}}, "braking_outcome: 'late' disagrees"},
+      {{{"first_stop_t_s", "nan"}, {"first_contact_t_s", "nan"}, {"outcome", "no_contact"},
+        {"stopped_in_time", "1"}, {"false_stop", "0"}, {"lead_time_s", "nan"},
+        {"braking_outcome", "no_contact"}, {"braking_contact_t_s", "1"}},
+       "braking_contact_t_s: '1' disagrees with the row's first_stop_t_s 'nan' (no stop"},
+      {{{"first_stop_t_s", "0.1"}, {"first_contact_t_s", "nan"}, {"outcome", "no_contact"},
+        {"stopped_in_time", "1"}, {"false_stop", "0"}, {"lead_time_s", "nan"}},
+       "false_stop: '0' disagrees with the row's first_stop_t_s '0.1' and first_contact_t_s 'nan', "
+       "false-stop window 1 s (t_r = 0.5 s): they give 1"},
   };
   for (const RowEdit& e : row_edits) {
     fs::remove_all(dir.path("bad"));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace capwatch {
@@ -65,6 +66,19 @@ std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, d
   // No contact where the ground truth judges: known only for a window that ends there.
   if (run.judged_until_t_s && !(end <= *run.judged_until_t_s)) return std::nullopt;
   return true;
+}
+
+RunJudgement judge_run(const RunTimes& run, double response_time_s, double false_stop_window_s) {
+  RunJudgement j;
+  j.outcome = classify(run, response_time_s);
+  j.lead_time_s = run.first_contact_t_s && run.first_stop_t_s
+                      ? *run.first_contact_t_s - *run.first_stop_t_s
+                      : std::numeric_limits<double>::quiet_NaN();
+  if (j.outcome != Outcome::unjudged) {
+    j.stopped_in_time = j.outcome == Outcome::no_contact || j.outcome == Outcome::in_time;
+  }
+  j.false_stop = is_false_stop(run, response_time_s, false_stop_window_s);
+  return j;
 }
 
 void OutcomeCounts::add(Outcome o, bool false_stop, bool warned_in_time, double lead_time_s) {

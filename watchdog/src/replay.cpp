@@ -29,15 +29,15 @@ void judge(const std::vector<CycleRecord>& cycles, double start_t_s, const Repla
            ReplaySummary& s) {
   const double t_r = options.watchdog.response_time_s;
   const RunTimes run{start_t_s, s.first_stop_t_s, s.first_contact_t_s, s.judged_until_t_s};
-  s.outcome = classify(run, t_r);
-  if (s.first_contact_t_s && s.first_stop_t_s) s.lead_time_s = *s.first_contact_t_s - *s.first_stop_t_s;
-  s.false_stop = is_false_stop(run, t_r, options.false_stop_window_s);
+  const RunJudgement j = judge_run(run, t_r, options.false_stop_window_s);
+  s.outcome = j.outcome;
+  s.lead_time_s = j.lead_time_s;
+  s.false_stop = j.false_stop;
+  s.stopped_in_time = j.stopped_in_time;
   if (s.outcome == Outcome::unjudged) {
-    s.stopped_in_time = std::nullopt;
     s.warned_in_time = std::nullopt;
     return;
   }
-  s.stopped_in_time = s.outcome == Outcome::no_contact || s.outcome == Outcome::in_time;
   if (s.first_contact_t_s) {
     const double tc = *s.first_contact_t_s;
     s.warned_in_time = std::any_of(cycles.begin(), cycles.end(), [&](const CycleRecord& c) {

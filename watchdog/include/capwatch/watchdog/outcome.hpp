@@ -57,6 +57,18 @@ Outcome classify_braking(const RunTimes& run, double response_time_s,
 /// contact was found, and the window ends after judged_until_t_s.
 std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, double window_s);
 
+/// Everything a run's summary says of its first stop and first contact, decided in one place for
+/// replay and for merge's check of a shard's rows: the class, the lead time (contact - first stop,
+/// NaN without both), whether it stopped in time (no contact, or in time; nullopt when unjudged)
+/// and whether its first stop was false (is_false_stop).
+struct RunJudgement {
+  Outcome outcome = Outcome::unjudged;
+  double lead_time_s = 0.0;
+  std::optional<bool> stopped_in_time;
+  std::optional<bool> false_stop;
+};
+RunJudgement judge_run(const RunTimes& run, double response_time_s, double false_stop_window_s);
+
 /// Counts over many runs of one watchdog, for the tables of `evaluate` and the experiment report.
 struct OutcomeCounts {
   std::size_t runs = 0;
