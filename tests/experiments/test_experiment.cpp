@@ -270,6 +270,15 @@ TEST(ExperimentConfig, SomeoneElsesFolderIsRefusedBeforeTheRun) {
             std::string::npos)
       << r.err;
   EXPECT_EQ(slurp(theirs + "/notes.txt"), "mine\n");
+  // The names the folder is judged by are the files a run writes (with latency: every one).
+  const CliRun run = cli_run({"experiment", "--config", cfg, "--out", dir.path("mine")});
+  ASSERT_EQ(run.rc, 0) << run.err;
+  std::vector<std::string> written;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path("mine"))) {
+    if (e.path().filename() != "manifest.csv") written.push_back(e.path().filename().string());
+  }
+  std::sort(written.begin(), written.end());
+  EXPECT_EQ(written, experiment_file_names());
 }
 
 TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) {
