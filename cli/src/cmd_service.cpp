@@ -164,6 +164,11 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     if (vm.count("log")) {
       log_file = open_output(vm["log"].as<std::string>(), "--log");
       server_options.log = &log_file;
+      server_options.on_log_failure = [&io, name = vm["log"].as<std::string>()](
+                                          const std::string& what) {
+        io.err << "capwatch watchdog: " << name << " (--log): writing " << what
+               << " failed; the log is incomplete from there (the service goes on)" << std::endl;
+      };
     }
     std::ofstream latency_file;
     if (vm.count("latency-report")) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <mutex>
 #include <random>
 #include <sched.h>
 #include <sstream>
@@ -57,6 +58,34 @@ TEST(ServiceServer, EveryConnectionGetsEveryDecision) {
   EXPECT_EQ(monitor.read_line(),
             "STOP 0.008 predicted_contact r1.link1-r2.link1 "
             "margin=-0.3999999999999999 distance=-0.3999999999999999");
+}
+
+TEST(ServiceServer, ALogThatCannotBeWrittenIsReportedAtItsFirstLineAndTheServiceGoesOn) {
+  // Proves the owner hears of a log that cannot be written at the first line that fails, once,
+  // while the decisions go on: a full disk or /dev/full lost the log until exit without a word.
+  std::ostringstream log;
+  log.setstate(std::ios::badbit);  // every write fails, as on /dev/full
+  std::mutex mutex;
+  std::vector<std::string> failures;
+  ServerOptions o = relaxed();
+  o.log = &log;
+  o.on_log_failure = [&](const std::string& what) {
+    const std::lock_guard<std::mutex> lock(mutex);
+    failures.push_back(what);
+  };
+  FakeEvaluator eval;
+  ServerThread server(eval, o);
+  LineClient r1(server.port()), r2(server.port()), monitor(server.port());
+  ASSERT_TRUE(server.await_connections(3));
+  run_to_go(r1, r2, monitor);
+  r1.send(state_line("r1", 2));
+  r2.send(state_line("r2", 2));
+  EXPECT_EQ(monitor.read_line(), "GO 0.008");
+  const std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_EQ(failures.size(), 1u);
+  // The first line the server logs (here the reset of its start) names the event or the cycle.
+  EXPECT_TRUE(failures[0] == "a reset event" || failures[0].rfind("cycle ", 0) == 0)
+      << failures[0];
 }
 
 TEST(ServiceServer, StatesSplitAcrossReadsAndSeveralPerReadAreCutIntoLines) {

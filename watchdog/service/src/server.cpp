@@ -527,12 +527,31 @@ class WatchdogServer::Impl : public DecisionSink {
         break;
     }
     out.flush();
+    if (!out && !log_failed_) {
+      log_failed_ = true;
+      if (options_.on_log_failure) {
+        options_.on_log_failure(d.kind == Decision::Kind::cycle ? "cycle " + std::to_string(d.seq)
+                                                                : "a " + std::string(event_name(d.kind)) +
+                                                                      " event");
+      }
+    }
+  }
+
+  static const char* event_name(Decision::Kind k) {
+    switch (k) {
+      case Decision::Kind::cycle: return "cycle";
+      case Decision::Kind::fault: return "fault";
+      case Decision::Kind::reset_requested: return "reset_requested";
+      case Decision::Kind::reset: return "reset";
+    }
+    return "?";
   }
 
   asio::io_context& io_;
   tcp::acceptor acceptor_;
   asio::steady_timer timer_;
   ServerOptions options_;
+  bool log_failed_ = false;  // on_log_failure was called
   WatchdogService service_;
   std::uint16_t port_;
   std::vector<ConnectionPtr> connections_;

@@ -41,6 +41,10 @@ struct ServerOptions {
   std::size_t max_connections = 16;
   /// JSON lines, one per decision, fault and reset (nullptr: no log). Flushed after each line.
   std::ostream* log = nullptr;
+  /// Called once, at the first log line that could not be written (a full disk, /dev/full), with
+  /// what it was (e.g. "cycle 12"): the service goes on deciding, but its owner must say at once
+  /// that the log is incomplete, not only at exit.
+  std::function<void(const std::string&)> on_log_failure;
   /// Stop the server after this many cycle decisions (0: run until shutdown()).
   std::uint64_t max_cycles = 0;
   /// Latencies kept for the report: the most recent this many cycles.
