@@ -497,10 +497,11 @@ class WatchdogServer::Impl : public DecisionSink {
 
   void log(const Decision& d, std::int64_t latency_ns) {
     std::ostream& out = *options_.log;
+    out << "{\"event\":\"" << event_name(d.kind) << '"';
     switch (d.kind) {
       case Decision::Kind::cycle: {
         const WatchdogVerdict& v = d.verdict;
-        out << "{\"event\":\"cycle\",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s)
+        out << ",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s)
             << ",\"decision\":\"" << (d.stop ? "STOP" : "GO")
             << "\",\"reason\":" << json_string(d.reason) << ",\"detail\":" << json_string(d.detail)
             << ",\"latched\":" << (d.latched ? "true" : "false")
@@ -514,16 +515,16 @@ class WatchdogServer::Impl : public DecisionSink {
         break;
       }
       case Decision::Kind::fault:
-        out << "{\"event\":\"fault\",\"t\":" << json_number(d.t_s)
+        out << ",\"t\":" << json_number(d.t_s)
             << ",\"reason\":" << json_string(d.reason) << ",\"detail\":" << json_string(d.detail)
             << "}\n";
         break;
       case Decision::Kind::reset_requested:
-        out << "{\"event\":\"reset_requested\",\"t\":" << json_number(d.t_s)
+        out << ",\"t\":" << json_number(d.t_s)
             << ",\"latched\":" << json_string(d.detail) << "}\n";
         break;
       case Decision::Kind::reset:
-        out << "{\"event\":\"reset\",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s) << "}\n";
+        out << ",\"seq\":" << d.seq << ",\"t\":" << json_number(d.t_s) << "}\n";
         break;
     }
     out.flush();
@@ -537,6 +538,7 @@ class WatchdogServer::Impl : public DecisionSink {
     }
   }
 
+  // The "event" of a log line, and what the log-failure report calls the line.
   static const char* event_name(Decision::Kind k) {
     switch (k) {
       case Decision::Kind::cycle: return "cycle";
