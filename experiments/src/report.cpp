@@ -220,9 +220,10 @@ void check_watchdog_rows(const ExperimentConfig& c, const Csv& w) {
       disagree(w_in_time, times, *j.stopped_in_time ? "1" : "0");
     }
     if ((w.rows[r][w_false] == "1") != j.false_stop.value_or(false)) {
-      const double window = std::isnan(c.false_stop_window_s) ? 2.0 * c.response_time_s
-                                                              : c.false_stop_window_s;
-      disagree(w_false, times + ", false-stop window " + format_double(window) + " s",
+      disagree(w_false,
+               times + ", false-stop window " +
+                   format_double(false_stop_window(c.response_time_s, c.false_stop_window_s)) +
+                   " s",
                j.false_stop.value_or(false) ? "1" : "0");
     }
     const double given_lead = w.number(r, w_lead);

@@ -58,8 +58,12 @@ Outcome classify_braking(const RunTimes& run, double response_time_s,
   return without_braking;
 }
 
+double false_stop_window(double response_time_s, double window_s) {
+  return std::isnan(window_s) ? 2.0 * response_time_s : window_s;
+}
+
 std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, double window_s) {
-  const double window = std::isnan(window_s) ? 2.0 * response_time_s : window_s;
+  const double window = false_stop_window(response_time_s, window_s);
   if (!run.first_stop_t_s) return false;
   const double end = *run.first_stop_t_s + window;
   if (run.first_contact_t_s) return *run.first_contact_t_s > end;

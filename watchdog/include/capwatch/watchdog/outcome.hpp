@@ -56,6 +56,8 @@ Outcome classify_braking(const RunTimes& run, double response_time_s,
 /// the look-ahead the paper's doubled response time implies). nullopt when that is not known: no
 /// contact was found, and the window ends after judged_until_t_s.
 std::optional<bool> is_false_stop(const RunTimes& run, double response_time_s, double window_s);
+/// The false-stop window is_false_stop uses: window_s, or 2 t_r when window_s is NaN.
+double false_stop_window(double response_time_s, double window_s);
 
 /// Everything a run's summary says of its first stop and first contact, decided in one place for
 /// replay and for merge's check of a shard's rows: the class, the lead time (contact - first stop,
