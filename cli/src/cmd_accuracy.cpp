@@ -7,7 +7,6 @@
 #include "capwatch/core/build_info.hpp"
 #include "cli_support.hpp"
 #include "watchdog_flags.hpp"
-#include "capwatch/core/format.hpp"
 #include "capwatch/core/pair_sets.hpp"
 
 #include <sys/wait.h>
@@ -314,15 +313,7 @@ int cmd_accuracy(const std::vector<std::string>& args, Io io) {
     std::vector<std::unique_ptr<DistanceBackend>> backends;
     for (const auto& name : backend_names) check_backend(registry, name, "--backends");
     for (const auto& name : backend_names) backends.push_back(registry.create(name));
-    for (const auto& set : set_names) {
-      if (std::find(pair_set_names().begin(), pair_set_names().end(), set) ==
-          pair_set_names().end()) {
-        std::string known;
-        for (const auto& n : pair_set_names()) known += (known.empty() ? "" : ", ") + n;
-        throw InputError("--sets",
-                         "unknown pair set " + quoted_excerpt(set) + " (known: " + known + ")");
-      }
-    }
+    for (const auto& set : set_names) check_pair_set_name(set, "--sets");
     // With --output the tables are collected and written at the end, atomically.
     std::ostringstream file;
     std::ostream& os = vm.count("output") ? static_cast<std::ostream&>(file) : io.out;

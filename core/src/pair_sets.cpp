@@ -1,11 +1,14 @@
 #include "capwatch/core/pair_sets.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/rng.hpp"
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace capwatch {
 
@@ -171,9 +174,16 @@ std::vector<CapsulePair> pair_set(const std::string& name, std::size_t n, std::u
   if (name == "zero_length") return zero_length_pairs(n, seed);
   if (name == "far") return far_pairs(n, seed);
   if (name == "overlapping") return overlapping_pairs(n, seed);
+  check_pair_set_name(name, "pair set");
+  throw std::logic_error("pair_set: '" + name + "' is listed but has no generator");
+}
+
+void check_pair_set_name(const std::string& name, const std::string& field) {
+  const std::vector<std::string>& names = pair_set_names();
+  if (std::find(names.begin(), names.end(), name) != names.end()) return;
   std::string known;
-  for (const auto& k : pair_set_names()) known += (known.empty() ? "" : ", ") + k;
-  throw InputError("pair set", "unknown pair set '" + name + "' (known: " + known + ")");
+  for (const auto& k : names) known += (known.empty() ? "" : ", ") + k;
+  throw InputError(field, "unknown pair set " + quoted_excerpt(name) + " (known: " + known + ")");
 }
 
 }  // namespace capwatch

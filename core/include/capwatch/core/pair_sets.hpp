@@ -38,5 +38,7 @@ std::vector<CapsulePair> overlapping_pairs(std::size_t n, std::uint64_t seed);
 /// Throws InputError for an unknown name.
 std::vector<CapsulePair> pair_set(const std::string& name, std::size_t n, std::uint64_t seed);
 const std::vector<std::string>& pair_set_names();
+/// Throws InputError(field) listing the known sets when `name` is not one of pair_set_names().
+void check_pair_set_name(const std::string& name, const std::string& field);
 
 }  // namespace capwatch
