@@ -176,8 +176,8 @@ int cmd_pairs(const std::vector<std::string>& args, Io io) {
     }
     check_output_files(vm, {"output"});
     auto backend = make_backend(vm);
-    note(io, "pairs", unused_flag_note(vm, {vm["backend"].as<std::string>()}, nullptr));
     const std::vector<CapsulePair> pairs = read_pairs_csv(vm["input"].as<std::string>());
+    note(io, "pairs", unused_flag_note(vm, {vm["backend"].as<std::string>()}, nullptr));
     std::size_t failed_rows = 0;
     const std::vector<DistanceResult> results = distance_rows(*backend, pairs, failed_rows, io);
     std::ostringstream body;

@@ -291,8 +291,6 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     for (const std::string& b : backends) {
       check_backend(registry, b, vm.count("compare") ? "--compare" : "--backend");
     }
-    const std::vector<Criterion> criteria{o.watchdog.criterion};
-    note(io, "replay", unused_flag_note(vm, backends, &criteria));
     if (vm.count("html")) viewer::check_view_assets();
     const WatchedCell w = load_watched_cell(vm);
     const std::string traj_path = vm["trajectory"].as<std::string>();
@@ -305,6 +303,9 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
       folder.emplace(vm["out"].as<std::string>(), "--out",
                      std::vector<std::string>{"cycles.csv", "summary.json", "view.json"});
     }
+    // Once every input is good (bad input is one line), before the work.
+    const std::vector<Criterion> criteria{o.watchdog.criterion};
+    note(io, "replay", unused_flag_note(vm, backends, &criteria));
     viewer::ViewBuilder view(*w.cell, w.pairs,
                              {vm["cell"].as<std::string>(), traj_path, w.scope,
                               build_info().git_revision});
@@ -474,7 +475,6 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     }
     const Registry registry = make_registry();
     EvaluationSettings es = evaluation_settings(vm, registry);
-    note(io, "evaluate", unused_flag_note(vm, es.backends, &es.criteria));
     const WatchedCell w = load_watched_cell(vm);
     es.scope = w.scope;
     if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");
@@ -507,6 +507,8 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
       for (std::size_t i = 0; i < es.trajectories; ++i) pages.push_back(view_name(i));
       html.emplace(vm["html"].as<std::string>(), "--html", std::move(pages));
     }
+    // Once every input is good (bad input is one line), before the work.
+    note(io, "evaluate", unused_flag_note(vm, es.backends, &es.criteria));
     // One page per trajectory: every combination replayed again with the viewer's recorder.
     EvaluationTrajectoryHook draw;
     if (html) {

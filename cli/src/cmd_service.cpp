@@ -118,8 +118,6 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
       return kExitOk;
     }
     CellWatchdogOptions options = watchdog_options(vm);
-    const std::vector<Criterion> criteria{options.watchdog.criterion};
-    note(io, "watchdog", unused_flag_note(vm, {options.backend}, &criteria));
     service::ServerOptions server_options;
     server_options.service.stale_after_s = number_flag(vm, "stale-after", limits::stale_after);
     // Without --guard-timeout a failing worker is a STOP within the stale deadline.
@@ -188,6 +186,9 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     signals.async_wait([&](const boost::system::error_code& ec, int) {
       if (!ec) server->shutdown();
     });
+    // Once every input is good and the server listens (bad input is one line).
+    const std::vector<Criterion> criteria{options.watchdog.criterion};
+    note(io, "watchdog", unused_flag_note(vm, {options.backend}, &criteria));
     std::string robots;
     for (const service::RobotLimits& r : evaluator->robots()) robots += " " + r.name;
     io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()
