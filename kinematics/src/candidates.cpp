@@ -343,15 +343,13 @@ std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
   for (const PairIndex& p : inter_robot_pairs(cell, pairs)) watched[key(p)] = 1;
   // Pairs of two robots are never adjacent and never always overlapping (those are one robot's):
   // the reach stage alone says which robot pairs can meet.
-  std::optional<std::pair<std::size_t, std::size_t>> first;
+  std::size_t first = n * n;  // the smallest unwatched key: robot pairs in order
   for (const PairIndex& p :
        without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0)) {
-    const std::size_t k = key(p);
-    if (!watched[k] && (!first || k < first->first * n + first->second)) {
-      first = std::make_pair(k / n, k % n);
-    }
+    if (!watched[key(p)]) first = std::min(first, key(p));
   }
-  return first;
+  if (first == n * n) return std::nullopt;
+  return std::make_pair(first / n, first % n);
 }
 
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {

@@ -6,6 +6,7 @@
 #include "capwatch/kinematics/serial_chain.hpp"
 
 #include <cmath>
+#include <utility>
 
 namespace capwatch::kinematics {
 
@@ -66,8 +67,7 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
   // The row's offset, a along x and d along z: checked here, at the row's own lines, because the
   // chain sees it as the origin of the next joint (or the flange) in the standard convention and
   // would name that instead.
-  for (const char* key : {"a_m", "d_m"}) {
-    const double v = s.number(key);
+  for (const auto& [key, v] : {std::pair<const char*, double>{"a_m", row.a_m}, {"d_m", row.d_m}}) {
     if (!(std::abs(v) <= kMaxJointOffset_m)) {
       const SourceRef w = s.where(key);
       throw InputError(w.source, w.line, w.field,

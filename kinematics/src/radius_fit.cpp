@@ -177,10 +177,7 @@ std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
   if (bytes.starts_with("PK\x03\x04")) {
     throw InputError(path, 0, "mesh", "a compressed archive (.zae, .3mf): give the unpacked mesh");
   }
-  const std::size_t first = detail::first_content(bytes);
-  if (first != std::string::npos && bytes[first] == '<') {
-    detail::check_xml_bounds(bytes, path, "mesh");
-  }
+  if (detail::is_xml_text(bytes)) detail::check_xml_bounds(bytes, path, "mesh");
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);

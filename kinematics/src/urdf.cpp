@@ -433,6 +433,11 @@ std::size_t first_content(std::string_view text) {
   return text.find_first_not_of(" \t\r\n", text.starts_with(bom) ? bom.size() : 0);
 }
 
+bool is_xml_text(std::string_view text) {
+  const std::size_t at = first_content(text);
+  return at != std::string_view::npos && text[at] == '<';
+}
+
 void check_xml_bounds(std::string_view xml, const std::string& path, const std::string& field) {
   XmlBoundsScanner(xml, path, field).run();
 }
@@ -441,10 +446,9 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                           const std::string& tip_link) {
   const std::string xml = read_urdf_text(path);
   // TinyXML calls a text without an element "empty": a DH model given as a URDF, say.
-  const std::size_t first = first_content(xml);
-  if (first == std::string::npos || xml[first] != '<') {
+  if (!is_xml_text(xml)) {
     throw InputError(path, 0, "urdf",
-                     first == std::string::npos
+                     first_content(xml) == std::string::npos
                          ? "the file is empty"
                          : "not XML (a URDF starts with '<'; a DH model is an INI file, read by "
                            "--robot)");
@@ -603,8 +607,7 @@ bool is_urdf_file(const std::string& path) {
   char buffer[4096];
   while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
     head.append(buffer, static_cast<std::size_t>(in.gcount()));
-    const std::size_t at = detail::first_content(head);
-    if (at != std::string::npos) return head[at] == '<';
+    if (detail::first_content(head) != std::string::npos) return detail::is_xml_text(head);
   }
   return false;
 }

@@ -33,6 +33,8 @@ struct UrdfChain {
 /// Where the content of a text starts: after an optional UTF-8 byte order mark and blanks (spaces,
 /// tabs, line breaks); npos when there is none. A text whose content starts with '<' is XML.
 std::size_t first_content(std::string_view text);
+/// Whether `text` is XML: its content (first_content) starts with '<'. A URDF, a Collada mesh.
+bool is_xml_text(std::string_view text);
 
 /// Refuses XML text (a URDF, a Collada mesh) nested deeper than kMaxXmlDepth or with more than
 /// kMaxXmlElements elements or kMaxXmlAttributes attributes on one element, naming path, the line

@@ -432,7 +432,6 @@ class JsonReader {
     return std::strtod(std::string(s_.substr(start, i_ - start)).c_str(), nullptr);
   }
 
-
   // The four hexadecimal digits after "\u" (i_ on the 'u'); i_ ends on the last digit.
   unsigned hex4() {
     unsigned cp = 0;
@@ -516,9 +515,11 @@ class ViewFields {
     only_keys(root, "", {"format", "version", "settings", "reasons", "robots", "components",
                          "pairs", "cycles", "t", "geometry", "margin_unit", "runs"});
     const Json& settings = member(root, "settings", "");
-    only_keys(settings, "settings", {"cell", "trajectory", "pairs_scope", "revision"});
-    for (const char* key : {"cell", "trajectory", "pairs_scope", "revision"}) {
-      text(member(settings, key, "settings"), "settings." + std::string(key));
+    const std::initializer_list<std::string_view> kSettings{"cell", "trajectory", "pairs_scope",
+                                                            "revision"};
+    only_keys(settings, "settings", kSettings);
+    for (const std::string_view key : kSettings) {
+      text(member(settings, std::string(key), "settings"), "settings." + std::string(key));
     }
     const std::vector<std::string> reasons = strings(member(root, "reasons", ""), "reasons");
     if (reasons.size() != std::size(kReasons)) {

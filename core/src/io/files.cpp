@@ -224,25 +224,24 @@ std::size_t utf8_length_at(std::string_view s, std::size_t at) {
 
 }  // namespace
 
-void check_utf8(std::string_view xml, const std::string& path, const std::string& field,
+void check_utf8(std::string_view text, const std::string& path, const std::string& field,
                 long first_line) {
   long line = first_line;
-  for (std::size_t i = 0; i < xml.size();) {
-    const std::size_t n = utf8_length_at(xml, i);
-    if (n == 0 || xml[i] == '\0') {
+  for (std::size_t i = 0; i < text.size();) {
+    const std::size_t n = utf8_length_at(text, i);
+    if (n == 0 || text[i] == '\0') {
       char hex[8];
-      std::snprintf(hex, sizeof hex, "0x%02X", static_cast<unsigned char>(xml[i]));
+      std::snprintf(hex, sizeof hex, "0x%02X", static_cast<unsigned char>(text[i]));
       throw InputError(path, line, field,
                        std::string("byte ") + hex +
-                           (xml[i] == '\0' ? " (NUL) in the text"
-                                            : " is not part of a valid UTF-8 character") +
+                           (text[i] == '\0' ? " (NUL) in the text"
+                                             : " is not part of a valid UTF-8 character") +
                            " (the file is read as UTF-8)");
     }
-    if (xml[i] == '\n') ++line;
+    if (text[i] == '\n') ++line;
     i += n;
   }
 }
-
 
 std::ifstream open_input_file(const std::string& path, const std::string& field) {
   check_path(path, field);
