@@ -129,12 +129,22 @@ void bind_cell(py::module_& m) {
           "scope", [](const PyCell& c) { return c.watched.scope; }, "'inter' or 'all'")
       .def(
           "pair_name",
-          [](const PyCell& c, std::uint32_t a, std::uint32_t b) {
-            const std::size_t n = c.watched.cell->num_components();
-            if (a >= n || b >= n) value_error("a", "component index outside the cell");
-            return c.watched.cell->pair_name({a, b});
+          [](const PyCell& c, Integer a, Integer b) {
+            // Two different components of the cell, each argument named by its own message.
+            const long long n = static_cast<long long>(c.watched.cell->num_components());
+            const auto check = [n](const char* arg, long long i) {
+              if (i < 0 || i >= n) {
+                value_error(arg, std::to_string(i) + " is not a component index of the cell (0 to " +
+                                     std::to_string(n - 1) + ")");
+              }
+            };
+            check("a", a.value);
+            check("b", b.value);
+            if (a.value == b.value) value_error("b", "the same component as a: a pair is two");
+            return c.watched.cell->pair_name(
+                {static_cast<std::uint32_t>(a.value), static_cast<std::uint32_t>(b.value)});
           },
-          py::arg("a"), py::arg("b"), "'r1.link3-r2.link4' for two component indices")
+          py::arg("a"), py::arg("b"), "'r1.link3-r2.link4' for two different component indices")
       .def_property_readonly(
           "lower_limits",
           [](const PyCell& c) { return limits_array(c.watched.cell->lower_limits()); },

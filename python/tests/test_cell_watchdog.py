@@ -314,3 +314,22 @@ def test_numbers_and_flags_are_not_converted_silently(root, cell, tiny_config):
         with pytest.raises(TypeError, match=r"^a: value 6 is a bool, not a number"):
             b.distance(capsule, [0.5, -0.5, 1, 0.5, 0.5, 1, 0.2])
     assert b.distance([0, 0, 0, 1, 0, 0, 1], [0.5, -0.5, 1, 0.5, 0.5, 1, 0.2]).distance == -0.2
+
+
+def test_pair_name_names_two_different_components_and_refuses_the_rest(cell):
+    # Proves pair_name is the name the CLI's files use for a pair, and only for a pair: two
+    # different components of the cell; a bad index or a component paired with itself names its
+    # argument.
+    names = cell.component_names
+    a, b = (int(x) for x in cell.pairs[0])
+    assert cell.pair_name(a, b) == f"{names[a]}-{names[b]}"
+    assert cell.pair_name(np.uint32(a), np.int64(b)) == cell.pair_name(a, b)
+    n = len(names)
+    with pytest.raises(ValueError, match=rf"^a: -1 is not a component index of the cell \(0 to {n - 1}\)"):
+        cell.pair_name(-1, b)
+    with pytest.raises(ValueError, match=rf"^b: {n} is not a component index"):
+        cell.pair_name(a, n)
+    with pytest.raises(ValueError, match="^b: the same component as a"):
+        cell.pair_name(a, a)
+    with pytest.raises(TypeError):
+        cell.pair_name(True, b)
