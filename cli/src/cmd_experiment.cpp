@@ -4,12 +4,58 @@
 #include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
 #include "capwatch/experiments/experiment.hpp"
+#include "capwatch/experiments/progress.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <csignal>
 #include <iostream>
 
 namespace capwatch::cli {
+
+namespace {
+
+// The run's cancel flag, set by the first SIGINT or SIGTERM (a lock-free atomic: safe to store from
+// a signal handler), and which signal it was.
+std::atomic<bool> g_cancel{false};
+volatile std::sig_atomic_t g_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler stores to it");
+
+extern "C" void on_stop_signal(int sig) {
+  g_signal = sig;
+  g_cancel.store(true, std::memory_order_relaxed);
+}
+
+// While a run is in progress, SIGINT and SIGTERM stop it at its next finished item (Progress::add
+// throws Interrupted): the stack unwinds, the temporary folder and the lock are removed, and <out>
+// stays as it was. SA_RESETHAND restores the default action, so a second signal ends the process
+// at once. The previous handlers come back when the run ends.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_cancel.store(false);
+    g_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND | SA_RESTART;  // a write the signal interrupts carries on
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignals() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
+}  // namespace
 
 int cmd_experiment(const std::vector<std::string>& args, Io io) {
   return guarded("experiment", io, [&] {
@@ -18,7 +64,16 @@ int cmd_experiment(const std::vector<std::string>& args, Io io) {
     if (parsed.help) return kExitOk;
     // \r-updated progress only on a terminal; the in-process callers (tests) pass other streams.
     const bool terminal = &io.err == &std::cerr && isatty(STDERR_FILENO) == 1;
-    run_experiment(parsed.config, parsed.run, registry, {io.err, terminal});
+    try {
+      const StopSignals signals;
+      run_experiment(parsed.config, parsed.run, registry, {io.err, terminal, &g_cancel});
+    } catch (const Interrupted&) {
+      const int sig = g_signal;
+      io.err << (terminal ? "\n" : "") << "capwatch experiment: interrupted by "
+             << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << "; nothing written, "
+             << parsed.config.out_dir << " is as it was\n";
+      return 128 + (sig == SIGTERM ? SIGTERM : SIGINT);  // the shell's code for that signal
+    }
     io.out << "wrote " << parsed.config.out_dir << "/{tables.md,summary.json,timing.md,*.csv}\n";
     return kExitOk;
   });

@@ -3,11 +3,13 @@
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/stats.hpp"
 #include "capwatch/core/thread_pool.hpp"
+#include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <sstream>
 
 namespace capwatch {
@@ -53,11 +55,23 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
   e.rows.assign(settings.trajectories, std::vector<ReplaySummary>(e.combos.size()));
   std::atomic<std::size_t> done{0};
   auto make_state = [] { return 0; };
+  // The ground truth judges every pair that can touch, watched or not; once per trajectory, shared
+  // by its combinations (which differ only in backend, criterion and skip policy).
+  const std::vector<PairIndex> judged = kinematics::judged_pairs(cell, pairs);
   auto one = [&](int&, std::size_t i) {
     const Trajectory t = generate_cell_trajectory(cell, candidates, settings.motion, settings.seed + i);
-    const auto contact = first_contact_time(cell, pairs, t, settings.replay.ground_truth_substeps);
+    const auto contact = first_contact_time(cell, judged, t, settings.replay.ground_truth_substeps);
+    std::optional<BrakingGroundTruth> braking;
+    if (settings.replay.braking_deceleration_per_s) {
+      braking.emplace(cell, judged, t,
+                      BrakingModel{settings.replay.watchdog.response_time_s,
+                                   *settings.replay.braking_deceleration_per_s},
+                      settings.replay.ground_truth_substeps);
+    }
     for (std::size_t c = 0; c < e.combos.size(); ++c) {
-      e.rows[i][c] = replay(cell, pairs, t, combo_options(settings, e.combos[c]), registry, contact)
+      e.rows[i][c] = replay(cell, pairs, t, combo_options(settings, e.combos[c]), registry,
+                            std::optional<std::optional<double>>(contact),
+                            braking ? &*braking : nullptr)
                          .summary;
     }
     if (on_trajectory) on_trajectory(i, t, contact);

@@ -102,6 +102,7 @@ struct CellSetup {
   std::optional<kin::Cell> cell;
   std::string label;             // the cell file's stem: the cell column of the trajectory files
   std::vector<PairIndex> pairs;  // tested by the sweeps
+  std::vector<PairIndex> judged_pairs;  // the ground truth's (kinematics::judged_pairs)
   std::vector<std::string> pair_names;
   std::vector<std::size_t> grid_joints;  // cell joint indices
   std::vector<double> grid_base;
@@ -156,6 +157,7 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
            << " stage whose components belong to two different robots\n";
   }
   s.pairs = chosen;
+  s.judged_pairs = kin::judged_pairs(cell, s.pairs);
   // The watchdog sweep and the cycle latency run CellWatchdog on these pairs: refuse now, naming
   // the keys, instead of in the middle of the run.
   bool nothing = false;
@@ -396,8 +398,8 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
   }
   if (!c.metric_watchdog) return;
   const std::optional<double> contact =
-      first_contact_time(cell, setup.pairs, traj, c.ground_truth_substeps);
-  BrakingGroundTruth braking(cell, setup.pairs, traj,
+      first_contact_time(cell, setup.judged_pairs, traj, c.ground_truth_substeps);
+  BrakingGroundTruth braking(cell, setup.judged_pairs, traj,
                              BrakingModel{c.response_time_s, c.braking_deceleration_per_s},
                              c.ground_truth_substeps);
   const std::size_t combos = c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
@@ -692,16 +694,48 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
   out.config_rows.resize(c.configurations);
   out.grid_rows.resize(setup.grid_points);
   out.traj_out.resize(c.trajectories * c.axes.trajectory_sets());
-  Progress progress(io.err, io.err_is_terminal, "experiment " + c.name, tasks.size(), io.cancel);
+  // Progress counts distance evaluations, not items: a trajectory costs thousands of times a pair
+  // row, and an ETA from items alone was off by orders of magnitude while the trajectories ran.
+  // Each item's count is what it asks for: per backend (and the reference) one per pair row, one
+  // per watched pair of a cell row; per trajectory, every cycle's watched pairs once per ground
+  // truth substep and once per replayed combination.
+  const std::size_t per_row = c.backends.size() + (c.metric_accuracy ? 1 : 0);
+  const std::size_t combos =
+      c.metric_watchdog
+          ? c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size()
+          : 0;
+  const auto weight = [&](const Task& t) -> std::size_t {
+    switch (t.sweep) {
+      case Sweep::pairs:
+        return per_row;
+      case Sweep::configurations:
+      case Sweep::grid:
+        return per_row * setup.pairs.size();
+      case Sweep::trajectory: {
+        const TrajectoryItem item = trajectory_item(c, t.index);
+        const double cycles = c.duration_s / c.axes.period_s[item.period];
+        const std::size_t per_cycle =
+            setups[item.cell].pairs.size() *
+            (static_cast<std::size_t>(c.ground_truth_substeps) + combos + 1);
+        return static_cast<std::size_t>(std::max(1.0, cycles)) * std::max<std::size_t>(1, per_cycle);
+      }
+    }
+    return 1;
+  };
+  std::size_t total = 0;
+  for (const Task& t : tasks) total += weight(t);
+  Progress progress(io.err, io.err_is_terminal,
+                    "experiment " + c.name + " (distance evaluations)", total, io.cancel);
   parallel_for(
       tasks.size(), run.threads, [&] { return make_worker(c, setup, registry); },
       [&](Worker& w, std::size_t i) { run_task(c, setups, registry, w, tasks[i], out); },
-      [&] { progress.add(); });
+      [&](std::size_t i) { progress.add(weight(tasks[i])); });
   return out;
 }
 
 // config.ini: the resolved config under a header naming the build and the backends' libraries.
-void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry& registry) {
+void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry& registry,
+                  std::span<const CellSetup> setups) {
   const BuildInfo& build = build_info();
   std::string header = "# capwatch experiment: resolved config (file, then flags)\n";
   header += "# git revision: " + build.git_revision + "\n";
@@ -715,6 +749,16 @@ void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry
   };
   for (const BackendInfo& info : registry.list()) {
     if (used(info.name)) header += " " + info.name + " (" + info.library + " " + info.version + ");";
+  }
+  // The contents of every file the run read its cells from, so that shards computed on cells that
+  // differ under the same path (another checkout, an edited model) have configs that differ, which
+  // merge refuses. Each name as the file that refers to it writes it.
+  for (const CellSetup& s : setups) {
+    if (!s.cell) continue;
+    header += "\n# cell " + s.label + " read:";
+    for (const kin::CellInput& input : s.cell->input_files()) {
+      header += "\n#   " + input.name + ": " + fingerprint(read_text_file(input.path));
+    }
   }
   write_file(dir / "config.ini", header + "\n" + c.resolved_text);
 }
@@ -785,7 +829,7 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
 
   const SweepRows rows = run_sweeps(c, run, setups, registry, io);
   const double sweep_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  write_config(dir, c, registry);
+  write_config(dir, c, registry, setups);
   write_sweep_files(dir, c, setup, rows);
 
   const std::string latency = c.metric_latency ? measure_latency(c, run, setup, registry, io)

@@ -545,6 +545,13 @@ void check_trajectory_runs(const Resolver& r, const ExperimentConfig& c) {
 // The metrics and the latency series; the watchdog metric needs the watchdog section resolved.
 void resolve_metrics(const Resolver& r, ExperimentConfig& c) {
   const auto metrics = r.list("metrics.names", &kMetrics);
+  // A run without a metric computes every sweep and reports nothing.
+  if (metrics.empty()) {
+    std::string known;
+    for (const auto& m : kMetrics) known += (known.empty() ? "" : ", ") + m;
+    r.fail("metrics.names", "no metric named: a run would compute its sweeps and report nothing (known: " +
+                                known + ")");
+  }
   auto has = [&](const char* m) { return std::find(metrics.begin(), metrics.end(), m) != metrics.end(); };
   c.metric_accuracy = has("accuracy");
   c.metric_conditioning = has("conditioning");

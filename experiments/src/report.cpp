@@ -454,7 +454,9 @@ Table conditioning_table(const ExperimentConfig& c, DistanceGroups& g) {
           "κ of a pair is the larger of its two systems (eq. 9), computed in metres (the paper's SI "
           "units) and, for the same geometry, in millimetres; the limit is experiment.kappa_max = " +
               format_double(c.kappa_max) +
-              " in both. Singular: A exactly singular (κ = ∞: parallel or zero length). Paper "
+              " in both. Singular: A exactly singular (κ = ∞: parallel or zero length); the κ "
+              "percentiles and max are of the finite values only, so a sweep with many singular "
+              "pairs has p50 and p99 of the others. Paper "
               "skips: pairs the paper backend did not answer; *overlapping* of those had reference "
               "distance ≤ 0 (a decision lost to the skip).",
           {"sweep", "evaluations", "κ p50 (m)", "κ p99 (m)", "κ max finite (m)", "singular",
@@ -658,8 +660,23 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     const std::string this_config = read_text(dir / "config.ini");
     if (set.config.empty()) set.config = this_config;
     if (this_config != set.config) {
-      throw InputError((dir / "config.ini").string(), 0, "",
-                       "differs from " + dirs.front() + "/config.ini (another config or build)");
+      // The first line that differs: a setting, the build, or the contents of an input file.
+      std::istringstream mine(this_config), first(set.config);
+      std::string a, b;
+      long line = 0;
+      bool more_a = true, more_b = true;
+      while (more_a || more_b) {
+        ++line;
+        more_a = static_cast<bool>(std::getline(mine, a));
+        more_b = static_cast<bool>(std::getline(first, b));
+        if (!more_a) a.clear();
+        if (!more_b) b.clear();
+        if (a != b || more_a != more_b) break;
+      }
+      throw InputError((dir / "config.ini").string(), line, "",
+                       quoted_excerpt(a) + " differs from line " + std::to_string(line) + " of " +
+                           dirs.front() + "/config.ini, " + quoted_excerpt(b) +
+                           " (another config, build or input file)");
     }
     const std::string counts = read_text(dir / "pair_counts.csv");
     if (set.pair_counts.empty()) set.pair_counts = counts;

@@ -360,4 +360,16 @@ std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairI
   return out;
 }
 
+std::vector<PairIndex> judged_pairs(const Cell& cell, std::span<const PairIndex> watched) {
+  std::vector<PairIndex> out =
+      without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0);
+  out.insert(out.end(), watched.begin(), watched.end());
+  const auto key = [](const PairIndex& p) { return std::pair{std::min(p.a, p.b), std::max(p.a, p.b)}; };
+  std::sort(out.begin(), out.end(), [&](const PairIndex& x, const PairIndex& y) { return key(x) < key(y); });
+  out.erase(std::unique(out.begin(), out.end(),
+                        [&](const PairIndex& x, const PairIndex& y) { return key(x) == key(y); }),
+            out.end());
+  return out;
+}
+
 }  // namespace capwatch::kinematics

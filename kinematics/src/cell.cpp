@@ -288,6 +288,12 @@ Cell Cell::load(const std::string& path) {
   const IniFile file = IniFile::read(path);
   file.require_sections_in({"robot"});
   std::vector<CellRobot> robots;
+  std::vector<CellInput> inputs{{std::filesystem::path(path).filename().string(), path}};
+  const auto read_from = [&inputs](const std::string& name, const std::string& file_path) {
+    const bool listed = std::any_of(inputs.begin(), inputs.end(),
+                                    [&](const CellInput& i) { return i.name == name; });
+    if (!listed) inputs.push_back({name, file_path});
+  };
   for (const IniSection& section : file.sections()) {
     if (robots.size() == kMaxCellRobots) {
       throw InputError(path, section.line, "[robot]",
@@ -340,8 +346,12 @@ Cell Cell::load(const std::string& path) {
     robots.push_back(CellRobot{name,
                                RobotModel::load(model_path, capsules_path, base_link, tip_link),
                                pose_from_xyz_rpy(xyz, rpy)});
+    read_from(s.text("model"), model_path);
+    read_from(s.text("capsules"), capsules_path);
   }
-  return Cell(path, std::move(robots));
+  Cell cell(path, std::move(robots));
+  cell.inputs_ = std::move(inputs);
+  return cell;
 }
 
 std::optional<std::uint32_t> Cell::component_index(std::string_view name) const {

@@ -189,6 +189,29 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
   }
 }
 
+// Proves the ground truth judges the robots, not the pair set: a watchdog on one pair that can
+// never touch (r1.link1-r2.link1, out of each other's reach) says GO through collide_s5's contact,
+// and the run is judged missed at that contact's time, not contact-free. judged_pairs is every
+// cross-robot pair within reach plus the watched ones; for the default pairs it is those pairs.
+TEST_F(ReplayTest, AContactOnAPairTheCandidatesLeaveOutIsJudgedMissedNotContactFree) {
+  const Trajectory t = load("collide_s5.csv");
+  const PairIndex far{*cell.component_index("r1.link1"), *cell.component_index("r2.link1")};
+  ASSERT_TRUE(kinematics::without_unreachable(cell, std::vector{far}, 0.0).empty());
+  EXPECT_EQ(kinematics::judged_pairs(cell, pairs), pairs);
+  const std::vector<PairIndex> judged = kinematics::judged_pairs(cell, std::vector{far});
+  EXPECT_EQ(judged.size(), pairs.size() + 1);
+  EXPECT_TRUE(std::find(judged.begin(), judged.end(), far) != judged.end());
+
+  ReplayOptions o;
+  o.backend = "exact";
+  const ReplayResult all = replay(cell, pairs, t, o, registry);
+  const ReplayResult one = replay(cell, std::vector{far}, t, o, registry);
+  ASSERT_TRUE(all.summary.first_contact_t_s.has_value());
+  EXPECT_EQ(one.summary.first_contact_t_s, all.summary.first_contact_t_s);
+  EXPECT_FALSE(one.summary.first_stop_t_s.has_value());  // GO in every cycle: nothing watched touches
+  EXPECT_EQ(one.summary.outcome, Outcome::missed);
+}
+
 // r1 turns joint 2 (leaning towards r2) at a constant v rad/s from 0 for 2 s, and r2 too when
 // `both`; everything else at rest; sampled every 4 ms.
 Trajectory lean_forward(const kinematics::Cell& cell, double v = 1.0, bool both = false) {

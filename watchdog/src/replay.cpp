@@ -1,6 +1,7 @@
 #include "capwatch/watchdog/replay.hpp"
 
 #include "capwatch/core/format.hpp"
+#include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 
 #include <algorithm>
@@ -94,14 +95,21 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     result.summary.unjudged_sample =
         unjudged->detail + " at t=" + format_double(ts[unjudged->index]);
   }
+  // The ground truth judges every pair that can touch, watched or not (judged_pairs).
+  std::optional<std::vector<PairIndex>> judged;
+  const auto judged_by_truth = [&]() -> const std::vector<PairIndex>& {
+    if (!judged) judged = kinematics::judged_pairs(cell, pairs);
+    return *judged;
+  };
   result.summary.first_contact_t_s =
-      first_contact_t_s ? *first_contact_t_s
-                        : first_contact_time(cell, pairs, trajectory, options.ground_truth_substeps);
+      first_contact_t_s
+          ? *first_contact_t_s
+          : first_contact_time(cell, judged_by_truth(), trajectory, options.ground_truth_substeps);
   judge(result.cycles, ts.empty() ? 0.0 : ts.front(), options, result.summary);
   if (options.braking_deceleration_per_s) {
     std::optional<BrakingGroundTruth> own;
     if (!braking) {
-      own.emplace(cell, pairs, trajectory,
+      own.emplace(cell, judged_by_truth(), trajectory,
                   BrakingModel{options.watchdog.response_time_s, *options.braking_deceleration_per_s},
                   options.ground_truth_substeps);
       braking = &*own;

@@ -460,6 +460,10 @@ std::uint64_t fnv1a64(std::string_view bytes) {
   return h;
 }
 
+std::string fingerprint(std::string_view bytes) {
+  return std::to_string(bytes.size()) + " bytes, FNV-1a " + hex64(fnv1a64(bytes));
+}
+
 namespace {
 
 constexpr const char* kManifestHeader = "file,bytes,lines,fnv1a64";

@@ -187,6 +187,62 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsAheadOfTheServersIsATimeFault) {
   EXPECT_EQ(s.counters().go, 3u);
 }
 
+TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLeadPassesTheAllowance) {
+  // Proves the lead of the sensor clock is bounded over many cycles, not only per cycle: a clock at
+  // 5 times the server's (20 ms of sensor time every 4 ms, each step inside the per-cycle allowance
+  // of 4 ms + stale_after) leads by 32 ms at cycle 2, more than stale_after (20 ms), and is a time
+  // fault there; before the bound it passed every cycle and the stop came late (0.218 s before a
+  // contact that replay at the true times stops 1.2 s ahead of).
+  FakeEvaluator e;
+  Recorder r;
+  WatchdogService s(e, ServiceConfig{}, r, now);
+  auto at = now;
+  long seq = 0;
+  for (; seq < 20 && s.counters().fault_count(Fault::time) == 0; ++seq) {
+    at += 4ms;
+    const std::string t = std::to_string(0.02 * static_cast<double>(seq));
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", at);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", at);
+  }
+  EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
+  EXPECT_EQ(seq, 3);  // the fault came with cycle 2
+  EXPECT_EQ(s.counters().go, 1u);
+  const auto b = r.broadcast();
+  ASSERT_GE(b.size(), 2u);
+  EXPECT_EQ(b[b.size() - 2], "STOP 0.04 time cycle 2: sensor time advanced 0.04 s in 0.008 s of "
+                             "server time since cycle 0 (more than --stale-after plus 0.1%)");
+}
+
+TEST_F(ServiceProtocol, ASensorClockThatDriftsWithinTheRateAllowedPassesAnHour) {
+  // Proves the bound over many cycles leaves real clocks alone: with cycles 1 s apart and
+  // stale_after 1.5 s, a clock 0.05 % fast leads by 1.8 s after an hour, more than stale_after but
+  // within stale_after + 0.1 % of the hour (kMaxSensorClockRate), and passes; one 0.2 % fast leads by
+  // 7.2 s and is a time fault before the hour is out.
+  ServiceConfig config;
+  config.stale_after_s = 1.5;
+  for (const double rate : {1.0005, 1.002}) {
+    FakeEvaluator e;
+    Recorder r;
+    WatchdogService s(e, config, r, now);
+    auto at = now;
+    for (long k = 0; k < 3600; ++k) {
+      at += 1s;
+      std::string t;
+      append_number(t, rate * static_cast<double>(k));
+      s.on_line(kR1, "r1 " + std::to_string(k) + " " + t + " 0 0 0 0 0 0", at);
+      s.on_line(kR2, "r2 " + std::to_string(k) + " " + t + " 0 0 0 0 0 0", at);
+    }
+    SCOPED_TRACE(rate);
+    if (rate < 1.001) {
+      EXPECT_EQ(s.counters().fault_count(Fault::time), 0u);
+      EXPECT_FALSE(s.stopped());
+    } else {
+      EXPECT_GE(s.counters().fault_count(Fault::time), 1u);
+    }
+    EXPECT_EQ(s.counters().fault_count(Fault::stale), 0u);
+  }
+}
+
 TEST_F(ServiceProtocol, BlanksTabsAndACarriageReturnAreAccepted) {
   now += 4ms;
   line(kR1, "  r1\t0  0 0 0 0 0 0 0 \r");
@@ -563,7 +619,9 @@ TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
   // Four cycles read at one instant, each evaluation taking 2 ms, stale_after 5 ms: the cycles
   // are decided at 2, 4, 6 and 8 ms after their states were read (at least), so the third cannot
   // be GO. Wall-clock sleeps: a slow machine only makes the evaluations longer, and then the
-  // stale fault comes earlier, never later.
+  // stale fault comes earlier, never later. Their sensor times are 1 ms apart, so that their lead
+  // over the server's clock (4 ms at the fourth) stays within stale_after: a time fault would
+  // otherwise come first.
   FakeEvaluator e;
   Recorder r;
   ServiceConfig config;
@@ -572,7 +630,13 @@ TEST_F(ServiceProtocol, CyclesDecidedOneAfterAnotherFromOneReadBecomeStale) {
   both_states(s, 0);
   now += 4ms;
   e.delay = 2ms;
-  for (long seq = 1; seq <= 4; ++seq) both_states(s, seq);
+  for (long seq = 1; seq <= 4; ++seq) {
+    std::string t;
+    append_number(t, 0.004 + 0.001 * static_cast<double>(seq - 1));
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", now);
+  }
+  EXPECT_EQ(s.counters().fault_count(Fault::time), 0u);
   EXPECT_LE(s.counters().go, 2u);
   EXPECT_EQ(s.counters().fault_count(Fault::stale), 1u);
   EXPECT_TRUE(s.stopped());

@@ -405,11 +405,25 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
   } else if (have_cycle_clock_) {
     const double sensor_s = states.t_s - cycle_clock_t_s_;
     const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
+    // Over many cycles: each one within the allowance could still let the sensor clock run ahead
+    // without bound (5 times the server's clock at 250 Hz passed every cycle's test). From the
+    // first cycle after the clock was last lost, the sensor clock may lead by stale_after plus a
+    // rate far above any real clock's drift (kMaxSensorClockRate).
+    const double session_sensor_s = states.t_s - session_clock_t_s_;
+    const double session_server_s =
+        std::chrono::duration<double>(now - session_clock_read_).count();
+    const auto as_seconds = [](double s) {
+      return seconds(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)));
+    };
     if (sensor_s > server_s + config_.stale_after_s) {
-      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
-               seconds(std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(sensor_s))) +
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " + as_seconds(sensor_s) +
                " in " + seconds(now - cycle_clock_read_) + " of server time";
+    } else if (session_sensor_s >
+               session_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
+               as_seconds(session_sensor_s) + " in " + seconds(now - session_clock_read_) +
+               " of server time since cycle " + std::to_string(session_clock_seq_) +
+               " (more than --stale-after plus 0.1%)";
     }
   }
   if (detail.empty()) return true;
@@ -469,6 +483,11 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   busy_until_ = started + evaluation;
   // This cycle is the base of the next one's time check, if it passed its own checks (a fault
   // below takes it away again).
+  if (anchor && !have_cycle_clock_) {  // the base of the lead over many cycles
+    session_clock_seq_ = seq;
+    session_clock_t_s_ = t_s;
+    session_clock_read_ = now;
+  }
   have_cycle_clock_ = anchor;
   cycle_clock_t_s_ = t_s;
   cycle_clock_read_ = now;

@@ -8,12 +8,13 @@
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace capwatch {
 
-/// make_state() -> S, called once on each thread; fn(S&, item); done() after each finished item
-/// (from any thread; it must be thread safe).
+/// make_state() -> S, called once on each thread; fn(S&, item); done(item) or done() after each
+/// finished item (from any thread; it must be thread safe).
 template <class MakeState, class Fn, class Done>
 void parallel_for(std::size_t count, std::size_t threads, MakeState make_state, Fn fn, Done done) {
   std::atomic<std::size_t> next{0};
@@ -24,7 +25,11 @@ void parallel_for(std::size_t count, std::size_t threads, MakeState make_state, 
       auto state = make_state();
       for (std::size_t i = next++; i < count; i = next++) {
         fn(state, i);
-        done();
+        if constexpr (std::is_invocable_v<Done&, std::size_t>) {
+          done(i);
+        } else {
+          done();
+        }
       }
     } catch (...) {
       std::lock_guard lock(failure_mutex);

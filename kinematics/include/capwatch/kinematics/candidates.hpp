@@ -77,6 +77,13 @@ std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path
 /// Keeps only the pairs whose components belong to different robots.
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs);
 
+/// The pairs a ground truth judges for a watchdog on `watched`: those, and every pair of two
+/// different robots' components whose reach bounds meet (without_unreachable, margin 0). A contact
+/// is a contact whether or not a candidate file watches its pair: a file that leaves such a pair
+/// out (a sampled stage, a hand-made file) gets a run judged missed, not contact-free. Sorted
+/// (a, then b), each pair once; with the default candidates and scope inter it is `watched`.
+std::vector<PairIndex> judged_pairs(const Cell& cell, std::span<const PairIndex> watched);
+
 /// Two robots (indices into cell.robots(), first < second) whose reach bounds meet, so that they
 /// can collide, but which no pair of `pairs` joins: the first such, in robot order; nullopt when
 /// every robot pair that can meet is watched by at least one pair.

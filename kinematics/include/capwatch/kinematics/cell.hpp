@@ -27,6 +27,13 @@ struct CellRobot {
   std::size_t first_component = 0;  ///< index of this robot's first capsule in the cell's array
 };
 
+/// A file Cell::load read: its name as the file that refers to it writes it (the cell file: its
+/// own file name), and the path it was read from.
+struct CellInput {
+  std::string name;
+  std::string path;
+};
+
 class Cell;
 class ConfigurationBatch;
 namespace config_lanes {
@@ -61,6 +68,9 @@ class Cell {
   static Cell load(const std::string& path);
 
   const std::string& source() const { return source_; }
+  /// The files load() read: the cell file, then each robot's model and capsule file (each name
+  /// once). Empty for a cell built from robots in memory.
+  const std::vector<CellInput>& input_files() const { return inputs_; }
   std::span<const CellRobot> robots() const { return robots_; }
   std::size_t num_joints() const { return num_joints_; }
   std::size_t num_components() const { return names_.size(); }
@@ -139,6 +149,7 @@ class Cell {
   friend class ConfigurationBatch;
 
   std::string source_;
+  std::vector<CellInput> inputs_;
   std::vector<CellRobot> robots_;
   std::size_t num_joints_ = 0;
   std::vector<std::string> names_;

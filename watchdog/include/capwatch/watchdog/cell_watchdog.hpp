@@ -27,12 +27,12 @@ struct CellWatchdogOptions {
 };
 
 /// The cell cycle's stale-history rule: a sample dt_s after the previous one has no history to
-/// difference against when dt_s exceeds the response time t_r (> 0): over a longer gap the
-/// velocity of eq. (4) would average a fast approach away. CellWatchdog::step applies it; evaluate
-/// and the experiment runner refuse a period it would make stale at every cycle.
-inline bool stale_history(double dt_s, double response_time_s) {
-  return response_time_s > 0.0 && dt_s > response_time_s;
-}
+/// difference against when dt_s exceeds the response time t_r: over a longer gap the velocity of
+/// eq. (4) would average a fast approach away. It holds for every t_r, 0 included (every sample is
+/// then stale, so the watchdog always says STOP: t_r = 0 had been exempt, and watched up to the
+/// contact itself, while t_r = 1e-300 stopped every cycle). CellWatchdog::step applies it;
+/// evaluate and the experiment runner refuse a period it would make stale at every cycle.
+inline bool stale_history(double dt_s, double response_time_s) { return dt_s > response_time_s; }
 
 /// The outcome of one sample.
 struct CellVerdict {

@@ -109,6 +109,10 @@ void check_stream(std::ostream& out, const std::string& what);
 /// 64-bit FNV-1a of `bytes`: the checksum of manifest.csv.
 std::uint64_t fnv1a64(std::string_view bytes);
 
+/// "<n> bytes, FNV-1a <16 hex digits>" of `bytes`: how a results folder names the contents of a
+/// file it was computed from (the inputs in an experiment's config.ini).
+std::string fingerprint(std::string_view bytes);
+
 /// One line of a results folder's manifest.csv.
 struct ManifestEntry {
   std::string file;     ///< name inside the folder

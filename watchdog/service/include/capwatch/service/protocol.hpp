@@ -80,6 +80,10 @@ enum class Fault : std::uint8_t {
 constexpr std::size_t kFaultCount = 9;
 std::string_view to_string(Fault f);
 
+/// How much faster than the server's steady clock a sensor clock may run over many cycles (beyond
+/// the allowance of stale_after): 0.1 %, some ten times the drift of a free-running quartz clock.
+inline constexpr double kMaxSensorClockRate = 1e-3;
+
 struct ServiceConfig {
   /// A robot whose last state arrived longer ago than this (server clock) is stale; so is a cycle
   /// whose oldest state waited longer than this for the others. 5 periods at 250 Hz.
@@ -320,6 +324,11 @@ class WatchdogService {
   bool have_cycle_clock_ = false;
   double cycle_clock_t_s_ = 0.0;
   Clock::time_point cycle_clock_read_{};
+  // The first cycle since the cycle clock was last lost (a fault, a reset, the start): the base of
+  // the rule that bounds the sensor clock's lead over any number of cycles.
+  std::int64_t session_clock_seq_ = 0;
+  double session_clock_t_s_ = 0.0;
+  Clock::time_point session_clock_read_{};
 };
 
 /// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.
