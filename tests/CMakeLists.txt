@@ -80,6 +80,10 @@ if(CAPWATCH_PYTHON3 AND TARGET capwatch)
     COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plots/test_sensitivity.py
       $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
   set_tests_properties(Plots.SensitivityTablesAndFigures PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  add_test(NAME Experiment.AnInterruptedRunLeavesNothingBehind
+    COMMAND ${CAPWATCH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_interrupt.py
+      $<TARGET_FILE:capwatch> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Experiment.AnInterruptedRunLeavesNothingBehind PROPERTIES TIMEOUT 300)
 endif()
 # Every number quoted in README.md and docs/ equals the results-file cell its `from:` marker names,
 # and every docs/results file has a producer, a command and a revision (scripts/check_doc_numbers.py;

@@ -655,8 +655,23 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     const fs::path dir(d);
     // Every file of the shard as its run wrote it: a deleted row, a truncated or altered file stops
     // the merge here, before anything is written.
-    verify_manifest(d, {"config.ini", "pair_counts.csv", "run.txt", "distances.csv",
-                        "kappa_trajectory.csv", "streaks.csv", "watchdog.csv", "latency.csv"});
+    const std::vector<ManifestEntry> listed =
+        verify_manifest(d, {"config.ini", "pair_counts.csv", "run.txt", "distances.csv",
+                            "kappa_trajectory.csv", "streaks.csv", "watchdog.csv", "latency.csv"});
+    // A shard holds what its run wrote and nothing else: anything the manifest does not list was
+    // put there afterwards (or the folder is not a shard).
+    std::error_code ec;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+      const std::string name = e.path().filename().string();
+      const bool known = name == kManifestName ||
+                         std::any_of(listed.begin(), listed.end(),
+                                     [&](const ManifestEntry& m) { return m.file == name; });
+      if (!known) {
+        throw InputError(e.path().string(), 0, "",
+                         "is not listed in the shard's manifest.csv (a shard holds only the files "
+                         "its run wrote)");
+      }
+    }
     const std::string this_config = read_text(dir / "config.ini");
     if (set.config.empty()) set.config = this_config;
     if (this_config != set.config) {
@@ -757,6 +772,17 @@ void merge_csv(const char* name, const std::vector<std::string>& dirs, const fs:
 void merge_results(const std::vector<std::string>& dirs, const std::string& out_text,
                    const Registry& registry) {
   if (dirs.empty()) throw InputError("merge", "no input folders");
+  // The output may not lie inside a shard: the merged folder would be an extra file of that shard.
+  const fs::path out_path = fs::weakly_canonical(fs::absolute(out_text));
+  for (const auto& d : dirs) {
+    std::error_code ec;
+    const fs::path shard = fs::weakly_canonical(fs::absolute(d), ec);
+    const auto [end, rest] = std::mismatch(shard.begin(), shard.end(), out_path.begin(), out_path.end());
+    if (!ec && end == shard.end() && rest != out_path.end()) {
+      throw InputError("--out", out_text + " lies inside the shard " + d +
+                                    " (a merge writes nothing into its inputs)");
+    }
+  }
   const ShardSet shards = check_shards(dirs, registry);
   OutputFolder folder(out_text, "--out", experiment_file_names());
   const fs::path out(folder.path());

@@ -114,6 +114,10 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
   EXPECT_EQ(error_of({"--config", empty}),
             empty + ":4: watchdog.criteria: is empty; the watchdog metric needs backends, criteria "
                     "and skip policies");
+  // A run without a metric would compute its sweeps and report nothing ("(no rows)").
+  const std::string none = dir.file("n.ini", "[metrics]\nnames =\n");
+  EXPECT_EQ(error_of({"--config", none}).rfind(none + ":2: metrics.names: no metric named", 0), 0u)
+      << error_of({"--config", none});
   // The cell axis names a cell by its file's stem: one file by two paths, or two files of one
   // stem, are refused at the key (they ran twice, or pooled in the tables as one cell).
   const std::string cells = std::string(CAPWATCH_SOURCE_DIR) + "/data/cells/";
@@ -512,6 +516,58 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
   EXPECT_NE(onto.err.find("an input of this command"), std::string::npos) << onto.err;
   EXPECT_EQ(slurp(dir.path("s0/distances.csv")), s0_rows);
   verify_manifest(dir.path("s0"));
+}
+
+TEST(Experiment, MergeRefusesShardsOfOtherCellContentsExtraFilesAndAnOutInsideAShard) {
+  // Proves config.ini fingerprints the files a run read its cell from, so that two shards run on
+  // cells that differ under one path (another checkout: r2's base 0.1 mm further out) are refused,
+  // naming the first line that differs; before, they merged with exit 0 into changed tables. A
+  // shard holding a file its manifest does not list, and an --out inside a shard, are refused too.
+  TempDir dir;
+  const std::string root = CAPWATCH_SOURCE_DIR;
+  const std::string cell_text = slurp(root + "/data/cells/two_irb120.ini");
+  dir.file("robots/irb120.urdf", slurp(root + "/data/robots/irb120.urdf"));
+  dir.file("robots/irb120.capsules.ini", slurp(root + "/data/robots/irb120.capsules.ini"));
+  const std::string cell = dir.file("cells/two_irb120.ini", cell_text);
+  std::string cfg_text = tiny_config();
+  cfg_text.replace(cfg_text.find(root + "/data/cells/two_irb120.ini"),
+                   (root + "/data/cells/two_irb120.ini").size(), cell);
+  const std::string cfg = dir.file("c.ini", cfg_text);
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("s0"), "--shard", "0/2"}).rc, 0);
+  const std::string config0 = slurp(dir.path("s0/config.ini"));
+  EXPECT_NE(config0.find("\n# cell two_irb120 read:\n#   two_irb120.ini: " +
+                         std::to_string(cell_text.size()) + " bytes, FNV-1a "),
+            std::string::npos)
+      << config0;
+  EXPECT_NE(config0.find("\n#   ../robots/irb120.urdf: "), std::string::npos) << config0;
+  EXPECT_NE(config0.find("\n#   ../robots/irb120.capsules.ini: "), std::string::npos) << config0;
+
+  std::string moved = cell_text;
+  moved.replace(moved.find("base_xyz_m = 1.0, 0, 0"), 22, "base_xyz_m = 1.0001, 0, 0");
+  dir.file("cells/two_irb120.ini", moved);
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("s1"), "--shard", "1/2"}).rc, 0);
+  const CliRun m = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")});
+  EXPECT_EQ(m.rc, 2);
+  EXPECT_NE(m.err.find(dir.path("s1") + "/config.ini:"), std::string::npos) << m.err;
+  EXPECT_NE(m.err.find("'#   two_irb120.ini: "), std::string::npos) << m.err;
+  EXPECT_NE(m.err.find("(another config, build or input file)"), std::string::npos) << m.err;
+  EXPECT_FALSE(fs::exists(dir.path("m")));
+
+  dir.file("cells/two_irb120.ini", cell_text);  // the same contents again: the shards merge
+  ASSERT_EQ(cli_run({"experiment", "--config", cfg, "--out", dir.path("s1"), "--shard", "1/2"}).rc, 0);
+  const CliRun inside = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("s0/m")});
+  EXPECT_EQ(inside.rc, 2);
+  EXPECT_NE(inside.err.find("lies inside the shard " + dir.path("s0")), std::string::npos)
+      << inside.err;
+  dir.file("s1/notes.txt", "mine\n");
+  const CliRun extra = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")});
+  EXPECT_EQ(extra.rc, 2);
+  EXPECT_NE(extra.err.find(dir.path("s1/notes.txt") + ": is not listed in the shard's manifest.csv"),
+            std::string::npos)
+      << extra.err;
+  fs::remove(dir.path("s1/notes.txt"));
+  const CliRun ok = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")});
+  EXPECT_EQ(ok.rc, 0) << ok.err;
 }
 
 TEST(Experiment, AGridOfAxesRunsEveryCombinationAndShardsMerge) {
