@@ -61,4 +61,9 @@ void note(Io io, const char* command, const std::string& text);
 void refuse_unguarded(const Registry& registry, const std::string& backend, GuardMode guard,
                       const std::string& runtime);
 
+/// What a watchdog that runs on (the service, Python's CellWatchdog) says of its backend before
+/// it starts: for `paper`, that the paper's solver as written over-estimates some distances, so
+/// that its GO is the paper's and not a guarantee; empty for every other backend.
+std::string runtime_backend_note(const std::string& backend);
+
 }  // namespace capwatch::cli

@@ -188,7 +188,10 @@ def test_cell_watchdog_steps_give_the_replays_verdicts(root, cell):
     path = str(root / "data/trajectories/collide_s5.csv")
     traj = trajectory_array(path)
     res = capwatch.replay(cell, path, backend="paper", criterion="paper")
-    w = capwatch.CellWatchdog(cell, backend="paper", criterion="paper")
+    # The runtime says what the paper's solver is before it runs (the service's note); a replay,
+    # which measures it, does not.
+    with pytest.warns(UserWarning, match=r"^the paper backend is the paper's solver as written"):
+        w = capwatch.CellWatchdog(cell, backend="paper", criterion="paper")
     first = w.step(traj[0, 0], traj[0, 1:])
     assert first["primed"] and first["stop"] and first["reason"] == "no_history"
     for row, c in zip(traj[1:], res.cycles):

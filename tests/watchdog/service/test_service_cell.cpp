@@ -667,6 +667,43 @@ TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
 }
 
+TEST(ServiceCli, ThePaperBackendIsNotedBeforeTheServiceListens) {
+  // Proves the runtime says what the paper backend is (its solver as written over-estimates some
+  // distances and has said GO to overlapping capsules, claims.md claim 3) on stderr when it starts
+  // with it, and says nothing of exact.
+  for (const std::string backend : {"paper", "exact"}) {
+    const fs::path err = fs::temp_directory_path() / ("capwatch_note_" + backend + ".txt");
+    const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                            " --backend " + backend + " --listen 127.0.0.1:0 --max-cycles 1 2>" +
+                            err.string();
+    FILE* server = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(server, nullptr);
+    char first[256] = {};
+    ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
+    ASSERT_EQ(std::string(first).rfind("listening on 127.0.0.1:", 0), 0u) << first;
+    const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
+    // One complete cycle ends the service (--max-cycles 1).
+    const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
+    (void)r1;
+    (void)r2;
+    for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) {
+    }
+    ::pclose(server);
+    std::ifstream in(err);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (backend == "paper") {
+      EXPECT_EQ(text.rfind("capwatch watchdog: note: the paper backend is the paper's solver as "
+                           "written: in its cases B and C it over-estimates some distances",
+                           0),
+                0u)
+          << text;
+    } else {
+      EXPECT_EQ(text.find("note:"), std::string::npos) << text;
+    }
+    fs::remove(err);
+  }
+}
+
 TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
   // A port that was free a moment ago: bound, read back, released.
   boost::asio::io_context io;
