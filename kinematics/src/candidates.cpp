@@ -5,6 +5,7 @@
 #include "capwatch/core/io/csv.hpp"
 
 #include "capwatch/core/error.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/core/parse.hpp"
 
 #include <algorithm>
@@ -272,7 +273,7 @@ std::vector<PairIndex> read_candidates(CsvReader& reader,
     const auto& fields = reader.fields();
     if (!have_header) {
       if (fields.size() != 2 || fields[0] != "a" || fields[1] != "b") {
-        throw InputError(source, line_no, "header", "expected 'a,b', got '" + std::string(line) + "'");
+        throw InputError(source, line_no, "header", "expected 'a,b', got " + quoted_excerpt(line));
       }
       have_header = true;
       continue;
@@ -289,7 +290,7 @@ std::vector<PairIndex> read_candidates(CsvReader& reader,
         std::string names;
         for (const std::string& n : component_names) names.append(names.empty() ? "" : ", ").append(n);
         throw InputError(source, line_no, std::string(field_name(c)),
-                         "unknown component '" + std::string(name) + "' (components: " + names + ")");
+                         "unknown component " + quoted_excerpt(name) + " (components: " + names + ")");
       }
       idx[c] = static_cast<std::uint32_t>(it - component_names.begin());
     }

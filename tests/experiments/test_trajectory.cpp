@@ -118,6 +118,10 @@ TEST(Trajectory, BadFilesNameFileLineAndColumn) {
   EXPECT_EQ(error_of("t,r1.q1,r9.q2\n"),
             "traj.csv:1: header column 3: expected 'r1.q2', got 'r9.q2'");
   EXPECT_EQ(error_of("t,r1.q1\n"), "traj.csv:1: header column 3: expected 'r1.q2', got '<missing>'");
+  // A header field of 100 kB is cut to an excerpt: one error line (it was repeated whole).
+  const std::string long_header = error_of("t,r1.q1," + std::string(100000, 'x') + "\n");
+  EXPECT_EQ(long_header.rfind("traj.csv:1: header column 3: expected 'r1.q2', got 'xxx", 0), 0u);
+  EXPECT_LT(long_header.size(), 200u) << long_header.size();
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1\n"), "traj.csv:2: row 0: expected 3 columns, got 2");
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,x\n"),
             "traj.csv:2: row 0, column r1.q2: 'x' is not a number");

@@ -187,6 +187,17 @@ TEST(CandidatePairs, BadFilesNameLineAndField) {
       EXPECT_EQ(std::string(e.what()).rfind(c.expected, 0), 0u) << e.what();
     }
   }
+  // A name or header of 50 kB is cut to an excerpt: the error stays one short line.
+  for (const std::string text : {"a,b\nr1.link1," + std::string(50000, 'r') + "\n",
+                                 std::string(50000, 'h') + "\n"}) {
+    std::istringstream in(text);
+    try {
+      read_candidate_pairs(in, "f.csv", cell.component_names());
+      ADD_FAILURE() << "no error for a long field";
+    } catch (const InputError& e) {
+      EXPECT_LT(std::string(e.what()).size(), 400u) << std::string(e.what()).substr(0, 200);
+    }
+  }
 }
 
 }  // namespace

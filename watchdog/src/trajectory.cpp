@@ -90,11 +90,13 @@ Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& ro
     const auto& fields = reader.fields();
     if (!have_header) {
       for (std::size_t c = 0; c < std::max(fields.size(), cols.size()); ++c) {
-        const std::string got = c < fields.size() ? std::string(fields[c]) : "<missing>";
+        const bool have = c < fields.size();
         const std::string want = c < cols.size() ? cols[c] : "<none>";
-        if (got != want) {
+        if (!have || std::string_view(fields[c]) != want) {
+          // The file's text cut to an excerpt: one error line, whatever the file holds.
           throw InputError(source, line_no, "header column " + std::to_string(c + 1),
-                           "expected '" + want + "', got '" + got + "'");
+                           "expected '" + want + "', got " +
+                               (have ? quoted_excerpt(fields[c]) : std::string("'<missing>'")));
         }
       }
       have_header = true;
