@@ -15,7 +15,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -641,6 +643,227 @@ void write_timing(const std::string& dir_text) {
 
 namespace {
 
+// The rows of one shard i/N as its run could have written them, beyond what the reports check
+// themselves (check_distance_rows, check_watchdog_rows): each row's id and labels are those of an
+// item of this shard, and each number lies in its domain. `totals` sums the rows per sweep over the
+// shards, so that merge can tell a complete set from one with rows deleted or added (each shard's
+// manifest can be rewritten to match; the rows cannot lie about which items they are).
+struct RowTotals {
+  std::size_t pair_rows = 0, watchdog_rows = 0;
+  std::map<std::string, std::map<std::uint64_t, std::size_t>> cell_rows;  // sweep -> item -> rows
+};
+
+[[noreturn]] void bad_row(const Csv& t, std::size_t r, std::size_t col, const std::string& why) {
+  throw InputError(t.source, t.lines[r], t.header[col], quoted_excerpt(t.rows[r][col]) + " " + why);
+}
+
+std::uint64_t count_in(const Csv& t, std::size_t r, std::size_t col) {
+  const double v = t.number(r, col);
+  if (!(v >= 0.0 && v < 9007199254740992.0 && v == std::floor(v))) {
+    bad_row(t, r, col, "is not a count (an integer >= 0)");
+  }
+  return static_cast<std::uint64_t>(v);
+}
+
+// A condition number: at least 1, infinite for a singular system, nan where none was computed.
+void expect_kappa(const Csv& t, std::size_t r, std::size_t col) {
+  const double v = t.number(r, col);
+  if (!(std::isnan(v) || v >= 1.0)) bad_row(t, r, col, "is not a condition number (>= 1, inf or nan)");
+}
+
+void expect_case(const Csv& t, std::size_t r, std::size_t col) {
+  if (count_in(t, r, col) > 9) bad_row(t, r, col, "is not a paper case id (0 to 9)");
+}
+
+// A value of one of the config's axes, compared as the runner formats it.
+void expect_axis(const Csv& t, std::size_t r, std::size_t col, const std::vector<double>& values) {
+  std::vector<std::string> allowed;
+  for (const double v : values) allowed.push_back(format_double(v));
+  expect_one_of(t, r, col, allowed);
+}
+
+void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t shards,
+                      const fs::path& dir, RowTotals& totals) {
+  const auto in_shard = [&](std::uint64_t task) { return task % shards == shard; };
+  const std::uint64_t pair_items = c.pair_sets.size() * c.pairs_per_set;
+  std::vector<std::string> cells;
+  for (const auto& f : c.axes.cell_files) cells.push_back(fs::path(f).stem().string());
+
+  const Csv d = read_csv(dir / "distances.csv");
+  const std::size_t d_row = d.column("row"), d_sweep = d.column("sweep"), d_group = d.column("group"),
+                    d_item = d.column("item"), d_pair = d.column("pair"), d_case = d.column("case"),
+                    d_ksi = d.column("kappa_si"), d_kmm = d.column("kappa_mm"),
+                    d_ref = d.column("reference_m"), d_mun = d.column("mu_n"), d_mum = d.column("mu_m");
+  for (std::size_t r = 0; r < d.rows.size(); ++r) {
+    expect_one_of(d, r, d_sweep, {"pairs", "configurations", "grid"});
+    const std::string& sweep = d.rows[r][d_sweep];
+    const std::uint64_t id = count_in(d, r, d_row), item = count_in(d, r, d_item);
+    const std::uint64_t pair = count_in(d, r, d_pair);
+    if (sweep == "pairs") {
+      if (id >= pair_items) bad_row(d, r, d_row, "is not a row of the pair sets (" + std::to_string(pair_items) + " rows)");
+      if (!in_shard(id)) bad_row(d, r, d_row, "is not a row of shard " + std::to_string(shard) + "/" + std::to_string(shards));
+      if (item != id % c.pairs_per_set) bad_row(d, r, d_item, "is not the item of row " + std::to_string(id));
+      if (pair != 0) bad_row(d, r, d_pair, "is not 0 (a pair set's row is one pair)");
+      expect_one_of(d, r, d_group, {c.pair_sets[id / c.pairs_per_set]});
+      ++totals.pair_rows;
+    } else {
+      const std::uint64_t items = sweep == "configurations" ? c.configurations : std::numeric_limits<std::uint64_t>::max();
+      if (item >= items || !in_shard(item)) {
+        bad_row(d, r, d_item, "is not an item of the " + sweep + " sweep in shard " +
+                                  std::to_string(shard) + "/" + std::to_string(shards));
+      }
+      ++totals.cell_rows[sweep][item];
+    }
+    expect_case(d, r, d_case);
+    expect_kappa(d, r, d_ksi);
+    expect_kappa(d, r, d_kmm);
+    (void)d.number(r, d_mun);
+    (void)d.number(r, d_mum);
+    const double ref = d.number(r, d_ref);
+    if (!(std::isnan(ref) ? !c.metric_accuracy : std::abs(ref) <= kMaxAxisDistance_m)) {
+      bad_row(d, r, d_ref, c.metric_accuracy ? "is not a distance of the capsule domain"
+                                             : "is not nan (the accuracy metric is off)");
+    }
+    for (const auto& b : c.backends) {
+      const std::size_t col = d.column(b + ":distance_m");
+      const double v = d.number(r, col);
+      const bool ok = d.rows[r][d.column(b + ":status")] == "ok";
+      if (ok && !(std::abs(v) <= kMaxAxisDistance_m)) {
+        bad_row(d, r, col, "is not a distance of the capsule domain, with status ok");
+      }
+      if (!ok && !std::isnan(v)) bad_row(d, r, col, "is a distance without status ok (nan expected)");
+      if (ok) expect_one_of(d, r, d.column(b + ":clear"), {v > 0.0 ? "1" : "0"});
+    }
+  }
+
+  if (c.metric_watchdog) {
+    const Csv w = read_csv(dir / "watchdog.csv");
+    const std::size_t w_row = w.column("row"), w_traj = w.column("trajectory"),
+                      w_cycles = w.column("cycles"), w_stops = w.column("stop_cycles"),
+                      w_skipped = w.column("skipped_pair_cycles"),
+                      w_escalated = w.column("escalated_pair_cycles"),
+                      w_streak = w.column("longest_skip_streak"), w_stop = w.column("first_stop_t_s"),
+                      w_contact = w.column("first_contact_t_s"), w_cell = w.column("cell"),
+                      w_period = w.column("period_s"), w_bias = w.column("shared_bias"),
+                      w_kappa = w.column("kappa_max"), w_safety = w.column("safety_m");
+    const std::uint64_t per_task = c.axes.watchdog_settings() * c.watchdog_backends.size() *
+                                   c.criteria.size() * c.skip_policies.size();
+    for (std::size_t r = 0; r < w.rows.size(); ++r) {
+      const std::uint64_t task = count_in(w, r, w_row) / std::max<std::uint64_t>(1, per_task);
+      if (task >= c.trajectories * c.axes.trajectory_sets() || !in_shard(task)) {
+        bad_row(w, r, w_row, "is not a row of a trajectory of shard " + std::to_string(shard) + "/" +
+                                 std::to_string(shards));
+      }
+      if (count_in(w, r, w_traj) != task % c.trajectories) {
+        bad_row(w, r, w_traj, "is not the trajectory of row " + w.rows[r][w_row]);
+      }
+      const std::uint64_t cycles = count_in(w, r, w_cycles);
+      if (count_in(w, r, w_stops) > cycles) bad_row(w, r, w_stops, "is more than the row's cycles");
+      if (count_in(w, r, w_streak) > cycles) bad_row(w, r, w_streak, "is more than the row's cycles");
+      if (count_in(w, r, w_escalated) > count_in(w, r, w_skipped)) {
+        bad_row(w, r, w_escalated, "is more than the row's skipped_pair_cycles");
+      }
+      for (const std::size_t col : {w_stop, w_contact}) {
+        if (w.number(r, col) > c.duration_s) bad_row(w, r, col, "is after the trajectory's end");
+      }
+      expect_one_of(w, r, w_cell, cells);
+      expect_axis(w, r, w_period, c.axes.period_s);
+      expect_axis(w, r, w_bias, c.axes.shared_bias);
+      expect_axis(w, r, w_kappa, c.axes.kappa_max);
+      expect_axis(w, r, w_safety, c.axes.safety_m);
+      ++totals.watchdog_rows;
+    }
+  }
+
+  const Csv k = read_csv(dir / "kappa_trajectory.csv");
+  const std::size_t k_traj = k.column("trajectory"), k_cycle = k.column("cycle"), k_t = k.column("t_s"),
+                    k_case = k.column("case"), k_si = k.column("kappa_si"), k_mm = k.column("kappa_mm"),
+                    k_cell = k.column("cell");
+  for (std::size_t r = 0; r < k.rows.size(); ++r) {
+    if (count_in(k, r, k_traj) >= c.trajectories) bad_row(k, r, k_traj, "is not a trajectory of the config");
+    (void)count_in(k, r, k_cycle);
+    const double t = k.number(r, k_t);
+    if (!(t >= 0.0 && t <= c.duration_s)) bad_row(k, r, k_t, "is not a time of the trajectory");
+    expect_case(k, r, k_case);
+    expect_kappa(k, r, k_si);
+    expect_kappa(k, r, k_mm);
+    expect_one_of(k, r, k_cell, cells);
+  }
+
+  const Csv st = read_csv(dir / "streaks.csv");
+  const std::size_t s_traj = st.column("trajectory"), s_unit = st.column("unit"),
+                    s_start = st.column("start"), s_length = st.column("length"),
+                    s_cycles = st.column("cycles"), s_cell = st.column("cell"),
+                    s_period = st.column("period_s"), s_bias = st.column("shared_bias"),
+                    s_kappa = st.column("kappa_max"), s_kind = st.column("pair_kind");
+  for (std::size_t r = 0; r < st.rows.size(); ++r) {
+    if (count_in(st, r, s_traj) >= c.trajectories) bad_row(st, r, s_traj, "is not a trajectory of the config");
+    expect_one_of(st, r, s_unit, {"si", "mm"});
+    expect_one_of(st, r, s_kind, {"degenerate", "moving"});
+    const std::uint64_t start = count_in(st, r, s_start), length = count_in(st, r, s_length);
+    if (length == 0 || start + length > count_in(st, r, s_cycles)) {
+      bad_row(st, r, s_length, "is not a streak within the row's cycles (start + length <= cycles, length >= 1)");
+    }
+    expect_one_of(st, r, s_cell, cells);
+    expect_axis(st, r, s_period, c.axes.period_s);
+    expect_axis(st, r, s_bias, c.axes.shared_bias);
+    expect_axis(st, r, s_kappa, c.axes.kappa_max);
+  }
+
+  const Csv l = read_csv(dir / "latency.csv");
+  const std::size_t l_kind = l.column("kind"), l_ns = l.column("ns"), l_backend = l.column("backend");
+  std::vector<std::string> timed{"-"};
+  for (const auto& b : c.backends) timed.push_back(b);
+  for (const auto& b : c.watchdog_backends) timed.push_back(b);
+  for (std::size_t r = 0; r < l.rows.size(); ++r) {
+    expect_one_of(l, r, l_kind, {"timer", "distance", "intersects", "cycle"});
+    expect_one_of(l, r, l_backend, timed);
+    (void)count_in(l, r, l_ns);
+  }
+}
+
+// The merged rows are every item's: as many pair-set rows as the sets have, every configuration
+// (and grid point) with as many rows as the first, and a watchdog row for every trajectory and
+// combination. Deleted or added rows, whose shard's manifest was rewritten to match, end here.
+void check_row_totals(const ExperimentConfig& c, const RowTotals& totals, const std::string& first_dir) {
+  const auto fail = [&](const std::string& file, const std::string& what) {
+    throw InputError("merge", "the shards' " + file + " rows: " + what +
+                                  " (a shard edited after its run; the first shard is " + first_dir + ")");
+  };
+  const std::uint64_t pair_items = c.pair_sets.size() * c.pairs_per_set;
+  if (totals.pair_rows != pair_items) {
+    fail("distances.csv", std::to_string(totals.pair_rows) + " rows of the pair sets, the config has " +
+                              std::to_string(pair_items));
+  }
+  for (const auto& [sweep, items] : totals.cell_rows) {
+    const std::size_t per_item = items.begin()->second;
+    const std::uint64_t expected = sweep == "configurations" ? c.configurations : items.size();
+    if (items.size() != expected || items.rbegin()->first + 1 != items.size()) {
+      fail("distances.csv", std::to_string(items.size()) + " items of the " + sweep + " sweep, numbered up to " +
+                                std::to_string(items.rbegin()->first));
+    }
+    for (const auto& [item, rows] : items) {
+      if (rows != per_item) {
+        fail("distances.csv", sweep + " item " + std::to_string(item) + " has " + std::to_string(rows) +
+                                  " pair rows, item " + std::to_string(items.begin()->first) + " has " +
+                                  std::to_string(per_item));
+      }
+    }
+  }
+  if (c.configurations > 0 && !totals.cell_rows.count("configurations") && c.cell_file != "") {
+    fail("distances.csv", "no row of the configurations sweep, the config has " +
+                              std::to_string(c.configurations) + " configurations");
+  }
+  if (c.metric_watchdog) {
+    const std::uint64_t expected = c.trajectories * c.axes.trajectory_sets() * c.axes.watchdog_settings() *
+                                   c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
+    if (totals.watchdog_rows != expected) {
+      fail("watchdog.csv", std::to_string(totals.watchdog_rows) + " rows, the config gives " +
+                               std::to_string(expected));
+    }
+  }
+}
+
 // What every shard must share, checked while reading them.
 struct ShardSet {
   std::string config, pair_counts;
@@ -651,6 +874,8 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
   ShardSet set;
   std::size_t shard_count = 0;
   std::set<std::size_t> seen;
+  RowTotals totals;
+  std::optional<ExperimentConfig> config;  // every shard's is the same (config.ini is compared)
   for (const auto& d : dirs) {
     const fs::path dir(d);
     // Every file of the shard as its run wrote it: a deleted row, a truncated or altered file stops
@@ -708,11 +933,10 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     const ExperimentConfig c = read_config(dir, registry);
     check_distance_rows(c, read_csv(dir / "distances.csv"));
     if (c.metric_watchdog) check_watchdog_rows(c, read_csv(dir / "watchdog.csv"));
-    // The other files are merged row by row, by id: their rows' widths are checked here too, so that
-    // a bad row is named in the shard's file rather than in the temporary output.
-    for (const char* name : {"kappa_trajectory.csv", "streaks.csv", "latency.csv"}) {
-      read_csv(dir / name);
-    }
+    // Every row's id, labels and numbers, named in the shard's own file rather than in the
+    // temporary output the reports read.
+    check_shard_rows(c, i, n, dir, totals);
+    if (!config) config = c;
     if (shard_count == 0) shard_count = n;
     if (n != shard_count) {
       throw InputError((dir / "run.txt").string(), 1, "shard",
@@ -726,6 +950,7 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     throw InputError("merge", "have " + std::to_string(seen.size()) + " of " +
                                   std::to_string(shard_count) + " shards");
   }
+  check_row_totals(*config, totals, dirs.front());
   return set;
 }
 

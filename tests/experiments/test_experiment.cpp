@@ -807,6 +807,100 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
     EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir.path("m")));
   }
+  // Any file's row, a column set to a value the runner never writes there: an id or label of
+  // another shard's item or of no item, a number outside its domain, or text; before, each of these
+  // merged with exit 0 and changed the tables (a pair dropped out of "answered", "stop cycles
+  // 543%", a new "pairs: far" row), and a bad number was named at the temporary merged file.
+  struct CellEdit {
+    std::string file;
+    std::string column, value, expect;
+  };
+  const std::vector<CellEdit> cell_edits{
+      {"distances.csv", "sweep", "bogus", "distances.csv:2: sweep: unexpected value 'bogus'"},
+      {"distances.csv", "group", "far", "distances.csv:2: group: unexpected value 'far' (expected one of: random)"},
+      {"distances.csv", "row", "0", "distances.csv:2: row: '0' is not a row of shard 1/2"},
+      {"distances.csv", "case", "42", "distances.csv:2: case: '42' is not a paper case id (0 to 9)"},
+      {"distances.csv", "kappa_si", "-5", "distances.csv:2: kappa_si: '-5' is not a condition number"},
+      {"distances.csv", "exact:distance_m", "nan",
+       "distances.csv:2: exact:distance_m: 'nan' is not a distance of the capsule domain, with status ok"},
+      {"distances.csv", "exact:distance_m", "inf", "distances.csv:2: exact:distance_m: 'inf' is not a distance"},
+      {"distances.csv", "exact:distance_m", "abc", "distances.csv:2: exact:distance_m: 'abc' is not a number"},
+      {"watchdog.csv", "trajectory", "99", "watchdog.csv:2: trajectory: '99' is not the trajectory of row"},
+      {"watchdog.csv", "kappa_max", "5", "watchdog.csv:2: kappa_max: unexpected value '5'"},
+      {"watchdog.csv", "cell", "other", "watchdog.csv:2: cell: unexpected value 'other'"},
+      {"watchdog.csv", "stop_cycles", "5000", "watchdog.csv:2: stop_cycles: '5000' is more than the row's cycles"},
+      {"watchdog.csv", "longest_skip_streak", "99999", "watchdog.csv:2: longest_skip_streak: '99999' is more than the row's cycles"},
+      {"kappa_trajectory.csv", "t_s", "-1", "kappa_trajectory.csv:2: t_s: '-1' is not a time of the trajectory"},
+      {"latency.csv", "ns", "-99999999", "latency.csv:2: ns: '-99999999' is not a count"},
+  };
+  const auto write_table = [](const std::string& path, const std::vector<std::vector<std::string>>& table) {
+    std::string text;
+    for (const auto& row : table) {
+      for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
+      text += "\n";
+    }
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  };
+  const auto merge_of_bad = [&] {
+    rewrite_manifest(dir.path("bad"));
+    return cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+  };
+  for (const CellEdit& e : cell_edits) {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/" + e.file));
+    ASSERT_GE(table.size(), 2u) << e.file;
+    const auto column = static_cast<std::size_t>(
+        std::find(table[0].begin(), table[0].end(), e.column) - table[0].begin());
+    ASSERT_LT(column, table[0].size()) << e.column;
+    table[1][column] = e.value;
+    write_table(dir.path("bad/" + e.file), table);
+    const CliRun r = merge_of_bad();
+    EXPECT_EQ(r.rc, 2) << e.expect << ": " << r.err;
+    EXPECT_NE(r.err.find(dir.path("bad") + "/" + e.expect), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir.path("m")));
+  }
+  // A streak in the wrong unit, in whichever shard has streaks.
+  const std::string with_streaks = csv_rows(dir.path("s1/streaks.csv")).size() > 1 ? "s1" : "s0";
+  ASSERT_GT(csv_rows(dir.path(with_streaks + "/streaks.csv")).size(), 1u);
+  {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path(with_streaks), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/streaks.csv"));
+    table[1][3] = "km";  // unit
+    write_table(dir.path("bad/streaks.csv"), table);
+    rewrite_manifest(dir.path("bad"));
+    const CliRun r = cli_run({"merge", dir.path(with_streaks == "s1" ? "s0" : "s1"), dir.path("bad"),
+                              "--out", dir.path("m")});
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("streaks.csv:2: unit: unexpected value 'km'"), std::string::npos) << r.err;
+  }
+  // A row deleted, and a pair-set row added under an id no item has: the totals tell.
+  {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/watchdog.csv"));
+    table.pop_back();
+    write_table(dir.path("bad/watchdog.csv"), table);
+    const CliRun r = merge_of_bad();
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("merge: the shards' watchdog.csv rows: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(" rows, the config gives "), std::string::npos) << r.err;
+  }
+  {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/distances.csv"));
+    auto added = table[1];
+    added[0] = "21";  // 3 sets x 7 pairs: ids 0 to 20
+    table.insert(table.begin() + 2, added);
+    write_table(dir.path("bad/distances.csv"), table);
+    const CliRun r = merge_of_bad();
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find("distances.csv:3: row: '21' is not a row of the pair sets (21 rows)"),
+              std::string::npos)
+        << r.err;
+  }
   // The shards as written merge.
   EXPECT_EQ(cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")}).rc, 0);
 }
