@@ -215,7 +215,19 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
       s.grid_base.push_back(0.5 * (kin::sampling_lower(cell.lower_limits()[j]) + kin::sampling_upper(cell.upper_limits()[j])));
     }
   }
-  cell.check_joint_values(s.grid_base, true, c.config_path, "grid.base");
+  // A bad value is named at the key's own line (or its flag), with the joint it is for.
+  const auto where = c.origin.find("grid.base");
+  const bool at_line = where != c.origin.end() && where->second.line > 0;
+  const std::string source = at_line ? where->second.source : c.config_path;
+  try {
+    cell.check_joint_values(s.grid_base, true, source, "grid.base");
+  } catch (const InputError& e) {
+    if (!at_line) throw;
+    const std::string prefix = e.source() + ": " + e.field() + ": ";
+    const std::string what = e.what();
+    throw InputError(source, where->second.line, e.field(),
+                     what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
+  }
   double points = 1.0;
   for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
   // grid.steps ^ joints is within limits::grid_points (checked with the config).
@@ -226,6 +238,10 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const 
                      bool main) {
   CellSetup s;
   if (file.empty()) return s;
+  // A cell file that is not there is named at the config's key ("nope.ini: cannot open file", the
+  // reader's, named neither the config nor the key).
+  std::error_code ec;
+  if (!fs::exists(file, ec)) c.fail("cell.file", "no such file " + quoted_excerpt(file));
   s.cell.emplace(kin::Cell::load(file));
   s.label = fs::path(file).stem().string();
   choose_pairs(c, registry, *s.cell, s);

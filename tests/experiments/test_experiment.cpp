@@ -1052,6 +1052,28 @@ TEST(Experiment, UnknownGridJointNamesTheConfigLine) {
   EXPECT_EQ(r.rc, 2);
   EXPECT_EQ(r.err, "capwatch experiment: --grid.joints: 'r3.q1' is not a joint of the cell "
                    "(<robot>.q<k>)\n");
+  // A cell file that is not there, and a grid base outside a joint's limits, at their lines (the
+  // first was "nope.ini: cannot open file", the second named the config without a line).
+  const std::string missing = dir.file("m.ini", "[cell]\nfile = nope.ini\n");
+  const CliRun m = cli_run({"experiment", "--config", missing, "--out", dir.path("o2")});
+  EXPECT_EQ(m.rc, 2);
+  EXPECT_EQ(m.err.rfind("capwatch experiment: " + missing + ":2: cell.file: no such file '", 0), 0u)
+      << m.err;
+  const std::string base = dir.file(
+      "b.ini", "[cell]\nfile = " CAPWATCH_SOURCE_DIR "/data/cells/two_irb120.ini\n[grid]\n"
+               "joints = r1.q2\nbase = 0,0,0,0,0,0,0,0,0,0,0,99\n");
+  const CliRun b = cli_run({"experiment", "--config", base, "--out", dir.path("o3")});
+  EXPECT_EQ(b.rc, 2);
+  EXPECT_EQ(b.err.rfind("capwatch experiment: " + base + ":5: grid.base[11] (r2.joint_6): 99 is "
+                        "outside the joint limits", 0),
+            0u)
+      << b.err;
+  // An --out that is a symbolic link to a folder: replacing it would replace the link.
+  fs::create_directories(dir.path("real"));
+  fs::create_directory_symlink(dir.path("real"), dir.path("link"));
+  const CliRun l = cli_run({"experiment", "--config", cfg, "--out", dir.path("link")});
+  EXPECT_EQ(l.rc, 2);
+  EXPECT_NE(l.err.find("is a symbolic link: give the folder itself"), std::string::npos) << l.err;
 }
 
 // The value of "key" in a one-line JSON object of flat fields, as text ("" when missing).

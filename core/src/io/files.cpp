@@ -630,6 +630,10 @@ bool OutputFolder::check_replaceable(const std::vector<std::string>* written) co
   std::error_code ec;
   const fs::file_status st = fs::symlink_status(target_, ec);
   if (!fs::exists(st)) return false;
+  if (fs::is_symlink(st)) {
+    // Replacing it would replace the link, not the folder it points to.
+    throw InputError(out_, 0, field_, "is a symbolic link: give the folder itself");
+  }
   if (!fs::is_directory(st)) throw InputError(out_, 0, field_, "exists and is not a folder");
   // A results folder of ours: a manifest that reads, and nothing in the folder but regular files
   // it lists. Without one (written before manifests existed): regular files only, and at commit
