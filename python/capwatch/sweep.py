@@ -52,6 +52,11 @@ def main(argv: Optional[List[str]] = None) -> int:
             print("capwatch.sweep: --set: expected SECTION.KEY=VALUE, got %r" % item,
                   file=sys.stderr)
             return 2
+        if key in overrides:
+            # As the CLI refuses a flag given twice: the second value would silently win.
+            print("capwatch.sweep: --set: %s is given twice (%r and %r)" % (key, overrides[key], value),
+                  file=sys.stderr)
+            return 2
         overrides[key] = value
     if args.local_workers is not None and args.local_workers < 1:
         # A LocalCluster without workers would take the tasks and never run them.

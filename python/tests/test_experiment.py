@@ -184,6 +184,11 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
         r = sweep("--local-workers", workers, "--shards", "2", "--out", str(tmp_path / "w"))
         assert r.returncode == 2
         assert r.stderr == "capwatch.sweep: --local-workers: must be at least 1, got %s\n" % workers
+    # A key set twice is refused, as the CLI refuses a flag given twice (the second value won).
+    r = sweep("--set", "pairs.count=3", "--set", "pairs.count=4", "--local-workers", "1",
+              "--shards", "2", "--out", str(tmp_path / "twice"))
+    assert r.returncode == 2
+    assert r.stderr == "capwatch.sweep: --set: pairs.count is given twice ('3' and '4')\n"
     r = sweep("--scheduler", cluster.scheduler_address, "--shards", "0", "--out",
               str(tmp_path / "z"))
     assert r.returncode == 2
