@@ -315,7 +315,7 @@ TEST_F(ServiceProtocol, EveryKindOfMalformedLineStops) {
       {"r1 2.5 0.008 0 0 0 0 0 0", "r1: sequence number '2.5' is not a non-negative integer"},
       {"r1 2 soon 0 0 0 0 0 0", "r1: time 'soon' is not a number"},
       {"r1 2 0.008 0 0 zero 0 0 0", "r1: q3 'zero' is not a number"},
-      {"r1 2 0.008 0 0 0 0 0 1e999", "r1: q6 '1e999' is not a number"},
+      {"r1 2 0.008 0 0 0 0 0 1e999", "r1: q6 '1e999' is out of the range of a double"},
       {"r1 2 0.008 +-1.5 0 0 0 0 0", "r1: q1 '+-1.5' is not a number"},
       {"r1 2 0.008 ++1.5 0 0 0 0 0", "r1: q1 '++1.5' is not a number"},
   };

@@ -53,15 +53,19 @@ std::size_t count_fields(std::string_view line) {
 }
 
 // The whole field as a double; nan and inf parse (they are data that must stop, not syntax errors).
-bool parse_number(std::string_view field, double& out) {
+// Empty when it parses, else why not, in the words of the files' reader (parse_double).
+const char* number_problem(std::string_view field, double& out) {
   const char* begin = field.data();
   const char* end = begin + field.size();
   if (begin != end && *begin == '+') {
     ++begin;
-    if (begin != end && (*begin == '+' || *begin == '-')) return false;  // one sign, as strtod
+    if (begin != end && (*begin == '+' || *begin == '-')) return " is not a number";  // one sign
   }
   const auto [ptr, ec] = std::from_chars(begin, end, out);
-  return begin != end && ec == std::errc{} && ptr == end;
+  if (begin != end && ec == std::errc::result_out_of_range && ptr == end) {
+    return " is out of the range of a double";
+  }
+  return begin != end && ec == std::errc{} && ptr == end ? "" : " is not a number";
 }
 
 bool parse_sequence(std::string_view field, std::int64_t& out) {
@@ -224,15 +228,14 @@ WatchdogService::parse_state(const Connection& conn, std::string_view line) {
                                            " is not a non-negative integer"};
   }
   const std::string_view t_field = fields.next();
-  if (!parse_number(t_field, state.t_s)) {
-    return LineFault{Fault::malformed,
-                     r.limits.name + ": time " + quoted_excerpt(t_field) + " is not a number"};
+  if (const char* why = number_problem(t_field, state.t_s); *why != '\0') {
+    return LineFault{Fault::malformed, r.limits.name + ": time " + quoted_excerpt(t_field) + why};
   }
   for (std::size_t j = 0; j < r.joints; ++j) {
     const std::string_view q_field = fields.next();
-    if (!parse_number(q_field, r.scratch_rad[j])) {
+    if (const char* why = number_problem(q_field, r.scratch_rad[j]); *why != '\0') {
       return LineFault{Fault::malformed, r.limits.name + ": q" + std::to_string(j + 1) + " " +
-                                             quoted_excerpt(q_field) + " is not a number"};
+                                             quoted_excerpt(q_field) + why};
     }
   }
   return state;
