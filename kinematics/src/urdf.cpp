@@ -235,6 +235,12 @@ class UrdfTextFacts : public XmlTagObserver {
   };
   std::map<std::string, JointFacts, std::less<>> joints;
   long second_root_line = 0;  ///< the line of a top-level element after the first, 0 when none
+  /// The first number of a joint's <limit> that is not a finite number, with its line: urdfdom
+  /// refuses it without one ("velocity value (nan) is not a valid float").
+  struct BadNumber {
+    long line = 0;  ///< 0: none
+    std::string joint, attribute, value;
+  } bad_limit;
 
   void start(std::string_view name, const Attributes& attributes, long line,
              bool closes_itself) override {
@@ -245,7 +251,10 @@ class UrdfTextFacts : public XmlTagObserver {
       seen_ = 0;
       for (const auto& [key, value] : attributes) {
         // Keyed as urdfdom names the joint: with its character references decoded.
-        if (key == "name") current_ = &joints[decode_xml_references(value)];
+        if (key == "name") {
+          current_name_ = decode_xml_references(value);
+          current_ = &joints[current_name_];
+        }
       }
     } else if (stack_.size() == 2 && stack_.back() == "joint" && current_ != nullptr) {
       // The children urdfdom reads one of (others are not read at all): a bit each, so that a
@@ -264,6 +273,11 @@ class UrdfTextFacts : public XmlTagObserver {
         for (const auto& [key, value] : attributes) {
           current_->has_lower |= key == "lower";
           current_->has_upper |= key == "upper";
+          const bool numeric =
+              key == "lower" || key == "upper" || key == "effort" || key == "velocity";
+          if (numeric && bad_limit.line == 0 && !finite_number(decode_xml_references(value))) {
+            bad_limit = {line, current_name_, std::string(key), std::string(value)};
+          }
         }
       }
     }
@@ -279,7 +293,18 @@ class UrdfTextFacts : public XmlTagObserver {
   static constexpr std::array<std::string_view, 9> kJointChildren{
       "origin", "parent", "child", "axis", "limit", "mimic", "calibration", "dynamics",
       "safety_controller"};
+  // A number as a URDF writes one: optional blanks, then what from_chars reads, finite.
+  static bool finite_number(std::string_view text) {
+    while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
+    while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
+    if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+    double v = 0.0;
+    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    return !text.empty() && ec == std::errc{} && ptr == text.data() + text.size() && std::isfinite(v);
+  }
+
   std::vector<std::string> stack_;
+  std::string current_name_;
   std::uint32_t seen_ = 0;
   JointFacts* current_ = nullptr;
   std::size_t roots_ = 0;
@@ -466,6 +491,13 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     // urdfdom reports some errors (a malformed <collision>, say) and goes on without the element:
     // any error it reports refuses the file.
     if (!out.model || !errors.messages.empty()) {
+      // urdfdom's message has no line: a limit value the scan saw is named at its own.
+      if (facts.bad_limit.line != 0) {
+        throw InputError(path, facts.bad_limit.line,
+                         "joint " + quoted_excerpt(facts.bad_limit.joint) + " <limit> " +
+                             facts.bad_limit.attribute,
+                         quoted_excerpt(facts.bad_limit.value) + " is not a finite number");
+      }
       throw InputError(path, 0, "urdf",
                        errors.messages.empty() ? "not a valid URDF" : errors.messages);
     }

@@ -288,6 +288,16 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        chain_with("<axis xyz=\"0 0 1\"/>",
                   "<limit lower=\"-1\" upper=\"1\" velocity=\"-2\" effort=\"0\"/>"),
        {"joint 'j2' limit velocity", "-2"}},
+      // A limit value that is not a finite number: urdfdom refuses it without a line ("velocity
+      // value (nan) is not a valid float"); named at the <limit>'s line with the joint.
+      {"nan_velocity",
+       chain_with("<axis xyz=\"0 0 1\"/>",
+                  "<limit lower=\"-1\" upper=\"1\" velocity=\"nan\" effort=\"0\"/>"),
+       {":6: joint 'j2' <limit> velocity", "'nan' is not a finite number"}},
+      {"inf_effort",
+       chain_with("<axis xyz=\"0 0 1\"/>",
+                  "<limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1e999\"/>"),
+       {":6: joint 'j2' <limit> effort", "'1e999' is not a finite number"}},
       {"mimic",
        chain_with("<axis xyz=\"0 0 1\"/><mimic joint=\"j1\" multiplier=\"2\"/>"),
        {"joint 'j2' mimic", "follows joint 'j1'"}},
