@@ -15,8 +15,10 @@
 namespace capwatch {
 namespace {
 
-// Three significant digits for tables; nan stays nan.
+// Three significant digits for tables; a value that does not exist (nan: no stopped contact to
+// take a lead time of) is "—", as the skip policy of a backend that never skips.
 std::string short_number(double v) {
+  if (std::isnan(v)) return "—";
   if (!std::isfinite(v)) return format_double(v);
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3g", v);
@@ -151,7 +153,7 @@ std::string evaluation_table(const Evaluation& e, const EvaluationSettings& sett
           << " | "
           << counts.false_stops << " | " << short_number(stats::percentile_sorted(leads, 10))
           << " | " << short_number(stats::percentile_sorted(leads, 50)) << " | "
-          << (leads.empty() ? "nan" : short_number(leads.front())) << " | " << streak << " | "
+          << (leads.empty() ? "—" : short_number(leads.front())) << " | " << streak << " | "
           << escalated << " |\n";
   }
   return table.str();
