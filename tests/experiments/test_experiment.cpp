@@ -783,25 +783,34 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
        "false_stop: '0' disagrees with the row's first_stop_t_s '0.1' and first_contact_t_s 'nan', "
        "false-stop window 1 s (t_r = 0.5 s): they give 1"},
   };
-  for (const RowEdit& e : row_edits) {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/watchdog.csv"));
-    ASSERT_GE(table.size(), 2u);
-    for (const auto& [name, value] : e.set) {
-      const auto column = static_cast<std::size_t>(
-          std::find(table[0].begin(), table[0].end(), name) - table[0].begin());
-      ASSERT_LT(column, table[0].size()) << name;
-      table[1][column] = value;
-    }
+  // The merge of shard 0 with a copy of shard 1 whose `file` has its first row's columns set as
+  // given (the manifest rewritten to match).
+  const auto write_table = [](const std::string& path, const std::vector<std::vector<std::string>>& table) {
     std::string text;
     for (const auto& row : table) {
       for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
       text += "\n";
     }
-    std::ofstream(dir.path("bad/watchdog.csv"), std::ios::binary | std::ios::trunc) << text;
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  };
+  const auto merge_with_first_row = [&](const std::string& file,
+                                        const std::map<std::string, std::string>& set) {
+    fs::remove_all(dir.path("bad"));
+    fs::copy(dir.path("s1"), dir.path("bad"));
+    auto table = csv_rows(dir.path("bad/" + file));
+    EXPECT_GE(table.size(), 2u) << file;
+    for (const auto& [name, value] : set) {
+      const auto column = static_cast<std::size_t>(
+          std::find(table[0].begin(), table[0].end(), name) - table[0].begin());
+      EXPECT_LT(column, table[0].size()) << name;
+      if (column < table[0].size() && table.size() > 1) table[1][column] = value;
+    }
+    write_table(dir.path("bad/" + file), table);
     rewrite_manifest(dir.path("bad"));
-    const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+    return cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+  };
+  for (const RowEdit& e : row_edits) {
+    const CliRun r = merge_with_first_row("watchdog.csv", e.set);
     EXPECT_EQ(r.rc, 2) << e.expect << ": " << r.err;
     EXPECT_NE(r.err.find(dir.path("bad") + "/watchdog.csv:2: "), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
@@ -833,29 +842,12 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
       {"kappa_trajectory.csv", "t_s", "-1", "kappa_trajectory.csv:2: t_s: '-1' is not a time of the trajectory"},
       {"latency.csv", "ns", "-99999999", "latency.csv:2: ns: '-99999999' is not a count"},
   };
-  const auto write_table = [](const std::string& path, const std::vector<std::vector<std::string>>& table) {
-    std::string text;
-    for (const auto& row : table) {
-      for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
-      text += "\n";
-    }
-    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
-  };
   const auto merge_of_bad = [&] {
     rewrite_manifest(dir.path("bad"));
     return cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
   };
   for (const CellEdit& e : cell_edits) {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/" + e.file));
-    ASSERT_GE(table.size(), 2u) << e.file;
-    const auto column = static_cast<std::size_t>(
-        std::find(table[0].begin(), table[0].end(), e.column) - table[0].begin());
-    ASSERT_LT(column, table[0].size()) << e.column;
-    table[1][column] = e.value;
-    write_table(dir.path("bad/" + e.file), table);
-    const CliRun r = merge_of_bad();
+    const CliRun r = merge_with_first_row(e.file, {{e.column, e.value}});
     EXPECT_EQ(r.rc, 2) << e.expect << ": " << r.err;
     EXPECT_NE(r.err.find(dir.path("bad") + "/" + e.expect), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir.path("m")));
