@@ -4,6 +4,7 @@
 #include "capwatch/core/io/csv.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/watchdog/outcome.hpp"
+#include "capwatch/watchdog/trajectory.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/build_info.hpp"
 #include "capwatch/experiments/experiment.hpp"
@@ -648,11 +649,6 @@ namespace {
 // item of this shard, and each number lies in its domain. `totals` sums the rows per sweep over the
 // shards, so that merge can tell a complete set from one with rows deleted or added (each shard's
 // manifest can be rewritten to match; the rows cannot lie about which items they are).
-struct RowTotals {
-  std::size_t pair_rows = 0, watchdog_rows = 0;
-  std::map<std::string, std::map<std::uint64_t, std::size_t>> cell_rows;  // sweep -> item -> rows
-};
-
 [[noreturn]] void bad_row(const Csv& t, std::size_t r, std::size_t col, const std::string& why) {
   throw InputError(t.source, t.lines[r], t.header[col], quoted_excerpt(t.rows[r][col]) + " " + why);
 }
@@ -663,6 +659,33 @@ std::uint64_t count_in(const Csv& t, std::size_t r, std::size_t col) {
     bad_row(t, r, col, "is not a count (an integer >= 0)");
   }
   return static_cast<std::uint64_t>(v);
+}
+
+struct RowTotals {
+  std::size_t pair_rows = 0, watchdog_rows = 0;
+  std::map<std::string, std::size_t> cell_rows;      // sweep -> rows
+  std::map<std::uint64_t, std::string> pair_groups;  // a cell pair's index -> its name
+  std::uint64_t pairs = 0, grid_points = 0;          // per configuration; of the grid
+};
+
+// The pairs each configuration and grid point has a row of: the count of the candidate stage the
+// sweeps test, under the scope (pair_counts.csv, the same in every shard).
+std::uint64_t sweep_pair_count(const ExperimentConfig& c, const Csv& counts) {
+  const std::string stage = c.scope == "between_robots" ? "between_robots" : c.candidates;
+  for (std::size_t r = 0; r < counts.rows.size(); ++r) {
+    if (!counts.rows[r].empty() && counts.rows[r][0] == stage) return count_in(counts, r, 1);
+  }
+  return 0;  // a config without a cell
+}
+
+// The last sample time of any of the config's trajectory sets (the generator's stamp, which can
+// round a hair past the duration).
+double last_sample_s(const ExperimentConfig& c) {
+  double last = 0.0;
+  for (const double p : c.axes.period_s) {
+    last = std::max(last, trajectory_last_sample_s(c.duration_s, p, {"config.ini", 0, "period_s"}));
+  }
+  return last;
 }
 
 // A condition number: at least 1, infinite for a singular system, nan where none was computed.
@@ -689,6 +712,14 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
   std::vector<std::string> cells;
   for (const auto& f : c.axes.cell_files) cells.push_back(fs::path(f).stem().string());
 
+  const std::uint64_t pairs = sweep_pair_count(c, read_csv(dir / "pair_counts.csv"));
+  const std::uint64_t grid_points =
+      c.grid_joints.empty() ? 0
+                            : static_cast<std::uint64_t>(std::pow(static_cast<double>(c.grid_steps),
+                                                                  static_cast<double>(c.grid_joints.size())));
+  const double last_t = last_sample_s(c);
+  totals.pairs = pairs;
+  totals.grid_points = grid_points;
   const Csv d = read_csv(dir / "distances.csv");
   const std::size_t d_row = d.column("row"), d_sweep = d.column("sweep"), d_group = d.column("group"),
                     d_item = d.column("item"), d_pair = d.column("pair"), d_case = d.column("case"),
@@ -707,12 +738,24 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
       expect_one_of(d, r, d_group, {c.pair_sets[id / c.pairs_per_set]});
       ++totals.pair_rows;
     } else {
-      const std::uint64_t items = sweep == "configurations" ? c.configurations : std::numeric_limits<std::uint64_t>::max();
+      const bool config = sweep == "configurations";
+      const std::uint64_t items = config ? c.configurations : grid_points;
       if (item >= items || !in_shard(item)) {
         bad_row(d, r, d_item, "is not an item of the " + sweep + " sweep in shard " +
                                   std::to_string(shard) + "/" + std::to_string(shards));
       }
-      ++totals.cell_rows[sweep][item];
+      if (pair >= pairs) {
+        bad_row(d, r, d_pair, "is not a pair of the sweeps (" + std::to_string(pairs) + " pairs)");
+      }
+      const std::uint64_t offset = pair_items + (config ? 0 : c.configurations * pairs);
+      if (id != offset + item * pairs + pair) {
+        bad_row(d, r, d_row, "is not the row of " + sweep + " item " + std::to_string(item) +
+                                 ", pair " + std::to_string(pair));
+      }
+      // One name per pair index, in every row of every shard.
+      const auto [named, fresh] = totals.pair_groups.emplace(pair, d.rows[r][d_group]);
+      if (!fresh) expect_one_of(d, r, d_group, {named->second});
+      ++totals.cell_rows[sweep];
     }
     expect_case(d, r, d_case);
     expect_kappa(d, r, d_ksi);
@@ -764,7 +807,7 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
         bad_row(w, r, w_escalated, "is more than the row's skipped_pair_cycles");
       }
       for (const std::size_t col : {w_stop, w_contact}) {
-        if (w.number(r, col) > c.duration_s) bad_row(w, r, col, "is after the trajectory's end");
+        if (w.number(r, col) > last_t) bad_row(w, r, col, "is after the trajectory's last sample");
       }
       expect_one_of(w, r, w_cell, cells);
       expect_axis(w, r, w_period, c.axes.period_s);
@@ -783,7 +826,7 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
     if (count_in(k, r, k_traj) >= c.trajectories) bad_row(k, r, k_traj, "is not a trajectory of the config");
     (void)count_in(k, r, k_cycle);
     const double t = k.number(r, k_t);
-    if (!(t >= 0.0 && t <= c.duration_s)) bad_row(k, r, k_t, "is not a time of the trajectory");
+    if (!(t >= 0.0 && t <= last_t)) bad_row(k, r, k_t, "is not a time of the trajectory");
     expect_case(k, r, k_case);
     expect_kappa(k, r, k_si);
     expect_kappa(k, r, k_mm);
@@ -835,24 +878,15 @@ void check_row_totals(const ExperimentConfig& c, const RowTotals& totals, const 
     fail("distances.csv", std::to_string(totals.pair_rows) + " rows of the pair sets, the config has " +
                               std::to_string(pair_items));
   }
-  for (const auto& [sweep, items] : totals.cell_rows) {
-    const std::size_t per_item = items.begin()->second;
-    const std::uint64_t expected = sweep == "configurations" ? c.configurations : items.size();
-    if (items.size() != expected || items.rbegin()->first + 1 != items.size()) {
-      fail("distances.csv", std::to_string(items.size()) + " items of the " + sweep + " sweep, numbered up to " +
-                                std::to_string(items.rbegin()->first));
+  // Each row's id is its item's and pair's (check_shard_rows), so the right count is every row.
+  for (const auto& [sweep, items] : {std::pair<const char*, std::uint64_t>{"configurations", c.configurations},
+                                     {"grid", totals.grid_points}}) {
+    const auto it = totals.cell_rows.find(sweep);
+    const std::uint64_t rows = it == totals.cell_rows.end() ? 0 : it->second;
+    if (rows != items * totals.pairs) {
+      fail("distances.csv", std::to_string(rows) + " rows of the " + sweep + " sweep, the config gives " +
+                                std::to_string(items) + " x " + std::to_string(totals.pairs) + " pairs");
     }
-    for (const auto& [item, rows] : items) {
-      if (rows != per_item) {
-        fail("distances.csv", sweep + " item " + std::to_string(item) + " has " + std::to_string(rows) +
-                                  " pair rows, item " + std::to_string(items.begin()->first) + " has " +
-                                  std::to_string(per_item));
-      }
-    }
-  }
-  if (c.configurations > 0 && !totals.cell_rows.count("configurations") && c.cell_file != "") {
-    fail("distances.csv", "no row of the configurations sweep, the config has " +
-                              std::to_string(c.configurations) + " configurations");
   }
   if (c.metric_watchdog) {
     const std::uint64_t expected = c.trajectories * c.axes.trajectory_sets() * c.axes.watchdog_settings() *

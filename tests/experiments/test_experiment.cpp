@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -893,8 +894,105 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
               std::string::npos)
         << r.err;
   }
+  // A configuration row's pair index or pair name that is not its id's, every configuration
+  // short of one pair, and the last grid point gone: each merged before (only contiguity and
+  // "as many rows as the first item" were checked).
+  {
+    const auto table = csv_rows(dir.path("s1/distances.csv"));
+    const auto col = [&](const std::string& name) {
+      return static_cast<std::size_t>(std::find(table[0].begin(), table[0].end(), name) -
+                                      table[0].begin());
+    };
+    std::size_t config_row = 0, grid_row = 0;
+    for (std::size_t r = 1; r < table.size(); ++r) {
+      if (config_row == 0 && table[r][col("sweep")] == "configurations") config_row = r;
+      if (table[r][col("sweep")] == "grid") grid_row = r;
+    }
+    ASSERT_GT(config_row, 0u);
+    ASSERT_GT(grid_row, 0u);
+    const auto edited = [&](const std::function<void(std::vector<std::vector<std::string>>&)>& edit) {
+      fs::remove_all(dir.path("bad"));
+      fs::copy(dir.path("s1"), dir.path("bad"));
+      auto t = table;
+      edit(t);
+      write_table(dir.path("bad/distances.csv"), t);
+      return merge_of_bad();
+    };
+    const std::string line = std::to_string(config_row + 1);
+    CliRun r = edited([&](auto& t) { t[config_row][col("group")] = "bogus-pair"; });
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.err.find("distances.csv:" + line + ": group: unexpected value 'bogus-pair'"),
+              std::string::npos)
+        << r.err;
+    r = edited([&](auto& t) { t[config_row][col("pair")] = "999"; });
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.err.find("distances.csv:" + line + ": pair: '999' is not a pair of the sweeps"),
+              std::string::npos)
+        << r.err;
+    // The last pair row of every configuration item of the shard, ids and all: the totals tell.
+    r = edited([&](auto& t) {
+      std::vector<std::vector<std::string>> kept{t[0]};
+      for (std::size_t k = 1; k < t.size(); ++k) {
+        const bool last_pair = t[k][col("sweep")] == "configurations" &&
+                               (k + 1 == t.size() || t[k + 1][col("item")] != t[k][col("item")]);
+        if (!last_pair) kept.push_back(t[k]);
+      }
+      t = kept;
+    });
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.err.find("merge: the shards' distances.csv rows: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(" rows of the configurations sweep, the config gives 5 x "), std::string::npos)
+        << r.err;
+    r = edited([&](auto& t) {
+      const std::string last_item = t[grid_row][col("item")];
+      std::vector<std::vector<std::string>> kept;
+      for (const auto& row : t) {
+        if (row[col("sweep")] != "grid" || row[col("item")] != last_item) kept.push_back(row);
+      }
+      t = kept;
+    });
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.err.find(" rows of the grid sweep, the config gives 3 x "), std::string::npos) << r.err;
+  }
   // The shards as written merge.
   EXPECT_EQ(cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")}).rc, 0);
+}
+
+TEST(Experiment, ShardsThatARunWroteMergeAtEveryDurationAndWithoutCellPairs) {
+  // Proves the row checks refuse nothing a run writes: a last sample stamped a hair past the
+  // duration (0.7 s at 0.1 s is 0.7000000000000001), and a cell of one robot under between_robots,
+  // which has no pair (its configurations have no rows); both were refused as edited shards.
+  TempDir dir;
+  std::string text = tiny_config();
+  const std::string cfg = dir.file("c.ini", text);
+  for (const char* s : {"0/2", "1/2"}) {
+    const CliRun r = cli_run({"experiment", "--config", cfg, "--out", dir.path(std::string("s") + s[0]),
+                              "--shard", s, "--trajectories.duration_s", "0.7",
+                              "--trajectories.period_s", "0.1", "--watchdog.ground_truth_substeps", "1",
+                              "--metrics.names", "conditioning,watchdog"});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  const CliRun m = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m")});
+  EXPECT_EQ(m.rc, 0) << m.err;
+  EXPECT_NE(slurp(dir.path("m/kappa_trajectory.csv")).find(",0.70000000000000007,"), std::string::npos);
+
+  const std::string root = CAPWATCH_SOURCE_DIR;
+  std::string one = slurp(root + "/data/cells/two_irb120.ini");
+  one = one.substr(0, one.find("[robot]", one.find("[robot]") + 1));  // r1 alone
+  const std::string cell = dir.file("cells/one.ini", one);
+  dir.file("robots/irb120.urdf", slurp(root + "/data/robots/irb120.urdf"));
+  dir.file("robots/irb120.capsules.ini", slurp(root + "/data/robots/irb120.capsules.ini"));
+  const std::string solo = dir.file(
+      "solo.ini", "[experiment]\nname = solo\nbackends = exact\n[cell]\nfile = " + cell +
+                      "\nnever_close_samples = 0\n[pairs]\nsets =\ncount = 0\n[configurations]\n"
+                      "count = 3\n[metrics]\nnames = accuracy,conditioning\n");
+  for (const char* s : {"0/2", "1/2"}) {
+    const CliRun r = cli_run({"experiment", "--config", solo, "--out",
+                              dir.path(std::string("o") + s[0]), "--shard", s});
+    ASSERT_EQ(r.rc, 0) << r.err;
+  }
+  const CliRun m2 = cli_run({"merge", dir.path("o0"), dir.path("o1"), "--out", dir.path("m2")});
+  EXPECT_EQ(m2.rc, 0) << m2.err;
 }
 
 TEST(Experiment, MergeOfADamagedShardFailsAndLeavesTheOutputUntouched) {

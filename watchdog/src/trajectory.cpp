@@ -25,6 +25,10 @@ std::size_t Trajectory::offset(std::size_t robot) const {
                          std::size_t{0});
 }
 
+double trajectory_last_sample_s(double duration_s, double period_s, const SourceRef& where) {
+  return static_cast<double>(trajectory_sample_count(duration_s, period_s, where) - 1) * period_s;
+}
+
 std::size_t trajectory_sample_count(double duration_s, double period_s, const SourceRef& where) {
   check_limit(duration_s, limits::duration, where);
   check_limit(period_s, limits::period, where);

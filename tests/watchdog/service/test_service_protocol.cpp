@@ -190,9 +190,10 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsAheadOfTheServersIsATimeFault) {
 TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLeadPassesTheAllowance) {
   // Proves the lead of the sensor clock is bounded over many cycles, not only per cycle: a clock at
   // 5 times the server's (20 ms of sensor time every 4 ms, each step inside the per-cycle allowance
-  // of 4 ms + stale_after) leads by 32 ms at cycle 2, more than stale_after (20 ms), and is a time
-  // fault there; before the bound it passed every cycle and the stop came late (0.218 s before a
-  // contact that replay at the true times stops 1.2 s ahead of).
+  // of 4 ms + stale_after) gains 16 ms a cycle. The base settles for stale_after (20 ms) of server
+  // time, taking the most promptly read cycle (cycle 5, read at 20 ms), and the lead over it passes
+  // stale_after at cycle 7, a time fault; before the bound it passed every cycle and the stop came
+  // late (0.218 s before a contact that replay at the true times stops 1.2 s ahead of).
   FakeEvaluator e;
   Recorder r;
   WatchdogService s(e, ServiceConfig{}, r, now);
@@ -205,12 +206,36 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLea
     s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", at);
   }
   EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
-  EXPECT_EQ(seq, 3);  // the fault came with cycle 2
-  EXPECT_EQ(s.counters().go, 1u);
+  EXPECT_EQ(seq, 8);  // the fault came with cycle 7
+  EXPECT_EQ(s.counters().go, 6u);
   const auto b = r.broadcast();
   ASSERT_GE(b.size(), 2u);
-  EXPECT_EQ(b[b.size() - 2], "STOP 0.04 time cycle 2: sensor time advanced 0.04 s in 0.008 s of "
-                             "server time since cycle 0 (more than --stale-after plus 0.1%)");
+  EXPECT_EQ(b[b.size() - 2], "STOP 0.14 time cycle 7: sensor time advanced 0.04 s in 0.008 s of "
+                             "server time since cycle 5 (more than --stale-after plus 0.1%)");
+}
+
+TEST_F(ServiceProtocol, AClientThatStallsAtTheStartAndCatchesUpIsNoTimeFault) {
+  // Proves a first cycle read late is not the base of the lead: a client that stalls 30 ms before
+  // its first state, then sends the seven that came due at once and goes on at 250 Hz, leads the
+  // server's clock by 28 ms from cycle 0 to cycle 7, but no cycle after the catch-up leads the
+  // promptly read ones; the base settles on those. The first version latched it at cycle 6.
+  FakeEvaluator e;
+  Recorder r;
+  WatchdogService s(e, ServiceConfig{}, r, now);
+  const auto start = now;
+  for (long k = 0; k < 200; ++k) {
+    // Due at 4 ms * k after the start of the schedule; sent at the later of that and 30 ms (the
+    // stall), read 0.5 ms after the catch-up burst began.
+    const auto due = start + k * 4ms;
+    const auto read = k == 0 ? start + 30ms : std::max(due, start + 30ms + 500us);
+    std::string t;
+    append_number(t, 0.004 * static_cast<double>(k));
+    s.on_line(kR1, "r1 " + std::to_string(k) + " " + t + " 0 0 0 0 0 0", read);
+    s.on_line(kR2, "r2 " + std::to_string(k) + " " + t + " 0 0 0 0 0 0", read);
+  }
+  EXPECT_EQ(s.counters().fault_count(Fault::time), 0u);
+  EXPECT_FALSE(s.stopped());
+  EXPECT_EQ(s.counters().go, 199u);
 }
 
 TEST_F(ServiceProtocol, ASensorClockThatDriftsWithinTheRateAllowedPassesAnHour) {

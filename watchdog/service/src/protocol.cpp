@@ -421,8 +421,9 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
     if (sensor_s > server_s + config_.stale_after_s) {
       detail = "cycle " + std::to_string(seq) + ": sensor time advanced " + as_seconds(sensor_s) +
                " in " + seconds(now - cycle_clock_read_) + " of server time";
-    } else if (session_sensor_s >
-               session_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
+    } else if (now > session_settled_at_ &&
+               session_sensor_s >
+                   session_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
       detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
                as_seconds(session_sensor_s) + " in " + seconds(now - session_clock_read_) +
                " of server time since cycle " + std::to_string(session_clock_seq_) +
@@ -486,10 +487,19 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   busy_until_ = started + evaluation;
   // This cycle is the base of the next one's time check, if it passed its own checks (a fault
   // below takes it away again).
-  if (anchor && !have_cycle_clock_) {  // the base of the lead over many cycles
-    session_clock_seq_ = seq;
-    session_clock_t_s_ = t_s;
-    session_clock_read_ = now;
+  if (anchor) {  // the base of the lead over many cycles
+    const bool first = !have_cycle_clock_;
+    // While the base settles, a cycle read more promptly for its sensor time than the base (its
+    // sensor time leads the base's by more than the server's time does) becomes the base.
+    const bool more_prompt =
+        now <= session_settled_at_ &&
+        t_s - session_clock_t_s_ > std::chrono::duration<double>(now - session_clock_read_).count();
+    if (first || more_prompt) {
+      if (first) session_settled_at_ = now + stale_after_;
+      session_clock_seq_ = seq;
+      session_clock_t_s_ = t_s;
+      session_clock_read_ = now;
+    }
   }
   have_cycle_clock_ = anchor;
   cycle_clock_t_s_ = t_s;

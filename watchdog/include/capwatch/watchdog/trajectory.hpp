@@ -33,6 +33,9 @@ inline constexpr std::size_t kMinTrajectorySamples = 2;
 /// checked: duration and period within limits::duration and limits::period, the count within
 /// limits::trajectory_samples (so at least two). Throws InputError at `where` naming the limit.
 std::size_t trajectory_sample_count(double duration_s, double period_s, const SourceRef& where);
+/// The time of the last of those samples, (count - 1) * period as the generator stamps it: it can
+/// round a hair past duration_s (0.7 s at 0.1 s: 0.7000000000000001).
+double trajectory_last_sample_s(double duration_s, double period_s, const SourceRef& where);
 
 /// An upper bound of the size of write_trajectory_csv's output: 25 bytes per number.
 double estimated_trajectory_csv_bytes(std::size_t samples, std::size_t num_joints);

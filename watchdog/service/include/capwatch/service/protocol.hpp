@@ -324,8 +324,11 @@ class WatchdogService {
   bool have_cycle_clock_ = false;
   double cycle_clock_t_s_ = 0.0;
   Clock::time_point cycle_clock_read_{};
-  // The first cycle since the cycle clock was last lost (a fault, a reset, the start): the base of
-  // the rule that bounds the sensor clock's lead over any number of cycles.
+  // The base of the rule that bounds the sensor clock's lead over any number of cycles: the
+  // cycle read most promptly for its sensor time among those of the first stale_after of server
+  // time since the cycle clock was last lost (a fault, a reset, the start), so that a first cycle
+  // read late (a client that stalled, then sent what was due at once) is not the base.
+  Clock::time_point session_settled_at_{};
   std::int64_t session_clock_seq_ = 0;
   double session_clock_t_s_ = 0.0;
   Clock::time_point session_clock_read_{};
