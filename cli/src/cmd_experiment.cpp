@@ -64,17 +64,31 @@ int cmd_experiment(const std::vector<std::string>& args, Io io) {
     if (parsed.help) return kExitOk;
     // \r-updated progress only on a terminal; the in-process callers (tests) pass other streams.
     const bool terminal = &io.err == &std::cerr && isatty(STDERR_FILENO) == 1;
+    // After the line, the process ends by the signal itself (its handler restored), so that the
+    // shell that sent it sees a death by SIGINT and stops a loop over shards; where the signal was
+    // ignored before the run (nohup), it returns the shell's code for it instead.
+    const auto end_by = [&](int sig) {
+      io.out.flush();
+      io.err.flush();
+      std::raise(sig);
+      return 128 + sig;
+    };
     try {
       const StopSignals signals;
       run_experiment(parsed.config, parsed.run, registry, {io.err, terminal, &g_cancel});
     } catch (const Interrupted&) {
-      const int sig = g_signal;
+      const int sig = g_signal == SIGTERM ? SIGTERM : SIGINT;
       io.err << (terminal ? "\n" : "") << "capwatch experiment: interrupted by "
              << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << "; nothing written, "
              << parsed.config.out_dir << " is as it was\n";
-      return 128 + (sig == SIGTERM ? SIGTERM : SIGINT);  // the shell's code for that signal
+      return end_by(sig);
     }
     io.out << "wrote " << parsed.config.out_dir << "/{tables.md,summary.json,timing.md,*.csv}\n";
+    if (const int sig = g_signal; sig != 0) {  // it came after the last item: the results stand
+      io.err << "capwatch experiment: interrupted by " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
+             << " after the results were written\n";
+      return end_by(sig);
+    }
     return kExitOk;
   });
 }

@@ -18,25 +18,26 @@ std::string_view trim(std::string_view text) {
   return text.substr(first, last - first + 1);
 }
 
+const char* number_problem(std::string_view text, double& out) {
+  const char* begin = text.data();
+  const char* end = begin + text.size();
+  if (begin != end && *begin == '+') {  // from_chars rejects a leading '+', people write it
+    ++begin;
+    // "+-2.9" is no number ("+" then from_chars' own sign).
+    if (begin != end && (*begin == '+' || *begin == '-')) return " is not a number";
+  }
+  const auto [ptr, ec] = std::from_chars(begin, end, out);
+  if (begin == end || ptr != end) return " is not a number";
+  if (ec == std::errc::result_out_of_range) return " is out of the range of a double";
+  return ec == std::errc{} ? "" : " is not a number";
+}
+
 double parse_double(std::string_view text, const SourceRef& where, bool allow_non_finite) {
   const std::string_view t = trim(text);
   if (t.empty()) throw InputError(where.source, where.line, where.field, "empty value");
   double value = 0.0;
-  const char* begin = t.data();
-  const char* end = t.data() + t.size();
-  if (*begin == '+') ++begin;  // from_chars rejects a leading '+', people write it
-  if (begin != end && (*begin == '+' || *begin == '-') && begin != t.data()) {
-    // "+-2.9" is no number ("+" then from_chars' own sign).
-    throw InputError(where.source, where.line, where.field, quoted_excerpt(t) + " is not a number");
-  }
-  const auto [ptr, ec] = std::from_chars(begin, end, value);
-  if (ec == std::errc::result_out_of_range) {
-    throw InputError(where.source, where.line, where.field,
-                     quoted_excerpt(t) + " is out of the range of a double");
-  }
-  if (ec != std::errc{} || ptr != end) {
-    throw InputError(where.source, where.line, where.field,
-                     quoted_excerpt(t) + " is not a number");
+  if (const char* why = number_problem(t, value); *why != '\0') {
+    throw InputError(where.source, where.line, where.field, quoted_excerpt(t) + why);
   }
   if (!allow_non_finite && !std::isfinite(value)) {
     throw InputError(where.source, where.line, where.field,

@@ -717,9 +717,9 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
   // truth substep and once per replayed combination.
   const std::size_t per_row = c.backends.size() + (c.metric_accuracy ? 1 : 0);
   const std::size_t combos =
-      c.metric_watchdog
-          ? c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size()
-          : 0;
+      c.metric_watchdog ? c.axes.watchdog_settings() * c.watchdog_backends.size() *
+                              c.criteria.size() * c.skip_policies.size()
+                        : 0;
   const auto weight = [&](const Task& t) -> std::size_t {
     switch (t.sweep) {
       case Sweep::pairs:
@@ -730,9 +730,12 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
       case Sweep::trajectory: {
         const TrajectoryItem item = trajectory_item(c, t.index);
         const double cycles = c.duration_s / c.axes.period_s[item.period];
+        // The ground truth (and its braking paths) on the judged pairs, the replays and the
+        // condition numbers on the watched ones.
+        const CellSetup& s = setups[item.cell];
         const std::size_t per_cycle =
-            setups[item.cell].pairs.size() *
-            (static_cast<std::size_t>(c.ground_truth_substeps) + combos + 1);
+            s.judged_pairs.size() * static_cast<std::size_t>(c.ground_truth_substeps) +
+            s.pairs.size() * (combos + 1);
         return static_cast<std::size_t>(std::max(1.0, cycles)) * std::max<std::size_t>(1, per_cycle);
       }
     }
@@ -773,7 +776,7 @@ void write_config(const fs::path& dir, const ExperimentConfig& c, const Registry
     if (!s.cell) continue;
     header += "\n# cell " + s.label + " read:";
     for (const kin::CellInput& input : s.cell->input_files()) {
-      header += "\n#   " + input.name + ": " + fingerprint(read_text_file(input.path));
+      header += "\n#   " + input.name + ": " + input.fingerprint;
     }
   }
   write_file(dir / "config.ini", header + "\n" + c.resolved_text);

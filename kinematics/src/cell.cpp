@@ -4,6 +4,7 @@
 #include "capwatch/core/capsule_buffer.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/io/files.hpp"
 #include "capwatch/core/io/ini.hpp"
 #include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/sin_cos.hpp"
@@ -288,11 +289,14 @@ Cell Cell::load(const std::string& path) {
   const IniFile file = IniFile::read(path);
   file.require_sections_in({"robot"});
   std::vector<CellRobot> robots;
-  std::vector<CellInput> inputs{{std::filesystem::path(path).filename().string(), path}};
+  // Each file's contents as the cell is read, not later: a run that takes hours names the files
+  // it was computed from even when they are edited meanwhile.
+  std::vector<CellInput> inputs{{std::filesystem::path(path).filename().string(), path,
+                                 fingerprint(read_text_file(path))}};
   const auto read_from = [&inputs](const std::string& name, const std::string& file_path) {
     const bool listed = std::any_of(inputs.begin(), inputs.end(),
                                     [&](const CellInput& i) { return i.name == name; });
-    if (!listed) inputs.push_back({name, file_path});
+    if (!listed) inputs.push_back({name, file_path, fingerprint(read_text_file(file_path))});
   };
   for (const IniSection& section : file.sections()) {
     if (robots.size() == kMaxCellRobots) {

@@ -4,6 +4,7 @@
 #include "urdf_chain.hpp"
 
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/parse.hpp"
 #include "capwatch/core/io/files.hpp"
 
 #include <console_bridge/console.h>
@@ -293,14 +294,10 @@ class UrdfTextFacts : public XmlTagObserver {
   static constexpr std::array<std::string_view, 9> kJointChildren{
       "origin", "parent", "child", "axis", "limit", "mimic", "calibration", "dynamics",
       "safety_controller"};
-  // A number as a URDF writes one: optional blanks, then what from_chars reads, finite.
+  // A number as a URDF writes one: optional blanks around the one number syntax, finite.
   static bool finite_number(std::string_view text) {
-    while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
-    while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
-    if (!text.empty() && text.front() == '+') text.remove_prefix(1);
     double v = 0.0;
-    const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-    return !text.empty() && ec == std::errc{} && ptr == text.data() + text.size() && std::isfinite(v);
+    return *number_problem(trim(text), v) == '\0' && std::isfinite(v);
   }
 
   std::vector<std::string> stack_;

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Experiment.AnInterruptedRunLeavesNothingBehind: starts a long `capwatch experiment`, waits until
 its temporary folder exists (the run is under way), sends SIGINT (then, in a second run, SIGTERM)
-and checks what an interrupted run promises: exit 128 + the signal's number (130, 143), one
-stderr line naming the signal, and no output folder, no `<out>.tmp-<pid>` and no
-`<out>.capwatch-lock` left behind. Before, the default action killed the process and left both.
+and checks what an interrupted run promises: one stderr line naming the signal, then death by that
+signal (a shell's 130, 143: a loop over shards stops), and no output folder, no `<out>.tmp-<pid>`
+and no `<out>.capwatch-lock` left behind. Before, the default action killed the process and left
+both.
 
 usage: test_interrupt.py CAPWATCH_BINARY SOURCE_DIR
 """
@@ -56,8 +57,10 @@ names = watchdog
         print(f"{sig.name}: the run did not stop within 60 s")
         return False
     ok = True
-    if p.returncode != 128 + sig.value:
-        print(f"{sig.name}: exit {p.returncode}, expected {128 + sig.value}; stderr: {err}")
+    # Death by the signal itself (a shell reports 128 + its number), so that a shell loop over
+    # shards stops too.
+    if p.returncode != -sig.value:
+        print(f"{sig.name}: returncode {p.returncode}, expected {-sig.value} (killed by it); stderr: {err}")
         ok = False
     lines = [l for l in err.splitlines() if "interrupted" in l]
     expected = f"capwatch experiment: interrupted by {sig.name}; nothing written, {out} is as it was"

@@ -550,6 +550,32 @@ TEST(Frames, RotationWithZAlongIsOrthonormalForEveryDirection) {
   }
 }
 
+TEST(Parse, OneNumberSyntaxForFilesTheServiceAndTheUrdfScan) {
+  // Proves number_problem, which parse_double, the service's state lines and the URDF limit scan
+  // share, gives one answer and one wording for each text: they had three parsers, and "1e999x"
+  // was "out of range" in files but "not a number" in the service.
+  const struct {
+    const char* text;
+    const char* why;
+  } cases[] = {{"1.5", ""},   {"+2e-3", ""},  {"nan", ""},  {"-inf", ""},
+               {"1e400", " is out of the range of a double"}, {"-1e-400", " is out of the range of a double"},
+               {"1e999x", " is not a number"}, {"+-1", " is not a number"}, {"++1", " is not a number"},
+               {"", " is not a number"},      {" 1", " is not a number"}, {"0x10", " is not a number"}};
+  for (const auto& c : cases) {
+    double v = 0.0;
+    EXPECT_STREQ(number_problem(c.text, v), c.why) << c.text;
+    const std::string why = c.why;
+    if (!why.empty() && std::string(c.text) != "" && std::string(c.text) != " 1") {
+      try {
+        parse_double(c.text, {"f.csv", 3, "x"});
+        ADD_FAILURE() << c.text;
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
 TEST(Parse, DoubleIsStrict) {
   const SourceRef w{"f.csv", 3, "ax0"};
   EXPECT_DOUBLE_EQ(parse_double(" 1.5 ", w), 1.5);

@@ -1,5 +1,7 @@
 #include "capwatch/service/protocol.hpp"
 
+#include "capwatch/core/parse.hpp"
+
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -50,22 +52,6 @@ std::size_t count_fields(std::string_view line) {
     }
   }
   return n;
-}
-
-// The whole field as a double; nan and inf parse (they are data that must stop, not syntax errors).
-// Empty when it parses, else why not, in the words of the files' reader (parse_double).
-const char* number_problem(std::string_view field, double& out) {
-  const char* begin = field.data();
-  const char* end = begin + field.size();
-  if (begin != end && *begin == '+') {
-    ++begin;
-    if (begin != end && (*begin == '+' || *begin == '-')) return " is not a number";  // one sign
-  }
-  const auto [ptr, ec] = std::from_chars(begin, end, out);
-  if (begin != end && ec == std::errc::result_out_of_range && ptr == end) {
-    return " is out of the range of a double";
-  }
-  return begin != end && ec == std::errc{} && ptr == end ? "" : " is not a number";
 }
 
 bool parse_sequence(std::string_view field, std::int64_t& out) {
@@ -228,6 +214,7 @@ WatchdogService::parse_state(const Connection& conn, std::string_view line) {
                                            " is not a non-negative integer"};
   }
   const std::string_view t_field = fields.next();
+  // nan and inf parse: they are data that must stop, not syntax errors.
   if (const char* why = number_problem(t_field, state.t_s); *why != '\0') {
     return LineFault{Fault::malformed, r.limits.name + ": time " + quoted_excerpt(t_field) + why};
   }

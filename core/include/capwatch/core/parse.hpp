@@ -15,7 +15,13 @@ struct SourceRef {
   std::string field;   ///< column or key name
 };
 
-/// Parses the whole of `text` (surrounding blanks allowed) as a double. "nan", "inf" and anything
+/// The one number syntax, without exceptions (the service's hot path, the URDF scan): the whole of
+/// `text` (no blanks) as a double, one optional '+', nan and inf included. Returns "" when it
+/// parses, else why not, as the rest of a message: " is not a number", " is out of the range of a
+/// double" (a number whose magnitude a double cannot hold, 1e400 or 1e-400).
+const char* number_problem(std::string_view text, double& out);
+
+/// Parses the whole of `text` (surrounding blanks allowed) as a double (number_problem's syntax). "nan", "inf" and anything
 /// with trailing characters are rejected unless allow_non_finite is set.
 double parse_double(std::string_view text, const SourceRef& where, bool allow_non_finite = false);
 

@@ -32,6 +32,7 @@ struct CellRobot {
 struct CellInput {
   std::string name;
   std::string path;
+  std::string fingerprint;  ///< of its contents when load() read it (core/io/files.hpp)
 };
 
 class Cell;
