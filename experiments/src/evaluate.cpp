@@ -62,21 +62,19 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
   const std::vector<PairIndex> judged = kinematics::judged_pairs(cell, pairs);
   auto one = [&](int&, std::size_t i) {
     const Trajectory t = generate_cell_trajectory(cell, candidates, settings.motion, settings.seed + i);
-    const auto contact = first_contact_time(cell, judged, t, settings.replay.ground_truth_substeps);
-    std::optional<BrakingGroundTruth> braking;
-    if (settings.replay.braking_deceleration_per_s) {
-      braking.emplace(cell, judged, t,
-                      BrakingModel{settings.replay.watchdog.response_time_s,
-                                   *settings.replay.braking_deceleration_per_s},
-                      settings.replay.ground_truth_substeps);
-    }
+    const ReplayOptions& ro = settings.replay;
+    TrajectoryTruth truth(cell, judged, t, ro.ground_truth_substeps,
+                          ro.braking_deceleration_per_s
+                              ? std::optional<BrakingModel>(BrakingModel{
+                                    ro.watchdog.response_time_s, *ro.braking_deceleration_per_s})
+                              : std::nullopt);
     for (std::size_t c = 0; c < e.combos.size(); ++c) {
       e.rows[i][c] = replay(cell, pairs, t, combo_options(settings, e.combos[c]), registry,
-                            std::optional<std::optional<double>>(contact),
-                            braking ? &*braking : nullptr)
+                            std::optional<std::optional<double>>(truth.first_contact_t_s),
+                            truth.braking ? &*truth.braking : nullptr)
                          .summary;
     }
-    if (on_trajectory) on_trajectory(i, t, contact);
+    if (on_trajectory) on_trajectory(i, t, truth.first_contact_t_s);
   };
   parallel_for(settings.trajectories, settings.threads, make_state, one,
                [&] { progress(++done); });

@@ -413,11 +413,9 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
     }
   }
   if (!c.metric_watchdog) return;
-  const std::optional<double> contact =
-      first_contact_time(cell, setup.judged_pairs, traj, c.ground_truth_substeps);
-  BrakingGroundTruth braking(cell, setup.judged_pairs, traj,
-                             BrakingModel{c.response_time_s, c.braking_deceleration_per_s},
-                             c.ground_truth_substeps);
+  TrajectoryTruth truth(cell, setup.judged_pairs, traj, c.ground_truth_substeps,
+                        BrakingModel{c.response_time_s, c.braking_deceleration_per_s});
+  const std::optional<double>& contact = truth.first_contact_t_s;
   const std::size_t combos = c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
   std::uint64_t row = task_index * c.axes.watchdog_settings() * combos;
   auto opt = [](const std::optional<double>& v) { return v ? format_double(*v) : std::string("nan"); };
@@ -437,7 +435,8 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
             o.ground_truth_substeps = c.ground_truth_substeps;
             o.braking_deceleration_per_s = c.braking_deceleration_per_s;
             const ReplaySummary s = replay(cell, setup.pairs, traj, o, registry,
-                                           std::optional<std::optional<double>>(contact), &braking)
+                                           std::optional<std::optional<double>>(contact),
+                                           &*truth.braking)
                                         .summary;
             out.watchdog_rows +=
                 std::to_string(row++) + "," + std::to_string(index) + "," + backend + "," +

@@ -454,4 +454,11 @@ std::optional<double> first_contact_time(const kinematics::Cell& cell,
   return flush();
 }
 
+TrajectoryTruth::TrajectoryTruth(const kinematics::Cell& cell, const std::vector<PairIndex>& judged,
+                                 const Trajectory& trajectory, int substeps,
+                                 const std::optional<BrakingModel>& braking_model)
+    : first_contact_t_s(first_contact_time(cell, judged, trajectory, substeps)) {
+  if (braking_model) braking.emplace(cell, judged, trajectory, *braking_model, substeps);
+}
+
 }  // namespace capwatch

@@ -95,25 +95,23 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
     result.summary.unjudged_sample =
         unjudged->detail + " at t=" + format_double(ts[unjudged->index]);
   }
-  // The ground truth judges every pair that can touch, watched or not (judged_pairs).
-  std::optional<std::vector<PairIndex>> judged;
-  const auto judged_by_truth = [&]() -> const std::vector<PairIndex>& {
-    if (!judged) judged = kinematics::judged_pairs(cell, pairs);
-    return *judged;
-  };
+  // The ground truth judges every pair that can touch, watched or not (TrajectoryTruth), made
+  // here for what the caller did not give.
+  const std::optional<BrakingModel> model =
+      options.braking_deceleration_per_s
+          ? std::optional<BrakingModel>(
+                BrakingModel{options.watchdog.response_time_s, *options.braking_deceleration_per_s})
+          : std::nullopt;
+  std::optional<TrajectoryTruth> own;
+  if (!first_contact_t_s || (model && !braking)) {
+    own.emplace(cell, kinematics::judged_pairs(cell, pairs), trajectory, options.ground_truth_substeps,
+                braking ? std::nullopt : model);
+  }
   result.summary.first_contact_t_s =
-      first_contact_t_s
-          ? *first_contact_t_s
-          : first_contact_time(cell, judged_by_truth(), trajectory, options.ground_truth_substeps);
+      first_contact_t_s ? *first_contact_t_s : own->first_contact_t_s;
   judge(result.cycles, ts.empty() ? 0.0 : ts.front(), options, result.summary);
-  if (options.braking_deceleration_per_s) {
-    std::optional<BrakingGroundTruth> own;
-    if (!braking) {
-      own.emplace(cell, judged_by_truth(), trajectory,
-                  BrakingModel{options.watchdog.response_time_s, *options.braking_deceleration_per_s},
-                  options.ground_truth_substeps);
-      braking = &*own;
-    }
+  if (model) {
+    if (!braking) braking = &*own->braking;
     ReplaySummary& s = result.summary;
     const double t_r = options.watchdog.response_time_s;
     // The path from the stop to rest follows the trajectory to the first stop + t_r and takes its

@@ -76,4 +76,17 @@ class BrakingGroundTruth {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The ground truth of one trajectory for the replays of its watchdogs, made in one place: the first
+/// contact among `judged` (kinematics::judged_pairs of the watched pairs: every pair that can
+/// touch) and, with a braking model, the braking paths on the same pairs, memoised across the
+/// replays (which must share the model's t_r). `judged` is computed once per cell by the caller.
+struct TrajectoryTruth {
+  TrajectoryTruth(const kinematics::Cell& cell, const std::vector<PairIndex>& judged,
+                  const Trajectory& trajectory, int substeps,
+                  const std::optional<BrakingModel>& braking_model);
+
+  std::optional<double> first_contact_t_s;
+  std::optional<BrakingGroundTruth> braking;
+};
+
 }  // namespace capwatch
