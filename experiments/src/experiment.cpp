@@ -416,8 +416,7 @@ void run_trajectory(const ExperimentConfig& c, std::span<const CellSetup> setups
   TrajectoryTruth truth(cell, setup.judged_pairs, traj, c.ground_truth_substeps,
                         BrakingModel{c.response_time_s, c.braking_deceleration_per_s});
   const std::optional<double>& contact = truth.first_contact_t_s;
-  const std::size_t combos = c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
-  std::uint64_t row = task_index * c.axes.watchdog_settings() * combos;
+  std::uint64_t row = task_index * watchdog_rows_per_trajectory(c);
   auto opt = [](const std::optional<double>& v) { return v ? format_double(*v) : std::string("nan"); };
   for (const double kappa_max : c.axes.kappa_max) {
     for (const double safety_m : c.axes.safety_m) {
@@ -466,7 +465,7 @@ struct LatencyLayout {
   std::uint64_t per_series = 0;
   std::uint64_t series_per_group = 0;
   const RunSettings& run;
-  bool in_shard(std::size_t k) const { return k % run.shard_count == run.shard_index; }
+  bool in_shard(std::size_t k) const { return capwatch::in_shard(k, run.shard_index, run.shard_count); }
 };
 
 using PairGroup = std::pair<std::string, std::vector<CapsulePair>>;
@@ -608,7 +607,7 @@ std::string hostname() {
 
 std::vector<Task> shard_tasks(const ExperimentConfig& c, const RunSettings& run,
                               const CellSetup& setup) {
-  auto in_shard = [&](std::size_t k) { return k % run.shard_count == run.shard_index; };
+  auto in_shard = [&](std::size_t k) { return capwatch::in_shard(k, run.shard_index, run.shard_count); };
   std::vector<Task> tasks;
   // Trajectories first: they are the longest items, and a pool balances best when they start early.
   for (std::size_t k = 0; k < c.trajectories * c.axes.trajectory_sets(); ++k) {
@@ -651,13 +650,13 @@ struct SweepRows {
   std::vector<TrajectoryOutput> traj_out;
 };
 
-// Every candidate pair of the cell in configuration qv.
-void cell_rows(const CellSetup& setup, Worker& w, const char* sweep, std::uint64_t offset,
-               std::size_t item, std::span<const double> qv, std::string& out) {
+// Every candidate pair of the cell in configuration qv, under the ids of distance_row_id.
+void cell_rows(const ExperimentConfig& c, const CellSetup& setup, Worker& w, const char* sweep,
+               bool grid, std::size_t item, std::span<const double> qv, std::string& out) {
   const std::size_t np = setup.pairs.size();
   w.cell->capsules_W(qv, w.fk_state, w.capsules);
   for (std::size_t p = 0; p < np; ++p) {
-    distance_row(out, offset + item * np + p, sweep, setup.pair_names[p], item, p,
+    distance_row(out, distance_row_id(c, grid, item, p, np), sweep, setup.pair_names[p], item, p,
                  w.capsules[setup.pairs[p].a], w.capsules[setup.pairs[p].b], w);
   }
 }
@@ -665,8 +664,6 @@ void cell_rows(const CellSetup& setup, Worker& w, const char* sweep, std::uint64
 void run_task(const ExperimentConfig& c, std::span<const CellSetup> setups,
               const Registry& registry, Worker& w, const Task& t, SweepRows& out) {
   const CellSetup& setup = setups.front();
-  const std::uint64_t config_offset = c.pair_sets.size() * c.pairs_per_set;
-  const std::uint64_t grid_offset = config_offset + c.configurations * setup.pairs.size();
   switch (t.sweep) {
     case Sweep::pairs: {
       const std::size_t set = t.index / c.pairs_per_set, i = t.index % c.pairs_per_set;
@@ -678,7 +675,7 @@ void run_task(const ExperimentConfig& c, std::span<const CellSetup> setups,
       std::vector<double> qc(w.cell->num_joints());
       Rng rng(derive_seed(c.seed, kConfigurations, t.index));
       random_configuration(*w.cell, rng, qc);
-      cell_rows(setup, w, "configurations", config_offset, t.index, qc, out.config_rows[t.index]);
+      cell_rows(c, setup, w, "configurations", false, t.index, qc, out.config_rows[t.index]);
       break;
     }
     case Sweep::grid: {
@@ -690,7 +687,7 @@ void run_task(const ExperimentConfig& c, std::span<const CellSetup> setups,
         const double lo = kin::sampling_lower(w.cell->lower_limits()[j]), hi = kin::sampling_upper(w.cell->upper_limits()[j]);
         qg[j] = lo + (hi - lo) * static_cast<double>(step) / static_cast<double>(c.grid_steps - 1);
       }
-      cell_rows(setup, w, "grid", grid_offset, t.index, qg, out.grid_rows[t.index]);
+      cell_rows(c, setup, w, "grid", true, t.index, qg, out.grid_rows[t.index]);
       break;
     }
     case Sweep::trajectory:
@@ -715,10 +712,7 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
   // per watched pair of a cell row; per trajectory, every cycle's watched pairs once per ground
   // truth substep and once per replayed combination.
   const std::size_t per_row = c.backends.size() + (c.metric_accuracy ? 1 : 0);
-  const std::size_t combos =
-      c.metric_watchdog ? c.axes.watchdog_settings() * c.watchdog_backends.size() *
-                              c.criteria.size() * c.skip_policies.size()
-                        : 0;
+  const std::size_t combos = c.metric_watchdog ? watchdog_rows_per_trajectory(c) : 0;
   const auto weight = [&](const Task& t) -> std::size_t {
     switch (t.sweep) {
       case Sweep::pairs:
@@ -810,6 +804,18 @@ void write_sweep_files(const fs::path& dir, const ExperimentConfig& c, const Cel
 }
 
 }  // namespace
+
+std::uint64_t distance_row_id(const ExperimentConfig& c, bool grid, std::uint64_t item,
+                              std::uint64_t pair, std::uint64_t pairs) {
+  const std::uint64_t offset =
+      c.pair_sets.size() * c.pairs_per_set + (grid ? c.configurations * pairs : 0);
+  return offset + item * pairs + pair;
+}
+
+std::uint64_t watchdog_rows_per_trajectory(const ExperimentConfig& c) {
+  return c.axes.watchdog_settings() * c.watchdog_backends.size() * c.criteria.size() *
+         c.skip_policies.size();
+}
 
 const std::vector<std::string>& experiment_file_names() {
   static const std::vector<std::string> names{

@@ -707,7 +707,7 @@ void expect_axis(const Csv& t, std::size_t r, std::size_t col, const std::vector
 
 void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t shards,
                       const fs::path& dir, RowTotals& totals) {
-  const auto in_shard = [&](std::uint64_t task) { return task % shards == shard; };
+  const auto in_this_shard = [&](std::uint64_t task) { return in_shard(task, shard, shards); };
   const std::uint64_t pair_items = c.pair_sets.size() * c.pairs_per_set;
   std::vector<std::string> cells;
   for (const auto& f : c.axes.cell_files) cells.push_back(fs::path(f).stem().string());
@@ -732,7 +732,7 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
     const std::uint64_t pair = count_in(d, r, d_pair);
     if (sweep == "pairs") {
       if (id >= pair_items) bad_row(d, r, d_row, "is not a row of the pair sets (" + std::to_string(pair_items) + " rows)");
-      if (!in_shard(id)) bad_row(d, r, d_row, "is not a row of shard " + std::to_string(shard) + "/" + std::to_string(shards));
+      if (!in_this_shard(id)) bad_row(d, r, d_row, "is not a row of shard " + std::to_string(shard) + "/" + std::to_string(shards));
       if (item != id % c.pairs_per_set) bad_row(d, r, d_item, "is not the item of row " + std::to_string(id));
       if (pair != 0) bad_row(d, r, d_pair, "is not 0 (a pair set's row is one pair)");
       expect_one_of(d, r, d_group, {c.pair_sets[id / c.pairs_per_set]});
@@ -740,15 +740,14 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
     } else {
       const bool config = sweep == "configurations";
       const std::uint64_t items = config ? c.configurations : grid_points;
-      if (item >= items || !in_shard(item)) {
+      if (item >= items || !in_this_shard(item)) {
         bad_row(d, r, d_item, "is not an item of the " + sweep + " sweep in shard " +
                                   std::to_string(shard) + "/" + std::to_string(shards));
       }
       if (pair >= pairs) {
         bad_row(d, r, d_pair, "is not a pair of the sweeps (" + std::to_string(pairs) + " pairs)");
       }
-      const std::uint64_t offset = pair_items + (config ? 0 : c.configurations * pairs);
-      if (id != offset + item * pairs + pair) {
+      if (id != distance_row_id(c, !config, item, pair, pairs)) {
         bad_row(d, r, d_row, "is not the row of " + sweep + " item " + std::to_string(item) +
                                  ", pair " + std::to_string(pair));
       }
@@ -789,11 +788,10 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
                       w_contact = w.column("first_contact_t_s"), w_cell = w.column("cell"),
                       w_period = w.column("period_s"), w_bias = w.column("shared_bias"),
                       w_kappa = w.column("kappa_max"), w_safety = w.column("safety_m");
-    const std::uint64_t per_task = c.axes.watchdog_settings() * c.watchdog_backends.size() *
-                                   c.criteria.size() * c.skip_policies.size();
+    const std::uint64_t per_task = watchdog_rows_per_trajectory(c);
     for (std::size_t r = 0; r < w.rows.size(); ++r) {
       const std::uint64_t task = count_in(w, r, w_row) / std::max<std::uint64_t>(1, per_task);
-      if (task >= c.trajectories * c.axes.trajectory_sets() || !in_shard(task)) {
+      if (task >= c.trajectories * c.axes.trajectory_sets() || !in_this_shard(task)) {
         bad_row(w, r, w_row, "is not a row of a trajectory of shard " + std::to_string(shard) + "/" +
                                  std::to_string(shards));
       }
@@ -889,8 +887,8 @@ void check_row_totals(const ExperimentConfig& c, const RowTotals& totals, const 
     }
   }
   if (c.metric_watchdog) {
-    const std::uint64_t expected = c.trajectories * c.axes.trajectory_sets() * c.axes.watchdog_settings() *
-                                   c.watchdog_backends.size() * c.criteria.size() * c.skip_policies.size();
+    const std::uint64_t expected =
+        c.trajectories * c.axes.trajectory_sets() * watchdog_rows_per_trajectory(c);
     if (totals.watchdog_rows != expected) {
       fail("watchdog.csv", std::to_string(totals.watchdog_rows) + " rows, the config gives " +
                                std::to_string(expected));

@@ -31,6 +31,19 @@ struct ExperimentIo {
 void run_experiment(const ExperimentConfig& config, const RunSettings& run,
                     const Registry& registry, ExperimentIo io);
 
+/// The one rule of --shard i/N: item k of a sweep (a trajectory task, a pair-set row, a
+/// configuration, a grid point, a latency sample) runs in shard k % N.
+inline bool in_shard(std::uint64_t k, std::size_t shard, std::size_t shards) {
+  return k % shards == shard;
+}
+
+/// The row ids of distances.csv and watchdog.csv, which merge orders by and checks: the pair sets'
+/// rows first ([0, sets x count)), then configuration q's pair p, then grid point g's pair p, each
+/// item with `pairs` rows; a trajectory task's watchdog rows one block after another.
+std::uint64_t distance_row_id(const ExperimentConfig& config, bool grid, std::uint64_t item,
+                              std::uint64_t pair, std::uint64_t pairs);
+std::uint64_t watchdog_rows_per_trajectory(const ExperimentConfig& config);
+
 /// Every file a results folder of an experiment (a run, a shard or a merge) can hold besides its
 /// manifest: what OutputFolder judges a folder without a manifest by before the run, so that
 /// someone else's folder is refused before any work, not at the commit after it.
