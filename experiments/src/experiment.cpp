@@ -228,10 +228,8 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
     throw InputError(source, where->second.line, e.field(),
                      what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
   }
-  double points = 1.0;
-  for (std::size_t i = 0; i < s.grid_joints.size(); ++i) points *= static_cast<double>(c.grid_steps);
-  // grid.steps ^ joints is within limits::grid_points (checked with the config).
-  s.grid_points = static_cast<std::size_t>(points);
+  // Within limits::grid_points (checked with the config).
+  s.grid_points = static_cast<std::size_t>(c.grid_points());
 }
 
 CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const std::string& file,

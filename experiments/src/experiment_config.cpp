@@ -437,8 +437,7 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
   c.configurations = r.count("configurations.count", limits::sweep_count);
   c.grid_joints = r.list("grid.joints", nullptr);
   c.grid_steps = r.count("grid.steps", limits::grid_steps);
-  const double points = std::pow(static_cast<double>(c.grid_steps),
-                                 static_cast<double>(c.grid_joints.size()));
+  const double points = c.grid_points();
   if (points > limits::grid_points.max) {
     r.fail("grid.steps", std::to_string(c.grid_steps) + " steps over " +
                              std::to_string(c.grid_joints.size()) + " joints give " +
@@ -635,10 +634,7 @@ double estimated_output_bytes(const ExperimentConfig& c, std::size_t num_pairs) 
   // Generous bytes per row: the fixed columns, then three per backend.
   const double distance_row = 160.0 + 48.0 * static_cast<double>(c.backends.size());
   const double pairs = static_cast<double>(num_pairs);
-  double grid_points = c.grid_joints.empty() ? 0.0 : 1.0;
-  for (std::size_t i = 0; i < c.grid_joints.size(); ++i) {
-    grid_points *= static_cast<double>(c.grid_steps);
-  }
+  const double grid_points = c.grid_points();
   const double distance_rows = static_cast<double>(c.pair_sets.size() * c.pairs_per_set) +
                                (static_cast<double>(c.configurations) + grid_points) * pairs;
   const double shortest_period =

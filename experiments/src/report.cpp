@@ -713,10 +713,7 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
   for (const auto& f : c.axes.cell_files) cells.push_back(fs::path(f).stem().string());
 
   const std::uint64_t pairs = sweep_pair_count(c, read_csv(dir / "pair_counts.csv"));
-  const std::uint64_t grid_points =
-      c.grid_joints.empty() ? 0
-                            : static_cast<std::uint64_t>(std::pow(static_cast<double>(c.grid_steps),
-                                                                  static_cast<double>(c.grid_joints.size())));
+  const auto grid_points = static_cast<std::uint64_t>(c.grid_points());
   const double last_t = last_sample_s(c);
   totals.pairs = pairs;
   totals.grid_points = grid_points;

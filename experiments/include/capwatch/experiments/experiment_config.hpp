@@ -5,6 +5,7 @@
 
 #include "capwatch/core/parse.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <iosfwd>
 #include <map>
@@ -63,6 +64,13 @@ struct ExperimentConfig {
 
   std::vector<std::string> grid_joints;  ///< "<robot>.q<k>" names
   std::size_t grid_steps = 0;
+  /// The grid sweep's points: grid_steps ^ (number of grid joints), 0 without grid joints. A
+  /// double, so that the limit check sees a count too large for an integer.
+  double grid_points() const {
+    return grid_joints.empty() ? 0.0
+                               : std::pow(static_cast<double>(grid_steps),
+                                          static_cast<double>(grid_joints.size()));
+  }
   std::vector<double> grid_base_rad;     ///< empty: mid-range of every joint
 
   std::size_t trajectories = 0;
