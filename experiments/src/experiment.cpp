@@ -218,16 +218,8 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
   // A bad value is named at the key's own line (or its flag), with the joint it is for.
   const auto where = c.origin.find("grid.base");
   const bool at_line = where != c.origin.end() && where->second.line > 0;
-  const std::string source = at_line ? where->second.source : c.config_path;
-  try {
-    cell.check_joint_values(s.grid_base, true, source, "grid.base");
-  } catch (const InputError& e) {
-    if (!at_line) throw;
-    const std::string prefix = e.source() + ": " + e.field() + ": ";
-    const std::string what = e.what();
-    throw InputError(source, where->second.line, e.field(),
-                     what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
-  }
+  cell.check_joint_values(s.grid_base, true, at_line ? where->second.source : c.config_path,
+                          "grid.base", at_line ? where->second.line : 0);
   // Within limits::grid_points (checked with the config).
   s.grid_points = static_cast<std::size_t>(c.grid_points());
 }

@@ -378,9 +378,10 @@ bool Cell::adjacent(std::uint32_t a, std::uint32_t b) const {
 }
 
 void Cell::check_joint_values(std::span<const double> q, bool enforce_limits,
-                              const std::string& source, const std::string& field) const {
+                              const std::string& source, const std::string& field,
+                              long line) const {
   if (q.size() != num_joints_) {
-    throw InputError(source, 0, field,
+    throw InputError(source, line, field,
                      "expected " + std::to_string(num_joints_) + " joint values for the cell, got " +
                          std::to_string(q.size()));
   }
@@ -390,7 +391,8 @@ void Cell::check_joint_values(std::span<const double> q, bool enforce_limits,
       const std::size_t cell_index = robot.first_joint + i;
       check_joint_value(joints[i], q[cell_index], enforce_limits, source,
                         field + "[" + std::to_string(cell_index) + "] (" + robot.name + "." +
-                            joints[i].name + ")");
+                            joints[i].name + ")",
+                        line);
     }
   }
 }

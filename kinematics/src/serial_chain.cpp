@@ -128,14 +128,14 @@ void SerialChain::check_joint_values(std::span<const double> q, bool enforce_lim
 }
 
 void check_joint_value(const Joint& j, double q, bool enforce_limits, const std::string& source,
-                       const std::string& field) {
-  if (!std::isfinite(q)) throw InputError(source, 0, field, "joint value is not finite");
+                       const std::string& field, long line) {
+  if (!std::isfinite(q)) throw InputError(source, line, field, "joint value is not finite");
   if (enforce_limits && (q < j.lower || q > j.upper)) {
     std::ostringstream msg;
     msg.precision(17);
     msg << q << " is outside the joint limits [" << j.lower << ", " << j.upper << "]"
         << (j.type == JointType::prismatic ? " m" : " rad");
-    throw InputError(source, 0, field, msg.str());
+    throw InputError(source, line, field, msg.str());
   }
 }
 

@@ -101,10 +101,10 @@ class Cell {
   const std::vector<double>& upper_limits() const { return upper_; }
   const std::vector<double>& velocity_limits() const { return velocity_; }
 
-  /// Throws InputError (field "<field>[i] (<robot>.<joint>)") for a wrong count, a non-finite value
-  /// or, when enforce_limits, a value outside the joint limits.
+  /// Throws InputError (at `line` of source, 0: none; field "<field>[i] (<robot>.<joint>)") for a
+  /// wrong count, a non-finite value or, when enforce_limits, a value outside the joint limits.
   void check_joint_values(std::span<const double> q, bool enforce_limits, const std::string& source,
-                          const std::string& field) const;
+                          const std::string& field, long line = 0) const;
 
   /// Robot names and joint counts in cell order (the columns of a trajectory file).
   std::vector<std::string> robot_names() const;

@@ -106,9 +106,10 @@ class SerialChain {
   std::vector<Step> steps_;
 };
 
-/// Throws InputError(source, field) when q is not finite or, when enforce_limits, outside j's limits.
+/// Throws InputError(source, line, field) when q is not finite or, when enforce_limits, outside
+/// j's limits (line 0: none).
 void check_joint_value(const Joint& j, double q, bool enforce_limits, const std::string& source,
-                       const std::string& field);
+                       const std::string& field, long line = 0);
 
 /// Rotation from roll-pitch-yaw about fixed x, y, z (URDF's convention): R = Rz(yaw) Ry(pitch) Rx(roll).
 Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy_rad);
