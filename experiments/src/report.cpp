@@ -705,8 +705,9 @@ void expect_axis(const Csv& t, std::size_t r, std::size_t col, const std::vector
   expect_one_of(t, r, col, allowed);
 }
 
+// `d` and `w` are the shard's distances.csv and watchdog.csv, read once for every check of them.
 void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t shards,
-                      const fs::path& dir, RowTotals& totals) {
+                      const fs::path& dir, const Csv& d, const Csv& w, RowTotals& totals) {
   const auto in_this_shard = [&](std::uint64_t task) { return in_shard(task, shard, shards); };
   const std::uint64_t pair_items = c.pair_sets.size() * c.pairs_per_set;
   std::vector<std::string> cells;
@@ -717,7 +718,6 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
   const double last_t = last_sample_s(c);
   totals.pairs = pairs;
   totals.grid_points = grid_points;
-  const Csv d = read_csv(dir / "distances.csv");
   const std::size_t d_row = d.column("row"), d_sweep = d.column("sweep"), d_group = d.column("group"),
                     d_item = d.column("item"), d_pair = d.column("pair"), d_case = d.column("case"),
                     d_ksi = d.column("kappa_si"), d_kmm = d.column("kappa_mm"),
@@ -776,7 +776,6 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
   }
 
   if (c.metric_watchdog) {
-    const Csv w = read_csv(dir / "watchdog.csv");
     const std::size_t w_row = w.column("row"), w_traj = w.column("trajectory"),
                       w_cycles = w.column("cycles"), w_stops = w.column("stop_cycles"),
                       w_skipped = w.column("skipped_pair_cycles"),
@@ -960,11 +959,12 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     // The rows as this shard's run could have written them, named in the shard's own files (the
     // report reads them again, merged, from the temporary output).
     const ExperimentConfig c = read_config(dir, registry);
-    check_distance_rows(c, read_csv(dir / "distances.csv"));
-    if (c.metric_watchdog) check_watchdog_rows(c, read_csv(dir / "watchdog.csv"));
+    const Csv distances = read_csv(dir / "distances.csv"), watchdog = read_csv(dir / "watchdog.csv");
+    check_distance_rows(c, distances);
+    if (c.metric_watchdog) check_watchdog_rows(c, watchdog);
     // Every row's id, labels and numbers, named in the shard's own file rather than in the
     // temporary output the reports read.
-    check_shard_rows(c, i, n, dir, totals);
+    check_shard_rows(c, i, n, dir, distances, watchdog, totals);
     if (!config) config = c;
     if (shard_count == 0) shard_count = n;
     if (n != shard_count) {
@@ -1031,8 +1031,8 @@ void merge_results(const std::vector<std::string>& dirs, const std::string& out_
   for (const auto& d : dirs) {
     std::error_code ec;
     const fs::path shard = fs::weakly_canonical(fs::absolute(d), ec);
-    const auto [end, rest] = std::mismatch(shard.begin(), shard.end(), out_path.begin(), out_path.end());
-    if (!ec && end == shard.end() && rest != out_path.end()) {
+    // Onto the shard itself is refused where every output onto an input is (OutputFolder).
+    if (!ec && out_path != shard && path_within(out_path, shard)) {
       throw InputError("--out", out_text + " lies inside the shard " + d +
                                     " (a merge writes nothing into its inputs)");
     }

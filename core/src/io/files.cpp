@@ -85,6 +85,14 @@ void check_path(const std::string& path, const std::string& field) {
 
 }  // namespace
 
+bool path_within(const fs::path& inner, const fs::path& outer) {
+  auto o = outer.begin();
+  for (auto i = inner.begin(); o != outer.end(); ++i, ++o) {
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
 namespace {
 
 // The inputs of the command running on this thread (InputRecord).
@@ -144,15 +152,6 @@ void record_input(const std::string& path) {
   t_inputs.inputs.push_back({st.st_dev, st.st_ino, path, ec ? std::string() : canonical.string()});
 }
 
-// True when `inner` is `outer` or lies below it (both absolute and normalised).
-bool within(const fs::path& inner, const fs::path& outer) {
-  auto o = outer.begin();
-  for (auto i = inner.begin(); o != outer.end(); ++i, ++o) {
-    if (i == inner.end() || *i != *o) return false;
-  }
-  return true;
-}
-
 // Claims `path` as an output of the running command under `field` (a folder, or a file): an
 // InputError when another of its outputs is the same path, lies in this folder or holds this path.
 // The same field may claim its path again (a file checked before the work and again when written).
@@ -167,12 +166,12 @@ void claim_output(const std::string& path, const std::string& field, bool folder
     if (c.path == p) {
       throw InputError(path, 0, field, "is also the output of " + c.field + "; choose another path");
     }
-    if (c.folder && within(p, c.path)) {
+    if (c.folder && path_within(p, c.path)) {
       throw InputError(path, 0, field,
                        "lies in " + c.path.string() + ", the folder " + c.field +
                            " writes whole: choose a path outside it");
     }
-    if (folder && within(c.path, p)) {
+    if (folder && path_within(c.path, p)) {
       throw InputError(path, 0, field,
                        "holds " + c.path.string() + ", the output of " + c.field +
                            ": choose a folder that does not");
@@ -642,7 +641,7 @@ bool OutputFolder::check_replaceable(const std::vector<std::string>* written) co
   const fs::path canonical = fs::weakly_canonical(target_, ec);
   if (!ec) {
     for (const RecordedInput& r : t_inputs.inputs) {
-      if (!r.canonical.empty() && within(fs::path(r.canonical), canonical)) {
+      if (!r.canonical.empty() && path_within(fs::path(r.canonical), canonical)) {
         throw InputError(out_, 0, field_,
                          "holds " + r.path + ", an input of this command: replacing the folder "
                          "would delete it; choose another folder");

@@ -106,6 +106,10 @@ void ensure_directory(const std::string& path, const std::string& field = "");
 /// state (e.g. standard output is /dev/full or closed).
 void check_stream(std::ostream& out, const std::string& what);
 
+/// True when `inner` is `outer` or lies below it (both absolute and normalised, e.g. by
+/// std::filesystem::weakly_canonical): the containment test of outputs and inputs.
+bool path_within(const std::filesystem::path& inner, const std::filesystem::path& outer);
+
 /// 64-bit FNV-1a of `bytes`: the checksum of manifest.csv.
 std::uint64_t fnv1a64(std::string_view bytes);
 
