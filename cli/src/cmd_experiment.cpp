@@ -73,20 +73,22 @@ int cmd_experiment(const std::vector<std::string>& args, Io io) {
       std::raise(sig);
       return 128 + sig;
     };
+    const auto interrupted_by = [](int sig) {
+      return std::string("capwatch experiment: interrupted by ") +
+             (sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    };
     try {
       const StopSignals signals;
       run_experiment(parsed.config, parsed.run, registry, {io.err, terminal, &g_cancel});
     } catch (const Interrupted&) {
       const int sig = g_signal == SIGTERM ? SIGTERM : SIGINT;
-      io.err << (terminal ? "\n" : "") << "capwatch experiment: interrupted by "
-             << (sig == SIGTERM ? "SIGTERM" : "SIGINT") << "; nothing written, "
+      io.err << (terminal ? "\n" : "") << interrupted_by(sig) << "; nothing written, "
              << parsed.config.out_dir << " is as it was\n";
       return end_by(sig);
     }
     io.out << "wrote " << parsed.config.out_dir << "/{tables.md,summary.json,timing.md,*.csv}\n";
     if (const int sig = g_signal; sig != 0) {  // it came after the last item: the results stand
-      io.err << "capwatch experiment: interrupted by " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
-             << " after the results were written\n";
+      io.err << interrupted_by(sig) << " after the results were written\n";
       return end_by(sig);
     }
     return kExitOk;

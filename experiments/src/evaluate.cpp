@@ -62,12 +62,8 @@ Evaluation run_evaluation(const kinematics::Cell& cell, const std::vector<PairIn
   const std::vector<PairIndex> judged = kinematics::judged_pairs(cell, pairs);
   auto one = [&](int&, std::size_t i) {
     const Trajectory t = generate_cell_trajectory(cell, candidates, settings.motion, settings.seed + i);
-    const ReplayOptions& ro = settings.replay;
-    TrajectoryTruth truth(cell, judged, t, ro.ground_truth_substeps,
-                          ro.braking_deceleration_per_s
-                              ? std::optional<BrakingModel>(BrakingModel{
-                                    ro.watchdog.response_time_s, *ro.braking_deceleration_per_s})
-                              : std::nullopt);
+    TrajectoryTruth truth(cell, judged, t, settings.replay.ground_truth_substeps,
+                          settings.replay.braking_model());
     for (std::size_t c = 0; c < e.combos.size(); ++c) {
       e.rows[i][c] = replay(cell, pairs, t, combo_options(settings, e.combos[c]), registry,
                             std::optional<std::optional<double>>(truth.first_contact_t_s),

@@ -699,8 +699,8 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
   // Progress counts distance evaluations, not items: a trajectory costs thousands of times a pair
   // row, and an ETA from items alone was off by orders of magnitude while the trajectories ran.
   // Each item's count is what it asks for: per backend (and the reference) one per pair row, one
-  // per watched pair of a cell row; per trajectory, every cycle's watched pairs once per ground
-  // truth substep and once per replayed combination.
+  // per watched pair of a cell row; per trajectory, every cycle's judged pairs once per ground
+  // truth substep and its watched pairs once per replayed combination (and for κ).
   const std::size_t per_row = c.backends.size() + (c.metric_accuracy ? 1 : 0);
   const std::size_t combos = c.metric_watchdog ? watchdog_rows_per_trajectory(c) : 0;
   const auto weight = [&](const Task& t) -> std::size_t {
@@ -712,7 +712,8 @@ SweepRows run_sweeps(const ExperimentConfig& c, const RunSettings& run,
         return per_row * setup.pairs.size();
       case Sweep::trajectory: {
         const TrajectoryItem item = trajectory_item(c, t.index);
-        const double cycles = c.duration_s / c.axes.period_s[item.period];
+        const double cycles = static_cast<double>(
+            trajectory_sample_count(c.duration_s, c.axes.period_s[item.period], {"config", 0, ""}) - 1);
         // The ground truth (and its braking paths) on the judged pairs, the replays and the
         // condition numbers on the watched ones.
         const CellSetup& s = setups[item.cell];

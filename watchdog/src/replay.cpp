@@ -97,11 +97,7 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
   }
   // The ground truth judges every pair that can touch, watched or not (TrajectoryTruth), made
   // here for what the caller did not give.
-  const std::optional<BrakingModel> model =
-      options.braking_deceleration_per_s
-          ? std::optional<BrakingModel>(
-                BrakingModel{options.watchdog.response_time_s, *options.braking_deceleration_per_s})
-          : std::nullopt;
+  const std::optional<BrakingModel> model = options.braking_model();
   std::optional<TrajectoryTruth> own;
   if (!first_contact_t_s || (model && !braking)) {
     own.emplace(cell, kinematics::judged_pairs(cell, pairs), trajectory, options.ground_truth_substeps,

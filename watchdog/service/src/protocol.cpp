@@ -397,8 +397,8 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
     const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
     // Over many cycles: each one within the allowance could still let the sensor clock run ahead
     // without bound (5 times the server's clock at 250 Hz passed every cycle's test). From the
-    // first cycle after the clock was last lost, the sensor clock may lead by stale_after plus a
-    // rate far above any real clock's drift (kMaxSensorClockRate).
+    // session's base cycle, once it has settled (publish_cycle), the sensor clock may lead by
+    // stale_after plus a rate far above any real clock's drift (kMaxSensorClockRate).
     const double session_sensor_s = states.t_s - session_clock_t_s_;
     const double session_server_s =
         std::chrono::duration<double>(now - session_clock_read_).count();

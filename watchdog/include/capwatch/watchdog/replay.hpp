@@ -24,6 +24,12 @@ struct ReplayOptions : CellWatchdogOptions {
   /// The braking model of the ground truth (ground_truth.hpp) with this deceleration factor, judged
   /// beside the response-time rule; nullopt: not evaluated (the braking fields keep their defaults).
   std::optional<double> braking_deceleration_per_s;
+
+  /// The braking model these options judge by (t_r and the deceleration factor), nullopt without.
+  std::optional<BrakingModel> braking_model() const {
+    if (!braking_deceleration_per_s) return std::nullopt;
+    return BrakingModel{watchdog.response_time_s, *braking_deceleration_per_s};
+  }
 };
 
 /// One cycle of a replay (the first sample primes the watchdog and has no record).
