@@ -728,17 +728,43 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
       {"streaks.csv", ",", ",,", "streaks.csv:2: expected "},
       {"latency.csv", ",", ",,", "latency.csv:2: expected "},
   };
-  for (const Edit& e : edits) {
+  // The merge of the other shard with "bad": a copy of shard `from` that `alter` changed, its
+  // manifest rewritten to match (it agrees: only the rows can tell).
+  const auto merge_altered = [&](const std::string& from, const std::function<void()>& alter) {
     fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    std::string text = slurp(dir.path("bad/" + e.file));
-    const std::size_t at = text.find(e.from, e.file == "run.txt" ? 0 : text.find('\n'));
-    ASSERT_NE(at, std::string::npos) << e.from;
-    text.replace(at, e.from.size(), e.to);
-    std::ofstream(dir.path("bad/" + e.file), std::ios::binary | std::ios::trunc) << text;
+    fs::copy(dir.path(from), dir.path("bad"));
+    alter();
     rewrite_manifest(dir.path("bad"));
-    verify_manifest(dir.path("bad"));  // the manifest agrees: only the rows can tell
-    const CliRun r = cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+    verify_manifest(dir.path("bad"));
+    return cli_run({"merge", dir.path(from == "s1" ? "s0" : "s1"), dir.path("bad"), "--out",
+                    dir.path("m")});
+  };
+  const auto write_table = [](const std::string& path, const std::vector<std::vector<std::string>>& table) {
+    std::string text;
+    for (const auto& row : table) {
+      for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
+      text += "\n";
+    }
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  };
+  // merge_altered with the rows of `file` (header first) as `edit` leaves them.
+  using Table = std::vector<std::vector<std::string>>;
+  const auto merge_edited = [&](const std::string& from, const std::string& file,
+                                const std::function<void(Table&)>& edit) {
+    return merge_altered(from, [&] {
+      Table table = csv_rows(dir.path("bad/" + file));
+      edit(table);
+      write_table(dir.path("bad/" + file), table);
+    });
+  };
+  for (const Edit& e : edits) {
+    const CliRun r = merge_altered("s1", [&] {
+      std::string text = slurp(dir.path("bad/" + e.file));
+      const std::size_t at = text.find(e.from, e.file == "run.txt" ? 0 : text.find('\n'));
+      ASSERT_NE(at, std::string::npos) << e.from;
+      text.replace(at, e.from.size(), e.to);
+      std::ofstream(dir.path("bad/" + e.file), std::ios::binary | std::ios::trunc) << text;
+    });
     EXPECT_EQ(r.rc, 2) << e.to << ": " << r.err;
     EXPECT_NE(r.err.find(dir.path("bad") + "/"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(e.expect), std::string::npos) << r.err;
@@ -784,31 +810,18 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
        "false_stop: '0' disagrees with the row's first_stop_t_s '0.1' and first_contact_t_s 'nan', "
        "false-stop window 1 s (t_r = 0.5 s): they give 1"},
   };
-  // The merge of shard 0 with a copy of shard 1 whose `file` has its first row's columns set as
-  // given (the manifest rewritten to match).
-  const auto write_table = [](const std::string& path, const std::vector<std::vector<std::string>>& table) {
-    std::string text;
-    for (const auto& row : table) {
-      for (std::size_t k = 0; k < row.size(); ++k) text += (k ? "," : "") + row[k];
-      text += "\n";
-    }
-    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
-  };
+  // Shard 1's `file` with its first row's columns set as given.
   const auto merge_with_first_row = [&](const std::string& file,
                                         const std::map<std::string, std::string>& set) {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/" + file));
-    EXPECT_GE(table.size(), 2u) << file;
-    for (const auto& [name, value] : set) {
-      const auto column = static_cast<std::size_t>(
-          std::find(table[0].begin(), table[0].end(), name) - table[0].begin());
-      EXPECT_LT(column, table[0].size()) << name;
-      if (column < table[0].size() && table.size() > 1) table[1][column] = value;
-    }
-    write_table(dir.path("bad/" + file), table);
-    rewrite_manifest(dir.path("bad"));
-    return cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
+    return merge_edited("s1", file, [&](Table& table) {
+      EXPECT_GE(table.size(), 2u) << file;
+      for (const auto& [name, value] : set) {
+        const auto column = static_cast<std::size_t>(
+            std::find(table[0].begin(), table[0].end(), name) - table[0].begin());
+        EXPECT_LT(column, table[0].size()) << name;
+        if (column < table[0].size() && table.size() > 1) table[1][column] = value;
+      }
+    });
   };
   for (const RowEdit& e : row_edits) {
     const CliRun r = merge_with_first_row("watchdog.csv", e.set);
@@ -843,10 +856,6 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
       {"kappa_trajectory.csv", "t_s", "-1", "kappa_trajectory.csv:2: t_s: '-1' is not a time of the trajectory"},
       {"latency.csv", "ns", "-99999999", "latency.csv:2: ns: '-99999999' is not a count"},
   };
-  const auto merge_of_bad = [&] {
-    rewrite_manifest(dir.path("bad"));
-    return cli_run({"merge", dir.path("s0"), dir.path("bad"), "--out", dir.path("m")});
-  };
   for (const CellEdit& e : cell_edits) {
     const CliRun r = merge_with_first_row(e.file, {{e.column, e.value}});
     EXPECT_EQ(r.rc, 2) << e.expect << ": " << r.err;
@@ -857,38 +866,24 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
   const std::string with_streaks = csv_rows(dir.path("s1/streaks.csv")).size() > 1 ? "s1" : "s0";
   ASSERT_GT(csv_rows(dir.path(with_streaks + "/streaks.csv")).size(), 1u);
   {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path(with_streaks), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/streaks.csv"));
-    table[1][3] = "km";  // unit
-    write_table(dir.path("bad/streaks.csv"), table);
-    rewrite_manifest(dir.path("bad"));
-    const CliRun r = cli_run({"merge", dir.path(with_streaks == "s1" ? "s0" : "s1"), dir.path("bad"),
-                              "--out", dir.path("m")});
+    const CliRun r =
+        merge_edited(with_streaks, "streaks.csv", [](Table& table) { table[1][3] = "km"; });  // unit
     EXPECT_EQ(r.rc, 2) << r.err;
     EXPECT_NE(r.err.find("streaks.csv:2: unit: unexpected value 'km'"), std::string::npos) << r.err;
   }
   // A row deleted, and a pair-set row added under an id no item has: the totals tell.
   {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/watchdog.csv"));
-    table.pop_back();
-    write_table(dir.path("bad/watchdog.csv"), table);
-    const CliRun r = merge_of_bad();
+    const CliRun r = merge_edited("s1", "watchdog.csv", [](Table& table) { table.pop_back(); });
     EXPECT_EQ(r.rc, 2) << r.err;
     EXPECT_NE(r.err.find("merge: the shards' watchdog.csv rows: "), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(" rows, the config gives "), std::string::npos) << r.err;
   }
   {
-    fs::remove_all(dir.path("bad"));
-    fs::copy(dir.path("s1"), dir.path("bad"));
-    auto table = csv_rows(dir.path("bad/distances.csv"));
-    auto added = table[1];
-    added[0] = "21";  // 3 sets x 7 pairs: ids 0 to 20
-    table.insert(table.begin() + 2, added);
-    write_table(dir.path("bad/distances.csv"), table);
-    const CliRun r = merge_of_bad();
+    const CliRun r = merge_edited("s1", "distances.csv", [](Table& table) {
+      auto added = table[1];
+      added[0] = "21";  // 3 sets x 7 pairs: ids 0 to 20
+      table.insert(table.begin() + 2, added);
+    });
     EXPECT_EQ(r.rc, 2) << r.err;
     EXPECT_NE(r.err.find("distances.csv:3: row: '21' is not a row of the pair sets (21 rows)"),
               std::string::npos)
@@ -910,13 +905,8 @@ TEST(Experiment, MergeChecksEveryRowOfAShardWhoseManifestWasRewritten) {
     }
     ASSERT_GT(config_row, 0u);
     ASSERT_GT(grid_row, 0u);
-    const auto edited = [&](const std::function<void(std::vector<std::vector<std::string>>&)>& edit) {
-      fs::remove_all(dir.path("bad"));
-      fs::copy(dir.path("s1"), dir.path("bad"));
-      auto t = table;
-      edit(t);
-      write_table(dir.path("bad/distances.csv"), t);
-      return merge_of_bad();
+    const auto edited = [&](const std::function<void(Table&)>& edit) {
+      return merge_edited("s1", "distances.csv", edit);
     };
     const std::string line = std::to_string(config_row + 1);
     CliRun r = edited([&](auto& t) { t[config_row][col("group")] = "bogus-pair"; });
