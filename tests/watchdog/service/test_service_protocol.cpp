@@ -193,7 +193,9 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLea
   // of 4 ms + stale_after) gains 16 ms a cycle. The base settles for stale_after (20 ms) of server
   // time, taking the most promptly read cycle (cycle 5, read at 20 ms), and the lead over it passes
   // stale_after at cycle 7, a time fault; before the bound it passed every cycle and the stop came
-  // late (0.218 s before a contact that replay at the true times stops 1.2 s ahead of).
+  // late (0.218 s before a contact that replay at the true times stops 1.2 s ahead of). While the
+  // base settles, cycles that lead the first by more than stale_after (2 to 5) are `settling`, not
+  // GO: only cycle 1 (16 ms ahead of cycle 0) and cycle 6 (16 ms ahead of the settled base) are.
   FakeEvaluator e;
   Recorder r;
   WatchdogService s(e, ServiceConfig{}, r, now);
@@ -207,9 +209,13 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLea
   }
   EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
   EXPECT_EQ(seq, 8);  // the fault came with cycle 7
-  EXPECT_EQ(s.counters().go, 6u);
+  EXPECT_EQ(s.counters().go, 2u);
   const auto b = r.broadcast();
-  ASSERT_GE(b.size(), 2u);
+  ASSERT_GE(b.size(), 8u);
+  EXPECT_EQ(b[1], "GO 0.02");
+  EXPECT_EQ(b[2], "STOP 0.04 settling sensor time leads the server's by 0.032 s since cycle 0");
+  EXPECT_EQ(b[5], "STOP 0.1 settling sensor time leads the server's by 0.08 s since cycle 0");
+  EXPECT_EQ(b[6], "GO 0.12");
   EXPECT_EQ(b[b.size() - 2], "STOP 0.14 time cycle 7: sensor time advanced 0.04 s in 0.008 s of "
                              "server time since cycle 5 (more than --stale-after plus 0.1%)");
 }
@@ -218,7 +224,9 @@ TEST_F(ServiceProtocol, AClientThatStallsAtTheStartAndCatchesUpIsNoTimeFault) {
   // Proves a first cycle read late is not the base of the lead: a client that stalls 30 ms before
   // its first state, then sends the seven that came due at once and goes on at 250 Hz, leads the
   // server's clock by 28 ms from cycle 0 to cycle 7, but no cycle after the catch-up leads the
-  // promptly read ones; the base settles on those. The first version latched it at cycle 6.
+  // promptly read ones; the base settles on those. The first version latched it at cycle 6. The
+  // cycles that lead cycle 0 by more than stale_after before the base has settled (6 to 12: the
+  // catch-up's last two and those read before 50 ms) are answered `settling`; every later one GO.
   FakeEvaluator e;
   Recorder r;
   WatchdogService s(e, ServiceConfig{}, r, now);
@@ -235,7 +243,60 @@ TEST_F(ServiceProtocol, AClientThatStallsAtTheStartAndCatchesUpIsNoTimeFault) {
   }
   EXPECT_EQ(s.counters().fault_count(Fault::time), 0u);
   EXPECT_FALSE(s.stopped());
-  EXPECT_EQ(s.counters().go, 199u);
+  EXPECT_EQ(s.counters().go, 192u);
+  const auto b = r.broadcast();
+  ASSERT_EQ(b.size(), 200u);
+  for (std::size_t k = 1; k < b.size(); ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(b[k].rfind(k >= 6 && k <= 12 ? "STOP " : "GO ", 0), 0u) << b[k];
+    if (k >= 6 && k <= 12) EXPECT_NE(b[k].find(" settling "), std::string::npos) << b[k];
+  }
+}
+
+TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBaseSettles) {
+  // Proves the clock rule holds from the first cycle on, at the start and after a RESET: a client
+  // that sends cycles 1 ms apart, stamped 20.5 ms apart, had 21 GOs before its time fault (each
+  // cycle passes the per-cycle allowance, and each new base of the settling forgave the lead). Now
+  // only cycle 1 (19.5 ms ahead) and the first cycle after the base has settled are GO; each leads
+  // its reference by less than stale_after (20 ms), the bound the rule promises.
+  for (const bool after_reset : {false, true}) {
+    SCOPED_TRACE(after_reset);
+    FakeEvaluator e;
+    Recorder r;
+    WatchdogService s(e, ServiceConfig{}, r, now);
+    auto at = now;
+    long seq = 0;
+    double t = 0.0;
+    const auto send = [&](double dt_s, Clock::duration dserver, const char* q1 = "0") {
+      at += dserver;
+      t += dt_s;
+      std::string text;
+      append_number(text, t);
+      const std::string rest = " " + text + " " + q1 + " 0 0 0 0 0";
+      s.on_line(kR1, "r1 " + std::to_string(seq) + rest, at);
+      s.on_line(kR2, "r2 " + std::to_string(seq) + rest, at);
+      ++seq;
+    };
+    if (after_reset) {  // an honest start, a predicted contact (latched), RESET
+      for (int k = 0; k < 10; ++k) send(0.004, 4ms);
+      send(0.004, 4ms, "0.6");  // q1 of both robots 0.6: the fake's contact
+      ASSERT_TRUE(s.stopped());
+      s.on_line(kR2, "RESET", at);
+    }
+    const std::uint64_t go_before = s.counters().go;
+    const std::size_t lines_before = r.broadcast().size();
+    for (int k = 0; k < 40 && s.counters().fault_count(Fault::time) == 0; ++k) {
+      send(0.0205, 1ms);
+    }
+    EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
+    EXPECT_EQ(s.counters().go - go_before, 2u);
+    const auto b = r.broadcast();
+    std::size_t settling = 0;
+    for (std::size_t k = lines_before; k < b.size(); ++k) {
+      settling += b[k].find(" settling ") != std::string::npos ? 1 : 0;
+    }
+    EXPECT_GE(settling, 15u);
+  }
 }
 
 TEST_F(ServiceProtocol, ASensorClockThatDriftsWithinTheRateAllowedPassesAnHour) {

@@ -482,7 +482,12 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
         now <= session_settled_at_ &&
         t_s - session_clock_t_s_ > std::chrono::duration<double>(now - session_clock_read_).count();
     if (first || more_prompt) {
-      if (first) session_settled_at_ = now + stale_after_;
+      if (first) {
+        session_settled_at_ = now + stale_after_;
+        session_first_seq_ = seq;
+        session_first_t_s_ = t_s;
+        session_first_read_ = now;
+      }
       session_clock_seq_ = seq;
       session_clock_t_s_ = t_s;
       session_clock_read_ = now;
@@ -535,6 +540,18 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     d.stop = true;
     d.reason = "latched";
     d.detail = latched_reason_;
+  } else if (!verdict.stop && settling_lead_s(t_s, now) > config_.stale_after_s) {
+    // While the base of the clock's lead settles (more_prompt above), the lead a sensor clock gains
+    // is forgiven at each new base, so it is measured from the session's first cycle here: one
+    // that leads by more than stale_after, as a client that stalled and catches up does, or a
+    // clock that runs fast (cycles sent 1 ms apart and stamped 20.5 ms apart had 21 GOs), gets no
+    // GO. Not a fault and not latched: the client that stalled goes on once the base has settled.
+    d.stop = true;
+    d.reason = "settling";
+    d.detail = "sensor time leads the server's by ";
+    d.detail += seconds(std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(settling_lead_s(t_s, now))));
+    d.detail += " since cycle " + std::to_string(session_first_seq_);
   } else if (!verdict.stop) {
     d.stop = false;
     d.reason.clear();
@@ -566,6 +583,12 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     }
   }
   sink_.publish(d);
+}
+
+double WatchdogService::settling_lead_s(double t_s, Clock::time_point now) const {
+  if (!have_cycle_clock_ || now > session_settled_at_) return 0.0;  // settled (or no base at all)
+  return (t_s - session_first_t_s_) -
+         std::chrono::duration<double>(now - session_first_read_).count();
 }
 
 void WatchdogService::latch(std::string reason) {

@@ -283,6 +283,9 @@ class WatchdogService {
                         Clock::time_point now);
   void fault(Fault f, Connection* source, std::string detail, Clock::time_point now);
   void latch(std::string reason);
+  /// How far the sensor time t_s read at `now` leads the server's clock since the session's first
+  /// cycle, while the base of the lead settles; 0 once it has settled.
+  double settling_lead_s(double t_s, Clock::time_point now) const;
   void push_state(Robot& r, std::int64_t seq, double t_s, Clock::time_point now);
   void drop_front(Robot& r);
   void try_cycles(Clock::time_point now);
@@ -332,6 +335,11 @@ class WatchdogService {
   std::int64_t session_clock_seq_ = 0;
   double session_clock_t_s_ = 0.0;
   Clock::time_point session_clock_read_{};
+  // The first cycle since the cycle clock was last lost: while the base settles, the lead is also
+  // measured from it, and a cycle that leads it by more than stale_after is not answered GO.
+  std::int64_t session_first_seq_ = 0;
+  double session_first_t_s_ = 0.0;
+  Clock::time_point session_first_read_{};
 };
 
 /// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.
