@@ -141,12 +141,11 @@ void note(Io io, const char* command, const std::string& text) {
   if (!text.empty()) io.err << "capwatch " << command << ": note: " << text << '\n';
 }
 
-std::string runtime_backend_note(const std::string& backend) {
-  if (backend != "paper") return "";
-  return "the paper backend is the paper's solver as written: in its cases B and C it "
-         "over-estimates some distances, and it has said GO to capsules that overlap "
-         "(docs/claims.md, claim 3); exact is the solver whose answers the tests hold to the "
-         "reference";
+std::string runtime_backend_note(const Registry& registry, const std::string& backend) {
+  const std::string& caveat = registry.info(backend).watchdog_caveat;
+  if (caveat.empty()) return "";
+  return "backend " + backend + ": " + caveat +
+         "; exact is the solver whose answers the tests hold to the reference";
 }
 
 void refuse_unguarded(const Registry& registry, const std::string& backend, GuardMode guard,

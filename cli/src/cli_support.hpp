@@ -62,8 +62,9 @@ void refuse_unguarded(const Registry& registry, const std::string& backend, Guar
                       const std::string& runtime);
 
 /// What a watchdog that runs on (the service, Python's CellWatchdog) says of its backend before
-/// it starts: for `paper`, that the paper's solver as written over-estimates some distances, so
-/// that its GO is the paper's and not a guarantee; empty for every other backend.
-std::string runtime_backend_note(const std::string& backend);
+/// it starts: the backend's measured caveat (BackendInfo::watchdog_caveat: paper, fcl-gjk,
+/// libccd), so that its GO is that backend's and not a guarantee, and which solver is; empty for
+/// every other backend.
+std::string runtime_backend_note(const Registry& registry, const std::string& backend);
 
 }  // namespace capwatch::cli

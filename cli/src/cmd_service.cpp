@@ -189,7 +189,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     // Once every input is good and the server listens (bad input is one line).
     const std::vector<Criterion> criteria{options.watchdog.criterion};
     note(io, "watchdog", unused_flag_note(vm, {options.backend}, &criteria));
-    note(io, "watchdog", runtime_backend_note(options.backend));
+    note(io, "watchdog", runtime_backend_note(registry, options.backend));
     std::string robots;
     for (const service::RobotLimits& r : evaluator->robots()) robots += " " + r.name;
     io.out << "listening on " << endpoint.address().to_string() << ":" << server->port()

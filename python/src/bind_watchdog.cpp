@@ -149,7 +149,7 @@ py::dict replay_py(const PyCell& pc, const py::handle& trajectory, const Watchdo
 ReplayOptions online_options(const WatchdogArgs& args) {
   ReplayOptions o = args.options();
   cli::refuse_unguarded(registry(), o.backend, o.backend_options.guard, "the Python interpreter");
-  warn_unused(cli::runtime_backend_note(o.backend));
+  warn_unused(cli::runtime_backend_note(registry(), o.backend));
   return o;
 }
 

@@ -190,7 +190,7 @@ def test_cell_watchdog_steps_give_the_replays_verdicts(root, cell):
     res = capwatch.replay(cell, path, backend="paper", criterion="paper")
     # The runtime says what the paper's solver is before it runs (the service's note); a replay,
     # which measures it, does not.
-    with pytest.warns(UserWarning, match=r"^the paper backend is the paper's solver as written"):
+    with pytest.warns(UserWarning, match=r"^backend paper: the paper's solver as written"):
         w = capwatch.CellWatchdog(cell, backend="paper", criterion="paper")
     first = w.step(traj[0, 0], traj[0, 1:])
     assert first["primed"] and first["stop"] and first["reason"] == "no_history"
@@ -217,7 +217,9 @@ def test_a_cell_watchdog_runs_no_library_that_can_take_the_interpreter_down(cell
                            match=f"^--backend: backend '{backend}' is not crash-safe .*Python "
                                  "interpreter down\\) and --guard off runs it unguarded"):
             capwatch.CellWatchdog(cell, backend=backend, guard="off")
-    w = capwatch.CellWatchdog(cell, backend="fcl-gjk")
+    # fcl-gjk runs guarded, and says first that its GJK has called overlapping capsules clear.
+    with pytest.warns(UserWarning, match=r"^backend fcl-gjk: FCL's GJK/EPA .* capsules that overlap"):
+        w = capwatch.CellWatchdog(cell, backend="fcl-gjk")
     assert w.step(0.0, np.zeros(12))["primed"]
     assert capwatch.CellWatchdog(cell, backend="exact", guard="off").backend == "exact"
 

@@ -645,6 +645,32 @@ TEST_P(Conformance, InputOutsideTheDomainIsFailed) {
   }
 }
 
+// Proves a backend that calls capsules that overlap clear (its distance at or above zero, or
+// intersects(a, b, 0) false, where the reference's distance is below -1e-9 m) says so before a
+// watchdog runs on it (BackendInfo::watchdog_caveat, noted by the service and Python's
+// CellWatchdog), and that a caveat names an effect that occurs: on a recorded pair (two links whose
+// ends meet, overlapping by 0.82 mm: libccd's GJK answers "no intersection" and fcl-gjk 5e-13 m)
+// and on the random and overlapping sets.
+TEST_P(Conformance, ABackendThatCallsAnOverlapClearHasAWatchdogCaveat) {
+  const std::string& name = GetParam();
+  std::vector<CapsulePair> pairs{
+      {make({-0.7310073824657377, -0.6462850557569875, -0.28377656918518057},
+            {-0.7045252462965232, -2.329758332289555, 0.7207157823119876}, 0.06797610825035005),
+       make({-0.7012350455727131, -2.430617777210884, 0.7113097493602436},
+            {-0.6747538461703143, -4.114092018478107, 1.7158005087102977}, 0.03419593156451646)}};
+  for (const char* set : {"random", "overlapping"}) {
+    for (const CapsulePair& p : pair_set(set, pairs_in(set), kSetSeed)) pairs.push_back(p);
+  }
+  std::size_t missed = 0;
+  for (const CapsulePair& p : pairs) {
+    if (!(reference_->distance(p.a, p.b).distance_m < -1e-9)) continue;
+    const DistanceResult r = backend_->distance(p.a, p.b);
+    if ((r.ok() && r.distance_m >= 0.0) || !backend_->intersects(p.a, p.b, 0.0)) ++missed;
+  }
+  const std::string& caveat = registry_.info(name).watchdog_caveat;
+  EXPECT_EQ(missed > 0, !caveat.empty()) << missed << " overlaps called clear; caveat: " << caveat;
+}
+
 INSTANTIATE_TEST_SUITE_P(AllBackends, Conformance, ::testing::ValuesIn(make_registry().names()),
                          name_of);
 INSTANTIATE_TEST_SUITE_P(AllBackends, ConformanceSets, ::testing::ValuesIn(make_registry().names()),

@@ -519,7 +519,7 @@ TEST(Backend, DefaultBatchLoopsAndChecksSizes) {
 
 TEST(Registry, UnknownNameListsTheKnownOnes) {
   Registry r;
-  r.add({"fixed", "test", "1", "fixed answer", false, ""},
+  r.add({"fixed", "test", "1", "fixed answer", false, "", ""},
         [](const BackendOptions&) { return std::make_unique<FixedBackend>(DistanceResult{}); });
   EXPECT_TRUE(r.contains("fixed"));
   EXPECT_EQ(r.create("fixed")->name(), "fixed");
@@ -530,7 +530,7 @@ TEST(Registry, UnknownNameListsTheKnownOnes) {
     EXPECT_NE(std::string(e.what()).find("unknown backend 'nope'"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("known: fixed"), std::string::npos);
   }
-  EXPECT_THROW(r.add({"fixed", "", "", "", false, ""}, nullptr), std::logic_error);
+  EXPECT_THROW(r.add({"fixed", "", "", "", false, "", ""}, nullptr), std::logic_error);
 }
 
 TEST(Frames, RotationWithZAlongIsOrthonormalForEveryDirection) {

@@ -185,11 +185,11 @@ std::string bullet_version() {
 void register_bullet(Registry& registry) {
   registry.add({"bullet", "Bullet", bullet_version(),
                 "btCollisionWorld::contactPairTest: Bullet's closed-form capsule-capsule case",
-                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
                [](const BackendOptions&) { return std::make_unique<BulletWorldBackend>(); });
   registry.add({"bullet-gjk", "Bullet", bullet_version(),
                 "btGjkPairDetector + btVoronoiSimplexSolver + btGjkEpaPenetrationDepthSolver",
-                /*crash_safe=*/false, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/false, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
                [](const BackendOptions&) { return std::make_unique<BulletGjkBackend>(); });
 }
 

@@ -172,7 +172,7 @@ std::unique_ptr<DistanceBackend> ExactBackend::clone() const {
 void register_exact(Registry& registry) {
   registry.add({"exact", "capwatch", "0.1.0",
                 "robust segment closest points in double (clamp and reproject; SIMD batch kernel)",
-                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
                [](const BackendOptions&) { return std::make_unique<ExactBackend>(); });
 }
 

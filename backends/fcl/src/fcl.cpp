@@ -148,14 +148,17 @@ class FclBackend final : public DistanceBackend {
 void register_fcl(Registry& registry) {
   registry.add({"fcl", "FCL", FCL_VERSION,
                 "fcl::distance, default request: FCL's closed-form capsule-capsule distance",
-                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::closed_form);
                });
   registry.add({"fcl-gjk", "FCL", FCL_VERSION,
                 "fcl::distance with signed distance on and the libccd GJK/EPA solver",
                 /*crash_safe=*/false,
-                "FCL's libccd EPA asserts: isOutsidePolytopeFace"},
+                "FCL's libccd EPA asserts: isOutsidePolytopeFace",
+                "FCL's GJK/EPA (libccd solver) has reported a distance at or above zero for "
+                "capsules that overlap, e.g. two links whose ends meet, overlapping by 0.8 mm, "
+                "answered as touching (docs/results/accuracy.md, column 'missed')"},
                [](const BackendOptions&) {
                  return std::make_unique<FclBackend>(FclBackend::Solver::gjk);
                });

@@ -127,7 +127,10 @@ void register_libccd(Registry& registry) {
   registry.add({"libccd", "libccd", "2.1 (Debian package; no version macro in headers), double",
                 "ccdGJKIntersect for intersects(); ccdGJKPenetration (GJK+EPA) depth for overlaps; "
                 "no separation distance",
-                /*crash_safe=*/false, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/false, /*aborts_on_pair_sets=*/"",
+                "libccd's GJK has answered 'no intersection' for capsules that overlap, e.g. two "
+                "links whose ends meet, overlapping by 0.8 mm, and near-parallel pairs "
+                "(docs/results/accuracy.md, column 'missed')"},
                [](const BackendOptions&) { return std::make_unique<LibccdBackend>(); });
 }
 

@@ -154,7 +154,10 @@ std::unique_ptr<DistanceBackend> PaperBackend::clone() const {
 void register_paper(Registry& registry) {
   registry.add({"paper", "capwatch", "0.1.0",
                 "the paper's solver as published: eq. (9) by inversion, kappa_inf watchdog, 9-case tree",
-                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/"",
+                "the paper's solver as written: in its cases B and C it "
+                "over-estimates some distances, and it has said GO to capsules that overlap "
+                "(docs/claims.md, claim 3)"},
                [](const BackendOptions& o) { return std::make_unique<PaperBackend>(o.kappa_max); });
 }
 

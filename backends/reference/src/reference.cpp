@@ -102,7 +102,7 @@ std::unique_ptr<DistanceBackend> ReferenceBackend::clone() const {
 void register_reference(Registry& registry) {
   registry.add({"reference", "libquadmath", "__float128 (113-bit significand)",
                 "the oracle: boundary candidates and interior stationary point in quad precision",
-                /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+                /*crash_safe=*/true, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
                [](const BackendOptions&) { return std::make_unique<ReferenceBackend>(); });
 }
 

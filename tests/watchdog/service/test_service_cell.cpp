@@ -299,7 +299,7 @@ TEST_F(ServiceCell, AnEvaluationThatNeverReturnsStillGivesStaleStopsAndTheServer
   auto gate = std::make_shared<Gate>();
   Registry blocking;
   register_exact(blocking);  // the fallback
-  blocking.add({"blocking", "test", "0", "exact behind a gate", false, ""}, [gate](const BackendOptions& o) {
+  blocking.add({"blocking", "test", "0", "exact behind a gate", false, "", ""}, [gate](const BackendOptions& o) {
     return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
   });
   ReplayOptions o = options;
@@ -356,7 +356,7 @@ TEST_F(ServiceCell, InlineALateVerdictDiscardsTheQueuedInputSoAQueuedResetReleas
   gate->open = true;
   Registry blocking;
   register_exact(blocking);
-  blocking.add({"blocking", "test", "0", "exact behind a gate", false, ""}, [gate](const BackendOptions& o) {
+  blocking.add({"blocking", "test", "0", "exact behind a gate", false, "", ""}, [gate](const BackendOptions& o) {
     return std::make_unique<BlockingBackend>(make_registry().create("exact", o), gate);
   });
   ReplayOptions o = options;
@@ -667,11 +667,11 @@ TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
 }
 
-TEST(ServiceCli, ThePaperBackendIsNotedBeforeTheServiceListens) {
-  // Proves the runtime says what the paper backend is (its solver as written over-estimates some
-  // distances and has said GO to overlapping capsules, claims.md claim 3) on stderr when it starts
-  // with it, and says nothing of exact.
-  for (const std::string backend : {"paper", "exact"}) {
+TEST(ServiceCli, ABackendWithAWatchdogCaveatIsNotedBeforeTheServiceListens) {
+  // Proves the runtime says, on stderr when it starts, what a backend measured to call overlapping
+  // capsules clear is (the paper's solver as written over-estimates some distances, claims.md
+  // claim 3; FCL's and libccd's GJK missed overlaps, accuracy.md), and says nothing of exact.
+  for (const std::string backend : {"paper", "fcl-gjk", "libccd", "exact"}) {
     const fs::path err = fs::temp_directory_path() / ("capwatch_note_" + backend + ".txt");
     const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
                             " --backend " + backend + " --listen 127.0.0.1:0 --max-cycles 1 2>" +
@@ -692,11 +692,14 @@ TEST(ServiceCli, ThePaperBackendIsNotedBeforeTheServiceListens) {
     std::ifstream in(err);
     const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     if (backend == "paper") {
-      EXPECT_EQ(text.rfind("capwatch watchdog: note: the paper backend is the paper's solver as "
+      EXPECT_EQ(text.rfind("capwatch watchdog: note: backend paper: the paper's solver as "
                            "written: in its cases B and C it over-estimates some distances",
                            0),
                 0u)
           << text;
+    } else if (backend != "exact") {
+      EXPECT_EQ(text.rfind("capwatch watchdog: note: backend " + backend + ": ", 0), 0u) << text;
+      EXPECT_NE(text.find("capsules that overlap"), std::string::npos) << text;
     } else {
       EXPECT_EQ(text.find("note:"), std::string::npos) << text;
     }

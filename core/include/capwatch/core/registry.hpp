@@ -61,6 +61,12 @@ struct BackendInfo {
   /// pair sets (pair_sets.hpp): why. The experiment runner, which calls backends unguarded so
   /// that it measures the library call itself, refuses to run it on them.
   std::string aborts_on_pair_sets;
+  /// Non-empty for a backend whose answers have been measured to call capsules that overlap clear
+  /// (a distance at or above zero where the reference's is negative), so that a watchdog on it can
+  /// say GO to a contact: what was measured and where. The watchdogs that decide at run time (the
+  /// service, Python's CellWatchdog) say it before they start; the backend still runs, because the
+  /// experiments measure it.
+  std::string watchdog_caveat;
 };
 
 /// True when a backend described by info, created with mode, runs guarded. The one place of that
