@@ -17,6 +17,7 @@ constexpr std::array kAll{
     limits::pair_count,     limits::samples,       limits::cell_robots,    limits::substeps,
     limits::max_cycles,     limits::shards,        limits::shard_index,        limits::seed,
     limits::duration,       limits::period,        limits::trajectory_samples,
+    limits::sample_time,    limits::sample_step,
     limits::response_time,  limits::time_window,   limits::stale_after,
     limits::identify_within, limits::guard_timeout,
     limits::rate,           limits::distance,      limits::reach,      limits::tolerance,

@@ -128,6 +128,17 @@ TEST(Trajectory, BadFilesNameFileLineAndColumn) {
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,2\n0,1,2\n"),
             "traj.csv:3: row 1, column t: time 0 does not increase");
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\nnan,1,2\n"), "traj.csv:2: row 0, column t: 'nan' is not finite");
+  // Times outside the clock times a trajectory holds, and steps too short for eq. (4) to divide
+  // by, are refused at their row (-1e300 to 1e300 gave a lead time of -6e299 s; steps of 5e-324 s
+  // a first stop at 4.9e-324 s).
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n-1e300,1,2\n1e300,1,2\n"),
+            "traj.csv:2: row 0, column t: -1e+300 is outside the limit sample_time = "
+            "[-10000000000, 10000000000] s");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,2\n5e-324,1,2\n"),
+            "traj.csv:3: row 1, column t: time 5e-324 is 5e-324 s after the last, below the limit "
+            "sample_step = [1e-04, 20000000000] s");
+  // Unix seconds at 250 Hz are clock times in the domain.
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n1700000000,1,2\n1700000000.004,1,2\n"), "");
   EXPECT_EQ(error_of(""), "traj.csv: header: file is empty");
   // A NaN joint value is data (a sensor fault), not a malformed file.
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,nan,2\n0.004,1,2\n"), "");

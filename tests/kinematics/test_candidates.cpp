@@ -188,7 +188,7 @@ TEST(CandidatePairs, BadFilesNameLineAndField) {
     }
   }
   // A name or header of 50 kB is cut to an excerpt: the error stays one short line.
-  for (const std::string text : {"a,b\nr1.link1," + std::string(50000, 'r') + "\n",
+  for (const std::string& text : {"a,b\nr1.link1," + std::string(50000, 'r') + "\n",
                                  std::string(50000, 'h') + "\n"}) {
     std::istringstream in(text);
     try {

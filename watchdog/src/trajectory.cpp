@@ -112,10 +112,21 @@ Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& ro
                        "expected " + std::to_string(cols.size()) + " columns, got " +
                            std::to_string(fields.size()));
     }
-    const double time = parse_double(fields[0], {source, line_no, row + ", column t"});
+    const SourceRef time_field{source, line_no, row + ", column t"};
+    const double time = check_limit(parse_double(fields[0], time_field), limits::sample_time,
+                                    time_field);
     if (!traj.t_s.empty() && !(time > traj.t_s.back())) {
       throw InputError(source, line_no, row + ", column t",
                        "time " + format_double(time) + " does not increase");
+    }
+    if (!traj.t_s.empty()) {
+      const double step = time - traj.t_s.back();
+      if (step < limits::sample_step.min) {
+        throw InputError(source, line_no, row + ", column t",
+                         "time " + limit_number_text(time) + " is " + limit_number_text(step) +
+                             " s after the last, below the limit sample_step = " +
+                             range_text(limits::sample_step));
+      }
     }
     std::vector<double> q(cols.size() - 1);
     for (std::size_t c = 1; c < cols.size(); ++c) {

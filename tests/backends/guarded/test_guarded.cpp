@@ -78,9 +78,9 @@ class FakeBackend final : public DistanceBackend {
 
 Registry fake_registry() {
   Registry r;
-  r.add({"fake", "test", "0", "misbehaves on chosen radii", /*crash_safe=*/false, /*aborts_on_pair_sets=*/""},
+  r.add({"fake", "test", "0", "misbehaves on chosen radii", /*crash_safe=*/false, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
         [](const BackendOptions&) { return std::make_unique<FakeBackend>(); });
-  r.add({"fake-safe", "test", "0", "the same, said to be crash-safe", /*crash_safe=*/true, /*aborts_on_pair_sets=*/""},
+  r.add({"fake-safe", "test", "0", "the same, said to be crash-safe", /*crash_safe=*/true, /*aborts_on_pair_sets=*/"", /*watchdog_caveat=*/""},
         [](const BackendOptions&) { return std::make_unique<FakeBackend>(); });
   register_guard(r);
   return r;
@@ -315,7 +315,7 @@ TEST(GuardRegistry, ModeDecides) {
   EXPECT_THROW(r.create("fake", bad), InputError);
 
   Registry bare;
-  bare.add({"fake", "test", "0", "", false, ""},
+  bare.add({"fake", "test", "0", "", false, "", ""},
            [](const BackendOptions&) { return std::make_unique<FakeBackend>(); });
   EXPECT_THROW(bare.create("fake", guard_options()), std::logic_error);
   EXPECT_EQ(guard_mode_from_string("auto"), GuardMode::automatic);

@@ -47,6 +47,12 @@ inline constexpr Limit seed{"seed", 0, 9007199254740991.0, ""};
 // Time.
 inline constexpr Limit duration{"duration", 0.001, 3600, "s"};
 inline constexpr Limit period{"period", 0.0001, 10, "s"};
+/// A trajectory's sample times: clock times, so absolute ones (Unix seconds) fit, where a double
+/// still resolves 2e-6 s.
+inline constexpr Limit sample_time{"sample_time", -1e10, 1e10, "s"};
+/// The step from one sample to the next: at least the shortest period (eq. (4) divides by it), a
+/// gap of any length up to the span of the sample times above.
+inline constexpr Limit sample_step{"sample_step", 0.0001, 2e10, "s"};
 /// Samples of one trajectory (duration / period + 1): a trajectory has at least two.
 inline constexpr Limit trajectory_samples{"trajectory_samples", 2, 10000000, ""};
 inline constexpr Limit response_time{"response_time", 0, 60, "s"};
