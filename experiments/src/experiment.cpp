@@ -216,10 +216,11 @@ void setup_grid(const ExperimentConfig& c, const kin::Cell& cell, CellSetup& s) 
     }
   }
   // A bad value is named at the key's own line (or its flag), with the joint it is for.
+  // A value given as a flag is named at the flag (it was blamed on the config file).
   const auto where = c.origin.find("grid.base");
-  const bool at_line = where != c.origin.end() && where->second.line > 0;
-  cell.check_joint_values(s.grid_base, true, at_line ? where->second.source : c.config_path,
-                          "grid.base", at_line ? where->second.line : 0);
+  const bool given = where != c.origin.end() && where->second.source != "default";
+  cell.check_joint_values(s.grid_base, true, given ? where->second.source : c.config_path,
+                          "grid.base", given ? where->second.line : 0);
   // Within limits::grid_points (checked with the config).
   s.grid_points = static_cast<std::size_t>(c.grid_points());
 }

@@ -62,6 +62,10 @@ std::map<std::string, FileEntry> read_config_file(const std::string& path) {
   return entries;
 }
 
+// The short flags of two keys (apply_short_flags); an error about the key names the flag given.
+const std::pair<std::string, std::string> kShortFlags[] = {
+    {"out", "output.dir"}, {"backend", "experiment.backends"}};
+
 // Resolves each key to text (flag, else file, else default) and converts it with errors at the
 // right place.
 class Resolver {
@@ -70,12 +74,16 @@ class Resolver {
       : cmdline_(cmdline), path_(std::move(path)), file_(std::move(file)) {}
 
   SourceRef where(const std::string& key) const {
+    for (const auto& [flag, long_key] : kShortFlags) {
+      if (key == long_key && cmdline_.count(flag)) return {"--" + flag, 0, ""};
+    }
     if (cmdline_.count(key)) return {"--" + key, 0, ""};
     const auto it = file_.find(key);
     if (it != file_.end()) return {path_, it->second.line, key};
     return {"default", 0, key};
   }
   bool from_file(const std::string& key) const { return !cmdline_.count(key) && file_.count(key); }
+  bool on_command_line(const std::string& key) const { return cmdline_.count(key) != 0; }
   /// Of two keys that decide one value together, the one given most directly (a flag before the
   /// file, the file before a default); `first` when they tie. A check of the pair blames it.
   const std::string& given_of(const std::string& first, const std::string& second) const {
@@ -221,7 +229,8 @@ const std::vector<ConfigKey>& experiment_config_keys() {
       {"grid.joints", "", "cell joints spanned by a grid, e.g. r1.q2,r2.q3; empty: no grid sweep"},
       {"grid.steps", "21", "grid points per grid joint, lower to upper limit inclusive"},
       {"grid.base", "",
-       "values of all cell joints off the grid (comma-separated, rad); empty: mid-range"},
+       "values of all cell joints off the grid (comma-separated, rad; only with grid.joints); empty: "
+       "mid-range"},
       {"trajectories.count", "0", "random trajectories of the cell (trajectory.hpp); 0: none"},
       {"trajectories.duration_s", "10", "length of each trajectory"},
       {"trajectories.period_s", "0.004",
@@ -352,15 +361,12 @@ po::variables_map parse_command_line(const std::vector<std::string>& args) {
 
 // --out and --backend are short names of two keys; each conflicts with its long form.
 void apply_short_flags(po::variables_map& cmdline) {
-  if (cmdline.count("out")) {
-    if (cmdline.count("output.dir")) throw InputError("--out", "give --out or --output.dir, not both");
-    cmdline.insert({"output.dir", cmdline["out"]});
-  }
-  if (cmdline.count("backend")) {
-    if (cmdline.count("experiment.backends")) {
-      throw InputError("--backend", "give --backend or --experiment.backends, not both");
+  for (const auto& [flag, key] : kShortFlags) {
+    if (!cmdline.count(flag)) continue;
+    if (cmdline.count(key)) {
+      throw InputError("--" + flag, "give --" + flag + " or --" + key + ", not both");
     }
-    cmdline.insert({"experiment.backends", cmdline["backend"]});
+    cmdline.insert({key, cmdline[flag]});
   }
 }
 
@@ -446,6 +452,11 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
                              range_text(limits::grid_points));
   }
   const std::string base = r.text("grid.base");
+  if (!base.empty() && c.grid_joints.empty()) {
+    // The base is checked against the cell's limits with the grid (setup_grid); without a grid it
+    // would be neither used nor checked, and config.ini dropped it.
+    r.fail("grid.base", "has no effect without grid.joints");
+  }
   if (!base.empty()) {
     try {
       c.grid_base_rad = parse_double_list(base, r.where("grid.base"));
@@ -689,6 +700,10 @@ ParsedExperimentArgs parse_experiment_args(const std::vector<std::string>& args,
   check_periods(r, c);
 
   c.out_dir = r.text("output.dir");
+  // An empty value in the config means the default; an empty --out names no folder.
+  if (c.out_dir.empty() && r.on_command_line("output.dir")) {
+    r.fail("output.dir", "empty folder name");
+  }
   if (c.out_dir.empty()) c.out_dir = "results/" + c.name;
 
   const bool cell_sweep = c.configurations > 0 || !c.grid_joints.empty() || c.trajectories > 0;

@@ -133,6 +133,14 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
   EXPECT_NE(twice.find("have one name, 'two_irb120', which the rows name a cell by"),
             std::string::npos)
       << twice;
+  // An empty --out names no folder (it wrote to results/<name>); a short flag's error names the
+  // short flag (--backend was blamed on --experiment.backends); a grid base without a grid would
+  // be neither used nor checked.
+  EXPECT_EQ(error_of({"--config", good, "--out", ""}), "--out: empty folder name");
+  EXPECT_EQ(error_of({"--config", good, "--backend", "nope"}).rfind("--backend: unknown name 'nope'", 0),
+            0u);
+  EXPECT_EQ(error_of({"--config", good, "--grid.base", "0,0,0,0,0,0,0,0,0,0,0,0"}),
+            "--grid.base: has no effect without grid.joints");
   // The name is the default output folder under results/: one folder name, nothing that leaves it.
   for (const std::string name : {"../../../tmp/evil", "/tmp/evil", "..", "a b"}) {
     EXPECT_EQ(error_of({"--config", good, "--experiment.name", name}),
@@ -1148,6 +1156,13 @@ TEST(Experiment, UnknownGridJointNamesTheConfigLine) {
                         "outside the joint limits", 0),
             0u)
       << b.err;
+  // The same value given as a flag is named at the flag (it was blamed on the config file).
+  const CliRun bf = cli_run({"experiment", "--config", base, "--out", dir.path("o4"), "--grid.base",
+                             "0,0,0,0,0,0,0,0,0,0,0,99"});
+  EXPECT_EQ(bf.err.rfind("capwatch experiment: --grid.base: grid.base[11] (r2.joint_6): 99 is "
+                         "outside the joint limits", 0),
+            0u)
+      << bf.err;
   // An --out that is a symbolic link to a folder: replacing it would replace the link.
   fs::create_directories(dir.path("real"));
   fs::create_directory_symlink(dir.path("real"), dir.path("link"));
