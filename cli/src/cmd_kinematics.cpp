@@ -272,6 +272,9 @@ int cmd_candidates(const std::vector<std::string>& args, Io io) {
     check_backend(make_registry(), vm["backend"].as<std::string>(), "--backend");
     const std::string cell_path = vm["cell"].as<std::string>();
     kin::Cell cell = kin::Cell::load(cell_path);
+    // Again now that the cell's files are known inputs: an --out that is one of them is refused
+    // before the stages print (it was found at the write, after the whole report).
+    check_output_files(vm, {"out"});
 
     const std::vector<PairIndex> pairs =
         candidate_stages(cell, cell_path, margin_m, samples, seed,

@@ -168,6 +168,24 @@ TEST(CandidatesCli, BadCellFilesExitTwoNamingFileAndField) {
   expect_bad_input({"candidates", "--cell", kCell, "--samples", "many"}, {"--samples"});
 }
 
+TEST(CandidatesCli, AnOutThatIsOneOfTheCellsFilesIsRefusedBeforeTheReport) {
+  // Proves an --out that names the cell file (or another file the cell reads) is refused once the
+  // cell is loaded, before the stages print: the report went to stdout, then the write was refused.
+  TempDir dir;
+  const std::string robot = "model = " + kUrdf + "\ncapsules = " + kCapsules + "\n";
+  const std::string before = "[robot]\nname = r1\n" + robot + "base_xyz_m = 0, 0, 0\n\n[robot]\nname = r2\n" +
+                             robot + "base_xyz_m = 0.8, 0, 0\nbase_rpy_rad = 0, 0, 3.141592653589793\n";
+  const std::string cell = dir.file("cell.ini", before);
+  const CliRun r = cli_run({"candidates", "--cell", cell, "--out", cell});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(r.out, "");
+  EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  std::ifstream after_in(cell);
+  const std::string after((std::istreambuf_iterator<char>(after_in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(after, before);
+}
+
 TEST(FitRadiiCli, ReportsEachBodyAgainstACapsuleFile) {
   if (!std::filesystem::exists(testing::kThirdParty)) GTEST_SKIP() << "no " << testing::kThirdParty;
   const CliRun r = cli_run({"fit-radii", "--urdf", testing::kThirdParty + "/irb120_3_58.urdf", "--mesh-dir",
