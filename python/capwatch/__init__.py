@@ -142,7 +142,7 @@ def replay(
 
 def _flag_value(value: Any) -> str:
     if isinstance(value, bool):
-        return "true" if value else "false"
+        return "1" if value else "0"  # the config's yes/no keys (trajectories.checked) read 1/0
     if isinstance(value, (list, tuple)):
         return ",".join(_flag_value(v) for v in value)
     if isinstance(value, float):
@@ -172,8 +172,9 @@ def experiment_args(
     force: bool = False,
 ) -> list:
     """The ``capwatch experiment`` arguments that :func:`run_experiment` runs: ``--config``, one
-    ``--section.key VALUE`` per override (lists are joined with commas, booleans are true/false),
-    ``--out``, ``--threads``, ``--shard i/N``, ``--backend``, ``--force``."""
+    ``--section.key VALUE`` per override (lists are joined with commas, booleans are 1/0 as the
+    config's yes/no keys read them), ``--out``, ``--threads``, ``--shard i/N``, ``--backend``,
+    ``--force``."""
     args = ["--config", os.fspath(config)]
     for key, value in (overrides or {}).items():
         args += ["--" + key, _flag_value(value)]

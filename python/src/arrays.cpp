@@ -29,14 +29,13 @@ std::string shape_text(const std::vector<long>& shape) {
   return s.str();
 }
 
+}  // namespace
+
 std::string actual_shape(const py::array& a) {
   std::vector<long> shape;
   for (py::ssize_t i = 0; i < a.ndim(); ++i) shape.push_back(static_cast<long>(a.shape(i)));
-  std::string t = shape_text(shape);
-  return t;
+  return shape_text(shape);
 }
-
-}  // namespace
 
 void refuse_masked(const py::handle& obj, const char* arg) {
   if (!py::hasattr(obj, "mask")) return;  // a plain ndarray has no mask: no import on this path
@@ -90,21 +89,26 @@ std::vector<PairIndex> pair_index_array(const py::handle& obj, const char* arg, 
     value_error(arg,
                 "the array is not C-contiguous (numpy.ascontiguousarray makes a copy that is)");
   }
-  // One conversion to int64 (exact for every integer dtype but huge uint64, which the range check
-  // below refuses as negative).
-  const auto idx = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
-  const std::int64_t* p = idx.data();
+  // One conversion to int64, or to uint64 for an unsigned dtype (exact for every integer dtype; an
+  // index of 2^63 was named as -9223372036854775808).
   const auto k = static_cast<std::size_t>(a.shape(0));
   std::vector<PairIndex> out(k);
-  for (std::size_t i = 0; i < k; ++i) {
-    for (int j = 0; j < 2; ++j) {
-      const std::int64_t v = p[2 * i + static_cast<std::size_t>(j)];
-      if (v < 0 || static_cast<std::uint64_t>(v) >= limit) {
-        value_error(arg, "index " + std::to_string(v) + " in row " + std::to_string(i) +
-                             " is outside [0, " + std::to_string(limit) + ")");
+  const auto read = [&](const auto* p) {
+    for (std::size_t i = 0; i < k; ++i) {
+      for (int j = 0; j < 2; ++j) {
+        const auto v = p[2 * i + static_cast<std::size_t>(j)];
+        if (v < 0 || static_cast<std::uint64_t>(v) >= limit) {
+          value_error(arg, "index " + std::to_string(v) + " in row " + std::to_string(i) +
+                               " is outside [0, " + std::to_string(limit) + ")");
+        }
       }
+      out[i] = {static_cast<std::uint32_t>(p[2 * i]), static_cast<std::uint32_t>(p[2 * i + 1])};
     }
-    out[i] = {static_cast<std::uint32_t>(p[2 * i]), static_cast<std::uint32_t>(p[2 * i + 1])};
+  };
+  if (kind == 'u') {
+    read(py::array_t<std::uint64_t, py::array::c_style | py::array::forcecast>::ensure(a).data());
+  } else {
+    read(py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(a).data());
   }
   return out;
 }

@@ -33,6 +33,9 @@ void capsules_to_rows(const Capsule* capsules, std::size_t n, double* out);
 /// (K, 2) uint32 array of pair indices.
 py::array_t<std::uint32_t> pair_array(const std::vector<PairIndex>& pairs);
 
+/// The shape of an array as the messages write it: "(7, 1)".
+std::string actual_shape(const py::array& a);
+
 /// Raises ValueError naming `arg` with `message`.
 [[noreturn]] void value_error(const char* arg, const std::string& message);
 [[noreturn]] void type_error(const char* arg, const std::string& message);

@@ -228,8 +228,8 @@ class Backend {
     const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(raw);
     if (!a) type_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r");
     if (a.ndim() != 1 || a.shape(0) != 7) {
-      value_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r, got shape with " +
-                           std::to_string(a.size()) + " values");
+      value_error(arg, "expected 7 numbers x0, y0, z0, x1, y1, z1, r, got shape " +
+                           actual_shape(a));
     }
     Capsule c;
     capsules_from_rows(a.data(), 1, &c);

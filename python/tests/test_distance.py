@@ -160,10 +160,15 @@ def test_wrong_arrays_raise_type_or_value_error_naming_the_argument():
         backend.distance_batch(caps, np.array([[0, 1], [2, 8]]))
     with pytest.raises(ValueError, match="^pairs: index -1"):
         backend.distance_batch(caps, np.array([[0, -1]]))
+    # An unsigned index is named as given (2**63 was named -9223372036854775808).
+    with pytest.raises(ValueError, match=r"^pairs: index 9223372036854775808 in row 0 is outside"):
+        backend.distance_batch(caps, np.array([[0, 2**63]], dtype=np.uint64))
     with pytest.raises(ValueError, match=r"^pairs: expected shape \(K, 2\)"):
         backend.distance_batch(caps, np.array([0, 1]))
     with pytest.raises(ValueError, match="^a: expected 7 numbers"):
         backend.distance([0, 0, 0], b[0])
+    with pytest.raises(ValueError, match=r"^a: expected 7 numbers x0, .*, got shape \(7, 1\)$"):
+        backend.distance(np.zeros((7, 1)), b[0])
     with pytest.raises(TypeError, match="^b: "):
         backend.distance(a[0], "seven")
     empty = backend.distance_batch(np.empty((0, 7)), np.empty((0, 7)))
