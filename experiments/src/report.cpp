@@ -976,8 +976,16 @@ ShardSet check_shards(const std::vector<std::string>& dirs, const Registry& regi
     }
   }
   if (seen.size() != shard_count) {
+    // Named, the first few: which shard run is still to do.
+    std::string missing;
+    std::size_t named = 0;
+    for (std::size_t k = 0; k < shard_count && named < 5; ++k) {
+      if (seen.count(k) != 0) continue;
+      missing += (named++ == 0 ? "" : ", ") + std::to_string(k) + "/" + std::to_string(shard_count);
+    }
+    if (shard_count - seen.size() > named) missing += ", ...";
     throw InputError("merge", "have " + std::to_string(seen.size()) + " of " +
-                                  std::to_string(shard_count) + " shards");
+                                  std::to_string(shard_count) + " shards; missing " + missing);
   }
   check_row_totals(*config, totals, dirs.front());
   return set;

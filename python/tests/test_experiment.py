@@ -58,7 +58,7 @@ def test_experiment_errors_are_the_clis(run_cli, tiny_config, tmp_path):
         r = run_cli("experiment", "--config", tiny_config, *flags, "--out", tmp_path / "o",
                     check=False)
         assert r.returncode == 2 and r.stderr == "capwatch experiment: %s\n" % e.value
-    with pytest.raises(capwatch.InputError, match="have 1 of 2 shards"):
+    with pytest.raises(capwatch.InputError, match="have 1 of 2 shards; missing 1/2$"):
         capwatch.run_experiment(tiny_config, out=tmp_path / "s0", shard=(0, 2))
         capwatch.merge([str(tmp_path / "s0")], str(tmp_path / "m"))
 

@@ -510,7 +510,8 @@ TEST(Experiment, ShardsMergeIntoExactlyTheSingleRun) {
 
   const CliRun missing = cli_run({"merge", dir.path("s0"), dir.path("s1"), "--out", dir.path("m2")});
   EXPECT_EQ(missing.rc, 2);
-  EXPECT_NE(missing.err.find("have 2 of 3 shards"), std::string::npos) << missing.err;
+  // The missing shard is named: which run is still to do.
+  EXPECT_NE(missing.err.find("have 2 of 3 shards; missing 2/3\n"), std::string::npos) << missing.err;
   const CliRun twice = cli_run({"merge", dir.path("s0"), dir.path("s0"), dir.path("s1"), "--out",
                                 dir.path("m3")});
   EXPECT_EQ(twice.rc, 2);
