@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -64,34 +65,54 @@ class XmlTagObserver {
   virtual void end() = 0;
 };
 
+/// Which parser reads the text the scanner bounds: where a construct ends is the parser's choice.
+enum class XmlDialect {
+  /// TinyXML 1, urdfdom's parser. Its rules, where they differ from the XML specification: "<?xml"
+  /// (any case) starts a declaration that ends at its first '>' outside the quoted values of its
+  /// version, encoding and standalone attributes; any other "<?", "<!" (but comments and CDATA) and
+  /// '<' not followed by a letter or '_' start a node that ends at the first '>'; a character
+  /// reference "&#...;" in text or in an attribute value runs to the next ';' when the characters
+  /// before it, back to the last 'x' (or '#'), are hexadecimal (or decimal) digits, whatever lies
+  /// between, markup and quotes included.
+  tinyxml,
+  /// A parser that follows the specification (Assimp's, for Collada meshes): a processing
+  /// instruction ends at "?>".
+  standard,
+};
+
 /// The markup scanner behind check_xml_bounds: counts start tags, their attributes and the open
-/// element depth in one pass, skipping comments, CDATA, processing instructions and declarations,
-/// and hands each element to an observer when given one. It does not validate; whatever it cannot
-/// make sense of is left to the XML parser to report.
+/// element depth in one pass, skipping comments, CDATA, processing instructions, declarations and
+/// character references exactly where the dialect's parser ends them (text the scanner skipped but
+/// the parser read as markup would be nesting nobody counted), and hands each element to an
+/// observer when given one. It does not validate: where the parser would stop with an error, the
+/// scan goes on (it counts what the parser never reads), or ends when no reading is possible.
 class XmlBoundsScanner {
  public:
   XmlBoundsScanner(std::string_view xml, const std::string& path, const std::string& field,
-                   XmlTagObserver* observer = nullptr)
-      : xml_(xml), path_(path), field_(field), observer_(observer) {}
+                   XmlDialect dialect, XmlTagObserver* observer = nullptr)
+      : xml_(xml), path_(path), field_(field), tinyxml_(dialect == XmlDialect::tinyxml),
+        observer_(observer) {}
 
   void run() {
     while (i_ < xml_.size()) {
-      const std::size_t lt = xml_.find('<', i_);
+      const std::size_t lt = text_end(i_);
       if (lt == std::string_view::npos) return;
       skip_to(lt);
       const std::string_view rest = xml_.substr(i_);
-      if (rest.starts_with("<!--")) {
-        if (!skip_past("-->")) return;
+      if (tinyxml_ && starts_with_ignoring_case(rest, "<?xml")) {
+        if (!declaration()) return;
+      } else if (rest.starts_with("<!--")) {
+        if (!skip_past("-->", 4)) return;
       } else if (rest.starts_with("<![CDATA[")) {
-        if (!skip_past("]]>")) return;
-      } else if (rest.starts_with("<?")) {
-        if (!skip_past("?>")) return;
-      } else if (rest.starts_with("<!")) {
-        if (!skip_past(">")) return;
+        if (!skip_past("]]>", 9)) return;
+      } else if (rest.starts_with("<?") && !tinyxml_) {
+        if (!skip_past("?>", 2)) return;
       } else if (rest.starts_with("</")) {
         if (depth_ > 0) --depth_;
         if (observer_ != nullptr) observer_->end();
-        if (!skip_past(">")) return;
+        if (!skip_past(">", 2)) return;
+      } else if (rest.starts_with("<!") || (tinyxml_ && !tinyxml_name_start(rest[1]))) {
+        if (!skip_past(">", 1)) return;
       } else if (!start_tag()) {
         return;
       }
@@ -99,6 +120,108 @@ class XmlBoundsScanner {
   }
 
  private:
+  static bool is_space(char c) { return std::string_view(" \t\n\v\f\r").find(c) != std::string_view::npos; }
+  /// TinyXML's first character of an element name: a letter, '_' or any byte from 127 up.
+  static bool tinyxml_name_start(char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u >= 127 || (u < 127 && std::isalpha(u) != 0) || c == '_';
+  }
+  static bool tinyxml_name_char(char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return tinyxml_name_start(c) || std::isdigit(u) != 0 || c == '-' || c == '.' || c == ':';
+  }
+  static bool starts_with_ignoring_case(std::string_view text, std::string_view prefix) {
+    if (text.size() < prefix.size()) return false;
+    for (std::size_t k = 0; k < prefix.size(); ++k) {
+      if (std::tolower(static_cast<unsigned char>(text[k])) != prefix[k]) return false;
+    }
+    return true;
+  }
+  /// The next '<' the parser reads as markup, from `from` in text; npos when there is none.
+  std::size_t text_end(std::size_t from) const {
+    if (!tinyxml_) return xml_.find('<', from);
+    for (std::size_t j = from;;) {
+      j = xml_.find_first_of("<&", j);
+      if (j == std::string_view::npos || xml_[j] == '<') return j;
+      j = reference_end(j);
+    }
+  }
+  /// Where TinyXML goes on after the '&' at `at` in text or in a quoted attribute value: past a
+  /// numeric reference as it delimits one (class comment), else past the '&' (a named reference
+  /// holds no markup; where the reference is malformed the parser stops with an error).
+  std::size_t reference_end(std::size_t at) const {
+    if (!tinyxml_ || at + 2 >= xml_.size() || xml_[at + 1] != '#') return at + 1;
+    const bool hex = xml_[at + 2] == 'x';
+    const std::size_t semi = xml_.find(';', at + (hex ? 3 : 2));
+    if (semi == std::string_view::npos) return at + 1;
+    for (std::size_t q = semi - 1; xml_[q] != (hex ? 'x' : '#'); --q) {
+      const auto u = static_cast<unsigned char>(xml_[q]);
+      if ((hex ? std::isxdigit(u) : std::isdigit(u)) == 0) return at + 1;
+    }
+    return semi + 1;
+  }
+  /// TinyXML's white space from `at` (isspace); a UTF-8 byte order mark, U+FFFE or U+FFFF, which it
+  /// skips as white space in a UTF-8 document only, is refused: where it stands inside a
+  /// declaration, the declaration's end depends on the encoding TinyXML has guessed.
+  std::size_t declaration_space(std::size_t at) const {
+    while (at < xml_.size()) {
+      const std::string_view rest = xml_.substr(at);
+      if (rest.starts_with("\xEF\xBB\xBF") || rest.starts_with("\xEF\xBF\xBE") ||
+          rest.starts_with("\xEF\xBF\xBF")) {
+        fail_at(at, "a byte order mark (or U+FFFE, U+FFFF) inside an XML declaration");
+      }
+      if (!is_space(xml_[at])) break;
+      ++at;
+    }
+    return at;
+  }
+  /// One attribute of a TinyXML declaration from its name at `at`: the position after its value.
+  std::size_t declaration_attribute(std::size_t at) const {
+    const auto unreadable = [&] {
+      fail_at(at, "an XML declaration the XML parser cannot read (give <?xml version=\"1.0\"?>)");
+    };
+    std::size_t p = at;
+    while (p < xml_.size() && tinyxml_name_char(xml_[p])) ++p;
+    p = declaration_space(p);
+    if (p >= xml_.size() || xml_[p] != '=') unreadable();
+    p = declaration_space(p + 1);
+    if (p >= xml_.size()) unreadable();
+    const char quote = xml_[p];
+    if (quote == '"' || quote == '\'') {
+      for (++p; p < xml_.size() && xml_[p] != quote;) p = xml_[p] == '&' ? reference_end(p) : p + 1;
+      if (p >= xml_.size()) unreadable();
+      return p + 1;
+    }
+    for (; p < xml_.size() && !is_space(xml_[p]) && xml_[p] != '/' && xml_[p] != '>'; ++p) {
+      if (xml_[p] == '"' || xml_[p] == '\'') unreadable();
+    }
+    return p;
+  }
+  /// A TinyXML declaration from its '<' (XmlDialect::tinyxml), read as TinyXML reads it.
+  bool declaration() {
+    std::size_t p = i_ + 5;
+    while (p < xml_.size()) {
+      if (xml_[p] == '>') {
+        skip_to(p + 1);
+        return true;
+      }
+      p = declaration_space(p);
+      const std::string_view rest = xml_.substr(p);
+      if (starts_with_ignoring_case(rest, "version") || starts_with_ignoring_case(rest, "encoding") ||
+          starts_with_ignoring_case(rest, "standalone")) {
+        p = declaration_attribute(p);
+      } else {
+        while (p < xml_.size() && xml_[p] != '>' && !is_space(xml_[p])) ++p;
+      }
+    }
+    return false;
+  }
+  [[noreturn]] void fail_at(std::size_t at, const std::string& message) const {
+    throw InputError(path_, line_ + static_cast<long>(std::count(
+                                        xml_.begin() + static_cast<std::ptrdiff_t>(i_),
+                                        xml_.begin() + static_cast<std::ptrdiff_t>(at), '\n')),
+                     field_, message);
+  }
   [[noreturn]] void fail(const std::string& message) const {
     throw InputError(path_, line_, field_, message);
   }
@@ -108,8 +231,9 @@ class XmlBoundsScanner {
                         xml_.begin() + static_cast<std::ptrdiff_t>(to), '\n');
     i_ = to;
   }
-  bool skip_past(std::string_view end) {
-    const std::size_t at = xml_.find(end, i_ + 1);
+  /// Moves past the first `end` that starts `from` characters or more after the current '<'.
+  bool skip_past(std::string_view end, std::size_t from) {
+    const std::size_t at = xml_.find(end, i_ + from);
     if (at == std::string_view::npos) return false;
     skip_to(at + end.size());
     return true;
@@ -132,7 +256,9 @@ class XmlBoundsScanner {
     for (std::size_t j = i_ + 1; j < xml_.size(); ++j) {
       const char c = xml_[j];
       if (quote != 0) {
-        if (c == quote) {
+        if (c == '&') {
+          j = reference_end(j) - 1;  // TinyXML reads a reference whole, a quote in it included
+        } else if (c == quote) {
           quote = 0;
           if (observer_ != nullptr && !attributes_.empty()) {
             attributes_.back().second = xml_.substr(value_start, j - value_start);
@@ -172,6 +298,7 @@ class XmlBoundsScanner {
   std::string_view xml_;
   const std::string& path_;
   const std::string& field_;
+  bool tinyxml_;
   XmlTagObserver* observer_ = nullptr;
   XmlTagObserver::Attributes attributes_;
   std::size_t i_ = 0;
@@ -461,7 +588,7 @@ bool is_xml_text(std::string_view text) {
 }
 
 void check_xml_bounds(std::string_view xml, const std::string& path, const std::string& field) {
-  XmlBoundsScanner(xml, path, field).run();
+  XmlBoundsScanner(xml, path, field, XmlDialect::standard).run();
 }
 
 UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
@@ -479,7 +606,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   // text when the character is cut off: the text is checked before it.
   check_utf8(xml, path, "urdf");
   UrdfTextFacts facts;
-  XmlBoundsScanner(xml, path, "urdf", &facts).run();  // check_xml_bounds, and the facts
+  // The bounds of check_xml_bounds as TinyXML delimits the text, and the facts.
+  XmlBoundsScanner(xml, path, "urdf", XmlDialect::tinyxml, &facts).run();
   UrdfChain out;
   {
     CollectErrors errors;

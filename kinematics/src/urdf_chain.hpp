@@ -36,7 +36,8 @@ std::size_t first_content(std::string_view text);
 /// Whether `text` is XML: its content (first_content) starts with '<'. A URDF, a Collada mesh.
 bool is_xml_text(std::string_view text);
 
-/// Refuses XML text (a URDF, a Collada mesh) nested deeper than kMaxXmlDepth or with more than
+/// Refuses XML text read by a parser that follows the XML specification (a Collada mesh; a URDF is
+/// scanned as TinyXML reads it, in read_urdf_chain) nested deeper than kMaxXmlDepth or with more than
 /// kMaxXmlElements elements or kMaxXmlAttributes attributes on one element, naming path, the line
 /// and field; one pass, no recursion. Anything else is left to the XML parser to report.
 void check_xml_bounds(std::string_view xml, const std::string& path, const std::string& field);

@@ -133,6 +133,44 @@ TEST(HostileUrdf, DeepNestingIsRefusedBeforeTheXmlParser) {
   EXPECT_EQ(cli_run({"fk", "--robot", commented, "--q", "0"}).rc, 0);
 }
 
+TEST(HostileUrdf, NestingHiddenWhereTheScanAndTinyXmlEndAConstructDifferentlyIsCounted) {
+  // Proves that the bounds scan ends every construct it skips where TinyXML (urdfdom's parser) ends
+  // it. Each file hides 300,000 nested elements in text the old scan skipped but TinyXML reads as
+  // markup, so TinyXML overflowed the stack (exit 139); now each is refused at line 1. TinyXML ends
+  // "<?foo" (any "<?" but "<?xml") and "<." at their first '>'; "<?xml" at its first '>' outside
+  // a version/encoding/standalone value; a comment at the first "-->" after "<!--" ("<!-->" does
+  // not close it); and it reads "&#x...x1;" as one reference, whatever lies between, so a quote or
+  // a "<!--" inside it opens nothing.
+  TempDir dir;
+  std::string a300k;
+  for (int k = 0; k < 300'000; ++k) a300k += "<a>";
+  const std::string tail = "\n" + robot(links({"l"}));
+  const std::vector<std::pair<std::string, std::string>> files{
+      {"pi.urdf", "<?foo >" + a300k + "?>" + tail},
+      {"decl.urdf", "<?xml version=\"1.0\" >" + a300k + "?>" + tail},
+      {"unknown.urdf", "<.x \">" + a300k + "\">" + tail},
+      {"comment.urdf", "<!--> <x y=\"-->" + a300k + "\">" + tail},
+      {"text_ref.urdf", "<robot name=\"x\">&#x<!--x1;" + a300k + "-->" + "</robot>\n"},
+      {"value_ref.urdf", "<robot name=\"&#x\"x1;\">" + a300k + "\"</robot>\n"},
+  };
+  for (const auto& [name, text] : files) {
+    const std::string path = dir.file(name, text);
+    expect_bad_input({"fk", "--robot", path, "--q", "0"},
+                     {path + ":1: urdf: elements nested deeper than " + std::to_string(kMaxXmlDepth)});
+  }
+  // A declaration whose end depends on the encoding TinyXML guesses is refused, not guessed.
+  const std::string bom = dir.file("bom.urdf", "<?xml \xEF\xBB\xBFversion=\">\"?>" + tail);
+  expect_bad_input({"fk", "--robot", bom, "--q", "0"}, {bom + ":1: urdf", "byte order mark"});
+  // What real files hold still reads: a declaration with '>' in no value, a PI closed by its first
+  // '>', a reference in a value.
+  const std::string ok = dir.file(
+      "ok.urdf", "<?xml version='1.0' encoding=\"UTF-8\" standalone=\"yes\"?>\n<?pi x?>\n" +
+                     robot("<link name=\"a&#x41;&#66;\"/>\n" + links({"b"}) +
+                           joint("j1", "aAB", "b")));
+  const CliRun r = cli_run({"fk", "--robot", ok, "--q", "0"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
 TEST(HostileUrdf, TextThatIsNotUtf8IsRefusedBeforeTheXmlParser) {
   // TinyXML (inside urdfdom) takes a UTF-8 lead byte's length on trust: a character cut off by the
   // end of the file made it read past the text (found by fuzz_urdf; its reproducer is in
