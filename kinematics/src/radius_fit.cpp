@@ -3,6 +3,8 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
+#include "capwatch/core/limits.hpp"
+#include "capwatch/core/parse.hpp"
 #include "urdf_chain.hpp"
 
 #include <assimp/Importer.hpp>
@@ -10,6 +12,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -66,6 +69,128 @@ std::vector<Eigen::Vector3d> scene_vertices(const aiScene& scene, const std::str
     for (unsigned c = 0; c < node->mNumChildren; ++c) todo.emplace_back(node->mChildren[c], T);
   }
   return out;
+}
+
+/// Bytes of one PLY scalar type; 0 for a name that is not one.
+std::size_t ply_type_bytes(std::string_view type) {
+  for (const auto& [names, bytes] : std::initializer_list<std::pair<std::string_view, std::size_t>>{
+           {" char int8 uchar uint8 ", 1},
+           {" short int16 ushort uint16 ", 2},
+           {" int int32 uint uint32 float float32 ", 4},
+           {" double float64 ", 8}}) {
+    if (names.find(" " + std::string(type) + " ") != std::string_view::npos) return bytes;
+  }
+  return 0;
+}
+
+/// A PLY file's header against its data, before assimp reads it: assimp allocates and loops over
+/// the counts the header claims, so a file of a hundred bytes claiming 50,000,000 vertices ran for
+/// minutes, and one claiming more vertices than it holds was read as that many. The vertex count is
+/// bounded by kMaxMeshVertices, and the data must hold what every element claims: in a binary file
+/// the bytes of its scalars (a list's count at least), in an ASCII file one value each.
+void check_ply_header(std::string_view bytes, const std::string& path) {
+  struct Element {
+    std::string name;
+    double count = 0.0;
+    long line = 0;
+    std::size_t values = 0, bytes = 0;  // per instance, at least
+  };
+  std::vector<Element> elements;
+  std::string format;
+  std::size_t at = 0;
+  for (long line = 1;; ++line) {
+    const std::size_t eol = bytes.find('\n', at);
+    if (eol == std::string_view::npos) throw InputError(path, line, "mesh", "PLY header without end_header");
+    const std::string_view text = trim(bytes.substr(at, eol - at));
+    at = eol + 1;
+    std::vector<std::string_view> words;
+    for (std::string_view w : split(text, ' ')) {
+      if (!trim(w).empty()) words.push_back(trim(w));
+    }
+    const auto bad = [&](const std::string& why) {
+      throw InputError(path, line, "mesh PLY header", quoted_excerpt(text) + ": " + why);
+    };
+    if (line == 1 || words.empty() || words[0] == "comment" || words[0] == "obj_info") continue;
+    if (words[0] == "end_header") break;
+    if (words[0] == "format" && words.size() == 3) {
+      format = words[1];
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") {
+        bad("not a PLY format (ascii, binary_little_endian, binary_big_endian)");
+      }
+    } else if (words[0] == "element" && words.size() == 3) {
+      const double count =
+          static_cast<double>(parse_long(words[2], {path, line, "mesh element " + std::string(words[1])}));
+      if (words[1] == "vertex" && count > static_cast<double>(kMaxMeshVertices)) {
+        bad("more than " + std::to_string(kMaxMeshVertices) + " vertices");
+      }
+      elements.push_back({std::string(words[1]), count, line, 0, 0});
+    } else if (words[0] == "property" && !elements.empty() &&
+               ((words.size() == 3 && ply_type_bytes(words[1]) > 0) ||
+                (words.size() == 5 && words[1] == "list" && ply_type_bytes(words[2]) > 0 &&
+                 ply_type_bytes(words[3]) > 0))) {
+      elements.back().values += 1;
+      elements.back().bytes += ply_type_bytes(words[1] == "list" ? words[2] : words[1]);
+    } else {
+      bad("not a PLY header line assimp reads as capwatch does (format, element, property, comment)");
+    }
+  }
+  if (format.empty()) throw InputError(path, 1, "mesh PLY header", "no format line");
+  const std::string_view data = bytes.substr(at);
+  // What the data holds: bytes, or values (blank-separated words) counted up to what is claimed.
+  const bool ascii = format == "ascii";
+  double claimed = 0.0;
+  for (const Element& e : elements) claimed += e.count * static_cast<double>(ascii ? e.values : e.bytes);
+  double held = 0.0;
+  if (ascii) {
+    for (std::size_t k = 0; k < data.size() && held < claimed;) {
+      k = data.find_first_not_of(" \t\r\n\v\f", k);
+      if (k == std::string_view::npos) break;
+      held += 1.0;
+      k = data.find_first_of(" \t\r\n\v\f", k);
+      if (k == std::string_view::npos) break;
+    }
+  } else {
+    held = static_cast<double>(data.size());
+  }
+  for (const Element& e : elements) {
+    const double per = static_cast<double>(ascii ? e.values : e.bytes);
+    if (e.count > 0 && per == 0) {
+      throw InputError(path, e.line, "mesh element " + e.name, "no property, but a count of " +
+                                                                    limit_number_text(e.count));
+    }
+    if (e.count * per > held) {
+      throw InputError(path, e.line, "mesh element " + e.name,
+                       "the header claims " + limit_number_text(e.count) + ", the file holds " +
+                           (ascii ? "values" : "bytes") + " for at most " +
+                           limit_number_text(std::floor(held / per)) + " (truncated)");
+    }
+    held -= e.count * per;
+  }
+}
+
+/// A Collada file's count attributes (of arrays, accessors, primitives) against its size: assimp
+/// reserves what they claim, and every counted item takes at least one byte of the file.
+void check_collada_counts(std::string_view bytes, const std::string& path) {
+  for (std::size_t k = bytes.find("count"); k != std::string_view::npos; k = bytes.find("count", k + 5)) {
+    std::size_t v = k + 5;
+    while (v < bytes.size() && (bytes[v] == ' ' || bytes[v] == '\t' || bytes[v] == '\r' || bytes[v] == '\n')) ++v;
+    if (v >= bytes.size() || bytes[v] != '=') continue;
+    ++v;
+    while (v < bytes.size() && (bytes[v] == ' ' || bytes[v] == '\t' || bytes[v] == '\r' || bytes[v] == '\n')) ++v;
+    if (v >= bytes.size() || (bytes[v] != '"' && bytes[v] != '\'')) continue;
+    const std::size_t close = bytes.find(bytes[v], v + 1);
+    if (close == std::string_view::npos) continue;
+    double n = 0.0;
+    const std::string_view value = trim(bytes.substr(v + 1, close - v - 1));
+    if (*number_problem(value, n) != '\0') continue;  // assimp reports what is not a number
+    if (n > static_cast<double>(bytes.size())) {
+      const long line =
+          1 + static_cast<long>(std::count(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(k), '\n'));
+      throw InputError(path, line, "mesh count",
+                       quoted_excerpt(value) + " is more items than the file of " +
+                           std::to_string(bytes.size()) + " bytes can hold");
+    }
+  }
 }
 
 /// A size of a URDF primitive: finite and not negative.
@@ -177,7 +302,12 @@ std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
   if (bytes.starts_with("PK\x03\x04")) {
     throw InputError(path, 0, "mesh", "a compressed archive (.zae, .3mf): give the unpacked mesh");
   }
-  if (detail::is_xml_text(bytes)) detail::check_xml_bounds(bytes, path, "mesh");
+  if (detail::is_xml_text(bytes)) {
+    detail::check_xml_bounds(bytes, path, "mesh");
+    check_collada_counts(bytes, path);
+  }
+  // assimp finds a PLY file by this first line, whatever its name.
+  if (bytes.starts_with("ply\n") || bytes.starts_with("ply\r\n")) check_ply_header(bytes, path);
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate);

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -560,6 +561,47 @@ TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
   const std::string good =
       dir.file("good.urdf", one_link("<geometry><mesh filename=\"ok.stl\"/></geometry>"));
   const CliRun r = cli_run({"fit-radii", "--urdf", good});
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
+TEST(HostileFitRadii, MeshHeaderCountsAreCheckedAgainstTheFileBeforeAssimp) {
+  // Proves that what a mesh header claims is bounded before assimp allocates and loops over it: a
+  // 113-byte PLY claiming 50,000,000 vertices ran 200 s and took 600 MB before assimp refused it;
+  // one claiming 5,000,000 vertices but holding one was fitted as "points=5000000" (exit 0); a
+  // binary PLY and a Collada array claiming more than their bytes hold. Each is now refused at its
+  // header line within a second, and a complete PLY with a face list still fits.
+  TempDir dir;
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex ";
+  const std::string xyz = "\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string huge = dir.file("huge.ply", head + "50000000" + xyz + "end_header\n0 0 0\n");
+  const std::string cut = dir.file("cut.ply", head + "5000000" + xyz + "end_header\n0 0 0\n");
+  const std::string binary = dir.file(
+      "binary.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000" + xyz +
+                        "end_header\n" + std::string(12, '\0'));
+  const std::string dae = dir.file(
+      "count.dae", "<?xml version=\"1.0\"?>\n<COLLADA version=\"1.4.1\"><library_geometries>\n"
+                   "<float_array id=\"a\" count=\"2000000000\">0 0 0</float_array>\n"
+                   "</library_geometries></COLLADA>\n");
+  const std::string good = dir.file(
+      "good.ply", head + "3" + xyz + "element face 1\nproperty list uchar int vertex_indices\n"
+                  "end_header\n0 0 0\n0.1 0 0\n0 0.1 0\n3 0 1 2\n");
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases{
+      {huge, {huge + ":3: mesh PLY header", "more than " + std::to_string(kMaxMeshVertices)}},
+      {cut, {cut + ":3: mesh element vertex", "claims 5000000", "at most 1 (truncated)"}},
+      {binary, {binary + ":3: mesh element vertex", "claims 1000", "at most 1 (truncated)"}},
+      {dae, {dae + ":3: mesh count", "'2000000000'"}},
+  };
+  for (const auto& [mesh, parts] : cases) {
+    SCOPED_TRACE(mesh);
+    const std::string urdf = dir.file(
+        "m.urdf", one_link("<geometry><mesh filename=\"" + mesh + "\"/></geometry>"));
+    const auto start = std::chrono::steady_clock::now();
+    expect_bad_input({"fit-radii", "--urdf", urdf}, parts);
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  }
+  const std::string urdf =
+      dir.file("good.urdf", one_link("<geometry><mesh filename=\"good.ply\"/></geometry>"));
+  const CliRun r = cli_run({"fit-radii", "--urdf", urdf});
   EXPECT_EQ(r.rc, 0) << r.err;
 }
 
