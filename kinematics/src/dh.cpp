@@ -2,6 +2,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/serial_chain.hpp"
 
@@ -54,6 +55,10 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
     const SourceRef w = s.where("type");
     throw InputError(w.source, w.line, w.field,
                      "'" + type + "' is not one of revolute, continuous, prismatic");
+  }
+  if (j.type == JointType::revolute) {
+    check_limit(j.lower, limits::joint_angle, s.where("lower_rad"));
+    check_limit(j.upper, limits::joint_angle, s.where("upper_rad"));
   }
   if (j.type != JointType::continuous && !(j.lower < j.upper)) {
     const SourceRef w = s.where(j.type == JointType::prismatic ? "upper_m" : "upper_rad");

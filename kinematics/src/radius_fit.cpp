@@ -360,6 +360,11 @@ std::string resolve_mesh_path(const std::string& filename, const std::string& ur
 std::vector<FittedRadius> fit_radii(const std::string& urdf_path, const std::string& mesh_dir,
                                     const std::string& base_link, const std::string& tip_link,
                                     const std::optional<BaseCapsule>& base_segment) {
+  // A folder given for package:// names must be one, whether or not a mesh of the URDF uses it.
+  if (!mesh_dir.empty() && !fs::is_directory(mesh_dir)) {
+    throw InputError(mesh_dir, 0, "--mesh-dir",
+                     fs::exists(mesh_dir) ? "is not a directory" : "no such directory");
+  }
   const detail::UrdfChain chain = detail::read_urdf_chain(urdf_path, base_link, tip_link);
   const std::size_t n = chain.joints.size();
   std::vector<FittedRadius> out;

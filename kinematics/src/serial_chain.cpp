@@ -2,6 +2,7 @@
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/limits.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -55,6 +56,10 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
       throw InputError(source_, 0, "joint '" + j.name + "' limits",
                        "need finite lower < upper for a " + std::string(to_string(j.type)) +
                            " joint");
+    } else if (j.type == JointType::revolute) {
+      for (const double v : {j.lower, j.upper}) {
+        check_limit(v, limits::joint_angle, {source_, 0, "joint '" + j.name + "' limits"});
+      }
     }
     check_offset(source_, "joint '" + j.name + "' origin", j.X_PJ);
     if (!(j.velocity > 0.0)) {
@@ -137,6 +142,8 @@ void check_joint_value(const Joint& j, double q, bool enforce_limits, const std:
         << (j.type == JointType::prismatic ? " m" : " rad");
     throw InputError(source, line, field, msg.str());
   }
+  // Checked whether or not the joint's own limits are (a continuous joint has none).
+  if (j.type != JointType::prismatic) check_limit(q, limits::joint_angle, {source, line, field});
 }
 
 Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy_rad) {

@@ -4,6 +4,7 @@
 #include "urdf_chain.hpp"
 
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/parse.hpp"
 #include "capwatch/core/io/files.hpp"
 
@@ -721,6 +722,11 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     if (uj->limits) {
       j.lower = uj->limits->lower;
       j.upper = uj->limits->upper;
+      if (j.type == JointType::revolute) {
+        const long line = facts.joints.count(uj->name) ? facts.joints.at(uj->name).limit_line : 0;
+        check_limit(j.lower, limits::joint_angle, {path, line, field + " limit lower"});
+        check_limit(j.upper, limits::joint_angle, {path, line, field + " limit upper"});
+      }
       const double velocity = uj->limits->velocity;
       if (!(velocity >= 0.0) || !std::isfinite(velocity)) {
         throw InputError(path, 0, field + " limit velocity",

@@ -155,7 +155,7 @@ TEST(Fk, PrismaticContinuousAndFixedJointsOfAUrdf) {
   expect_near(fk.p_RJ[0], {0, 0, 0.1}, kTol, "slide origin (fixed in the base)");
   expect_near(fk.p_RJ[1], {0.3, 0, 0.6}, kTol, "turntable origin");
   expect_near(fk.X_RF.translation(), {0.3, 0.2, 0.6}, kTol, "tip");
-  chain.check_joint_values(std::vector<double>{0.3, 100.0}, true, "t", "q");  // continuous: no limits
+  chain.check_joint_values(std::vector<double>{0.3, 19.0}, true, "t", "q");  // continuous: no limits
 }
 
 TEST(Fk, ModifiedDhMatchesStandardDhOfTheSameArm) {

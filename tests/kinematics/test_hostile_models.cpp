@@ -441,6 +441,47 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
       {"dup.ini:15", "[joint] name", "'j' given twice"});
 }
 
+TEST(HostileModels, JointAnglesAreBoundedByJointAngleInEveryInput) {
+  // Proves that limits::joint_angle bounds a revolute joint's limits in a URDF and in a DH file,
+  // and the joint values given for a revolute or a continuous joint: limits of +-1e308 rad were
+  // accepted (so fk at q = 1e300 passed them), and a continuous joint at q = 1e300 exited 0 although sin(1e300) means nothing. Each is refused naming the line and the field.
+  TempDir dir;
+  const std::string wide = dir.file(
+      "wide.urdf", chain_with("<axis xyz=\"0 0 1\"/>",
+                              "<limit lower=\"-1e308\" upper=\"1e308\" velocity=\"1\" effort=\"0\"/>"));
+  expect_bad_input({"fk", "--robot", wide, "--q", "0,0"},
+                   {wide + ":6: joint 'j2' limit lower", "outside the limit joint_angle = [-20, 20] rad"});
+  const std::string dh = dir.file(
+      "wide.ini", "[robot]\nname = x\nconvention = standard\n[joint]\ntype = revolute\n"
+                  "alpha_rad = 0\nd_m = 0\ntheta_rad = 0\nvelocity_rad_s = 1\na_m = 0\n"
+                  "lower_rad = -1\nupper_rad = 1e308\n");
+  expect_bad_input({"fk", "--robot", dh, "--q", "0"},
+                   {dh + ":12: [joint] upper_rad", "joint_angle = [-20, 20] rad"});
+  const std::string turn = dir.file(
+      "turn.urdf",
+      robot(links({"a", "b"}) +
+            "<joint name=\"t\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+            "<axis xyz=\"0 0 1\"/></joint>\n"));
+  expect_bad_input({"fk", "--robot", turn, "--q", "1e300"}, {"--q[0] (t)", "joint_angle"});
+  // At the bound a continuous joint still turns.
+  EXPECT_EQ(cli_run({"fk", "--robot", turn, "--q", "20"}).rc, 0);
+}
+
+TEST(HostileFitRadii, AMeshDirThatIsNotADirectoryIsRefused) {
+  // Proves that --mesh-dir is checked even when no mesh uses package://: a missing folder and a
+  // device were accepted without a word.
+  TempDir dir;
+  const std::string urdf = dir.file("box.urdf", robot("<link name=\"base\"/><link name=\"a\">"
+                                                      "<collision><geometry><box size=\"0.1 0.1 0.1\"/>"
+                                                      "</geometry></collision></link>\n" +
+                                                      joint("ja", "base", "a")));
+  expect_bad_input({"fit-radii", "--urdf", urdf, "--mesh-dir", "/nonexistent"},
+                   {"/nonexistent: --mesh-dir: no such directory"});
+  expect_bad_input({"fit-radii", "--urdf", urdf, "--mesh-dir", "/dev/zero"},
+                   {"/dev/zero: --mesh-dir: is not a directory"});
+  EXPECT_EQ(cli_run({"fit-radii", "--urdf", urdf, "--mesh-dir", dir.path("")}).rc, 0);
+}
+
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
   // duplicate robot names, a name that is not printable ASCII and a model with a loop are refused.

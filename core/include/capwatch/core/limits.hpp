@@ -69,6 +69,10 @@ inline constexpr Limit kappa_max{"kappa_max", 1, 1e300, ""};
 /// A base's roll, pitch or yaw: every orientation lies within one turn each way; values beyond
 /// 10 rad are most likely degrees.
 inline constexpr Limit base_angle{"base_angle", -10, 10, "rad"};
+/// A revolute or continuous joint's limits and values: about 3.2 turns each way. The widest joint of
+/// a real arm turns less (the IRB 120's sixth joint +-400 deg = 6.98 rad, a UR arm's +-360 deg =
+/// 6.28 rad); a value beyond is most likely degrees, and at 1e300 rad sin and cos mean nothing.
+inline constexpr Limit joint_angle{"joint_angle", -20, 20, "rad"};
 // Output.
 /// A file (or a results folder) estimated above this is refused unless --force is given.
 inline constexpr Limit output_bytes{"output_bytes", 0, 1073741824.0, "bytes"};
