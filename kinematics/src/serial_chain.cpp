@@ -14,7 +14,9 @@ namespace {
 /// A pose between consecutive joints must be finite and its offset at most kMaxJointOffset_m.
 void check_offset(const std::string& source, const std::string& field, const Eigen::Isometry3d& X) {
   if (!X.matrix().allFinite()) throw InputError(source, 0, field, "pose is not finite");
-  const double offset_m = X.translation().norm();
+  // hypot: the plain norm overflows to inf for a component of 1e308, a finite offset.
+  const Eigen::Vector3d& t = X.translation();
+  const double offset_m = std::hypot(t.x(), t.y(), t.z());
   if (!(offset_m <= kMaxJointOffset_m)) {
     throw InputError(source, 0, field,
                      "offset of " + format_double(offset_m) + " m (at most " +

@@ -778,6 +778,17 @@ bool is_urdf_file(const std::string& path) {
 SerialChain load_chain(const std::string& path, const std::string& base_link,
                        const std::string& tip_link) {
   if (is_urdf_file(path)) return load_urdf_chain(path, base_link, tip_link);
+  // A file without content has no format to tell: named .urdf, it is an empty URDF, not a DH file
+  // without its [robot] section.
+  if (std::filesystem::path(path).extension() == ".urdf") {
+    std::ifstream in = open_input_file(path);
+    std::string head(4096, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(in.gcount()));
+    if (detail::first_content(head) == std::string::npos && in.gcount() < 4096) {
+      throw InputError(path, 0, "urdf", "the file is empty");
+    }
+  }
   if (!base_link.empty() || !tip_link.empty()) {
     throw InputError(path, 0, base_link.empty() ? "tip link" : "base link",
                      "base and tip links apply to URDF models only; this is a DH file");

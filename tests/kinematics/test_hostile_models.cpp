@@ -482,6 +482,20 @@ TEST(HostileFitRadii, AMeshDirThatIsNotADirectoryIsRefused) {
   EXPECT_EQ(cli_run({"fit-radii", "--urdf", urdf, "--mesh-dir", dir.path("")}).rc, 0);
 }
 
+TEST(HostileUrdf, AnEmptyUrdfAndAHugeOriginAreDescribedAsTheyAre) {
+  // Proves two messages: an empty or blank .urdf given to --robot was read as a DH file
+  // ("[robot]: missing section"), and an origin z of 1e308 was "an offset of inf m" (the norm
+  // overflowed).
+  TempDir dir;
+  for (const std::string text : {"", " \n\t\n"}) {
+    const std::string empty = dir.file("empty.urdf", text);
+    expect_bad_input({"fk", "--robot", empty, "--q", "0"}, {empty + ": urdf: the file is empty"});
+  }
+  const std::string far = dir.file(
+      "far.urdf", chain_with("<origin xyz=\"0 0 1e308\"/><axis xyz=\"0 0 1\"/>"));
+  expect_bad_input({"fk", "--robot", far, "--q", "0,0"}, {far, "offset of 1e+308 m"});
+}
+
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
   // duplicate robot names, a name that is not printable ASCII and a model with a loop are refused.
