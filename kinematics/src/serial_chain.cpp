@@ -2,6 +2,7 @@
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/limits.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -13,7 +14,9 @@ namespace {
 /// A pose between consecutive joints must be finite and its offset at most kMaxJointOffset_m.
 void check_offset(const std::string& source, const std::string& field, const Eigen::Isometry3d& X) {
   if (!X.matrix().allFinite()) throw InputError(source, 0, field, "pose is not finite");
-  const double offset_m = X.translation().norm();
+  // hypot: the plain norm overflows to inf for a component of 1e308, a finite offset.
+  const Eigen::Vector3d& t = X.translation();
+  const double offset_m = std::hypot(t.x(), t.y(), t.z());
   if (!(offset_m <= kMaxJointOffset_m)) {
     throw InputError(source, 0, field,
                      "offset of " + format_double(offset_m) + " m (at most " +
@@ -55,6 +58,10 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
       throw InputError(source_, 0, "joint '" + j.name + "' limits",
                        "need finite lower < upper for a " + std::string(to_string(j.type)) +
                            " joint");
+    } else if (j.type == JointType::revolute) {
+      for (const double v : {j.lower, j.upper}) {
+        check_limit(v, limits::joint_angle, {source_, 0, "joint '" + j.name + "' limits"});
+      }
     }
     check_offset(source_, "joint '" + j.name + "' origin", j.X_PJ);
     if (!(j.velocity > 0.0)) {
@@ -137,6 +144,8 @@ void check_joint_value(const Joint& j, double q, bool enforce_limits, const std:
         << (j.type == JointType::prismatic ? " m" : " rad");
     throw InputError(source, line, field, msg.str());
   }
+  // Checked whether or not the joint's own limits are (a continuous joint has none).
+  if (j.type != JointType::prismatic) check_limit(q, limits::joint_angle, {source, line, field});
 }
 
 Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy_rad) {

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -131,6 +132,44 @@ TEST(HostileUrdf, DeepNestingIsRefusedBeforeTheXmlParser) {
       "<?xml version=\"1.0\"?>\n<!-- " + std::string(5000, '<') + " -->\n" +
           robot("<link name=\"a\" note=\"x > y\"/>\n" + links({"b"}) + joint("j1", "a", "b")));
   EXPECT_EQ(cli_run({"fk", "--robot", commented, "--q", "0"}).rc, 0);
+}
+
+TEST(HostileUrdf, NestingHiddenWhereTheScanAndTinyXmlEndAConstructDifferentlyIsCounted) {
+  // Proves that the bounds scan ends every construct it skips where TinyXML (urdfdom's parser) ends
+  // it. Each file hides 300,000 nested elements in text the old scan skipped but TinyXML reads as
+  // markup, so TinyXML overflowed the stack (exit 139); now each is refused at line 1. TinyXML ends
+  // "<?foo" (any "<?" but "<?xml") and "<." at their first '>'; "<?xml" at its first '>' outside
+  // a version/encoding/standalone value; a comment at the first "-->" after "<!--" ("<!-->" does
+  // not close it); and it reads "&#x...x1;" as one reference, whatever lies between, so a quote or
+  // a "<!--" inside it opens nothing.
+  TempDir dir;
+  std::string a300k;
+  for (int k = 0; k < 300'000; ++k) a300k += "<a>";
+  const std::string tail = "\n" + robot(links({"l"}));
+  const std::vector<std::pair<std::string, std::string>> files{
+      {"pi.urdf", "<?foo >" + a300k + "?>" + tail},
+      {"decl.urdf", "<?xml version=\"1.0\" >" + a300k + "?>" + tail},
+      {"unknown.urdf", "<.x \">" + a300k + "\">" + tail},
+      {"comment.urdf", "<!--> <x y=\"-->" + a300k + "\">" + tail},
+      {"text_ref.urdf", "<robot name=\"x\">&#x<!--x1;" + a300k + "-->" + "</robot>\n"},
+      {"value_ref.urdf", "<robot name=\"&#x\"x1;\">" + a300k + "\"</robot>\n"},
+  };
+  for (const auto& [name, text] : files) {
+    const std::string path = dir.file(name, text);
+    expect_bad_input({"fk", "--robot", path, "--q", "0"},
+                     {path + ":1: urdf: elements nested deeper than " + std::to_string(kMaxXmlDepth)});
+  }
+  // A declaration whose end depends on the encoding TinyXML guesses is refused, not guessed.
+  const std::string bom = dir.file("bom.urdf", "<?xml \xEF\xBB\xBFversion=\">\"?>" + tail);
+  expect_bad_input({"fk", "--robot", bom, "--q", "0"}, {bom + ":1: urdf", "byte order mark"});
+  // What real files hold still reads: a declaration with '>' in no value, a PI closed by its first
+  // '>', a reference in a value.
+  const std::string ok = dir.file(
+      "ok.urdf", "<?xml version='1.0' encoding=\"UTF-8\" standalone=\"yes\"?>\n<?pi x?>\n" +
+                     robot("<link name=\"a&#x41;&#66;\"/>\n" + links({"b"}) +
+                           joint("j1", "aAB", "b")));
+  const CliRun r = cli_run({"fk", "--robot", ok, "--q", "0"});
+  EXPECT_EQ(r.rc, 0) << r.err;
 }
 
 TEST(HostileUrdf, TextThatIsNotUtf8IsRefusedBeforeTheXmlParser) {
@@ -402,6 +441,61 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
       {"dup.ini:15", "[joint] name", "'j' given twice"});
 }
 
+TEST(HostileModels, JointAnglesAreBoundedByJointAngleInEveryInput) {
+  // Proves that limits::joint_angle bounds a revolute joint's limits in a URDF and in a DH file,
+  // and the joint values given for a revolute or a continuous joint: limits of +-1e308 rad were
+  // accepted (so fk at q = 1e300 passed them), and a continuous joint at q = 1e300 exited 0 although sin(1e300) means nothing. Each is refused naming the line and the field.
+  TempDir dir;
+  const std::string wide = dir.file(
+      "wide.urdf", chain_with("<axis xyz=\"0 0 1\"/>",
+                              "<limit lower=\"-1e308\" upper=\"1e308\" velocity=\"1\" effort=\"0\"/>"));
+  expect_bad_input({"fk", "--robot", wide, "--q", "0,0"},
+                   {wide + ":6: joint 'j2' limit lower", "outside the limit joint_angle = [-20, 20] rad"});
+  const std::string dh = dir.file(
+      "wide.ini", "[robot]\nname = x\nconvention = standard\n[joint]\ntype = revolute\n"
+                  "alpha_rad = 0\nd_m = 0\ntheta_rad = 0\nvelocity_rad_s = 1\na_m = 0\n"
+                  "lower_rad = -1\nupper_rad = 1e308\n");
+  expect_bad_input({"fk", "--robot", dh, "--q", "0"},
+                   {dh + ":12: [joint] upper_rad", "joint_angle = [-20, 20] rad"});
+  const std::string turn = dir.file(
+      "turn.urdf",
+      robot(links({"a", "b"}) +
+            "<joint name=\"t\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+            "<axis xyz=\"0 0 1\"/></joint>\n"));
+  expect_bad_input({"fk", "--robot", turn, "--q", "1e300"}, {"--q[0] (t)", "joint_angle"});
+  // At the bound a continuous joint still turns.
+  EXPECT_EQ(cli_run({"fk", "--robot", turn, "--q", "20"}).rc, 0);
+}
+
+TEST(HostileFitRadii, AMeshDirThatIsNotADirectoryIsRefused) {
+  // Proves that --mesh-dir is checked even when no mesh uses package://: a missing folder and a
+  // device were accepted without a word.
+  TempDir dir;
+  const std::string urdf = dir.file("box.urdf", robot("<link name=\"base\"/><link name=\"a\">"
+                                                      "<collision><geometry><box size=\"0.1 0.1 0.1\"/>"
+                                                      "</geometry></collision></link>\n" +
+                                                      joint("ja", "base", "a")));
+  expect_bad_input({"fit-radii", "--urdf", urdf, "--mesh-dir", "/nonexistent"},
+                   {"/nonexistent: --mesh-dir: no such directory"});
+  expect_bad_input({"fit-radii", "--urdf", urdf, "--mesh-dir", "/dev/zero"},
+                   {"/dev/zero: --mesh-dir: is not a directory"});
+  EXPECT_EQ(cli_run({"fit-radii", "--urdf", urdf, "--mesh-dir", dir.path("")}).rc, 0);
+}
+
+TEST(HostileUrdf, AnEmptyUrdfAndAHugeOriginAreDescribedAsTheyAre) {
+  // Proves two messages: an empty or blank .urdf given to --robot was read as a DH file
+  // ("[robot]: missing section"), and an origin z of 1e308 was "an offset of inf m" (the norm
+  // overflowed).
+  TempDir dir;
+  for (const std::string text : {"", " \n\t\n"}) {
+    const std::string empty = dir.file("empty.urdf", text);
+    expect_bad_input({"fk", "--robot", empty, "--q", "0"}, {empty + ": urdf: the file is empty"});
+  }
+  const std::string far = dir.file(
+      "far.urdf", chain_with("<origin xyz=\"0 0 1e308\"/><axis xyz=\"0 0 1\"/>"));
+  expect_bad_input({"fk", "--robot", far, "--q", "0,0"}, {far, "offset of 1e+308 m"});
+}
+
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
   // duplicate robot names, a name that is not printable ASCII and a model with a loop are refused.
@@ -522,6 +616,47 @@ TEST(HostileFitRadii, BadGeometryIsAnInputErrorNamingTheElement) {
   const std::string good =
       dir.file("good.urdf", one_link("<geometry><mesh filename=\"ok.stl\"/></geometry>"));
   const CliRun r = cli_run({"fit-radii", "--urdf", good});
+  EXPECT_EQ(r.rc, 0) << r.err;
+}
+
+TEST(HostileFitRadii, MeshHeaderCountsAreCheckedAgainstTheFileBeforeAssimp) {
+  // Proves that what a mesh header claims is bounded before assimp allocates and loops over it: a
+  // 113-byte PLY claiming 50,000,000 vertices ran 200 s and took 600 MB before assimp refused it;
+  // one claiming 5,000,000 vertices but holding one was fitted as "points=5000000" (exit 0); a
+  // binary PLY and a Collada array claiming more than their bytes hold. Each is now refused at its
+  // header line within a second, and a complete PLY with a face list still fits.
+  TempDir dir;
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex ";
+  const std::string xyz = "\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string huge = dir.file("huge.ply", head + "50000000" + xyz + "end_header\n0 0 0\n");
+  const std::string cut = dir.file("cut.ply", head + "5000000" + xyz + "end_header\n0 0 0\n");
+  const std::string binary = dir.file(
+      "binary.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000" + xyz +
+                        "end_header\n" + std::string(12, '\0'));
+  const std::string dae = dir.file(
+      "count.dae", "<?xml version=\"1.0\"?>\n<COLLADA version=\"1.4.1\"><library_geometries>\n"
+                   "<float_array id=\"a\" count=\"2000000000\">0 0 0</float_array>\n"
+                   "</library_geometries></COLLADA>\n");
+  const std::string good = dir.file(
+      "good.ply", head + "3" + xyz + "element face 1\nproperty list uchar int vertex_indices\n"
+                  "end_header\n0 0 0\n0.1 0 0\n0 0.1 0\n3 0 1 2\n");
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases{
+      {huge, {huge + ":3: mesh PLY header", "more than " + std::to_string(kMaxMeshVertices)}},
+      {cut, {cut + ":3: mesh element vertex", "claims 5000000", "at most 1 (truncated)"}},
+      {binary, {binary + ":3: mesh element vertex", "claims 1000", "at most 1 (truncated)"}},
+      {dae, {dae + ":3: mesh count", "'2000000000'"}},
+  };
+  for (const auto& [mesh, parts] : cases) {
+    SCOPED_TRACE(mesh);
+    const std::string urdf = dir.file(
+        "m.urdf", one_link("<geometry><mesh filename=\"" + mesh + "\"/></geometry>"));
+    const auto start = std::chrono::steady_clock::now();
+    expect_bad_input({"fit-radii", "--urdf", urdf}, parts);
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+  }
+  const std::string urdf =
+      dir.file("good.urdf", one_link("<geometry><mesh filename=\"good.ply\"/></geometry>"));
+  const CliRun r = cli_run({"fit-radii", "--urdf", urdf});
   EXPECT_EQ(r.rc, 0) << r.err;
 }
 
