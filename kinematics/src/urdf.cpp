@@ -357,13 +357,41 @@ std::string decode_xml_references(std::string_view raw) {
 class UrdfTextFacts : public XmlTagObserver {
  public:
   struct JointFacts {
+    long line = 0;        ///< the line of the joint's (first) start tag
     long limit_line = 0;  ///< 0: no <limit>
+    std::string parent, child;  ///< the links of its <parent> and <child>, decoded
     bool has_lower = false, has_upper = false;
     std::string repeated;  ///< the first child element given twice, "" when none
     long repeated_line = 0;
   };
   std::map<std::string, JointFacts, std::less<>> joints;
+  std::map<std::string, long, std::less<>> link_lines;  ///< each link's (first) start tag
   long second_root_line = 0;  ///< the line of a top-level element after the first, 0 when none
+  /// The first joint or link name given twice (urdfdom refuses it without a line), and a joint
+  /// type urdfdom does not know (the same).
+  struct Repeat {
+    long line = 0;  ///< 0: none
+    long first_line = 0;
+    std::string kind, name;
+  } repeated_name;
+  struct BadType {
+    long line = 0;  ///< 0: none
+    std::string joint, type;
+  } bad_type;
+
+  /// Every element the scan opened was closed, under one root: the facts are the whole file's
+  /// (a truncated text's are not, and its graph is not judged from them).
+  bool complete() const { return stack_.empty() && roots_ >= 1; }
+
+  /// The line of joint `name`'s start tag, of link `name`'s; 0 when the text has none.
+  long joint_line(std::string_view name) const {
+    const auto it = joints.find(name);
+    return it == joints.end() ? 0 : it->second.line;
+  }
+  long link_line(std::string_view name) const {
+    const auto it = link_lines.find(name);
+    return it == link_lines.end() ? 0 : it->second;
+  }
   /// The first number of a joint's <limit> that is not a finite number, with its line: urdfdom
   /// refuses it without one ("velocity value (nan) is not a valid float").
   struct BadNumber {
@@ -378,12 +406,31 @@ class UrdfTextFacts : public XmlTagObserver {
     } else if (stack_.size() == 1 && name == "joint") {
       current_ = nullptr;
       seen_ = 0;
+      std::string type;
       for (const auto& [key, value] : attributes) {
         // Keyed as urdfdom names the joint: with its character references decoded.
         if (key == "name") {
           current_name_ = decode_xml_references(value);
+          const bool first = joints.count(current_name_) == 0;
           current_ = &joints[current_name_];
+          if (first) {
+            current_->line = line;
+          } else {
+            note_repeat("joint", current_name_, current_->line, line);
+          }
         }
+        if (key == "type") type = decode_xml_references(value);
+      }
+      if (current_ != nullptr && bad_type.line == 0 &&
+          std::find(kJointTypes.begin(), kJointTypes.end(), type) == kJointTypes.end()) {
+        bad_type = {line, current_name_, type};
+      }
+    } else if (stack_.size() == 1 && name == "link") {
+      for (const auto& [key, value] : attributes) {
+        if (key != "name") continue;
+        const std::string link = decode_xml_references(value);
+        const auto [it, first] = link_lines.emplace(link, line);
+        if (!first) note_repeat("link", link, it->second, line);
       }
     } else if (stack_.size() == 2 && stack_.back() == "joint" && current_ != nullptr) {
       // The children urdfdom reads one of (others are not read at all): a bit each, so that a
@@ -396,6 +443,12 @@ class UrdfTextFacts : public XmlTagObserver {
           current_->repeated_line = line;
         }
         seen_ |= bit;
+      }
+      if (name == "parent" || name == "child") {  // the first (a second is refused as repeated)
+        std::string& link = name == "parent" ? current_->parent : current_->child;
+        for (const auto& [key, value] : attributes) {
+          if (key == "link" && link.empty()) link = decode_xml_references(value);
+        }
       }
       if (name == "limit") {
         current_->limit_line = line;
@@ -419,6 +472,12 @@ class UrdfTextFacts : public XmlTagObserver {
   }
 
  private:
+  void note_repeat(const char* kind, const std::string& name, long first_line, long line) {
+    if (repeated_name.line == 0) repeated_name = {line, first_line, kind, name};
+  }
+  // The joint types urdfdom reads (a missing type is one it does not).
+  static constexpr std::array<std::string_view, 6> kJointTypes{
+      "revolute", "continuous", "prismatic", "fixed", "floating", "planar"};
   static constexpr std::array<std::string_view, 9> kJointChildren{
       "origin", "parent", "child", "axis", "limit", "mimic", "calibration", "dynamics",
       "safety_controller"};
@@ -459,42 +518,52 @@ urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std:
 
 /// The joint graph is a tree: every joint joins two different existing links, no link has two
 /// parent joints, there is one root and every link is reached from it (no loop). urdfdom checks
-/// only part of this, and its tree walks do not terminate on a loop.
-void check_joint_graph(const urdf::ModelInterface& model, const std::string& path) {
-  if (model.links_.size() > kMaxUrdfLinks || model.joints_.size() > kMaxUrdfLinks) {
+/// only part of this, and its tree walks do not terminate on a loop. Judged from the text's facts
+/// (the joints' <parent> and <child>, as urdfdom reads them), so that each error is named at the
+/// line of the joint or link it is about, also where urdfdom refuses the file with a message of
+/// its own and no line.
+void check_joint_graph(const UrdfTextFacts& facts, const std::string& path) {
+  const auto& links = facts.link_lines;
+  const auto& joints = facts.joints;
+  if (links.size() > kMaxUrdfLinks || joints.size() > kMaxUrdfLinks) {
     throw InputError(path, 0, "urdf",
-                     std::to_string(model.links_.size()) + " links and " +
-                         std::to_string(model.joints_.size()) + " joints (at most " +
-                         std::to_string(kMaxUrdfLinks) + " each)");
+                     std::to_string(links.size()) + " links and " + std::to_string(joints.size()) +
+                         " joints (at most " + std::to_string(kMaxUrdfLinks) + " each)");
   }
-  std::map<std::string, const urdf::Joint*> parent_joint;  // child link -> its joint
-  std::map<std::string, std::vector<const urdf::Joint*>> child_joints;  // parent link -> joints
-  for (const auto& [name, joint] : model.joints_) {
+  std::map<std::string, std::string> parent_joint;  // child link -> its joint
+  std::map<std::string, std::vector<std::string>> child_links;  // parent link -> its children
+  for (const auto& [name, joint] : joints) {
     const std::string field = "joint " + quoted_excerpt(name);
-    for (const std::string* link : {&joint->parent_link_name, &joint->child_link_name}) {
-      if (model.links_.count(*link) == 0) {
-        throw InputError(path, 0, field + (link == &joint->parent_link_name ? " parent" : " child"),
+    for (const std::string* link : {&joint.parent, &joint.child}) {
+      if (links.count(*link) == 0) {
+        throw InputError(path, joint.line, field + (link == &joint.parent ? " parent" : " child"),
                          "no link named " + quoted_excerpt(*link));
       }
     }
-    if (joint->parent_link_name == joint->child_link_name) {
-      throw InputError(path, 0, field, "parent and child are the same link " +
-                                           quoted_excerpt(joint->child_link_name));
+    if (joint.parent == joint.child) {
+      throw InputError(path, joint.line, field,
+                       "parent and child are the same link " + quoted_excerpt(joint.child));
     }
-    const auto [it, inserted] = parent_joint.emplace(joint->child_link_name, joint.get());
+    const auto [it, inserted] = parent_joint.emplace(joint.child, name);
     if (!inserted) {
-      throw InputError(path, 0, "link " + quoted_excerpt(joint->child_link_name),
-                       "is the child of two joints, " + names_of({it->second->name, name}) +
+      // Named at the later of the two joints, the one that made the second parent.
+      const long line = std::max(joint.line, facts.joint_line(it->second));
+      throw InputError(path, line, "link " + quoted_excerpt(joint.child),
+                       "is the child of two joints, " + names_of({it->second, name}) +
                            " (a URDF is a tree: one parent joint per link)");
     }
-    child_joints[joint->parent_link_name].push_back(joint.get());
+    child_links[joint.parent].push_back(joint.child);
   }
   std::vector<std::string> roots;
-  for (const auto& [name, link] : model.links_) {
+  for (const auto& [name, line] : links) {
     if (parent_joint.count(name) == 0) roots.push_back(name);
   }
   if (roots.size() > 1) {
-    throw InputError(path, 0, "urdf",
+    // Named at the second root link in the text.
+    std::vector<long> lines;
+    for (const std::string& r : roots) lines.push_back(facts.link_line(r));
+    std::sort(lines.begin(), lines.end());
+    throw InputError(path, lines[1], "urdf",
                      "more than one root link (links without a parent joint: " + names_of(roots) +
                          ")");
   }
@@ -506,46 +575,47 @@ void check_joint_graph(const urdf::ModelInterface& model, const std::string& pat
     while (!todo.empty()) {
       const std::string link = std::move(todo.back());
       todo.pop_back();
-      const auto c = child_joints.find(link);
-      if (c == child_joints.end()) continue;
-      for (const urdf::Joint* j : c->second) {
-        if (reached.insert(j->child_link_name).second) todo.push_back(j->child_link_name);
+      const auto c = child_links.find(link);
+      if (c == child_links.end()) continue;
+      for (const std::string& child : c->second) {
+        if (reached.insert(child).second) todo.push_back(child);
       }
     }
   }
-  if (reached.size() == model.links_.size()) return;
+  if (reached.size() == links.size()) return;
   std::string on_loop;
-  for (const auto& [name, link] : model.links_) {
+  for (const auto& [name, line] : links) {
     if (reached.count(name) == 0) {
       on_loop = name;
       break;
     }
   }
   // Going up links.size() parents from an unreached link certainly ends on the loop.
-  for (std::size_t k = 0; k < model.links_.size(); ++k) {
-    on_loop = parent_joint.at(on_loop)->parent_link_name;
+  for (std::size_t k = 0; k < links.size(); ++k) {
+    on_loop = joints.find(parent_joint.at(on_loop))->second.parent;
   }
-  std::vector<std::string> joints;
+  std::vector<std::string> loop_joints;
   std::string link = on_loop;
   do {
-    const urdf::Joint* j = parent_joint.at(link);
-    joints.push_back(j->name);
-    link = j->parent_link_name;
+    const std::string& j = parent_joint.at(link);
+    loop_joints.push_back(j);
+    link = joints.find(j)->second.parent;
   } while (link != on_loop);
-  throw InputError(path, 0, "link " + quoted_excerpt(on_loop),
-                   "the joints " + names_of(joints) +
+  throw InputError(path, facts.link_line(on_loop), "link " + quoted_excerpt(on_loop),
+                   "the joints " + names_of(loop_joints) +
                        " form a loop through it (a URDF is a tree; capwatch takes serial chains)");
 }
 
 /// The single leaf below `base`, or an InputError naming the first link where the tree branches.
 /// The tree is checked (check_joint_graph), so the walk ends within links.size() steps.
-urdf::LinkConstSharedPtr single_leaf(const urdf::LinkConstSharedPtr& base, const std::string& path) {
+urdf::LinkConstSharedPtr single_leaf(const urdf::LinkConstSharedPtr& base, const std::string& path,
+                                     const UrdfTextFacts& facts) {
   urdf::LinkConstSharedPtr link = base;
   while (!link->child_links.empty()) {
     if (link->child_links.size() > 1) {
       std::vector<std::string> names;
       for (const auto& c : link->child_links) names.push_back(c->name);
-      throw InputError(path, 0, "tip link",
+      throw InputError(path, facts.link_line(link->name), "tip link",
                        "the tree branches at link " + quoted_excerpt(link->name) +
                            " (children: " + names_of(names) +
                            "): name the tip link of the serial chain");
@@ -571,9 +641,9 @@ std::string read_urdf_text(const std::string& path) {
   return xml;
 }
 
-void check_finite_pose(const Eigen::Isometry3d& X, const std::string& path,
+void check_finite_pose(const Eigen::Isometry3d& X, const std::string& path, long line,
                        const std::string& field) {
-  if (!X.matrix().allFinite()) throw InputError(path, 0, field, "not finite");
+  if (!X.matrix().allFinite()) throw InputError(path, line, field, "not finite");
 }
 
 }  // namespace
@@ -617,7 +687,23 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     // urdfdom reports some errors (a malformed <collision>, say) and goes on without the element:
     // any error it reports refuses the file.
     if (!out.model || !errors.messages.empty()) {
-      // urdfdom's message has no line: a limit value the scan saw is named at its own.
+      // urdfdom's message has no line: a name given twice, a joint type it does not know and a
+      // limit value the scan saw are named at their own.
+      if (facts.repeated_name.line != 0) {
+        const auto& r = facts.repeated_name;
+        throw InputError(path, r.line, r.kind + " " + quoted_excerpt(r.name),
+                         "given twice (first at line " + std::to_string(r.first_line) + ")");
+      }
+      if (facts.bad_type.line != 0) {
+        throw InputError(path, facts.bad_type.line,
+                         "joint " + quoted_excerpt(facts.bad_type.joint) + " type",
+                         quoted_excerpt(facts.bad_type.type) +
+                             " is not a joint type (revolute, continuous, prismatic, fixed, "
+                             "floating, planar)");
+      }
+      // urdfdom's graph complaints ("Failed to build tree", "Two root links") without a line:
+      // the same judged from the text, when the text is whole.
+      if (facts.complete()) check_joint_graph(facts, path);
       if (facts.bad_limit.line != 0) {
         throw InputError(path, facts.bad_limit.line,
                          "joint " + quoted_excerpt(facts.bad_limit.joint) + " <limit> " +
@@ -642,7 +728,7 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   }
   const urdf::ModelInterface& model = *out.model;
   try {
-    check_joint_graph(model, path);
+    check_joint_graph(facts, path);
   } catch (const InputError&) {
     // urdfdom links a loop's links to each other through owning pointers (child_links), so the
     // model of a refused file would never be freed: cut those links before it goes.
@@ -655,7 +741,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   const urdf::LinkConstSharedPtr base =
       base_link.empty() ? model.getRoot() : find_link(model, path, base_link, "base link");
   const urdf::LinkConstSharedPtr tip =
-      tip_link.empty() ? single_leaf(base, path) : find_link(model, path, tip_link, "tip link");
+      tip_link.empty() ? single_leaf(base, path, facts)
+                       : find_link(model, path, tip_link, "tip link");
   out.base_link = base->name;
   out.tip_link = tip->name;
 
@@ -676,8 +763,14 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   Eigen::Isometry3d X_PL = Eigen::Isometry3d::Identity();  // current link in the current body frame
   for (const urdf::JointConstSharedPtr& uj : path_joints) {
     const std::string field = "joint " + quoted_excerpt(uj->name);
+    const long joint_line = facts.joint_line(uj->name);  // where its errors are named
+    const auto joint_facts = facts.joints.find(uj->name);
+    const long limit_line =  // the <limit>'s, for its values; the joint's without one
+        joint_facts != facts.joints.end() && joint_facts->second.limit_line != 0
+            ? joint_facts->second.limit_line
+            : joint_line;
     const Eigen::Isometry3d X_PJ = X_PL * to_isometry(uj->parent_to_joint_origin_transform);
-    check_finite_pose(X_PJ, path, field + " origin");
+    check_finite_pose(X_PJ, path, joint_line, field + " origin");
     const urdf::LinkConstSharedPtr child = model.getLink(uj->child_link_name);
     if (uj->type == urdf::Joint::FIXED) {
       X_PL = X_PJ;
@@ -693,7 +786,7 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
       case urdf::Joint::CONTINUOUS: j.type = JointType::continuous; break;
       case urdf::Joint::PRISMATIC: j.type = JointType::prismatic; break;
       default:
-        throw InputError(path, 0, field,
+        throw InputError(path, joint_line, field,
                          "unsupported joint type (a serial chain takes revolute, continuous, "
                          "prismatic and fixed joints)");
     }
@@ -701,45 +794,44 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
       // A mimic joint's angle is another joint's, scaled and offset; the chain reads every movable
       // joint as a configuration value of its own, so a trajectory could set it to an angle the
       // robot never takes, and the watchdog would judge a pose that does not exist.
-      throw InputError(path, 0, field + " mimic",
+      throw InputError(path, joint_line, field + " mimic",
                        "follows joint " + quoted_excerpt(uj->mimic->joint_name) +
                            "; mimic joints are not supported in the chain from the base to the "
                            "tip (make the joint fixed, or model the coupling outside the chain)");
     }
     const double axis_norm = j.axis_J.norm();
     if (!(std::abs(axis_norm - 1.0) <= kAxisUnitTolerance)) {
-      throw InputError(path, 0, field + " axis",
+      throw InputError(path, joint_line, field + " axis",
                        "(" + format_double(j.axis_J.x()) + " " + format_double(j.axis_J.y()) + " " +
                            format_double(j.axis_J.z()) + ") is not a unit vector");
     }
-    if (const auto f = facts.joints.find(uj->name);
-        uj->limits && j.type != JointType::continuous && f != facts.joints.end() &&
-        !(f->second.has_lower && f->second.has_upper)) {
-      throw InputError(path, f->second.limit_line, field + " limit",
-                       std::string("no '") + (f->second.has_lower ? "upper" : "lower") +
+    if (uj->limits && j.type != JointType::continuous && joint_facts != facts.joints.end() &&
+        !(joint_facts->second.has_lower && joint_facts->second.has_upper)) {
+      throw InputError(path, limit_line, field + " limit",
+                       std::string("no '") + (joint_facts->second.has_lower ? "upper" : "lower") +
                            "' attribute (urdfdom would read it as 0): give both lower and upper");
     }
     if (uj->limits) {
       j.lower = uj->limits->lower;
       j.upper = uj->limits->upper;
       if (j.type == JointType::revolute) {
-        const long line = facts.joints.count(uj->name) ? facts.joints.at(uj->name).limit_line : 0;
-        check_limit(j.lower, limits::joint_angle, {path, line, field + " limit lower"});
-        check_limit(j.upper, limits::joint_angle, {path, line, field + " limit upper"});
+        check_limit(j.lower, limits::joint_angle, {path, limit_line, field + " limit lower"});
+        check_limit(j.upper, limits::joint_angle, {path, limit_line, field + " limit upper"});
       }
       const double velocity = uj->limits->velocity;
       if (!(velocity >= 0.0) || !std::isfinite(velocity)) {
-        throw InputError(path, 0, field + " limit velocity",
+        throw InputError(path, limit_line, field + " limit velocity",
                          format_double(velocity) + " is not a positive finite velocity");
       }
       // urdfdom stores 0 for a missing velocity attribute; 0 would freeze the joint, so it means
       // "no velocity limit in the model".
       if (velocity > 0.0) j.velocity = velocity;
     } else if (j.type != JointType::continuous) {
-      throw InputError(path, 0, field + " limit", "a revolute or prismatic joint needs <limit>");
+      throw InputError(path, joint_line, field + " limit",
+                       "a revolute or prismatic joint needs <limit>");
     }
     if (j.type != JointType::continuous && !(j.lower < j.upper)) {
-      throw InputError(path, 0, field + " limit",
+      throw InputError(path, limit_line, field + " limit",
                        "lower " + format_double(j.lower) + " is not below upper " +
                            format_double(j.upper) +
                            " (lower and upper default to 0 when the attributes are missing)");

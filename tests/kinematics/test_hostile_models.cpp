@@ -281,7 +281,9 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
   // Each hostile joint: limits inverted, equal, missing lower or upper (urdfdom's 0), a child
   // element or the robot given twice (urdfdom reads one), negative
   // velocity, a mimic joint (its angle is not its own), a zero, non-unit or non-finite axis, an origin beyond kMaxJointOffset_m, NaN text
-  // (urdfdom's message), duplicate link and joint names, a joint to a missing link.
+  // (urdfdom's message), duplicate link and joint names, a joint to a missing link, an unknown joint
+  // type, two roots, a link with two parents and a loop. Each is named at the line of the joint or
+  // link it is about (urdfdom's messages and the graph checks had no line).
   TempDir dir;
   struct Case {
     std::string name, urdf;
@@ -291,7 +293,7 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
   const std::vector<Case> cases{
       {"inverted",
        chain_with("<axis xyz=\"0 0 1\"/>", lim),
-       {"joint 'j2' limit", "not below upper"}},
+       {":6: joint 'j2' limit", "not below upper"}},
       {"equal",
        chain_with("<axis xyz=\"0 0 1\"/>",
                   "<limit lower=\"1\" upper=\"1\" velocity=\"1\" effort=\"0\"/>"),
@@ -326,7 +328,7 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
       {"velocity",
        chain_with("<axis xyz=\"0 0 1\"/>",
                   "<limit lower=\"-1\" upper=\"1\" velocity=\"-2\" effort=\"0\"/>"),
-       {"joint 'j2' limit velocity", "-2"}},
+       {":6: joint 'j2' limit velocity", "-2"}},
       // A limit value that is not a finite number: urdfdom refuses it without a line ("velocity
       // value (nan) is not a valid float"); named at the <limit>'s line with the joint.
       {"nan_velocity",
@@ -339,8 +341,8 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        {":6: joint 'j2' <limit> effort", "'1e999' is not a finite number"}},
       {"mimic",
        chain_with("<axis xyz=\"0 0 1\"/><mimic joint=\"j1\" multiplier=\"2\"/>"),
-       {"joint 'j2' mimic", "follows joint 'j1'"}},
-      {"zero_axis", chain_with("<axis xyz=\"0 0 0\"/>"), {"joint 'j2' axis", "not a unit vector"}},
+       {":6: joint 'j2' mimic", "follows joint 'j1'"}},
+      {"zero_axis", chain_with("<axis xyz=\"0 0 0\"/>"), {":6: joint 'j2' axis", "not a unit vector"}},
       {"long_axis", chain_with("<axis xyz=\"0 0 2\"/>"), {"joint 'j2' axis", "(0 0 2)"}},
       {"inf_axis", chain_with("<axis xyz=\"0 0 1e999\"/>"), {"urdf", "j2"}},
       {"nan_origin", chain_with("<origin xyz=\"nan 0 0\"/><axis xyz=\"0 0 1\"/>"), {"urdf", "j2"}},
@@ -349,12 +351,21 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        {"joint 'j2' origin", "at most 1000 m"}},
       {"dup_link",
        robot(links({"a", "b", "b"}) + joint("j1", "a", "b")),
-       {"urdf", "'b' is not unique"}},
+       {":4: link 'b': given twice (first at line 3)"}},
       {"dup_joint",
        robot(links({"a", "b", "c"}) + joint("j1", "a", "b") + joint("j1", "b", "c")),
-       {"urdf", "'j1' is not unique"}},
-      {"missing_link", robot(links({"a", "b"}) + joint("j1", "a", "zz")), {"urdf", "zz"}},
-      {"two_roots", robot(links({"a", "b", "c"}) + joint("j1", "a", "b")), {"urdf", "root"}},
+       {":6: joint 'j1': given twice (first at line 5)"}},
+      {"bad_type",
+       robot(links({"a", "b"}) +
+             "<joint name=\"j1\" type=\"bogus\"><parent link=\"a\"/><child link=\"b\"/></joint>\n"),
+       {":4: joint 'j1' type: 'bogus' is not a joint type"}},
+      {"missing_link", robot(links({"a", "b"}) + joint("j1", "a", "zz")),
+       {":4: joint 'j1' child: no link named 'zz'"}},
+      {"two_roots", robot(links({"a", "b", "c"}) + joint("j1", "a", "b")), {":4: urdf", "root"}},
+      {"two_parents", robot(links({"a", "b", "c"}) + joint("j1", "a", "b") + joint("j2", "c", "b")),
+       {":6: link 'b': is the child of two joints"}},
+      {"loop", robot(links({"a", "b", "c"}) + joint("j1", "b", "c") + joint("j2", "c", "b")),
+       {":4: link 'c': the joints", "form a loop"}},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
