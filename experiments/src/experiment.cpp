@@ -233,6 +233,10 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const 
   // reader's, named neither the config nor the key).
   std::error_code ec;
   if (!fs::exists(file, ec)) c.fail("cell.file", "no such file " + quoted_excerpt(file));
+  // A folder or a device at the key too (the reader named only the path).
+  if (const auto st = fs::status(file, ec); !ec && !fs::is_regular_file(st)) {
+    c.fail("cell.file", quoted_excerpt(file) + " " + not_a_regular_file(st));
+  }
   s.cell.emplace(kin::Cell::load(file));
   s.label = fs::path(file).stem().string();
   choose_pairs(c, registry, *s.cell, s);

@@ -39,10 +39,11 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
                      "no such file " + quoted_excerpt(text) + " (looked for " +
                          escape_nonprintable(path) + ")");
   }
-  if (std::filesystem::is_directory(path, ec)) {  // named at the cell's line, not by the reader
+  // A folder or a device is named at the cell's line too, not by the reader (which named only the
+  // path: "/dev/zero: is not a regular file").
+  if (const auto st = std::filesystem::status(path, ec); !ec && !std::filesystem::is_regular_file(st)) {
     const SourceRef w = s.where(key);
-    throw InputError(w.source, w.line, w.field,
-                     quoted_excerpt(text) + " is a directory, not a file");
+    throw InputError(w.source, w.line, w.field, quoted_excerpt(text) + " " + not_a_regular_file(st));
   }
   return path;
 }

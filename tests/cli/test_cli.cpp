@@ -374,6 +374,25 @@ TEST(Cli, AnEmptyFileFlagAndAFolderAsACellsModelAreNamed) {
                        "' is a directory, not a file"),
             std::string::npos)
       << r.err;
+  // A device as a cell's model, and a device or a folder as an experiment's cell.file: at the
+  // line and key too (the reader named only the path: "/dev/zero: is not a regular file").
+  const std::string device_model = dir.file(
+      "z.ini", "[robot]\nname = r1\nmodel = /dev/zero\ncapsules = " +
+                   testing::data_path("robots/irb120.capsules.ini") + "\nbase_xyz_m = 0, 0, 0\n");
+  const CliRun z = cli_run({"candidates", "--cell", device_model});
+  EXPECT_EQ(z.err.rfind("capwatch candidates: " + device_model +
+                            ":3: [robot] model: '/dev/zero' is not a regular file",
+                        0),
+            0u)
+      << z.err;
+  for (const std::string& file : {std::string("/dev/zero"), dir.path()}) {
+    const std::string cfg = dir.file("e.ini", "[cell]\nfile = " + file + "\n");
+    const CliRun e = cli_run({"experiment", "--config", cfg, "--out", dir.path("o")});
+    EXPECT_EQ(e.rc, 2);
+    EXPECT_EQ(e.err.rfind("capwatch experiment: " + cfg + ":2: cell.file: '" + file + "' is ", 0),
+              0u)
+        << e.err;
+  }
 }
 
 TEST(Cli, AbbreviatedFlagsAndStrayArgumentsAreRefused) {
