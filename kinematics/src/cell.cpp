@@ -110,6 +110,9 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
       lower_.push_back(j.lower);
       upper_.push_back(j.upper);
       velocity_.push_back(j.velocity);
+      const auto [lo, hi] = joint_value_range(j);
+      value_lower_.push_back(lo);
+      value_upper_.push_back(hi);
     }
     for (const std::string& c : robot.model.capsule_names()) {
       names_.push_back(robot.name + "." + c);

@@ -134,6 +134,11 @@ void SerialChain::check_joint_values(std::span<const double> q, bool enforce_lim
   }
 }
 
+std::pair<double, double> joint_value_range(const Joint& j) {
+  if (j.type == JointType::prismatic) return {j.lower, j.upper};
+  return {std::max(j.lower, limits::joint_angle.min), std::min(j.upper, limits::joint_angle.max)};
+}
+
 void check_joint_value(const Joint& j, double q, bool enforce_limits, const std::string& source,
                        const std::string& field, long line) {
   if (!std::isfinite(q)) throw InputError(source, line, field, "joint value is not finite");

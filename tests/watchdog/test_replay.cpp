@@ -456,10 +456,11 @@ TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoCon
   }
 }
 
-TEST(CellWatchdogInput, AnInfiniteValueOfAContinuousJointIsInvalidThoughItsLimitsAreInfinite) {
-  // A continuous joint has the limits -inf and +inf, so only the finiteness test stops an infinite
-  // value: every sample with +-inf or NaN on it is STOP invalid_input naming the joint, whatever the
-  // previous verdict; a large finite angle is a valid sample (its verdict is eq. (3)'s).
+TEST(CellWatchdogInput, AContinuousJointsValueBeyondTheLimitJointAngleIsInvalid) {
+  // A continuous joint has the limits -inf and +inf, so its values are held to the limit
+  // joint_angle ([-20, 20] rad): every sample with +-inf, NaN, 25 or 1e300 on it is STOP
+  // invalid_input naming the joint, whatever the previous verdict (1e300 was a valid sample, GO in
+  // replay and the service); a large angle within the limit is valid (its verdict is eq. (3)'s).
   const testing::TempDir dir;
   const std::string urdf = dir.file("spin.urdf", R"(<robot name="spin">
   <link name="base"/><link name="arm"/><link name="tip"/>
@@ -482,16 +483,17 @@ TEST(CellWatchdogInput, AnInfiniteValueOfAContinuousJointIsInvalidThoughItsLimit
   watchdog.step(t, std::vector<double>{0.0, 0.0});  // primes
   const auto step = [&](double qa) { return watchdog.step(t += 0.004, std::vector<double>{qa, 0.0}); };
   EXPECT_FALSE(step(0.0).verdict.stop);  // 2 m apart, still: GO
-  for (const double bad : {inf, -inf, std::nan("")}) {
+  for (const double bad : {inf, -inf, std::nan(""), 25.0, -1e300}) {
     const CellVerdict& v = step(bad);
     EXPECT_TRUE(v.verdict.stop) << bad;
     EXPECT_EQ(v.verdict.reason, StopReason::invalid_input) << bad;
     EXPECT_EQ(v.detail.rfind("a.q1=", 0), 0u) << v.detail;
   }
   EXPECT_EQ(step(0.0).verdict.reason, StopReason::no_history);  // good again, no history yet
-  const CellVerdict& big = step(1e4);  // valid; the jump makes eq. (3) stop, not the input rule
+  const CellVerdict& big = step(19.0);  // valid; the jump makes eq. (3) stop, not the input rule
   EXPECT_NE(big.verdict.reason, StopReason::invalid_input);
   EXPECT_TRUE(big.detail.empty()) << big.detail;
+  EXPECT_EQ(step(25.0).detail, "a.q1=25 outside [-20, 20]");
 }
 
 TEST_F(ReplayTest, PaperBackendSkipsTheZeroLengthWristForeverAndFallsBack) {

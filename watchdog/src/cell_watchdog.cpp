@@ -62,8 +62,8 @@ namespace {
 // it of every sample and formats only a bad one.
 std::size_t invalid_joint_index(const kinematics::Cell& cell, std::span<const double> q,
                                 std::size_t from = 0) {
-  const auto& lo = cell.lower_limits();
-  const auto& hi = cell.upper_limits();
+  const auto& lo = cell.value_lower();
+  const auto& hi = cell.value_upper();
   for (std::size_t j = from; j < q.size(); ++j) {
     if (!(std::isfinite(q[j]) && q[j] >= lo[j] && q[j] <= hi[j])) return j;
   }
@@ -77,8 +77,8 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
     return "expected " + std::to_string(cell.num_joints()) + " joint values, got " +
            std::to_string(q.size());
   }
-  const auto& lo = cell.lower_limits();
-  const auto& hi = cell.upper_limits();
+  const auto& lo = cell.value_lower();
+  const auto& hi = cell.value_upper();
   for (std::size_t j = invalid_joint_index(cell, q); j < q.size();
        j = invalid_joint_index(cell, q, j + 1)) {
     for (const auto& r : cell.robots()) {

@@ -249,8 +249,38 @@ TEST_F(ServiceProtocol, AClientThatStallsAtTheStartAndCatchesUpIsNoTimeFault) {
   for (std::size_t k = 1; k < b.size(); ++k) {
     SCOPED_TRACE(k);
     EXPECT_EQ(b[k].rfind(k >= 6 && k <= 12 ? "STOP " : "GO ", 0), 0u) << b[k];
-    if (k >= 6 && k <= 12) EXPECT_NE(b[k].find(" settling "), std::string::npos) << b[k];
+    if (k >= 6 && k <= 12) {
+      EXPECT_NE(b[k].find(" settling "), std::string::npos) << b[k];
+    }
   }
+}
+
+TEST_F(ServiceProtocol, TimeASensorClockLaggedIsNoCreditForALaterLead) {
+  // Proves the lead is measured from the furthest behind the sensor clock has been: a clock that
+  // runs at 1/40 of the server's for 2 s (lagging 1.95 s) and then at 3 times (each 4 ms read
+  // stamped 12 ms apart, inside the per-cycle allowance) is a time fault within three cycles of
+  // running fast; from a fixed base the lag was credit that the fast clock spent without a fault.
+  FakeEvaluator e;
+  Recorder r;
+  WatchdogService s(e, ServiceConfig{}, r, now);
+  auto at = now;
+  long seq = 0;
+  double t = 0.0;
+  const auto send = [&](double dt_s) {
+    at += 4ms;
+    t += dt_s;
+    std::string text;
+    append_number(text, t);
+    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + text + " 0 0 0 0 0 0", at);
+    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + text + " 0 0 0 0 0 0", at);
+    ++seq;
+  };
+  for (int k = 0; k < 500; ++k) send(0.0001);  // slow: sensor time lags
+  ASSERT_EQ(s.counters().fault_count(Fault::time), 0u);
+  int fast = 0;
+  for (; fast < 300 && s.counters().fault_count(Fault::time) == 0; ++fast) send(0.012);
+  EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
+  EXPECT_LE(fast, 3);
 }
 
 TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBaseSettles) {

@@ -17,8 +17,9 @@ CellEvaluator::CellEvaluator(std::shared_ptr<const kinematics::Cell> cell,
     RobotLimits limits;
     limits.name = r.name;
     for (const kinematics::Joint& j : r.model.chain().joints()) {
-      limits.lower_rad.push_back(j.lower);
-      limits.upper_rad.push_back(j.upper);
+      const auto [lo, hi] = kinematics::joint_value_range(j);  // the watchdog's own check
+      limits.lower_rad.push_back(lo);
+      limits.upper_rad.push_back(hi);
     }
     robots_.push_back(std::move(limits));
   }

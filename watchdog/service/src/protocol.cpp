@@ -397,8 +397,9 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
     const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
     // Over many cycles: each one within the allowance could still let the sensor clock run ahead
     // without bound (5 times the server's clock at 250 Hz passed every cycle's test). From the
-    // session's base cycle, once it has settled (publish_cycle), the sensor clock may lead by
-    // stale_after plus a rate far above any real clock's drift (kMaxSensorClockRate).
+    // session's base cycle, once it has settled (publish_cycle: then the cycle furthest behind the
+    // server's clock), the sensor clock may lead by stale_after plus a rate far above any real
+    // clock's drift (kMaxSensorClockRate).
     const double session_sensor_s = states.t_s - session_clock_t_s_;
     const double session_server_s =
         std::chrono::duration<double>(now - session_clock_read_).count();
@@ -477,11 +478,18 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
   if (anchor) {  // the base of the lead over many cycles
     const bool first = !have_cycle_clock_;
     // While the base settles, a cycle read more promptly for its sensor time than the base (its
-    // sensor time leads the base's by more than the server's time does) becomes the base.
-    const bool more_prompt =
-        now <= session_settled_at_ &&
-        t_s - session_clock_t_s_ > std::chrono::duration<double>(now - session_clock_read_).count();
-    if (first || more_prompt) {
+    // sensor time leads the base's by more than the server's time does) becomes the base. Once
+    // it has settled, a cycle whose sensor time falls behind the base's (it advanced less than
+    // the server's time did) becomes the base: the lead is then measured from the furthest
+    // behind the clock has been, so time it lagged is no credit that a later stretch could
+    // spend (a clock that ran at 1/40 for 10 s and then at 3 times had 208 GOs after the stop
+    // was due, with no fault).
+    const double since_base_s =
+        t_s - session_clock_t_s_ - std::chrono::duration<double>(now - session_clock_read_).count();
+    const bool settling = now <= session_settled_at_;
+    const bool more_prompt = settling && since_base_s > 0.0;
+    const bool further_behind = !settling && since_base_s < 0.0;
+    if (first || more_prompt || further_behind) {
       if (first) {
         session_settled_at_ = now + stale_after_;
         session_first_seq_ = seq;

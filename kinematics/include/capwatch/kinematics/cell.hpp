@@ -100,6 +100,10 @@ class Cell {
   const std::vector<double>& lower_limits() const { return lower_; }
   const std::vector<double>& upper_limits() const { return upper_; }
   const std::vector<double>& velocity_limits() const { return velocity_; }
+  /// The range each joint value of a sample may take (joint_value_range): the limits, and the
+  /// limit joint_angle for revolute and continuous joints.
+  const std::vector<double>& value_lower() const { return value_lower_; }
+  const std::vector<double>& value_upper() const { return value_upper_; }
 
   /// Throws InputError (at `line` of source, 0: none; field "<field>[i] (<robot>.<joint>)") for a
   /// wrong count, a non-finite value or, when enforce_limits, a value outside the joint limits.
@@ -156,7 +160,7 @@ class Cell {
   std::vector<std::string> names_;
   std::vector<std::size_t> robot_of_;
   std::vector<PairIndex> adjacent_;
-  std::vector<double> lower_, upper_, velocity_;
+  std::vector<double> lower_, upper_, velocity_, value_lower_, value_upper_;
 
   // The fast path of capsules_W, one per robot (built once by the constructor).
   struct FastJoint {

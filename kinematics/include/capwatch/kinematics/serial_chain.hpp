@@ -10,6 +10,7 @@
 #include <numbers>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace capwatch::kinematics {
@@ -43,6 +44,12 @@ struct Joint {
   /// Velocity limit: rad/s (revolute, continuous), m/s (prismatic); +infinity when the model has none.
   double velocity = std::numeric_limits<double>::infinity();
 };
+
+/// The range a value of joint j may take, which every check of a sample holds to (the watchdog's
+/// samples, the service's states, check_joint_value): its limits, and for a revolute or
+/// continuous joint at most the limit joint_angle (a continuous joint has no limits of its own,
+/// and sin(1e300) is no pose).
+std::pair<double, double> joint_value_range(const Joint& j);
 
 /// The range a joint's values are drawn from when configurations are sampled (candidates, the
 /// experiment's random configurations, the trajectory generator): its limits, and one turn
