@@ -254,8 +254,15 @@ class XmlBoundsScanner {
     }
     attributes_.clear();
     std::size_t token = name_end, value_start = 0;  // the start of the attribute name being read
+    bool value_next = false;  // after an '=': the value, which must be quoted
     for (std::size_t j = i_ + 1; j < xml_.size(); ++j) {
       const char c = xml_[j];
+      if (value_next && quote == 0 && c != '"' && c != '\'' &&
+          std::string_view(" \t\r\n").find(c) == std::string_view::npos) {
+        // XML quotes every value; TinyXML reads an unquoted one its own way (to the next blank,
+        // '/' or '>'), which a scan that reads it otherwise would not see as urdfdom does.
+        fail_at(j, "an attribute value without quotes");
+      }
       if (quote != 0) {
         if (c == '&') {
           j = reference_end(j) - 1;  // TinyXML reads a reference whole, a quote in it included
@@ -269,7 +276,9 @@ class XmlBoundsScanner {
       } else if (c == '"' || c == '\'') {
         quote = c;
         value_start = j + 1;
+        value_next = false;
       } else if (c == '=') {
+        value_next = true;
         if (++attributes > kMaxXmlAttributes) {
           fail("an element with more than " + std::to_string(kMaxXmlAttributes) + " attributes");
         }
@@ -278,6 +287,10 @@ class XmlBoundsScanner {
           const std::size_t a = key.find_first_not_of(" \t\r\n");
           const std::size_t b = key.find_last_not_of(" \t\r\n");
           key = a == std::string_view::npos ? std::string_view() : key.substr(a, b - a + 1);
+          for (const auto& [seen, value] : attributes_) {
+            // TinyXML refuses it with "Error parsing Element." and no line.
+            if (seen == key) fail_at(j, "attribute " + quoted_excerpt(key) + " given twice");
+          }
           attributes_.emplace_back(key, std::string_view());
         }
       } else if (c == '>') {
@@ -311,6 +324,25 @@ class XmlBoundsScanner {
 /// An attribute's raw text with XML's character references decoded as the XML parser decodes them
 /// (&amp; &lt; &gt; &quot; &apos;, &#N; and &#xH; as UTF-8); an unknown or malformed reference is
 /// kept as written (the parser reports it).
+/// True when raw holds a numeric character reference beyond ASCII ("&#xC3;"): TinyXML decodes it
+/// by the encoding it guesses (without a declaration, &#xC3;&#xA9; is the two bytes of "é"), so a
+/// name holding one is refused rather than read otherwise than urdfdom reads it.
+bool has_non_ascii_reference(std::string_view raw) {
+  for (std::size_t at = raw.find("&#"); at != std::string_view::npos; at = raw.find("&#", at + 2)) {
+    const std::size_t semi = raw.find(';', at);
+    if (semi == std::string_view::npos) return false;
+    const std::string_view ref = raw.substr(at + 2, semi - at - 2);
+    const bool hex = !ref.empty() && (ref[0] == 'x' || ref[0] == 'X');
+    const std::string_view digits = ref.substr(hex ? 1 : 0);
+    unsigned long cp = 0;
+    const auto [end, ec] =
+        std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
+    // Whatever does not read as a small number is not ASCII either.
+    if (ec != std::errc{} || end != digits.data() + digits.size() || cp >= 0x80) return true;
+  }
+  return false;
+}
+
 std::string decode_xml_references(std::string_view raw) {
   std::string out;
   for (std::size_t i = 0; i < raw.size(); ++i) {
@@ -378,6 +410,12 @@ class UrdfTextFacts : public XmlTagObserver {
     long line = 0;  ///< 0: none
     std::string joint, type;
   } bad_type;
+  /// The first name (of a joint, a link, a joint's parent or child) holding a character reference
+  /// beyond ASCII (has_non_ascii_reference).
+  struct BadReference {
+    long line = 0;  ///< 0: none
+    std::string value;
+  } bad_reference;
 
   /// Every element the scan opened was closed, under one root: the facts are the whole file's
   /// (a truncated text's are not, and its graph is not judged from them).
@@ -410,7 +448,7 @@ class UrdfTextFacts : public XmlTagObserver {
       for (const auto& [key, value] : attributes) {
         // Keyed as urdfdom names the joint: with its character references decoded.
         if (key == "name") {
-          current_name_ = decode_xml_references(value);
+          current_name_ = name_text(value, line);
           const bool first = joints.count(current_name_) == 0;
           current_ = &joints[current_name_];
           if (first) {
@@ -428,7 +466,7 @@ class UrdfTextFacts : public XmlTagObserver {
     } else if (stack_.size() == 1 && name == "link") {
       for (const auto& [key, value] : attributes) {
         if (key != "name") continue;
-        const std::string link = decode_xml_references(value);
+        const std::string link = name_text(value, line);
         const auto [it, first] = link_lines.emplace(link, line);
         if (!first) note_repeat("link", link, it->second, line);
       }
@@ -447,7 +485,7 @@ class UrdfTextFacts : public XmlTagObserver {
       if (name == "parent" || name == "child") {  // the first (a second is refused as repeated)
         std::string& link = name == "parent" ? current_->parent : current_->child;
         for (const auto& [key, value] : attributes) {
-          if (key == "link" && link.empty()) link = decode_xml_references(value);
+          if (key == "link" && link.empty()) link = name_text(value, line);
         }
       }
       if (name == "limit") {
@@ -472,6 +510,13 @@ class UrdfTextFacts : public XmlTagObserver {
   }
 
  private:
+  // A name as urdfdom reads it; one it may read otherwise (has_non_ascii_reference) is noted.
+  std::string name_text(std::string_view raw, long line) {
+    if (bad_reference.line == 0 && has_non_ascii_reference(raw)) {
+      bad_reference = {line, std::string(raw)};
+    }
+    return decode_xml_references(raw);
+  }
   void note_repeat(const char* kind, const std::string& name, long first_line, long line) {
     if (repeated_name.line == 0) repeated_name = {line, first_line, kind, name};
   }
@@ -514,6 +559,36 @@ urdf::LinkConstSharedPtr find_link(const urdf::ModelInterface& model, const std:
                      "no link named " + quoted_excerpt(name) + " (links: " + names_of(names) + ")");
   }
   return link;
+}
+
+/// A joint or link name given twice is refused at its second start tag. urdfdom refuses it too,
+/// without a line; where it did not (it read the text otherwise than the facts), the graph the
+/// facts describe would not be the model's.
+void check_names_given_once(const UrdfTextFacts& facts, const std::string& path) {
+  const auto& r = facts.repeated_name;
+  if (r.line == 0) return;
+  throw InputError(path, r.line, r.kind + " " + quoted_excerpt(r.name),
+                   "given twice (first at line " + std::to_string(r.first_line) + ")");
+}
+
+/// The joint graph is judged from the text's facts (check_joint_graph), so they must name the links
+/// and joints urdfdom built, each joint between the same links; where they differ the text holds a
+/// construct this scan reads otherwise than TinyXML, and the file is refused rather than trusted.
+void check_facts_are_the_model(const UrdfTextFacts& facts, const urdf::ModelInterface& model,
+                               const std::string& path) {
+  bool same = facts.link_lines.size() == model.links_.size() &&
+              facts.joints.size() == model.joints_.size();
+  for (const auto& [name, link] : model.links_) same = same && facts.link_lines.count(name) != 0;
+  for (const auto& [name, joint] : model.joints_) {
+    const auto f = facts.joints.find(name);
+    same = same && f != facts.joints.end() && f->second.parent == joint->parent_link_name &&
+           f->second.child == joint->child_link_name;
+  }
+  if (!same) {
+    throw InputError(path, 0, "urdf",
+                     "urdfdom read other links or joints than the text names (a construct that "
+                     "TinyXML reads its own way): write plain, quoted names");
+  }
 }
 
 /// The joint graph is a tree: every joint joins two different existing links, no link has two
@@ -679,6 +754,12 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   UrdfTextFacts facts;
   // The bounds of check_xml_bounds as TinyXML delimits the text, and the facts.
   XmlBoundsScanner(xml, path, "urdf", XmlDialect::tinyxml, &facts).run();
+  if (facts.bad_reference.line != 0) {
+    throw InputError(path, facts.bad_reference.line, "urdf",
+                     "the name " + quoted_excerpt(facts.bad_reference.value) +
+                         " holds a character reference beyond ASCII, which TinyXML decodes by the "
+                         "encoding it guesses: write the character itself");
+  }
   UrdfChain out;
   {
     CollectErrors errors;
@@ -689,11 +770,7 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     if (!out.model || !errors.messages.empty()) {
       // urdfdom's message has no line: a name given twice, a joint type it does not know and a
       // limit value the scan saw are named at their own.
-      if (facts.repeated_name.line != 0) {
-        const auto& r = facts.repeated_name;
-        throw InputError(path, r.line, r.kind + " " + quoted_excerpt(r.name),
-                         "given twice (first at line " + std::to_string(r.first_line) + ")");
-      }
+      check_names_given_once(facts, path);
       if (facts.bad_type.line != 0) {
         throw InputError(path, facts.bad_type.line,
                          "joint " + quoted_excerpt(facts.bad_type.joint) + " type",
@@ -728,6 +805,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   }
   const urdf::ModelInterface& model = *out.model;
   try {
+    check_names_given_once(facts, path);
+    check_facts_are_the_model(facts, model, path);
     check_joint_graph(facts, path);
   } catch (const InputError&) {
     // urdfdom links a loop's links to each other through owning pointers (child_links), so the
@@ -750,7 +829,9 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   // base, and ends at the root within links.size() steps.
   std::vector<urdf::JointConstSharedPtr> path_joints;
   for (urdf::LinkConstSharedPtr l = tip; l != base; l = l->getParent()) {
-    if (!l->parent_joint) {
+    // The graph is a tree (checked), so this ends within links.size() steps; the bound makes
+    // sure of it whatever the model holds.
+    if (!l->parent_joint || path_joints.size() > model.links_.size()) {
       throw InputError(path, 0, "tip link",
                        "link " + quoted_excerpt(tip->name) + " is not below base link " +
                            quoted_excerpt(base->name));

@@ -366,6 +366,18 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
        {":6: link 'b': is the child of two joints"}},
       {"loop", robot(links({"a", "b", "c"}) + joint("j1", "b", "c") + joint("j2", "c", "b")),
        {":4: link 'c': the joints", "form a loop"}},
+      // What TinyXML reads otherwise than the scan would, so that the graph judged from the text
+      // would not be urdfdom's (an unquoted <link name=Z /> and a reference decoded by a guessed
+      // encoding each hid a loop, and the walk from the tip grew memory without bound), and a
+      // duplicate attribute (TinyXML: "Error parsing Element.", no line).
+      {"unquoted", robot(links({"a", "b"}) + "<link name=Z />\n" + joint("j1", "a", "b")),
+       {":4: urdf: an attribute value without quotes"}},
+      {"non_ascii_reference", robot(links({"a", "b"}) + joint("j&#xE9;", "a", "b")),
+       {":4: urdf: the name 'j&#xE9;' holds a character reference beyond ASCII"}},
+      {"duplicate_attribute",
+       robot(links({"a", "b"}) +
+             "<joint name=\"j1\" type=\"revolute\" type=\"fixed\"><parent link=\"a\"/></joint>\n"),
+       {":4: urdf: attribute 'type' given twice"}},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
