@@ -191,11 +191,11 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLea
   // Proves the lead of the sensor clock is bounded over many cycles, not only per cycle: a clock at
   // 5 times the server's (20 ms of sensor time every 4 ms, each step inside the per-cycle allowance
   // of 4 ms + stale_after) gains 16 ms a cycle. The base settles for stale_after (20 ms) of server
-  // time, taking the most promptly read cycle (cycle 5, read at 20 ms), and the lead over it passes
-  // stale_after at cycle 7, a time fault; before the bound it passed every cycle and the stop came
-  // late (0.218 s before a contact that replay at the true times stops 1.2 s ahead of). While the
-  // base settles, cycles that lead the first by more than stale_after (2 to 5) are `settling`, not
-  // GO: only cycle 1 (16 ms ahead of cycle 0) and cycle 6 (16 ms ahead of the settled base) are.
+  // time on the most promptly read cycle that leads the first by at most stale_after (cycle 1, 16
+  // ms ahead); cycles 2 to 5, further ahead, are `settling`, not GO, and the first cycle after the
+  // span (6) leads cycle 1 by 80 ms, a time fault. Before the bound every cycle passed and the stop
+  // came late (0.218 s before a contact that replay at the true times stops 1.2 s ahead of); before
+  // the settling base was held to stale_after, cycle 5 became the base and cycle 6 was GO.
   FakeEvaluator e;
   Recorder r;
   WatchdogService s(e, ServiceConfig{}, r, now);
@@ -208,16 +208,16 @@ TEST_F(ServiceProtocol, ASensorClockThatRunsFastEveryCycleIsATimeFaultOnceItsLea
     s.on_line(kR2, "r2 " + std::to_string(seq) + " " + t + " 0 0 0 0 0 0", at);
   }
   EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
-  EXPECT_EQ(seq, 8);  // the fault came with cycle 7
-  EXPECT_EQ(s.counters().go, 2u);
+  EXPECT_EQ(seq, 7);  // the fault came with cycle 6
+  EXPECT_EQ(s.counters().go, 1u);
   const auto b = r.broadcast();
-  ASSERT_GE(b.size(), 8u);
+  ASSERT_GE(b.size(), 7u);
   EXPECT_EQ(b[1], "GO 0.02");
   EXPECT_EQ(b[2], "STOP 0.04 settling sensor time leads the server's by 0.032 s since cycle 0");
   EXPECT_EQ(b[5], "STOP 0.1 settling sensor time leads the server's by 0.08 s since cycle 0");
-  EXPECT_EQ(b[6], "GO 0.12");
-  EXPECT_EQ(b[b.size() - 2], "STOP 0.14 time cycle 7: sensor time advanced 0.04 s in 0.008 s of "
-                             "server time since cycle 5 (more than --stale-after plus 0.1%)");
+  EXPECT_EQ(b[6], "STOP 0.12 time cycle 6: sensor time advanced 0.1 s in 0.02 s of server time "
+                  "since cycle 1 (more than --stale-after plus 0.1%: the states came late, or the "
+                  "clock runs fast)");
 }
 
 TEST_F(ServiceProtocol, AClientThatStallsAtTheStartAndCatchesUpIsNoTimeFault) {
@@ -287,8 +287,9 @@ TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBa
   // Proves the clock rule holds from the first cycle on, at the start and after a RESET: a client
   // that sends cycles 1 ms apart, stamped 20.5 ms apart, had 21 GOs before its time fault (each
   // cycle passes the per-cycle allowance, and each new base of the settling forgave the lead). Now
-  // only cycle 1 (19.5 ms ahead) and the first cycle after the base has settled are GO; each leads
-  // its reference by less than stale_after (20 ms), the bound the rule promises.
+  // only cycle 1 (19.5 ms ahead) is GO: it leads the first by less than stale_after (20 ms), the
+  // bound the rule promises, and is the base the span settles on, so the first cycle after the span
+  // is a time fault (it was GO 0.41 s ahead while the base could be a cycle that was `settling`).
   for (const bool after_reset : {false, true}) {
     SCOPED_TRACE(after_reset);
     FakeEvaluator e;
@@ -319,7 +320,7 @@ TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBa
       send(0.0205, 1ms);
     }
     EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
-    EXPECT_EQ(s.counters().go - go_before, 2u);
+    EXPECT_EQ(s.counters().go - go_before, 1u);
     const auto b = r.broadcast();
     std::size_t settling = 0;
     for (std::size_t k = lines_before; k < b.size(); ++k) {

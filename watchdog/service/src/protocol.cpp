@@ -415,7 +415,8 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
       detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
                as_seconds(session_sensor_s) + " in " + seconds(now - session_clock_read_) +
                " of server time since cycle " + std::to_string(session_clock_seq_) +
-               " (more than --stale-after plus 0.1%)";
+               " (more than --stale-after plus 0.1%: the states came late, or the clock runs "
+               "fast)";
     }
   }
   if (detail.empty()) return true;
@@ -487,7 +488,11 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     const double since_base_s =
         t_s - session_clock_t_s_ - std::chrono::duration<double>(now - session_clock_read_).count();
     const bool settling = now <= session_settled_at_;
-    const bool more_prompt = settling && since_base_s > 0.0;
+    // Not a cycle that leads the span's first by more than stale_after (answered `settling`
+    // below): as the base it would carry that lead past the span, where it was forgiven (cycles
+    // 1 ms apart stamped 20.5 ms apart had GO 0.41 s ahead of the server's clock after the span).
+    const bool more_prompt = settling && since_base_s > 0.0 &&
+                             (first || settling_lead_s(t_s, now) <= config_.stale_after_s);
     const bool further_behind = !settling && since_base_s < 0.0;
     if (first || more_prompt || further_behind) {
       if (first) {

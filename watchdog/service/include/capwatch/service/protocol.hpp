@@ -330,7 +330,9 @@ class WatchdogService {
   // The base of the rule that bounds the sensor clock's lead over any number of cycles: the
   // cycle read most promptly for its sensor time among those of the first stale_after of server
   // time since the cycle clock was last lost (a fault, a reset, the start), so that a first cycle
-  // read late (a client that stalled, then sent what was due at once) is not the base.
+  // read late (a client that stalled, then sent what was due at once) is not the base, but none
+  // that leads the first by more than stale_after; after that span, any cycle that falls behind
+  // the base's sensor time, so that a lag is no credit for a later lead.
   Clock::time_point session_settled_at_{};
   std::int64_t session_clock_seq_ = 0;
   double session_clock_t_s_ = 0.0;
