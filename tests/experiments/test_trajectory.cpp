@@ -137,6 +137,11 @@ TEST(Trajectory, BadFilesNameFileLineAndColumn) {
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0,1,2\n5e-324,1,2\n"),
             "traj.csv:3: row 1, column t: time 5e-324 is 5e-324 s after the last, below the limit "
             "sample_step = [1e-04, 20000000000] s");
+  // The shortest period is met to the rounding of the times: the generator's k * 1e-4 steps, and
+  // steps of 1e-4 s at Unix seconds (they were refused as 9.999999999999999e-05 s).
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n0.00030000000000000003,1,2\n0.0004,1,2\n"), "");
+  EXPECT_EQ(error_of("t,r1.q1,r1.q2\n1700000000,1,2\n1700000000.0001,1,2\n"), "");
+  EXPECT_NE(error_of("t,r1.q1,r1.q2\n0,1,2\n0.00009,1,2\n"), "");
   // Unix seconds at 250 Hz are clock times in the domain.
   EXPECT_EQ(error_of("t,r1.q1,r1.q2\n1700000000,1,2\n1700000000.004,1,2\n"), "");
   EXPECT_EQ(error_of(""), "traj.csv: header: file is empty");

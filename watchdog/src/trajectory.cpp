@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <ostream>
 #include <sstream>
@@ -121,7 +122,13 @@ Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& ro
     }
     if (!traj.t_s.empty()) {
       const double step = time - traj.t_s.back();
-      if (step < limits::sample_step.min) {
+      // Met to the rounding of the times: the shortest period written out as times is not always
+      // that period again (k * 1e-4 - (k - 1) * 1e-4 is 9.999999999999999e-05, and at Unix
+      // seconds a step resolves to 2.4e-7 s), and the generator writes such files.
+      const double rounding = 1e-9 * limits::sample_step.min +
+                              8.0 * std::numeric_limits<double>::epsilon() *
+                                  std::max(std::abs(time), std::abs(traj.t_s.back()));
+      if (step < limits::sample_step.min - rounding) {
         throw InputError(source, line_no, row + ", column t",
                          "time " + limit_number_text(time) + " is " + limit_number_text(step) +
                              " s after the last, below the limit sample_step = " +
