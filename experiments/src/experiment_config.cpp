@@ -452,7 +452,10 @@ void resolve_sweeps(const Resolver& r, const std::vector<std::string>& known_bac
                              range_text(limits::grid_points));
   }
   const std::string base = r.text("grid.base");
-  if (!base.empty() && c.grid_joints.empty()) {
+  // A grid the command line switched off (--grid.joints "", the documented way) leaves the file's
+  // base without a use, which is no error.
+  const bool grid_switched_off = r.on_command_line("grid.joints") && !r.on_command_line("grid.base");
+  if (!base.empty() && c.grid_joints.empty() && !grid_switched_off) {
     // The base is checked against the cell's limits with the grid (setup_grid); without a grid it
     // would be neither used nor checked, and config.ini dropped it.
     r.fail("grid.base", "has no effect without grid.joints");

@@ -141,6 +141,10 @@ TEST(ExperimentConfig, BadValuesNameFileLineAndKeyOrTheFlag) {
             0u);
   EXPECT_EQ(error_of({"--config", good, "--grid.base", "0,0,0,0,0,0,0,0,0,0,0,0"}),
             "--grid.base: has no effect without grid.joints");
+  // A file's base with a grid the command line switched off is no error (--grid.joints "" is the
+  // documented way to skip the grid).
+  const std::string based = dir.file("g.ini", "[grid]\njoints = r1.q2\nbase = 0,0,0,0,0,0,0,0,0,0,0,0\n");
+  EXPECT_EQ(error_of({"--config", based, "--grid.joints", ""}), "(no error)");
   // The name is the default output folder under results/: one folder name, nothing that leaves it.
   for (const std::string name : {"../../../tmp/evil", "/tmp/evil", "..", "a b"}) {
     EXPECT_EQ(error_of({"--config", good, "--experiment.name", name}),
