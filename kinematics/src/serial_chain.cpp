@@ -149,8 +149,12 @@ void check_joint_value(const Joint& j, double q, bool enforce_limits, const std:
         << (j.type == JointType::prismatic ? " m" : " rad");
     throw InputError(source, line, field, msg.str());
   }
-  // Checked whether or not the joint's own limits are (a continuous joint has none).
-  if (j.type != JointType::prismatic) check_limit(q, limits::joint_angle, {source, line, field});
+  // Held to joint_value_range whether or not the joint's own limits are (a continuous joint has
+  // none): beyond it, the value is outside the limit joint_angle, which names itself.
+  const auto [lo, hi] = joint_value_range(j);
+  if (j.type != JointType::prismatic && (q < lo || q > hi)) {
+    check_limit(q, limits::joint_angle, {source, line, field});
+  }
 }
 
 Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy_rad) {

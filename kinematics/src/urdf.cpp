@@ -112,7 +112,8 @@ class XmlBoundsScanner {
         if (depth_ > 0) --depth_;
         if (observer_ != nullptr) observer_->end();
         if (!skip_past(">", 2)) return;
-      } else if (rest.starts_with("<!") || (tinyxml_ && !tinyxml_name_start(rest[1]))) {
+      } else if (rest.starts_with("<!") ||
+                 (tinyxml_ && (rest.size() < 2 || !tinyxml_name_start(rest[1])))) {
         if (!skip_past(">", 1)) return;
       } else if (!start_tag()) {
         return;
@@ -321,28 +322,35 @@ class XmlBoundsScanner {
   std::size_t elements_ = 0;
 };
 
-/// An attribute's raw text with XML's character references decoded as the XML parser decodes them
-/// (&amp; &lt; &gt; &quot; &apos;, &#N; and &#xH; as UTF-8); an unknown or malformed reference is
-/// kept as written (the parser reports it).
-/// True when raw holds a numeric character reference beyond ASCII ("&#xC3;"): TinyXML decodes it
-/// by the encoding it guesses (without a declaration, &#xC3;&#xA9; is the two bytes of "é"), so a
-/// name holding one is refused rather than read otherwise than urdfdom reads it.
-bool has_non_ascii_reference(std::string_view raw) {
-  for (std::size_t at = raw.find("&#"); at != std::string_view::npos; at = raw.find("&#", at + 2)) {
+/// True when raw holds a reference that TinyXML may read otherwise than decode_xml_references: an
+/// unknown entity or a bare '&' (TinyXML drops the '&'), or a numeric character reference beyond
+/// ASCII, which TinyXML decodes by the encoding it takes the file to be in (without a declaration,
+/// &#xC3;&#xA9; is the two bytes of "é"). A name holding one is refused rather than read otherwise
+/// than urdfdom reads it.
+bool has_unsure_reference(std::string_view raw) {
+  static constexpr std::array<std::string_view, 5> kNamed{"amp", "lt", "gt", "quot", "apos"};
+  for (std::size_t at = raw.find('&'); at != std::string_view::npos; at = raw.find('&', at + 1)) {
     const std::size_t semi = raw.find(';', at);
-    if (semi == std::string_view::npos) return false;
-    const std::string_view ref = raw.substr(at + 2, semi - at - 2);
-    const bool hex = !ref.empty() && (ref[0] == 'x' || ref[0] == 'X');
-    const std::string_view digits = ref.substr(hex ? 1 : 0);
+    if (semi == std::string_view::npos) return true;
+    const std::string_view ref = raw.substr(at + 1, semi - at - 1);
+    if (std::find(kNamed.begin(), kNamed.end(), ref) != kNamed.end()) continue;
+    if (ref.empty() || ref[0] != '#') return true;
+    const bool hex = ref.size() > 1 && ref[1] == 'x';
+    const std::string_view digits = ref.substr(hex ? 2 : 1);
     unsigned long cp = 0;
     const auto [end, ec] =
         std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
-    // Whatever does not read as a small number is not ASCII either.
-    if (ec != std::errc{} || end != digits.data() + digits.size() || cp >= 0x80) return true;
+    if (digits.empty() || ec != std::errc{} || end != digits.data() + digits.size() || cp == 0 ||
+        cp >= 0x80) {
+      return true;
+    }
   }
   return false;
 }
 
+/// An attribute's raw text with XML's character references decoded (&amp; &lt; &gt; &quot; &apos;,
+/// &#N; and &#xH; as UTF-8); an unknown or malformed reference is kept as written. For a name,
+/// that is TinyXML's reading wherever has_unsure_reference is false.
 std::string decode_xml_references(std::string_view raw) {
   std::string out;
   for (std::size_t i = 0; i < raw.size(); ++i) {
@@ -410,8 +418,8 @@ class UrdfTextFacts : public XmlTagObserver {
     long line = 0;  ///< 0: none
     std::string joint, type;
   } bad_type;
-  /// The first name (of a joint, a link, a joint's parent or child) holding a character reference
-  /// beyond ASCII (has_non_ascii_reference).
+  /// The first name (of a joint, a link, a joint's parent or child) holding a reference TinyXML
+  /// may read otherwise (has_unsure_reference).
   struct BadReference {
     long line = 0;  ///< 0: none
     std::string value;
@@ -510,9 +518,9 @@ class UrdfTextFacts : public XmlTagObserver {
   }
 
  private:
-  // A name as urdfdom reads it; one it may read otherwise (has_non_ascii_reference) is noted.
+  // A name as urdfdom reads it; one it may read otherwise (has_unsure_reference) is noted.
   std::string name_text(std::string_view raw, long line) {
-    if (bad_reference.line == 0 && has_non_ascii_reference(raw)) {
+    if (bad_reference.line == 0 && has_unsure_reference(raw)) {
       bad_reference = {line, std::string(raw)};
     }
     return decode_xml_references(raw);
@@ -757,8 +765,9 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
   if (facts.bad_reference.line != 0) {
     throw InputError(path, facts.bad_reference.line, "urdf",
                      "the name " + quoted_excerpt(facts.bad_reference.value) +
-                         " holds a character reference beyond ASCII, which TinyXML decodes by the "
-                         "encoding it guesses: write the character itself");
+                         " holds a reference TinyXML reads its own way (an unknown entity, a bare "
+                         "'&', or a character beyond ASCII, which it decodes by the encoding it "
+                         "takes the file to be in): write the character itself");
   }
   UrdfChain out;
   {
@@ -937,30 +946,35 @@ SerialChain load_urdf_chain(const std::string& path, const std::string& base_lin
   return SerialChain(path, std::move(c.joints), c.X_JF);
 }
 
-bool is_urdf_file(const std::string& path) {
+namespace {
+
+/// The text of a model file up to its first content (a BOM and blanks skipped), or all of it when
+/// it has none: what tells a URDF from a DH file.
+std::string head_to_content(const std::string& path) {
   std::ifstream in = open_input_file(path);
   std::string head;
   char buffer[4096];
   while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
     head.append(buffer, static_cast<std::size_t>(in.gcount()));
-    if (detail::first_content(head) != std::string::npos) return detail::is_xml_text(head);
+    if (detail::first_content(head) != std::string::npos) break;
   }
-  return false;
+  return head;
 }
+
+}  // namespace
+
+bool is_urdf_file(const std::string& path) { return detail::is_xml_text(head_to_content(path)); }
 
 SerialChain load_chain(const std::string& path, const std::string& base_link,
                        const std::string& tip_link) {
-  if (is_urdf_file(path)) return load_urdf_chain(path, base_link, tip_link);
-  // A file without content has no format to tell: named .urdf, it is an empty URDF, not a DH file
-  // without its [robot] section.
-  if (std::filesystem::path(path).extension() == ".urdf") {
-    std::ifstream in = open_input_file(path);
-    std::string head(4096, '\0');
-    in.read(head.data(), static_cast<std::streamsize>(head.size()));
-    head.resize(static_cast<std::size_t>(in.gcount()));
-    if (detail::first_content(head) == std::string::npos && in.gcount() < 4096) {
-      throw InputError(path, 0, "urdf", "the file is empty");
-    }
+  const std::string head = head_to_content(path);
+  if (detail::is_xml_text(head)) return load_urdf_chain(path, base_link, tip_link);
+  // A file without content has no format to tell: named .urdf (in any case), it is an empty URDF,
+  // not a DH file without its [robot] section.
+  std::string extension = std::filesystem::path(path).extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (detail::first_content(head) == std::string::npos && extension == ".urdf") {
+    throw InputError(path, 0, "urdf", "the file is empty");
   }
   if (!base_link.empty() || !tip_link.empty()) {
     throw InputError(path, 0, base_link.empty() ? "tip link" : "base link",

@@ -373,7 +373,10 @@ TEST(HostileUrdf, BadJointValuesNameTheJointAndField) {
       {"unquoted", robot(links({"a", "b"}) + "<link name=Z />\n" + joint("j1", "a", "b")),
        {":4: urdf: an attribute value without quotes"}},
       {"non_ascii_reference", robot(links({"a", "b"}) + joint("j&#xE9;", "a", "b")),
-       {":4: urdf: the name 'j&#xE9;' holds a character reference beyond ASCII"}},
+       {":4: urdf: the name 'j&#xE9;' holds a reference TinyXML reads its own way"}},
+      // An unknown entity: TinyXML drops its '&' ("l&nbsp;1" was a line-0 mismatch).
+      {"unknown_entity", robot(links({"a", "l&nbsp;1"}) + joint("j1", "a", "l&nbsp;1")),
+       {":3: urdf: the name 'l&nbsp;1' holds a reference TinyXML reads its own way"}},
       {"duplicate_attribute",
        robot(links({"a", "b"}) +
              "<joint name=\"j1\" type=\"revolute\" type=\"fixed\"><parent link=\"a\"/></joint>\n"),
@@ -510,8 +513,11 @@ TEST(HostileUrdf, AnEmptyUrdfAndAHugeOriginAreDescribedAsTheyAre) {
   // ("[robot]: missing section"), and an origin z of 1e308 was "an offset of inf m" (the norm
   // overflowed).
   TempDir dir;
-  for (const std::string text : {"", " \n\t\n"}) {
-    const std::string empty = dir.file("empty.urdf", text);
+  // Blank past the first 4096 bytes, and an extension in capitals, too (they were read as DH).
+  for (const auto& [name, text] : std::vector<std::pair<std::string, std::string>>{
+           {"empty.urdf", ""}, {"blank.urdf", " \n\t\n"}, {"long.urdf", std::string(5000, ' ')},
+           {"caps.URDF", "\n"}}) {
+    const std::string empty = dir.file(name, text);
     expect_bad_input({"fk", "--robot", empty, "--q", "0"}, {empty + ": urdf: the file is empty"});
   }
   const std::string far = dir.file(
