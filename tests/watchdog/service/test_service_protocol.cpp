@@ -36,6 +36,25 @@ class Recorder : public DecisionSink {
 
 constexpr WatchdogService::ConnectionId kR1 = 1, kR2 = 2;
 
+/// A client of both robots whose sensor times the test chooses: each send() is one cycle, read
+/// `dserver` after the last and stamped dt_s after it, r1's first joint at q1.
+struct TwoRobotClient {
+  WatchdogService& service;
+  Clock::time_point at;
+  long seq = 0;
+  double t = 0.0;
+  void send(double dt_s, Clock::duration dserver, const char* q1 = "0") {
+    at += dserver;
+    t += dt_s;
+    std::string text;
+    append_number(text, t);
+    const std::string rest = " " + text + " " + q1 + " 0 0 0 0 0";
+    service.on_line(kR1, "r1 " + std::to_string(seq) + rest, at);
+    service.on_line(kR2, "r2 " + std::to_string(seq) + rest, at);
+    ++seq;
+  }
+};
+
 class ServiceProtocol : public ::testing::Test {
  protected:
   std::string state_line(const std::string& robot, long seq, double t_s, double q1) {
@@ -263,18 +282,8 @@ TEST_F(ServiceProtocol, TimeASensorClockLaggedIsNoCreditForALaterLead) {
   FakeEvaluator e;
   Recorder r;
   WatchdogService s(e, ServiceConfig{}, r, now);
-  auto at = now;
-  long seq = 0;
-  double t = 0.0;
-  const auto send = [&](double dt_s) {
-    at += 4ms;
-    t += dt_s;
-    std::string text;
-    append_number(text, t);
-    s.on_line(kR1, "r1 " + std::to_string(seq) + " " + text + " 0 0 0 0 0 0", at);
-    s.on_line(kR2, "r2 " + std::to_string(seq) + " " + text + " 0 0 0 0 0 0", at);
-    ++seq;
-  };
+  TwoRobotClient client{s, now};
+  const auto send = [&](double dt_s) { client.send(dt_s, 4ms); };
   for (int k = 0; k < 500; ++k) send(0.0001);  // slow: sensor time lags
   ASSERT_EQ(s.counters().fault_count(Fault::time), 0u);
   int fast = 0;
@@ -295,24 +304,15 @@ TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBa
     FakeEvaluator e;
     Recorder r;
     WatchdogService s(e, ServiceConfig{}, r, now);
-    auto at = now;
-    long seq = 0;
-    double t = 0.0;
+    TwoRobotClient client{s, now};
     const auto send = [&](double dt_s, Clock::duration dserver, const char* q1 = "0") {
-      at += dserver;
-      t += dt_s;
-      std::string text;
-      append_number(text, t);
-      const std::string rest = " " + text + " " + q1 + " 0 0 0 0 0";
-      s.on_line(kR1, "r1 " + std::to_string(seq) + rest, at);
-      s.on_line(kR2, "r2 " + std::to_string(seq) + rest, at);
-      ++seq;
+      client.send(dt_s, dserver, q1);
     };
     if (after_reset) {  // an honest start, a predicted contact (latched), RESET
       for (int k = 0; k < 10; ++k) send(0.004, 4ms);
       send(0.004, 4ms, "0.6");  // q1 of both robots 0.6: the fake's contact
       ASSERT_TRUE(s.stopped());
-      s.on_line(kR2, "RESET", at);
+      s.on_line(kR2, "RESET", client.at);
     }
     const std::uint64_t go_before = s.counters().go;
     const std::size_t lines_before = r.broadcast().size();
