@@ -299,6 +299,8 @@ TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBa
   // only cycle 1 (19.5 ms ahead) is GO: it leads the first by less than stale_after (20 ms), the
   // bound the rule promises, and is the base the span settles on, so the first cycle after the span
   // is a time fault (it was GO 0.41 s ahead while the base could be a cycle that was `settling`).
+  // After a RESET the first session's base still holds: the second cycle, 39 ms ahead of it, is
+  // the fault, and no cycle is GO (a client that reset at every stop gained one allowance each).
   for (const bool after_reset : {false, true}) {
     SCOPED_TRACE(after_reset);
     FakeEvaluator e;
@@ -320,13 +322,24 @@ TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBa
       send(0.0205, 1ms);
     }
     EXPECT_EQ(s.counters().fault_count(Fault::time), 1u);
-    EXPECT_EQ(s.counters().go - go_before, 1u);
+    EXPECT_EQ(s.counters().go - go_before, after_reset ? 0u : 1u);
     const auto b = r.broadcast();
     std::size_t settling = 0;
     for (std::size_t k = lines_before; k < b.size(); ++k) {
       settling += b[k].find(" settling ") != std::string::npos ? 1 : 0;
     }
-    EXPECT_GE(settling, 15u);
+    if (after_reset) {
+      EXPECT_EQ(settling, 0u);
+      std::string fault;
+      for (std::size_t k = lines_before; k < b.size(); ++k) {
+        if (b[k].find(" time cycle ") != std::string::npos) fault = b[k];
+      }
+      EXPECT_NE(fault.find(" of server time since the first session's cycle "), std::string::npos)
+          << fault;
+      EXPECT_NE(fault.find("a RESET gives the clock no new allowance"), std::string::npos) << fault;
+    } else {
+      EXPECT_GE(settling, 15u);
+    }
   }
 }
 

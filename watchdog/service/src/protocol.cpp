@@ -419,6 +419,22 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
                "fast)";
     }
   }
+  if (detail.empty() && service_clock_final_) {
+    // Over the service's whole run, across resets and faults: lag is credit here (a client whose
+    // states fell behind and caught up is back where it was), but no session adds to the lead.
+    const double service_sensor_s = states.t_s - service_clock_t_s_;
+    const double service_server_s = std::chrono::duration<double>(now - service_clock_read_).count();
+    if (service_sensor_s >
+        service_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
+               seconds(std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(service_sensor_s))) +
+               " in " + seconds(now - service_clock_read_) +
+               " of server time since the first session's cycle " +
+               std::to_string(service_clock_seq_) +
+               " (more than --stale-after plus 0.1%: a RESET gives the clock no new allowance)";
+    }
+  }
   if (detail.empty()) return true;
   fault(Fault::time, connection(states.latest->connection), std::move(detail), now);
   return false;
@@ -504,6 +520,15 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
       session_clock_seq_ = seq;
       session_clock_t_s_ = t_s;
       session_clock_read_ = now;
+    }
+    // The first session's base, once settled, is the service's for as long as it runs: a RESET
+    // or a fault starts a session with an allowance of its own, so without it a client that reset
+    // at every stop gained one allowance per reset (GO 0.57 s ahead of the server's clock).
+    if (!service_clock_final_) {
+      service_clock_seq_ = session_clock_seq_;
+      service_clock_t_s_ = session_clock_t_s_;
+      service_clock_read_ = session_clock_read_;
+      service_clock_final_ = now > session_settled_at_;  // (set above for a first cycle)
     }
   }
   have_cycle_clock_ = anchor;

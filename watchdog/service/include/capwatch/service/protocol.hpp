@@ -339,6 +339,12 @@ class WatchdogService {
   Clock::time_point session_clock_read_{};
   // The first cycle since the cycle clock was last lost: while the base settles, the lead is also
   // measured from it, and a cycle that leads it by more than stale_after is not answered GO.
+  // The service's base: the first session's, once settled, for the whole run (a RESET gives the
+  // clock no new allowance; check_cycle_times).
+  bool service_clock_final_ = false;
+  std::int64_t service_clock_seq_ = 0;
+  double service_clock_t_s_ = 0.0;
+  Clock::time_point service_clock_read_{};
   std::int64_t session_first_seq_ = 0;
   double session_first_t_s_ = 0.0;
   Clock::time_point session_first_read_{};
