@@ -66,6 +66,11 @@ std::string seconds(Clock::duration d) {
   return s + " s";
 }
 
+// The same for a span of sensor time in seconds (a double).
+std::string seconds_text(double s) {
+  return seconds(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)));
+}
+
 }  // namespace
 
 std::string_view to_string(Fault f) { return kFaultNames[static_cast<std::size_t>(f)]; }
@@ -393,47 +398,35 @@ bool WatchdogService::check_cycle_times(std::int64_t seq, const CycleStates& sta
     append_number(detail, states.t_s);
     detail += " (one sequence number is one instant)";
   } else if (have_cycle_clock_) {
-    const double sensor_s = states.t_s - cycle_clock_t_s_;
-    const double server_s = std::chrono::duration<double>(now - cycle_clock_read_).count();
-    // Over many cycles: each one within the allowance could still let the sensor clock run ahead
-    // without bound (5 times the server's clock at 250 Hz passed every cycle's test). From the
-    // session's base cycle, once it has settled (publish_cycle: then the cycle furthest behind the
-    // server's clock), the sensor clock may lead by stale_after plus a rate far above any real
-    // clock's drift (kMaxSensorClockRate).
-    const double session_sensor_s = states.t_s - session_clock_t_s_;
-    const double session_server_s =
-        std::chrono::duration<double>(now - session_clock_read_).count();
-    const auto as_seconds = [](double s) {
-      return seconds(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)));
-    };
+    const double sensor_s = cycle_clock_.sensor_since(states.t_s);
+    const double server_s = cycle_clock_.server_since(now);
     if (sensor_s > server_s + config_.stale_after_s) {
-      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " + as_seconds(sensor_s) +
-               " in " + seconds(now - cycle_clock_read_) + " of server time";
-    } else if (now > session_settled_at_ &&
-               session_sensor_s >
-                   session_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
-      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
-               as_seconds(session_sensor_s) + " in " + seconds(now - session_clock_read_) +
-               " of server time since cycle " + std::to_string(session_clock_seq_) +
-               " (more than --stale-after plus 0.1%: the states came late, or the clock runs "
-               "fast)";
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " + seconds_text(sensor_s) +
+               " in " + seconds(now - cycle_clock_.read) + " of server time";
     }
   }
-  if (detail.empty() && service_clock_final_) {
-    // Over the service's whole run, across resets and faults: lag is credit here (a client whose
-    // states fell behind and caught up is back where it was), but no session adds to the lead.
-    const double service_sensor_s = states.t_s - service_clock_t_s_;
-    const double service_server_s = std::chrono::duration<double>(now - service_clock_read_).count();
-    if (service_sensor_s >
-        service_server_s * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
-      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " +
-               seconds(std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(service_sensor_s))) +
-               " in " + seconds(now - service_clock_read_) +
-               " of server time since the first session's cycle " +
-               std::to_string(service_clock_seq_) +
-               " (more than --stale-after plus 0.1%: a RESET gives the clock no new allowance)";
+  // Over many cycles: each one within the allowance could still let the sensor clock run ahead
+  // without bound (5 times the server's clock at 250 Hz passed every cycle's test). From a base,
+  // the sensor clock may lead by stale_after plus a rate far above any real clock's drift
+  // (kMaxSensorClockRate). Two bases: the session's, once it has settled (publish_cycle: then the
+  // cycle furthest behind the server's clock), and over the service's whole run, across resets
+  // and faults, the first session's (lag is credit there: a client whose states fell behind and
+  // caught up is back where it was, but no session adds to the lead).
+  // (The message is built only for a fault: this runs every cycle.)
+  const auto beyond_allowance = [&](const ClockMark& base, const char* since, const char* why) {
+    const double sensor_s = base.sensor_since(states.t_s);
+    if (sensor_s > base.server_since(now) * (1.0 + kMaxSensorClockRate) + config_.stale_after_s) {
+      detail = "cycle " + std::to_string(seq) + ": sensor time advanced " + seconds_text(sensor_s) +
+               " in " + seconds(now - base.read) + " of server time since " + since +
+               std::to_string(base.seq) + " (more than --stale-after plus 0.1%: " + why + ")";
     }
+  };
+  if (detail.empty() && have_cycle_clock_ && now > session_settled_at_) {
+    beyond_allowance(session_base_, "cycle ", "the states came late, or the clock runs fast");
+  }
+  if (detail.empty() && service_clock_final_) {
+    beyond_allowance(service_base_, "the first session's cycle ",
+                     "a RESET gives the clock no new allowance");
   }
   if (detail.empty()) return true;
   fault(Fault::time, connection(states.latest->connection), std::move(detail), now);
@@ -501,8 +494,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     // behind the clock has been, so time it lagged is no credit that a later stretch could
     // spend (a clock that ran at 1/40 for 10 s and then at 3 times had 208 GOs after the stop
     // was due, with no fault).
-    const double since_base_s =
-        t_s - session_clock_t_s_ - std::chrono::duration<double>(now - session_clock_read_).count();
+    const double since_base_s = session_base_.lead_s(t_s, now);
     const bool settling = now <= session_settled_at_;
     // Not a cycle that leads the span's first by more than stale_after (answered `settling`
     // below): as the base it would carry that lead past the span, where it was forgiven (cycles
@@ -511,29 +503,23 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
                              (first || settling_lead_s(t_s, now) <= config_.stale_after_s);
     const bool further_behind = !settling && since_base_s < 0.0;
     if (first || more_prompt || further_behind) {
+      const ClockMark mark{seq, t_s, now};
       if (first) {
         session_settled_at_ = now + stale_after_;
-        session_first_seq_ = seq;
-        session_first_t_s_ = t_s;
-        session_first_read_ = now;
+        session_first_ = mark;
       }
-      session_clock_seq_ = seq;
-      session_clock_t_s_ = t_s;
-      session_clock_read_ = now;
+      session_base_ = mark;
     }
     // The first session's base, once settled, is the service's for as long as it runs: a RESET
     // or a fault starts a session with an allowance of its own, so without it a client that reset
     // at every stop gained one allowance per reset (GO 0.57 s ahead of the server's clock).
     if (!service_clock_final_) {
-      service_clock_seq_ = session_clock_seq_;
-      service_clock_t_s_ = session_clock_t_s_;
-      service_clock_read_ = session_clock_read_;
+      service_base_ = session_base_;
       service_clock_final_ = now > session_settled_at_;  // (set above for a first cycle)
     }
   }
   have_cycle_clock_ = anchor;
-  cycle_clock_t_s_ = t_s;
-  cycle_clock_read_ = now;
+  cycle_clock_ = {seq, t_s, now};
   // nullopt and no evaluation left running: the verdict came late on this thread (InlineEvaluator).
   const bool came_late = !evaluated && !evaluator_.left_running();
   // This thread waited the whole limit for a verdict (a first overrun) or longer (a late verdict).
@@ -586,10 +572,8 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     // GO. Not a fault and not latched: the client that stalled goes on once the base has settled.
     d.stop = true;
     d.reason = "settling";
-    d.detail = "sensor time leads the server's by ";
-    d.detail += seconds(std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(settling_lead_s(t_s, now))));
-    d.detail += " since cycle " + std::to_string(session_first_seq_);
+    d.detail = "sensor time leads the server's by " + seconds_text(settling_lead_s(t_s, now)) +
+               " since cycle " + std::to_string(session_first_.seq);
   } else if (!verdict.stop) {
     d.stop = false;
     d.reason.clear();
@@ -625,8 +609,7 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
 
 double WatchdogService::settling_lead_s(double t_s, Clock::time_point now) const {
   if (!have_cycle_clock_ || now > session_settled_at_) return 0.0;  // settled (or no base at all)
-  return (t_s - session_first_t_s_) -
-         std::chrono::duration<double>(now - session_first_read_).count();
+  return session_first_.lead_s(t_s, now);
 }
 
 void WatchdogService::latch(std::string reason) {

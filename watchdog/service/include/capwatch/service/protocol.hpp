@@ -322,11 +322,25 @@ class WatchdogService {
   // adds its duration, so that cycles decided one after another from one read are not all timed
   // at that read.
   Clock::time_point busy_until_{};
-  // The previous cycle's sensor time and read time, for the time check of the next (none after a
-  // fault or a reset: the watchdog does not difference across those either).
+  // A cycle's sensor time and the server time it was read at: a reference of the time checks.
+  struct ClockMark {
+    std::int64_t seq = 0;
+    double t_s = 0.0;
+    Clock::time_point read{};
+    /// Sensor time since the mark, of a cycle stamped t_s; server time since it, read at `now`.
+    double sensor_since(double t) const { return t - t_s; }
+    double server_since(Clock::time_point now) const {
+      return std::chrono::duration<double>(now - read).count();
+    }
+    /// How far a cycle stamped t, read at `now`, leads the server's clock since the mark.
+    double lead_s(double t, Clock::time_point now) const {
+      return sensor_since(t) - server_since(now);
+    }
+  };
+  // The previous cycle, for the time check of the next (none after a fault or a reset: the
+  // watchdog does not difference across those either).
   bool have_cycle_clock_ = false;
-  double cycle_clock_t_s_ = 0.0;
-  Clock::time_point cycle_clock_read_{};
+  ClockMark cycle_clock_;
   // The base of the rule that bounds the sensor clock's lead over any number of cycles: the
   // cycle read most promptly for its sensor time among those of the first stale_after of server
   // time since the cycle clock was last lost (a fault, a reset, the start), so that a first cycle
@@ -334,20 +348,14 @@ class WatchdogService {
   // that leads the first by more than stale_after; after that span, any cycle that falls behind
   // the base's sensor time, so that a lag is no credit for a later lead.
   Clock::time_point session_settled_at_{};
-  std::int64_t session_clock_seq_ = 0;
-  double session_clock_t_s_ = 0.0;
-  Clock::time_point session_clock_read_{};
+  ClockMark session_base_;
   // The first cycle since the cycle clock was last lost: while the base settles, the lead is also
   // measured from it, and a cycle that leads it by more than stale_after is not answered GO.
+  ClockMark session_first_;
   // The service's base: the first session's, once settled, for the whole run (a RESET gives the
   // clock no new allowance; check_cycle_times).
   bool service_clock_final_ = false;
-  std::int64_t service_clock_seq_ = 0;
-  double service_clock_t_s_ = 0.0;
-  Clock::time_point service_clock_read_{};
-  std::int64_t session_first_seq_ = 0;
-  double session_first_t_s_ = 0.0;
-  Clock::time_point session_first_read_{};
+  ClockMark service_base_;
 };
 
 /// Shortest text that parses back to the same double; "nan", "inf", "-inf" for the others.
