@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -322,66 +323,55 @@ class XmlBoundsScanner {
   std::size_t elements_ = 0;
 };
 
+/// The code point of the reference "&ref;": one of XML's five named entities, or a numeric
+/// reference (&#N; or &#xH;) to a Unicode scalar value other than NUL; nullopt for anything else.
+std::optional<std::uint32_t> reference_code_point(std::string_view ref) {
+  static constexpr std::array<std::pair<std::string_view, char>, 5> kNamed{
+      {{"amp", '&'}, {"lt", '<'}, {"gt", '>'}, {"quot", '"'}, {"apos", '\''}}};
+  for (const auto& [n, c] : kNamed) {
+    if (ref == n) return static_cast<std::uint32_t>(c);
+  }
+  if (ref.size() < 2 || ref[0] != '#') return std::nullopt;
+  const bool hex = ref[1] == 'x';
+  const std::string_view digits = ref.substr(hex ? 2 : 1);
+  unsigned long cp = 0;
+  const auto [end, ec] =
+      std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
+  if (digits.empty() || ec != std::errc{} || end != digits.data() + digits.size() || cp == 0 ||
+      cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) {
+    return std::nullopt;
+  }
+  return static_cast<std::uint32_t>(cp);
+}
+
 /// True when raw holds a reference that TinyXML may read otherwise than decode_xml_references: an
 /// unknown entity or a bare '&' (TinyXML drops the '&'), or a numeric character reference beyond
 /// ASCII, which TinyXML decodes by the encoding it takes the file to be in (without a declaration,
 /// &#xC3;&#xA9; is the two bytes of "é"). A name holding one is refused rather than read otherwise
 /// than urdfdom reads it.
 bool has_unsure_reference(std::string_view raw) {
-  static constexpr std::array<std::string_view, 5> kNamed{"amp", "lt", "gt", "quot", "apos"};
   for (std::size_t at = raw.find('&'); at != std::string_view::npos; at = raw.find('&', at + 1)) {
     const std::size_t semi = raw.find(';', at);
     if (semi == std::string_view::npos) return true;
-    const std::string_view ref = raw.substr(at + 1, semi - at - 1);
-    if (std::find(kNamed.begin(), kNamed.end(), ref) != kNamed.end()) continue;
-    if (ref.empty() || ref[0] != '#') return true;
-    const bool hex = ref.size() > 1 && ref[1] == 'x';
-    const std::string_view digits = ref.substr(hex ? 2 : 1);
-    unsigned long cp = 0;
-    const auto [end, ec] =
-        std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
-    if (digits.empty() || ec != std::errc{} || end != digits.data() + digits.size() || cp == 0 ||
-        cp >= 0x80) {
-      return true;
-    }
+    const std::optional<std::uint32_t> cp = reference_code_point(raw.substr(at + 1, semi - at - 1));
+    if (!cp || *cp >= 0x80) return true;
   }
   return false;
 }
 
-/// An attribute's raw text with XML's character references decoded (&amp; &lt; &gt; &quot; &apos;,
-/// &#N; and &#xH; as UTF-8); an unknown or malformed reference is kept as written. For a name,
-/// that is TinyXML's reading wherever has_unsure_reference is false.
+/// An attribute's raw text with XML's character references decoded (reference_code_point, as
+/// UTF-8); an unknown or malformed reference is kept as written. For a name, that is TinyXML's
+/// reading wherever has_unsure_reference is false.
 std::string decode_xml_references(std::string_view raw) {
   std::string out;
   for (std::size_t i = 0; i < raw.size(); ++i) {
     const std::size_t semi = raw[i] == '&' ? raw.find(';', i) : std::string_view::npos;
-    if (semi == std::string_view::npos || semi - i > 10) {
-      out += raw[i];
-      continue;
-    }
-    const std::string_view ref = raw.substr(i + 1, semi - i - 1);
-    static constexpr std::array<std::pair<std::string_view, char>, 5> kNamed{
-        {{"amp", '&'}, {"lt", '<'}, {"gt", '>'}, {"quot", '"'}, {"apos", '\''}}};
-    bool done = false;
-    for (const auto& [n, c] : kNamed) {
-      if (ref == n) {
-        out += c;
-        done = true;
-      }
-    }
-    if (!done && ref.size() > 1 && ref[0] == '#') {
-      const bool hex = ref[1] == 'x';
-      unsigned long cp = 0;
-      const std::string_view digits = ref.substr(hex ? 2 : 1);
-      const auto [end, ec] =
-          std::from_chars(digits.data(), digits.data() + digits.size(), cp, hex ? 16 : 10);
-      if (ec == std::errc{} && end == digits.data() + digits.size() && !digits.empty() &&
-          cp > 0 && cp <= 0x10FFFF && !(cp >= 0xD800 && cp <= 0xDFFF)) {
-        append_utf8(out, static_cast<std::uint32_t>(cp));
-        done = true;
-      }
-    }
-    if (done) {
+    const std::optional<std::uint32_t> cp =
+        semi == std::string_view::npos || semi - i > 10
+            ? std::nullopt
+            : reference_code_point(raw.substr(i + 1, semi - i - 1));
+    if (cp) {
+      append_utf8(out, *cp);
       i = semi;
     } else {
       out += raw[i];
