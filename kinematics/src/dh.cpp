@@ -2,7 +2,6 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
-#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/serial_chain.hpp"
 
@@ -56,10 +55,7 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
     throw InputError(w.source, w.line, w.field,
                      "'" + type + "' is not one of revolute, continuous, prismatic");
   }
-  if (j.type == JointType::revolute) {
-    check_limit(j.lower, limits::joint_angle, s.where("lower_rad"));
-    check_limit(j.upper, limits::joint_angle, s.where("upper_rad"));
-  }
+  check_joint_limits_in_range(j, s.where("lower_rad"), s.where("upper_rad"));
   if (j.type != JointType::continuous && !(j.lower < j.upper)) {
     const SourceRef w = s.where(j.type == JointType::prismatic ? "upper_m" : "upper_rad");
     throw InputError(w.source, w.line, w.field, "upper limit must be above the lower limit");

@@ -58,10 +58,9 @@ SerialChain::SerialChain(std::string source, std::vector<Joint> joints,
       throw InputError(source_, 0, "joint '" + j.name + "' limits",
                        "need finite lower < upper for a " + std::string(to_string(j.type)) +
                            " joint");
-    } else if (j.type == JointType::revolute) {
-      for (const double v : {j.lower, j.upper}) {
-        check_limit(v, limits::joint_angle, {source_, 0, "joint '" + j.name + "' limits"});
-      }
+    } else {
+      const SourceRef where{source_, 0, "joint '" + j.name + "' limits"};
+      check_joint_limits_in_range(j, where, where);
     }
     check_offset(source_, "joint '" + j.name + "' origin", j.X_PJ);
     if (!(j.velocity > 0.0)) {
@@ -132,6 +131,12 @@ void SerialChain::check_joint_values(std::span<const double> q, bool enforce_lim
     check_joint_value(joints_[i], q[i], enforce_limits, source,
                       field + "[" + std::to_string(i) + "] (" + joints_[i].name + ")");
   }
+}
+
+void check_joint_limits_in_range(const Joint& j, const SourceRef& lower, const SourceRef& upper) {
+  if (j.type != JointType::revolute) return;
+  check_limit(j.lower, limits::joint_angle, lower);
+  check_limit(j.upper, limits::joint_angle, upper);
 }
 
 std::pair<double, double> joint_value_range(const Joint& j) {

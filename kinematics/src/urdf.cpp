@@ -894,10 +894,8 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
     if (uj->limits) {
       j.lower = uj->limits->lower;
       j.upper = uj->limits->upper;
-      if (j.type == JointType::revolute) {
-        check_limit(j.lower, limits::joint_angle, {path, limit_line, field + " limit lower"});
-        check_limit(j.upper, limits::joint_angle, {path, limit_line, field + " limit upper"});
-      }
+      check_joint_limits_in_range(j, {path, limit_line, field + " limit lower"},
+                                  {path, limit_line, field + " limit upper"});
       const double velocity = uj->limits->velocity;
       if (!(velocity >= 0.0) || !std::isfinite(velocity)) {
         throw InputError(path, limit_line, field + " limit velocity",

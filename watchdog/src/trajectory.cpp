@@ -116,11 +116,11 @@ Trajectory read_trajectory(CsvReader& reader, const std::vector<std::string>& ro
     const SourceRef time_field{source, line_no, row + ", column t"};
     const double time = check_limit(parse_double(fields[0], time_field), limits::sample_time,
                                     time_field);
-    if (!traj.t_s.empty() && !(time > traj.t_s.back())) {
-      throw InputError(source, line_no, row + ", column t",
-                       "time " + format_double(time) + " does not increase");
-    }
     if (!traj.t_s.empty()) {
+      if (!(time > traj.t_s.back())) {
+        throw InputError(source, line_no, row + ", column t",
+                         "time " + format_double(time) + " does not increase");
+      }
       const double step = time - traj.t_s.back();
       // Met to the rounding of the times: the shortest period written out as times is not always
       // that period again (k * 1e-4 - (k - 1) * 1e-4 is 9.999999999999999e-05, and at Unix

@@ -3,6 +3,8 @@
 // DH, modified DH and URDF models all load into this one form, so that FK, capsule chains, limits
 // and the tests that compare the conventions share one code path.
 
+#include "capwatch/core/parse.hpp"
+
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -50,6 +52,11 @@ struct Joint {
 /// continuous joint at most the limit joint_angle (a continuous joint has no limits of its own,
 /// and sin(1e300) is no pose).
 std::pair<double, double> joint_value_range(const Joint& j);
+
+/// Throws InputError at `lower` or `upper` when j is revolute and that limit lies outside the
+/// limit joint_angle: the one rule of a revolute joint's limits, which each model reader applies
+/// at the limit's own line and SerialChain again (without a line) for a chain built in code.
+void check_joint_limits_in_range(const Joint& j, const SourceRef& lower, const SourceRef& upper);
 
 /// The range a joint's values are drawn from when configurations are sampled (candidates, the
 /// experiment's random configurations, the trajectory generator): its limits, and one turn
