@@ -447,8 +447,8 @@ class UrdfTextFacts : public XmlTagObserver {
         // Keyed as urdfdom names the joint: with its character references decoded.
         if (key == "name") {
           current_name_ = name_text(value, line);
-          const bool first = joints.count(current_name_) == 0;
-          current_ = &joints[current_name_];
+          const auto [it, first] = joints.try_emplace(current_name_);
+          current_ = &it->second;
           if (first) {
             current_->line = line;
           } else {
@@ -790,26 +790,27 @@ UrdfChain read_urdf_chain(const std::string& path, const std::string& base_link,
                        errors.messages.empty() ? "not a valid URDF" : errors.messages);
     }
   }
-  if (facts.second_root_line != 0) {
-    throw InputError(path, facts.second_root_line, "urdf",
-                     "a second top-level element (urdfdom would read the first and ignore this "
-                     "one)");
-  }
-  for (const auto& [name, f] : facts.joints) {
-    if (!f.repeated.empty()) {
-      throw InputError(path, f.repeated_line, "joint " + quoted_excerpt(name),
-                       "<" + f.repeated + "> given twice (urdfdom would read one and ignore the "
-                       "other)");
-    }
-  }
   const urdf::ModelInterface& model = *out.model;
   try {
+    if (facts.second_root_line != 0) {
+      throw InputError(path, facts.second_root_line, "urdf",
+                       "a second top-level element (urdfdom would read the first and ignore this "
+                       "one)");
+    }
+    for (const auto& [name, f] : facts.joints) {
+      if (!f.repeated.empty()) {
+        throw InputError(path, f.repeated_line, "joint " + quoted_excerpt(name),
+                         "<" + f.repeated + "> given twice (urdfdom would read one and ignore the "
+                         "other)");
+      }
+    }
     check_names_given_once(facts, path);
     check_facts_are_the_model(facts, model, path);
     check_joint_graph(facts, path);
   } catch (const InputError&) {
     // urdfdom links a loop's links to each other through owning pointers (child_links), so the
-    // model of a refused file would never be freed: cut those links before it goes.
+    // model of a refused file would never be freed: cut those links before it goes (whatever
+    // refused it: a file with a second root or a repeated child can hold a loop too).
     for (const auto& [name, link] : out.model->links_) {
       link->child_links.clear();
       link->child_joints.clear();
