@@ -172,12 +172,11 @@ void check_ply_header(std::string_view bytes, const std::string& path) {
 /// reserves what they claim, and every counted item takes at least one byte of the file.
 void check_collada_counts(std::string_view bytes, const std::string& path) {
   for (std::size_t k = bytes.find("count"); k != std::string_view::npos; k = bytes.find("count", k + 5)) {
-    std::size_t v = k + 5;
-    while (v < bytes.size() && (bytes[v] == ' ' || bytes[v] == '\t' || bytes[v] == '\r' || bytes[v] == '\n')) ++v;
-    if (v >= bytes.size() || bytes[v] != '=') continue;
-    ++v;
-    while (v < bytes.size() && (bytes[v] == ' ' || bytes[v] == '\t' || bytes[v] == '\r' || bytes[v] == '\n')) ++v;
-    if (v >= bytes.size() || (bytes[v] != '"' && bytes[v] != '\'')) continue;
+    constexpr std::string_view kBlanks = " \t\r\n";
+    std::size_t v = bytes.find_first_not_of(kBlanks, k + 5);
+    if (v == std::string_view::npos || bytes[v] != '=') continue;
+    v = bytes.find_first_not_of(kBlanks, v + 1);
+    if (v == std::string_view::npos || (bytes[v] != '"' && bytes[v] != '\'')) continue;
     const std::size_t close = bytes.find(bytes[v], v + 1);
     if (close == std::string_view::npos) continue;
     double n = 0.0;
