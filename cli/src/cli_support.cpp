@@ -53,12 +53,17 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
     throw_options_error(e.what());
   }
   // An input file flag given as "" names no file: said with the flag, not by the reader later.
+  // --robot is a model file in fk and a robot's name in stream: it is called a file name where its
+  // help says it is a file.
   for (const char* flag : {"cell", "trajectory", "input", "robot", "model", "capsules", "config",
                            "urdf", "in"}) {
     if (vm.count(flag) && !vm[flag].defaulted()) {
       const auto* text = boost::any_cast<std::string>(&vm[flag].value());
       if (text != nullptr && text->empty()) {
-        throw InputError(std::string("--") + flag, "empty file name");
+        const po::option_description* o = desc.find_nothrow(flag, false);
+        const bool file = std::string_view(flag) != "robot" || o == nullptr ||
+                          o->description().find("file") != std::string::npos;
+        throw InputError(std::string("--") + flag, file ? "empty file name" : "empty name");
       }
     }
   }

@@ -229,13 +229,11 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const 
                      bool main) {
   CellSetup s;
   if (file.empty()) return s;
-  // A cell file that is not there is named at the config's key ("nope.ini: cannot open file", the
-  // reader's, named neither the config nor the key).
-  std::error_code ec;
-  if (!fs::exists(file, ec)) c.fail("cell.file", "no such file " + quoted_excerpt(file));
-  // A folder or a device at the key too (the reader named only the path).
-  if (const auto st = fs::status(file, ec); !ec && !fs::is_regular_file(st)) {
-    c.fail("cell.file", quoted_excerpt(file) + " " + not_a_regular_file(st));
+  // A cell file that is not there, a folder or a device, is named at the config's key
+  // ("nope.ini: cannot open file", the reader's, named neither the config nor the key).
+  if (const auto problem = input_file_problem(file)) {
+    c.fail("cell.file", problem->missing ? "no such file " + quoted_excerpt(file)
+                                                   : quoted_excerpt(file) + " " + problem->text);
   }
   s.cell.emplace(kin::Cell::load(file));
   s.label = fs::path(file).stem().string();

@@ -32,18 +32,15 @@ std::string named_file(const IniSectionView& s, const std::string& cell_path,
                        const std::string& key) {
   const std::string& text = s.text(key);
   const std::string path = relative_to(cell_path, text);
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) {
+  if (const auto problem = input_file_problem(path)) {
+    // A folder or a device is named at the cell's line too, not by the reader (which named only
+    // the path: "/dev/zero: is not a regular file").
     const SourceRef w = s.where(key);
     throw InputError(w.source, w.line, w.field,
-                     "no such file " + quoted_excerpt(text) + " (looked for " +
-                         escape_nonprintable(path) + ")");
-  }
-  // A folder or a device is named at the cell's line too, not by the reader (which named only the
-  // path: "/dev/zero: is not a regular file").
-  if (const auto st = std::filesystem::status(path, ec); !ec && !std::filesystem::is_regular_file(st)) {
-    const SourceRef w = s.where(key);
-    throw InputError(w.source, w.line, w.field, quoted_excerpt(text) + " " + not_a_regular_file(st));
+                     problem->missing
+                         ? "no such file " + quoted_excerpt(text) + " (looked for " +
+                               escape_nonprintable(path) + ")"
+                         : quoted_excerpt(text) + " " + problem->text);
   }
   return path;
 }

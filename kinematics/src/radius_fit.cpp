@@ -346,12 +346,10 @@ std::string resolve_mesh_path(const std::string& filename, const std::string& ur
   }
   fs::path p(filename.rfind(file, 0) == 0 ? filename.substr(file.size()) : filename);
   if (p.is_relative()) p = fs::path(urdf_path).parent_path() / p;
-  std::error_code ec;
-  const fs::file_status st = fs::status(p, ec);
-  if (!fs::is_regular_file(st)) {
+  if (const auto problem = input_file_problem(p.string())) {
     throw InputError(urdf_path, 0, "mesh filename",
                      quoted_excerpt(filename) +
-                         (fs::exists(st) ? " " + not_a_regular_file(st) : " not found"));
+                         (problem->missing ? " not found" : " " + problem->text));
   }
   return p.string();
 }

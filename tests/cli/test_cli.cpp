@@ -358,6 +358,10 @@ TEST(Cli, AnEmptyFileFlagAndAFolderAsACellsModelAreNamed) {
       {{"pairs", "--backend", "exact", "--input", ""}, "capwatch pairs: --input: empty file name"},
       {{"replay", "--cell", cell, "--trajectory", ""}, "capwatch replay: --trajectory: empty file name"},
       {{"candidates", "--cell", ""}, "capwatch candidates: --cell: empty file name"},
+      {{"fk", "--robot", "", "--q", "0"}, "capwatch fk: --robot: empty file name"},
+      // stream's --robot is a robot's name, not a file.
+      {{"stream", "--robot", "", "--trajectory", cell, "--connect", "1"},
+       "capwatch stream: --robot: empty name"},
   };
   for (const auto& [args, line] : cases) {
     const CliRun r = cli_run(args);

@@ -323,6 +323,14 @@ std::string not_a_regular_file(const fs::file_status& st) {
                               : "is not a regular file (a device, FIFO or socket)";
 }
 
+std::optional<InputFileProblem> input_file_problem(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) return InputFileProblem{true, "no such file"};
+  if (ec || fs::is_regular_file(st)) return std::nullopt;
+  return InputFileProblem{false, not_a_regular_file(st)};
+}
+
 namespace {
 // check_output_path and check_stream_output_path after the kind of entry: the folder the name
 // goes into (when `need_folder`: a name that does not exist yet, or one the atomic write's rename

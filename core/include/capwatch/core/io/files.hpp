@@ -14,6 +14,7 @@
 #include <iosfwd>
 #include <stdexcept>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -87,6 +88,18 @@ void check_stream_output_path(const std::string& path, const std::string& field)
 /// Why a file system entry that is not a regular file cannot be read or written as one: "is a
 /// directory, not a file" or "is not a regular file (a device, FIFO or socket)".
 std::string not_a_regular_file(const std::filesystem::file_status& st);
+
+/// Why an input that a file names cannot be read as a file (input_file_problem).
+struct InputFileProblem {
+  bool missing = false;  ///< there is no such file (or its folder cannot be searched)
+  std::string text;      ///< "no such file", or not_a_regular_file's text
+};
+
+/// Why `path` cannot be read as a file; nothing for a regular file, or when its status cannot be
+/// read otherwise (the reader then names the error). The one test behind the cell's model and
+/// capsule keys, the experiment's cell.file and a URDF's mesh references, each of which names the
+/// file where it is referenced rather than leaving the reader to name only the path.
+std::optional<InputFileProblem> input_file_problem(const std::string& path);
 
 /// Throws InputError naming `path` and `field` when `path` is a file the command running on this
 /// thread has read (InputRecord): for outputs that are not written through check_output_path's
