@@ -115,6 +115,15 @@ class XmlBoundsScanner {
         if (!skip_past(">", 2)) return;
       } else if (rest.starts_with("<!") ||
                  (tinyxml_ && (rest.size() < 2 || !tinyxml_name_start(rest[1])))) {
+        // TinyXML ends a DOCTYPE at its first '>', inside an internal subset's declarations: the
+        // rest of the subset is then text before the root, and the file fails as "Could not find
+        // the 'robot' element", at no line.
+        const std::size_t gt = rest.find('>'), subset = rest.find('[');
+        if (tinyxml_ && starts_with_ignoring_case(rest, "<!doctype") && subset < gt &&
+            rest.find(']', subset) > gt) {
+          fail_at(i_, "a DOCTYPE with an internal subset ('[...]'), which the XML parser cannot "
+                      "read (remove it: a URDF needs no DOCTYPE)");
+        }
         if (!skip_past(">", 1)) return;
       } else if (!start_tag()) {
         return;

@@ -525,6 +525,23 @@ TEST(HostileUrdf, AnEmptyUrdfAndAHugeOriginAreDescribedAsTheyAre) {
   expect_bad_input({"fk", "--robot", far, "--q", "0,0"}, {far, "offset of 1e+308 m"});
 }
 
+TEST(HostileUrdf, ADoctypeWhoseSubsetTheXmlParserCutsIsNamedAtItsLine) {
+  // Proves that a DOCTYPE with an internal subset holding a declaration is refused at its line:
+  // TinyXML ends the DOCTYPE at the declaration's '>', and the file failed as "Could not find the
+  // 'robot' element", at no line. A DOCTYPE without a subset, or with an empty one, is read.
+  TempDir dir;
+  const std::string body = chain_with("<axis xyz=\"0 0 1\"/>");
+  const std::string cut = dir.file(
+      "cut.urdf", "<?xml version=\"1.0\"?>\n<!DOCTYPE robot [<!ENTITY a \"b\">]>\n" + body);
+  expect_bad_input({"fk", "--robot", cut, "--q", "0,0"},
+                   {cut + ":2: urdf: a DOCTYPE with an internal subset"});
+  for (const std::string& doctype : {"<!DOCTYPE robot>", "<!doctype robot [ ]>"}) {
+    const std::string ok = dir.file("ok.urdf", doctype + "\n" + body);
+    const CliRun r = cli_run({"fk", "--robot", ok, "--q", "0,0"});
+    EXPECT_EQ(r.rc, 0) << doctype << ": " << r.err;
+  }
+}
+
 TEST(HostileCell, MissingFilesNameTheCellLineAndBadBasesAreRefused) {
   // A missing model or capsule file is named with the cell line that names it; a NaN base pose,
   // duplicate robot names, a name that is not printable ASCII and a model with a loop are refused.
