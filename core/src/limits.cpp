@@ -22,7 +22,7 @@ constexpr std::array kAll{
     limits::identify_within, limits::guard_timeout,
     limits::rate,           limits::distance,      limits::reach,      limits::tolerance,
     limits::scale,          limits::slowest_factor, limits::fraction,
-    limits::kappa_max,      limits::base_angle,   limits::joint_angle, limits::output_bytes, limits::input_bytes,
+    limits::kappa_max,      limits::base_angle,   limits::model_angle, limits::joint_angle, limits::output_bytes, limits::input_bytes,
     limits::line_bytes,
 };
 

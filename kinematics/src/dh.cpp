@@ -2,6 +2,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/model_loading.hpp"
 #include "capwatch/kinematics/serial_chain.hpp"
 
@@ -65,6 +66,9 @@ Joint read_joint(const IniSectionView& s, std::size_t index, DhRow& row) {
     throw InputError(w.source, w.line, w.field, "velocity limit must be positive");
   }
   row = {s.number("a_m"), s.number("alpha_rad"), s.number("d_m"), s.number("theta_rad")};
+  // The row's fixed angles: 90 given in degrees was read as 90 rad, a silently different robot.
+  check_limit(row.alpha_rad, limits::model_angle, s.where("alpha_rad"));
+  check_limit(row.theta_rad, limits::model_angle, s.where("theta_rad"));
   // The row's offset, a along x and d along z: checked here, at the row's own lines, because the
   // chain sees it as the origin of the next joint (or the flange) in the standard convention and
   // would name that instead.

@@ -440,6 +440,15 @@ TEST(HostileDh, NonFiniteAndAbsurdValuesNameTheLine) {
       {"fk", "--robot", dir.file("far.ini", head + "a_m = 1e300\nlower_rad = -1\nupper_rad = 1\n"),
        "--q", "0"},
       {"far.ini:10", "[joint] a_m", "beyond the largest joint offset, 1000 m"});
+  // A fixed angle in degrees by mistake (it was read as 90 rad): outside the limit model_angle.
+  for (const auto& [key, line] : {std::pair<std::string, std::string>{"alpha_rad", ":6"},
+                                  {"theta_rad", ":8"}}) {
+    std::string text = head + "a_m = 0\nlower_rad = -1\nupper_rad = 1\n";
+    text.replace(text.find(key + " = 0"), key.size() + 4, key + " = 90");
+    expect_bad_input({"fk", "--robot", dir.file("deg.ini", text), "--q", "0"},
+                     {"deg.ini" + line, "[joint] " + key,
+                      "outside the limit model_angle = [-10, 10] rad"});
+  }
   // In the standard convention a row's offset is the next joint's origin: the error names the row
   // that holds it, at its line, not the next joint (it did, without a line).
   expect_bad_input(

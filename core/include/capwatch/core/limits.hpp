@@ -75,6 +75,9 @@ inline constexpr Limit kappa_max{"kappa_max", 1, 1e300, ""};
 /// A base's roll, pitch or yaw: every orientation lies within one turn each way; values beyond
 /// 10 rad are most likely degrees.
 inline constexpr Limit base_angle{"base_angle", -10, 10, "rad"};
+/// A fixed angle of a robot model (a DH row's alpha or theta offset): as base_angle, one turn each
+/// way is every angle, and beyond 10 rad is most likely degrees.
+inline constexpr Limit model_angle{"model_angle", -10, 10, "rad"};
 /// A revolute or continuous joint's limits and values: about 3.2 turns each way. The widest joint of
 /// a real arm turns less (the IRB 120's sixth joint +-400 deg = 6.98 rad, a UR arm's +-360 deg =
 /// 6.28 rad); a value beyond is most likely degrees, and at 1e300 rad sin and cos mean nothing.
