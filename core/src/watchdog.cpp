@@ -396,7 +396,9 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
         ++skipped;
         ++s.streak;
         s.age_s += dt_s;
-        if (s.streak > 1) ++escalated;
+        // An escalation is what previous and fallback do on a repeated skip (recompute with the
+        // fallback, or stop without one); stop stops at the first skip and escalates nothing.
+        if (s.streak > 1 && config_.skip_policy != SkipPolicy::stop) ++escalated;
         const bool reuse = config_.skip_policy == SkipPolicy::previous && s.streak == 1 &&
                            !std::isnan(s.last_distance_m);
         if (config_.skip_policy == SkipPolicy::stop) {

@@ -236,6 +236,13 @@ TEST(Watchdog, FallbackAndStopPolicies) {
   EXPECT_TRUE(v.stop);
   EXPECT_EQ(v.reason, StopReason::skipped_pair);
   EXPECT_EQ(v.deciding_pair, 0);
+  // A repeated skip under stop is still a stop, and no escalation: nothing is recomputed (the
+  // count said 1 here, and replay reported escalated pair-cycles for the stop policy).
+  v = s.step(parallel_scene(), kDt);
+  EXPECT_TRUE(v.stop);
+  EXPECT_EQ(v.skipped, 1u);
+  EXPECT_EQ(v.longest_streak, 2u);
+  EXPECT_EQ(v.escalated, 0u);
 }
 
 TEST(Watchdog, InvalidInputStopsAndBreaksTheHistory) {

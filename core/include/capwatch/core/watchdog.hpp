@@ -70,7 +70,10 @@ struct WatchdogVerdict {
   Eigen::Vector3d velocity_a_mps = Eigen::Vector3d::Constant(kNaN);
   Eigen::Vector3d velocity_b_mps = Eigen::Vector3d::Constant(kNaN);
   std::uint32_t skipped = 0;     ///< pairs whose solver declined this cycle
-  std::uint32_t escalated = 0;   ///< of those, pairs skipped for more than one consecutive cycle
+  /// Of those, pairs skipped for more than one consecutive cycle under `previous` or `fallback`
+  /// (recomputed with the fallback, or a stop without one); 0 under `stop`, which stops at the
+  /// first skip and escalates nothing.
+  std::uint32_t escalated = 0;
   std::uint32_t longest_streak = 0;  ///< longest current skip streak among the pairs (cycles)
   double condition_max = kNaN;   ///< largest kappa_inf over the pairs (paper backend), else NaN
 };
