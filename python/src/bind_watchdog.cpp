@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 
 #include <memory>
+#include <mutex>
 #include <sstream>
 
 namespace capwatch::python {
@@ -178,11 +179,17 @@ class PyCellWatchdog {
       q = float64_array(q_obj, "q", {joints});
     }
     const double* qd = q.data();
-    const CellVerdict* v = nullptr;
+    // One step at a time, and the verdict copied out before the lock is let go: the runtime's
+    // verdict lives in the watchdog, which a step on another thread rewrites. Shared without the
+    // lock, a thread's NaN sample was answered GO with another thread's verdict, and the detail
+    // text was read while it was freed (a crash).
+    CellVerdict verdict;
     {
       py::gil_scoped_release release;
-      v = &watchdog_.step(t_s, std::span<const double>(qd, static_cast<std::size_t>(joints)));
+      const std::lock_guard<std::mutex> lock(mutex_);
+      verdict = watchdog_.step(t_s, std::span<const double>(qd, static_cast<std::size_t>(joints)));
     }
+    const CellVerdict* v = &verdict;
     py::dict d;
     d["t"] = t_s;
     d["stop"] = v->verdict.stop;
@@ -200,14 +207,23 @@ class PyCellWatchdog {
     return d;
   }
 
-  void reset() { watchdog_.reset(); }
-  void invalidate() { watchdog_.invalidate(); }
+  void reset() {
+    py::gil_scoped_release release;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    watchdog_.reset();
+  }
+  void invalidate() {
+    py::gil_scoped_release release;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    watchdog_.invalidate();
+  }
   std::string backend() const { return watchdog_.options().backend; }
 
  private:
   std::shared_ptr<const kinematics::Cell> cell_;
   std::vector<PairIndex> pairs_;
   CellWatchdog watchdog_;
+  std::mutex mutex_;  // step, reset and invalidate of one watchdog from several threads, in turn
 };
 
 WatchdogArgs make_args(std::optional<std::string> backend, std::optional<std::string> criterion,
@@ -252,7 +268,9 @@ void bind_watchdog(py::module_& m) {
   py::class_<PyCellWatchdog>(m, "CellWatchdog",
                              "The runtime's cell watchdog (the one the service and replay run): "
                              "step(t, q) with a sample of every robot's joints gives the verdict. "
-                             "Keyword arguments as capwatch.replay. Not thread safe.")
+                             "Keyword arguments as capwatch.replay. Calls from several threads run one at a "
+                             "time, in the order they take the lock: each a cycle of the one "
+                             "watchdog.")
       .def(py::init([](const PyCell& cell, std::optional<std::string> backend,
                        std::optional<std::string> criterion, std::optional<std::string> skip_policy,
                        std::optional<Real> response_time, std::optional<Real> safety,

@@ -341,3 +341,45 @@ def test_pair_name_names_two_different_components_and_refuses_the_rest(cell):
         cell.pair_name(a, a)
     with pytest.raises(TypeError):
         cell.pair_name(True, b)
+
+
+def test_one_watchdog_shared_by_threads_answers_each_call_with_its_own_verdict(cell):
+    # Proves that calls on one CellWatchdog from two threads are taken one at a time and each gets
+    # its own verdict: thread A sends only NaN samples, which must all be STOP invalid_input with
+    # A's detail, while thread B sends good ones. Without the lock, the step ran with the GIL
+    # released and the dict was built from the verdict the other thread was rewriting: some of A's
+    # NaN samples were answered GO (9 and 156 of 20,000 in two runs), and a detail text read while
+    # it was freed crashed the interpreter.
+    import itertools
+    import threading
+
+    w = capwatch.CellWatchdog(cell, backend="exact")
+    clock = itertools.count()
+    lock = threading.Lock()
+
+    def next_t():
+        with lock:
+            return next(clock) * 1e-4
+
+    bad = np.zeros(12)
+    bad[0] = np.nan
+    wrong = []
+    done = threading.Event()
+
+    def a():
+        for _ in range(4000):
+            r = w.step(next_t(), bad)
+            if not r["stop"] or r["reason"] != "invalid_input" or not r["detail"].startswith("r1.q1=nan"):
+                wrong.append(r)
+        done.set()
+
+    def b():
+        while not done.is_set():
+            w.step(next_t(), np.zeros(12))
+
+    threads = [threading.Thread(target=b), threading.Thread(target=a)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert wrong == []

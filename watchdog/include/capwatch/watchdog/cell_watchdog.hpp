@@ -37,8 +37,11 @@ inline bool stale_history(double dt_s, double response_time_s) { return dt_s > r
 /// The outcome of one sample.
 struct CellVerdict {
   WatchdogVerdict verdict;
-  /// The sample was the first one (after construction, reset() or a gap): it primed the watchdog and
-  /// the verdict is STOP no_history (or invalid_input for a bad first sample).
+  /// The sample was the first one (after construction or reset()): it primed the watchdog and the
+  /// verdict is STOP no_history (or invalid_input for a bad first sample). After a gap longer than
+  /// the response time the history restarts too, but primed stays false: the paper criterion's
+  /// verdict is STOP no_history with the gap in `detail`, the bound criterion's is judged with the
+  /// velocity limits.
   bool primed = false;
   /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]");
   /// for a sample more than the response time after the previous one (paper criterion: STOP
