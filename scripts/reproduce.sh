@@ -271,10 +271,9 @@ step_viewer() { run bash scripts/screenshots.sh >&2; }
 
 step_accuracy() {
   local a="$BIN accuracy --pairs 1000000 --adversarial-pairs 100000 --seed 1 --backends paper,exact,reference,fcl,bullet,bullet-gjk,libccd"
-  local b="$BIN accuracy --pairs 1000000 --adversarial-pairs 100000 --seed 1 --backends fcl-gjk --sets random,crossing,touching,zero_length,far,overlapping"
-  local c="$BIN accuracy --adversarial-pairs 2000 --seed 1 --backends fcl-gjk --sets near_parallel"
-  { run $a; echo; run $b; echo; run $c; } |
-    emit accuracy.md "Accuracy of every backend against reference" "$a"$'\n'"$b"$'\n'"$c" "$(source_revision)"
+  local b="$BIN accuracy --pairs 1000000 --adversarial-pairs 100000 --seed 1 --backends fcl-gjk"
+  { run $a; echo; run $b; } |
+    emit accuracy.md "Accuracy of every backend against reference" "$a"$'\n'"$b" "$(source_revision)"
 }
 
 # Writes docs/results/service_latency.md itself.

@@ -86,7 +86,7 @@ const char* const kNormalEquations =
 const char* const kFclEpaAborts =
     "FCL 0.7's EPA asserts (isOutsidePolytopeFace, upstream issue #322) and aborts the process on "
     "overlapping pairs whose segments nearly intersect or whose Minkowski difference is nearly "
-    "flat; it also takes ~0.15 s per near-parallel pair";
+    "flat; it is also slow on near-parallel pairs";
 
 const char* const kFclEpaDeclined =
     "declined (failed) without calling FCL where an endpoint of one segment lies within 1e-2 of the "
