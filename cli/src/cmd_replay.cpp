@@ -293,6 +293,7 @@ int cmd_replay(const std::vector<std::string>& args, Io io) {
     }
     if (vm.count("html")) viewer::check_view_assets();
     const WatchedCell w = load_watched_cell(vm);
+    note(io, "replay", w.note);
     const std::string traj_path = vm["trajectory"].as<std::string>();
     const Trajectory traj =
         read_trajectory_csv(traj_path, w.cell->robot_names(), w.cell->joints_per_robot());
@@ -476,6 +477,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     const Registry registry = make_registry();
     EvaluationSettings es = evaluation_settings(vm, registry);
     const WatchedCell w = load_watched_cell(vm);
+    note(io, "evaluate", w.note);
     es.scope = w.scope;
     if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");
     const std::vector<EvaluationCombo> combos = evaluation_combos(es);

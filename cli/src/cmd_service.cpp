@@ -142,6 +142,7 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
     check_backend(registry, options.backend, "--backend");
     refuse_unguarded(registry, options.backend, options.backend_options.guard, "the service");
     WatchedCell w = load_watched_cell(vm);
+    note(io, "watchdog", w.note);
     const std::size_t num_pairs = w.pairs.size();
     // Before any thread starts, so that the worker (and a guarded backend's) inherit the policy.
     if (priority > 0) service::use_realtime_scheduling(priority, "--realtime-priority");

@@ -74,6 +74,10 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
                                         " pairs, none of two different robots; no collision of "
                                         "the robots with each other would stop the cell"));
   }
+  if (const std::string& file = vm["candidates"].as<std::string>(); !file.empty()) {
+    w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates,
+                                              "the candidate file " + quoted_excerpt(file));
+  }
   return w;
 }
 

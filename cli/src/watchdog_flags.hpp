@@ -20,6 +20,9 @@ struct WatchedCell {
   std::vector<PairIndex> candidates;
   std::vector<PairIndex> pairs;
   std::string scope;  ///< "inter" or "all"
+  /// For a candidate file that leaves out pairs of two robots that can touch
+  /// (kinematics::unwatched_pairs_note), the text of a note; else empty.
+  std::string note;
 };
 WatchedCell load_watched_cell(const po::variables_map& vm);
 

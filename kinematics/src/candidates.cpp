@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <istream>
+#include <iterator>
 #include <limits>
 #include <ostream>
 
@@ -332,6 +333,14 @@ std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path
   return conservative_candidates(cell);
 }
 
+namespace {
+// Pairs of two robots are never adjacent and never always overlapping (those are one robot's):
+// the reach stage alone says which of them can meet.
+std::vector<PairIndex> reachable_inter_robot_pairs(const Cell& cell) {
+  return without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0);
+}
+}  // namespace
+
 std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
     const Cell& cell, std::span<const PairIndex> pairs) {
   const std::size_t n = cell.robots().size();
@@ -342,15 +351,44 @@ std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
     return std::min(ra, rb) * n + std::max(ra, rb);
   };
   for (const PairIndex& p : inter_robot_pairs(cell, pairs)) watched[key(p)] = 1;
-  // Pairs of two robots are never adjacent and never always overlapping (those are one robot's):
-  // the reach stage alone says which robot pairs can meet.
   std::size_t first = n * n;  // the smallest unwatched key: robot pairs in order
-  for (const PairIndex& p :
-       without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0)) {
+  for (const PairIndex& p : reachable_inter_robot_pairs(cell)) {
     if (!watched[key(p)]) first = std::min(first, key(p));
   }
   if (first == n * n) return std::nullopt;
   return std::make_pair(first / n, first % n);
+}
+
+std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
+                                                 std::span<const PairIndex> pairs) {
+  const auto less = [](const PairIndex& x, const PairIndex& y) {
+    return x.a != y.a ? x.a < y.a : x.b < y.b;
+  };
+  std::vector<PairIndex> watched(pairs.begin(), pairs.end());
+  for (PairIndex& p : watched) {
+    if (p.a > p.b) std::swap(p.a, p.b);
+  }
+  std::sort(watched.begin(), watched.end(), less);
+  std::vector<PairIndex> reachable = reachable_inter_robot_pairs(cell);
+  for (PairIndex& p : reachable) {
+    if (p.a > p.b) std::swap(p.a, p.b);
+  }
+  std::sort(reachable.begin(), reachable.end(), less);
+  std::vector<PairIndex> out;
+  std::set_difference(reachable.begin(), reachable.end(), watched.begin(), watched.end(),
+                      std::back_inserter(out), less);
+  return out;
+}
+
+std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
+                                 const std::string& source) {
+  const std::vector<PairIndex> left_out = unwatched_reachable_pairs(cell, pairs);
+  if (left_out.empty()) return {};
+  return source + " leaves out " + std::to_string(left_out.size()) + " pair" +
+         (left_out.size() == 1 ? "" : "s") +
+         " of two robots whose reach bounds meet (the first: " + cell.pair_name(left_out.front()) +
+         "): they are not watched, and a contact on one is judged missed (the cell's default "
+         "candidates, capwatch candidates without --samples, keep them)";
 }
 
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {

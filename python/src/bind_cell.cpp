@@ -22,7 +22,9 @@ PyCell load_cell(const py::handle& path_obj, const py::handle& candidates_obj,
   Flags flags;
   flags.add("--cell", path).add("--candidates", candidates).add("--pairs", pairs);
   const auto vm = parse_flags(desc, flags);
-  return PyCell{cli::load_watched_cell(vm), path};
+  PyCell cell{cli::load_watched_cell(vm), path};
+  warn_unused(cell.watched.note);  // a candidate file that leaves pairs that can touch unwatched
+  return cell;
 }
 
 py::array_t<double> limits_array(const std::vector<double>& v) {

@@ -383,3 +383,19 @@ def test_one_watchdog_shared_by_threads_answers_each_call_with_its_own_verdict(c
     for t in threads:
         t.join()
     assert wrong == []
+
+
+def test_a_candidate_file_that_leaves_out_pairs_that_can_touch_is_a_warning(root, tmp_path):
+    # Proves Cell.load says, as the CLI's note, that a candidate file joining the robots only by a
+    # pair that can never touch leaves the 22 pairs that can unwatched (a CellWatchdog on it never
+    # stopped on collide_s5), and that the shipped file says nothing.
+    import warnings
+
+    one = tmp_path / "one_pair.csv"
+    one.write_text("a,b\nr1.link1,r2.link1\n")
+    with pytest.warns(UserWarning, match=r"leaves out 22 pairs of two robots whose reach bounds meet"):
+        capwatch.Cell.load(str(root / "data/cells/two_irb120.ini"), candidates=str(one))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        capwatch.Cell.load(str(root / "data/cells/two_irb120.ini"),
+                           candidates=str(root / "data/cells/two_irb120.candidates.csv"))

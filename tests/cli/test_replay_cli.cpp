@@ -439,6 +439,32 @@ TEST(ReplayCli, TwoRobotsThatCanMeetButNoPairJoinsAreRefused) {
   }
   const CliRun ok = run({"replay", "--cell", cell, "--candidates", shipped, "--trajectory", traj});
   EXPECT_EQ(ok.rc, 0) << ok.err;
+  EXPECT_EQ(ok.err, "") << "the shipped file keeps every pair that can touch";
+}
+
+TEST(ReplayCli, ACandidateFileThatLeavesOutPairsThatCanTouchIsNoted) {
+  // Proves that a candidate file which joins the two robots by one pair that can never touch, and
+  // so leaves every pair that can unwatched, is said in a note by replay and evaluate, with the
+  // count and the first pair left out: before, it ran without a word, and replay of a colliding
+  // trajectory had no stop at all (outcome missed). The run itself is kept, as it measures such a
+  // file.
+  testing::TempDir dir;
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string file = dir.file("one_pair.csv", "a,b\nr1.link1,r2.link1\n");
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"replay", "--cell", cell, "--candidates", file, "--trajectory",
+                                 traj},
+        std::vector<std::string>{"evaluate", "--cell", cell, "--candidates", file,
+                                 "--trajectories", "1", "--duration", "0.1"}}) {
+    const CliRun r = run(args);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.err.rfind("capwatch " + args[0] + ": note: the candidate file '", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(" leaves out 22 pairs of two robots whose reach bounds meet (the "
+                         "first: r1.link2-r2.link4): they are not watched"),
+              std::string::npos)
+        << r.err;
+  }
 }
 
 TEST(ReplayCli, TheDefaultCellOutsideTheRepositoryIsNamedAsTheDefault) {

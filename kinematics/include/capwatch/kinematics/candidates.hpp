@@ -90,4 +90,15 @@ std::vector<PairIndex> judged_pairs(const Cell& cell, std::span<const PairIndex>
 std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
     const Cell& cell, std::span<const PairIndex> pairs);
 
+/// The pairs of two different robots' components whose reach bounds meet (without_unreachable,
+/// margin 0: the pairs that can touch) and that `pairs` leaves out, sorted (a, then b). Empty for
+/// the conservative candidates; a candidate file of a sampled stage or made by hand may leave such
+/// pairs unwatched, which the commands that watch say in a note.
+std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell, std::span<const PairIndex> pairs);
+
+/// The note of unwatched_reachable_pairs for the candidate pairs `pairs` read from `source`: empty
+/// when every pair that can touch is in `pairs`.
+std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
+                                 const std::string& source);
+
 }  // namespace capwatch::kinematics
