@@ -265,6 +265,17 @@ TEST(ViewerCli, AViewJsonWithWrongFieldsIsRefusedNamingTheField) {
     return good.substr(0, at) + to + good.substr(at + from.size());
   };
   const std::string cycles = "\"cycles\":" + std::to_string(std::stoi(good.substr(good.find("\"cycles\":") + 9)));
+  // `good` with the number after the first `key` replaced by `value`.
+  auto with_value = [&](const std::string& key, const std::string& value) {
+    const std::size_t at = good.find(key) + key.size();
+    return good.substr(0, at) + value + good.substr(good.find_first_of(",}", at));
+  };
+  const std::size_t pairs_at = good.find("\"pairs\":[") + 9;
+  const std::string first_pair = good.substr(pairs_at, good.find(']', pairs_at) + 1 - pairs_at);
+  // The first run's stop flags all 0 (base64 'A'), its reasons kept: its STOP cycles say GO.
+  std::string all_go = good;
+  const std::size_t flags_at = all_go.find("\"stop\":\"") + 8;
+  for (std::size_t k = flags_at; all_go[k] != '"' && all_go[k] != '='; ++k) all_go[k] = 'A';
   const std::string stop_field = "\"stop\":\"";
   const std::vector<std::pair<std::string, std::string>> cases{
       {edit("", ",\"runs\":[", ",\"ruins\":["), "ruins: unknown key"},
@@ -282,6 +293,17 @@ TEST(ViewerCli, AViewJsonWithWrongFieldsIsRefusedNamingTheField) {
       {edit("", stop_field, stop_field + "*"), "runs[0].stop: "},
       {edit("", "\"robots\":[", "\"robots\":[],\"robots\":["), "robots: given twice"},
       {edit("", "\"radius\":[", "\"radius\":[-1,"), "components.radius: has "},
+      // A second format or version (the page's parser takes the last), a unit far beyond the
+      // capsule domain, no cycle (its page said GO), a pair or a robot name given twice, a robot
+      // without a component, and a cycle whose stop flag and reason disagree: each was accepted,
+      // and the page failed or drew what no replay says.
+      {edit("", "\"version\":1,", "\"version\":1,\"version\":2,"), "version: given twice"},
+      {with_value("\"unit\":", "1e308"), "geometry.unit: 1e+308 is not in (0, 31.25]"},
+      {with_value("\"cycles\":", "0"), "cycles: 0 is not an integer in [1, "},
+      {edit("", "\"pairs\":[", "\"pairs\":[" + first_pair + ","), "pairs[1]: the pair of pairs[0] given twice"},
+      {edit("", "\"robots\":[", "\"robots\":[\"r1\","), "robots[1]: 'r1' given twice"},
+      {edit("", "\"robots\":[", "\"robots\":[\"extra\","), "robots[2]: a robot without a component"},
+      {all_go, "runs[0].reason: cycle "},
   };
   const std::string file = dir.path("bad/view.json");
   for (const auto& [text, field] : cases) {

@@ -1,5 +1,6 @@
 #include "capwatch/viewer/view.hpp"
 
+#include "capwatch/core/capsule.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/core/io/files.hpp"
@@ -514,6 +515,10 @@ class ViewFields {
     object(root, "(document)");
     only_keys(root, "", {"format", "version", "settings", "reasons", "robots", "components",
                          "pairs", "cycles", "t", "geometry", "margin_unit", "runs"});
+    // The head check_view_json reads is the first format and version; either given again (which
+    // the page's parser would take instead) is refused here.
+    if (text(member(root, "format", ""), "format") != "capwatch-view") fail("format", "not capwatch-view");
+    integer(member(root, "version", ""), "version", kFormatVersion, kFormatVersion);
     const Json& settings = member(root, "settings", "");
     const std::initializer_list<std::string_view> kSettings{"cell", "trajectory", "pairs_scope",
                                                             "revision"};
@@ -533,8 +538,16 @@ class ViewFields {
                  std::string(to_string(kReasons[k])) + "' of this version");
       }
     }
-    const std::size_t robots = strings(member(root, "robots", ""), "robots").size();
+    const std::vector<std::string> robot_names = strings(member(root, "robots", ""), "robots");
+    const std::size_t robots = robot_names.size();
     if (robots == 0) fail("robots", "no robot");
+    for (std::size_t k = 0; k < robots; ++k) {
+      for (std::size_t m = 0; m < k; ++m) {
+        if (robot_names[m] == robot_names[k]) {
+          fail("robots[" + std::to_string(k) + "]", quoted_excerpt(robot_names[k]) + " given twice");
+        }
+      }
+    }
     const Json& components = member(root, "components", "");
     only_keys(components, "components", {"names", "robot", "radius"});
     const std::size_t c =
@@ -542,10 +555,15 @@ class ViewFields {
     if (c == 0) fail("components.names", "no component");
     const Json& robot_of = sized(member(components, "robot", "components"), "components.robot", c);
     const Json& radius = sized(member(components, "radius", "components"), "components.radius", c);
+    std::vector<char> has_component(robots, 0);
     for (std::size_t k = 0; k < c; ++k) {
       const std::string at = "[" + std::to_string(k) + "]";
-      integer(robot_of.items[k], "components.robot" + at, 0, static_cast<double>(robots) - 1);
+      has_component[static_cast<std::size_t>(integer(robot_of.items[k], "components.robot" + at, 0,
+                                                     static_cast<double>(robots) - 1))] = 1;
       finite(radius.items[k], "components.radius" + at, 0.0);
+    }
+    for (std::size_t r = 0; r < robots; ++r) {
+      if (!has_component[r]) fail("robots[" + std::to_string(r) + "]", "a robot without a component");
     }
     const Json& pairs = array(member(root, "pairs", ""), "pairs");
     for (std::size_t k = 0; k < pairs.items.size(); ++k) {
@@ -554,10 +572,18 @@ class ViewFields {
       integer(pair.items[0], at + "[0]", 0, static_cast<double>(c) - 1);
       integer(pair.items[1], at + "[1]", 0, static_cast<double>(c) - 1);
       if (pair.items[0].number == pair.items[1].number) fail(at, "a component paired with itself");
+      for (std::size_t m = 0; m < k; ++m) {
+        const Json& other = pairs.items[m];
+        const bool same = std::min(other.items[0].number, other.items[1].number) ==
+                              std::min(pair.items[0].number, pair.items[1].number) &&
+                          std::max(other.items[0].number, other.items[1].number) ==
+                              std::max(pair.items[0].number, pair.items[1].number);
+        if (same) fail(at, "the pair of pairs[" + std::to_string(m) + "] given twice");
+      }
     }
     const std::size_t p = pairs.items.size();
     const auto n = static_cast<std::size_t>(
-        integer(member(root, "cycles", ""), "cycles", 0, limits::trajectory_samples.max));
+        integer(member(root, "cycles", ""), "cycles", 1, limits::trajectory_samples.max));
     const std::vector<unsigned char> t = bytes(member(root, "t", ""), "t", 8 * n);
     double previous = -std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < n; ++k) {
@@ -573,12 +599,15 @@ class ViewFields {
     only_keys(geometry, "geometry", {"centre", "unit", "int16"});
     const Json& centre = sized(member(geometry, "centre", "geometry"), "geometry.centre", 3);
     for (std::size_t k = 0; k < 3; ++k) {
-      finite(centre.items[k], "geometry.centre[" + std::to_string(k) + "]",
-             -std::numeric_limits<double>::infinity());
+      const std::string at = "geometry.centre[" + std::to_string(k) + "]";
+      if (!(std::abs(finite(centre.items[k], at, -kMaxCoordinate_m)) <= kMaxCoordinate_m)) {
+        fail(at, "beyond the capsule domain, " + format_double(kMaxCoordinate_m) + " m");
+      }
     }
-    positive(member(geometry, "unit", "geometry"), "geometry.unit");
+    // The writer's unit is half the extent over 32000: at most that of the whole capsule domain.
+    positive(member(geometry, "unit", "geometry"), "geometry.unit", kMaxCoordinate_m / 32000.0);
     bytes(member(geometry, "int16", "geometry"), "geometry.int16", n * c * 6 * 2);
-    positive(member(root, "margin_unit", ""), "margin_unit");
+    positive(member(root, "margin_unit", ""), "margin_unit", 1.0);
     const Json& runs = array(member(root, "runs", ""), "runs");
     if (runs.items.empty()) fail("runs", "no run");
     for (std::size_t r = 0; r < runs.items.size(); ++r) {
@@ -620,6 +649,12 @@ class ViewFields {
       if (reason[k] >= std::size(kReasons)) {
         fail(at + ".reason", "cycle " + std::to_string(k) + ": reason " + std::to_string(reason[k]) +
                                  " is not one of the " + std::to_string(std::size(kReasons)));
+      }
+      // A verdict is STOP exactly when it has a reason (WatchdogVerdict): the page draws both.
+      if ((stop[k] == 1) != (kReasons[reason[k]] != StopReason::none)) {
+        fail(at + ".reason", "cycle " + std::to_string(k) + ": reason '" +
+                                 std::string(to_string(kReasons[reason[k]])) + "' with " +
+                                 (stop[k] == 1 ? "STOP" : "GO"));
       }
       std::int16_t dp;
       std::memcpy(&dp, pair.data() + 2 * k, 2);
@@ -708,8 +743,9 @@ class ViewFields {
     }
     return v.number;
   }
-  void positive(const Json& v, const std::string& at) const {
-    if (!(finite(v, at, 0.0) > 0.0)) fail(at, "must be above 0");
+  void positive(const Json& v, const std::string& at, double most) const {
+    const double x = finite(v, at, 0.0);
+    if (!(x > 0.0 && x <= most)) fail(at, format_double(x) + " is not in (0, " + format_double(most) + "]");
   }
   double integer(const Json& v, const std::string& at, double lo, double hi) const {
     expect(v, Json::Kind::number, at);
