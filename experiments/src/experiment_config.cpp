@@ -245,8 +245,8 @@ const std::vector<ConfigKey>& experiment_config_keys() {
        "a comma list is an axis"},
       {"trajectories.shared_reach_m", "0.58", "the IRB 120 reaches 0.58 m"},
       {"trajectories.checked", "1",
-       "1: no self-contact along a robot's motion and no contact at the start (as `capwatch "
-       "evaluate`); 0: unchecked waypoints"},
+       "1 (or true): no self-contact along a robot's motion and no contact at the start (as "
+       "`capwatch evaluate`); 0 (or false): unchecked waypoints"},
       {"trajectories.figure6", "0", "index of the trajectory whose kappa series is written (Figure 6)"},
       {"watchdog.backends", "paper,exact", "backends replayed through the watchdog"},
       {"watchdog.criteria", "paper,bound", "velocity terms of eq. (3): paper, bound"},
@@ -488,7 +488,9 @@ void resolve_trajectories(const Resolver& r, ExperimentConfig& c) {
   c.axes.shared_bias = r.numbers("trajectories.shared_bias", limits::fraction);
   c.shared_bias = c.axes.shared_bias.front();
   c.shared_reach_m = r.number("trajectories.shared_reach_m", limits::reach);
-  c.checked_trajectories = r.choice("trajectories.checked", {"0", "1"}) == "1";
+  // true and false too: Python's run_experiment sends a bool so, which no number key reads.
+  const std::string checked = r.choice("trajectories.checked", {"0", "1", "false", "true"});
+  c.checked_trajectories = checked == "1" || checked == "true";
   c.figure6_trajectory = r.count("trajectories.figure6", limits::trajectory_count);
   if (c.trajectories > 0 && c.figure6_trajectory >= c.trajectories) {
     r.fail("trajectories.figure6", "must be below trajectories.count = " +

@@ -142,7 +142,9 @@ def replay(
 
 def _flag_value(value: Any) -> str:
     if isinstance(value, bool):
-        return "1" if value else "0"  # the config's yes/no keys (trajectories.checked) read 1/0
+        # The config's yes/no keys (trajectories.checked) read true/false; a number key refuses
+        # them, where 1/0 would have made pairs.count=True a count of 1.
+        return "true" if value else "false"
     if isinstance(value, (list, tuple)):
         return ",".join(_flag_value(v) for v in value)
     if isinstance(value, float):
@@ -172,7 +174,7 @@ def experiment_args(
     force: bool = False,
 ) -> list:
     """The ``capwatch experiment`` arguments that :func:`run_experiment` runs: ``--config``, one
-    ``--section.key VALUE`` per override (lists are joined with commas, booleans are 1/0 as the
+    ``--section.key VALUE`` per override (lists are joined with commas, booleans are true/false as the
     config's yes/no keys read them), ``--out``, ``--threads``, ``--shard i/N``, ``--backend``,
     ``--force``."""
     args = ["--config", os.fspath(config)]

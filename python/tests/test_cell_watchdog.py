@@ -313,9 +313,10 @@ def test_numbers_and_flags_are_not_converted_silently(root, cell, tiny_config):
         with pytest.raises(TypeError, match=r"^shard: "):
             capwatch.experiment_args(tiny_config, shard=shard)
     assert capwatch.experiment_args(tiny_config, shard=(np.int64(1), 3))[-1] == "1/3"
-    # A boolean override is the 1/0 the config's yes/no keys read ("true" was refused).
+    # A boolean override is the true/false the config's yes/no keys read, which no number key
+    # does (as 1/0, pairs.count=True ran with a count of 1).
     args = capwatch.experiment_args(tiny_config, {"trajectories.checked": False})
-    assert args[2:4] == ["--trajectories.checked", "0"]
+    assert args[2:4] == ["--trajectories.checked", "false"]
     # A capsule given as a list that holds a bool: True was taken as radius 1.
     b = capwatch.Backend("exact")
     for capsule in ([0, 0, 0, 1, 0, 0, True], (0.0, 0, 0, 1, 0, 0, np.bool_(False))):

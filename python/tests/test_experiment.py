@@ -44,8 +44,11 @@ def test_run_experiment_writes_the_files_of_capwatch_experiment(run_cli, tiny_co
     assert summary == json.loads(py_files["summary.json"])
     capwatch.run_experiment(tiny_config, {"experiment.seed": 6}, tmp_path / "seed6")
     assert (tmp_path / "seed6/distances.csv").read_bytes() != py_files["distances.csv"]
-    # A boolean override reaches the config as the 1/0 its yes/no keys read ("true" was refused).
+    # A boolean override reaches the config as the true/false its yes/no keys read; a number key
+    # refuses it (as 1/0, pairs.count=True ran with a count of 1).
     capwatch.run_experiment(tiny_config, {"trajectories.checked": True}, tmp_path / "checked")
+    with pytest.raises(capwatch.InputError, match=r"pairs\.count"):
+        capwatch.run_experiment(tiny_config, {"pairs.count": True}, tmp_path / "bool_count")
 
 
 def test_experiment_errors_are_the_clis(run_cli, tiny_config, tmp_path):
