@@ -33,7 +33,8 @@ InputError::InputError(std::string source, long line, std::string field, const s
     : std::runtime_error(compose(source, line, field, message)),
       source_(std::move(source)),
       line_(line),
-      field_(std::move(field)) {}
+      field_(std::move(field)),
+      message_(message) {}
 
 InputError::InputError(std::string field, const std::string& message)
     : InputError(std::string{}, 0, std::move(field), message) {}

@@ -72,7 +72,12 @@ def main(argv: Optional[List[str]] = None) -> int:
                                    processes=True, dashboard_address=None)
             client = Client(cluster)
         else:
-            client = Client(args.scheduler)
+            try:
+                client = Client(args.scheduler)
+            except ValueError as e:
+                # An address Dask cannot read ("missing port number"): bad input, one line.
+                print("capwatch.sweep: --scheduler: %s" % e, file=sys.stderr)
+                return 2
         with client:
             capwatch.dask.run_experiment(
                 args.config, client, args.shards, args.out, overrides=overrides,

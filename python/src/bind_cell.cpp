@@ -134,14 +134,14 @@ void bind_cell(py::module_& m) {
           [](const PyCell& c, Integer a, Integer b) {
             // Two different components of the cell, each argument named by its own message.
             const long long n = static_cast<long long>(c.watched.cell->num_components());
-            const auto check = [n](const char* arg, long long i) {
-              if (i < 0 || i >= n) {
-                value_error(arg, std::to_string(i) + " is not a component index of the cell (0 to " +
+            const auto check = [n](const char* arg, const Integer& i) {
+              if (i.value < 0 || i.value >= n) {
+                value_error(arg, i.text + " is not a component index of the cell (0 to " +
                                      std::to_string(n - 1) + ")");
               }
             };
-            check("a", a.value);
-            check("b", b.value);
+            check("a", a);
+            check("b", b);
             if (a.value == b.value) value_error("b", "the same component as a: a pair is two");
             return c.watched.cell->pair_name(
                 {static_cast<std::uint32_t>(a.value), static_cast<std::uint32_t>(b.value)});

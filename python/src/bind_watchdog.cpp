@@ -1,6 +1,7 @@
 // The watchdog from Python: replay of a trajectory (CSV path or numpy array) and the cell watchdog
 // for online use, configured by the flags of `capwatch replay`.
 #include "arrays.hpp"
+#include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
 #include "capwatch/watchdog/cell_watchdog.hpp"
 #include "capwatch/watchdog/replay.hpp"
@@ -78,7 +79,13 @@ Trajectory trajectory_of(const kinematics::Cell& cell, const py::handle& obj, st
   }
   std::stringstream csv;
   write_trajectory_csv(t, csv);
-  return read_trajectory_csv(csv, "trajectory", t.robot_names, t.joints_per_robot);
+  try {
+    return read_trajectory_csv(csv, "trajectory", t.robot_names, t.joints_per_robot);
+  } catch (const InputError& e) {
+    // The reader's line is that of the CSV written from the array, which the caller never saw:
+    // the field names the array's row and column already.
+    throw InputError("trajectory", 0, e.field(), e.message());
+  }
 }
 
 std::string pair_label(const kinematics::Cell& cell, const std::vector<PairIndex>& pairs, int i) {

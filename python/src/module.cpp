@@ -37,7 +37,7 @@ Flags& Flags::add(const char* flag, const std::optional<Real>& value) {
 }
 
 Flags& Flags::add(const char* flag, const std::optional<Integer>& value) {
-  return add(flag, value ? std::optional<long long>(value->value) : std::nullopt);
+  return add(flag, value ? std::optional<std::string>(value->text) : std::nullopt);
 }
 
 Flags& Flags::add(const char* flag, const std::optional<long long>& value) {

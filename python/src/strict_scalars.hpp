@@ -8,13 +8,17 @@
 
 #include <pybind11/pybind11.h>
 
+#include <limits>
+#include <string>
+
 namespace capwatch::python {
 
 struct Real {
   double value = 0.0;
 };
 struct Integer {
-  long long value = 0;
+  long long value = 0;  ///< saturated at the ends of long long for a larger Python int
+  std::string text;     ///< the int in decimal, as given: what a flag passes on and a limit names
 };
 struct Flag {
   bool value = false;
@@ -70,12 +74,23 @@ struct type_caster<capwatch::python::Integer> {
       PyErr_Clear();
       return false;
     }
-    const long long v = PyLong_AsLongLong(index.ptr());
+    // Any int is taken: one beyond long long (2**70) keeps its text for the limit check that
+    // names it, where refusing it here made pybind11 raise a TypeError listing the signature.
+    int overflow = 0;
+    const long long v = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
     if (v == -1 && PyErr_Occurred()) {
       PyErr_Clear();
       return false;
     }
-    value.value = v;
+    value.value = overflow > 0   ? std::numeric_limits<long long>::max()
+                  : overflow < 0 ? std::numeric_limits<long long>::min()
+                                 : v;
+    const object text = reinterpret_steal<object>(PyObject_Str(index.ptr()));
+    if (!text) {
+      PyErr_Clear();
+      return false;
+    }
+    value.text = text.cast<std::string>();
     return true;
   }
   static handle cast(const capwatch::python::Integer& i, return_value_policy, handle) {

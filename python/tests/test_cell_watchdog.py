@@ -176,7 +176,9 @@ def test_replay_errors(root, run_cli, cell):
         capwatch.replay(cell, path, backend="nope")
     t = trajectory_array(path)[:5]
     t[3, 0] = t[1, 0]
-    with pytest.raises(capwatch.InputError, match="^trajectory:5: "):
+    # Named by the array's row and column, at no line: the reader's line 5 was that of the CSV
+    # written from the array, which the caller never saw.
+    with pytest.raises(capwatch.InputError, match=r"^trajectory: row 3, column t: "):
         capwatch.replay(cell, t)
     with pytest.raises(ValueError, match=r"^trajectory: expected shape \(N, 13\)"):
         capwatch.replay(cell, t[:, :12].copy())
@@ -342,6 +344,17 @@ def test_pair_name_names_two_different_components_and_refuses_the_rest(cell):
         cell.pair_name(a, a)
     with pytest.raises(TypeError):
         cell.pair_name(True, b)
+    # An int beyond 64 bits is named as given (it was a TypeError listing the signature).
+    with pytest.raises(ValueError, match=rf"^a: {2**70} is not a component index"):
+        cell.pair_name(2**70, b)
+
+
+def test_an_integer_keyword_beyond_64_bits_is_named_at_its_limit(root, cell):
+    # Proves substeps=2**70 is the InputError of the limit substeps, naming the number as given,
+    # as 2**40 is: pybind11 raised a TypeError that listed the function's signature.
+    for v in (2**70, -2**70, 2**40):
+        with pytest.raises(capwatch.InputError, match=rf"^--substeps: '?{v}'? .*limit substeps"):
+            capwatch.replay(cell, str(root / "data/trajectories/safe_s6.csv"), substeps=v)
 
 
 def test_one_watchdog_shared_by_threads_answers_each_call_with_its_own_verdict(cell):

@@ -194,6 +194,11 @@ def test_sweep_module_refuses_bad_arguments_in_one_line(cluster, tiny_config, tm
               "--shards", "2", "--out", str(tmp_path / "twice"))
     assert r.returncode == 2
     assert r.stderr == "capwatch.sweep: --set: pairs.count is given twice ('3' and '4')\n"
+    # A scheduler address Dask cannot read (a ValueError traceback before).
+    r = sweep("--scheduler", "nonsense", "--shards", "2", "--out", str(tmp_path / "s"))
+    assert r.returncode == 2
+    assert r.stderr == ("capwatch.sweep: --scheduler: missing port number in address "
+                        "'nonsense'\n"), r.stderr
     r = sweep("--scheduler", cluster.scheduler_address, "--shards", "0", "--out",
               str(tmp_path / "z"))
     assert r.returncode == 2

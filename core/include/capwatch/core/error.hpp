@@ -17,11 +17,14 @@ class InputError : public std::runtime_error {
   const std::string& source() const { return source_; }
   long line() const { return line_; }
   const std::string& field() const { return field_; }
+  /// The message alone, without the source, line and field.
+  const std::string& message() const { return message_; }
 
  private:
   std::string source_;
   long line_ = 0;
   std::string field_;
+  std::string message_;
 };
 
 /// Asked for a backend that is not registered (or not compiled in).
