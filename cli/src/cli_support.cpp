@@ -53,21 +53,17 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
     throw_options_error(e.what());
   }
   // An input file flag given as "" names no file: said with the flag, not by the reader later.
-  // --robot is a model file in fk and a robot's name in stream: it is called a file name where its
-  // help says it is a file.
-  for (const char* flag : {"cell", "trajectory", "input", "robot", "model", "capsules", "config",
-                           "urdf", "in"}) {
-    if (vm.count(flag) && !vm[flag].defaulted()) {
-      const auto* text = boost::any_cast<std::string>(&vm[flag].value());
-      if (text != nullptr && text->empty()) {
-        const po::option_description* o = desc.find_nothrow(flag, false);
-        const bool file = std::string_view(flag) != "robot" || o == nullptr ||
-                          o->description().find("file") != std::string::npos;
-        throw InputError(std::string("--") + flag, file ? "empty file name" : "empty name");
-      }
-    }
+  // (--robot is a model file in fk, which checks it so, and a robot's name in stream.)
+  for (const char* flag : {"cell", "trajectory", "input", "model", "capsules", "config", "urdf", "in"}) {
+    check_not_empty(vm, flag, "empty file name");
   }
   return true;
+}
+
+void check_not_empty(const po::variables_map& vm, const char* flag, const char* what) {
+  if (!vm.count(flag) || vm[flag].defaulted()) return;
+  const auto* text = boost::any_cast<std::string>(&vm[flag].value());
+  if (text != nullptr && text->empty()) throw InputError(std::string("--") + flag, what);
 }
 
 std::int64_t integer_flag(const po::variables_map& vm, const char* flag, const Limit& limit) {

@@ -82,6 +82,7 @@ int cmd_fk(const std::vector<std::string>& args, Io io) {
                        vm, io)) {
       return kExitOk;
     }
+    check_not_empty(vm, "robot", "empty file name");
     const std::string robot_path = vm["robot"].as<std::string>();
     kin::SerialChain chain =
         kin::load_chain(robot_path, optional_text(vm, "base-link"), optional_text(vm, "tip-link"));

@@ -239,6 +239,7 @@ int cmd_stream(const std::vector<std::string>& args, Io io) {
       throw InputError("--connect", "port 0 cannot be connected to (0 picks a free port only for "
                                     "capwatch watchdog --listen)");
     }
+    check_not_empty(vm, "robot", "empty name");
     options.robot = vm["robot"].as<std::string>();
     options.rate_hz = number_flag(vm, "rate", limits::rate);
     if (vm.count("start-at")) {

@@ -609,6 +609,9 @@ std::string resolved_config_text(const Resolver& r, const ExperimentConfig& c) {
       value.clear();
       for (const auto& b : c.backends) value += (value.empty() ? "" : ",") + b;
     }
+    // true and false are recorded as the 1 and 0 they mean, so that a run given either (Python
+    // sends a bool as true/false) has the config.ini and summary of the other.
+    if (name == "trajectories.checked") value = c.checked_trajectories ? "1" : "0";
     // A value the file would read back as another (a path with " #" in it): the run could not be
     // repeated from its folder.
     const std::string problem = ini_value_problem(value);

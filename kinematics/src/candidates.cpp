@@ -387,8 +387,8 @@ std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pa
   return source + " leaves out " + std::to_string(left_out.size()) + " pair" +
          (left_out.size() == 1 ? "" : "s") +
          " of two robots whose reach bounds meet (the first: " + cell.pair_name(left_out.front()) +
-         "): they are not watched, and a contact on one is judged missed (the cell's default "
-         "candidates, capwatch candidates without --samples, keep them)";
+         "): they are not watched (replay and evaluate judge a contact on one missed; the "
+         "cell's default candidates, capwatch candidates without --samples, keep them)";
 }
 
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {

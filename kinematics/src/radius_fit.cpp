@@ -286,7 +286,7 @@ double enclosing_radius_on_grid(double fitted_m, double at_least_m) {
 }
 
 std::vector<Eigen::Vector3d> load_mesh_vertices(const std::string& path) {
-  if (!fs::is_regular_file(path)) throw InputError(path, 0, "mesh", "no such file");
+  if (const auto problem = input_file_problem(path)) throw InputError(path, 0, "mesh", problem->text);
   std::error_code ec;
   const std::uintmax_t size = fs::file_size(path, ec);
   if (ec || size > kMaxMeshBytes) {

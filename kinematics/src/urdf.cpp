@@ -115,15 +115,7 @@ class XmlBoundsScanner {
         if (!skip_past(">", 2)) return;
       } else if (rest.starts_with("<!") ||
                  (tinyxml_ && (rest.size() < 2 || !tinyxml_name_start(rest[1])))) {
-        // TinyXML ends a DOCTYPE at its first '>', inside an internal subset's declarations: the
-        // rest of the subset is then text before the root, and the file fails as "Could not find
-        // the 'robot' element", at no line.
-        const std::size_t gt = rest.find('>'), subset = rest.find('[');
-        if (tinyxml_ && starts_with_ignoring_case(rest, "<!doctype") && subset < gt &&
-            rest.find(']', subset) > gt) {
-          fail_at(i_, "a DOCTYPE with an internal subset ('[...]'), which the XML parser cannot "
-                      "read (remove it: a URDF needs no DOCTYPE)");
-        }
+        if (tinyxml_ && starts_with_ignoring_case(rest, "<!doctype")) doctype(rest);
         if (!skip_past(">", 1)) return;
       } else if (!start_tag()) {
         return;
@@ -227,6 +219,35 @@ class XmlBoundsScanner {
       }
     }
     return false;
+  }
+  /// A DOCTYPE at the start of `rest`. TinyXML ends it at its first '>', where the XML
+  /// specification ends it at the first '>' outside quoted literals and the internal subset
+  /// ('[...]'); where the two differ (a '>' in a literal, or in a declaration of the subset),
+  /// TinyXML reads the rest as text before the root and fails with "Could not find the 'robot'
+  /// element", at no line: refused here at the DOCTYPE's line. The scan stops at TinyXML's end (a
+  /// DOCTYPE both read alike) or fails, so each DOCTYPE is read once.
+  void doctype(std::string_view rest) const {
+    char quote = 0;
+    bool subset = false;
+    for (std::size_t k = 9; k < rest.size(); ++k) {
+      const char c = rest[k];
+      if (quote != 0) {
+        if (c == quote) quote = 0;
+      } else if (c == '"' || c == '\'') {
+        quote = c;
+      } else if (c == '[') {
+        subset = true;
+      } else if (c == ']') {
+        subset = false;
+      } else if (c == '>' && !subset) {
+        return;  // the specification's end
+      }
+      if (c == '>') {  // TinyXML's end, inside a literal or the subset
+        fail_at(i_, "a DOCTYPE whose '>' inside a quoted value or an internal subset ('[...]') the "
+                    "XML parser takes for its end (remove the DOCTYPE: a URDF needs none)");
+      }
+    }
+    // No '>' at all: the parser fails on the file with its own error.
   }
   [[noreturn]] void fail_at(std::size_t at, const std::string& message) const {
     throw InputError(path_, line_ + static_cast<long>(std::count(

@@ -86,11 +86,14 @@ struct type_caster<capwatch::python::Integer> {
                   : overflow < 0 ? std::numeric_limits<long long>::min()
                                  : v;
     const object text = reinterpret_steal<object>(PyObject_Str(index.ptr()));
-    if (!text) {
+    if (text) {
+      value.text = text.cast<std::string>();
+    } else {
+      // More digits than Python converts to text (sys.get_int_max_str_digits()): named by its
+      // side, which every limit refuses as it refuses any text that is not an integer in range.
       PyErr_Clear();
-      return false;
+      value.text = overflow > 0 ? "an integer above 2**63" : "an integer below -2**63";
     }
-    value.text = text.cast<std::string>();
     return true;
   }
   static handle cast(const capwatch::python::Integer& i, return_value_policy, handle) {

@@ -355,6 +355,11 @@ def test_an_integer_keyword_beyond_64_bits_is_named_at_its_limit(root, cell):
     for v in (2**70, -2**70, 2**40):
         with pytest.raises(capwatch.InputError, match=rf"^--substeps: '?{v}'? .*limit substeps"):
             capwatch.replay(cell, str(root / "data/trajectories/safe_s6.csv"), substeps=v)
+    # Past the digits Python writes out as text (4300 by default), named by its side.
+    with pytest.raises(capwatch.InputError, match=r"^--substeps: 'an integer above 2\*\*63'"):
+        capwatch.replay(cell, str(root / "data/trajectories/safe_s6.csv"), substeps=10**5000)
+    with pytest.raises(ValueError, match=r"^a: an integer below -2\*\*63 is not a component index"):
+        cell.pair_name(-10**5000, 1)
 
 
 def test_one_watchdog_shared_by_threads_answers_each_call_with_its_own_verdict(cell):
@@ -381,7 +386,7 @@ def test_one_watchdog_shared_by_threads_answers_each_call_with_its_own_verdict(c
     done = threading.Event()
 
     def a():
-        for _ in range(4000):
+        for _ in range(20000):
             r = w.step(next_t(), bad)
             if not r["stop"] or r["reason"] != "invalid_input" or not r["detail"].startswith("r1.q1=nan"):
                 wrong.append(r)

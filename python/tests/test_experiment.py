@@ -47,6 +47,8 @@ def test_run_experiment_writes_the_files_of_capwatch_experiment(run_cli, tiny_co
     # A boolean override reaches the config as the true/false its yes/no keys read; a number key
     # refuses it (as 1/0, pairs.count=True ran with a count of 1).
     capwatch.run_experiment(tiny_config, {"trajectories.checked": True}, tmp_path / "checked")
+    # Recorded as the 1 it means: the run's config.ini is the one of the default, 1.
+    assert "\nchecked = 1\n" in (tmp_path / "checked/config.ini").read_text()
     with pytest.raises(capwatch.InputError, match=r"pairs\.count"):
         capwatch.run_experiment(tiny_config, {"pairs.count": True}, tmp_path / "bool_count")
 

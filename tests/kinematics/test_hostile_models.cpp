@@ -534,17 +534,25 @@ TEST(HostileUrdf, AnEmptyUrdfAndAHugeOriginAreDescribedAsTheyAre) {
   expect_bad_input({"fk", "--robot", far, "--q", "0,0"}, {far, "offset of 1e+308 m"});
 }
 
-TEST(HostileUrdf, ADoctypeWhoseSubsetTheXmlParserCutsIsNamedAtItsLine) {
-  // Proves that a DOCTYPE with an internal subset holding a declaration is refused at its line:
-  // TinyXML ends the DOCTYPE at the declaration's '>', and the file failed as "Could not find the
-  // 'robot' element", at no line. A DOCTYPE without a subset, or with an empty one, is read.
+TEST(HostileUrdf, ADoctypeTheXmlParserEndsEarlyIsNamedAtItsLine) {
+  // Proves that a DOCTYPE whose first '>' lies inside an internal subset's declaration or a quoted
+  // literal is refused at its line: TinyXML ends the DOCTYPE there, reads the rest as text before
+  // the root, and the file failed as "Could not find the 'robot' element", at no line. DOCTYPEs it
+  // reads as the specification does are read, a '[' in a quoted literal too.
   TempDir dir;
   const std::string body = chain_with("<axis xyz=\"0 0 1\"/>");
-  const std::string cut = dir.file(
-      "cut.urdf", "<?xml version=\"1.0\"?>\n<!DOCTYPE robot [<!ENTITY a \"b\">]>\n" + body);
-  expect_bad_input({"fk", "--robot", cut, "--q", "0,0"},
-                   {cut + ":2: urdf: a DOCTYPE with an internal subset"});
-  for (const std::string& doctype : {"<!DOCTYPE robot>", "<!doctype robot [ ]>"}) {
+  for (const std::string& doctype :
+       {"<!DOCTYPE robot [<!ENTITY a \"b\">]>", "<!DOCTYPE robot [<!ENTITY a \"]\">]>",
+        "<!DOCTYPE robot SYSTEM \"a>b\">"}) {
+    const std::string cut =
+        dir.file("cut.urdf", "<?xml version=\"1.0\"?>\n" + doctype + "\n" + body);
+    expect_bad_input({"fk", "--robot", cut, "--q", "0,0"},
+                     {cut + ":2: urdf: a DOCTYPE whose '>' inside a quoted value or an internal "
+                            "subset"});
+  }
+  for (const std::string& doctype :
+       {"<!DOCTYPE robot>", "<!doctype robot [ ]>", "<!DOCTYPE robot SYSTEM \"a[.dtd\">",
+        "<!DOCTYPE robot PUBLIC \"-//x//[y\" \"z.dtd\">"}) {
     const std::string ok = dir.file("ok.urdf", doctype + "\n" + body);
     const CliRun r = cli_run({"fk", "--robot", ok, "--q", "0,0"});
     EXPECT_EQ(r.rc, 0) << doctype << ": " << r.err;

@@ -515,10 +515,10 @@ class ViewFields {
     object(root, "(document)");
     only_keys(root, "", {"format", "version", "settings", "reasons", "robots", "components",
                          "pairs", "cycles", "t", "geometry", "margin_unit", "runs"});
-    // The head check_view_json reads is the first format and version; either given again (which
-    // the page's parser would take instead) is refused here.
-    if (text(member(root, "format", ""), "format") != "capwatch-view") fail("format", "not capwatch-view");
-    integer(member(root, "version", ""), "version", kFormatVersion, kFormatVersion);
+    // check_view_json has read the first format and version from the head; either given again
+    // (which the page's parser would take instead) is "given twice" here.
+    member(root, "format", "");
+    member(root, "version", "");
     const Json& settings = member(root, "settings", "");
     const std::initializer_list<std::string_view> kSettings{"cell", "trajectory", "pairs_scope",
                                                             "revision"};
@@ -541,12 +541,8 @@ class ViewFields {
     const std::vector<std::string> robot_names = strings(member(root, "robots", ""), "robots");
     const std::size_t robots = robot_names.size();
     if (robots == 0) fail("robots", "no robot");
-    for (std::size_t k = 0; k < robots; ++k) {
-      for (std::size_t m = 0; m < k; ++m) {
-        if (robot_names[m] == robot_names[k]) {
-          fail("robots[" + std::to_string(k) + "]", quoted_excerpt(robot_names[k]) + " given twice");
-        }
-      }
+    if (const auto [k, m] = first_repeat(robot_names); k != m) {
+      fail("robots[" + std::to_string(k) + "]", quoted_excerpt(robot_names[k]) + " given twice");
     }
     const Json& components = member(root, "components", "");
     only_keys(components, "components", {"names", "robot", "radius"});
@@ -572,14 +568,15 @@ class ViewFields {
       integer(pair.items[0], at + "[0]", 0, static_cast<double>(c) - 1);
       integer(pair.items[1], at + "[1]", 0, static_cast<double>(c) - 1);
       if (pair.items[0].number == pair.items[1].number) fail(at, "a component paired with itself");
-      for (std::size_t m = 0; m < k; ++m) {
-        const Json& other = pairs.items[m];
-        const bool same = std::min(other.items[0].number, other.items[1].number) ==
-                              std::min(pair.items[0].number, pair.items[1].number) &&
-                          std::max(other.items[0].number, other.items[1].number) ==
-                              std::max(pair.items[0].number, pair.items[1].number);
-        if (same) fail(at, "the pair of pairs[" + std::to_string(m) + "] given twice");
-      }
+    }
+    std::vector<std::pair<double, double>> unordered;  // each pair as (smaller, larger) index
+    for (const Json& pair : pairs.items) {
+      const double a = pair.items[0].number, b = pair.items[1].number;
+      unordered.emplace_back(std::min(a, b), std::max(a, b));
+    }
+    if (const auto [k, m] = first_repeat(unordered); k != m) {
+      fail("pairs[" + std::to_string(k) + "]",
+           "the pair of pairs[" + std::to_string(m) + "] given twice");
     }
     const std::size_t p = pairs.items.size();
     const auto n = static_cast<std::size_t>(
@@ -673,6 +670,23 @@ class ViewFields {
 
   [[noreturn]] void fail(const std::string& field, const std::string& what) const {
     throw InputError(source_, 1, field, what);
+  }
+  // The first entry (in order) equal to an earlier one, and that earlier one: {k, m} with m < k;
+  // {0, 0} when every entry is different. In n log n: views hold thousands of pairs.
+  template <class T>
+  static std::pair<std::size_t, std::size_t> first_repeat(const std::vector<T>& v) {
+    std::vector<std::size_t> order(v.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t x, std::size_t y) { return v[x] < v[y]; });
+    std::pair<std::size_t, std::size_t> first{0, 0};
+    for (std::size_t k = 1; k < order.size(); ++k) {
+      // Equal entries are adjacent, the earliest first (stable): order[k] repeats order[k - 1].
+      if (!(v[order[k - 1]] < v[order[k]]) && (first.first == first.second || order[k] < first.first)) {
+        first = {order[k], order[k - 1]};
+      }
+    }
+    return first;
   }
   static std::string kind_name(Json::Kind k) {
     switch (k) {

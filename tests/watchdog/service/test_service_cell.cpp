@@ -707,6 +707,40 @@ TEST(ServiceCli, ABackendWithAWatchdogCaveatIsNotedBeforeTheServiceListens) {
   }
 }
 
+TEST(ServiceCli, ACandidateFileThatLeavesOutPairsThatCanTouchIsNotedBeforeTheServiceListens) {
+  // Proves the service says, on stderr when it starts, that a candidate file joining the robots
+  // only by a pair that can never touch leaves the 22 pairs that can unwatched (it ran without a
+  // word, and never stopped): the note of replay and evaluate, before "listening on".
+  const fs::path dir =
+      fs::temp_directory_path() / ("capwatch_candidates_note_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path file = dir / "one_pair.csv";
+  std::ofstream(file) << "a,b\nr1.link1,r2.link1\n";
+  const fs::path err = dir / "err.txt";
+  const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                          " --candidates " + file.string() +
+                          " --backend exact --listen 127.0.0.1:0 --max-cycles 1 2>" + err.string();
+  FILE* server = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(server, nullptr);
+  char first[256] = {};
+  ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
+  ASSERT_EQ(std::string(first).rfind("listening on 127.0.0.1:", 0), 0u) << first;
+  const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
+  const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
+  (void)r1;
+  (void)r2;
+  for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) {
+  }
+  ::pclose(server);
+  std::ifstream in(err);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text.rfind("capwatch watchdog: note: the candidate file '", 0), 0u) << text;
+  EXPECT_NE(text.find(" leaves out 22 pairs of two robots whose reach bounds meet"),
+            std::string::npos)
+      << text;
+  fs::remove_all(dir);
+}
+
 TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
   // A port that was free a moment ago: bound, read back, released.
   boost::asio::io_context io;
