@@ -119,6 +119,15 @@ class Backend {
       const auto s = py::reinterpret_borrow<py::array>(second);
       const char kind = s.dtype().kind();
       index_mode = kind == 'i' || kind == 'u' || (s.ndim() == 2 && s.shape(1) == 2);
+      // An integer array of capsule rows beside capsule rows: the pairwise form with b of the
+      // wrong dtype, not a mis-shaped index array (which "pairs: expected shape (K, 2)" said).
+      if ((kind == 'i' || kind == 'u') && s.ndim() == 2 && s.shape(1) == 7 &&
+          py::isinstance<py::array>(first_arg) &&
+          py::reinterpret_borrow<py::array>(first_arg).ndim() == 2 &&
+          py::reinterpret_borrow<py::array>(first_arg).shape(1) == 7) {
+        type_error("b", "an integer (N, 7) array: capsule rows are float64 (an index array of "
+                        "pairs is (K, 2))");
+      }
     }
     if (index_mode) {
       const auto caps = float64_array(first_arg, "capsules", {-1, 7});

@@ -151,6 +151,10 @@ def test_wrong_arrays_raise_type_or_value_error_naming_the_argument():
         backend.distance_batch(a.tolist(), b)
     with pytest.raises(ValueError, match=r"^b: expected shape \(N, 7\), got \(4, 6\)"):
         backend.distance_batch(a, b[:, :6].copy())
+    # Integer capsule rows as b: a TypeError naming b, as docs/python.md says (it was taken for a
+    # mis-shaped index array: "pairs: expected shape (K, 2)").
+    with pytest.raises(TypeError, match=r"^b: an integer \(N, 7\) array: capsule rows are float64"):
+        backend.distance_batch(a, np.zeros((4, 7), dtype=int))
     with pytest.raises(ValueError, match="^b: has 3 rows, a has 4"):
         backend.distance_batch(a, b[:3].copy())
     with pytest.raises(ValueError, match="^a: .*C-contiguous"):
