@@ -133,6 +133,8 @@ int cmd_merge(const std::vector<std::string>& args, Io io) {
     } catch (const po::error& e) {
       throw_options_error(e.what());
     }
+    // As experiment's --out (it was an internal error: "cannot make absolute path").
+    check_not_empty(vm, "out", "empty folder name");
     merge_results(vm["dirs"].as<std::vector<std::string>>(), vm["out"].as<std::string>(),
                   make_registry());
     io.out << "wrote " << vm["out"].as<std::string>() << "\n";

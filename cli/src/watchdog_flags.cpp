@@ -53,7 +53,11 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
                                    "root, or give --cell)");
   }
   w.cell = std::make_shared<const kinematics::Cell>(kinematics::Cell::load(cell_file));
-  w.candidates = kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>());
+  // A watchdog with a safety reserve S watches every pair that can come within S (pruned at the
+  // reach margin S): eq. (3) keeps S only for the pairs it is given.
+  const double safety_m = vm.count("safety") ? number_flag(vm, "safety", limits::distance) : 0.0;
+  w.candidates =
+      kinematics::load_candidates(*w.cell, vm["candidates"].as<std::string>(), safety_m);
   w.pairs = w.scope == "inter" ? kinematics::inter_robot_pairs(*w.cell, w.candidates) : w.candidates;
   // The rule is CellWatchdog's (unwatchable_pairs); here it is told with the file and the scope.
   bool nothing = false;
@@ -77,6 +81,11 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
   if (const std::string& file = vm["candidates"].as<std::string>(); !file.empty()) {
     w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates,
                                               "the candidate file " + quoted_excerpt(file));
+    if (w.note.empty() && safety_m > 0.0) {
+      w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates,
+                                                "the candidate file " + quoted_excerpt(file),
+                                                safety_m);
+    }
   }
   return w;
 }

@@ -6,6 +6,7 @@
 
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/parse.hpp"
 
 #include <algorithm>
@@ -322,22 +323,24 @@ std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string&
   return read_candidates(reader, component_names);
 }
 
-std::vector<PairIndex> conservative_candidates(const Cell& cell) {
+std::vector<PairIndex> conservative_candidates(const Cell& cell, double reach_margin_m) {
   const auto all = all_pairs(cell.num_components());
   const auto apart = without_always_overlapping(cell, without_adjacent(cell, all));
-  return without_unreachable(cell, apart, 0.0);
+  return without_unreachable(cell, apart, reach_margin_m);
 }
 
-std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path) {
+std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path,
+                                       double reach_margin_m) {
   if (!path.empty()) return read_candidate_pairs(path, cell.component_names());
-  return conservative_candidates(cell);
+  return conservative_candidates(cell, reach_margin_m);
 }
 
 namespace {
 // Pairs of two robots are never adjacent and never always overlapping (those are one robot's):
 // the reach stage alone says which of them can meet.
-std::vector<PairIndex> reachable_inter_robot_pairs(const Cell& cell) {
-  return without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())), 0.0);
+std::vector<PairIndex> reachable_inter_robot_pairs(const Cell& cell, double margin_m = 0.0) {
+  return without_unreachable(cell, inter_robot_pairs(cell, all_pairs(cell.num_components())),
+                             margin_m);
 }
 }  // namespace
 
@@ -360,7 +363,8 @@ std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
 }
 
 std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
-                                                 std::span<const PairIndex> pairs) {
+                                                 std::span<const PairIndex> pairs,
+                                                 double margin_m) {
   const auto less = [](const PairIndex& x, const PairIndex& y) {
     return x.a != y.a ? x.a < y.a : x.b < y.b;
   };
@@ -369,7 +373,7 @@ std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
     if (p.a > p.b) std::swap(p.a, p.b);
   }
   std::sort(watched.begin(), watched.end(), less);
-  std::vector<PairIndex> reachable = reachable_inter_robot_pairs(cell);
+  std::vector<PairIndex> reachable = reachable_inter_robot_pairs(cell, margin_m);
   for (PairIndex& p : reachable) {
     if (p.a > p.b) std::swap(p.a, p.b);
   }
@@ -381,14 +385,21 @@ std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
 }
 
 std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
-                                 const std::string& source) {
-  const std::vector<PairIndex> left_out = unwatched_reachable_pairs(cell, pairs);
+                                 const std::string& source, double safety_m) {
+  const std::vector<PairIndex> left_out = unwatched_reachable_pairs(cell, pairs, safety_m);
   if (left_out.empty()) return {};
-  return source + " leaves out " + std::to_string(left_out.size()) + " pair" +
-         (left_out.size() == 1 ? "" : "s") +
-         " of two robots whose reach bounds meet (the first: " + cell.pair_name(left_out.front()) +
-         "): they are not watched (replay and evaluate judge a contact on one missed; the "
-         "cell's default candidates, capwatch candidates without --samples, keep them)";
+  const std::string count = std::to_string(left_out.size()) + " pair" +
+                            (left_out.size() == 1 ? "" : "s") + " of two robots whose reach bounds ";
+  const std::string first = " (the first: " + cell.pair_name(left_out.front()) + ")";
+  if (safety_m > 0.0) {
+    return source + " leaves out " + count + "come within the safety reserve S = " +
+           limit_number_text(safety_m) + " m" + first +
+           ": they are not watched, so eq. (3) keeps no S for them (the default candidates, "
+           "pruned at the reach margin S, keep them)";
+  }
+  return source + " leaves out " + count + "meet" + first +
+         ": they are not watched (replay and evaluate judge a contact on one missed; the cell's "
+         "default candidates, capwatch candidates without --samples, keep them)";
 }
 
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {

@@ -3,6 +3,7 @@
 #include "arrays.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/cell_watchdog.hpp"
 #include "capwatch/watchdog/replay.hpp"
 #include "capwatch/watchdog/trajectory.hpp"
@@ -167,7 +168,15 @@ class PyCellWatchdog {
   PyCellWatchdog(const PyCell& pc, const WatchdogArgs& args)
       : cell_(pc.watched.cell),
         pairs_(pc.watched.pairs),
-        watchdog_(*cell_, pairs_, online_options(args), registry()) {}
+        watchdog_(*cell_, pairs_, online_options(args), registry()) {
+    // Cell.load prunes at the reach margin 0; with a safety reserve the pairs that can come within
+    // S and are not watched get no S (the CLI prunes its default candidates at S instead).
+    const double safety_m = watchdog_.options().watchdog.safety_m;
+    if (safety_m > 0.0) {
+      warn_unused(kinematics::unwatched_pairs_note(*cell_, pc.watched.candidates,
+                                                   "the cell's candidate pairs", safety_m));
+    }
+  }
 
   py::dict step(Real t, const py::handle& q_obj) {
     const double t_s = t.value;  // a number, not a one-element array or a bool

@@ -418,3 +418,17 @@ def test_a_candidate_file_that_leaves_out_pairs_that_can_touch_is_a_warning(root
         warnings.simplefilter("error")
         capwatch.Cell.load(str(root / "data/cells/two_irb120.ini"),
                            candidates=str(root / "data/cells/two_irb120.candidates.csv"))
+
+
+def test_a_safety_reserve_the_cells_pairs_do_not_keep_is_a_warning(root, cell):
+    # Proves CellWatchdog(safety=S) warns that Cell.load's candidates (pruned at the reach margin
+    # 0) leave out the pairs that can come within S, so that eq. (3) keeps no S for them (at
+    # S = 0.1 m: r1.link2-r2.link3, which comes within 0.084 m), and that S = 0 says nothing.
+    import warnings
+
+    with pytest.warns(UserWarning, match=r"leaves out 2 pairs of two robots whose reach bounds "
+                                         r"come within the safety reserve S = 0\.1 m"):
+        capwatch.CellWatchdog(cell, backend="exact", safety=0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        capwatch.CellWatchdog(cell, backend="exact")

@@ -359,6 +359,8 @@ TEST(Cli, AnEmptyFileFlagAndAFolderAsACellsModelAreNamed) {
       {{"replay", "--cell", cell, "--trajectory", ""}, "capwatch replay: --trajectory: empty file name"},
       {{"candidates", "--cell", ""}, "capwatch candidates: --cell: empty file name"},
       {{"fk", "--robot", "", "--q", "0"}, "capwatch fk: --robot: empty file name"},
+      // merge's --out as experiment's (it was exit 1, "cannot make absolute path").
+      {{"merge", "a", "b", "--out", ""}, "capwatch merge: --out: empty folder name"},
       // stream's --robot is a robot's name, not a file.
       {{"stream", "--robot", "", "--trajectory", cell, "--connect", "1"},
        "capwatch stream: --robot: empty name"},

@@ -442,6 +442,31 @@ TEST(ReplayCli, TwoRobotsThatCanMeetButNoPairJoinsAreRefused) {
   EXPECT_EQ(ok.err, "") << "the shipped file keeps every pair that can touch";
 }
 
+TEST(ReplayCli, WithASafetyReserveTheDefaultCandidatesKeepThePairsThatComeWithinIt) {
+  // Proves that under --safety S the default candidates are pruned at the reach margin S, so that
+  // eq. (3) keeps S for every pair that can come within it: at S = 0.1 m the two-robot cell
+  // watches 24 pairs, not the 22 of margin 0 (r1.link2-r2.link3 comes within 0.084 m and was
+  // unwatched: GO inside the reserve), and the shipped file, pruned at 0, is noted.
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  const std::string traj = kRoot + "/data/trajectories/collide_s5.csv";
+  const CliRun plain = run({"replay", "--cell", cell, "--trajectory", traj, "--backend", "exact"});
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  EXPECT_NE(plain.out.find("\"pairs\":22,"), std::string::npos) << plain.out;
+  const CliRun reserve = run({"replay", "--cell", cell, "--trajectory", traj, "--backend", "exact",
+                              "--safety", "0.1"});
+  ASSERT_EQ(reserve.rc, 0) << reserve.err;
+  EXPECT_NE(reserve.out.find("\"pairs\":24,"), std::string::npos) << reserve.out;
+  EXPECT_EQ(reserve.err, "");
+  const CliRun file = run({"replay", "--cell", cell, "--candidates",
+                           kRoot + "/data/cells/two_irb120.candidates.csv", "--trajectory", traj,
+                           "--backend", "exact", "--safety", "0.1"});
+  ASSERT_EQ(file.rc, 0) << file.err;
+  EXPECT_NE(file.err.find(" leaves out 2 pairs of two robots whose reach bounds come within the "
+                          "safety reserve S = 0.1 m (the first: r1.link2-r2.link3)"),
+            std::string::npos)
+      << file.err;
+}
+
 TEST(ReplayCli, ACandidateFileThatLeavesOutPairsThatCanTouchIsNoted) {
   // Proves that a candidate file which joins the two robots by one pair that can never touch, and
   // so leaves every pair that can unwatched, is said in a note by replay and evaluate, with the

@@ -68,11 +68,15 @@ std::vector<PairIndex> read_candidate_pairs(std::istream& in, const std::string&
                                             std::span<const std::string> component_names);
 
 /// The conservative stages of `capwatch candidates`: every pair minus the adjacent ones, minus
-/// those that always overlap, minus those whose reach bounds keep them apart.
-std::vector<PairIndex> conservative_candidates(const Cell& cell);
+/// those that always overlap, minus those whose reach bounds stay more than reach_margin_m apart
+/// (a watchdog with a safety reserve S prunes at S: a pair that comes within S must be watched
+/// for eq. (3) to keep S).
+std::vector<PairIndex> conservative_candidates(const Cell& cell, double reach_margin_m = 0.0);
 
-/// The candidate pairs of a file, or when path is empty conservative_candidates(cell).
-std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path);
+/// The candidate pairs of a file, or when path is empty conservative_candidates(cell,
+/// reach_margin_m).
+std::vector<PairIndex> load_candidates(const Cell& cell, const std::string& path,
+                                       double reach_margin_m = 0.0);
 
 /// Keeps only the pairs whose components belong to different robots.
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs);
@@ -94,11 +98,13 @@ std::optional<std::pair<std::size_t, std::size_t>> unwatched_robot_pair(
 /// margin 0: the pairs that can touch) and that `pairs` leaves out, sorted (a, then b). Empty for
 /// the conservative candidates; a candidate file of a sampled stage or made by hand may leave such
 /// pairs unwatched, which the commands that watch say in a note.
-std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell, std::span<const PairIndex> pairs);
+/// With margin_m > 0: the pairs whose reach bounds come within margin_m.
+std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell, std::span<const PairIndex> pairs,
+                                                 double margin_m = 0.0);
 
-/// The note of unwatched_reachable_pairs for the candidate pairs `pairs` read from `source`: empty
-/// when every pair that can touch is in `pairs`.
+/// The note of unwatched_reachable_pairs(cell, pairs, safety_m) for the candidate pairs `pairs`
+/// from `source`: empty when every pair that can come within safety_m (0: touch) is in `pairs`.
 std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
-                                 const std::string& source);
+                                 const std::string& source, double safety_m = 0.0);
 
 }  // namespace capwatch::kinematics
