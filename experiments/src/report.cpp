@@ -21,6 +21,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <unordered_set>
 
 namespace capwatch {
 namespace {
@@ -698,12 +699,23 @@ void expect_case(const Csv& t, std::size_t r, std::size_t col) {
   if (count_in(t, r, col) > 9) bad_row(t, r, col, "is not a paper case id (0 to 9)");
 }
 
-// A value of one of the config's axes, compared as the runner formats it.
-void expect_axis(const Csv& t, std::size_t r, std::size_t col, const std::vector<double>& values) {
-  std::vector<std::string> allowed;
-  for (const double v : values) allowed.push_back(format_double(v));
-  expect_one_of(t, r, col, allowed);
-}
+// The values of one of the config's axes as the runner formats them, formatted once for every row
+// of a shard (formatting them per row made a merge quadratic in the axis: 51 s at 8,000 values).
+class AxisValues {
+ public:
+  explicit AxisValues(const std::vector<double>& values) {
+    for (const double v : values) list_.push_back(format_double(v));
+    set_.insert(list_.begin(), list_.end());
+  }
+  // The row's value is one of them (expect_one_of's message when it is not).
+  void expect(const Csv& t, std::size_t r, std::size_t col) const {
+    if (!set_.contains(t.rows[r][col])) expect_one_of(t, r, col, list_);
+  }
+
+ private:
+  std::vector<std::string> list_;
+  std::unordered_set<std::string> set_;
+};
 
 // `d` and `w` are the shard's distances.csv and watchdog.csv, read once for every check of them.
 void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t shards,
@@ -785,6 +797,8 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
                       w_period = w.column("period_s"), w_bias = w.column("shared_bias"),
                       w_kappa = w.column("kappa_max"), w_safety = w.column("safety_m");
     const std::uint64_t per_task = watchdog_rows_per_trajectory(c);
+    const AxisValues periods(c.axes.period_s), biases(c.axes.shared_bias),
+        kappas(c.axes.kappa_max), safeties(c.axes.safety_m);
     for (std::size_t r = 0; r < w.rows.size(); ++r) {
       const std::uint64_t task = count_in(w, r, w_row) / std::max<std::uint64_t>(1, per_task);
       if (task >= c.trajectories * c.axes.trajectory_sets() || !in_this_shard(task)) {
@@ -804,10 +818,10 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
         if (w.number(r, col) > last_t) bad_row(w, r, col, "is after the trajectory's last sample");
       }
       expect_one_of(w, r, w_cell, cells);
-      expect_axis(w, r, w_period, c.axes.period_s);
-      expect_axis(w, r, w_bias, c.axes.shared_bias);
-      expect_axis(w, r, w_kappa, c.axes.kappa_max);
-      expect_axis(w, r, w_safety, c.axes.safety_m);
+      periods.expect(w, r, w_period);
+      biases.expect(w, r, w_bias);
+      kappas.expect(w, r, w_kappa);
+      safeties.expect(w, r, w_safety);
       ++totals.watchdog_rows;
     }
   }
@@ -833,6 +847,8 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
                     s_cycles = st.column("cycles"), s_cell = st.column("cell"),
                     s_period = st.column("period_s"), s_bias = st.column("shared_bias"),
                     s_kappa = st.column("kappa_max"), s_kind = st.column("pair_kind");
+  const AxisValues streak_periods(c.axes.period_s), streak_biases(c.axes.shared_bias),
+      streak_kappas(c.axes.kappa_max);
   for (std::size_t r = 0; r < st.rows.size(); ++r) {
     if (count_in(st, r, s_traj) >= c.trajectories) bad_row(st, r, s_traj, "is not a trajectory of the config");
     expect_one_of(st, r, s_unit, {"si", "mm"});
@@ -842,9 +858,9 @@ void check_shard_rows(const ExperimentConfig& c, std::size_t shard, std::size_t 
       bad_row(st, r, s_length, "is not a streak within the row's cycles (start + length <= cycles, length >= 1)");
     }
     expect_one_of(st, r, s_cell, cells);
-    expect_axis(st, r, s_period, c.axes.period_s);
-    expect_axis(st, r, s_bias, c.axes.shared_bias);
-    expect_axis(st, r, s_kappa, c.axes.kappa_max);
+    streak_periods.expect(st, r, s_period);
+    streak_biases.expect(st, r, s_bias);
+    streak_kappas.expect(st, r, s_kappa);
   }
 
   const Csv l = read_csv(dir / "latency.csv");
