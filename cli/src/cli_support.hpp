@@ -25,11 +25,11 @@ bool parse_options(const std::vector<std::string>& args, po::options_description
                    const std::string& usage, po::variables_map& vm, Io io,
                    const po::options_description* hidden = nullptr);
 
-/// The value of the integer flag --<flag> (declared as po::value<std::string>, so that "-1" is not
-/// wrapped into a huge unsigned number), checked against `limit`.
 /// InputError(--flag, what) when the string flag was given as "" ("empty file name" for a file).
 void check_not_empty(const po::variables_map& vm, const char* flag, const char* what);
 
+/// The value of the integer flag --<flag> (declared as po::value<std::string>, so that "-1" is not
+/// wrapped into a huge unsigned number), checked against `limit`.
 std::int64_t integer_flag(const po::variables_map& vm, const char* flag, const Limit& limit);
 /// The value of the number flag --<flag> (po::value<double>), checked against `limit`.
 double number_flag(const po::variables_map& vm, const char* flag, const Limit& limit);

@@ -79,12 +79,11 @@ WatchedCell load_watched_cell(const po::variables_map& vm) {
                                         "the robots with each other would stop the cell"));
   }
   if (const std::string& file = vm["candidates"].as<std::string>(); !file.empty()) {
-    w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates,
-                                              "the candidate file " + quoted_excerpt(file));
+    // Pairs that can touch first; else, under a safety reserve, those that can come within it.
+    const std::string source = "the candidate file " + quoted_excerpt(file);
+    w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates, source);
     if (w.note.empty() && safety_m > 0.0) {
-      w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates,
-                                                "the candidate file " + quoted_excerpt(file),
-                                                safety_m);
+      w.note = kinematics::unwatched_pairs_note(*w.cell, w.candidates, source, safety_m);
     }
   }
   return w;

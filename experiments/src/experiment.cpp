@@ -233,7 +233,7 @@ CellSetup setup_cell(const ExperimentConfig& c, const Registry& registry, const 
   // ("nope.ini: cannot open file", the reader's, named neither the config nor the key).
   if (const auto problem = input_file_problem(file)) {
     c.fail("cell.file", problem->missing ? "no such file " + quoted_excerpt(file)
-                                                   : quoted_excerpt(file) + " " + problem->text);
+                                         : quoted_excerpt(file) + " " + problem->text);
   }
   s.cell.emplace(kin::Cell::load(file));
   s.label = fs::path(file).stem().string();

@@ -373,11 +373,8 @@ std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
     if (p.a > p.b) std::swap(p.a, p.b);
   }
   std::sort(watched.begin(), watched.end(), less);
-  std::vector<PairIndex> reachable = reachable_inter_robot_pairs(cell, margin_m);
-  for (PairIndex& p : reachable) {
-    if (p.a > p.b) std::swap(p.a, p.b);
-  }
-  std::sort(reachable.begin(), reachable.end(), less);
+  // In all_pairs' order (a < b, sorted), which the filters keep.
+  const std::vector<PairIndex> reachable = reachable_inter_robot_pairs(cell, margin_m);
   std::vector<PairIndex> out;
   std::set_difference(reachable.begin(), reachable.end(), watched.begin(), watched.end(),
                       std::back_inserter(out), less);

@@ -667,30 +667,41 @@ TEST(ServiceCli, ARealtimePriorityTheSystemRefusesIsRefusedWithExitTwo) {
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << out;
 }
 
+// What `capwatch watchdog` with these flags (after --cell) prints on stderr in a run of one
+// complete cycle (--max-cycles 1: both robots stream collide_fast_s5.csv until it ends).
+std::string one_cycle_stderr(const std::string& flags) {
+  const fs::path err =
+      fs::temp_directory_path() / ("capwatch_service_stderr_" + std::to_string(::getpid()) + ".txt");
+  const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                          flags + " --listen 127.0.0.1:0 --max-cycles 1 2>" + err.string();
+  FILE* server = ::popen(cmd.c_str(), "r");
+  EXPECT_NE(server, nullptr);
+  if (server == nullptr) return {};
+  char first[256] = {};
+  const bool listening = std::fgets(first, sizeof first, server) != nullptr &&
+                         std::string(first).rfind("listening on 127.0.0.1:", 0) == 0;
+  EXPECT_TRUE(listening) << first;
+  if (listening) {
+    const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
+    const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
+    (void)r1;
+    (void)r2;
+  }
+  for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) {
+  }
+  ::pclose(server);
+  std::ifstream in(err);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  fs::remove(err);
+  return text;
+}
+
 TEST(ServiceCli, ABackendWithAWatchdogCaveatIsNotedBeforeTheServiceListens) {
   // Proves the runtime says, on stderr when it starts, what a backend measured to call overlapping
   // capsules clear is (the paper's solver as written over-estimates some distances, claims.md
   // claim 3; FCL's and libccd's GJK missed overlaps, accuracy.md), and says nothing of exact.
   for (const std::string backend : {"paper", "fcl-gjk", "libccd", "exact"}) {
-    const fs::path err = fs::temp_directory_path() / ("capwatch_note_" + backend + ".txt");
-    const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
-                            " --backend " + backend + " --listen 127.0.0.1:0 --max-cycles 1 2>" +
-                            err.string();
-    FILE* server = ::popen(cmd.c_str(), "r");
-    ASSERT_NE(server, nullptr);
-    char first[256] = {};
-    ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
-    ASSERT_EQ(std::string(first).rfind("listening on 127.0.0.1:", 0), 0u) << first;
-    const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
-    // One complete cycle ends the service (--max-cycles 1).
-    const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
-    (void)r1;
-    (void)r2;
-    for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) {
-    }
-    ::pclose(server);
-    std::ifstream in(err);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string text = one_cycle_stderr(" --backend " + backend);
     if (backend == "paper") {
       EXPECT_EQ(text.rfind("capwatch watchdog: note: backend paper: the paper's solver as "
                            "written: in its cases B and C it over-estimates some distances",
@@ -703,7 +714,6 @@ TEST(ServiceCli, ABackendWithAWatchdogCaveatIsNotedBeforeTheServiceListens) {
     } else {
       EXPECT_EQ(text.find("note:"), std::string::npos) << text;
     }
-    fs::remove(err);
   }
 }
 
@@ -716,24 +726,7 @@ TEST(ServiceCli, ACandidateFileThatLeavesOutPairsThatCanTouchIsNotedBeforeTheSer
   fs::create_directories(dir);
   const fs::path file = dir / "one_pair.csv";
   std::ofstream(file) << "a,b\nr1.link1,r2.link1\n";
-  const fs::path err = dir / "err.txt";
-  const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
-                          " --candidates " + file.string() +
-                          " --backend exact --listen 127.0.0.1:0 --max-cycles 1 2>" + err.string();
-  FILE* server = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(server, nullptr);
-  char first[256] = {};
-  ASSERT_NE(std::fgets(first, sizeof first, server), nullptr);
-  ASSERT_EQ(std::string(first).rfind("listening on 127.0.0.1:", 0), 0u) << first;
-  const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
-  const auto [r1, r2] = stream_both(port, trajectory("collide_fast_s5.csv"), "500");
-  (void)r1;
-  (void)r2;
-  for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) {
-  }
-  ::pclose(server);
-  std::ifstream in(err);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = one_cycle_stderr(" --candidates " + file.string() + " --backend exact");
   EXPECT_EQ(text.rfind("capwatch watchdog: note: the candidate file '", 0), 0u) << text;
   EXPECT_NE(text.find(" leaves out 22 pairs of two robots whose reach bounds meet"),
             std::string::npos)
