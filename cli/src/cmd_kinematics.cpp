@@ -3,6 +3,7 @@
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/io/files.hpp"
 #include "capwatch/core/io/ini.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/core/parse.hpp"
 #include "cli_support.hpp"
 #include "watchdog_flags.hpp"
@@ -223,7 +224,7 @@ std::vector<PairIndex> candidate_stages(const kin::Cell& cell, const std::string
   report.say("without pairs of one robot that overlap in every configuration: " +
              std::to_string(pairs.size()));
   pairs = kin::without_unreachable(cell, pairs, margin_m);
-  report.say("without pairs out of each other's reach (margin " + format_double(margin_m) +
+  report.say("without pairs out of each other's reach (margin " + limit_number_text(margin_m) +
              " m): " + std::to_string(pairs.size()));
   if (samples > 0) pairs = prune_never_close(cell, pairs, backend, samples, seed, margin_m, report);
   report.say(touching_at_zero(cell, pairs, margin_m));

@@ -108,6 +108,7 @@ struct CellSetup {
   std::vector<double> grid_base;
   std::size_t grid_points = 0;
   std::string pair_counts_csv;
+  std::string note;  // the watched pairs leave out pairs that can touch or come within S
 };
 
 void random_configuration(const kin::Cell& cell, Rng& rng, std::span<double> q) {
@@ -173,6 +174,20 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
                              problem.substr(std::string_view("no pairs to watch: ").size()) + ")");
   }
   s.pair_counts_csv = counts.str();
+  // Pairs of two robots that can touch (or come within the largest S of the watchdog.safety_m
+  // axis) but are not watched: the sampled never_close stage can drop them, and the reachable
+  // stage prunes at cell.reach_margin_m, not at S. The ground truth still judges a contact on
+  // them; the note says that the watchdog cannot stop for them (printed by run_experiment).
+  if (c.trajectories > 0) {
+    const auto& axis = c.axes.safety_m;
+    const double largest_s = axis.empty() ? 0.0 : *std::max_element(axis.begin(), axis.end());
+    const double within_m = largest_s > c.reach_margin_m ? largest_s : 0.0;
+    s.note = kin::unwatched_pairs_note(
+        cell, s.pairs, "cell.candidates = " + c.candidates + " under cell.scope = " + c.scope,
+        within_m,
+        "the ground truth judges a contact on one missed; cell.candidates = reachable with "
+        "cell.reach_margin_m = " + limit_number_text(within_m) + " watches them");
+  }
   for (const PairIndex& p : s.pairs) {
     s.pair_names.push_back(cell.pair_name(p));
   }
@@ -839,6 +854,9 @@ void run_experiment(const ExperimentConfig& c, const RunSettings& run, const Reg
   // The folder first: a second writer of the same folder is refused before any work.
   OutputFolder folder(c.out_dir, "output.dir", experiment_file_names());
   const std::vector<CellSetup> setups = setup_cells(c, registry);
+  for (const CellSetup& s : setups) {
+    if (!s.note.empty()) io.err << "capwatch experiment: note: " << s.label << ": " << s.note << "\n";
+  }
   const CellSetup& setup = setups.front();
   std::size_t most_pairs = 0;
   for (const CellSetup& s : setups) most_pairs = std::max(most_pairs, s.pairs.size());

@@ -382,21 +382,25 @@ std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell,
 }
 
 std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
-                                 const std::string& source, double safety_m) {
+                                 const std::string& source, double safety_m,
+                                 const std::string& remedy) {
   const std::vector<PairIndex> left_out = unwatched_reachable_pairs(cell, pairs, safety_m);
   if (left_out.empty()) return {};
   const std::string count = std::to_string(left_out.size()) + " pair" +
                             (left_out.size() == 1 ? "" : "s") + " of two robots whose reach bounds ";
   const std::string first = " (the first: " + cell.pair_name(left_out.front()) + ")";
+  const auto closing = [&](const char* by_default) {
+    return " (" + (remedy.empty() ? std::string(by_default) : remedy) + ")";
+  };
   if (safety_m > 0.0) {
     return source + " leaves out " + count + "come within the safety reserve S = " +
            limit_number_text(safety_m) + " m" + first +
-           ": they are not watched, so eq. (3) keeps no S for them (the default candidates, "
-           "pruned at the reach margin S, keep them)";
+           ": they are not watched, so eq. (3) keeps no S for them" +
+           closing("the default candidates, pruned at the reach margin S, keep them");
   }
-  return source + " leaves out " + count + "meet" + first +
-         ": they are not watched (replay and evaluate judge a contact on one missed; the cell's "
-         "default candidates, capwatch candidates without --samples, keep them)";
+  return source + " leaves out " + count + "meet" + first + ": they are not watched" +
+         closing("replay and evaluate judge a contact on one missed; the cell's default "
+                 "candidates, capwatch candidates without --samples, keep them");
 }
 
 std::vector<PairIndex> inter_robot_pairs(const Cell& cell, std::span<const PairIndex> pairs) {

@@ -340,6 +340,39 @@ TEST(ExperimentConfig, NoPairsToWatchAndOversizedResultsAreRefusedBeforeTheRun) 
   EXPECT_FALSE(std::filesystem::exists(dir.path("big") + "/distances.csv"));
 }
 
+TEST(Experiment, PairsThatCanComeWithinTheLargestSafetyReserveButAreNotWatchedAreNoted) {
+  // Proves the runner says which pairs its watchdog sweep cannot stop for: the reachable stage
+  // prunes at cell.reach_margin_m, so with watchdog.safety_m = 0.1 it leaves out the two pairs of
+  // two robots whose reach bounds come within 0.1 m but never meet (a sweep finds r1.link2 and
+  // r2.link3 8.4 cm apart). The note names them and the key that watches them; it is silent at
+  // S = 0 and 0.05 and at S = 0.1 with cell.reach_margin_m = 0.1, and the results are written either
+  // way (the ground truth still judges every pair).
+  TempDir dir;
+  const std::string cfg = dir.file("c.ini", tiny_config());
+  const std::string note = "capwatch experiment: note: two_irb120: cell.candidates = reachable "
+                           "under cell.scope = between_robots leaves out 2 pairs of two robots "
+                           "whose reach bounds come within the safety reserve S = 0.1 m (the "
+                           "first: r1.link2-r2.link3)";
+  // sensitivity.ini's S axis, 0 and 0.05 m: the reach bounds at 0.05 m keep the same pairs as at 0.
+  const CliRun quiet = cli_run({"experiment", "--config", cfg, "--watchdog.safety_m", "0,0.05",
+                                "--out", dir.path("s0")});
+  EXPECT_EQ(quiet.rc, 0) << quiet.err;
+  EXPECT_EQ(quiet.err.find("note:"), std::string::npos) << quiet.err;
+  const CliRun noted = cli_run({"experiment", "--config", cfg, "--watchdog.safety_m", "0,0.1",
+                                "--out", dir.path("s01")});
+  EXPECT_EQ(noted.rc, 0) << noted.err;
+  EXPECT_NE(noted.err.find(note), std::string::npos) << noted.err;
+  EXPECT_NE(noted.err.find("cell.candidates = reachable with cell.reach_margin_m = 0.1 watches "
+                           "them"),
+            std::string::npos)
+      << noted.err;
+  EXPECT_TRUE(fs::exists(dir.path("s01") + "/watchdog.csv"));
+  const CliRun kept = cli_run({"experiment", "--config", cfg, "--watchdog.safety_m", "0.1",
+                               "--cell.reach_margin_m", "0.1", "--out", dir.path("m01")});
+  EXPECT_EQ(kept.rc, 0) << kept.err;
+  EXPECT_EQ(kept.err.find("note:"), std::string::npos) << kept.err;
+}
+
 TEST(ExperimentConfig, ABackendThatAbortsOnThePairSetsIsRefusedUnlessExcluded) {
   // fcl-gjk aborts the process (FCL's EPA assertion) on some touching and near-parallel pairs, and
   // the experiment calls backends unguarded: on the pair sets it must be excluded, which the error

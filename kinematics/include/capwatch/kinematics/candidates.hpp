@@ -104,7 +104,10 @@ std::vector<PairIndex> unwatched_reachable_pairs(const Cell& cell, std::span<con
 
 /// The note of unwatched_reachable_pairs(cell, pairs, safety_m) for the candidate pairs `pairs`
 /// from `source`: empty when every pair that can come within safety_m (0: touch) is in `pairs`.
+/// `remedy`, when given, replaces the note's closing parenthesis (what watches the pairs in
+/// replay, evaluate and the service) by the caller's own.
 std::string unwatched_pairs_note(const Cell& cell, std::span<const PairIndex> pairs,
-                                 const std::string& source, double safety_m = 0.0);
+                                 const std::string& source, double safety_m = 0.0,
+                                 const std::string& remedy = {});
 
 }  // namespace capwatch::kinematics
