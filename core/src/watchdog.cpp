@@ -251,6 +251,20 @@ void Watchdog::reset() {
   for (PairState& s : state_) s = PairState{};
 }
 
+void Watchdog::forget_history() {
+  have_history_ = false;
+  // The skip policy `previous` reuses a pair's last distance for one skipped cycle, lowered under
+  // the bound criterion by what the pair can close in its age. Across invalid or stale samples
+  // that distance is older than any age counts (an invalid cycle has no speeds to age it by): a
+  // reuse of it answered GO at a distance seconds old. So it is forgotten; the streaks stay.
+  if (all_answered_) {  // the states are the last all-answered cycle's distances: written out
+    for (PairState& s : state_) s = PairState{};
+    all_answered_ = false;
+    return;
+  }
+  for (PairState& s : state_) s.last_distance_m = DistanceResult::kNaN;
+}
+
 bool Watchdog::valid_input(std::span<const Capsule> capsules) const {
   if (capsules.size() != num_capsules_) return false;
   return std::all_of(capsules.begin(), capsules.end(), [](const Capsule& c) { return is_valid(c); });
@@ -287,7 +301,7 @@ WatchdogVerdict Watchdog::step(std::span<const Capsule> capsules, double dt_s,
                                : valid_input(capsules);
   if (!capsules_ok || !(dt_s > 0.0) || !std::isfinite(dt_s) || !bounds_ok) {
     forget_margins();
-    have_history_ = false;  // the next cycle must not difference against a bad sample
+    forget_history();  // the next cycle must not difference against, or reuse across, a bad sample
     return v;
   }
   if (lean_) {

@@ -221,6 +221,47 @@ TEST(Watchdog, PreviousPolicyWithNothingToReuseFallsBackAtOnce) {
   EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
 }
 
+TEST(Watchdog, ALastDistanceIsNotReusedAcrossInvalidOrStaleSamples) {
+  // Proves the skip policy `previous` reuses only the distance of the cycle just before: after an
+  // invalid sample (or forget_history, which CellWatchdog calls for a stale one) a first skip has
+  // nothing to reuse, so it stops without a fallback and is recomputed with one. The reused
+  // distance was from before the gap, however long: under the bound criterion it was lowered by
+  // one cycle's closing only, and answered GO at a margin seconds old.
+  const std::vector<double> still{0.0, 0.0};
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    for (const bool by_invalid_input : {true, false}) {
+      SCOPED_TRACE(std::string(to_string(c)) + (by_invalid_input ? ", invalid" : ", forgotten"));
+      Watchdog w = make(c, SkipPolicy::previous, std::make_unique<PaperBackend>(), false);
+      w.prime(skew_scene());
+      ASSERT_FALSE(w.step(skew_scene(), kDt, still).stop);  // 0.9 m, answered
+      if (by_invalid_input) {
+        auto bad = skew_scene();
+        bad[0].radius_m = std::nan("");
+        ASSERT_EQ(w.step(bad, kDt, still).reason, StopReason::invalid_input);
+      } else {
+        w.forget_history();
+      }
+      if (c == Criterion::paper) {  // the paper criterion's cycle after a gap has no history
+        ASSERT_EQ(w.step(skew_scene(), kDt).reason, StopReason::no_history);
+      }
+      const WatchdogVerdict v = w.step(parallel_scene(), kDt, still);  // a first skip
+      EXPECT_EQ(v.skipped, 1u);
+      EXPECT_TRUE(v.stop) << "reused a distance from before the gap";
+      EXPECT_EQ(v.reason, StopReason::skipped_pair);
+    }
+    // With a fallback the first skip after the gap is recomputed (0.9 m, by exact), not reused.
+    Watchdog f = make(c, SkipPolicy::previous, std::make_unique<PaperBackend>(), true);
+    f.prime(skew_scene());
+    ASSERT_FALSE(f.step(skew_scene(), kDt, still).stop);
+    f.forget_history();
+    if (c == Criterion::paper) ASSERT_TRUE(f.step(skew_scene(), kDt).stop);
+    const WatchdogVerdict v = f.step(parallel_scene(), kDt, still);
+    EXPECT_FALSE(v.stop);
+    EXPECT_EQ(f.last_statuses()[0], Status::ok);
+    EXPECT_NEAR(v.distance_m, 0.9, 1e-12);
+  }
+}
+
 TEST(Watchdog, FallbackAndStopPolicies) {
   Watchdog f = make(Criterion::paper, SkipPolicy::fallback, std::make_unique<PaperBackend>());
   f.prime(parallel_scene());

@@ -132,9 +132,11 @@ class Watchdog {
 
   /// Forgets the previous cycle and every skip streak.
   void reset();
-  /// Forgets the previous cycle only (a bad sample came between): the paper criterion's next cycle
-  /// has no history; skip streaks go on.
-  void forget_history() { have_history_ = false; }
+  /// Forgets the previous cycle (a bad or stale sample came between): the paper criterion's next
+  /// cycle has no history, and no pair's last distance is reused across the gap (a first skip
+  /// after it recomputes with the fallback, or stops); skip streaks go on. An invalid input to
+  /// step() does the same.
+  void forget_history();
 
   /// Records capsules as the previous cycle without a verdict (the first sample of a recording).
   /// Non-finite input leaves the watchdog without history.
