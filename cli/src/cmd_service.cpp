@@ -159,6 +159,12 @@ int cmd_watchdog(const std::vector<std::string>& args, Io io) {
         check_stream_output_path(vm[flag].as<std::string>(), std::string("--") + flag);
       }
     }
+    // A log FIFO or standard output whose reader has gone must not end the service: SIGPIPE's
+    // default action killed it at the next write, mid-stream, without a line. Ignored, the write
+    // fails with EPIPE instead, which is reported as any failed write of the log (below) or of
+    // standard output (exit 1), while the service goes on deciding. (Its sockets never raise it:
+    // Asio sends with MSG_NOSIGNAL.)
+    std::signal(SIGPIPE, SIG_IGN);
     std::ofstream log_file;
     if (vm.count("log")) {
       log_file = open_output(vm["log"].as<std::string>(), "--log");

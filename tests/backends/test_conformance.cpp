@@ -649,7 +649,8 @@ TEST_P(Conformance, InputOutsideTheDomainIsFailed) {
 // intersects(a, b, 0) false, where the reference's distance is below -1e-9 m) says so before a
 // watchdog runs on it (BackendInfo::watchdog_caveat, noted by the service and Python's
 // CellWatchdog), and that a caveat names an effect that occurs: on a recorded pair (two links whose
-// ends meet, overlapping by 0.82 mm: libccd's GJK answers "no intersection" and fcl-gjk 5e-13 m)
+// ends meet, overlapping by 0.82 mm: libccd's GJK answers "no intersection" and fcl-gjk 5e-13 m;
+// a short capsule beside one 1e5 m long, overlapping by 0.099 m: bullet-gjk answers +0.635 m)
 // and on the random and overlapping sets.
 TEST_P(Conformance, ABackendThatCallsAnOverlapClearHasAWatchdogCaveat) {
   const std::string& name = GetParam();
@@ -657,7 +658,11 @@ TEST_P(Conformance, ABackendThatCallsAnOverlapClearHasAWatchdogCaveat) {
       {make({-0.7310073824657377, -0.6462850557569875, -0.28377656918518057},
             {-0.7045252462965232, -2.329758332289555, 0.7207157823119876}, 0.06797610825035005),
        make({-0.7012350455727131, -2.430617777210884, 0.7113097493602436},
-            {-0.6747538461703143, -4.114092018478107, 1.7158005087102977}, 0.03419593156451646)}};
+            {-0.6747538461703143, -4.114092018478107, 1.7158005087102977}, 0.03419593156451646)},
+      {make({-958244.6802877076, 249681.71871603373, 385731.75718344655},
+            {-785195.6582727284, -697055.6830081856, 444481.9045849631}, 0.05),
+       make({-897616.7404631379, -82008.91283039725, 406314.9441817573},
+            {-897615.7881705832, -82010.15172373847, 406313.99437219795}, 0.05)}};
   for (const char* set : {"random", "overlapping"}) {
     for (const CapsulePair& p : pair_set(set, pairs_in(set), kSetSeed)) pairs.push_back(p);
   }

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 #include <atomic>
 #include <cmath>
@@ -732,6 +733,41 @@ TEST(ServiceCli, ACandidateFileThatLeavesOutPairsThatCanTouchIsNotedBeforeTheSer
             std::string::npos)
       << text;
   fs::remove_all(dir);
+}
+
+TEST(ServiceCli, ALogReaderThatGoesAwayIsReportedAndTheServiceGoesOn) {
+  // Proves the service outlives the reader of its --log FIFO: the reader closes once the service
+  // listens, so the first decision's log line meets a pipe without a reader. SIGPIPE killed the
+  // service there, with no line and no summary (the robots saw EOF after a GO); now the write
+  // fails, stderr names the log, and the run ends normally after its cycle.
+  testing::TempDir dir;
+  const std::string fifo = dir.path("log.fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  // The reader the check wants; close-on-exec, or the service would inherit it and never lose it.
+  const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  ASSERT_GE(reader, 0);
+  const std::string err = dir.path("stderr.txt");
+  const std::string cmd = "timeout 60 " + std::string(CAPWATCH_CLI) + " watchdog --cell " + kCell +
+                          " --backend exact --log " + fifo +
+                          " --listen 127.0.0.1:0 --max-cycles 1 2>" + err;
+  FILE* server = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(server, nullptr);
+  char first[256] = {};
+  const bool listening = std::fgets(first, sizeof first, server) != nullptr &&
+                         std::string(first).rfind("listening on 127.0.0.1:", 0) == 0;
+  ::close(reader);
+  EXPECT_TRUE(listening) << first;
+  if (listening) {
+    const auto port = static_cast<std::uint16_t>(std::stoi(std::string(first).substr(23)));
+    (void)stream_both(port, trajectory("collide_fast_s5.csv"), "500");
+  }
+  std::string rest;
+  for (char buf[512]; std::fgets(buf, sizeof buf, server) != nullptr;) rest += buf;
+  const int status = ::pclose(server);
+  const std::string text = testing::slurp(err);
+  EXPECT_FALSE(WIFSIGNALED(status)) << "killed by signal " << WTERMSIG(status) << "; " << text;
+  EXPECT_NE(text.find("(--log): writing"), std::string::npos) << text << "|stdout: " << rest;
+  EXPECT_NE(text.find("the service goes on"), std::string::npos) << text;
 }
 
 TEST(ServiceCli, StreamToAPortWithNoServerExitsOne) {
