@@ -571,6 +571,49 @@ TEST_F(ReplayTest, ABadSampleStopsAndTheNextGoodOneHasNoMeasuredSpeed) {
   }
 }
 
+TEST_F(ReplayTest, AJointThatMovesFasterThanItsVelocityLimitAllowsIsABadSample) {
+  // Proves the joint speed rule (kJointSpeedSlack): a sample whose joint moved more than its
+  // velocity limit allows since the last good sample is STOP invalid_input naming the joint and
+  // its speed, under both criteria and both bound speed modes; a move at the limit is good; a bad
+  // sample between does not hide a jump (it is measured from the last good one); and the same
+  // position is good again once the time since that sample allows it. A robot that jumped 2.4 rad
+  // in 4 ms through the other was GO in every cycle under the bound criterion with the limits.
+  const Trajectory t = load("safe_s6.csv");
+  const double v = cell.velocity_limits()[0];  // r1.q1
+  const double dt = 0.004;
+  const auto moved = [&](double by) {
+    std::vector<double> q = t.q_rad[0];
+    q[0] += by;
+    return q;
+  };
+  std::vector<double> bad = t.q_rad[0];
+  bad[3] = std::nan("");
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    for (const bool from_limits : {false, true}) {
+      SCOPED_TRACE(std::string(to_string(c)) + (from_limits ? " limits" : " measured"));
+      CellWatchdogOptions o;
+      o.watchdog.criterion = c;
+      o.bound_from_limits = from_limits;
+      CellWatchdog w(cell, pairs, o, registry);
+      w.step(0.0, t.q_rad[0]);
+      const CellVerdict& at_limit = w.step(dt, moved(v * dt));
+      EXPECT_NE(at_limit.verdict.reason, StopReason::invalid_input) << at_limit.detail;
+      const CellVerdict& fast = w.step(2 * dt, moved(v * dt + 1.02 * v * dt));
+      EXPECT_EQ(fast.verdict.reason, StopReason::invalid_input);
+      EXPECT_EQ(fast.detail.rfind("r1.q1 moved ", 0), 0u) << fast.detail;
+      EXPECT_NE(fast.detail.find(" rad/s, above its velocity limit "), std::string::npos)
+          << fast.detail;
+      EXPECT_EQ(w.step(3 * dt, bad).verdict.reason, StopReason::invalid_input);
+      // 3.5 v dt in the 3 dt since the last good sample (t = dt): too fast, a NaN between or not.
+      EXPECT_EQ(w.step(4 * dt, moved(v * dt + 3.5 * v * dt)).verdict.reason,
+                StopReason::invalid_input);
+      // The same position 4 dt after it: within the limit, good again.
+      const CellVerdict& later = w.step(5 * dt, moved(v * dt + 3.5 * v * dt));
+      EXPECT_NE(later.verdict.reason, StopReason::invalid_input) << later.detail;
+    }
+  }
+}
+
 TEST_F(ReplayTest, ASampleMoreThanTheResponseTimeAfterThePreviousOneHasNoHistory) {
   // Proves a gap longer than t_r is stale history: the sample at collide_s5's first predicted
   // contact says STOP predicted_contact 4 ms after its predecessor, but 100 s after it the paper

@@ -3,6 +3,7 @@
 #include "capwatch/backends/exact.hpp"
 #include "capwatch/core/error.hpp"
 #include "capwatch/core/format.hpp"
+#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 
 #include <algorithm>
@@ -94,6 +95,46 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
   return {};
 }
 
+namespace {
+
+// The index of the first joint that breaks the joint speed rule; q.size() when none does. Asked
+// of every sample: the message is formatted only for a bad one.
+std::size_t too_fast_joint_index(const kinematics::Cell& cell, std::span<const double> q,
+                                 std::span<const double> q_prev, double dt_s) {
+  const auto& limits = cell.velocity_limits();
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    if (std::abs(q[j] - q_prev[j]) > limits[j] * (1.0 + kJointSpeedSlack) * dt_s) return j;
+  }
+  return q.size();
+}
+
+// "r1.q2" for cell joint j, and whether it is prismatic (m, else rad).
+std::pair<std::string, bool> joint_of(const kinematics::Cell& cell, std::size_t j) {
+  for (const auto& r : cell.robots()) {
+    if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
+      const std::size_t k = j - r.first_joint;
+      return {r.name + ".q" + std::to_string(k + 1),
+              r.model.chain().joints()[k].type == kinematics::JointType::prismatic};
+    }
+  }
+  return {"q" + std::to_string(j + 1), false};
+}
+
+}  // namespace
+
+std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
+                           std::span<const double> q_prev_rad, double dt_s) {
+  const std::size_t j = too_fast_joint_index(cell, q_rad, q_prev_rad, dt_s);
+  if (j == q_rad.size()) return {};
+  const double moved = std::abs(q_rad[j] - q_prev_rad[j]);
+  const auto [name, prismatic] = joint_of(cell, j);
+  const char* unit = prismatic ? " m" : " rad";
+  // Shortest round-trip texts: a message, not a record (2.4 rad, not 2.3999999999999999).
+  return name + " moved " + limit_number_text(moved) + unit + " in " + limit_number_text(dt_s) +
+         " s (" + limit_number_text(moved / dt_s) + unit + "/s, above its velocity limit " +
+         limit_number_text(cell.velocity_limits()[j]) + unit + "/s)";
+}
+
 std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs,
                               bool* watches_nothing) {
   if (watches_nothing != nullptr) *watches_nothing = true;
@@ -147,6 +188,7 @@ void CellWatchdog::reset() {
   watchdog_.reset();
   have_sample_ = false;
   previous_good_ = false;
+  have_good_ = false;
 }
 
 void CellWatchdog::invalidate() {
@@ -170,6 +212,11 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
   if (out_.detail.empty() && have_sample_ && !(t_s > t_prev_s_)) {
     out_.detail = "t=" + format_double(t_s) + " not after the previous sample's " +
                   format_double(t_prev_s_);
+  }
+  // The joint speed rule, against the last good sample (a bad one between does not hide a jump).
+  if (out_.detail.empty() && have_good_ && t_s > t_good_s_ &&
+      too_fast_joint_index(*cell_, q_rad, q_prev_rad_, t_s - t_good_s_) != q_rad.size()) {
+    out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, t_s - t_good_s_);
   }
   const bool good = out_.detail.empty();
   if (good) cell_->capsules_W(q_rad, fk_state_, capsules_);
@@ -208,7 +255,11 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
     }
     out_.verdict = watchdog_.step(capsules_, dt_s, speed_bounds_mps_);
   }
-  if (good) std::copy(q_rad.begin(), q_rad.end(), q_prev_rad_.begin());
+  if (good) {
+    std::copy(q_rad.begin(), q_rad.end(), q_prev_rad_.begin());
+    t_good_s_ = t_s;
+    have_good_ = true;
+  }
   // A bad time is not a time base for the next sample; a bad joint at a good time is.
   if (std::isfinite(t_s) && (!have_sample_ || t_s > t_prev_s_)) t_prev_s_ = t_s;
   have_sample_ = true;

@@ -34,6 +34,19 @@ struct CellWatchdogOptions {
 /// evaluate and the experiment runner refuse a period it would make stale at every cycle.
 inline bool stale_history(double dt_s, double response_time_s) { return dt_s > response_time_s; }
 
+/// The cell cycle's joint speed rule: a joint that moved more than its velocity limit allows since
+/// the last good sample, dt_s before (|dq| / dt_s above the limit by more than kJointSpeedSlack of
+/// it), makes the sample bad (STOP invalid_input): no robot within its limits gets there, so it is
+/// a sensor fault, a teleport or a wrap-around, and the bound criterion, which assumes the limits,
+/// would answer GO across it. A sample cannot prove the speeds between samples; the rule catches
+/// what no motion within the limits explains. The slack covers values printed with fewer digits
+/// (a trajectory at its limits written to 1e-6 rad, 4 ms apart, reads up to 2.5e-4 rad/s fast).
+inline constexpr double kJointSpeedSlack = 1e-3;
+/// "r1.q2 moved 2.4 rad in 0.004 s (600 rad/s, above its velocity limit 1 rad/s)" for the first
+/// joint of q_rad that breaks the rule against q_prev_rad dt_s earlier; empty when none does.
+std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
+                           std::span<const double> q_prev_rad, double dt_s);
+
 /// The outcome of one sample.
 struct CellVerdict {
   WatchdogVerdict verdict;
@@ -43,7 +56,8 @@ struct CellVerdict {
   /// verdict is STOP no_history with the gap in `detail`, the bound criterion's is judged with the
   /// velocity limits.
   bool primed = false;
-  /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]");
+  /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]",
+  /// or one that moved faster than its velocity limit since the last good sample: joint_speed_rule);
   /// for a sample more than the response time after the previous one (paper criterion: STOP
   /// no_history, the history restarts there), the gap.
   std::string detail;
@@ -128,6 +142,8 @@ class CellWatchdog {
   double t_prev_s_ = 0.0;
   bool have_sample_ = false;    // a previous sample (good or bad) gives dT
   bool previous_good_ = false;  // ... and it can be differenced against
+  double t_good_s_ = 0.0;       // the time of the last good sample, whose joints q_prev_rad_ holds
+  bool have_good_ = false;      // (since construction or reset())
   CellVerdict out_;
 };
 
