@@ -8,6 +8,7 @@
 #include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 #include "capwatch/watchdog/replay.hpp"
+#include "capwatch/core/format.hpp"
 #include "capwatch/kinematics/cell.hpp"
 
 #include "capwatch/testing/allocation_counter.hpp"
@@ -186,6 +187,42 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
       EXPECT_EQ(r.summary.warned_in_time, std::optional<bool>(true));
       EXPECT_EQ(r.summary.first_stop_reason, "predicted_contact");
     }
+  }
+}
+
+// Proves the GO deadline (kGoDeadlineSlack): samples dropped just before collide_s5's first stop
+// leave a gap of 0.4 s (under t_r, so not stale) after a GO whose cycle was 4 ms long; the robot
+// side stops when that GO is not renewed in time, so the first stop is that GO's time plus its
+// interval, reason "deadline", the late sample named; not the sample after the gap. Under the
+// bound criterion such a gap made runs late (its horizon t_r + dT assumed the next decision one dT
+// later) and a dropout of 1.2 s before a contact missed. A trajectory at one period has none.
+TEST_F(ReplayTest, AGoHoldsForItsOwnIntervalAndALateSampleStopsAtItsDeadline) {
+  const Trajectory t = load("collide_s5.csv");
+  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
+    SCOPED_TRACE(to_string(c));
+    ReplayOptions o;
+    o.watchdog.criterion = c;
+    const ReplayResult whole = replay(cell, pairs, t, o, registry);
+    ASSERT_TRUE(whole.summary.first_stop_t_s.has_value());
+    EXPECT_NE(whole.summary.first_stop_reason, "deadline");
+    const auto k = static_cast<std::size_t>(
+        std::find(t.t_s.begin(), t.t_s.end(), *whole.summary.first_stop_t_s) - t.t_s.begin());
+    ASSERT_GT(k, 3u);
+    ASSERT_LT(k + 101, t.t_s.size());
+    Trajectory gap = t;  // samples k - 1 .. k + 100 dropped
+    const auto from = static_cast<long>(k - 1), to = static_cast<long>(k + 101);
+    gap.t_s.erase(gap.t_s.begin() + from, gap.t_s.begin() + to);
+    gap.q_rad.erase(gap.q_rad.begin() + from, gap.q_rad.begin() + to);
+    ASSERT_LT(t.t_s[k + 101] - t.t_s[k - 2], o.watchdog.response_time_s);
+    const ReplayResult r = replay(cell, pairs, gap, o, registry);
+    ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
+    EXPECT_EQ(*r.summary.first_stop_t_s, t.t_s[k - 2] + (t.t_s[k - 2] - t.t_s[k - 3]));
+    EXPECT_EQ(r.summary.first_stop_reason, "deadline");
+    EXPECT_EQ(r.summary.first_stop_pair.rfind("no sample within the 0.004", 0), 0u)
+        << r.summary.first_stop_pair;
+    EXPECT_NE(r.summary.first_stop_pair.find("the next came at t=" + format_double(t.t_s[k + 101])),
+              std::string::npos)
+        << r.summary.first_stop_pair;
   }
 }
 
@@ -601,7 +638,7 @@ TEST_F(ReplayTest, AJointThatMovesFasterThanItsVelocityLimitAllowsIsABadSample) 
       const CellVerdict& fast = w.step(2 * dt, moved(v * dt + 1.02 * v * dt));
       EXPECT_EQ(fast.verdict.reason, StopReason::invalid_input);
       EXPECT_EQ(fast.detail.rfind("r1.q1 moved ", 0), 0u) << fast.detail;
-      EXPECT_NE(fast.detail.find(" rad/s, above its velocity limit "), std::string::npos)
+      EXPECT_NE(fast.detail.find(" rad/s above its velocity limit "), std::string::npos)
           << fast.detail;
       EXPECT_EQ(w.step(3 * dt, bad).verdict.reason, StopReason::invalid_input);
       // 3.5 v dt in the 3 dt since the last good sample (t = dt): too fast, a NaN between or not.

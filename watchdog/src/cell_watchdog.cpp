@@ -131,8 +131,8 @@ std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double>
   const char* unit = prismatic ? " m" : " rad";
   // Shortest round-trip texts: a message, not a record (2.4 rad, not 2.3999999999999999).
   return name + " moved " + limit_number_text(moved) + unit + " in " + limit_number_text(dt_s) +
-         " s (" + limit_number_text(moved / dt_s) + unit + "/s, above its velocity limit " +
-         limit_number_text(cell.velocity_limits()[j]) + unit + "/s)";
+         " s: " + limit_number_text(moved / dt_s) + unit + "/s above its velocity limit " +
+         limit_number_text(cell.velocity_limits()[j]) + unit + "/s";  // no comma: CSV cells
 }
 
 std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs,

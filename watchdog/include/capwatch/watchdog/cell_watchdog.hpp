@@ -42,7 +42,7 @@ inline bool stale_history(double dt_s, double response_time_s) { return dt_s > r
 /// what no motion within the limits explains. The slack covers values printed with fewer digits
 /// (a trajectory at its limits written to 1e-6 rad, 4 ms apart, reads up to 2.5e-4 rad/s fast).
 inline constexpr double kJointSpeedSlack = 1e-3;
-/// "r1.q2 moved 2.4 rad in 0.004 s (600 rad/s, above its velocity limit 1 rad/s)" for the first
+/// "r1.q2 moved 2.4 rad in 0.004 s: 600 rad/s above its velocity limit 1 rad/s" for the first
 /// joint of q_rad that breaks the rule against q_prev_rad dt_s earlier; empty when none does.
 std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
                            std::span<const double> q_prev_rad, double dt_s);
