@@ -27,7 +27,7 @@ PYTHON=${PYTHON:-/usr/bin/python3}
 STEPS=(
   "paper               default   paper_tables.md paper_watchdog.md paper_pair_counts.md paper_timing.md paper_accuracy_by_case.md paper_accuracy_adversarial.md paper_conditioning.md paper_streaks.md"
   "paper_kappa100      default   paper_kappa100_tables.md paper_streaks_kappa100.md"
-  "evaluate            default   evaluate_speed03.md evaluate_speed1.md evaluate_speed1_tr002.md evaluate_pairs_all.md"
+  "evaluate            default   evaluate_speed03.md evaluate_speed1.md evaluate_speed1_tr002.md evaluate_pairs_all.md evaluate_line2_measured.md evaluate_line2_limits.md"
   "conformance         default   conformance_deviations.md"
   "candidates          default   candidate_pairs.md"
   "trajectories        default   shipped_trajectories.md"
@@ -117,10 +117,12 @@ step_paper_kappa100() {
 }
 
 # evaluate_table FILE TITLE FLAGS...
+# evaluate_table FILE TITLE ARGS...: the default cell's 100 trajectories of 10 s, or EVAL_RUNS's.
 evaluate_table() {
   local file=$1 title=$2
   shift 2
-  local cmd="$BIN evaluate --cell data/cells/two_irb120.ini --trajectories 100 --seed 1 --duration 10 --threads 2 $* --out $OUT/${file%.md}"
+  local runs=${EVAL_RUNS:---cell data/cells/two_irb120.ini --trajectories 100 --seed 1 --duration 10}
+  local cmd="$BIN evaluate $runs --threads 2 $* --out $OUT/${file%.md}"
   run $cmd >/dev/null 2>&1
   emit "$file" "$title" "$cmd" "$(source_revision)" < "$OUT/${file%.md}/table.md"
 }
@@ -139,6 +141,15 @@ step_evaluate() {
     "capwatch evaluate watching every candidate pair (--pairs all), 0.3 of the speed limits" \
     --speed-scale 0.3 --pairs all --backends paper,exact --criteria paper,bound \
     --skip-policies previous,stop
+  # The bound criterion's two speed sources on the line of two robots at the full speed limits:
+  # measured speeds are held over the horizon, and a robot that accelerates outruns them.
+  local line2="--cell data/cells/irb120_line2.ini --trajectories 200 --seed 1 --duration 4"
+  EVAL_RUNS=$line2 evaluate_table evaluate_line2_measured.md \
+    "capwatch evaluate of the bound criterion with measured joint speeds, two robots in a line" \
+    --backends exact --criteria bound --skip-policies previous --bound-speeds measured
+  EVAL_RUNS=$line2 evaluate_table evaluate_line2_limits.md \
+    "capwatch evaluate of the bound criterion with the joint velocity limits, two robots in a line" \
+    --backends exact --criteria bound --skip-policies previous --bound-speeds limits
 }
 
 step_conformance() {
