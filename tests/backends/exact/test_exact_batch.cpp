@@ -3,8 +3,9 @@
 // quad-precision reference:
 //  - 10^6 seeded random pairs and 10^5 of each adversarial set: |batch - scalar| <= 1e-12 m, and
 //    bit-identical on the targets without FMA (the same arithmetic, see segment_kernel.hpp);
-//  - a subset of every set against `reference`: within 1e-12 m and never below it (the answer is
-//    a real pair of points, an upper bound);
+//  - a subset of every set against `reference`: within 1e-12 m and not below it by more than that
+//    (the answer is a real pair of points, an upper bound up to rounding: a few ulp of the pair's
+//    size);
 //  - witness points on their segments, |point_a - point_b| equal to the axis distance;
 //  - the clamp-and-reproject selection (exact.cpp) is the constrained minimum: never above the
 //    full candidate set (four edge projections and the polished interior point) in long double,
@@ -196,7 +197,7 @@ TEST_P(ExactBatchSets, MatchesReferenceAndIsAnUpperBound) {
     std::printf("%-7s %-14s worst |batch - reference| = %.3g m, batch - reference >= %.3g m\n",
                 target.c_str(), GetParam().c_str(), worst, lowest);
     EXPECT_LE(worst, kTolerance_m);
-    EXPECT_GE(lowest, -kTolerance_m) << "the batch distance is a real pair of points";
+    EXPECT_GE(lowest, -kTolerance_m) << "the batch distance is a real pair of points (up to rounding)";
   });
 }
 

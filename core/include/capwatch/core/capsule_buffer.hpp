@@ -165,7 +165,7 @@ class CapsuleBuffer {
   }
 
   /// 1/|d|^2 as stored: 0 for a point, so that a projection onto the segment returns its start.
-  /// A non-zero |d|^2 so small that 1/|d|^2 overflows (|d| < 1e-154 m) is treated as a point too,
+  /// A non-zero |d|^2 so small that 1/|d|^2 overflows (|d| below about 7.5e-155 m) is treated as a point too,
   /// which moves an answer by less than |d|. The quotient is taken in every case (of 1 for a point)
   /// and then chosen, so that a loop of it has no branch and vectorises.
   static double inverse_length_sq(double length_sq_m2) {
