@@ -148,6 +148,14 @@ std::vector<Capsule> robot_reach_bounds_B(const RobotModel& model) {
 
 std::string_view field_name(std::size_t column) { return column == 0 ? "a" : "b"; }
 
+// The distance of point x from capsule c's segment (its axis).
+double point_segment_distance_m(const Eigen::Vector3d& x, const Capsule& c) {
+  const Eigen::Vector3d d = c.p1_W - c.p0_W;
+  const double dd = d.squaredNorm();
+  const double s = dd > 0.0 ? std::clamp((x - c.p0_W).dot(d) / dd, 0.0, 1.0) : 0.0;
+  return (x - (c.p0_W + s * d)).norm();
+}
+
 }  // namespace
 
 std::vector<PairIndex> all_pairs(std::size_t n) {
@@ -183,11 +191,33 @@ std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
       const CellRobot& robot = cell.robots()[r];
       const std::size_t moving =
           robot.model.chain().num_joints() + (robot.model.capsule_spec().tool ? 1 : 0);
-      const std::size_t i = p.a - robot.first_component, j = p.b - robot.first_component;
+      std::size_t i = p.a - robot.first_component, j = p.b - robot.first_component;
+      if (i > j) std::swap(i, j);
+      const Capsule* c = caps.data() + robot.first_component;
       if (i < moving && j < moving) {
         double gap_m = 0.0;  // the end of capsule i is at most this far from the start of capsule j
-        for (std::size_t k = i + 1; k < j; ++k) gap_m += length_m(caps[robot.first_component + k]);
-        always = gap_m < caps[p.a].radius_m + caps[p.b].radius_m;
+        for (std::size_t k = i + 1; k < j; ++k) gap_m += length_m(c[k]);
+        always = gap_m < c[i].radius_m + c[j].radius_m;
+      } else if (robot.model.capsule_spec().base && i < moving && j == moving) {
+        // The static base capsule and moving capsule i. Link 1 starts at joint 1's origin, fixed to
+        // the base; link 2 starts on a circle about joint 1's axis (a point, for the IRB 120), at
+        // most twice its distance rho from the axis away from where it is at q = 0. So the start
+        // of capsule i is at most the base capsule's distance from one of those starts plus the
+        // lengths in between: the IRB 120's foot always overlaps links 2 and 3, which start 0 and
+        // 0.27 m from its top, within its radius plus theirs.
+        double gap_m = point_segment_distance_m(c[0].p0_W, c[j]);
+        for (std::size_t k = 0; k < i; ++k) gap_m += length_m(c[k]);
+        const auto& chain = robot.model.chain();
+        if (i >= 1 && chain.joints()[0].type != JointType::prismatic) {
+          FkResult fk = chain.make_result();
+          chain.forward(std::vector<double>(chain.num_joints(), 0.0), robot.X_WB, fk);
+          const Eigen::Vector3d off = c[1].p0_W - fk.p_RJ[0];
+          const double rho = (off - off.dot(fk.axis_R[0]) * fk.axis_R[0]).norm();
+          double from_link2_m = point_segment_distance_m(c[1].p0_W, c[j]) + 2.0 * rho;
+          for (std::size_t k = 1; k < i; ++k) from_link2_m += length_m(c[k]);
+          gap_m = std::min(gap_m, from_link2_m);
+        }
+        always = gap_m < c[i].radius_m + c[j].radius_m;
       }
     }
     if (!always) out.push_back(p);

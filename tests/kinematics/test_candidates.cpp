@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
 #include <sstream>
 
 namespace capwatch::kinematics {
@@ -95,6 +97,54 @@ TEST(Candidates, AlwaysOverlappingPairsOverlapInEveryConfiguration) {
       ASSERT_LT(exact->distance(caps[p.a], caps[p.b]).distance_m, 0.0);
     }
   }
+}
+
+TEST(Candidates, ABaseCapsuleAndTheLinksThatAlwaysReachItAreStructural) {
+  // Proves the structural stage judges a static base capsule too, from joint 1's origin and joint
+  // 2's (on joint 1's axis in the IRB 120): the foot overlaps links 2 and 3 in every configuration
+  // (link 2 starts at its top; link 3 0.27 m from it, within 0.22 + 0.168 m), so the pairs are
+  // removed, and soundly (they overlap in 20000 configurations drawn from twice the joint range),
+  // while link 4 and beyond stay. The trajectory generator, which tests the structural stage's
+  // pairs for self-contact, found no valid start in 10000 draws for a cell with the foot.
+  const std::string with_base = testing::data_path("robots/irb120_with_base.capsules.ini");
+  const std::string file = ::testing::TempDir() + "/capwatch_base_cell.ini";
+  {
+    std::ofstream out(file);
+    for (const char* r : {"r1", "r2"}) {
+      out << "[robot]\nname = " << r << "\nmodel = " << testing::kUrdf << "\ncapsules = " << with_base
+          << "\nbase_xyz_m = " << (std::string(r) == "r1" ? "0" : "0.8") << ", 0, 0\n"
+          << "base_rpy_rad = 0, 0, " << (std::string(r) == "r1" ? "0" : "3.141592653589793") << "\n";
+    }
+  }
+  Cell cell = Cell::load(file);
+  const auto pairs = without_adjacent(cell, all_pairs(cell.num_components()));
+  const auto kept = without_always_overlapping(cell, pairs);
+  std::vector<PairIndex> removed;
+  std::vector<std::string> base_removed;
+  for (const PairIndex& p : pairs) {
+    if (std::find(kept.begin(), kept.end(), p) != kept.end()) continue;
+    removed.push_back(p);
+    const std::string a = cell.component_names()[p.a], b = cell.component_names()[p.b];
+    if (a.find("base") != std::string::npos || b.find("base") != std::string::npos) {
+      base_removed.push_back(a + "/" + b);
+    }
+  }
+  EXPECT_EQ(base_removed, (std::vector<std::string>{"r1.link2/r1.base", "r1.link3/r1.base",
+                                                    "r2.link2/r2.base", "r2.link3/r2.base"}));
+  auto exact = make_registry().create("exact", BackendOptions{});
+  std::vector<Capsule> caps = cell.make_capsule_buffer();
+  std::vector<double> q(cell.num_joints());
+  Rng rng(13);
+  kinematics::CellState fk_state = cell.make_state();
+  for (int s = 0; s < 20000; ++s) {
+    for (double& v : q) v = rng.uniform(-2 * std::numbers::pi, 2 * std::numbers::pi);
+    cell.capsules_W(q, fk_state, caps);
+    for (const PairIndex& p : removed) {
+      ASSERT_LT(exact->distance(caps[p.a], caps[p.b]).distance_m, 0.0)
+          << cell.component_names()[p.a] << "/" << cell.component_names()[p.b];
+    }
+  }
+  std::remove(file.c_str());
 }
 
 void expect_reach_bounds_contain_every_configuration(const std::string& cell_file, int samples) {

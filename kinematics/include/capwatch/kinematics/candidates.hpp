@@ -27,7 +27,8 @@ std::vector<PairIndex> without_adjacent(const Cell& cell, std::span<const PairIn
 /// those rigid lengths sum to less than the two radii the capsules always intersect (the IRB 120:
 /// link1-link3 across the 0.27 m link 2, link2-link4 across link 3, link4-link6 across link 5). Such
 /// a pair is the robot's own structure, not a collision a capsule model can see; a watchdog testing
-/// it would stop in every cycle.
+/// it would stop in every cycle. A static base capsule and a moving one are judged alike, from
+/// joint 1's origin (fixed to the base): the IRB 120's foot overlaps links 2 and 3 always.
 std::vector<PairIndex> without_always_overlapping(const Cell& cell, std::span<const PairIndex> pairs);
 
 /// A world-fixed capsule that contains everything one component can sweep, over every joint value
