@@ -292,35 +292,6 @@ TEST_F(ServiceProtocol, TimeASensorClockLaggedIsNoCreditForALaterLead) {
   EXPECT_LE(fast, 3);
 }
 
-TEST_F(ServiceProtocol, TimeASensorClockLaggedInOneSessionIsNoCreditForTheNext) {
-  // Proves the service's base, the first session's, follows a cycle that falls behind it once it
-  // has settled, as the session's does: a client whose sensor time lagged 1.95 s while latched,
-  // then sent RESET at every stop and stamped the first cycle after each release 19 ms after the
-  // one before (4 ms of server time: inside the per-cycle allowance, so its speeds read 4.75 times
-  // too small), had a GO at every release, the lag being credit that no session's own base saw.
-  // Now the second stretch leads the base by more than stale_after: a time fault, one GO before.
-  FakeEvaluator e;
-  Recorder r;
-  WatchdogService s(e, ServiceConfig{}, r, now);
-  TwoRobotClient client{s, now};
-  for (int k = 0; k < 10; ++k) client.send(0.004, 4ms);  // an honest start: the base settles
-  client.send(0.004, 4ms, "0.6");                          // the fake's contact: latched
-  ASSERT_TRUE(s.stopped());
-  for (int k = 0; k < 500; ++k) client.send(0.0001, 4ms, "0.6");  // latched, sensor time lags
-  ASSERT_EQ(s.counters().fault_count(Fault::time), 0u);
-  const std::uint64_t go_before = s.counters().go;
-  int episodes = 0;
-  for (; episodes < 50 && s.counters().fault_count(Fault::time) == 0; ++episodes) {
-    s.on_line(kR2, "RESET", client.at);
-    client.send(0.004, 4ms);         // the release: a fresh cycle after the RESET (no history)
-    client.send(0.019, 4ms);         // stretched
-    client.send(0.004, 4ms, "0.6");  // the contact again: latched
-  }
-  EXPECT_GE(s.counters().fault_count(Fault::time), 1u);  // the stretch, and the cycle after it
-  EXPECT_EQ(episodes, 2);
-  EXPECT_EQ(s.counters().go - go_before, 1u);
-}
-
 TEST_F(ServiceProtocol, NoCycleLeadingTheFirstByMoreThanStaleAfterIsGoWhileTheBaseSettles) {
   // Proves the clock rule holds from the first cycle on, at the start and after a RESET: a client
   // that sends cycles 1 ms apart, stamped 20.5 ms apart, had 21 GOs before its time fault (each

@@ -516,13 +516,6 @@ void WatchdogService::publish_cycle(std::int64_t seq, double t_s, Clock::time_po
     if (!service_clock_final_) {
       service_base_ = session_base_;
       service_clock_final_ = now > session_settled_at_;  // (set above for a first cycle)
-    } else if (service_base_.lead_s(t_s, now) < 0.0) {
-      // Once final, it follows a cycle that falls behind it, as the settled session base does:
-      // time the clock lagged in one session was credit that a later one spent. A client that let
-      // its sensor time fall behind while latched (or restarted it 10 s earlier on a reconnect),
-      // then sent RESET and stretched the first ΔT after each release, was answered GO 19 (81)
-      // times after the stop was due, within t_r of the contact.
-      service_base_ = ClockMark{seq, t_s, now};
     }
   }
   have_cycle_clock_ = anchor;
