@@ -67,6 +67,16 @@ CellMotionSettings motion_flags(const po::variables_map& vm) {
   return m;
 }
 
+// Above 1, --speed-scale makes motions faster than the joint velocity limits, which the watchdog's
+// joint speed rule calls invalid input: said, since the runs then measure the rule.
+std::string speed_scale_note(const CellMotionSettings& m) {
+  if (!(m.options.speed_scale > 1.0)) return {};
+  return "--speed-scale " + limit_number_text(m.options.speed_scale) +
+         " moves the joints faster than their velocity limits: the watchdog calls each sample that "
+         "moved faster than a limit allows invalid input (STOP; the joint speed rule, "
+         "docs/watchdog.md)";
+}
+
 // --duration and --period (the period is fixed at the ABB rate in evaluate's help unless given).
 void add_sample_flags(po::options_description& d) {
   d.add_options()("duration", po::value<double>()->default_value(10.0),
@@ -205,6 +215,7 @@ int cmd_trajectory(const std::vector<std::string>& args, Io io) {
     }
     if (vm.count("index")) throw InputError("--index", "needs --experiment");
     const CellMotionSettings m = motion_flags(vm);
+    note(io, "trajectory", speed_scale_note(m));
     const auto seed = static_cast<std::uint64_t>(integer_flag(vm, "seed", limits::seed));
     const std::size_t samples =
         trajectory_sample_count(m.options.duration_s, m.options.period_s, {"--duration", 0, ""});
@@ -478,6 +489,7 @@ int cmd_evaluate(const std::vector<std::string>& args, Io io) {
     EvaluationSettings es = evaluation_settings(vm, registry);
     const WatchedCell w = load_watched_cell(vm);
     note(io, "evaluate", w.note);
+    note(io, "evaluate", speed_scale_note(es.motion));
     es.scope = w.scope;
     if (vm.count("out")) check_output(vm, estimated_evaluation_csv_bytes(es), "--out");
     const std::vector<EvaluationCombo> combos = evaluation_combos(es);

@@ -174,14 +174,14 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
                              problem.substr(std::string_view("no pairs to watch: ").size()) + ")");
   }
   s.pair_counts_csv = counts.str();
-  // Pairs of two robots that can touch (or come within the largest S of the watchdog.safety_m
-  // axis) but are not watched: the sampled never_close stage can drop them, and the reachable
+  // Pairs of two robots that can come within the largest S of the watchdog.safety_m axis (0:
+  // touch) but are not watched: the sampled never_close stage can drop them, and the reachable
   // stage prunes at cell.reach_margin_m, not at S. The ground truth still judges a contact on
   // them; the note says that the watchdog cannot stop for them (printed by run_experiment).
   if (c.trajectories > 0) {
     const auto& axis = c.axes.safety_m;
     const double largest_s = axis.empty() ? 0.0 : *std::max_element(axis.begin(), axis.end());
-    const double within_m = largest_s > c.reach_margin_m ? largest_s : 0.0;
+    const double within_m = largest_s;  // the never_close stage may drop pairs within S too
     s.note = kin::unwatched_pairs_note(
         cell, s.pairs, "cell.candidates = " + c.candidates + " under cell.scope = " + c.scope,
         within_m,

@@ -194,10 +194,19 @@ std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
       std::size_t i = p.a - robot.first_component, j = p.b - robot.first_component;
       if (i > j) std::swap(i, j);
       const Capsule* c = caps.data() + robot.first_component;
+      const auto& joints = robot.model.chain().joints();
+      // Capsules [from, to) keep their q = 0 lengths in every configuration: none of them spans a
+      // prismatic joint (capsule k starts at joint k; the tool, past the last joint, is rigid).
+      const auto rigid = [&](std::size_t from, std::size_t to) {
+        for (std::size_t k = from; k < to && k < joints.size(); ++k) {
+          if (joints[k].type == JointType::prismatic) return false;
+        }
+        return true;
+      };
       if (i < moving && j < moving) {
         double gap_m = 0.0;  // the end of capsule i is at most this far from the start of capsule j
         for (std::size_t k = i + 1; k < j; ++k) gap_m += length_m(c[k]);
-        always = gap_m < c[i].radius_m + c[j].radius_m;
+        always = rigid(i + 1, j) && gap_m < c[i].radius_m + c[j].radius_m;
       } else if (robot.model.capsule_spec().base && i < moving && j == moving) {
         // The static base capsule and moving capsule i. Link 1 starts at joint 1's origin, fixed to
         // the base; link 2 starts on a circle about joint 1's axis (a point, for the IRB 120), at
@@ -205,10 +214,11 @@ std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
         // of capsule i is at most the base capsule's distance from one of those starts plus the
         // lengths in between: the IRB 120's foot always overlaps links 2 and 3, which start 0 and
         // 0.27 m from its top, within its radius plus theirs.
-        double gap_m = point_segment_distance_m(c[0].p0_W, c[j]);
-        for (std::size_t k = 0; k < i; ++k) gap_m += length_m(c[k]);
+        const double inf = std::numeric_limits<double>::infinity();
+        double gap_m = rigid(0, i) ? point_segment_distance_m(c[0].p0_W, c[j]) : inf;
+        for (std::size_t k = 0; k < i && gap_m < inf; ++k) gap_m += length_m(c[k]);
         const auto& chain = robot.model.chain();
-        if (i >= 1 && chain.joints()[0].type != JointType::prismatic) {
+        if (i >= 1 && chain.joints()[0].type != JointType::prismatic && rigid(1, i)) {
           FkResult fk = chain.make_result();
           chain.forward(std::vector<double>(chain.num_joints(), 0.0), robot.X_WB, fk);
           const Eigen::Vector3d off = c[1].p0_W - fk.p_RJ[0];

@@ -650,7 +650,7 @@ TEST_P(Conformance, InputOutsideTheDomainIsFailed) {
 // watchdog runs on it (BackendInfo::watchdog_caveat, noted by the service and Python's
 // CellWatchdog), and that a caveat names an effect that occurs: on a recorded pair (two links whose
 // ends meet, overlapping by 0.82 mm: libccd's GJK answers "no intersection" and fcl-gjk 5e-13 m;
-// a short capsule beside one 1e5 m long, overlapping by 0.099 m: bullet-gjk answers +0.635 m)
+// a short capsule beside one 9.6e5 m long, overlapping by 0.099 m: bullet-gjk answers +0.635 m)
 // and on the random and overlapping sets.
 TEST_P(Conformance, ABackendThatCallsAnOverlapClearHasAWatchdogCaveat) {
   const std::string& name = GetParam();

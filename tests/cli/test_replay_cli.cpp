@@ -677,6 +677,28 @@ TEST(ReplayCli, AGuardedBackendDecidesAsTheBackendItself) {
   EXPECT_NE(refused.err.find("--guard: must be auto, on or off"), std::string::npos) << refused.err;
 }
 
+TEST(ReplayCli, ASpeedScaleAboveOneIsNotedAsMotionsTheJointSpeedRuleRefuses) {
+  // Proves evaluate and trajectory say that --speed-scale above 1 makes motions faster than the
+  // velocity limits, whose faster samples the joint speed rule calls invalid input (the runs then
+  // measure the rule), and say nothing at 1; the runs themselves go ahead.
+  const std::string cell = kRoot + "/data/cells/two_irb120.ini";
+  testing::TempDir dir;
+  for (const char* scale : {"2", "1"}) {
+    const CliRun e = run({"evaluate", "--cell", cell, "--trajectories", "2", "--seed", "1",
+                          "--duration", "1", "--speed-scale", scale, "--backends", "exact",
+                          "--criteria", "bound", "--skip-policies", "previous"});
+    EXPECT_EQ(e.rc, 0) << e.err;
+    const CliRun t = run({"trajectory", "--cell", cell, "--duration", "1", "--seed", "1",
+                          "--speed-scale", scale, "--out", dir.path(std::string("t") + scale)});
+    EXPECT_EQ(t.rc, 0) << t.err;
+    for (const CliRun* r : {&e, &t}) {
+      const bool noted = r->err.find("note: --speed-scale 2 moves the joints faster than their "
+                                     "velocity limits") != std::string::npos;
+      EXPECT_EQ(noted, std::string(scale) == "2") << r->err;
+    }
+  }
+}
+
 TEST(ReplayCli, HelpStatesTheLimits) {
   // Proves --help shows the named limits of the flags it bounds and the --force override.
   const CliRun r = run({"evaluate", "--help"});

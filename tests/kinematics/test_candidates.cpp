@@ -147,6 +147,30 @@ TEST(Candidates, ABaseCapsuleAndTheLinksThatAlwaysReachItAreStructural) {
   std::remove(file.c_str());
 }
 
+TEST(Candidates, TheStructuralStageKeepsPairsAcrossAPrismaticJoint) {
+  // Proves the structural stage takes no capsule length as rigid across a prismatic joint: a chain
+  // whose joint 1 slides 0 to 1 m had its foot and link 2 (0.1 m apart at q = 0, radii 0.2 each)
+  // dropped as always overlapping, yet at q1 = 1 m they are 0.69 m apart.
+  const std::string dir = ::testing::TempDir();
+  const std::string model = dir + "/capwatch_prismatic.ini";
+  const std::string spec = dir + "/capwatch_prismatic.capsules.ini";
+  const std::string cell_file = dir + "/capwatch_prismatic_cell.ini";
+  std::ofstream(model) << "[robot]\nname = pr\nconvention = standard\n"
+                          "[joint]\nname = j1\ntype = prismatic\na_m = 0\nalpha_rad = 0\nd_m = 0.1\n"
+                          "theta_rad = 0\nlower_m = 0\nupper_m = 1\nvelocity_m_s = 1\n"
+                          "[joint]\nname = j2\ntype = revolute\na_m = 0.3\nalpha_rad = 0\nd_m = 0\n"
+                          "theta_rad = 0\nlower_rad = -2\nupper_rad = 2\nvelocity_rad_s = 1\n";
+  std::ofstream(spec) << "[links]\nlink1_radius_m = 0.05\nlink2_radius_m = 0.2\n"
+                         "[base]\np0_m = 0, 0, 0\np1_m = 0, 0, 0.01\nradius_m = 0.2\n";
+  std::ofstream(cell_file) << "[robot]\nname = a\nmodel = " << model << "\ncapsules = " << spec
+                           << "\nbase_xyz_m = 0, 0, 0\nbase_rpy_rad = 0, 0, 0\n";
+  Cell cell = Cell::load(cell_file);
+  const auto pairs = without_adjacent(cell, all_pairs(cell.num_components()));
+  const auto kept = without_always_overlapping(cell, pairs);
+  EXPECT_EQ(kept, pairs);
+  for (const std::string& f : {model, spec, cell_file}) std::remove(f.c_str());
+}
+
 void expect_reach_bounds_contain_every_configuration(const std::string& cell_file, int samples) {
   Cell cell = Cell::load(cell_file);
   const std::vector<Capsule> bounds = reach_bounds(cell);

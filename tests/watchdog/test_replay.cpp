@@ -190,42 +190,6 @@ TEST_F(ReplayTest, CollidingTrajectoriesStopInTimeWithExactAndTheBoundCriterion)
   }
 }
 
-// Proves the GO deadline (kGoDeadlineSlack): samples dropped just before collide_s5's first stop
-// leave a gap of 0.4 s (under t_r, so not stale) after a GO whose cycle was 4 ms long; the robot
-// side stops when that GO is not renewed in time, so the first stop is that GO's time plus its
-// interval, reason "deadline", the late sample named; not the sample after the gap. Under the
-// bound criterion such a gap made runs late (its horizon t_r + dT assumed the next decision one dT
-// later) and a dropout of 1.2 s before a contact missed. A trajectory at one period has none.
-TEST_F(ReplayTest, AGoHoldsForItsOwnIntervalAndALateSampleStopsAtItsDeadline) {
-  const Trajectory t = load("collide_s5.csv");
-  for (const Criterion c : {Criterion::paper, Criterion::bound}) {
-    SCOPED_TRACE(to_string(c));
-    ReplayOptions o;
-    o.watchdog.criterion = c;
-    const ReplayResult whole = replay(cell, pairs, t, o, registry);
-    ASSERT_TRUE(whole.summary.first_stop_t_s.has_value());
-    EXPECT_NE(whole.summary.first_stop_reason, "deadline");
-    const auto k = static_cast<std::size_t>(
-        std::find(t.t_s.begin(), t.t_s.end(), *whole.summary.first_stop_t_s) - t.t_s.begin());
-    ASSERT_GT(k, 3u);
-    ASSERT_LT(k + 101, t.t_s.size());
-    Trajectory gap = t;  // samples k - 1 .. k + 100 dropped
-    const auto from = static_cast<long>(k - 1), to = static_cast<long>(k + 101);
-    gap.t_s.erase(gap.t_s.begin() + from, gap.t_s.begin() + to);
-    gap.q_rad.erase(gap.q_rad.begin() + from, gap.q_rad.begin() + to);
-    ASSERT_LT(t.t_s[k + 101] - t.t_s[k - 2], o.watchdog.response_time_s);
-    const ReplayResult r = replay(cell, pairs, gap, o, registry);
-    ASSERT_TRUE(r.summary.first_stop_t_s.has_value());
-    EXPECT_EQ(*r.summary.first_stop_t_s, t.t_s[k - 2] + (t.t_s[k - 2] - t.t_s[k - 3]));
-    EXPECT_EQ(r.summary.first_stop_reason, "deadline");
-    EXPECT_EQ(r.summary.first_stop_pair.rfind("no sample within the 0.004", 0), 0u)
-        << r.summary.first_stop_pair;
-    EXPECT_NE(r.summary.first_stop_pair.find("the next came at t=" + format_double(t.t_s[k + 101])),
-              std::string::npos)
-        << r.summary.first_stop_pair;
-  }
-}
-
 // Proves the ground truth judges the robots, not the pair set: a watchdog on one pair that can
 // never touch (r1.link1-r2.link1, out of each other's reach) says GO through collide_s5's contact,
 // and the run is judged missed at that contact's time, not contact-free. judged_pairs is every
@@ -533,6 +497,37 @@ TEST(CellWatchdogInput, AContinuousJointsValueBeyondTheLimitJointAngleIsInvalid)
   EXPECT_EQ(step(25.0).detail, "a.q1=25 outside [-20, 20]");
 }
 
+TEST(CellWatchdogInput, AContinuousJointsWrapIsNoMotionForTheJointSpeedRule) {
+  // Proves the joint speed rule measures a continuous joint's motion modulo 2 pi: with a 1 rad/s
+  // limit, 3.1405 -> -3.1405 rad in 4 ms is a turn of 2.2 mrad through pi, within the limit, not
+  // 6.28 rad (which latched the service and stopped replay for 2 pi seconds); 0 -> 1 rad in 4 ms
+  // is too fast.
+  const testing::TempDir dir;
+  const std::string urdf = dir.file("spin.urdf", R"(<robot name="spin">
+  <link name="base"/><link name="arm"/><link name="tip"/>
+  <joint name="spin" type="continuous"><parent link="base"/><child link="arm"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit velocity="1" effort="1"/></joint>
+  <joint name="flange" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint>
+</robot>)");
+  const std::string spec = dir.file("spin.capsules.ini", "[links]\nlink1_radius_m = 0.05\n");
+  const kinematics::RobotModel model = kinematics::RobotModel::load(urdf, spec);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translate(Eigen::Vector3d(2.0, 0.0, 0.0));
+  std::vector<kinematics::CellRobot> robots;
+  robots.push_back({"a", model, Eigen::Isometry3d::Identity()});
+  robots.push_back({"b", model, X_WB});
+  const kinematics::Cell cell("spinners", std::move(robots));
+  ASSERT_EQ(cell.velocity_limits()[0], 1.0);
+  const Registry registry = make_registry();
+  CellWatchdog watchdog(cell, {PairIndex{0, 1}}, CellWatchdogOptions{}, registry);
+  watchdog.step(0.0, std::vector<double>{3.1405, 0.0});  // primes
+  const CellVerdict& wrap = watchdog.step(0.004, std::vector<double>{-3.1405, 0.0});
+  EXPECT_NE(wrap.verdict.reason, StopReason::invalid_input) << wrap.detail;
+  const CellVerdict& jump = watchdog.step(0.008, std::vector<double>{-2.1405, 0.0});
+  EXPECT_EQ(jump.verdict.reason, StopReason::invalid_input);
+  EXPECT_EQ(jump.detail, "a.q1 moved 1 rad in 0.004 s (250 rad/s; its velocity limit is 1 rad/s)");
+}
+
 TEST_F(ReplayTest, PaperBackendSkipsTheZeroLengthWristForeverAndFallsBack) {
   // The URDF puts joint 6 at the flange: link 6 has zero length and the paper solver reports every
   // pair with it degenerate. Under `previous` the second skip in a row escalates to exact.
@@ -633,19 +628,21 @@ TEST_F(ReplayTest, AJointThatMovesFasterThanItsVelocityLimitAllowsIsABadSample) 
       o.bound_from_limits = from_limits;
       CellWatchdog w(cell, pairs, o, registry);
       w.step(0.0, t.q_rad[0]);
-      const CellVerdict& at_limit = w.step(dt, moved(v * dt));
+      // At the limit, with values written to 1e-4 rad (off by a quantum): good.
+      const CellVerdict& at_limit = w.step(dt, moved(v * dt + 1e-4));
       EXPECT_NE(at_limit.verdict.reason, StopReason::invalid_input) << at_limit.detail;
-      const CellVerdict& fast = w.step(2 * dt, moved(v * dt + 1.02 * v * dt));
+      const CellVerdict& fast = w.step(2 * dt, moved(v * dt + 1.5 * v * dt));
       EXPECT_EQ(fast.verdict.reason, StopReason::invalid_input);
       EXPECT_EQ(fast.detail.rfind("r1.q1 moved ", 0), 0u) << fast.detail;
-      EXPECT_NE(fast.detail.find(" rad/s above its velocity limit "), std::string::npos)
+      EXPECT_NE(fast.detail.find(" rad/s; its velocity limit is "), std::string::npos)
           << fast.detail;
+      EXPECT_EQ(fast.detail.find(','), std::string::npos) << "a CSV cell: " << fast.detail;
       EXPECT_EQ(w.step(3 * dt, bad).verdict.reason, StopReason::invalid_input);
-      // 3.5 v dt in the 3 dt since the last good sample (t = dt): too fast, a NaN between or not.
-      EXPECT_EQ(w.step(4 * dt, moved(v * dt + 3.5 * v * dt)).verdict.reason,
+      // 4 v dt in the 3 dt since the last good sample (t = dt): too fast, a NaN between or not.
+      EXPECT_EQ(w.step(4 * dt, moved(v * dt + 1e-4 + 4.0 * v * dt)).verdict.reason,
                 StopReason::invalid_input);
       // The same position 4 dt after it: within the limit, good again.
-      const CellVerdict& later = w.step(5 * dt, moved(v * dt + 3.5 * v * dt));
+      const CellVerdict& later = w.step(5 * dt, moved(v * dt + 1e-4 + 4.0 * v * dt));
       EXPECT_NE(later.verdict.reason, StopReason::invalid_input) << later.detail;
     }
   }

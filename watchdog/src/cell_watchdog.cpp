@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <numbers>
 
 namespace capwatch {
 
@@ -71,6 +73,61 @@ std::size_t invalid_joint_index(const kinematics::Cell& cell, std::span<const do
   return q.size();
 }
 
+// "r1.q2" for cell joint j, and the robot's chain joint.
+std::pair<std::string, const kinematics::Joint*> joint_of(const kinematics::Cell& cell,
+                                                          std::size_t j) {
+  for (const auto& r : cell.robots()) {
+    if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
+      const std::size_t k = j - r.first_joint;
+      return {r.name + ".q" + std::to_string(k + 1), &r.model.chain().joints()[k]};
+    }
+  }
+  return {"q" + std::to_string(j + 1), nullptr};
+}
+
+// How far joint j moved from `before` to `now`: modulo the joint's period (2 pi for a continuous
+// joint, else 0: no wrap).
+double joint_motion(double now, double before, double period) {
+  const double d = now - before;
+  return std::abs(period > 0.0 ? std::remainder(d, period) : d);
+}
+
+// The index of the first joint that breaks the joint speed rule; q.size() when none does. Asked
+// of every sample: the message is formatted only for a bad one (too_fast_joint).
+std::size_t too_fast_joint_index(const kinematics::Cell& cell, std::span<const double> q,
+                                 std::span<const double> q_prev, std::span<const double> period,
+                                 double dt_s) {
+  const auto& limits = cell.velocity_limits();
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    const double allowed = limits[j] * dt_s * (1.0 + kJointSpeedSlack) + kJointValueSlack;
+    if (joint_motion(q[j], q_prev[j], period[j]) > allowed) return j;
+  }
+  return q.size();
+}
+
+// Six significant digits: a message, not a record (0.004 s, not 0.0040000000000000036).
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// "r1.q2 moved 2.4 rad in 0.004 s (600 rad/s; its velocity limit is 1 rad/s)": no comma, so that
+// the text can stand in a CSV cell (first_stop_pair).
+std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
+                           std::span<const double> q_prev_rad, std::span<const double> period,
+                           double dt_s) {
+  const std::size_t j = too_fast_joint_index(cell, q_rad, q_prev_rad, period, dt_s);
+  if (j == q_rad.size()) return {};
+  const double moved = joint_motion(q_rad[j], q_prev_rad[j], period[j]);
+  const auto [name, joint] = joint_of(cell, j);
+  const char* unit =
+      joint != nullptr && joint->type == kinematics::JointType::prismatic ? " m" : " rad";
+  return name + " moved " + short_number(moved) + unit + " in " + short_number(dt_s) + " s (" +
+         short_number(moved / dt_s) + unit + "/s; its velocity limit is " +
+         short_number(cell.velocity_limits()[j]) + unit + "/s)";
+}
+
 }  // namespace
 
 std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const double> q) {
@@ -80,59 +137,12 @@ std::string first_invalid_joint(const kinematics::Cell& cell, std::span<const do
   }
   const auto& lo = cell.value_lower();
   const auto& hi = cell.value_upper();
-  for (std::size_t j = invalid_joint_index(cell, q); j < q.size();
-       j = invalid_joint_index(cell, q, j + 1)) {
-    for (const auto& r : cell.robots()) {
-      if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
-        const std::string joint = r.name + ".q" + std::to_string(j - r.first_joint + 1);
-        return joint + "=" + format_double(q[j]) +
-               (std::isfinite(q[j]) ? " outside [" + format_double(lo[j]) + ", " +
-                                          format_double(hi[j]) + "]"
-                                    : "");
-      }
-    }
-  }
-  return {};
-}
-
-namespace {
-
-// The index of the first joint that breaks the joint speed rule; q.size() when none does. Asked
-// of every sample: the message is formatted only for a bad one.
-std::size_t too_fast_joint_index(const kinematics::Cell& cell, std::span<const double> q,
-                                 std::span<const double> q_prev, double dt_s) {
-  const auto& limits = cell.velocity_limits();
-  for (std::size_t j = 0; j < q.size(); ++j) {
-    if (std::abs(q[j] - q_prev[j]) > limits[j] * (1.0 + kJointSpeedSlack) * dt_s) return j;
-  }
-  return q.size();
-}
-
-// "r1.q2" for cell joint j, and whether it is prismatic (m, else rad).
-std::pair<std::string, bool> joint_of(const kinematics::Cell& cell, std::size_t j) {
-  for (const auto& r : cell.robots()) {
-    if (j >= r.first_joint && j < r.first_joint + r.model.chain().num_joints()) {
-      const std::size_t k = j - r.first_joint;
-      return {r.name + ".q" + std::to_string(k + 1),
-              r.model.chain().joints()[k].type == kinematics::JointType::prismatic};
-    }
-  }
-  return {"q" + std::to_string(j + 1), false};
-}
-
-}  // namespace
-
-std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
-                           std::span<const double> q_prev_rad, double dt_s) {
-  const std::size_t j = too_fast_joint_index(cell, q_rad, q_prev_rad, dt_s);
-  if (j == q_rad.size()) return {};
-  const double moved = std::abs(q_rad[j] - q_prev_rad[j]);
-  const auto [name, prismatic] = joint_of(cell, j);
-  const char* unit = prismatic ? " m" : " rad";
-  // Shortest round-trip texts: a message, not a record (2.4 rad, not 2.3999999999999999).
-  return name + " moved " + limit_number_text(moved) + unit + " in " + limit_number_text(dt_s) +
-         " s: " + limit_number_text(moved / dt_s) + unit + "/s above its velocity limit " +
-         limit_number_text(cell.velocity_limits()[j]) + unit + "/s";  // no comma: CSV cells
+  const std::size_t j = invalid_joint_index(cell, q);
+  if (j == q.size()) return {};
+  return joint_of(cell, j).first + "=" + format_double(q[j]) +
+         (std::isfinite(q[j])
+              ? " outside [" + format_double(lo[j]) + ", " + format_double(hi[j]) + "]"
+              : "");
 }
 
 std::string unwatchable_pairs(const kinematics::Cell& cell, std::span<const PairIndex> pairs,
@@ -175,7 +185,14 @@ CellWatchdog::CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> 
       invalid_(cell.num_components()),
       q_prev_rad_(cell.num_joints(), 0.0),
       qdot_radps_(cell.num_joints(), 0.0),
-      speed_bounds_mps_(cell.num_components(), 0.0) {
+      speed_bounds_mps_(cell.num_components(), 0.0),
+      joint_period_(cell.num_joints(), 0.0) {
+  for (std::size_t j = 0; j < joint_period_.size(); ++j) {
+    const kinematics::Joint* joint = joint_of(cell, j).second;
+    if (joint != nullptr && joint->type == kinematics::JointType::continuous) {
+      joint_period_[j] = 2.0 * std::numbers::pi;
+    }
+  }
   // A NaN radius fails is_valid: bad samples reach the core watchdog as its own invalid input.
   for (Capsule& c : invalid_) c.radius_m = std::numeric_limits<double>::quiet_NaN();
   // cell_speed_bounds rejects what the bound criterion cannot cover: find out now, not mid-stream.
@@ -215,8 +232,9 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
   }
   // The joint speed rule, against the last good sample (a bad one between does not hide a jump).
   if (out_.detail.empty() && have_good_ && t_s > t_good_s_ &&
-      too_fast_joint_index(*cell_, q_rad, q_prev_rad_, t_s - t_good_s_) != q_rad.size()) {
-    out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, t_s - t_good_s_);
+      too_fast_joint_index(*cell_, q_rad, q_prev_rad_, joint_period_, t_s - t_good_s_) !=
+          q_rad.size()) {
+    out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, joint_period_, t_s - t_good_s_);
   }
   const bool good = out_.detail.empty();
   if (good) cell_->capsules_W(q_rad, fk_state_, capsules_);

@@ -1,7 +1,6 @@
 #include "capwatch/watchdog/replay.hpp"
 
 #include "capwatch/core/format.hpp"
-#include "capwatch/core/limits.hpp"
 #include "capwatch/kinematics/candidates.hpp"
 #include "capwatch/watchdog/ground_truth.hpp"
 
@@ -82,28 +81,11 @@ ReplayResult replay(const kinematics::Cell& cell, const std::vector<PairIndex>& 
   ReplayResult result;
   const auto& ts = trajectory.t_s;
   result.cycles.reserve(ts.size());  // one record per cycle: grown once, not by doubling
-  // The last cycle's GO deadline (kGoDeadlineSlack): its time and the interval it holds for.
-  double go_at_s = 0.0, go_for_s = 0.0;
-  bool go_pending = false;
-  ReplaySummary& summary = result.summary;
   for (std::size_t i = 0; i < ts.size(); ++i) {
-    if (go_pending && !summary.first_stop_t_s &&
-        ts[i] - go_at_s > go_for_s * (1.0 + kGoDeadlineSlack)) {
-      summary.first_stop_t_s = go_at_s + go_for_s;
-      summary.first_stop_reason = "deadline";
-      summary.first_stop_pair = "no sample within the " + limit_number_text(go_for_s) +
-                                " s the GO at t=" + format_double(go_at_s) +
-                                " held for: the next came at t=" + format_double(ts[i]);
-    }
     const CellVerdict& v = watchdog.step(ts[i], trajectory.q_rad[i]);
-    go_pending = !v.primed && !v.verdict.stop && i > 0;
-    if (go_pending) {
-      go_at_s = ts[i];
-      go_for_s = ts[i] - ts[i - 1];
-    }
     if (v.primed) continue;
     result.cycles.push_back(CycleRecord{ts[i], v.verdict, v.detail});
-    count_cycle(result.cycles.back(), watchdog, summary);
+    count_cycle(result.cycles.back(), watchdog, result.summary);
     if (observer) observer(result.cycles.back(), watchdog);
   }
   if (const auto unjudged = first_unjudged_sample(cell, trajectory)) {

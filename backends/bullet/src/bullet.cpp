@@ -190,10 +190,10 @@ void register_bullet(Registry& registry) {
   registry.add({"bullet-gjk", "Bullet", bullet_version(),
                 "btGjkPairDetector + btVoronoiSimplexSolver + btGjkEpaPenetrationDepthSolver",
                 /*crash_safe=*/false, /*aborts_on_pair_sets=*/"",
-                "Bullet's GJK has reported capsules that overlap as apart, by up to 0.735 m, "
-                "for a short capsule beside one 1e5 m long (its error grows with the segments' "
-                "length; the result check's tolerance, 1e-6 of the pair's size, lets it pass), "
-                "so a GO from it does not prove clearance"},
+                "Bullet's GJK has reported capsules that overlap as 0.64 m apart for a short "
+                "capsule beside one about 1e6 m long (its error grows with the segments' length; "
+                "the result check's tolerance, 1e-6 of the pair's size, lets it pass), so a GO "
+                "from it does not prove clearance"},
                [](const BackendOptions&) { return std::make_unique<BulletGjkBackend>(); });
 }
 

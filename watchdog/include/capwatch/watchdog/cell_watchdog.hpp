@@ -35,17 +35,16 @@ struct CellWatchdogOptions {
 inline bool stale_history(double dt_s, double response_time_s) { return dt_s > response_time_s; }
 
 /// The cell cycle's joint speed rule: a joint that moved more than its velocity limit allows since
-/// the last good sample, dt_s before (|dq| / dt_s above the limit by more than kJointSpeedSlack of
-/// it), makes the sample bad (STOP invalid_input): no robot within its limits gets there, so it is
-/// a sensor fault, a teleport or a wrap-around, and the bound criterion, which assumes the limits,
-/// would answer GO across it. A sample cannot prove the speeds between samples; the rule catches
-/// what no motion within the limits explains. The slack covers values printed with fewer digits
-/// (a trajectory at its limits written to 1e-6 rad, 4 ms apart, reads up to 2.5e-4 rad/s fast).
-inline constexpr double kJointSpeedSlack = 1e-3;
-/// "r1.q2 moved 2.4 rad in 0.004 s: 600 rad/s above its velocity limit 1 rad/s" for the first
-/// joint of q_rad that breaks the rule against q_prev_rad dt_s earlier; empty when none does.
-std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
-                           std::span<const double> q_prev_rad, double dt_s);
+/// the last good sample, dt_s before, makes the sample bad (STOP invalid_input): no robot within
+/// its limits gets there, so it is a sensor fault or a teleport, and the bound criterion, which
+/// assumes the limits, would answer GO across it. Allowed: |dq| <= v dt (1 + kJointSpeedSlack) +
+/// kJointValueSlack, the difference taken modulo 2 pi for a continuous joint (whose wrap-around
+/// is no motion). The slacks keep the rule to gross faults: the relative one covers sample times
+/// that jitter by 1 % of the period, the absolute one joint values written with few digits (a
+/// quantum of 1e-4 rad in both samples, ten times over). A sample cannot prove the speeds between
+/// samples; the rule catches what no motion within the limits explains.
+inline constexpr double kJointSpeedSlack = 0.01;
+inline constexpr double kJointValueSlack = 1e-3;  // rad, or m for a prismatic joint
 
 /// The outcome of one sample.
 struct CellVerdict {
@@ -142,6 +141,7 @@ class CellWatchdog {
   double t_prev_s_ = 0.0;
   bool have_sample_ = false;    // a previous sample (good or bad) gives dT
   bool previous_good_ = false;  // ... and it can be differenced against
+  std::vector<double> joint_period_;  // 2 pi for a continuous joint (its wrap is no motion), else 0
   double t_good_s_ = 0.0;       // the time of the last good sample, whose joints q_prev_rad_ holds
   bool have_good_ = false;      // (since construction or reset())
   CellVerdict out_;

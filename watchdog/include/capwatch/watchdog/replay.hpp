@@ -63,8 +63,6 @@ struct ReplaySummary {
   Outcome braking_outcome = Outcome::no_contact;
   double braking_rest_t_s = DistanceResult::kNaN;
   double braking_contact_t_s = DistanceResult::kNaN;
-  /// A verdict's reason (to_string(StopReason)), or "deadline": the first stop was a GO's deadline
-  /// (kGoDeadlineSlack), with the late sample in first_stop_pair.
   std::string first_stop_reason;
   std::string first_stop_pair;          ///< component names "r1.link3-r2.link4"
   std::size_t cycles = 0;
@@ -86,15 +84,6 @@ inline bool judged_flag(const std::optional<bool>& flag) {
 /// The summary as one JSON object (the keys of docs/watchdog.md, "capwatch replay"), after
 /// `extra` (members with a trailing comma, or empty): what `capwatch replay` prints, its
 /// summary.json, the Python package's summary and each run of a view page.
-/// The GO deadline of a replay: a GO holds for the interval of its own cycle, the ΔT the bound
-/// criterion's horizon t_r + ΔT assumed for the next decision. When the next sample comes later
-/// than that (by more than this fraction of it), the robot moved on a GO that did not cover the
-/// rest of the wait, and the robot side, which must treat a GO that is not renewed in time as
-/// STOP (docs/service.md), stops at the deadline: replay records its first stop there (reason
-/// "deadline"). Without it one dropped sample made a run late that the watchdog stopped in time
-/// when every sample came. A trajectory at one period has no deadline stop.
-inline constexpr double kGoDeadlineSlack = 1e-6;
-
 std::string summary_json(const ReplaySummary& s, double response_time_s, double safety_m,
                          const std::string& extra = "");
 
