@@ -186,12 +186,15 @@ CellWatchdog::CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> 
       q_prev_rad_(cell.num_joints(), 0.0),
       qdot_radps_(cell.num_joints(), 0.0),
       speed_bounds_mps_(cell.num_components(), 0.0),
-      joint_period_(cell.num_joints(), 0.0) {
+      joint_period_(cell.num_joints(), 0.0),
+      allowed_per_s_(cell.num_joints(), 0.0) {
   for (std::size_t j = 0; j < joint_period_.size(); ++j) {
     const kinematics::Joint* joint = joint_of(cell, j).second;
-    if (joint != nullptr && joint->type == kinematics::JointType::continuous) {
-      joint_period_[j] = 2.0 * std::numbers::pi;
-    }
+    const bool continuous = joint != nullptr && joint->type == kinematics::JointType::continuous;
+    if (continuous) joint_period_[j] = 2.0 * std::numbers::pi;
+    has_continuous_ |= continuous;
+    allowed_per_s_[j] = continuous ? std::numeric_limits<double>::infinity()
+                                   : cell.velocity_limits()[j] * (1.0 + kJointSpeedSlack);
   }
   // A NaN radius fails is_valid: bad samples reach the core watchdog as its own invalid input.
   for (Capsule& c : invalid_) c.radius_m = std::numeric_limits<double>::quiet_NaN();
@@ -231,10 +234,20 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
                   format_double(t_prev_s_);
   }
   // The joint speed rule, against the last good sample (a bad one between does not hide a jump).
-  if (out_.detail.empty() && have_good_ && t_s > t_good_s_ &&
-      too_fast_joint_index(*cell_, q_rad, q_prev_rad_, joint_period_, t_s - t_good_s_) !=
-          q_rad.size()) {
-    out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, joint_period_, t_s - t_good_s_);
+  if (out_.detail.empty() && have_good_ && t_s > t_good_s_) {
+    const double dt_s = t_s - t_good_s_;
+    // One branch-free pass over the joints that do not wrap (it vectorises); the continuous ones,
+    // and the message, by the rule's own loop, only when needed.
+    const double* __restrict q = q_rad.data();
+    const double* __restrict prev = q_prev_rad_.data();
+    const double* __restrict allowed = allowed_per_s_.data();
+    unsigned fast = 0;
+    for (std::size_t j = 0; j < q_rad.size(); ++j) {
+      fast |= static_cast<unsigned>(std::abs(q[j] - prev[j]) > allowed[j] * dt_s + kJointValueSlack);
+    }
+    if (fast != 0 || has_continuous_) {
+      out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, joint_period_, dt_s);
+    }
   }
   const bool good = out_.detail.empty();
   if (good) cell_->capsules_W(q_rad, fk_state_, capsules_);

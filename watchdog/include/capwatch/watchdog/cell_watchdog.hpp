@@ -142,6 +142,11 @@ class CellWatchdog {
   bool have_sample_ = false;    // a previous sample (good or bad) gives dT
   bool previous_good_ = false;  // ... and it can be differenced against
   std::vector<double> joint_period_;  // 2 pi for a continuous joint (its wrap is no motion), else 0
+  // The joint speed rule's per-joint allowance per second of the other joints (velocity limit x
+  // (1 + kJointSpeedSlack)), +inf for a continuous one, whose motion the slow path measures:
+  // the common sample is then one branch-free pass (any_too_fast).
+  std::vector<double> allowed_per_s_;
+  bool has_continuous_ = false;
   double t_good_s_ = 0.0;       // the time of the last good sample, whose joints q_prev_rad_ holds
   bool have_good_ = false;      // (since construction or reset())
   CellVerdict out_;
