@@ -254,7 +254,9 @@ TEST(Watchdog, ALastDistanceIsNotReusedAcrossInvalidOrStaleSamples) {
     f.prime(skew_scene());
     ASSERT_FALSE(f.step(skew_scene(), kDt, still).stop);
     f.forget_history();
-    if (c == Criterion::paper) ASSERT_TRUE(f.step(skew_scene(), kDt).stop);
+    if (c == Criterion::paper) {
+      ASSERT_TRUE(f.step(skew_scene(), kDt).stop);
+    }
     const WatchdogVerdict v = f.step(parallel_scene(), kDt, still);
     EXPECT_FALSE(v.stop);
     EXPECT_EQ(f.last_statuses()[0], Status::ok);
