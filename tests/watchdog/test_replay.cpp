@@ -457,16 +457,13 @@ TEST_F(ReplayTest, AContactAfterASampleOutsideTheJointDomainIsUnjudgedNeverNoCon
   }
 }
 
-TEST(CellWatchdogInput, AContinuousJointsValueBeyondTheLimitJointAngleIsInvalid) {
-  // A continuous joint has the limits -inf and +inf, so its values are held to the limit
-  // joint_angle ([-20, 20] rad): every sample with +-inf, NaN, 25 or 1e300 on it is STOP
-  // invalid_input naming the joint, whatever the previous verdict (1e300 was a valid sample, GO in
-  // replay and the service); a large angle within the limit is valid (its verdict is eq. (3)'s).
-  const testing::TempDir dir;
+// Two one-link robots 2 m apart, each turning about a continuous joint (with `limit`, a URDF
+// <limit> element or nothing: then no velocity limit).
+kinematics::Cell spinners(const testing::TempDir& dir, const std::string& limit) {
   const std::string urdf = dir.file("spin.urdf", R"(<robot name="spin">
   <link name="base"/><link name="arm"/><link name="tip"/>
   <joint name="spin" type="continuous"><parent link="base"/><child link="arm"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/></joint>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>)" + limit + R"(</joint>
   <joint name="flange" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint>
 </robot>)");
   const std::string spec = dir.file("spin.capsules.ini", "[links]\nlink1_radius_m = 0.05\n");
@@ -476,7 +473,16 @@ TEST(CellWatchdogInput, AContinuousJointsValueBeyondTheLimitJointAngleIsInvalid)
   std::vector<kinematics::CellRobot> robots;
   robots.push_back({"a", model, Eigen::Isometry3d::Identity()});
   robots.push_back({"b", model, X_WB});
-  const kinematics::Cell cell("spinners", std::move(robots));
+  return kinematics::Cell("spinners", std::move(robots));
+}
+
+TEST(CellWatchdogInput, AContinuousJointsValueBeyondTheLimitJointAngleIsInvalid) {
+  // A continuous joint has the limits -inf and +inf, so its values are held to the limit
+  // joint_angle ([-20, 20] rad): every sample with +-inf, NaN, 25 or 1e300 on it is STOP
+  // invalid_input naming the joint, whatever the previous verdict (1e300 was a valid sample, GO in
+  // replay and the service); a large angle within the limit is valid (its verdict is eq. (3)'s).
+  const testing::TempDir dir;
+  const kinematics::Cell cell = spinners(dir, "");
   const Registry registry = make_registry();
   CellWatchdog watchdog(cell, {PairIndex{0, 1}}, CellWatchdogOptions{}, registry);
   const double inf = std::numeric_limits<double>::infinity();
@@ -503,20 +509,7 @@ TEST(CellWatchdogInput, AContinuousJointsWrapIsNoMotionForTheJointSpeedRule) {
   // 6.28 rad (which latched the service and stopped replay for 2 pi seconds); 0 -> 1 rad in 4 ms
   // is too fast.
   const testing::TempDir dir;
-  const std::string urdf = dir.file("spin.urdf", R"(<robot name="spin">
-  <link name="base"/><link name="arm"/><link name="tip"/>
-  <joint name="spin" type="continuous"><parent link="base"/><child link="arm"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit velocity="1" effort="1"/></joint>
-  <joint name="flange" type="fixed"><parent link="arm"/><child link="tip"/><origin xyz="0.4 0 0"/></joint>
-</robot>)");
-  const std::string spec = dir.file("spin.capsules.ini", "[links]\nlink1_radius_m = 0.05\n");
-  const kinematics::RobotModel model = kinematics::RobotModel::load(urdf, spec);
-  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
-  X_WB.translate(Eigen::Vector3d(2.0, 0.0, 0.0));
-  std::vector<kinematics::CellRobot> robots;
-  robots.push_back({"a", model, Eigen::Isometry3d::Identity()});
-  robots.push_back({"b", model, X_WB});
-  const kinematics::Cell cell("spinners", std::move(robots));
+  const kinematics::Cell cell = spinners(dir, R"(<limit velocity="1" effort="1"/>)");
   ASSERT_EQ(cell.velocity_limits()[0], 1.0);
   const Registry registry = make_registry();
   CellWatchdog watchdog(cell, {PairIndex{0, 1}}, CellWatchdogOptions{}, registry);
