@@ -181,12 +181,11 @@ void choose_pairs(const ExperimentConfig& c, const Registry& registry, const kin
   if (c.trajectories > 0) {
     const auto& axis = c.axes.safety_m;
     const double largest_s = axis.empty() ? 0.0 : *std::max_element(axis.begin(), axis.end());
-    const double within_m = largest_s;  // the never_close stage may drop pairs within S too
     s.note = kin::unwatched_pairs_note(
         cell, s.pairs, "cell.candidates = " + c.candidates + " under cell.scope = " + c.scope,
-        within_m,
+        largest_s,
         "the ground truth judges a contact on one missed; cell.candidates = reachable with "
-        "cell.reach_margin_m = " + limit_number_text(within_m) + " watches them");
+        "cell.reach_margin_m = " + limit_number_text(largest_s) + " watches them");
   }
   for (const PairIndex& p : s.pairs) {
     s.pair_names.push_back(cell.pair_name(p));

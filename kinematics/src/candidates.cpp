@@ -150,10 +150,28 @@ std::string_view field_name(std::size_t column) { return column == 0 ? "a" : "b"
 
 // The distance of point x from capsule c's segment (its axis).
 double point_segment_distance_m(const Eigen::Vector3d& x, const Capsule& c) {
-  const Eigen::Vector3d d = c.p1_W - c.p0_W;
-  const double dd = d.squaredNorm();
-  const double s = dd > 0.0 ? std::clamp((x - c.p0_W).dot(d) / dd, 0.0, 1.0) : 0.0;
-  return (x - (c.p0_W + s * d)).norm();
+  return (x - closest_point_on_segment(x, c)).norm();
+}
+
+// For each robot: how far the start of its second moving capsule (link 2 at joint 2's origin, or
+// the tool of a one-joint chain) can move as joint 1 turns, twice its distance from joint 1's axis
+// (0 for the IRB 120, whose joint 2 is on that axis); +inf when joint 1 is prismatic or there is no
+// second moving capsule. `caps` are the cell's capsules at q = 0.
+std::vector<double> link2_start_travel_m(const Cell& cell, const std::vector<Capsule>& caps) {
+  std::vector<double> out;
+  for (const CellRobot& robot : cell.robots()) {
+    const SerialChain& chain = robot.model.chain();
+    const std::size_t moving = chain.num_joints() + (robot.model.capsule_spec().tool ? 1 : 0);
+    if (moving < 2 || chain.joints()[0].type == JointType::prismatic) {
+      out.push_back(std::numeric_limits<double>::infinity());
+      continue;
+    }
+    FkResult fk = chain.make_result();
+    chain.forward(std::vector<double>(chain.num_joints(), 0.0), robot.X_WB, fk);
+    const Eigen::Vector3d off = caps[robot.first_component + 1].p0_W - fk.p_RJ[0];
+    out.push_back(2.0 * (off - off.dot(fk.axis_R[0]) * fk.axis_R[0]).norm());
+  }
+  return out;
 }
 
 }  // namespace
@@ -183,6 +201,7 @@ std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
   std::vector<Capsule> caps = cell.make_capsule_buffer();
   CellState state = cell.make_state();
   cell.capsules_W(std::vector<double>(cell.num_joints(), 0.0), state, caps);  // lengths are rigid
+  const std::vector<double> link2_travel_m = link2_start_travel_m(cell, caps);
   std::vector<PairIndex> out;
   for (const PairIndex& p : pairs) {
     const std::size_t r = cell.robot_of(p.a);
@@ -210,20 +229,15 @@ std::vector<PairIndex> without_always_overlapping(const Cell& cell_in,
       } else if (robot.model.capsule_spec().base && i < moving && j == moving) {
         // The static base capsule and moving capsule i. Link 1 starts at joint 1's origin, fixed to
         // the base; link 2 starts on a circle about joint 1's axis (a point, for the IRB 120), at
-        // most twice its distance rho from the axis away from where it is at q = 0. So the start
-        // of capsule i is at most the base capsule's distance from one of those starts plus the
-        // lengths in between: the IRB 120's foot always overlaps links 2 and 3, which start 0 and
-        // 0.27 m from its top, within its radius plus theirs.
+        // most link2_travel_m from where it is at q = 0. So the start of capsule i is at most the
+        // base capsule's distance from one of those starts plus the lengths in between: the IRB
+        // 120's foot always overlaps links 2 and 3, which start 0 and 0.27 m from its top, within
+        // its radius plus theirs.
         const double inf = std::numeric_limits<double>::infinity();
         double gap_m = rigid(0, i) ? point_segment_distance_m(c[0].p0_W, c[j]) : inf;
         for (std::size_t k = 0; k < i && gap_m < inf; ++k) gap_m += length_m(c[k]);
-        const auto& chain = robot.model.chain();
-        if (i >= 1 && chain.joints()[0].type != JointType::prismatic && rigid(1, i)) {
-          FkResult fk = chain.make_result();
-          chain.forward(std::vector<double>(chain.num_joints(), 0.0), robot.X_WB, fk);
-          const Eigen::Vector3d off = c[1].p0_W - fk.p_RJ[0];
-          const double rho = (off - off.dot(fk.axis_R[0]) * fk.axis_R[0]).norm();
-          double from_link2_m = point_segment_distance_m(c[1].p0_W, c[j]) + 2.0 * rho;
+        if (i >= 1 && link2_travel_m[r] < inf && rigid(1, i)) {
+          double from_link2_m = point_segment_distance_m(c[1].p0_W, c[j]) + link2_travel_m[r];
           for (std::size_t k = 1; k < i; ++k) from_link2_m += length_m(c[k]);
           gap_m = std::min(gap_m, from_link2_m);
         }

@@ -92,15 +92,20 @@ double joint_motion(double now, double before, double period) {
   return std::abs(period > 0.0 ? std::remainder(d, period) : d);
 }
 
+// How far a joint with this allowance per second (velocity limit x (1 + kJointSpeedSlack)) may
+// move in dt_s under the joint speed rule.
+double allowed_motion(double allowed_per_s, double dt_s) {
+  return allowed_per_s * dt_s + kJointValueSlack;
+}
+
 // The index of the first joint that breaks the joint speed rule; q.size() when none does. Asked
-// of every sample: the message is formatted only for a bad one (too_fast_joint).
-std::size_t too_fast_joint_index(const kinematics::Cell& cell, std::span<const double> q,
-                                 std::span<const double> q_prev, std::span<const double> period,
-                                 double dt_s) {
-  const auto& limits = cell.velocity_limits();
+// only when a sample's plain differences exceed an allowance (CellWatchdog::step): the message is
+// formatted only for a bad one (too_fast_joint).
+std::size_t too_fast_joint_index(std::span<const double> q, std::span<const double> q_prev,
+                                 std::span<const double> period,
+                                 std::span<const double> allowed_per_s, double dt_s) {
   for (std::size_t j = 0; j < q.size(); ++j) {
-    const double allowed = limits[j] * dt_s * (1.0 + kJointSpeedSlack) + kJointValueSlack;
-    if (joint_motion(q[j], q_prev[j], period[j]) > allowed) return j;
+    if (joint_motion(q[j], q_prev[j], period[j]) > allowed_motion(allowed_per_s[j], dt_s)) return j;
   }
   return q.size();
 }
@@ -116,8 +121,8 @@ std::string short_number(double v) {
 // the text can stand in a CSV cell (first_stop_pair).
 std::string too_fast_joint(const kinematics::Cell& cell, std::span<const double> q_rad,
                            std::span<const double> q_prev_rad, std::span<const double> period,
-                           double dt_s) {
-  const std::size_t j = too_fast_joint_index(cell, q_rad, q_prev_rad, period, dt_s);
+                           std::span<const double> allowed_per_s, double dt_s) {
+  const std::size_t j = too_fast_joint_index(q_rad, q_prev_rad, period, allowed_per_s, dt_s);
   if (j == q_rad.size()) return {};
   const double moved = joint_motion(q_rad[j], q_prev_rad[j], period[j]);
   const auto [name, joint] = joint_of(cell, j);
@@ -190,11 +195,10 @@ CellWatchdog::CellWatchdog(const kinematics::Cell& cell, std::vector<PairIndex> 
       allowed_per_s_(cell.num_joints(), 0.0) {
   for (std::size_t j = 0; j < joint_period_.size(); ++j) {
     const kinematics::Joint* joint = joint_of(cell, j).second;
-    const bool continuous = joint != nullptr && joint->type == kinematics::JointType::continuous;
-    if (continuous) joint_period_[j] = 2.0 * std::numbers::pi;
-    has_continuous_ |= continuous;
-    allowed_per_s_[j] = continuous ? std::numeric_limits<double>::infinity()
-                                   : cell.velocity_limits()[j] * (1.0 + kJointSpeedSlack);
+    if (joint != nullptr && joint->type == kinematics::JointType::continuous) {
+      joint_period_[j] = 2.0 * std::numbers::pi;
+    }
+    allowed_per_s_[j] = cell.velocity_limits()[j] * (1.0 + kJointSpeedSlack);
   }
   // A NaN radius fails is_valid: bad samples reach the core watchdog as its own invalid input.
   for (Capsule& c : invalid_) c.radius_m = std::numeric_limits<double>::quiet_NaN();
@@ -236,17 +240,18 @@ const CellVerdict& CellWatchdog::step(double t_s, std::span<const double> q_rad)
   // The joint speed rule, against the last good sample (a bad one between does not hide a jump).
   if (out_.detail.empty() && have_good_ && t_s > t_good_s_) {
     const double dt_s = t_s - t_good_s_;
-    // One branch-free pass over the joints that do not wrap (it vectorises); the continuous ones,
-    // and the message, by the rule's own loop, only when needed.
+    // One branch-free pass of the plain differences (it vectorises). A continuous joint's motion,
+    // taken modulo 2 pi, is never larger than its plain difference, so a sample that passes here
+    // passes the rule; one that does not (a wrap, or a joint too fast) takes the rule's own loop.
     const double* __restrict q = q_rad.data();
     const double* __restrict prev = q_prev_rad_.data();
     const double* __restrict allowed = allowed_per_s_.data();
-    unsigned fast = 0;
+    unsigned beyond = 0;
     for (std::size_t j = 0; j < q_rad.size(); ++j) {
-      fast |= static_cast<unsigned>(std::abs(q[j] - prev[j]) > allowed[j] * dt_s + kJointValueSlack);
+      beyond |= static_cast<unsigned>(std::abs(q[j] - prev[j]) > allowed_motion(allowed[j], dt_s));
     }
-    if (fast != 0 || has_continuous_) {
-      out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, joint_period_, dt_s);
+    if (beyond != 0) {
+      out_.detail = too_fast_joint(*cell_, q_rad, q_prev_rad_, joint_period_, allowed_per_s_, dt_s);
     }
   }
   const bool good = out_.detail.empty();

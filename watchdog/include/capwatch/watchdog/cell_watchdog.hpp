@@ -56,7 +56,8 @@ struct CellVerdict {
   /// velocity limits.
   bool primed = false;
   /// For invalid input: the first offending joint ("r1.q3=nan", "r2.q1=3 outside [-2.9, 2.9]",
-  /// or one that moved faster than its velocity limit since the last good sample: joint_speed_rule);
+  /// or one that moved faster than its velocity limit since the last good sample: the joint speed
+  /// rule, kJointSpeedSlack);
   /// for a sample more than the response time after the previous one (paper criterion: STOP
   /// no_history, the history restarts there), the gap.
   std::string detail;
@@ -142,11 +143,9 @@ class CellWatchdog {
   bool have_sample_ = false;    // a previous sample (good or bad) gives dT
   bool previous_good_ = false;  // ... and it can be differenced against
   std::vector<double> joint_period_;  // 2 pi for a continuous joint (its wrap is no motion), else 0
-  // The joint speed rule's per-joint allowance per second of the other joints (velocity limit x
-  // (1 + kJointSpeedSlack)), +inf for a continuous one, whose motion the slow path measures:
-  // the common sample is then one branch-free pass (any_too_fast).
+  // The joint speed rule's allowance per second of each joint: velocity limit x (1 +
+  // kJointSpeedSlack), computed once.
   std::vector<double> allowed_per_s_;
-  bool has_continuous_ = false;
   double t_good_s_ = 0.0;       // the time of the last good sample, whose joints q_prev_rad_ holds
   bool have_good_ = false;      // (since construction or reset())
   CellVerdict out_;
