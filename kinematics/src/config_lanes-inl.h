@@ -388,7 +388,6 @@ HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRIC
   const D d;
   constexpr std::size_t kN = hn::MaxLanes(D());
   const std::size_t lanes = hn::Lanes(d);
-  HWY_ALIGN double tail[kN];
   // Per vector of configurations, Lanes pairs at a time: their distances (one vector per pair,
   // configurations in lanes) transposed in registers into one vector per configuration (those
   // pairs in lanes), stored where that configuration's pairs are.
@@ -405,14 +404,11 @@ HWY_NOINLINE void SignedDistances(const Plan& plan, const PairIndex* HWY_RESTRIC
         v[m] = m < cols ? PairDistance(d, plan, pairs[k0 + m], cb, g) : hn::Zero(d);
       }
       Transpose(d, v);
+      // A last, partial vector of pairs is a masked store (a copy through memory, one call of
+      // memcpy per configuration, cost as much as the configuration's other stores together).
+      const M first_cols = hn::FirstN(d, cols);
       for (std::size_t m = 0; m < rows; ++m) {
-        double* to = distance_m + (c0 + m) * num_pairs + k0;
-        if (cols == lanes) {
-          hn::StoreU(v[m], d, to);
-        } else {
-          hn::Store(v[m], d, tail);
-          std::memcpy(to, tail, cols * sizeof(double));
-        }
+        hn::BlendedStore(v[m], first_cols, d, distance_m + (c0 + m) * num_pairs + k0);
       }
     }
   }
