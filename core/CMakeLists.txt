@@ -35,17 +35,18 @@ add_dependencies(capwatch_core capwatch_build_revision)
 # The lean batches' result check: vectorised with Highway (one copy per x86 target, dispatched at
 # run time, as the exact kernel) or a plain loop.
 if(CAPWATCH_WITH_SIMD)
-  target_sources(capwatch_core PRIVATE src/check_batch.cpp)
-  # foreach_target.h re-includes check_batch.cpp by name (HWY_TARGET_INCLUDE).
+  target_sources(capwatch_core PRIVATE src/check_batch.cpp src/capsule_fill.cpp)
+  # foreach_target.h re-includes check_batch.cpp and capsule_fill.cpp by name
+  # (HWY_TARGET_INCLUDE).
   target_include_directories(capwatch_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   capwatch_link_highway(capwatch_core)
 else()
-  target_sources(capwatch_core PRIVATE src/check_batch_portable.cpp)
+  target_sources(capwatch_core PRIVATE src/check_batch_portable.cpp src/capsule_fill_portable.cpp)
 endif()
 # The arithmetic of the checks is the written one: no compiler-fused a*b+c, so that every target
 # and the scalar check round alike.
 set_source_files_properties(src/backend.cpp src/check_batch.cpp src/check_batch_portable.cpp
-  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+  src/capsule_fill.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # The watchdog cycle's square roots vectorise only where they need not set errno (a negative
 # argument, which a norm never is; the values are the same), its quotients only where the compiler
 # may compute one whose result a select then discards (a sphere's r / 0; -fno-trapping-math: no

@@ -31,6 +31,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <numeric>
 #include <stdexcept>
@@ -375,6 +376,81 @@ TEST(ExactBatch, EachCaseOfTheSelection) {
           << cases[i].what;
     }
   });
+}
+
+TEST(CapsuleBufferRefill, TheVectorRefillStoresTheBitsOfSetOnEveryTarget) {
+  // Proves that CapsuleBuffer::assign, which on a SIMD target refills a vector of capsules at a
+  // time in registers (core/src/capsule_fill.cpp), stores exactly what set() of each capsule
+  // (the scalar store, derive_quantities and record) does: every array entry, the padding
+  // included, and every record, bit for bit, and the same validity count. Seeded: buffers of 0 to
+  // 21 capsules (every tail length of every target), filled after a larger buffer (so that a
+  // shrink's padding must be zeros again), with points, directions whose 1/|d|^2 overflows,
+  // non-finite and out-of-domain values among them. This test lives here because forcing a
+  // target is exact_simd_force's; the kernel is core's.
+  Rng rng(57);
+  auto random_capsule = [&] {
+    Capsule c;
+    for (int k = 0; k < 3; ++k) {
+      c.p0_W[k] = rng.uniform(-3.0, 3.0);
+      c.p1_W[k] = c.p0_W[k] + rng.uniform(-1.0, 1.0);
+    }
+    c.radius_m = rng.uniform(0.0, 0.2);
+    const double kind = rng.uniform(0.0, 1.0);
+    if (kind < 0.1) {
+      c.p1_W = c.p0_W;  // a point: 1/|d|^2 = 0
+    } else if (kind < 0.2) {
+      c.p0_W.x() = 0.0;  // |d|^2 > 0 and 1/|d|^2 overflows: stored as 0
+      c.p1_W = c.p0_W + Eigen::Vector3d(1e-160, 0.0, 0.0);
+    } else if (kind < 0.3) {
+      const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                            -std::numeric_limits<double>::infinity(), 2.0 * kMaxCoordinate_m,
+                            -1e-300};
+      const double value = bad[static_cast<int>(rng.uniform(0.0, 4.0))];
+      const int field = static_cast<int>(rng.uniform(0.0, 7.0));
+      if (field < 3) c.p0_W[field] = value;
+      else if (field < 6) c.p1_W[field - 3] = value;
+      else c.radius_m = value;
+    }
+    return c;
+  };
+  const auto same_bits = [](const double* a, const double* b, std::size_t n) {
+    return std::memcmp(a, b, n * sizeof(double)) == 0;
+  };
+  std::size_t compared = 0, invalid_seen = 0;
+  for_each_target([&](const std::string&) {
+    CapsuleBuffer refilled;
+    for (int round = 0; round < 3; ++round) {
+      for (std::size_t n = 0; n <= 21; ++n) {
+        std::vector<Capsule> larger(24);
+        for (Capsule& c : larger) c = random_capsule();
+        refilled.assign(larger);
+        std::vector<Capsule> capsules(n);
+        for (Capsule& c : capsules) c = random_capsule();
+        refilled.assign(capsules);
+        CapsuleBuffer one_by_one;
+        one_by_one.resize(n);
+        for (std::size_t i = 0; i < n; ++i) one_by_one.set(i, capsules[i]);
+        const std::size_t padded = CapsuleBuffer::padded_size(n);
+        SCOPED_TRACE("n = " + std::to_string(n));
+        ASSERT_EQ(refilled.all_valid(), one_by_one.all_valid());
+        for (int axis = 0; axis < 3; ++axis) {
+          ASSERT_TRUE(same_bits(refilled.p0_W(axis), one_by_one.p0_W(axis), padded));
+          ASSERT_TRUE(same_bits(refilled.p1_W(axis), one_by_one.p1_W(axis), padded));
+          ASSERT_TRUE(same_bits(refilled.d_W(axis), one_by_one.d_W(axis), padded));
+        }
+        ASSERT_TRUE(same_bits(refilled.length_sq_m2(), one_by_one.length_sq_m2(), padded));
+        ASSERT_TRUE(
+            same_bits(refilled.inv_length_sq_per_m2(), one_by_one.inv_length_sq_per_m2(), padded));
+        ASSERT_TRUE(same_bits(refilled.radius_m(), one_by_one.radius_m(), padded));
+        ASSERT_TRUE(same_bits(refilled.records(), one_by_one.records(),
+                              n * CapsuleBuffer::kRecordDoubles));
+        for (std::size_t i = 0; i < n; ++i) invalid_seen += is_valid(capsules[i]) ? 0 : 1;
+        compared += n;
+      }
+    }
+  });
+  EXPECT_EQ(compared, 3 * 231 * targets().size());  // 0 + 1 + ... + 21 = 231 per round
+  EXPECT_GT(invalid_seen, 50u);
 }
 
 TEST(ExactBatch, PartialVectorsGiveTheSameAnswers) {

@@ -68,6 +68,22 @@ std::size_t derive_quantities(std::size_t begin, std::size_t end, const double* 
                               double* dx, double* dy, double* dz, double* length_sq,
                               double* inv_length_sq);
 
+/// Where a CapsuleBuffer's arrays are (fill_capsule_vectors).
+struct CapsuleArrays {
+  double *p0x, *p0y, *p0z, *p1x, *p1y, *p1z, *radius, *dx, *dy, *dz, *length_sq, *inv_length_sq;
+};
+
+/// The refill of CapsuleBuffer::assign in SIMD registers (core/src/capsule_fill.cpp): the n > 0
+/// capsules into entries [0, k) of the arrays, k = n rounded up to whole vectors (entries past n
+/// get the padding's zeros), and into their records (kRecordDoubles per capsule, none past n):
+/// the same values as store_given, derive_quantities and store_record. Returns k (0 in a build
+/// without SIMD, or on a one-lane target) and sets `invalid` to how many capsules are not
+/// is_valid(). The arrays hold at least k entries (padded_size(n) does), and they and the
+/// records are 64-byte aligned and do not overlap the capsules.
+std::size_t fill_capsule_vectors(const Capsule* capsules, std::size_t n,
+                                 const CapsuleArrays& arrays, double* records,
+                                 std::size_t& invalid);
+
 }  // namespace detail
 
 /// Capsules in the world frame W as a structure of arrays (see the file comment). Not thread safe
@@ -104,16 +120,22 @@ class CapsuleBuffer {
   /// Replaces the contents by `capsules`. Allocates only when the capacity has to grow, so that a
   /// buffer refilled every cycle with the same number of capsules allocates once.
   ///
-  /// The same values as set() of every capsule, in passes: the given values, capsule by capsule;
-  /// then the per-capsule quantities and the validity over the whole arrays, padding included
-  /// (zeros: valid, and their quantities are zeros again), so that they go through whole vectors;
-  /// then the records. A watchdog cycle refills its buffer this way every cycle.
+  /// The same values as set() of every capsule. With SIMD, a vector of capsules at a time, in
+  /// registers (detail::fill_capsule_vectors); without, in passes: the given values, capsule by
+  /// capsule; then the per-capsule quantities and the validity over the whole arrays, padding
+  /// included (zeros: valid, and their quantities are zeros again), so that they go through whole
+  /// vectors; then the records. A watchdog cycle refills its buffer this way every cycle.
   void assign(std::span<const Capsule> capsules) {
     const std::size_t n = capsules.size();
     if (n != size_) resize(n);  // a cycle's refill keeps its size
-    for (std::size_t i = 0; i < n; ++i) store_given(i, capsules[i]);
-    invalid_count_ = derive(0, stride_);
-    for (std::size_t i = 0; i < n; ++i) store_record(i);
+    // In SIMD registers where the build has them: entries [0, done), done >= n.
+    std::size_t invalid = 0;
+    const std::size_t done =
+        n == 0 ? 0 : detail::fill_capsule_vectors(capsules.data(), n, arrays(), records_.data(),
+                                                  invalid);
+    for (std::size_t i = done; i < n; ++i) store_given(i, capsules[i]);
+    invalid_count_ = invalid + (done < stride_ ? derive(done, stride_) : 0);
+    for (std::size_t i = done; i < n; ++i) store_record(i);
   }
 
   /// n capsules; added ones are points at the origin with radius 0. Allocates only when the
@@ -245,6 +267,14 @@ class CapsuleBuffer {
                                      s + kP1z * stride_, s + kRadius * stride_, s + kDx * stride_,
                                      s + kDy * stride_, s + kDz * stride_,
                                      s + kLengthSq * stride_, s + kInvLengthSq * stride_);
+  }
+
+  detail::CapsuleArrays arrays() {
+    double* s = storage_.data();
+    return {s + kP0x * stride_, s + kP0y * stride_, s + kP0z * stride_, s + kP1x * stride_,
+            s + kP1y * stride_, s + kP1z * stride_, s + kRadius * stride_, s + kDx * stride_,
+            s + kDy * stride_,  s + kDz * stride_,  s + kLengthSq * stride_,
+            s + kInvLengthSq * stride_};
   }
 
   /// Capsule i's record, from its entries in the arrays.
