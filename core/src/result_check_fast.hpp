@@ -1,21 +1,34 @@
 #pragma once
 // The fast test of the result check (check_result in backend.hpp): the same comparisons with half
-// the tolerance, computed from the radii alone, on plain doubles. Shared by check_result and the
-// portable batch check, and mirrored operation for operation by the SIMD batch check
-// (check_batch.cpp).
+// the tolerance, computed from the radii alone, and its bounds from six dot products of the
+// pair, on plain doubles. Shared by check_result and the portable batch check, and mirrored
+// operation for operation by the SIMD batch check (capwatch/core/simd/result_check_lanes-inl.h),
+// which the exact kernel fuses into its own loop.
+//
+// The bounds. With r = b0 - a0 and the directions da, db, the four squared endpoint-to-endpoint
+// distances and the squared distance of the midpoints are
+//   e00 = r.r,  e01 = |r + db|^2 = e00 + 2 r.db + db.db,  e10 = |r - da|^2 = e00 - 2 r.da + da.da,
+//   e11 = |r + db - da|^2 = e01 + e10 - e00 - 2 da.db,  uu = e00 + r.db - r.da + (|db - da|^2) / 4,
+// six dot products (r.r, da.da, db.db, r.da, r.db, da.db) and a few sums, where forming each
+// difference vector and its square takes five times the operations. The last three dot products
+// are the exact kernel's own (segment_kernel.hpp's ab, ra, rb, in the same order), so the fused
+// kernel computes them once.
 //
 // Why a pass here is a pass of check_result. check_result allows
 //   tol = check_tolerance * max(1 m, side, r_a, r_b) + 1e-12 * largest |coordinate|,
 // where side is the largest side of the four endpoints' bounding box. This test allows
-//   half_tol = 0.5 * check_tolerance * max(1 m, r_a, r_b) <= tol / 2,
+//   h = half_tol = 0.5 * check_tolerance * max(1 m, r_a, r_b) <= tol / 2,
 // so it needs neither the bounding box nor the largest coordinate, and every comparison it passes
-// has at least tol - half_tol >= 0.5 * check_tolerance * max(1 m, side) + 1e-12 * |coordinate|
-// to spare. Its quantities differ from check_result's only by rounding: the endpoints b1 - a0 are
-// formed as (b0 - a0) + d_b instead of from the stored p1, the centres' distance as
-// (b0 - a0) + (d_b - d_a) / 2, and distances are compared squared; each differs by a few ulp of
-// the pair's coordinates and size, below 1e-14 of them, far inside what is to spare as long as
-// check_tolerance >= kMinFastCheckTolerance. A pair that fails this test (a wrong answer, or one
-// close to a bound) is decided by check_result itself, so the outcome is always check_result's.
+// has g = tol - h >= 0.5 * check_tolerance * max(1 m, side) to spare. Its quantities differ from
+// check_result's only by rounding. The distances compared plainly (d, the axis distance) differ by
+// a few ulp, far inside g. The squared ones (the e's and uu) are sums of the dot products, each
+// within 3 ulp of S^2, S = max(|r|, |da|, |db|) <= sqrt(3) side: in all within about 75 ulp of S^2,
+// delta <= 2.5e-14 side^2 (the endpoints formed as b0 + d_b rather than the stored p1 add a few ulp
+// more). A comparison of squares passed with h, x^2 <= e + delta, implies the comparison with tol,
+// (x - g)^2 <= e, whenever delta <= g^2 (as x >= g when the latter is in question); g^2 >=
+// 0.25 check_tolerance^2 side^2, which is ten times delta for check_tolerance >= 1e-6:
+// kMinFastCheckTolerance. A pair that fails this test (a wrong answer, or one close to a bound) is
+// decided by check_result itself, so the outcome is always check_result's.
 
 #include "capwatch/core/capsule.hpp"
 
@@ -25,7 +38,7 @@
 namespace capwatch::check_detail {
 
 /// Below this check_tolerance the fast test is not used (every answer goes through check_result).
-inline constexpr double kMinFastCheckTolerance = 1e-8;
+inline constexpr double kMinFastCheckTolerance = 1e-6;
 
 /// The fast test's tolerance: 0.5 * check_tolerance * max(1 m, r_a, r_b).
 inline double half_tolerance_m(double check_tolerance, double ra, double rb) {
@@ -43,24 +56,40 @@ struct SegmentBounds {
   double half_sum = 0.0; ///< (|da| + |db|) / 2
 };
 
-/// SegmentBounds of segments a (start a0, direction da, radius ra) and b, with tolerance h.
+/// a * b + c: fused (one rounding) where kFused, as the SIMD check's MulAdd on a target with FMA;
+/// two roundings otherwise, as MulAdd on one without (and this file's plain arithmetic).
+template <bool kFused>
+inline double mul_add(double a, double b, double c) {
+  if constexpr (kFused) {
+    return std::fma(a, b, c);
+  } else {
+    return a * b + c;
+  }
+}
+
+/// x . y of three components, as the exact kernel forms its dot products:
+/// x0 y0 + (x1 y1 + x2 y2), every a * b + c a mul_add.
+template <bool kFused>
+inline double dot3(const double* x, const double* y) {
+  return mul_add<kFused>(x[0], y[0], mul_add<kFused>(x[1], y[1], x[2] * y[2]));
+}
+
+/// SegmentBounds of segments a (start a0, direction da, radius ra) and b, with tolerance h, from
+/// the six dot products (see the file comment). kFused: as the SIMD check on a target with FMA.
+template <bool kFused = false>
 inline SegmentBounds segment_bounds(const double* a0, const double* da, double ra, const double* b0,
                                     const double* db, double rb, double h) {
-  double e00 = 0.0, e01 = 0.0, e10 = 0.0, e11 = 0.0, uu = 0.0, aa = 0.0, bb = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    const double r = b0[k] - a0[k];
-    const double r01 = r + db[k];
-    const double r10 = r - da[k];
-    const double r11 = r01 - da[k];
-    const double u = r + 0.5 * (db[k] - da[k]);  // centre of b - centre of a
-    e00 += r * r;
-    e01 += r01 * r01;
-    e10 += r10 * r10;
-    e11 += r11 * r11;
-    uu += u * u;
-    aa += da[k] * da[k];
-    bb += db[k] * db[k];
-  }
+  const double r[3] = {b0[0] - a0[0], b0[1] - a0[1], b0[2] - a0[2]};
+  const double ab = dot3<kFused>(da, db);
+  const double rda = dot3<kFused>(r, da);
+  const double rdb = dot3<kFused>(r, db);
+  const double e00 = dot3<kFused>(r, r);
+  const double aa = dot3<kFused>(da, da);
+  const double bb = dot3<kFused>(db, db);
+  const double e01 = mul_add<kFused>(2.0, rdb, e00) + bb;
+  const double e10 = mul_add<kFused>(-2.0, rda, e00) + aa;
+  const double e11 = mul_add<kFused>(-2.0, ab, (e01 + e10) - e00);
+  const double uu = mul_add<kFused>(0.25, mul_add<kFused>(-2.0, ab, aa + bb), e00 + (rdb - rda));
   // Both lengths in one vector square root (the same correctly rounded values as two std::sqrt).
   const Eigen::Array2d lengths = Eigen::Array2d(aa, bb).sqrt();
   return {ra + rb, h, std::min(std::min(e00, e01), std::min(e10, e11)), uu,
@@ -88,9 +117,10 @@ inline bool passes_segment_bounds(const SegmentBounds& bounds, double d, double 
 
 /// passes_segment_bounds of segment_bounds(a0, da, ra, b0, db, rb, h): the whole segment test.
 /// a0, da: start and direction of segment a; likewise b.
+template <bool kFused = false>
 inline bool passes_segment_test(const double* a0, const double* da, double ra, const double* b0,
                                 const double* db, double rb, double d, double axis, double h) {
-  return passes_segment_bounds(segment_bounds(a0, da, ra, b0, db, rb, h), d, axis);
+  return passes_segment_bounds(segment_bounds<kFused>(a0, da, ra, b0, db, rb, h), d, axis);
 }
 
 /// True when the witness points are finite and not closer than axis - h.

@@ -300,12 +300,12 @@ TEST(CheckResult, TheFastTestsDecideExactlyAsTheWrittenContract) {
   // vectorised check of the lean batches, which fall back to the full comparisons for what they do
   // not pass) accept and reject exactly what the contract in backend.hpp says: answers 0.5 and 1.5
   // tolerances beyond and inside each bound (the endpoint pairs, the bounding spheres, zero axis
-  // distance, the witness points' distance), for pairs near the origin, 3e5 m away and with large
-  // radii, and for tolerances above and below the fast tests' minimum. Every pair is also answered through
+  // distance, the witness points' distance), for pairs near the origin, 3e5 m away, with large
+  // radii and 2e4 times larger, and for tolerances above and below the fast tests' minimum. Every pair is also answered through
   // distance() and check_signed_distance; all five must agree with the contract on every answer.
   std::size_t rejected = 0, accepted = 0;
   for (const double ct : {1e-6, 5e-3, 1e-9}) {
-    for (const int variant : {0, 1, 2}) {
+    for (const int variant : {0, 1, 2, 3}) {
       std::vector<CapsulePair> set = random_pairs(200, 17 + variant);
       for (CapsulePair& p : set) {
         for (Capsule* c : {&p.a, &p.b}) {
@@ -315,6 +315,10 @@ TEST(CheckResult, TheFastTestsDecideExactlyAsTheWrittenContract) {
             c->p1_W += offset;
           }
           if (variant == 2) c->radius_m *= 40.0;
+          if (variant == 3) {  // segments 2e4 times longer: the squared bounds' rounding grows
+            c->p0_W *= 2e4;
+            c->p1_W *= 2e4;
+          }
         }
       }
       std::vector<Capsule> capsules;

@@ -492,7 +492,10 @@ TEST(ExactBatch, TheFusedCheckHandsOnExactlyThePairsTheFastTestDoesNotPass) {
   }
   const double production = ExactBackend().capabilities().check_tolerance;
   std::size_t handed_on_total = 0;
-  for_each_target([&](const std::string&) {
+  for_each_target([&](const std::string& target) {
+    // The fast test as the target rounds it: its MulAdd is fused on the AVX targets.
+    const auto passes = fuses(target) ? check_detail::passes_segment_test<true>
+                                      : check_detail::passes_segment_test<false>;
     for (std::size_t k = 0; k < sets.size(); ++k) {
       const Batch b = make_batch(sets[k], 40 + k);
       const std::size_t n = b.pairs.size();
@@ -520,9 +523,8 @@ TEST(ExactBatch, TheFusedCheckHandsOnExactlyThePairsTheFastTestDoesNotPass) {
           const double radius_a = ra[RF::kRecordRadius], radius_b = rb[RF::kRecordRadius];
           const double h = check_detail::half_tolerance_m(ct, radius_a, radius_b);
           const double d = fused[i];
-          if (!check_detail::passes_segment_test(ra + RF::kRecordP0x, ra + RF::kRecordDx, radius_a,
-                                                 rb + RF::kRecordP0x, rb + RF::kRecordDx, radius_b,
-                                                 d, d + radius_a + radius_b, h)) {
+          if (!passes(ra + RF::kRecordP0x, ra + RF::kRecordDx, radius_a, rb + RF::kRecordP0x,
+                      rb + RF::kRecordDx, radius_b, d, d + radius_a + radius_b, h)) {
             expected.push_back(i);
           }
         }

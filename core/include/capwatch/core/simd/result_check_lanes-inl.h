@@ -6,7 +6,8 @@
 // DistanceBackend::do_signed_distance_batch_fused). One test, written once: both callers compile
 // this function, with -ffp-contract=off, so that they decide every lane alike. Compiled once per
 // Highway target by each file that includes it after hwy/foreach_target.h, hence the toggling
-// include guard.
+// include guard. Its products and sums are written out (MulAdd is fused where the target has FMA),
+// so that no compiler contraction changes them.
 
 #if defined(CAPWATCH_CORE_SIMD_RESULT_CHECK_LANES_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef CAPWATCH_CORE_SIMD_RESULT_CHECK_LANES_INL_H_
@@ -50,23 +51,29 @@ HWY_INLINE hn::Mask<D> SegmentPassLanes(D d, const V* HWY_RESTRICT fa, const V* 
   auto ok = hn::And(hn::Ge(dist, hn::Sub(hn::Neg(radii), h)), hn::Le(dist, max_axis));
   ok = hn::And(ok, hn::And(hn::Ge(axis, hn::Neg(h)), hn::Le(axis, max_axis)));
   ok = hn::And(ok, hn::Le(hn::Abs(hn::Sub(dist, hn::Sub(axis, radii))), h));
-  // Upper and lower bounds, as passes_segment_test (plain products and sums, as the plain loop).
-  V e00 = zero, e01 = zero, e10 = zero, e11 = zero, uu = zero, aa = zero, bb = zero;
-  for (std::size_t k = 0; k < 3; ++k) {
-    const V da = fa[RF::kRecordDx + k], db = fb[RF::kRecordDx + k];
-    const V r = hn::Sub(fb[RF::kRecordP0x + k], fa[RF::kRecordP0x + k]);
-    const V r01 = hn::Add(r, db);
-    const V r10 = hn::Sub(r, da);
-    const V r11 = hn::Sub(r01, da);
-    const V u = hn::Add(r, hn::Mul(half, hn::Sub(db, da)));
-    e00 = hn::Add(e00, hn::Mul(r, r));
-    e01 = hn::Add(e01, hn::Mul(r01, r01));
-    e10 = hn::Add(e10, hn::Mul(r10, r10));
-    e11 = hn::Add(e11, hn::Mul(r11, r11));
-    uu = hn::Add(uu, hn::Mul(u, u));
-    aa = hn::Add(aa, hn::Mul(da, da));
-    bb = hn::Add(bb, hn::Mul(db, db));
-  }
+  // Upper and lower bounds from six dot products, as segment_bounds (result_check_fast.hpp, whose
+  // mul_add is MulAdd here). ab, r.da and r.db are the exact kernel's, written alike, so the fused
+  // kernel computes them once.
+  const V dax = fa[RF::kRecordDx], day = fa[RF::kRecordDy], daz = fa[RF::kRecordDz];
+  const V dbx = fb[RF::kRecordDx], dby = fb[RF::kRecordDy], dbz = fb[RF::kRecordDz];
+  const V rx = hn::Sub(fb[RF::kRecordP0x], fa[RF::kRecordP0x]);
+  const V ry = hn::Sub(fb[RF::kRecordP0y], fa[RF::kRecordP0y]);
+  const V rz = hn::Sub(fb[RF::kRecordP0z], fa[RF::kRecordP0z]);
+  const auto dot = [](V x0, V x1, V x2, V y0, V y1, V y2) {
+    return hn::MulAdd(x0, y0, hn::MulAdd(x1, y1, hn::Mul(x2, y2)));
+  };
+  const V ab = dot(dax, day, daz, dbx, dby, dbz);
+  const V rda = dot(rx, ry, rz, dax, day, daz);
+  const V rdb = dot(rx, ry, rz, dbx, dby, dbz);
+  const V e00 = dot(rx, ry, rz, rx, ry, rz);
+  const V aa = dot(dax, day, daz, dax, day, daz);
+  const V bb = dot(dbx, dby, dbz, dbx, dby, dbz);
+  const V two = hn::Set(d, 2.0), minus_two = hn::Set(d, -2.0);
+  const V e01 = hn::Add(hn::MulAdd(two, rdb, e00), bb);
+  const V e10 = hn::Add(hn::MulAdd(minus_two, rda, e00), aa);
+  const V e11 = hn::MulAdd(minus_two, ab, hn::Sub(hn::Add(e01, e10), e00));
+  const V uu = hn::MulAdd(hn::Set(d, 0.25), hn::MulAdd(minus_two, ab, hn::Add(aa, bb)),
+                          hn::Add(e00, hn::Sub(rdb, rda)));
   const V ub2 = hn::Min(hn::Min(e00, e01), hn::Min(e10, e11));
   const V axis_m = hn::Add(dist, radii);
   const V lim = hn::Sub(axis_m, h);
