@@ -210,8 +210,7 @@ Cell::Cell(std::string source, std::vector<CellRobot> robots)
       continue;
     }
     Model m;
-    m.lanes = config_lanes::available() && lane_chain(r, m.chain) &&
-              fast_[r].joints.size() <= config_lanes::kMaxLaneJoints;
+    m.lanes = config_lanes::available() && lane_chain(r, m.chain);
     m.members = {r};
     models.push_back(std::move(m));
   }

@@ -263,18 +263,23 @@ struct ConfigurationLanes {
   }
 };
 
-// The robot lanes of one vector (RobotGroup): every input and output in lane arrays of
-// kLaneBlock entries at the lane offset, nothing fused, no checks (the watchdog checks the
-// capsules it is given).
+// The robot lanes of one vector (RobotGroup): the base poses from the group's lane arrays at the
+// lane offset; each lane's joint values, sines and cosines gathered straight from the cell's
+// arrays (its robot's first joint in `joint`), not copied into lane arrays first (whose vector
+// loads would wait for the copy's scalar stores to reach the cache); each capsule transposed in
+// registers and stored whole into its robot's Capsule (its seven doubles, a masked store).
+// Nothing fused, no checks (the watchdog checks the capsules it is given).
 struct RobotLanes {
   static constexpr bool kFused = false;
   D d;
   const double* HWY_RESTRICT R_W0;  // [3 * r + c][lane]
   const double* HWY_RESTRICT p_W0;  // [k][lane]
-  const double* HWY_RESTRICT q;     // [joint][lane]
+  const double* HWY_RESTRICT q;     // the cell's joint values, sines and cosines
   const double* HWY_RESTRICT sn;
   const double* HWY_RESTRICT cs;
-  double* HWY_RESTRICT points;  // [capsule][p0 x, y, z, p1 x, y, z][lane]
+  hn::Vec<hn::RebindToSigned<D>> joint;  // each lane's robot's first joint
+  capwatch::Capsule* const* lane_out;    // each lane's robot's first capsule
+  const double* radius_m;                // of the chain's capsules
 
   void Start(V (&R)[3][3], Point& p) const {
     for (int r = 0; r < 3; ++r) {
@@ -282,15 +287,28 @@ struct RobotLanes {
       p.x[r] = hn::LoadU(d, p_W0 + r * kLaneBlock);
     }
   }
-  V Value(std::size_t i) const { return hn::LoadU(d, q + i * kLaneBlock); }
+  V Value(std::size_t i) const { return hn::GatherIndex(d, q + i, joint); }
   void Turn(std::size_t i, double, V& s, V& c) const {
-    s = hn::LoadU(d, sn + i * kLaneBlock);
-    c = hn::LoadU(d, cs + i * kLaneBlock);
+    s = hn::GatherIndex(d, sn + i, joint);
+    c = hn::GatherIndex(d, cs + i, joint);
   }
   void Capsule(std::size_t k, const Point& p0, const Point& p1) const {
-    for (int r = 0; r < 3; ++r) {
-      hn::StoreU(p0.x[r], d, points + (6 * k + r) * kLaneBlock);
-      hn::StoreU(p1.x[r], d, points + (6 * k + 3 + r) * kLaneBlock);
+    using simd_records::HWY_NAMESPACE::Transpose;
+    constexpr std::size_t kN = hn::MaxLanes(D());
+    constexpr std::size_t kDoubles = sizeof(capwatch::Capsule) / sizeof(double);  // 7
+    static_assert(kDoubles == 7 && kN <= 8 && 8 % kN == 0, "a Capsule is seven doubles");
+    // A Capsule's doubles in its order, one vector each (the eighth unused).
+    const V field[8] = {p0.x[0], p0.x[1], p0.x[2], p1.x[0], p1.x[1], p1.x[2],
+                        hn::Set(d, radius_m[k]), hn::Zero(d)};
+    for (std::size_t c = 0; c < 8 / kN; ++c) {
+      if (c * kN >= kDoubles) break;
+      V v[kN];
+      for (std::size_t m = 0; m < kN; ++m) v[m] = field[c * kN + m];
+      Transpose(d, v);  // v[l]: lane l's doubles c * kN, ...
+      const auto stored = hn::FirstN(d, kDoubles - c * kN < kN ? kDoubles - c * kN : kN);
+      for (std::size_t l = 0; l < kN; ++l) {
+        hn::BlendedStore(v[l], stored, d, reinterpret_cast<double*>(lane_out[l] + k) + c * kN);
+      }
     }
   }
   void Base(std::size_t) const {}  // each robot's own, copied by ForwardRobots
@@ -300,41 +318,29 @@ HWY_NOINLINE void ForwardRobots(const RobotGroup& g, const double* HWY_RESTRICT 
                                 const double* HWY_RESTRICT sn, const double* HWY_RESTRICT cs,
                                 capwatch::Capsule* HWY_RESTRICT out) {
   const D d;
+  const hn::RebindToSigned<D> di;
   const std::size_t lanes = hn::Lanes(d);
   const Chain& f = g.chain;
-  const std::size_t n = f.joints.size();
-  const std::size_t moving = n + (f.tool ? 1 : 0);  // the capsules the walk computes
+  const std::size_t moving = f.joints.size() + (f.tool ? 1 : 0);  // the capsules the walk computes
   const std::size_t robots = g.first_joint.size();
-  // Lane arrays of one block (kMaxLaneJoints joints, a tool): on the stack, no allocation.
-  HWY_ALIGN double lq[kMaxLaneJoints * kLaneBlock];
-  HWY_ALIGN double ls[kMaxLaneJoints * kLaneBlock];
-  HWY_ALIGN double lc[kMaxLaneJoints * kLaneBlock];
-  HWY_ALIGN double points[(kMaxLaneJoints + 1) * 6 * kLaneBlock];
+  static_assert(sizeof(std::size_t) == sizeof(std::int64_t), "joint indices as 64-bit lanes");
   for (std::size_t first = 0; first < robots; first += kLaneBlock) {  // whole blocks
-    for (std::size_t l = 0; l < kLaneBlock; ++l) {
-      const std::size_t j0 = g.first_joint[first + l];
-      for (std::size_t i = 0; i < n; ++i) {
-        lq[i * kLaneBlock + l] = q[j0 + i];
-        ls[i * kLaneBlock + l] = sn[j0 + i];
-        lc[i * kLaneBlock + l] = cs[j0 + i];
-      }
-    }
     const std::size_t block = first / kLaneBlock;
+    capwatch::Capsule* lane_out[kLaneBlock];
+    for (std::size_t l = 0; l < kLaneBlock; ++l) lane_out[l] = out + g.first_component[first + l];
     for (std::size_t o = 0; o < kLaneBlock; o += lanes) {
+      const auto joint = hn::BitCast(
+          di, hn::LoadU(hn::RebindToUnsigned<D>(),
+                        reinterpret_cast<const std::uint64_t*>(g.first_joint.data() + first + o)));
       RobotLanes walk{d,      g.R_W0.data() + block * 9 * kLaneBlock + o,
                       g.p_W0.data() + block * 3 * kLaneBlock + o,
-                      lq + o, ls + o, lc + o, points + o};
+                      q,      sn,
+                      cs,     joint,
+                      lane_out + o, g.radius_m.data()};
       WalkChain(d, f, walk);
     }
-    for (std::size_t l = 0; l < kLaneBlock; ++l) {
-      capwatch::Capsule* c = out + g.first_component[first + l];
-      for (std::size_t k = 0; k < moving; ++k) {
-        const double* pk = points + 6 * k * kLaneBlock + l;
-        c[k].p0_W = {pk[0], pk[kLaneBlock], pk[2 * kLaneBlock]};
-        c[k].p1_W = {pk[3 * kLaneBlock], pk[4 * kLaneBlock], pk[5 * kLaneBlock]};
-        c[k].radius_m = g.radius_m[k];
-      }
-      if (f.base) c[moving] = g.base_W[first + l];
+    if (f.base) {
+      for (std::size_t l = 0; l < kLaneBlock; ++l) lane_out[l][moving] = g.base_W[first + l];
     }
   }
 }

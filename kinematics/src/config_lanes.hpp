@@ -85,10 +85,6 @@ void signed_distances(const Plan& plan, const PairIndex* pairs, std::size_t num_
 /// Highway's Sin and Cos (hwy/contrib/math) are documented to 3 ulp within this range.
 inline constexpr double kMaxLaneAngle_rad = 39000.0;
 
-/// The most joints a chain may have to run in robot lanes (a longer one takes the scalar walk): it
-/// bounds ForwardRobots' lane arrays on the stack.
-inline constexpr std::size_t kMaxLaneJoints = 16;
-
 /// Robots of one model side by side, one robot per lane: the cycle's FK of cells with many robots
 /// (Cell::capsules_W). The walk is the configuration lanes' (one chain, lanes across copies of it),
 /// but the lanes differ in their base pose and joint values, the sines and cosines come in
