@@ -37,6 +37,9 @@ capwatch_add_test(test_paper LINK capwatch::backend_paper capwatch::backend_exac
 capwatch_add_test(test_exact LINK capwatch::backends SOURCES backends/exact/test_exact.cpp)
 capwatch_add_test(test_exact_batch LINK capwatch::backends
   SOURCES backends/exact/test_exact_batch.cpp)
+# It mirrors the fast test (core/src/result_check_fast.hpp) rounding as written: no contraction.
+set_source_files_properties(backends/exact/test_exact_batch.cpp PROPERTIES COMPILE_OPTIONS
+  -ffp-contract=off)
 # The fused-check test calls the kernel (backends/exact/src) and compares with the fast test of
 # core's private result_check_fast.hpp.
 target_include_directories(test_exact_batch PRIVATE ${PROJECT_SOURCE_DIR}/core/src

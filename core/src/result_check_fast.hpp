@@ -20,15 +20,21 @@
 //   h = half_tol = 0.5 * check_tolerance * max(1 m, r_a, r_b) <= tol / 2,
 // so it needs neither the bounding box nor the largest coordinate, and every comparison it passes
 // has g = tol - h >= 0.5 * check_tolerance * max(1 m, side) to spare. Its quantities differ from
-// check_result's only by rounding. The distances compared plainly (d, the axis distance) differ by
-// a few ulp, far inside g. The squared ones (the e's and uu) are sums of the dot products, each
-// within 3 ulp of S^2, S = max(|r|, |da|, |db|) <= sqrt(3) side: in all within about 75 ulp of S^2,
-// delta <= 2.5e-14 side^2 (the endpoints formed as b0 + d_b rather than the stored p1 add a few ulp
-// more). A comparison of squares passed with h, x^2 <= e + delta, implies the comparison with tol,
+// check_result's only by rounding (u = 2^-53 below). The distances compared plainly (d, the axis
+// distance) differ by a few u of them, far inside g. The squared ones are bounded with T, the
+// largest endpoint-to-endpoint distance (T <= sqrt(3) side): r, da, db and every difference the
+// bounds stand for are endpoint differences, so each dot product is within about 3 u T^2 of its
+// value, and the largest error, e11's, is within about 43 u T^2; the rounding of r, da and db
+// (formed from the stored endpoints) adds about 6 u T^2, check_result's own squared norms about
+// 5 u T^2 and the square lim^2 about 2 u T^2: delta <= 56 u T^2 <= 1.9e-14 side^2 in all (the
+// midpoints' bound, uu, about half that; a search of 1e8 boundary answers found at most 58 u side^2).
+// A comparison of squares passed with h, x^2 <= e + delta, implies the comparison with tol,
 // (x - g)^2 <= e, whenever delta <= g^2 (as x >= g when the latter is in question); g^2 >=
-// 0.25 check_tolerance^2 side^2, which is ten times delta for check_tolerance >= 1e-6:
-// kMinFastCheckTolerance. A pair that fails this test (a wrong answer, or one close to a bound) is
-// decided by check_result itself, so the outcome is always check_result's.
+// 0.25 check_tolerance^2 side^2, at least seven times delta for check_tolerance >= 1e-6:
+// kMinFastCheckTolerance. (The midpoints' coordinates' own rounding, which grows with the
+// distance from the origin rather than the pair's size, is inside the 1 m floor and the
+// coordinate term of tol.) A pair that fails this test (a wrong answer, or one close to a bound)
+// is decided by check_result itself, so the outcome is always check_result's.
 
 #include "capwatch/core/capsule.hpp"
 

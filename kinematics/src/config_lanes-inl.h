@@ -29,8 +29,9 @@
 #include <hwy/highway.h>
 
 #include <cstddef>
-#include <cstring>
+#include <cstdint>
 #include <limits>
+#include <type_traits>
 
 HWY_BEFORE_NAMESPACE();
 namespace capwatch {
@@ -323,7 +324,7 @@ HWY_NOINLINE void ForwardRobots(const RobotGroup& g, const double* HWY_RESTRICT 
   const Chain& f = g.chain;
   const std::size_t moving = f.joints.size() + (f.tool ? 1 : 0);  // the capsules the walk computes
   const std::size_t robots = g.first_joint.size();
-  static_assert(sizeof(std::size_t) == sizeof(std::int64_t), "joint indices as 64-bit lanes");
+  static_assert(std::is_same_v<std::size_t, std::uint64_t>, "joint indices as 64-bit lanes");
   for (std::size_t first = 0; first < robots; first += kLaneBlock) {  // whole blocks
     const std::size_t block = first / kLaneBlock;
     capwatch::Capsule* lane_out[kLaneBlock];

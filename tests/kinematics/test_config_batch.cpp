@@ -179,29 +179,25 @@ radius_m = 0.15
 // axes (every row of every fixed transform has three non-zero terms, which the shipped models
 // never have), its joints about coordinate axes of their frames (so that the lanes take it), a
 // tool, bases around a circle.
-Cell tilted_cell(std::size_t count) {
+Cell tilted_cell(std::size_t count, int joints = 6) {
   std::string urdf = R"(<robot name="tilted"><link name="l0"/>)";
   const char* axes[6] = {"0 0 1", "0 1 0", "0 -1 0", "1 0 0", "0 1 0", "-1 0 0"};
-  for (int j = 1; j <= 6; ++j) {
-    const double k = 0.1 * j;
+  std::string radii = "[links]\n";
+  for (int j = 1; j <= joints; ++j) {
+    const double k = 0.1 * ((j - 1) % 6 + 1);
     urdf += "<link name=\"l" + std::to_string(j) + "\"/><joint name=\"j" + std::to_string(j) +
             "\" type=\"revolute\"><parent link=\"l" + std::to_string(j - 1) +
             "\"/><child link=\"l" + std::to_string(j) + "\"/><origin xyz=\"" +
             std::to_string(0.03 + k * 0.1) + " " + std::to_string(-0.02 - k * 0.05) + " " +
             std::to_string(0.15 + k * 0.2) + "\" rpy=\"" + std::to_string(0.3 - k) + " " +
             std::to_string(0.2 + k) + " " + std::to_string(-0.4 + k) + "\"/><axis xyz=\"" +
-            axes[j - 1] + "\"/><limit lower=\"-3\" upper=\"3\" velocity=\"1\" effort=\"0\"/></joint>";
+            axes[(j - 1) % 6] + "\"/><limit lower=\"-3\" upper=\"3\" velocity=\"1\" effort=\"0\"/></joint>";
+    radii += "link" + std::to_string(j) + "_radius_m = " + std::to_string(0.11 - 0.01 * ((j - 1) % 6 + 1)) + "\n";
   }
-  urdf += R"(<link name="tip"/><joint name="flange" type="fixed"><parent link="l6"/>)"
+  urdf += "<link name=\"tip\"/><joint name=\"flange\" type=\"fixed\"><parent link=\"l" +
+          std::to_string(joints) + "\"/>"
           R"(<child link="tip"/><origin xyz="0.05 0.04 0.03" rpy="0.1 0.2 0.3"/></joint></robot>)";
-  const RobotModel model = model_of("tilted", urdf, R"([links]
-link1_radius_m = 0.1
-link2_radius_m = 0.09
-link3_radius_m = 0.08
-link4_radius_m = 0.07
-link5_radius_m = 0.06
-link6_radius_m = 0.05
-[tool]
+  const RobotModel model = model_of("tilted", urdf, radii + R"([tool]
 length_m = 0.1
 radius_m = 0.02
 )");
@@ -259,7 +255,8 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   // and a cell of the three models of mixed_cell (link 6 with a tool segment, fixed joint
   // rotations and a base capsule, a tool capsule): 9 + 8 + 8 robots, a block of each and one robot
   // left to walk alone; and 8 robots of tilted_cell, whose fixed transforms have three non-zero
-  // terms in every row, so that the order of the additions shows. The two-robot cells and a cell of 1 + 2 + 3 robots have no block: the
+  // terms in every row, so that the order of the additions shows, with 6 joints and with 20 (the
+  // lanes hold no per-joint arrays, so a long chain walks in them too). The two-robot cells and a cell of 1 + 2 + 3 robots have no block: the
   // lanes walk none of their robots.
   const std::vector<std::string> targets = exact_simd_targets();
   if (targets.empty()) GTEST_SKIP() << "a build without SIMD has no lanes";
@@ -269,9 +266,11 @@ TEST(CellFastPath, RobotLanesAgreeWithTheScalarWalkAndGiveOneAnswerOnEveryTarget
   cells.push_back(Cell::load(testing::data_path("cells/irb120_ring16.ini")));
   cells.push_back(mixed_cell(9, 8, 8));
   cells.push_back(tilted_cell(8));
+  cells.push_back(tilted_cell(8, 20));
   EXPECT_EQ(cells[0].robots_in_lanes(), 16u);
   EXPECT_EQ(cells[1].robots_in_lanes(), 24u);
   EXPECT_EQ(cells[2].robots_in_lanes(), 8u);
+  EXPECT_EQ(cells[3].robots_in_lanes(), 8u);
   constexpr int kConfigurations = 300;
   std::vector<std::vector<std::vector<Capsule>>> first_target(cells.size());
   double worst_m = 0.0;

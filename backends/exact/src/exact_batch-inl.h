@@ -144,8 +144,7 @@ HWY_INLINE void RunPairs(const Arrays& arr, const PairIndex* HWY_RESTRICT pairs,
   const Outputs tail{tail_distance, out.axis_distance_m != nullptr ? tail_axis : nullptr, tail_a,
                      tail_b};
   const auto ok = PairLanes<kWithPoints, kFused>(d, arr, tail_pairs, 0, tail, half_ct);
-  // A masked store: memcpy of a length known only at run time is a call, and its stores' reload
-  // (by decide, or the caller) waits on them.
+  // A masked store: memcpy of a length known only at run time is a library call per batch.
   hn::BlendedStore(hn::Load(d, tail_distance), hn::FirstN(d, rest), d, out.distance_m + i);
   if constexpr (kWithPoints) {
     if (out.axis_distance_m != nullptr) {
