@@ -286,6 +286,9 @@ def test_ctrl_c_stops_run_experiment_and_keeps_the_earlier_results(tiny_config, 
     out = tmp_path / "res"
     capwatch.run_experiment(tiny_config, out=out)
     before = folder_files(out)
+    # Python's own SIGINT handler, whatever this process inherited: a shell without job control
+    # starts a background job with SIGINT ignored, and Python then installs none.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
@@ -294,6 +297,7 @@ def test_ctrl_c_stops_run_experiment_and_keeps_the_earlier_results(tiny_config, 
             capwatch.run_experiment(tiny_config, {"pairs.count": 200000}, out=out)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - start < 10.0
     assert folder_files(out) == before
     assert not [p for p in os.listdir(tmp_path) if p.startswith("res.")]  # no temporary folder
