@@ -414,7 +414,7 @@ TEST(CapsuleBufferRefill, TheVectorRefillStoresTheBitsOfSetOnEveryTarget) {
     return c;
   };
   const auto same_bits = [](const double* a, const double* b, std::size_t n) {
-    return std::memcmp(a, b, n * sizeof(double)) == 0;
+    return n == 0 || std::memcmp(a, b, n * sizeof(double)) == 0;  // an empty buffer's are null
   };
   std::size_t compared = 0, invalid_seen = 0;
   for_each_target([&](const std::string&) {
