@@ -27,7 +27,6 @@
 #include "capwatch/core/simd/capsule_records-inl.h"
 
 #include <cstddef>
-#include <limits>
 
 HWY_BEFORE_NAMESPACE();
 namespace capwatch {
@@ -35,11 +34,8 @@ namespace capsule_fill {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// The doubles of a Capsule, in its order: p0 x, y, z, p1 x, y, z, radius.
-constexpr std::size_t kCapsuleDoubles = 7;
-static_assert(sizeof(Capsule) == kCapsuleDoubles * sizeof(double),
-              "a Capsule is its seven doubles, without padding");
-constexpr std::size_t kFields = CapsuleBuffer::kRecordDoubles;  // 8: the seven and one more
+using simd_records::HWY_NAMESPACE::kCapsuleDoubles;
+using simd_records::HWY_NAMESPACE::kFields;  // 8: a Capsule's seven doubles and one more
 
 HWY_NOINLINE std::size_t FillVectors(const Capsule* HWY_RESTRICT capsules, std::size_t n,
                                      const detail::CapsuleArrays& a, double* HWY_RESTRICT records,
@@ -54,8 +50,6 @@ HWY_NOINLINE std::size_t FillVectors(const Capsule* HWY_RESTRICT capsules, std::
     static_assert(kFields % kN == 0, "a record is a whole number of vectors");
     using simd_records::HWY_NAMESPACE::Transpose;
     const V zero = hn::Zero(d);
-    const V one = hn::Set(d, 1.0);
-    const V max_double = hn::Set(d, std::numeric_limits<double>::max());
     const V max_coordinate = hn::Set(d, kMaxCoordinate_m);
     const V max_radius = hn::Set(d, kMaxRadius_m);
     std::size_t bad = 0;
@@ -76,10 +70,7 @@ HWY_NOINLINE std::size_t FillVectors(const Capsule* HWY_RESTRICT capsules, std::
       // derive_quantities, lane by lane.
       const V dx = hn::Sub(p1x, p0x), dy = hn::Sub(p1y, p0y), dz = hn::Sub(p1z, p0z);
       const V dd = hn::Add(hn::Add(hn::Mul(dx, dx), hn::Mul(dy, dy)), hn::Mul(dz, dz));
-      const auto segment = hn::Gt(dd, zero);
-      const V q = hn::Div(one, hn::IfThenElse(segment, dd, one));
-      V inv = hn::IfThenElseZero(segment, q);
-      inv = hn::IfThenElseZero(hn::Le(inv, max_double), inv);
+      const V inv = simd_records::HWY_NAMESPACE::InverseLengthSq(d, dd);
       auto valid = hn::And(hn::Ge(radius, zero), hn::Le(radius, max_radius));
       const V coordinates[] = {p0x, p0y, p0z, p1x, p1y, p1z};
       for (const V& x : coordinates) valid = hn::And(valid, hn::Le(hn::Abs(x), max_coordinate));

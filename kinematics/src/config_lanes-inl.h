@@ -30,7 +30,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <limits>
 #include <type_traits>
 
 HWY_BEFORE_NAMESPACE();
@@ -75,11 +74,7 @@ HWY_INLINE void StoreCapsule(D d, const CapsuleLanes& out, std::size_t i, const 
     hn::StoreU(dv[k], d, out.at(i, kDx + k));
   }
   const V dd = hn::MulAdd(dv[2], dv[2], hn::MulAdd(dv[1], dv[1], hn::Mul(dv[0], dv[0])));
-  // CapsuleBuffer::inverse_length_sq: 0 for a point and where 1/|d|^2 overflows.
-  const V inv = hn::Div(hn::Set(d, 1.0), dd);
-  const M usable = hn::And(hn::Gt(dd, hn::Zero(d)),
-                           hn::Le(inv, hn::Set(d, std::numeric_limits<double>::max())));
-  hn::StoreU(hn::IfThenElseZero(usable, inv), d, out.at(i, kInvLengthSq));
+  hn::StoreU(simd_records::HWY_NAMESPACE::InverseLengthSq(d, dd), d, out.at(i, kInvLengthSq));
 }
 
 // c * x with a constant c, where c = +-1 costs nothing and 0 drops the term (an exact product).
@@ -296,8 +291,8 @@ struct RobotLanes {
   void Capsule(std::size_t k, const Point& p0, const Point& p1) const {
     using simd_records::HWY_NAMESPACE::Transpose;
     constexpr std::size_t kN = hn::MaxLanes(D());
-    constexpr std::size_t kDoubles = sizeof(capwatch::Capsule) / sizeof(double);  // 7
-    static_assert(kDoubles == 7 && kN <= 8 && 8 % kN == 0, "a Capsule is seven doubles");
+    constexpr std::size_t kDoubles = simd_records::HWY_NAMESPACE::kCapsuleDoubles;
+    static_assert(kN <= 8 && 8 % kN == 0, "a Capsule's seven doubles and one more: whole vectors");
     // A Capsule's doubles in its order, one vector each (the eighth unused).
     const V field[8] = {p0.x[0], p0.x[1], p0.x[2], p1.x[0], p1.x[1], p1.x[2],
                         hn::Set(d, radius_m[k]), hn::Zero(d)};

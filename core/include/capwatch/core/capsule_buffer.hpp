@@ -258,23 +258,21 @@ class CapsuleBuffer {
     s[kRadius * stride_] = c.radius_m;
   }
 
-  /// The per-capsule quantities of entries [begin, end) from their endpoints, and how many of
-  /// those entries are not valid (derive_quantities).
-  std::size_t derive(std::size_t begin, std::size_t end) {
-    double* s = storage_.data();
-    return detail::derive_quantities(begin, end, s + kP0x * stride_, s + kP0y * stride_,
-                                     s + kP0z * stride_, s + kP1x * stride_, s + kP1y * stride_,
-                                     s + kP1z * stride_, s + kRadius * stride_, s + kDx * stride_,
-                                     s + kDy * stride_, s + kDz * stride_,
-                                     s + kLengthSq * stride_, s + kInvLengthSq * stride_);
-  }
-
+  /// Where the arrays are, for the refill kernels.
   detail::CapsuleArrays arrays() {
     double* s = storage_.data();
     return {s + kP0x * stride_, s + kP0y * stride_, s + kP0z * stride_, s + kP1x * stride_,
             s + kP1y * stride_, s + kP1z * stride_, s + kRadius * stride_, s + kDx * stride_,
             s + kDy * stride_,  s + kDz * stride_,  s + kLengthSq * stride_,
             s + kInvLengthSq * stride_};
+  }
+
+  /// The per-capsule quantities of entries [begin, end) from their endpoints, and how many of
+  /// those entries are not valid (derive_quantities).
+  std::size_t derive(std::size_t begin, std::size_t end) {
+    const detail::CapsuleArrays a = arrays();
+    return detail::derive_quantities(begin, end, a.p0x, a.p0y, a.p0z, a.p1x, a.p1y, a.p1z,
+                                     a.radius, a.dx, a.dy, a.dz, a.length_sq, a.inv_length_sq);
   }
 
   /// Capsule i's record, from its entries in the arrays.

@@ -1,5 +1,7 @@
 // Loading the 64-byte capsule records of a CapsuleBuffer into SIMD registers, one pair per lane:
-// shared by the exact batch kernel (backends/exact) and the batch result check (core). Compiled
+// shared by the exact batch kernel (backends/exact) and the batch result check (core). Also what
+// the kernels that fill capsules in lanes share (core's buffer refill, kinematics' lanes): a
+// Capsule's layout and the buffer's 1/|d|^2 rule. Compiled
 // once per Highway target by each file that includes it after hwy/foreach_target.h, hence the
 // toggling include guard instead of #pragma once. Requires Google Highway.
 //
@@ -22,6 +24,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 HWY_BEFORE_NAMESPACE();
 namespace capwatch {
@@ -30,6 +33,23 @@ namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
 constexpr std::size_t kFields = CapsuleBuffer::kRecordDoubles;
+
+/// The doubles of a Capsule, in its order: p0 x, y, z, p1 x, y, z, radius (the kernels that read
+/// or write Capsule arrays as vectors rely on it).
+constexpr std::size_t kCapsuleDoubles = 7;
+static_assert(sizeof(Capsule) == kCapsuleDoubles * sizeof(double),
+              "a Capsule is its seven doubles, without padding");
+
+/// CapsuleBuffer::inverse_length_sq on lanes, bit for bit: 1/|d|^2, and 0 for a point (|d|^2 not
+/// above 0, NaN included) and where the quotient overflows.
+template <class D>
+HWY_INLINE hn::Vec<D> InverseLengthSq(D d, hn::Vec<D> length_sq) {
+  const auto segment = hn::Gt(length_sq, hn::Zero(d));
+  const auto inv =
+      hn::IfThenElseZero(segment, hn::Div(hn::Set(d, 1.0), hn::IfThenElse(segment, length_sq,
+                                                                          hn::Set(d, 1.0))));
+  return hn::IfThenElseZero(hn::Le(inv, hn::Set(d, std::numeric_limits<double>::max())), inv);
+}
 
 // In-place transpose of kN vectors of kN doubles: afterwards v[f] lane k is what v[k] lane f was.
 // The cheapest shuffles of each width (one instruction each, no index vectors): lane pairs within
